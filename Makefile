@@ -1,0 +1,17 @@
+# The README's two commands: `make demo` (the main job on bundled data) and `make test`.
+# Both run the idempotent set-up first.
+.PHONY: setup demo test bench
+
+setup:
+	@scripts/setup.sh
+
+demo: setup
+	cargo build --quiet
+	scripts/demo.sh target/debug/taxel
+
+test: setup
+	cargo test --workspace
+
+bench: setup
+	cargo build --release --quiet
+	target/release/taxel bench

@@ -1,0 +1,23 @@
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Dataset(#[from] taxel_datasets::Error),
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{context}: {source}")]
+    Torch {
+        context: String,
+        #[source]
+        source: tch::TchError,
+    },
+    #[error("--device cuda was asked for, but libtorch sees no CUDA device ({why})")]
+    CudaUnavailable { why: String },
+    #[error("unknown device '{0}': expected auto, cpu or cuda")]
+    UnknownDevice(String),
+}

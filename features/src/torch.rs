@@ -1,0 +1,117 @@
+//! Device choice and the libtorch facts `taxel doctor` reports.
+
+use std::path::Path;
+use std::str::FromStr;
+
+use serde::Serialize;
+use tch::Device;
+
+use crate::Error;
+
+/// `--device auto|cpu|cuda` of the training commands.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DeviceChoice {
+    /// A GPU when libtorch sees a working one, else the CPU.
+    #[default]
+    Auto,
+    Cpu,
+    Cuda,
+}
+
+impl FromStr for DeviceChoice {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self, Error> {
+        match s {
+            "auto" => Ok(Self::Auto),
+            "cpu" => Ok(Self::Cpu),
+            "cuda" => Ok(Self::Cuda),
+            other => Err(Error::UnknownDevice(other.to_owned())),
+        }
+    }
+}
+
+impl DeviceChoice {
+    /// The device to train on; asking for CUDA where there is none is an error, not a fallback.
+    pub fn resolve(self) -> Result<Device, Error> {
+        match self {
+            Self::Cpu => Ok(Device::Cpu),
+            Self::Auto => Ok(Device::cuda_if_available()),
+            Self::Cuda if tch::Cuda::is_available() => Ok(Device::Cuda(0)),
+            Self::Cuda => Err(Error::CudaUnavailable { why: cuda_absence_reason() }),
+        }
+    }
+}
+
+fn cuda_absence_reason() -> String {
+    if linked_variant().as_deref() == Some("cuda") {
+        "the CUDA build is linked; is a driver and a GPU present?".to_owned()
+    } else {
+        "this build links the CPU libtorch; run `TAXEL_CUDA=1 make setup` and rebuild".to_owned()
+    }
+}
+
+/// Where the linked libtorch lives, as the build script saw it.
+pub fn libtorch_lib_dir() -> &'static Path {
+    Path::new(env!("TAXEL_LIBTORCH_LIB"))
+}
+
+/// `cpu` or `cuda`: which wheel `scripts/setup.sh` installed.
+fn linked_variant() -> Option<String> {
+    let file = libtorch_lib_dir().join("../../variant");
+    std::fs::read_to_string(file).ok().map(|s| s.trim().to_owned())
+}
+
+/// The torch version from the wheel's `torch/version.py` (`__version__ = '2.13.0+cu130'`).
+fn libtorch_version() -> Option<String> {
+    let text = std::fs::read_to_string(libtorch_lib_dir().join("../version.py")).ok()?;
+    text.lines()
+        .find_map(|l| l.strip_prefix("__version__ = "))
+        .map(|v| v.trim_matches(|c| c == '\'' || c == '"').to_owned())
+}
+
+#[derive(Debug, Serialize)]
+pub struct TorchReport {
+    pub libtorch_dir: String,
+    pub libtorch_version: Option<String>,
+    pub variant: Option<String>,
+    pub threads: i32,
+    pub cuda_available: bool,
+    pub cuda_devices: i64,
+    pub cudnn_available: bool,
+}
+
+/// What libtorch this binary runs on and which devices it can use.
+pub fn report() -> TorchReport {
+    TorchReport {
+        libtorch_dir: libtorch_lib_dir().display().to_string(),
+        libtorch_version: libtorch_version(),
+        variant: linked_variant(),
+        threads: tch::get_num_threads(),
+        cuda_available: tch::Cuda::is_available(),
+        cuda_devices: tch::Cuda::device_count(),
+        cudnn_available: tch::Cuda::cudnn_is_available(),
+    }
+}
+
+/// libtorch uses every core in each op by default; tests and parallel callers set this to one.
+pub fn set_threads(n: usize) {
+    tch::set_num_threads(n.max(1) as i32);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cpu_resolves_and_unknown_is_refused() {
+        assert_eq!(DeviceChoice::from_str("cpu").unwrap().resolve().unwrap(), Device::Cpu);
+        assert!(matches!(DeviceChoice::from_str("tpu"), Err(Error::UnknownDevice(_))));
+    }
+
+    #[test]
+    fn report_finds_the_installed_wheel() {
+        let r = report();
+        assert!(r.libtorch_version.as_deref().unwrap_or("").starts_with("2.13.0"), "{r:?}");
+    }
+}

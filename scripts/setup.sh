@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Idempotent set-up for building and testing taxel: Debian packages the crates link against and
+# libtorch from the PyPI torch wheel in .libtorch/. Safe to run twice; does nothing when all is there.
+#   TAXEL_CUDA=1 scripts/setup.sh   installs the full CUDA build (about 4.7 GB) instead.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+deb_packages=(pkg-config)
+missing=()
+for p in "${deb_packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing Debian packages: ${missing[*]}"
+  sudo_cmd=(); [ "$(id -u)" -eq 0 ] || sudo_cmd=(sudo)
+  "${sudo_cmd[@]}" apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+
+want=cpu; [ "${TAXEL_CUDA:-0}" = 1 ] && want=cuda
+have=$(cat .libtorch/variant 2>/dev/null || true)
+if [ ! -f .libtorch/torch/lib/libtorch_cpu.so ] || { [ "$want" = cuda ] && [ "$have" != cuda ]; }; then
+  echo "setup: installing libtorch ($want) into .libtorch/"
+  rm -rf .libtorch.partial
+  if [ "$want" = cuda ]; then
+    # The full wheel pulls its CUDA libraries (cublas, cudnn, ...) as dependencies.
+    python3 -m pip install --quiet --target .libtorch.partial torch==2.13.0
+  else
+    python3 -m pip install --quiet --no-deps --target .libtorch.partial -r requirements-libtorch.txt
+  fi
+  echo "$want" > .libtorch.partial/variant
+  rm -rf .libtorch
+  mv .libtorch.partial .libtorch
+elif [ -z "$have" ]; then
+  echo cpu > .libtorch/variant
+fi
