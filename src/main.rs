@@ -1,6 +1,7 @@
 //! The `taxel` command line: argument parsing, progress and printing. Every subcommand is one call
 //! into a library crate.
 
+mod datasets_cmd;
 mod output;
 mod progress;
 
@@ -25,6 +26,18 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// What a dataset holds: fps, episodes, frames, features, tasks, size.
+    Info(datasets_cmd::InfoArgs),
+    /// Per-feature statistics of a dataset (meta/stats.json).
+    Stats(datasets_cmd::StatsArgs),
+    /// SQL over a dataset's frames, episodes and tasks (polars).
+    Query(datasets_cmd::QueryArgs),
+    /// Concatenate datasets (seed 000's focused training), optionally sampled to a mix.
+    Merge(datasets_cmd::MergeArgs),
+    /// Keep the episodes (or frames) where a SQL predicate holds.
+    Filter(datasets_cmd::FilterArgs),
+    /// Assign episodes to k folds (stratified, grouped) and save it in the dataset.
+    Split(datasets_cmd::SplitArgs),
     /// Report the linked libtorch, its threads and the CUDA devices it can use.
     Doctor,
 }
@@ -44,6 +57,12 @@ fn main() -> std::process::ExitCode {
 
 fn run(command: Command, out: &output::Printer) -> Result<()> {
     match command {
+        Command::Info(a) => datasets_cmd::info(a, out),
+        Command::Stats(a) => datasets_cmd::stats(a, out),
+        Command::Query(a) => datasets_cmd::query(a, out),
+        Command::Merge(a) => datasets_cmd::merge(a, out),
+        Command::Filter(a) => datasets_cmd::filter(a, out),
+        Command::Split(a) => datasets_cmd::split(a, out),
         Command::Doctor => {
             let report = taxel_features::torch::report();
             out.print(&report, |r| {

@@ -27,6 +27,17 @@ impl Printer {
         Self { json, quiet }
     }
 
+    pub fn json(&self) -> bool {
+        self.json
+    }
+
+    /// Plain text that has no JSON form of its own (the caller handles `--json`).
+    pub fn text(&self, text: &str) {
+        if !self.quiet {
+            println!("{text}");
+        }
+    }
+
     pub fn print<T: Serialize>(&self, value: &T, text: impl FnOnce(&T) -> String) -> Result<()> {
         if self.json {
             println!("{}", serde_json::to_string_pretty(value)?);

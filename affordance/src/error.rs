@@ -4,13 +4,13 @@ use std::path::PathBuf;
 pub enum Error {
     #[error(transparent)]
     Dataset(#[from] taxel_datasets::Error),
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
-    #[error("{context}: {source}")]
+    #[error("{context}")]
     Torch {
         context: String,
         #[source]

@@ -3,7 +3,7 @@ use std::path::PathBuf;
 /// What went wrong reading a recording: always names the file, and the byte offset or record.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         path: PathBuf,
         #[source]

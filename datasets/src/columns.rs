@@ -1,0 +1,177 @@
+//! How features map to Arrow columns, and typed extraction of their values.
+
+use std::sync::Arc;
+
+use arrow::array::{
+    Array, ArrayRef, AsArray, BinaryArray, BooleanArray, FixedSizeListArray, Float32Array, Float64Array,
+    Int32Array, Int64Array, StringArray, StructArray,
+};
+use arrow::datatypes::{DataType, Field, Fields, Float32Type, Float64Type, Int32Type, Int64Type};
+
+use crate::meta::{Dtype, Feature};
+
+/// The element field of fixed-size lists, named as pyarrow names it in LeRobot's files.
+fn element_field(dt: DataType) -> Arc<Field> {
+    Arc::new(Field::new("element", dt, true))
+}
+
+fn scalar_type(dtype: Dtype) -> Option<DataType> {
+    Some(match dtype {
+        Dtype::Float32 => DataType::Float32,
+        Dtype::Float64 => DataType::Float64,
+        Dtype::Int64 => DataType::Int64,
+        Dtype::Int32 => DataType::Int32,
+        Dtype::Bool => DataType::Boolean,
+        Dtype::String => DataType::Utf8,
+        Dtype::Image | Dtype::Video => return None,
+    })
+}
+
+pub fn image_fields() -> Fields {
+    Fields::from(vec![Field::new("bytes", DataType::Binary, true), Field::new("path", DataType::Utf8, true)])
+}
+
+/// The Arrow type a feature is written as: shape (1,) as a scalar column, (N,) as a fixed-size
+/// list, images as `{bytes, path}` structs.
+pub fn arrow_type(feature: &Feature) -> Result<DataType, String> {
+    if feature.dtype == Dtype::Image {
+        return Ok(DataType::Struct(image_fields()));
+    }
+    let scalar = scalar_type(feature.dtype).ok_or("video features are not stored in data files")?;
+    match feature.shape.as_slice() {
+        [1] => Ok(scalar),
+        [n] if feature.dtype != Dtype::String => Ok(DataType::FixedSizeList(element_field(scalar), *n as i32)),
+        shape => Err(format!("shape {shape:?} of dtype {:?} is not supported (only (1,) and (N,))", feature.dtype)),
+    }
+}
+
+/// Whether a column read from a file can hold this feature: list flavours and field names may
+/// differ from what taxel writes.
+pub fn type_matches(feature: &Feature, found: &DataType) -> bool {
+    let Ok(expected) = arrow_type(feature) else { return false };
+    match (&expected, found) {
+        (DataType::FixedSizeList(e, _), DataType::FixedSizeList(f, _)) if feature.width() > 0 => {
+            e.data_type() == f.data_type() && expected_len(found) == Some(feature.width())
+        }
+        (DataType::FixedSizeList(e, _), DataType::List(f) | DataType::LargeList(f)) => e.data_type() == f.data_type(),
+        (DataType::Struct(_), DataType::Struct(f)) => {
+            f.iter().any(|x| x.name() == "bytes") && f.iter().any(|x| x.name() == "path")
+        }
+        (DataType::Utf8, DataType::LargeUtf8 | DataType::Utf8View) => true,
+        _ => &expected == found,
+    }
+}
+
+fn expected_len(dt: &DataType) -> Option<usize> {
+    match dt {
+        DataType::FixedSizeList(_, n) => Some(*n as usize),
+        _ => None,
+    }
+}
+
+/// Appends the values of a numeric column (scalar or list per row), as f64, row-major.
+/// Lists must hold exactly `width` values per row.
+pub fn append_f64(array: &dyn Array, width: usize, out: &mut Vec<f64>) -> Result<(), String> {
+    append_values(array, width, &mut |v| out.push(v))
+}
+
+/// Appends the values of a numeric column as f32, the learners' element type.
+pub fn append_f32(array: &dyn Array, width: usize, out: &mut Vec<f32>) -> Result<(), String> {
+    append_values(array, width, &mut |v| out.push(v as f32))
+}
+
+fn append_values(array: &dyn Array, width: usize, push: &mut dyn FnMut(f64)) -> Result<(), String> {
+    if array.null_count() > 0 {
+        return Err(format!("{} null values", array.null_count()));
+    }
+    match array.data_type() {
+        DataType::FixedSizeList(_, n) => {
+            let list = array.as_fixed_size_list();
+            if *n as usize != width {
+                return Err(format!("{n} values per row, expected {width}"));
+            }
+            let values = list.values().slice(list.offset() * width, list.len() * width);
+            append_flat(values.as_ref(), push)
+        }
+        DataType::List(_) | DataType::LargeList(_) => {
+            let (offsets, values): (Vec<usize>, ArrayRef) = match array.data_type() {
+                DataType::List(_) => {
+                    let l = array.as_list::<i32>();
+                    (l.value_offsets().iter().map(|&o| o as usize).collect(), l.values().clone())
+                }
+                _ => {
+                    let l = array.as_list::<i64>();
+                    (l.value_offsets().iter().map(|&o| o as usize).collect(), l.values().clone())
+                }
+            };
+            for (row, w) in offsets.windows(2).enumerate() {
+                if w[1] - w[0] != width {
+                    return Err(format!("row {row} has {} values, expected {width}", w[1] - w[0]));
+                }
+            }
+            let (start, end) = (offsets[0], *offsets.last().unwrap_or(&0));
+            append_flat(values.slice(start, end - start).as_ref(), push)
+        }
+        _ if width == 1 => append_flat(array, push),
+        other => Err(format!("a scalar column of type {other}, expected {width} values per row")),
+    }
+}
+
+fn append_flat(array: &dyn Array, push: &mut dyn FnMut(f64)) -> Result<(), String> {
+    if array.null_count() > 0 {
+        return Err(format!("{} null values", array.null_count()));
+    }
+    match array.data_type() {
+        DataType::Float32 => array.as_primitive::<Float32Type>().values().iter().for_each(|&v| push(v as f64)),
+        DataType::Float64 => array.as_primitive::<Float64Type>().values().iter().for_each(|&v| push(v)),
+        DataType::Int64 => array.as_primitive::<Int64Type>().values().iter().for_each(|&v| push(v as f64)),
+        DataType::Int32 => array.as_primitive::<Int32Type>().values().iter().for_each(|&v| push(v as f64)),
+        DataType::Boolean => array.as_boolean().iter().for_each(|v| push(if v == Some(true) { 1.0 } else { 0.0 })),
+        other => return Err(format!("values of type {other} are not numeric")),
+    }
+    Ok(())
+}
+
+/// Builds the column of a numeric feature from row-major f64 values.
+pub fn numeric_column(feature: &Feature, values: &[f64]) -> Result<ArrayRef, String> {
+    let scalar: ArrayRef = match feature.dtype {
+        Dtype::Float32 => Arc::new(Float32Array::from_iter_values(values.iter().map(|&v| v as f32))),
+        Dtype::Float64 => Arc::new(Float64Array::from_iter_values(values.iter().copied())),
+        Dtype::Int64 => Arc::new(Int64Array::from_iter_values(values.iter().map(|&v| v as i64))),
+        Dtype::Int32 => Arc::new(Int32Array::from_iter_values(values.iter().map(|&v| v as i32))),
+        Dtype::Bool => Arc::new(BooleanArray::from_iter(values.iter().map(|&v| Some(v != 0.0)))),
+        other => return Err(format!("dtype {other:?} is not numeric")),
+    };
+    wrap_rows(feature, scalar)
+}
+
+/// Wraps a flat value array into the feature's column shape (scalar or fixed-size list).
+pub fn wrap_rows(feature: &Feature, flat: ArrayRef) -> Result<ArrayRef, String> {
+    match arrow_type(feature)? {
+        DataType::FixedSizeList(field, n) => Ok(Arc::new(
+            FixedSizeListArray::try_new(field, n, flat, None).map_err(|e| e.to_string())?,
+        )),
+        _ => Ok(flat),
+    }
+}
+
+/// An image column from PNG blobs, with the file names LeRobot gives them.
+pub fn image_column(pngs: &[Vec<u8>], paths: Option<&[String]>) -> ArrayRef {
+    let bytes = BinaryArray::from_iter_values(pngs.iter().map(|b| b.as_slice()));
+    let paths: StringArray = match paths {
+        Some(p) => p.iter().map(|s| Some(s.as_str())).collect(),
+        None => (0..pngs.len()).map(|i| Some(format!("frame-{i:06}.png"))).collect(),
+    };
+    Arc::new(StructArray::new(image_fields(), vec![Arc::new(bytes), Arc::new(paths)], None))
+}
+
+/// The PNG bytes of row `row` of an image column.
+pub fn image_bytes(array: &dyn Array, row: usize) -> Option<&[u8]> {
+    let s = array.as_struct_opt()?;
+    let bytes = s.column_by_name("bytes")?;
+    match bytes.data_type() {
+        DataType::Binary => Some(bytes.as_binary::<i32>().value(row)),
+        DataType::LargeBinary => Some(bytes.as_binary::<i64>().value(row)),
+        _ => None,
+    }
+}
