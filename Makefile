@@ -13,5 +13,4 @@ test: setup
 	cargo test --workspace
 
 bench: setup
-	cargo build --release --quiet
-	target/release/taxel bench
+	cargo bench --workspace

@@ -34,3 +34,10 @@ if [ ! -f .libtorch/torch/lib/libtorch_cpu.so ] || { [ "$want" = cuda ] && [ "$h
 elif [ -z "$have" ]; then
   echo cpu > .libtorch/variant
 fi
+
+# Python readers for the interoperability tests (pyarrow, pandas, polars, DuckDB).
+if ! .venv/bin/python -c 'import pyarrow, pandas, polars, duckdb' 2>/dev/null; then
+  echo "setup: creating .venv (pyarrow, pandas, polars, duckdb)"
+  python3 -m venv .venv
+  .venv/bin/python -m pip install --quiet --disable-pip-version-check -r requirements-python.txt
+fi

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The main job on bundled data (`make demo`): everything taxel can do so far, on the LeRobot
+# recording in tests/fixtures. Outputs go to demo-out/, made anew on each run.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+taxel=${1:-target/debug/taxel}
+data=tests/fixtures/lerobot/tactile_push
+out=demo-out
+rm -rf "$out"
+mkdir -p "$out"
+step() { printf '\n== %s\n$ %s\n' "$1" "${*:2}"; "${@:2}"; }
+
+step "what the bundled dataset (written by LeRobot) holds" "$taxel" info "$data"
+step "per-object replay buffers, as if recorded separately" \
+  "$taxel" filter "$data" --where "task LIKE 'push cuboid%'" --out "$out/cuboid"
+"$taxel" filter "$data" --where "task LIKE 'push cylinder%'" --out "$out/cylinder"
+step "focused training (seed 000, IV-A): one buffer from both object sets" \
+  "$taxel" merge --tag cuboid="$out/cuboid" --tag cylinder="$out/cylinder" --out "$out/focused"
+step "a 40/60 mix of the two (seed 001's retraining recipe)" \
+  "$taxel" merge --tag cuboid="$out/cuboid" --tag cylinder="$out/cylinder" --mix cuboid=0.4,cylinder=0.6 --seed 1 --out "$out/mix"
+step "returns per episode and source" \
+  "$taxel" query "$out/focused" --sql 'SELECT episode_index, source, task, COUNT(*) AS frames, SUM("next.reward") AS return FROM frames GROUP BY episode_index, source, task ORDER BY episode_index'
+step "folds that never split an object across train and test" \
+  "$taxel" split "$out/focused" --folds 2 --group task --seed 0
+step "statistics of the merged buffer (recomputed over the union)" \
+  "$taxel" stats "$out/focused" --features observation.state,action,next.reward
+printf '\nDone: datasets in %s/ (LeRobot v3.0 layout; pyarrow, polars and DuckDB read them as they are).\n' "$out"

@@ -1,0 +1,33 @@
+"""Reads a taxel dataset with pyarrow, pandas, polars and DuckDB, as they are, and prints what
+each saw as JSON, for tests/cli_datasets.rs to compare with the fixture's truth."""
+import json
+import sys
+
+import duckdb
+import pandas as pd
+import polars as pl
+import pyarrow.parquet as pq
+
+root = sys.argv[1]
+data = f"{root}/data/*/*.parquet"
+
+table = pq.read_table(f"{root}/data/chunk-000/file-000.parquet")
+state = table.column("observation.state").combine_chunks()
+tasks = pd.read_parquet(f"{root}/meta/tasks.parquet")
+episodes = pl.read_parquet(f"{root}/meta/episodes/chunk-000/file-000.parquet")
+frames = pl.read_parquet(data)
+con = duckdb.connect()
+duck = con.sql(f"SELECT COUNT(*), SUM(\"next.reward\"), COUNT(DISTINCT episode_index) FROM read_parquet('{data}')").fetchall()[0]
+
+print(json.dumps({
+    "pyarrow": {
+        "rows": table.num_rows,
+        "state_type": str(table.schema.field("observation.state").type),
+        "state_sum": float(sum(sum(r) for r in state.to_pylist())),
+        "image_fields": [f.name for f in table.schema.field("observation.images.wrist").type],
+    },
+    "pandas_tasks": {"index_name": tasks.index.name, "tasks": list(tasks.index), "task_index": tasks["task_index"].tolist()},
+    "polars": {"frames": frames.height, "episodes": episodes.height, "sources": episodes["source"].to_list() if "source" in episodes.columns else None,
+                "reward_sum": float(frames["next.reward"].sum())},
+    "duckdb": {"frames": duck[0], "reward_sum": float(duck[1]), "episodes": duck[2]},
+}))
