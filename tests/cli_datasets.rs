@@ -1,5 +1,6 @@
 //! End-to-end: the `taxel` binary on the LeRobot-written fixture, checked against its truth file,
-//! and the datasets it writes read back by pyarrow, pandas, polars and DuckDB.
+//! and the datasets it writes read back by pyarrow, pandas, polars, DuckDB and Hugging Face
+//! `datasets` (LeRobot's own loader needs Python >= 3.12 and torch, which this machine lacks).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -89,7 +90,7 @@ fn failures_exit_non_zero_and_name_the_problem() {
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing written");
 }
 
-/// pyarrow, pandas, polars and DuckDB open a dataset taxel wrote, as it is.
+/// pyarrow, pandas, polars, DuckDB and Hugging Face `datasets` open a dataset taxel wrote, as it is.
 #[test]
 fn python_tools_read_taxels_datasets() {
     let python = root().join(".venv/bin/python");
@@ -117,5 +118,11 @@ fn python_tools_read_taxels_datasets() {
         assert!((seen[tool]["reward_sum"].as_f64().unwrap() - reward).abs() < 1e-3, "{tool}: {}", seen[tool]);
     }
     assert_eq!(seen["duckdb"]["frames"], frames);
+    let hf = &seen["hf_datasets"];
+    assert_eq!(hf["rows"], frames);
+    assert_eq!(hf["image_feature"], "Image", "images load as images, as LeRobot's hf_dataset needs");
+    assert_eq!(hf["first_image"], serde_json::json!([32, 32, "RGB"]));
+    assert!((hf["state_sum"].as_f64().unwrap() - state).abs() < 1e-3 * state.abs());
+    assert_eq!(hf["done_sum"].as_f64().unwrap(), 2.0 * truth["columns"]["next.done"]["sum"].as_f64().unwrap());
     assert_eq!(seen["duckdb"]["episodes"], 8);
 }

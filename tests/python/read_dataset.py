@@ -1,7 +1,16 @@
-"""Reads a taxel dataset with pyarrow, pandas, polars and DuckDB, as they are, and prints what
-each saw as JSON, for tests/cli_datasets.rs to compare with the fixture's truth."""
+"""Reads a taxel dataset with pyarrow, pandas, polars, DuckDB and Hugging Face `datasets` (the
+loader LeRobot builds its hf_dataset with), as they are, and prints what each saw as JSON, for
+tests/cli_datasets.rs to compare with the fixture's truth."""
+import glob
 import json
+import os
 import sys
+import tempfile
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("HF_DATASETS_CACHE", tempfile.mkdtemp(prefix="taxel-hf-"))
+import datasets  # noqa: E402
+import numpy as np  # noqa: E402
 
 import duckdb
 import pandas as pd
@@ -19,7 +28,19 @@ frames = pl.read_parquet(data)
 con = duckdb.connect()
 duck = con.sql(f"SELECT COUNT(*), SUM(\"next.reward\"), COUNT(DISTINCT episode_index) FROM read_parquet('{data}')").fetchall()[0]
 
+hf = datasets.load_dataset("parquet", data_files=sorted(glob.glob(data)), split="train")
+first_image = hf[0]["observation.images.wrist"]
+hf_np = hf.with_format("numpy")
+
 print(json.dumps({
+    "hf_datasets": {
+        "rows": hf.num_rows,
+        "image_feature": type(hf.features["observation.images.wrist"]).__name__,
+        "state_feature": str(hf.features["observation.state"]),
+        "first_image": [first_image.size[0], first_image.size[1], first_image.mode],
+        "state_sum": float(np.asarray(hf_np["observation.state"], dtype=np.float64).sum()),
+        "done_sum": int(np.asarray(hf_np["next.done"]).sum()),
+    },
     "pyarrow": {
         "rows": table.num_rows,
         "state_type": str(table.schema.field("observation.state").type),
