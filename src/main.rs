@@ -2,6 +2,7 @@
 //! into a library crate.
 
 mod datasets_cmd;
+mod ingest_cmd;
 mod output;
 mod progress;
 
@@ -26,6 +27,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// What a recording holds: format, chunks, compression, duration, topics with rates.
+    Inspect(ingest_cmd::InspectArgs),
+    /// Decode every message of recordings into Parquet topic tables.
+    Ingest(ingest_cmd::IngestArgs),
     /// What a dataset holds: fps, episodes, frames, features, tasks, size.
     Info(datasets_cmd::InfoArgs),
     /// Per-feature statistics of a dataset (meta/stats.json).
@@ -57,6 +62,8 @@ fn main() -> std::process::ExitCode {
 
 fn run(command: Command, out: &output::Printer) -> Result<()> {
     match command {
+        Command::Inspect(a) => ingest_cmd::inspect(a, out),
+        Command::Ingest(a) => ingest_cmd::ingest(a, out),
         Command::Info(a) => datasets_cmd::info(a, out),
         Command::Stats(a) => datasets_cmd::stats(a, out),
         Command::Query(a) => datasets_cmd::query(a, out),

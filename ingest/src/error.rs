@@ -1,4 +1,4 @@
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// What went wrong reading a recording: always names the file, and the byte offset or record.
 #[derive(Debug, thiserror::Error)]
@@ -10,10 +10,29 @@ pub enum Error {
         source: std::io::Error,
     },
     #[error("{path} at byte {offset}: expected {expected}, found {found}")]
-    Malformed {
+    Malformed { path: PathBuf, offset: u64, expected: String, found: String },
+    /// A part of the recording that could not be read (a chunk that fails its CRC, a message
+    /// that does not match its definition); `--recover` skips it and records a warning instead.
+    #[error("{place}: {what} (use --recover to salvage the rest)")]
+    Damaged { place: String, what: String },
+    #[error("{path}")]
+    Parquet {
         path: PathBuf,
-        offset: u64,
-        expected: String,
-        found: String,
+        #[source]
+        source: parquet::errors::ParquetError,
     },
+    #[error("{0}")]
+    Request(String),
+    #[error("{path} exists already; remove it or choose another --out")]
+    OutputExists { path: PathBuf },
+}
+
+impl Error {
+    pub fn io(path: &Path, source: std::io::Error) -> Self {
+        Self::Io { path: path.to_owned(), source }
+    }
+
+    pub fn malformed(path: &Path, offset: u64, expected: impl Into<String>, found: impl Into<String>) -> Self {
+        Self::Malformed { path: path.to_owned(), offset, expected: expected.into(), found: found.into() }
+    }
 }

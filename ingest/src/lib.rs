@@ -1,6 +1,16 @@
 //! taxel-ingest: recordings (MCAP, ROS1 bags, rosbag2 directories, simulator logs) into topic
-//! tables, and topic tables into aligned datasets.
+//! tables: every message decoded from the definition embedded in the file itself, written
+//! losslessly as one Parquet table per topic.
 
+pub mod container;
+pub mod decode;
 pub mod error;
+pub mod ingest;
+pub mod inspect;
+pub mod mcap;
+pub mod msgdef;
+pub mod pipeline;
+pub mod recording;
+pub mod tables;
 
 pub use error::Error;

@@ -1,0 +1,109 @@
+//! A message type compiled once per schema into the Arrow shape of its table: the layout says what
+//! each field becomes (DESIGN.md, "Topic tables"), and makes the typed builders that decoding
+//! writes into.
+
+use std::sync::Arc;
+
+use arrow::datatypes::{DataType, Field, Fields, TimeUnit};
+
+use crate::msgdef::{Array, BaseType, Definitions, Primitive};
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Layout {
+    Prim(Primitive),
+    String,
+    WString,
+    /// `uint8[]` / `byte[]` (and JSON base64 strings).
+    Bytes,
+    /// `uint8[N]` / `byte[N]`.
+    FixedBytes(usize),
+    Time,
+    Duration,
+    Struct(Vec<(String, Layout)>),
+    List(Box<Layout>),
+    Fixed(Box<Layout>, usize),
+}
+
+impl Layout {
+    /// The top-level layout of a ROS message (a struct of its fields). Fields of messages without
+    /// fields have no column (Parquet stores no empty groups); they are listed in `dropped`.
+    pub fn from_definitions(defs: &Definitions, dropped: &mut Vec<String>) -> Result<Layout, String> {
+        message_layout(defs, &defs.root, "", 0, dropped)
+    }
+
+    pub fn data_type(&self) -> DataType {
+        match self {
+            Self::Prim(p) => prim_type(*p),
+            Self::String | Self::WString => DataType::Utf8,
+            Self::Bytes => DataType::Binary,
+            Self::FixedBytes(n) => DataType::FixedSizeBinary(*n as i32),
+            Self::Time => DataType::Timestamp(TimeUnit::Nanosecond, Some("UTC".into())),
+            Self::Duration => DataType::Duration(TimeUnit::Nanosecond),
+            Self::Struct(fields) => DataType::Struct(struct_fields(fields)),
+            Self::List(item) => DataType::List(Arc::new(Field::new("item", item.data_type(), false))),
+            Self::Fixed(item, n) => DataType::FixedSizeList(Arc::new(Field::new("item", item.data_type(), false)), *n as i32),
+        }
+    }
+}
+
+pub fn struct_fields(fields: &[(String, Layout)]) -> Fields {
+    fields.iter().map(|(n, l)| Field::new(n, l.data_type(), false)).collect()
+}
+
+pub fn prim_type(p: Primitive) -> DataType {
+    match p {
+        Primitive::Bool => DataType::Boolean,
+        Primitive::Int8 => DataType::Int8,
+        Primitive::UInt8 => DataType::UInt8,
+        Primitive::Int16 => DataType::Int16,
+        Primitive::UInt16 => DataType::UInt16,
+        Primitive::Int32 => DataType::Int32,
+        Primitive::UInt32 => DataType::UInt32,
+        Primitive::Int64 => DataType::Int64,
+        Primitive::UInt64 => DataType::UInt64,
+        Primitive::Float32 => DataType::Float32,
+        Primitive::Float64 => DataType::Float64,
+    }
+}
+
+const MAX_DEPTH: usize = 64;
+
+fn message_layout(defs: &Definitions, name: &str, path: &str, depth: usize, dropped: &mut Vec<String>) -> Result<Layout, String> {
+    if depth > MAX_DEPTH {
+        return Err(format!("{name} nests deeper than {MAX_DEPTH} levels (a recursive definition?)"));
+    }
+    let msg = defs.messages.get(name).ok_or_else(|| format!("no definition for {name}"))?;
+    let mut fields = Vec::with_capacity(msg.fields.len());
+    for f in &msg.fields {
+        let field_path = if path.is_empty() { f.name.clone() } else { format!("{path}.{}", f.name) };
+        let base = match &f.base {
+            BaseType::Primitive(Primitive::UInt8) if f.array != Array::Single => {
+                fields.push((f.name.clone(), match f.array {
+                    Array::Fixed(n) => Layout::FixedBytes(n),
+                    _ => Layout::Bytes,
+                }));
+                continue;
+            }
+            BaseType::Primitive(p) => Layout::Prim(*p),
+            BaseType::String => Layout::String,
+            BaseType::WString => Layout::WString,
+            BaseType::Time => Layout::Time,
+            BaseType::Duration => Layout::Duration,
+            BaseType::Message(m) => {
+                let inner = message_layout(defs, m, &field_path, depth + 1, dropped)?;
+                if matches!(&inner, Layout::Struct(f) if f.is_empty()) {
+                    dropped.push(field_path);
+                    continue;
+                }
+                inner
+            }
+        };
+        let layout = match f.array {
+            Array::Single => base,
+            Array::Fixed(n) => Layout::Fixed(Box::new(base), n),
+            Array::Sequence { .. } => Layout::List(Box::new(base)),
+        };
+        fields.push((f.name.clone(), layout));
+    }
+    Ok(Layout::Struct(fields))
+}

@@ -1,0 +1,192 @@
+//! Reading the two binary wire formats: ROS1 (little-endian, packed, u32 lengths) and CDR
+//! (XCDR1 with its 4-byte encapsulation header, either byte order, members aligned to their size
+//! relative to the end of the header).
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Ros1,
+    Cdr { big_endian: bool, max_align: usize },
+}
+
+pub struct Reader<'a> {
+    buf: &'a [u8],
+    pos: usize,
+    format: Format,
+}
+
+pub type WireResult<T> = Result<T, String>;
+
+macro_rules! read_prim {
+    ($name:ident, $t:ty) => {
+        #[inline]
+        pub fn $name(&mut self) -> WireResult<$t> {
+            const N: usize = std::mem::size_of::<$t>();
+            self.align(N)?;
+            let b: [u8; N] = self.take(N)?.try_into().expect("N bytes");
+            Ok(if self.big_endian() { <$t>::from_be_bytes(b) } else { <$t>::from_le_bytes(b) })
+        }
+    };
+}
+
+impl<'a> Reader<'a> {
+    pub fn ros1(buf: &'a [u8]) -> Self {
+        Self { buf, pos: 0, format: Format::Ros1 }
+    }
+
+    /// Reads the encapsulation header and positions after it.
+    pub fn cdr(buf: &'a [u8]) -> WireResult<Self> {
+        if buf.len() < 4 {
+            return Err(format!("{} bytes are too short for the CDR encapsulation header", buf.len()));
+        }
+        let (big_endian, max_align) = match buf[1] {
+            0x00 => (true, 8),
+            0x01 => (false, 8),
+            // XCDR2 plain (final) types align to at most 4 bytes.
+            0x06 => (true, 4),
+            0x07 => (false, 4),
+            other => return Err(format!("CDR encapsulation kind 0x{other:02x} (parameter lists or appendable types) is not supported")),
+        };
+        Ok(Self { buf: &buf[4..], pos: 0, format: Format::Cdr { big_endian, max_align } })
+    }
+
+    #[inline]
+    fn big_endian(&self) -> bool {
+        matches!(self.format, Format::Cdr { big_endian: true, .. })
+    }
+
+    pub fn position(&self) -> usize {
+        self.pos
+    }
+
+    pub fn remaining(&self) -> usize {
+        self.buf.len() - self.pos
+    }
+
+    #[inline]
+    pub fn align(&mut self, n: usize) -> WireResult<()> {
+        if let Format::Cdr { max_align, .. } = self.format {
+            let n = n.min(max_align);
+            let pad = (n - self.pos % n) % n;
+            if pad > 0 {
+                self.take(pad)?;
+            }
+        }
+        Ok(())
+    }
+
+    #[inline]
+    pub fn take(&mut self, n: usize) -> WireResult<&'a [u8]> {
+        if self.remaining() < n {
+            return Err(format!("message ends after {} bytes, {n} more were needed at byte {}", self.buf.len(), self.pos));
+        }
+        let s = &self.buf[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+
+    read_prim!(u8, u8);
+    read_prim!(i8, i8);
+    read_prim!(u16, u16);
+    read_prim!(i16, i16);
+    read_prim!(u32, u32);
+    read_prim!(i32, i32);
+    read_prim!(u64, u64);
+    read_prim!(i64, i64);
+    read_prim!(f32, f32);
+    read_prim!(f64, f64);
+
+    /// The element count of a sequence, checked against the bytes left so a corrupt count cannot
+    /// make decoding allocate without bound.
+    pub fn seq_len(&mut self, min_elem_size: usize) -> WireResult<usize> {
+        let n = self.u32()? as usize;
+        if n.saturating_mul(min_elem_size) > self.remaining() {
+            return Err(format!("a sequence of {n} elements does not fit in the {} bytes left", self.remaining()));
+        }
+        Ok(n)
+    }
+
+    pub fn string(&mut self) -> WireResult<&'a str> {
+        let n = self.u32()? as usize;
+        let bytes = self.take(n)?;
+        let bytes = match self.format {
+            // CDR counts and writes the terminating NUL.
+            Format::Cdr { .. } => bytes.strip_suffix(&[0]).unwrap_or(bytes),
+            Format::Ros1 => bytes,
+        };
+        std::str::from_utf8(bytes).map_err(|e| format!("a string is not UTF-8 ({e})"))
+    }
+
+    /// Wide strings: CDR writes a count of 32-bit characters.
+    pub fn wstring(&mut self) -> WireResult<String> {
+        let n = self.seq_len(4)?;
+        let mut s = String::with_capacity(n);
+        for _ in 0..n {
+            let c = self.u32()?;
+            if c == 0 {
+                continue;
+            }
+            s.push(char::from_u32(c).ok_or_else(|| format!("0x{c:x} is not a character"))?);
+        }
+        Ok(s)
+    }
+
+    /// ROS1 `time` (u32 secs, u32 nsecs) or ROS2 `Time` (i32 sec, u32 nanosec), in nanoseconds.
+    pub fn time(&mut self) -> WireResult<i64> {
+        let sec = match self.format {
+            Format::Ros1 => self.u32()? as i64,
+            Format::Cdr { .. } => self.i32()? as i64,
+        };
+        Ok(sec * 1_000_000_000 + self.u32()? as i64)
+    }
+
+    /// ROS1 `duration` (i32, i32) or ROS2 `Duration` (i32 sec, u32 nanosec), in nanoseconds.
+    pub fn duration(&mut self) -> WireResult<i64> {
+        let sec = self.i32()? as i64;
+        let nsec = match self.format {
+            Format::Ros1 => self.i32()? as i64,
+            Format::Cdr { .. } => self.u32()? as i64,
+        };
+        Ok(sec * 1_000_000_000 + nsec)
+    }
+
+    /// `n` primitives of `size` bytes each, aligned as one would be, as raw bytes.
+    pub fn prim_block(&mut self, n: usize, size: usize) -> WireResult<(&'a [u8], bool)> {
+        if n > 0 {
+            self.align(size)?;
+        }
+        let total = n.checked_mul(size).ok_or("array size overflows")?;
+        let big = self.big_endian();
+        Ok((self.take(total)?, big))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cdr_aligns_relative_to_the_header_and_strips_nul() {
+        // LE header, u8 1, pad 3, u32 len 3 "hi\0", pad 1 to 8?  then f64 at offset 16 (8-aligned).
+        let mut b = vec![0, 1, 0, 0, 7, 0, 0, 0, 3, 0, 0, 0, b'h', b'i', 0, 0, 0, 0, 0, 0];
+        b.extend_from_slice(&1.5f64.to_le_bytes());
+        let mut r = Reader::cdr(&b).unwrap();
+        assert_eq!(r.u8().unwrap(), 7);
+        assert_eq!(r.string().unwrap(), "hi");
+        assert_eq!(r.f64().unwrap(), 1.5);
+        assert_eq!(r.remaining(), 0);
+    }
+
+    #[test]
+    fn big_endian_cdr() {
+        let b = [0, 0, 0, 0, 0, 0, 1, 2];
+        let mut r = Reader::cdr(&b).unwrap();
+        assert_eq!(r.u32().unwrap(), 258);
+    }
+
+    #[test]
+    fn corrupt_lengths_are_errors_not_allocations() {
+        let b = [0xff, 0xff, 0xff, 0x7f];
+        assert!(Reader::ros1(&b).seq_len(1).is_err());
+        assert!(Reader::ros1(&b).string().is_err());
+    }
+}

@@ -1,0 +1,319 @@
+//! MCAP files through the `mcap` crate's record layer: a streaming walk over the top-level records
+//! (chunks are handed out whole, to be decompressed in parallel), chunk expansion with CRC checks,
+//! and the summary section for `inspect`.
+
+use std::fs::File;
+use std::io::{BufReader, Read};
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use mcap::records::{ChunkHeader, Record};
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use mcap::McapError;
+
+use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef};
+use crate::error::Error;
+
+/// A top-level record with its position in the file.
+pub struct TopRecord {
+    pub offset: u64,
+    pub record: Record<'static>,
+}
+
+/// Walks the top-level records of an MCAP file, reading only as much as each record needs (memory
+/// is bounded by the largest record, a chunk). Chunks are yielded whole.
+pub struct McapWalker {
+    path: PathBuf,
+    file: BufReader<File>,
+    reader: LinearReader,
+    size: u64,
+    /// Bytes handed to the reader so far: a record just yielded ends here.
+    fed: u64,
+    finished: bool,
+}
+
+impl McapWalker {
+    pub fn open(path: &Path) -> Result<Self, Error> {
+        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        let size = file.metadata().map_err(|e| Error::io(path, e))?.len();
+        if size == 0 {
+            return Err(Error::malformed(path, 0, "an MCAP file", "an empty file"));
+        }
+        let options = LinearReaderOptions::default()
+            .with_emit_chunks(true)
+            .with_record_length_limit(size.try_into().unwrap_or(usize::MAX));
+        Ok(Self {
+            path: path.to_owned(),
+            file: BufReader::with_capacity(1 << 16, file),
+            reader: LinearReader::new_with_options(options),
+            size,
+            fed: 0,
+            finished: false,
+        })
+    }
+
+    pub fn size(&self) -> u64 {
+        self.size
+    }
+
+    fn error(&self, e: McapError) -> Error {
+        let p = &self.path;
+        match e {
+            McapError::BadMagic if self.fed <= 8 => Error::malformed(p, 0, "the MCAP magic \\x89MCAP0\\r\\n", "other bytes: not an MCAP file"),
+            McapError::BadMagic => Error::malformed(p, self.fed, "the MCAP end magic", "other bytes"),
+            McapError::UnexpectedEof => Error::malformed(
+                p,
+                self.fed,
+                "the rest of the record that starts there",
+                format!("the end of the file ({} bytes): the file is truncated", self.size),
+            ),
+            McapError::RecordTooLarge { opcode, len } => Error::malformed(
+                p,
+                self.fed,
+                "a record that fits in the file",
+                format!("a record (opcode 0x{opcode:02x}) claiming {len} bytes, more than the file holds: truncated or damaged"),
+            ),
+            other => Error::malformed(p, self.fed, "a valid MCAP record", other.to_string()),
+        }
+    }
+}
+
+impl Iterator for McapWalker {
+    type Item = Result<TopRecord, Error>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.finished {
+            return None;
+        }
+        loop {
+            let event = match self.reader.next_event() {
+                None => {
+                    self.finished = true;
+                    return None;
+                }
+                Some(e) => e,
+            };
+            match event {
+                Ok(LinearReadEvent::ReadRequest(n)) => {
+                    let buf = self.reader.insert(n);
+                    let mut got = 0;
+                    while got < n {
+                        match self.file.read(&mut buf[got..]) {
+                            Ok(0) => break,
+                            Ok(k) => got += k,
+                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                            Err(e) => {
+                                self.finished = true;
+                                return Some(Err(Error::io(&self.path, e)));
+                            }
+                        }
+                    }
+                    self.reader.notify_read(got);
+                    self.fed += got as u64;
+                }
+                Ok(LinearReadEvent::Record { data, opcode }) => {
+                    let offset = self.fed - data.len() as u64 - 9;
+                    let parsed = mcap::parse_record(opcode, data).map(Record::into_owned);
+                    return Some(match parsed {
+                        Ok(record) => Ok(TopRecord { offset, record }),
+                        Err(e) => {
+                            self.finished = true;
+                            Err(Error::malformed(&self.path, offset, format!("a valid record with opcode 0x{opcode:02x}"), e.to_string()))
+                        }
+                    });
+                }
+                Err(e) => {
+                    self.finished = true;
+                    return Some(Err(self.error(e)));
+                }
+            }
+        }
+    }
+}
+
+/// Decompresses a chunk and checks its CRC.
+pub fn decompress_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
+    let size = usize::try_from(header.uncompressed_size).map_err(|_| "chunk too large".to_string())?;
+    let out = match header.compression.as_str() {
+        "" => data.to_vec(),
+        "zstd" => zstd::bulk::decompress(data, size).map_err(|e| format!("zstd decompression failed: {e}"))?,
+        "lz4" => {
+            let mut out = Vec::with_capacity(size);
+            let mut dec = lz4::Decoder::new(data).map_err(|e| format!("lz4 decompression failed: {e}"))?;
+            dec.read_to_end(&mut out).map_err(|e| format!("lz4 decompression failed: {e}"))?;
+            out
+        }
+        other => return Err(format!("chunk compression {other:?} is not supported")),
+    };
+    if out.len() != size {
+        return Err(format!("chunk decompressed to {} bytes, its header says {size}", out.len()));
+    }
+    if header.uncompressed_crc != 0 {
+        let crc = crc32fast::hash(&out);
+        if crc != header.uncompressed_crc {
+            return Err(format!("CRC mismatch: the chunk's data hashes to {crc:08x}, its header says {:08x}", header.uncompressed_crc));
+        }
+    }
+    Ok(out)
+}
+
+/// The records of a decompressed chunk as (opcode, body range): MCAP's framing of an opcode byte
+/// and a little-endian u64 length; each body is parsed with `mcap::parse_record`.
+pub fn chunk_records(buf: &[u8]) -> Result<Vec<(u8, Range<usize>)>, String> {
+    let mut out = Vec::new();
+    let mut pos = 0;
+    while pos < buf.len() {
+        if buf.len() - pos < 9 {
+            return Err(format!("a record header at chunk byte {pos} is cut short"));
+        }
+        let op = buf[pos];
+        let len = u64::from_le_bytes(buf[pos + 1..pos + 9].try_into().expect("8 bytes"));
+        let start = pos + 9;
+        let end = usize::try_from(len).ok().and_then(|l| start.checked_add(l)).filter(|&e| e <= buf.len());
+        let Some(end) = end else {
+            return Err(format!("the record at chunk byte {pos} claims {len} bytes, more than the chunk holds"));
+        };
+        out.push((op, start..end));
+        pos = end;
+    }
+    Ok(out)
+}
+
+/// Expands a chunk into schema, channel and message items.
+pub fn expand_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Expanded, String> {
+    let buffer = decompress_chunk(header, data)?;
+    let mut items = Vec::new();
+    for (op, range) in chunk_records(&buffer)? {
+        let body = &buffer[range.clone()];
+        let record = mcap::parse_record(op, body).map_err(|e| format!("record at chunk byte {}: {e}", range.start - 9))?;
+        match record {
+            Record::Schema { header, data } => {
+                items.push(Item::Schema { id: header.id as u32, schema: SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() } })
+            }
+            Record::Channel(c) => items.push(Item::Channel(channel_def(c))),
+            Record::Message { header, data } => {
+                let start = data.as_ptr() as usize - buffer.as_ptr() as usize;
+                items.push(Item::Message(RawMessage {
+                    channel: header.channel_id as u32,
+                    log_time: header.log_time as i64,
+                    publish_time: Some(header.publish_time as i64),
+                    sequence: Some(header.sequence),
+                    data: start..start + data.len(),
+                }));
+            }
+            _ => {}
+        }
+    }
+    Ok(Expanded { buffer, items })
+}
+
+fn channel_def(c: mcap::records::Channel) -> ChannelDef {
+    ChannelDef {
+        id: c.id as u32,
+        schema_id: c.schema_id as u32,
+        topic: c.topic,
+        message_encoding: c.message_encoding,
+        metadata: c.metadata.into_iter().collect(),
+    }
+}
+
+/// Facts of the file besides its messages, gathered while walking it.
+#[derive(Debug, Default, Clone, serde::Serialize)]
+pub struct McapFacts {
+    pub profile: String,
+    pub library: String,
+    pub chunks: u64,
+    pub compressions: Vec<String>,
+    pub has_summary: bool,
+}
+
+/// Turns the walk of an MCAP file into ingest events. Top-level messages become units of one.
+pub struct McapEvents {
+    walker: McapWalker,
+    pub facts: McapFacts,
+}
+
+impl McapEvents {
+    pub fn open(path: &Path) -> Result<Self, Error> {
+        Ok(Self { walker: McapWalker::open(path)?, facts: McapFacts::default() })
+    }
+
+    pub fn size(&self) -> u64 {
+        self.walker.size()
+    }
+
+    /// Bytes of the file read so far.
+    pub fn position(&self) -> u64 {
+        self.walker.fed
+    }
+}
+
+impl Iterator for McapEvents {
+    type Item = Result<Event, Error>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            let top = match self.walker.next()? {
+                Ok(t) => t,
+                Err(e) => return Some(Err(e)),
+            };
+            let place = |what| Place { file: self.walker.path.clone(), offset: top.offset, what };
+            let event = match top.record {
+                Record::Header(h) => {
+                    self.facts.profile = h.profile;
+                    self.facts.library = h.library;
+                    continue;
+                }
+                Record::Schema { header, data } => Event::Schema {
+                    id: header.id as u32,
+                    schema: SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() },
+                },
+                Record::Channel(c) => Event::Channel(channel_def(c)),
+                Record::Chunk { header, data } => {
+                    self.facts.chunks += 1;
+                    let label = if header.compression.is_empty() { "none".to_owned() } else { header.compression.clone() };
+                    if !self.facts.compressions.contains(&label) {
+                        self.facts.compressions.push(label);
+                    }
+                    let bytes = data.len() as u64;
+                    Event::Unit { place: place("chunk"), bytes, expand: Box::new(move || expand_chunk(&header, &data)) }
+                }
+                Record::Message { header, data } => {
+                    let data = data.into_owned();
+                    let bytes = data.len() as u64;
+                    Event::Unit {
+                        place: place("message"),
+                        bytes,
+                        expand: Box::new(move || {
+                            let n = data.len();
+                            Ok(Expanded {
+                                buffer: data,
+                                items: vec![Item::Message(RawMessage {
+                                    channel: header.channel_id as u32,
+                                    log_time: header.log_time as i64,
+                                    publish_time: Some(header.publish_time as i64),
+                                    sequence: Some(header.sequence),
+                                    data: 0..n,
+                                })],
+                            })
+                        }),
+                    }
+                }
+                Record::Attachment { header, data, .. } => Event::Attachment {
+                    name: header.name,
+                    media_type: header.media_type,
+                    log_time: header.log_time as i64,
+                    create_time: header.create_time as i64,
+                    data: data.into_owned(),
+                },
+                Record::Metadata(m) => Event::Metadata { name: m.name, entries: m.metadata.into_iter().collect() },
+                Record::Footer(f) => {
+                    self.facts.has_summary = f.summary_start != 0;
+                    continue;
+                }
+                _ => continue,
+            };
+            return Some(Ok(event));
+        }
+    }
+}

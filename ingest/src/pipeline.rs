@@ -1,0 +1,267 @@
+//! The ingest pipeline: container events in, topic tables out. Units (chunks) are expanded and
+//! decoded in parallel in batches of bounded size, then written in file order.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::container::{ChannelDef, Event, Expanded, Item, Place, SchemaDef};
+use crate::decode::Codec;
+use crate::error::Error;
+use crate::recording::{AttachmentInfo, MetadataInfo, Warning};
+use crate::tables::{ChannelRef, TableKey, TableRows, TableSet};
+
+/// Bytes of compressed units decoded together: bounds memory, keeps every core busy.
+const BATCH_BYTES: u64 = 16 << 20;
+const BATCH_UNITS: usize = 256;
+
+pub struct Options {
+    pub topics: Option<Vec<String>>,
+    pub recover: bool,
+}
+
+struct PendingUnit {
+    place: Place,
+    expand: crate::container::Expand,
+}
+
+/// Per input file: its schemas and channels, by the ids the file uses.
+#[derive(Default)]
+struct FileRegistry {
+    schemas: HashMap<u32, SchemaDef>,
+    /// Channel id → table index, or None when the channel's topic is not wanted.
+    channels: HashMap<u32, Option<usize>>,
+}
+
+pub struct Pipeline<'a> {
+    pub tables: TableSet,
+    options: &'a Options,
+    out: PathBuf,
+    pool: rayon::ThreadPool,
+    input: usize,
+    has_publish_time: bool,
+    registry: FileRegistry,
+    pending: Vec<PendingUnit>,
+    pending_bytes: u64,
+    pub warnings: Vec<Warning>,
+    pub attachments: Vec<AttachmentInfo>,
+    pub metadata: Vec<MetadataInfo>,
+    pub messages: u64,
+    pub skipped: u64,
+    pub start_time: Option<i64>,
+    pub end_time: Option<i64>,
+    pub topics_seen: Vec<String>,
+}
+
+/// Messages of one unit, decoded per table.
+struct DecodedUnit {
+    rows: Vec<(usize, TableRows)>,
+    failures: Vec<(usize, String)>,
+    unknown_channels: Vec<u32>,
+    skipped: u64,
+}
+
+impl<'a> Pipeline<'a> {
+    pub fn new(out: &Path, options: &'a Options, jobs: usize) -> Result<Self, Error> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(jobs.max(1))
+            .build()
+            .map_err(|e| Error::Request(format!("cannot start {jobs} worker threads: {e}")))?;
+        Ok(Self {
+            tables: TableSet::new(out),
+            options,
+            out: out.to_owned(),
+            pool,
+            input: 0,
+            has_publish_time: true,
+            registry: FileRegistry::default(),
+            pending: Vec::new(),
+            pending_bytes: 0,
+            warnings: Vec::new(),
+            attachments: Vec::new(),
+            metadata: Vec::new(),
+            messages: 0,
+            skipped: 0,
+            start_time: None,
+            end_time: None,
+            topics_seen: Vec::new(),
+        })
+    }
+
+    /// Starts the next input file; its ids are its own.
+    pub fn begin_input(&mut self, index: usize, has_publish_time: bool) -> Result<(), Error> {
+        self.flush()?;
+        self.input = index;
+        self.has_publish_time = has_publish_time;
+        self.registry = FileRegistry::default();
+        Ok(())
+    }
+
+    pub fn push(&mut self, event: Event) -> Result<(), Error> {
+        match event {
+            Event::Schema { id, schema } => self.add_schema(id, schema),
+            Event::Channel(c) => self.add_channel(c)?,
+            Event::Unit { place, bytes, expand } => {
+                self.pending.push(PendingUnit { place, expand });
+                self.pending_bytes += bytes;
+                if self.pending_bytes >= BATCH_BYTES || self.pending.len() >= BATCH_UNITS {
+                    self.flush()?;
+                }
+            }
+            Event::Attachment { name, media_type, log_time, create_time, data } => {
+                let dir = self.out.join("attachments");
+                std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+                let safe: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') { c } else { '_' }).collect();
+                let file = format!("attachments/{:03}-{safe}", self.attachments.len());
+                std::fs::write(self.out.join(&file), &data).map_err(|e| Error::io(&self.out.join(&file), e))?;
+                self.attachments.push(AttachmentInfo { input: self.input, name, media_type, log_time, create_time, size: data.len() as u64, file });
+            }
+            Event::Metadata { name, entries } => self.metadata.push(MetadataInfo { input: self.input, name, entries }),
+        }
+        Ok(())
+    }
+
+    fn add_schema(&mut self, id: u32, schema: SchemaDef) {
+        self.registry.schemas.entry(id).or_insert(schema);
+    }
+
+    fn add_channel(&mut self, c: ChannelDef) -> Result<(), Error> {
+        if self.registry.channels.contains_key(&c.id) {
+            return Ok(());
+        }
+        if !self.topics_seen.contains(&c.topic) {
+            self.topics_seen.push(c.topic.clone());
+        }
+        let wanted = self.options.topics.as_ref().is_none_or(|t| t.iter().any(|w| w == &c.topic));
+        let table = if wanted {
+            let schema = match c.schema_id {
+                0 => None,
+                id => Some(self.registry.schemas.get(&id).cloned().ok_or_else(|| Error::Damaged {
+                    place: format!("channel {} ({})", c.id, c.topic),
+                    what: format!("refers to schema {id}, which no Schema record defined before it"),
+                })?),
+            };
+            let key = TableKey { topic: c.topic.clone(), schema, message_encoding: c.message_encoding.clone() };
+            let channel = ChannelRef { input: self.input, id: c.id, metadata: c.metadata.clone() };
+            Some(self.tables.table_for(key, channel, self.has_publish_time)?)
+        } else {
+            None
+        };
+        self.registry.channels.insert(c.id, table);
+        Ok(())
+    }
+
+    /// Expands and decodes the pending units in parallel, then writes them in order.
+    pub fn flush(&mut self) -> Result<(), Error> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let units = std::mem::take(&mut self.pending);
+        self.pending_bytes = 0;
+        let places: Vec<Place> = units.iter().map(|u| u.place.clone()).collect();
+        let expanded: Vec<Result<Expanded, String>> = self.pool.install(|| units.into_par_iter().map(|u| (u.expand)()).collect());
+        // Channels defined inside units apply from there on: register them in file order first.
+        let mut good: Vec<(usize, Expanded)> = Vec::with_capacity(expanded.len());
+        for (i, e) in expanded.into_iter().enumerate() {
+            match e {
+                Ok(x) => {
+                    for item in &x.items {
+                        match item {
+                            Item::Schema { id, schema } => self.add_schema(*id, schema.clone()),
+                            Item::Channel(c) => self.add_channel(c.clone())?,
+                            Item::Message(_) => {}
+                        }
+                    }
+                    good.push((i, x));
+                }
+                Err(what) => self.damage(&places[i], what, None)?,
+            }
+        }
+        let codecs: Vec<Arc<Codec>> = self.tables.tables.iter().map(|t| t.codec.clone()).collect();
+        let channels = &self.registry.channels;
+        let decoded: Vec<(usize, DecodedUnit)> =
+            self.pool.install(|| good.par_iter().map(|(i, x)| (*i, decode_unit(x, channels, &codecs))).collect());
+        for (i, unit) in decoded {
+            let place = &places[i];
+            for c in &unit.unknown_channels {
+                self.damage(place, format!("a message refers to channel {c}, which no Channel record defined"), Some(1))?;
+            }
+            for (table, what) in &unit.failures {
+                let name = self.tables.tables[*table].info.name.clone();
+                self.tables.tables[*table].info.undecodable_messages += 1;
+                self.damage(place, format!("a message of table {name} does not decode: {what}"), Some(1))?;
+            }
+            self.skipped += unit.skipped;
+            for (table, rows) in unit.rows {
+                self.messages += rows.len() as u64;
+                if let (Some(&first), Some(&last)) = (rows.log_time.iter().min(), rows.log_time.iter().max()) {
+                    self.start_time = Some(self.start_time.map_or(first, |s| s.min(first)));
+                    self.end_time = Some(self.end_time.map_or(last, |e| e.max(last)));
+                }
+                self.tables.append(table, rows)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Damage stops the ingest, unless `--recover` asked to skip it with a warning.
+    pub fn damage(&mut self, place: &Place, what: String, messages_lost: Option<u64>) -> Result<(), Error> {
+        if !self.options.recover {
+            return Err(Error::Damaged { place: place.to_string(), what });
+        }
+        tracing::warn!("{place}: {what}");
+        self.warnings.push(Warning { place: place.to_string(), what, messages_lost });
+        Ok(())
+    }
+}
+
+fn decode_unit(x: &Expanded, channels: &HashMap<u32, Option<usize>>, codecs: &[Arc<Codec>]) -> DecodedUnit {
+    let mut rows: Vec<(usize, TableRows)> = Vec::new();
+    let mut slot: HashMap<usize, usize> = HashMap::new();
+    let mut out = DecodedUnit { rows: Vec::new(), failures: Vec::new(), unknown_channels: Vec::new(), skipped: 0 };
+    let messages: Vec<&crate::container::RawMessage> = x.items.iter().filter_map(|i| if let Item::Message(m) = i { Some(m) } else { None }).collect();
+    for (mi, m) in messages.iter().enumerate() {
+        let table = match channels.get(&m.channel) {
+            None => {
+                out.unknown_channels.push(m.channel);
+                continue;
+            }
+            Some(None) => {
+                out.skipped += 1;
+                continue;
+            }
+            Some(Some(t)) => *t,
+        };
+        let s = *slot.entry(table).or_insert_with(|| {
+            rows.push((table, TableRows::new(&codecs[table])));
+            rows.len() - 1
+        });
+        let codec = &codecs[table];
+        let r = &mut rows[s].1;
+        match codec.decode(&x.buffer[m.data.clone()], &mut r.body) {
+            Ok(()) => {
+                r.log_time.push(m.log_time);
+                r.publish_time.push(m.publish_time.unwrap_or(m.log_time));
+                r.kept.push(mi);
+            }
+            Err(what) => {
+                out.failures.push((table, what));
+                // Rebuild this table's rows without the failed message: builders cannot shrink.
+                let kept = std::mem::take(&mut r.kept);
+                let mut fresh = TableRows::new(codec);
+                for &k in &kept {
+                    let km = messages[k];
+                    codec.decode(&x.buffer[km.data.clone()], &mut fresh.body).expect("decoded before");
+                    fresh.log_time.push(km.log_time);
+                    fresh.publish_time.push(km.publish_time.unwrap_or(km.log_time));
+                }
+                fresh.kept = kept;
+                *r = fresh;
+            }
+        }
+    }
+    out.rows = rows;
+    out
+}

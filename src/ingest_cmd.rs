@@ -1,0 +1,105 @@
+//! `taxel inspect` and `taxel ingest`: recordings to topic tables.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use taxel_ingest::ingest::IngestOptions;
+
+use crate::output::Printer;
+use crate::progress;
+
+fn time_s(ns: Option<i64>) -> String {
+    ns.map_or_else(|| "-".to_owned(), |t| format!("{:.3}", t as f64 / 1e9))
+}
+
+#[derive(Args)]
+pub struct InspectArgs {
+    /// An MCAP file.
+    pub file: PathBuf,
+}
+
+pub fn inspect(args: InspectArgs, out: &Printer) -> Result<()> {
+    let i = taxel_ingest::inspect::inspect(&args.file).with_context(|| format!("inspecting {}", args.file.display()))?;
+    out.print(&i, |i| {
+        let mut t = format!(
+            "{}\n  format {:?} (profile {:?}, written by {:?}), {:.2} MB, read from the {}\n  {} chunks, compression {}\n  {} messages over {:.3} s, {} .. {} (UNIX s)\n  {} attachments, {} metadata records\ntopics:\n",
+            i.path,
+            i.format,
+            i.profile,
+            i.library,
+            i.size as f64 / 1e6,
+            i.source,
+            i.chunks,
+            if i.compressions.is_empty() { "-".to_owned() } else { i.compressions.join(", ") },
+            i.message_count,
+            i.duration_s,
+            time_s(i.start_time),
+            time_s(i.end_time),
+            i.attachments,
+            i.metadata
+        );
+        for tp in &i.topics {
+            t += &format!(
+                "  {:<28} {:>7} msgs {:>9.2} Hz  {} ({} / {})\n",
+                tp.topic, tp.count, tp.rate_hz, tp.type_name, tp.schema_encoding, tp.message_encoding
+            );
+        }
+        t.trim_end().to_owned()
+    })
+}
+
+#[derive(Args)]
+pub struct IngestArgs {
+    /// Recording files (several files of one recording are read in order).
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Output directory: recording.json and topics/<name>.parquet.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Only these topics (comma-separated, as the recording spells them).
+    #[arg(long, value_delimiter = ',')]
+    pub topics: Vec<String>,
+    /// Salvage damaged recordings: skip what cannot be read, record it as warnings, exit 0.
+    #[arg(long)]
+    pub recover: bool,
+    /// Worker threads for decompression and decoding (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+pub fn ingest(args: IngestArgs, out: &Printer) -> Result<()> {
+    let options = IngestOptions {
+        topics: (!args.topics.is_empty()).then(|| args.topics.clone()),
+        recover: args.recover,
+        jobs: args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+    };
+    let bar = progress::bar(0, "ingesting", true);
+    let rec = taxel_ingest::ingest::ingest(&args.files, &args.out, &options, &mut |done, total| {
+        bar.set_length(total);
+        bar.set_position(done);
+    })
+    .with_context(|| format!("ingesting {}", args.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", ")))?;
+    bar.finish_and_clear();
+    for w in &rec.warnings {
+        eprintln!("warning: {}: {}", w.place, w.what);
+    }
+    out.print(&rec, |r| {
+        let mut t = format!(
+            "wrote {}: {} messages in {} topic tables, {} .. {} (UNIX s)\n",
+            args.out.display(),
+            r.message_count,
+            r.tables.len(),
+            time_s(r.start_time),
+            time_s(r.end_time)
+        );
+        for tb in &r.tables {
+            let raw = tb.raw_reason.as_deref().map(|w| format!("  [raw bytes: {w}]")).unwrap_or_default();
+            t += &format!("  {:<32} {:>7} rows  {} ({}){raw}\n", tb.file, tb.rows, tb.type_name, tb.message_encoding);
+        }
+        if !r.warnings.is_empty() {
+            t += &format!("{} warnings (damage skipped with --recover), listed in recording.json\n", r.warnings.len());
+        }
+        t.trim_end().to_owned()
+    })
+}
