@@ -28,6 +28,14 @@ pub enum Error {
 }
 
 impl Error {
+    /// The message without the file name, for warnings that name the file already.
+    pub fn detail(&self) -> String {
+        match self {
+            Self::Malformed { offset, expected, found, .. } => format!("at byte {offset}: expected {expected}, found {found}"),
+            other => other.to_string(),
+        }
+    }
+
     pub fn io(path: &Path, source: std::io::Error) -> Self {
         Self::Io { path: path.to_owned(), source }
     }

@@ -43,7 +43,10 @@ pub fn detect(path: &Path) -> Result<Format, Error> {
         return Ok(Format::Rosbag2);
     }
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-    let what = if n == 0 { "an empty file".to_owned() } else { format!("the bytes {:02x?}", &head[..n.min(8)]) };
+    if n == 0 {
+        return Err(Error::malformed(path, 0, "a recording", "an empty file (0 bytes)"));
+    }
+    let what = format!("the bytes {:02x?}", &head[..n.min(8)]);
     match ext {
         "mcap" => Err(Error::malformed(path, 0, "the MCAP magic \\x89MCAP0\\r\\n", format!("{what}: not an MCAP file"))),
         "bag" => Err(Error::malformed(path, 0, "the ROS bag header #ROSBAG V2.0", format!("{what}: not a ROS1 bag"))),
@@ -93,7 +96,7 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
         let format = match detect(path) {
             Ok(f) => f,
             Err(e) if options.recover => {
-                pipeline.warnings.push(Warning { place: path.display().to_string(), what: e.to_string(), messages_lost: None });
+                pipeline.warnings.push(Warning { place: path.display().to_string(), what: e.detail(), messages_lost: None });
                 sources.push(SourceInfo { path: path.display().to_string(), format: "unknown".into(), size: 0, facts: json!({}) });
                 continue;
             }
@@ -113,7 +116,7 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
                             if !options.recover {
                                 return Err(e);
                             }
-                            pipeline.warnings.push(Warning { place: path.display().to_string(), what: e.to_string(), messages_lost: None });
+                            pipeline.warnings.push(Warning { place: path.display().to_string(), what: e.detail(), messages_lost: None });
                             break;
                         }
                     }

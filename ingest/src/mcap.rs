@@ -29,6 +29,8 @@ pub struct McapWalker {
     size: u64,
     /// Bytes handed to the reader so far: a record just yielded ends here.
     fed: u64,
+    /// Where the record being read starts (the end of the last one yielded).
+    record_start: u64,
     finished: bool,
 }
 
@@ -37,7 +39,7 @@ impl McapWalker {
         let file = File::open(path).map_err(|e| Error::io(path, e))?;
         let size = file.metadata().map_err(|e| Error::io(path, e))?.len();
         if size == 0 {
-            return Err(Error::malformed(path, 0, "an MCAP file", "an empty file"));
+            return Err(Error::malformed(path, 0, "an MCAP file", "an empty file (0 bytes)"));
         }
         let options = LinearReaderOptions::default()
             .with_emit_chunks(true)
@@ -48,6 +50,7 @@ impl McapWalker {
             reader: LinearReader::new_with_options(options),
             size,
             fed: 0,
+            record_start: 0,
             finished: false,
         })
     }
@@ -63,17 +66,17 @@ impl McapWalker {
             McapError::BadMagic => Error::malformed(p, self.fed, "the MCAP end magic", "other bytes"),
             McapError::UnexpectedEof => Error::malformed(
                 p,
-                self.fed,
-                "the rest of the record that starts there",
-                format!("the end of the file ({} bytes): the file is truncated", self.size),
+                self.record_start,
+                "a complete record",
+                format!("the end of the file at byte {}: the file is truncated inside this record", self.size),
             ),
             McapError::RecordTooLarge { opcode, len } => Error::malformed(
                 p,
-                self.fed,
+                self.record_start,
                 "a record that fits in the file",
                 format!("a record (opcode 0x{opcode:02x}) claiming {len} bytes, more than the file holds: truncated or damaged"),
             ),
-            other => Error::malformed(p, self.fed, "a valid MCAP record", other.to_string()),
+            other => Error::malformed(p, self.record_start, "a valid MCAP record", other.to_string()),
         }
     }
 }
@@ -113,6 +116,7 @@ impl Iterator for McapWalker {
                 }
                 Ok(LinearReadEvent::Record { data, opcode }) => {
                     let offset = self.fed - data.len() as u64 - 9;
+                    self.record_start = self.fed;
                     let parsed = mcap::parse_record(opcode, data).map(Record::into_owned);
                     return Some(match parsed {
                         Ok(record) => Ok(TopRecord { offset, record }),

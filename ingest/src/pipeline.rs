@@ -211,7 +211,6 @@ impl<'a> Pipeline<'a> {
         if !self.options.recover {
             return Err(Error::Damaged { place: place.to_string(), what });
         }
-        tracing::warn!("{place}: {what}");
         self.warnings.push(Warning { place: place.to_string(), what, messages_lost });
         Ok(())
     }
