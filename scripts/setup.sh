@@ -36,8 +36,8 @@ elif [ -z "$have" ]; then
 fi
 
 # Python readers for the interoperability tests (pyarrow, pandas, polars, DuckDB).
-if ! .venv/bin/python -c 'import pyarrow, pandas, polars, duckdb, datasets, PIL' 2>/dev/null; then
-  echo "setup: creating .venv (pyarrow, pandas, polars, duckdb, datasets)"
+if ! .venv/bin/python -c 'import pyarrow, pandas, polars, duckdb, datasets, PIL, rosbags, mcap' 2>/dev/null; then
+  echo "setup: creating .venv (pyarrow, pandas, polars, duckdb, datasets, rosbags, mcap)"
   python3 -m venv .venv
   .venv/bin/python -m pip install --quiet --disable-pip-version-check -r requirements-python.txt
 fi

@@ -1,0 +1,32 @@
+//! Edge values through the decoders, on MCAP files written in the test by the reference
+//! serialisers (rosbags for ROS1 and CDR in both byte orders, the mcap Python writer): integer
+//! limits, float32 denormals, -0.0, NaN and infinities, unicode, empty arrays, byte blobs, fixed
+//! arrays and arrays of messages, constants that are not fields.
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+use common::*;
+use taxel_ingest::ingest::{ingest, IngestOptions};
+
+#[test]
+fn edge_values_decode_bit_exactly() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let python = root.join(".venv/bin/python");
+    assert!(python.exists(), "{} is missing: run `make setup` (the README's test command does)", python.display());
+    let dir = tempfile::tempdir().unwrap();
+    let status = Command::new(&python).arg(root.join("tests/python/write_edge_recordings.py")).arg(dir.path()).status().unwrap();
+    assert!(status.success());
+    for name in ["edge_ros1.mcap", "edge_ros2.mcap"] {
+        let file = dir.path().join(name);
+        let out = dir.path().join(format!("{name}.out"));
+        ingest(&[file.clone()], &out, &IngestOptions { topics: None, recover: false, jobs: 2 }, &mut |_, _| {}).unwrap();
+        let truth = load_json(&dir.path().join(format!("{name}.truth.json")));
+        for t in truth["topics"].as_array().unwrap() {
+            let n = compare_topic(&table_of(&out, t["topic"].as_str().unwrap()), t, None).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(n, 12);
+        }
+    }
+}

@@ -1,0 +1,84 @@
+//! End-to-end: `taxel inspect` and `taxel ingest` on the MCAP fixtures, checked against their
+//! truth files, and the exit codes and messages of damaged inputs.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn fixtures() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures")
+}
+
+fn taxel(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_taxel")).args(args).output().expect("taxel runs")
+}
+
+fn json_of(out: &Output) -> serde_json::Value {
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn truth(name: &str) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(fixtures().join(format!("mcap/{name}.truth.json"))).unwrap()).unwrap()
+}
+
+#[test]
+fn inspect_reads_the_summary_or_scans() {
+    for (name, source) in [("ros2_lz4.mcap", "summary"), ("ros2_unindexed.mcap", "scan")] {
+        let path = fixtures().join("mcap").join(name);
+        let i = json_of(&taxel(&["--json", "inspect", path.to_str().unwrap()]));
+        let t = truth(name);
+        assert_eq!(i["source"], source);
+        assert_eq!(i["message_count"], t["message_count"]);
+        assert_eq!(i["start_time"], t["start_time"]);
+        assert_eq!(i["end_time"], t["end_time"]);
+        assert_eq!(i["chunks"], t["file_info"]["chunk_count"]);
+        assert_eq!(i["compressions"], serde_json::json!(["lz4"]));
+        for topic in t["topics"].as_array().unwrap() {
+            let row = i["topics"].as_array().unwrap().iter().find(|r| r["topic"] == topic["topic"]).unwrap();
+            assert_eq!(row["count"], topic["message_count"], "{name} {}", topic["topic"]);
+            assert_eq!(row["type"], topic["message_type"]);
+        }
+    }
+}
+
+#[test]
+fn ingest_selected_topics() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let f = fixtures().join("mcap/ros1_zstd.mcap");
+    let rec = json_of(&taxel(&["--json", "ingest", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--topics", "/xServTopic,/episode"]));
+    let names: Vec<&str> = rec["tables"].as_array().unwrap().iter().map(|t| t["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["episode", "xServTopic"]);
+    assert_eq!(rec["message_count"], 1004);
+    assert_eq!(rec["skipped_messages"], 2958 - 1004);
+    assert!(out.join("topics/xServTopic.parquet").is_file());
+    let on_disk: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("recording.json")).unwrap()).unwrap();
+    assert_eq!(on_disk["tables"][1]["rows"], 1000);
+    assert_eq!(on_disk["tables"][1]["schema_encoding"], "ros1msg");
+    assert!(on_disk["tables"][1]["schema"].as_str().unwrap().contains("MSG: xela_server_ros/SensorFull"));
+
+    let bad = taxel(&["ingest", f.to_str().unwrap(), "--out", dir.path().join("x").to_str().unwrap(), "--topics", "/nope"]);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("no topic /nope") && err.contains("/xServTopic"), "{err}");
+    assert!(!dir.path().join("x").exists());
+}
+
+#[test]
+fn damaged_files_fail_or_are_salvaged() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = fixtures().join("corrupt/ros1_zstd_bitflip.mcap");
+    let out = dir.path().join("out");
+    let r = taxel(&["ingest", f.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("ros1_zstd_bitflip.mcap") && err.contains("chunk at byte") && err.contains("CRC mismatch"), "{err}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+
+    let r = taxel(&["ingest", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--recover"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("warning:"));
+    let rec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("recording.json")).unwrap()).unwrap();
+    assert_eq!(rec["message_count"], 2887);
+    assert_eq!(rec["warnings"].as_array().unwrap().len(), 1);
+}
