@@ -10,6 +10,10 @@ rm -rf "$out"
 mkdir -p "$out"
 step() { printf '\n== %s\n$ %s\n' "$1" "${*:2}"; "${@:2}"; }
 
+recording=tests/fixtures/mcap/ros2_lz4.mcap
+step "a bundled recording (ROS2 CDR in MCAP, written by mcap-ros2-support)" "$taxel" inspect "$recording"
+step "every message decoded from the schemas in the file, one Parquet table per topic" \
+  "$taxel" ingest "$recording" --out "$out/push-topics"
 step "what the bundled dataset (written by LeRobot) holds" "$taxel" info "$data"
 step "per-object replay buffers, as if recorded separately" \
   "$taxel" filter "$data" --where "task LIKE 'push cuboid%'" --out "$out/cuboid"

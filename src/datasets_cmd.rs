@@ -104,7 +104,7 @@ pub fn query(args: QueryArgs, out: &Printer) -> Result<()> {
         });
     }
     if out.json() {
-        println!("{}", taxel_datasets::query::to_json(&mut df)?);
+        out.text(&taxel_datasets::query::to_json(&mut df)?);
         return Ok(());
     }
     out.text(&df.to_string());

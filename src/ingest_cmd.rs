@@ -15,7 +15,7 @@ fn time_s(ns: Option<i64>) -> String {
 
 #[derive(Args)]
 pub struct InspectArgs {
-    /// An MCAP file.
+    /// A recording: an MCAP file, a ROS1 bag, a rosbag2 directory (or its metadata.yaml or .db3).
     pub file: PathBuf,
 }
 
@@ -23,9 +23,9 @@ pub fn inspect(args: InspectArgs, out: &Printer) -> Result<()> {
     let i = taxel_ingest::inspect::inspect(&args.file).with_context(|| format!("inspecting {}", args.file.display()))?;
     out.print(&i, |i| {
         let mut t = format!(
-            "{}\n  format {:?} (profile {:?}, written by {:?}), {:.2} MB, read from the {}\n  {} chunks, compression {}\n  {} messages over {:.3} s, {} .. {} (UNIX s)\n  {} attachments, {} metadata records\ntopics:\n",
+            "{}\n  format {} (profile {:?}, written by {:?}), {:.2} MB, read from the {}\n  {} chunks, compression {}\n  {} messages over {:.3} s, {} .. {} (UNIX s)\n  {} attachments, {} metadata records\ntopics:\n",
             i.path,
-            i.format,
+            serde_json::to_value(i.format).ok().and_then(|v| v.as_str().map(str::to_owned)).unwrap_or_default(),
             i.profile,
             i.library,
             i.size as f64 / 1e6,
@@ -51,7 +51,8 @@ pub fn inspect(args: InspectArgs, out: &Printer) -> Result<()> {
 
 #[derive(Args)]
 pub struct IngestArgs {
-    /// Recording files (several files of one recording are read in order).
+    /// Recordings: MCAP files, ROS1 bags, rosbag2 directories (or their metadata.yaml, or a single
+    /// .db3); several files of one recording are read in order.
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Output directory: recording.json and topics/<name>.parquet.
@@ -66,6 +67,9 @@ pub struct IngestArgs {
     /// Worker threads for decompression and decoding (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// `.msg` files (DIR/pkg/msg/Name.msg) for rosbag2 bags that do not embed their definitions.
+    #[arg(long, value_name = "DIR")]
+    pub msg_path: Option<PathBuf>,
 }
 
 pub fn ingest(args: IngestArgs, out: &Printer) -> Result<()> {
@@ -73,6 +77,7 @@ pub fn ingest(args: IngestArgs, out: &Printer) -> Result<()> {
         topics: (!args.topics.is_empty()).then(|| args.topics.clone()),
         recover: args.recover,
         jobs: args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+        msg_path: args.msg_path.clone(),
     };
     let bar = progress::bar(0, "ingesting", true);
     let rec = taxel_ingest::ingest::ingest(&args.files, &args.out, &options, &mut |done, total| {

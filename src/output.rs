@@ -34,16 +34,29 @@ impl Printer {
     /// Plain text that has no JSON form of its own (the caller handles `--json`).
     pub fn text(&self, text: &str) {
         if !self.quiet {
-            println!("{text}");
+            emit(text);
         }
     }
 
     pub fn print<T: Serialize>(&self, value: &T, text: impl FnOnce(&T) -> String) -> Result<()> {
         if self.json {
-            println!("{}", serde_json::to_string_pretty(value)?);
+            emit(&serde_json::to_string_pretty(value)?);
         } else if !self.quiet {
-            println!("{}", text(value));
+            emit(&text(value));
         }
         Ok(())
+    }
+}
+
+/// Writes a line to stdout; a closed pipe (`taxel ... | head`) ends the program quietly.
+fn emit(text: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = writeln!(out, "{text}").and_then(|_| out.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: writing to stdout: {e}");
+        std::process::exit(1);
     }
 }

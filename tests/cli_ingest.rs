@@ -82,3 +82,31 @@ fn damaged_files_fail_or_are_salvaged() {
     assert_eq!(rec["message_count"], 2887);
     assert_eq!(rec["warnings"].as_array().unwrap().len(), 1);
 }
+
+#[test]
+fn inspect_and_ingest_bags() {
+    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(fixtures().join("ros1/push_lz4.bag.truth.json")).unwrap()).unwrap();
+    for (path, format) in [("ros1/push_lz4.bag", "rosbag1"), ("ros2/push_sqlite", "rosbag2"), ("ros2/push_mcap/metadata.yaml", "rosbag2")] {
+        let p = fixtures().join(path);
+        let i = json_of(&taxel(&["--json", "inspect", p.to_str().unwrap()]));
+        assert_eq!(i["format"], format);
+        assert_eq!(i["message_count"], 2958, "{path}");
+        assert_eq!(i["start_time"], t["start_time"]);
+        assert_eq!(i["end_time"], t["end_time"]);
+        let xela = i["topics"].as_array().unwrap().iter().find(|r| r["topic"] == "/xServTopic").unwrap();
+        assert_eq!(xela["count"], 1000);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let rec = json_of(&taxel(&["--json", "ingest", fixtures().join("ros1/push_bz2.bag").to_str().unwrap(), "--out", out.to_str().unwrap()]));
+    assert_eq!(rec["message_count"], 2958);
+    assert_eq!(rec["sources"][0]["format"], "rosbag1");
+    let truncated = fixtures().join("corrupt/push_lz4_truncated.bag");
+    let r = taxel(&["ingest", truncated.to_str().unwrap(), "--out", dir.path().join("t").to_str().unwrap()]);
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("index is missing"));
+    let r = taxel(&["ingest", truncated.to_str().unwrap(), "--out", dir.path().join("t").to_str().unwrap(), "--recover"]);
+    assert!(r.status.success());
+    let rec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("t/recording.json")).unwrap()).unwrap();
+    assert_eq!(rec["message_count"], 1763);
+}

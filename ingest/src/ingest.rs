@@ -6,8 +6,11 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
+use crate::container::Event;
 use crate::error::Error;
 use crate::mcap::McapEvents;
+use crate::rosbag1::BagEvents;
+use crate::rosbag2::{self, Db3Events, Storage};
 use crate::pipeline::{Options, Pipeline};
 use crate::recording::{Recording, SourceInfo, Warning};
 
@@ -21,7 +24,7 @@ pub enum Format {
 }
 
 pub const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
-pub const ROSBAG_MAGIC: &[u8] = b"#ROSBAG V2.0\n";
+pub const ROSBAG_MAGIC: &[u8] = crate::rosbag1::MAGIC;
 
 /// The format of a recording: by magic bytes, by its extension when the magic is wrong (so that
 /// the error says what it failed to be), a directory with `metadata.yaml` is a rosbag2 bag.
@@ -59,6 +62,32 @@ pub struct IngestOptions {
     pub topics: Option<Vec<String>>,
     pub recover: bool,
     pub jobs: usize,
+    /// `.msg` files (`pkg/msg/Name.msg`) for rosbag2 bags that do not embed their definitions.
+    pub msg_path: Option<PathBuf>,
+}
+
+/// Feeds one file's events to the pipeline. An error that stops the framing of the file is fatal,
+/// or with `--recover` a warning that keeps what came before it.
+fn drive<I: Iterator<Item = Result<Event, Error>>>(
+    pipeline: &mut Pipeline,
+    path: &Path,
+    events: &mut I,
+    recover: bool,
+    progress: &mut dyn FnMut(&I),
+) -> Result<(), Error> {
+    loop {
+        match events.next() {
+            None => break,
+            Some(Ok(event)) => pipeline.push(event)?,
+            Some(Err(e)) if recover => {
+                pipeline.warnings.push(Warning { place: path.display().to_string(), what: e.detail(), messages_lost: None });
+                break;
+            }
+            Some(Err(e)) => return Err(e),
+        }
+        progress(events);
+    }
+    pipeline.flush()
 }
 
 /// Ingests `inputs` (one recording, possibly split over several files) into `out`.
@@ -92,7 +121,7 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
     let mut sources = Vec::new();
     let total: u64 = inputs.iter().map(|p| std::fs::metadata(p).map_or(0, |m| m.len())).sum();
     let mut done_before = 0;
-    for (index, path) in inputs.iter().enumerate() {
+    for path in inputs {
         let format = match detect(path) {
             Ok(f) => f,
             Err(e) if options.recover => {
@@ -104,29 +133,54 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
         };
         match format {
             Format::Mcap => {
-                pipeline.begin_input(index, true)?;
+                pipeline.begin_input(sources.len(), true)?;
                 let mut events = McapEvents::open(path)?;
-                let size = events.size();
-                loop {
-                    match events.next() {
-                        None => break,
-                        Some(Ok(event)) => pipeline.push(event)?,
-                        Some(Err(e)) => {
-                            // The rest of the file cannot be framed: keep what came before it.
-                            if !options.recover {
-                                return Err(e);
+                drive(&mut pipeline, path, &mut events, options.recover, &mut |e| progress(done_before + e.position(), total))?;
+                sources.push(SourceInfo { path: path.display().to_string(), format: "mcap".into(), size: events.size(), facts: json!(events.facts) });
+            }
+            Format::Rosbag1 => {
+                pipeline.begin_input(sources.len(), false)?;
+                let mut events = BagEvents::open(path, options.recover)?;
+                if let Some(e) = events.index_damage.take() {
+                    pipeline.warnings.push(Warning { place: path.display().to_string(), what: format!("{}; read by a linear scan of the chunks", e.detail()), messages_lost: None });
+                }
+                drive(&mut pipeline, path, &mut events, options.recover, &mut |e| progress(done_before + e.position(), total))?;
+                sources.push(SourceInfo { path: path.display().to_string(), format: "rosbag1".into(), size: events.size(), facts: json!(events.facts) });
+            }
+            Format::Rosbag2 => {
+                let bag = rosbag2::open(path)?;
+                for file in &bag.files {
+                    let (readable, copy) = decompressed_copy(file, &bag, tmp)?;
+                    match bag.storage {
+                        Storage::Mcap => {
+                            pipeline.begin_input(sources.len(), true)?;
+                            let mut events = McapEvents::open(&readable)?.map(|event| match event {
+                                Ok(Event::Channel(mut c)) => {
+                                    bag.annotate(&mut c);
+                                    Ok(Event::Channel(c))
+                                }
+                                other => other,
+                            });
+                            drive(&mut pipeline, file, &mut events, options.recover, &mut |_| {})?;
+                        }
+                        Storage::Sqlite3 => {
+                            pipeline.begin_input(sources.len(), false)?;
+                            let scratch = tmp.join(".salvage");
+                            let (mut events, note) = Db3Events::open(&readable, &bag, options.msg_path.as_deref(), options.recover, &scratch)?;
+                            if let Some(what) = note {
+                                pipeline.warnings.push(Warning { place: file.display().to_string(), what, messages_lost: None });
                             }
-                            pipeline.warnings.push(Warning { place: path.display().to_string(), what: e.detail(), messages_lost: None });
-                            break;
+                            drive(&mut pipeline, file, &mut events, options.recover, &mut |_| {})?;
                         }
                     }
-                    progress(done_before + events.position(), total);
+                    if let Some(copy) = copy {
+                        let _ = std::fs::remove_file(&copy);
+                        let _ = std::fs::remove_dir(copy.parent().expect("has a parent"));
+                    }
+                    let _ = std::fs::remove_dir_all(tmp.join(".salvage"));
+                    let size = std::fs::metadata(file).map_or(0, |m| m.len());
+                    sources.push(SourceInfo { path: file.display().to_string(), format: "rosbag2".into(), size, facts: json!(bag) });
                 }
-                pipeline.flush()?;
-                sources.push(SourceInfo { path: path.display().to_string(), format: "mcap".into(), size, facts: serde_json::to_value(&events.facts).expect("facts serialise") });
-            }
-            other => {
-                return Err(Error::Request(format!("{}: {other:?} recordings are not read yet", path.display())));
             }
         }
         done_before += std::fs::metadata(path).map_or(0, |m| m.len());
@@ -155,4 +209,20 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
         recovered: options.recover,
         warnings,
     })
+}
+
+/// A file of a bag compressed whole (`compression_mode: FILE`) is decompressed beside the output
+/// first; the copy is removed with the temporary output directory.
+fn decompressed_copy(file: &Path, bag: &rosbag2::BagInfo, tmp: &Path) -> Result<(PathBuf, Option<PathBuf>), Error> {
+    // Files of a FILE-compressed bag are named `x.db3.zstd`; the copy is `x.db3`.
+    if !(bag.compression_mode.eq_ignore_ascii_case("file") && bag.compression_format == "zstd") {
+        return Ok((file.to_owned(), None));
+    }
+    let name = file.file_stem().map(|s| s.to_owned()).unwrap_or_default();
+    let copy = tmp.join(".decompressed").join(name);
+    std::fs::create_dir_all(copy.parent().expect("has a parent")).map_err(|e| Error::io(&copy, e))?;
+    let src = std::fs::File::open(file).map_err(|e| Error::io(file, e))?;
+    let mut dst = std::fs::File::create(&copy).map_err(|e| Error::io(&copy, e))?;
+    zstd::stream::copy_decode(src, &mut dst).map_err(|e| Error::malformed(file, 0, "a zstd-compressed bag file", e.to_string()))?;
+    Ok((copy.clone(), Some(copy)))
 }

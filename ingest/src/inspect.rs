@@ -13,6 +13,8 @@ use crate::container::{Event, Item};
 use crate::error::Error;
 use crate::ingest::{detect, Format};
 use crate::mcap::{chunk_records, McapEvents};
+use crate::rosbag1::BagEvents;
+use crate::rosbag2;
 
 #[derive(Debug, Serialize)]
 pub struct TopicSummary {
@@ -53,15 +55,53 @@ pub fn inspect(path: &Path) -> Result<Inspection, Error> {
             Some(i) => Ok(i),
             None => inspect_mcap_scan(path),
         },
-        other => Err(Error::Request(format!("{}: inspecting {other:?} recordings is not supported yet", path.display()))),
+        Format::Rosbag1 => {
+            let mut events = BagEvents::open(path, false)?;
+            let size = events.size();
+            let (tally, mut facts) = scan(&mut events)?;
+            facts.chunks = events.facts.chunks as u64;
+            events.facts.compressions.iter().for_each(|c| add_compression(&mut facts, c));
+            let mut i = finish(path, size, Default::default(), tally, facts, "scan");
+            i.format = Format::Rosbag1;
+            i.version = events.facts.version.clone();
+            Ok(i)
+        }
+        Format::Rosbag2 => {
+            let bag = rosbag2::open(path)?;
+            let mut all = (Tally::default(), Facts::default());
+            let mut size = 0;
+            for file in &bag.files {
+                size += std::fs::metadata(file).map_or(0, |m| m.len());
+                let (tally, facts) = match bag.storage {
+                    rosbag2::Storage::Mcap => scan(&mut McapEvents::open(file)?)?,
+                    rosbag2::Storage::Sqlite3 => {
+                        let scratch = std::env::temp_dir();
+                        scan(&mut rosbag2::Db3Events::open(file, &bag, None, false, &scratch)?.0)?
+                    }
+                };
+                all.0.schemas.extend(tally.schemas);
+                all.0.channels.extend(tally.channels);
+                for (k, v) in tally.counts {
+                    *all.0.counts.entry(k).or_default() += v;
+                }
+                all.1.messages += facts.messages;
+                all.1.start = all.1.start.min(facts.start).or(facts.start);
+                all.1.end = all.1.end.max(facts.end);
+            }
+            add_compression(&mut all.1, &bag.compression_format);
+            let mut i = finish(path, size, ("ros2".into(), String::new()), all.0, all.1, "scan");
+            i.format = Format::Rosbag2;
+            i.version = bag.version.map(|v| v.to_string()).unwrap_or_default();
+            Ok(i)
+        }
     }
 }
 
 #[derive(Default)]
 struct Tally {
-    schemas: BTreeMap<u16, (String, String)>,
-    channels: BTreeMap<u16, (String, u16, String)>,
-    counts: BTreeMap<u16, u64>,
+    schemas: BTreeMap<u32, (String, String)>,
+    channels: BTreeMap<u32, (String, u32, String)>,
+    counts: BTreeMap<u32, u64>,
 }
 
 fn finish(path: &Path, size: u64, header: (String, String), tally: Tally, facts: Facts, source: &'static str) -> Inspection {
@@ -75,12 +115,12 @@ fn finish(path: &Path, size: u64, header: (String, String), tally: Tally, facts:
         let count = tally.counts.get(id).copied().unwrap_or(0);
         match topics.iter_mut().find(|t| &t.topic == topic && t.type_name == type_name && &t.message_encoding == encoding) {
             Some(t) => {
-                t.channel_ids.push(*id as u32);
+                t.channel_ids.push(*id);
                 t.count += count;
             }
             None => topics.push(TopicSummary {
                 topic: topic.clone(),
-                channel_ids: vec![*id as u32],
+                channel_ids: vec![*id],
                 type_name,
                 schema_encoding,
                 message_encoding: encoding.clone(),
@@ -158,10 +198,10 @@ fn inspect_mcap_summary(path: &Path) -> Result<Option<Inspection>, Error> {
         let Ok(r) = mcap::parse_record(op, &summary[range]) else { return Ok(None) };
         match r {
             Record::Schema { header, .. } => {
-                tally.schemas.insert(header.id, (header.name, header.encoding));
+                tally.schemas.insert(header.id as u32, (header.name, header.encoding));
             }
             Record::Channel(c) => {
-                tally.channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));
+                tally.channels.insert(c.id as u32, (c.topic, c.schema_id as u32, c.message_encoding));
             }
             Record::Statistics(s) => {
                 have_stats = true;
@@ -173,7 +213,7 @@ fn inspect_mcap_summary(path: &Path) -> Result<Option<Inspection>, Error> {
                     facts.start = Some(s.message_start_time as i64);
                     facts.end = Some(s.message_end_time as i64);
                 }
-                tally.counts = s.channel_message_counts.clone();
+                tally.counts = s.channel_message_counts.iter().map(|(k, v)| (*k as u32, *v)).collect();
             }
             Record::ChunkIndex(c) => add_compression(&mut facts, &c.compression),
             _ => {}
@@ -201,31 +241,42 @@ fn read_header(path: &Path) -> Result<(String, String), Error> {
 fn inspect_mcap_scan(path: &Path) -> Result<Inspection, Error> {
     let mut events = McapEvents::open(path)?;
     let size = events.size();
+    let (tally, mut facts) = scan(&mut events)?;
+    facts.chunks = events.facts.chunks;
+    for c in &events.facts.compressions {
+        add_compression(&mut facts, c);
+    }
+    let header = (events.facts.profile.clone(), events.facts.library.clone());
+    Ok(finish(path, size, header, tally, facts, "scan"))
+}
+
+/// Schemas, channels and per-channel counts of every message of a container's events.
+fn scan(events: &mut dyn Iterator<Item = Result<Event, Error>>) -> Result<(Tally, Facts), Error> {
     let mut tally = Tally::default();
     let mut facts = Facts::default();
     let count = |facts: &mut Facts, tally: &mut Tally, channel: u32, t: i64| {
-        *tally.counts.entry(channel as u16).or_default() += 1;
+        *tally.counts.entry(channel).or_default() += 1;
         facts.messages += 1;
         facts.start = Some(facts.start.map_or(t, |s| s.min(t)));
         facts.end = Some(facts.end.map_or(t, |e| e.max(t)));
     };
-    for event in events.by_ref() {
+    for event in events {
         match event? {
             Event::Schema { id, schema } => {
-                tally.schemas.insert(id as u16, (schema.name, schema.encoding));
+                tally.schemas.insert(id, (schema.name, schema.encoding));
             }
             Event::Channel(c) => {
-                tally.channels.insert(c.id as u16, (c.topic, c.schema_id as u16, c.message_encoding));
+                tally.channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));
             }
             Event::Unit { place, expand, .. } => {
                 let x = expand().map_err(|what| Error::Damaged { place: place.to_string(), what })?;
                 for item in x.items {
                     match item {
                         Item::Schema { id, schema } => {
-                            tally.schemas.insert(id as u16, (schema.name, schema.encoding));
+                            tally.schemas.insert(id, (schema.name, schema.encoding));
                         }
                         Item::Channel(c) => {
-                            tally.channels.insert(c.id as u16, (c.topic, c.schema_id as u16, c.message_encoding));
+                            tally.channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));
                         }
                         Item::Message(m) => count(&mut facts, &mut tally, m.channel, m.log_time),
                     }
@@ -235,10 +286,5 @@ fn inspect_mcap_scan(path: &Path) -> Result<Inspection, Error> {
             Event::Metadata { .. } => facts.metadata += 1,
         }
     }
-    facts.chunks = events.facts.chunks;
-    for c in &events.facts.compressions {
-        add_compression(&mut facts, c);
-    }
-    let header = (events.facts.profile.clone(), events.facts.library.clone());
-    Ok(finish(path, size, header, tally, facts, "scan"))
+    Ok((tally, facts))
 }

@@ -11,6 +11,8 @@ pub mod mcap;
 pub mod msgdef;
 pub mod pipeline;
 pub mod recording;
+pub mod rosbag1;
+pub mod rosbag2;
 pub mod tables;
 
 pub use error::Error;

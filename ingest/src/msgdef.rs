@@ -138,6 +138,18 @@ pub fn parse(root_name: &str, text: &str, dialect: Dialect) -> Result<Definition
     Ok(defs)
 }
 
+/// The message types a single definition (no dependency sections) refers to.
+pub fn dependencies(owner: &str, text: &str, dialect: Dialect) -> Result<Vec<String>, String> {
+    let lines: Vec<&str> = text.lines().collect();
+    Ok(parse_fields(owner, &lines, dialect)?
+        .into_iter()
+        .filter_map(|f| match f.base {
+            BaseType::Message(m) => Some(m),
+            _ => None,
+        })
+        .collect())
+}
+
 fn check_resolved(defs: &Definitions) -> Result<(), String> {
     let mut missing: Vec<String> = Vec::new();
     let mut stack = vec![defs.root.clone()];

@@ -10,7 +10,7 @@ use serde_json::Value;
 use taxel_ingest::ingest::{ingest, IngestOptions};
 
 fn run(file: &Path, out: &Path, recover: bool) -> Result<taxel_ingest::recording::Recording, taxel_ingest::Error> {
-    ingest(&[file.to_owned()], out, &IngestOptions { topics: None, recover, jobs: 2 }, &mut |_, _| {})
+    ingest(&[file.to_owned()], out, &IngestOptions { topics: None, recover, jobs: 2, msg_path: None }, &mut |_, _| {})
 }
 
 fn corrupt(name: &str) -> PathBuf {

@@ -22,7 +22,7 @@ fn edge_values_decode_bit_exactly() {
     for name in ["edge_ros1.mcap", "edge_ros2.mcap"] {
         let file = dir.path().join(name);
         let out = dir.path().join(format!("{name}.out"));
-        ingest(&[file.clone()], &out, &IngestOptions { topics: None, recover: false, jobs: 2 }, &mut |_, _| {}).unwrap();
+        ingest(&[file.clone()], &out, &IngestOptions { topics: None, recover: false, jobs: 2, msg_path: None }, &mut |_, _| {}).unwrap();
         let truth = load_json(&dir.path().join(format!("{name}.truth.json")));
         for t in truth["topics"].as_array().unwrap() {
             let n = compare_topic(&table_of(&out, t["topic"].as_str().unwrap()), t, None).unwrap_or_else(|e| panic!("{name}: {e}"));

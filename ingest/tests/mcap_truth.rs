@@ -8,7 +8,7 @@ use common::*;
 use taxel_ingest::ingest::{ingest, IngestOptions};
 
 fn options(jobs: usize) -> IngestOptions {
-    IngestOptions { topics: None, recover: false, jobs }
+    IngestOptions { topics: None, recover: false, jobs, msg_path: None }
 }
 
 fn check(file: &Path, truth: &Path) {

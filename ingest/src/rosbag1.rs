@@ -1,0 +1,390 @@
+//! ROS1 bags (format 2.0): the record layer (header fields, chunks compressed with none, bz2 or
+//! lz4 frames, connections, message data, index data, chunk info). Read through the index at the
+//! end when it is intact; a linear scan of the chunks otherwise (a truncated bag loses its index).
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::path::{Path, PathBuf};
+
+use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef};
+use crate::error::Error;
+
+pub const MAGIC: &[u8] = b"#ROSBAG V2.0\n";
+
+const OP_MESSAGE: u8 = 0x02;
+const OP_BAG_HEADER: u8 = 0x03;
+const OP_INDEX: u8 = 0x04;
+const OP_CHUNK: u8 = 0x05;
+const OP_CHUNK_INFO: u8 = 0x06;
+const OP_CONNECTION: u8 = 0x07;
+
+/// The `name=value` fields of a record header.
+#[derive(Debug, Default)]
+pub struct Fields(HashMap<String, Vec<u8>>);
+
+impl Fields {
+    pub fn parse(mut b: &[u8]) -> Result<Self, String> {
+        let mut m = HashMap::new();
+        while !b.is_empty() {
+            if b.len() < 4 {
+                return Err("a header field length is cut short".into());
+            }
+            let n = u32::from_le_bytes(b[..4].try_into().expect("4 bytes")) as usize;
+            let field = b.get(4..4 + n).ok_or("a header field runs past its header")?;
+            let eq = field.iter().position(|&c| c == b'=').ok_or("a header field has no '='")?;
+            m.insert(String::from_utf8_lossy(&field[..eq]).into_owned(), field[eq + 1..].to_vec());
+            b = &b[4 + n..];
+        }
+        Ok(Self(m))
+    }
+
+    fn bytes(&self, k: &str) -> Result<&[u8], String> {
+        self.0.get(k).map(Vec::as_slice).ok_or_else(|| format!("the record header has no {k} field"))
+    }
+
+    pub fn op(&self) -> Result<u8, String> {
+        self.bytes("op")?.first().copied().ok_or_else(|| "empty op field".into())
+    }
+
+    pub fn u32(&self, k: &str) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(self.bytes(k)?.try_into().map_err(|_| format!("field {k} is not 4 bytes"))?))
+    }
+
+    pub fn u64(&self, k: &str) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(self.bytes(k)?.try_into().map_err(|_| format!("field {k} is not 8 bytes"))?))
+    }
+
+    /// ROS time: u32 seconds then u32 nanoseconds, as ns.
+    pub fn time(&self, k: &str) -> Result<i64, String> {
+        let b = self.bytes(k)?;
+        if b.len() != 8 {
+            return Err(format!("field {k} is not a time"));
+        }
+        let s = u32::from_le_bytes(b[..4].try_into().expect("4")) as i64;
+        let n = u32::from_le_bytes(b[4..].try_into().expect("4")) as i64;
+        Ok(s * 1_000_000_000 + n)
+    }
+
+    pub fn string(&self, k: &str) -> Result<String, String> {
+        Ok(String::from_utf8_lossy(self.bytes(k)?).into_owned())
+    }
+
+    pub fn opt_string(&self, k: &str) -> Option<String> {
+        self.0.get(k).map(|v| String::from_utf8_lossy(v).into_owned())
+    }
+}
+
+/// A connection record: its header names the id and topic, its data is the connection header.
+fn connection(header: &Fields, data: &[u8]) -> Result<(SchemaDef, ChannelDef), String> {
+    let id = header.u32("conn")?;
+    let topic = header.string("topic")?;
+    let c = Fields::parse(data).map_err(|e| format!("connection {id}: {e}"))?;
+    let type_name = c.string("type")?;
+    let mut metadata = vec![("md5sum".to_owned(), c.string("md5sum")?)];
+    for k in ["callerid", "latching"] {
+        if let Some(v) = c.opt_string(k) {
+            metadata.push((k.to_owned(), v));
+        }
+    }
+    let schema = SchemaDef { name: type_name, encoding: "ros1msg".into(), data: c.bytes("message_definition")?.to_vec() };
+    // Schema id 0 means "no schema" to the pipeline (as in MCAP); connection ids start at 0.
+    Ok((schema, ChannelDef { id, schema_id: id + 1, topic, message_encoding: "ros1".into(), metadata }))
+}
+
+/// The records of a byte buffer (a decompressed chunk): (header, data range).
+fn records(buf: &[u8]) -> Result<Vec<(Fields, std::ops::Range<usize>)>, String> {
+    let mut out = Vec::new();
+    let mut pos = 0;
+    let u32_at = |p: usize| -> Result<usize, String> {
+        buf.get(p..p + 4).map(|b| u32::from_le_bytes(b.try_into().expect("4")) as usize).ok_or_else(|| format!("a record at chunk byte {p} is cut short"))
+    };
+    while pos < buf.len() {
+        let hlen = u32_at(pos)?;
+        let header = buf.get(pos + 4..pos + 4 + hlen).ok_or_else(|| format!("the record header at chunk byte {pos} runs past the chunk"))?;
+        let dpos = pos + 4 + hlen;
+        let dlen = u32_at(dpos)?;
+        let end = dpos + 4 + dlen;
+        if end > buf.len() {
+            return Err(format!("the record at chunk byte {pos} runs past the chunk"));
+        }
+        out.push((Fields::parse(header).map_err(|e| format!("chunk byte {pos}: {e}"))?, dpos + 4..end));
+        pos = end;
+    }
+    Ok(out)
+}
+
+fn decompress(compression: &str, data: &[u8], size: usize) -> Result<Vec<u8>, String> {
+    let mut out = Vec::with_capacity(size);
+    match compression {
+        "none" => out.extend_from_slice(data),
+        "bz2" => {
+            bzip2::read::BzDecoder::new(data).read_to_end(&mut out).map_err(|e| format!("bz2 decompression failed: {e}"))?;
+        }
+        "lz4" => {
+            lz4::Decoder::new(data).and_then(|mut d| d.read_to_end(&mut out)).map_err(|e| format!("lz4 decompression failed: {e}"))?;
+        }
+        other => return Err(format!("chunk compression {other:?} is not supported")),
+    }
+    if out.len() != size {
+        return Err(format!("chunk decompressed to {} bytes, its header says {size}", out.len()));
+    }
+    Ok(out)
+}
+
+/// Expands a chunk: connections and messages, in order.
+fn expand_chunk(compression: &str, size: usize, data: &[u8]) -> Result<Expanded, String> {
+    let buffer = decompress(compression, data, size)?;
+    let mut items = Vec::new();
+    for (h, range) in records(&buffer)? {
+        match h.op()? {
+            OP_CONNECTION => {
+                let (schema, channel) = connection(&h, &buffer[range])?;
+                items.push(Item::Schema { id: channel.schema_id, schema });
+                items.push(Item::Channel(channel));
+            }
+            OP_MESSAGE => items.push(Item::Message(RawMessage {
+                channel: h.u32("conn")?,
+                log_time: h.time("time")?,
+                publish_time: None,
+                sequence: None,
+                data: range,
+            })),
+            _ => {}
+        }
+    }
+    Ok(Expanded { buffer, items })
+}
+
+#[derive(Debug, Default, Clone, serde::Serialize)]
+pub struct BagFacts {
+    pub version: String,
+    pub connections: u32,
+    pub chunks: u32,
+    pub compressions: Vec<String>,
+    /// "index" when read through the index, "scan" after a fall back to a linear scan.
+    pub read: String,
+}
+
+/// A top-level record read from the file.
+struct TopRecord {
+    offset: u64,
+    header: Fields,
+    data: Vec<u8>,
+}
+
+pub struct BagEvents {
+    path: PathBuf,
+    file: BufReader<File>,
+    size: u64,
+    pos: u64,
+    /// Chunk positions to visit (index mode) or None (scan until the index or the end).
+    chunk_positions: Option<std::vec::IntoIter<u64>>,
+    queued: std::collections::VecDeque<Event>,
+    scan_end: u64,
+    pub facts: BagFacts,
+    pub index_damage: Option<Error>,
+}
+
+impl BagEvents {
+    /// Opens a bag. `recover` allows a missing or damaged index (a linear scan instead); without
+    /// it a bag whose index is gone is an error.
+    pub fn open(path: &Path, recover: bool) -> Result<Self, Error> {
+        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        let size = file.metadata().map_err(|e| Error::io(path, e))?.len();
+        let mut ev = Self {
+            path: path.to_owned(),
+            file: BufReader::with_capacity(1 << 16, file),
+            size,
+            pos: 0,
+            chunk_positions: None,
+            queued: Default::default(),
+            scan_end: size,
+            facts: BagFacts { version: "2.0".into(), ..Default::default() },
+            index_damage: None,
+        };
+        let mut magic = [0u8; 13];
+        ev.file.read_exact(&mut magic).map_err(|_| Error::malformed(path, 0, "the ROS bag header #ROSBAG V2.0", "a shorter file"))?;
+        if magic != MAGIC {
+            return Err(Error::malformed(path, 0, "the ROS bag header #ROSBAG V2.0", "other bytes: not a ROS1 bag v2.0"));
+        }
+        ev.pos = 13;
+        let header = ev.read_record()?.ok_or_else(|| Error::malformed(path, 13, "the bag header record", "the end of the file"))?;
+        if header.header.op().ok() != Some(OP_BAG_HEADER) {
+            return Err(Error::malformed(path, 13, "the bag header record (op 0x03)", "another record"));
+        }
+        let after_header = ev.pos;
+        let field = |k: &str| header.header.u64(k).map_err(|e| Error::malformed(path, 13, "a bag header with index_pos", e));
+        let index_pos = field("index_pos")?;
+        ev.facts.connections = header.header.u32("conn_count").unwrap_or(0);
+        ev.facts.chunks = header.header.u32("chunk_count").unwrap_or(0);
+        match ev.read_index(index_pos) {
+            Ok(()) => ev.facts.read = "index".into(),
+            Err(e) if recover => {
+                ev.index_damage = Some(e);
+                ev.facts.read = "scan".into();
+                ev.queued.clear();
+                ev.chunk_positions = None;
+                ev.scan_end = if index_pos > 0 && index_pos <= size { index_pos } else { size };
+                ev.seek(after_header)?;
+            }
+            Err(e) => return Err(e),
+        }
+        Ok(ev)
+    }
+
+    pub fn size(&self) -> u64 {
+        self.size
+    }
+
+    pub fn position(&self) -> u64 {
+        self.pos
+    }
+
+    fn seek(&mut self, pos: u64) -> Result<(), Error> {
+        self.file.seek(SeekFrom::Start(pos)).map_err(|e| Error::io(&self.path, e))?;
+        self.pos = pos;
+        Ok(())
+    }
+
+    /// Reads the record at the current position; None at the end of the file.
+    fn read_record(&mut self) -> Result<Option<TopRecord>, Error> {
+        let offset = self.pos;
+        if offset >= self.size {
+            return Ok(None);
+        }
+        let truncated = |what: &str| {
+            Error::malformed(&self.path, offset, format!("a complete record ({what})"), format!("the end of the file at byte {}: the bag is truncated inside this record", self.size))
+        };
+        let mut len = [0u8; 4];
+        let mut read_len = |f: &mut BufReader<File>| -> Option<u64> { f.read_exact(&mut len).ok().map(|_| u32::from_le_bytes(len) as u64) };
+        let hlen = read_len(&mut self.file).ok_or_else(|| truncated("header length"))?;
+        if offset + 8 + hlen > self.size {
+            return Err(truncated("header"));
+        }
+        let mut header = vec![0u8; hlen as usize];
+        self.file.read_exact(&mut header).map_err(|_| truncated("header"))?;
+        let dlen = read_len(&mut self.file).ok_or_else(|| truncated("data length"))?;
+        if offset + 8 + hlen + dlen > self.size {
+            return Err(truncated("data"));
+        }
+        let mut data = vec![0u8; dlen as usize];
+        self.file.read_exact(&mut data).map_err(|_| truncated("data"))?;
+        self.pos = offset + 8 + hlen + dlen;
+        let header = Fields::parse(&header).map_err(|e| Error::malformed(&self.path, offset, "a valid record header", e))?;
+        Ok(Some(TopRecord { offset, header, data }))
+    }
+
+    /// Reads connections and chunk infos from the index section; an error if it is not all there.
+    fn read_index(&mut self, index_pos: u64) -> Result<(), Error> {
+        if index_pos == 0 || index_pos >= self.size {
+            return Err(Error::malformed(
+                &self.path,
+                13,
+                format!("the index the bag header places at byte {index_pos}"),
+                format!("a file of {} bytes: the index is missing (a truncated bag)", self.size),
+            ));
+        }
+        self.seek(index_pos)?;
+        let mut chunks = Vec::new();
+        while let Some(r) = self.read_record()? {
+            let op = r.header.op().map_err(|e| Error::malformed(&self.path, r.offset, "an index record", e))?;
+            match op {
+                OP_CONNECTION => {
+                    let (schema, channel) = connection(&r.header, &r.data).map_err(|e| Error::malformed(&self.path, r.offset, "a connection record", e))?;
+                    self.queued.push_back(Event::Schema { id: channel.schema_id, schema });
+                    self.queued.push_back(Event::Channel(channel));
+                }
+                OP_CHUNK_INFO => chunks.push(r.header.u64("chunk_pos").map_err(|e| Error::malformed(&self.path, r.offset, "a chunk info record", e))?),
+                other => return Err(Error::malformed(&self.path, r.offset, "a connection or chunk info record in the index", format!("op 0x{other:02x}"))),
+            }
+        }
+        if chunks.len() as u32 != self.facts.chunks {
+            return Err(Error::malformed(&self.path, index_pos, format!("{} chunk infos", self.facts.chunks), format!("{} in the index", chunks.len())));
+        }
+        chunks.sort_unstable();
+        self.chunk_positions = Some(chunks.into_iter());
+        Ok(())
+    }
+
+    fn chunk_event(&mut self, r: TopRecord) -> Result<Event, Error> {
+        let compression = r.header.string("compression").map_err(|e| Error::malformed(&self.path, r.offset, "a chunk record", e))?;
+        let size = r.header.u32("size").map_err(|e| Error::malformed(&self.path, r.offset, "a chunk record", e))? as usize;
+        if !self.facts.compressions.contains(&compression) {
+            self.facts.compressions.push(compression.clone());
+        }
+        let bytes = r.data.len() as u64;
+        let data = r.data;
+        Ok(Event::Unit {
+            place: Place { file: self.path.clone(), offset: r.offset, what: "chunk" },
+            bytes,
+            expand: Box::new(move || expand_chunk(&compression, size, &data)),
+        })
+    }
+}
+
+impl Iterator for BagEvents {
+    type Item = Result<Event, Error>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if let Some(e) = self.queued.pop_front() {
+            return Some(Ok(e));
+        }
+        if let Some(positions) = &mut self.chunk_positions {
+            let pos = positions.next()?;
+            let r = self.seek(pos).and_then(|_| self.read_record());
+            return Some(match r {
+                Ok(Some(r)) if r.header.op().ok() == Some(OP_CHUNK) => self.chunk_event(r),
+                Ok(_) => Err(Error::malformed(&self.path, pos, "a chunk record where the index places one", "something else")),
+                Err(e) => Err(e),
+            });
+        }
+        loop {
+            if self.pos >= self.scan_end {
+                return None;
+            }
+            let r = match self.read_record() {
+                Ok(Some(r)) => r,
+                Ok(None) => return None,
+                Err(e) => {
+                    self.scan_end = 0;
+                    return Some(Err(e));
+                }
+            };
+            let op = match r.header.op() {
+                Ok(op) => op,
+                Err(e) => return Some(Err(Error::malformed(&self.path, r.offset, "a record with an op field", e))),
+            };
+            match op {
+                OP_CHUNK => return Some(self.chunk_event(r)),
+                OP_CONNECTION => match connection(&r.header, &r.data) {
+                    Ok((schema, channel)) => {
+                        self.queued.push_back(Event::Channel(channel.clone()));
+                        return Some(Ok(Event::Schema { id: channel.schema_id, schema }));
+                    }
+                    Err(e) => return Some(Err(Error::malformed(&self.path, r.offset, "a connection record", e))),
+                },
+                OP_INDEX | OP_CHUNK_INFO | OP_BAG_HEADER => continue,
+                OP_MESSAGE => {
+                    let (conn, time) = match (r.header.u32("conn"), r.header.time("time")) {
+                        (Ok(c), Ok(t)) => (c, t),
+                        (Err(e), _) | (_, Err(e)) => return Some(Err(Error::malformed(&self.path, r.offset, "a message data record", e))),
+                    };
+                    let n = r.data.len();
+                    let data = r.data;
+                    return Some(Ok(Event::Unit {
+                        place: Place { file: self.path.clone(), offset: r.offset, what: "message" },
+                        bytes: n as u64,
+                        expand: Box::new(move || {
+                            Ok(Expanded {
+                                buffer: data,
+                                items: vec![Item::Message(RawMessage { channel: conn, log_time: time, publish_time: None, sequence: None, data: 0..n })],
+                            })
+                        }),
+                    }));
+                }
+                other => return Some(Err(Error::malformed(&self.path, r.offset, "a ROS bag record", format!("op 0x{other:02x}")))),
+            }
+        }
+    }
+}

@@ -1,0 +1,347 @@
+//! rosbag2 bags: `metadata.yaml` (versions up to 9), split files, sqlite3 storage (`.db3`, with the
+//! `message_definitions` table or `.msg` files from `--msg-path`), per-file or per-message zstd
+//! compression. MCAP storage files are read by the MCAP reader.
+
+use std::path::{Path, PathBuf};
+
+use rusqlite::{Connection, OpenFlags};
+
+use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef};
+use crate::error::Error;
+use crate::msgdef::{self, Dialect};
+
+/// Bytes of message data per unit of work.
+const UNIT_BYTES: usize = 8 << 20;
+const UNIT_MESSAGES: usize = 8192;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Storage {
+    Sqlite3,
+    Mcap,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BagInfo {
+    pub version: Option<u64>,
+    pub storage: Storage,
+    pub files: Vec<PathBuf>,
+    pub compression_format: String,
+    pub compression_mode: String,
+    /// QoS profiles and type hashes per topic, from metadata.yaml.
+    #[serde(skip)]
+    pub topic_metadata: Vec<(String, Vec<(String, String)>)>,
+}
+
+fn yaml_str(v: &serde_yaml::Value, k: &str) -> String {
+    v.get(k).and_then(|x| x.as_str()).unwrap_or("").to_owned()
+}
+
+impl BagInfo {
+    /// Adds what metadata.yaml knows of a channel's topic (QoS profiles, type hash) to its metadata.
+    pub fn annotate(&self, channel: &mut ChannelDef) {
+        if let Some((_, entries)) = self.topic_metadata.iter().find(|(t, _)| t == &channel.topic) {
+            for (k, v) in entries {
+                if !channel.metadata.iter().any(|(key, _)| key == k) {
+                    channel.metadata.push((k.clone(), v.clone()));
+                }
+            }
+        }
+    }
+}
+
+/// The bag a path names: a bag directory, its `metadata.yaml`, or a single `.db3` / `.mcap` file.
+pub fn open(path: &Path) -> Result<BagInfo, Error> {
+    let (dir, meta_file) = if path.is_dir() {
+        (path.to_owned(), path.join("metadata.yaml"))
+    } else if path.file_name().is_some_and(|n| n == "metadata.yaml") {
+        (path.parent().unwrap_or(Path::new(".")).to_owned(), path.to_owned())
+    } else {
+        let storage = if path.extension().is_some_and(|e| e == "mcap") { Storage::Mcap } else { Storage::Sqlite3 };
+        return Ok(BagInfo { version: None, storage, files: vec![path.to_owned()], compression_format: String::new(), compression_mode: String::new(), topic_metadata: Vec::new() });
+    };
+    let text = std::fs::read_to_string(&meta_file).map_err(|e| Error::io(&meta_file, e))?;
+    let doc: serde_yaml::Value = serde_yaml::from_str(&text).map_err(|e| Error::malformed(&meta_file, 0, "rosbag2 metadata YAML", e.to_string()))?;
+    let info = doc.get("rosbag2_bagfile_information").ok_or_else(|| Error::malformed(&meta_file, 0, "a rosbag2_bagfile_information mapping", "something else"))?;
+    let version = info.get("version").and_then(|v| v.as_u64());
+    if version.is_some_and(|v| v > 9) {
+        return Err(Error::malformed(&meta_file, 0, "metadata version 9 or older", format!("version {}", version.unwrap_or(0))));
+    }
+    let storage = match yaml_str(info, "storage_identifier").as_str() {
+        "sqlite3" => Storage::Sqlite3,
+        "mcap" => Storage::Mcap,
+        other => return Err(Error::malformed(&meta_file, 0, "storage sqlite3 or mcap", format!("storage {other:?}"))),
+    };
+    let files: Vec<PathBuf> = info
+        .get("relative_file_paths")
+        .and_then(|v| v.as_sequence())
+        .map(|s| s.iter().filter_map(|p| p.as_str()).map(|p| dir.join(p)).collect())
+        .unwrap_or_default();
+    if files.is_empty() {
+        return Err(Error::malformed(&meta_file, 0, "relative_file_paths", "none"));
+    }
+    let mut topic_metadata = Vec::new();
+    for t in info.get("topics_with_message_count").and_then(|v| v.as_sequence()).into_iter().flatten() {
+        let Some(m) = t.get("topic_metadata") else { continue };
+        let mut entries = Vec::new();
+        for k in ["offered_qos_profiles", "type_description_hash"] {
+            let v = yaml_str(m, k);
+            if !v.is_empty() {
+                entries.push((k.to_owned(), v));
+            }
+        }
+        topic_metadata.push((yaml_str(m, "name"), entries));
+    }
+    Ok(BagInfo {
+        version,
+        storage,
+        files,
+        compression_format: yaml_str(info, "compression_format"),
+        compression_mode: yaml_str(info, "compression_mode"),
+        topic_metadata,
+    })
+}
+
+/// A `.msg` file for `pkg/Name` under `--msg-path` (`pkg/msg/Name.msg`), with every dependency,
+/// in the concatenated definition format.
+pub fn definition_from_msg_path(type_name: &str, msg_path: &Path) -> Result<String, String> {
+    let mut out = String::new();
+    let mut todo = vec![msgdef::normalise(type_name)];
+    let mut done: Vec<String> = Vec::new();
+    while let Some(t) = todo.pop() {
+        if done.contains(&t) {
+            continue;
+        }
+        let (pkg, name) = t.split_once('/').ok_or_else(|| format!("{t} is not pkg/Name"))?;
+        let file = msg_path.join(pkg).join("msg").join(format!("{name}.msg"));
+        let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+        if !done.is_empty() {
+            out += &format!("{}\nMSG: {t}\n", "=".repeat(80));
+        }
+        out += &text;
+        if !text.ends_with('\n') {
+            out.push('\n');
+        }
+        todo.extend(msgdef::dependencies(&t, &text, Dialect::Ros2)?);
+        done.push(t);
+    }
+    Ok(out)
+}
+
+/// Events of one `.db3` file: its topics (with definitions), then messages in units.
+pub struct Db3Events {
+    path: PathBuf,
+    conn: Connection,
+    queued: std::collections::VecDeque<Event>,
+    last_id: i64,
+    per_message_zstd: bool,
+    finished: bool,
+    pub rows: u64,
+}
+
+/// (pages the header declares, whole pages present, page size) when a database file is shorter
+/// than its header says: a truncated file, which SQLite refuses to read at all.
+fn truncation(path: &Path) -> Result<Option<(u64, u64, u64)>, Error> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    if bytes.len() < 100 || !bytes.starts_with(b"SQLite format 3\0") {
+        return Err(Error::malformed(path, 0, "an SQLite database (a rosbag2 .db3 file)", "other bytes"));
+    }
+    let page = match u16::from_be_bytes([bytes[16], bytes[17]]) {
+        1 => 65536,
+        n => n as u64,
+    };
+    let declared = u32::from_be_bytes(bytes[28..32].try_into().expect("4 bytes")) as u64;
+    let present = bytes.len() as u64 / page;
+    Ok((declared > present).then_some((declared, present, page)))
+}
+
+impl Db3Events {
+    /// Opens a `.db3`. A truncated file is an error; with `recover` a copy in `scratch` whose
+    /// header declares only the pages present is read instead, up to the first missing page, and
+    /// the second value says so.
+    pub fn open(path: &Path, info: &BagInfo, msg_path: Option<&Path>, recover: bool, scratch: &Path) -> Result<(Self, Option<String>), Error> {
+        let mut note = None;
+        let mut readable = path.to_owned();
+        if let Some((declared, present, page)) = truncation(path)? {
+            let what = format!("the database header declares {declared} pages of {page} bytes, the file holds {present}: the file is truncated");
+            if !recover {
+                return Err(Error::malformed(path, 28, "a complete SQLite database", what));
+            }
+            let mut bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+            bytes.truncate((present * page) as usize);
+            bytes[28..32].copy_from_slice(&(present as u32).to_be_bytes());
+            std::fs::create_dir_all(scratch).map_err(|e| Error::io(scratch, e))?;
+            readable = scratch.join(path.file_name().unwrap_or_default());
+            std::fs::write(&readable, bytes).map_err(|e| Error::io(&readable, e))?;
+            note = Some(format!("{what}; rows are read up to the first missing page"));
+        }
+        let mut events = Self::open_readable(&readable, info, msg_path)?;
+        events.path = path.to_owned();
+        Ok((events, note))
+    }
+
+    fn open_readable(path: &Path, info: &BagInfo, msg_path: Option<&Path>) -> Result<Self, Error> {
+        let sql = |e: rusqlite::Error| Error::malformed(path, 0, "a rosbag2 sqlite3 database", e.to_string());
+        let conn = Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX).map_err(sql)?;
+        let has_table = |name: &str| -> Result<bool, Error> {
+            conn.query_row("SELECT count(*) FROM sqlite_master WHERE type='table' AND name=?1", [name], |r| r.get::<_, i64>(0))
+                .map(|n| n > 0)
+                .map_err(sql)
+        };
+        if !has_table("topics")? || !has_table("messages")? {
+            return Err(Error::malformed(path, 0, "the rosbag2 tables topics and messages", "a database without them"));
+        }
+        let mut definitions: Vec<(String, String, String)> = Vec::new();
+        if has_table("message_definitions")? {
+            let mut st = conn.prepare("SELECT topic_type, encoding, encoded_message_definition FROM message_definitions").map_err(sql)?;
+            let rows = st.query_map([], |r| Ok((r.get::<_, String>(0)?, r.get::<_, String>(1)?, r.get::<_, String>(2)?))).map_err(sql)?;
+            for r in rows {
+                definitions.push(r.map_err(sql)?);
+            }
+        }
+        // Newer schemas keep QoS profiles and type hashes in the topics table too.
+        let mut columns = Vec::new();
+        {
+            let mut st = conn.prepare("SELECT name FROM pragma_table_info('topics')").map_err(sql)?;
+            for c in st.query_map([], |r| r.get::<_, String>(0)).map_err(sql)? {
+                columns.push(c.map_err(sql)?);
+            }
+        }
+        let optional: Vec<&str> = ["offered_qos_profiles", "type_description_hash"].into_iter().filter(|c| columns.iter().any(|x| x == c)).collect();
+        let mut topics: Vec<(i64, String, String, String, Vec<(String, String)>)> = Vec::new();
+        {
+            let extra: String = optional.iter().map(|c| format!(", {c}")).collect();
+            let mut st = conn.prepare(&format!("SELECT id, name, type, serialization_format{extra} FROM topics ORDER BY id")).map_err(sql)?;
+            let rows = st
+                .query_map([], |r| {
+                    let mut meta = Vec::new();
+                    for (i, c) in optional.iter().enumerate() {
+                        let v: Option<String> = r.get(4 + i)?;
+                        if let Some(v) = v.filter(|v| !v.is_empty()) {
+                            meta.push(((*c).to_owned(), v));
+                        }
+                    }
+                    Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, meta))
+                })
+                .map_err(sql)?;
+            for r in rows {
+                topics.push(r.map_err(sql)?);
+            }
+        }
+        let mut missing = Vec::new();
+        let mut queued = std::collections::VecDeque::new();
+        for (id, name, type_name, format, table_meta) in &topics {
+            let found = definitions.iter().find(|(t, _, d)| t == type_name && !d.is_empty());
+            let (encoding, text) = match (found, msg_path) {
+                (Some((_, enc, text)), _) => (enc.clone(), text.clone()),
+                (None, Some(dir)) => ("ros2msg".to_owned(), definition_from_msg_path(type_name, dir).map_err(|e| Error::Request(format!("--msg-path: {e}")))?),
+                (None, None) => {
+                    if !missing.contains(type_name) {
+                        missing.push(type_name.clone());
+                    }
+                    continue;
+                }
+            };
+            let mut channel = ChannelDef { id: *id as u32, schema_id: 0, topic: name.clone(), message_encoding: format.clone(), metadata: table_meta.clone() };
+            info.annotate(&mut channel);
+            // Schema id 0 means "no schema" to the pipeline; topic ids may start at 0.
+            let schema_id = *id as u32 + 1;
+            queued.push_back(Event::Schema { id: schema_id, schema: SchemaDef { name: type_name.clone(), encoding, data: text.into_bytes() } });
+            channel.schema_id = schema_id;
+            queued.push_back(Event::Channel(channel));
+        }
+        if !missing.is_empty() {
+            return Err(Error::Request(format!(
+                "{}: no message definition for {} (the bag has no message_definitions table for them); pass --msg-path DIR with pkg/msg/Name.msg files",
+                path.display(),
+                missing.join(", ")
+            )));
+        }
+        let per_message_zstd = info.compression_mode.eq_ignore_ascii_case("message") && info.compression_format == "zstd";
+        Ok(Self { path: path.to_owned(), conn, queued, last_id: i64::MIN, per_message_zstd, finished: false, rows: 0 })
+    }
+
+    /// The next unit of up to UNIT_MESSAGES rows after the last one read.
+    fn next_unit(&mut self) -> Result<Option<Event>, Error> {
+        let mut st = self
+            .conn
+            .prepare_cached("SELECT id, topic_id, timestamp, data FROM messages WHERE id > ?1 ORDER BY id LIMIT ?2")
+            .map_err(|e| Error::malformed(&self.path, 0, "a readable messages table", e.to_string()))?;
+        let first = self.last_id;
+        let mut rows = st.query(rusqlite::params![self.last_id, UNIT_MESSAGES as i64]).map_err(|e| self.row_error(first, e))?;
+        let (mut buffer, mut items) = (Vec::new(), Vec::new());
+        loop {
+            let row = match rows.next() {
+                Ok(Some(r)) => r,
+                Ok(None) => break,
+                Err(e) => return Err(self.row_error(self.last_id, e)),
+            };
+            let get = |r: &rusqlite::Row| -> rusqlite::Result<(i64, i64, i64, Vec<u8>)> { Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)) };
+            let (id, topic, time, data) = get(row).map_err(|e| self.row_error(self.last_id, e))?;
+            self.last_id = id;
+            let start = buffer.len();
+            buffer.extend_from_slice(&data);
+            items.push(Item::Message(RawMessage { channel: topic as u32, log_time: time, publish_time: None, sequence: None, data: start..buffer.len() }));
+            if buffer.len() >= UNIT_BYTES {
+                break;
+            }
+        }
+        drop(rows);
+        drop(st);
+        if items.is_empty() {
+            return Ok(None);
+        }
+        self.rows += items.len() as u64;
+        let per_message_zstd = self.per_message_zstd;
+        let bytes = buffer.len() as u64;
+        Ok(Some(Event::Unit {
+            place: Place { file: self.path.clone(), offset: (first.max(0) + 1) as u64, what: "messages from row" },
+            bytes,
+            expand: Box::new(move || if per_message_zstd { decompress_messages(buffer, items) } else { Ok(Expanded { buffer, items }) }),
+        }))
+    }
+
+    fn row_error(&self, after_id: i64, e: rusqlite::Error) -> Error {
+        Error::malformed(&self.path, 0, format!("readable message rows after row {after_id}"), format!("{e} (a damaged or truncated database)"))
+    }
+}
+
+/// Per-message compression: every message is its own zstd frame.
+fn decompress_messages(buffer: Vec<u8>, items: Vec<Item>) -> Result<Expanded, String> {
+    let mut out = Vec::with_capacity(buffer.len() * 2);
+    let mut new_items = Vec::with_capacity(items.len());
+    for item in items {
+        if let Item::Message(mut m) = item {
+            let start = out.len();
+            let data = zstd::stream::decode_all(&buffer[m.data.clone()]).map_err(|e| format!("a zstd-compressed message does not decompress: {e}"))?;
+            out.extend_from_slice(&data);
+            m.data = start..out.len();
+            new_items.push(Item::Message(m));
+        }
+    }
+    Ok(Expanded { buffer: out, items: new_items })
+}
+
+impl Iterator for Db3Events {
+    type Item = Result<Event, Error>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if let Some(e) = self.queued.pop_front() {
+            return Some(Ok(e));
+        }
+        if self.finished {
+            return None;
+        }
+        match self.next_unit() {
+            Ok(Some(e)) => Some(Ok(e)),
+            Ok(None) => {
+                self.finished = true;
+                None
+            }
+            Err(e) => {
+                self.finished = true;
+                Some(Err(e))
+            }
+        }
+    }
+}

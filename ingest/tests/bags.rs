@@ -1,0 +1,192 @@
+//! ROS1 bags and rosbag2 bags: every fixture gives exactly its truth, the same recording in
+//! different containers gives the same tables, and damaged bags fail or are salvaged.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use arrow::array::RecordBatch;
+use common::*;
+use taxel_ingest::ingest::{ingest, IngestOptions};
+use taxel_ingest::recording::Recording;
+
+fn run(inputs: &[PathBuf], out: &Path, recover: bool, msg_path: Option<PathBuf>) -> Result<Recording, taxel_ingest::Error> {
+    ingest(inputs, out, &IngestOptions { topics: None, recover, jobs: 2, msg_path }, &mut |_, _| {})
+}
+
+fn check_truth(input: &Path, truth: &Path) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let rec = run(&[input.to_owned()], &out, false, None).unwrap_or_else(|e| panic!("{}: {e}", input.display()));
+    let truth = load_json(truth);
+    assert_eq!(rec.message_count, truth["message_count"].as_u64().unwrap());
+    for t in truth["topics"].as_array().unwrap() {
+        let topic = t["topic"].as_str().unwrap();
+        let info = rec.tables.iter().find(|x| x.topic == topic).unwrap();
+        assert_eq!(info.type_name, t["message_type"].as_str().unwrap());
+        if let Some(md5) = t.get("md5sum") {
+            assert!(info.channels[0].metadata.contains(&("md5sum".to_owned(), md5.as_str().unwrap().to_owned())), "{topic} md5sum");
+        }
+        if let Some(hash) = t.get("type_description_hash") {
+            assert!(info.channels[0].metadata.iter().any(|(k, v)| k == "type_description_hash" && v == hash.as_str().unwrap()), "{topic} hash");
+        }
+        compare_topic(&table_of(&out, topic), t, None).unwrap_or_else(|e| panic!("{}: {e}", input.display()));
+    }
+    (dir, out)
+}
+
+#[test]
+fn ros1_bags_match_their_truth() {
+    for name in ["push_uncompressed", "push_bz2", "push_lz4"] {
+        let f = fixtures().join(format!("ros1/{name}.bag"));
+        let (_dir, out) = check_truth(&f, &f.with_extension("bag.truth.json"));
+        let rec = load_json(&out.join("recording.json"));
+        assert_eq!(rec["sources"][0]["facts"]["read"], "index", "an intact bag is read through its index");
+    }
+}
+
+#[test]
+fn rosbag2_bags_match_their_truth() {
+    let sqlite = fixtures().join("ros2/push_sqlite");
+    check_truth(&sqlite, &fixtures().join("ros2/push_sqlite.truth.json"));
+    // The same bag named by its metadata.yaml or by its .db3 alone.
+    check_truth(&sqlite.join("metadata.yaml"), &fixtures().join("ros2/push_sqlite.truth.json"));
+    check_truth(&sqlite.join("push_sqlite.db3"), &fixtures().join("ros2/push_sqlite.truth.json"));
+    check_truth(&fixtures().join("ros2/push_mcap"), &fixtures().join("ros2/push_mcap.truth.json"));
+}
+
+/// The tables of an ingest without the container's own columns (publish_time).
+fn tables(input: &Path) -> Vec<(String, RecordBatch)> {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let rec = run(&[input.to_owned()], &out, false, None).unwrap();
+    let mut v: Vec<(String, RecordBatch)> = rec
+        .tables
+        .iter()
+        .map(|t| {
+            let b = read_table(&out.join(&t.file));
+            let keep: Vec<usize> = (0..b.num_columns()).filter(|&i| b.schema().field(i).name() != "publish_time").collect();
+            (t.topic.clone(), b.project(&keep).unwrap())
+        })
+        .collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}
+
+fn same_tables(files: &[PathBuf]) {
+    let reference = tables(&files[0]);
+    for f in &files[1..] {
+        let other = tables(f);
+        assert_eq!(reference.len(), other.len());
+        for ((ta, a), (tb, b)) in reference.iter().zip(&other) {
+            assert_eq!(ta, tb);
+            assert_eq!(a.schema().fields(), b.schema().fields(), "{ta}: {} vs {}", files[0].display(), f.display());
+            assert_eq!(a, b, "{ta}: {} vs {}", files[0].display(), f.display());
+        }
+    }
+}
+
+#[test]
+fn ros1_containers_give_identical_tables() {
+    let fx = fixtures();
+    same_tables(&[fx.join("ros1/push_uncompressed.bag"), fx.join("ros1/push_bz2.bag"), fx.join("ros1/push_lz4.bag"), fx.join("mcap/ros1_zstd.mcap")]);
+}
+
+#[test]
+fn ros2_containers_give_identical_tables() {
+    let fx = fixtures();
+    same_tables(&[fx.join("ros2/push_sqlite"), fx.join("ros2/push_mcap"), fx.join("mcap/ros2_lz4.mcap"), fx.join("mcap/ros2_unindexed.mcap")]);
+}
+
+#[test]
+fn truncated_bag_fails_without_recover_and_is_salvaged_with_it() {
+    let f = fixtures().join("corrupt/push_lz4_truncated.bag");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let err = run(&[f.clone()], &out, false, None).unwrap_err().to_string();
+    assert!(err.contains("push_lz4_truncated.bag") && err.contains("653878") && err.contains("index is missing"), "{err}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+
+    let rec = run(&[f.clone()], &out, true, None).unwrap();
+    let truth = load_json(&f.with_extension("bag.truth.json"));
+    let intact = &truth["intact"];
+    assert_eq!(rec.message_count, intact["message_count"].as_u64().unwrap());
+    assert_eq!(rec.warnings.len(), 2, "{:?}", rec.warnings);
+    let original = load_json(&fixtures().join("ros1/push_lz4.bag.truth.json"));
+    for t in original["topics"].as_array().unwrap() {
+        let topic = t["topic"].as_str().unwrap();
+        let times: Vec<i64> = intact["messages"].as_array().unwrap().iter().filter(|m| m[0] == topic).map(|m| m[1].as_i64().unwrap()).collect();
+        compare_topic(&table_of(&out, topic), t, Some(&times)).unwrap_or_else(|e| panic!("{e}"));
+    }
+}
+
+#[test]
+fn random_bytes_are_not_a_bag() {
+    let f = fixtures().join("corrupt/not_a_bag.bag");
+    let dir = tempfile::tempdir().unwrap();
+    let err = run(&[f.clone()], &dir.path().join("out"), false, None).unwrap_err().to_string();
+    assert!(err.contains("not_a_bag.bag at byte 0") && err.contains("not a ROS1 bag"), "{err}");
+    let rec = run(&[f], &dir.path().join("out"), true, None).unwrap();
+    assert_eq!((rec.message_count, rec.warnings.len()), (0, 1));
+}
+
+#[test]
+fn truncated_db3() {
+    let dir = tempfile::tempdir().unwrap();
+    let bag = dir.path().join("bag");
+    std::fs::create_dir(&bag).unwrap();
+    let src = fixtures().join("ros2/push_sqlite");
+    std::fs::copy(src.join("metadata.yaml"), bag.join("metadata.yaml")).unwrap();
+    let db = std::fs::read(src.join("push_sqlite.db3")).unwrap();
+    std::fs::write(bag.join("push_sqlite.db3"), &db[..db.len() * 6 / 10]).unwrap();
+    let out = dir.path().join("out");
+    let err = run(&[bag.clone()], &out, false, None).unwrap_err().to_string();
+    assert!(err.contains("push_sqlite.db3"), "{err}");
+    assert!(!out.exists());
+    let rec = run(&[bag], &out, true, None).unwrap();
+    assert!(!rec.warnings.is_empty());
+    assert!(rec.message_count < 2958);
+}
+
+/// A bag without the message_definitions table needs --msg-path; .msg files are cut from the
+/// definitions the fixture does carry.
+#[test]
+fn msg_path_supplies_missing_definitions() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("old.db3");
+    std::fs::copy(fixtures().join("ros2/push_sqlite/push_sqlite.db3"), &db).unwrap();
+    let msgs = dir.path().join("msgs");
+    {
+        let mut perm = std::fs::metadata(&db).unwrap().permissions();
+        #[allow(clippy::permissions_set_readonly_false)]
+        perm.set_readonly(false);
+        std::fs::set_permissions(&db, perm).unwrap();
+        let conn = rusqlite::Connection::open(&db).unwrap();
+        let mut st = conn.prepare("SELECT topic_type, encoded_message_definition FROM message_definitions").unwrap();
+        let defs: Vec<(String, String)> = st.query_map([], |r| Ok((r.get(0)?, r.get(1)?))).unwrap().map(Result::unwrap).collect();
+        for (ty, text) in defs {
+            let mut name = taxel_ingest::msgdef::normalise(&ty);
+            for (i, section) in text.split(&format!("{}\n", "=".repeat(80))).enumerate() {
+                let body = if i == 0 { section.to_owned() } else {
+                    let (header, rest) = section.split_once('\n').unwrap();
+                    name = header.trim_start_matches("MSG: ").trim().to_owned();
+                    rest.to_owned()
+                };
+                let (pkg, n) = name.split_once('/').unwrap();
+                let p = msgs.join(pkg).join("msg");
+                std::fs::create_dir_all(&p).unwrap();
+                std::fs::write(p.join(format!("{}.msg", n.trim_start_matches("msg/"))), body).unwrap();
+            }
+        }
+        drop(st);
+        conn.execute("DROP TABLE message_definitions", []).unwrap();
+    }
+    let err = run(&[db.clone()], &dir.path().join("a"), false, None).unwrap_err().to_string();
+    assert!(err.contains("no message definition for") && err.contains("xela_server_ros/msg/SensStream") && err.contains("--msg-path"), "{err}");
+    let out = dir.path().join("b");
+    run(&[db], &out, false, Some(msgs)).unwrap();
+    let truth = load_json(&fixtures().join("ros2/push_sqlite.truth.json"));
+    for t in truth["topics"].as_array().unwrap() {
+        compare_topic(&table_of(&out, t["topic"].as_str().unwrap()), t, None).unwrap_or_else(|e| panic!("{e}"));
+    }
+}
