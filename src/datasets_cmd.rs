@@ -61,11 +61,26 @@ pub struct StatsArgs {
     /// Only these features (comma-separated).
     #[arg(long, value_delimiter = ',')]
     pub features: Vec<String>,
+    /// Compute the statistics again from the data instead of reading meta/stats.json.
+    #[arg(long)]
+    pub recompute: bool,
+    /// With --recompute: replace meta/stats.json with the new statistics.
+    #[arg(long, requires = "recompute")]
+    pub write: bool,
 }
 
 pub fn stats(args: StatsArgs, out: &Printer) -> Result<()> {
     let ds = open(&args.dataset)?;
-    let stats: Vec<_> = ds.stats()?.into_iter().filter(|(n, _)| args.features.is_empty() || args.features.contains(n)).collect();
+    let all = if args.recompute {
+        let fresh = ds.recompute_stats()?;
+        if args.write {
+            ds.save_stats(&fresh)?;
+        }
+        fresh.finish()
+    } else {
+        ds.stats()?
+    };
+    let stats: Vec<_> = all.into_iter().filter(|(n, _)| args.features.is_empty() || args.features.contains(n)).collect();
     let json: serde_json::Map<String, serde_json::Value> =
         stats.iter().map(|(n, s)| (n.clone(), s.to_json(ds.info.features[n].dtype == taxel_datasets::Dtype::Image))).collect();
     out.print(&json, |_| {

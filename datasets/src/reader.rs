@@ -308,6 +308,23 @@ impl Dataset {
             .collect())
     }
 
+    /// Statistics computed again from the data (what the writer computed while writing).
+    pub fn recompute_stats(&self) -> Result<crate::stats::DatasetStats, Error> {
+        let mut stats = crate::stats::DatasetStats::new(&self.info);
+        for ep in &self.episodes {
+            stats.push_episode(&self.read_episode(ep.index, None)?)?;
+        }
+        Ok(stats)
+    }
+
+    /// Replaces `meta/stats.json` with `stats` (a temporary file renamed into place).
+    pub fn save_stats(&self, stats: &crate::stats::DatasetStats) -> Result<(), Error> {
+        let path = self.root.join("meta/stats.json");
+        let tmp = path.with_extension("json.taxel-partial");
+        crate::writer::write_json(&tmp, &stats.to_json())?;
+        std::fs::rename(&tmp, &path).map_err(|e| io_err(&path, e))
+    }
+
     /// `meta/taxel.json`, when the dataset was written by taxel.
     pub fn provenance(&self) -> Option<Value> {
         let text = std::fs::read_to_string(self.root.join("meta/taxel.json")).ok()?;

@@ -1,10 +1,16 @@
 //! Per-feature statistics in LeRobot's form (min, max, mean, std, count, q01…q99), computed while
 //! writing, per episode and for the whole dataset.
 
+use arrow::array::RecordBatch;
+use indexmap::IndexMap;
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
+
+use crate::columns::{append_f64, image_bytes};
+use crate::error::Error;
+use crate::meta::{Dtype, Feature, Info};
 
 /// The quantiles LeRobot reports, with their key names.
 pub const QUANTILES: [(&str, f64); 5] = [("q01", 0.01), ("q10", 0.10), ("q50", 0.50), ("q90", 0.90), ("q99", 0.99)];
@@ -183,6 +189,83 @@ impl StatsAccumulator {
             quantiles,
         }
     }
+}
+
+/// Values per frame that statistics are kept for: the width of a numeric feature, the channels
+/// of an image, none for strings.
+pub fn stats_width(f: &Feature) -> Option<usize> {
+    match f.dtype {
+        Dtype::Image => Some(*f.shape.last().unwrap_or(&3)),
+        d if d.is_numeric() => Some(f.width()),
+        _ => None,
+    }
+}
+
+/// Statistics of every data column over a whole dataset, fed one episode at a time.
+pub struct DatasetStats {
+    features: Vec<(String, Dtype, usize)>,
+    accumulators: IndexMap<String, StatsAccumulator>,
+}
+
+impl DatasetStats {
+    pub fn new(info: &Info) -> Self {
+        let features: Vec<(String, Dtype, usize)> =
+            info.data_columns().filter_map(|(n, f)| stats_width(f).map(|w| (n.clone(), f.dtype, w))).collect();
+        let accumulators = features.iter().map(|(n, _, w)| (n.clone(), StatsAccumulator::new(*w, DATASET_QUANTILE_ROWS))).collect();
+        Self { features, accumulators }
+    }
+
+    /// Adds an episode's frames (every data column) and returns that episode's own statistics.
+    pub fn push_episode(&mut self, batch: &RecordBatch) -> Result<Vec<(String, FeatureStats)>, Error> {
+        let mut per_episode = Vec::with_capacity(self.features.len());
+        let mut values = Vec::new();
+        for (name, dtype, width) in &self.features {
+            let col = batch.column_by_name(name).ok_or_else(|| Error::Request(format!("statistics: no column {name}")))?;
+            let mut episode = StatsAccumulator::new(*width, usize::MAX);
+            let dataset = self.accumulators.get_mut(name).expect("an accumulator per feature");
+            if *dtype == Dtype::Image {
+                for row in 0..col.len() {
+                    let png = image_bytes(col.as_ref(), row).unwrap_or_default();
+                    let pixels = decode_png(png, *width).map_err(|e| Error::Request(format!("{name} row {row}: {e}")))?;
+                    episode.push_image(&pixels);
+                    dataset.push_image(&pixels);
+                }
+            } else {
+                values.clear();
+                append_f64(col.as_ref(), *width, &mut values).map_err(|e| Error::Request(format!("column {name}: {e}")))?;
+                episode.push_frames(&values);
+                dataset.push_frames(&values);
+            }
+            per_episode.push((name.clone(), episode.finish()));
+        }
+        Ok(per_episode)
+    }
+
+    pub fn finish(&self) -> Vec<(String, FeatureStats)> {
+        self.accumulators.iter().map(|(n, a)| (n.clone(), a.finish())).collect()
+    }
+
+    /// The `meta/stats.json` document.
+    pub fn to_json(&self) -> Value {
+        let images: Vec<&str> = self.features.iter().filter(|f| f.1 == Dtype::Image).map(|f| f.0.as_str()).collect();
+        Value::Object(self.finish().into_iter().map(|(n, s)| {
+            let j = s.to_json(images.contains(&n.as_str()));
+            (n, j)
+        }).collect())
+    }
+}
+
+/// Decodes a PNG into interleaved channel values scaled to [0, 1].
+fn decode_png(bytes: &[u8], channels: usize) -> Result<Vec<f64>, String> {
+    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+    let mut reader = decoder.read_info().map_err(|e| format!("not a PNG image: {e}"))?;
+    let mut buf = vec![0; reader.output_buffer_size().ok_or("PNG too large")?];
+    let frame = reader.next_frame(&mut buf).map_err(|e| format!("broken PNG image: {e}"))?;
+    let have = frame.color_type.samples();
+    if frame.bit_depth != png::BitDepth::Eight || have != channels {
+        return Err(format!("PNG has {have} channels of {:?}, the feature has {channels} of 8 bits", frame.bit_depth));
+    }
+    Ok(buf[..frame.buffer_size()].iter().map(|&b| b as f64 / 255.0).collect())
 }
 
 /// numpy's default ("linear") quantile of sorted values.

@@ -18,10 +18,10 @@ use parquet::basic::Compression;
 use parquet::file::properties::WriterProperties;
 use serde_json::{json, Value};
 
-use crate::columns::{append_f64, arrow_type, image_bytes, type_matches};
+use crate::columns::{append_f64, arrow_type, type_matches};
 use crate::error::{arrow_err, io_err, parquet_err, Error};
 use crate::meta::{self, default_features, Dtype, Feature, Info, ACTION, DEFAULT_COLUMNS, REWARD};
-use crate::stats::{FeatureStats, StatsAccumulator, DATASET_QUANTILE_ROWS, QUANTILES};
+use crate::stats::{stats_width, DatasetStats, FeatureStats, QUANTILES};
 
 /// What a new dataset holds: its rate and its features (LeRobot's bookkeeping columns are added).
 #[derive(Clone, Debug)]
@@ -63,7 +63,7 @@ pub struct DatasetWriter {
     next_file: (u64, u64),
     file_size_limit: u64,
     tasks: IndexMap<String, i64>,
-    dataset_stats: IndexMap<String, StatsAccumulator>,
+    stats: DatasetStats,
     episodes: EpisodeMetaWriter,
     provenance: serde_json::Map<String, Value>,
     finished: bool,
@@ -111,10 +111,7 @@ impl DatasetWriter {
             std::fs::create_dir_all(&d).map_err(|e| io_err(&d, e))?;
         }
         let data_schema = data_schema(&info);
-        let dataset_stats = info
-            .data_columns()
-            .filter_map(|(n, f)| stats_width(f).map(|w| (n.clone(), StatsAccumulator::new(w, DATASET_QUANTILE_ROWS))))
-            .collect();
+        let stats = DatasetStats::new(&info);
         let episodes = EpisodeMetaWriter::create(&tmp.join(meta::EPISODES_PATH), &info, spec.record_sources)?;
         Ok(Self {
             final_path: out.to_owned(),
@@ -125,7 +122,7 @@ impl DatasetWriter {
             next_file: (0, 0),
             file_size_limit: meta::DATA_FILES_SIZE_IN_MB * 1024 * 1024,
             tasks: IndexMap::new(),
-            dataset_stats,
+            stats,
             episodes,
             provenance: serde_json::Map::new(),
             finished: false,
@@ -134,6 +131,12 @@ impl DatasetWriter {
 
     pub fn info(&self) -> &Info {
         &self.info
+    }
+
+    /// Starts a new data file once the current one holds `bytes` (LeRobot's `data_files_size_in_mb`,
+    /// 100 MB by default; `info.json` keeps the default value).
+    pub fn set_file_size_limit(&mut self, bytes: u64) {
+        self.file_size_limit = bytes;
     }
 
     /// Records `value` under `key` in `meta/taxel.json`.
@@ -204,7 +207,7 @@ impl DatasetWriter {
         columns.push(Arc::new(Int64Array::from(task_index)));
         let batch = RecordBatch::try_new(self.data_schema.clone(), columns).map_err(|e| arrow_err(&self.tmp, e))?;
 
-        let episode_stats = self.accumulate_stats(&batch)?;
+        let episode_stats = self.stats.push_episode(&batch)?;
         let (chunk, file) = self.write_frames(&batch)?;
         self.episodes.push(EpisodeRow {
             episode_index,
@@ -220,32 +223,6 @@ impl DatasetWriter {
         self.info.total_episodes += 1;
         self.info.total_frames += n as u64;
         Ok(())
-    }
-
-    fn accumulate_stats(&mut self, batch: &RecordBatch) -> Result<Vec<(String, FeatureStats)>, Error> {
-        let mut per_episode = Vec::new();
-        let mut values = Vec::new();
-        for (name, feature) in self.info.data_columns() {
-            let Some(width) = stats_width(feature) else { continue };
-            let col = batch.column_by_name(name).expect("batch has every column");
-            let mut episode = StatsAccumulator::new(width, usize::MAX);
-            let dataset = self.dataset_stats.get_mut(name).expect("accumulator per feature");
-            if feature.dtype == Dtype::Image {
-                for row in 0..col.len() {
-                    let png = image_bytes(col.as_ref(), row).unwrap_or_default();
-                    let pixels = decode_png(png, width).map_err(|e| Error::Request(format!("{name} row {row}: {e}")))?;
-                    episode.push_image(&pixels);
-                    dataset.push_image(&pixels);
-                }
-            } else {
-                values.clear();
-                append_f64(col.as_ref(), width, &mut values).map_err(|e| Error::Request(format!("column {name}: {e}")))?;
-                episode.push_frames(&values);
-                dataset.push_frames(&values);
-            }
-            per_episode.push((name.clone(), episode.finish()));
-        }
-        Ok(per_episode)
     }
 
     /// Writes the episode as its own row group, starting a new file past the size limit.
@@ -285,12 +262,7 @@ impl DatasetWriter {
         self.info.total_tasks = self.tasks.len() as u64;
         self.info.splits.insert("train".into(), format!("0:{}", self.info.total_episodes));
         write_tasks(&self.tmp.join("meta/tasks.parquet"), &self.tasks)?;
-        let stats: serde_json::Map<String, Value> = self
-            .dataset_stats
-            .iter()
-            .map(|(n, acc)| (n.clone(), acc.finish().to_json(self.info.features[n].dtype == Dtype::Image)))
-            .collect();
-        write_json(&self.tmp.join("meta/stats.json"), &Value::Object(stats))?;
+        write_json(&self.tmp.join("meta/stats.json"), &self.stats.to_json())?;
         write_json(&self.tmp.join("meta/info.json"), &serde_json::to_value(&self.info).expect("info serialises"))?;
         let mut taxel = serde_json::Map::new();
         taxel.insert("taxel_version".into(), json!(env!("CARGO_PKG_VERSION")));
@@ -352,16 +324,6 @@ fn hf_feature(f: &Feature) -> Value {
     }
 }
 
-/// Values per frame that statistics are kept for: the width of a numeric feature, the channels
-/// of an image, none for strings.
-fn stats_width(f: &Feature) -> Option<usize> {
-    match f.dtype {
-        Dtype::Image => Some(*f.shape.last().unwrap_or(&3)),
-        d if d.is_numeric() => Some(f.width()),
-        _ => None,
-    }
-}
-
 fn check_finite(name: &str, feature: &Feature, col: &dyn Array, first_index: u64) -> Result<(), String> {
     let mut values = Vec::new();
     append_f64(col, feature.width(), &mut values).map_err(|e| format!("column {name}: {e}"))?;
@@ -376,20 +338,7 @@ fn check_finite(name: &str, feature: &Feature, col: &dyn Array, first_index: u64
     Ok(())
 }
 
-/// Decodes a PNG into interleaved channel values scaled to [0, 1].
-fn decode_png(bytes: &[u8], channels: usize) -> Result<Vec<f64>, String> {
-    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
-    let mut reader = decoder.read_info().map_err(|e| format!("not a PNG image: {e}"))?;
-    let mut buf = vec![0; reader.output_buffer_size().ok_or("PNG too large")?];
-    let frame = reader.next_frame(&mut buf).map_err(|e| format!("broken PNG image: {e}"))?;
-    let have = frame.color_type.samples();
-    if frame.bit_depth != png::BitDepth::Eight || have != channels {
-        return Err(format!("PNG has {have} channels of {:?}, the feature has {channels} of 8 bits", frame.bit_depth));
-    }
-    Ok(buf[..frame.buffer_size()].iter().map(|&b| b as f64 / 255.0).collect())
-}
-
-fn write_json(path: &Path, value: &Value) -> Result<(), Error> {
+pub(crate) fn write_json(path: &Path, value: &Value) -> Result<(), Error> {
     let text = serde_json::to_string_pretty(value).expect("JSON serialises");
     std::fs::write(path, text + "\n").map_err(|e| io_err(path, e))
 }

@@ -202,3 +202,47 @@ fn writer_refuses_non_finite_rewards_and_leaves_nothing() {
     drop(w);
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "no partial dataset is left");
 }
+
+#[test]
+fn datasets_spread_over_several_files_read_as_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let eps = episodes(7, "t", 6);
+    let out = dir.path().join("d");
+    let mut w = taxel_datasets::DatasetWriter::create(&out, synth_spec()).unwrap();
+    w.set_file_size_limit(1);
+    for (i, e) in eps.iter().enumerate() {
+        w.write_episode(&synth_batch(i, e), taxel_datasets::FrameTasks::Same(e.task), None).unwrap();
+    }
+    w.finish().unwrap();
+    let ds = Dataset::open(&out).unwrap();
+    assert_eq!(ds.files.len(), 7, "one episode per file past the limit");
+    assert_eq!(ds.episodes.iter().map(|e| e.file).collect::<Vec<_>>(), (0..7).collect::<Vec<_>>());
+    let obs = ds.load_f32(&["observation.state"]).unwrap();
+    assert_eq!(obs.rows as u64, total(&eps));
+    assert_eq!(obs.row(obs.rows - 1)[0], 6.0);
+    let df = taxel_datasets::query::query(&ds, "SELECT COUNT(DISTINCT episode_index) AS n FROM frames").unwrap();
+    assert_eq!(df.column("n").unwrap().cast(&polars::prelude::DataType::Int64).unwrap().i64().unwrap().get(0), Some(7));
+    let t = Transitions::load(&ds, &["observation.state"], "action").unwrap();
+    assert!(t.next.iter().zip(&t.starts).all(|(n, s)| obs.row(*n as usize)[0] == obs.row(*s as usize)[0]), "successors stay in their episode");
+}
+
+#[test]
+fn statistics_recomputed_from_the_data_have_their_closed_form() {
+    let dir = tempfile::tempdir().unwrap();
+    let eps = episodes(9, "t", 7);
+    write_synth(&dir.path().join("d"), &eps);
+    let ds = Dataset::open(&dir.path().join("d")).unwrap();
+    let fresh = ds.recompute_stats().unwrap().finish();
+    let get = |name: &str| fresh.iter().find(|(n, _)| n == name).unwrap().1.clone();
+    // observation.state = (episode, t, t², 1): over all frames, mean t and max t² follow from the lengths.
+    let steps: Vec<f64> = eps.iter().flat_map(|e| (0..e.length).map(|t| t as f64)).collect();
+    let mean_t = steps.iter().sum::<f64>() / steps.len() as f64;
+    let var_t = steps.iter().map(|t| (t - mean_t).powi(2)).sum::<f64>() / steps.len() as f64;
+    let longest = eps.iter().map(|e| e.length).max().unwrap() as f64 - 1.0;
+    let state = get("observation.state");
+    assert_eq!(state.count, steps.len() as u64);
+    assert!((state.mean[1] - mean_t).abs() < 1e-9 && (state.std[1] - var_t.sqrt()).abs() < 1e-9);
+    assert_eq!((state.max[2], state.min[3], state.max[3], state.std[3]), (longest * longest, 1.0, 1.0, 0.0));
+    let reward = get("next.reward");
+    assert!((reward.mean[0] - mean_t / 10.0).abs() < 1e-6);
+}

@@ -1,12 +1,13 @@
-//! Ingest benchmark (numbers, not assertions): a ≥ 500 MB zstd MCAP with a 100 Hz XELA-like
-//! tactile stream, 100 Hz F/T and 50 Hz poses (ROS1 encoding) is written with the mcap crate, then
-//! ingested to Parquet with 1 and 2 worker threads; decompression alone is timed to show the bound.
+//! Ingest benchmark (numbers, not assertions). The same ≥ 500 MB recording (a 100 Hz XELA-like
+//! tactile stream, 100 Hz F/T, 50 Hz poses) is written three ways: a zstd MCAP (ROS1 encoding,
+//! the mcap crate's writer), an lz4 ROS1 bag and a rosbag2 `.db3` (CDR). Each is ingested to
+//! Parquet with 1 and 2 worker threads; decompression alone is timed to show the bound.
 //!
 //!   cargo bench --workspace --bench ingest
-//!   TAXEL_BENCH_MB=100 cargo bench --workspace --bench ingest
+//!   TAXEL_BENCH_MB=100 TAXEL_BENCH_FORMATS=mcap,bag,db3 cargo bench --workspace --bench ingest
 //!
-//! Message bytes are laid out by a small ROS1 serialiser here: this measures speed, the
-//! correctness tests use recordings made by the reference tools.
+//! Message bytes, the bag's records and the database rows are laid out by small writers here:
+//! this measures speed; the correctness tests use recordings made by the reference tools.
 
 use std::collections::BTreeMap;
 use std::io::BufWriter;
@@ -42,6 +43,242 @@ fn header(b: &mut Vec<u8>, seq: u32, t: u64, frame: &str) {
     b.extend_from_slice(frame.as_bytes());
 }
 
+/// One tick of the recording: (topic index, log time, ROS1 bytes, CDR bytes).
+struct Tick {
+    messages: Vec<(usize, u64, Vec<u8>, Vec<u8>)>,
+}
+
+/// ROS1 bytes to CDR: the three message types here are converted field by field.
+struct Cdr(Vec<u8>);
+impl Cdr {
+    fn new() -> Self {
+        Cdr(vec![0, 1, 0, 0])
+    }
+    fn align(&mut self, n: usize) {
+        while (self.0.len() - 4) % n != 0 {
+            self.0.push(0);
+        }
+    }
+    fn u32(&mut self, v: u32) {
+        self.align(4);
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f64(&mut self, v: f64) {
+        self.align(8);
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f32(&mut self, v: f32) {
+        self.align(4);
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn u16(&mut self, v: u16) {
+        self.align(2);
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn string(&mut self, s: &str) {
+        self.u32(s.len() as u32 + 1);
+        self.0.extend_from_slice(s.as_bytes());
+        self.0.push(0);
+    }
+    fn stamp(&mut self, t: u64) {
+        self.u32((t / 1_000_000_000) as u32);
+        self.u32((t % 1_000_000_000) as u32);
+    }
+}
+
+fn ticks(target_bytes: u64) -> impl Iterator<Item = Tick> {
+    let mut rng = Rng(0x5eed);
+    let (mut written, mut tick) = (0u64, 0u32);
+    let t0 = 1_717_171_717_000_000_000u64;
+    std::iter::from_fn(move || {
+        if written >= target_bytes {
+            return None;
+        }
+        let t = t0 + tick as u64 * 10_000_000;
+        let mut out = Tick { messages: Vec::with_capacity(3) };
+        let (mut b, mut c) = (Vec::with_capacity(512), Cdr::new());
+        b.extend_from_slice(&1u32.to_le_bytes());
+        c.u32(1);
+        b.extend_from_slice(&(t as f64 / 1e9).to_le_bytes());
+        c.f64(t as f64 / 1e9);
+        b.extend_from_slice(&6u32.to_le_bytes());
+        b.extend_from_slice(b"uSPa44");
+        c.string("uSPa44");
+        b.push(1);
+        c.0.push(1);
+        b.extend_from_slice(&16u32.to_le_bytes());
+        c.u32(16);
+        for _ in 0..48 {
+            let v = 30000 + (rng.f() * 9000.0) as u16;
+            b.extend_from_slice(&v.to_le_bytes());
+            c.u16(v);
+        }
+        for values in [48, 16] {
+            b.extend_from_slice(&(values as u32 / if values == 48 { 3 } else { 1 }).to_le_bytes());
+            c.u32(values as u32 / if values == 48 { 3 } else { 1 });
+            for _ in 0..values {
+                let v = if values == 48 { rng.f() * 2.0 - 1.0 } else { 29.3 + rng.f() };
+                b.extend_from_slice(&v.to_le_bytes());
+                c.f32(v);
+            }
+        }
+        out.messages.push((0, t + 500_000, b, c.0));
+        let stamped = |seq: u32, stamp: u64, frame: &str, n: usize, rng: &mut Rng| {
+            let (mut b, mut c) = (Vec::with_capacity(128), Cdr::new());
+            header(&mut b, seq, stamp, frame);
+            c.stamp(stamp);
+            c.string(frame);
+            for _ in 0..n {
+                let v = rng.f() as f64;
+                b.extend_from_slice(&v.to_le_bytes());
+                c.f64(v);
+            }
+            (b, c.0)
+        };
+        let (b, c) = stamped(tick, t + 3_000_000, "ft_sensor_link", 6, &mut rng);
+        out.messages.push((1, t + 3_300_000, b, c));
+        if tick % 2 == 0 {
+            let (b, c) = stamped(tick / 2, t + 1_000_000, "base_link", 7, &mut rng);
+            out.messages.push((2, t + 1_200_000, b, c));
+        }
+        written += out.messages.iter().map(|m| m.2.len() as u64).sum::<u64>();
+        tick += 1;
+        Some(out)
+    })
+}
+
+const TOPICS: [(&str, &str); 3] = [("/xServTopic", "xela_server_ros/SensStream"), ("/ft_sensor/wrench", "geometry_msgs/WrenchStamped"), ("/ee_pose", "geometry_msgs/PoseStamped")];
+const ROS1_DEFS: [&str; 3] = [SENS_STREAM, WRENCH, POSE];
+
+fn ros2_definition(i: usize) -> String {
+    // The ROS2 Header has no seq and a builtin_interfaces/Time stamp.
+    ROS1_DEFS[i].replace("uint32 seq\ntime stamp", "builtin_interfaces/Time stamp")
+}
+
+fn ros2_type(i: usize) -> String {
+    let (pkg, name) = TOPICS[i].1.split_once('/').unwrap();
+    format!("{pkg}/msg/{name}")
+}
+
+/// A ROS1 bag v2.0 with lz4 chunks of about 1 MiB and its index.
+fn generate_bag(path: &Path, target_bytes: u64) {
+    use std::io::{Seek, SeekFrom, Write};
+    fn field(out: &mut Vec<u8>, name: &str, value: &[u8]) {
+        out.extend_from_slice(&((name.len() + 1 + value.len()) as u32).to_le_bytes());
+        out.extend_from_slice(name.as_bytes());
+        out.push(b'=');
+        out.extend_from_slice(value);
+    }
+    fn record(out: &mut Vec<u8>, header: &[(&str, Vec<u8>)], data: &[u8]) {
+        let mut h = Vec::new();
+        for (k, v) in header {
+            field(&mut h, k, v);
+        }
+        out.extend_from_slice(&(h.len() as u32).to_le_bytes());
+        out.extend_from_slice(&h);
+        out.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        out.extend_from_slice(data);
+    }
+    fn time(t: u64) -> Vec<u8> {
+        [((t / 1_000_000_000) as u32).to_le_bytes(), ((t % 1_000_000_000) as u32).to_le_bytes()].concat()
+    }
+    let connection = |out: &mut Vec<u8>, i: usize| {
+        let mut data = Vec::new();
+        field(&mut data, "topic", TOPICS[i].0.as_bytes());
+        field(&mut data, "type", TOPICS[i].1.as_bytes());
+        field(&mut data, "md5sum", b"*");
+        field(&mut data, "message_definition", ROS1_DEFS[i].as_bytes());
+        record(out, &[("op", vec![7]), ("conn", (i as u32).to_le_bytes().to_vec()), ("topic", TOPICS[i].0.as_bytes().to_vec())], &data);
+    };
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    f.write_all(b"#ROSBAG V2.0\n").unwrap();
+    let header_pos = f.stream_position().unwrap();
+    let mut bag_header = Vec::new();
+    let placeholder = [("op", vec![3u8]), ("index_pos", 0u64.to_le_bytes().to_vec()), ("conn_count", 3u32.to_le_bytes().to_vec()), ("chunk_count", 0u32.to_le_bytes().to_vec())];
+    record(&mut bag_header, &placeholder, &vec![b' '; 4000]);
+    f.write_all(&bag_header).unwrap();
+    let mut chunk_infos: Vec<(u64, u64, u64, [u32; 3])> = Vec::new();
+    let mut chunk = Vec::new();
+    let mut counts = [0u32; 3];
+    let (mut start, mut end) = (u64::MAX, 0u64);
+    let mut flush = |f: &mut std::io::BufWriter<std::fs::File>, chunk: &mut Vec<u8>, counts: &mut [u32; 3], start: &mut u64, end: &mut u64| {
+        let pos = f.stream_position().unwrap();
+        let mut enc = lz4::EncoderBuilder::new().build(Vec::new()).unwrap();
+        enc.write_all(chunk).unwrap();
+        let (compressed, r) = enc.finish();
+        r.unwrap();
+        let mut rec = Vec::new();
+        record(&mut rec, &[("op", vec![5]), ("compression", b"lz4".to_vec()), ("size", (chunk.len() as u32).to_le_bytes().to_vec())], &compressed);
+        f.write_all(&rec).unwrap();
+        chunk_infos.push((pos, *start, *end, *counts));
+        chunk.clear();
+        *counts = [0; 3];
+        *start = u64::MAX;
+        *end = 0;
+    };
+    for tick in ticks(target_bytes) {
+        for (topic, t, ros1, _) in tick.messages {
+            if counts.iter().sum::<u32>() == 0 {
+                for i in 0..3 {
+                    connection(&mut chunk, i);
+                }
+            }
+            record(&mut chunk, &[("op", vec![2]), ("conn", (topic as u32).to_le_bytes().to_vec()), ("time", time(t))], &ros1);
+            counts[topic] += 1;
+            start = start.min(t);
+            end = end.max(t);
+        }
+        if chunk.len() >= 1 << 20 {
+            flush(&mut f, &mut chunk, &mut counts, &mut start, &mut end);
+        }
+    }
+    if !chunk.is_empty() {
+        flush(&mut f, &mut chunk, &mut counts, &mut start, &mut end);
+    }
+    let index_pos = f.stream_position().unwrap();
+    let mut index = Vec::new();
+    for i in 0..3 {
+        connection(&mut index, i);
+    }
+    for (pos, s, e, c) in &chunk_infos {
+        let data: Vec<u8> = (0..3u32).flat_map(|i| [i.to_le_bytes(), c[i as usize].to_le_bytes()].concat()).collect();
+        record(&mut index, &[("op", vec![6]), ("ver", 1u32.to_le_bytes().to_vec()), ("chunk_pos", pos.to_le_bytes().to_vec()), ("start_time", time(*s)), ("end_time", time(*e)), ("count", 3u32.to_le_bytes().to_vec())], &data);
+    }
+    f.write_all(&index).unwrap();
+    let mut header = Vec::new();
+    let fields = [("op", vec![3u8]), ("index_pos", index_pos.to_le_bytes().to_vec()), ("conn_count", 3u32.to_le_bytes().to_vec()), ("chunk_count", (chunk_infos.len() as u32).to_le_bytes().to_vec())];
+    record(&mut header, &fields, &vec![b' '; 4000]);
+    f.seek(SeekFrom::Start(header_pos)).unwrap();
+    f.write_all(&header).unwrap();
+    f.flush().unwrap();
+}
+
+/// A rosbag2 `.db3` (schema of rosbag2 with message_definitions) holding the CDR messages.
+fn generate_db3(path: &Path, target_bytes: u64) {
+    let mut conn = rusqlite::Connection::open(path).unwrap();
+    conn.execute_batch(
+        "PRAGMA journal_mode=OFF; PRAGMA synchronous=OFF;
+         CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL, serialization_format TEXT NOT NULL, offered_qos_profiles TEXT NOT NULL, type_description_hash TEXT NOT NULL);
+         CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL, timestamp INTEGER NOT NULL, data BLOB NOT NULL);
+         CREATE TABLE message_definitions(id INTEGER PRIMARY KEY, topic_type TEXT NOT NULL, encoding TEXT NOT NULL, encoded_message_definition TEXT NOT NULL, type_description_hash TEXT NOT NULL);",
+    )
+    .unwrap();
+    for i in 0..3 {
+        conn.execute("INSERT INTO topics VALUES (?1, ?2, ?3, 'cdr', '', '')", rusqlite::params![i as i64 + 1, TOPICS[i].0, ros2_type(i)]).unwrap();
+        conn.execute("INSERT INTO message_definitions VALUES (?1, ?2, 'ros2msg', ?3, '')", rusqlite::params![i as i64 + 1, ros2_type(i), ros2_definition(i)]).unwrap();
+    }
+    let tx = conn.transaction().unwrap();
+    {
+        let mut st = tx.prepare("INSERT INTO messages(topic_id, timestamp, data) VALUES (?1, ?2, ?3)").unwrap();
+        for tick in ticks(target_bytes) {
+            for (topic, t, _, cdr) in tick.messages {
+                st.execute(rusqlite::params![topic as i64 + 1, t as i64, cdr]).unwrap();
+            }
+        }
+    }
+    tx.commit().unwrap();
+}
+
 fn generate(path: &Path, target_bytes: u64) -> u64 {
     let f = BufWriter::new(std::fs::File::create(path).unwrap());
     let mut w = mcap::WriteOptions::new().compression(Some(mcap::Compression::Zstd)).profile("ros1").chunk_size(Some(1 << 20)).create(f).unwrap();
@@ -52,52 +289,14 @@ fn generate(path: &Path, target_bytes: u64) -> u64 {
     let c1 = w.add_channel(s1, "/xServTopic", "ros1", &meta).unwrap();
     let c2 = w.add_channel(s2, "/ft_sensor/wrench", "ros1", &meta).unwrap();
     let c3 = w.add_channel(s3, "/ee_pose", "ros1", &meta).unwrap();
-    let mut rng = Rng(0x5eed);
-    let (mut written, mut tick) = (0u64, 0u32);
-    let mut b = Vec::with_capacity(1024);
-    let t0 = 1_717_171_717_000_000_000u64;
-    while written < target_bytes {
-        let t = t0 + tick as u64 * 10_000_000;
-        b.clear();
-        b.extend_from_slice(&1u32.to_le_bytes());
-        b.extend_from_slice(&(t as f64 / 1e9).to_le_bytes());
-        b.extend_from_slice(&6u32.to_le_bytes());
-        b.extend_from_slice(b"uSPa44");
-        b.push(1);
-        b.extend_from_slice(&16u32.to_le_bytes());
-        for _ in 0..16 {
-            for _ in 0..3 {
-                b.extend_from_slice(&(30000 + (rng.f() * 9000.0) as u16).to_le_bytes());
-            }
+    let channels = [c1, c2, c3];
+    let mut written = 0;
+    for tick in ticks(target_bytes) {
+        for (topic, t, ros1, _) in tick.messages {
+            let header = mcap::records::MessageHeader { channel_id: channels[topic], sequence: 0, log_time: t, publish_time: t };
+            w.write_to_known_channel(&header, &ros1).unwrap();
+            written += ros1.len() as u64;
         }
-        b.extend_from_slice(&16u32.to_le_bytes());
-        for _ in 0..48 {
-            b.extend_from_slice(&(rng.f() * 2.0 - 1.0).to_le_bytes());
-        }
-        b.extend_from_slice(&16u32.to_le_bytes());
-        for _ in 0..16 {
-            b.extend_from_slice(&(29.3 + rng.f()).to_le_bytes());
-        }
-        let msg = |ch, seq, t| mcap::records::MessageHeader { channel_id: ch, sequence: seq, log_time: t, publish_time: t };
-        w.write_to_known_channel(&msg(c1, tick, t + 500_000), &b).unwrap();
-        written += b.len() as u64;
-        b.clear();
-        header(&mut b, tick, t + 3_000_000, "ft_sensor_link");
-        for _ in 0..6 {
-            b.extend_from_slice(&(rng.f() as f64).to_le_bytes());
-        }
-        w.write_to_known_channel(&msg(c2, tick, t + 3_300_000), &b).unwrap();
-        written += b.len() as u64;
-        if tick % 2 == 0 {
-            b.clear();
-            header(&mut b, tick / 2, t + 1_000_000, "base_link");
-            for _ in 0..7 {
-                b.extend_from_slice(&(rng.f() as f64).to_le_bytes());
-            }
-            w.write_to_known_channel(&msg(c3, tick / 2, t + 1_200_000), &b).unwrap();
-            written += b.len() as u64;
-        }
-        tick += 1;
     }
     w.finish().unwrap();
     written
@@ -106,36 +305,49 @@ fn generate(path: &Path, target_bytes: u64) -> u64 {
 fn main() {
     let mb: u64 = std::env::var("TAXEL_BENCH_MB").ok().and_then(|v| v.parse().ok()).unwrap_or(520);
     let base = std::env::var("TAXEL_BENCH_DIR").unwrap_or_else(|_| std::env::temp_dir().display().to_string());
+    let formats = std::env::var("TAXEL_BENCH_FORMATS").unwrap_or_else(|_| "mcap,bag,db3".into());
     let dir = tempfile::tempdir_in(base).unwrap();
-    let file = dir.path().join("bench.mcap");
-    let t = Instant::now();
-    let payload = generate(&file, mb << 20);
-    let size = std::fs::metadata(&file).unwrap().len();
-    let mb_file = size as f64 / 1e6;
-    println!(
-        "generated {:.0} MB MCAP (zstd, 1 MiB chunks) holding {:.0} MB of messages in {:.1} s",
-        mb_file,
-        payload as f64 / 1e6,
-        t.elapsed().as_secs_f64()
-    );
+    for format in formats.split(',') {
+        let file = dir.path().join(format!("bench.{format}"));
+        let t = Instant::now();
+        match format {
+            "mcap" => {
+                generate(&file, mb << 20);
+            }
+            "bag" => generate_bag(&file, mb << 20),
+            "db3" => generate_db3(&file, mb << 20),
+            other => panic!("unknown format {other}: mcap, bag or db3"),
+        }
+        let mb_file = std::fs::metadata(&file).unwrap().len() as f64 / 1e6;
+        println!("\n{format}: generated {mb_file:.0} MB in {:.1} s", t.elapsed().as_secs_f64());
+        if format == "mcap" {
+            decompress_only(&file, mb_file);
+        }
+        run_ingest(dir.path(), &file, mb_file);
+        std::fs::remove_file(&file).unwrap();
+    }
+}
 
+fn decompress_only(file: &Path, mb_file: f64) {
     // Decompression alone, one thread: the floor under everything else.
     let t = Instant::now();
     let mut raw = 0u64;
-    for rec in taxel_ingest::mcap::McapWalker::open(&file).unwrap() {
+    for rec in taxel_ingest::mcap::McapWalker::open(file).unwrap() {
         if let mcap::records::Record::Chunk { header, data } = rec.unwrap().record {
             raw += taxel_ingest::mcap::decompress_chunk(&header, &data).unwrap().len() as u64;
         }
     }
     let secs = t.elapsed().as_secs_f64();
     println!("decompress only, 1 thread: {:.0} MB/s of file ({:.0} MB/s uncompressed)", mb_file / secs, raw as f64 / 1e6 / secs);
+}
 
+fn run_ingest(dir: &Path, file: &Path, mb_file: f64) {
     for jobs in [1, 2] {
-        let out = dir.path().join(format!("out{jobs}"));
+        let out = dir.join(format!("out{jobs}"));
         let _ = std::fs::write("/proc/self/clear_refs", "5");
         let rss_before = kb("VmRSS:");
         let t = Instant::now();
-        let rec = ingest(&[file.clone()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
+        let rec = ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
         let secs = t.elapsed().as_secs_f64();
         let parquet: u64 = std::fs::read_dir(out.join("topics")).unwrap().flatten().map(|e| e.metadata().unwrap().len()).sum();
         println!(

@@ -70,7 +70,7 @@ impl<'a> Pipeline<'a> {
             .build()
             .map_err(|e| Error::Request(format!("cannot start {jobs} worker threads: {e}")))?;
         Ok(Self {
-            tables: TableSet::new(out),
+            tables: TableSet::new(out)?,
             options,
             out: out.to_owned(),
             pool,

@@ -142,8 +142,11 @@ pub struct Db3Events {
 /// (pages the header declares, whole pages present, page size) when a database file is shorter
 /// than its header says: a truncated file, which SQLite refuses to read at all.
 fn truncation(path: &Path) -> Result<Option<(u64, u64, u64)>, Error> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    if bytes.len() < 100 || !bytes.starts_with(b"SQLite format 3\0") {
+    use std::io::Read;
+    let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    let mut bytes = [0u8; 100];
+    if file.read_exact(&mut bytes).is_err() || !bytes.starts_with(b"SQLite format 3\0") {
         return Err(Error::malformed(path, 0, "an SQLite database (a rosbag2 .db3 file)", "other bytes"));
     }
     let page = match u16::from_be_bytes([bytes[16], bytes[17]]) {
@@ -151,7 +154,7 @@ fn truncation(path: &Path) -> Result<Option<(u64, u64, u64)>, Error> {
         n => n as u64,
     };
     let declared = u32::from_be_bytes(bytes[28..32].try_into().expect("4 bytes")) as u64;
-    let present = bytes.len() as u64 / page;
+    let present = len / page;
     Ok((declared > present).then_some((declared, present, page)))
 }
 

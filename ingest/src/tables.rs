@@ -19,7 +19,7 @@ use crate::decode::Codec;
 use crate::error::Error;
 
 /// Rows buffered per table before a row group is flushed: bounds memory per table.
-const ROW_GROUP_BYTES: usize = 32 << 20;
+const ROW_GROUP_BYTES: usize = 16 << 20;
 
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct TableKey {
@@ -101,8 +101,10 @@ fn sanitise(s: &str) -> String {
 }
 
 impl TableSet {
-    pub fn new(root: &Path) -> Self {
-        Self { root: root.to_owned(), tables: Vec::new(), by_key: HashMap::new() }
+    pub fn new(root: &Path) -> Result<Self, Error> {
+        let partial = root.join("topics/.partial");
+        std::fs::create_dir_all(&partial).map_err(|e| Error::io(&partial, e))?;
+        Ok(Self { root: root.to_owned(), tables: Vec::new(), by_key: HashMap::new() })
     }
 
     /// The table for a channel, created on first use. `publish_time` says whether the container
@@ -120,20 +122,8 @@ impl TableSet {
             None => (String::new(), String::new(), Vec::new()),
         };
         let compiled = Codec::compile(&schema_name, &schema_encoding, &schema_data, &key.message_encoding);
-        let base = match sanitise(key.topic.trim_start_matches('/')).replace("..", ".") {
-            s if s.is_empty() => "_".to_owned(),
-            s => s,
-        };
-        let mut name = base.clone();
-        if self.tables.iter().any(|t| t.info.name == name) || self.by_key.keys().any(|k| k.topic == key.topic) {
-            name = format!("{base}.{}.{}", sanitise(&schema_name), sanitise(&key.message_encoding));
-            let stem = name.clone();
-            let mut n = 2;
-            while self.tables.iter().any(|t| t.info.name == name) {
-                name = format!("{stem}.{n}");
-                n += 1;
-            }
-        }
+        // Provisional and unique; `finish` gives the final names once every channel is known.
+        let name = String::new();
         let codec = Arc::new(compiled.codec);
         let mut fields = vec![Field::new("log_time", DataType::Timestamp(TimeUnit::Nanosecond, Some("UTC".into())), false)];
         if publish_time {
@@ -144,7 +134,7 @@ impl TableSet {
                 fields.push(Field::new(n, l.data_type(), false));
             }
         }
-        let file = format!("topics/{name}.parquet");
+        let file = format!("topics/.partial/{}.parquet", self.tables.len());
         let info = TableInfo {
             name,
             file: file.clone(),
@@ -193,7 +183,11 @@ impl TableSet {
         let batch = RecordBatch::try_new(t.schema.clone(), columns).map_err(|e| Error::Request(format!("table {}: {e}", t.info.name)))?;
         if t.writer.is_none() {
             let f = File::create(&t.path).map_err(|e| Error::io(&t.path, e))?;
-            let props = WriterProperties::builder().set_compression(Compression::ZSTD(ZstdLevel::try_new(1).expect("level 1"))).build();
+            // Sensor values rarely repeat: dictionary pages cost time and then fall back anyway.
+            let props = WriterProperties::builder()
+                .set_compression(Compression::ZSTD(ZstdLevel::try_new(1).expect("level 1")))
+                .set_dictionary_enabled(false)
+                .build();
             t.writer = Some(ArrowWriter::try_new(f, t.schema.clone(), Some(props)).map_err(|e| Error::Parquet { path: t.path.clone(), source: e })?);
         }
         let w = t.writer.as_mut().expect("opened above");
@@ -208,9 +202,36 @@ impl TableSet {
         Ok(())
     }
 
-    /// Closes every file; a table that received no rows still gets a file with its schema.
+    /// The final table names: the topic without its leading `/` and with `/` → `.`; when a topic
+    /// has several tables (schemas or encodings), each also says what it holds: `.type.encoding`.
+    fn final_names(&self) -> Vec<String> {
+        let base = |topic: &str| match sanitise(topic.trim_start_matches('/')) {
+            s if s.is_empty() => "_".to_owned(),
+            s => s,
+        };
+        let mut names: Vec<String> = Vec::new();
+        for t in &self.tables {
+            let shared = self.tables.iter().filter(|o| o.info.topic == t.info.topic).count() > 1;
+            let mut name = base(&t.info.topic);
+            if shared {
+                name = format!("{name}.{}.{}", sanitise(&t.info.type_name), sanitise(&t.info.message_encoding));
+            }
+            let stem = name.clone();
+            let mut n = 2;
+            while names.contains(&name) {
+                name = format!("{stem}.{n}");
+                n += 1;
+            }
+            names.push(name);
+        }
+        names
+    }
+
+    /// Closes every file (a table that received no rows still gets one, with its schema) and gives
+    /// the tables their final names.
     pub fn finish(mut self) -> Result<Vec<TableInfo>, Error> {
-        for t in &mut self.tables {
+        let names = self.final_names();
+        for (t, name) in self.tables.iter_mut().zip(names) {
             let writer = match t.writer.take() {
                 Some(w) => w,
                 None => {
@@ -219,7 +240,12 @@ impl TableSet {
                 }
             };
             writer.close().map_err(|e| Error::Parquet { path: t.path.clone(), source: e })?;
+            t.info.file = format!("topics/{name}.parquet");
+            let target = self.root.join(&t.info.file);
+            std::fs::rename(&t.path, &target).map_err(|e| Error::io(&target, e))?;
+            t.info.name = name;
         }
+        let _ = std::fs::remove_dir(self.root.join("topics/.partial"));
         Ok(self.tables.into_iter().map(|t| t.info).collect())
     }
 }

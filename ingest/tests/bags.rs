@@ -190,3 +190,25 @@ fn msg_path_supplies_missing_definitions() {
         compare_topic(&table_of(&out, t["topic"].as_str().unwrap()), t, None).unwrap_or_else(|e| panic!("{e}"));
     }
 }
+
+/// zstd per message and per file, sqlite3 and MCAP storage: bags written by rosbags' own writer.
+#[test]
+fn compressed_rosbag2_variants() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let python = root.join(".venv/bin/python");
+    assert!(python.exists(), "{} is missing: run `make setup` (the README's test command does)", python.display());
+    let dir = tempfile::tempdir().unwrap();
+    let status = std::process::Command::new(&python).arg(root.join("tests/python/write_rosbag2_variants.py")).arg(dir.path()).status().unwrap();
+    assert!(status.success());
+    for name in ["sqlite_message_zstd", "sqlite_file_zstd", "mcap_file_zstd"] {
+        let out = dir.path().join(format!("{name}.out"));
+        let rec = run(&[dir.path().join(name)], &out, false, None).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let truth = load_json(&dir.path().join(format!("{name}.truth.json")));
+        assert_eq!(rec.message_count, truth["message_count"].as_u64().unwrap(), "{name}");
+        for t in truth["topics"].as_array().unwrap() {
+            compare_topic(&table_of(&out, t["topic"].as_str().unwrap()), t, None).unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
+        let left: Vec<_> = std::fs::read_dir(&out).unwrap().flatten().map(|e| e.file_name()).collect();
+        assert!(left.iter().all(|n| n == "topics" || n == "recording.json"), "{name}: no decompressed copies are left: {left:?}");
+    }
+}
