@@ -3,6 +3,11 @@
 
 pub mod error;
 pub mod mlp;
+pub mod modality;
+pub mod seed000;
+pub mod slip;
+pub mod temporal;
 pub mod torch;
+pub mod xela;
 
 pub use error::Error;
