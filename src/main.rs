@@ -2,6 +2,7 @@
 //! into a library crate.
 
 mod datasets_cmd;
+mod features_cmd;
 mod ingest_cmd;
 mod output;
 mod progress;
@@ -43,6 +44,9 @@ enum Command {
     Filter(datasets_cmd::FilterArgs),
     /// Assign episodes to k folds (stratified, grouped) and save it in the dataset.
     Split(datasets_cmd::SplitArgs),
+    /// Tactile encodings: apply a feature pipeline to a dataset.
+    #[command(subcommand)]
+    Features(features_cmd::FeaturesCommand),
     /// Report the linked libtorch, its threads and the CUDA devices it can use.
     Doctor,
 }
@@ -70,6 +74,7 @@ fn run(command: Command, out: &output::Printer) -> Result<()> {
         Command::Merge(a) => datasets_cmd::merge(a, out),
         Command::Filter(a) => datasets_cmd::filter(a, out),
         Command::Split(a) => datasets_cmd::split(a, out),
+        Command::Features(c) => features_cmd::run(c, out),
         Command::Doctor => {
             let report = taxel_features::torch::report();
             out.print(&report, |r| {

@@ -16,6 +16,10 @@ pub enum Error {
         #[source]
         source: tch::TchError,
     },
+    #[error("{path}: {what}")]
+    Spec { path: PathBuf, what: String },
+    #[error("feature pipeline: {0}")]
+    Pipeline(String),
     #[error("--device cuda was asked for, but libtorch sees no CUDA device ({why})")]
     CudaUnavailable { why: String },
     #[error("unknown device '{0}': expected auto, cpu or cuda")]

@@ -4,6 +4,7 @@
 pub mod error;
 pub mod mlp;
 pub mod modality;
+pub mod pipeline;
 pub mod seed000;
 pub mod slip;
 pub mod temporal;

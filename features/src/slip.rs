@@ -80,6 +80,27 @@ impl FftSlip {
     }
 }
 
+/// μ_FFT of every frame of a series at once: each window sliced from the series (the batch path;
+/// `FftSlip::push` is the online one).
+pub fn batch(params: SlipParams, series: &[f64]) -> Vec<(f64, bool)> {
+    let probe = FftSlip::new(params);
+    let (n, bins) = (probe.ring.len(), probe.bins.clone());
+    let mut buf = vec![Complex::default(); n];
+    let mut scratch = probe.scratch.clone();
+    (0..series.len())
+        .map(|t| {
+            if t + 1 < n || bins.is_empty() {
+                return (0.0, t + 1 >= n);
+            }
+            for (b, &x) in buf.iter_mut().zip(&series[t + 1 - n..=t]) {
+                *b = Complex::new(x, 0.0);
+            }
+            probe.fft.process_with_scratch(&mut buf, &mut scratch);
+            (buf[bins.clone()].iter().map(|c| c.norm() / n as f64).sum::<f64>() / bins.clone().count() as f64, true)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
