@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use taxel_datasets::Dataset;
+use taxel_features::autoencoder::{encode_dataset, train_on_dataset, AeConfig, Autoencoder};
 use taxel_features::pipeline::{apply, PipelineSpec};
 
 use crate::output::Printer;
@@ -13,6 +14,52 @@ use crate::output::Printer;
 pub enum FeaturesCommand {
     /// Add the columns of a feature pipeline (TOML) to a dataset, writing a new one.
     Apply(ApplyArgs),
+    /// The MLP autoencoder of seed 001 (k → l → p → l → k, logistic).
+    #[command(subcommand)]
+    Ae(AeCommand),
+}
+
+#[derive(Subcommand)]
+pub enum AeCommand {
+    /// Train on a dataset column; writes AE/ae.safetensors and AE/ae.json.
+    Train(AeTrainArgs),
+    /// Add observation.latent (the codes) to a dataset, writing a new one.
+    Encode(AeEncodeArgs),
+    /// Goodness of fit (seed 001 eq. 14) on a dataset, per sample and per channel.
+    Report(AeReportArgs),
+}
+
+#[derive(Args)]
+pub struct AeTrainArgs {
+    #[arg(long)]
+    pub dataset: PathBuf,
+    /// The column to compress (e.g. the 19 BioTac electrodes).
+    #[arg(long)]
+    pub input: String,
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 10)]
+    pub hidden: i64,
+    #[arg(long, default_value_t = 5)]
+    pub latent: i64,
+    #[arg(long, default_value_t = 500)]
+    pub epochs: usize,
+    #[arg(long, default_value_t = 0)]
+    pub seed: i64,
+}
+
+#[derive(Args)]
+pub struct AeEncodeArgs {
+    pub ae: PathBuf,
+    pub dataset: PathBuf,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args)]
+pub struct AeReportArgs {
+    pub ae: PathBuf,
+    pub dataset: PathBuf,
 }
 
 #[derive(Args)]
@@ -25,8 +72,44 @@ pub struct ApplyArgs {
     pub out: PathBuf,
 }
 
+fn open(path: &std::path::Path) -> Result<Dataset> {
+    Dataset::open(path).with_context(|| format!("opening dataset {}", path.display()))
+}
+
 pub fn run(command: FeaturesCommand, out: &Printer) -> Result<()> {
     match command {
+        FeaturesCommand::Ae(AeCommand::Train(a)) => {
+            let ds = open(&a.dataset)?;
+            let config = AeConfig { hidden: a.hidden, latent: a.latent, max_epochs: a.epochs, seed: a.seed, ..Default::default() };
+            let ae = train_on_dataset(&ds, &a.input, config, &a.out)?;
+            out.print(&ae.meta, |m| {
+                let r = m.record.as_ref().expect("trained");
+                format!(
+                    "trained {} → {} → {} on {} ({} train / {} test samples), best epoch {} of {}\n  R² (eq. 14, mean over samples): train {:.4}, test {:.4}; test MSE {:.6}\n  saved {}/ae.safetensors and ae.json",
+                    m.inputs, m.config.hidden, m.config.latent, m.input, r.train_samples, r.test_samples, r.best_epoch, r.epochs, r.r2_train, r.r2_test, r.test_loss, a.out.display()
+                )
+            })
+        }
+        FeaturesCommand::Ae(AeCommand::Encode(a)) => {
+            let ae = Autoencoder::load(&a.ae)?;
+            let ds = open(&a.dataset)?;
+            let written = encode_dataset(&ae, &ds, &a.out)?;
+            out.print(&written, |w| format!("wrote {}: {} frames with observation.latent ({} values)", w.path.display(), w.frames, ae.meta.config.latent))
+        }
+        FeaturesCommand::Ae(AeCommand::Report(a)) => {
+            let ae = Autoencoder::load(&a.ae)?;
+            let ds = open(&a.dataset)?;
+            let x = ds.load_f32(&[&ae.meta.input])?;
+            let (r2, per_channel) = ae.evaluate(&x.data);
+            let report = serde_json::json!({"input": ae.meta.input, "frames": x.rows, "r2": r2, "r2_per_channel": per_channel});
+            out.print(&report, |_| {
+                let mut t = format!("{} frames of {}: R² (eq. 14, mean over samples) {r2:.4}\nper channel:\n", x.rows, ae.meta.input);
+                for (i, c) in per_channel.iter().enumerate() {
+                    t += &format!("  [{i:>2}] {c:.4}\n");
+                }
+                t.trim_end().to_owned()
+            })
+        }
         FeaturesCommand::Apply(args) => {
             let text = std::fs::read_to_string(&args.pipeline).with_context(|| format!("reading {}", args.pipeline.display()))?;
             let spec = PipelineSpec::from_toml(&text, &args.pipeline)?;

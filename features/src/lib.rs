@@ -1,6 +1,7 @@
 //! taxel-features: the tactile encodings of the seed papers, computed identically offline (over a
 //! dataset) and online (frame by frame), and the shared libtorch plumbing (devices, MLPs).
 
+pub mod autoencoder;
 pub mod error;
 pub mod mlp;
 pub mod modality;

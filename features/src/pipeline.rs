@@ -385,10 +385,8 @@ impl FeaturePipeline {
             let batch = ds.read_episode(ep.index, Some(&names))?;
             let rows = batch.num_rows();
             let mut columns = HashMap::new();
-            for (i, name) in inputs.iter().enumerate() {
-                let mut v = Vec::with_capacity(rows * self.widths[name]);
-                append_f32(batch.column(i).as_ref(), self.widths[name], &mut v).map_err(|e| invalid(format!("{name}: {e}")))?;
-                columns.insert(name.clone(), v);
+            for name in &inputs {
+                columns.insert(name.clone(), column_f32(&batch, name, self.widths[name])?);
             }
             let mut out = self.apply_episode(&columns, rows);
             out.extend(columns);
@@ -403,17 +401,21 @@ pub fn numeric_columns(ds: &Dataset) -> HashMap<String, usize> {
     ds.info.user_features().into_iter().filter(|(_, f)| f.dtype.is_numeric()).map(|(n, f)| (n, f.width())).collect()
 }
 
-/// `taxel features apply`: fits the pipeline on `ds` and writes `out` = `ds` plus the pipeline's
-/// columns; the fitted pipeline goes to `meta/taxel.json`.
-pub fn apply(spec: PipelineSpec, ds: &Dataset, out: &Path) -> Result<(Written, PipelineSpec), Error> {
-    let mut pipeline = FeaturePipeline::new(spec, &numeric_columns(ds), ds.info.fps as f64)?;
-    pipeline.fit(ds)?;
+/// Writes `out` = `ds` plus new float32 (or, for flags, bool) columns computed per episode by
+/// `compute` from the episode's frames (every user column). Provenance keys are added as given.
+pub fn write_with_columns(
+    ds: &Dataset,
+    out: &Path,
+    new: &[(String, usize, bool)],
+    provenance: Vec<(&str, serde_json::Value)>,
+    mut compute: impl FnMut(&RecordBatch) -> Result<HashMap<String, Vec<f32>>, Error>,
+) -> Result<Written, Error> {
     let mut features = ds.info.user_features();
-    for (name, w, flag) in pipeline.outputs() {
-        if features.contains_key(&name) {
+    for (name, w, flag) in new {
+        if features.contains_key(name) {
             return Err(invalid(format!("the dataset has a column {name} already")));
         }
-        features.insert(name, if flag { Feature::new(Dtype::Bool, vec![1]) } else { Feature::new(Dtype::Float32, vec![w]) });
+        features.insert(name.clone(), if *flag { Feature::new(Dtype::Bool, vec![1]) } else { Feature::new(Dtype::Float32, vec![*w]) });
     }
     let mut writer = DatasetWriter::create(out, taxel_datasets::DatasetSpec {
         fps: ds.info.fps,
@@ -421,35 +423,26 @@ pub fn apply(spec: PipelineSpec, ds: &Dataset, out: &Path) -> Result<(Written, P
         features: features.clone(),
         record_sources: ds.episodes.iter().any(|e| e.source.is_some()),
     })?;
-    let inputs = pipeline.dataset_inputs(ds);
     let user: Vec<String> = ds.info.user_features().into_keys().collect();
+    let mut names: Vec<&str> = user.iter().map(String::as_str).collect();
+    names.push("task_index");
     for ep in &ds.episodes {
-        let mut names: Vec<&str> = user.iter().map(String::as_str).collect();
-        names.push("task_index");
         let batch = ds.read_episode(ep.index, Some(&names))?;
-        let rows = batch.num_rows();
-        let mut columns = HashMap::new();
-        for name in &inputs {
-            let col = batch.column_by_name(name).expect("read above");
-            let mut v = Vec::new();
-            append_f32(col.as_ref(), pipeline.widths[name], &mut v).map_err(|e| invalid(format!("{name}: {e}")))?;
-            columns.insert(name.clone(), v);
-        }
-        let out_cols = pipeline.apply_episode(&columns, rows);
+        let values = compute(&batch)?;
         let mut fields: Vec<Field> = Vec::new();
         let mut arrays: Vec<ArrayRef> = Vec::new();
         for (i, f) in batch.schema().fields().iter().enumerate().take(user.len()) {
             fields.push(f.as_ref().clone());
             arrays.push(batch.column(i).clone());
         }
-        for (name, _, flag) in pipeline.outputs() {
-            let values = &out_cols[&name];
-            let array: ArrayRef = if flag {
-                Arc::new(values.iter().map(|&v| Some(v > 0.5)).collect::<BooleanArray>())
+        for (name, _, flag) in new {
+            let v = &values[name];
+            let array: ArrayRef = if *flag {
+                Arc::new(v.iter().map(|&x| Some(x > 0.5)).collect::<BooleanArray>())
             } else {
-                wrap_rows(&features[&name], Arc::new(Float32Array::from(values.clone()))).map_err(invalid)?
+                wrap_rows(&features[name], Arc::new(Float32Array::from(v.clone()))).map_err(invalid)?
             };
-            fields.push(Field::new(&name, array.data_type().clone(), true));
+            fields.push(Field::new(name, array.data_type().clone(), true));
             arrays.push(array);
         }
         let frames = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|e| invalid(e.to_string()))?;
@@ -457,8 +450,35 @@ pub fn apply(spec: PipelineSpec, ds: &Dataset, out: &Path) -> Result<(Written, P
         let tasks: Vec<&str> = task_index.values().iter().map(|&t| ds.tasks[t as usize].as_str()).collect();
         writer.write_episode(&frames, FrameTasks::PerFrame(tasks), ep.source.as_deref())?;
     }
-    let fitted = pipeline.spec().clone();
-    writer.set_provenance("feature_pipeline", serde_json::to_value(&fitted).expect("pipeline serialises"));
+    for (k, v) in provenance {
+        writer.set_provenance(k, v);
+    }
     writer.set_provenance("features_of", serde_json::json!({"input": ds.root.display().to_string(), "input_provenance": ds.provenance()}));
-    Ok((writer.finish()?, fitted))
+    Ok(writer.finish()?)
+}
+
+/// Reads a numeric column of an episode batch as row-major f32.
+pub fn column_f32(batch: &RecordBatch, name: &str, width: usize) -> Result<Vec<f32>, Error> {
+    let col = batch.column_by_name(name).ok_or_else(|| invalid(format!("no column {name}")))?;
+    let mut v = Vec::with_capacity(batch.num_rows() * width);
+    append_f32(col.as_ref(), width, &mut v).map_err(|e| invalid(format!("{name}: {e}")))?;
+    Ok(v)
+}
+
+/// `taxel features apply`: fits the pipeline on `ds` and writes `out` = `ds` plus the pipeline's
+/// columns; the fitted pipeline goes to `meta/taxel.json`.
+pub fn apply(spec: PipelineSpec, ds: &Dataset, out: &Path) -> Result<(Written, PipelineSpec), Error> {
+    let mut pipeline = FeaturePipeline::new(spec, &numeric_columns(ds), ds.info.fps as f64)?;
+    pipeline.fit(ds)?;
+    let inputs = pipeline.dataset_inputs(ds);
+    let fitted = pipeline.spec().clone();
+    let provenance = vec![("feature_pipeline", serde_json::to_value(&fitted).expect("pipeline serialises"))];
+    let written = write_with_columns(ds, out, &pipeline.outputs(), provenance, |batch| {
+        let mut columns = HashMap::new();
+        for name in &inputs {
+            columns.insert(name.clone(), column_f32(batch, name, pipeline.widths[name])?);
+        }
+        Ok(pipeline.apply_episode(&columns, batch.num_rows()))
+    })?;
+    Ok((written, fitted))
 }
