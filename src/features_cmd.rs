@@ -60,6 +60,12 @@ pub struct AeEncodeArgs {
 pub struct AeReportArgs {
     pub ae: PathBuf,
     pub dataset: PathBuf,
+    /// Draw the latent space (first two principal components) as a PNG...
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// ...coloured by this per-frame label (a scalar column, or `task`).
+    #[arg(long, default_value = "task")]
+    pub label: String,
 }
 
 #[derive(Args)]
@@ -101,11 +107,25 @@ pub fn run(command: FeaturesCommand, out: &Printer) -> Result<()> {
             let ds = open(&a.dataset)?;
             let x = ds.load_f32(&[&ae.meta.input])?;
             let (r2, per_channel) = ae.evaluate(&x.data);
-            let report = serde_json::json!({"input": ae.meta.input, "frames": x.rows, "r2": r2, "r2_per_channel": per_channel});
+            let legend = match &a.png {
+                Some(png) => {
+                    let labels = taxel_datasets::split::frame_labels(&ds, &a.label)?;
+                    let points = taxel_features::latent_plot::pca_2d(&ae.encode(&x.data), ae.meta.config.latent as usize)?;
+                    taxel_features::latent_plot::scatter_png(&points, &labels, png, 512)?
+                }
+                None => Vec::new(),
+            };
+            let report = serde_json::json!({"input": ae.meta.input, "frames": x.rows, "r2": r2, "r2_per_channel": per_channel, "png": a.png, "legend": legend});
             out.print(&report, |_| {
                 let mut t = format!("{} frames of {}: R² (eq. 14, mean over samples) {r2:.4}\nper channel:\n", x.rows, ae.meta.input);
                 for (i, c) in per_channel.iter().enumerate() {
                     t += &format!("  [{i:>2}] {c:.4}\n");
+                }
+                if let Some(png) = &a.png {
+                    t += &format!("latent space (PCA) in {}, coloured by {}:\n", png.display(), a.label);
+                    for (l, c) in &legend {
+                        t += &format!("  #{:02x}{:02x}{:02x} {l}\n", c[0], c[1], c[2]);
+                    }
                 }
                 t.trim_end().to_owned()
             })

@@ -35,7 +35,10 @@ fn features_and_autoencoder_commands() {
     let info = taxel_json(&["info", enc.to_str().unwrap()]);
     let latent = info["features"].as_array().unwrap().iter().find(|f| f["name"] == "observation.latent").unwrap();
     assert_eq!(latent["shape"], serde_json::json!([5]));
-    let report = taxel_json(&["features", "ae", "report", ae.to_str().unwrap(), d]);
+    let png = dir.path().join("latent.png");
+    let report = taxel_json(&["features", "ae", "report", ae.to_str().unwrap(), d, "--png", png.to_str().unwrap(), "--label", "task"]);
     assert_eq!(report["r2_per_channel"].as_array().unwrap().len(), 48);
     assert!(report["r2"].as_f64().unwrap().is_finite());
+    assert_eq!(report["legend"].as_array().unwrap().len(), 4, "one colour per task");
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG\r\n\x1a\n"));
 }

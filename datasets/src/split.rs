@@ -73,6 +73,22 @@ pub fn episode_values(ds: &Dataset, column: &str) -> Result<Vec<String>, Error> 
     Ok(out)
 }
 
+/// One label per frame: the frame's task string for `task`, else a scalar column as text.
+pub fn frame_labels(ds: &Dataset, column: &str) -> Result<Vec<String>, Error> {
+    let mut out = Vec::with_capacity(ds.info.total_frames as usize);
+    if column == "task" {
+        let t = ds.load_f32(&["task_index"])?;
+        out.extend(t.data.iter().map(|&i| ds.tasks[i as usize].clone()));
+        return Ok(out);
+    }
+    for ep in &ds.episodes {
+        let batch = ds.read_episode(ep.index, Some(&[column]))?;
+        let values = cast(batch.column(0), &DataType::Utf8).map_err(|e| Error::Request(format!("{column}: {e}")))?;
+        out.extend(values.as_string::<i32>().iter().map(|v| v.unwrap_or("").to_owned()));
+    }
+    Ok(out)
+}
+
 pub fn kfold(ds: &Dataset, options: &SplitOptions) -> Result<KFold, Error> {
     let n = ds.episodes.len();
     let k = options.folds;

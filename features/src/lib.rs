@@ -4,6 +4,7 @@
 pub mod autoencoder;
 pub mod error;
 pub mod mlp;
+pub mod latent_plot;
 pub mod modality;
 pub mod pipeline;
 pub mod seed000;
