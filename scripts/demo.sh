@@ -28,4 +28,10 @@ step "folds that never split an object across train and test" \
   "$taxel" split "$out/focused" --folds 2 --group task --seed 0
 step "statistics of the merged buffer (recomputed over the union)" \
   "$taxel" stats "$out/focused" --features observation.state,action,next.reward
+step "tactile encodings of seeds 000, 003 and 004 added to the buffer" \
+  "$taxel" features apply --pipeline examples/seed000_pipeline.toml "$out/focused" --out "$out/focused-features"
+step "seed 001's autoencoder on the 48 taxel values (48 -> 10 -> 5)" \
+  "$taxel" features ae train --dataset "$out/focused" --input observation.tactile --out "$out/ae" --epochs 200 --seed 0
+step "its goodness of fit and a picture of the latent space" \
+  "$taxel" features ae report "$out/ae" "$out/focused" --png "$out/latent.png" --label task
 printf '\nDone: datasets in %s/ (LeRobot v3.0 layout; pyarrow, polars and DuckDB read them as they are).\n' "$out"

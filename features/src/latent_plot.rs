@@ -75,7 +75,8 @@ mod tests {
         let codes: Vec<f32> = (0..50).flat_map(|i| { let t = i as f32 - 25.0; [t, t, 0.01 * (i % 3) as f32] }).collect();
         let p = pca_2d(&codes, 3).unwrap();
         let first: Vec<f32> = p.iter().map(|q| q[0].abs()).collect();
-        assert!((first[0] - 25.0 * 2f32.sqrt()).abs() < 1e-3, "{}", first[0]);
+        // The first point sits at t = -25, 24.5 below the mean of t: |projection| = 24.5·√2.
+        assert!((first[0] - 24.5 * 2f32.sqrt()).abs() < 1e-3, "{}", first[0]);
         assert!(p.iter().all(|q| q[1].abs() < 0.05));
     }
 }
