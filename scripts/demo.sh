@@ -14,6 +14,8 @@ recording=tests/fixtures/mcap/ros2_lz4.mcap
 step "a bundled recording (ROS2 CDR in MCAP, written by mcap-ros2-support)" "$taxel" inspect "$recording"
 step "every message decoded from the schemas in the file, one Parquet table per topic" \
   "$taxel" ingest "$recording" --out "$out/push-topics"
+step "a MuJoCo hand log (numpy.savez) straight into a dataset" \
+  "$taxel" ingest-sim tests/fixtures/sim/hand_episodes.npz --out "$out/hand" --task "push ball"
 step "what the bundled dataset (written by LeRobot) holds" "$taxel" info "$data"
 step "per-object replay buffers, as if recorded separately" \
   "$taxel" filter "$data" --where "task LIKE 'push cuboid%'" --out "$out/cuboid"

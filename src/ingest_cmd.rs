@@ -108,3 +108,31 @@ pub fn ingest(args: IngestArgs, out: &Printer) -> Result<()> {
         t.trim_end().to_owned()
     })
 }
+
+#[derive(Args)]
+pub struct IngestSimArgs {
+    /// A simulator log: a NumPy .npz of ep{N}_{name} arrays (Minari and D4RL HDF5 are not read yet).
+    pub source: PathBuf,
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The task string of every episode.
+    #[arg(long, default_value = "simulation")]
+    pub task: String,
+}
+
+pub fn ingest_sim(args: IngestSimArgs, out: &Printer) -> Result<()> {
+    let is_npz = args.source.extension().is_some_and(|e| e == "npz");
+    if !is_npz {
+        anyhow::bail!("{}: only NumPy .npz logs are read so far (Minari and D4RL HDF5 are not)", args.source.display());
+    }
+    let (written, inferred) = taxel_ingest::sim::import_npz(&args.source, &args.out, &args.task)
+        .with_context(|| format!("importing {}", args.source.display()))?;
+    out.print(&serde_json::json!({"written": written, "inferred": inferred}), |_| {
+        let mut t = format!("wrote {}: {} episodes, {} frames at {} fps ({})\ninferred:\n", written.path.display(), written.episodes, written.frames, inferred.fps, inferred.fps_from);
+        for (array, column) in &inferred.columns {
+            t += &format!("  {array:<16} -> {column}\n");
+        }
+        t += &format!("  {}", inferred.termination);
+        t
+    })
+}

@@ -32,6 +32,8 @@ enum Command {
     Inspect(ingest_cmd::InspectArgs),
     /// Decode every message of recordings into Parquet topic tables.
     Ingest(ingest_cmd::IngestArgs),
+    /// Simulator logs (NumPy .npz of per-episode arrays) straight into a dataset.
+    IngestSim(ingest_cmd::IngestSimArgs),
     /// What a dataset holds: fps, episodes, frames, features, tasks, size.
     Info(datasets_cmd::InfoArgs),
     /// Per-feature statistics of a dataset (meta/stats.json).
@@ -68,6 +70,7 @@ fn run(command: Command, out: &output::Printer) -> Result<()> {
     match command {
         Command::Inspect(a) => ingest_cmd::inspect(a, out),
         Command::Ingest(a) => ingest_cmd::ingest(a, out),
+        Command::IngestSim(a) => ingest_cmd::ingest_sim(a, out),
         Command::Info(a) => datasets_cmd::info(a, out),
         Command::Stats(a) => datasets_cmd::stats(a, out),
         Command::Query(a) => datasets_cmd::query(a, out),

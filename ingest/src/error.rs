@@ -23,6 +23,8 @@ pub enum Error {
     },
     #[error("{0}")]
     Request(String),
+    #[error(transparent)]
+    Dataset(#[from] taxel_datasets::Error),
     #[error("{path} exists already; remove it or choose another --out")]
     OutputExists { path: PathBuf },
 }
