@@ -46,6 +46,9 @@ pub struct AeTrainArgs {
     pub epochs: usize,
     #[arg(long, default_value_t = 0)]
     pub seed: i64,
+    /// auto (a GPU when one works), cpu or cuda.
+    #[arg(long, default_value = "auto")]
+    pub device: String,
 }
 
 #[derive(Args)]
@@ -87,7 +90,8 @@ pub fn run(command: FeaturesCommand, out: &Printer) -> Result<()> {
         FeaturesCommand::Ae(AeCommand::Train(a)) => {
             let ds = open(&a.dataset)?;
             let config = AeConfig { hidden: a.hidden, latent: a.latent, max_epochs: a.epochs, seed: a.seed, ..Default::default() };
-            let ae = train_on_dataset(&ds, &a.input, config, &a.out)?;
+            let device: taxel_features::torch::DeviceChoice = a.device.parse()?;
+            let ae = train_on_dataset(&ds, &a.input, config, device.resolve()?, &a.out)?;
             out.print(&ae.meta, |m| {
                 let r = m.record.as_ref().expect("trained");
                 format!(
@@ -97,13 +101,13 @@ pub fn run(command: FeaturesCommand, out: &Printer) -> Result<()> {
             })
         }
         FeaturesCommand::Ae(AeCommand::Encode(a)) => {
-            let ae = Autoencoder::load(&a.ae)?;
+            let ae = Autoencoder::load(&a.ae, tch::Device::Cpu)?;
             let ds = open(&a.dataset)?;
             let written = encode_dataset(&ae, &ds, &a.out)?;
             out.print(&written, |w| format!("wrote {}: {} frames with observation.latent ({} values)", w.path.display(), w.frames, ae.meta.config.latent))
         }
         FeaturesCommand::Ae(AeCommand::Report(a)) => {
-            let ae = Autoencoder::load(&a.ae)?;
+            let ae = Autoencoder::load(&a.ae, tch::Device::Cpu)?;
             let ds = open(&a.dataset)?;
             let x = ds.load_f32(&[&ae.meta.input])?;
             let (r2, per_channel) = ae.evaluate(&x.data);

@@ -42,3 +42,23 @@ fn features_and_autoencoder_commands() {
     assert_eq!(report["legend"].as_array().unwrap().len(), 4, "one colour per task");
     assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG\r\n\x1a\n"));
 }
+
+/// Asking for CUDA where libtorch sees none is an error that says why, not a silent CPU run.
+#[test]
+fn cuda_without_a_gpu_is_refused() {
+    if tch::Cuda::is_available() {
+        return; // a CUDA build on a GPU machine trains there instead
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let data = root().join("tests/fixtures/lerobot/tactile_push");
+    let out = Command::new(env!("CARGO_BIN_EXE_taxel"))
+        .args(["features", "ae", "train", "--dataset", data.to_str().unwrap(), "--input", "observation.ft", "--out"])
+        .arg(dir.path().join("ae"))
+        .args(["--device", "cuda"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--device cuda") && err.contains("no CUDA device"), "{err}");
+    assert!(!dir.path().join("ae").exists());
+}

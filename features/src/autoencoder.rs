@@ -80,25 +80,30 @@ pub fn goodness_of_fit(x: &Tensor, y: &Tensor) -> (f64, Vec<f64>) {
     let per_sample: Tensor = ratio.neg() + 1.0;
     let col_dev = (x - x.mean_dim(0, true, Kind::Float)).square().sum_dim_intlist(0, false, Kind::Float).clamp_min(1e-12);
     let per_channel: Tensor = (res.sum_dim_intlist(0, false, Kind::Float) / col_dev).neg() + 1.0;
-    (per_sample.mean(Kind::Float).double_value(&[]), Vec::<f64>::try_from(per_channel.to_kind(Kind::Double)).unwrap_or_default())
+    (per_sample.mean(Kind::Float).double_value(&[]), Vec::<f64>::try_from(per_channel.to_kind(Kind::Double).to_device(Device::Cpu)).unwrap_or_default())
 }
 
 impl Autoencoder {
-    fn build(meta: AeMeta) -> Self {
-        let vs = nn::VarStore::new(Device::Cpu);
+    fn build(meta: AeMeta, device: Device) -> Self {
+        let vs = nn::VarStore::new(device);
         let encoder = Mlp::new(&(vs.root() / "encoder"), meta.encoder.clone());
         let decoder = Mlp::new(&(vs.root() / "decoder"), meta.decoder.clone());
         Self { meta, vs, encoder, decoder }
     }
 
-    fn scale(&self, x: &Tensor) -> Tensor {
-        let min = Tensor::from_slice(&self.meta.min);
-        let range = (Tensor::from_slice(&self.meta.max) - &min).clamp_min(1e-12);
-        (x - min) / range
+    fn device(&self) -> Device {
+        self.vs.device()
     }
 
-    /// Trains on `rows` samples of `k` values (row-major) of column `input`.
-    pub fn train(input: &str, data: &[f32], k: usize, config: AeConfig) -> Result<Self, Error> {
+    /// Min-max scaling, on the autoencoder's device.
+    fn scale(&self, x: &Tensor) -> Tensor {
+        let min = Tensor::from_slice(&self.meta.min).to_device(self.device());
+        let range = (Tensor::from_slice(&self.meta.max).to_device(self.device()) - &min).clamp_min(1e-12);
+        (x.to_device(self.device()) - min) / range
+    }
+
+    /// Trains on `rows` samples of `k` values (row-major) of column `input`, on `device`.
+    pub fn train(input: &str, data: &[f32], k: usize, config: AeConfig, device: Device) -> Result<Self, Error> {
         let n = data.len() / k.max(1);
         if n < 10 || k == 0 {
             return Err(Error::Pipeline(format!("{n} samples of {k} values are too few to train an autoencoder")));
@@ -112,18 +117,18 @@ impl Autoencoder {
         let min: Vec<f32> = Vec::try_from(train_raw.amin(0, false)).map_err(|e| Error::Torch { context: "min".into(), source: e })?;
         let max: Vec<f32> = Vec::try_from(train_raw.amax(0, false)).map_err(|e| Error::Torch { context: "max".into(), source: e })?;
         let (encoder, decoder) = specs(k as i64, config.hidden, config.latent);
-        let mut ae = Self::build(AeMeta { input: input.to_owned(), inputs: k as i64, encoder, decoder, min, max, config: config.clone(), record: None });
+        let mut ae = Self::build(AeMeta { input: input.to_owned(), inputs: k as i64, encoder, decoder, min, max, config: config.clone(), record: None }, device);
         let (train, test) = (ae.scale(&train_raw), ae.scale(&test_raw));
         let mut opt = nn::Adam::default().build(&ae.vs, config.learning_rate).map_err(|e| Error::Torch { context: "Adam".into(), source: e })?;
         let mut best = (f64::INFINITY, 0usize);
-        let mut best_vs = nn::VarStore::new(Device::Cpu);
+        let mut best_vs = nn::VarStore::new(device);
         let _ = Mlp::new(&(best_vs.root() / "encoder"), ae.meta.encoder.clone());
         let _ = Mlp::new(&(best_vs.root() / "decoder"), ae.meta.decoder.clone());
         let n_train = train.size()[0];
         let mut epochs = 0;
         for epoch in 0..config.max_epochs {
             epochs = epoch + 1;
-            let perm = Tensor::randperm(n_train, (Kind::Int64, Device::Cpu));
+            let perm = Tensor::randperm(n_train, (Kind::Int64, device));
             let mut start = 0;
             while start < n_train {
                 let len = config.batch_size.min(n_train - start);
@@ -177,7 +182,7 @@ impl Autoencoder {
         let k = self.meta.inputs;
         let x = Tensor::from_slice(data).view([-1, k]);
         let z = tch::no_grad(|| self.encoder.forward(&self.scale(&x)));
-        Vec::try_from(z.flatten(0, -1)).unwrap_or_default()
+        Vec::try_from(z.flatten(0, -1).to_device(Device::Cpu)).unwrap_or_default()
     }
 
     /// R² (eq. 14, averaged) and per channel on raw inputs, in the scaled space the net works in.
@@ -194,20 +199,20 @@ impl Autoencoder {
         std::fs::write(dir.join("ae.json"), json + "\n").map_err(|e| Error::Io { path: dir.join("ae.json"), source: e })
     }
 
-    pub fn load(dir: &Path) -> Result<Self, Error> {
+    pub fn load(dir: &Path, device: Device) -> Result<Self, Error> {
         let path = dir.join("ae.json");
         let text = std::fs::read_to_string(&path).map_err(|e| Error::Io { path: path.clone(), source: e })?;
         let meta: AeMeta = serde_json::from_str(&text).map_err(|e| Error::Spec { path: path.clone(), what: e.to_string() })?;
-        let mut ae = Self::build(meta);
+        let mut ae = Self::build(meta, device);
         ae.vs.load(dir.join("ae.safetensors")).map_err(|e| Error::Torch { context: format!("loading {}", dir.display()), source: e })?;
         Ok(ae)
     }
 }
 
 /// `taxel features ae train`: trains on every frame of column `input` of `ds` and saves to `dir`.
-pub fn train_on_dataset(ds: &taxel_datasets::Dataset, input: &str, config: AeConfig, dir: &Path) -> Result<Autoencoder, Error> {
+pub fn train_on_dataset(ds: &taxel_datasets::Dataset, input: &str, config: AeConfig, device: Device, dir: &Path) -> Result<Autoencoder, Error> {
     let x = ds.load_f32(&[input])?;
-    let ae = Autoencoder::train(input, &x.data, x.width, config)?;
+    let ae = Autoencoder::train(input, &x.data, x.width, config, device)?;
     ae.save(dir)?;
     Ok(ae)
 }
@@ -245,7 +250,7 @@ mod tests {
     fn learns_five_dimensional_structure_and_round_trips() {
         crate::torch::set_threads(1);
         let data = synthetic(4000, 3);
-        let ae = Autoencoder::train("x", &data, 19, AeConfig { max_epochs: 300, ..Default::default() }).unwrap();
+        let ae = Autoencoder::train("x", &data, 19, AeConfig { max_epochs: 300, ..Default::default() }, Device::Cpu).unwrap();
         let rec = ae.meta.record.clone().unwrap();
         assert!(rec.r2_test >= 0.95, "held-out R² {} (train {})", rec.r2_test, rec.r2_train);
         let fresh = synthetic(1000, 99);
@@ -254,7 +259,7 @@ mod tests {
         assert!(r2 >= 0.95, "R² on new samples {r2}; per channel {per_channel:?}");
         let dir = tempfile::tempdir().unwrap();
         ae.save(dir.path()).unwrap();
-        let back = Autoencoder::load(dir.path()).unwrap();
+        let back = Autoencoder::load(dir.path(), Device::Cpu).unwrap();
         assert_eq!(back.encode(&fresh[..19 * 10]), ae.encode(&fresh[..19 * 10]));
         assert_eq!(back.meta, ae.meta);
     }
