@@ -3,8 +3,8 @@
 use std::sync::Arc;
 
 use arrow::array::{
-    Array, ArrayRef, AsArray, BinaryArray, BooleanArray, FixedSizeListArray, Float32Array, Float64Array,
-    Int32Array, Int64Array, StringArray, StructArray,
+    Array, ArrayRef, AsArray, BooleanArray, FixedSizeListArray, Float32Array, Float64Array, Int32Array,
+    Int64Array,
 };
 use arrow::datatypes::{DataType, Field, Fields, Float32Type, Float64Type, Int32Type, Int64Type};
 
@@ -153,16 +153,6 @@ pub fn wrap_rows(feature: &Feature, flat: ArrayRef) -> Result<ArrayRef, String> 
         )),
         _ => Ok(flat),
     }
-}
-
-/// An image column from PNG blobs, with the file names LeRobot gives them.
-pub fn image_column(pngs: &[Vec<u8>], paths: Option<&[String]>) -> ArrayRef {
-    let bytes = BinaryArray::from_iter_values(pngs.iter().map(|b| b.as_slice()));
-    let paths: StringArray = match paths {
-        Some(p) => p.iter().map(|s| Some(s.as_str())).collect(),
-        None => (0..pngs.len()).map(|i| Some(format!("frame-{i:06}.png"))).collect(),
-    };
-    Arc::new(StructArray::new(image_fields(), vec![Arc::new(bytes), Arc::new(paths)], None))
 }
 
 /// The PNG bytes of row `row` of an image column.

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use arrow::array::{
-    Array, ArrayRef, BooleanArray, Float32Array, Float64Builder, Int64Array, Int64Builder, ListBuilder, RecordBatch,
+    Array, ArrayRef, Float32Array, Float64Builder, Int64Array, Int64Builder, ListBuilder, RecordBatch,
     StringArray, StringBuilder,
 };
 use arrow::compute::cast;
@@ -544,9 +544,4 @@ fn stats_list<'a>(rows: impl Iterator<Item = &'a Vec<f64>>, image: bool) -> Arra
         }
         Arc::new(b.finish())
     }
-}
-
-/// Bool column helper for callers that assemble episodes.
-pub fn bool_column(values: impl IntoIterator<Item = bool>) -> ArrayRef {
-    Arc::new(values.into_iter().map(Some).collect::<BooleanArray>())
 }

@@ -11,7 +11,7 @@ use crate::error::Error;
 use crate::mcap::McapEvents;
 use crate::rosbag1::BagEvents;
 use crate::rosbag2::{self, Db3Events, Storage};
-use crate::pipeline::{Options, Pipeline};
+use crate::pipeline::Pipeline;
 use crate::recording::{Recording, SourceInfo, Warning};
 
 /// Container formats, told apart by their first bytes.
@@ -116,8 +116,7 @@ pub fn ingest(inputs: &[PathBuf], out: &Path, options: &IngestOptions, progress:
 }
 
 fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress: &mut dyn FnMut(u64, u64)) -> Result<Recording, Error> {
-    let pipeline_options = Options { topics: options.topics.clone(), recover: options.recover };
-    let mut pipeline = Pipeline::new(tmp, &pipeline_options, options.jobs)?;
+    let mut pipeline = Pipeline::new(tmp, options)?;
     let mut sources = Vec::new();
     let total: u64 = inputs.iter().map(|p| std::fs::metadata(p).map_or(0, |m| m.len())).sum();
     let mut done_before = 0;

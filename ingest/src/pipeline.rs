@@ -10,17 +10,13 @@ use rayon::prelude::*;
 use crate::container::{ChannelDef, Event, Expanded, Item, Place, SchemaDef};
 use crate::decode::Codec;
 use crate::error::Error;
+use crate::ingest::IngestOptions;
 use crate::recording::{AttachmentInfo, MetadataInfo, Warning};
 use crate::tables::{ChannelRef, TableKey, TableRows, TableSet};
 
 /// Bytes of compressed units decoded together: bounds memory, keeps every core busy.
 const BATCH_BYTES: u64 = 16 << 20;
 const BATCH_UNITS: usize = 256;
-
-pub struct Options {
-    pub topics: Option<Vec<String>>,
-    pub recover: bool,
-}
 
 struct PendingUnit {
     place: Place,
@@ -37,7 +33,7 @@ struct FileRegistry {
 
 pub struct Pipeline<'a> {
     pub tables: TableSet,
-    options: &'a Options,
+    options: &'a IngestOptions,
     out: PathBuf,
     pool: rayon::ThreadPool,
     input: usize,
@@ -64,11 +60,11 @@ struct DecodedUnit {
 }
 
 impl<'a> Pipeline<'a> {
-    pub fn new(out: &Path, options: &'a Options, jobs: usize) -> Result<Self, Error> {
+    pub fn new(out: &Path, options: &'a IngestOptions) -> Result<Self, Error> {
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(jobs.max(1))
+            .num_threads(options.jobs.max(1))
             .build()
-            .map_err(|e| Error::Request(format!("cannot start {jobs} worker threads: {e}")))?;
+            .map_err(|e| Error::Request(format!("cannot start {} worker threads: {e}", options.jobs)))?;
         Ok(Self {
             tables: TableSet::new(out)?,
             options,
