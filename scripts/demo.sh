@@ -16,6 +16,8 @@ step "every message decoded from the schemas in the file, one Parquet table per 
   "$taxel" ingest "$recording" --out "$out/push-topics"
 step "a MuJoCo hand log (numpy.savez) straight into a dataset" \
   "$taxel" ingest-sim tests/fixtures/sim/hand_episodes.npz --out "$out/hand" --task "push ball"
+step "the same hand as a Minari dataset (N+1 observations: the final one kept)" \
+  "$taxel" ingest-sim tests/fixtures/sim/minari/handsim/three-finger-push-v0 --out "$out/hand-minari"
 step "what the bundled dataset (written by LeRobot) holds" "$taxel" info "$data"
 step "per-object replay buffers, as if recorded separately" \
   "$taxel" filter "$data" --where "task LIKE 'push cuboid%'" --out "$out/cuboid"

@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-deb_packages=(pkg-config)
+deb_packages=(pkg-config libhdf5-dev)
 missing=()
 for p in "${deb_packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -36,8 +36,8 @@ elif [ -z "$have" ]; then
 fi
 
 # Python readers for the interoperability tests (pyarrow, pandas, polars, DuckDB).
-if ! .venv/bin/python -c 'import pyarrow, pandas, polars, duckdb, datasets, PIL, rosbags, mcap' 2>/dev/null; then
-  echo "setup: creating .venv (pyarrow, pandas, polars, duckdb, datasets, rosbags, mcap)"
+if ! .venv/bin/python -c 'import pyarrow, pandas, polars, duckdb, datasets, PIL, rosbags, mcap, minari, gymnasium, h5py' 2>/dev/null; then
+  echo "setup: creating .venv (readers and reference writers for the tests)"
   python3 -m venv .venv
   .venv/bin/python -m pip install --quiet --disable-pip-version-check -r requirements-python.txt
 fi

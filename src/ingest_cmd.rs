@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 use taxel_ingest::ingest::IngestOptions;
+use taxel_ingest::sim::SimOptions;
 
 use crate::output::Printer;
 use crate::progress;
@@ -111,28 +112,43 @@ pub fn ingest(args: IngestArgs, out: &Printer) -> Result<()> {
 
 #[derive(Args)]
 pub struct IngestSimArgs {
-    /// A simulator log: a NumPy .npz of ep{N}_{name} arrays (Minari and D4RL HDF5 are not read yet).
+    /// A simulator log: a Minari dataset directory (HDF5 or Arrow/Parquet backend), a D4RL-style
+    /// .hdf5 file, a NumPy .npz/.npy file or a directory of .npy files.
     pub source: PathBuf,
     #[arg(long)]
     pub out: PathBuf,
-    /// The task string of every episode.
-    #[arg(long, default_value = "simulation")]
-    pub task: String,
+    /// A TOML map for NumPy logs: episode layout (keys, episode-axis, flat) and array → column.
+    #[arg(long)]
+    pub map: Option<PathBuf>,
+    /// The task string of every episode (default: Minari's dataset id, the D4RL file's name, or "simulation").
+    #[arg(long)]
+    pub task: Option<String>,
+    /// Frames per second (default: the median step of a time array, else 100).
+    #[arg(long)]
+    pub fps: Option<u32>,
 }
 
 pub fn ingest_sim(args: IngestSimArgs, out: &Printer) -> Result<()> {
-    let is_npz = args.source.extension().is_some_and(|e| e == "npz");
-    if !is_npz {
-        anyhow::bail!("{}: only NumPy .npz logs are read so far (Minari and D4RL HDF5 are not)", args.source.display());
-    }
-    let (written, inferred) = taxel_ingest::sim::import_npz(&args.source, &args.out, &args.task)
-        .with_context(|| format!("importing {}", args.source.display()))?;
-    out.print(&serde_json::json!({"written": written, "inferred": inferred}), |_| {
-        let mut t = format!("wrote {}: {} episodes, {} frames at {} fps ({})\ninferred:\n", written.path.display(), written.episodes, written.frames, inferred.fps, inferred.fps_from);
-        for (array, column) in &inferred.columns {
-            t += &format!("  {array:<16} -> {column}\n");
+    let opts = SimOptions { map: args.map, task: args.task, fps: args.fps };
+    let imported = taxel_ingest::sim::import(&args.source, &args.out, &opts).with_context(|| format!("importing {}", args.source.display()))?;
+    out.print(&imported, |i| {
+        let mut t = format!(
+            "wrote {} ({}): {} episodes ({} terminated, {} truncated), {} frames at {} fps ({})\n",
+            i.written.path.display(),
+            i.format,
+            i.written.episodes,
+            i.terminated,
+            i.truncated,
+            i.written.frames,
+            i.fps,
+            i.fps_from
+        );
+        for c in &i.columns {
+            t += &format!("  {:<28} -> {:<24} {:?} {:?}\n", c.source, c.column, c.dtype, c.shape);
         }
-        t += &format!("  {}", inferred.termination);
-        t
+        for n in &i.notes {
+            t += &format!("  note: {n}\n");
+        }
+        t.trim_end().to_owned()
     })
 }

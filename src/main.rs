@@ -32,7 +32,7 @@ enum Command {
     Inspect(ingest_cmd::InspectArgs),
     /// Decode every message of recordings into Parquet topic tables.
     Ingest(ingest_cmd::IngestArgs),
-    /// Simulator logs (NumPy .npz of per-episode arrays) straight into a dataset.
+    /// Simulator logs (Minari, D4RL HDF5, NumPy .npz/.npy) straight into a dataset.
     IngestSim(ingest_cmd::IngestSimArgs),
     /// What a dataset holds: fps, episodes, frames, features, tasks, size.
     Info(datasets_cmd::InfoArgs),

@@ -110,3 +110,25 @@ fn inspect_and_ingest_bags() {
     let rec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("t/recording.json")).unwrap()).unwrap();
     assert_eq!(rec["message_count"], 1763);
 }
+
+#[test]
+fn ingest_sim_reads_the_minari_fixture_and_refuses_a_non_hdf5_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("hand");
+    let src = fixtures().join("sim/minari/handsim/three-finger-push-v0");
+    let j = json_of(&taxel(&["--json", "ingest-sim", src.to_str().unwrap(), "--out", out.to_str().unwrap(), "--task", "push ball"]));
+    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(fixtures().join("sim/minari.truth.json")).unwrap()).unwrap();
+    assert_eq!(j["format"], "minari-hdf5");
+    assert_eq!(j["written"]["episodes"], t["total_episodes"]);
+    assert_eq!(j["steps"].as_array().unwrap().iter().map(|s| s.as_u64().unwrap()).sum::<u64>(), t["total_steps"].as_u64().unwrap());
+    assert_eq!(j["written"]["frames"], t["total_steps"].as_u64().unwrap() + t["total_episodes"].as_u64().unwrap());
+    assert!(out.join("meta/info.json").is_file());
+
+    let bad = dir.path().join("log.hdf5");
+    std::fs::write(&bad, b"not an HDF5 file at all").unwrap();
+    let o = taxel(&["ingest-sim", bad.to_str().unwrap(), "--out", dir.path().join("x").to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("log.hdf5") && err.contains("HDF5"), "{err}");
+    assert!(!dir.path().join("x").exists());
+}

@@ -21,6 +21,9 @@ pub const ACTION: &str = "action";
 pub const REWARD: &str = "next.reward";
 pub const DONE: &str = "next.done";
 pub const TRUNCATED: &str = "next.truncated";
+/// Marks the extra frame that holds an episode's final observation (Minari's N+1-th; the state
+/// after the last step). Its action and reward are zero padding, and no transition starts there.
+pub const FINAL_OBSERVATION: &str = "final_observation";
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

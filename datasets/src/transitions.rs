@@ -6,13 +6,14 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::Error;
-use crate::meta::{DONE, REWARD};
+use crate::meta::{DONE, FINAL_OBSERVATION, REWARD};
 use crate::reader::{Dataset, Matrix};
 
 /// Observations, actions, rewards and terminal flags of every frame, and which frames start a
 /// transition. A frame is a transition when its successor is in the same episode, or when
-/// `next.done` marks it terminal (its successor is then never used). A truncated episode's last
-/// frame has no successor and is no transition.
+/// `next.done` marks it terminal (its successor, the frame itself when the episode ends there, is
+/// then never bootstrapped from). A truncated episode's last frame has no successor and is no
+/// transition, nor is a `final_observation` frame (it holds only the state after the last step).
 #[derive(Debug)]
 pub struct Transitions {
     pub obs: Matrix,
@@ -37,16 +38,23 @@ impl Transitions {
             Some(_) => ds.load_f32(&[REWARD])?.data,
             None => return Err(ds.no_such_column(REWARD)),
         };
-        let done: Vec<bool> = match ds.info.feature(DONE) {
-            Some(_) => ds.load_f32(&[DONE])?.data.iter().map(|&d| d > 0.5).collect(),
-            None => vec![false; obs.rows],
+        let flags = |name: &str| -> Result<Vec<bool>, Error> {
+            Ok(match ds.info.feature(name) {
+                Some(_) => ds.load_f32(&[name])?.data.iter().map(|&d| d > 0.5).collect(),
+                None => vec![false; obs.rows],
+            })
         };
+        let done = flags(DONE)?;
+        let final_observation = flags(FINAL_OBSERVATION)?;
         let (mut starts, mut next) = (Vec::with_capacity(obs.rows), Vec::with_capacity(obs.rows));
         for ep in &ds.episodes {
             for t in ep.from..ep.to {
+                if final_observation[t as usize] {
+                    continue;
+                }
                 if done[t as usize] {
                     starts.push(t as u32);
-                    next.push(t as u32);
+                    next.push(if t + 1 < ep.to { t as u32 + 1 } else { t as u32 });
                 } else if t + 1 < ep.to {
                     starts.push(t as u32);
                     next.push(t as u32 + 1);

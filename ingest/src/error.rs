@@ -21,6 +21,10 @@ pub enum Error {
         #[source]
         source: parquet::errors::ParquetError,
     },
+    /// An array of a simulator log (HDF5 dataset, .npy member, Arrow column) that is missing,
+    /// has the wrong shape or type, or disagrees with the others.
+    #[error("{path}: {array}: {problem}")]
+    Array { path: PathBuf, array: String, problem: String },
     #[error("{0}")]
     Request(String),
     #[error(transparent)]
@@ -40,6 +44,10 @@ impl Error {
 
     pub fn io(path: &Path, source: std::io::Error) -> Self {
         Self::Io { path: path.to_owned(), source }
+    }
+
+    pub fn array(path: &Path, array: impl Into<String>, problem: impl Into<String>) -> Self {
+        Self::Array { path: path.to_owned(), array: array.into(), problem: problem.into() }
     }
 
     pub fn malformed(path: &Path, offset: u64, expected: impl Into<String>, found: impl Into<String>) -> Self {
