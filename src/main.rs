@@ -6,6 +6,7 @@ mod features_cmd;
 mod ingest_cmd;
 mod output;
 mod progress;
+mod rl_cmd;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -49,6 +50,12 @@ enum Command {
     /// Tactile encodings: apply a feature pipeline to a dataset.
     #[command(subcommand)]
     Features(features_cmd::FeaturesCommand),
+    /// Train an offline learner (dqn, sac, cql, rbfq, bc) from a dataset into a run directory.
+    Train(rl_cmd::TrainArgs),
+    /// How good a trained policy is: returns in a built-in environment, or the offline metrics.
+    Eval(rl_cmd::EvalArgs),
+    /// Run a behaviour policy in a built-in environment (cartpole, pendulum) and write a dataset.
+    Collect(rl_cmd::CollectArgs),
     /// Report the linked libtorch, its threads and the CUDA devices it can use.
     Doctor,
 }
@@ -78,6 +85,9 @@ fn run(command: Command, out: &output::Printer) -> Result<()> {
         Command::Filter(a) => datasets_cmd::filter(a, out),
         Command::Split(a) => datasets_cmd::split(a, out),
         Command::Features(c) => features_cmd::run(c, out),
+        Command::Train(a) => rl_cmd::train_cmd(a, out),
+        Command::Eval(a) => rl_cmd::eval_cmd(a, out),
+        Command::Collect(a) => rl_cmd::collect_cmd(a, out),
         Command::Doctor => {
             let report = taxel_features::torch::report();
             out.print(&report, |r| {

@@ -36,6 +36,7 @@ pub enum Error {
     Request(String),
     #[error("{path} exists already; remove it or choose another --out")]
     OutputExists { path: PathBuf },
+    #[cfg(feature = "sql")]
     #[error("query failed: {0}")]
     Query(#[from] polars::error::PolarsError),
 }

@@ -4,9 +4,11 @@
 pub mod columns;
 pub mod copy;
 pub mod error;
+#[cfg(feature = "sql")]
 pub mod filter;
 pub mod merge;
 pub mod meta;
+#[cfg(feature = "sql")]
 pub mod query;
 pub mod reader;
 pub mod stats;

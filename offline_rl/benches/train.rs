@@ -1,0 +1,104 @@
+//! Gradient steps per second on CPU for DQN and SAC with 256-256 MLPs, batch 256, observation
+//! dim 9 (the reference: a bare tch 9-256-256-3 MLP with Adam), and what sampling and
+//! normalisation cost per step. `cargo bench -p taxel-offline-rl --bench train`.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use arrow::array::{ArrayRef, BooleanArray, Float32Array, Int64Array, RecordBatch};
+use arrow::datatypes::{Field, Schema};
+use indexmap::IndexMap;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use taxel_datasets::columns::wrap_rows;
+use taxel_datasets::{Dataset, DatasetSpec, DatasetWriter, Dtype, Feature, FrameTasks};
+use taxel_offline_rl::data::{Columns, OfflineData};
+use taxel_offline_rl::train::{build, Algorithm, TrainConfig};
+use tch::nn::{self, Module, OptimizerConfig};
+use tch::{Device, Kind, Tensor};
+
+const OBS: usize = 9;
+
+fn synthetic(dir: &std::path::Path, discrete: bool) -> std::path::PathBuf {
+    let out = dir.join(if discrete { "discrete" } else { "continuous" });
+    let aw = if discrete { 1 } else { 3 };
+    let mut features = IndexMap::new();
+    features.insert("observation.state".to_owned(), Feature::new(Dtype::Float32, vec![OBS]));
+    features.insert("action".to_owned(), Feature::new(if discrete { Dtype::Int64 } else { Dtype::Float32 }, vec![aw]));
+    features.insert("next.reward".to_owned(), Feature::new(Dtype::Float32, vec![1]));
+    features.insert("next.done".to_owned(), Feature::new(Dtype::Bool, vec![1]));
+    let mut w = DatasetWriter::create(&out, DatasetSpec { fps: 10, robot_type: None, features: features.clone(), record_sources: false }).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    for _ in 0..100 {
+        let n = 1000;
+        let obs: Vec<f32> = (0..n * OBS).map(|_| rng.random::<f32>()).collect();
+        let act: ArrayRef = if discrete {
+            Arc::new(Int64Array::from_iter_values((0..n).map(|_| rng.random_range(0..3))))
+        } else {
+            Arc::new(Float32Array::from_iter_values((0..n * 3).map(|_| rng.random::<f32>() * 2.0 - 1.0)))
+        };
+        let cols: Vec<(&str, ArrayRef)> = vec![
+            ("observation.state", Arc::new(Float32Array::from(obs))),
+            ("action", act),
+            ("next.reward", Arc::new(Float32Array::from_iter_values((0..n).map(|_| rng.random::<f32>())))),
+            ("next.done", Arc::new((0..n).map(|t| Some(t + 1 == n)).collect::<BooleanArray>())),
+        ];
+        let (fields, arrays): (Vec<Field>, Vec<ArrayRef>) = cols
+            .into_iter()
+            .map(|(name, flat)| {
+                let a = wrap_rows(&features[name], flat).unwrap();
+                (Field::new(name, a.data_type().clone(), false), a)
+            })
+            .unzip();
+        w.write_episode(&RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).unwrap(), FrameTasks::Same("bench"), None).unwrap();
+    }
+    w.finish().unwrap();
+    out
+}
+
+fn rate(steps: usize, f: &mut dyn FnMut(u64)) -> f64 {
+    for s in 1..=50 {
+        f(s);
+    }
+    let t = Instant::now();
+    for s in 1..=steps as u64 {
+        f(s);
+    }
+    steps as f64 / t.elapsed().as_secs_f64()
+}
+
+fn main() {
+    let threads: i32 = std::env::var("TAXEL_BENCH_THREADS").ok().and_then(|t| t.parse().ok()).unwrap_or(2);
+    tch::set_num_threads(threads);
+    let dir = tempfile::tempdir().unwrap();
+    println!("CPU, {threads} threads, batch 256, observation dim 9, hidden 256-256");
+
+    tch::manual_seed(0);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = nn::seq().add(nn::linear(vs.root() / "a", 9, 256, Default::default())).add_fn(|x| x.relu()).add(nn::linear(vs.root() / "b", 256, 256, Default::default())).add_fn(|x| x.relu()).add(nn::linear(vs.root() / "c", 256, 3, Default::default()));
+    let mut opt = nn::Adam::default().build(&vs, 3e-4).unwrap();
+    let x = Tensor::rand([256, 9], (Kind::Float, Device::Cpu));
+    let y = Tensor::rand([256, 3], (Kind::Float, Device::Cpu));
+    let bare = rate(2000, &mut |_| opt.backward_step(&net.forward(&x).mse_loss(&y, tch::Reduction::Mean)));
+    println!("bare tch 9-256-256-3 MLP + Adam      {bare:8.0} steps/s");
+
+    for (alg, discrete, steps) in [(Algorithm::Dqn, true, 2000), (Algorithm::Sac, false, 1000), (Algorithm::Cql, true, 1000), (Algorithm::Cql, false, 300)] {
+        let path = synthetic(dir.path(), discrete);
+        let ds = Dataset::open(&path).unwrap();
+        let data = OfflineData::load(&ds, &Columns::default(), None, 0.0, 0).unwrap();
+        let config = TrainConfig { algorithm: alg, dataset: path.clone(), ..TrainConfig::default() };
+        let mut learner = build(&config, &data, Device::Cpu).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let sample_rate = rate(steps, &mut |_| drop(data.sample(&mut rng, 256, Device::Cpu)));
+        let r = rate(steps, &mut |s| {
+            let b = data.sample(&mut rng, 256, Device::Cpu);
+            learner.update(&b, &mut rng, s);
+        });
+        let kind = if discrete { "discrete" } else { "continuous" };
+        println!("{:<5} {kind:<10} gradient steps         {r:8.0} steps/s (sampling + normalising a batch alone: {sample_rate:.0}/s, {:.1} % of a step)", format!("{alg:?}"), 100.0 * r / sample_rate);
+        std::fs::remove_dir_all(&path).unwrap();
+    }
+    if tch::Cuda::is_available() {
+        println!("(a GPU is present; these numbers are CPU)");
+    }
+}

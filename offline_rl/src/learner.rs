@@ -1,0 +1,78 @@
+//! What every learner offers the training loop, the evaluation and the export.
+
+use std::path::Path;
+
+use rand_chacha::ChaCha8Rng;
+use tch::nn::VarStore;
+use tch::Tensor;
+
+use crate::adam::Adam;
+use crate::data::TensorBatch;
+use crate::error::Error;
+use crate::nets::{Layer, Output};
+
+pub trait Learner {
+    /// Gradient step number `step` (from 1) on `batch`; returns its metrics (losses, mean Q). All
+    /// randomness (policy noise, sampled actions) comes from `rng`.
+    fn update(&mut self, batch: &TensorBatch, rng: &mut ChaCha8Rng, step: u64) -> Vec<(&'static str, f64)>;
+    /// Greedy actions in learner units (indices, or [-1, 1]) for normalised observations: [B, w].
+    fn act(&self, obs: &Tensor) -> Tensor;
+    /// Q(s, a) in learner units: [B, 1] (summed over heads for factorised Q); none for BC.
+    fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor>;
+    /// Every network and optimiser, by name, for checkpoints.
+    fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)>;
+    fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)>;
+    /// The network the exported policy runs: its store, trunk layers and output.
+    fn policy(&self) -> (&VarStore, Vec<Layer>, Output);
+}
+
+/// Writes every store and optimiser of `learner` into `dir`.
+pub fn save(learner: &mut dyn Learner, dir: &Path) -> Result<(), Error> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    for (name, vs) in learner.stores() {
+        let p = dir.join(format!("{name}.safetensors"));
+        vs.save(&p).map_err(|e| Error::torch(format!("writing {}", p.display()), e))?;
+    }
+    for (name, opt) in learner.optimizers() {
+        opt.save(&dir.join(format!("{name}.adam.safetensors")))?;
+    }
+    Ok(())
+}
+
+pub fn load(learner: &mut dyn Learner, dir: &Path) -> Result<(), Error> {
+    for (name, vs) in learner.stores() {
+        let p = dir.join(format!("{name}.safetensors"));
+        vs.load(&p).map_err(|e| Error::torch(format!("reading {}", p.display()), e))?;
+    }
+    for (name, opt) in learner.optimizers() {
+        opt.load(&dir.join(format!("{name}.adam.safetensors")))?;
+    }
+    Ok(())
+}
+
+/// Standard normal noise of `shape` from `rng` (Box–Muller), so that runs replay exactly.
+pub fn normal(rng: &mut ChaCha8Rng, rows: usize, cols: usize, device: tch::Device) -> Tensor {
+    use rand::Rng;
+    let n = rows * cols;
+    let mut v = Vec::with_capacity(n + 1);
+    while v.len() < n {
+        let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+        let r = (-2.0 * u1.ln()).sqrt();
+        let t = 2.0 * std::f64::consts::PI * u2;
+        v.push((r * t.cos()) as f32);
+        v.push((r * t.sin()) as f32);
+    }
+    v.truncate(n);
+    Tensor::from_slice(&v).view([rows as i64, cols as i64]).to_device(device)
+}
+
+/// Uniform noise in [-1, 1) of `shape` from `rng`.
+pub fn uniform(rng: &mut ChaCha8Rng, rows: usize, cols: usize, device: tch::Device) -> Tensor {
+    use rand::Rng;
+    let v: Vec<f32> = (0..rows * cols).map(|_| rng.random::<f32>() * 2.0 - 1.0).collect();
+    Tensor::from_slice(&v).view([rows as i64, cols as i64]).to_device(device)
+}
+
+pub fn scalar(t: &Tensor) -> f64 {
+    t.double_value(&[])
+}

@@ -1,0 +1,156 @@
+//! The networks of the learners. Parameter names (`trunk.fc0.weight`, `head0.weight`, ...) are the
+//! keys of the exported `policy.safetensors`, and [`Layer`] lists say how to apply them.
+
+use serde::{Deserialize, Serialize};
+use taxel_features::mlp::{Activation, Mlp, MlpSpec};
+use tch::nn::{self, Module};
+use tch::Tensor;
+
+/// One affine layer and the activation after it, as policy.json lists them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Layer {
+    pub weight: String,
+    pub bias: String,
+    pub activation: Activation,
+}
+
+fn layer(name: &str, activation: Activation) -> Layer {
+    Layer { weight: format!("{name}.weight"), bias: format!("{name}.bias"), activation }
+}
+
+/// A ReLU MLP trunk `obs → hidden...`, its layers named `{prefix}.fc{i}`.
+pub fn trunk(p: &nn::Path, input: i64, hidden: &[i64]) -> Mlp {
+    let mut sizes = vec![input];
+    sizes.extend_from_slice(hidden);
+    Mlp::new(p, MlpSpec { sizes, hidden_activation: Activation::Relu, output_activation: Activation::Relu })
+}
+
+pub fn trunk_layers(prefix: &str, hidden: &[i64]) -> Vec<Layer> {
+    (0..hidden.len()).map(|i| layer(&format!("{prefix}.fc{i}"), Activation::Relu)).collect()
+}
+
+/// Q-values over discrete actions: a shared trunk, one head per action factor and, when dueling,
+/// a state value V with Q_h = V + A_h − mean(A_h) (seed 003, eq. 3: V, moving direction and step
+/// size heads on one feature extractor).
+pub struct QNet {
+    trunk: Mlp,
+    value: Option<nn::Linear>,
+    heads: Vec<nn::Linear>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QSpec {
+    pub obs_dim: i64,
+    pub hidden: Vec<i64>,
+    pub heads: Vec<i64>,
+    pub dueling: bool,
+}
+
+impl QNet {
+    pub fn new(p: &nn::Path, spec: &QSpec) -> Self {
+        let h = *spec.hidden.last().unwrap_or(&spec.obs_dim);
+        let trunk = trunk(&(p / "trunk"), spec.obs_dim, &spec.hidden);
+        let value = spec.dueling.then(|| nn::linear(p / "value", h, 1, Default::default()));
+        let heads = spec.heads.iter().enumerate().map(|(i, &n)| nn::linear(p / format!("head{i}"), h, n, Default::default())).collect();
+        Self { trunk, value, heads }
+    }
+
+    /// [B, n_h] per head.
+    pub fn forward(&self, obs: &Tensor) -> Vec<Tensor> {
+        let h = self.trunk.forward(obs);
+        let adv = self.heads.iter().map(|l| l.forward(&h));
+        match &self.value {
+            Some(v) => {
+                let v = v.forward(&h);
+                adv.map(|a| &v + &a - a.mean_dim(1, true, a.kind())).collect()
+            }
+            None => adv.collect(),
+        }
+    }
+
+    pub fn output(spec: &QSpec) -> Output {
+        Output::Q {
+            heads: (0..spec.heads.len()).map(|i| layer(&format!("head{i}"), Activation::Identity)).collect(),
+            value: spec.dueling.then(|| layer("value", Activation::Identity)),
+        }
+    }
+}
+
+/// What follows the trunk in an exported policy.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase", tag = "type")]
+pub enum Output {
+    /// Greedy over each head's Q-values (dueling when `value` is set).
+    Q { heads: Vec<Layer>, value: Option<Layer> },
+    /// a = tanh(mean layer), then scaled to the action bounds.
+    Tanh { mean: Layer },
+    /// Seed 001's RBF network: Q(s, a) = wᵀ φ([s, onehot(a)]), φ_j = exp(−‖v − μ_j‖² / σ²).
+    Rbf { centres: String, weights: String, sigma: f64, actions: usize },
+}
+
+/// SAC's actor: a tanh-squashed Gaussian on a ReLU trunk.
+pub struct Actor {
+    trunk: Mlp,
+    mean: nn::Linear,
+    log_std: nn::Linear,
+}
+
+impl Actor {
+    pub fn new(p: &nn::Path, obs_dim: i64, hidden: &[i64], act_dim: i64) -> Self {
+        let h = *hidden.last().unwrap_or(&obs_dim);
+        Self {
+            trunk: trunk(&(p / "trunk"), obs_dim, hidden),
+            mean: nn::linear(p / "mean", h, act_dim, Default::default()),
+            log_std: nn::linear(p / "log_std", h, act_dim, Default::default()),
+        }
+    }
+
+    /// A reparameterised sample a = tanh(μ + σ ε) for the given noise ε, and its log-density.
+    pub fn sample(&self, obs: &Tensor, noise: &Tensor) -> (Tensor, Tensor) {
+        let h = self.trunk.forward(obs);
+        let mu = self.mean.forward(&h);
+        let log_std = self.log_std.forward(&h).clamp(-20.0, 2.0);
+        let pre = &mu + log_std.exp() * noise;
+        let gauss = (noise.square() * -0.5 - &log_std - 0.5 * (2.0 * std::f64::consts::PI).ln()).sum_dim_intlist(1, true, tch::Kind::Float);
+        // log(1 − tanh(x)²) = 2 (log 2 − x − softplus(−2x)), stable for large |x|.
+        let squash = ((-&pre * 2.0).softplus() + &pre - 2f64.ln()).sum_dim_intlist(1, true, tch::Kind::Float) * 2.0;
+        (pre.tanh(), gauss + squash)
+    }
+
+    pub fn deterministic(&self, obs: &Tensor) -> Tensor {
+        self.mean.forward(&self.trunk.forward(obs)).tanh()
+    }
+
+    pub fn output() -> Output {
+        Output::Tanh { mean: layer("mean", Activation::Identity) }
+    }
+}
+
+/// Q(s, a) for continuous actions: an MLP on the concatenation.
+pub struct Critic {
+    net: Mlp,
+}
+
+impl Critic {
+    pub fn new(p: &nn::Path, obs_dim: i64, act_dim: i64, hidden: &[i64]) -> Self {
+        let mut sizes = vec![obs_dim + act_dim];
+        sizes.extend_from_slice(hidden);
+        sizes.push(1);
+        Self { net: Mlp::new(p, MlpSpec { sizes, hidden_activation: Activation::Relu, output_activation: Activation::Identity }) }
+    }
+
+    pub fn forward(&self, obs: &Tensor, action: &Tensor) -> Tensor {
+        self.net.forward(&Tensor::cat(&[obs, action], 1))
+    }
+}
+
+/// θ⁻ ← τ θ + (1 − τ) θ⁻ over same-named variables.
+pub fn polyak(target: &nn::VarStore, online: &nn::VarStore, tau: f64) {
+    let src = online.variables();
+    tch::no_grad(|| {
+        for (name, mut t) in target.variables() {
+            let s = &src[&name];
+            let _ = t.g_mul_scalar_(1.0 - tau).g_add_(&(s * tau));
+        }
+    });
+}

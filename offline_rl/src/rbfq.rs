@@ -1,0 +1,120 @@
+//! Seed 001's RBF-network Q-learning (III-B-2, eq. 8–13): Gaussian features
+//! φ_j(v) = exp(−‖v − μ_j‖² / σ²) of the state–action vector v = [s, onehot(a)], Q = wᵀφ, the
+//! update w ← w + λ (y − Q) φ of eq. 12 with y = r + γ max_a' Q(s', a'; w⁻) (eq. 13) and the
+//! target weights w⁻ copied every C steps. Offline, each C steps of minibatch updates against a
+//! fixed w⁻ are one iteration of fitted Q iteration over the buffer.
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use tch::nn::VarStore;
+use tch::{Device, Kind, Tensor};
+
+use crate::adam::Adam;
+use crate::data::{OfflineData, TensorBatch};
+use crate::learner::{scalar, Learner};
+use crate::nets::{Layer, Output};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RbfConfig {
+    /// Number of Gaussian units m; centres are state–action pairs drawn from the buffer.
+    pub centres: usize,
+    /// σ of eq. 9, in normalised observation units.
+    pub sigma: f64,
+    /// λ of eq. 12.
+    pub learning_rate: f64,
+    /// C: steps between target copies.
+    pub target_every: u64,
+}
+
+impl Default for RbfConfig {
+    fn default() -> Self {
+        Self { centres: 256, sigma: 1.5, learning_rate: 0.5, target_every: 500 }
+    }
+}
+
+pub struct RbfQ {
+    vs: VarStore,
+    target_vs: VarStore,
+    centres: Tensor,
+    weights: Tensor,
+    target_weights: Tensor,
+    actions: usize,
+    gamma: f64,
+    config: RbfConfig,
+}
+
+impl RbfQ {
+    pub fn new(data: &OfflineData, actions: usize, gamma: f64, config: RbfConfig, seed: u64, device: Device) -> Self {
+        let mut rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed ^ 0xCE47);
+        let picks: Vec<u32> = (0..config.centres).map(|_| data.train[rng.random_range(0..data.train.len())]).collect();
+        let b = data.batch(&picks, Device::Cpu);
+        let onehot = b.action.to_kind(Kind::Int64).squeeze_dim(1).one_hot(actions as i64).to_kind(Kind::Float);
+        let init = Tensor::cat(&[b.obs, onehot], 1).to_device(device);
+        let vs = VarStore::new(device);
+        let centres = vs.root().var_copy("centres", &init.set_requires_grad(false));
+        let weights = vs.root().zeros("weights", &[config.centres as i64]);
+        let mut target_vs = VarStore::new(device);
+        let _ = target_vs.root().var_copy("centres", &init);
+        let target_weights = target_vs.root().zeros("weights", &[config.centres as i64]);
+        target_vs.freeze();
+        Self { vs, target_vs, centres, weights, target_weights, actions, gamma, config }
+    }
+
+    /// φ for every action: [B, n, m].
+    fn features(&self, obs: &Tensor) -> Tensor {
+        let b = obs.size()[0];
+        let n = self.actions as i64;
+        let eye = Tensor::eye(n, (Kind::Float, obs.device()));
+        let v = Tensor::cat(&[obs.unsqueeze(1).expand([b, n, obs.size()[1]], false), eye.unsqueeze(0).expand([b, n, n], false)], 2);
+        let d2 = (v.unsqueeze(2) - self.centres.detach().unsqueeze(0).unsqueeze(0)).square().sum_dim_intlist(3, false, Kind::Float);
+        (d2 / -(self.config.sigma * self.config.sigma)).exp()
+    }
+
+    fn all_q(&self, obs: &Tensor, w: &Tensor) -> Tensor {
+        self.features(obs).matmul(&w.detach().unsqueeze(1)).squeeze_dim(2)
+    }
+}
+
+impl Learner for RbfQ {
+    fn update(&mut self, b: &TensorBatch, _rng: &mut ChaCha8Rng, step: u64) -> Vec<(&'static str, f64)> {
+        tch::no_grad(|| {
+            let y = &b.reward + self.gamma * (1.0 - &b.done) * self.all_q(&b.next_obs, &self.target_weights).amax([1], true);
+            let a = b.action.to_kind(Kind::Int64);
+            let phi_all = self.features(&b.obs);
+            let m = phi_all.size()[2];
+            let phi = phi_all.gather(1, &a.unsqueeze(2).expand([-1, 1, m], false), false).squeeze_dim(1);
+            let q = phi.matmul(&self.weights.unsqueeze(1));
+            let err = &y - &q;
+            // Eq. 12, averaged over the minibatch.
+            let delta = (&err * &phi).mean_dim(0, false, Kind::Float) * self.config.learning_rate;
+            let _ = self.weights.g_add_(&delta);
+            if step % self.config.target_every == 0 {
+                self.target_weights.copy_(&self.weights);
+            }
+            vec![("loss", 0.5 * scalar(&err.square().mean(Kind::Float))), ("td_error", scalar(&err.abs().mean(Kind::Float))), ("mean_q", scalar(&q.mean(Kind::Float))), ("weight_norm", scalar(&self.weights.norm()))]
+        })
+    }
+
+    fn act(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| self.all_q(obs, &self.weights).argmax(1, true).to_kind(Kind::Float))
+    }
+
+    fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
+        Some(tch::no_grad(|| self.all_q(obs, &self.weights).gather(1, &action.to_kind(Kind::Int64), false)))
+    }
+
+    fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {
+        vec![("rbf", &mut self.vs), ("rbf_target", &mut self.target_vs)]
+    }
+
+    /// Eq. 12 is applied directly: no optimiser state.
+    fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
+        Vec::new()
+    }
+
+    fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
+        (&self.vs, Vec::new(), Output::Rbf { centres: "centres".into(), weights: "weights".into(), sigma: self.config.sigma, actions: self.actions })
+    }
+}

@@ -1,0 +1,162 @@
+//! SAC trained purely from a stored buffer (seed 000, III-C: actor and twin critics 256-256 ReLU,
+//! a tanh-squashed Gaussian actor, a learned entropy temperature with target −dim(A)), with the
+//! CQL(H) regulariser for continuous actions as an option: α_cql · (log Σ exp Q over uniform,
+//! current-policy and next-policy actions, importance-weighted − Q(s, a_data)).
+
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use tch::nn::VarStore;
+use tch::{Device, Kind, Tensor};
+
+use crate::adam::Adam;
+use crate::data::TensorBatch;
+use crate::learner::{normal, scalar, uniform, Learner};
+use crate::nets::{polyak, trunk_layers, Actor, Critic, Layer, Output};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SacConfig {
+    pub tau: f64,
+    pub initial_alpha: f64,
+    /// Learn the temperature towards the target entropy −dim(A); else keep `initial_alpha`.
+    pub learn_alpha: bool,
+    /// The CQL(H) weight (0: plain SAC).
+    pub cql_alpha: f64,
+    /// Actions per kind (uniform, current policy, next policy) in the CQL log-sum-exp.
+    pub cql_samples: usize,
+}
+
+impl Default for SacConfig {
+    fn default() -> Self {
+        Self { tau: 0.005, initial_alpha: 1.0, learn_alpha: true, cql_alpha: 0.0, cql_samples: 10 }
+    }
+}
+
+pub struct Sac {
+    actor_vs: VarStore,
+    critic_vs: VarStore,
+    target_vs: VarStore,
+    alpha_vs: VarStore,
+    actor: Actor,
+    q1: Critic,
+    q2: Critic,
+    t1: Critic,
+    t2: Critic,
+    log_alpha: Tensor,
+    actor_opt: Adam,
+    critic_opt: Adam,
+    alpha_opt: Adam,
+    hidden: Vec<i64>,
+    act_dim: usize,
+    gamma: f64,
+    config: SacConfig,
+}
+
+impl Sac {
+    pub fn new(obs_dim: usize, act_dim: usize, hidden: &[i64], lr: f64, gamma: f64, config: SacConfig, device: Device) -> Self {
+        let (o, a) = (obs_dim as i64, act_dim as i64);
+        let actor_vs = VarStore::new(device);
+        let actor = Actor::new(&actor_vs.root(), o, hidden, a);
+        let critic_vs = VarStore::new(device);
+        let q1 = Critic::new(&(critic_vs.root() / "q1"), o, a, hidden);
+        let q2 = Critic::new(&(critic_vs.root() / "q2"), o, a, hidden);
+        let mut target_vs = VarStore::new(device);
+        let t1 = Critic::new(&(target_vs.root() / "q1"), o, a, hidden);
+        let t2 = Critic::new(&(target_vs.root() / "q2"), o, a, hidden);
+        target_vs.copy(&critic_vs).expect("same networks");
+        target_vs.freeze();
+        let alpha_vs = VarStore::new(device);
+        let log_alpha = alpha_vs.root().var("log_alpha", &[1], tch::nn::Init::Const(config.initial_alpha.ln()));
+        let actor_opt = Adam::new(&actor_vs, lr);
+        let critic_opt = Adam::new(&critic_vs, lr);
+        let alpha_opt = Adam::new(&alpha_vs, lr);
+        Self { actor_vs, critic_vs, target_vs, alpha_vs, actor, q1, q2, t1, t2, log_alpha, actor_opt, critic_opt, alpha_opt, hidden: hidden.to_vec(), act_dim, gamma, config }
+    }
+
+    /// CQL(H)'s log-sum-exp of Q over sampled actions, with their importance weights.
+    fn cql_logsumexp(&self, critic: &Critic, obs: &Tensor, sampled: &[(Tensor, Tensor)]) -> Tensor {
+        let b = obs.size()[0];
+        let n = self.config.cql_samples as i64;
+        let rep = obs.repeat_interleave_self_int(n, 0, None);
+        let parts: Vec<Tensor> = sampled.iter().map(|(a, logp)| (critic.forward(&rep, a) - logp).view([b, n])).collect();
+        Tensor::cat(&parts, 1).logsumexp([1], true)
+    }
+}
+
+impl Learner for Sac {
+    fn update(&mut self, b: &TensorBatch, rng: &mut ChaCha8Rng, _step: u64) -> Vec<(&'static str, f64)> {
+        let dev = b.obs.device();
+        let batch = b.obs.size()[0] as usize;
+        let a_dim = self.act_dim;
+        let alpha = self.log_alpha.exp().detach();
+        let y = tch::no_grad(|| {
+            let (a2, logp2) = self.actor.sample(&b.next_obs, &normal(rng, batch, a_dim, dev));
+            let q_next = self.t1.forward(&b.next_obs, &a2).min_other(&self.t2.forward(&b.next_obs, &a2)) - &alpha * logp2;
+            &b.reward + self.gamma * (1.0 - &b.done) * q_next
+        });
+        let q1 = self.q1.forward(&b.obs, &b.action);
+        let q2 = self.q2.forward(&b.obs, &b.action);
+        let mut critic_loss = q1.mse_loss(&y, tch::Reduction::Mean) + q2.mse_loss(&y, tch::Reduction::Mean);
+        let mut penalty = 0.0;
+        if self.config.cql_alpha > 0.0 {
+            let n = self.config.cql_samples;
+            let sampled = tch::no_grad(|| {
+                let rep = b.obs.repeat_interleave_self_int(n as i64, 0, None);
+                let rep_next = b.next_obs.repeat_interleave_self_int(n as i64, 0, None);
+                let rand_a = uniform(rng, batch * n, a_dim, dev);
+                // The uniform density on [-1, 1]^d.
+                let rand_logp = Tensor::full([(batch * n) as i64, 1], -(a_dim as f64) * 2f64.ln(), (Kind::Float, dev));
+                let (pi_a, pi_logp) = self.actor.sample(&rep, &normal(rng, batch * n, a_dim, dev));
+                let (next_a, next_logp) = self.actor.sample(&rep_next, &normal(rng, batch * n, a_dim, dev));
+                vec![(rand_a, rand_logp), (pi_a, pi_logp), (next_a, next_logp)]
+            });
+            let p1 = (self.cql_logsumexp(&self.q1, &b.obs, &sampled) - &q1).mean(Kind::Float);
+            let p2 = (self.cql_logsumexp(&self.q2, &b.obs, &sampled) - &q2).mean(Kind::Float);
+            penalty = (scalar(&p1) + scalar(&p2)) / 2.0;
+            critic_loss = critic_loss + (p1 + p2) * self.config.cql_alpha;
+        }
+        self.critic_opt.minimize(&critic_loss);
+
+        let (a_pi, logp) = self.actor.sample(&b.obs, &normal(rng, batch, a_dim, dev));
+        let q_pi = self.q1.forward(&b.obs, &a_pi).min_other(&self.q2.forward(&b.obs, &a_pi));
+        let actor_loss = (&alpha * &logp - &q_pi).mean(Kind::Float);
+        self.actor_opt.minimize(&actor_loss);
+        if self.config.learn_alpha {
+            let target_entropy = -(a_dim as f64);
+            let alpha_loss = -(&self.log_alpha * (logp.detach() + target_entropy)).mean(Kind::Float);
+            self.alpha_opt.minimize(&alpha_loss);
+        }
+        polyak(&self.target_vs, &self.critic_vs, self.config.tau);
+        let mut m = vec![
+            ("critic_loss", scalar(&critic_loss)),
+            ("actor_loss", scalar(&actor_loss)),
+            ("alpha", scalar(&alpha.squeeze())),
+            ("mean_q", scalar(&q1.mean(Kind::Float))),
+            ("entropy", -scalar(&logp.mean(Kind::Float))),
+        ];
+        if self.config.cql_alpha > 0.0 {
+            m.push(("cql_penalty", penalty));
+        }
+        m
+    }
+
+    fn act(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| self.actor.deterministic(obs))
+    }
+
+    fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
+        Some(tch::no_grad(|| self.q1.forward(obs, action).min_other(&self.q2.forward(obs, action))))
+    }
+
+    fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {
+        vec![("actor", &mut self.actor_vs), ("critic", &mut self.critic_vs), ("critic_target", &mut self.target_vs), ("alpha", &mut self.alpha_vs)]
+    }
+
+    fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
+        vec![("actor", &mut self.actor_opt), ("critic", &mut self.critic_opt), ("alpha", &mut self.alpha_opt)]
+    }
+
+    fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
+        (&self.actor_vs, trunk_layers("trunk", &self.hidden), Actor::output())
+    }
+}
