@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The main job on bundled data (`make demo`): everything taxel can do so far, on the LeRobot
-# recording in tests/fixtures. Outputs go to demo-out/, made anew on each run.
+# The main job on bundled data (`make demo`): everything taxel can do so far, on the recordings
+# and the LeRobot dataset in tests/fixtures, and an offline learner on collected CartPole data.
+# Outputs go to demo-out/, made anew on each run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 taxel=${1:-target/debug/taxel}
@@ -14,6 +15,10 @@ recording=tests/fixtures/mcap/ros2_lz4.mcap
 step "a bundled recording (ROS2 CDR in MCAP, written by mcap-ros2-support)" "$taxel" inspect "$recording"
 step "every message decoded from the schemas in the file, one Parquet table per topic" \
   "$taxel" ingest "$recording" --out "$out/push-topics"
+step "one row per control step: the push recording aligned at 10 Hz (examples/push_build.toml)" \
+  "$taxel" build --spec examples/push_build.toml --out "$out/push" "$out/push-topics"
+step "the same spec on the ROS1 bag of the same recording gives the same dataset" \
+  "$taxel" build --spec examples/push_build.toml --out "$out/push-from-bag" tests/fixtures/ros1/push_lz4.bag
 step "a MuJoCo hand log (numpy.savez) straight into a dataset" \
   "$taxel" ingest-sim tests/fixtures/sim/hand_episodes.npz --out "$out/hand" --task "push ball"
 step "the same hand as a Minari dataset (N+1 observations: the final one kept)" \
@@ -38,4 +43,10 @@ step "seed 001's autoencoder on the 48 taxel values (48 -> 10 -> 5)" \
   "$taxel" features ae train --dataset "$out/focused" --input observation.tactile --out "$out/ae" --epochs 200 --seed 0
 step "its goodness of fit and a picture of the latent space" \
   "$taxel" features ae report "$out/ae" "$out/focused" --png "$out/latent.png" --label task
+step "a behaviour to learn from, without hardware (CartPole, PD on the pole angle, 40 % random)" \
+  "$taxel" collect --env cartpole --policy heuristic --epsilon 0.4 --steps 20000 --seed 1 --out "$out/cartpole"
+step "offline CQL-DQN from that dataset alone" \
+  "$taxel" train cql --dataset "$out/cartpole" --out "$out/cartpole-cql" --config examples/cartpole_cql.toml --steps 4000
+step "how the learned policy does in the environment" \
+  "$taxel" eval "$out/cartpole-cql" --env cartpole --episodes 10 --seed 0
 printf '\nDone: datasets in %s/ (LeRobot v3.0 layout; pyarrow, polars and DuckDB read them as they are).\n' "$out"

@@ -152,3 +152,34 @@ pub fn ingest_sim(args: IngestSimArgs, out: &Printer) -> Result<()> {
         t.trim_end().to_owned()
     })
 }
+
+#[derive(Args)]
+pub struct BuildArgs {
+    /// The build spec (TOML): fps, clock, episodes, observation features, action, reward, done.
+    #[arg(long)]
+    pub spec: PathBuf,
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Recordings (ingested on the fly) or directories written by `taxel ingest`, beside the spec's `inputs`.
+    pub inputs: Vec<PathBuf>,
+    /// `.msg` files for rosbag2 bags that do not embed their definitions.
+    #[arg(long)]
+    pub msg_path: Option<PathBuf>,
+}
+
+pub fn build(args: BuildArgs, out: &Printer) -> Result<()> {
+    let spec = taxel_ingest::build::spec::BuildSpec::read(&args.spec)?;
+    let options = IngestOptions { topics: None, recover: false, jobs: 1, msg_path: args.msg_path };
+    let built = taxel_ingest::build::build(&spec, &args.inputs, &args.out, &options).with_context(|| format!("building {}", args.out.display()))?;
+    out.print(&built, |b| {
+        let mut t = format!("wrote {}: {} episodes, {} frames at {} fps\n", b.written.path.display(), b.written.episodes, b.written.frames, spec.fps);
+        for e in &b.episodes {
+            let end = if e.terminated { "terminated" } else { "truncated" };
+            t += &format!("  {:<40} {:<24} {:>5} frames, {end}{}\n", e.input, e.task, e.frames, if e.masked_frames > 0 { format!(", {} masked", e.masked_frames) } else { String::new() });
+        }
+        for n in &b.notes {
+            t += &format!("  note: {n}\n");
+        }
+        t.trim_end().to_owned()
+    })
+}

@@ -35,6 +35,8 @@ enum Command {
     Ingest(ingest_cmd::IngestArgs),
     /// Simulator logs (Minari, D4RL HDF5, NumPy .npz/.npy) straight into a dataset.
     IngestSim(ingest_cmd::IngestSimArgs),
+    /// Topic tables (or recordings) into an aligned dataset, from a spec: resampling, episodes, rewards.
+    Build(ingest_cmd::BuildArgs),
     /// What a dataset holds: fps, episodes, frames, features, tasks, size.
     Info(datasets_cmd::InfoArgs),
     /// Per-feature statistics of a dataset (meta/stats.json).
@@ -85,6 +87,7 @@ fn run(command: Command, out: &output::Printer) -> Result<()> {
         Command::Filter(a) => datasets_cmd::filter(a, out),
         Command::Split(a) => datasets_cmd::split(a, out),
         Command::Features(c) => features_cmd::run(c, out),
+        Command::Build(a) => ingest_cmd::build(a, out),
         Command::Train(a) => rl_cmd::train_cmd(a, out),
         Command::Eval(a) => rl_cmd::eval_cmd(a, out),
         Command::Collect(a) => rl_cmd::collect_cmd(a, out),

@@ -132,3 +132,26 @@ fn ingest_sim_reads_the_minari_fixture_and_refuses_a_non_hdf5_file() {
     assert!(err.contains("log.hdf5") && err.contains("HDF5"), "{err}");
     assert!(!dir.path().join("x").exists());
 }
+
+#[test]
+fn build_aligns_the_push_recording_and_names_what_a_bad_spec_misses() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let spec = root.join("examples/push_build.toml");
+    let out = dir.path().join("push");
+    let rec = fixtures().join("mcap/ros2_lz4.mcap");
+    let j = json_of(&taxel(&["--json", "build", "--spec", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), rec.to_str().unwrap()]));
+    assert_eq!(j["written"]["episodes"], 2);
+    assert_eq!(j["episodes"][0]["task"], "push");
+    let info: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("meta/info.json")).unwrap()).unwrap();
+    assert_eq!(info["features"]["observation.tactile"]["shape"], serde_json::json!([48]));
+    assert_eq!(info["fps"], 10);
+
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, std::fs::read_to_string(&spec).unwrap().replace("\"/ee_pose\"", "\"/ee_pos\"")).unwrap();
+    let o = taxel(&["build", "--spec", bad.to_str().unwrap(), "--out", dir.path().join("x").to_str().unwrap(), rec.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no topic \"/ee_pos\"") && err.contains("/ee_pose"), "{err}");
+    assert!(!dir.path().join("x").exists());
+}

@@ -290,8 +290,26 @@ fn generate(path: &Path, target_bytes: u64) -> u64 {
     let c2 = w.add_channel(s2, "/ft_sensor/wrench", "ros1", &meta).unwrap();
     let c3 = w.add_channel(s3, "/ee_pose", "ros1", &meta).unwrap();
     let channels = [c1, c2, c3];
+    // Episode markers as a lab records them: a 60 s episode every minute, for the build benchmark.
+    let s4 = w.add_schema("std_msgs/String", "ros1msg", b"string data").unwrap();
+    let c4 = w.add_channel(s4, "/episode", "ros1", &meta).unwrap();
+    let marker = |text: String| [(text.len() as u32).to_le_bytes().to_vec(), text.into_bytes()].concat();
+    let (mut episode, mut open, mut next_start) = (0u64, None::<u64>, 0u64);
     let mut written = 0;
     for tick in ticks(target_bytes) {
+        if let Some(&(_, t, _, _)) = tick.messages.first() {
+            let at = |t: u64| mcap::records::MessageHeader { channel_id: c4, sequence: 0, log_time: t, publish_time: t };
+            if open.is_some_and(|s| t >= s + 59_950_000_000) {
+                w.write_to_known_channel(&at(t), &marker(format!("episode_end {episode}"))).unwrap();
+                open = None;
+                episode += 1;
+            }
+            if open.is_none() && t >= next_start {
+                w.write_to_known_channel(&at(t), &marker(format!("episode_start {episode}"))).unwrap();
+                open = Some(t);
+                next_start = t + 60_000_000_000;
+            }
+        }
         for (topic, t, ros1, _) in tick.messages {
             let header = mcap::records::MessageHeader { channel_id: channels[topic], sequence: 0, log_time: t, publish_time: t };
             w.write_to_known_channel(&header, &ros1).unwrap();
@@ -324,6 +342,9 @@ fn main() {
             decompress_only(&file, mb_file);
         }
         run_ingest(dir.path(), &file, mb_file);
+        if format == "mcap" {
+            run_build(dir.path(), &file);
+        }
         std::fs::remove_file(&file).unwrap();
     }
 }
@@ -361,4 +382,48 @@ fn run_ingest(dir: &Path, file: &Path, mb_file: f64) {
         );
         std::fs::remove_dir_all(&out).unwrap();
     }
+}
+
+/// `taxel build` from the recording's topic tables: a 100 Hz dataset of the 48 XELA forces, the
+/// wrench and the pose, in the recording's 60 s episodes.
+fn run_build(dir: &Path, file: &Path) {
+    let tables = dir.join("tables");
+    ingest(&[file.to_owned()], &tables, &IngestOptions { topics: None, recover: false, jobs: 2, msg_path: None }, &mut |_, _| {}).unwrap();
+    let spec: taxel_ingest::build::spec::BuildSpec = toml::from_str(
+        r#"
+fps = 100
+[episodes]
+by = "markers"
+topic = "/episode"
+start = "episode_start"
+end = "episode_end"
+unterminated = "end"
+[[observation]]
+name = "observation.tactile"
+topic = "/xServTopic"
+field = "sensors[0].forces[*].{x,y,z}"
+[[observation]]
+name = "observation.wrench"
+topic = "/ft_sensor/wrench"
+field = "wrench.force.{x,y,z}"
+[[observation]]
+name = "observation.ee_position"
+topic = "/ee_pose"
+field = "pose.position"
+"#,
+    )
+    .unwrap();
+    let out = dir.join("built");
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+    let t = Instant::now();
+    let built = taxel_ingest::build::build(&spec, &[tables.clone()], &out, &IngestOptions { topics: None, recover: false, jobs: 1, msg_path: None }).unwrap();
+    let secs = t.elapsed().as_secs_f64();
+    println!(
+        "build (100 Hz, tactile 48 + wrench 3 + pose 3, hold): {} frames in {secs:.1} s = {:.0} frames/s, peak RSS {:.0} MB",
+        built.written.frames,
+        built.written.frames as f64 / secs,
+        kb("VmHWM:") as f64 / 1e3
+    );
+    std::fs::remove_dir_all(&out).unwrap();
+    std::fs::remove_dir_all(&tables).unwrap();
 }

@@ -13,6 +13,7 @@ pub mod pipeline;
 pub mod recording;
 pub mod rosbag1;
 pub mod rosbag2;
+pub mod build;
 pub mod sim;
 pub mod tables;
 

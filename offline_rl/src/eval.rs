@@ -13,7 +13,7 @@ use crate::data::{ActionKind, OfflineData};
 use crate::env::Env;
 use crate::error::Error;
 use crate::learner::{scalar, Learner};
-use crate::nets::{polyak, Critic, QNet, QSpec};
+use crate::nets::{Critic, QNet, QSpec};
 use crate::policy::Policy;
 use crate::train::TrainConfig;
 
@@ -30,13 +30,16 @@ pub struct OfflineMetrics {
     /// Discrete: the fraction of frames where the policy picks the data's action; continuous:
     /// the mean |π(s) − a| in [-1, 1] units.
     pub action_agreement: f64,
-    /// Fitted Q Evaluation of the policy: mean Q_FQE(s₀, π(s₀)).
+    /// Fitted Q Evaluation of the policy: mean Q_FQE(s₀, π(s₀)) after `fqe_steps` steps (one
+    /// Bellman backup per 250 steps, so short runs underestimate long horizons).
     pub fqe_initial_value: Option<f64>,
     /// The data's own mean discounted return from those first frames, for comparison.
     pub behaviour_discounted_return: f64,
 }
 
 const CHUNK: usize = 4096;
+/// Steps between FQE's target copies: each copy is one more Bellman backup of the estimate.
+const FQE_TARGET_EVERY: u64 = 250;
 
 pub fn offline_metrics(learner: &dyn Learner, data: &OfflineData, config: &TrainConfig, device: Device) -> Result<OfflineMetrics, Error> {
     let (on, set) = if data.holdout.is_empty() { ("train", &data.train) } else { ("holdout", &data.holdout) };
@@ -142,13 +145,17 @@ fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], 
             }
         }
     };
-    for _ in 0..config.fqe_steps {
+    for step in 0..config.fqe_steps {
         let picks: Vec<u32> = (0..config.batch_size).map(|_| set[rng.random_range(0..set.len())]).collect();
         let b = data.batch(&picks, device);
         let y = tch::no_grad(|| &b.reward + config.gamma * (1.0 - &b.done) * eval(true, &b.next_obs, &learner.act(&b.next_obs)));
         let loss = eval(false, &b.obs, &b.action).mse_loss(&y, tch::Reduction::Mean);
         opt.minimize(&loss);
-        polyak(&target_vs, &vs, 0.02);
+        // Hard copies: Polyak-averaged FQE diverges on these near-duplicate consecutive states,
+        // as DQN does.
+        if (step + 1) % FQE_TARGET_EVERY == 0 {
+            tch::no_grad(|| target_vs.copy(&vs)).expect("same networks");
+        }
     }
     let s0 = data.observations(initial, device);
     tch::no_grad(|| scalar(&eval(false, &s0, &learner.act(&s0)).mean(Kind::Float)))

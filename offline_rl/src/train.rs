@@ -84,7 +84,7 @@ impl Default for TrainConfig {
             holdout: 0.1,
             log_every: 500,
             checkpoint_every: 5_000,
-            fqe_steps: 2_000,
+            fqe_steps: 5_000,
             action_semantics: None,
             action: None,
             dqn: DqnConfig::default(),

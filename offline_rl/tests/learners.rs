@@ -187,5 +187,4 @@ fn collect_writes_what_the_environment_did() {
     for (a, b) in s.observation.iter().zip(next) {
         assert!((a - b).abs() < 1e-6);
     }
-    let _ = Kind::Float;
 }

@@ -1,0 +1,285 @@
+//! Field paths into topic-table rows: `wrench.force.{x,y,z}`, `sensors[0].forces[*].z`,
+//! `pose.position` (every numeric field below), `data` (a Float32MultiArray's values). A path
+//! must give the same number of values on every row: that block is the feature.
+
+use arrow::array::{Array, ArrayRef, AsArray, UInt32Array};
+use arrow::datatypes::{DataType, Fields};
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Seg {
+    Field(String),
+    /// `{x,y,z}`: several fields side by side.
+    Fields(Vec<String>),
+    /// `[i]`
+    Index(usize),
+    /// `[*]`
+    All,
+}
+
+pub fn parse(path: &str) -> Result<Vec<Seg>, String> {
+    let mut segs = Vec::new();
+    let mut rest = path.trim();
+    while !rest.is_empty() {
+        if let Some(r) = rest.strip_prefix('.') {
+            rest = r;
+            continue;
+        }
+        if let Some(r) = rest.strip_prefix('[') {
+            let (inside, after) = r.split_once(']').ok_or_else(|| format!("{path:?}: a `[` without its `]`"))?;
+            segs.push(if inside.trim() == "*" { Seg::All } else { Seg::Index(inside.trim().parse().map_err(|_| format!("{path:?}: [{inside}] is not an index or *"))?) });
+            rest = after;
+        } else if let Some(r) = rest.strip_prefix('{') {
+            let (inside, after) = r.split_once('}').ok_or_else(|| format!("{path:?}: a `{{` without its `}}`"))?;
+            segs.push(Seg::Fields(inside.split(',').map(|f| f.trim().to_owned()).collect()));
+            rest = after;
+        } else {
+            let end = rest.find(['.', '[', '{']).unwrap_or(rest.len());
+            segs.push(Seg::Field(rest[..end].to_owned()));
+            rest = &rest[end..];
+        }
+    }
+    if segs.is_empty() {
+        return Err("an empty field path".into());
+    }
+    Ok(segs)
+}
+
+/// Why a path does not apply: what was missing, and the names that do exist there.
+#[derive(Debug, PartialEq)]
+pub struct PathError {
+    pub at: String,
+    pub problem: String,
+    pub nearest: Vec<String>,
+}
+
+/// Values of one path: `rows × width`, row-major, as f64.
+#[derive(Debug, PartialEq)]
+pub struct Block {
+    pub values: Vec<f64>,
+    pub width: usize,
+}
+
+/// Columns of values, each holding `per_row` consecutive elements per row.
+struct Partial {
+    columns: Vec<ArrayRef>,
+    per_row: usize,
+}
+
+/// The field names of a struct-typed array closest to `name` (edit distance), for errors.
+pub fn nearest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Vec<String> {
+    let mut scored: Vec<(usize, &str)> = candidates.into_iter().map(|c| (edit_distance(name, c), c)).collect();
+    scored.sort();
+    scored.into_iter().take(3).map(|(_, c)| c.to_owned()).collect()
+}
+
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur.push((prev[j] + (ca != *cb) as usize).min(prev[j + 1] + 1).min(cur[j] + 1));
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+fn field_names(f: &Fields) -> Vec<&str> {
+    f.iter().map(|f| f.name().as_str()).collect()
+}
+
+/// Applies `segs` to the rows of `root` (a struct array of a table's columns).
+pub fn extract(root: &ArrayRef, segs: &[Seg]) -> Result<Block, PathError> {
+    let rows = root.len();
+    let mut p = Partial { columns: vec![root.clone()], per_row: 1 };
+    let mut at = String::new();
+    for seg in segs {
+        let mut next = Vec::new();
+        let mut per_row = p.per_row;
+        for col in &p.columns {
+            match seg {
+                Seg::Field(_) | Seg::Fields(_) => {
+                    let names: Vec<&String> = match seg {
+                        Seg::Field(n) => vec![n],
+                        Seg::Fields(ns) => ns.iter().collect(),
+                        _ => unreachable!(),
+                    };
+                    let s = col.as_struct_opt().ok_or_else(|| PathError { at: at.clone(), problem: format!("a {} value has no fields", col.data_type()), nearest: vec![] })?;
+                    for n in names {
+                        let child = s.column_by_name(n).ok_or_else(|| PathError { at: at.clone(), problem: format!("no field {n:?}"), nearest: nearest(n, field_names(s.fields())) })?;
+                        next.push(child.clone());
+                    }
+                }
+                Seg::Index(i) => next.push(take_index(col, *i, &at)?),
+                Seg::All => {
+                    let (values, n) = flatten_list(col, p.per_row, &at)?;
+                    per_row = p.per_row * n;
+                    next.push(values);
+                }
+            }
+        }
+        at.push_str(&seg_text(seg));
+        p = Partial { columns: next, per_row };
+    }
+    // A struct or a fixed-size list at the end: every number below it.
+    let mut leaves = Vec::new();
+    let mut per_row = p.per_row;
+    for col in p.columns {
+        let (cols, k) = leaf_columns(&col, p.per_row, rows, &at)?;
+        per_row = k;
+        leaves.extend(cols);
+    }
+    let width = per_row * leaves.len();
+    let mut values = vec![0.0; rows * width];
+    for (c, leaf) in leaves.iter().enumerate() {
+        let v = numbers(leaf, &at)?;
+        for (e, x) in v.into_iter().enumerate() {
+            let (row, k) = (e / per_row, e % per_row);
+            values[row * width + k * leaves.len() + c] = x;
+        }
+    }
+    Ok(Block { values, width })
+}
+
+fn seg_text(seg: &Seg) -> String {
+    match seg {
+        Seg::Field(n) => format!(".{n}"),
+        Seg::Fields(ns) => format!(".{{{}}}", ns.join(",")),
+        Seg::Index(i) => format!("[{i}]"),
+        Seg::All => "[*]".into(),
+    }
+}
+
+/// Element `i` of every list (each of the `per_row` elements of a row is a list).
+fn take_index(col: &ArrayRef, i: usize, at: &str) -> Result<ArrayRef, PathError> {
+    let bad = |p: String| PathError { at: at.to_owned(), problem: p, nearest: vec![] };
+    let (offsets, values): (Vec<usize>, ArrayRef) = list_parts(col).ok_or_else(|| bad(format!("[{i}] on a {} value, not a list", col.data_type())))?;
+    let mut idx = Vec::with_capacity(offsets.len() - 1);
+    for (r, w) in offsets.windows(2).enumerate() {
+        if i >= w[1] - w[0] {
+            return Err(bad(format!("[{i}] past the end of a list of {} in row {r}", w[1] - w[0])));
+        }
+        idx.push((w[0] + i) as u32);
+    }
+    arrow::compute::take(values.as_ref(), &UInt32Array::from(idx), None).map_err(|e| bad(e.to_string()))
+}
+
+fn list_parts(col: &ArrayRef) -> Option<(Vec<usize>, ArrayRef)> {
+    match col.data_type() {
+        DataType::List(_) => {
+            let l = col.as_list::<i32>();
+            Some((l.value_offsets().iter().map(|&o| o as usize).collect(), l.values().clone()))
+        }
+        DataType::LargeList(_) => {
+            let l = col.as_list::<i64>();
+            Some((l.value_offsets().iter().map(|&o| o as usize).collect(), l.values().clone()))
+        }
+        DataType::FixedSizeList(_, n) => {
+            let l = col.as_fixed_size_list();
+            let n = *n as usize;
+            Some(((0..=l.len()).map(|r| (r + l.offset()) * n).collect(), l.values().clone()))
+        }
+        _ => None,
+    }
+}
+
+/// The elements of every list, which must all be as long: (values, length).
+fn flatten_list(col: &ArrayRef, per_row: usize, at: &str) -> Result<(ArrayRef, usize), PathError> {
+    let bad = |p: String| PathError { at: at.to_owned(), problem: p, nearest: vec![] };
+    let (offsets, values) = list_parts(col).ok_or_else(|| bad(format!("[*] on a {} value, not a list", col.data_type())))?;
+    let lens: Vec<usize> = offsets.windows(2).map(|w| w[1] - w[0]).collect();
+    let n = lens.first().copied().unwrap_or(0);
+    if let Some((r, l)) = lens.iter().enumerate().find(|(_, &l)| l != n) {
+        return Err(bad(format!("lists of different lengths ({n} in row 0, {l} in row {})", r / per_row.max(1))));
+    }
+    Ok((values.slice(offsets[0], offsets[offsets.len() - 1] - offsets[0]), n))
+}
+
+/// Below a struct or a list at the end of a path: its numeric leaves, depth first.
+fn leaf_columns(col: &ArrayRef, per_row: usize, rows: usize, at: &str) -> Result<(Vec<ArrayRef>, usize), PathError> {
+    match col.data_type() {
+        DataType::Struct(_) => {
+            let s = col.as_struct();
+            let mut out = Vec::new();
+            let mut k = per_row;
+            for c in s.columns() {
+                if matches!(c.data_type(), DataType::Utf8 | DataType::LargeUtf8 | DataType::Binary | DataType::LargeBinary | DataType::Timestamp(..)) {
+                    continue;
+                }
+                let (cols, kk) = leaf_columns(c, per_row, rows, at)?;
+                if !out.is_empty() && kk != k {
+                    return Err(PathError { at: at.to_owned(), problem: "fields with different numbers of values".into(), nearest: vec![] });
+                }
+                k = kk;
+                out.extend(cols);
+            }
+            Ok((out, k))
+        }
+        DataType::List(_) | DataType::LargeList(_) | DataType::FixedSizeList(..) => {
+            let (values, n) = flatten_list(col, per_row, at)?;
+            leaf_columns(&values, per_row * n, rows, at)
+        }
+        _ => Ok((vec![col.clone()], per_row)),
+    }
+}
+
+fn numbers(a: &ArrayRef, at: &str) -> Result<Vec<f64>, PathError> {
+    use arrow::datatypes::*;
+    let bad = || PathError { at: at.to_owned(), problem: format!("{} values are not numbers", a.data_type()), nearest: vec![] };
+    Ok(match a.data_type() {
+        DataType::Float64 => a.as_primitive::<Float64Type>().values().to_vec(),
+        DataType::Float32 => a.as_primitive::<Float32Type>().values().iter().map(|&v| v as f64).collect(),
+        DataType::Int64 => a.as_primitive::<Int64Type>().values().iter().map(|&v| v as f64).collect(),
+        DataType::Int32 => a.as_primitive::<Int32Type>().values().iter().map(|&v| v as f64).collect(),
+        DataType::Int16 => a.as_primitive::<Int16Type>().values().iter().map(|&v| v as f64).collect(),
+        DataType::Int8 => a.as_primitive::<Int8Type>().values().iter().map(|&v| v as f64).collect(),
+        DataType::UInt64 => a.as_primitive::<UInt64Type>().values().iter().map(|&v| v as f64).collect(),
+        DataType::UInt32 => a.as_primitive::<UInt32Type>().values().iter().map(|&v| v as f64).collect(),
+        DataType::UInt16 => a.as_primitive::<UInt16Type>().values().iter().map(|&v| v as f64).collect(),
+        DataType::UInt8 => a.as_primitive::<UInt8Type>().values().iter().map(|&v| v as f64).collect(),
+        DataType::Boolean => a.as_boolean().iter().map(|v| v.unwrap_or(false) as u8 as f64).collect(),
+        _ => return Err(bad()),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use arrow::array::{Float32Array, ListArray, StructArray};
+    use arrow::datatypes::Field;
+
+    use super::*;
+
+    #[test]
+    fn parses_fields_indices_wildcards_and_groups() {
+        assert_eq!(
+            parse("sensors[0].forces[*].{x, y,z}").unwrap(),
+            vec![Seg::Field("sensors".into()), Seg::Index(0), Seg::Field("forces".into()), Seg::All, Seg::Fields(vec!["x".into(), "y".into(), "z".into()])]
+        );
+        assert!(parse("a[").is_err());
+        assert!(parse("a[x]").is_err());
+    }
+
+    /// Rows of {v: [{x, y}, {x, y}]}: `v[*].{x,y}` interleaves per element, `v[1].y` picks one.
+    #[test]
+    fn wildcards_interleave_per_element() {
+        let xs = Arc::new(Float32Array::from(vec![1.0, 2.0, 3.0, 4.0]));
+        let ys = Arc::new(Float32Array::from(vec![10.0, 20.0, 30.0, 40.0]));
+        let item = StructArray::from(vec![(Arc::new(Field::new("x", DataType::Float32, false)), xs as ArrayRef), (Arc::new(Field::new("y", DataType::Float32, false)), ys as ArrayRef)]);
+        let field = Arc::new(Field::new("item", item.data_type().clone(), false));
+        let list = ListArray::new(field, arrow::buffer::OffsetBuffer::from_lengths([2, 2]), Arc::new(item), None);
+        let root: ArrayRef = Arc::new(StructArray::from(vec![(Arc::new(Field::new("v", list.data_type().clone(), false)), Arc::new(list) as ArrayRef)]));
+        let b = extract(&root, &parse("v[*].{x,y}").unwrap()).unwrap();
+        assert_eq!((b.width, b.values), (4, vec![1.0, 10.0, 2.0, 20.0, 3.0, 30.0, 4.0, 40.0]));
+        let b = extract(&root, &parse("v[1].y").unwrap()).unwrap();
+        assert_eq!((b.width, b.values), (1, vec![20.0, 40.0]));
+        let b = extract(&root, &parse("v").unwrap()).unwrap();
+        assert_eq!(b.width, 4, "a list of structs at the end: every number below it");
+        let e = extract(&root, &parse("v[*].w").unwrap()).unwrap_err();
+        assert_eq!(e.nearest[0], "x");
+        let e = extract(&root, &parse("v[2]").unwrap()).unwrap_err();
+        assert!(e.problem.contains("past the end"), "{e:?}");
+    }
+}

@@ -1,0 +1,51 @@
+//! End-to-end: `taxel collect` → `taxel train` → `taxel eval` on CartPole through the CLI, the
+//! run directory's contents, and the refusals (an existing run without --resume, a bad learner).
+
+use std::process::{Command, Output};
+
+fn taxel(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_taxel")).args(args).env("OMP_NUM_THREADS", "1").output().expect("taxel runs")
+}
+
+fn json_of(out: &Output) -> serde_json::Value {
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn collect_train_eval_on_cartpole() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().join("cartpole");
+    let run = dir.path().join("run");
+    let (d_s, run_s) = (d.to_str().unwrap(), run.to_str().unwrap());
+    let c = json_of(&taxel(&["--json", "collect", "--env", "cartpole", "--policy", "heuristic", "--epsilon", "0.4", "--steps", "3000", "--seed", "1", "--out", d_s]));
+    assert_eq!(c["returns"]["env"], "CartPole-v1");
+    let cfg = dir.path().join("cfg.toml");
+    std::fs::write(&cfg, "hidden = [32, 32]\nlog_every = 100\ncheckpoint_every = 200\nfqe_steps = 100\n").unwrap();
+    let t = json_of(&taxel(&["--json", "train", "dqn", "--dataset", d_s, "--out", run_s, "--config", cfg.to_str().unwrap(), "--steps", "400", "--seed", "3"]));
+    assert_eq!(t["steps"], 400);
+    assert!(t["offline"]["td_error"].as_f64().unwrap().is_finite());
+    for f in ["config.toml", "metrics.csv", "policy.json", "policy.safetensors", "offline_eval.json", "plots/loss.png", "checkpoints/step-0000000400/state.json"] {
+        assert!(run.join(f).is_file(), "{f} missing");
+    }
+    let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    assert_eq!(metrics.lines().next().unwrap(), "step,loss,td_error,mean_q");
+    assert_eq!(metrics.lines().count(), 5);
+    let e = json_of(&taxel(&["--json", "eval", run_s, "--env", "cartpole", "--episodes", "3", "--seed", "2"]));
+    assert_eq!(e["episodes"], 3);
+    let r: Vec<f64> = e["returns"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert!(r.iter().all(|&x| (1.0..=500.0).contains(&x)));
+    let mean = r.iter().sum::<f64>() / 3.0;
+    assert!((e["mean"].as_f64().unwrap() - mean).abs() < 1e-9);
+    let offline = json_of(&taxel(&["--json", "eval", run_s]));
+    assert_eq!(offline["on"], "holdout");
+
+    let again = taxel(&["train", "dqn", "--dataset", d_s, "--out", run_s, "--steps", "400"]);
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
+    let more = json_of(&taxel(&["--json", "train", "dqn", "--out", run_s, "--steps", "600", "--resume"]));
+    assert_eq!(more["resumed_from"], 400);
+    let bad = taxel(&["train", "ppo", "--dataset", d_s, "--out", dir.path().join("x").to_str().unwrap()]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("no learner \"ppo\""));
+}
