@@ -343,7 +343,7 @@ fn bad_specs_and_data_are_refused_with_what_exists() {
 fn episodes_by_file_and_by_gap() {
     let dir = tempfile::tempdir().unwrap();
     let positions: Vec<f64> = (0..8).map(|k| 0.001 * k as f64).collect();
-    let rec = reward_recording(dir.path(), &positions, &vec![[0.0; 3]; 8], true);
+    let rec = reward_recording(dir.path(), &positions, &[[0.0; 3]; 8], true);
     let body = REWARD_SPEC.split("[[observation]]").skip(1).collect::<Vec<_>>().join("[[observation]]");
     let spec = spec_from(&format!("fps = 10\ntask = {{ text = \"t\" }}\n[episodes]\nby = \"file\"\ntopic = \"/object\"\n[[observation]]{body}"));
     let (built, ds) = run(&spec, &rec, dir.path(), "file");

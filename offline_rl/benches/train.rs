@@ -81,6 +81,9 @@ fn main() {
     let y = Tensor::rand([256, 3], (Kind::Float, Device::Cpu));
     let bare = rate(2000, &mut |_| opt.backward_step(&net.forward(&x).mse_loss(&y, tch::Reduction::Mean)));
     println!("bare tch 9-256-256-3 MLP + Adam      {bare:8.0} steps/s");
+    let mut ours = taxel_offline_rl::adam::Adam::new(&vs, 3e-4);
+    let with_ours = rate(2000, &mut |_| ours.minimize(&net.forward(&x).mse_loss(&y, tch::Reduction::Mean)));
+    println!("  the same with taxel's resumable Adam {with_ours:8.0} steps/s");
 
     for (alg, discrete, steps) in [(Algorithm::Dqn, true, 2000), (Algorithm::Sac, false, 1000), (Algorithm::Cql, true, 1000), (Algorithm::Cql, false, 300)] {
         let path = synthetic(dir.path(), discrete);

@@ -54,11 +54,12 @@ impl Adam {
                 if !g.defined() {
                     continue;
                 }
-                let _ = m.g_mul_scalar_(self.beta1).g_add_(&(&g * (1.0 - self.beta1)));
-                let _ = v.g_mul_scalar_(self.beta2).g_add_(&(g.square() * (1.0 - self.beta2)));
-                let denom = (&*v / bc2).sqrt() + self.eps;
+                // m ← β1 m + (1 − β1) g and v ← β2 v + (1 − β2) g², as lerps: fewer kernels.
+                let _ = m.lerp_(&g, 1.0 - self.beta1);
+                let _ = v.lerp_(&g.square(), 1.0 - self.beta2);
+                let denom = v.sqrt().g_div_scalar_(bc2.sqrt()).g_add_scalar_(self.eps);
                 let mut p = p.shallow_clone();
-                let _ = p.g_sub_(&(&*m * (self.lr / bc1) / denom));
+                let _ = p.addcdiv_(&(&*m * (-self.lr / bc1)), &denom);
             }
         });
     }

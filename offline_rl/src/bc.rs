@@ -49,7 +49,7 @@ impl Learner for Bc {
                 let mut agree = 0.0;
                 for (h, l) in logits.iter().enumerate() {
                     let target = a.narrow(1, h as i64, 1).squeeze_dim(1);
-                    loss = loss + l.cross_entropy_for_logits(&target);
+                    loss += l.cross_entropy_for_logits(&target);
                     agree += scalar(&l.argmax(1, false).eq_tensor(&target).to_kind(Kind::Float).mean(Kind::Float));
                 }
                 (loss, agree / logits.len() as f64)

@@ -120,7 +120,7 @@ impl OfflineData {
         let n_ep = ds.episodes.len();
         let n_hold = ((n_ep as f64 * holdout).round() as usize).min(n_ep.saturating_sub(1));
         let mut order: Vec<usize> = (0..n_ep).collect();
-        let mut rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed ^ 0x5EED_0F_4E1D);
+        let mut rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed ^ 0x005E_ED0F_4E1D);
         for i in (1..n_ep).rev() {
             order.swap(i, rng.random_range(0..=i));
         }

@@ -85,11 +85,11 @@ impl Learner for Dqn {
                 TdLoss::Huber => q_sa.huber_loss(&y, tch::Reduction::Mean, 1.0),
                 TdLoss::Mse => q_sa.mse_loss(&y, tch::Reduction::Mean) * 0.5,
             };
-            loss = loss + head_loss;
+            loss += head_loss;
             if self.config.cql_alpha > 0.0 {
                 let p = (q[h].logsumexp([1], true) - &q_sa).mean(Kind::Float);
                 penalty += scalar(&p);
-                loss = loss + p * self.config.cql_alpha;
+                loss += p * self.config.cql_alpha;
             }
             td += scalar(&(&y - &q_sa).abs().mean(Kind::Float));
             q_mean += scalar(&q_sa.mean(Kind::Float));

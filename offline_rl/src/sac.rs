@@ -113,14 +113,18 @@ impl Learner for Sac {
             let p1 = (self.cql_logsumexp(&self.q1, &b.obs, &sampled) - &q1).mean(Kind::Float);
             let p2 = (self.cql_logsumexp(&self.q2, &b.obs, &sampled) - &q2).mean(Kind::Float);
             penalty = (scalar(&p1) + scalar(&p2)) / 2.0;
-            critic_loss = critic_loss + (p1 + p2) * self.config.cql_alpha;
+            critic_loss += (p1 + p2) * self.config.cql_alpha;
         }
         self.critic_opt.minimize(&critic_loss);
 
+        // The actor's loss reaches the critics only through the action: their weights need no
+        // gradient, which spares a third of the backward pass.
+        self.critic_vs.freeze();
         let (a_pi, logp) = self.actor.sample(&b.obs, &normal(rng, batch, a_dim, dev));
         let q_pi = self.q1.forward(&b.obs, &a_pi).min_other(&self.q2.forward(&b.obs, &a_pi));
         let actor_loss = (&alpha * &logp - &q_pi).mean(Kind::Float);
         self.actor_opt.minimize(&actor_loss);
+        self.critic_vs.unfreeze();
         if self.config.learn_alpha {
             let target_entropy = -(a_dim as f64);
             let alpha_loss = -(&self.log_alpha * (logp.detach() + target_entropy)).mean(Kind::Float);

@@ -22,7 +22,7 @@ use taxel_datasets::{DatasetSpec, DatasetWriter, Dtype, Feature, FrameTasks, Wri
 use crate::error::Error;
 use crate::ingest::IngestOptions;
 use reward::Curriculum;
-use spec::{Align, BuildSpec, Episodes, FirstTick, Resample, Stale, Task, Unterminated};
+use spec::{Align, BuildSpec, Episodes, FeatureSpec, FirstTick, Resample, Stale, Task, Unterminated};
 use tables::{Cursor, Input};
 
 #[derive(Debug, Serialize)]
@@ -177,10 +177,10 @@ fn episode_windows(spec: &BuildSpec, input: &Input, notes: &mut Vec<String>) -> 
     }
 }
 
-fn open_series(input: &Input, spec: &BuildSpec, name: &str, topic: &str, field: &str, resample: Resample, max_age: Option<f64>, stale: Stale) -> Result<Series, Error> {
-    let mut cursor = input.cursor(topic, field, &spec.clock)?;
+fn open_series(input: &Input, spec: &BuildSpec, f: &FeatureSpec) -> Result<Series, Error> {
+    let mut cursor = input.cursor(&f.topic, &f.field, &spec.clock)?;
     let width = cursor.width()?;
-    Ok(Series { name: name.to_owned(), cursor, width, resample, max_age_ns: max_age.map(|a| (a * 1e9) as i64), stale, last: None })
+    Ok(Series { name: f.name.clone(), cursor, width, resample: f.resample, max_age_ns: f.max_age.map(|a| (a * 1e9) as i64), stale: f.stale, last: None })
 }
 
 type Frames = IndexMap<String, (Vec<f64>, usize)>;
@@ -216,10 +216,13 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
         let source = &input.source;
         let mut feats = Vec::new();
         for f in &spec.observation {
-            feats.push(open_series(input, spec, &f.name, &f.topic, &f.field, f.resample, f.max_age, f.stale)?);
+            feats.push(open_series(input, spec, f)?);
         }
         let mut action = match &spec.action {
-            Some(a) => Some((open_series(input, spec, "action", &a.topic, &a.field, Resample::Hold, a.max_age, Stale::Error)?, a.align)),
+            Some(a) => {
+                let f = FeatureSpec { name: "action".into(), topic: a.topic.clone(), field: a.field.clone(), dtype: spec::Dtype::Float32, resample: Resample::Hold, max_age: a.max_age, stale: Stale::Error };
+                Some((open_series(input, spec, &f)?, a.align))
+            }
             None => None,
         };
         let file_task = source.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();

@@ -126,7 +126,7 @@ pub fn extract(root: &ArrayRef, segs: &[Seg]) -> Result<Block, PathError> {
     let mut leaves = Vec::new();
     let mut per_row = p.per_row;
     for col in p.columns {
-        let (cols, k) = leaf_columns(&col, p.per_row, rows, &at)?;
+        let (cols, k) = leaf_columns(&col, p.per_row, &at)?;
         per_row = k;
         leaves.extend(cols);
     }
@@ -197,7 +197,7 @@ fn flatten_list(col: &ArrayRef, per_row: usize, at: &str) -> Result<(ArrayRef, u
 }
 
 /// Below a struct or a list at the end of a path: its numeric leaves, depth first.
-fn leaf_columns(col: &ArrayRef, per_row: usize, rows: usize, at: &str) -> Result<(Vec<ArrayRef>, usize), PathError> {
+fn leaf_columns(col: &ArrayRef, per_row: usize, at: &str) -> Result<(Vec<ArrayRef>, usize), PathError> {
     match col.data_type() {
         DataType::Struct(_) => {
             let s = col.as_struct();
@@ -207,7 +207,7 @@ fn leaf_columns(col: &ArrayRef, per_row: usize, rows: usize, at: &str) -> Result
                 if matches!(c.data_type(), DataType::Utf8 | DataType::LargeUtf8 | DataType::Binary | DataType::LargeBinary | DataType::Timestamp(..)) {
                     continue;
                 }
-                let (cols, kk) = leaf_columns(c, per_row, rows, at)?;
+                let (cols, kk) = leaf_columns(c, per_row, at)?;
                 if !out.is_empty() && kk != k {
                     return Err(PathError { at: at.to_owned(), problem: "fields with different numbers of values".into(), nearest: vec![] });
                 }
@@ -218,7 +218,7 @@ fn leaf_columns(col: &ArrayRef, per_row: usize, rows: usize, at: &str) -> Result
         }
         DataType::List(_) | DataType::LargeList(_) | DataType::FixedSizeList(..) => {
             let (values, n) = flatten_list(col, per_row, at)?;
-            leaf_columns(&values, per_row * n, rows, at)
+            leaf_columns(&values, per_row * n, at)
         }
         _ => Ok((vec![col.clone()], per_row)),
     }

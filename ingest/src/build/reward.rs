@@ -33,6 +33,9 @@ fn curriculum(n: u8) -> Result<[(bool, bool); 2], Error> {
     })
 }
 
+/// Rewards (when the spec has one), next.done and next.truncated of one episode.
+pub type EpisodeFlags = (Option<Vec<f64>>, Vec<bool>, Vec<bool>);
+
 /// What carries from one episode to the next: seed 000's current goal distance.
 pub struct Curriculum {
     goal: f64,
@@ -50,7 +53,7 @@ impl Curriculum {
 
 /// Episode `e` of `n_episodes` (in build order): its rewards (when the spec has a reward),
 /// next.done and next.truncated; an episode that ends on a terminal rule is cut there.
-pub fn episode_flags(spec: &BuildSpec, ep: &Columns, e: usize, n_episodes: usize, state: &mut Curriculum, notes: &mut Vec<String>) -> Result<(Option<Vec<f64>>, Vec<bool>, Vec<bool>), Error> {
+pub fn episode_flags(spec: &BuildSpec, ep: &Columns, e: usize, n_episodes: usize, state: &mut Curriculum, notes: &mut Vec<String>) -> Result<EpisodeFlags, Error> {
     let goal = &mut state.goal;
     {
         let n = ep.values().next().map_or(0, |(v, w)| v.len() / (*w).max(1));
@@ -98,6 +101,7 @@ pub fn episode_flags(spec: &BuildSpec, ep: &Columns, e: usize, n_episodes: usize
                 let failed = primitive_failed.as_ref().map(|c| column(ep, c, e)).transpose()?;
                 let x0 = row(x, xw, 0)[0];
                 let mut r = Vec::with_capacity(end);
+                let mut goal_at = None;
                 for t in 0..end {
                     let s = next(t);
                     let mut steps = 1.0;
@@ -125,14 +129,17 @@ pub fn episode_flags(spec: &BuildSpec, ep: &Columns, e: usize, n_episodes: usize
                     if (row(x, xw, s)[0] - x0) * mm_per_unit >= *goal {
                         total += k_g * *goal;
                         r.push(total);
-                        end = t + 1;
-                        done[t] = true;
+                        goal_at = Some(t);
                         if let Some(max) = goal_curriculum_max {
                             *goal = (*goal + 1.0).min(*max);
                         }
                         break;
                     }
                     r.push(total);
+                }
+                if let Some(t) = goal_at {
+                    end = t + 1;
+                    done[t] = true;
                 }
                 reward = Some(r);
             }
