@@ -357,3 +357,41 @@ fn episodes_by_file_and_by_gap() {
     assert_eq!(ds.tasks, vec!["rewards".to_owned()], "the file's name is the default task");
     assert_eq!(column(&ds, 5, "observation.x"), f32s([positions[5]]));
 }
+
+#[test]
+fn a_reward_expression_and_a_header_stamp_clock() {
+    let dir = tempfile::tempdir().unwrap();
+    let positions: Vec<f64> = (0..6).map(|k| 0.002 * (k * k) as f64).collect();
+    let forces: Vec<[f64; 3]> = (0..6).map(|k| [0.1 * k as f64, 0.3, 0.2]).collect();
+    let rec = reward_recording(dir.path(), &positions, &forces, true);
+    let spec = spec_from(&format!("{REWARD_SPEC}\n[reward]\npreset = \"expression\"\nexpr = \"-0.1 + 5 * 1000 * (observation.x - prev(observation.x)) - 2 * max(observation.force)^2\"\n"));
+    let (_, ds) = run(&spec, &rec, dir.path(), "expr");
+    let r = column(&ds, 0, "next.reward");
+    assert_eq!(r.len(), 6);
+    for (t, g) in r.iter().enumerate() {
+        let s = (t + 1).min(5);
+        let f_max = forces[s].iter().copied().fold(f64::MIN, f64::max);
+        let w = -0.1 + 5000.0 * (positions[s] - positions[t]) - 2.0 * f_max * f_max;
+        assert!((g - w).abs() < 1e-4 * w.abs().max(1.0), "frame {t}: {g} vs {w}");
+    }
+
+    // The header stamps as the clock: the wrench is held on its stamps; topics without a header
+    // (markers, XELA, actions) are read on log_time, and the build says so.
+    let truth = load_json(&fixtures().join("mcap/ros2_lz4.mcap.truth.json"));
+    let mut spec = push_spec();
+    spec.clock = "header.stamp".into();
+    spec.observation[1].max_age = None;
+    let (built, ds) = run(&spec, &fixtures().join("mcap/ros2_lz4.mcap"), dir.path(), "stamped");
+    assert!(built.notes.iter().any(|n| n.contains("/episode") && n.contains("read on log_time")), "{:?}", built.notes);
+    let stamp = |m: &Value| m["header"]["stamp"]["sec"].as_i64().unwrap() * 1_000_000_000 + m["header"]["stamp"]["nanosec"].as_i64().unwrap();
+    let wrench: Vec<(i64, &Value)> = messages(&truth, "/ft_sensor/wrench").into_iter().map(|(_, m)| (stamp(m), m)).collect();
+    let start = built.episodes[0].start_ns;
+    let wr = column(&ds, 0, "observation.wrench");
+    assert_eq!(wr.len(), 3 * built.episodes[0].frames);
+    for k in 0..built.episodes[0].frames {
+        let tick = start + k as i64 * 100_000_000;
+        let m = hold(&wrench, tick).1;
+        let want = f32s(["x", "y", "z"].map(|c| m["wrench"]["force"][c].as_f64().unwrap()));
+        assert_eq!(&wr[k * 3..(k + 1) * 3], &want[..], "frame {k}");
+    }
+}

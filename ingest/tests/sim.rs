@@ -267,6 +267,9 @@ fn write_d4rl(path: &Path, rows: usize, skip: &[&str], short: Option<&str>) {
     let infos = f.create_group("infos").unwrap();
     let qpos: Vec<f64> = (0..rows).map(|i| i as f64 + 0.25).collect();
     infos.new_dataset_builder().with_data(&qpos).create("qpos").unwrap();
+    drop(infos);
+    // Closed for good before the reader opens it (HDF5 locks files it has open).
+    f.close().unwrap();
 }
 
 #[test]

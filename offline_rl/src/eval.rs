@@ -113,7 +113,7 @@ fn discounted_returns(data: &OfflineData, initial: &[u32], gamma: f64) -> f64 {
 /// Fitted Q Evaluation: a fresh Q-function regressed on r + γ(1−d) Q⁻(s', π(s')) over the set.
 fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], config: &TrainConfig, device: Device) -> f64 {
     use rand::Rng;
-    tch::manual_seed(config.seed as i64 ^ 0xF0E);
+    let init = crate::learner::seeded(config.seed ^ 0xF0E);
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xF0E);
     let (vs, mut target_vs) = (VarStore::new(device), VarStore::new(device));
     enum Q {
@@ -130,6 +130,7 @@ fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], 
             Q::Continuous(Critic::new(&vs.root(), data.obs_dim as i64, a, &config.hidden), Critic::new(&target_vs.root(), data.obs_dim as i64, a, &config.hidden))
         }
     };
+    drop(init);
     target_vs.copy(&vs).expect("same networks");
     let mut opt = Adam::new(&vs, 1e-3);
     let eval = |net_is_target: bool, obs: &Tensor, a: &Tensor| -> Tensor {

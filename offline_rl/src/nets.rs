@@ -144,6 +144,52 @@ impl Critic {
     }
 }
 
+/// SAC's twin critics as one network: every layer holds both critics' weights ([2, in, out]) and
+/// one batched matmul runs the two, so each evaluation costs one pass, not two.
+pub struct TwinCritic {
+    layers: Vec<(Tensor, Tensor)>,
+}
+
+impl TwinCritic {
+    pub fn new(p: &nn::Path, obs_dim: i64, act_dim: i64, hidden: &[i64]) -> Self {
+        let mut sizes = vec![obs_dim + act_dim];
+        sizes.extend_from_slice(hidden);
+        sizes.push(1);
+        let layers = sizes
+            .windows(2)
+            .enumerate()
+            .map(|(i, w)| {
+                // torch.nn.Linear's default: U(−1/√in, 1/√in) for weights and biases.
+                let bound = 1.0 / (w[0] as f64).sqrt();
+                let init = nn::Init::Uniform { lo: -bound, up: bound };
+                let layer = p / format!("fc{i}");
+                (layer.var("weight", &[2, w[0], w[1]], init), layer.var("bias", &[2, 1, w[1]], init))
+            })
+            .collect();
+        Self { layers }
+    }
+
+    /// Both critics' Q(s, a): [2, B, 1].
+    pub fn forward(&self, obs: &Tensor, action: &Tensor) -> Tensor {
+        let x = Tensor::cat(&[obs, action], 1);
+        let (b, d) = (x.size()[0], x.size()[1]);
+        let mut h = x.unsqueeze(0).expand([2, b, d], false);
+        let last = self.layers.len() - 1;
+        for (i, (w, bias)) in self.layers.iter().enumerate() {
+            h = bias.expand([2, b, bias.size()[2]], false).baddbmm(&h, w, 1, 1);
+            if i < last {
+                h = h.relu();
+            }
+        }
+        h
+    }
+
+    /// min(Q1, Q2): [B, 1].
+    pub fn min(&self, obs: &Tensor, action: &Tensor) -> Tensor {
+        self.forward(obs, action).amin([0], false)
+    }
+}
+
 /// θ⁻ ← τ θ + (1 − τ) θ⁻ over same-named variables.
 pub fn polyak(target: &nn::VarStore, online: &nn::VarStore, tau: f64) {
     let src = online.variables();

@@ -11,7 +11,7 @@ use tch::{Device, Kind, Tensor};
 use crate::adam::Adam;
 use crate::data::TensorBatch;
 use crate::learner::{normal, scalar, uniform, Learner};
-use crate::nets::{polyak, trunk_layers, Actor, Critic, Layer, Output};
+use crate::nets::{polyak, trunk_layers, Actor, Layer, Output, TwinCritic};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -38,10 +38,8 @@ pub struct Sac {
     target_vs: VarStore,
     alpha_vs: VarStore,
     actor: Actor,
-    q1: Critic,
-    q2: Critic,
-    t1: Critic,
-    t2: Critic,
+    critic: TwinCritic,
+    target: TwinCritic,
     log_alpha: Tensor,
     actor_opt: Adam,
     critic_opt: Adam,
@@ -58,11 +56,9 @@ impl Sac {
         let actor_vs = VarStore::new(device);
         let actor = Actor::new(&actor_vs.root(), o, hidden, a);
         let critic_vs = VarStore::new(device);
-        let q1 = Critic::new(&(critic_vs.root() / "q1"), o, a, hidden);
-        let q2 = Critic::new(&(critic_vs.root() / "q2"), o, a, hidden);
+        let critic = TwinCritic::new(&critic_vs.root(), o, a, hidden);
         let mut target_vs = VarStore::new(device);
-        let t1 = Critic::new(&(target_vs.root() / "q1"), o, a, hidden);
-        let t2 = Critic::new(&(target_vs.root() / "q2"), o, a, hidden);
+        let target = TwinCritic::new(&target_vs.root(), o, a, hidden);
         target_vs.copy(&critic_vs).expect("same networks");
         target_vs.freeze();
         let alpha_vs = VarStore::new(device);
@@ -70,16 +66,17 @@ impl Sac {
         let actor_opt = Adam::new(&actor_vs, lr);
         let critic_opt = Adam::new(&critic_vs, lr);
         let alpha_opt = Adam::new(&alpha_vs, lr);
-        Self { actor_vs, critic_vs, target_vs, alpha_vs, actor, q1, q2, t1, t2, log_alpha, actor_opt, critic_opt, alpha_opt, hidden: hidden.to_vec(), act_dim, gamma, config }
+        Self { actor_vs, critic_vs, target_vs, alpha_vs, actor, critic, target, log_alpha, actor_opt, critic_opt, alpha_opt, hidden: hidden.to_vec(), act_dim, gamma, config }
     }
 
-    /// CQL(H)'s log-sum-exp of Q over sampled actions, with their importance weights.
-    fn cql_logsumexp(&self, critic: &Critic, obs: &Tensor, sampled: &[(Tensor, Tensor)]) -> Tensor {
+    /// CQL(H)'s log-sum-exp of both critics over sampled actions, with their importance
+    /// weights: [2, B, 1].
+    fn cql_logsumexp(&self, obs: &Tensor, sampled: &[(Tensor, Tensor)]) -> Tensor {
         let b = obs.size()[0];
         let n = self.config.cql_samples as i64;
         let rep = obs.repeat_interleave_self_int(n, 0, None);
-        let parts: Vec<Tensor> = sampled.iter().map(|(a, logp)| (critic.forward(&rep, a) - logp).view([b, n])).collect();
-        Tensor::cat(&parts, 1).logsumexp([1], true)
+        let parts: Vec<Tensor> = sampled.iter().map(|(a, logp)| (self.critic.forward(&rep, a) - logp.unsqueeze(0)).view([2, b, n])).collect();
+        Tensor::cat(&parts, 2).logsumexp([2], true)
     }
 }
 
@@ -89,14 +86,14 @@ impl Learner for Sac {
         let batch = b.obs.size()[0] as usize;
         let a_dim = self.act_dim;
         let alpha = self.log_alpha.exp().detach();
-        let y = tch::no_grad(|| {
+        let y: Tensor = tch::no_grad(|| {
             let (a2, logp2) = self.actor.sample(&b.next_obs, &normal(rng, batch, a_dim, dev));
-            let q_next = self.t1.forward(&b.next_obs, &a2).min_other(&self.t2.forward(&b.next_obs, &a2)) - &alpha * logp2;
+            let q_next = self.target.min(&b.next_obs, &a2) - &alpha * logp2;
             &b.reward + self.gamma * (1.0 - &b.done) * q_next
         });
-        let q1 = self.q1.forward(&b.obs, &b.action);
-        let q2 = self.q2.forward(&b.obs, &b.action);
-        let mut critic_loss = q1.mse_loss(&y, tch::Reduction::Mean) + q2.mse_loss(&y, tch::Reduction::Mean);
+        let q = self.critic.forward(&b.obs, &b.action);
+        // The sum of both critics' mean squared errors.
+        let mut critic_loss = q.mse_loss(&y.unsqueeze(0).expand_as(&q), tch::Reduction::Mean) * 2.0;
         let mut penalty = 0.0;
         if self.config.cql_alpha > 0.0 {
             let n = self.config.cql_samples;
@@ -110,10 +107,10 @@ impl Learner for Sac {
                 let (next_a, next_logp) = self.actor.sample(&rep_next, &normal(rng, batch * n, a_dim, dev));
                 vec![(rand_a, rand_logp), (pi_a, pi_logp), (next_a, next_logp)]
             });
-            let p1 = (self.cql_logsumexp(&self.q1, &b.obs, &sampled) - &q1).mean(Kind::Float);
-            let p2 = (self.cql_logsumexp(&self.q2, &b.obs, &sampled) - &q2).mean(Kind::Float);
-            penalty = (scalar(&p1) + scalar(&p2)) / 2.0;
-            critic_loss += (p1 + p2) * self.config.cql_alpha;
+            // Per critic: E[logsumexp − Q(s, a_data)]; both summed into the loss.
+            let p = (self.cql_logsumexp(&b.obs, &sampled) - &q).mean(Kind::Float) * 2.0;
+            penalty = scalar(&p) / 2.0;
+            critic_loss += p * self.config.cql_alpha;
         }
         self.critic_opt.minimize(&critic_loss);
 
@@ -121,7 +118,7 @@ impl Learner for Sac {
         // gradient, which spares a third of the backward pass.
         self.critic_vs.freeze();
         let (a_pi, logp) = self.actor.sample(&b.obs, &normal(rng, batch, a_dim, dev));
-        let q_pi = self.q1.forward(&b.obs, &a_pi).min_other(&self.q2.forward(&b.obs, &a_pi));
+        let q_pi = self.critic.min(&b.obs, &a_pi);
         let actor_loss = (&alpha * &logp - &q_pi).mean(Kind::Float);
         self.actor_opt.minimize(&actor_loss);
         self.critic_vs.unfreeze();
@@ -135,7 +132,7 @@ impl Learner for Sac {
             ("critic_loss", scalar(&critic_loss)),
             ("actor_loss", scalar(&actor_loss)),
             ("alpha", scalar(&alpha.squeeze())),
-            ("mean_q", scalar(&q1.mean(Kind::Float))),
+            ("mean_q", scalar(&q.get(0).mean(Kind::Float))),
             ("entropy", -scalar(&logp.mean(Kind::Float))),
         ];
         if self.config.cql_alpha > 0.0 {
@@ -149,7 +146,7 @@ impl Learner for Sac {
     }
 
     fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
-        Some(tch::no_grad(|| self.q1.forward(obs, action).min_other(&self.q2.forward(obs, action))))
+        Some(tch::no_grad(|| self.critic.min(obs, action)))
     }
 
     fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {

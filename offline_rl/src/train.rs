@@ -121,9 +121,10 @@ pub struct RunSummary {
     pub device: String,
 }
 
-/// The learner `config` asks for, for the actions of `data`.
+/// The learner `config` asks for, for the actions of `data`, initialised from `config.seed`.
 pub fn build(config: &TrainConfig, data: &OfflineData, device: Device) -> Result<Box<dyn Learner>, Error> {
     let c = config;
+    let _init = learner::seeded(c.seed);
     Ok(match (c.algorithm, &data.action) {
         (Algorithm::Dqn | Algorithm::Cql, ActionKind::Discrete { heads }) => {
             let mut d = c.dqn.clone();
@@ -222,7 +223,6 @@ pub fn train(config: &TrainConfig, run: &Path, resume: bool, device: Device, pro
     let ds = Dataset::open(&config.dataset)?;
     let columns = Columns { observation: config.observation.clone(), action: config.action_column.clone() };
     let data = OfflineData::load(&ds, &columns, config.action.clone(), config.holdout, config.seed)?;
-    tch::manual_seed(config.seed as i64);
     let mut learner = build(&config, &data, device)?;
     std::fs::create_dir_all(run).map_err(|e| Error::io(run, e))?;
     if resume {

@@ -4,6 +4,7 @@
 //! from the seeds' presets, and terminal/truncation rules. Topics are read a batch at a time
 //! through cursors that only move forward, so memory is bounded by the batch, not the recording.
 
+pub mod expr;
 pub mod path;
 mod reward;
 pub mod spec;
@@ -318,6 +319,12 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
                 terminated: done[n - 1],
                 truncated: trunc[n - 1],
             });
+        }
+    }
+    for (input, _) in &opened {
+        let fallback = input.on_log_time.borrow();
+        if !fallback.is_empty() {
+            notes.push(format!("{}: {} lack the clock field {:?}: read on log_time", input.source.display(), fallback.iter().cloned().collect::<Vec<_>>().join(", "), spec.clock));
         }
     }
     let (mut w, _) = writer.ok_or_else(|| Error::Request("no episode holds a frame".into()))?;

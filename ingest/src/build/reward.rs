@@ -78,6 +78,11 @@ pub fn episode_flags(spec: &BuildSpec, ep: &Columns, e: usize, n_episodes: usize
         let mut reward = None;
         match &spec.reward {
             None => {}
+            Some(RewardSpec::Expression { expr }) => {
+                let parsed = super::expr::parse(expr).map_err(|e| Error::Request(format!("reward expression {expr:?}: {e}")))?;
+                let r: Result<Vec<f64>, String> = (0..end).map(|t| parsed.eval(ep, t, next(t))).collect();
+                reward = Some(r.map_err(|why| Error::Request(format!("episode {e}: reward expression {expr:?}: {why}")))?);
+            }
             Some(RewardSpec::Seed001 { pressure, distance, rho1, rho2 }) => {
                 let (p, pw) = column(ep, pressure, e)?;
                 let (d, dw) = column(ep, distance, e)?;

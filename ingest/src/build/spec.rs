@@ -160,10 +160,13 @@ pub struct ActionSpec {
     pub max_age: Option<f64>,
 }
 
-/// Rewards as presets of the seeds, every constant overridable.
+/// Rewards as presets of the seeds, every constant overridable, or an expression.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "preset", rename_all = "lowercase", deny_unknown_fields)]
 pub enum RewardSpec {
+    /// An expression over the frame columns (see `build::expr`), e.g.
+    /// `"-0.1 + 5 * 1000 * (observation.x - prev(observation.x))"`.
+    Expression { expr: String },
     /// Seed 001, eq. 5: r = −(ρ1 ‖p_dc‖² + ρ2 ‖d‖²) over a pressure and a distance column.
     Seed001 {
         pressure: String,

@@ -22,6 +22,8 @@ pub struct Input {
     pub topics: BTreeMap<String, PathBuf>,
     /// A directory made by ingesting `source`, removed when the input is dropped.
     temporary: bool,
+    /// Topics read on log_time because they lack the spec's clock field.
+    pub on_log_time: std::cell::RefCell<std::collections::BTreeSet<String>>,
 }
 
 impl Drop for Input {
@@ -53,7 +55,7 @@ impl Input {
                 topics.entry(topic.to_owned()).or_insert_with(|| dir.join(file));
             }
         }
-        Ok(Self { source: source.to_owned(), dir, topics, temporary })
+        Ok(Self { source: source.to_owned(), dir, topics, temporary, on_log_time: Default::default() })
     }
 
     fn file(&self, topic: &str) -> Result<&PathBuf, Error> {
@@ -69,7 +71,15 @@ impl Input {
         let pq = |e| Error::Parquet { path: file.clone(), source: e };
         let builder = ParquetRecordBatchReaderBuilder::try_new(f).map_err(pq)?;
         let schema = builder.schema().clone();
-        let clock_root = if clock == "log_time" { "log_time" } else { clock.split(['.', '[']).next().unwrap_or(clock) };
+        // A topic without the clock's field (an event topic without a header) is read on log_time.
+        let clock_root = clock.split(['.', '[']).next().unwrap_or(clock);
+        let clock = if clock != "log_time" && schema.index_of(clock_root).is_err() {
+            self.on_log_time.borrow_mut().insert(topic.to_owned());
+            "log_time"
+        } else {
+            clock
+        };
+        let clock_root = if clock == "log_time" { "log_time" } else { clock_root };
         let mut indices = Vec::new();
         for r in roots.iter().copied().chain([clock_root]) {
             let i = schema.index_of(r).map_err(|_| {

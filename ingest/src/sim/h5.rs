@@ -13,7 +13,13 @@ pub fn open(path: &Path) -> Result<hdf5::File, Error> {
     if !path.is_file() {
         return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "no such file")));
     }
-    hdf5::File::open(path).map_err(|e| Error::malformed(path, 0, "an HDF5 file", e.to_string()))
+    // Read-only without HDF5's file lock, as h5py users set HDF5_USE_FILE_LOCKING=FALSE: a lock
+    // held elsewhere (a writer's descriptor inherited by a child process, a network file system
+    // that has no locks) must not stop a reader.
+    hdf5::File::with_options()
+        .with_fapl(|p| p.file_locking(false))
+        .open(path)
+        .map_err(|e| Error::malformed(path, 0, "an HDF5 file", e.to_string()))
 }
 
 /// Whether `group` has a member `name` (a dataset or a group).
