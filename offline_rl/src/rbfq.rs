@@ -30,7 +30,7 @@ pub struct RbfConfig {
 
 impl Default for RbfConfig {
     fn default() -> Self {
-        Self { centres: 256, sigma: 1.5, learning_rate: 0.5, target_every: 500 }
+        Self { centres: 256, sigma: 1.5, learning_rate: 0.05, target_every: 500 }
     }
 }
 

@@ -44,30 +44,21 @@ impl Parser<'_> {
         format!("at character {}: {what}", self.i + 1)
     }
 
-    fn expr(&mut self) -> Result<Expr, String> {
-        let mut e = self.term()?;
-        loop {
-            if self.eat(b'+') {
-                e = Expr::Binary('+', Box::new(e), Box::new(self.term()?));
-            } else if self.eat(b'-') {
-                e = Expr::Binary('-', Box::new(e), Box::new(self.term()?));
-            } else {
-                return Ok(e);
-            }
+    /// A left-associative chain of `next` joined by any of `ops`.
+    fn chain(&mut self, ops: &[u8], next: fn(&mut Self) -> Result<Expr, String>) -> Result<Expr, String> {
+        let mut e = next(self)?;
+        while let Some(&op) = ops.iter().find(|&&op| self.eat(op)) {
+            e = Expr::Binary(op as char, Box::new(e), Box::new(next(self)?));
         }
+        Ok(e)
+    }
+
+    fn expr(&mut self) -> Result<Expr, String> {
+        self.chain(b"+-", Self::term)
     }
 
     fn term(&mut self) -> Result<Expr, String> {
-        let mut e = self.power()?;
-        loop {
-            if self.eat(b'*') {
-                e = Expr::Binary('*', Box::new(e), Box::new(self.power()?));
-            } else if self.eat(b'/') {
-                e = Expr::Binary('/', Box::new(e), Box::new(self.power()?));
-            } else {
-                return Ok(e);
-            }
-        }
+        self.chain(b"*/", Self::power)
     }
 
     fn power(&mut self) -> Result<Expr, String> {
