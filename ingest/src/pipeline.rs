@@ -185,9 +185,10 @@ impl<'a> Pipeline<'a> {
                 self.damage(place, format!("a message refers to channel {c}, which no Channel record defined"), Some(1))?;
             }
             for (table, what) in &unit.failures {
-                let name = self.tables.tables[*table].info.name.clone();
+                // Table names are final only once every channel is known: the topic names it.
+                let topic = self.tables.tables[*table].info.topic.clone();
                 self.tables.tables[*table].info.undecodable_messages += 1;
-                self.damage(place, format!("a message of table {name} does not decode: {what}"), Some(1))?;
+                self.damage(place, format!("a message on {topic} does not decode: {what}"), Some(1))?;
             }
             self.skipped += unit.skipped;
             for (table, rows) in unit.rows {
