@@ -6,7 +6,7 @@ use arrow::array::{
     Array, ArrayRef, AsArray, BooleanArray, FixedSizeListArray, Float32Array, Float64Array, Int32Array,
     Int64Array,
 };
-use arrow::datatypes::{DataType, Field, Fields, Float32Type, Float64Type, Int32Type, Int64Type};
+use arrow::datatypes::{DataType, Field, Fields, Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type, UInt16Type, UInt32Type, UInt64Type, UInt8Type};
 
 use crate::meta::{Dtype, Feature};
 
@@ -126,6 +126,12 @@ fn append_flat(array: &dyn Array, push: &mut dyn FnMut(f64)) -> Result<(), Strin
         DataType::Float64 => array.as_primitive::<Float64Type>().values().iter().for_each(|&v| push(v)),
         DataType::Int64 => array.as_primitive::<Int64Type>().values().iter().for_each(|&v| push(v as f64)),
         DataType::Int32 => array.as_primitive::<Int32Type>().values().iter().for_each(|&v| push(v as f64)),
+        DataType::Int16 => array.as_primitive::<Int16Type>().values().iter().for_each(|&v| push(v as f64)),
+        DataType::Int8 => array.as_primitive::<Int8Type>().values().iter().for_each(|&v| push(v as f64)),
+        DataType::UInt64 => array.as_primitive::<UInt64Type>().values().iter().for_each(|&v| push(v as f64)),
+        DataType::UInt32 => array.as_primitive::<UInt32Type>().values().iter().for_each(|&v| push(v as f64)),
+        DataType::UInt16 => array.as_primitive::<UInt16Type>().values().iter().for_each(|&v| push(v as f64)),
+        DataType::UInt8 => array.as_primitive::<UInt8Type>().values().iter().for_each(|&v| push(v as f64)),
         DataType::Boolean => array.as_boolean().iter().for_each(|v| push(if v == Some(true) { 1.0 } else { 0.0 })),
         other => return Err(format!("values of type {other} are not numeric")),
     }

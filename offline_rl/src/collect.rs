@@ -18,6 +18,7 @@ use taxel_datasets::{DatasetSpec, DatasetWriter, Dtype, Feature, FrameTasks, Wri
 use crate::env::{ActionSpace, Env};
 use crate::error::Error;
 use crate::eval::{summarize, EnvReturns};
+use crate::learner::normal_pair;
 use crate::policy::Policy;
 
 pub enum Behaviour {
@@ -48,11 +49,6 @@ fn random_action(space: &ActionSpace, rng: &mut ChaCha8Rng) -> Vec<f32> {
         ActionSpace::Discrete { n } => vec![rng.random_range(0..*n) as f32],
         ActionSpace::Box { low, high } => low.iter().zip(high).map(|(l, h)| l + (h - l) * rng.random::<f32>()).collect(),
     }
-}
-
-fn gaussian(rng: &mut ChaCha8Rng) -> f32 {
-    let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
-    ((-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()) as f32
 }
 
 pub fn collect(env: &mut dyn Env, behaviour: &Behaviour, opts: &CollectOptions, out: &Path) -> Result<Collected, Error> {
@@ -91,7 +87,7 @@ pub fn collect(env: &mut dyn Env, behaviour: &Behaviour, opts: &CollectOptions, 
             };
             if let ActionSpace::Box { low, high } = &space {
                 for (i, x) in a.iter_mut().enumerate() {
-                    *x = (*x + opts.noise as f32 * gaussian(&mut rng)).clamp(low[i], high[i]);
+                    *x = (*x + opts.noise as f32 * normal_pair(&mut rng).0 as f32).clamp(low[i], high[i]);
                 }
             }
             let s = env.step(&a);

@@ -62,18 +62,24 @@ pub fn load(learner: &mut dyn Learner, dir: &Path) -> Result<(), Error> {
 
 /// Standard normal noise of `shape` from `rng` (Box–Muller), so that runs replay exactly.
 pub fn normal(rng: &mut ChaCha8Rng, rows: usize, cols: usize, device: tch::Device) -> Tensor {
-    use rand::Rng;
     let n = rows * cols;
     let mut v = Vec::with_capacity(n + 1);
     while v.len() < n {
-        let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
-        let r = (-2.0 * u1.ln()).sqrt();
-        let t = 2.0 * std::f64::consts::PI * u2;
-        v.push((r * t.cos()) as f32);
-        v.push((r * t.sin()) as f32);
+        let (a, b) = normal_pair(rng);
+        v.push(a as f32);
+        v.push(b as f32);
     }
     v.truncate(n);
     Tensor::from_slice(&v).view([rows as i64, cols as i64]).to_device(device)
+}
+
+/// Two independent standard normal draws from two uniforms of `rng` (Box–Muller).
+pub fn normal_pair(rng: &mut ChaCha8Rng) -> (f64, f64) {
+    use rand::Rng;
+    let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+    let r = (-2.0 * u1.ln()).sqrt();
+    let t = 2.0 * std::f64::consts::PI * u2;
+    (r * t.cos(), r * t.sin())
 }
 
 /// Uniform noise in [-1, 1) of `shape` from `rng`.

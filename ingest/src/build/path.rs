@@ -224,23 +224,11 @@ fn leaf_columns(col: &ArrayRef, per_row: usize, at: &str) -> Result<(Vec<ArrayRe
     }
 }
 
+/// Every value of a flat numeric column as f64 (nulls refused: never silent zeros).
 fn numbers(a: &ArrayRef, at: &str) -> Result<Vec<f64>, PathError> {
-    use arrow::datatypes::*;
-    let bad = || PathError { at: at.to_owned(), problem: format!("{} values are not numbers", a.data_type()), nearest: vec![] };
-    Ok(match a.data_type() {
-        DataType::Float64 => a.as_primitive::<Float64Type>().values().to_vec(),
-        DataType::Float32 => a.as_primitive::<Float32Type>().values().iter().map(|&v| v as f64).collect(),
-        DataType::Int64 => a.as_primitive::<Int64Type>().values().iter().map(|&v| v as f64).collect(),
-        DataType::Int32 => a.as_primitive::<Int32Type>().values().iter().map(|&v| v as f64).collect(),
-        DataType::Int16 => a.as_primitive::<Int16Type>().values().iter().map(|&v| v as f64).collect(),
-        DataType::Int8 => a.as_primitive::<Int8Type>().values().iter().map(|&v| v as f64).collect(),
-        DataType::UInt64 => a.as_primitive::<UInt64Type>().values().iter().map(|&v| v as f64).collect(),
-        DataType::UInt32 => a.as_primitive::<UInt32Type>().values().iter().map(|&v| v as f64).collect(),
-        DataType::UInt16 => a.as_primitive::<UInt16Type>().values().iter().map(|&v| v as f64).collect(),
-        DataType::UInt8 => a.as_primitive::<UInt8Type>().values().iter().map(|&v| v as f64).collect(),
-        DataType::Boolean => a.as_boolean().iter().map(|v| v.unwrap_or(false) as u8 as f64).collect(),
-        _ => return Err(bad()),
-    })
+    let mut v = Vec::with_capacity(a.len());
+    taxel_datasets::columns::append_f64(a.as_ref(), 1, &mut v).map_err(|problem| PathError { at: at.to_owned(), problem, nearest: vec![] })?;
+    Ok(v)
 }
 
 #[cfg(test)]
