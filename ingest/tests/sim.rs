@@ -334,6 +334,17 @@ fn bad_simulator_logs_are_refused_naming_file_and_array() {
     write_d4rl(&short, 10, &[], Some("actions"));
     refused(&short, &out, None, &["short.hdf5", "actions", "9 rows", "10"]);
 
+    // next_observations in another dtype than the observations: refused, not silently dropped.
+    let mixed = d.join("mixed.hdf5");
+    write_d4rl(&mixed, 10, &["next_observations"], None);
+    {
+        let f = hdf5::File::append(&mixed).unwrap();
+        let next: Vec<f64> = (0..30).map(|i| i as f64).collect();
+        f.new_dataset_builder().with_data(&ndarray::Array2::from_shape_vec((10, 3), next).unwrap()).create("next_observations").unwrap();
+        f.close().unwrap();
+    }
+    refused(&mixed, &out, None, &["mixed.hdf5", "next_observations", "Float64"]);
+
     let not_hdf5 = d.join("random.hdf5");
     std::fs::write(&not_hdf5, (0..4096u32).map(|i| (i.wrapping_mul(2654435761) >> 13) as u8).collect::<Vec<_>>()).unwrap();
     refused(&not_hdf5, &out, None, &["random.hdf5", "an HDF5 file"]);

@@ -72,7 +72,7 @@ pub fn import(file: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
         for (member, column, ds) in &arrays {
             let mut a = h5::read(file, ds, Some(from..to))?;
             if let (Some(next), "observations") = (&next_obs, member.as_str()) {
-                a.append(&h5::read(file, next, Some(to - 1..to))?);
+                a.append(&h5::read(file, next, Some(to - 1..to))?).map_err(|e| Error::array(file, "next_observations", e))?;
             }
             log.insert(column.clone(), member.clone(), a);
         }

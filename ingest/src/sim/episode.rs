@@ -124,13 +124,13 @@ impl LogArray {
         Self { values: self.values.range(from * w, to * w), rows: to - from, shape: self.shape.clone() }
     }
 
-    /// These rows followed by those of `other` (same shape and dtype).
-    pub fn append(&mut self, other: &LogArray) -> bool {
+    /// These rows followed by those of `other`, which must have the same per-row shape and dtype.
+    pub fn append(&mut self, other: &LogArray) -> Result<(), String> {
         if other.shape != self.shape || !self.values.extend_from(&other.values) {
-            return false;
+            return Err(format!("{:?} rows of {:?} cannot follow {:?} rows of {:?}", other.values.dtype(), other.shape, self.values.dtype(), self.shape));
         }
         self.rows += other.rows;
-        true
+        Ok(())
     }
 }
 

@@ -258,7 +258,7 @@ pub fn import(path: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
                         arrays.push((c, full.clone(), src.load(full)?));
                     }
                 }
-                out.push(Ok(episode_from(arrays)));
+                out.push(episode_from(path, arrays));
             }
             out
         }
@@ -299,7 +299,7 @@ pub fn import(path: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
 
 /// An episode from (column, source, array) triples; a next-observations array lends its last row
 /// to `observation.state` as the final observation.
-fn episode_from(arrays: Vec<(String, String, LogArray)>) -> EpisodeLog {
+fn episode_from(path: &Path, arrays: Vec<(String, String, LogArray)>) -> Result<EpisodeLog, Error> {
     let mut log = EpisodeLog::default();
     let mut next = None;
     for (c, source, a) in arrays {
@@ -311,10 +311,10 @@ fn episode_from(arrays: Vec<(String, String, LogArray)>) -> EpisodeLog {
     }
     if let (Some(next), Some((_, obs))) = (next, log.columns.get_mut("observation.state")) {
         if next.rows > 0 && next.rows == obs.rows {
-            obs.append(&next.rows(next.rows - 1, next.rows));
+            obs.append(&next.rows(next.rows - 1, next.rows)).map_err(|e| Error::array(path, "next_observations", e))?;
         }
     }
-    log
+    Ok(log)
 }
 
 fn flat_episodes(path: &Path, arrays: Vec<(String, String, LogArray)>, cut: Option<&[String]>, notes: &mut Vec<String>) -> Result<Vec<Result<EpisodeLog, Error>>, Error> {
@@ -342,7 +342,7 @@ fn flat_episodes(path: &Path, arrays: Vec<(String, String, LogArray)>, cut: Opti
     let starts = std::iter::once(0).chain(ends.iter().copied());
     Ok(starts
         .zip(ends.iter().copied())
-        .map(|(from, to)| Ok(episode_from(arrays.iter().map(|(c, n, a)| (c.clone(), n.clone(), a.rows(from, to))).collect())))
+        .map(|(from, to)| episode_from(path, arrays.iter().map(|(c, n, a)| (c.clone(), n.clone(), a.rows(from, to))).collect()))
         .collect())
 }
 
@@ -367,7 +367,7 @@ fn axis_episodes(path: &Path, arrays: Vec<(String, String, LogArray)>, lengths: 
             };
             ep.push((c.clone(), format!("{n}[{e}]"), one.rows(0, keep)));
         }
-        out.push(Ok(episode_from(ep)));
+        out.push(episode_from(path, ep));
     }
     Ok(out)
 }
