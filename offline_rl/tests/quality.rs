@@ -4,8 +4,6 @@
 //! ≈ 73, BC ≈ 201, CQL ≈ 497 of 500. Pendulum (energy swing-up, action noise σ = 0.5):
 //! behaviour ≈ −275, BC ≈ −330, CQL(H) ≈ −205.
 
-use std::path::Path;
-
 use taxel_offline_rl::collect::{collect, Behaviour, CollectOptions};
 use taxel_offline_rl::env;
 use taxel_offline_rl::eval::evaluate;
@@ -13,30 +11,31 @@ use taxel_offline_rl::policy::Policy;
 use taxel_offline_rl::train::{train, Algorithm, TrainConfig};
 use tch::Device;
 
-fn returns(run: &Path, env_name: &str) -> f64 {
+/// Collects behaviour data in `env_name`, then trains BC (3 000 steps, 64-64) and `cql` on it;
+/// returns the behaviour's mean return and BC's and CQL's over 20 evaluation episodes.
+fn behaviour_bc_and_cql(env_name: &str, behaviour: CollectOptions, cql: TrainConfig) -> (f64, f64, f64) {
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
     let mut e = env::make(env_name).unwrap();
-    evaluate(e.as_mut(), &Policy::load(run).unwrap(), 20, 0).mean
-}
-
-fn trained(dir: &Path, name: &str, config: TrainConfig) -> std::path::PathBuf {
-    let run = dir.join(name);
-    train(&config, &run, false, Device::Cpu, &mut ()).unwrap();
-    run
+    let c = collect(e.as_mut(), &Behaviour::Heuristic, &behaviour, &data).unwrap();
+    let base = TrainConfig { dataset: data, fqe_steps: 0, ..TrainConfig::default() };
+    let returns = |name: &str, config: TrainConfig| {
+        let run = dir.path().join(name);
+        train(&config, &run, false, Device::Cpu, &mut ()).unwrap();
+        let mut e = env::make(env_name).unwrap();
+        evaluate(e.as_mut(), &Policy::load(&run).unwrap(), 20, 0).mean
+    };
+    let bc = returns("bc", TrainConfig { algorithm: Algorithm::Bc, steps: 3_000, hidden: vec![64, 64], lr: 1e-3, ..base.clone() });
+    let cql = returns("cql", TrainConfig { algorithm: Algorithm::Cql, steps: 10_000, dataset: base.dataset.clone(), fqe_steps: 0, ..cql });
+    (c.returns.mean, bc, cql)
 }
 
 #[test]
 fn cql_on_cartpole_beats_the_behaviour_and_bc() {
-    tch::set_num_threads(1);
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    let mut e = env::make("cartpole").unwrap();
-    let c = collect(e.as_mut(), &Behaviour::Heuristic, &CollectOptions { epsilon: 0.4, noise: 0.0, steps: 20_000, seed: 1 }, &data).unwrap();
-    let behaviour = c.returns.mean;
-    let base = TrainConfig { dataset: data, hidden: vec![64, 64], lr: 1e-3, fqe_steps: 0, ..TrainConfig::default() };
-    let bc = returns(&trained(dir.path(), "bc", TrainConfig { algorithm: Algorithm::Bc, steps: 3_000, ..base.clone() }), "cartpole");
-    let mut cql = TrainConfig { algorithm: Algorithm::Cql, steps: 10_000, ..base };
+    let mut cql = TrainConfig { hidden: vec![64, 64], lr: 1e-3, ..TrainConfig::default() };
     cql.dqn.target_every = 0;
-    let cql = returns(&trained(dir.path(), "cql", cql), "cartpole");
+    let (behaviour, bc, cql) = behaviour_bc_and_cql("cartpole", CollectOptions { epsilon: 0.4, noise: 0.0, steps: 20_000, seed: 1 }, cql);
     println!("CartPole: behaviour {behaviour:.1}, BC {bc:.1}, CQL {cql:.1}");
     assert!(cql >= 400.0, "CQL returns {cql}");
     assert!(cql > behaviour + 200.0 && cql > bc + 100.0, "CQL {cql}, behaviour {behaviour}, BC {bc}");
@@ -44,17 +43,9 @@ fn cql_on_cartpole_beats_the_behaviour_and_bc() {
 
 #[test]
 fn cql_on_pendulum_beats_the_behaviour_and_bc() {
-    tch::set_num_threads(1);
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    let mut e = env::make("pendulum").unwrap();
-    let c = collect(e.as_mut(), &Behaviour::Heuristic, &CollectOptions { epsilon: 0.0, noise: 0.5, steps: 20_000, seed: 1 }, &data).unwrap();
-    let behaviour = c.returns.mean;
-    let base = TrainConfig { dataset: data, fqe_steps: 0, ..TrainConfig::default() };
-    let bc = returns(&trained(dir.path(), "bc", TrainConfig { algorithm: Algorithm::Bc, steps: 3_000, hidden: vec![64, 64], lr: 1e-3, ..base.clone() }), "pendulum");
-    let mut cql = TrainConfig { algorithm: Algorithm::Cql, steps: 10_000, hidden: vec![128, 128], ..base };
+    let mut cql = TrainConfig { hidden: vec![128, 128], ..TrainConfig::default() };
     cql.sac.cql_samples = 4;
-    let cql = returns(&trained(dir.path(), "cql", cql), "pendulum");
+    let (behaviour, bc, cql) = behaviour_bc_and_cql("pendulum", CollectOptions { epsilon: 0.0, noise: 0.5, steps: 20_000, seed: 1 }, cql);
     println!("Pendulum: behaviour {behaviour:.1}, BC {bc:.1}, CQL {cql:.1}");
     assert!(cql > behaviour + 40.0 && cql > bc + 60.0, "CQL {cql}, behaviour {behaviour}, BC {bc}");
 }
