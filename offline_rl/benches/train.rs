@@ -1,6 +1,7 @@
 //! Gradient steps per second on CPU for DQN and SAC with 256-256 MLPs, batch 256, observation
 //! dim 9 (the reference: a bare tch 9-256-256-3 MLP with Adam), and what sampling and
-//! normalisation cost per step. `cargo bench -p taxel-offline-rl --bench train`.
+//! normalisation cost per step. `cargo bench -p taxel-offline-rl --bench train`; with glibc's
+//! allocator settings as `taxel train` sets them (`TAXEL_BENCH_GLIBC_DEFAULTS=1`: as they come).
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -56,20 +57,35 @@ fn synthetic(dir: &std::path::Path, discrete: bool) -> std::path::PathBuf {
     out
 }
 
+/// Steps per second of `f`: the best of five rounds after a warm-up, since on a shared machine
+/// a round can lose a fifth of its speed to neighbours.
 fn rate(steps: usize, f: &mut dyn FnMut(u64)) -> f64 {
-    for s in 1..=50 {
-        f(s);
+    let round = steps / 5;
+    let mut step = 0;
+    let mut next = || {
+        step += 1;
+        step
+    };
+    for _ in 0..50 {
+        f(next());
     }
-    let t = Instant::now();
-    for s in 1..=steps as u64 {
-        f(s);
-    }
-    steps as f64 / t.elapsed().as_secs_f64()
+    (0..5)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..round {
+                f(next());
+            }
+            round as f64 / t.elapsed().as_secs_f64()
+        })
+        .fold(0.0, f64::max)
 }
 
 fn main() {
     let threads: i32 = std::env::var("TAXEL_BENCH_THREADS").ok().and_then(|t| t.parse().ok()).unwrap_or(2);
     tch::set_num_threads(threads);
+    if std::env::var_os("TAXEL_BENCH_GLIBC_DEFAULTS").is_none() {
+        taxel_offline_rl::train::keep_freed_memory();
+    }
     let dir = tempfile::tempdir().unwrap();
     println!("CPU, {threads} threads, batch 256, observation dim 9, hidden 256-256");
 
@@ -98,7 +114,12 @@ fn main() {
             learner.update(&b, &mut rng, s);
         });
         let kind = if discrete { "discrete" } else { "continuous" };
-        println!("{:<5} {kind:<10} gradient steps         {r:8.0} steps/s (sampling + normalising a batch alone: {sample_rate:.0}/s, {:.1} % of a step)", format!("{alg:?}"), 100.0 * r / sample_rate);
+        println!(
+            "{:<5} {kind:<10} gradient steps         {r:8.0} steps/s = {:.2} × the bare MLP (sampling + normalising a batch alone: {sample_rate:.0}/s, {:.1} % of a step)",
+            format!("{alg:?}"),
+            r / bare,
+            100.0 * r / sample_rate
+        );
         std::fs::remove_dir_all(&path).unwrap();
     }
     if tch::Cuda::is_available() {

@@ -10,8 +10,13 @@ use crate::error::Error;
 
 pub struct Adam {
     params: Vec<(String, Tensor)>,
-    m: Vec<Tensor>,
-    v: Vec<Tensor>,
+    /// Every parameter is a view into `flat`, and its gradient a view into `grad`, so one step is
+    /// a handful of kernels over all parameters at once instead of a handful per tensor (the
+    /// per-tensor launches cost as much as a 256-256 MLP's backward pass on two CPU cores).
+    flat: Tensor,
+    grad: Tensor,
+    m: Tensor,
+    v: Tensor,
     pub lr: f64,
     beta1: f64,
     beta2: f64,
@@ -24,52 +29,65 @@ impl Adam {
     pub fn new(vs: &VarStore, lr: f64) -> Self {
         let mut params: Vec<(String, Tensor)> = vs.variables().into_iter().filter(|(_, t)| t.requires_grad()).collect();
         params.sort_by(|a, b| a.0.cmp(&b.0));
-        let m = params.iter().map(|(_, p)| p.zeros_like()).collect();
-        let v = params.iter().map(|(_, p)| p.zeros_like()).collect();
-        Self { params, m, v, lr, beta1: 0.9, beta2: 0.999, eps: 1e-8, step: 0 }
+        Self::over(params, lr)
     }
 
     /// Over given tensors (a learned temperature outside any var store).
-    pub fn over(params: Vec<(String, Tensor)>, lr: f64) -> Self {
-        let m = params.iter().map(|(_, p)| p.zeros_like()).collect();
-        let v = params.iter().map(|(_, p)| p.zeros_like()).collect();
-        Self { params, m, v, lr, beta1: 0.9, beta2: 0.999, eps: 1e-8, step: 0 }
+    pub fn over(mut params: Vec<(String, Tensor)>, lr: f64) -> Self {
+        let flat = flatten(&mut params);
+        let grad = flat.zeros_like();
+        // Defines every gradient, so that backward accumulates into it in place from now on.
+        tch::with_grad(|| params.iter().map(|(_, p)| (p * 0.0).sum(p.kind())).sum::<Tensor>().backward());
+        let mut offset = 0;
+        for (_, p) in &params {
+            let n = p.numel() as i64;
+            p.grad().set_data(&grad.narrow(0, offset, n).view(p.size().as_slice()));
+            offset += n;
+        }
+        let (m, v) = (flat.zeros_like(), flat.zeros_like());
+        Self { params, flat, grad, m, v, lr, beta1: 0.9, beta2: 0.999, eps: 1e-8, step: 0 }
+    }
+
+    /// All parameters, flat in name order (what [`flatten`] makes of a same-shaped target network).
+    pub fn parameters(&self) -> &Tensor {
+        &self.flat
     }
 
     /// Back-propagates `loss` and takes one step.
     pub fn minimize(&mut self, loss: &Tensor) {
-        for (_, p) in &self.params {
-            let mut g = p.grad();
-            if g.defined() {
-                let _ = g.zero_();
-            }
-        }
+        let _ = self.grad.zero_();
         loss.backward();
         self.step += 1;
         let bc1 = 1.0 - self.beta1.powi(self.step as i32);
         let bc2 = 1.0 - self.beta2.powi(self.step as i32);
         tch::no_grad(|| {
-            for (((_, p), m), v) in self.params.iter().zip(&mut self.m).zip(&mut self.v) {
-                let g = p.grad();
-                if !g.defined() {
-                    continue;
-                }
-                // m ← β1 m + (1 − β1) g and v ← β2 v + (1 − β2) g², as lerps: fewer kernels.
-                let _ = m.lerp_(&g, 1.0 - self.beta1);
-                let _ = v.lerp_(&g.square(), 1.0 - self.beta2);
-                let denom = v.sqrt().g_div_scalar_(bc2.sqrt()).g_add_scalar_(self.eps);
-                let mut p = p.shallow_clone();
-                let _ = p.addcdiv_(&(&*m * (-self.lr / bc1)), &denom);
-            }
+            // m ← β1 m + (1 − β1) g and v ← β2 v + (1 − β2) g², as lerps: fewer kernels.
+            let _ = self.m.lerp_(&self.grad, 1.0 - self.beta1);
+            let _ = self.v.lerp_(&self.grad.square(), 1.0 - self.beta2);
+            // lr m̂ / (√v̂ + ε) with the corrections moved out of the per-element work:
+            // (lr √bc2 / bc1) m / (√v + ε √bc2).
+            let denom = self.v.sqrt().g_add_scalar_(self.eps * bc2.sqrt());
+            let _ = self.flat.addcdiv_(&(&self.m * (-self.lr * bc2.sqrt() / bc1)), &denom);
         });
+    }
+
+    /// The per-parameter views of a flat state tensor, named as the parameters.
+    fn views<'a>(&'a self, state: &'a Tensor) -> impl Iterator<Item = (&'a str, Tensor)> + 'a {
+        let mut offset = 0;
+        self.params.iter().map(move |(name, p)| {
+            let n = p.numel() as i64;
+            let view = state.narrow(0, offset, n).view(p.size().as_slice());
+            offset += n;
+            (name.as_str(), view)
+        })
     }
 
     /// The moments and the step count, for a checkpoint.
     pub fn save(&self, path: &Path) -> Result<(), Error> {
         let mut named: Vec<(String, Tensor)> = Vec::new();
-        for (((name, _), m), v) in self.params.iter().zip(&self.m).zip(&self.v) {
-            named.push((format!("m.{name}"), m.shallow_clone()));
-            named.push((format!("v.{name}"), v.shallow_clone()));
+        for ((name, m), (_, v)) in self.views(&self.m).zip(self.views(&self.v)) {
+            named.push((format!("m.{name}"), m));
+            named.push((format!("v.{name}"), v));
         }
         named.push(("step".into(), Tensor::from_slice(&[self.step])));
         Tensor::write_safetensors(&named, path).map_err(|e| Error::torch(format!("writing {}", path.display()), e))
@@ -79,15 +97,28 @@ impl Adam {
         let named = Tensor::read_safetensors(path).map_err(|e| Error::torch(format!("reading {}", path.display()), e))?;
         let get = |key: &str| named.iter().find(|(n, _)| n == key).map(|(_, t)| t).ok_or_else(|| Error::file(path, format!("no {key} in the optimiser state")));
         tch::no_grad(|| -> Result<(), Error> {
-            for (((name, _), m), v) in self.params.iter().zip(&mut self.m).zip(&mut self.v) {
-                m.copy_(get(&format!("m.{name}"))?);
-                v.copy_(get(&format!("v.{name}"))?);
+            for ((name, mut m), (_, mut v)) in self.views(&self.m).zip(self.views(&self.v)) {
+                m.f_copy_(get(&format!("m.{name}"))?).map_err(|e| Error::torch(format!("reading m.{name} of {}", path.display()), e))?;
+                v.f_copy_(get(&format!("v.{name}"))?).map_err(|e| Error::torch(format!("reading v.{name} of {}", path.display()), e))?;
             }
             Ok(())
         })?;
         self.step = get("step")?.int64_value(&[0]);
         Ok(())
     }
+}
+
+/// Makes every tensor a view into one new flat buffer, in the given order, and returns the buffer.
+pub fn flatten(tensors: &mut [(String, Tensor)]) -> Tensor {
+    let flat = tch::no_grad(|| Tensor::cat(&tensors.iter().map(|(_, t)| t.detach().reshape([-1])).collect::<Vec<_>>(), 0));
+    let mut offset = 0;
+    for (_, t) in tensors {
+        let n = t.numel() as i64;
+        let shape = t.size();
+        t.set_data(&flat.narrow(0, offset, n).view(shape.as_slice()));
+        offset += n;
+    }
+    flat
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@ use tch::{Device, Kind, Tensor};
 use crate::adam::Adam;
 use crate::data::TensorBatch;
 use crate::learner::{scalar, Learner};
-use crate::nets::{trunk_layers, Layer, Output, QNet, QSpec};
+use crate::nets::{flat_target, polyak, trunk_layers, Layer, Output, QNet, QSpec};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -43,6 +43,8 @@ impl Default for DqnConfig {
 pub struct Dqn {
     online_vs: VarStore,
     target_vs: VarStore,
+    /// The target's variables, flat (for Polyak steps).
+    target_flat: Tensor,
     online: QNet,
     target: QNet,
     opt: Adam,
@@ -61,7 +63,8 @@ impl Dqn {
         target_vs.copy(&online_vs).expect("same networks");
         target_vs.freeze();
         let opt = Adam::new(&online_vs, lr);
-        Self { online_vs, target_vs, online, target, opt, spec, config, gamma }
+        let target_flat = flat_target(&target_vs, &opt);
+        Self { online_vs, target_vs, target_flat, online, target, opt, spec, config, gamma }
     }
 }
 
@@ -100,7 +103,7 @@ impl Learner for Dqn {
                 tch::no_grad(|| self.target_vs.copy(&self.online_vs)).expect("same networks");
             }
         } else {
-            crate::nets::polyak(&self.target_vs, &self.online_vs, self.config.tau);
+            polyak(&self.target_flat, self.opt.parameters(), self.config.tau);
         }
         let mut m = vec![("loss", scalar(&loss)), ("td_error", td), ("mean_q", q_mean / q.len() as f64)];
         if self.config.cql_alpha > 0.0 {

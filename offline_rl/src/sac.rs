@@ -11,7 +11,7 @@ use tch::{Device, Kind, Tensor};
 use crate::adam::Adam;
 use crate::data::TensorBatch;
 use crate::learner::{normal, scalar, uniform, Learner};
-use crate::nets::{polyak, trunk_layers, Actor, Layer, Output, TwinCritic};
+use crate::nets::{flat_target, polyak, trunk_layers, Actor, Layer, Output, TwinCritic};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -36,6 +36,8 @@ pub struct Sac {
     actor_vs: VarStore,
     critic_vs: VarStore,
     target_vs: VarStore,
+    /// The target critics' variables, flat (for Polyak steps).
+    target_flat: Tensor,
     alpha_vs: VarStore,
     actor: Actor,
     critic: TwinCritic,
@@ -66,7 +68,8 @@ impl Sac {
         let actor_opt = Adam::new(&actor_vs, lr);
         let critic_opt = Adam::new(&critic_vs, lr);
         let alpha_opt = Adam::new(&alpha_vs, lr);
-        Self { actor_vs, critic_vs, target_vs, alpha_vs, actor, critic, target, log_alpha, actor_opt, critic_opt, alpha_opt, hidden: hidden.to_vec(), act_dim, gamma, config }
+        let target_flat = flat_target(&target_vs, &critic_opt);
+        Self { actor_vs, critic_vs, target_vs, target_flat, alpha_vs, actor, critic, target, log_alpha, actor_opt, critic_opt, alpha_opt, hidden: hidden.to_vec(), act_dim, gamma, config }
     }
 
     /// CQL(H)'s log-sum-exp of both critics over sampled actions, with their importance
@@ -127,7 +130,7 @@ impl Learner for Sac {
             let alpha_loss = -(&self.log_alpha * (logp.detach() + target_entropy)).mean(Kind::Float);
             self.alpha_opt.minimize(&alpha_loss);
         }
-        polyak(&self.target_vs, &self.critic_vs, self.config.tau);
+        polyak(&self.target_flat, self.critic_opt.parameters(), self.config.tau);
         let mut m = vec![
             ("critic_loss", scalar(&critic_loss)),
             ("actor_loss", scalar(&actor_loss)),

@@ -206,8 +206,22 @@ fn parameters_finite(learner: &mut dyn Learner) -> Option<String> {
     None
 }
 
+/// Makes glibc keep freed memory for reuse instead of returning it to the kernel: a training step
+/// allocates and frees many 0.25–1 MB tensors, and with glibc's defaults each comes back as fresh
+/// pages, so page faults cost as much as the arithmetic (Adam's update over 137 k parameters:
+/// 470 µs with the defaults, 140 µs with these). Process-wide; the heap keeps its high-water mark.
+pub fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes allocator tunables; any value is valid.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 512 << 20);
+    }
+}
+
 /// Trains (or with `resume`, continues) the run at `run`.
 pub fn train(config: &TrainConfig, run: &Path, resume: bool, device: Device, progress: &mut dyn Progress) -> Result<RunSummary, Error> {
+    keep_freed_memory();
     let config_path = run.join("config.toml");
     let mut config = config.clone();
     let mut start = 0;

@@ -1,8 +1,9 @@
 //! Offline learners trained from data of a mediocre behaviour policy in the built-in environments
 //! must clearly beat that behaviour and behaviour cloning. Thresholds are set from measured runs
 //! (see the README): CartPole (PD on the pole angle, 40 % random actions, 20 000 steps): behaviour
-//! ≈ 73, BC ≈ 201, CQL ≈ 497 of 500. Pendulum (energy swing-up, action noise σ = 0.5):
-//! behaviour ≈ −275, BC ≈ −330, CQL(H) ≈ −205.
+//! ≈ 73, BC ≈ 191, CQL ≈ 499 / 500 / 497 for seeds 0–2 (plain DQN, for comparison, swings between
+//! 60 and 500 with the seed). Pendulum (energy swing-up, action noise σ = 0.5): behaviour ≈ −307,
+//! BC ≈ −325, CQL(H) ≈ −198 (−202, −194, −234 for seeds 1–3; plain SAC ≈ −1300 to −1600).
 
 use taxel_offline_rl::collect::{collect, Behaviour, CollectOptions};
 use taxel_offline_rl::env;
@@ -11,9 +12,10 @@ use taxel_offline_rl::policy::Policy;
 use taxel_offline_rl::train::{train, Algorithm, TrainConfig};
 use tch::Device;
 
-/// Collects behaviour data in `env_name`, then trains BC (3 000 steps, 64-64) and `cql` on it;
-/// returns the behaviour's mean return and BC's and CQL's over 20 evaluation episodes.
-fn behaviour_bc_and_cql(env_name: &str, behaviour: CollectOptions, cql: TrainConfig) -> (f64, f64, f64) {
+/// Collects behaviour data in `env_name`, then trains BC (3 000 steps, 64-64) and `cql` with each
+/// of `seeds` on it; returns the behaviour's mean return, BC's and each CQL run's over 20
+/// evaluation episodes.
+fn behaviour_bc_and_cql(env_name: &str, behaviour: CollectOptions, cql: TrainConfig, seeds: &[u64]) -> (f64, f64, Vec<f64>) {
     tch::set_num_threads(1);
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
@@ -27,7 +29,10 @@ fn behaviour_bc_and_cql(env_name: &str, behaviour: CollectOptions, cql: TrainCon
         evaluate(e.as_mut(), &Policy::load(&run).unwrap(), 20, 0).mean
     };
     let bc = returns("bc", TrainConfig { algorithm: Algorithm::Bc, steps: 3_000, hidden: vec![64, 64], lr: 1e-3, ..base.clone() });
-    let cql = returns("cql", TrainConfig { algorithm: Algorithm::Cql, steps: 10_000, dataset: base.dataset.clone(), fqe_steps: 0, ..cql });
+    let cql = seeds
+        .iter()
+        .map(|&seed| returns(&format!("cql{seed}"), TrainConfig { algorithm: Algorithm::Cql, steps: 10_000, dataset: base.dataset.clone(), fqe_steps: 0, seed, ..cql.clone() }))
+        .collect();
     (c.returns.mean, bc, cql)
 }
 
@@ -35,17 +40,20 @@ fn behaviour_bc_and_cql(env_name: &str, behaviour: CollectOptions, cql: TrainCon
 fn cql_on_cartpole_beats_the_behaviour_and_bc() {
     let mut cql = TrainConfig { hidden: vec![64, 64], lr: 1e-3, ..TrainConfig::default() };
     cql.dqn.target_every = 0;
-    let (behaviour, bc, cql) = behaviour_bc_and_cql("cartpole", CollectOptions { epsilon: 0.4, noise: 0.0, steps: 20_000, seed: 1 }, cql);
-    println!("CartPole: behaviour {behaviour:.1}, BC {bc:.1}, CQL {cql:.1}");
-    assert!(cql >= 400.0, "CQL returns {cql}");
-    assert!(cql > behaviour + 200.0 && cql > bc + 100.0, "CQL {cql}, behaviour {behaviour}, BC {bc}");
+    let (behaviour, bc, runs) = behaviour_bc_and_cql("cartpole", CollectOptions { epsilon: 0.4, noise: 0.0, steps: 20_000, seed: 1 }, cql, &[0, 1, 2]);
+    println!("CartPole: behaviour {behaviour:.1}, BC {bc:.1}, CQL {runs:.1?} (seeds 0–2)");
+    for cql in runs {
+        assert!(cql >= 400.0, "CQL returns {cql}");
+        assert!(cql > behaviour + 200.0 && cql > bc + 100.0, "CQL {cql}, behaviour {behaviour}, BC {bc}");
+    }
 }
 
 #[test]
 fn cql_on_pendulum_beats_the_behaviour_and_bc() {
     let mut cql = TrainConfig { hidden: vec![128, 128], ..TrainConfig::default() };
     cql.sac.cql_samples = 4;
-    let (behaviour, bc, cql) = behaviour_bc_and_cql("pendulum", CollectOptions { epsilon: 0.0, noise: 0.5, steps: 20_000, seed: 1 }, cql);
+    let (behaviour, bc, runs) = behaviour_bc_and_cql("pendulum", CollectOptions { epsilon: 0.0, noise: 0.5, steps: 20_000, seed: 1 }, cql, &[0]);
+    let cql = runs[0];
     println!("Pendulum: behaviour {behaviour:.1}, BC {bc:.1}, CQL {cql:.1}");
     assert!(cql > behaviour + 40.0 && cql > bc + 60.0, "CQL {cql}, behaviour {behaviour}, BC {bc}");
 }
