@@ -133,7 +133,7 @@ mod tests {
     fn matches_torch_adam() {
         tch::set_num_threads(1);
         let make = || {
-            tch::manual_seed(3);
+            let _seeded = crate::learner::seeded(3);
             let vs = nn::VarStore::new(Device::Cpu);
             let l = nn::linear(vs.root() / "l", 3, 2, Default::default());
             (vs, l)

@@ -220,6 +220,8 @@ mod tests {
     #[test]
     fn polyak_on_flat_buffers_moves_the_target_variables() {
         let make = || {
+            // Under the seeding lock, so as not to draw from another test's seeded stream.
+            let _seeded = crate::learner::seeded(0);
             let vs = nn::VarStore::new(Device::Cpu);
             let l = nn::linear(vs.root() / "l", 3, 2, Default::default());
             (vs, l)
