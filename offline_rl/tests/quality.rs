@@ -1,9 +1,10 @@
 //! Offline learners trained from data of a mediocre behaviour policy in the built-in environments
 //! must clearly beat that behaviour and behaviour cloning. Thresholds are set from measured runs
 //! (see the README): CartPole (PD on the pole angle, 40 % random actions, 20 000 steps): behaviour
-//! ≈ 73, BC ≈ 191, CQL ≈ 499 / 500 / 497 for seeds 0–2 (plain DQN, for comparison, swings between
-//! 60 and 500 with the seed). Pendulum (energy swing-up, action noise σ = 0.5): behaviour ≈ −307,
-//! BC ≈ −325, CQL(H) ≈ −198 (−202, −194, −234 for seeds 1–3; plain SAC ≈ −1300 to −1600).
+//! ≈ 73, BC ≈ 183, CQL ≈ 495 / 500 / 497 for seeds 0–2 (plain DQN, for comparison, returns 114 to
+//! 500 depending on the seed, 126 for seed 0). Pendulum (energy swing-up, action noise σ = 0.5):
+//! behaviour ≈ −307, BC ≈ −325, CQL(H) ≈ −203 (−202, −194, −234 for seeds 1–3; plain SAC ≈ −1300
+//! to −1600).
 
 use taxel_offline_rl::collect::{collect, Behaviour, CollectOptions};
 use taxel_offline_rl::env;
