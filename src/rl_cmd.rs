@@ -124,8 +124,16 @@ pub fn eval_cmd(a: EvalArgs, out: &Printer) -> Result<()> {
         Some(name) => {
             let mut e = env::make(name)?;
             let policy = Policy::load(&a.run)?;
-            let r = evaluate(e.as_mut(), &policy, a.episodes, a.seed);
-            out.print(&r, |r| format!("{}: {} episodes, return {:.2} ± {:.2} (mean ± std)", r.env, r.episodes, r.mean, r.std))
+            let config_path = a.run.join("config.toml");
+            let gamma = TrainConfig::read(&config_path).with_context(|| format!("reading the run's discount from {}", config_path.display()))?.gamma;
+            let r = evaluate(e.as_mut(), &policy, a.episodes, a.seed, gamma);
+            out.print(&r, |r| {
+                let mut t = format!("{}: {} episodes, return {:.2} ± {:.2} (mean ± std)", r.env, r.episodes, r.mean, r.std);
+                if let Some(d) = &r.discounted {
+                    t += &format!("; discounted (γ = {}) {:.2}, what the run's FQE estimates", d.gamma, d.mean);
+                }
+                t
+            })
         }
         None => {
             let p = a.run.join("offline_eval.json");

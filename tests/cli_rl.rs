@@ -37,6 +37,10 @@ fn collect_train_eval_on_cartpole() {
     assert!(r.iter().all(|&x| (1.0..=500.0).contains(&x)));
     let mean = r.iter().sum::<f64>() / 3.0;
     assert!((e["mean"].as_f64().unwrap() - mean).abs() < 1e-9);
+    // One reward per step, so an episode of L steps is worth (1 − γ^L) / (1 − γ) discounted.
+    assert_eq!(e["discounted"]["gamma"], 0.99);
+    let discounted = r.iter().map(|&l| (1.0 - 0.99f64.powf(l)) / 0.01).sum::<f64>() / 3.0;
+    assert!((e["discounted"]["mean"].as_f64().unwrap() - discounted).abs() < 1e-9, "{e}");
     let offline = json_of(&taxel(&["--json", "eval", run_s]));
     assert_eq!(offline["on"], "holdout");
 

@@ -30,18 +30,20 @@ pub struct OfflineMetrics {
     /// Discrete: the fraction of frames where the policy picks the data's action; continuous:
     /// the mean |π(s) − a| in [-1, 1] units.
     pub action_agreement: f64,
-    /// Fitted Q Evaluation of the policy: mean Q_FQE(s₀, π(s₀)) after `fqe_steps` steps (one
-    /// Bellman backup per 250 steps, so short runs underestimate long horizons).
+    /// Fitted Q Evaluation of the policy: mean Q_FQE(s₀, π(s₀)) over the first frames of all
+    /// episodes, the Q-function fitted for `fqe_steps` steps on all transitions.
     pub fqe_initial_value: Option<f64>,
+    /// FQE's Bellman backups (target copies): rewards further ahead than this are not in the
+    /// estimate, a shortfall of at most γ^backups of the value scale.
+    pub fqe_backups: Option<u64>,
     /// The data's own mean discounted return from those first frames, for comparison.
     pub behaviour_discounted_return: f64,
 }
 
 const CHUNK: usize = 4096;
-/// Steps between FQE's target copies: each copy is one more Bellman backup of the estimate.
-const FQE_TARGET_EVERY: u64 = 250;
 
 pub fn offline_metrics(learner: &dyn Learner, data: &OfflineData, config: &TrainConfig, device: Device) -> Result<OfflineMetrics, Error> {
+    config.check()?;
     let (on, set) = if data.holdout.is_empty() { ("train", &data.train) } else { ("holdout", &data.holdout) };
     let initial: Vec<u32> = if data.holdout.is_empty() { episode_starts(data) } else { data.holdout_initial.clone() };
     let (mut td_sum, mut agree_sum, mut have_q) = (0.0, 0.0, true);
@@ -63,7 +65,12 @@ pub fn offline_metrics(learner: &dyn Learner, data: &OfflineData, config: &Train
     let n = set.len().max(1) as f64;
     let s0 = data.observations(&initial, device);
     let initial_value = learner.q_value(&s0, &learner.act(&s0)).map(|q| scalar(&q.mean(Kind::Float)));
-    let fqe = if config.fqe_steps > 0 && have_q { Some(fqe(learner, data, set, &initial, config, device)) } else { None };
+    // FQE regresses on every transition: on the held-out tenth alone (~2,400 CartPole
+    // transitions) its bootstrapped estimate ran away to several times the largest possible value.
+    let all: Vec<u32> = data.train.iter().chain(&data.holdout).copied().collect();
+    // And estimates from every episode's first frame: more draws of the start distribution
+    // than the held-out episodes give.
+    let fqe = if config.fqe_steps > 0 && have_q { Some(fqe(learner, data, &all, &episode_starts(data), config, device)) } else { None };
     Ok(OfflineMetrics {
         on: on.into(),
         transitions: set.len(),
@@ -72,6 +79,7 @@ pub fn offline_metrics(learner: &dyn Learner, data: &OfflineData, config: &Train
         initial_value,
         action_agreement: agree_sum / n,
         fqe_initial_value: fqe,
+        fqe_backups: fqe.map(|_| config.fqe_steps / config.fqe_target_every),
         behaviour_discounted_return: discounted_returns(data, &initial, config.gamma),
     })
 }
@@ -149,12 +157,12 @@ fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], 
     for step in 0..config.fqe_steps {
         let picks: Vec<u32> = (0..config.batch_size).map(|_| set[rng.random_range(0..set.len())]).collect();
         let b = data.batch(&picks, device);
-        let y = tch::no_grad(|| &b.reward + config.gamma * (1.0 - &b.done) * eval(true, &b.next_obs, &learner.act(&b.next_obs)));
+        let y: Tensor = tch::no_grad(|| &b.reward + config.gamma * (1.0 - &b.done) * eval(true, &b.next_obs, &learner.act(&b.next_obs)));
         let loss = eval(false, &b.obs, &b.action).mse_loss(&y, tch::Reduction::Mean);
         opt.minimize(&loss);
         // Hard copies: Polyak-averaged FQE diverges on these near-duplicate consecutive states,
         // as DQN does.
-        if (step + 1) % FQE_TARGET_EVERY == 0 {
+        if (step + 1) % config.fqe_target_every == 0 {
             tch::no_grad(|| target_vs.copy(&vs)).expect("same networks");
         }
     }
@@ -169,33 +177,46 @@ pub struct EnvReturns {
     pub mean: f64,
     pub std: f64,
     pub returns: Vec<f64>,
+    /// The mean discounted return from the first state: what FQE estimates offline.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub discounted: Option<Discounted>,
 }
 
-/// Runs `policy` greedily for `episodes` episodes; episode i starts from seed (`seed`, i).
-pub fn evaluate(env: &mut dyn Env, policy: &Policy, episodes: usize, seed: u64) -> EnvReturns {
-    let returns: Vec<f64> = (0..episodes)
+#[derive(Clone, Debug, Serialize)]
+pub struct Discounted {
+    pub gamma: f64,
+    pub mean: f64,
+}
+
+/// Runs `policy` greedily for `episodes` episodes; episode i starts from seed (`seed`, i). Returns
+/// are summed plain and, with `gamma`, discounted.
+pub fn evaluate(env: &mut dyn Env, policy: &Policy, episodes: usize, seed: u64, gamma: f64) -> EnvReturns {
+    let (returns, discounted): (Vec<f64>, Vec<f64>) = (0..episodes)
         .map(|i| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(i as u64);
             let mut obs = env.reset(&mut rng);
-            let mut total = 0.0;
+            let (mut total, mut discounted, mut weight) = (0.0, 0.0, 1.0);
             for _ in 0..env.max_episode_steps() {
                 let s = env.step(&policy.act_one(&obs));
                 total += s.reward;
+                discounted += weight * s.reward;
+                weight *= gamma;
                 obs = s.observation;
                 if s.terminated {
                     break;
                 }
             }
-            total
+            (total, discounted)
         })
-        .collect();
-    summarize(env.id(), returns)
+        .unzip();
+    let mean = discounted.iter().sum::<f64>() / episodes.max(1) as f64;
+    EnvReturns { discounted: Some(Discounted { gamma, mean }), ..summarize(env.id(), returns) }
 }
 
 pub fn summarize(env: &str, returns: Vec<f64>) -> EnvReturns {
     let n = returns.len().max(1) as f64;
     let mean = returns.iter().sum::<f64>() / n;
     let std = (returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n).sqrt();
-    EnvReturns { env: env.into(), episodes: returns.len(), mean, std, returns }
+    EnvReturns { env: env.into(), episodes: returns.len(), mean, std, returns, discounted: None }
 }

@@ -59,6 +59,9 @@ pub struct TrainConfig {
     pub checkpoint_every: u64,
     /// Gradient steps of Fitted Q Evaluation at the end (0: skip).
     pub fqe_steps: u64,
+    /// FQE's steps between target copies; each copy is one Bellman backup, so the estimate sees
+    /// `fqe_steps / fqe_target_every` steps of the future (γ^that is what it leaves out).
+    pub fqe_target_every: u64,
     /// `seed000-hybrid` records seed 000's action meaning in policy.json.
     pub action_semantics: Option<String>,
     /// Overrides what the dataset says of its actions.
@@ -84,7 +87,8 @@ impl Default for TrainConfig {
             holdout: 0.1,
             log_every: 500,
             checkpoint_every: 5_000,
-            fqe_steps: 5_000,
+            fqe_steps: 25_000,
+            fqe_target_every: 50,
             action_semantics: None,
             action: None,
             dqn: DqnConfig::default(),
@@ -98,6 +102,15 @@ impl TrainConfig {
     pub fn read(path: &Path) -> Result<Self, Error> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         toml::from_str(&text).map_err(|e| Error::file(path, e.to_string()))
+    }
+
+    /// Refuses intervals and sizes of zero, which would divide by zero or sample nothing.
+    pub(crate) fn check(&self) -> Result<(), Error> {
+        let sizes = [("batch_size", self.batch_size as u64), ("log_every", self.log_every), ("checkpoint_every", self.checkpoint_every), ("fqe_target_every", self.fqe_target_every)];
+        match sizes.iter().find(|(_, v)| *v == 0) {
+            Some((name, _)) => Err(Error::Request(format!("{name} = 0 in the training config; it must be at least 1"))),
+            None => Ok(()),
+        }
     }
 }
 
@@ -233,6 +246,7 @@ pub fn train(config: &TrainConfig, run: &Path, resume: bool, device: Device, pro
     } else if run.exists() && std::fs::read_dir(run).map_err(|e| Error::io(run, e))?.next().is_some() {
         return Err(Error::Request(format!("{} exists already; pass --resume to continue it, or choose another --out", run.display())));
     }
+    config.check()?;
     semantics(&config)?;
     let ds = Dataset::open(&config.dataset)?;
     let columns = Columns { observation: config.observation.clone(), action: config.action_column.clone() };

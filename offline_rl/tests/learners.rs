@@ -147,6 +147,25 @@ fn resume_gives_the_metrics_of_an_uninterrupted_run() {
 }
 
 #[test]
+fn zero_intervals_are_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path(), "cartpole", 300);
+    for field in ["log_every", "checkpoint_every", "fqe_target_every", "batch_size"] {
+        let mut config = small(Algorithm::Dqn, &data);
+        match field {
+            "log_every" => config.log_every = 0,
+            "checkpoint_every" => config.checkpoint_every = 0,
+            "fqe_target_every" => config.fqe_target_every = 0,
+            _ => config.batch_size = 0,
+        }
+        let run = dir.path().join(field);
+        let err = train(&config, &run, false, Device::Cpu, &mut ()).unwrap_err().to_string();
+        assert!(err.contains(&format!("{field} = 0")), "{err}");
+        assert!(!run.exists(), "{field}: nothing written");
+    }
+}
+
+#[test]
 fn divergence_stops_with_an_error_and_keeps_the_last_good_checkpoint() {
     tch::set_num_threads(1);
     let dir = tempfile::tempdir().unwrap();

@@ -4,7 +4,8 @@
 //! ≈ 73, BC ≈ 183, CQL ≈ 495 / 500 / 497 for seeds 0–2 (plain DQN, for comparison, returns 114 to
 //! 500 depending on the seed, 126 for seed 0). Pendulum (energy swing-up, action noise σ = 0.5):
 //! behaviour ≈ −307, BC ≈ −325, CQL(H) ≈ −203 (−202, −194, −234 for seeds 1–3; plain SAC ≈ −1300
-//! to −1600).
+//! to −1600). FQE, from the data alone, against the discounted return measured over 100 episodes
+//! in the environment: CartPole 102.1 vs 99.2, Pendulum −149.4 vs −127.6.
 
 use taxel_offline_rl::collect::{collect, Behaviour, CollectOptions};
 use taxel_offline_rl::env;
@@ -13,26 +14,41 @@ use taxel_offline_rl::policy::Policy;
 use taxel_offline_rl::train::{train, Algorithm, TrainConfig};
 use tch::Device;
 
+/// One trained policy: its mean return in the environment over 20 episodes, its mean discounted
+/// return there, and the run's offline FQE estimate of the latter (when FQE ran).
+struct Scored {
+    mean: f64,
+    discounted: f64,
+    fqe: Option<f64>,
+}
+
 /// Collects behaviour data in `env_name`, then trains BC (3 000 steps, 64-64) and `cql` with each
-/// of `seeds` on it; returns the behaviour's mean return, BC's and each CQL run's over 20
-/// evaluation episodes.
-fn behaviour_bc_and_cql(env_name: &str, behaviour: CollectOptions, cql: TrainConfig, seeds: &[u64]) -> (f64, f64, Vec<f64>) {
+/// of `seeds` on it (FQE for the first seed only, as `cql.fqe_steps` says); returns the
+/// behaviour's mean return, BC's and each CQL run's.
+fn behaviour_bc_and_cql(env_name: &str, behaviour: CollectOptions, cql: TrainConfig, seeds: &[u64]) -> (f64, f64, Vec<Scored>) {
     tch::set_num_threads(1);
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     let mut e = env::make(env_name).unwrap();
     let c = collect(e.as_mut(), &Behaviour::Heuristic, &behaviour, &data).unwrap();
     let base = TrainConfig { dataset: data, fqe_steps: 0, ..TrainConfig::default() };
-    let returns = |name: &str, config: TrainConfig| {
+    let scored = |name: &str, config: TrainConfig| {
         let run = dir.path().join(name);
-        train(&config, &run, false, Device::Cpu, &mut ()).unwrap();
+        let summary = train(&config, &run, false, Device::Cpu, &mut ()).unwrap();
         let mut e = env::make(env_name).unwrap();
-        evaluate(e.as_mut(), &Policy::load(&run).unwrap(), 20, 0).mean
+        let r = evaluate(e.as_mut(), &Policy::load(&run).unwrap(), 20, 0, config.gamma);
+        // FQE averages over all the data's episode starts (~100 here), so the truth does too.
+        let truth = summary.offline.fqe_initial_value.map(|_| evaluate(e.as_mut(), &Policy::load(&run).unwrap(), 100, 1, config.gamma).discounted.unwrap().mean);
+        Scored { mean: r.mean, discounted: truth.unwrap_or(f64::NAN), fqe: summary.offline.fqe_initial_value }
     };
-    let bc = returns("bc", TrainConfig { algorithm: Algorithm::Bc, steps: 3_000, hidden: vec![64, 64], lr: 1e-3, ..base.clone() });
+    let bc = scored("bc", TrainConfig { algorithm: Algorithm::Bc, steps: 3_000, hidden: vec![64, 64], lr: 1e-3, ..base.clone() }).mean;
     let cql = seeds
         .iter()
-        .map(|&seed| returns(&format!("cql{seed}"), TrainConfig { algorithm: Algorithm::Cql, steps: 10_000, dataset: base.dataset.clone(), fqe_steps: 0, seed, ..cql.clone() }))
+        .enumerate()
+        .map(|(i, &seed)| {
+            let fqe_steps = if i == 0 { cql.fqe_steps } else { 0 };
+            scored(&format!("cql{seed}"), TrainConfig { algorithm: Algorithm::Cql, steps: 10_000, dataset: base.dataset.clone(), fqe_steps, seed, ..cql.clone() })
+        })
         .collect();
     (c.returns.mean, bc, cql)
 }
@@ -42,11 +58,16 @@ fn cql_on_cartpole_beats_the_behaviour_and_bc() {
     let mut cql = TrainConfig { hidden: vec![64, 64], lr: 1e-3, ..TrainConfig::default() };
     cql.dqn.target_every = 0;
     let (behaviour, bc, runs) = behaviour_bc_and_cql("cartpole", CollectOptions { epsilon: 0.4, noise: 0.0, steps: 20_000, seed: 1 }, cql, &[0, 1, 2]);
-    println!("CartPole: behaviour {behaviour:.1}, BC {bc:.1}, CQL {runs:.1?} (seeds 0–2)");
-    for cql in runs {
+    let means: Vec<f64> = runs.iter().map(|r| r.mean).collect();
+    println!("CartPole: behaviour {behaviour:.1}, BC {bc:.1}, CQL {means:.1?} (seeds 0–2)");
+    for cql in means {
         assert!(cql >= 400.0, "CQL returns {cql}");
         assert!(cql > behaviour + 200.0 && cql > bc + 100.0, "CQL {cql}, behaviour {behaviour}, BC {bc}");
     }
+    // FQE from the data alone against the discounted return measured in the environment.
+    let (fqe, truth) = (runs[0].fqe.unwrap(), runs[0].discounted);
+    println!("CartPole: FQE {fqe:.2}, discounted return in the environment {truth:.2}");
+    assert!((fqe - truth).abs() < 0.1 * truth, "FQE {fqe}, measured {truth}");
 }
 
 #[test]
@@ -54,7 +75,10 @@ fn cql_on_pendulum_beats_the_behaviour_and_bc() {
     let mut cql = TrainConfig { hidden: vec![128, 128], ..TrainConfig::default() };
     cql.sac.cql_samples = 4;
     let (behaviour, bc, runs) = behaviour_bc_and_cql("pendulum", CollectOptions { epsilon: 0.0, noise: 0.5, steps: 20_000, seed: 1 }, cql, &[0]);
-    let cql = runs[0];
+    let cql = runs[0].mean;
     println!("Pendulum: behaviour {behaviour:.1}, BC {bc:.1}, CQL {cql:.1}");
+    let (fqe, truth) = (runs[0].fqe.unwrap(), runs[0].discounted);
+    println!("Pendulum: FQE {fqe:.2}, discounted return in the environment {truth:.2}");
+    assert!((fqe - truth).abs() < 0.25 * truth.abs(), "FQE {fqe}, measured {truth}");
     assert!(cql > behaviour + 40.0 && cql > bc + 60.0, "CQL {cql}, behaviour {behaviour}, BC {bc}");
 }
