@@ -108,7 +108,8 @@ impl Autoencoder {
         if n < 10 || k == 0 {
             return Err(Error::Pipeline(format!("{n} samples of {k} values are too few to train an autoencoder")));
         }
-        tch::manual_seed(config.seed);
+        // Held for the whole run: every epoch's shuffle draws from libtorch too.
+        let _seeded = crate::torch::seeded(config.seed as u64);
         let all = Tensor::from_slice(data).view([n as i64, k as i64]);
         let order = Tensor::randperm(n as i64, (Kind::Int64, Device::Cpu));
         let n_test = ((n as f64 * config.test_fraction).round() as i64).clamp(1, n as i64 - 1);
@@ -236,7 +237,7 @@ mod tests {
 
     /// 19 channels driven by 5 latent factors through a fixed random mixing, plus small noise.
     fn synthetic(n: usize, seed: i64) -> Vec<f32> {
-        tch::manual_seed(seed);
+        let _seeded = crate::torch::seeded(seed as u64);
         let z = Tensor::rand([n as i64, 5], (Kind::Float, Device::Cpu));
         tch::manual_seed(1234);
         let w = Tensor::rand([5, 19], (Kind::Float, Device::Cpu)) * 2.0 - 1.0;

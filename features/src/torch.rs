@@ -8,6 +8,16 @@ use tch::Device;
 
 use crate::Error;
 
+/// Seeds libtorch's generator and holds it until the guard drops, so that what is drawn inside
+/// (network weights, shuffles) is the same for the same seed even when other threads of the
+/// process (parallel tests) draw from libtorch too. Not reentrant: take it once per section.
+pub fn seeded(seed: u64) -> std::sync::MutexGuard<'static, ()> {
+    static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let guard = TORCH_RNG.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    tch::manual_seed(seed as i64);
+    guard
+}
+
 /// `--device auto|cpu|cuda` of the training commands.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum DeviceChoice {

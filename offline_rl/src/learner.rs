@@ -26,15 +26,9 @@ pub trait Learner {
     fn policy(&self) -> (&VarStore, Vec<Layer>, Output);
 }
 
-/// Seeds libtorch's generator and holds it until the guard drops: networks initialised inside
-/// draw the same weights for the same seed even when other threads of the process (parallel
-/// tests) create networks too. Training itself draws from per-step ChaCha streams, not libtorch.
-pub fn seeded(seed: u64) -> std::sync::MutexGuard<'static, ()> {
-    static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    let guard = TORCH_RNG.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-    tch::manual_seed(seed as i64);
-    guard
-}
+/// Network initialisation draws from libtorch under this lock; training itself draws from per-step
+/// ChaCha streams, not libtorch.
+pub use taxel_features::torch::seeded;
 
 /// Writes every store and optimiser of `learner` into `dir`.
 pub fn save(learner: &mut dyn Learner, dir: &Path) -> Result<(), Error> {
