@@ -22,22 +22,38 @@ have=$(cat .libtorch/variant 2>/dev/null || true)
 if [ ! -f .libtorch/torch/lib/libtorch_cpu.so ] || { [ "$want" = cuda ] && [ "$have" != cuda ]; }; then
   echo "setup: installing libtorch ($want) into .libtorch/"
   rm -rf .libtorch.partial
+  # Only the shared libraries are used: no bytecode, no scripts (both would name machine paths).
   if [ "$want" = cuda ]; then
     # The full wheel pulls its CUDA libraries (cublas, cudnn, ...) as dependencies.
-    python3 -m pip install --quiet --target .libtorch.partial torch==2.13.0
+    python3 -m pip install --quiet --no-compile --target .libtorch.partial torch==2.13.0
   else
-    python3 -m pip install --quiet --no-deps --target .libtorch.partial -r requirements-libtorch.txt
+    python3 -m pip install --quiet --no-compile --no-deps --target .libtorch.partial -r requirements-libtorch.txt
   fi
+  rm -rf .libtorch.partial/bin
   echo "$want" > .libtorch.partial/variant
   rm -rf .libtorch
   mv .libtorch.partial .libtorch
 elif [ -z "$have" ]; then
   echo cpu > .libtorch/variant
 fi
+if [ -d .libtorch/bin ]; then
+  # An earlier set-up kept the wheel's scripts and bytecode, which name machine paths.
+  rm -rf .libtorch/bin
+  find .libtorch -name __pycache__ -prune -exec rm -rf {} +
+fi
 
-# Python readers for the interoperability tests (pyarrow, pandas, polars, DuckDB).
-if ! .venv/bin/python -c 'import pyarrow, pandas, polars, duckdb, datasets, PIL, rosbags, mcap, minari, gymnasium, h5py' 2>/dev/null; then
-  echo "setup: creating .venv (readers and reference writers for the tests)"
-  python3 -m venv .venv
-  .venv/bin/python -m pip install --quiet --disable-pip-version-check -r requirements-python.txt
+# Python readers for the interoperability tests (pyarrow, pandas, polars, DuckDB) and reference
+# writers, installed for the machine's python3 into .venv/site and run through .venv/bin/python
+# (scripts/venv-python), not as a virtual environment: nothing in .venv/ names a machine path.
+# A .venv/ left by an earlier set-up as a virtual environment is replaced.
+if [ -f .venv/pyvenv.cfg ] || ! .venv/bin/python -c 'import pyarrow, pandas, polars, duckdb, datasets, PIL, rosbags, mcap, minari, gymnasium, h5py' 2>/dev/null; then
+  echo "setup: installing the Python packages of the tests into .venv/"
+  rm -rf .venv.partial
+  python3 -m pip install --quiet --disable-pip-version-check --no-warn-conflicts --no-compile --target .venv.partial/site -r requirements-python.txt
+  # Entry-point scripts carry an absolute shebang, and SBOMs the wheel builders' paths; neither is used.
+  rm -rf .venv.partial/site/bin .venv.partial/site/*.dist-info/sboms
+  mkdir -p .venv.partial/bin
+  cp scripts/venv-python .venv.partial/bin/python
+  rm -rf .venv
+  mv .venv.partial .venv
 fi
