@@ -16,7 +16,7 @@ pub enum Activation {
 }
 
 impl Activation {
-    fn apply(self, xs: Tensor) -> Tensor {
+    pub fn apply(self, xs: Tensor) -> Tensor {
         match self {
             Self::Identity => xs,
             Self::Relu => xs.relu(),

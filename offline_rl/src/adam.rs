@@ -29,20 +29,12 @@ impl Adam {
     pub fn new(vs: &VarStore, lr: f64) -> Self {
         let mut params: Vec<(String, Tensor)> = vs.variables().into_iter().filter(|(_, t)| t.requires_grad()).collect();
         params.sort_by(|a, b| a.0.cmp(&b.0));
-        Self::over(params, lr)
-    }
-
-    /// Over given tensors (a learned temperature outside any var store).
-    pub fn over(mut params: Vec<(String, Tensor)>, lr: f64) -> Self {
         let flat = flatten(&mut params);
         let grad = flat.zeros_like();
         // Defines every gradient, so that backward accumulates into it in place from now on.
         tch::with_grad(|| params.iter().map(|(_, p)| (p * 0.0).sum(p.kind())).sum::<Tensor>().backward());
-        let mut offset = 0;
-        for (_, p) in &params {
-            let n = p.numel() as i64;
-            p.grad().set_data(&grad.narrow(0, offset, n).view(p.size().as_slice()));
-            offset += n;
+        for ((_, p), view) in params.iter().zip(split_like(&grad, &params)) {
+            p.grad().set_data(&view);
         }
         let (m, v) = (flat.zeros_like(), flat.zeros_like());
         Self { params, flat, grad, m, v, lr, beta1: 0.9, beta2: 0.999, eps: 1e-8, step: 0 }
@@ -73,13 +65,7 @@ impl Adam {
 
     /// The per-parameter views of a flat state tensor, named as the parameters.
     fn views<'a>(&'a self, state: &'a Tensor) -> impl Iterator<Item = (&'a str, Tensor)> + 'a {
-        let mut offset = 0;
-        self.params.iter().map(move |(name, p)| {
-            let n = p.numel() as i64;
-            let view = state.narrow(0, offset, n).view(p.size().as_slice());
-            offset += n;
-            (name.as_str(), view)
-        })
+        self.params.iter().map(|(name, _)| name.as_str()).zip(split_like(state, &self.params))
     }
 
     /// The moments and the step count, for a checkpoint.
@@ -111,14 +97,22 @@ impl Adam {
 /// Makes every tensor a view into one new flat buffer, in the given order, and returns the buffer.
 pub fn flatten(tensors: &mut [(String, Tensor)]) -> Tensor {
     let flat = tch::no_grad(|| Tensor::cat(&tensors.iter().map(|(_, t)| t.detach().reshape([-1])).collect::<Vec<_>>(), 0));
-    let mut offset = 0;
-    for (_, t) in tensors {
-        let n = t.numel() as i64;
-        let shape = t.size();
-        t.set_data(&flat.narrow(0, offset, n).view(shape.as_slice()));
-        offset += n;
+    let views: Vec<Tensor> = split_like(&flat, tensors).collect();
+    for ((_, t), view) in tensors.iter_mut().zip(views) {
+        t.set_data(&view);
     }
     flat
+}
+
+/// `buffer` cut into consecutive views shaped as `like`'s tensors.
+fn split_like<'a>(buffer: &'a Tensor, like: &'a [(String, Tensor)]) -> impl Iterator<Item = Tensor> + 'a {
+    let mut offset = 0;
+    like.iter().map(move |(_, t)| {
+        let n = t.numel() as i64;
+        let view = buffer.narrow(0, offset, n).view(t.size().as_slice());
+        offset += n;
+        view
+    })
 }
 
 #[cfg(test)]

@@ -98,12 +98,11 @@ impl Learner for Dqn {
             q_mean += scalar(&q_sa.mean(Kind::Float));
         }
         self.opt.minimize(&loss);
-        if self.config.target_every > 0 {
-            if step % self.config.target_every == 0 {
-                tch::no_grad(|| self.target_vs.copy(&self.online_vs)).expect("same networks");
-            }
-        } else {
+        // A hard copy is a Polyak step with τ = 1 (torch's lerp lands on its end point exactly).
+        if self.config.target_every == 0 {
             polyak(&self.target_flat, self.opt.parameters(), self.config.tau);
+        } else if step % self.config.target_every == 0 {
+            polyak(&self.target_flat, self.opt.parameters(), 1.0);
         }
         let mut m = vec![("loss", scalar(&loss)), ("td_error", td), ("mean_q", q_mean / q.len() as f64)];
         if self.config.cql_alpha > 0.0 {

@@ -5,8 +5,6 @@ use std::path::PathBuf;
 pub enum Error {
     #[error(transparent)]
     Dataset(#[from] taxel_datasets::Error),
-    #[error(transparent)]
-    Features(#[from] taxel_features::Error),
     #[error("{path}")]
     Io {
         path: PathBuf,

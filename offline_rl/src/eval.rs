@@ -13,7 +13,7 @@ use crate::data::{ActionKind, OfflineData};
 use crate::env::Env;
 use crate::error::Error;
 use crate::learner::{scalar, Learner};
-use crate::nets::{Critic, QNet, QSpec};
+use crate::nets::{flat_target, polyak, Critic, QNet, QSpec};
 use crate::policy::Policy;
 use crate::train::TrainConfig;
 
@@ -67,10 +67,12 @@ pub fn offline_metrics(learner: &dyn Learner, data: &OfflineData, config: &Train
     let initial_value = learner.q_value(&s0, &learner.act(&s0)).map(|q| scalar(&q.mean(Kind::Float)));
     // FQE regresses on every transition: on the held-out tenth alone (~2,400 CartPole
     // transitions) its bootstrapped estimate ran away to several times the largest possible value.
-    let all: Vec<u32> = data.train.iter().chain(&data.holdout).copied().collect();
     // And estimates from every episode's first frame: more draws of the start distribution
     // than the held-out episodes give.
-    let fqe = if config.fqe_steps > 0 && have_q { Some(fqe(learner, data, &all, &episode_starts(data), config, device)) } else { None };
+    let fqe = (config.fqe_steps > 0 && have_q).then(|| {
+        let all: Vec<u32> = data.train.iter().chain(&data.holdout).copied().collect();
+        fqe(learner, data, &all, &episode_starts(data), config, device)
+    });
     Ok(OfflineMetrics {
         on: on.into(),
         transitions: set.len(),
@@ -123,7 +125,7 @@ fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], 
     use rand::Rng;
     let init = crate::learner::seeded(config.seed ^ 0xF0E);
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xF0E);
-    let (vs, mut target_vs) = (VarStore::new(device), VarStore::new(device));
+    let (vs, target_vs) = (VarStore::new(device), VarStore::new(device));
     enum Q {
         Discrete(QNet, QNet),
         Continuous(Critic, Critic),
@@ -139,8 +141,9 @@ fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], 
         }
     };
     drop(init);
-    target_vs.copy(&vs).expect("same networks");
     let mut opt = Adam::new(&vs, 1e-3);
+    let target = flat_target(&target_vs, &opt);
+    polyak(&target, opt.parameters(), 1.0);
     let eval = |net_is_target: bool, obs: &Tensor, a: &Tensor| -> Tensor {
         match &q {
             Q::Discrete(o, t) => {
@@ -154,16 +157,20 @@ fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], 
             }
         }
     };
+    // The policy is fixed: its actions at every successor state, once.
+    let next_actions = Tensor::cat(&set.chunks(CHUNK).map(|chunk| learner.act(&data.batch(chunk, device).next_obs)).collect::<Vec<_>>(), 0);
     for step in 0..config.fqe_steps {
-        let picks: Vec<u32> = (0..config.batch_size).map(|_| set[rng.random_range(0..set.len())]).collect();
+        let positions: Vec<i64> = (0..config.batch_size).map(|_| rng.random_range(0..set.len()) as i64).collect();
+        let picks: Vec<u32> = positions.iter().map(|&p| set[p as usize]).collect();
         let b = data.batch(&picks, device);
-        let y: Tensor = tch::no_grad(|| &b.reward + config.gamma * (1.0 - &b.done) * eval(true, &b.next_obs, &learner.act(&b.next_obs)));
+        let next_a = next_actions.index_select(0, &Tensor::from_slice(&positions).to_device(device));
+        let y: Tensor = tch::no_grad(|| &b.reward + config.gamma * (1.0 - &b.done) * eval(true, &b.next_obs, &next_a));
         let loss = eval(false, &b.obs, &b.action).mse_loss(&y, tch::Reduction::Mean);
         opt.minimize(&loss);
         // Hard copies: Polyak-averaged FQE diverges on these near-duplicate consecutive states,
         // as DQN does.
         if (step + 1) % config.fqe_target_every == 0 {
-            tch::no_grad(|| target_vs.copy(&vs)).expect("same networks");
+            polyak(&target, opt.parameters(), 1.0);
         }
     }
     let s0 = data.observations(initial, device);

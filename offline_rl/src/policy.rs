@@ -5,7 +5,6 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-use taxel_features::mlp::Activation;
 use tch::{Device, Kind, Tensor};
 
 use crate::data::{ActionKind, Normalizer};
@@ -105,12 +104,7 @@ impl Policy {
 
     fn layer(&self, x: &Tensor, l: &Layer) -> Tensor {
         let y = x.matmul(&self.weight(&l.weight).expect("checked at load").tr()) + self.weight(&l.bias).expect("checked at load");
-        match l.activation {
-            Activation::Relu => y.relu(),
-            Activation::Tanh => y.tanh(),
-            Activation::Sigmoid => y.sigmoid(),
-            Activation::Identity => y,
-        }
+        l.activation.apply(y)
     }
 
     /// Actions in dataset (environment) units for observations in dataset units, [B, dim].

@@ -36,9 +36,10 @@ fn behaviour_bc_and_cql(env_name: &str, behaviour: CollectOptions, cql: TrainCon
         let run = dir.path().join(name);
         let summary = train(&config, &run, false, Device::Cpu, &mut ()).unwrap();
         let mut e = env::make(env_name).unwrap();
-        let r = evaluate(e.as_mut(), &Policy::load(&run).unwrap(), 20, 0, config.gamma);
+        let policy = Policy::load(&run).unwrap();
+        let r = evaluate(e.as_mut(), &policy, 20, 0, config.gamma);
         // FQE averages over all the data's episode starts (~100 here), so the truth does too.
-        let truth = summary.offline.fqe_initial_value.map(|_| evaluate(e.as_mut(), &Policy::load(&run).unwrap(), 100, 1, config.gamma).discounted.unwrap().mean);
+        let truth = summary.offline.fqe_initial_value.map(|_| evaluate(e.as_mut(), &policy, 100, 1, config.gamma).discounted.unwrap().mean);
         Scored { mean: r.mean, discounted: truth.unwrap_or(f64::NAN), fqe: summary.offline.fqe_initial_value }
     };
     let bc = scored("bc", TrainConfig { algorithm: Algorithm::Bc, steps: 3_000, hidden: vec![64, 64], lr: 1e-3, ..base.clone() }).mean;

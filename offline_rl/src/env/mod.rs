@@ -21,14 +21,6 @@ pub enum ActionSpace {
     Box { low: Vec<f32>, high: Vec<f32> },
 }
 
-impl ActionSpace {
-    pub fn dim(&self) -> usize {
-        match self {
-            Self::Discrete { .. } => 1,
-            Self::Box { low, .. } => low.len(),
-        }
-    }
-}
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Step {
