@@ -13,11 +13,11 @@ mod tables;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use arrow::array::{ArrayRef, BooleanArray, Float32Array, Float64Array, RecordBatch};
+use arrow::array::{ArrayRef, RecordBatch};
 use arrow::datatypes::{Field, Schema};
 use indexmap::IndexMap;
 use serde::Serialize;
-use taxel_datasets::columns::wrap_rows;
+use taxel_datasets::columns::numeric_column;
 use taxel_datasets::{DatasetSpec, DatasetWriter, Dtype, Feature, FrameTasks, Written};
 
 use crate::error::Error;
@@ -359,27 +359,22 @@ fn create_writer(spec: &BuildSpec, frames: &Frames, reward: bool, out: &Path) ->
 fn write_episode(w: &mut DatasetWriter, features: &IndexMap<String, Feature>, frames: &Frames, reward: Option<&[f64]>, done: &[bool], trunc: &[bool], task: &str, source: &str, index: usize) -> Result<(), Error> {
     let mut fields = Vec::new();
     let mut arrays: Vec<ArrayRef> = Vec::new();
-    let mut push = |name: &str, flat: ArrayRef| -> Result<(), Error> {
+    let mut push = |name: &str, values: &[f64]| -> Result<(), Error> {
         let f = features.get(name).ok_or_else(|| Error::Request(format!("episode {index}: column {name} is not in the first episode")))?;
-        let a = wrap_rows(f, flat).map_err(|e| Error::Request(format!("episode {index}: {name}: {e}")))?;
+        let a = numeric_column(f, values).map_err(|e| Error::Request(format!("episode {index}: {name}: {e}")))?;
         fields.push(Field::new(name, a.data_type().clone(), false));
         arrays.push(a);
         Ok(())
     };
     for (name, (v, _)) in frames {
-        let dtype = features.get(name).map(|f| f.dtype).unwrap_or(Dtype::Float32);
-        let flat: ArrayRef = match dtype {
-            Dtype::Bool => Arc::new(v.iter().map(|&x| Some(x != 0.0)).collect::<BooleanArray>()),
-            Dtype::Float64 => Arc::new(Float64Array::from(v.clone())),
-            _ => Arc::new(Float32Array::from_iter_values(v.iter().map(|&x| x as f32))),
-        };
-        push(name, flat)?;
+        push(name, v)?;
     }
     if let Some(r) = reward {
-        push("next.reward", Arc::new(Float32Array::from_iter_values(r.iter().map(|&x| x as f32))))?;
+        push("next.reward", r)?;
     }
-    push("next.done", Arc::new(done.iter().map(|&b| Some(b)).collect::<BooleanArray>()))?;
-    push("next.truncated", Arc::new(trunc.iter().map(|&b| Some(b)).collect::<BooleanArray>()))?;
+    let flags = |b: &[bool]| b.iter().map(|&x| if x { 1.0 } else { 0.0 }).collect::<Vec<f64>>();
+    push("next.done", &flags(done))?;
+    push("next.truncated", &flags(trunc))?;
     let batch = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|e| Error::Request(e.to_string()))?;
     w.write_episode(&batch, FrameTasks::Same(task), Some(source))?;
     Ok(())
