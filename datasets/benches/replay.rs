@@ -104,7 +104,7 @@ fn main() {
     let t = Instant::now();
     let mut checksum = 0.0f32;
     for _ in 0..iters {
-        sampler.sample(&transitions, &mut batch);
+        sampler.sample(&transitions, &mut batch).expect("the bench dataset has transitions");
         checksum += batch.obs[0];
     }
     let secs = t.elapsed().as_secs_f64();

@@ -10,6 +10,33 @@ use arrow::datatypes::{DataType, Field, Fields, Float32Type, Float64Type, Int16T
 
 use crate::meta::{Dtype, Feature};
 
+/// Why a column's values are not what its feature says.
+#[derive(Debug, thiserror::Error)]
+pub enum ColumnError {
+    #[error("{count} null values")]
+    Nulls { count: usize },
+    #[error("{found} values per row, expected {expected}")]
+    Width { found: usize, expected: usize },
+    #[error("row {row} has {found} values, expected {expected}")]
+    RowWidth { row: usize, found: usize, expected: usize },
+    #[error("a scalar column of type {dtype}, expected {expected} values per row")]
+    Scalar { dtype: DataType, expected: usize },
+    #[error("values of type {dtype} are not numeric")]
+    NotNumeric { dtype: DataType },
+    #[error("dtype {dtype:?} is not numeric")]
+    NotNumericFeature { dtype: Dtype },
+    #[error("shape {shape:?} of dtype {dtype:?} is not supported (only (1,) and (N,))")]
+    Shape { dtype: Dtype, shape: Vec<usize> },
+    #[error("video features are not stored in data files")]
+    Video,
+    #[error("type {found}, the feature is {dtype:?} {shape:?}")]
+    Type { found: DataType, dtype: Dtype, shape: Vec<usize> },
+    #[error("{value} at frame {frame} of the episode (index {index}): actions and rewards must be finite")]
+    NonFinite { value: f64, frame: usize, index: u64 },
+    #[error(transparent)]
+    Arrow(#[from] arrow::error::ArrowError),
+}
+
 /// The element field of fixed-size lists, named as pyarrow names it in LeRobot's files.
 fn element_field(dt: DataType) -> Arc<Field> {
     Arc::new(Field::new("element", dt, true))
@@ -33,15 +60,15 @@ pub fn image_fields() -> Fields {
 
 /// The Arrow type a feature is written as: shape (1,) as a scalar column, (N,) as a fixed-size
 /// list, images as `{bytes, path}` structs.
-pub fn arrow_type(feature: &Feature) -> Result<DataType, String> {
+pub fn arrow_type(feature: &Feature) -> Result<DataType, ColumnError> {
     if feature.dtype == Dtype::Image {
         return Ok(DataType::Struct(image_fields()));
     }
-    let scalar = scalar_type(feature.dtype).ok_or("video features are not stored in data files")?;
+    let scalar = scalar_type(feature.dtype).ok_or(ColumnError::Video)?;
     match feature.shape.as_slice() {
         [1] => Ok(scalar),
         [n] if feature.dtype != Dtype::String => Ok(DataType::FixedSizeList(element_field(scalar), *n as i32)),
-        shape => Err(format!("shape {shape:?} of dtype {:?} is not supported (only (1,) and (N,))", feature.dtype)),
+        shape => Err(ColumnError::Shape { dtype: feature.dtype, shape: shape.to_vec() }),
     }
 }
 
@@ -71,24 +98,24 @@ fn expected_len(dt: &DataType) -> Option<usize> {
 
 /// Appends the values of a numeric column (scalar or list per row), as f64, row-major.
 /// Lists must hold exactly `width` values per row.
-pub fn append_f64(array: &dyn Array, width: usize, out: &mut Vec<f64>) -> Result<(), String> {
+pub fn append_f64(array: &dyn Array, width: usize, out: &mut Vec<f64>) -> Result<(), ColumnError> {
     append_values(array, width, &mut |v| out.push(v))
 }
 
 /// Appends the values of a numeric column as f32, the learners' element type.
-pub fn append_f32(array: &dyn Array, width: usize, out: &mut Vec<f32>) -> Result<(), String> {
+pub fn append_f32(array: &dyn Array, width: usize, out: &mut Vec<f32>) -> Result<(), ColumnError> {
     append_values(array, width, &mut |v| out.push(v as f32))
 }
 
-fn append_values(array: &dyn Array, width: usize, push: &mut dyn FnMut(f64)) -> Result<(), String> {
+fn append_values(array: &dyn Array, width: usize, push: &mut dyn FnMut(f64)) -> Result<(), ColumnError> {
     if array.null_count() > 0 {
-        return Err(format!("{} null values", array.null_count()));
+        return Err(ColumnError::Nulls { count: array.null_count() });
     }
     match array.data_type() {
         DataType::FixedSizeList(_, n) => {
             let list = array.as_fixed_size_list();
             if *n as usize != width {
-                return Err(format!("{n} values per row, expected {width}"));
+                return Err(ColumnError::Width { found: *n as usize, expected: width });
             }
             let values = list.values().slice(list.offset() * width, list.len() * width);
             append_flat(values.as_ref(), push)
@@ -106,20 +133,20 @@ fn append_values(array: &dyn Array, width: usize, push: &mut dyn FnMut(f64)) -> 
             };
             for (row, w) in offsets.windows(2).enumerate() {
                 if w[1] - w[0] != width {
-                    return Err(format!("row {row} has {} values, expected {width}", w[1] - w[0]));
+                    return Err(ColumnError::RowWidth { row, found: w[1] - w[0], expected: width });
                 }
             }
             let (start, end) = (offsets[0], *offsets.last().unwrap_or(&0));
             append_flat(values.slice(start, end - start).as_ref(), push)
         }
         _ if width == 1 => append_flat(array, push),
-        other => Err(format!("a scalar column of type {other}, expected {width} values per row")),
+        other => Err(ColumnError::Scalar { dtype: other.clone(), expected: width }),
     }
 }
 
-fn append_flat(array: &dyn Array, push: &mut dyn FnMut(f64)) -> Result<(), String> {
+fn append_flat(array: &dyn Array, push: &mut dyn FnMut(f64)) -> Result<(), ColumnError> {
     if array.null_count() > 0 {
-        return Err(format!("{} null values", array.null_count()));
+        return Err(ColumnError::Nulls { count: array.null_count() });
     }
     match array.data_type() {
         DataType::Float32 => array.as_primitive::<Float32Type>().values().iter().for_each(|&v| push(v as f64)),
@@ -133,30 +160,28 @@ fn append_flat(array: &dyn Array, push: &mut dyn FnMut(f64)) -> Result<(), Strin
         DataType::UInt16 => array.as_primitive::<UInt16Type>().values().iter().for_each(|&v| push(v as f64)),
         DataType::UInt8 => array.as_primitive::<UInt8Type>().values().iter().for_each(|&v| push(v as f64)),
         DataType::Boolean => array.as_boolean().iter().for_each(|v| push(if v == Some(true) { 1.0 } else { 0.0 })),
-        other => return Err(format!("values of type {other} are not numeric")),
+        other => return Err(ColumnError::NotNumeric { dtype: other.clone() }),
     }
     Ok(())
 }
 
 /// Builds the column of a numeric feature from row-major f64 values.
-pub fn numeric_column(feature: &Feature, values: &[f64]) -> Result<ArrayRef, String> {
+pub fn numeric_column(feature: &Feature, values: &[f64]) -> Result<ArrayRef, ColumnError> {
     let scalar: ArrayRef = match feature.dtype {
         Dtype::Float32 => Arc::new(Float32Array::from_iter_values(values.iter().map(|&v| v as f32))),
         Dtype::Float64 => Arc::new(Float64Array::from_iter_values(values.iter().copied())),
         Dtype::Int64 => Arc::new(Int64Array::from_iter_values(values.iter().map(|&v| v as i64))),
         Dtype::Int32 => Arc::new(Int32Array::from_iter_values(values.iter().map(|&v| v as i32))),
         Dtype::Bool => Arc::new(BooleanArray::from_iter(values.iter().map(|&v| Some(v != 0.0)))),
-        other => return Err(format!("dtype {other:?} is not numeric")),
+        other => return Err(ColumnError::NotNumericFeature { dtype: other }),
     };
     wrap_rows(feature, scalar)
 }
 
 /// Wraps a flat value array into the feature's column shape (scalar or fixed-size list).
-pub fn wrap_rows(feature: &Feature, flat: ArrayRef) -> Result<ArrayRef, String> {
+pub fn wrap_rows(feature: &Feature, flat: ArrayRef) -> Result<ArrayRef, ColumnError> {
     match arrow_type(feature)? {
-        DataType::FixedSizeList(field, n) => Ok(Arc::new(
-            FixedSizeListArray::try_new(field, n, flat, None).map_err(|e| e.to_string())?,
-        )),
+        DataType::FixedSizeList(field, n) => Ok(Arc::new(FixedSizeListArray::try_new(field, n, flat, None)?)),
         _ => Ok(flat),
     }
 }

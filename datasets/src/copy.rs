@@ -44,9 +44,6 @@ pub fn copy_episode(
     let task_index = batch.column(columns.len() - 1).as_primitive::<Int64Type>().clone();
     let tasks: Vec<&str> = task_index.values().iter().map(|&t| ds.tasks[t as usize].as_str()).collect();
     let frames = batch.project(&(0..columns.len() - 1).collect::<Vec<_>>()).map_err(|e| arrow_err(&ds.root, e))?;
-    writer.write_episode(&frames, FrameTasks::PerFrame(tasks), source).map_err(|e| match e {
-        Error::Request(what) => Error::Request(format!("{} episode {episode}: {what}", ds.root.display())),
-        other => other,
-    })?;
+    writer.write_episode(&frames, FrameTasks::PerFrame(tasks), source)?;
     Ok(frames.num_rows() as u64)
 }

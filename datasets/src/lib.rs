@@ -8,6 +8,7 @@ pub mod error;
 pub mod filter;
 pub mod merge;
 pub mod meta;
+pub mod output;
 #[cfg(feature = "sql")]
 pub mod query;
 pub mod reader;
@@ -17,7 +18,7 @@ pub mod summary;
 pub mod transitions;
 pub mod writer;
 
-pub use error::Error;
+pub use error::{EpisodeError, Error, ImageError};
 pub use meta::{Dtype, Feature, Info};
 pub use reader::{Dataset, Episode, Matrix};
 pub use writer::{DatasetSpec, DatasetWriter, FrameTasks, Written};

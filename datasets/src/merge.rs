@@ -21,6 +21,57 @@ pub struct Source {
     pub path: PathBuf,
 }
 
+fn pair(text: &str) -> Result<(&str, &str), Error> {
+    text.split_once('=').ok_or_else(|| Error::Pair { text: text.to_owned() })
+}
+
+/// The sources of `taxel merge`: every input named by its directory, then each `NAME=PATH` tag
+/// names the first untagged input with that path, or adds the path as a new input. Two sources
+/// of one name are refused.
+pub fn sources(inputs: &[PathBuf], tags: &[String]) -> Result<Vec<Source>, Error> {
+    let mut sources: Vec<Source> = inputs
+        .iter()
+        .map(|p| Source { tag: p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned()), path: p.clone() })
+        .collect();
+    let mut tagged = vec![false; sources.len()];
+    for t in tags {
+        let (name, path) = pair(t)?;
+        let path = PathBuf::from(path);
+        match sources.iter().zip(&tagged).position(|(s, &done)| s.path == path && !done) {
+            Some(i) => {
+                sources[i].tag = name.to_owned();
+                tagged[i] = true;
+            }
+            None => {
+                sources.push(Source { tag: name.to_owned(), path });
+                tagged.push(true);
+            }
+        }
+    }
+    for (i, s) in sources.iter().enumerate() {
+        if sources[..i].iter().any(|o| o.tag == s.tag) {
+            return Err(Error::DuplicateTag { tag: s.tag.clone() });
+        }
+    }
+    Ok(sources)
+}
+
+/// `--mix NAME=P,...` as (tag, share) pairs; none when no shares are given.
+pub fn parse_mix(shares: &[String]) -> Result<Option<Vec<(String, f64)>>, Error> {
+    if shares.is_empty() {
+        return Ok(None);
+    }
+    let parsed = shares
+        .iter()
+        .map(|m| {
+            let (tag, p) = pair(m)?;
+            let share = p.parse::<f64>().map_err(|_| Error::MixNumber { tag: tag.to_owned(), text: p.to_owned() })?;
+            Ok((tag.to_owned(), share))
+        })
+        .collect::<Result<_, Error>>()?;
+    Ok(Some(parsed))
+}
+
 #[derive(Default)]
 pub struct MergeOptions {
     /// Share of the output frames per source tag; shares must sum to 1.
@@ -50,7 +101,7 @@ pub struct MergeReport {
 /// Refuses inputs a learner could not train on together, naming the first difference.
 pub fn check_compatible(a: (&str, &Dataset), b: (&str, &Dataset)) -> Result<(), Error> {
     let ((ta, da), (tb, db)) = (a, b);
-    let refuse = |what: String| Err(Error::Request(format!("cannot merge {ta} and {tb}: {what}")));
+    let refuse = |difference: String| Err(Error::Incompatible { first: ta.to_owned(), second: tb.to_owned(), difference });
     if da.info.fps != db.info.fps {
         return refuse(format!("fps {} vs {}", da.info.fps, db.info.fps));
     }
@@ -105,7 +156,10 @@ pub fn merge(
     on_episode: &mut dyn FnMut(u64, u64),
 ) -> Result<MergeReport, Error> {
     if sources.len() < 2 && options.mix.is_none() {
-        return Err(Error::Request("merge needs at least two datasets".into()));
+        return Err(Error::MergeInputs);
+    }
+    if options.mix.is_none() && options.frames.is_some() {
+        return Err(Error::FramesWithoutMix);
     }
     let datasets: Vec<Dataset> = sources.iter().map(|s| Dataset::open(&s.path)).collect::<Result<_, _>>()?;
     for (s, d) in sources.iter().zip(&datasets).skip(1) {
@@ -149,12 +203,11 @@ pub fn merge(
 fn mix_selection(sources: &[Source], datasets: &[Dataset], mix: &[(String, f64)], options: &MergeOptions) -> Result<Vec<Vec<u64>>, Error> {
     let sum: f64 = mix.iter().map(|(_, p)| p).sum();
     if (sum - 1.0).abs() > 1e-6 || mix.iter().any(|(_, p)| *p < 0.0) {
-        return Err(Error::Request(format!("--mix shares must be non-negative and sum to 1, they sum to {sum}")));
+        return Err(Error::MixShares { sum });
     }
     let share = |tag: &str| mix.iter().find(|(t, _)| t == tag).map(|(_, p)| *p);
     if let Some((t, _)) = mix.iter().find(|(t, _)| !sources.iter().any(|s| &s.tag == t)) {
-        let tags: Vec<&str> = sources.iter().map(|s| s.tag.as_str()).collect();
-        return Err(Error::Request(format!("--mix names {t}, which is not a source; sources are {}", tags.join(", "))));
+        return Err(Error::MixSource { tag: t.clone(), sources: sources.iter().map(|s| s.tag.clone()).collect() });
     }
     let feasible = sources
         .iter()
@@ -169,12 +222,31 @@ fn mix_selection(sources: &[Source], datasets: &[Dataset], mix: &[(String, f64)]
         .map(|(s, d)| {
             let target = (share(&s.tag).unwrap_or(0.0) * frames as f64).round() as u64;
             if target > d.info.total_frames {
-                return Err(Error::Request(format!(
-                    "{} holds {} frames, but its share of {frames} frames is {target}",
-                    s.tag, d.info.total_frames
-                )));
+                return Err(Error::MixShare { tag: s.tag.clone(), available: d.info.total_frames, frames, wanted: target });
             }
             Ok(sample_episodes(d, target, &mut rng))
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tags_name_inputs_or_add_them() {
+        let inputs = [PathBuf::from("runs/a"), PathBuf::from("runs/b")];
+        let s = sources(&inputs, &["cuboid=runs/b".into(), "cylinder=runs/c".into()]).unwrap();
+        let got: Vec<(&str, &str)> = s.iter().map(|s| (s.tag.as_str(), s.path.to_str().unwrap())).collect();
+        assert_eq!(got, vec![("a", "runs/a"), ("cuboid", "runs/b"), ("cylinder", "runs/c")]);
+        // The same path twice: each tag names the next untagged copy.
+        let twice = [PathBuf::from("x/d"), PathBuf::from("x/d")];
+        let s = sources(&twice, &["one=x/d".into(), "two=x/d".into()]).unwrap();
+        assert_eq!(s.iter().map(|s| s.tag.as_str()).collect::<Vec<_>>(), vec!["one", "two"]);
+        assert!(matches!(sources(&twice, &[]), Err(Error::DuplicateTag { .. })));
+        assert!(matches!(sources(&inputs, &["cuboid".into()]), Err(Error::Pair { .. })));
+        assert_eq!(parse_mix(&["a=0.4".into(), "b=0.6".into()]).unwrap(), Some(vec![("a".into(), 0.4), ("b".into(), 0.6)]));
+        assert!(matches!(parse_mix(&["a=lots".into()]), Err(Error::MixNumber { .. })));
+        assert_eq!(parse_mix(&[]).unwrap(), None);
+    }
 }

@@ -75,16 +75,13 @@ pub fn write_table(df: &mut DataFrame, out: &Path) -> Result<(), Error> {
         Some("csv") => {
             if let Some(c) = df.columns().iter().find(|c| c.dtype().is_nested()) {
                 let _ = std::fs::remove_file(&tmp);
-                return Err(Error::Request(format!(
-                    "column {} is a list; CSV holds scalars only: select its elements or write .parquet",
-                    c.name()
-                )));
+                return Err(Error::CsvList { path: out.to_owned(), column: c.name().to_string() });
             }
             CsvWriter::new(file).finish(df)
         }
         _ => {
             let _ = std::fs::remove_file(&tmp);
-            return Err(Error::Request(format!("{}: --out must end in .parquet or .csv", out.display())));
+            return Err(Error::QueryOutput { path: out.to_owned() });
         }
     };
     if let Err(e) = result {

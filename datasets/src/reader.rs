@@ -204,11 +204,11 @@ impl Dataset {
         let schema = file.metadata.schema();
         let mut indices = Vec::with_capacity(columns.len());
         for c in columns {
-            indices.push(schema.index_of(c).map_err(|_| Error::Request(format!(
-                "no column {c} in {}; columns are: {}",
-                file.path.display(),
-                schema.fields().iter().map(|f| f.name().as_str()).collect::<Vec<_>>().join(", ")
-            )))?);
+            indices.push(schema.index_of(c).map_err(|_| Error::NoSuchColumn {
+                dataset: file.path.clone(),
+                column: (*c).to_owned(),
+                columns: schema.fields().iter().map(|f| f.name().clone()).collect(),
+            })?);
         }
         let f = File::open(&file.path).map_err(|e| io_err(&file.path, e))?;
         let builder = ParquetRecordBatchReaderBuilder::new_with_metadata(f, file.metadata.clone());
@@ -237,7 +237,7 @@ impl Dataset {
 
     /// All frames of one episode (all columns, or the ones named).
     pub fn read_episode(&self, episode: u64, columns: Option<&[&str]>) -> Result<RecordBatch, Error> {
-        let ep = self.episodes.get(episode as usize).ok_or_else(|| Error::Request(format!("no episode {episode}")))?;
+        let ep = self.episodes.get(episode as usize).ok_or_else(|| Error::NoEpisode { dataset: self.root.clone(), episode, episodes: self.episodes.len() })?;
         let file = self.files.iter().find(|f| f.chunk == ep.chunk && f.file == ep.file).expect("validated at open");
         let all: Vec<&str>;
         let columns = match columns {
@@ -262,7 +262,7 @@ impl Dataset {
             .iter()
             .map(|c| match self.info.feature(c) {
                 Some(f) if f.dtype.is_numeric() => Ok(f.width()),
-                Some(f) => Err(Error::Request(format!("column {c} is {:?}, not numeric", f.dtype))),
+                Some(f) => Err(Error::NotNumeric { dataset: self.root.clone(), column: (*c).to_owned(), dtype: f.dtype }),
                 None => Err(self.no_such_column(c)),
             })
             .collect::<Result<_, _>>()?;
@@ -289,8 +289,7 @@ impl Dataset {
     }
 
     pub fn no_such_column(&self, name: &str) -> Error {
-        let names: Vec<&str> = self.info.features.keys().map(String::as_str).collect();
-        Error::Request(format!("no column {name} in {}; columns are: {}", self.root.display(), names.join(", ")))
+        Error::NoSuchColumn { dataset: self.root.clone(), column: name.to_owned(), columns: self.info.features.keys().cloned().collect() }
     }
 
     /// `meta/stats.json`, per feature.
@@ -312,7 +311,7 @@ impl Dataset {
     pub fn recompute_stats(&self) -> Result<crate::stats::DatasetStats, Error> {
         let mut stats = crate::stats::DatasetStats::new(&self.info);
         for ep in &self.episodes {
-            stats.push_episode(&self.read_episode(ep.index, None)?)?;
+            stats.push_episode(&self.read_episode(ep.index, None)?, &self.root)?;
         }
         Ok(stats)
     }

@@ -2,7 +2,6 @@
 //! that one group (an object, say) never spans folds, for "unseen object" evaluation.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
 use arrow::array::{Array, AsArray};
 use arrow::compute::cast;
@@ -12,7 +11,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{io_err, Error};
+use crate::error::Error;
+use crate::output::write_file;
 use crate::reader::Dataset;
 
 #[derive(Clone, Debug, Default)]
@@ -53,20 +53,16 @@ pub fn episode_values(ds: &Dataset, column: &str) -> Result<Vec<String>, Error> 
     }
     let feature = ds.info.feature(column).ok_or_else(|| ds.no_such_column(column))?;
     if feature.shape != [1] {
-        return Err(Error::Request(format!("{column} has shape {:?}; a label needs a scalar column", feature.shape)));
+        return Err(Error::NotScalar { column: column.to_owned(), shape: feature.shape.clone() });
     }
     let mut out = Vec::with_capacity(ds.episodes.len());
     for ep in &ds.episodes {
         let batch = ds.read_episode(ep.index, Some(&[column]))?;
-        let values = cast(batch.column(0), &DataType::Utf8).map_err(|e| Error::Request(format!("{column}: {e}")))?;
+        let values = cast(batch.column(0), &DataType::Utf8).map_err(|e| cast_error(ds, column, e))?;
         let values = values.as_string::<i32>();
         let first = values.is_valid(0).then(|| values.value(0)).unwrap_or("");
         if let Some(r) = (0..values.len()).find(|&r| values.value(r) != first) {
-            return Err(Error::Request(format!(
-                "{column} changes within episode {} ({first} at frame 0, {} at frame {r}): it cannot label the episode",
-                ep.index,
-                values.value(r)
-            )));
+            return Err(Error::LabelChanges { column: column.to_owned(), episode: ep.index, first: first.to_owned(), other: values.value(r).to_owned(), frame: r });
         }
         out.push(first.to_owned());
     }
@@ -83,7 +79,7 @@ pub fn frame_labels(ds: &Dataset, column: &str) -> Result<Vec<String>, Error> {
     }
     for ep in &ds.episodes {
         let batch = ds.read_episode(ep.index, Some(&[column]))?;
-        let values = cast(batch.column(0), &DataType::Utf8).map_err(|e| Error::Request(format!("{column}: {e}")))?;
+        let values = cast(batch.column(0), &DataType::Utf8).map_err(|e| cast_error(ds, column, e))?;
         out.extend(values.as_string::<i32>().iter().map(|v| v.unwrap_or("").to_owned()));
     }
     Ok(out)
@@ -93,7 +89,7 @@ pub fn kfold(ds: &Dataset, options: &SplitOptions) -> Result<KFold, Error> {
     let n = ds.episodes.len();
     let k = options.folds;
     if k < 2 {
-        return Err(Error::Request(format!("--folds must be at least 2, not {k}")));
+        return Err(Error::Folds { folds: k });
     }
     let labels = match &options.stratify {
         Some(c) => episode_values(ds, c)?,
@@ -108,7 +104,7 @@ pub fn kfold(ds: &Dataset, options: &SplitOptions) -> Result<KFold, Error> {
         members.entry(g.as_str()).or_default().push(e);
     }
     if members.len() < k {
-        return Err(Error::Request(format!("{k} folds need at least {k} groups, there are {}", members.len())));
+        return Err(Error::Groups { folds: k, groups: members.len() });
     }
     let mut order: Vec<Vec<usize>> = members.into_values().collect();
     order.shuffle(&mut ChaCha8Rng::seed_from_u64(options.seed));
@@ -143,7 +139,7 @@ pub fn save_kfold(ds: &Dataset, split: &KFold) -> Result<(), Error> {
     let obj = taxel.as_object_mut().ok_or_else(|| Error::invalid(&path, "expected a JSON object"))?;
     let splits = obj.entry("splits").or_insert_with(|| serde_json::json!({}));
     splits["kfold"] = serde_json::to_value(split).expect("split serialises");
-    write_atomic(&path, &serde_json::to_string_pretty(&taxel).expect("JSON serialises"))
+    write_file(&path, (serde_json::to_string_pretty(&taxel).expect("JSON serialises") + "\n").as_bytes())
 }
 
 /// The split saved by [`save_kfold`], if any.
@@ -151,8 +147,6 @@ pub fn load_kfold(ds: &Dataset) -> Option<KFold> {
     serde_json::from_value(ds.provenance()?.get("splits")?.get("kfold")?.clone()).ok()
 }
 
-fn write_atomic(path: &Path, text: &str) -> Result<(), Error> {
-    let tmp = path.with_extension("json.taxel-partial");
-    std::fs::write(&tmp, text.to_owned() + "\n").map_err(|e| io_err(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| io_err(path, e))
+fn cast_error(ds: &Dataset, column: &str, e: arrow::error::ArrowError) -> Error {
+    Error::Column { path: ds.root.clone(), column: column.to_owned(), problem: e.into() }
 }

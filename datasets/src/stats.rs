@@ -1,6 +1,8 @@
 //! Per-feature statistics in LeRobot's form (min, max, mean, std, count, q01…q99), computed while
 //! writing, per episode and for the whole dataset.
 
+use std::path::Path;
+
 use arrow::array::RecordBatch;
 use indexmap::IndexMap;
 use rand::Rng;
@@ -9,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 
 use crate::columns::{append_f64, image_bytes};
-use crate::error::Error;
+use crate::error::{Error, ImageError};
 use crate::meta::{Dtype, Feature, Info};
 
 /// The quantiles LeRobot reports, with their key names.
@@ -216,23 +218,28 @@ impl DatasetStats {
     }
 
     /// Adds an episode's frames (every data column) and returns that episode's own statistics.
-    pub fn push_episode(&mut self, batch: &RecordBatch) -> Result<Vec<(String, FeatureStats)>, Error> {
+    /// `dataset_path` names the dataset in errors.
+    pub fn push_episode(&mut self, batch: &RecordBatch, dataset_path: &Path) -> Result<Vec<(String, FeatureStats)>, Error> {
         let mut per_episode = Vec::with_capacity(self.features.len());
         let mut values = Vec::new();
         for (name, dtype, width) in &self.features {
-            let col = batch.column_by_name(name).ok_or_else(|| Error::Request(format!("statistics: no column {name}")))?;
+            let col = batch.column_by_name(name).ok_or_else(|| Error::NoSuchColumn {
+                dataset: dataset_path.to_owned(),
+                column: name.clone(),
+                columns: batch.schema().fields().iter().map(|f| f.name().clone()).collect(),
+            })?;
             let mut episode = StatsAccumulator::new(*width, usize::MAX);
             let dataset = self.accumulators.get_mut(name).expect("an accumulator per feature");
             if *dtype == Dtype::Image {
                 for row in 0..col.len() {
                     let png = image_bytes(col.as_ref(), row).unwrap_or_default();
-                    let pixels = decode_png(png, *width).map_err(|e| Error::Request(format!("{name} row {row}: {e}")))?;
+                    let pixels = decode_png(png, *width).map_err(|problem| Error::Image { dataset: dataset_path.to_owned(), column: name.clone(), row, problem })?;
                     episode.push_image(&pixels);
                     dataset.push_image(&pixels);
                 }
             } else {
                 values.clear();
-                append_f64(col.as_ref(), *width, &mut values).map_err(|e| Error::Request(format!("column {name}: {e}")))?;
+                append_f64(col.as_ref(), *width, &mut values).map_err(|problem| Error::Column { path: dataset_path.to_owned(), column: name.clone(), problem })?;
                 episode.push_frames(&values);
                 dataset.push_frames(&values);
             }
@@ -256,14 +263,14 @@ impl DatasetStats {
 }
 
 /// Decodes a PNG into interleaved channel values scaled to [0, 1].
-fn decode_png(bytes: &[u8], channels: usize) -> Result<Vec<f64>, String> {
+fn decode_png(bytes: &[u8], channels: usize) -> Result<Vec<f64>, ImageError> {
     let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
-    let mut reader = decoder.read_info().map_err(|e| format!("not a PNG image: {e}"))?;
-    let mut buf = vec![0; reader.output_buffer_size().ok_or("PNG too large")?];
-    let frame = reader.next_frame(&mut buf).map_err(|e| format!("broken PNG image: {e}"))?;
+    let mut reader = decoder.read_info().map_err(ImageError::NotPng)?;
+    let mut buf = vec![0; reader.output_buffer_size().ok_or(ImageError::TooLarge)?];
+    let frame = reader.next_frame(&mut buf).map_err(ImageError::NotPng)?;
     let have = frame.color_type.samples();
     if frame.bit_depth != png::BitDepth::Eight || have != channels {
-        return Err(format!("PNG has {have} channels of {:?}, the feature has {channels} of 8 bits", frame.bit_depth));
+        return Err(ImageError::Channels { found: have, depth: frame.bit_depth, expected: channels });
     }
     Ok(buf[..frame.buffer_size()].iter().map(|&b| b as f64 / 255.0).collect())
 }

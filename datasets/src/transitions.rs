@@ -30,7 +30,7 @@ impl Transitions {
     /// Loads `obs_columns` side by side as the observation and `action_column` as the action.
     pub fn load(ds: &Dataset, obs_columns: &[&str], action_column: &str) -> Result<Self, Error> {
         if ds.info.total_frames > u32::MAX as u64 {
-            return Err(Error::Request(format!("{} frames are more than a transition index holds", ds.info.total_frames)));
+            return Err(Error::TooManyFrames { dataset: ds.root.clone(), frames: ds.info.total_frames });
         }
         let obs = ds.load_f32(obs_columns)?;
         let action = ds.load_f32(&[action_column])?;
@@ -108,9 +108,12 @@ impl Sampler {
         Self { rng: ChaCha8Rng::seed_from_u64(seed) }
     }
 
-    /// Fills `batch` (allocated by [`Batch::new`]) with `batch.size` transitions.
-    pub fn sample(&mut self, t: &Transitions, batch: &mut Batch) {
-        assert!(!t.is_empty(), "no transitions to sample from");
+    /// Fills `batch` (allocated by [`Batch::new`]) with `batch.size` transitions; a dataset
+    /// without any (single-frame episodes only) is an error.
+    pub fn sample(&mut self, t: &Transitions, batch: &mut Batch) -> Result<(), Error> {
+        if t.is_empty() {
+            return Err(Error::NoTransitions);
+        }
         let (ow, aw) = (t.obs.width, t.action.width);
         for i in 0..batch.size {
             let k = self.rng.random_range(0..t.starts.len());
@@ -121,5 +124,6 @@ impl Sampler {
             batch.reward[i] = t.reward[s];
             batch.done[i] = if t.done[s] { 1.0 } else { 0.0 };
         }
+        Ok(())
     }
 }

@@ -18,8 +18,9 @@ use parquet::basic::Compression;
 use parquet::file::properties::WriterProperties;
 use serde_json::{json, Value};
 
-use crate::columns::{append_f64, arrow_type, type_matches};
-use crate::error::{arrow_err, io_err, parquet_err, Error};
+use crate::columns::{append_f64, arrow_type, type_matches, ColumnError};
+use crate::error::{arrow_err, io_err, parquet_err, EpisodeError, Error};
+use crate::output::{Existing, Staged};
 use crate::meta::{self, default_features, Dtype, Feature, Info, ACTION, DEFAULT_COLUMNS, REWARD};
 use crate::stats::{stats_width, DatasetStats, FeatureStats, QUANTILES};
 
@@ -55,7 +56,8 @@ struct OpenDataFile {
 }
 
 pub struct DatasetWriter {
-    final_path: PathBuf,
+    staged: Staged,
+    /// The staged directory (`staged.path()`), where every file is written.
     tmp: PathBuf,
     info: Info,
     data_schema: SchemaRef,
@@ -66,21 +68,17 @@ pub struct DatasetWriter {
     stats: DatasetStats,
     episodes: EpisodeMetaWriter,
     provenance: serde_json::Map<String, Value>,
-    finished: bool,
 }
 
 impl DatasetWriter {
     /// Starts a dataset that will appear at `out` when finished. `out` must not exist.
     pub fn create(out: &Path, spec: DatasetSpec) -> Result<Self, Error> {
-        if out.exists() {
-            return Err(Error::OutputExists { path: out.to_owned() });
-        }
         let mut features = IndexMap::new();
         for (name, f) in &spec.features {
             if DEFAULT_COLUMNS.contains(&name.as_str()) {
                 continue;
             }
-            arrow_type(f).map_err(|e| Error::Request(format!("feature {name}: {e}")))?;
+            arrow_type(f).map_err(|problem| Error::Feature { name: name.clone(), problem })?;
             features.insert(name.clone(), f.clone());
         }
         features.extend(default_features());
@@ -99,13 +97,8 @@ impl DatasetWriter {
             video_path: None,
             features,
         };
-        let name = out.file_name().ok_or_else(|| Error::Request(format!("{} is not a directory name", out.display())))?;
-        let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        std::fs::create_dir_all(parent).map_err(|e| io_err(parent, e))?;
-        let tmp = parent.join(format!(".{}.taxel-partial-{}", name.to_string_lossy(), std::process::id()));
-        if tmp.exists() {
-            std::fs::remove_dir_all(&tmp).map_err(|e| io_err(&tmp, e))?;
-        }
+        let staged = Staged::dir(out, Existing::Refuse)?;
+        let tmp = staged.path().to_owned();
         for sub in ["meta/episodes/chunk-000", "data"] {
             let d = tmp.join(sub);
             std::fs::create_dir_all(&d).map_err(|e| io_err(&d, e))?;
@@ -114,7 +107,7 @@ impl DatasetWriter {
         let stats = DatasetStats::new(&info);
         let episodes = EpisodeMetaWriter::create(&tmp.join(meta::EPISODES_PATH), &info, spec.record_sources)?;
         Ok(Self {
-            final_path: out.to_owned(),
+            staged,
             tmp,
             info,
             data_schema,
@@ -125,7 +118,6 @@ impl DatasetWriter {
             stats,
             episodes,
             provenance: serde_json::Map::new(),
-            finished: false,
         })
     }
 
@@ -150,43 +142,35 @@ impl DatasetWriter {
         let n = frames.num_rows();
         let episode_index = self.info.total_episodes;
         let first_index = self.info.total_frames;
-        let ctx = || format!("episode {episode_index}");
+        let dataset = self.staged.target().to_owned();
+        let refuse = |problem| Error::Episode { dataset: dataset.clone(), episode: episode_index, problem };
         if n == 0 {
-            return Err(Error::Request(format!("{}: an episode needs at least one frame", ctx())));
+            return Err(refuse(EpisodeError::Empty));
         }
         let mut columns: Vec<ArrayRef> = Vec::with_capacity(self.data_schema.fields().len());
         for (name, feature) in self.info.user_features() {
-            let col = frames
-                .column_by_name(&name)
-                .ok_or_else(|| Error::Request(format!("{}: missing column {name}", ctx())))?;
+            let Some(col) = frames.column_by_name(&name) else { return Err(refuse(EpisodeError::MissingColumn { column: name })) };
+            let column_problem = |problem| refuse(EpisodeError::Column { column: name.clone(), problem });
             if !type_matches(&feature, col.data_type()) {
-                return Err(Error::Request(format!(
-                    "{}: column {name} has type {}, the feature is {:?} {:?}",
-                    ctx(),
-                    col.data_type(),
-                    feature.dtype,
-                    feature.shape
-                )));
+                return Err(column_problem(ColumnError::Type { found: col.data_type().clone(), dtype: feature.dtype, shape: feature.shape.clone() }));
             }
             let target = self.data_schema.field_with_name(&name).expect("schema has every feature").data_type();
-            let col = if col.data_type() == target { col.clone() } else { cast(col, target).map_err(|e| Error::Request(format!("{}: column {name}: {e}", ctx())))? };
+            let col = if col.data_type() == target { col.clone() } else { cast(col, target).map_err(|e| column_problem(e.into()))? };
             if name == ACTION || name == REWARD {
-                check_finite(&name, &feature, col.as_ref(), first_index).map_err(|e| Error::Request(format!("{}: {e}", ctx())))?;
+                check_finite(&feature, col.as_ref(), first_index).map_err(column_problem)?;
             }
             columns.push(col);
         }
         for field in frames.schema().fields() {
             let known = self.info.features.contains_key(field.name());
             if !known {
-                return Err(Error::Request(format!("{}: column {} is not a feature of the dataset", ctx(), field.name())));
+                return Err(refuse(EpisodeError::UnknownColumn { column: field.name().clone() }));
             }
         }
         let task_per_frame: Vec<&str> = match &tasks {
             FrameTasks::Same(t) => vec![t; n],
             FrameTasks::PerFrame(v) if v.len() == n => v.clone(),
-            FrameTasks::PerFrame(v) => {
-                return Err(Error::Request(format!("{}: {} task strings for {n} frames", ctx(), v.len())));
-            }
+            FrameTasks::PerFrame(v) => return Err(refuse(EpisodeError::TaskCount { tasks: v.len(), frames: n })),
         };
         let mut episode_tasks: Vec<String> = Vec::new();
         let task_index: Vec<i64> = task_per_frame
@@ -207,7 +191,7 @@ impl DatasetWriter {
         columns.push(Arc::new(Int64Array::from(task_index)));
         let batch = RecordBatch::try_new(self.data_schema.clone(), columns).map_err(|e| arrow_err(&self.tmp, e))?;
 
-        let episode_stats = self.stats.push_episode(&batch)?;
+        let episode_stats = self.stats.push_episode(&batch, self.staged.target())?;
         let (chunk, file) = self.write_frames(&batch)?;
         self.episodes.push(EpisodeRow {
             episode_index,
@@ -268,25 +252,14 @@ impl DatasetWriter {
         taxel.insert("taxel_version".into(), json!(env!("CARGO_PKG_VERSION")));
         taxel.extend(std::mem::take(&mut self.provenance));
         write_json(&self.tmp.join("meta/taxel.json"), &Value::Object(taxel))?;
-        if self.final_path.exists() {
-            return Err(Error::OutputExists { path: self.final_path.clone() });
-        }
-        std::fs::rename(&self.tmp, &self.final_path).map_err(|e| io_err(&self.final_path, e))?;
-        self.finished = true;
+        let Self { staged, info, .. } = self;
+        let path = staged.commit()?;
         Ok(Written {
-            path: self.final_path.clone(),
-            episodes: self.info.total_episodes,
-            frames: self.info.total_frames,
-            tasks: self.info.total_tasks,
+            path,
+            episodes: info.total_episodes,
+            frames: info.total_frames,
+            tasks: info.total_tasks,
         })
-    }
-}
-
-impl Drop for DatasetWriter {
-    fn drop(&mut self) {
-        if !self.finished {
-            let _ = std::fs::remove_dir_all(&self.tmp);
-        }
     }
 }
 
@@ -324,16 +297,12 @@ fn hf_feature(f: &Feature) -> Value {
     }
 }
 
-fn check_finite(name: &str, feature: &Feature, col: &dyn Array, first_index: u64) -> Result<(), String> {
+fn check_finite(feature: &Feature, col: &dyn Array, first_index: u64) -> Result<(), ColumnError> {
     let mut values = Vec::new();
-    append_f64(col, feature.width(), &mut values).map_err(|e| format!("column {name}: {e}"))?;
+    append_f64(col, feature.width(), &mut values)?;
     if let Some(pos) = values.iter().position(|v| !v.is_finite()) {
-        let row = pos / feature.width();
-        return Err(format!(
-            "column {name} is {} at frame {row} of the episode (index {}): actions and rewards must be finite",
-            values[pos],
-            first_index + row as u64
-        ));
+        let frame = pos / feature.width();
+        return Err(ColumnError::NonFinite { value: values[pos], frame, index: first_index + frame as u64 });
     }
     Ok(())
 }

@@ -168,7 +168,7 @@ fn transitions_pair_frames_within_episodes_and_keep_terminals() {
     assert_eq!(t.next, vec![1, 2, 3, 3, 5, 6]);
     let mut batch = Batch::new(64, t.obs.width, t.action.width);
     let mut sampler = Sampler::new(3);
-    sampler.sample(&t, &mut batch);
+    sampler.sample(&t, &mut batch).unwrap();
     for i in 0..64 {
         let obs = &batch.obs[i * 4..i * 4 + 4];
         let next = &batch.next_obs[i * 4..i * 4 + 4];
@@ -181,8 +181,22 @@ fn transitions_pair_frames_within_episodes_and_keep_terminals() {
         assert_eq!(next[1], if terminal { step } else { step + 1.0 });
     }
     let mut again = Batch::new(64, 4, 2);
-    Sampler::new(3).sample(&t, &mut again);
+    Sampler::new(3).sample(&t, &mut again).unwrap();
     assert_eq!(again.obs, batch.obs, "seeded sampling repeats");
+}
+
+/// A dataset of one-frame truncated episodes has no transition: sampling from it is an error,
+/// not a panic.
+#[test]
+fn sampling_without_transitions_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let eps = vec![SynthEpisode { length: 1, task: "t", terminated: false, label: 0 }; 3];
+    write_synth(&dir.path().join("d"), &eps);
+    let ds = Dataset::open(&dir.path().join("d")).unwrap();
+    let t = Transitions::load(&ds, &["observation.state"], "action").unwrap();
+    assert!(t.is_empty());
+    let mut batch = Batch::new(8, t.obs.width, t.action.width);
+    assert!(matches!(Sampler::new(0).sample(&t, &mut batch), Err(Error::NoTransitions)));
 }
 
 #[test]
@@ -197,8 +211,8 @@ fn writer_refuses_non_finite_rewards_and_leaves_nothing() {
     cols[2].1 = std::sync::Arc::new(arrow::array::Float32Array::from_iter_values((0..n).map(|t| if t == 3 { f32::NAN } else { 0.0 })));
     let bad = batch(cols);
     let err = w.write_episode(&bad, taxel_datasets::FrameTasks::Same("t"), None).unwrap_err();
-    assert!(matches!(err, Error::Request(_)));
-    assert!(err.to_string().contains("next.reward is NaN at frame 3"), "{err}");
+    assert!(matches!(err, Error::Episode { episode: 0, problem: taxel_datasets::EpisodeError::Column { .. }, .. }), "{err}");
+    assert!(err.to_string().contains("column next.reward: NaN at frame 3"), "{err}");
     drop(w);
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "no partial dataset is left");
 }

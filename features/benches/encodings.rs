@@ -33,7 +33,7 @@ fn main() {
     let secs = t.elapsed().as_secs_f64();
     println!("seed-000 observation (f_n, f_x, mu_FFT over 32 samples), online: {:.2} M frames/s on one core (checksum {checksum:.1})", frames as f64 / secs / 1e6);
 
-    taxel_features::torch::set_threads(1);
+    taxel_torch::set_threads(1);
     tch::manual_seed(0);
     let data: Vec<f32> = Vec::try_from(tch::Tensor::rand([15_000, 19], (tch::Kind::Float, tch::Device::Cpu)).flatten(0, -1)).unwrap();
     let epochs = 20;

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module, OptimizerConfig};
 use tch::{Device, Kind, Tensor};
 
-use crate::mlp::{Activation, Mlp, MlpSpec};
+use taxel_torch::mlp::{Activation, Mlp, MlpSpec};
 use crate::Error;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -106,10 +106,10 @@ impl Autoencoder {
     pub fn train(input: &str, data: &[f32], k: usize, config: AeConfig, device: Device) -> Result<Self, Error> {
         let n = data.len() / k.max(1);
         if n < 10 || k == 0 {
-            return Err(Error::Pipeline(format!("{n} samples of {k} values are too few to train an autoencoder")));
+            return Err(Error::TooFewSamples { samples: n, width: k });
         }
         // Held for the whole run: every epoch's shuffle draws from libtorch too.
-        let _seeded = crate::torch::seeded(config.seed as u64);
+        let _seeded = taxel_torch::seeded(config.seed as u64);
         let all = Tensor::from_slice(data).view([n as i64, k as i64]);
         let order = Tensor::randperm(n as i64, (Kind::Int64, Device::Cpu));
         let n_test = ((n as f64 * config.test_fraction).round() as i64).clamp(1, n as i64 - 1);
@@ -140,7 +140,7 @@ impl Autoencoder {
             }
             let test_loss = tch::no_grad(|| ae.reconstruct_scaled(&test).mse_loss(&test, tch::Reduction::Mean).double_value(&[]));
             if !test_loss.is_finite() {
-                return Err(Error::Pipeline(format!("the test loss became {test_loss} at epoch {epoch}")));
+                return Err(Error::Diverged { epoch, loss: test_loss });
             }
             if test_loss < best.0 {
                 best = (test_loss, epoch + 1);
@@ -203,7 +203,7 @@ impl Autoencoder {
     pub fn load(dir: &Path, device: Device) -> Result<Self, Error> {
         let path = dir.join("ae.json");
         let text = std::fs::read_to_string(&path).map_err(|e| Error::Io { path: path.clone(), source: e })?;
-        let meta: AeMeta = serde_json::from_str(&text).map_err(|e| Error::Spec { path: path.clone(), what: e.to_string() })?;
+        let meta: AeMeta = serde_json::from_str(&text).map_err(|source| Error::AeMeta { path: path.clone(), source })?;
         let mut ae = Self::build(meta, device);
         ae.vs.load(dir.join("ae.safetensors")).map_err(|e| Error::Torch { context: format!("loading {}", dir.display()), source: e })?;
         Ok(ae)
@@ -237,7 +237,7 @@ mod tests {
 
     /// 19 channels driven by 5 latent factors through a fixed random mixing, plus small noise.
     fn synthetic(n: usize, seed: i64) -> Vec<f32> {
-        let _seeded = crate::torch::seeded(seed as u64);
+        let _seeded = taxel_torch::seeded(seed as u64);
         let z = Tensor::rand([n as i64, 5], (Kind::Float, Device::Cpu));
         tch::manual_seed(1234);
         let w = Tensor::rand([5, 19], (Kind::Float, Device::Cpu)) * 2.0 - 1.0;
@@ -249,7 +249,7 @@ mod tests {
 
     #[test]
     fn learns_five_dimensional_structure_and_round_trips() {
-        crate::torch::set_threads(1);
+        taxel_torch::set_threads(1);
         let data = synthetic(4000, 3);
         let ae = Autoencoder::train("x", &data, 19, AeConfig { max_epochs: 300, ..Default::default() }, Device::Cpu).unwrap();
         let rec = ae.meta.record.clone().unwrap();

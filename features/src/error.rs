@@ -1,9 +1,13 @@
 use std::path::PathBuf;
 
+use taxel_datasets::columns::ColumnError;
+
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     #[error(transparent)]
     Dataset(#[from] taxel_datasets::Error),
+    #[error(transparent)]
+    Network(#[from] taxel_torch::Error),
     #[error("{path}")]
     Io {
         path: PathBuf,
@@ -16,12 +20,38 @@ pub enum Error {
         #[source]
         source: tch::TchError,
     },
-    #[error("{path}: {what}")]
-    Spec { path: PathBuf, what: String },
-    #[error("feature pipeline: {0}")]
-    Pipeline(String),
-    #[error("--device cuda was asked for, but libtorch sees no CUDA device ({why})")]
-    CudaUnavailable { why: String },
-    #[error("unknown device '{0}': expected auto, cpu or cuda")]
-    UnknownDevice(String),
+    #[error("{path}: not a feature pipeline")]
+    Spec {
+        path: PathBuf,
+        #[source]
+        source: toml::de::Error,
+    },
+    #[error("{path}: not an autoencoder description")]
+    AeMeta {
+        path: PathBuf,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error("step input {input} is not a column; numeric columns are: {}", .columns.join(", "))]
+    NoInput { input: String, columns: Vec<String> },
+    #[error("{input} has {width} values per frame, a {rows}×{cols} patch has {}", .rows * .cols * 3)]
+    PatchWidth { input: String, width: usize, rows: usize, cols: usize },
+    #[error("{input} has {width} values per frame, not (x, y, z) per taxel")]
+    NotXyz { input: String, width: usize },
+    #[error("normalisation of {input} has {params} values, the column {width}")]
+    NormWidth { input: String, params: usize, width: usize },
+    #[error("step output {output} exists already")]
+    OutputTaken { output: String },
+    #[error("the dataset has a column {column} already")]
+    ColumnExists { column: String },
+    #[error("no column {column} in the episode")]
+    MissingColumn { column: String },
+    #[error("column {column}: {problem}")]
+    Column { column: String, problem: ColumnError },
+    #[error("{samples} samples of {width} values are too few to train an autoencoder")]
+    TooFewSamples { samples: usize, width: usize },
+    #[error("the test loss became {loss} at epoch {epoch}")]
+    Diverged { epoch: usize, loss: f64 },
+    #[error(transparent)]
+    Reward(#[from] crate::reward::RewardError),
 }

@@ -54,14 +54,7 @@ pub fn scatter_png(points: &[[f32; 2]], labels: &[String], path: &Path, size: us
             }
         }
     }
-    let tmp = path.with_extension("png.taxel-partial");
-    let file = std::fs::File::create(&tmp).map_err(|e| Error::Io { path: tmp.clone(), source: e })?;
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), size as u32, size as u32);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    let write = enc.write_header().and_then(|mut w| w.write_image_data(&img));
-    write.map_err(|e| Error::Pipeline(format!("{}: {e}", path.display())))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::Io { path: path.to_owned(), source: e })?;
+    taxel_torch::plot::write_rgb_png(path, &img, size, size)?;
     Ok(legend.into_iter().enumerate().map(|(i, l)| (l, PALETTE.get(i).copied().unwrap_or([128, 128, 128]))).collect())
 }
 

@@ -109,7 +109,7 @@ pub struct PipelineSpec {
 
 impl PipelineSpec {
     pub fn from_toml(text: &str, path: &Path) -> Result<Self, Error> {
-        toml::from_str(text).map_err(|e| Error::Spec { path: path.to_owned(), what: e.to_string() })
+        toml::from_str(text).map_err(|source| Error::Spec { path: path.to_owned(), source })
     }
 }
 
@@ -131,10 +131,6 @@ pub struct FeaturePipeline {
     states: Vec<State>,
 }
 
-fn invalid(what: String) -> Error {
-    Error::Pipeline(what)
-}
-
 impl FeaturePipeline {
     /// Checks the steps against the input columns' widths (and earlier steps' outputs).
     pub fn new(spec: PipelineSpec, inputs: &HashMap<String, usize>, fps: f64) -> Result<Self, Error> {
@@ -142,41 +138,41 @@ impl FeaturePipeline {
         for step in &spec.steps {
             let (input, output) = step.io();
             let w = *widths.get(input).ok_or_else(|| {
-                let mut names: Vec<&String> = widths.keys().collect();
-                names.sort();
-                invalid(format!("step input {input} is not a column; numeric columns are: {}", names.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")))
+                let mut columns: Vec<String> = widths.keys().cloned().collect();
+                columns.sort();
+                Error::NoInput { input: input.to_owned(), columns }
             })?;
             let out = match step {
                 Step::Seed000 { layout, .. } | Step::XelaColumns { layout, .. } => {
                     if w != layout.width() {
-                        return Err(invalid(format!("{input} has {w} values per frame, a {}×{} patch has {}", layout.rows, layout.cols, layout.width())));
+                        return Err(Error::PatchWidth { input: input.to_owned(), width: w, rows: layout.rows, cols: layout.cols });
                     }
                     if matches!(step, Step::Seed000 { .. }) { 2 * layout.columns() + 1 } else { 2 * layout.columns() }
                 }
                 Step::FftSlip { .. } => {
                     if w % 3 != 0 {
-                        return Err(invalid(format!("{input} has {w} values per frame, not (x, y, z) per taxel")));
+                        return Err(Error::NotXyz { input: input.to_owned(), width: w });
                     }
                     1
                 }
                 Step::TemporalDifference { .. } => 2 * w,
                 Step::Modality { modality, .. } => {
                     if w % 3 != 0 {
-                        return Err(invalid(format!("{input} has {w} values per frame, not (x, y, z) per taxel")));
+                        return Err(Error::NotXyz { input: input.to_owned(), width: w });
                     }
                     modality.per_taxel() * w / 3
                 }
                 Step::Normalize { params, .. } => {
                     if let Some(p) = params {
                         if p.offset.len() != w || p.scale.len() != w {
-                            return Err(invalid(format!("normalisation of {input} has {} values, the column {w}", p.offset.len())));
+                            return Err(Error::NormWidth { input: input.to_owned(), params: p.offset.len(), width: w });
                         }
                     }
                     w
                 }
             };
             if widths.insert(output.to_owned(), out).is_some() {
-                return Err(invalid(format!("step output {output} exists already")));
+                return Err(Error::OutputTaken { output: output.to_owned() });
             }
         }
         let mut p = Self { spec, fps, widths, states: Vec::new() };
@@ -413,7 +409,7 @@ pub fn write_with_columns(
     let mut features = ds.info.user_features();
     for (name, w, flag) in new {
         if features.contains_key(name) {
-            return Err(invalid(format!("the dataset has a column {name} already")));
+            return Err(Error::ColumnExists { column: name.clone() });
         }
         features.insert(name.clone(), if *flag { Feature::new(Dtype::Bool, vec![1]) } else { Feature::new(Dtype::Float32, vec![*w]) });
     }
@@ -440,12 +436,12 @@ pub fn write_with_columns(
             let array: ArrayRef = if *flag {
                 Arc::new(v.iter().map(|&x| Some(x > 0.5)).collect::<BooleanArray>())
             } else {
-                wrap_rows(&features[name], Arc::new(Float32Array::from(v.clone()))).map_err(invalid)?
+                wrap_rows(&features[name], Arc::new(Float32Array::from(v.clone()))).map_err(|problem| Error::Column { column: name.clone(), problem })?
             };
             fields.push(Field::new(name, array.data_type().clone(), true));
             arrays.push(array);
         }
-        let frames = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|e| invalid(e.to_string()))?;
+        let frames = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|e| Error::Column { column: "(episode frames)".into(), problem: e.into() })?;
         let task_index = batch.column(user.len()).as_any().downcast_ref::<arrow::array::Int64Array>().expect("task_index is int64").clone();
         let tasks: Vec<&str> = task_index.values().iter().map(|&t| ds.tasks[t as usize].as_str()).collect();
         writer.write_episode(&frames, FrameTasks::PerFrame(tasks), ep.source.as_deref())?;
@@ -459,9 +455,9 @@ pub fn write_with_columns(
 
 /// Reads a numeric column of an episode batch as row-major f32.
 pub fn column_f32(batch: &RecordBatch, name: &str, width: usize) -> Result<Vec<f32>, Error> {
-    let col = batch.column_by_name(name).ok_or_else(|| invalid(format!("no column {name}")))?;
+    let col = batch.column_by_name(name).ok_or_else(|| Error::MissingColumn { column: name.to_owned() })?;
     let mut v = Vec::with_capacity(batch.num_rows() * width);
-    append_f32(col.as_ref(), width, &mut v).map_err(|e| invalid(format!("{name}: {e}")))?;
+    append_f32(col.as_ref(), width, &mut v).map_err(|problem| Error::Column { column: name.to_owned(), problem })?;
     Ok(v)
 }
 

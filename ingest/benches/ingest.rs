@@ -290,7 +290,7 @@ fn generate(path: &Path, target_bytes: u64) -> u64 {
     let c2 = w.add_channel(s2, "/ft_sensor/wrench", "ros1", &meta).unwrap();
     let c3 = w.add_channel(s3, "/ee_pose", "ros1", &meta).unwrap();
     let channels = [c1, c2, c3];
-    // Episode markers as a lab records them: a 60 s episode every minute, for the build benchmark.
+    // Episode markers as a lab records them: a 60 s episode every minute.
     let s4 = w.add_schema("std_msgs/String", "ros1msg", b"string data").unwrap();
     let c4 = w.add_channel(s4, "/episode", "ros1", &meta).unwrap();
     let marker = |text: String| [(text.len() as u32).to_le_bytes().to_vec(), text.into_bytes()].concat();
@@ -342,9 +342,6 @@ fn main() {
             decompress_only(&file, mb_file);
         }
         run_ingest(dir.path(), &file, mb_file);
-        if format == "mcap" {
-            run_build(dir.path(), &file);
-        }
         std::fs::remove_file(&file).unwrap();
     }
 }
@@ -382,48 +379,4 @@ fn run_ingest(dir: &Path, file: &Path, mb_file: f64) {
         );
         std::fs::remove_dir_all(&out).unwrap();
     }
-}
-
-/// `taxel build` from the recording's topic tables: a 100 Hz dataset of the 48 XELA forces, the
-/// wrench and the pose, in the recording's 60 s episodes.
-fn run_build(dir: &Path, file: &Path) {
-    let tables = dir.join("tables");
-    ingest(&[file.to_owned()], &tables, &IngestOptions { topics: None, recover: false, jobs: 2, msg_path: None }, &mut |_, _| {}).unwrap();
-    let spec: taxel_ingest::build::spec::BuildSpec = toml::from_str(
-        r#"
-fps = 100
-[episodes]
-by = "markers"
-topic = "/episode"
-start = "episode_start"
-end = "episode_end"
-unterminated = "end"
-[[observation]]
-name = "observation.tactile"
-topic = "/xServTopic"
-field = "sensors[0].forces[*].{x,y,z}"
-[[observation]]
-name = "observation.wrench"
-topic = "/ft_sensor/wrench"
-field = "wrench.force.{x,y,z}"
-[[observation]]
-name = "observation.ee_position"
-topic = "/ee_pose"
-field = "pose.position"
-"#,
-    )
-    .unwrap();
-    let out = dir.join("built");
-    let _ = std::fs::write("/proc/self/clear_refs", "5");
-    let t = Instant::now();
-    let built = taxel_ingest::build::build(&spec, &[tables.clone()], &out, &IngestOptions { topics: None, recover: false, jobs: 1, msg_path: None }).unwrap();
-    let secs = t.elapsed().as_secs_f64();
-    println!(
-        "build (100 Hz, tactile 48 + wrench 3 + pose 3, hold): {} frames in {secs:.1} s = {:.0} frames/s, peak RSS {:.0} MB",
-        built.written.frames,
-        built.written.frames as f64 / secs,
-        kb("VmHWM:") as f64 / 1e3
-    );
-    std::fs::remove_dir_all(&out).unwrap();
-    std::fs::remove_dir_all(&tables).unwrap();
 }

@@ -1,3 +1,4 @@
+use std::fmt::Display;
 use std::path::{Path, PathBuf};
 
 /// What went wrong reading a recording: always names the file, and the byte offset or record.
@@ -25,12 +26,48 @@ pub enum Error {
     /// has the wrong shape or type, or disagrees with the others.
     #[error("{path}: {array}: {problem}")]
     Array { path: PathBuf, array: String, problem: String },
-    #[error("{0}")]
-    Request(String),
     #[error(transparent)]
     Dataset(#[from] taxel_datasets::Error),
-    #[error("{path} exists already; remove it or choose another --out")]
-    OutputExists { path: PathBuf },
+    #[error("{path}: not an ingest output's recording.json")]
+    RecordingJson {
+        path: PathBuf,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error("cannot start {jobs} worker threads")]
+    Threads {
+        jobs: usize,
+        #[source]
+        source: rayon::ThreadPoolBuildError,
+    },
+    #[error("topic table {topic}: the decoded columns do not fit its schema")]
+    Columns {
+        topic: String,
+        #[source]
+        source: arrow::error::ArrowError,
+    },
+    #[error("no topic {} in the recording; its topics are: {}", .missing.join(", "), .topics.join(", "))]
+    NoTopic { missing: Vec<String>, topics: Vec<String> },
+    #[error("{path}: no message definition for {} (the bag has no message_definitions table for them); pass --msg-path DIR with pkg/msg/Name.msg files", .types.join(", "))]
+    MissingDefinitions { path: PathBuf, types: Vec<String> },
+    #[error("--msg-path {}: {type_name}: {problem}", .dir.display())]
+    MsgPath { dir: PathBuf, type_name: String, problem: crate::msgdef::DefinitionError },
+    #[error("{path}: not a simulator log taxel knows (a Minari dataset directory, a D4RL .hdf5 file, a NumPy .npz/.npy file or a directory of .npy files)")]
+    NotSimLog { path: PathBuf },
+    #[error("{path}: key pattern {pattern:?} needs both {{k}} and {{name}}")]
+    KeyPattern { path: PathBuf, pattern: String },
+    #[error("{path}: the keys layout needs `key`, e.g. \"ep{{k}}_{{name}}\"")]
+    KeysWithoutPattern { path: PathBuf },
+    #[error("{path}")]
+    ReadTable {
+        path: PathBuf,
+        #[source]
+        source: arrow::error::ArrowError,
+    },
+    #[error("{dir}: no topic table {topic:?}; nearest: {}", .nearest.join(", "))]
+    NoTable { dir: PathBuf, topic: String, nearest: Vec<String> },
+    #[error("{path}: no column {column:?}; nearest: {}", .nearest.join(", "))]
+    NoTableColumn { path: PathBuf, column: String, nearest: Vec<String> },
 }
 
 impl Error {
@@ -46,11 +83,11 @@ impl Error {
         Self::Io { path: path.to_owned(), source }
     }
 
-    pub fn array(path: &Path, array: impl Into<String>, problem: impl Into<String>) -> Self {
-        Self::Array { path: path.to_owned(), array: array.into(), problem: problem.into() }
+    pub fn array(path: &Path, array: impl Into<String>, problem: impl Display) -> Self {
+        Self::Array { path: path.to_owned(), array: array.into(), problem: problem.to_string() }
     }
 
-    pub fn malformed(path: &Path, offset: u64, expected: impl Into<String>, found: impl Into<String>) -> Self {
-        Self::Malformed { path: path.to_owned(), offset, expected: expected.into(), found: found.into() }
+    pub fn malformed(path: &Path, offset: u64, expected: impl Into<String>, found: impl Display) -> Self {
+        Self::Malformed { path: path.to_owned(), offset, expected: expected.into(), found: found.to_string() }
     }
 }

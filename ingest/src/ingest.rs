@@ -11,8 +11,10 @@ use crate::error::Error;
 use crate::mcap::McapEvents;
 use crate::rosbag1::BagEvents;
 use crate::rosbag2::{self, Db3Events, Storage};
+pub use crate::pipeline::IngestOptions;
 use crate::pipeline::Pipeline;
 use crate::recording::{Recording, SourceInfo, Warning};
+use taxel_datasets::output::{Existing, Staged};
 
 /// Container formats, told apart by their first bytes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -58,13 +60,6 @@ pub fn detect(path: &Path) -> Result<Format, Error> {
     }
 }
 
-pub struct IngestOptions {
-    pub topics: Option<Vec<String>>,
-    pub recover: bool,
-    pub jobs: usize,
-    /// `.msg` files (`pkg/msg/Name.msg`) for rosbag2 bags that do not embed their definitions.
-    pub msg_path: Option<PathBuf>,
-}
 
 /// Feeds one file's events to the pipeline. An error that stops the framing of the file is fatal,
 /// or with `--recover` a warning that keeps what came before it.
@@ -92,27 +87,12 @@ fn drive<I: Iterator<Item = Result<Event, Error>>>(
 
 /// Ingests `inputs` (one recording, possibly split over several files) into `out`.
 pub fn ingest(inputs: &[PathBuf], out: &Path, options: &IngestOptions, progress: &mut dyn FnMut(u64, u64)) -> Result<Recording, Error> {
-    if out.exists() {
-        return Err(Error::OutputExists { path: out.to_owned() });
-    }
-    let name = out.file_name().ok_or_else(|| Error::Request(format!("{} is not a directory name", out.display())))?;
-    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
-    let tmp = parent.join(format!(".{}.taxel-partial-{}", name.to_string_lossy(), std::process::id()));
-    let _ = std::fs::remove_dir_all(&tmp);
-    std::fs::create_dir_all(tmp.join("topics")).map_err(|e| Error::io(&tmp, e))?;
-    let result = ingest_into(inputs, &tmp, options, progress);
-    match result {
-        Ok(recording) => {
-            recording.write(&tmp).map_err(|e| Error::io(&tmp.join("recording.json"), e))?;
-            std::fs::rename(&tmp, out).map_err(|e| Error::io(out, e))?;
-            Ok(recording)
-        }
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&tmp);
-            Err(e)
-        }
-    }
+    let staged = Staged::dir(out, Existing::Refuse)?;
+    std::fs::create_dir_all(staged.path().join("topics")).map_err(|e| Error::io(staged.path(), e))?;
+    let recording = ingest_into(inputs, staged.path(), options, progress)?;
+    recording.write(staged.path())?;
+    staged.commit()?;
+    Ok(recording)
 }
 
 fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress: &mut dyn FnMut(u64, u64)) -> Result<Recording, Error> {
@@ -187,16 +167,12 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
     if let Some(wanted) = &options.topics {
         let missing: Vec<&String> = wanted.iter().filter(|t| !pipeline.topics_seen.contains(t)).collect();
         if !missing.is_empty() {
-            return Err(Error::Request(format!(
-                "no topic {} in the recording; its topics are: {}",
-                missing.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", "),
-                pipeline.topics_seen.join(", ")
-            )));
+            return Err(Error::NoTopic { missing: missing.into_iter().cloned().collect(), topics: pipeline.topics_seen.clone() });
         }
     }
     let Pipeline { tables, warnings, attachments, metadata, messages, skipped, start_time, end_time, .. } = pipeline;
     Ok(Recording {
-        taxel_version: env!("CARGO_PKG_VERSION"),
+        taxel_version: env!("CARGO_PKG_VERSION").to_owned(),
         sources,
         message_count: messages,
         start_time,

@@ -269,7 +269,7 @@ fn scan(events: &mut dyn Iterator<Item = Result<Event, Error>>) -> Result<(Tally
                 tally.channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));
             }
             Event::Unit { place, expand, .. } => {
-                let x = expand().map_err(|what| Error::Damaged { place: place.to_string(), what })?;
+                let x = expand().map_err(|what| Error::Damaged { place: place.to_string(), what: what.to_string() })?;
                 for item in x.items {
                     match item {
                         Item::Schema { id, schema } => {

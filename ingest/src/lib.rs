@@ -1,6 +1,7 @@
-//! taxel-ingest: recordings (MCAP, ROS1 bags, rosbag2 directories, simulator logs) into topic
-//! tables: every message decoded from the definition embedded in the file itself, written
-//! losslessly as one Parquet table per topic.
+//! taxel-ingest: recordings (MCAP, ROS1 bags, rosbag2 directories) into topic tables, every
+//! message decoded from the definition embedded in the file itself and written losslessly as
+//! one Parquet table per topic, with the typed reader of those tables ([`tables::reader`]); and
+//! simulator logs (Minari, D4RL, NumPy) straight into datasets ([`simlog`]).
 
 pub mod container;
 pub mod decode;
@@ -13,8 +14,7 @@ pub mod pipeline;
 pub mod recording;
 pub mod rosbag1;
 pub mod rosbag2;
-pub mod build;
-pub mod sim;
+pub mod simlog;
 pub mod tables;
 
 pub use error::Error;

@@ -11,7 +11,7 @@ use mcap::records::{ChunkHeader, Record};
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use mcap::McapError;
 
-use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef};
+use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError};
 use crate::error::Error;
 
 /// A top-level record with its position in the file.
@@ -136,26 +136,27 @@ impl Iterator for McapWalker {
 }
 
 /// Decompresses a chunk and checks its CRC.
-pub fn decompress_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
-    let size = usize::try_from(header.uncompressed_size).map_err(|_| "chunk too large".to_string())?;
+pub fn decompress_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Vec<u8>, UnitError> {
+    let size = usize::try_from(header.uncompressed_size).map_err(|_| UnitError::TooLarge { size: header.uncompressed_size })?;
     let out = match header.compression.as_str() {
         "" => data.to_vec(),
-        "zstd" => zstd::bulk::decompress(data, size).map_err(|e| format!("zstd decompression failed: {e}"))?,
+        "zstd" => zstd::bulk::decompress(data, size).map_err(|source| UnitError::Decompress { compression: "zstd", source })?,
         "lz4" => {
             let mut out = Vec::with_capacity(size);
-            let mut dec = lz4::Decoder::new(data).map_err(|e| format!("lz4 decompression failed: {e}"))?;
-            dec.read_to_end(&mut out).map_err(|e| format!("lz4 decompression failed: {e}"))?;
+            let lz4 = |source| UnitError::Decompress { compression: "lz4", source };
+            let mut dec = lz4::Decoder::new(data).map_err(lz4)?;
+            dec.read_to_end(&mut out).map_err(lz4)?;
             out
         }
-        other => return Err(format!("chunk compression {other:?} is not supported")),
+        other => return Err(UnitError::Compression { compression: other.to_owned() }),
     };
     if out.len() != size {
-        return Err(format!("chunk decompressed to {} bytes, its header says {size}", out.len()));
+        return Err(UnitError::Size { expected: size as u64, found: out.len() as u64 });
     }
     if header.uncompressed_crc != 0 {
         let crc = crc32fast::hash(&out);
         if crc != header.uncompressed_crc {
-            return Err(format!("CRC mismatch: the chunk's data hashes to {crc:08x}, its header says {:08x}", header.uncompressed_crc));
+            return Err(UnitError::Crc { expected: header.uncompressed_crc, found: crc });
         }
     }
     Ok(out)
@@ -163,19 +164,19 @@ pub fn decompress_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Vec<u8>, St
 
 /// The records of a decompressed chunk as (opcode, body range): MCAP's framing of an opcode byte
 /// and a little-endian u64 length; each body is parsed with `mcap::parse_record`.
-pub fn chunk_records(buf: &[u8]) -> Result<Vec<(u8, Range<usize>)>, String> {
+pub fn chunk_records(buf: &[u8]) -> Result<Vec<(u8, Range<usize>)>, UnitError> {
     let mut out = Vec::new();
     let mut pos = 0;
     while pos < buf.len() {
         if buf.len() - pos < 9 {
-            return Err(format!("a record header at chunk byte {pos} is cut short"));
+            return Err(UnitError::HeaderCut { at: pos });
         }
         let op = buf[pos];
         let len = u64::from_le_bytes(buf[pos + 1..pos + 9].try_into().expect("8 bytes"));
         let start = pos + 9;
         let end = usize::try_from(len).ok().and_then(|l| start.checked_add(l)).filter(|&e| e <= buf.len());
         let Some(end) = end else {
-            return Err(format!("the record at chunk byte {pos} claims {len} bytes, more than the chunk holds"));
+            return Err(UnitError::RecordLength { at: pos, len });
         };
         out.push((op, start..end));
         pos = end;
@@ -184,12 +185,12 @@ pub fn chunk_records(buf: &[u8]) -> Result<Vec<(u8, Range<usize>)>, String> {
 }
 
 /// Expands a chunk into schema, channel and message items.
-pub fn expand_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Expanded, String> {
+pub fn expand_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Expanded, UnitError> {
     let buffer = decompress_chunk(header, data)?;
     let mut items = Vec::new();
     for (op, range) in chunk_records(&buffer)? {
         let body = &buffer[range.clone()];
-        let record = mcap::parse_record(op, body).map_err(|e| format!("record at chunk byte {}: {e}", range.start - 9))?;
+        let record = mcap::parse_record(op, body).map_err(|source| UnitError::Mcap { at: range.start - 9, source })?;
         match record {
             Record::Schema { header, data } => {
                 items.push(Item::Schema { id: header.id as u32, schema: SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() } })

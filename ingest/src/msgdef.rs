@@ -89,6 +89,40 @@ impl Definitions {
     }
 }
 
+/// Why a message definition does not parse or resolve.
+#[derive(Debug, thiserror::Error)]
+pub enum DefinitionError {
+    #[error("a dependency section starts with {found:?} instead of `MSG: pkg/Name`")]
+    Section { found: String },
+    #[error("in {message}: line {line} {text:?}: {problem}")]
+    Line { message: String, line: usize, text: String, problem: LineProblem },
+    #[error("no definition for {} (the recording does not embed it)", .types.join(", "))]
+    Unresolved { types: Vec<String> },
+    #[error("{name} is not pkg/Name")]
+    NotPkgName { name: String },
+    #[error("{}", .path.display())]
+    File {
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// What is wrong with one line of a definition.
+#[derive(Debug, thiserror::Error)]
+pub enum LineProblem {
+    #[error("expected `TYPE NAME`")]
+    NotTypeName,
+    #[error("{0:?} is not a field name")]
+    FieldName(String),
+    #[error("unclosed array in {0:?}")]
+    UnclosedArray(String),
+    #[error("bad array bound in {0:?}")]
+    Bound(String),
+    #[error("bad array size in {0:?}")]
+    Size(String),
+}
+
 /// `pkg/msg/Name` → `pkg/Name`.
 pub fn normalise(name: &str) -> String {
     let name = name.trim();
@@ -103,7 +137,7 @@ fn package_of(name: &str) -> Option<&str> {
 }
 
 /// Parses a concatenated definition of type `root_name`. Errors name the line and what was wrong.
-pub fn parse(root_name: &str, text: &str, dialect: Dialect) -> Result<Definitions, String> {
+pub fn parse(root_name: &str, text: &str, dialect: Dialect) -> Result<Definitions, DefinitionError> {
     let root = normalise(root_name);
     let mut sections: Vec<(String, Vec<&str>)> = vec![(root.clone(), Vec::new())];
     for line in text.lines() {
@@ -121,7 +155,7 @@ pub fn parse(root_name: &str, text: &str, dialect: Dialect) -> Result<Definition
             if t.is_empty() || t.starts_with('#') {
                 continue;
             }
-            return Err(format!("a dependency section starts with {t:?} instead of `MSG: pkg/Name`"));
+            return Err(DefinitionError::Section { found: t.to_owned() });
         }
         last.1.push(line);
     }
@@ -130,7 +164,7 @@ pub fn parse(root_name: &str, text: &str, dialect: Dialect) -> Result<Definition
         if name.is_empty() {
             continue;
         }
-        let fields = parse_fields(&name, &lines, dialect).map_err(|e| format!("in {name}: {e}"))?;
+        let fields = parse_fields(&name, &lines, dialect)?;
         messages.entry(name.clone()).or_insert(MessageDef { name, fields });
     }
     let defs = Definitions { dialect, root, messages };
@@ -139,7 +173,7 @@ pub fn parse(root_name: &str, text: &str, dialect: Dialect) -> Result<Definition
 }
 
 /// The message types a single definition (no dependency sections) refers to.
-pub fn dependencies(owner: &str, text: &str, dialect: Dialect) -> Result<Vec<String>, String> {
+pub fn dependencies(owner: &str, text: &str, dialect: Dialect) -> Result<Vec<String>, DefinitionError> {
     let lines: Vec<&str> = text.lines().collect();
     Ok(parse_fields(owner, &lines, dialect)?
         .into_iter()
@@ -150,7 +184,7 @@ pub fn dependencies(owner: &str, text: &str, dialect: Dialect) -> Result<Vec<Str
         .collect())
 }
 
-fn check_resolved(defs: &Definitions) -> Result<(), String> {
+fn check_resolved(defs: &Definitions) -> Result<(), DefinitionError> {
     let mut missing: Vec<String> = Vec::new();
     let mut stack = vec![defs.root.clone()];
     let mut seen = std::collections::HashSet::new();
@@ -172,19 +206,19 @@ fn check_resolved(defs: &Definitions) -> Result<(), String> {
         Ok(())
     } else {
         missing.sort();
-        Err(format!("no definition for {} (the recording does not embed it)", missing.join(", ")))
+        Err(DefinitionError::Unresolved { types: missing })
     }
 }
 
-fn parse_fields(owner: &str, lines: &[&str], dialect: Dialect) -> Result<Vec<Field>, String> {
+fn parse_fields(owner: &str, lines: &[&str], dialect: Dialect) -> Result<Vec<Field>, DefinitionError> {
     let mut fields = Vec::new();
     for (i, raw) in lines.iter().enumerate() {
         let line = raw.trim();
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
-        let ctx = |e: String| format!("line {} {line:?}: {e}", i + 1);
-        let (ty, rest) = line.split_once(char::is_whitespace).ok_or_else(|| ctx("expected `TYPE NAME`".into()))?;
+        let ctx = |problem| DefinitionError::Line { message: owner.to_owned(), line: i + 1, text: line.to_owned(), problem };
+        let (ty, rest) = line.split_once(char::is_whitespace).ok_or_else(|| ctx(LineProblem::NotTypeName))?;
         let rest = rest.trim_start();
         // A constant: `TYPE NAME=VALUE`. String constants keep the rest of the line, '#' too.
         let name_end = rest.find(|c: char| c.is_whitespace() || c == '=').unwrap_or(rest.len());
@@ -194,7 +228,7 @@ fn parse_fields(owner: &str, lines: &[&str], dialect: Dialect) -> Result<Vec<Fie
         }
         let name = &rest[..name_end];
         if name.is_empty() || !name.chars().all(|c| c.is_alphanumeric() || c == '_') {
-            return Err(ctx(format!("{name:?} is not a field name")));
+            return Err(ctx(LineProblem::FieldName(name.to_owned())));
         }
         // Whatever follows the name (a ROS2 default value, a comment) does not change the wire format.
         let (base, array) = parse_type(ty, owner, dialect).map_err(ctx)?;
@@ -203,17 +237,17 @@ fn parse_fields(owner: &str, lines: &[&str], dialect: Dialect) -> Result<Vec<Fie
     Ok(fields)
 }
 
-fn parse_type(ty: &str, owner: &str, dialect: Dialect) -> Result<(BaseType, Array), String> {
+fn parse_type(ty: &str, owner: &str, dialect: Dialect) -> Result<(BaseType, Array), LineProblem> {
     let (base, array) = match ty.find('[') {
         None => (ty, Array::Single),
         Some(open) => {
-            let inner = ty[open + 1..].strip_suffix(']').ok_or_else(|| format!("unclosed array in {ty:?}"))?;
+            let inner = ty[open + 1..].strip_suffix(']').ok_or_else(|| LineProblem::UnclosedArray(ty.to_owned()))?;
             let array = if inner.is_empty() {
                 Array::Sequence { bound: None }
             } else if let Some(b) = inner.strip_prefix("<=") {
-                Array::Sequence { bound: Some(b.parse().map_err(|_| format!("bad array bound in {ty:?}"))?) }
+                Array::Sequence { bound: Some(b.parse().map_err(|_| LineProblem::Bound(ty.to_owned()))?) }
             } else {
-                Array::Fixed(inner.parse().map_err(|_| format!("bad array size in {ty:?}"))?)
+                Array::Fixed(inner.parse().map_err(|_| LineProblem::Size(ty.to_owned()))?)
             };
             (&ty[..open], array)
         }
@@ -293,6 +327,8 @@ mod tests {
     #[test]
     fn missing_dependencies_are_named() {
         let e = parse("pkg/T", "pkg/Missing m\nOther o\n", Dialect::Ros1).unwrap_err();
-        assert!(e.contains("pkg/Missing") && e.contains("pkg/Other"), "{e}");
+        assert!(matches!(&e, DefinitionError::Unresolved { types } if types == &["pkg/Missing", "pkg/Other"]), "{e}");
+        let e = parse("pkg/T", "int32[x y\n", Dialect::Ros1).unwrap_err();
+        assert!(matches!(&e, DefinitionError::Line { line: 1, problem: LineProblem::UnclosedArray(_), .. }), "{e}");
     }
 }

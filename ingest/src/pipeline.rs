@@ -7,12 +7,20 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use crate::container::{ChannelDef, Event, Expanded, Item, Place, SchemaDef};
-use crate::decode::Codec;
+use crate::container::{ChannelDef, Event, Expanded, Item, Place, SchemaDef, UnitError};
+use crate::decode::{Codec, DecodeError};
 use crate::error::Error;
-use crate::ingest::IngestOptions;
 use crate::recording::{AttachmentInfo, MetadataInfo, Warning};
 use crate::tables::{ChannelRef, TableKey, TableRows, TableSet};
+
+/// What to ingest and how.
+pub struct IngestOptions {
+    pub topics: Option<Vec<String>>,
+    pub recover: bool,
+    pub jobs: usize,
+    /// `.msg` files (`pkg/msg/Name.msg`) for rosbag2 bags that do not embed their definitions.
+    pub msg_path: Option<PathBuf>,
+}
 
 /// Bytes of compressed units decoded together: bounds memory, keeps every core busy.
 const BATCH_BYTES: u64 = 16 << 20;
@@ -54,7 +62,7 @@ pub struct Pipeline<'a> {
 /// Messages of one unit, decoded per table.
 struct DecodedUnit {
     rows: Vec<(usize, TableRows)>,
-    failures: Vec<(usize, String)>,
+    failures: Vec<(usize, DecodeError)>,
     unknown_channels: Vec<u32>,
     skipped: u64,
 }
@@ -64,7 +72,7 @@ impl<'a> Pipeline<'a> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(options.jobs.max(1))
             .build()
-            .map_err(|e| Error::Request(format!("cannot start {} worker threads: {e}", options.jobs)))?;
+            .map_err(|source| Error::Threads { jobs: options.jobs, source })?;
         Ok(Self {
             tables: TableSet::new(out)?,
             options,
@@ -157,7 +165,7 @@ impl<'a> Pipeline<'a> {
         let units = std::mem::take(&mut self.pending);
         self.pending_bytes = 0;
         let places: Vec<Place> = units.iter().map(|u| u.place.clone()).collect();
-        let expanded: Vec<Result<Expanded, String>> = self.pool.install(|| units.into_par_iter().map(|u| (u.expand)()).collect());
+        let expanded: Vec<Result<Expanded, UnitError>> = self.pool.install(|| units.into_par_iter().map(|u| (u.expand)()).collect());
         // Channels defined inside units apply from there on: register them in file order first.
         let mut good: Vec<(usize, Expanded)> = Vec::with_capacity(expanded.len());
         for (i, e) in expanded.into_iter().enumerate() {
@@ -172,7 +180,7 @@ impl<'a> Pipeline<'a> {
                     }
                     good.push((i, x));
                 }
-                Err(what) => self.damage(&places[i], what, None)?,
+                Err(what) => self.damage(&places[i], what.to_string(), None)?,
             }
         }
         let codecs: Vec<Arc<Codec>> = self.tables.tables.iter().map(|t| t.codec.clone()).collect();

@@ -4,9 +4,12 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::Error;
 use crate::tables::TableInfo;
 
-#[derive(Debug, Serialize)]
+pub const RECORDING_JSON: &str = "recording.json";
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SourceInfo {
     pub path: String,
     pub format: String,
@@ -15,7 +18,7 @@ pub struct SourceInfo {
     pub facts: serde_json::Value,
 }
 
-#[derive(Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct AttachmentInfo {
     pub input: usize,
     pub name: String,
@@ -26,7 +29,7 @@ pub struct AttachmentInfo {
     pub file: String,
 }
 
-#[derive(Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct MetadataInfo {
     pub input: usize,
     pub name: String,
@@ -41,9 +44,9 @@ pub struct Warning {
     pub messages_lost: Option<u64>,
 }
 
-#[derive(Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Recording {
-    pub taxel_version: &'static str,
+    pub taxel_version: String,
     pub sources: Vec<SourceInfo>,
     pub message_count: u64,
     pub start_time: Option<i64>,
@@ -58,8 +61,16 @@ pub struct Recording {
 }
 
 impl Recording {
-    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
+    pub fn write(&self, dir: &Path) -> Result<(), Error> {
         let text = serde_json::to_string_pretty(self).expect("recording serialises");
-        std::fs::write(dir.join("recording.json"), text + "\n")
+        let path = dir.join(RECORDING_JSON);
+        std::fs::write(&path, text + "\n").map_err(|e| Error::io(&path, e))
+    }
+
+    /// The `recording.json` of an ingest output directory.
+    pub fn read(dir: &Path) -> Result<Self, Error> {
+        let path = dir.join(RECORDING_JSON);
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+        serde_json::from_str(&text).map_err(|source| Error::RecordingJson { path, source })
     }
 }

@@ -7,7 +7,7 @@ use std::fs::File;
 use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
-use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef};
+use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError};
 use crate::error::Error;
 
 pub const MAGIC: &[u8] = b"#ROSBAG V2.0\n";
@@ -19,54 +19,81 @@ const OP_CHUNK: u8 = 0x05;
 const OP_CHUNK_INFO: u8 = 0x06;
 const OP_CONNECTION: u8 = 0x07;
 
+/// What is wrong with a record of a bag.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("a header field length is cut short")]
+    FieldLength,
+    #[error("a header field runs past its header")]
+    FieldPastHeader,
+    #[error("a header field has no '='")]
+    FieldWithoutEquals,
+    #[error("the record header has no {field} field")]
+    MissingField { field: String },
+    #[error("empty op field")]
+    EmptyOp,
+    #[error("field {field} is not {expected} bytes")]
+    FieldSize { field: String, expected: usize },
+    #[error("connection {id}: {inner}")]
+    Connection { id: u32, inner: Box<RecordError> },
+    #[error("a record at chunk byte {at} is cut short")]
+    CutShort { at: usize },
+    #[error("the record header at chunk byte {at} runs past the chunk")]
+    HeaderPastChunk { at: usize },
+    #[error("the record at chunk byte {at} runs past the chunk")]
+    RecordPastChunk { at: usize },
+    #[error("chunk byte {at}: {inner}")]
+    InChunk { at: usize, inner: Box<RecordError> },
+}
+
 /// The `name=value` fields of a record header.
 #[derive(Debug, Default)]
 pub struct Fields(HashMap<String, Vec<u8>>);
 
 impl Fields {
-    pub fn parse(mut b: &[u8]) -> Result<Self, String> {
+    pub fn parse(mut b: &[u8]) -> Result<Self, RecordError> {
         let mut m = HashMap::new();
         while !b.is_empty() {
             if b.len() < 4 {
-                return Err("a header field length is cut short".into());
+                return Err(RecordError::FieldLength);
             }
             let n = u32::from_le_bytes(b[..4].try_into().expect("4 bytes")) as usize;
-            let field = b.get(4..4 + n).ok_or("a header field runs past its header")?;
-            let eq = field.iter().position(|&c| c == b'=').ok_or("a header field has no '='")?;
+            let field = b.get(4..4 + n).ok_or(RecordError::FieldPastHeader)?;
+            let eq = field.iter().position(|&c| c == b'=').ok_or(RecordError::FieldWithoutEquals)?;
             m.insert(String::from_utf8_lossy(&field[..eq]).into_owned(), field[eq + 1..].to_vec());
             b = &b[4 + n..];
         }
         Ok(Self(m))
     }
 
-    fn bytes(&self, k: &str) -> Result<&[u8], String> {
-        self.0.get(k).map(Vec::as_slice).ok_or_else(|| format!("the record header has no {k} field"))
+    fn bytes(&self, k: &str) -> Result<&[u8], RecordError> {
+        self.0.get(k).map(Vec::as_slice).ok_or_else(|| RecordError::MissingField { field: k.to_owned() })
     }
 
-    pub fn op(&self) -> Result<u8, String> {
-        self.bytes("op")?.first().copied().ok_or_else(|| "empty op field".into())
+    pub fn op(&self) -> Result<u8, RecordError> {
+        self.bytes("op")?.first().copied().ok_or(RecordError::EmptyOp)
     }
 
-    pub fn u32(&self, k: &str) -> Result<u32, String> {
-        Ok(u32::from_le_bytes(self.bytes(k)?.try_into().map_err(|_| format!("field {k} is not 4 bytes"))?))
+    pub fn u32(&self, k: &str) -> Result<u32, RecordError> {
+        Ok(u32::from_le_bytes(self.bytes(k)?.try_into().map_err(|_| RecordError::FieldSize { field: k.to_owned(), expected: 4 })?))
     }
 
-    pub fn u64(&self, k: &str) -> Result<u64, String> {
-        Ok(u64::from_le_bytes(self.bytes(k)?.try_into().map_err(|_| format!("field {k} is not 8 bytes"))?))
+    pub fn u64(&self, k: &str) -> Result<u64, RecordError> {
+        Ok(u64::from_le_bytes(self.bytes(k)?.try_into().map_err(|_| RecordError::FieldSize { field: k.to_owned(), expected: 8 })?))
     }
 
     /// ROS time: u32 seconds then u32 nanoseconds, as ns.
-    pub fn time(&self, k: &str) -> Result<i64, String> {
+    pub fn time(&self, k: &str) -> Result<i64, RecordError> {
         let b = self.bytes(k)?;
         if b.len() != 8 {
-            return Err(format!("field {k} is not a time"));
+            return Err(RecordError::FieldSize { field: k.to_owned(), expected: 8 });
         }
         let s = u32::from_le_bytes(b[..4].try_into().expect("4")) as i64;
         let n = u32::from_le_bytes(b[4..].try_into().expect("4")) as i64;
         Ok(s * 1_000_000_000 + n)
     }
 
-    pub fn string(&self, k: &str) -> Result<String, String> {
+    pub fn string(&self, k: &str) -> Result<String, RecordError> {
         Ok(String::from_utf8_lossy(self.bytes(k)?).into_owned())
     }
 
@@ -76,10 +103,10 @@ impl Fields {
 }
 
 /// A connection record: its header names the id and topic, its data is the connection header.
-fn connection(header: &Fields, data: &[u8]) -> Result<(SchemaDef, ChannelDef), String> {
+fn connection(header: &Fields, data: &[u8]) -> Result<(SchemaDef, ChannelDef), RecordError> {
     let id = header.u32("conn")?;
     let topic = header.string("topic")?;
-    let c = Fields::parse(data).map_err(|e| format!("connection {id}: {e}"))?;
+    let c = Fields::parse(data).map_err(|e| RecordError::Connection { id, inner: Box::new(e) })?;
     let type_name = c.string("type")?;
     let mut metadata = vec![("md5sum".to_owned(), c.string("md5sum")?)];
     for k in ["callerid", "latching"] {
@@ -93,47 +120,47 @@ fn connection(header: &Fields, data: &[u8]) -> Result<(SchemaDef, ChannelDef), S
 }
 
 /// The records of a byte buffer (a decompressed chunk): (header, data range).
-fn records(buf: &[u8]) -> Result<Vec<(Fields, std::ops::Range<usize>)>, String> {
+fn records(buf: &[u8]) -> Result<Vec<(Fields, std::ops::Range<usize>)>, RecordError> {
     let mut out = Vec::new();
     let mut pos = 0;
-    let u32_at = |p: usize| -> Result<usize, String> {
-        buf.get(p..p + 4).map(|b| u32::from_le_bytes(b.try_into().expect("4")) as usize).ok_or_else(|| format!("a record at chunk byte {p} is cut short"))
+    let u32_at = |p: usize| -> Result<usize, RecordError> {
+        buf.get(p..p + 4).map(|b| u32::from_le_bytes(b.try_into().expect("4")) as usize).ok_or(RecordError::CutShort { at: p })
     };
     while pos < buf.len() {
         let hlen = u32_at(pos)?;
-        let header = buf.get(pos + 4..pos + 4 + hlen).ok_or_else(|| format!("the record header at chunk byte {pos} runs past the chunk"))?;
+        let header = buf.get(pos + 4..pos + 4 + hlen).ok_or(RecordError::HeaderPastChunk { at: pos })?;
         let dpos = pos + 4 + hlen;
         let dlen = u32_at(dpos)?;
         let end = dpos + 4 + dlen;
         if end > buf.len() {
-            return Err(format!("the record at chunk byte {pos} runs past the chunk"));
+            return Err(RecordError::RecordPastChunk { at: pos });
         }
-        out.push((Fields::parse(header).map_err(|e| format!("chunk byte {pos}: {e}"))?, dpos + 4..end));
+        out.push((Fields::parse(header).map_err(|e| RecordError::InChunk { at: pos, inner: Box::new(e) })?, dpos + 4..end));
         pos = end;
     }
     Ok(out)
 }
 
-fn decompress(compression: &str, data: &[u8], size: usize) -> Result<Vec<u8>, String> {
+fn decompress(compression: &str, data: &[u8], size: usize) -> Result<Vec<u8>, UnitError> {
     let mut out = Vec::with_capacity(size);
     match compression {
         "none" => out.extend_from_slice(data),
         "bz2" => {
-            bzip2::read::BzDecoder::new(data).read_to_end(&mut out).map_err(|e| format!("bz2 decompression failed: {e}"))?;
+            bzip2::read::BzDecoder::new(data).read_to_end(&mut out).map_err(|source| UnitError::Decompress { compression: "bz2", source })?;
         }
         "lz4" => {
-            lz4::Decoder::new(data).and_then(|mut d| d.read_to_end(&mut out)).map_err(|e| format!("lz4 decompression failed: {e}"))?;
+            lz4::Decoder::new(data).and_then(|mut d| d.read_to_end(&mut out)).map_err(|source| UnitError::Decompress { compression: "lz4", source })?;
         }
-        other => return Err(format!("chunk compression {other:?} is not supported")),
+        other => return Err(UnitError::Compression { compression: other.to_owned() }),
     }
     if out.len() != size {
-        return Err(format!("chunk decompressed to {} bytes, its header says {size}", out.len()));
+        return Err(UnitError::Size { expected: size as u64, found: out.len() as u64 });
     }
     Ok(out)
 }
 
 /// Expands a chunk: connections and messages, in order.
-fn expand_chunk(compression: &str, size: usize, data: &[u8]) -> Result<Expanded, String> {
+fn expand_chunk(compression: &str, size: usize, data: &[u8]) -> Result<Expanded, UnitError> {
     let buffer = decompress(compression, data, size)?;
     let mut items = Vec::new();
     for (h, range) in records(&buffer)? {

@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 
 use rusqlite::{Connection, OpenFlags};
 
-use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef};
+use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError};
 use crate::error::Error;
-use crate::msgdef::{self, Dialect};
+use crate::msgdef::{self, DefinitionError, Dialect};
 
 /// Bytes of message data per unit of work.
 const UNIT_BYTES: usize = 8 << 20;
@@ -104,7 +104,7 @@ pub fn open(path: &Path) -> Result<BagInfo, Error> {
 
 /// A `.msg` file for `pkg/Name` under `--msg-path` (`pkg/msg/Name.msg`), with every dependency,
 /// in the concatenated definition format.
-pub fn definition_from_msg_path(type_name: &str, msg_path: &Path) -> Result<String, String> {
+pub fn definition_from_msg_path(type_name: &str, msg_path: &Path) -> Result<String, DefinitionError> {
     let mut out = String::new();
     let mut todo = vec![msgdef::normalise(type_name)];
     let mut done: Vec<String> = Vec::new();
@@ -112,9 +112,9 @@ pub fn definition_from_msg_path(type_name: &str, msg_path: &Path) -> Result<Stri
         if done.contains(&t) {
             continue;
         }
-        let (pkg, name) = t.split_once('/').ok_or_else(|| format!("{t} is not pkg/Name"))?;
+        let (pkg, name) = t.split_once('/').ok_or_else(|| DefinitionError::NotPkgName { name: t.clone() })?;
         let file = msg_path.join(pkg).join("msg").join(format!("{name}.msg"));
-        let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+        let text = std::fs::read_to_string(&file).map_err(|source| DefinitionError::File { path: file.clone(), source })?;
         if !done.is_empty() {
             out += &format!("{}\nMSG: {t}\n", "=".repeat(80));
         }
@@ -237,7 +237,10 @@ impl Db3Events {
             let found = definitions.iter().find(|(t, _, d)| t == type_name && !d.is_empty());
             let (encoding, text) = match (found, msg_path) {
                 (Some((_, enc, text)), _) => (enc.clone(), text.clone()),
-                (None, Some(dir)) => ("ros2msg".to_owned(), definition_from_msg_path(type_name, dir).map_err(|e| Error::Request(format!("--msg-path: {e}")))?),
+                (None, Some(dir)) => (
+                    "ros2msg".to_owned(),
+                    definition_from_msg_path(type_name, dir).map_err(|problem| Error::MsgPath { dir: dir.to_owned(), type_name: type_name.clone(), problem })?,
+                ),
                 (None, None) => {
                     if !missing.contains(type_name) {
                         missing.push(type_name.clone());
@@ -254,11 +257,7 @@ impl Db3Events {
             queued.push_back(Event::Channel(channel));
         }
         if !missing.is_empty() {
-            return Err(Error::Request(format!(
-                "{}: no message definition for {} (the bag has no message_definitions table for them); pass --msg-path DIR with pkg/msg/Name.msg files",
-                path.display(),
-                missing.join(", ")
-            )));
+            return Err(Error::MissingDefinitions { path: path.to_owned(), types: missing });
         }
         let per_message_zstd = info.compression_mode.eq_ignore_ascii_case("message") && info.compression_format == "zstd";
         Ok(Self { path: path.to_owned(), conn, queued, last_id: i64::MIN, per_message_zstd, finished: false, rows: 0 })
@@ -310,13 +309,13 @@ impl Db3Events {
 }
 
 /// Per-message compression: every message is its own zstd frame.
-fn decompress_messages(buffer: Vec<u8>, items: Vec<Item>) -> Result<Expanded, String> {
+fn decompress_messages(buffer: Vec<u8>, items: Vec<Item>) -> Result<Expanded, UnitError> {
     let mut out = Vec::with_capacity(buffer.len() * 2);
     let mut new_items = Vec::with_capacity(items.len());
     for item in items {
         if let Item::Message(mut m) = item {
             let start = out.len();
-            let data = zstd::stream::decode_all(&buffer[m.data.clone()]).map_err(|e| format!("a zstd-compressed message does not decompress: {e}"))?;
+            let data = zstd::stream::decode_all(&buffer[m.data.clone()]).map_err(UnitError::Message)?;
             out.extend_from_slice(&data);
             m.data = start..out.len();
             new_items.push(Item::Message(m));

@@ -113,8 +113,8 @@ fn stream(path: &Path) -> Result<Vec<Value>, String> {
     for top in McapWalker::open(path).map_err(|e| e.to_string())? {
         let top = top.map_err(|e| e.to_string())?;
         if let Record::Chunk { header, data } = &top.record {
-            let buf = decompress_chunk(header, data)?;
-            for (op, range) in chunk_records(&buf)? {
+            let buf = decompress_chunk(header, data).map_err(|e| e.to_string())?;
+            for (op, range) in chunk_records(&buf).map_err(|e| e.to_string())? {
                 let r = mcap::parse_record(op, &buf[range]).map_err(|e| e.to_string())?;
                 out.extend(normalise(&r));
             }

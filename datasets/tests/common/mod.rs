@@ -38,6 +38,7 @@ pub fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
+#[derive(Clone)]
 pub struct SynthEpisode {
     pub length: usize,
     pub task: &'static str,

@@ -14,7 +14,8 @@ use base64::Engine;
 use serde_json::Value;
 
 use super::layout::{struct_fields, Layout};
-use super::wire::{Reader, WireResult};
+use super::wire::Reader;
+use super::{DecodeError, JsonProblem};
 use crate::msgdef::Primitive;
 
 pub enum Column {
@@ -57,19 +58,23 @@ impl StructColumn {
         }
     }
 
-    pub fn decode(&mut self, r: &mut Reader) -> WireResult<()> {
+    pub fn decode(&mut self, r: &mut Reader) -> Result<(), DecodeError> {
         for (child, name) in self.children.iter_mut().zip(&self.names) {
-            child.decode(r).map_err(|e| if e.starts_with("field ") { e } else { format!("field {name}: {e}") })?;
+            // The innermost field that failed names the error.
+            child.decode(r).map_err(|e| match e {
+                DecodeError::Wire(problem) => DecodeError::Field { field: name.clone(), problem },
+                named => named,
+            })?;
         }
         self.len += 1;
         Ok(())
     }
 
-    pub fn decode_json(&mut self, v: &Value) -> Result<(), String> {
-        let obj = v.as_object().ok_or_else(|| format!("expected an object, found {}", kind(v)))?;
+    pub fn decode_json(&mut self, v: &Value) -> Result<(), DecodeError> {
+        let obj = v.as_object().ok_or_else(|| DecodeError::json(JsonProblem::Expected { want: "an object", found: kind(v) }))?;
         for (child, name) in self.children.iter_mut().zip(&self.names) {
-            let value = obj.get(name).ok_or_else(|| format!("field {name} is missing"))?;
-            child.decode_json(value).map_err(|e| format!("field {name}: {e}"))?;
+            let value = obj.get(name).ok_or_else(|| DecodeError::json(JsonProblem::Missing { field: name.clone() }))?;
+            child.decode_json(value).map_err(|e| e.within(&format!(".{name}")))?;
         }
         self.len += 1;
         Ok(())
@@ -140,7 +145,7 @@ impl Column {
     }
 
     /// Reads one value of this column's type from the wire.
-    pub fn decode(&mut self, r: &mut Reader) -> WireResult<()> {
+    pub fn decode(&mut self, r: &mut Reader) -> Result<(), DecodeError> {
         match self {
             Self::Bool(b) => b.append_value(r.u8()? != 0),
             Self::I8(b) => b.append_value(r.i8()?),
@@ -159,7 +164,7 @@ impl Column {
                 let n = r.seq_len(1)?;
                 b.append_value(r.take(n)?);
             }
-            Self::FixedBytes(b, n) => b.append_value(r.take(*n)?).map_err(|e| e.to_string())?,
+            Self::FixedBytes(b, n) => b.append_value(r.take(*n)?).expect("take gives the builder's width"),
             Self::Time(b) => b.append_value(r.time()?),
             Self::Duration(b) => b.append_value(r.duration()?),
             Self::Struct(s) => s.decode(r)?,
@@ -175,7 +180,7 @@ impl Column {
     }
 
     /// `n` values in a row: primitive arrays are read as one block.
-    fn decode_many(&mut self, r: &mut Reader, n: usize) -> WireResult<()> {
+    fn decode_many(&mut self, r: &mut Reader, n: usize) -> Result<(), DecodeError> {
         macro_rules! block {
             ($b:expr, $t:ty) => {{
                 let (bytes, big) = r.prim_block(n, std::mem::size_of::<$t>())?;
@@ -203,8 +208,8 @@ impl Column {
     }
 
     /// Appends one value from a JSON message (field values as JSON Schema declared them).
-    pub fn decode_json(&mut self, v: &Value) -> Result<(), String> {
-        let mismatch = |want: &str| format!("expected {want}, found {}", kind(v));
+    pub fn decode_json(&mut self, v: &Value) -> Result<(), DecodeError> {
+        let mismatch = |want: &'static str| DecodeError::json(JsonProblem::Expected { want, found: kind(v) });
         match self {
             Self::Bool(b) => b.append_value(v.as_bool().ok_or_else(|| mismatch("a boolean"))?),
             Self::I64(b) => b.append_value(v.as_i64().ok_or_else(|| mismatch("an integer"))?),
@@ -212,19 +217,19 @@ impl Column {
             Self::Utf8(b, _) => b.append_value(v.as_str().ok_or_else(|| mismatch("a string"))?),
             Self::Bytes(b) => {
                 let s = v.as_str().ok_or_else(|| mismatch("a base64 string"))?;
-                let bytes = base64::engine::general_purpose::STANDARD.decode(s).map_err(|e| format!("invalid base64: {e}"))?;
+                let bytes = base64::engine::general_purpose::STANDARD.decode(s).map_err(|e| DecodeError::json(JsonProblem::Base64(e)))?;
                 b.append_value(bytes);
             }
             Self::Struct(s) => s.decode_json(v)?,
             Self::List(child, offsets, _) => {
                 let items = v.as_array().ok_or_else(|| mismatch("an array"))?;
                 for (i, item) in items.iter().enumerate() {
-                    child.decode_json(item).map_err(|e| format!("[{i}]: {e}"))?;
+                    child.decode_json(item).map_err(|e| e.within(&format!("[{i}]")))?;
                 }
                 let last = *offsets.last().expect("starts with 0");
                 offsets.push(last + items.len() as i32);
             }
-            _ => return Err("this column type does not come from JSON".into()),
+            _ => return Err(DecodeError::json(JsonProblem::Unsupported)),
         }
         Ok(())
     }

@@ -6,7 +6,8 @@ use std::sync::Arc;
 
 use arrow::datatypes::{DataType, Field, Fields, TimeUnit};
 
-use crate::msgdef::{Array, BaseType, Definitions, Primitive};
+use super::SchemaError;
+use crate::msgdef::{Array, BaseType, DefinitionError, Definitions, Primitive};
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Layout {
@@ -27,7 +28,7 @@ pub enum Layout {
 impl Layout {
     /// The top-level layout of a ROS message (a struct of its fields). Fields of messages without
     /// fields have no column (Parquet stores no empty groups); they are listed in `dropped`.
-    pub fn from_definitions(defs: &Definitions, dropped: &mut Vec<String>) -> Result<Layout, String> {
+    pub fn from_definitions(defs: &Definitions, dropped: &mut Vec<String>) -> Result<Layout, SchemaError> {
         message_layout(defs, &defs.root, "", 0, dropped)
     }
 
@@ -68,11 +69,11 @@ pub fn prim_type(p: Primitive) -> DataType {
 
 const MAX_DEPTH: usize = 64;
 
-fn message_layout(defs: &Definitions, name: &str, path: &str, depth: usize, dropped: &mut Vec<String>) -> Result<Layout, String> {
+fn message_layout(defs: &Definitions, name: &str, path: &str, depth: usize, dropped: &mut Vec<String>) -> Result<Layout, SchemaError> {
     if depth > MAX_DEPTH {
-        return Err(format!("{name} nests deeper than {MAX_DEPTH} levels (a recursive definition?)"));
+        return Err(SchemaError::TooDeep { path: name.to_owned(), max: MAX_DEPTH });
     }
-    let msg = defs.messages.get(name).ok_or_else(|| format!("no definition for {name}"))?;
+    let msg = defs.messages.get(name).ok_or_else(|| SchemaError::Definition(DefinitionError::Unresolved { types: vec![name.to_owned()] }))?;
     let mut fields = Vec::with_capacity(msg.fields.len());
     for f in &msg.fields {
         let field_path = if path.is_empty() { f.name.clone() } else { format!("{path}.{}", f.name) };

@@ -10,9 +10,73 @@ use std::sync::Arc;
 
 use column::StructColumn;
 use layout::Layout;
-use wire::Reader;
+use wire::{Reader, WireError};
 
-use crate::msgdef::{self, Dialect};
+use crate::msgdef::{self, DefinitionError, Dialect};
+
+/// Why a schema gives no codec (its table then keeps the raw bytes, and this as the reason).
+#[derive(Debug, thiserror::Error)]
+pub enum SchemaError {
+    #[error(transparent)]
+    Definition(#[from] DefinitionError),
+    #[error("{path} nests deeper than {max} levels (a recursive definition?)")]
+    TooDeep { path: String, max: usize },
+    #[error("the JSON Schema is not JSON: {0}")]
+    NotJson(#[source] serde_json::Error),
+    #[error("the top level of a JSON message schema must be an object")]
+    JsonTopLevel,
+    #[error("{path} has no {key}")]
+    JsonKey { path: String, key: &'static str },
+    #[error("{path} has type {ty:?}, which taxel does not map to a column")]
+    JsonType { path: String, ty: String },
+    #[error("JSON messages without a schema")]
+    NoJsonSchema,
+    #[error("taxel does not decode {message_encoding} messages with {} schemas", if .schema_encoding.is_empty() { "no" } else { .schema_encoding.as_str() })]
+    Unsupported { message_encoding: String, schema_encoding: String },
+}
+
+/// Why one message does not decode with its table's codec.
+#[derive(Debug, thiserror::Error)]
+pub enum DecodeError {
+    /// The bytes of `field` (the innermost field that failed) are not what the definition says.
+    #[error("field {field}: {problem}")]
+    Field { field: String, problem: WireError },
+    #[error(transparent)]
+    Wire(#[from] WireError),
+    #[error("{0} bytes left over after the last field (the definition does not match the data)")]
+    Trailing(usize),
+    #[error("not JSON: {0}")]
+    NotJson(#[source] serde_json::Error),
+    /// A JSON value at `path` (`.pose.position[2]`, empty at the top) that the schema does not allow.
+    #[error("{}{problem}", if .path.is_empty() { String::new() } else { format!("field {}: ", .path.trim_start_matches('.')) })]
+    Json { path: String, problem: JsonProblem },
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum JsonProblem {
+    #[error("expected {want}, found {found}")]
+    Expected { want: &'static str, found: &'static str },
+    #[error("field {field} is missing")]
+    Missing { field: String },
+    #[error("invalid base64: {0}")]
+    Base64(base64::DecodeError),
+    #[error("this column type does not come from JSON")]
+    Unsupported,
+}
+
+impl DecodeError {
+    pub(crate) fn json(problem: JsonProblem) -> Self {
+        Self::Json { path: String::new(), problem }
+    }
+
+    /// The same error one level further out: `segment` (`.name` or `[i]`) joins the path.
+    pub(crate) fn within(self, segment: &str) -> Self {
+        match self {
+            Self::Json { path, problem } => Self::Json { path: format!("{segment}{path}"), problem },
+            other => other,
+        }
+    }
+}
 
 /// How a channel's messages become table rows.
 #[derive(Clone, Debug)]
@@ -42,7 +106,7 @@ impl Codec {
             }
             Err(_) => "",
         };
-        let ros = |dialect| -> Result<Compiled, String> {
+        let ros = |dialect| -> Result<Compiled, SchemaError> {
             let defs = msgdef::parse(schema_name, text, dialect)?;
             let mut dropped = Vec::new();
             let layout = Arc::new(Layout::from_definitions(&defs, &mut dropped)?);
@@ -54,8 +118,8 @@ impl Codec {
             ("ros1msg", "ros1") => ros(Dialect::Ros1),
             ("ros2msg", "cdr") => ros(Dialect::Ros2),
             ("jsonschema", "json") => jsonschema::layout(text).map(|l| Compiled { codec: Codec::Json(Arc::new(l)), warnings: Vec::new() }),
-            ("", "json") => Err("JSON messages without a schema".to_owned()),
-            (s, m) => Err(format!("taxel does not decode {m} messages with {} schemas", if s.is_empty() { "no" } else { s })),
+            ("", "json") => Err(SchemaError::NoJsonSchema),
+            (s, m) => Err(SchemaError::Unsupported { message_encoding: m.to_owned(), schema_encoding: s.to_owned() }),
         };
         compiled.unwrap_or_else(|e| raw(format!("{schema_name}: {e}")))
     }
@@ -84,7 +148,7 @@ impl Codec {
 
     /// Decodes one message into `rows`. A failure can leave some builders one value longer than
     /// others: the caller rebuilds its rows without the failed message (see `chunk::TableRows`).
-    pub fn decode(&self, data: &[u8], rows: &mut StructColumn) -> Result<(), String> {
+    pub fn decode(&self, data: &[u8], rows: &mut StructColumn) -> Result<(), DecodeError> {
         match self {
             Codec::Ros1(_) => {
                 let mut r = Reader::ros1(data);
@@ -96,7 +160,7 @@ impl Codec {
                 rows.decode(&mut r)
             }
             Codec::Json(_) => {
-                let v: serde_json::Value = serde_json::from_slice(data).map_err(|e| format!("not JSON: {e}"))?;
+                let v: serde_json::Value = serde_json::from_slice(data).map_err(DecodeError::NotJson)?;
                 rows.decode_json(&v)
             }
             Codec::Raw { .. } => {
@@ -111,9 +175,9 @@ impl Codec {
 }
 
 /// ROS1 messages fill their bytes exactly; bytes left over mean the definition does not match.
-fn trailing(r: &Reader) -> Result<(), String> {
+fn trailing(r: &Reader) -> Result<(), DecodeError> {
     match r.remaining() {
         0 => Ok(()),
-        n => Err(format!("{n} bytes left over after the last field (the definition does not match the data)")),
+        n => Err(DecodeError::Trailing(n)),
     }
 }

@@ -14,7 +14,26 @@ pub struct Reader<'a> {
     format: Format,
 }
 
-pub type WireResult<T> = Result<T, String>;
+/// Why a message's bytes do not hold what its definition says.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum WireError {
+    #[error("{len} bytes are too short for the CDR encapsulation header")]
+    Header { len: usize },
+    #[error("CDR encapsulation kind 0x{kind:02x} (parameter lists or appendable types) is not supported")]
+    Encapsulation { kind: u8 },
+    #[error("message ends after {len} bytes, {needed} more were needed at byte {at}")]
+    Truncated { len: usize, needed: usize, at: usize },
+    #[error("a sequence of {count} elements does not fit in the {remaining} bytes left")]
+    SequenceTooLong { count: usize, remaining: usize },
+    #[error("a string is not UTF-8 ({0})")]
+    Utf8(#[from] std::str::Utf8Error),
+    #[error("0x{code:x} is not a character")]
+    Char { code: u32 },
+    #[error("an array of {count} elements of {size} bytes overflows")]
+    Overflow { count: usize, size: usize },
+}
+
+pub type WireResult<T> = Result<T, WireError>;
 
 macro_rules! read_prim {
     ($name:ident, $t:ty) => {
@@ -36,7 +55,7 @@ impl<'a> Reader<'a> {
     /// Reads the encapsulation header and positions after it.
     pub fn cdr(buf: &'a [u8]) -> WireResult<Self> {
         if buf.len() < 4 {
-            return Err(format!("{} bytes are too short for the CDR encapsulation header", buf.len()));
+            return Err(WireError::Header { len: buf.len() });
         }
         let (big_endian, max_align) = match buf[1] {
             0x00 => (true, 8),
@@ -44,7 +63,7 @@ impl<'a> Reader<'a> {
             // XCDR2 plain (final) types align to at most 4 bytes.
             0x06 => (true, 4),
             0x07 => (false, 4),
-            other => return Err(format!("CDR encapsulation kind 0x{other:02x} (parameter lists or appendable types) is not supported")),
+            kind => return Err(WireError::Encapsulation { kind }),
         };
         Ok(Self { buf: &buf[4..], pos: 0, format: Format::Cdr { big_endian, max_align } })
     }
@@ -77,7 +96,7 @@ impl<'a> Reader<'a> {
     #[inline]
     pub fn take(&mut self, n: usize) -> WireResult<&'a [u8]> {
         if self.remaining() < n {
-            return Err(format!("message ends after {} bytes, {n} more were needed at byte {}", self.buf.len(), self.pos));
+            return Err(WireError::Truncated { len: self.buf.len(), needed: n, at: self.pos });
         }
         let s = &self.buf[self.pos..self.pos + n];
         self.pos += n;
@@ -100,7 +119,7 @@ impl<'a> Reader<'a> {
     pub fn seq_len(&mut self, min_elem_size: usize) -> WireResult<usize> {
         let n = self.u32()? as usize;
         if n.saturating_mul(min_elem_size) > self.remaining() {
-            return Err(format!("a sequence of {n} elements does not fit in the {} bytes left", self.remaining()));
+            return Err(WireError::SequenceTooLong { count: n, remaining: self.remaining() });
         }
         Ok(n)
     }
@@ -113,7 +132,7 @@ impl<'a> Reader<'a> {
             Format::Cdr { .. } => bytes.strip_suffix(&[0]).unwrap_or(bytes),
             Format::Ros1 => bytes,
         };
-        std::str::from_utf8(bytes).map_err(|e| format!("a string is not UTF-8 ({e})"))
+        Ok(std::str::from_utf8(bytes)?)
     }
 
     /// Wide strings: CDR writes a count of 32-bit characters.
@@ -125,7 +144,7 @@ impl<'a> Reader<'a> {
             if c == 0 {
                 continue;
             }
-            s.push(char::from_u32(c).ok_or_else(|| format!("0x{c:x} is not a character"))?);
+            s.push(char::from_u32(c).ok_or(WireError::Char { code: c })?);
         }
         Ok(s)
     }
@@ -154,7 +173,7 @@ impl<'a> Reader<'a> {
         if n > 0 {
             self.align(size)?;
         }
-        let total = n.checked_mul(size).ok_or("array size overflows")?;
+        let total = n.checked_mul(size).ok_or(WireError::Overflow { count: n, size })?;
         let big = self.big_endian();
         Ok((self.take(total)?, big))
     }

@@ -1,22 +1,26 @@
-//! Build script shared by every crate whose binaries or tests link libtorch.
+//! Called from the build script of every crate whose binaries or tests link libtorch.
 //!
 //! torch-sys passes its rpath only to its own C++ compile, so without this the test executables
-//! and `taxel` fail with "libtorch_cpu.so: cannot open shared object file". A crate that uses it
-//! lists `torch-sys` as a direct dependency so that cargo hands us `DEP_TCH_LIBTORCH_LIB`.
+//! and `taxel` fail with "libtorch_cpu.so: cannot open shared object file". A link argument from a
+//! build script reaches only its own package's binaries, so each such crate has a one-line
+//! `build.rs` calling [`emit`] and lists `torch-sys` as a direct dependency, which is what makes
+//! cargo hand its build script `DEP_TCH_LIBTORCH_LIB`.
 //!
 //! `scripts/setup.sh` writes `.libtorch/variant` (`cpu` or `cuda`). With the full CUDA wheel,
 //! libtorch_cuda is linked with `--no-as-needed`: otherwise the linker drops it, since no symbol of
 //! it is referenced, and CUDA is silently unavailable.
+
 use std::path::Path;
 
-fn main() {
+/// Prints the cargo instructions: the rpath, `TAXEL_LIBTORCH_LIB` for `taxel doctor`, and the
+/// CUDA libraries' forced linking when the CUDA wheel is installed.
+pub fn emit() {
     println!("cargo:rerun-if-env-changed=DEP_TCH_LIBTORCH_LIB");
     let Ok(lib_dir) = std::env::var("DEP_TCH_LIBTORCH_LIB") else {
         println!("cargo:warning=DEP_TCH_LIBTORCH_LIB is not set: does this crate depend on torch-sys?");
         return;
     };
     println!("cargo:rustc-link-arg=-Wl,-rpath,{lib_dir}");
-    // Lets `taxel doctor` say which libtorch the binary was linked against.
     println!("cargo:rustc-env=TAXEL_LIBTORCH_LIB={lib_dir}");
     let variant_file = Path::new(&lib_dir).join("../../variant");
     println!("cargo:rerun-if-changed={}", variant_file.display());

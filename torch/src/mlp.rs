@@ -89,8 +89,8 @@ mod tests {
 
     #[test]
     fn trains_saves_and_reloads_identically() {
-        crate::torch::set_threads(1);
-        let _seeded = crate::torch::seeded(7);
+        crate::set_threads(1);
+        let _seeded = crate::seeded(7);
         let (x, y) = regression_problem(512);
         let variance = y.var(false).double_value(&[]);
 

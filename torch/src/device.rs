@@ -8,16 +8,6 @@ use tch::Device;
 
 use crate::Error;
 
-/// Seeds libtorch's generator and holds it until the guard drops, so that what is drawn inside
-/// (network weights, shuffles) is the same for the same seed even when other threads of the
-/// process (parallel tests) draw from libtorch too. Not reentrant: take it once per section.
-pub fn seeded(seed: u64) -> std::sync::MutexGuard<'static, ()> {
-    static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    let guard = TORCH_RNG.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-    tch::manual_seed(seed as i64);
-    guard
-}
-
 /// `--device auto|cpu|cuda` of the training commands.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum DeviceChoice {
@@ -53,11 +43,11 @@ impl DeviceChoice {
     }
 }
 
-fn cuda_absence_reason() -> String {
+fn cuda_absence_reason() -> &'static str {
     if linked_variant().as_deref() == Some("cuda") {
-        "the CUDA build is linked; is a driver and a GPU present?".to_owned()
+        "the CUDA build is linked; is a driver and a GPU present?"
     } else {
-        "this build links the CPU libtorch; run `TAXEL_CUDA=1 make setup` and rebuild".to_owned()
+        "this build links the CPU libtorch; run `TAXEL_CUDA=1 make setup` and rebuild"
     }
 }
 
@@ -104,9 +94,21 @@ pub fn report() -> TorchReport {
     }
 }
 
-/// libtorch uses every core in each op by default; tests and parallel callers set this to one.
-pub fn set_threads(n: usize) {
-    tch::set_num_threads(n.max(1) as i32);
+impl std::fmt::Display for TorchReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let yes = |b: bool| if b { "available" } else { "not available" };
+        write!(
+            f,
+            "libtorch {} ({}) at {}\nthreads: {}\nCUDA: {} ({} devices, cuDNN {})",
+            self.libtorch_version.as_deref().unwrap_or("of unknown version"),
+            self.variant.as_deref().unwrap_or("unknown build"),
+            self.libtorch_dir,
+            self.threads,
+            yes(self.cuda_available),
+            self.cuda_devices,
+            yes(self.cudnn_available),
+        )
+    }
 }
 
 #[cfg(test)]
@@ -123,5 +125,6 @@ mod tests {
     fn report_finds_the_installed_wheel() {
         let r = report();
         assert!(r.libtorch_version.as_deref().unwrap_or("").starts_with("2.13.0"), "{r:?}");
+        assert!(r.to_string().starts_with("libtorch 2.13.0"), "{r}");
     }
 }

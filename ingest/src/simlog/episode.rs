@@ -107,6 +107,16 @@ pub struct LogArray {
     pub shape: Vec<usize>,
 }
 
+/// Rows of one shape or type that cannot follow rows of another.
+#[derive(Debug, thiserror::Error)]
+#[error("{dtype:?} rows of {shape:?} cannot follow {after_dtype:?} rows of {after_shape:?}")]
+pub struct RowMismatch {
+    dtype: Dtype,
+    shape: Vec<usize>,
+    after_dtype: Dtype,
+    after_shape: Vec<usize>,
+}
+
 impl LogArray {
     /// An array whose first axis is the row axis (a 1-D array has one value per row).
     pub fn new(values: Values, dims: &[usize]) -> Self {
@@ -125,9 +135,9 @@ impl LogArray {
     }
 
     /// These rows followed by those of `other`, which must have the same per-row shape and dtype.
-    pub fn append(&mut self, other: &LogArray) -> Result<(), String> {
+    pub fn append(&mut self, other: &LogArray) -> Result<(), RowMismatch> {
         if other.shape != self.shape || !self.values.extend_from(&other.values) {
-            return Err(format!("{:?} rows of {:?} cannot follow {:?} rows of {:?}", other.values.dtype(), other.shape, self.values.dtype(), self.shape));
+            return Err(RowMismatch { dtype: other.values.dtype(), shape: other.shape.clone(), after_dtype: self.values.dtype(), after_shape: self.shape.clone() });
         }
         self.rows += other.rows;
         Ok(())
@@ -282,7 +292,7 @@ pub fn write(out: &Path, src: LogSource<'_>, episodes: impl IntoIterator<Item = 
                 continue;
             }
             let flat = a.values.to_arrow((frames - a.rows) * a.width());
-            let array = wrap_rows(&features[column], flat).map_err(|e| bad(source, e))?;
+            let array = wrap_rows(&features[column], flat).map_err(|e| bad(source, e.to_string()))?;
             fields.push(Field::new(column, array.data_type().clone(), false));
             arrays.push(array);
         }
@@ -306,7 +316,7 @@ pub fn write(out: &Path, src: LogSource<'_>, episodes: impl IntoIterator<Item = 
             fields.push(Field::new(name, arrow::datatypes::DataType::Boolean, false));
             arrays.push(Arc::new(v.into_iter().map(Some).collect::<BooleanArray>()));
         }
-        let batch = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|e| Error::Request(e.to_string()))?;
+        let batch = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|e| Error::array(src.path, format!("episode {index}"), e))?;
         writer.write_episode(&batch, FrameTasks::Same(src.task), None)?;
         steps.push(n_steps);
     }

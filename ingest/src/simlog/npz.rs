@@ -227,7 +227,7 @@ pub fn import(path: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
     let how = |what: &str| given.clone().map_or_else(|| format!("{what} (inferred)"), |g| format!("{what} ({g})"));
 
     let pattern = match (&map.key, map.layout) {
-        (Some(k), _) => Some(KeyPattern::parse(k).ok_or_else(|| Error::Request(format!("key pattern {k:?} needs both {{k}} and {{name}}")))?),
+        (Some(k), _) => Some(KeyPattern::parse(k).ok_or_else(|| Error::KeyPattern { path: path.to_owned(), pattern: k.clone() })?),
         (None, None | Some(Layout::Keys)) => KNOWN_KEYS.iter().filter_map(|p| KeyPattern::parse(p)).find(|p| names.iter().all(|n| p.split(n).is_some())),
         _ => None,
     };
@@ -241,7 +241,7 @@ pub fn import(path: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
 
     let episodes: Vec<Result<EpisodeLog, Error>> = match layout {
         Layout::Keys => {
-            let pattern = pattern.ok_or_else(|| Error::Request("the keys layout needs `key`, e.g. \"ep{k}_{name}\"".into()))?;
+            let pattern = pattern.ok_or_else(|| Error::KeysWithoutPattern { path: path.to_owned() })?;
             notes.push(how(&format!("one array per episode and name, keys {}", pattern.text)));
             let mut by_episode: BTreeMap<usize, Vec<(String, String)>> = BTreeMap::new();
             for n in &names {

@@ -13,7 +13,7 @@ use serde_json::Value;
 use taxel_datasets::columns::append_f64;
 use taxel_datasets::transitions::Transitions;
 use taxel_datasets::Dataset;
-use taxel_ingest::sim::{import, SimOptions};
+use taxel_ingest::simlog::{import, SimOptions};
 
 fn flatten(v: &Value, out: &mut Vec<f64>) {
     match v {

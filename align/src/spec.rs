@@ -5,8 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+pub use taxel_features::reward::RewardSpec;
 
-use crate::error::Error;
+use crate::Error;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -160,123 +161,6 @@ pub struct ActionSpec {
     pub max_age: Option<f64>,
 }
 
-/// Rewards as presets of the seeds, every constant overridable, or an expression.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "preset", rename_all = "lowercase", deny_unknown_fields)]
-pub enum RewardSpec {
-    /// An expression over the frame columns (see `build::expr`), e.g.
-    /// `"-0.1 + 5 * 1000 * (observation.x - prev(observation.x))"`.
-    Expression { expr: String },
-    /// Seed 001, eq. 5: r = −(ρ1 ‖p_dc‖² + ρ2 ‖d‖²) over a pressure and a distance column.
-    Seed001 {
-        pressure: String,
-        distance: String,
-        #[serde(default = "one")]
-        rho1: f64,
-        #[serde(default = "one")]
-        rho2: f64,
-    },
-    /// Seed 004, eq. 3.1: r = c_R θ̇_y − c_L |z − z_d| (c_R = 0.51, c_L = 0.49, z_d = 25 mm);
-    /// `curriculum` 1–5 (Table 3.2) switches the coefficients at the middle episode.
-    Seed004 {
-        angular_velocity: String,
-        height: String,
-        #[serde(default = "c_r")]
-        c_r: f64,
-        #[serde(default = "c_l")]
-        c_l: f64,
-        #[serde(default = "z_d")]
-        z_d: f64,
-        curriculum: Option<u8>,
-    },
-    /// Seed 000, eq. 1–4: r = r_t + r_o + r_f + r_g with r_t = −0.1 per step, r_o = 5.0 · the
-    /// object's forward displacement this step, r_f from the maximum normal force (f_n^l = 0.2 N,
-    /// f_n^h = 1.5 N, r_f^h = −10), r_g = 2.0 · d_g once the displacement reaches d_g.
-    Seed000 {
-        /// The object's position along the push direction (a one-value column).
-        object_position: String,
-        /// The tactile normal forces (the maximum over the row is used).
-        normal_force: String,
-        #[serde(default = "r_t")]
-        r_t: f64,
-        #[serde(default = "k_o")]
-        k_o: f64,
-        #[serde(default = "f_low")]
-        f_low: f64,
-        #[serde(default = "f_high")]
-        f_high: f64,
-        #[serde(default = "r_f_high")]
-        r_f_high: f64,
-        #[serde(default = "k_g")]
-        k_g: f64,
-        /// d_g in mm: the forward displacement from the episode's start that reaches the goal.
-        #[serde(default = "d_g")]
-        d_g: f64,
-        /// The curriculum on terminal goals: d_g grows by 1 mm after each success, up to this.
-        goal_curriculum_max: Option<f64>,
-        /// Millimetres per unit of `object_position` (1000 for metres).
-        #[serde(default = "mm_per_unit")]
-        mm_per_unit: f64,
-        /// The backward-adjust primitive: the action component a_p (index), charged r_t for each
-        /// step a move of `step_mm` would need to cover a_p · `primitive_mm`.
-        primitive_index: Option<usize>,
-        #[serde(default = "primitive_mm")]
-        primitive_mm: f64,
-        #[serde(default = "step_mm")]
-        step_mm: f64,
-        /// A column that is nonzero when a primitive failed to re-establish contact: r_p.
-        primitive_failed: Option<String>,
-        #[serde(default = "r_p")]
-        r_p: f64,
-    },
-}
-
-fn one() -> f64 {
-    1.0
-}
-fn c_r() -> f64 {
-    0.51
-}
-fn c_l() -> f64 {
-    0.49
-}
-fn z_d() -> f64 {
-    0.025
-}
-fn r_t() -> f64 {
-    -0.1
-}
-fn k_o() -> f64 {
-    5.0
-}
-fn f_low() -> f64 {
-    0.2
-}
-fn f_high() -> f64 {
-    1.5
-}
-fn r_f_high() -> f64 {
-    -10.0
-}
-fn k_g() -> f64 {
-    2.0
-}
-fn d_g() -> f64 {
-    20.0
-}
-fn mm_per_unit() -> f64 {
-    1000.0
-}
-fn primitive_mm() -> f64 {
-    30.0
-}
-fn step_mm() -> f64 {
-    0.5
-}
-fn r_p() -> f64 {
-    -10.0
-}
-
 /// When an episode ends early: terminal rules (goal reached, sensor limit) and the time limit.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -299,11 +183,25 @@ pub struct Threshold {
 
 impl BuildSpec {
     pub fn read(path: &Path) -> Result<Self, Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let spec: Self = toml::from_str(&text).map_err(|e| Error::malformed(path, e.span().map_or(0, |s| s.start as u64), "a build spec (TOML)", e.message().to_owned()))?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Io { path: path.to_owned(), source: e })?;
+        let spec: Self = toml::from_str(&text).map_err(|source| Error::Spec { path: path.to_owned(), source })?;
         if spec.fps == 0 {
-            return Err(Error::malformed(path, 0, "fps > 0", "fps = 0"));
+            return Err(Error::ZeroFps { path: path.to_owned() });
         }
         Ok(spec)
+    }
+
+    /// Every topic the spec reads: the episode topic, the observations' and the action's.
+    pub fn topics(&self) -> Vec<String> {
+        let episodes = match &self.episodes {
+            Episodes::Markers { topic, .. } | Episodes::Gap { topic, .. } | Episodes::File { topic } => topic,
+        };
+        let mut topics = vec![episodes.clone()];
+        for t in self.observation.iter().map(|f| &f.topic).chain(self.action.iter().map(|a| &a.topic)) {
+            if !topics.contains(t) {
+                topics.push(t.clone());
+            }
+        }
+        topics
     }
 }

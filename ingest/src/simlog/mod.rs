@@ -44,10 +44,7 @@ pub fn detect(src: &Path) -> Result<SimFormat, Error> {
         "npz" | "npy" => Ok(SimFormat::Numpy),
         _ if src.is_dir() => Ok(SimFormat::Numpy),
         _ if !src.exists() => Err(Error::io(src, std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or directory"))),
-        _ => Err(Error::Request(format!(
-            "{}: not a simulator log taxel knows (a Minari dataset directory, a D4RL .hdf5 file, a NumPy .npz/.npy file or a directory of .npy files)",
-            src.display()
-        ))),
+        _ => Err(Error::NotSimLog { path: src.to_owned() }),
     }
 }
 

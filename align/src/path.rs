@@ -4,6 +4,8 @@
 
 use arrow::array::{Array, ArrayRef, AsArray, UInt32Array};
 use arrow::datatypes::{DataType, Fields};
+use taxel_datasets::columns::ColumnError;
+use taxel_ingest::tables::reader::nearest;
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Seg {
@@ -16,7 +18,20 @@ pub enum Seg {
     All,
 }
 
-pub fn parse(path: &str) -> Result<Vec<Seg>, String> {
+/// Why a field path does not parse.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SyntaxError {
+    #[error("{path:?}: a `{open}` without its `{close}`")]
+    Unclosed { path: String, open: char, close: char },
+    #[error("{path:?}: [{inside}] is not an index or *")]
+    Index { path: String, inside: String },
+    #[error("an empty field path")]
+    Empty,
+    #[error("{path:?} must start with a field name")]
+    NoField { path: String },
+}
+
+pub fn parse(path: &str) -> Result<Vec<Seg>, SyntaxError> {
     let mut segs = Vec::new();
     let mut rest = path.trim();
     while !rest.is_empty() {
@@ -25,11 +40,15 @@ pub fn parse(path: &str) -> Result<Vec<Seg>, String> {
             continue;
         }
         if let Some(r) = rest.strip_prefix('[') {
-            let (inside, after) = r.split_once(']').ok_or_else(|| format!("{path:?}: a `[` without its `]`"))?;
-            segs.push(if inside.trim() == "*" { Seg::All } else { Seg::Index(inside.trim().parse().map_err(|_| format!("{path:?}: [{inside}] is not an index or *"))?) });
+            let (inside, after) = r.split_once(']').ok_or_else(|| SyntaxError::Unclosed { path: path.to_owned(), open: '[', close: ']' })?;
+            segs.push(if inside.trim() == "*" {
+                Seg::All
+            } else {
+                Seg::Index(inside.trim().parse().map_err(|_| SyntaxError::Index { path: path.to_owned(), inside: inside.to_owned() })?)
+            });
             rest = after;
         } else if let Some(r) = rest.strip_prefix('{') {
-            let (inside, after) = r.split_once('}').ok_or_else(|| format!("{path:?}: a `{{` without its `}}`"))?;
+            let (inside, after) = r.split_once('}').ok_or_else(|| SyntaxError::Unclosed { path: path.to_owned(), open: '{', close: '}' })?;
             segs.push(Seg::Fields(inside.split(',').map(|f| f.trim().to_owned()).collect()));
             rest = after;
         } else {
@@ -38,18 +57,39 @@ pub fn parse(path: &str) -> Result<Vec<Seg>, String> {
             rest = &rest[end..];
         }
     }
-    if segs.is_empty() {
-        return Err("an empty field path".into());
+    match segs.first() {
+        None => Err(SyntaxError::Empty),
+        Some(Seg::Field(_)) => Ok(segs),
+        Some(_) => Err(SyntaxError::NoField { path: path.to_owned() }),
     }
-    Ok(segs)
 }
 
-/// Why a path does not apply: what was missing, and the names that do exist there.
-#[derive(Debug, PartialEq)]
+/// Why a path does not apply to a row: where (`at`, the path up to there) and what was wrong.
+#[derive(Debug, thiserror::Error)]
+#[error("at `{}`: {problem}", if .at.is_empty() { "." } else { .at.as_str() })]
 pub struct PathError {
     pub at: String,
-    pub problem: String,
-    pub nearest: Vec<String>,
+    pub problem: PathProblem,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PathProblem {
+    #[error("a {dtype} value has no fields")]
+    NotStruct { dtype: DataType },
+    #[error("no field {name:?}; nearest: {}", .nearest.join(", "))]
+    NoField { name: String, nearest: Vec<String> },
+    #[error("{seg} on a {dtype} value, not a list")]
+    NotList { seg: String, dtype: DataType },
+    #[error("[{index}] past the end of a list of {len} in row {row}")]
+    PastEnd { index: usize, len: usize, row: usize },
+    #[error("lists of different lengths ({first} in row 0, {other} in row {row})")]
+    Ragged { first: usize, other: usize, row: usize },
+    #[error("fields with different numbers of values")]
+    UnevenFields,
+    #[error(transparent)]
+    Values(#[from] ColumnError),
+    #[error(transparent)]
+    Arrow(#[from] arrow::error::ArrowError),
 }
 
 /// Values of one path: `rows × width`, row-major, as f64.
@@ -63,26 +103,6 @@ pub struct Block {
 struct Partial {
     columns: Vec<ArrayRef>,
     per_row: usize,
-}
-
-/// The field names of a struct-typed array closest to `name` (edit distance), for errors.
-pub fn nearest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Vec<String> {
-    let mut scored: Vec<(usize, &str)> = candidates.into_iter().map(|c| (edit_distance(name, c), c)).collect();
-    scored.sort();
-    scored.into_iter().take(3).map(|(_, c)| c.to_owned()).collect()
-}
-
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1];
-        for (j, cb) in b.iter().enumerate() {
-            cur.push((prev[j] + (ca != *cb) as usize).min(prev[j + 1] + 1).min(cur[j] + 1));
-        }
-        prev = cur;
-    }
-    prev[b.len()]
 }
 
 fn field_names(f: &Fields) -> Vec<&str> {
@@ -105,9 +125,11 @@ pub fn extract(root: &ArrayRef, segs: &[Seg]) -> Result<Block, PathError> {
                         Seg::Fields(ns) => ns.iter().collect(),
                         _ => unreachable!(),
                     };
-                    let s = col.as_struct_opt().ok_or_else(|| PathError { at: at.clone(), problem: format!("a {} value has no fields", col.data_type()), nearest: vec![] })?;
+                    let s = col.as_struct_opt().ok_or_else(|| PathError { at: at.clone(), problem: PathProblem::NotStruct { dtype: col.data_type().clone() } })?;
                     for n in names {
-                        let child = s.column_by_name(n).ok_or_else(|| PathError { at: at.clone(), problem: format!("no field {n:?}"), nearest: nearest(n, field_names(s.fields())) })?;
+                        let child = s
+                            .column_by_name(n)
+                            .ok_or_else(|| PathError { at: at.clone(), problem: PathProblem::NoField { name: n.clone(), nearest: nearest(n, field_names(s.fields())) } })?;
                         next.push(child.clone());
                     }
                 }
@@ -153,16 +175,16 @@ fn seg_text(seg: &Seg) -> String {
 
 /// Element `i` of every list (each of the `per_row` elements of a row is a list).
 fn take_index(col: &ArrayRef, i: usize, at: &str) -> Result<ArrayRef, PathError> {
-    let bad = |p: String| PathError { at: at.to_owned(), problem: p, nearest: vec![] };
-    let (offsets, values): (Vec<usize>, ArrayRef) = list_parts(col).ok_or_else(|| bad(format!("[{i}] on a {} value, not a list", col.data_type())))?;
+    let bad = |problem| PathError { at: at.to_owned(), problem };
+    let (offsets, values): (Vec<usize>, ArrayRef) = list_parts(col).ok_or_else(|| bad(PathProblem::NotList { seg: format!("[{i}]"), dtype: col.data_type().clone() }))?;
     let mut idx = Vec::with_capacity(offsets.len() - 1);
     for (r, w) in offsets.windows(2).enumerate() {
         if i >= w[1] - w[0] {
-            return Err(bad(format!("[{i}] past the end of a list of {} in row {r}", w[1] - w[0])));
+            return Err(bad(PathProblem::PastEnd { index: i, len: w[1] - w[0], row: r }));
         }
         idx.push((w[0] + i) as u32);
     }
-    arrow::compute::take(values.as_ref(), &UInt32Array::from(idx), None).map_err(|e| bad(e.to_string()))
+    arrow::compute::take(values.as_ref(), &UInt32Array::from(idx), None).map_err(|e| bad(e.into()))
 }
 
 fn list_parts(col: &ArrayRef) -> Option<(Vec<usize>, ArrayRef)> {
@@ -186,12 +208,12 @@ fn list_parts(col: &ArrayRef) -> Option<(Vec<usize>, ArrayRef)> {
 
 /// The elements of every list, which must all be as long: (values, length).
 fn flatten_list(col: &ArrayRef, per_row: usize, at: &str) -> Result<(ArrayRef, usize), PathError> {
-    let bad = |p: String| PathError { at: at.to_owned(), problem: p, nearest: vec![] };
-    let (offsets, values) = list_parts(col).ok_or_else(|| bad(format!("[*] on a {} value, not a list", col.data_type())))?;
+    let bad = |problem| PathError { at: at.to_owned(), problem };
+    let (offsets, values) = list_parts(col).ok_or_else(|| bad(PathProblem::NotList { seg: "[*]".into(), dtype: col.data_type().clone() }))?;
     let lens: Vec<usize> = offsets.windows(2).map(|w| w[1] - w[0]).collect();
     let n = lens.first().copied().unwrap_or(0);
     if let Some((r, l)) = lens.iter().enumerate().find(|(_, &l)| l != n) {
-        return Err(bad(format!("lists of different lengths ({n} in row 0, {l} in row {})", r / per_row.max(1))));
+        return Err(bad(PathProblem::Ragged { first: n, other: *l, row: r / per_row.max(1) }));
     }
     Ok((values.slice(offsets[0], offsets[offsets.len() - 1] - offsets[0]), n))
 }
@@ -209,7 +231,7 @@ fn leaf_columns(col: &ArrayRef, per_row: usize, at: &str) -> Result<(Vec<ArrayRe
                 }
                 let (cols, kk) = leaf_columns(c, per_row, at)?;
                 if !out.is_empty() && kk != k {
-                    return Err(PathError { at: at.to_owned(), problem: "fields with different numbers of values".into(), nearest: vec![] });
+                    return Err(PathError { at: at.to_owned(), problem: PathProblem::UnevenFields });
                 }
                 k = kk;
                 out.extend(cols);
@@ -227,7 +249,7 @@ fn leaf_columns(col: &ArrayRef, per_row: usize, at: &str) -> Result<(Vec<ArrayRe
 /// Every value of a flat numeric column as f64 (nulls refused: never silent zeros).
 fn numbers(a: &ArrayRef, at: &str) -> Result<Vec<f64>, PathError> {
     let mut v = Vec::with_capacity(a.len());
-    taxel_datasets::columns::append_f64(a.as_ref(), 1, &mut v).map_err(|problem| PathError { at: at.to_owned(), problem, nearest: vec![] })?;
+    taxel_datasets::columns::append_f64(a.as_ref(), 1, &mut v).map_err(|e| PathError { at: at.to_owned(), problem: e.into() })?;
     Ok(v)
 }
 
@@ -246,8 +268,9 @@ mod tests {
             parse("sensors[0].forces[*].{x, y,z}").unwrap(),
             vec![Seg::Field("sensors".into()), Seg::Index(0), Seg::Field("forces".into()), Seg::All, Seg::Fields(vec!["x".into(), "y".into(), "z".into()])]
         );
-        assert!(parse("a[").is_err());
-        assert!(parse("a[x]").is_err());
+        assert!(matches!(parse("a["), Err(SyntaxError::Unclosed { .. })));
+        assert!(matches!(parse("a[x]"), Err(SyntaxError::Index { .. })));
+        assert!(matches!(parse("[0].x"), Err(SyntaxError::NoField { .. })));
     }
 
     /// Rows of {v: [{x, y}, {x, y}]}: `v[*].{x,y}` interleaves per element, `v[1].y` picks one.
@@ -266,8 +289,8 @@ mod tests {
         let b = extract(&root, &parse("v").unwrap()).unwrap();
         assert_eq!(b.width, 4, "a list of structs at the end: every number below it");
         let e = extract(&root, &parse("v[*].w").unwrap()).unwrap_err();
-        assert_eq!(e.nearest[0], "x");
+        assert!(matches!(&e.problem, PathProblem::NoField { nearest, .. } if nearest[0] == "x"), "{e}");
         let e = extract(&root, &parse("v[2]").unwrap()).unwrap_err();
-        assert!(e.problem.contains("past the end"), "{e:?}");
+        assert!(matches!(e.problem, PathProblem::PastEnd { index: 2, len: 2, row: 0 }), "{e}");
     }
 }

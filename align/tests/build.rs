@@ -3,18 +3,23 @@
 //! reward presets and done rules on a recording written here by the mcap crate (JSON messages
 //! with known displacements and forces) equal their closed forms; bad specs and data are refused.
 
-mod common;
-
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use common::*;
 use serde_json::Value;
+use taxel_align::spec::{BuildSpec, FirstTick, Resample, Stale};
+use taxel_align::{build, Built};
 use taxel_datasets::columns::append_f64;
 use taxel_datasets::Dataset;
-use taxel_ingest::build::spec::BuildSpec;
-use taxel_ingest::build::{build, Built};
 use taxel_ingest::ingest::IngestOptions;
+
+fn fixtures() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures")
+}
+
+fn load_json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
+}
 
 fn options() -> IngestOptions {
     IngestOptions { topics: None, recover: false, jobs: 1, msg_path: None }
@@ -99,7 +104,7 @@ fn values_at_each_tick_follow_hold_linear_and_next_action_from_the_truth() {
     let truth = load_json(&fixtures().join("mcap/ros2_lz4.mcap.truth.json"));
     let dir = tempfile::tempdir().unwrap();
     let mut spec = push_spec();
-    spec.observation[1].resample = taxel_ingest::build::spec::Resample::Linear;
+    spec.observation[1].resample = Resample::Linear;
     let (built, ds) = run(&spec, &fixtures().join("mcap/ros2_lz4.mcap"), dir.path(), "ds");
     let taxel: Value = load_json(&dir.path().join("ds/meta/taxel.json"));
     assert_eq!(taxel["build"]["non_causal_features"], serde_json::json!(["observation.wrench"]));
@@ -300,13 +305,13 @@ fn bad_specs_and_data_are_refused_with_what_exists() {
     spec.observation[2].max_age = Some(0.001);
     refused(&spec, &bag, dir.path(), &["observation.ee_position", "past max_age"]);
     let mut spec = push_spec();
-    spec.first_tick = taxel_ingest::build::spec::FirstTick::EpisodeStart;
+    spec.first_tick = FirstTick::EpisodeStart;
     refused(&spec, &bag, dir.path(), &["observation.tactile", "no sample at or before it"]);
 
     // A stale feature masked instead: flagged frames, counted.
     let mut spec = push_spec();
     spec.observation[2].max_age = Some(0.001);
-    spec.observation[2].stale = taxel_ingest::build::spec::Stale::Mask;
+    spec.observation[2].stale = Stale::Mask;
     let (built, ds) = run(&spec, &bag, dir.path(), "masked");
     let valid = column(&ds, 0, "observation.ee_position.valid");
     let masked = valid.iter().filter(|&&v| v == 0.0).count();

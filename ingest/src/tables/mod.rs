@@ -1,5 +1,7 @@
 //! Topic tables: one Parquet file per (topic, schema, encoding), written as units are decoded,
-//! and the index of them that `recording.json` holds.
+//! the index of them that `recording.json` holds, and ([`reader`]) their typed reader.
+
+pub mod reader;
 
 use std::collections::HashMap;
 use std::fs::File;
@@ -11,7 +13,7 @@ use arrow::datatypes::{DataType, Field, Schema, SchemaRef, TimeUnit};
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::properties::WriterProperties;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::container::SchemaDef;
 use crate::decode::column::StructColumn;
@@ -28,7 +30,7 @@ pub struct TableKey {
     pub message_encoding: String,
 }
 
-#[derive(Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TableInfo {
     pub name: String,
     pub file: String,
@@ -49,11 +51,11 @@ pub struct TableInfo {
     pub warnings: Vec<String>,
 }
 
-#[derive(Debug, Serialize, Clone, PartialEq)]
+#[derive(Debug, Serialize, Deserialize, Clone, PartialEq)]
 pub struct ChannelRef {
     pub input: usize,
     pub id: u32,
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub metadata: Vec<(String, String)>,
 }
 
@@ -180,7 +182,7 @@ impl TableSet {
             None => unreachable!("log_time is a timestamp array"),
         };
         columns.extend(rows.body.finish_columns());
-        let batch = RecordBatch::try_new(t.schema.clone(), columns).map_err(|e| Error::Request(format!("table {}: {e}", t.info.name)))?;
+        let batch = RecordBatch::try_new(t.schema.clone(), columns).map_err(|source| Error::Columns { topic: t.info.topic.clone(), source })?;
         if t.writer.is_none() {
             let f = File::create(&t.path).map_err(|e| Error::io(&t.path, e))?;
             // Sensor values rarely repeat: dictionary pages cost time and then fall back anyway.

@@ -1,0 +1,333 @@
+//! taxel-align: topic tables (or recordings, ingested on the fly) into a dataset with one row per
+//! control step, from a declarative spec: features resampled onto the output clock without
+//! look-ahead unless asked, the action aligned, episodes cut at markers, gaps or files, rewards
+//! from the seeds' presets, and terminal/truncation rules. Topics are read a batch at a time
+//! through cursors that only move forward, so memory is bounded by the batch, not the recording.
+
+mod done;
+mod episodes;
+pub mod input;
+pub mod path;
+mod series;
+pub mod spec;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use arrow::array::{ArrayRef, RecordBatch};
+use arrow::datatypes::{DataType, Field, Schema};
+use indexmap::IndexMap;
+use serde::Serialize;
+use taxel_datasets::columns::{numeric_column, ColumnError};
+use taxel_datasets::{DatasetSpec, DatasetWriter, Dtype, Feature, FrameTasks, Written};
+use taxel_features::reward::{Frames, Reward, RewardError};
+use taxel_ingest::ingest::IngestOptions;
+
+use input::Input;
+use series::Series;
+use spec::{Align, BuildSpec, FeatureSpec, FirstTick, Resample, Stale, Task};
+
+#[derive(Debug, Serialize)]
+pub struct EpisodeReport {
+    pub input: String,
+    pub task: String,
+    pub start_ns: i64,
+    pub end_ns: i64,
+    pub frames: usize,
+    /// Frames where a feature was stale and masked.
+    pub masked_frames: usize,
+    pub terminated: bool,
+    pub truncated: bool,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Built {
+    pub written: Written,
+    pub episodes: Vec<EpisodeReport>,
+    pub notes: Vec<String>,
+}
+
+/// Builds the dataset `out` from `inputs` (and the spec's own inputs).
+pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &IngestOptions) -> Result<Built, Error> {
+    let inputs: Vec<PathBuf> = spec.inputs.iter().chain(inputs).cloned().collect();
+    if inputs.is_empty() {
+        return Err(Error::NoInputs);
+    }
+    for f in &spec.observation {
+        if !f.name.starts_with("observation.") {
+            return Err(Error::ObservationName { name: f.name.clone() });
+        }
+    }
+    let mut notes = Vec::new();
+    let topics = spec.topics();
+    // Every input's episodes first: curricula need their number and order.
+    let mut opened = Vec::new();
+    for (i, source) in inputs.iter().enumerate() {
+        let input = Input::open(source, i, &topics, ingest_options)?;
+        if input.ingested() {
+            notes.push(format!("{}: ingested only the {} topics the spec reads: {}", source.display(), topics.len(), topics.join(", ")));
+        }
+        let windows = episodes::windows(spec, &input, &mut notes)?;
+        opened.push((input, windows));
+    }
+    let n_episodes: usize = opened.iter().map(|(_, w)| w.len()).sum();
+    if n_episodes == 0 {
+        return Err(Error::NoEpisodes);
+    }
+    let step_ns = 1e9 / spec.fps as f64;
+    let mut reward = spec.reward.as_ref().map(Reward::new).transpose()?;
+    let mut writer: Option<(DatasetWriter, IndexMap<String, Feature>)> = None;
+    let mut reports = Vec::new();
+    let mut e = 0;
+    for (input, windows) in &opened {
+        let source = &input.source;
+        let mut feats = Vec::new();
+        for f in &spec.observation {
+            feats.push(Series::open(input, spec, f)?);
+        }
+        let mut action = match &spec.action {
+            Some(a) => {
+                let f = FeatureSpec { name: "action".into(), topic: a.topic.clone(), field: a.field.clone(), dtype: spec::Dtype::Float32, resample: Resample::Hold, max_age: a.max_age, stale: Stale::Error };
+                Some((Series::open(input, spec, &f)?, a.align))
+            }
+            None => None,
+        };
+        let file_task = source.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        for window in windows {
+            let (mut t0, t1) = (window.start, window.end);
+            let index = e;
+            e += 1;
+            if spec.first_tick == FirstTick::AllPresent {
+                let mut first = t0;
+                let held = action.iter_mut().filter(|(_, al)| *al == Align::Hold).map(|(a, _)| a);
+                for s in feats.iter_mut().chain(held) {
+                    s.cursor.advance_before(t0)?;
+                    if let Some(t) = s.cursor.peek()? {
+                        first = first.max(t);
+                    }
+                }
+                if first > t0 {
+                    notes.push(format!("{}: episode at {t0} ns: the first tick waits {:.1} ms for every feature's first sample", source.display(), (first - t0) as f64 / 1e6));
+                    t0 = first;
+                }
+            }
+            let mut ticks: Vec<i64> = (0..).map(|k| t0 + (k as f64 * step_ns).round() as i64).take_while(|&t| t <= t1).collect();
+            if let Some(limit) = spec.done.time_limit {
+                ticks.retain(|&t| (t - t0) as f64 / 1e9 <= limit);
+            }
+            let mut action_values = None;
+            if let Some((a, align)) = action.as_mut() {
+                match align {
+                    Align::Next => {
+                        // The first action published at or after each tick, inside the episode;
+                        // the tail without one is dropped.
+                        let mut v = Vec::with_capacity(ticks.len() * a.width);
+                        let mut keep = 0;
+                        for &t in &ticks {
+                            a.cursor.advance_before(t)?;
+                            match a.cursor.peek()? {
+                                Some(tn) if tn <= t1 => v.extend_from_slice(a.cursor.next_values()),
+                                _ => break,
+                            }
+                            keep += 1;
+                        }
+                        if keep < ticks.len() {
+                            notes.push(format!("{}: episode at {t0} ns: {} last frames have no later action and are dropped", source.display(), ticks.len() - keep));
+                        }
+                        ticks.truncate(keep);
+                        action_values = Some((v, a.width));
+                    }
+                    Align::Hold => action_values = Some((a.at(&ticks, source)?.0, a.width)),
+                }
+            }
+            if ticks.is_empty() {
+                notes.push(format!("{}: the episode at {t0}..{t1} ns holds no tick: left out", source.display()));
+                continue;
+            }
+            let mut frames: Frames = IndexMap::new();
+            let mut masked = vec![false; ticks.len()];
+            for s in feats.iter_mut() {
+                let (v, valid) = s.at(&ticks, source)?;
+                if s.stale == Stale::Mask {
+                    masked.iter_mut().zip(&valid).for_each(|(m, ok)| *m |= !ok);
+                    frames.insert(format!("{}.valid", s.name), (valid.iter().map(|&b| b as u8 as f64).collect(), 1));
+                }
+                frames.insert(s.name.clone(), (v, s.width));
+            }
+            if let Some(a) = action_values {
+                frames.insert("action".into(), a);
+            }
+            let flags = done::episode_flags(spec, reward.as_mut(), &frames, index, n_episodes, &mut notes)?;
+            let n = flags.done.len();
+            if n == 0 {
+                continue;
+            }
+            for (v, w) in frames.values_mut() {
+                v.truncate(n * *w);
+            }
+            let task = match &spec.task {
+                Task::FileName => file_task.clone(),
+                Task::Text(t) => t.clone(),
+                Task::Marker => window.task.clone(),
+            };
+            if writer.is_none() {
+                writer = Some(create_writer(spec, &frames, flags.reward.is_some(), out)?);
+            }
+            let (w, features) = writer.as_mut().expect("created above");
+            write_episode(w, features, &frames, &flags, &task, &source.display().to_string(), index)?;
+            reports.push(EpisodeReport {
+                input: source.display().to_string(),
+                task,
+                start_ns: t0,
+                end_ns: t1,
+                frames: n,
+                masked_frames: masked[..n].iter().filter(|&&m| m).count(),
+                terminated: flags.done[n - 1],
+                truncated: flags.truncated[n - 1],
+            });
+        }
+    }
+    for (input, _) in &opened {
+        let fallback = input.on_log_time.borrow();
+        if !fallback.is_empty() {
+            notes.push(format!("{}: {} lack the clock field {:?}: read on log_time", input.source.display(), fallback.iter().cloned().collect::<Vec<_>>().join(", "), spec.clock));
+        }
+    }
+    let (mut w, _) = writer.ok_or(Error::NoFrames)?;
+    let non_causal: Vec<&str> = spec.observation.iter().filter(|f| f.resample == Resample::Linear).map(|f| f.name.as_str()).collect();
+    w.set_provenance("build", serde_json::json!({"spec": spec, "inputs": inputs, "non_causal_features": non_causal, "notes": &notes}));
+    Ok(Built { written: w.finish()?, episodes: reports, notes })
+}
+
+fn create_writer(spec: &BuildSpec, frames: &Frames, reward: bool, out: &Path) -> Result<(DatasetWriter, IndexMap<String, Feature>), Error> {
+    let mut features = IndexMap::new();
+    for (name, (_, w)) in frames {
+        let dtype = if name.ends_with(".valid") {
+            Dtype::Bool
+        } else {
+            match spec.observation.iter().find(|f| &f.name == name).map(|f| f.dtype) {
+                Some(spec::Dtype::Float64) => Dtype::Float64,
+                _ => Dtype::Float32,
+            }
+        };
+        features.insert(name.clone(), Feature::new(dtype, vec![*w]));
+    }
+    if reward {
+        features.insert("next.reward".into(), Feature::new(Dtype::Float32, vec![1]));
+    }
+    features.insert("next.done".into(), Feature::new(Dtype::Bool, vec![1]));
+    features.insert("next.truncated".into(), Feature::new(Dtype::Bool, vec![1]));
+    let w = DatasetWriter::create(out, DatasetSpec { fps: spec.fps, robot_type: None, features: features.clone(), record_sources: true })?;
+    Ok((w, features))
+}
+
+fn write_episode(w: &mut DatasetWriter, features: &IndexMap<String, Feature>, frames: &Frames, flags: &done::Flags, task: &str, source: &str, index: usize) -> Result<(), Error> {
+    let mut fields = Vec::new();
+    let mut arrays: Vec<ArrayRef> = Vec::new();
+    let mut push = |name: &str, values: &[f64]| -> Result<(), Error> {
+        let f = features.get(name).ok_or_else(|| Error::NewColumn { episode: index, column: name.to_owned() })?;
+        let a = numeric_column(f, values).map_err(|problem| Error::Column { episode: index, column: name.to_owned(), problem })?;
+        fields.push(Field::new(name, a.data_type().clone(), false));
+        arrays.push(a);
+        Ok(())
+    };
+    for (name, (v, _)) in frames {
+        push(name, v)?;
+    }
+    if let Some(r) = &flags.reward {
+        push("next.reward", r)?;
+    }
+    let ones = |b: &[bool]| b.iter().map(|&x| if x { 1.0 } else { 0.0 }).collect::<Vec<f64>>();
+    push("next.done", &ones(&flags.done))?;
+    push("next.truncated", &ones(&flags.truncated))?;
+    let batch = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|source| Error::Frames { episode: index, source })?;
+    w.write_episode(&batch, FrameTasks::Same(task), Some(source))?;
+    Ok(())
+}
+
+/// What went wrong building a dataset: names the input, topic, field, tick or episode.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Ingest(#[from] taxel_ingest::Error),
+    #[error(transparent)]
+    Dataset(#[from] taxel_datasets::Error),
+    #[error(transparent)]
+    Reward(#[from] RewardError),
+    #[error("{path}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: not a build spec")]
+    Spec {
+        path: PathBuf,
+        #[source]
+        source: toml::de::Error,
+    },
+    #[error("{path}: fps must be above 0")]
+    ZeroFps { path: PathBuf },
+    #[error("no inputs: name recordings or ingest outputs on the command line or in the spec's `inputs`")]
+    NoInputs,
+    #[error("feature {name:?}: observation names start with \"observation.\"")]
+    ObservationName { name: String },
+    #[error("the inputs hold no episode")]
+    NoEpisodes,
+    #[error("no episode holds a frame")]
+    NoFrames,
+    #[error("{input}: no topic {topic:?}; nearest: {}", .nearest.join(", "))]
+    NoTopic { input: PathBuf, topic: String, nearest: Vec<String> },
+    #[error("{input}: topic {topic}: no field {field:?}; nearest: {}", .nearest.join(", "))]
+    NoField { input: PathBuf, topic: String, field: String, nearest: Vec<String> },
+    #[error("{input}: {topic}: {problem}")]
+    Markers { input: PathBuf, topic: String, problem: MarkerProblem },
+    #[error("{input}: feature {feature} at tick {tick} ns: {why} (set stale = \"mask\" to keep such frames, flagged in {feature}.valid)")]
+    Stale { input: PathBuf, feature: String, tick: i64, why: Staleness },
+    #[error("{input}: topic {topic}: {field} is {dtype}, not text")]
+    NotText { input: PathBuf, topic: String, field: String, dtype: DataType },
+    #[error("{input}: topic {topic}: the clock {clock:?} is not a timestamp field")]
+    Clock { input: PathBuf, topic: String, clock: String },
+    #[error("{input}: topic {topic}: time goes backwards at row {row} ({time} ns after {last} ns on the {clock} clock)")]
+    Backwards { input: PathBuf, topic: String, row: usize, time: i64, last: i64, clock: String },
+    #[error("{input}: topic {topic}: {problem}")]
+    PathSyntax { input: PathBuf, topic: String, problem: path::SyntaxError },
+    #[error("{input}: topic {topic} field {field:?}: {problem}")]
+    Path { input: PathBuf, topic: String, field: String, problem: path::PathError },
+    #[error("{input}: topic {topic} has no messages")]
+    NoMessages { input: PathBuf, topic: String },
+    #[error("{input}: topic {topic} field {field:?}: {width} values per row from row {row}, {before} before")]
+    WidthChange { input: PathBuf, topic: String, field: String, width: usize, before: usize, row: usize },
+    #[error("episode {episode}: no column {column:?} for the done rules; the frames hold {}", .columns.join(", "))]
+    DoneColumn { episode: usize, column: String, columns: Vec<String> },
+    #[error("episode {episode}: column {column}: {problem}")]
+    Column { episode: usize, column: String, problem: ColumnError },
+    #[error("episode {episode}: column {column} is not in the first episode")]
+    NewColumn { episode: usize, column: String },
+    #[error("episode {episode}: the frames do not form a batch")]
+    Frames {
+        episode: usize,
+        #[source]
+        source: arrow::error::ArrowError,
+    },
+}
+
+/// What is wrong with an input's episode markers.
+#[derive(Debug, thiserror::Error)]
+pub enum MarkerProblem {
+    #[error("a start marker at {at} ns while the episode started at {open} ns has no end marker")]
+    StartInside { at: i64, open: i64 },
+    #[error("an end marker {text:?} at {at} ns without a start")]
+    EndWithoutStart { at: i64, text: String },
+    #[error("the episode started at {open} ns has no end marker (episodes.unterminated = \"drop\" or \"end\" handles it)")]
+    Unterminated { open: i64 },
+}
+
+/// Why a feature has no fresh sample at a tick.
+#[derive(Debug, thiserror::Error)]
+pub enum Staleness {
+    #[error("no sample at or before it")]
+    NoSample,
+    #[error("the sample is {age_s:.3} s old, past max_age")]
+    Old { age_s: f64 },
+}
