@@ -2,9 +2,9 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::Args;
-use taxel_datasets::merge::{MergeOptions, Source};
+use taxel_datasets::merge::MergeOptions;
 use taxel_datasets::split::SplitOptions;
 use taxel_datasets::Dataset;
 
@@ -145,51 +145,9 @@ pub struct MergeArgs {
     pub seed: u64,
 }
 
-fn split_pair(s: &str) -> Result<(&str, &str)> {
-    s.split_once('=').with_context(|| format!("expected NAME=VALUE, got {s:?}"))
-}
-
 pub fn merge(args: MergeArgs, out: &Printer) -> Result<()> {
-    let mut sources: Vec<Source> = args
-        .inputs
-        .iter()
-        .map(|p| Source { tag: p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned()), path: p.clone() })
-        .collect();
-    // A tag names the first untagged input with its path, or adds the path as a new input.
-    let mut tagged = vec![false; sources.len()];
-    for t in &args.tags {
-        let (name, path) = split_pair(t)?;
-        let path = PathBuf::from(path);
-        match sources.iter().zip(&tagged).position(|(s, &done)| s.path == path && !done) {
-            Some(i) => sources[i].tag = name.to_owned(),
-            None => sources.push(Source { tag: name.to_owned(), path }),
-        }
-        tagged.resize(sources.len(), false);
-        if let Some(i) = sources.iter().rposition(|s| s.tag == name) {
-            tagged[i] = true;
-        }
-    }
-    for (i, s) in sources.iter().enumerate() {
-        if sources[..i].iter().any(|o| o.tag == s.tag) {
-            bail!("two sources are named {}; name them apart with --tag NAME=PATH", s.tag);
-        }
-    }
-    let mix = if args.mix.is_empty() {
-        None
-    } else {
-        Some(
-            args.mix
-                .iter()
-                .map(|m| {
-                    let (n, p) = split_pair(m)?;
-                    Ok((n.to_owned(), p.parse::<f64>().with_context(|| format!("share {p:?} of {n} is not a number"))?))
-                })
-                .collect::<Result<Vec<_>>>()?,
-        )
-    };
-    if mix.is_none() && args.frames.is_some() {
-        bail!("--frames needs --mix");
-    }
+    let sources = taxel_datasets::merge::sources(&args.inputs, &args.tags)?;
+    let mix = taxel_datasets::merge::parse_mix(&args.mix)?;
     let options = MergeOptions { mix, frames: args.frames, seed: args.seed };
     let bar = progress::bar(0, "merging episodes", false);
     let report = taxel_datasets::merge::merge(&sources, &args.out, &options, &mut |done, total| {

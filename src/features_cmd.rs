@@ -5,8 +5,9 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use taxel_datasets::Dataset;
-use taxel_features::autoencoder::{encode_dataset, train_on_dataset, AeConfig, Autoencoder};
+use taxel_features::autoencoder::{encode_dataset, report, train_on_dataset, AeConfig, Autoencoder};
 use taxel_features::pipeline::{apply, PipelineSpec};
+use taxel_features::reward::relabel::relabel;
 
 use crate::output::Printer;
 
@@ -90,7 +91,7 @@ pub fn run(command: FeaturesCommand, out: &Printer) -> Result<()> {
         FeaturesCommand::Ae(AeCommand::Train(a)) => {
             let ds = open(&a.dataset)?;
             let config = AeConfig { hidden: a.hidden, latent: a.latent, max_epochs: a.epochs, seed: a.seed, ..Default::default() };
-            let device: taxel_features::torch::DeviceChoice = a.device.parse()?;
+            let device: taxel_torch::DeviceChoice = a.device.parse()?;
             let ae = train_on_dataset(&ds, &a.input, config, device.resolve()?, &a.out)?;
             out.print(&ae.meta, |m| {
                 let r = m.record.as_ref().expect("trained");
@@ -109,25 +110,15 @@ pub fn run(command: FeaturesCommand, out: &Printer) -> Result<()> {
         FeaturesCommand::Ae(AeCommand::Report(a)) => {
             let ae = Autoencoder::load(&a.ae, tch::Device::Cpu)?;
             let ds = open(&a.dataset)?;
-            let x = ds.load_f32(&[&ae.meta.input])?;
-            let (r2, per_channel) = ae.evaluate(&x.data);
-            let legend = match &a.png {
-                Some(png) => {
-                    let labels = taxel_datasets::split::frame_labels(&ds, &a.label)?;
-                    let points = taxel_features::latent_plot::pca_2d(&ae.encode(&x.data), ae.meta.config.latent as usize)?;
-                    taxel_features::latent_plot::scatter_png(&points, &labels, png, 512)?
-                }
-                None => Vec::new(),
-            };
-            let report = serde_json::json!({"input": ae.meta.input, "frames": x.rows, "r2": r2, "r2_per_channel": per_channel, "png": a.png, "legend": legend});
-            out.print(&report, |_| {
-                let mut t = format!("{} frames of {}: R² (eq. 14, mean over samples) {r2:.4}\nper channel:\n", x.rows, ae.meta.input);
-                for (i, c) in per_channel.iter().enumerate() {
+            let r = report(&ae, &ds, a.png.as_deref(), &a.label)?;
+            out.print(&r, |r| {
+                let mut t = format!("{} frames of {}: R² (eq. 14, mean over samples) {:.4}\nper channel:\n", r.frames, r.input, r.r2);
+                for (i, c) in r.r2_per_channel.iter().enumerate() {
                     t += &format!("  [{i:>2}] {c:.4}\n");
                 }
-                if let Some(png) = &a.png {
+                if let Some(png) = &r.png {
                     t += &format!("latent space (PCA) in {}, coloured by {}:\n", png.display(), a.label);
-                    for (l, c) in &legend {
+                    for (l, c) in &r.legend {
                         t += &format!("  #{:02x}{:02x}{:02x} {l}\n", c[0], c[1], c[2]);
                     }
                 }
@@ -146,4 +137,32 @@ pub fn run(command: FeaturesCommand, out: &Printer) -> Result<()> {
             })
         }
     }
+}
+
+#[derive(Args)]
+pub struct RelabelArgs {
+    /// A TOML file with a `[reward]` table (a reward file, or a build spec whose reward to reuse).
+    #[arg(long)]
+    pub reward: PathBuf,
+    pub dataset: PathBuf,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `taxel relabel`: the dataset's rewards computed anew from a preset or an expression.
+pub fn relabel_cmd(a: RelabelArgs, out: &Printer) -> Result<()> {
+    let spec = taxel_features::reward::read_spec(&a.reward)?;
+    let ds = open(&a.dataset)?;
+    let r = relabel(&ds, &spec, &a.out).with_context(|| format!("relabelling {}", a.dataset.display()))?;
+    out.print(&r, |r| {
+        format!(
+            "wrote {}: {} episodes, {} frames with rewards from {}; {} episodes reached the goal ({} frames after it dropped)",
+            r.written.path.display(),
+            r.written.episodes,
+            r.written.frames,
+            a.reward.display(),
+            r.goals,
+            r.frames_dropped
+        )
+    })
 }

@@ -1,11 +1,12 @@
-//! `taxel inspect` and `taxel ingest`: recordings to topic tables.
+//! `taxel inspect`, `taxel ingest`, `taxel ingest-sim` and `taxel build`: recordings to topic
+//! tables, simulator logs and topic tables to datasets.
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
 use taxel_ingest::ingest::IngestOptions;
-use taxel_ingest::sim::SimOptions;
+use taxel_ingest::simlog::SimOptions;
 
 use crate::output::Printer;
 use crate::progress;
@@ -126,15 +127,21 @@ pub struct IngestSimArgs {
     /// Frames per second (default: the median step of a time array, else 100).
     #[arg(long)]
     pub fps: Option<u32>,
+    /// Rewards from a TOML file's `[reward]` table (a preset such as seed 004's, or an expression)
+    /// instead of the log's own.
+    #[arg(long)]
+    pub reward: Option<PathBuf>,
 }
 
 pub fn ingest_sim(args: IngestSimArgs, out: &Printer) -> Result<()> {
     let opts = SimOptions { map: args.map, task: args.task, fps: args.fps };
-    let imported = taxel_ingest::sim::import(&args.source, &args.out, &opts).with_context(|| format!("importing {}", args.source.display()))?;
-    out.print(&imported, |i| {
+    let reward = args.reward.as_deref().map(taxel_features::reward::read_spec).transpose()?;
+    let result = taxel_align::simlog::import(&args.source, &args.out, &opts, reward.as_ref()).with_context(|| format!("importing {}", args.source.display()))?;
+    out.print(&result, |r| {
+        let i = &r.imported;
         let mut t = format!(
             "wrote {} ({}): {} episodes ({} terminated, {} truncated), {} frames at {} fps ({})\n",
-            i.written.path.display(),
+            args.out.display(),
             i.format,
             i.written.episodes,
             i.terminated,
@@ -148,6 +155,9 @@ pub fn ingest_sim(args: IngestSimArgs, out: &Printer) -> Result<()> {
         }
         for n in &i.notes {
             t += &format!("  note: {n}\n");
+        }
+        if let (Some(rl), Some(path)) = (&r.relabelled, &args.reward) {
+            t += &format!("  rewards from {}: {} episodes reached the goal ({} frames after it dropped)\n", path.display(), rl.goals, rl.frames_dropped);
         }
         t.trim_end().to_owned()
     })
@@ -168,9 +178,9 @@ pub struct BuildArgs {
 }
 
 pub fn build(args: BuildArgs, out: &Printer) -> Result<()> {
-    let spec = taxel_ingest::build::spec::BuildSpec::read(&args.spec)?;
+    let spec = taxel_align::spec::BuildSpec::read(&args.spec)?;
     let options = IngestOptions { topics: None, recover: false, jobs: 1, msg_path: args.msg_path };
-    let built = taxel_ingest::build::build(&spec, &args.inputs, &args.out, &options).with_context(|| format!("building {}", args.out.display()))?;
+    let built = taxel_align::build(&spec, &args.inputs, &args.out, &options).with_context(|| format!("building {}", args.out.display()))?;
     out.print(&built, |b| {
         let mut t = format!("wrote {}: {} episodes, {} frames at {} fps\n", b.written.path.display(), b.written.episodes, b.written.frames, spec.fps);
         for e in &b.episodes {

@@ -52,11 +52,13 @@ enum Command {
     /// Tactile encodings: apply a feature pipeline to a dataset.
     #[command(subcommand)]
     Features(features_cmd::FeaturesCommand),
+    /// Compute a dataset's rewards anew from a reward preset or expression, writing a new dataset.
+    Relabel(features_cmd::RelabelArgs),
     /// Train an offline learner (dqn, sac, cql, rbfq, bc) from a dataset into a run directory.
     Train(rl_cmd::TrainArgs),
     /// How good a trained policy is: returns in a built-in environment, or the offline metrics.
     Eval(rl_cmd::EvalArgs),
-    /// Run a behaviour policy in a built-in environment (cartpole, pendulum) and write a dataset.
+    /// Run a behaviour policy in an environment (cartpole, pendulum, ...) and write a dataset.
     Collect(rl_cmd::CollectArgs),
     /// Report the linked libtorch, its threads and the CUDA devices it can use.
     Doctor,
@@ -87,24 +89,17 @@ fn run(command: Command, out: &output::Printer) -> Result<()> {
         Command::Filter(a) => datasets_cmd::filter(a, out),
         Command::Split(a) => datasets_cmd::split(a, out),
         Command::Features(c) => features_cmd::run(c, out),
+        Command::Relabel(a) => features_cmd::relabel_cmd(a, out),
         Command::Build(a) => ingest_cmd::build(a, out),
         Command::Train(a) => rl_cmd::train_cmd(a, out),
         Command::Eval(a) => rl_cmd::eval_cmd(a, out),
         Command::Collect(a) => rl_cmd::collect_cmd(a, out),
-        Command::Doctor => {
-            let report = taxel_features::torch::report();
-            out.print(&report, |r| {
-                format!(
-                    "libtorch {} ({}) at {}\nthreads: {}\nCUDA: {} ({} devices, cuDNN {})",
-                    r.libtorch_version.as_deref().unwrap_or("of unknown version"),
-                    r.variant.as_deref().unwrap_or("unknown build"),
-                    r.libtorch_dir,
-                    r.threads,
-                    if r.cuda_available { "available" } else { "not available" },
-                    r.cuda_devices,
-                    if r.cudnn_available { "available" } else { "not available" },
-                )
-            })
-        }
+        Command::Doctor => out.print(&taxel_torch::device::report(), |r| r.to_string()),
     }
+}
+
+/// Every environment `collect`, `eval --env` and training accept: the built-in ones, and those
+/// other crates register.
+fn environments() -> taxel_env::Registry {
+    taxel_env::Registry::builtin()
 }

@@ -6,12 +6,13 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::ProgressBar;
-use taxel_features::torch::DeviceChoice;
-use taxel_offline_rl::collect::{collect, Behaviour, CollectOptions};
-use taxel_offline_rl::env;
-use taxel_offline_rl::eval::evaluate;
-use taxel_offline_rl::policy::Policy;
-use taxel_offline_rl::train::{train, Algorithm, Progress, TrainConfig};
+use taxel_env::{EnvOptions, RandomPolicy};
+use taxel_offline_rl::collect::{collect, CollectOptions};
+use taxel_offline_rl::config::{Overrides, TrainConfig};
+use taxel_offline_rl::eval::{evaluate_run, offline_report};
+use taxel_offline_rl::policy::ExportedPolicy;
+use taxel_offline_rl::train::{train, Progress};
+use taxel_torch::DeviceChoice;
 
 use crate::output::Printer;
 use crate::progress;
@@ -57,36 +58,16 @@ impl Progress for Bar {
 }
 
 pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
-    let mut config = match &a.config {
-        Some(p) => TrainConfig::read(p)?,
-        None => TrainConfig::default(),
-    };
-    config.algorithm = a.algorithm.parse::<Algorithm>()?;
-    if let Some(d) = a.dataset {
-        config.dataset = d;
-    }
-    if let Some(s) = a.steps {
-        config.steps = s;
-    }
-    if let Some(s) = a.seed {
-        config.seed = s;
-    }
-    if let Some(o) = a.observation {
-        config.observation = o;
-    }
-    if let Some(c) = a.action {
-        config.action_column = c;
-    }
-    if config.dataset.as_os_str().is_empty() && !a.resume {
-        anyhow::bail!("no dataset: pass --dataset D (or `dataset` in --config)");
-    }
+    let overrides = Overrides { dataset: a.dataset, steps: a.steps, seed: a.seed, observation: a.observation, action_column: a.action };
+    let config = TrainConfig::for_command(&a.algorithm, a.config.as_deref(), overrides)?;
     let device = a.device.parse::<DeviceChoice>()?.resolve()?;
-    let bar = progress::bar(config.steps, "training", false);
-    let mut p = Bar(bar);
-    let summary = train(&config, &a.out, a.resume, device, &mut p).with_context(|| format!("training {}", a.out.display()))?;
-    p.0.finish_and_clear();
+    // Training allocates and frees many mid-sized tensors a step: keep freed memory for reuse.
+    taxel_torch::keep_freed_memory();
+    let mut bar = Bar(progress::bar(config.steps, "training", false));
+    let summary = train(&config, &a.out, a.resume, device, &mut bar).with_context(|| format!("training {}", a.out.display()))?;
+    bar.0.finish_and_clear();
     out.print(&summary, |s| {
-        let mut t = format!("trained {:?} for {} steps on {} -> {}\n", s.algorithm, s.steps, s.device, s.run.display());
+        let mut t = format!("trained {} for {} steps on {} -> {}\n", s.algorithm.name(), s.steps, s.device, s.run.display());
         if let Some(r) = s.resumed_from {
             t += &format!("  resumed from the checkpoint at step {r}\n");
         }
@@ -109,10 +90,13 @@ pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
 pub struct EvalArgs {
     /// A run directory written by `taxel train`.
     pub run: PathBuf,
-    /// Run the policy in a built-in environment (cartpole, pendulum); without it, print the
-    /// offline metrics of the run.
+    /// Run the policy in an environment (cartpole, pendulum, or another registered one); without
+    /// it, print the offline metrics of the run.
     #[arg(long)]
     pub env: Option<String>,
+    /// Environment settings, KEY=VALUE (repeatable).
+    #[arg(long = "env-option", value_name = "KEY=VALUE")]
+    pub env_options: Vec<String>,
     #[arg(long, default_value_t = 20)]
     pub episodes: usize,
     #[arg(long, default_value_t = 0)]
@@ -120,36 +104,31 @@ pub struct EvalArgs {
 }
 
 pub fn eval_cmd(a: EvalArgs, out: &Printer) -> Result<()> {
-    match &a.env {
-        Some(name) => {
-            let mut e = env::make(name)?;
-            let policy = Policy::load(&a.run)?;
-            let config_path = a.run.join("config.toml");
-            let gamma = TrainConfig::read(&config_path).with_context(|| format!("reading the run's discount from {}", config_path.display()))?.gamma;
-            let r = evaluate(e.as_mut(), &policy, a.episodes, a.seed, gamma);
-            out.print(&r, |r| {
-                let mut t = format!("{}: {} episodes, return {:.2} ± {:.2} (mean ± std)", r.env, r.episodes, r.mean, r.std);
-                if let Some(d) = &r.discounted {
-                    t += &format!("; discounted (γ = {}) {:.2}, what the run's FQE estimates", d.gamma, d.mean);
-                }
-                t
-            })
+    let Some(name) = &a.env else {
+        let report = offline_report(&a.run)?;
+        return out.print(&report, |v| serde_json::to_string_pretty(v).expect("json"));
+    };
+    let mut env = crate::environments().make(name, &EnvOptions::parse(&a.env_options)?)?;
+    let r = evaluate_run(&a.run, env.as_mut(), a.episodes, a.seed).with_context(|| format!("evaluating {} in {name}", a.run.display()))?;
+    out.print(&r, |r| {
+        let mut t = format!("{}: {} episodes, return {:.2} ± {:.2} (mean ± std)", r.env, r.episodes, r.mean, r.std);
+        if let Some(d) = &r.discounted {
+            t += &format!("; discounted (γ = {}) {:.2}, what the run's FQE estimates", d.gamma, d.mean);
         }
-        None => {
-            let p = a.run.join("offline_eval.json");
-            let text = std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
-            let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", p.display()))?;
-            out.print(&v, |v| serde_json::to_string_pretty(v).expect("json"))
-        }
-    }
+        t
+    })
 }
 
 #[derive(Args)]
 pub struct CollectArgs {
-    /// cartpole or pendulum.
+    /// cartpole, pendulum, or another registered environment.
     #[arg(long)]
     pub env: String,
-    /// random, heuristic (CartPole: PD on the pole angle; Pendulum: energy swing-up) or a run directory.
+    /// Environment settings, KEY=VALUE (repeatable).
+    #[arg(long = "env-option", value_name = "KEY=VALUE")]
+    pub env_options: Vec<String>,
+    /// random, a controller of the environment (heuristic: CartPole's PD on the pole angle,
+    /// Pendulum's energy swing-up) or a run directory.
     #[arg(long, default_value = "heuristic")]
     pub policy: String,
     /// Probability of a uniformly random action at each step.
@@ -167,14 +146,17 @@ pub struct CollectArgs {
 }
 
 pub fn collect_cmd(a: CollectArgs, out: &Printer) -> Result<()> {
-    let mut e = env::make(&a.env)?;
-    let behaviour = match a.policy.as_str() {
-        "random" => Behaviour::Random,
-        "heuristic" => Behaviour::Heuristic,
-        run => Behaviour::Policy(Box::new(Policy::load(std::path::Path::new(run)).with_context(|| format!("loading the policy of {run}"))?)),
+    let registry = crate::environments();
+    let options = EnvOptions::parse(&a.env_options)?;
+    let mut env = registry.make(&a.env, &options)?;
+    let run = std::path::Path::new(&a.policy);
+    let mut behaviour: Box<dyn taxel_env::Policy> = match a.policy.as_str() {
+        "random" => Box::new(RandomPolicy::new(env.action_space(), a.seed)),
+        _ if run.join("policy.json").is_file() => Box::new(ExportedPolicy::load(run)?.in_env(env.as_ref())?),
+        controller => registry.controller(&a.env, controller, &options)?,
     };
     let opts = CollectOptions { epsilon: a.epsilon, noise: a.noise, steps: a.steps, seed: a.seed };
-    let c = collect(e.as_mut(), &behaviour, &opts, &a.out).with_context(|| format!("collecting into {}", a.out.display()))?;
+    let c = collect(env.as_mut(), behaviour.as_mut(), &opts, &a.out).with_context(|| format!("collecting into {}", a.out.display()))?;
     out.print(&c, |c| {
         format!(
             "wrote {}: {} episodes, {} frames ({} steps) of {}; return {:.2} ± {:.2}",

@@ -9,6 +9,7 @@ mod episodes;
 pub mod input;
 pub mod path;
 mod series;
+pub mod simlog;
 pub mod spec;
 
 use std::path::{Path, PathBuf};
@@ -254,6 +255,8 @@ pub enum Error {
     Dataset(#[from] taxel_datasets::Error),
     #[error(transparent)]
     Reward(#[from] RewardError),
+    #[error(transparent)]
+    Features(#[from] taxel_features::Error),
     #[error("{path}")]
     Io {
         path: PathBuf,

@@ -64,7 +64,10 @@ pub struct RandomPolicy {
 
 impl RandomPolicy {
     pub fn new(space: ActionSpace, seed: u64) -> Self {
-        Self { space, rng: ChaCha8Rng::seed_from_u64(seed) }
+        // Its own stream: a runner seeded alike (collect's ε draws) stays independent of it.
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(1);
+        Self { space, rng }
     }
 }
 

@@ -231,6 +231,34 @@ pub fn encode_dataset(ae: &Autoencoder, ds: &taxel_datasets::Dataset, out: &Path
     })
 }
 
+/// `taxel features ae report`: goodness of fit on a dataset and, with `png`, a picture of the
+/// latent space (first two principal components) coloured by `label` (a scalar column or `task`).
+#[derive(Debug, Serialize)]
+pub struct AeReport {
+    pub input: String,
+    pub frames: usize,
+    /// Eq. 14, the mean over samples.
+    pub r2: f64,
+    pub r2_per_channel: Vec<f64>,
+    pub png: Option<std::path::PathBuf>,
+    /// The colour of each label in the picture.
+    pub legend: Vec<(String, [u8; 3])>,
+}
+
+pub fn report(ae: &Autoencoder, ds: &taxel_datasets::Dataset, png: Option<&Path>, label: &str) -> Result<AeReport, Error> {
+    let x = ds.load_f32(&[&ae.meta.input])?;
+    let (r2, r2_per_channel) = ae.evaluate(&x.data);
+    let legend = match png {
+        Some(png) => {
+            let labels = taxel_datasets::split::frame_labels(ds, label)?;
+            let points = crate::latent_plot::pca_2d(&ae.encode(&x.data), ae.meta.config.latent as usize)?;
+            crate::latent_plot::scatter_png(&points, &labels, png, 512)?
+        }
+        None => Vec::new(),
+    };
+    Ok(AeReport { input: ae.meta.input.clone(), frames: x.rows, r2, r2_per_channel, png: png.map(Path::to_owned), legend })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -14,7 +14,8 @@ use rand_chacha::ChaCha8Rng;
 use taxel_datasets::columns::wrap_rows;
 use taxel_datasets::{Dataset, DatasetSpec, DatasetWriter, Dtype, Feature, FrameTasks};
 use taxel_offline_rl::data::{Columns, OfflineData};
-use taxel_offline_rl::train::{build, Algorithm, TrainConfig};
+use taxel_offline_rl::algorithm::{build, Algorithm};
+use taxel_offline_rl::config::TrainConfig;
 use tch::nn::{self, Module, OptimizerConfig};
 use tch::{Device, Kind, Tensor};
 
@@ -84,7 +85,7 @@ fn main() {
     let threads: i32 = std::env::var("TAXEL_BENCH_THREADS").ok().and_then(|t| t.parse().ok()).unwrap_or(2);
     tch::set_num_threads(threads);
     if std::env::var_os("TAXEL_BENCH_GLIBC_DEFAULTS").is_none() {
-        taxel_offline_rl::train::keep_freed_memory();
+        taxel_torch::keep_freed_memory();
     }
     let dir = tempfile::tempdir().unwrap();
     println!("CPU, {threads} threads, batch 256, observation dim 9, hidden 256-256");
@@ -97,7 +98,7 @@ fn main() {
     let y = Tensor::rand([256, 3], (Kind::Float, Device::Cpu));
     let bare = rate(2000, &mut |_| opt.backward_step(&net.forward(&x).mse_loss(&y, tch::Reduction::Mean)));
     println!("bare tch 9-256-256-3 MLP + Adam      {bare:8.0} steps/s");
-    let mut ours = taxel_offline_rl::adam::Adam::new(&vs, 3e-4);
+    let mut ours = taxel_torch::Adam::new(&vs, 3e-4);
     let with_ours = rate(2000, &mut |_| ours.minimize(&net.forward(&x).mse_loss(&y, tch::Reduction::Mean)));
     println!("  the same with taxel's resumable Adam {with_ours:8.0} steps/s");
 

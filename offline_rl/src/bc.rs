@@ -2,10 +2,11 @@
 //! discrete head, or the squared error of tanh(μ(s)) against the data's action in [-1, 1].
 
 use rand_chacha::ChaCha8Rng;
+use taxel_torch::checkpoint::Checkpoint;
+use taxel_torch::Adam;
 use tch::nn::{self, Module, VarStore};
 use tch::{Device, Kind, Tensor};
 
-use crate::adam::Adam;
 use crate::data::{ActionKind, TensorBatch};
 use crate::learner::{scalar, Learner};
 use crate::nets::{trunk, trunk_layers, Layer, Output, QNet, QSpec};
@@ -14,7 +15,7 @@ pub struct Bc {
     vs: VarStore,
     discrete: Option<QNet>,
     spec: Option<QSpec>,
-    continuous: Option<(taxel_features::mlp::Mlp, nn::Linear)>,
+    continuous: Option<(taxel_torch::mlp::Mlp, nn::Linear)>,
     hidden: Vec<i64>,
     opt: Adam,
 }
@@ -79,19 +80,21 @@ impl Learner for Bc {
         None
     }
 
-    fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {
-        vec![("policy", &mut self.vs)]
-    }
-
-    fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
-        vec![("policy", &mut self.opt)]
-    }
-
     fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
         let output = match &self.spec {
             Some(s) => QNet::output(s),
             None => crate::nets::Actor::output(),
         };
         (&self.vs, trunk_layers("trunk", &self.hidden), output)
+    }
+}
+
+impl Checkpoint for Bc {
+    fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {
+        vec![("policy", &mut self.vs)]
+    }
+
+    fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
+        vec![("policy", &mut self.opt)]
     }
 }

@@ -1,6 +1,7 @@
-//! `taxel collect`: runs a behaviour policy in a built-in environment and writes what it did as a
-//! dataset (N+1 observations per episode: the final one as a `final_observation` frame), so the
-//! whole collect → train → eval loop runs without hardware.
+//! `taxel collect`: runs a behaviour policy in an environment and writes what it did as a dataset
+//! (N+1 observations per episode: the final one as a `final_observation` frame), one column per
+//! observation part (`observation.<part>`), so the collect → train → eval loop runs without
+//! hardware.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -14,18 +15,11 @@ use serde::Serialize;
 use taxel_datasets::columns::wrap_rows;
 use taxel_datasets::meta::FINAL_OBSERVATION;
 use taxel_datasets::{DatasetSpec, DatasetWriter, Dtype, Feature, FrameTasks, Written};
+use taxel_env::{episode_seed, Action, ActionSpace, Env, Policy};
 
-use crate::env::{ActionSpace, Env};
 use crate::error::Error;
 use crate::eval::{summarize, EnvReturns};
 use crate::learner::normal_pair;
-use crate::policy::Policy;
-
-pub enum Behaviour {
-    Random,
-    Heuristic,
-    Policy(Box<Policy>),
-}
 
 #[derive(Clone, Debug, Serialize)]
 pub struct CollectOptions {
@@ -44,25 +38,26 @@ pub struct Collected {
     pub returns: EnvReturns,
 }
 
-fn random_action(space: &ActionSpace, rng: &mut ChaCha8Rng) -> Vec<f32> {
-    match space {
-        ActionSpace::Discrete { n } => vec![rng.random_range(0..*n) as f32],
-        ActionSpace::Box { low, high } => low.iter().zip(high).map(|(l, h)| l + (h - l) * rng.random::<f32>()).collect(),
-    }
+/// One episode's record, row-major per column.
+struct EpisodeRecord {
+    observations: Vec<f32>,
+    actions: Vec<f32>,
+    rewards: Vec<f32>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
 }
 
-pub fn collect(env: &mut dyn Env, behaviour: &Behaviour, opts: &CollectOptions, out: &Path) -> Result<Collected, Error> {
+pub fn collect(env: &mut dyn Env, behaviour: &mut dyn Policy, opts: &CollectOptions, out: &Path) -> Result<Collected, Error> {
     let space = env.action_space();
-    let d = env.observation_dim();
+    let observation_space = env.observation_space();
     let (action_dtype, aw) = match &space {
-        ActionSpace::Discrete { .. } => (Dtype::Int64, 1),
         ActionSpace::Box { low, .. } => (Dtype::Float32, low.len()),
+        discrete => (Dtype::Int64, discrete.width()),
     };
-    if matches!(behaviour, Behaviour::Heuristic) && env.heuristic(&vec![0.0; d]).is_none() {
-        return Err(Error::Request(format!("{} has no heuristic controller", env.id())));
-    }
     let mut features = IndexMap::new();
-    features.insert("observation.state".to_owned(), Feature::new(Dtype::Float32, vec![d]));
+    for part in observation_space.parts() {
+        features.insert(format!("observation.{}", part.name), Feature::new(Dtype::Float32, vec![part.width]));
+    }
     features.insert("action".to_owned(), Feature::new(action_dtype, vec![aw]));
     features.insert("next.reward".to_owned(), Feature::new(Dtype::Float32, vec![1]));
     for f in ["next.done", "next.truncated", FINAL_OBSERVATION] {
@@ -72,77 +67,77 @@ pub fn collect(env: &mut dyn Env, behaviour: &Behaviour, opts: &CollectOptions, 
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
     let (mut done_steps, mut returns) = (0, Vec::new());
     while done_steps < opts.steps {
-        let mut obs = env.reset(&mut rng);
-        let (mut states, mut actions, mut rewards, mut dones, mut truncs) = (obs.clone(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut obs = env.reset(episode_seed(opts.seed, returns.len() as u64));
+        behaviour.reset();
+        let mut ep = EpisodeRecord { observations: obs.clone(), actions: Vec::new(), rewards: Vec::new(), terminated: Vec::new(), truncated: Vec::new() };
         let mut total = 0.0;
         loop {
-            let mut a = if rng.random::<f64>() < opts.epsilon {
-                random_action(&space, &mut rng)
-            } else {
-                match behaviour {
-                    Behaviour::Random => random_action(&space, &mut rng),
-                    Behaviour::Heuristic => env.heuristic(&obs).expect("checked above"),
-                    Behaviour::Policy(p) => p.act_one(&obs),
-                }
-            };
-            if let ActionSpace::Box { low, high } = &space {
-                for (i, x) in a.iter_mut().enumerate() {
+            let mut a = if rng.random::<f64>() < opts.epsilon { space.sample(&mut rng) } else { behaviour.act(&obs)? };
+            if let (ActionSpace::Box { low, high }, Action::Continuous(v)) = (&space, &mut a) {
+                for (i, x) in v.iter_mut().enumerate() {
                     *x = (*x + opts.noise as f32 * normal_pair(&mut rng).0 as f32).clamp(low[i], high[i]);
                 }
             }
-            let s = env.step(&a);
+            let s = env.step(&a)?;
             done_steps += 1;
             total += s.reward;
-            let limit = actions.len() + 1 >= env.max_episode_steps() || done_steps >= opts.steps;
-            actions.extend(a);
-            rewards.push(s.reward as f32);
-            dones.push(s.terminated);
-            truncs.push(!s.terminated && (s.truncated || limit));
-            states.extend_from_slice(&s.observation);
+            let limit = ep.rewards.len() + 1 >= env.max_episode_steps() || done_steps >= opts.steps;
+            ep.actions.extend(ActionSpace::to_values(&a));
+            ep.rewards.push(s.reward as f32);
+            ep.terminated.push(s.terminated);
+            ep.truncated.push(!s.terminated && (s.truncated || limit));
+            ep.observations.extend_from_slice(&s.observation);
             obs = s.observation;
             if s.terminated || s.truncated || limit {
                 break;
             }
         }
         returns.push(total);
-        let n = rewards.len();
-        let pad = |mut v: Vec<f32>, w: usize| {
-            v.extend(std::iter::repeat_n(0.0, w));
-            v
-        };
-        let action_col: ArrayRef = match action_dtype {
-            Dtype::Int64 => Arc::new(Int64Array::from_iter_values(pad(actions, aw).iter().map(|&a| a as i64))),
-            _ => Arc::new(Float32Array::from(pad(actions, aw))),
-        };
-        let flag = |v: Vec<bool>| -> ArrayRef { Arc::new(v.into_iter().chain([false]).map(Some).collect::<BooleanArray>()) };
-        let cols: Vec<(&str, ArrayRef)> = vec![
-            ("observation.state", Arc::new(Float32Array::from(states))),
-            ("action", action_col),
-            ("next.reward", Arc::new(Float32Array::from(pad(rewards, 1)))),
-            ("next.done", flag(dones)),
-            ("next.truncated", flag(truncs)),
-            (FINAL_OBSERVATION, Arc::new((0..=n).map(|t| Some(t == n)).collect::<BooleanArray>())),
-        ];
-        let mut fields = Vec::new();
-        let mut arrays = Vec::new();
-        for (name, flat) in cols {
-            let a = wrap_rows(&features[name], flat).map_err(Error::Request)?;
-            fields.push(Field::new(name, a.data_type().clone(), false));
-            arrays.push(a);
-        }
-        let batch = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|e| Error::Request(e.to_string()))?;
+        let batch = episode_batch(ep, &features, &observation_space, action_dtype, aw)?;
         writer.write_episode(&batch, FrameTasks::Same(env.id()), None)?;
     }
     let returns = summarize(env.id(), returns);
-    let behaviour_name = match behaviour {
-        Behaviour::Random => "random".to_owned(),
-        Behaviour::Heuristic => "heuristic".to_owned(),
-        Behaviour::Policy(p) => format!("policy ({})", p.json.algorithm),
-    };
     writer.set_provenance("action_space", serde_json::to_value(&space).expect("serialisable"));
+    writer.set_provenance("observation_space", serde_json::to_value(&observation_space).expect("serialisable"));
     writer.set_provenance(
         "collect",
-        serde_json::json!({"env": env.id(), "behaviour": behaviour_name, "options": opts, "episodes": returns.episodes, "mean_return": returns.mean, "std_return": returns.std}),
+        serde_json::json!({"env": env.id(), "behaviour": behaviour.describe(), "options": opts, "episodes": returns.episodes, "mean_return": returns.mean, "std_return": returns.std}),
     );
     Ok(Collected { written: writer.finish()?, returns })
+}
+
+/// The frames of one episode: its N+1 observations split into their parts, the N steps padded
+/// with a zero action and reward on the final observation's frame.
+fn episode_batch(ep: EpisodeRecord, features: &IndexMap<String, Feature>, space: &taxel_env::ObservationSpace, action_dtype: Dtype, aw: usize) -> Result<RecordBatch, Error> {
+    let n = ep.rewards.len();
+    let pad = |mut v: Vec<f32>, w: usize| {
+        v.extend(std::iter::repeat_n(0.0, w));
+        v
+    };
+    let width = space.width();
+    let mut cols: Vec<(String, ArrayRef)> = Vec::new();
+    for part in space.parts() {
+        let range = space.range(&part.name)?;
+        let values: Vec<f32> = ep.observations.chunks(width).flat_map(|row| row[range.clone()].iter().copied()).collect();
+        cols.push((format!("observation.{}", part.name), Arc::new(Float32Array::from(values))));
+    }
+    let actions = pad(ep.actions, aw);
+    let action_col: ArrayRef = match action_dtype {
+        Dtype::Int64 => Arc::new(Int64Array::from_iter_values(actions.iter().map(|&a| a as i64))),
+        _ => Arc::new(Float32Array::from(actions)),
+    };
+    let flag = |v: Vec<bool>| -> ArrayRef { Arc::new(v.into_iter().chain([false]).map(Some).collect::<BooleanArray>()) };
+    cols.push(("action".into(), action_col));
+    cols.push(("next.reward".into(), Arc::new(Float32Array::from(pad(ep.rewards, 1)))));
+    cols.push(("next.done".into(), flag(ep.terminated)));
+    cols.push(("next.truncated".into(), flag(ep.truncated)));
+    cols.push((FINAL_OBSERVATION.into(), Arc::new((0..=n).map(|t| Some(t == n)).collect::<BooleanArray>())));
+    let mut fields = Vec::new();
+    let mut arrays = Vec::new();
+    for (name, flat) in cols {
+        let a = wrap_rows(&features[&name], flat).map_err(|problem| Error::Column { column: name.clone(), problem })?;
+        fields.push(Field::new(name, a.data_type().clone(), false));
+        arrays.push(a);
+    }
+    RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(Error::Frames)
 }

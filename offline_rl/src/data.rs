@@ -7,6 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use taxel_datasets::transitions::Transitions;
 use taxel_datasets::{Dataset, Dtype};
+use taxel_env::ActionSpace;
 use tch::{Device, Tensor};
 
 use crate::error::Error;
@@ -53,6 +54,22 @@ impl ActionKind {
                     out[i] = (2.0 * (a[i] - low[i]) / (high[i] - low[i]) - 1.0).clamp(-1.0, 1.0);
                 }
             }
+        }
+    }
+
+    /// What the actions are, in words, for errors.
+    pub fn describe(&self) -> String {
+        match self {
+            Self::Discrete { heads } => format!("discrete ({heads:?} choices)"),
+            Self::Continuous { low, .. } => format!("continuous ({} values)", low.len()),
+        }
+    }
+
+    /// The learner's view of an environment's action space.
+    pub fn of_space(space: &ActionSpace) -> Self {
+        match space {
+            ActionSpace::Box { low, high } => Self::Continuous { low: low.clone(), high: high.clone() },
+            discrete => Self::Discrete { heads: discrete.factors().unwrap_or_default() },
         }
     }
 
@@ -106,7 +123,7 @@ impl OfflineData {
         let cols: Vec<&str> = columns.observation.iter().map(String::as_str).collect();
         let transitions = Transitions::load(ds, &cols, &columns.action)?;
         if transitions.is_empty() {
-            return Err(Error::Request(format!("{}: no transitions to learn from", ds.root.display())));
+            return Err(Error::NoTransitions { dataset: ds.root.clone() });
         }
         let normalizer = normalizer(ds, &cols, transitions.obs.width)?;
         let action = match action {
@@ -114,7 +131,7 @@ impl OfflineData {
             None => infer_action(ds, &columns.action, &transitions)?,
         };
         if action.width() != transitions.action.width {
-            return Err(Error::Request(format!("{} has {} values per frame, the action settings {}", columns.action, transitions.action.width, action.width())));
+            return Err(Error::ActionWidth { column: columns.action.clone(), width: transitions.action.width, settings: action.width() });
         }
         // Held-out episodes, drawn without replacement.
         let n_ep = ds.episodes.len();
@@ -178,13 +195,13 @@ fn normalizer(ds: &Dataset, cols: &[&str], width: usize) -> Result<Normalizer, E
     let stats = ds.stats()?;
     let (mut mean, mut std) = (Vec::with_capacity(width), Vec::with_capacity(width));
     for c in cols {
-        let s = stats.iter().find(|(n, _)| n == c).map(|(_, s)| s).ok_or_else(|| Error::Request(format!("{}: no statistics for {c} in meta/stats.json", ds.root.display())))?;
+        let s = stats.iter().find(|(n, _)| n == c).map(|(_, s)| s).ok_or_else(|| Error::NoStats { dataset: ds.root.clone(), column: (*c).to_owned() })?;
         mean.extend(s.mean.iter().map(|&m| m as f32));
         // A constant feature is centred, not scaled.
         std.extend(s.std.iter().map(|&v| if v > 1e-8 { v as f32 } else { 1.0 }));
     }
     if mean.len() != width {
-        return Err(Error::Request(format!("{}: the statistics hold {} observation values, the frames {width}", ds.root.display(), mean.len())));
+        return Err(Error::StatsWidth { dataset: ds.root.clone(), stats: mean.len(), frames: width });
     }
     Ok(Normalizer { mean, std })
 }
@@ -194,18 +211,20 @@ fn normalizer(ds: &Dataset, cols: &[&str], width: usize) -> Result<Normalizer, E
 /// within the data's range.
 fn infer_action(ds: &Dataset, column: &str, t: &Transitions) -> Result<ActionKind, Error> {
     let feature = ds.info.feature(column).ok_or_else(|| ds.no_such_column(column))?;
-    let recorded = ds.provenance().and_then(|p| p.get("action_space").cloned()).and_then(|v| serde_json::from_value::<crate::env::ActionSpace>(v).ok());
+    let recorded = ds.provenance().and_then(|p| p.get("action_space").cloned()).and_then(|v| serde_json::from_value::<ActionSpace>(v).ok());
     let w = t.action.width;
     match feature.dtype {
         Dtype::Int64 | Dtype::Int32 | Dtype::Bool => {
-            if let Some(crate::env::ActionSpace::Discrete { n }) = recorded {
-                return Ok(ActionKind::Discrete { heads: vec![n; w] });
+            match recorded {
+                Some(ActionSpace::Discrete { n }) => return Ok(ActionKind::Discrete { heads: vec![n; w] }),
+                Some(ActionSpace::Factorised { factors }) if factors.len() == w => return Ok(ActionKind::Discrete { heads: factors }),
+                _ => {}
             }
             let mut heads = vec![1usize; w];
             for r in 0..t.action.rows {
                 for (j, &a) in t.action.row(r).iter().enumerate() {
                     if a < 0.0 {
-                        return Err(Error::Request(format!("{column}: a negative action index {a} in frame {r}")));
+                        return Err(Error::NegativeAction { column: column.to_owned(), value: a, frame: r });
                     }
                     heads[j] = heads[j].max(a as usize + 1);
                 }
@@ -213,7 +232,7 @@ fn infer_action(ds: &Dataset, column: &str, t: &Transitions) -> Result<ActionKin
             Ok(ActionKind::Discrete { heads })
         }
         _ => {
-            if let Some(crate::env::ActionSpace::Box { low, high }) = recorded {
+            if let Some(ActionSpace::Box { low, high }) = recorded {
                 return Ok(ActionKind::Continuous { low, high });
             }
             let (mut low, mut high) = (vec![f32::INFINITY; w], vec![f32::NEG_INFINITY; w]);

@@ -5,13 +5,15 @@
 
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use taxel_torch::adam::{flat_target, polyak};
+use taxel_torch::checkpoint::Checkpoint;
+use taxel_torch::Adam;
 use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
-use crate::adam::Adam;
 use crate::data::TensorBatch;
 use crate::learner::{scalar, Learner};
-use crate::nets::{flat_target, polyak, trunk_layers, Layer, Output, QNet, QSpec};
+use crate::nets::{trunk_layers, Layer, Output, QNet, QSpec};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -124,15 +126,17 @@ impl Learner for Dqn {
         })
     }
 
+    fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
+        (&self.online_vs, trunk_layers("trunk", &self.spec.hidden), QNet::output(&self.spec))
+    }
+}
+
+impl Checkpoint for Dqn {
     fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {
         vec![("online", &mut self.online_vs), ("target", &mut self.target_vs)]
     }
 
     fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
         vec![("online", &mut self.opt)]
-    }
-
-    fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
-        (&self.online_vs, trunk_layers("trunk", &self.spec.hidden), QNet::output(&self.spec))
     }
 }

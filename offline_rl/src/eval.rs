@@ -2,20 +2,24 @@
 //! initial-state value, action agreement with the data, Fitted Q Evaluation) and returns in the
 //! built-in environments.
 
+use std::path::Path;
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+use taxel_env::{episode_seed, Env, Policy};
+use taxel_torch::adam::{flat_target, polyak};
+use taxel_torch::run::RunDir;
+use taxel_torch::Adam;
 use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
-use crate::adam::Adam;
+use crate::config::TrainConfig;
 use crate::data::{ActionKind, OfflineData};
-use crate::env::Env;
 use crate::error::Error;
 use crate::learner::{scalar, Learner};
-use crate::nets::{flat_target, polyak, Critic, QNet, QSpec};
-use crate::policy::Policy;
-use crate::train::TrainConfig;
+use crate::nets::{Critic, QNet, QSpec};
+use crate::policy::ExportedPolicy;
 
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct OfflineMetrics {
@@ -123,7 +127,7 @@ fn discounted_returns(data: &OfflineData, initial: &[u32], gamma: f64) -> f64 {
 /// Fitted Q Evaluation: a fresh Q-function regressed on r + γ(1−d) Q⁻(s', π(s')) over the set.
 fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], config: &TrainConfig, device: Device) -> f64 {
     use rand::Rng;
-    let init = crate::learner::seeded(config.seed ^ 0xF0E);
+    let init = taxel_torch::seeded(config.seed ^ 0xF0E);
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xF0E);
     let (vs, target_vs) = (VarStore::new(device), VarStore::new(device));
     enum Q {
@@ -195,30 +199,44 @@ pub struct Discounted {
     pub mean: f64,
 }
 
-/// Runs `policy` greedily for `episodes` episodes; episode i starts from seed (`seed`, i). Returns
-/// are summed plain and, with `gamma`, discounted.
-pub fn evaluate(env: &mut dyn Env, policy: &Policy, episodes: usize, seed: u64, gamma: f64) -> EnvReturns {
-    let (returns, discounted): (Vec<f64>, Vec<f64>) = (0..episodes)
-        .map(|i| {
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            rng.set_stream(i as u64);
-            let mut obs = env.reset(&mut rng);
-            let (mut total, mut discounted, mut weight) = (0.0, 0.0, 1.0);
-            for _ in 0..env.max_episode_steps() {
-                let s = env.step(&policy.act_one(&obs));
-                total += s.reward;
-                discounted += weight * s.reward;
-                weight *= gamma;
-                obs = s.observation;
-                if s.terminated {
-                    break;
-                }
+/// Runs `policy` for `episodes` episodes of at most the environment's step limit; episode i
+/// starts from the reset seed [`episode_seed`]`(seed, i)`. Returns are summed plain and, with
+/// `gamma`, discounted.
+pub fn evaluate(env: &mut dyn Env, policy: &mut dyn Policy, episodes: usize, seed: u64, gamma: f64) -> Result<EnvReturns, Error> {
+    let (mut returns, mut discounted) = (Vec::with_capacity(episodes), Vec::with_capacity(episodes));
+    for i in 0..episodes {
+        let mut obs = env.reset(episode_seed(seed, i as u64));
+        policy.reset();
+        let (mut total, mut disc, mut weight) = (0.0, 0.0, 1.0);
+        for _ in 0..env.max_episode_steps() {
+            let s = env.step(&policy.act(&obs)?)?;
+            total += s.reward;
+            disc += weight * s.reward;
+            weight *= gamma;
+            obs = s.observation;
+            if s.terminated || s.truncated {
+                break;
             }
-            (total, discounted)
-        })
-        .unzip();
+        }
+        returns.push(total);
+        discounted.push(disc);
+    }
     let mean = discounted.iter().sum::<f64>() / episodes.max(1) as f64;
-    EnvReturns { discounted: Some(Discounted { gamma, mean }), ..summarize(env.id(), returns) }
+    Ok(EnvReturns { discounted: Some(Discounted { gamma, mean }), ..summarize(env.id(), returns) })
+}
+
+/// `taxel eval RUN --env E`: the run's exported policy in `env`, discounted with the run's γ.
+pub fn evaluate_run(run: &Path, env: &mut dyn Env, episodes: usize, seed: u64) -> Result<EnvReturns, Error> {
+    let config: TrainConfig = RunDir::new(run).read_config()?;
+    let mut policy = ExportedPolicy::load(run)?.in_env(env)?;
+    evaluate(env, &mut policy, episodes, seed, config.gamma)
+}
+
+/// `taxel eval RUN`: the offline metrics the run wrote when it finished.
+pub fn offline_report(run: &Path) -> Result<serde_json::Value, Error> {
+    let path = run.join("offline_eval.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+    serde_json::from_str(&text).map_err(|source| Error::Json { path, source })
 }
 
 pub fn summarize(env: &str, returns: Vec<f64>) -> EnvReturns {

@@ -1,17 +1,15 @@
 //! What every learner offers the training loop, the evaluation and the export.
 
-use std::path::Path;
-
 use rand_chacha::ChaCha8Rng;
+use taxel_torch::checkpoint::Checkpoint;
 use tch::nn::VarStore;
 use tch::Tensor;
 
-use crate::adam::Adam;
 use crate::data::TensorBatch;
-use crate::error::Error;
 use crate::nets::{Layer, Output};
 
-pub trait Learner {
+/// A learner; its networks and optimisers ([`Checkpoint`]) go into checkpoints by name.
+pub trait Learner: Checkpoint {
     /// Gradient step number `step` (from 1) on `batch`; returns its metrics (losses, mean Q). All
     /// randomness (policy noise, sampled actions) comes from `rng`.
     fn update(&mut self, batch: &TensorBatch, rng: &mut ChaCha8Rng, step: u64) -> Vec<(&'static str, f64)>;
@@ -19,39 +17,8 @@ pub trait Learner {
     fn act(&self, obs: &Tensor) -> Tensor;
     /// Q(s, a) in learner units: [B, 1] (summed over heads for factorised Q); none for BC.
     fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor>;
-    /// Every network and optimiser, by name, for checkpoints.
-    fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)>;
-    fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)>;
     /// The network the exported policy runs: its store, trunk layers and output.
     fn policy(&self) -> (&VarStore, Vec<Layer>, Output);
-}
-
-/// Network initialisation draws from libtorch under this lock; training itself draws from per-step
-/// ChaCha streams, not libtorch.
-pub use taxel_features::torch::seeded;
-
-/// Writes every store and optimiser of `learner` into `dir`.
-pub fn save(learner: &mut dyn Learner, dir: &Path) -> Result<(), Error> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    for (name, vs) in learner.stores() {
-        let p = dir.join(format!("{name}.safetensors"));
-        vs.save(&p).map_err(|e| Error::torch(format!("writing {}", p.display()), e))?;
-    }
-    for (name, opt) in learner.optimizers() {
-        opt.save(&dir.join(format!("{name}.adam.safetensors")))?;
-    }
-    Ok(())
-}
-
-pub fn load(learner: &mut dyn Learner, dir: &Path) -> Result<(), Error> {
-    for (name, vs) in learner.stores() {
-        let p = dir.join(format!("{name}.safetensors"));
-        vs.load(&p).map_err(|e| Error::torch(format!("reading {}", p.display()), e))?;
-    }
-    for (name, opt) in learner.optimizers() {
-        opt.load(&dir.join(format!("{name}.adam.safetensors")))?;
-    }
-    Ok(())
 }
 
 /// Standard normal noise of `shape` from `rng` (Box–Muller), so that runs replay exactly.

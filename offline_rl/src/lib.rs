@@ -1,17 +1,18 @@
 //! taxel-offline-rl: learners trained from stored datasets (DQN, SAC, CQL, RBF-Q, BC), their
-//! evaluation without a robot, built-in environments to collect data in, and policy export.
+//! evaluation without a robot (offline metrics, FQE, rollouts in any `taxel_env::Env`),
+//! collection of behaviour data in an environment, and policy export.
 
-pub mod adam;
+pub mod algorithm;
 pub mod bc;
 pub mod collect;
+pub mod config;
 pub mod data;
 pub mod dqn;
-pub mod env;
 pub mod error;
 pub mod eval;
+pub mod export;
 pub mod learner;
 pub mod nets;
-pub mod plot;
 pub mod policy;
 pub mod rbfq;
 pub mod sac;

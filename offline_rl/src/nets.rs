@@ -2,11 +2,10 @@
 //! keys of the exported `policy.safetensors`, and [`Layer`] lists say how to apply them.
 
 use serde::{Deserialize, Serialize};
-use taxel_features::mlp::{Activation, Mlp, MlpSpec};
+use taxel_torch::mlp::{Activation, Mlp, MlpSpec};
 use tch::nn::{self, Module};
 use tch::Tensor;
 
-use crate::adam::{flatten, Adam};
 
 /// One affine layer and the activation after it, as policy.json lists them.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -189,54 +188,5 @@ impl TwinCritic {
     /// min(Q1, Q2): [B, 1].
     pub fn min(&self, obs: &Tensor, action: &Tensor) -> Tensor {
         self.forward(obs, action).amin([0], false)
-    }
-}
-
-/// A target network's variables as one flat buffer, laid out as [`Adam::parameters`] lays out
-/// its online twin's (by name), so that a Polyak step is one kernel.
-pub fn flat_target(target: &nn::VarStore, online: &Adam) -> Tensor {
-    let mut vars: Vec<(String, Tensor)> = target.variables().into_iter().collect();
-    vars.sort_by(|a, b| a.0.cmp(&b.0));
-    let flat = flatten(&mut vars);
-    assert_eq!(flat.size(), online.parameters().size(), "a target network shaped as its online network");
-    flat
-}
-
-/// θ⁻ ← τ θ + (1 − τ) θ⁻.
-pub fn polyak(target: &Tensor, online: &Tensor, tau: f64) {
-    let mut target = target.shallow_clone();
-    tch::no_grad(|| {
-        let _ = target.lerp_(online, tau);
-    });
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use tch::{Device, Kind};
-
-    /// Polyak steps on the flat buffers move the target network's own variables: τ = 1 copies
-    /// the online weights, τ = ½ lands halfway.
-    #[test]
-    fn polyak_on_flat_buffers_moves_the_target_variables() {
-        let make = || {
-            // Under the seeding lock, so as not to draw from another test's seeded stream.
-            let _seeded = crate::learner::seeded(0);
-            let vs = nn::VarStore::new(Device::Cpu);
-            let l = nn::linear(vs.root() / "l", 3, 2, Default::default());
-            (vs, l)
-        };
-        let ((online_vs, online), (target_vs, target)) = (make(), make());
-        let opt = Adam::new(&online_vs, 1e-3);
-        let flat = flat_target(&target_vs, &opt);
-        let before = target.ws.copy();
-        polyak(&flat, opt.parameters(), 0.5);
-        let halfway = (&before + &online.ws) * 0.5;
-        assert!(target.ws.allclose(&halfway, 1e-6, 1e-7, false));
-        polyak(&flat, opt.parameters(), 1.0);
-        let vars = target_vs.variables();
-        for (name, v) in online_vs.variables() {
-            assert_eq!(vars[&name].to_kind(Kind::Double), v.to_kind(Kind::Double), "{name}");
-        }
     }
 }

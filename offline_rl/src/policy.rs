@@ -1,10 +1,13 @@
 //! The exported policy: `policy.safetensors` (the weights, by name) and `policy.json`
 //! (architecture, observation normalisation, action scaling), enough to rebuild it in PyTorch.
-//! [`Policy`] runs it from those two files alone, as the README's PyTorch snippet does.
+//! [`ExportedPolicy`] runs it from those two files alone, as the README's PyTorch snippet does,
+//! and [`PolicyInEnv`] in any environment whose observation parts its columns name.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+use taxel_datasets::output::{Existing, Staged};
+use taxel_env::{Action, ActionSpace, Env, ObservationView, PartPick};
 use tch::{Device, Kind, Tensor};
 
 use crate::data::{ActionKind, Normalizer};
@@ -51,38 +54,38 @@ pub fn seed000_hybrid() -> serde_json::Value {
     })
 }
 
-/// Writes the policy files into `dir` (each under a temporary name, then renamed).
+/// Writes the policy files into `dir` (each staged, then renamed).
 pub fn export(dir: &Path, json: &PolicyJson, weights: &[(String, Tensor)]) -> Result<(), Error> {
-    let tmp = dir.join(".policy.safetensors.partial");
+    let staged = Staged::file(&dir.join("policy.safetensors"), Existing::Replace)?;
     let cpu: Vec<(String, Tensor)> = weights.iter().map(|(n, t)| (n.clone(), t.to_device(Device::Cpu))).collect();
-    Tensor::write_safetensors(&cpu, &tmp).map_err(|e| Error::torch(format!("writing {}", tmp.display()), e))?;
-    std::fs::rename(&tmp, dir.join("policy.safetensors")).map_err(|e| Error::io(dir, e))?;
+    Tensor::write_safetensors(&cpu, staged.path()).map_err(|e| Error::torch(format!("writing {}", staged.target().display()), e))?;
+    staged.commit()?;
     let text = serde_json::to_string_pretty(json).expect("serialisable");
-    let tmp = dir.join(".policy.json.partial");
-    std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, dir.join("policy.json")).map_err(|e| Error::io(dir, e))
+    taxel_datasets::output::write_file(&dir.join("policy.json"), text.as_bytes())?;
+    Ok(())
 }
 
 /// A policy rebuilt from `policy.json` and `policy.safetensors`.
-pub struct Policy {
+pub struct ExportedPolicy {
     pub json: PolicyJson,
+    dir: PathBuf,
     weights: Vec<(String, Tensor)>,
 }
 
-impl Policy {
+impl ExportedPolicy {
     pub fn load(dir: &Path) -> Result<Self, Error> {
         let jp = dir.join("policy.json");
         let text = std::fs::read_to_string(&jp).map_err(|e| Error::io(&jp, e))?;
-        let json: PolicyJson = serde_json::from_str(&text).map_err(|e| Error::file(&jp, format!("not a taxel policy: {e}")))?;
+        let json: PolicyJson = serde_json::from_str(&text).map_err(|source| Error::PolicyJson { path: jp.clone(), source })?;
         if json.format != FORMAT {
-            return Err(Error::file(&jp, format!("format {:?}, expected {FORMAT:?}", json.format)));
+            return Err(Error::PolicyFormat { path: jp, format: json.format, expected: FORMAT });
         }
         let wp = dir.join("policy.safetensors");
         let weights = Tensor::read_safetensors(&wp).map_err(|e| Error::torch(format!("reading {}", wp.display()), e))?;
         if matches!((&json.network.output, &json.action), (Output::Tanh { .. }, ActionKind::Discrete { .. })) {
-            return Err(Error::file(&jp, "a tanh output needs continuous actions"));
+            return Err(Error::TanhDiscrete { path: jp });
         }
-        let p = Self { json, weights };
+        let p = Self { json, dir: dir.to_owned(), weights };
         for l in p.json.network.trunk.iter().chain(p.output_layers()) {
             p.weight(&l.weight)?;
             p.weight(&l.bias)?;
@@ -99,7 +102,7 @@ impl Policy {
     }
 
     fn weight(&self, name: &str) -> Result<&Tensor, Error> {
-        self.weights.iter().find(|(n, _)| n == name).map(|(_, t)| t).ok_or_else(|| Error::Request(format!("policy.safetensors has no tensor {name}")))
+        self.weights.iter().find(|(n, _)| n == name).map(|(_, t)| t).ok_or_else(|| Error::MissingTensor { path: self.dir.join("policy.safetensors"), name: name.to_owned() })
     }
 
     fn layer(&self, x: &Tensor, l: &Layer) -> Tensor {
@@ -154,5 +157,40 @@ impl Policy {
     pub fn act_one(&self, obs: &[f32]) -> Vec<f32> {
         let a = self.act(&Tensor::from_slice(obs).view([1, obs.len() as i64]));
         Vec::<f32>::try_from(a.flatten(0, -1)).expect("a float tensor")
+    }
+
+    /// The policy acting in `env`: its observation columns (`observation.<part>`) are gathered
+    /// from the environment's parts of those names.
+    pub fn in_env(self, env: &dyn Env) -> Result<PolicyInEnv, Error> {
+        let space = env.observation_space();
+        let picks = self
+            .json
+            .observation
+            .columns
+            .iter()
+            .map(|c| PartPick { part: c.strip_prefix("observation.").unwrap_or(c).to_owned(), reduce: None })
+            .collect::<Vec<_>>();
+        let view = space.view(&picks)?;
+        Ok(PolicyInEnv { policy: self, view, actions: env.action_space(), observation: Vec::new() })
+    }
+}
+
+/// An exported policy acting in an environment (the `taxel_env::Policy` of `eval` and `collect`).
+pub struct PolicyInEnv {
+    policy: ExportedPolicy,
+    view: ObservationView,
+    actions: ActionSpace,
+    observation: Vec<f32>,
+}
+
+impl taxel_env::Policy for PolicyInEnv {
+    fn describe(&self) -> String {
+        format!("policy ({}) of {}", self.policy.json.algorithm, self.policy.dir.display())
+    }
+
+    fn act(&mut self, observation: &[f32]) -> Result<Action, taxel_env::Error> {
+        self.observation.clear();
+        self.view.apply(observation, &mut self.observation)?;
+        self.actions.from_values(&self.policy.act_one(&self.observation))
     }
 }

@@ -7,10 +7,11 @@
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use taxel_torch::checkpoint::Checkpoint;
+use taxel_torch::Adam;
 use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
-use crate::adam::Adam;
 use crate::data::{OfflineData, TensorBatch};
 use crate::learner::{scalar, Learner};
 use crate::nets::{Layer, Output};
@@ -105,6 +106,12 @@ impl Learner for RbfQ {
         Some(tch::no_grad(|| self.all_q(obs, &self.weights).gather(1, &action.to_kind(Kind::Int64), false)))
     }
 
+    fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
+        (&self.vs, Vec::new(), Output::Rbf { centres: "centres".into(), weights: "weights".into(), sigma: self.config.sigma, actions: self.actions })
+    }
+}
+
+impl Checkpoint for RbfQ {
     fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {
         vec![("rbf", &mut self.vs), ("rbf_target", &mut self.target_vs)]
     }
@@ -112,9 +119,5 @@ impl Learner for RbfQ {
     /// Eq. 12 is applied directly: no optimiser state.
     fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
         Vec::new()
-    }
-
-    fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
-        (&self.vs, Vec::new(), Output::Rbf { centres: "centres".into(), weights: "weights".into(), sigma: self.config.sigma, actions: self.actions })
     }
 }

@@ -5,13 +5,15 @@
 
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use taxel_torch::adam::{flat_target, polyak};
+use taxel_torch::checkpoint::Checkpoint;
+use taxel_torch::Adam;
 use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
-use crate::adam::Adam;
 use crate::data::TensorBatch;
 use crate::learner::{normal, scalar, uniform, Learner};
-use crate::nets::{flat_target, polyak, trunk_layers, Actor, Layer, Output, TwinCritic};
+use crate::nets::{trunk_layers, Actor, Layer, Output, TwinCritic};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -152,15 +154,17 @@ impl Learner for Sac {
         Some(tch::no_grad(|| self.critic.min(obs, action)))
     }
 
+    fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
+        (&self.actor_vs, trunk_layers("trunk", &self.hidden), Actor::output())
+    }
+}
+
+impl Checkpoint for Sac {
     fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {
         vec![("actor", &mut self.actor_vs), ("critic", &mut self.critic_vs), ("critic_target", &mut self.target_vs), ("alpha", &mut self.alpha_vs)]
     }
 
     fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
         vec![("actor", &mut self.actor_opt), ("critic", &mut self.critic_opt), ("alpha", &mut self.alpha_opt)]
-    }
-
-    fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
-        (&self.actor_vs, trunk_layers("trunk", &self.hidden), Actor::output())
     }
 }

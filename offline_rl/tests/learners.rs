@@ -7,20 +7,26 @@ use std::path::Path;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use taxel_datasets::Dataset;
-use taxel_offline_rl::collect::{collect, Behaviour, CollectOptions};
+use taxel_env::{Action, Env, EnvOptions, RandomPolicy, Registry};
+use taxel_offline_rl::algorithm::{build, Algorithm};
+use taxel_offline_rl::collect::{collect, CollectOptions};
+use taxel_offline_rl::config::TrainConfig;
 use taxel_offline_rl::data::{Columns, OfflineData};
-use taxel_offline_rl::env::{self, Env};
+use taxel_offline_rl::export::export_policy;
 use taxel_offline_rl::nets::{Layer, Output};
-use taxel_offline_rl::policy::{Policy, PolicyJson};
-use taxel_offline_rl::train::{build, export_policy, read_metrics, train, Algorithm, TrainConfig};
+use taxel_offline_rl::policy::{ExportedPolicy, PolicyJson};
+use taxel_offline_rl::train::train;
 use taxel_offline_rl::Error;
+use taxel_torch::run::read_metrics;
 use tch::{Device, Kind, Tensor};
 
 fn dataset(dir: &Path, env_name: &str, steps: usize) -> std::path::PathBuf {
     let out = dir.join(format!("{env_name}-data"));
-    let mut e = env::make(env_name).unwrap();
+    let (registry, none) = (Registry::builtin(), EnvOptions::default());
+    let mut e = registry.make(env_name, &none).unwrap();
+    let mut heuristic = registry.controller(env_name, "heuristic", &none).unwrap();
     let opts = CollectOptions { epsilon: 0.3, noise: 0.3, steps, seed: 5 };
-    collect(e.as_mut(), &Behaviour::Heuristic, &opts, &out).unwrap();
+    collect(e.as_mut(), heuristic.as_mut(), &opts, &out).unwrap();
     out
 }
 
@@ -100,7 +106,7 @@ fn exported_policies_match_the_learner_and_a_rebuild_from_the_files() {
         let learner_action = d.action.clone();
         let ours = learner.act(&d.observations(&frames, Device::Cpu));
         let ours_env: Vec<f32> = (0..200).flat_map(|i| learner_action.to_env(&Vec::<f32>::try_from(ours.get(i).flatten(0, -1)).unwrap())).collect();
-        let exported = Policy::load(&out).unwrap().act(&raw);
+        let exported = ExportedPolicy::load(&out).unwrap().act(&raw);
         let exported: Vec<f32> = Vec::try_from(exported.flatten(0, -1)).unwrap();
         for (a, b) in ours_env.iter().zip(&exported) {
             assert!((a - b).abs() < 1e-4, "{name}: the exported policy acts {b}, the learner {a}");
@@ -188,9 +194,10 @@ fn divergence_stops_with_an_error_and_keeps_the_last_good_checkpoint() {
 #[test]
 fn collect_writes_what_the_environment_did() {
     let dir = tempfile::tempdir().unwrap();
-    let mut e = env::make("cartpole").unwrap();
+    let mut e = Registry::builtin().make("cartpole", &EnvOptions::default()).unwrap();
     let out = dir.path().join("d");
-    let c = collect(e.as_mut(), &Behaviour::Random, &CollectOptions { epsilon: 0.0, noise: 0.0, steps: 700, seed: 2 }, &out).unwrap();
+    let mut random = RandomPolicy::new(e.action_space(), 2);
+    let c = collect(e.as_mut(), &mut random, &CollectOptions { epsilon: 0.0, noise: 0.0, steps: 700, seed: 2 }, &out).unwrap();
     let ds = Dataset::open(&out).unwrap();
     assert_eq!(c.written.frames as usize, 700 + ds.episodes.len(), "each episode adds its final observation");
     let returns: f64 = c.returns.returns.iter().sum();
@@ -200,8 +207,8 @@ fn collect_writes_what_the_environment_did() {
     // Replaying the recorded actions from the recorded first state reproduces the observations.
     let first = ds.episodes[0].clone();
     let obs = t.obs.row(first.from as usize);
-    let mut cp = taxel_offline_rl::env::CartPole { state: [obs[0] as f64, obs[1] as f64, obs[2] as f64, obs[3] as f64] };
-    let s = cp.step(t.action.row(first.from as usize));
+    let mut cp = taxel_env::CartPole { state: [obs[0] as f64, obs[1] as f64, obs[2] as f64, obs[3] as f64] };
+    let s = cp.step(&Action::Discrete(vec![t.action.row(first.from as usize)[0] as usize])).unwrap();
     let next = t.obs.row(first.from as usize + 1);
     for (a, b) in s.observation.iter().zip(next) {
         assert!((a - b).abs() < 1e-6);

@@ -7,11 +7,13 @@
 //! to −1600). FQE, from the data alone, against the discounted return measured over 100 episodes
 //! in the environment: CartPole 102.1 vs 99.2, Pendulum −149.4 vs −127.6.
 
-use taxel_offline_rl::collect::{collect, Behaviour, CollectOptions};
-use taxel_offline_rl::env;
+use taxel_env::{EnvOptions, Registry};
+use taxel_offline_rl::algorithm::Algorithm;
+use taxel_offline_rl::collect::{collect, CollectOptions};
+use taxel_offline_rl::config::TrainConfig;
 use taxel_offline_rl::eval::evaluate;
-use taxel_offline_rl::policy::Policy;
-use taxel_offline_rl::train::{train, Algorithm, TrainConfig};
+use taxel_offline_rl::policy::ExportedPolicy;
+use taxel_offline_rl::train::train;
 use tch::Device;
 
 /// One trained policy: its mean return in the environment over 20 episodes, its mean discounted
@@ -29,17 +31,18 @@ fn behaviour_bc_and_cql(env_name: &str, behaviour: CollectOptions, cql: TrainCon
     tch::set_num_threads(1);
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
-    let mut e = env::make(env_name).unwrap();
-    let c = collect(e.as_mut(), &Behaviour::Heuristic, &behaviour, &data).unwrap();
+    let (registry, none) = (Registry::builtin(), EnvOptions::default());
+    let mut e = registry.make(env_name, &none).unwrap();
+    let c = collect(e.as_mut(), registry.controller(env_name, "heuristic", &none).unwrap().as_mut(), &behaviour, &data).unwrap();
     let base = TrainConfig { dataset: data, fqe_steps: 0, ..TrainConfig::default() };
     let scored = |name: &str, config: TrainConfig| {
         let run = dir.path().join(name);
         let summary = train(&config, &run, false, Device::Cpu, &mut ()).unwrap();
-        let mut e = env::make(env_name).unwrap();
-        let policy = Policy::load(&run).unwrap();
-        let r = evaluate(e.as_mut(), &policy, 20, 0, config.gamma);
+        let mut e = registry.make(env_name, &none).unwrap();
+        let mut policy = ExportedPolicy::load(&run).unwrap().in_env(e.as_ref()).unwrap();
+        let r = evaluate(e.as_mut(), &mut policy, 20, 0, config.gamma).unwrap();
         // FQE averages over all the data's episode starts (~100 here), so the truth does too.
-        let truth = summary.offline.fqe_initial_value.map(|_| evaluate(e.as_mut(), &policy, 100, 1, config.gamma).discounted.unwrap().mean);
+        let truth = summary.offline.fqe_initial_value.map(|_| evaluate(e.as_mut(), &mut policy, 100, 1, config.gamma).unwrap().discounted.unwrap().mean);
         Scored { mean: r.mean, discounted: truth.unwrap_or(f64::NAN), fqe: summary.offline.fqe_initial_value }
     };
     let bc = scored("bc", TrainConfig { algorithm: Algorithm::Bc, steps: 3_000, hidden: vec![64, 64], lr: 1e-3, ..base.clone() }).mean;

@@ -24,6 +24,20 @@ pub fn seeded(seed: u64) -> std::sync::MutexGuard<'static, ()> {
     guard
 }
 
+/// Makes glibc keep freed memory for reuse instead of returning it to the kernel: a training step
+/// allocates and frees many 0.25–1 MB tensors, and with glibc's defaults each comes back as fresh
+/// pages, so page faults cost as much as the arithmetic (Adam's update over 137 k parameters:
+/// 470 µs with the defaults, 140 µs with these). It changes the whole process and the heap keeps
+/// its high-water mark, so binaries call it (`taxel train`), libraries never do.
+pub fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes allocator tunables; any value is valid.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 512 << 20);
+    }
+}
+
 /// libtorch uses every core in each op by default; tests and parallel callers set this to one.
 pub fn set_threads(n: usize) {
     tch::set_num_threads(n.max(1) as i32);

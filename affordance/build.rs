@@ -1,0 +1,3 @@
+fn main() {
+    taxel_libtorch_rpath::emit();
+}

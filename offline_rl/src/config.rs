@@ -1,0 +1,117 @@
+//! A run's settings: the ones every learner shares, and a table per learner family (`[dqn]`,
+//! `[sac]`, `[rbfq]`, each defined beside its learner, as d3rlpy gives each algorithm its config).
+//! Written to `RUN/config.toml`; a `--config` file may set any of them.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::algorithm::Algorithm;
+use crate::data::{ActionKind, Columns};
+use crate::dqn::DqnConfig;
+use crate::error::Error;
+use crate::rbfq::RbfConfig;
+use crate::sac::SacConfig;
+
+/// Everything a run needs; written to `RUN/config.toml`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    pub algorithm: Algorithm,
+    pub dataset: PathBuf,
+    pub observation: Vec<String>,
+    pub action_column: String,
+    pub steps: u64,
+    pub batch_size: usize,
+    pub gamma: f64,
+    pub lr: f64,
+    pub hidden: Vec<i64>,
+    pub seed: u64,
+    /// Fraction of episodes held out for the offline metrics.
+    pub holdout: f64,
+    pub log_every: u64,
+    pub checkpoint_every: u64,
+    /// Gradient steps of Fitted Q Evaluation at the end (0: skip).
+    pub fqe_steps: u64,
+    /// FQE's steps between target copies; each copy is one Bellman backup, so the estimate sees
+    /// `fqe_steps / fqe_target_every` steps of the future (γ^that is what it leaves out).
+    pub fqe_target_every: u64,
+    /// `seed000-hybrid` records seed 000's action meaning in policy.json.
+    pub action_semantics: Option<String>,
+    /// Overrides what the dataset says of its actions.
+    pub action: Option<ActionKind>,
+    pub dqn: DqnConfig,
+    pub sac: SacConfig,
+    pub rbfq: RbfConfig,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            algorithm: Algorithm::Dqn,
+            dataset: PathBuf::new(),
+            observation: Columns::default().observation,
+            action_column: Columns::default().action,
+            steps: 20_000,
+            batch_size: 256,
+            gamma: 0.99,
+            lr: 3e-4,
+            hidden: vec![256, 256],
+            seed: 0,
+            holdout: 0.1,
+            log_every: 500,
+            checkpoint_every: 5_000,
+            fqe_steps: 25_000,
+            fqe_target_every: 50,
+            action_semantics: None,
+            action: None,
+            dqn: DqnConfig::default(),
+            sac: SacConfig::default(),
+            rbfq: RbfConfig::default(),
+        }
+    }
+}
+
+/// What the command line sets over a config file.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    pub dataset: Option<PathBuf>,
+    pub steps: Option<u64>,
+    pub seed: Option<u64>,
+    pub observation: Option<Vec<String>>,
+    pub action_column: Option<String>,
+}
+
+impl TrainConfig {
+    pub fn read(path: &Path) -> Result<Self, Error> {
+        Ok(taxel_torch::run::read_toml(path)?)
+    }
+
+    /// The config of `taxel train ALGORITHM [--config FILE] [overrides]`.
+    pub fn for_command(algorithm: &str, file: Option<&Path>, overrides: Overrides) -> Result<Self, Error> {
+        let mut c = match file {
+            Some(p) => Self::read(p)?,
+            None => Self::default(),
+        };
+        c.algorithm = algorithm.parse()?;
+        let Overrides { dataset, steps, seed, observation, action_column } = overrides;
+        c.dataset = dataset.unwrap_or(c.dataset);
+        c.steps = steps.unwrap_or(c.steps);
+        c.seed = seed.unwrap_or(c.seed);
+        c.observation = observation.unwrap_or(c.observation);
+        c.action_column = action_column.unwrap_or(c.action_column);
+        Ok(c)
+    }
+
+    /// Refuses settings that would divide by zero, sample nothing or build no network.
+    pub(crate) fn check(&self) -> Result<(), Error> {
+        let sizes = [("batch_size", self.batch_size as u64), ("log_every", self.log_every), ("checkpoint_every", self.checkpoint_every), ("fqe_target_every", self.fqe_target_every)];
+        if let Some((name, _)) = sizes.iter().find(|(_, v)| *v == 0) {
+            return Err(Error::ZeroSetting { name });
+        }
+        if self.hidden.is_empty() || self.hidden.iter().any(|&h| h < 1) {
+            return Err(Error::Hidden { sizes: self.hidden.clone() });
+        }
+        Ok(())
+    }
+}
