@@ -89,7 +89,7 @@ pub enum Error {
     CsvList { path: PathBuf, column: String },
     #[cfg(feature = "sql")]
     #[error("query failed: {0}")]
-    Query(#[from] polars::error::PolarsError),
+    Query(#[from] polars_core::error::PolarsError),
 }
 
 /// Why an episode does not fit the dataset it is written to.

@@ -25,14 +25,15 @@ pub struct Staged {
     committed: bool,
 }
 
-/// A name next to `target` that no other output of this process uses.
+/// A name next to `target` that no other output of this process uses. It ends with the target's
+/// own name, so writers that pick a format by extension (safetensors) see the right one.
 fn temporary_name(target: &Path) -> Result<PathBuf, Error> {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let name = target.file_name().ok_or_else(|| Error::OutputName { path: target.to_owned() })?;
     let parent = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).map_err(|e| io_err(parent, e))?;
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    Ok(parent.join(format!(".{}.taxel-partial-{}-{n}", name.to_string_lossy(), std::process::id())))
+    Ok(parent.join(format!(".taxel-partial-{}-{n}.{}", std::process::id(), name.to_string_lossy())))
 }
 
 impl Staged {

@@ -1,17 +1,76 @@
 //! SQL over a dataset with polars: tables `frames` (every data file), `episodes` (the episodes
 //! metadata, per-episode stats included) and `tasks`.
+//!
+//! The files are read by a scan of taxel's own (eager Parquet reads of only the columns a query
+//! names), not polars' `scan_parquet`: in polars 0.55 that runs on its streaming engine, whose
+//! crates bring a cloud-storage stack (object_store, reqwest, hyper) into the build for nothing.
 
+use std::any::Any;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use polars::prelude::*;
-use polars::sql::SQLContext;
+use polars_core::df;
+use polars_core::prelude::*;
+use polars_core::schema::SchemaExt;
+use polars_io::prelude::{CsvWriter, JsonFormat, JsonWriter, ParquetReader, ParquetWriter, SerReader, SerWriter};
+use polars_lazy::prelude::*;
+use polars_sql::SQLContext;
 
 use crate::error::{io_err, Error};
+use crate::output::{Existing, Staged};
 use crate::reader::Dataset;
 
+/// Parquet files of one schema read as one table, each read for the projected columns only.
+struct ParquetFiles {
+    paths: Vec<PathBuf>,
+    schema: SchemaRef,
+}
+
+impl ParquetFiles {
+    fn reader(path: &Path) -> PolarsResult<ParquetReader<std::fs::File>> {
+        let file = std::fs::File::open(path).map_err(|e| polars_err!(ComputeError: "{}: {e}", path.display()))?;
+        Ok(ParquetReader::new(file))
+    }
+}
+
+impl AnonymousScan for ParquetFiles {
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+
+    fn scan(&self, args: AnonymousScanArgs) -> PolarsResult<DataFrame> {
+        let columns: Option<Vec<String>> = args.with_columns.map(|c| c.iter().map(|n| n.to_string()).collect());
+        let mut out: Option<DataFrame> = None;
+        for path in &self.paths {
+            let df = Self::reader(path)?.with_columns(columns.clone()).finish()?;
+            match &mut out {
+                None => out = Some(df),
+                Some(o) => {
+                    o.vstack_mut_owned(df)?;
+                }
+            }
+        }
+        let mut df = out.unwrap_or_else(|| DataFrame::empty_with_schema(&self.schema));
+        if let Some(n) = args.n_rows {
+            df = df.head(Some(n));
+        }
+        Ok(df)
+    }
+
+    fn schema(&self, _infer_schema_length: Option<usize>) -> PolarsResult<SchemaRef> {
+        Ok(self.schema.clone())
+    }
+
+    fn allows_projection_pushdown(&self) -> bool {
+        true
+    }
+}
+
 fn scan(paths: &[PathBuf]) -> Result<LazyFrame, Error> {
-    let paths: Vec<PlRefPath> = paths.iter().map(|p| PlRefPath::new(p.to_string_lossy().as_ref())).collect();
-    Ok(LazyFrame::scan_parquet_files(paths.into_iter().collect(), ScanArgsParquet::default())?)
+    let first = paths.first().ok_or_else(|| polars_err!(ComputeError: "no files to scan"))?;
+    let schema = Arc::new(Schema::from_arrow_schema(ParquetFiles::reader(first)?.schema()?.as_ref()));
+    let files = ParquetFiles { paths: paths.to_vec(), schema: schema.clone() };
+    Ok(LazyFrame::anonymous_scan(Arc::new(files), ScanArgsAnonymous { schema: Some(schema), name: "taxel dataset", ..Default::default() })?)
 }
 
 /// The `frames` table with each frame's `task` string and its episode's `source` (when recorded)
@@ -68,27 +127,22 @@ pub fn matching_frames(ds: &Dataset, predicate: &str) -> Result<Vec<u64>, Error>
 
 /// Writes a query result as Parquet or CSV, chosen by the file extension.
 pub fn write_table(df: &mut DataFrame, out: &Path) -> Result<(), Error> {
-    let tmp = out.with_extension("taxel-partial");
-    let file = std::fs::File::create(&tmp).map_err(|e| io_err(&tmp, e))?;
-    let result = match out.extension().and_then(|e| e.to_str()) {
-        Some("parquet") => ParquetWriter::new(file).finish(df).map(|_| ()),
-        Some("csv") => {
-            if let Some(c) = df.columns().iter().find(|c| c.dtype().is_nested()) {
-                let _ = std::fs::remove_file(&tmp);
-                return Err(Error::CsvList { path: out.to_owned(), column: c.name().to_string() });
-            }
-            CsvWriter::new(file).finish(df)
-        }
-        _ => {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(Error::QueryOutput { path: out.to_owned() });
-        }
+    let csv = match out.extension().and_then(|e| e.to_str()) {
+        Some("parquet") => false,
+        Some("csv") => true,
+        _ => return Err(Error::QueryOutput { path: out.to_owned() }),
     };
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e.into());
+    if let Some(c) = df.columns().iter().find(|c| csv && c.dtype().is_nested()) {
+        return Err(Error::CsvList { path: out.to_owned(), column: c.name().to_string() });
     }
-    std::fs::rename(&tmp, out).map_err(|e| io_err(out, e))
+    let staged = Staged::file(out, Existing::Replace)?;
+    let file = std::fs::File::create(staged.path()).map_err(|e| io_err(staged.path(), e))?;
+    if csv {
+        CsvWriter::new(file).finish(df)?;
+    } else {
+        ParquetWriter::new(file).finish(df)?;
+    }
+    staged.commit().map(|_| ())
 }
 
 /// The rows of a result as a JSON array of objects.

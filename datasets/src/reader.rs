@@ -316,12 +316,10 @@ impl Dataset {
         Ok(stats)
     }
 
-    /// Replaces `meta/stats.json` with `stats` (a temporary file renamed into place).
+    /// Replaces `meta/stats.json` with `stats` (staged, then renamed into place).
     pub fn save_stats(&self, stats: &crate::stats::DatasetStats) -> Result<(), Error> {
-        let path = self.root.join("meta/stats.json");
-        let tmp = path.with_extension("json.taxel-partial");
-        crate::writer::write_json(&tmp, &stats.to_json())?;
-        std::fs::rename(&tmp, &path).map_err(|e| io_err(&path, e))
+        let text = serde_json::to_string_pretty(&stats.to_json()).expect("JSON serialises") + "\n";
+        crate::output::write_file(&self.root.join("meta/stats.json"), text.as_bytes())
     }
 
     /// `meta/taxel.json`, when the dataset was written by taxel.

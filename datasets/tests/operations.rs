@@ -134,9 +134,9 @@ fn query_and_filter_select_by_predicate() {
     write_synth(&dir.path().join("d"), &eps);
     let ds = Dataset::open(&dir.path().join("d")).unwrap();
     let df = taxel_datasets::query::query(&ds, "SELECT COUNT(*) AS n, SUM(\"next.reward\") AS r FROM frames").unwrap();
-    let n = df.column("n").unwrap().cast(&polars::prelude::DataType::Int64).unwrap().i64().unwrap().get(0).unwrap();
+    let n = df.column("n").unwrap().cast(&polars_core::prelude::DataType::Int64).unwrap().i64().unwrap().get(0).unwrap();
     assert_eq!(n as u64, total(&eps));
-    let r = df.column("r").unwrap().cast(&polars::prelude::DataType::Float64).unwrap().f64().unwrap().get(0).unwrap();
+    let r = df.column("r").unwrap().cast(&polars_core::prelude::DataType::Float64).unwrap().f64().unwrap().get(0).unwrap();
     let expected: f64 = eps.iter().flat_map(|e| (0..e.length).map(|t| t as f64 / 10.0)).sum();
     assert!((r - expected).abs() < 1e-3);
 
@@ -235,7 +235,7 @@ fn datasets_spread_over_several_files_read_as_one() {
     assert_eq!(obs.rows as u64, total(&eps));
     assert_eq!(obs.row(obs.rows - 1)[0], 6.0);
     let df = taxel_datasets::query::query(&ds, "SELECT COUNT(DISTINCT episode_index) AS n FROM frames").unwrap();
-    assert_eq!(df.column("n").unwrap().cast(&polars::prelude::DataType::Int64).unwrap().i64().unwrap().get(0), Some(7));
+    assert_eq!(df.column("n").unwrap().cast(&polars_core::prelude::DataType::Int64).unwrap().i64().unwrap().get(0), Some(7));
     let t = Transitions::load(&ds, &["observation.state"], "action").unwrap();
     assert!(t.next.iter().zip(&t.starts).all(|(n, s)| obs.row(*n as usize)[0] == obs.row(*s as usize)[0]), "successors stay in their episode");
 }

@@ -7,6 +7,7 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
+use taxel_datasets::output::{write_file, Existing, Staged};
 use tch::nn::{self, Module, OptimizerConfig};
 use tch::{Device, Kind, Tensor};
 
@@ -192,12 +193,14 @@ impl Autoencoder {
         tch::no_grad(|| goodness_of_fit(&x, &self.reconstruct_scaled(&x)))
     }
 
-    /// Writes `ae.safetensors` and `ae.json` into `dir` (created).
+    /// Writes `ae.safetensors` and then `ae.json` into `dir` (created), each staged and renamed.
     pub fn save(&self, dir: &Path) -> Result<(), Error> {
         std::fs::create_dir_all(dir).map_err(|e| Error::Io { path: dir.to_owned(), source: e })?;
-        self.vs.save(dir.join("ae.safetensors")).map_err(|e| Error::Torch { context: format!("saving {}", dir.display()), source: e })?;
+        let weights = Staged::file(&dir.join("ae.safetensors"), Existing::Replace)?;
+        self.vs.save(weights.path()).map_err(|e| Error::Torch { context: format!("saving {}", dir.display()), source: e })?;
+        weights.commit()?;
         let json = serde_json::to_string_pretty(&self.meta).expect("metadata serialises");
-        std::fs::write(dir.join("ae.json"), json + "\n").map_err(|e| Error::Io { path: dir.join("ae.json"), source: e })
+        Ok(write_file(&dir.join("ae.json"), (json + "\n").as_bytes())?)
     }
 
     pub fn load(dir: &Path, device: Device) -> Result<Self, Error> {
