@@ -155,14 +155,6 @@ pub fn relabel_cmd(a: RelabelArgs, out: &Printer) -> Result<()> {
     let ds = open(&a.dataset)?;
     let r = relabel(&ds, &spec, &a.out).with_context(|| format!("relabelling {}", a.dataset.display()))?;
     out.print(&r, |r| {
-        format!(
-            "wrote {}: {} episodes, {} frames with rewards from {}; {} episodes reached the goal ({} frames after it dropped)",
-            r.written.path.display(),
-            r.written.episodes,
-            r.written.frames,
-            a.reward.display(),
-            r.goals,
-            r.frames_dropped
-        )
+        format!("wrote {} with rewards from {}; {} episodes reached the goal ({} frames after it dropped)", r.written, a.reward.display(), r.goals, r.frames_dropped)
     })
 }

@@ -158,15 +158,6 @@ pub fn collect_cmd(a: CollectArgs, out: &Printer) -> Result<()> {
     let opts = CollectOptions { epsilon: a.epsilon, noise: a.noise, steps: a.steps, seed: a.seed };
     let c = collect(env.as_mut(), behaviour.as_mut(), &opts, &a.out).with_context(|| format!("collecting into {}", a.out.display()))?;
     out.print(&c, |c| {
-        format!(
-            "wrote {}: {} episodes, {} frames ({} steps) of {}; return {:.2} ± {:.2}",
-            c.written.path.display(),
-            c.written.episodes,
-            c.written.frames,
-            a.steps,
-            c.returns.env,
-            c.returns.mean,
-            c.returns.std
-        )
+        format!("wrote {} ({} steps) of {}; return {:.2} ± {:.2}", c.written, a.steps, c.returns.env, c.returns.mean, c.returns.std)
     })
 }

@@ -155,3 +155,43 @@ fn build_aligns_the_push_recording_and_names_what_a_bad_spec_misses() {
     assert!(err.contains("no topic \"/ee_pos\"") && err.contains("/ee_pose"), "{err}");
     assert!(!dir.path().join("x").exists());
 }
+
+/// Seed 004's reward (eq. 3.1, curriculum 2) on the MuJoCo hand log, through `ingest-sim
+/// --reward` and through `relabel` of the plain import: both equal the closed form over the
+/// imported ball columns (the reward of frame t reads frame t+1; the last frame reads itself).
+#[test]
+fn ingest_sim_reward_and_relabel_give_seed004s_closed_form() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = fixtures().join("sim/hand_episodes.npz");
+    let reward = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/hand_seed004_reward.toml");
+    let (with, plain, again) = (dir.path().join("with"), dir.path().join("plain"), dir.path().join("again"));
+    let s = |p: &PathBuf| p.to_str().unwrap().to_owned();
+    json_of(&taxel(&["--json", "ingest-sim", &s(&src), "--out", &s(&with), "--reward", &s(&reward)]));
+    json_of(&taxel(&["--json", "ingest-sim", &s(&src), "--out", &s(&plain)]));
+    let j = json_of(&taxel(&["--json", "relabel", "--reward", &s(&reward), &s(&plain), "--out", &s(&again)]));
+    assert_eq!(j["goals"], 0);
+    let read = |root: &PathBuf, ep: u64, name: &str| -> Vec<f64> {
+        let ds = taxel_datasets::Dataset::open(root).unwrap();
+        let w = ds.info.feature(name).unwrap().width();
+        let b = ds.read_episode(ep, Some(&[name])).unwrap();
+        let mut v = Vec::new();
+        taxel_datasets::columns::append_f64(b.column(0).as_ref(), w, &mut v).unwrap();
+        v
+    };
+    for ep in 0..3u64 {
+        let (omega, pos) = (read(&plain, ep, "observation.ball_ang_vel"), read(&plain, ep, "observation.ball_pos"));
+        let n = omega.len() / 3;
+        // Curriculum 2 [R | R+L]: the first two of three episodes reward rotation only.
+        let c_l = if ep < 2 { 0.0 } else { 0.49 };
+        let want: Vec<f64> = (0..n).map(|t| (t + 1).min(n - 1)).map(|s| 0.51 * omega[3 * s + 1] - c_l * (pos[3 * s + 2] - 0.025).abs()).collect();
+        for root in [&with, &again] {
+            let got = read(root, ep, "next.reward");
+            assert_eq!(got.len(), n);
+            for (t, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert!((g - w).abs() <= 1e-5 * w.abs().max(1.0), "{} episode {ep} frame {t}: {g} vs {w}", root.display());
+            }
+        }
+    }
+    let leftovers = std::fs::read_dir(dir.path()).unwrap().filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().contains("partial")).count();
+    assert_eq!(leftovers, 0, "the scratch import is removed");
+}

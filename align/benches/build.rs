@@ -61,7 +61,7 @@ fn main() {
     let file = dir.path().join("bench.mcap");
     recording(&file, seconds);
     let tables = dir.path().join("tables");
-    ingest(&[file.clone()], &tables, &IngestOptions { topics: None, recover: false, jobs: 2, msg_path: None }, &mut |_, _| {}).unwrap();
+    ingest(std::slice::from_ref(&file), &tables, &IngestOptions { topics: None, recover: false, jobs: 2, msg_path: None }, &mut |_, _| {}).unwrap();
     let spec: BuildSpec = toml::from_str(
         r#"
 fps = 100

@@ -186,7 +186,7 @@ impl Cursor {
                 input: self.batches.source.clone(),
                 topic: self.batches.topic.clone(),
                 field: self.field.clone(),
-                problem,
+                problem: Box::new(problem),
             })?;
             match self.width {
                 Some(w) if w != block.width && !times.is_empty() => {

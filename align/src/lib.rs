@@ -257,12 +257,6 @@ pub enum Error {
     Reward(#[from] RewardError),
     #[error(transparent)]
     Features(#[from] taxel_features::Error),
-    #[error("{path}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
     #[error("{path}: not a build spec")]
     Spec {
         path: PathBuf,
@@ -296,7 +290,7 @@ pub enum Error {
     #[error("{input}: topic {topic}: {problem}")]
     PathSyntax { input: PathBuf, topic: String, problem: path::SyntaxError },
     #[error("{input}: topic {topic} field {field:?}: {problem}")]
-    Path { input: PathBuf, topic: String, field: String, problem: path::PathError },
+    Path { input: PathBuf, topic: String, field: String, problem: Box<path::PathError> },
     #[error("{input}: topic {topic} has no messages")]
     NoMessages { input: PathBuf, topic: String },
     #[error("{input}: topic {topic} field {field:?}: {width} values per row from row {row}, {before} before")]

@@ -31,6 +31,6 @@ pub fn import(src: &Path, out: &Path, opts: &SimOptions, reward: Option<&RewardS
     let scratch = Staged::dir(out, Existing::Refuse)?;
     let imported = simlog::import(src, &scratch.path().join("imported"), opts)?;
     let ds = Dataset::open(&imported.written.path)?;
-    let relabelled = relabel(&ds, spec, out).map_err(taxel_features::Error::from)?;
+    let relabelled = relabel(&ds, spec, out)?;
     Ok(SimImport { imported, relabelled: Some(relabelled) })
 }

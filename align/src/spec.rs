@@ -183,7 +183,7 @@ pub struct Threshold {
 
 impl BuildSpec {
     pub fn read(path: &Path) -> Result<Self, Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Io { path: path.to_owned(), source: e })?;
+        let text = std::fs::read_to_string(path).map_err(|e| taxel_datasets::Error::io(path, e))?;
         let spec: Self = toml::from_str(&text).map_err(|source| Error::Spec { path: path.to_owned(), source })?;
         if spec.fps == 0 {
             return Err(Error::ZeroFps { path: path.to_owned() });

@@ -6,7 +6,10 @@ use arrow::array::{
     Array, ArrayRef, AsArray, BooleanArray, FixedSizeListArray, Float32Array, Float64Array, Int32Array,
     Int64Array,
 };
-use arrow::datatypes::{DataType, Field, Fields, Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type, UInt16Type, UInt32Type, UInt64Type, UInt8Type};
+use arrow::array::RecordBatch;
+use arrow::datatypes::{DataType, Field, Fields, Schema, Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type, UInt16Type, UInt32Type, UInt64Type, UInt8Type};
+
+use indexmap::IndexMap;
 
 use crate::meta::{Dtype, Feature};
 
@@ -184,6 +187,20 @@ pub fn wrap_rows(feature: &Feature, flat: ArrayRef) -> Result<ArrayRef, ColumnEr
         DataType::FixedSizeList(field, n) => Ok(Arc::new(FixedSizeListArray::try_new(field, n, flat, None)?)),
         _ => Ok(flat),
     }
+}
+
+/// One episode's frames as a batch: every column flat (row-major values), shaped as its
+/// feature in `features` says (a scalar column, or a fixed-size list per row).
+pub fn frames(features: &IndexMap<String, Feature>, columns: Vec<(String, ArrayRef)>) -> Result<RecordBatch, crate::Error> {
+    let mut fields = Vec::with_capacity(columns.len());
+    let mut arrays = Vec::with_capacity(columns.len());
+    for (name, flat) in columns {
+        let feature = features.get(&name).ok_or_else(|| crate::Error::NotAFeature { name: name.clone() })?;
+        let array = wrap_rows(feature, flat).map_err(|problem| crate::Error::Feature { name: name.clone(), problem })?;
+        fields.push(Field::new(name, array.data_type().clone(), false));
+        arrays.push(array);
+    }
+    RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(crate::Error::Frames)
 }
 
 /// The PNG bytes of row `row` of an image column.

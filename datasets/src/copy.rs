@@ -12,14 +12,10 @@ use crate::meta::Feature;
 use crate::reader::Dataset;
 use crate::writer::{DatasetSpec, DatasetWriter, FrameTasks};
 
-/// A writer with the features and rate of `template`.
-pub fn writer_like(template: &Dataset, out: &Path, record_sources: bool) -> Result<DatasetWriter, Error> {
-    DatasetWriter::create(out, DatasetSpec {
-        fps: template.info.fps,
-        robot_type: template.info.robot_type.clone(),
-        features: template.info.user_features(),
-        record_sources,
-    })
+/// A writer with the rate and robot of `template` and `features` (its own, or ones derived from
+/// them); `record_sources` keeps a `source` per episode.
+pub fn writer_like(template: &Dataset, out: &Path, features: IndexMap<String, Feature>, record_sources: bool) -> Result<DatasetWriter, Error> {
+    DatasetWriter::create(out, DatasetSpec { fps: template.info.fps, robot_type: template.info.robot_type.clone(), features, record_sources })
 }
 
 /// Copies episode `episode` of `ds` (only the rows where `keep` is true, when given), keeping

@@ -46,6 +46,10 @@ pub enum Error {
     Column { path: PathBuf, column: String, problem: ColumnError },
     #[error("feature {name}: {problem}")]
     Feature { name: String, problem: ColumnError },
+    #[error("column {name} is not a feature of the dataset")]
+    NotAFeature { name: String },
+    #[error("the columns of an episode do not form one batch")]
+    Frames(#[source] arrow::error::ArrowError),
     /// An episode handed to a writer that does not fit the dataset.
     #[error("{} episode {episode}: {problem}", .dataset.display())]
     Episode { dataset: PathBuf, episode: u64, problem: EpisodeError },

@@ -30,7 +30,7 @@ pub fn filter(
 ) -> Result<FilterReport, Error> {
     let matching = matching_frames(ds, predicate)?;
     let sources = ds.episodes.iter().any(|e| e.source.is_some());
-    let mut writer = writer_like(ds, out, sources)?;
+    let mut writer = writer_like(ds, out, ds.info.user_features(), sources)?;
     let mut m = matching.iter().peekable();
     for ep in &ds.episodes {
         let mut keep = vec![false; ep.length as usize];

@@ -170,7 +170,7 @@ pub fn merge(
         Some(mix) => mix_selection(sources, &datasets, mix, options)?,
     };
     let total: u64 = selection.iter().map(|s| s.len() as u64).sum();
-    let mut writer = writer_like(&datasets[0], out, true)?;
+    let mut writer = writer_like(&datasets[0], out, datasets[0].info.user_features(), true)?;
     let mut counts = Vec::new();
     let mut done = 0;
     for ((source, ds), episodes) in sources.iter().zip(&datasets).zip(&selection) {

@@ -60,7 +60,7 @@ pub fn episode_values(ds: &Dataset, column: &str) -> Result<Vec<String>, Error> 
         let batch = ds.read_episode(ep.index, Some(&[column]))?;
         let values = cast(batch.column(0), &DataType::Utf8).map_err(|e| cast_error(ds, column, e))?;
         let values = values.as_string::<i32>();
-        let first = values.is_valid(0).then(|| values.value(0)).unwrap_or("");
+        let first = if values.is_valid(0) { values.value(0) } else { "" };
         if let Some(r) = (0..values.len()).find(|&r| values.value(r) != first) {
             return Err(Error::LabelChanges { column: column.to_owned(), episode: ep.index, first: first.to_owned(), other: values.value(r).to_owned(), frame: r });
         }

@@ -49,6 +49,12 @@ pub struct Written {
     pub tasks: u64,
 }
 
+impl std::fmt::Display for Written {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {} episodes, {} frames", self.path.display(), self.episodes, self.frames)
+    }
+}
+
 struct OpenDataFile {
     writer: ArrowWriter<File>,
     chunk: u64,

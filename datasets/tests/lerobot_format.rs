@@ -46,7 +46,7 @@ fn rewriting_the_fixture_keeps_every_value_and_lerobots_statistics() {
     let src = Dataset::open(&fixture()).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("copy");
-    let mut writer = taxel_datasets::copy::writer_like(&src, &out, false).unwrap();
+    let mut writer = taxel_datasets::copy::writer_like(&src, &out, src.info.user_features(), false).unwrap();
     for e in 0..src.episodes.len() as u64 {
         taxel_datasets::copy::copy_episode(&src, e, None, &mut writer, None).unwrap();
     }

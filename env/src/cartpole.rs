@@ -5,7 +5,7 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::registry::{Controller, EnvEntry};
+use crate::registry::EnvEntry;
 use crate::{uniform, Action, ActionSpace, Env, Error, ObservationSpace, Policy, Step};
 
 const GRAVITY: f64 = 9.8;
@@ -96,21 +96,5 @@ impl Policy for PoleAnglePd {
 }
 
 pub(crate) fn entry() -> EnvEntry {
-    EnvEntry {
-        name: "cartpole",
-        aliases: &["cartpole-v1"],
-        about: "gymnasium's CartPole-v1",
-        make: Box::new(|o| {
-            o.only("cartpole", &[])?;
-            Ok(Box::new(CartPole::default()))
-        }),
-        controllers: vec![Controller {
-            name: "heuristic",
-            about: "PD on the pole angle, u = 10 θ + 0.15 θ̇",
-            make: Box::new(|o| {
-                o.only("cartpole", &[])?;
-                Ok(Box::new(PoleAnglePd))
-            }),
-        }],
-    }
+    EnvEntry::without_options("cartpole", &["cartpole-v1"], "gymnasium's CartPole-v1", || Box::new(CartPole::default()), ("PD on the pole angle, u = 10 θ + 0.15 θ̇", || Box::new(PoleAnglePd)))
 }

@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::registry::{Controller, EnvEntry};
+use crate::registry::EnvEntry;
 use crate::{uniform, Action, ActionSpace, Env, Error, ObservationSpace, Policy, Step};
 
 const MAX_SPEED: f64 = 8.0;
@@ -107,21 +107,5 @@ impl Policy for EnergySwingUp {
 }
 
 pub(crate) fn entry() -> EnvEntry {
-    EnvEntry {
-        name: "pendulum",
-        aliases: &["pendulum-v1"],
-        about: "gymnasium's Pendulum-v1",
-        make: Box::new(|o| {
-            o.only("pendulum", &[])?;
-            Ok(Box::new(Pendulum::default()))
-        }),
-        controllers: vec![Controller {
-            name: "heuristic",
-            about: "energy swing-up, PD near the top",
-            make: Box::new(|o| {
-                o.only("pendulum", &[])?;
-                Ok(Box::new(EnergySwingUp))
-            }),
-        }],
-    }
+    EnvEntry::without_options("pendulum", &["pendulum-v1"], "gymnasium's Pendulum-v1", || Box::new(Pendulum::default()), ("energy swing-up, PD near the top", || Box::new(EnergySwingUp)))
 }

@@ -68,6 +68,20 @@ pub struct EnvEntry {
     pub controllers: Vec<Controller>,
 }
 
+impl EnvEntry {
+    /// An environment that takes no options, with a `heuristic` controller that takes none.
+    pub fn without_options(name: &'static str, aliases: &'static [&'static str], about: &'static str, env: fn() -> Box<dyn Env>, heuristic: (&'static str, fn() -> Box<dyn Policy>)) -> Self {
+        let (heuristic_about, controller) = heuristic;
+        EnvEntry {
+            name,
+            aliases,
+            about,
+            make: Box::new(move |o| o.only(name, &[]).map(|_| env())),
+            controllers: vec![Controller { name: "heuristic", about: heuristic_about, make: Box::new(move |o| o.only(name, &[]).map(|_| controller())) }],
+        }
+    }
+}
+
 #[derive(Default)]
 pub struct Registry {
     entries: Vec<EnvEntry>,

@@ -116,12 +116,12 @@ impl Autoencoder {
         let n_test = ((n as f64 * config.test_fraction).round() as i64).clamp(1, n as i64 - 1);
         let test_raw = all.index_select(0, &order.narrow(0, 0, n_test));
         let train_raw = all.index_select(0, &order.narrow(0, n_test, n as i64 - n_test));
-        let min: Vec<f32> = Vec::try_from(train_raw.amin(0, false)).map_err(|e| Error::Torch { context: "min".into(), source: e })?;
-        let max: Vec<f32> = Vec::try_from(train_raw.amax(0, false)).map_err(|e| Error::Torch { context: "max".into(), source: e })?;
+        let min: Vec<f32> = Vec::try_from(train_raw.amin(0, false)).map_err(|e| Error::torch("min", e))?;
+        let max: Vec<f32> = Vec::try_from(train_raw.amax(0, false)).map_err(|e| Error::torch("max", e))?;
         let (encoder, decoder) = specs(k as i64, config.hidden, config.latent);
         let mut ae = Self::build(AeMeta { input: input.to_owned(), inputs: k as i64, encoder, decoder, min, max, config: config.clone(), record: None }, device);
         let (train, test) = (ae.scale(&train_raw), ae.scale(&test_raw));
-        let mut opt = nn::Adam::default().build(&ae.vs, config.learning_rate).map_err(|e| Error::Torch { context: "Adam".into(), source: e })?;
+        let mut opt = nn::Adam::default().build(&ae.vs, config.learning_rate).map_err(|e| Error::torch("Adam", e))?;
         let mut best = (f64::INFINITY, 0usize);
         let mut best_vs = nn::VarStore::new(device);
         let _ = Mlp::new(&(best_vs.root() / "encoder"), ae.meta.encoder.clone());
@@ -145,12 +145,12 @@ impl Autoencoder {
             }
             if test_loss < best.0 {
                 best = (test_loss, epoch + 1);
-                best_vs.copy(&ae.vs).map_err(|e| Error::Torch { context: "keeping the best weights".into(), source: e })?;
+                best_vs.copy(&ae.vs).map_err(|e| Error::torch("keeping the best weights", e))?;
             } else if epoch + 1 - best.1 >= config.patience {
                 break;
             }
         }
-        ae.vs.copy(&best_vs).map_err(|e| Error::Torch { context: "restoring the best weights".into(), source: e })?;
+        ae.vs.copy(&best_vs).map_err(|e| Error::torch("restoring the best weights", e))?;
         let (train_loss, test_loss, r2_train, (r2_test, per_channel)) = tch::no_grad(|| {
             let (rt, re) = (ae.reconstruct_scaled(&train), ae.reconstruct_scaled(&test));
             (
@@ -195,9 +195,9 @@ impl Autoencoder {
 
     /// Writes `ae.safetensors` and then `ae.json` into `dir` (created), each staged and renamed.
     pub fn save(&self, dir: &Path) -> Result<(), Error> {
-        std::fs::create_dir_all(dir).map_err(|e| Error::Io { path: dir.to_owned(), source: e })?;
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let weights = Staged::file(&dir.join("ae.safetensors"), Existing::Replace)?;
-        self.vs.save(weights.path()).map_err(|e| Error::Torch { context: format!("saving {}", dir.display()), source: e })?;
+        self.vs.save(weights.path()).map_err(|e| Error::torch(format!("saving {}", dir.display()), e))?;
         weights.commit()?;
         let json = serde_json::to_string_pretty(&self.meta).expect("metadata serialises");
         Ok(write_file(&dir.join("ae.json"), (json + "\n").as_bytes())?)
@@ -205,10 +205,10 @@ impl Autoencoder {
 
     pub fn load(dir: &Path, device: Device) -> Result<Self, Error> {
         let path = dir.join("ae.json");
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::Io { path: path.clone(), source: e })?;
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
         let meta: AeMeta = serde_json::from_str(&text).map_err(|source| Error::AeMeta { path: path.clone(), source })?;
         let mut ae = Self::build(meta, device);
-        ae.vs.load(dir.join("ae.safetensors")).map_err(|e| Error::Torch { context: format!("loading {}", dir.display()), source: e })?;
+        ae.vs.load(dir.join("ae.safetensors")).map_err(|e| Error::torch(format!("loading {}", dir.display()), e))?;
         Ok(ae)
     }
 }

@@ -6,20 +6,9 @@ use taxel_datasets::columns::ColumnError;
 pub enum Error {
     #[error(transparent)]
     Dataset(#[from] taxel_datasets::Error),
+    /// libtorch and run-file failures, and (through it) file I/O.
     #[error(transparent)]
     Network(#[from] taxel_torch::Error),
-    #[error("{path}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{context}")]
-    Torch {
-        context: String,
-        #[source]
-        source: tch::TchError,
-    },
     #[error("{path}: not a feature pipeline")]
     Spec {
         path: PathBuf,
@@ -54,4 +43,14 @@ pub enum Error {
     Diverged { epoch: usize, loss: f64 },
     #[error(transparent)]
     Reward(#[from] crate::reward::RewardError),
+}
+
+impl Error {
+    pub fn io(path: &std::path::Path, source: std::io::Error) -> Self {
+        Self::Dataset(taxel_datasets::Error::io(path, source))
+    }
+
+    pub fn torch(context: impl Into<String>, source: tch::TchError) -> Self {
+        Self::Network(taxel_torch::Error::torch(context, source))
+    }
 }

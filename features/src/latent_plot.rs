@@ -15,10 +15,10 @@ const PALETTE: [[u8; 3]; 8] = [[31, 119, 180], [255, 127, 14], [44, 160, 44], [2
 pub fn pca_2d(codes: &[f32], width: usize) -> Result<Vec<[f32; 2]>, Error> {
     let x = Tensor::from_slice(codes).view([-1, width as i64]);
     let centred = &x - x.mean_dim(0, true, Kind::Float);
-    let (_, _, v) = centred.f_svd(true, true).map_err(|e| Error::Torch { context: "PCA of the latent codes".into(), source: e })?;
+    let (_, _, v) = centred.f_svd(true, true).map_err(|e| Error::torch("PCA of the latent codes", e))?;
     let k = (width as i64).min(2);
     let proj = centred.matmul(&v.narrow(1, 0, k));
-    let v: Vec<f32> = Vec::try_from(proj.flatten(0, -1)).map_err(|e| Error::Torch { context: "PCA of the latent codes".into(), source: e })?;
+    let v: Vec<f32> = Vec::try_from(proj.flatten(0, -1)).map_err(|e| Error::torch("PCA of the latent codes", e))?;
     Ok(v.chunks(k as usize).map(|c| [c[0], c.get(1).copied().unwrap_or(0.0)]).collect())
 }
 

@@ -23,7 +23,7 @@ use arrow::array::{ArrayRef, BooleanArray, Float32Array, RecordBatch};
 use arrow::datatypes::{Field, Schema};
 use serde::{Deserialize, Serialize};
 use taxel_datasets::columns::{append_f32, wrap_rows};
-use taxel_datasets::{Dataset, DatasetWriter, Dtype, Feature, FrameTasks, Written};
+use taxel_datasets::{Dataset, Dtype, Feature, FrameTasks, Written};
 
 use crate::modality::Modality;
 use crate::seed000::Seed000Observation;
@@ -413,12 +413,7 @@ pub fn write_with_columns(
         }
         features.insert(name.clone(), if *flag { Feature::new(Dtype::Bool, vec![1]) } else { Feature::new(Dtype::Float32, vec![*w]) });
     }
-    let mut writer = DatasetWriter::create(out, taxel_datasets::DatasetSpec {
-        fps: ds.info.fps,
-        robot_type: ds.info.robot_type.clone(),
-        features: features.clone(),
-        record_sources: ds.episodes.iter().any(|e| e.source.is_some()),
-    })?;
+    let mut writer = taxel_datasets::copy::writer_like(ds, out, features.clone(), ds.episodes.iter().any(|e| e.source.is_some()))?;
     let user: Vec<String> = ds.info.user_features().into_keys().collect();
     let mut names: Vec<&str> = user.iter().map(String::as_str).collect();
     names.push("task_index");

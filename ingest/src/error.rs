@@ -4,12 +4,6 @@ use std::path::{Path, PathBuf};
 /// What went wrong reading a recording: always names the file, and the byte offset or record.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("{path}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
     #[error("{path} at byte {offset}: expected {expected}, found {found}")]
     Malformed { path: PathBuf, offset: u64, expected: String, found: String },
     /// A part of the recording that could not be read (a chunk that fails its CRC, a message
@@ -51,7 +45,7 @@ pub enum Error {
     #[error("{path}: no message definition for {} (the bag has no message_definitions table for them); pass --msg-path DIR with pkg/msg/Name.msg files", .types.join(", "))]
     MissingDefinitions { path: PathBuf, types: Vec<String> },
     #[error("--msg-path {}: {type_name}: {problem}", .dir.display())]
-    MsgPath { dir: PathBuf, type_name: String, problem: crate::msgdef::DefinitionError },
+    MsgPath { dir: PathBuf, type_name: String, problem: Box<crate::msgdef::DefinitionError> },
     #[error("{path}: not a simulator log taxel knows (a Minari dataset directory, a D4RL .hdf5 file, a NumPy .npz/.npy file or a directory of .npy files)")]
     NotSimLog { path: PathBuf },
     #[error("{path}: key pattern {pattern:?} needs both {{k}} and {{name}}")]
@@ -80,7 +74,7 @@ impl Error {
     }
 
     pub fn io(path: &Path, source: std::io::Error) -> Self {
-        Self::Io { path: path.to_owned(), source }
+        Self::Dataset(taxel_datasets::Error::io(path, source))
     }
 
     pub fn array(path: &Path, array: impl Into<String>, problem: impl Display) -> Self {

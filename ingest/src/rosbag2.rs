@@ -239,7 +239,7 @@ impl Db3Events {
                 (Some((_, enc, text)), _) => (enc.clone(), text.clone()),
                 (None, Some(dir)) => (
                     "ros2msg".to_owned(),
-                    definition_from_msg_path(type_name, dir).map_err(|problem| Error::MsgPath { dir: dir.to_owned(), type_name: type_name.clone(), problem })?,
+                    definition_from_msg_path(type_name, dir).map_err(|problem| Error::MsgPath { dir: dir.to_owned(), type_name: type_name.clone(), problem: Box::new(problem) })?,
                 ),
                 (None, None) => {
                     if !missing.contains(type_name) {

@@ -6,12 +6,11 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use arrow::array::{ArrayRef, BooleanArray, Float32Array, Int64Array, RecordBatch};
-use arrow::datatypes::{Field, Schema};
+use arrow::array::{ArrayRef, BooleanArray, Float32Array, Int64Array};
 use indexmap::IndexMap;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use taxel_datasets::columns::wrap_rows;
+use taxel_datasets::columns::frames;
 use taxel_datasets::{Dataset, DatasetSpec, DatasetWriter, Dtype, Feature, FrameTasks};
 use taxel_offline_rl::data::{Columns, OfflineData};
 use taxel_offline_rl::algorithm::{build, Algorithm};
@@ -39,20 +38,13 @@ fn synthetic(dir: &std::path::Path, discrete: bool) -> std::path::PathBuf {
         } else {
             Arc::new(Float32Array::from_iter_values((0..n * 3).map(|_| rng.random::<f32>() * 2.0 - 1.0)))
         };
-        let cols: Vec<(&str, ArrayRef)> = vec![
-            ("observation.state", Arc::new(Float32Array::from(obs))),
-            ("action", act),
-            ("next.reward", Arc::new(Float32Array::from_iter_values((0..n).map(|_| rng.random::<f32>())))),
-            ("next.done", Arc::new((0..n).map(|t| Some(t + 1 == n)).collect::<BooleanArray>())),
+        let cols: Vec<(String, ArrayRef)> = vec![
+            ("observation.state".into(), Arc::new(Float32Array::from(obs))),
+            ("action".into(), act),
+            ("next.reward".into(), Arc::new(Float32Array::from_iter_values((0..n).map(|_| rng.random::<f32>())))),
+            ("next.done".into(), Arc::new((0..n).map(|t| Some(t + 1 == n)).collect::<BooleanArray>())),
         ];
-        let (fields, arrays): (Vec<Field>, Vec<ArrayRef>) = cols
-            .into_iter()
-            .map(|(name, flat)| {
-                let a = wrap_rows(&features[name], flat).unwrap();
-                (Field::new(name, a.data_type().clone(), false), a)
-            })
-            .unzip();
-        w.write_episode(&RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).unwrap(), FrameTasks::Same("bench"), None).unwrap();
+        w.write_episode(&frames(&features, cols).unwrap(), FrameTasks::Same("bench"), None).unwrap();
     }
     w.finish().unwrap();
     out

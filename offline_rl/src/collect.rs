@@ -7,12 +7,11 @@ use std::path::Path;
 use std::sync::Arc;
 
 use arrow::array::{ArrayRef, BooleanArray, Float32Array, Int64Array, RecordBatch};
-use arrow::datatypes::{Field, Schema};
 use indexmap::IndexMap;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use taxel_datasets::columns::wrap_rows;
+use taxel_datasets::columns::frames;
 use taxel_datasets::meta::FINAL_OBSERVATION;
 use taxel_datasets::{DatasetSpec, DatasetWriter, Dtype, Feature, FrameTasks, Written};
 use taxel_env::{episode_seed, Action, ActionSpace, Env, Policy};
@@ -132,12 +131,5 @@ fn episode_batch(ep: EpisodeRecord, features: &IndexMap<String, Feature>, space:
     cols.push(("next.done".into(), flag(ep.terminated)));
     cols.push(("next.truncated".into(), flag(ep.truncated)));
     cols.push((FINAL_OBSERVATION.into(), Arc::new((0..=n).map(|t| Some(t == n)).collect::<BooleanArray>())));
-    let mut fields = Vec::new();
-    let mut arrays = Vec::new();
-    for (name, flat) in cols {
-        let a = wrap_rows(&features[&name], flat).map_err(|problem| Error::Column { column: name.clone(), problem })?;
-        fields.push(Field::new(name, a.data_type().clone(), false));
-        arrays.push(a);
-    }
-    RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(Error::Frames)
+    Ok(frames(features, cols)?)
 }

@@ -1,7 +1,5 @@
 use std::path::PathBuf;
 
-use taxel_datasets::columns::ColumnError;
-
 /// What went wrong training, evaluating or exporting: names the file, step or setting.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -11,18 +9,6 @@ pub enum Error {
     Env(#[from] taxel_env::Error),
     #[error(transparent)]
     Run(#[from] taxel_torch::Error),
-    #[error("{path}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{context}")]
-    Torch {
-        context: String,
-        #[source]
-        source: tch::TchError,
-    },
     /// A loss or parameter became NaN or infinite; the last good checkpoint is kept.
     #[error("training diverged at step {step}: {what} is {value}; the last good checkpoint ({checkpoint}) is kept")]
     Diverged { step: u64, what: String, value: f64, checkpoint: String },
@@ -68,18 +54,14 @@ pub enum Error {
     TanhDiscrete { path: PathBuf },
     #[error("{path}: no tensor {name}")]
     MissingTensor { path: PathBuf, name: String },
-    #[error("{column}: {problem}")]
-    Column { column: String, problem: ColumnError },
-    #[error("the collected episode does not form a batch")]
-    Frames(#[source] arrow::error::ArrowError),
 }
 
 impl Error {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Self::Io { path: path.into(), source }
+        Self::Run(taxel_torch::Error::io(path, source))
     }
 
     pub fn torch(context: impl Into<String>, source: tch::TchError) -> Self {
-        Self::Torch { context: context.into(), source }
+        Self::Run(taxel_torch::Error::torch(context, source))
     }
 }

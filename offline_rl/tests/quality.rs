@@ -1,11 +1,11 @@
 //! Offline learners trained from data of a mediocre behaviour policy in the built-in environments
 //! must clearly beat that behaviour and behaviour cloning. Thresholds are set from measured runs
 //! (see the README): CartPole (PD on the pole angle, 40 % random actions, 20 000 steps): behaviour
-//! ≈ 73, BC ≈ 183, CQL ≈ 495 / 500 / 497 for seeds 0–2 (plain DQN, for comparison, returns 114 to
-//! 500 depending on the seed, 126 for seed 0). Pendulum (energy swing-up, action noise σ = 0.5):
-//! behaviour ≈ −307, BC ≈ −325, CQL(H) ≈ −203 (−202, −194, −234 for seeds 1–3; plain SAC ≈ −1300
-//! to −1600). FQE, from the data alone, against the discounted return measured over 100 episodes
-//! in the environment: CartPole 102.1 vs 99.2, Pendulum −149.4 vs −127.6.
+//! ≈ 70, BC ≈ 218, CQL ≈ 441 / 484 / 478 for seeds 0–2. Pendulum (energy swing-up, action noise
+//! σ = 0.5): behaviour ≈ −308, BC ≈ −302, CQL(H) ≈ −191. FQE, from the data alone, against the
+//! discounted return measured over 100 episodes in the environment: CartPole 103.6 vs 98.7,
+//! Pendulum −156.4 vs −149.4. (Measured with per-episode reset seeds; with the one shared stream
+//! collection used before, the data differed and CQL gave 495–500 on CartPole, −203 on Pendulum.)
 
 use taxel_env::{EnvOptions, Registry};
 use taxel_offline_rl::algorithm::Algorithm;

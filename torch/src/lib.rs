@@ -45,20 +45,15 @@ pub fn set_threads(n: usize) {
 
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("{path}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
     #[error("{context}")]
     Torch {
         context: String,
         #[source]
         source: tch::TchError,
     },
+    /// Files of the run that could not be read or written (paths named).
     #[error(transparent)]
-    Output(#[from] taxel_datasets::Error),
+    Dataset(#[from] taxel_datasets::Error),
     #[error("--device cuda was asked for, but libtorch sees no CUDA device ({why})")]
     CudaUnavailable { why: &'static str },
     #[error("unknown device '{0}': expected auto, cpu or cuda")]
@@ -83,7 +78,7 @@ pub enum Error {
 
 impl Error {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Self::Io { path: path.into(), source }
+        Self::Dataset(taxel_datasets::Error::io(&path.into(), source))
     }
 
     pub fn torch(context: impl Into<String>, source: tch::TchError) -> Self {

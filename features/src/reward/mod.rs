@@ -142,8 +142,10 @@ pub enum RewardError {
     Evaluation { episode: usize, expr: String, problem: ExprError },
     #[error("episode {episode}: no column {column:?} for the reward; the frames hold {}", .columns.join(", "))]
     NoColumn { episode: usize, column: String, columns: Vec<String> },
-    #[error("episode {episode}: the reward reads one value of {column}, which holds {width}")]
+    #[error("episode {episode}: the reward reads one value of {column}, which holds {width} (name one element: {column}[i])")]
     Width { episode: usize, column: String, width: usize },
+    #[error("episode {episode}: {column}[{index}]: the column holds {width} values")]
+    Element { episode: usize, column: String, index: usize, width: usize },
     #[error("episode {episode}: the primitive's action component {index} is past the {width} action values")]
     PrimitiveIndex { episode: usize, index: usize, width: usize },
     #[error("seed004 curriculum {curriculum}: Table 3.2 has curricula 1 to 5")]
@@ -164,7 +166,7 @@ pub fn read_spec(path: &Path) -> Result<RewardSpec, crate::Error> {
     struct WithReward {
         reward: Option<RewardSpec>,
     }
-    let text = std::fs::read_to_string(path).map_err(|e| crate::Error::Io { path: path.to_owned(), source: e })?;
+    let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
     let parsed: WithReward = toml::from_str(&text).map_err(|source| RewardError::Spec { path: path.to_owned(), source })?;
     Ok(parsed.reward.ok_or_else(|| RewardError::NoReward { path: path.to_owned() })?)
 }
@@ -206,11 +208,20 @@ fn column<'a>(ep: &'a Frames, name: &str, episode: usize) -> Result<(&'a [f64], 
         .ok_or_else(|| RewardError::NoColumn { episode, column: name.to_owned(), columns: ep.keys().cloned().collect() })
 }
 
-/// A column the preset reads one value of per frame.
-fn scalar<'a>(ep: &'a Frames, name: &str, episode: usize) -> Result<&'a [f64], RewardError> {
-    match column(ep, name, episode)? {
-        (v, 1) => Ok(v),
-        (_, width) => Err(RewardError::Width { episode, column: name.to_owned(), width }),
+/// The one value per frame a preset reads: a one-value column, or one element of a vector
+/// column (`observation.ball_pos[2]`).
+fn scalar(ep: &Frames, name: &str, episode: usize) -> Result<Vec<f64>, RewardError> {
+    let element = name.strip_suffix(']').and_then(|n| n.rsplit_once('[')).and_then(|(c, i)| Some((c, i.trim().parse::<usize>().ok()?)));
+    match (element, ep.get(name)) {
+        (_, Some((v, 1))) => Ok(v.clone()),
+        (Some((c, i)), None) => match column(ep, c, episode)? {
+            (v, w) if i < w => Ok(v.chunks(w).map(|row| row[i]).collect()),
+            (_, width) => Err(RewardError::Element { episode, column: c.to_owned(), index: i, width }),
+        },
+        _ => {
+            let (_, width) = column(ep, name, episode)?;
+            Err(RewardError::Width { episode, column: name.to_owned(), width })
+        }
     }
 }
 
@@ -275,7 +286,7 @@ impl Reward {
         let RewardSpec::Seed000 { object_position, normal_force, r_t, k_o, f_low, f_high, r_f_high, k_g, goal_curriculum_max, mm_per_unit, primitive_index, primitive_mm, step_mm, primitive_failed, r_p, .. } = &self.spec else {
             unreachable!("called for the seed000 preset")
         };
-        let x = scalar(ep, object_position, e)?;
+        let x = &scalar(ep, object_position, e)?;
         let (f, fw) = column(ep, normal_force, e)?;
         let action = match primitive_index {
             Some(i) => {
@@ -288,6 +299,7 @@ impl Reward {
             None => None,
         };
         let failed = primitive_failed.as_ref().map(|c| scalar(ep, c, e)).transpose()?;
+        let failed = failed.as_deref();
         let next = |t: usize| if t + 1 < n { t + 1 } else { t };
         let Some(&x0) = x.first() else { return Ok(EpisodeReward { rewards: Vec::new(), goal_at: None }) };
         let mut r = Vec::with_capacity(steps);
@@ -376,6 +388,12 @@ mod tests {
         let mut wide = frames(&[("z", vec![0.0, 0.0])]);
         wide.insert("w".into(), (vec![1.0, 2.0, 3.0, 4.0], 2));
         assert!(matches!(Reward::new(&s).unwrap().episode(&wide, 2, 0, 1), Err(RewardError::Width { width: 2, .. })));
+        // One element of a vector column: w[1] is 2 then 4; the reward of step 0 reads frame 1.
+        let element = spec("preset = \"seed004\"\nangular_velocity = \"w[1]\"\nheight = \"z\"\n");
+        let r = Reward::new(&element).unwrap().episode(&wide, 2, 0, 1).unwrap();
+        assert!((r.rewards[0] - (0.51 * 4.0 - 0.49 * 0.025)).abs() < 1e-12, "{:?}", r.rewards);
+        let past = spec("preset = \"seed004\"\nangular_velocity = \"w[2]\"\nheight = \"z\"\n");
+        assert!(matches!(Reward::new(&past).unwrap().episode(&wide, 2, 0, 1), Err(RewardError::Element { index: 2, width: 2, .. })));
         let mut empty = frames(&[("z", vec![0.0, 0.0])]);
         empty.insert("w".into(), (Vec::new(), 0));
         assert!(matches!(Reward::new(&s).unwrap().episode(&empty, 2, 0, 1), Err(RewardError::Width { width: 0, .. })));

@@ -11,7 +11,8 @@ use arrow::datatypes::{Field, Int64Type, Schema};
 use serde::Serialize;
 use taxel_datasets::columns::{append_f64, wrap_rows};
 use taxel_datasets::meta::{DONE, FINAL_OBSERVATION, REWARD, TRUNCATED};
-use taxel_datasets::{Dataset, DatasetSpec, DatasetWriter, Dtype, Feature, FrameTasks, Written};
+use taxel_datasets::copy::writer_like;
+use taxel_datasets::{Dataset, Dtype, Feature, FrameTasks, Written};
 
 use super::{Frames, Reward, RewardSpec};
 use crate::Error;
@@ -43,12 +44,7 @@ pub fn relabel(ds: &Dataset, spec: &RewardSpec, out: &Path) -> Result<Relabelled
         features.entry(flag.into()).or_insert_with(|| Feature::new(Dtype::Bool, vec![1]));
     }
     let keeps_final = features.contains_key(FINAL_OBSERVATION);
-    let mut writer = DatasetWriter::create(out, DatasetSpec {
-        fps: ds.info.fps,
-        robot_type: ds.info.robot_type.clone(),
-        features: features.clone(),
-        record_sources: ds.episodes.iter().any(|e| e.source.is_some()),
-    })?;
+    let mut writer = writer_like(ds, out, features.clone(), ds.episodes.iter().any(|e| e.source.is_some()))?;
     let user: Vec<String> = ds.info.user_features().into_keys().collect();
     let mut names: Vec<&str> = user.iter().map(String::as_str).collect();
     names.push("task_index");
