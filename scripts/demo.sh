@@ -23,6 +23,8 @@ step "a MuJoCo hand log (numpy.savez) straight into a dataset" \
   "$taxel" ingest-sim tests/fixtures/sim/hand_episodes.npz --out "$out/hand" --task "push ball"
 step "the same hand as a Minari dataset (N+1 observations: the final one kept)" \
   "$taxel" ingest-sim tests/fixtures/sim/minari/handsim/three-finger-push-v0 --out "$out/hand-minari"
+step "seed 004's reward (eq. 3.1, curriculum 2) on the hand log's ball, as relabel applies it to any dataset" \
+  "$taxel" ingest-sim tests/fixtures/sim/hand_episodes.npz --out "$out/hand-rewarded" --reward examples/hand_seed004_reward.toml
 step "what the bundled dataset (written by LeRobot) holds" "$taxel" info "$data"
 step "per-object replay buffers, as if recorded separately" \
   "$taxel" filter "$data" --where "task LIKE 'push cuboid%'" --out "$out/cuboid"
