@@ -7,7 +7,7 @@ setup:
 
 demo: setup
 	cargo build --quiet
-	scripts/demo.sh target/debug/taxel
+	scripts/demo.sh "$${CARGO_TARGET_DIR:-target}/debug/taxel"
 
 test: setup
 	cargo test --workspace
