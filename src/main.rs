@@ -1,6 +1,7 @@
 //! The `taxel` command line: argument parsing, progress and printing. Every subcommand is one call
 //! into a library crate.
 
+mod affordance_cmd;
 mod datasets_cmd;
 mod features_cmd;
 mod ingest_cmd;
@@ -60,6 +61,11 @@ enum Command {
     Eval(rl_cmd::EvalArgs),
     /// Run a behaviour policy in an environment (cartpole, pendulum, ...) and write a dataset.
     Collect(rl_cmd::CollectArgs),
+    /// Seed 003's visuo-tactile affordances: exploration datasets, tAGN / AGN / DAP, cross-validation, search.
+    #[command(subcommand)]
+    Affordance(affordance_cmd::AffordanceCommand),
+    /// AUROC (Mann–Whitney, exact) and ROC curve of a score column against a label column (CSV or Parquet).
+    Auroc(affordance_cmd::AurocArgs),
     /// Report the linked libtorch, its threads and the CUDA devices it can use.
     Doctor,
 }
@@ -94,6 +100,8 @@ fn run(command: Command, out: &output::Printer) -> Result<()> {
         Command::Train(a) => rl_cmd::train_cmd(a, out),
         Command::Eval(a) => rl_cmd::eval_cmd(a, out),
         Command::Collect(a) => rl_cmd::collect_cmd(a, out),
+        Command::Affordance(c) => affordance_cmd::run(c, out),
+        Command::Auroc(a) => affordance_cmd::auroc(a, out),
         Command::Doctor => out.print(&taxel_torch::device::report(), |r| r.to_string()),
     }
 }

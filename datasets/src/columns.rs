@@ -203,6 +203,13 @@ pub fn frames(features: &IndexMap<String, Feature>, columns: Vec<(String, ArrayR
     RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(crate::Error::Frames)
 }
 
+/// An image column (LeRobot's `{bytes, path}` struct) of PNG files, one a row.
+pub fn image_column(pngs: &[Vec<u8>]) -> ArrayRef {
+    let bytes: ArrayRef = Arc::new(arrow::array::BinaryArray::from_iter_values(pngs.iter()));
+    let paths: ArrayRef = Arc::new(arrow::array::StringArray::new_null(pngs.len()));
+    Arc::new(arrow::array::StructArray::new(image_fields(), vec![bytes, paths], None))
+}
+
 /// The PNG bytes of row `row` of an image column.
 pub fn image_bytes(array: &dyn Array, row: usize) -> Option<&[u8]> {
     let s = array.as_struct_opt()?;

@@ -1,7 +1,13 @@
 //! DQN from a stored buffer: double DQN, a target network (hard copy every C steps or Polyak),
-//! Huber or MSE TD loss, dueling and factorised heads (seed 003, IV-B-2: one state value and two
-//! action heads on a shared trunk, the loss summing both heads' TD errors, eq. 3–4), and the
-//! discrete CQL regulariser α · E[logsumexp_a Q(s, a) − Q(s, a_data)] for purely offline data.
+//! Huber or MSE TD loss, dueling and factorised heads, and the discrete CQL regulariser
+//! α · E[logsumexp_a Q(s, a) − Q(s, a_data)] for purely offline data.
+//!
+//! Factorised actions (seed 003, IV-B-2: a moving direction and a step size) share one trunk and
+//! one state value V. Two ways to learn them: `branches`, each head a dueling Q of its own with
+//! its own TD target (the loss summing the heads' errors); or `sum`, eq. 3's single
+//! Q(s, a) = V(s) + A_md(s, a_md) + A_ms(s, a_ms) with one TD target (eq. 4). The advantages are
+//! centred (mean zero over their actions), so that V is the state value; the greedy action is
+//! each head's argmax either way.
 
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -22,6 +28,16 @@ pub enum TdLoss {
     Mse,
 }
 
+/// How factorised heads make a Q-value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Heads {
+    /// Every head a Q-function with its own target.
+    Branches,
+    /// One Q: the state value plus every head's advantage (seed 003, eq. 3).
+    Sum,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DqnConfig {
@@ -34,11 +50,13 @@ pub struct DqnConfig {
     pub dueling: bool,
     /// The CQL weight α (0: plain DQN).
     pub cql_alpha: f64,
+    /// How several heads combine (one head: no difference).
+    pub heads: Heads,
 }
 
 impl Default for DqnConfig {
     fn default() -> Self {
-        Self { double: true, target_every: 1000, tau: 0.005, loss: TdLoss::Huber, dueling: false, cql_alpha: 0.0 }
+        Self { double: true, target_every: 1000, tau: 0.005, loss: TdLoss::Huber, dueling: false, cql_alpha: 0.0, heads: Heads::Branches }
     }
 }
 
@@ -70,15 +88,53 @@ impl Dqn {
     }
 }
 
-impl Learner for Dqn {
-    fn update(&mut self, b: &TensorBatch, _rng: &mut ChaCha8Rng, step: u64) -> Vec<(&'static str, f64)> {
+impl Dqn {
+    fn td_loss(&self, q_sa: &Tensor, y: &Tensor) -> Tensor {
+        match self.config.loss {
+            TdLoss::Huber => q_sa.huber_loss(y, tch::Reduction::Mean, 1.0),
+            TdLoss::Mse => q_sa.mse_loss(y, tch::Reduction::Mean) * 0.5,
+        }
+    }
+
+    /// Eq. 3's Q(s, a) = V + Σ_h A_h(a_h) at `actions` ([B, H] integers), and per head the
+    /// advantages (for the greedy action and CQL's logsumexp, which both separate by head).
+    fn summed(net: &QNet, obs: &Tensor, actions: &Tensor) -> (Tensor, Tensor, Vec<Tensor>) {
+        let (value, adv) = net.parts(obs);
+        let value = value.expect("summed heads have a state value");
+        let q = adv.iter().enumerate().fold(value.shallow_clone(), |q, (h, a)| q + a.gather(1, &actions.narrow(1, h as i64, 1), false));
+        (q, value, adv)
+    }
+
+    /// The update of eq. 3–4: one TD target for the summed Q.
+    fn update_summed(&mut self, b: &TensorBatch, actions: &Tensor) -> (Tensor, f64, f64, f64) {
+        let (q_sa, value, adv) = Self::summed(&self.online, &b.obs, actions);
+        let y = tch::no_grad(|| {
+            let greedy_net = if self.config.double { &self.online } else { &self.target };
+            let best = Tensor::cat(&greedy_net.parts(&b.next_obs).1.iter().map(|a| a.argmax(1, true)).collect::<Vec<_>>(), 1);
+            let (next, _, _) = Self::summed(&self.target, &b.next_obs, &best);
+            &b.reward + self.gamma * (1.0 - &b.done) * next
+        });
+        let mut loss = self.td_loss(&q_sa, &y);
+        let mut penalty = 0.0;
+        if self.config.cql_alpha > 0.0 {
+            // logsumexp over the joint actions of V + Σ A_h is V + Σ logsumexp A_h.
+            let lse = adv.iter().fold(value, |acc, a| acc + a.logsumexp([1], true));
+            let p = (lse - &q_sa).mean(Kind::Float);
+            penalty = scalar(&p);
+            loss += p * self.config.cql_alpha;
+        }
+        let td = scalar(&(&y - &q_sa).abs().mean(Kind::Float));
+        (loss, td, scalar(&q_sa.mean(Kind::Float)), penalty)
+    }
+
+    /// Every head its own TD target; the loss sums them.
+    fn update_branches(&mut self, b: &TensorBatch, actions: &Tensor) -> (Tensor, f64, f64, f64) {
         let q = self.online.forward(&b.obs);
         let (next_online, next_target) = tch::no_grad(|| {
             let t = self.target.forward(&b.next_obs);
             let o = if self.config.double { self.online.forward(&b.next_obs) } else { t.iter().map(|x| x.shallow_clone()).collect() };
             (o, t)
         });
-        let actions = b.action.to_kind(Kind::Int64);
         let not_done = 1.0 - &b.done;
         let (mut loss, mut td, mut q_mean, mut penalty) = (Tensor::zeros([], (Kind::Float, b.obs.device())), 0.0, 0.0, 0.0);
         for h in 0..q.len() {
@@ -86,11 +142,7 @@ impl Learner for Dqn {
             let q_sa = q[h].gather(1, &a, false);
             let best = next_online[h].argmax(1, true);
             let y = &b.reward + self.gamma * &not_done * next_target[h].gather(1, &best, false);
-            let head_loss = match self.config.loss {
-                TdLoss::Huber => q_sa.huber_loss(&y, tch::Reduction::Mean, 1.0),
-                TdLoss::Mse => q_sa.mse_loss(&y, tch::Reduction::Mean) * 0.5,
-            };
-            loss += head_loss;
+            loss += self.td_loss(&q_sa, &y);
             if self.config.cql_alpha > 0.0 {
                 let p = (q[h].logsumexp([1], true) - &q_sa).mean(Kind::Float);
                 penalty += scalar(&p);
@@ -99,6 +151,19 @@ impl Learner for Dqn {
             td += scalar(&(&y - &q_sa).abs().mean(Kind::Float));
             q_mean += scalar(&q_sa.mean(Kind::Float));
         }
+        let heads = q.len() as f64;
+        (loss, td, q_mean / heads, penalty)
+    }
+
+    fn sums_heads(&self) -> bool {
+        self.config.heads == Heads::Sum && self.spec.heads.len() > 1
+    }
+}
+
+impl Learner for Dqn {
+    fn update(&mut self, b: &TensorBatch, _rng: &mut ChaCha8Rng, step: u64) -> Vec<(&'static str, f64)> {
+        let actions = b.action.to_kind(Kind::Int64);
+        let (loss, td, q_mean, penalty) = if self.sums_heads() { self.update_summed(b, &actions) } else { self.update_branches(b, &actions) };
         self.opt.minimize(&loss);
         // A hard copy is a Polyak step with τ = 1 (torch's lerp lands on its end point exactly).
         if self.config.target_every == 0 {
@@ -106,7 +171,7 @@ impl Learner for Dqn {
         } else if step % self.config.target_every == 0 {
             polyak(&self.target_flat, self.opt.parameters(), 1.0);
         }
-        let mut m = vec![("loss", scalar(&loss)), ("td_error", td), ("mean_q", q_mean / q.len() as f64)];
+        let mut m = vec![("loss", scalar(&loss)), ("td_error", td), ("mean_q", q_mean)];
         if self.config.cql_alpha > 0.0 {
             m.push(("cql_penalty", penalty));
         }
@@ -120,6 +185,9 @@ impl Learner for Dqn {
     fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
         tch::no_grad(|| {
             let a = action.to_kind(Kind::Int64);
+            if self.sums_heads() {
+                return Some(Self::summed(&self.online, obs, &a).0);
+            }
             let q = self.online.forward(obs);
             let parts: Vec<Tensor> = q.iter().enumerate().map(|(h, qh)| qh.gather(1, &a.narrow(1, h as i64, 1), false)).collect();
             Some(Tensor::cat(&parts, 1).sum_dim_intlist(1, true, Kind::Float) / parts.len() as f64)
@@ -138,5 +206,42 @@ impl Checkpoint for Dqn {
 
     fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
         vec![("online", &mut self.opt)]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// A one-step problem with two factors, reward f(a₁) + g(a₂): eq. 3's summed Q learns every
+    /// joint action's value, where each branch only learns its factor's mean.
+    #[test]
+    fn summed_heads_learn_the_joint_value_of_an_additive_reward() {
+        let (f, g) = ([0.0f32, 1.0, -0.5, 0.25], [0.5f32, -1.0, 0.0]);
+        let pairs: Vec<(usize, usize)> = (0..4).flat_map(|a| (0..3).map(move |b| (a, b))).collect();
+        let n = pairs.len() as i64 * 8;
+        let actions: Vec<f32> = (0..n as usize).flat_map(|i| [pairs[i % 12].0 as f32, pairs[i % 12].1 as f32]).collect();
+        let rewards: Vec<f32> = (0..n as usize).map(|i| f[pairs[i % 12].0] + g[pairs[i % 12].1]).collect();
+        let batch = TensorBatch {
+            obs: Tensor::ones([n, 3], (Kind::Float, Device::Cpu)),
+            action: Tensor::from_slice(&actions).view([n, 2]),
+            reward: Tensor::from_slice(&rewards).view([n, 1]),
+            next_obs: Tensor::ones([n, 3], (Kind::Float, Device::Cpu)),
+            done: Tensor::ones([n, 1], (Kind::Float, Device::Cpu)),
+        };
+        let _seeded = taxel_torch::seeded(0);
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let config = DqnConfig { heads: Heads::Sum, loss: TdLoss::Mse, ..Default::default() };
+        let mut dqn = Dqn::new(3, &[4, 3], &[16], 1e-2, 0.9, config, Device::Cpu);
+        for step in 1..=600 {
+            dqn.update(&batch, &mut rng, step);
+        }
+        let q: Vec<f32> = Vec::try_from(dqn.q_value(&batch.obs.narrow(0, 0, 12), &batch.action.narrow(0, 0, 12)).unwrap().flatten(0, -1)).unwrap();
+        for (k, &(a, b)) in pairs.iter().enumerate() {
+            assert!((q[k] - (f[a] + g[b])).abs() < 0.02, "Q({a}, {b}) = {} for {}", q[k], f[a] + g[b]);
+        }
+        let greedy: Vec<f32> = Vec::try_from(dqn.act(&batch.obs.narrow(0, 0, 1)).flatten(0, -1)).unwrap();
+        assert_eq!(greedy, vec![1.0, 0.0]);
     }
 }

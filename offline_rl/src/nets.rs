@@ -58,14 +58,20 @@ impl QNet {
 
     /// [B, n_h] per head.
     pub fn forward(&self, obs: &Tensor) -> Vec<Tensor> {
+        match self.parts(obs) {
+            (Some(v), adv) => adv.iter().map(|a| &v + a).collect(),
+            (None, adv) => adv,
+        }
+    }
+
+    /// The state value [B, 1] (when dueling) and each head's [B, n_h]: centred advantages when
+    /// dueling, Q-values otherwise.
+    pub fn parts(&self, obs: &Tensor) -> (Option<Tensor>, Vec<Tensor>) {
         let h = self.trunk.forward(obs);
         let adv = self.heads.iter().map(|l| l.forward(&h));
         match &self.value {
-            Some(v) => {
-                let v = v.forward(&h);
-                adv.map(|a| &v + &a - a.mean_dim(1, true, a.kind())).collect()
-            }
-            None => adv.collect(),
+            Some(v) => (Some(v.forward(&h)), adv.map(|a| &a - a.mean_dim(1, true, a.kind())).collect()),
+            None => (None, adv.collect()),
         }
     }
 

@@ -18,6 +18,8 @@ pub struct Adam {
     m: Tensor,
     v: Tensor,
     pub lr: f64,
+    /// L2 weight decay as torch's Adam applies it: λ θ added to every gradient.
+    weight_decay: f64,
     beta1: f64,
     beta2: f64,
     eps: f64,
@@ -37,7 +39,13 @@ impl Adam {
             p.grad().set_data(&view);
         }
         let (m, v) = (flat.zeros_like(), flat.zeros_like());
-        Self { params, flat, grad, m, v, lr, beta1: 0.9, beta2: 0.999, eps: 1e-8, step: 0 }
+        Self { params, flat, grad, m, v, lr, weight_decay: 0.0, beta1: 0.9, beta2: 0.999, eps: 1e-8, step: 0 }
+    }
+
+    /// The same optimiser with torch's `weight_decay` (seed 003's networks: 2e-4).
+    pub fn with_weight_decay(mut self, weight_decay: f64) -> Self {
+        self.weight_decay = weight_decay;
+        self
     }
 
     /// All parameters, flat in name order (what [`flatten`] makes of a same-shaped target network).
@@ -53,6 +61,9 @@ impl Adam {
         let bc1 = 1.0 - self.beta1.powi(self.step as i32);
         let bc2 = 1.0 - self.beta2.powi(self.step as i32);
         tch::no_grad(|| {
+            if self.weight_decay > 0.0 {
+                let _ = self.grad.g_add_(&(&self.flat * self.weight_decay));
+            }
             // m ← β1 m + (1 − β1) g and v ← β2 v + (1 − β2) g², as lerps: fewer kernels.
             let _ = self.m.lerp_(&self.grad, 1.0 - self.beta1);
             let _ = self.v.lerp_(&self.grad.square(), 1.0 - self.beta2);
@@ -139,10 +150,16 @@ mod tests {
     use tch::nn::{self, Module, OptimizerConfig};
     use tch::{Device, Kind};
 
-    /// The same steps as torch's own Adam (β = 0.9, 0.999, ε = 1e-8): parameters agree to float
-    /// rounding after 50 steps.
+    /// The same steps as torch's own Adam (β = 0.9, 0.999, ε = 1e-8), without and with weight
+    /// decay: parameters agree to float rounding after 50 steps.
     #[test]
     fn matches_torch_adam() {
+        for wd in [0.0, 0.1] {
+            compare_with_torch(wd);
+        }
+    }
+
+    fn compare_with_torch(wd: f64) {
         tch::set_num_threads(1);
         let make = || {
             let _seeded = crate::seeded(3);
@@ -154,8 +171,8 @@ mod tests {
         let y = x.sin().narrow(1, 0, 2) * 3.0;
         let (vs_a, la) = make();
         let (vs_b, lb) = make();
-        let mut ours = Adam::new(&vs_a, 1e-2);
-        let mut theirs = nn::Adam::default().build(&vs_b, 1e-2).unwrap();
+        let mut ours = Adam::new(&vs_a, 1e-2).with_weight_decay(wd);
+        let mut theirs = nn::Adam { wd, ..Default::default() }.build(&vs_b, 1e-2).unwrap();
         for _ in 0..50 {
             ours.minimize(&la.forward(&x).mse_loss(&y, tch::Reduction::Mean));
             theirs.backward_step(&lb.forward(&x).mse_loss(&y, tch::Reduction::Mean));
@@ -163,7 +180,7 @@ mod tests {
         let a = vs_a.variables();
         for (name, b) in vs_b.variables() {
             let d = (&a[&name] - &b).abs().max().double_value(&[]);
-            assert!(d < 1e-5, "{name} differs by {d}");
+            assert!(d < 1e-5, "weight decay {wd}: {name} differs by {d}");
         }
     }
 

@@ -1,9 +1,10 @@
 //! taxel-torch: the libtorch plumbing every network of taxel shares: which device to run on, a
-//! seeded lock on libtorch's generator, MLP blocks, an Adam whose state can be checkpointed, and
+//! seeded lock on libtorch's generator, MLP and convolution blocks, an Adam whose state can be checkpointed, and
 //! the run folder (config, metrics.csv, checkpoints, curve plots) that learners write.
 
 pub mod adam;
 pub mod checkpoint;
+pub mod conv;
 pub mod device;
 pub mod mlp;
 pub mod plot;
