@@ -46,7 +46,7 @@ fi
 # writers, installed for the machine's python3 into .venv/site and run through .venv/bin/python
 # (scripts/venv-python), not as a virtual environment: nothing in .venv/ names a machine path.
 # A .venv/ left by an earlier set-up as a virtual environment is replaced.
-if [ -f .venv/pyvenv.cfg ] || ! .venv/bin/python -c 'import pyarrow, pandas, polars, duckdb, datasets, PIL, rosbags, mcap, minari, gymnasium, h5py' 2>/dev/null; then
+if [ -f .venv/pyvenv.cfg ] || ! .venv/bin/python -c 'import pyarrow, pandas, polars, duckdb, datasets, PIL, rosbags, mcap, minari, gymnasium, h5py, sklearn' 2>/dev/null; then
   echo "setup: installing the Python packages of the tests into .venv/"
   rm -rf .venv.partial
   python3 -m pip install --quiet --disable-pip-version-check --no-warn-conflicts --no-compile --target .venv.partial/site -r requirements-python.txt

@@ -63,6 +63,9 @@ pub struct NetworkArgs {
     /// λ of eq. 1: the attention loss's weight.
     #[arg(long, default_value_t = TrainOptions::default().attention_weight)]
     pub attention_weight: f64,
+    /// Adam's learning rate (the paper's 5e-4).
+    #[arg(long, default_value_t = TrainOptions::default().lr)]
+    pub lr: f64,
     /// Random horizontal and vertical flips of the visual inputs.
     #[arg(long)]
     pub flips: bool,
@@ -73,7 +76,7 @@ pub struct NetworkArgs {
 
 impl NetworkArgs {
     fn options(&self, seed: u64) -> TrainOptions {
-        TrainOptions { epochs: self.epochs, width: self.width, attention_weight: self.attention_weight, flips: self.flips, seed, ..Default::default() }
+        TrainOptions { epochs: self.epochs, width: self.width, lr: self.lr, attention_weight: self.attention_weight, flips: self.flips, seed, ..Default::default() }
     }
 }
 

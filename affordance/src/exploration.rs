@@ -144,8 +144,9 @@ fn features(regions: bool) -> IndexMap<String, Feature> {
     f
 }
 
-/// Writes `episodes` as an exploration dataset at `out` (10 fps: one frame an exploration).
-pub fn write(out: &Path, episodes: &[ObjectEpisode], provenance: Vec<(&str, serde_json::Value)>) -> Result<Written, Error> {
+/// Writes `episodes` as an exploration dataset at `out` (10 fps: one frame an exploration); each
+/// episode's task names its object and configuration, and `origin` (for the generator, its seed).
+pub fn write(out: &Path, episodes: &[ObjectEpisode], origin: &str, provenance: Vec<(&str, serde_json::Value)>) -> Result<Written, Error> {
     let with_regions = episodes.iter().all(|e| e.regions.is_some());
     let features = features(with_regions);
     let mut writer = DatasetWriter::create(out, DatasetSpec { fps: 10, robot_type: Some("gripper with two XELA uSkin pads and an F/T sensor".into()), features: features.clone(), record_sources: false })?;
@@ -171,7 +172,7 @@ pub fn write(out: &Path, episodes: &[ObjectEpisode], provenance: Vec<(&str, serd
                 cols.push((column, image_column(&vec![encode_png(&gray, SIDE, SIDE, 1); n])));
             }
         }
-        let task = format!("explore {} (object {}, configuration {})", ep.shape, ep.object_id, ep.config);
+        let task = format!("explore {} (object {}, configuration {}; {origin})", ep.shape, ep.object_id, ep.config);
         writer.write_episode(&frames(&features, cols)?, FrameTasks::Same(&task), None)?;
     }
     for (key, value) in provenance {

@@ -198,6 +198,6 @@ pub fn import(dir: &Path, out: &Path) -> Result<Imported, Error> {
         })
         .collect();
     let with_regions = episodes.iter().all(|e| e.regions.is_some());
-    let written = exploration::write(out, &episodes, vec![("import", serde_json::json!({"from": dir.display().to_string(), "trials": n_trials}))])?;
+    let written = exploration::write(out, &episodes, &format!("imported from {}", dir.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned())), vec![("import", serde_json::json!({"from": dir.display().to_string(), "trials": n_trials}))])?;
     Ok(Imported { written, trials: n_trials, episodes: episodes.len(), with_regions })
 }

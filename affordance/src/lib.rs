@@ -27,7 +27,7 @@ pub enum Error {
     Offline(#[from] taxel_offline_rl::error::Error),
     #[error(transparent)]
     Auroc(#[from] auroc::AurocError),
-    #[error("{dataset} is not from `taxel affordance synth` (its info.json has no synth options): the search explores the test bed's objects")]
+    #[error("{dataset} is not from `taxel affordance synth` (its meta/taxel.json has no synth options): the search explores the test bed's objects")]
     NotSynthetic { dataset: PathBuf },
     #[error("a search budget of {budget} leaves nothing to search after the first try (at least 2)")]
     Budget { budget: usize },

@@ -1,7 +1,9 @@
 //! The attention-guided affordance networks of seed 003 (IV-A), in tch.
 //!
 //! - CQB (current query branch): the current image through a three-stage encoder to a
-//!   `width` × 11 × 11 feature map.
+//!   `width` × 11 × 11 feature map, then two 3 × 3 convolutions at 11 × 11, so that a feature
+//!   sees about 60 pixels around it: whether a point is near an object's centre depends on the
+//!   whole object (up to 50 pixels long), which the encoder alone (about 15 pixels) does not see.
 //! - PEB (previous exploration branch), per previous exploration: its image with a heat map of its
 //!   point (a Gaussian, σ = 3 px) through an encoder of its own; channel attention (a squeeze and
 //!   excitation over the channels) and from it a spatial attention map H (a 1 × 1 convolution and
@@ -22,7 +24,7 @@
 
 use serde::{Deserialize, Serialize};
 use taxel_torch::conv::{Encoder, Upsampler};
-use tch::nn::{self, Module};
+use tch::nn::{self, Module, ModuleT};
 use tch::{Kind, Tensor};
 
 use crate::exploration::{SIDE, TACTILE};
@@ -82,6 +84,7 @@ pub struct AffordanceNet {
     model: Model,
     width: i64,
     query: Encoder,
+    context: [nn::Conv2D; 2],
     support: Encoder,
     squeeze: Option<(nn::Linear, nn::Linear, nn::Conv2D)>,
     image_fc: nn::Linear,
@@ -97,6 +100,8 @@ impl AffordanceNet {
         let w = width;
         let enc = [w / 4, w / 2, w];
         let query = Encoder::new(&(p / "cqb"), &[3, enc[0], enc[1], enc[2]]);
+        let same = nn::ConvConfig { padding: 1, ..Default::default() };
+        let context = [0, 1].map(|i| nn::conv2d(p / "cqb" / format!("context{i}"), w, w, 3, same));
         let support = Encoder::new(&(p / "peb"), &[4, enc[0], enc[1], enc[2]]);
         let squeeze = model.attention().then(|| {
             let a = p / "attention";
@@ -111,7 +116,7 @@ impl AffordanceNet {
         let c = 3 * w;
         let up = Upsampler::new(&(p / "usb"), &[c, c / 2, c / 4, c / 8]);
         let head = nn::conv2d(p / "head", c / 8, 4, 3, nn::ConvConfig { padding: 1, ..Default::default() });
-        Self { model, width, query, support, squeeze, image_fc, tactile_fc, ft_fc, merge, up, head }
+        Self { model, width, query, context, support, squeeze, image_fc, tactile_fc, ft_fc, merge, up, head }
     }
 
     pub fn model(&self) -> Model {
@@ -119,12 +124,13 @@ impl AffordanceNet {
     }
 
     /// The affordance maps of the queries, [B, 4, 88, 88] in (0, 1), and the previous
-    /// explorations' attention maps, [B·n, 1, 88, 88] (none for DAP).
-    pub fn forward(&self, query: &Tensor, s: &Support) -> (Tensor, Option<Tensor>) {
+    /// explorations' attention maps, [B·n, 1, 88, 88] (none for DAP). `train` selects the batch
+    /// statistics (training) or the running ones (prediction).
+    pub fn forward_t(&self, query: &Tensor, s: &Support, train: bool) -> (Tensor, Option<Tensor>) {
         let b = query.size()[0];
         let (w, f) = (self.width, FEATURE_SIDE);
-        let q = self.query.forward(query);
-        let feats = self.support.forward(&s.images);
+        let q = self.context.iter().fold(self.query.forward_t(query, train), |h, c| c.forward(&h).relu());
+        let feats = self.support.forward_t(&s.images, train);
         let (attended, attention) = match &self.squeeze {
             Some((fc0, fc1, spatial)) => {
                 let channel = fc1.forward(&fc0.forward(&feats.mean_dim([2i64, 3].as_slice(), false, Kind::Float)).relu()).sigmoid();
@@ -147,7 +153,7 @@ impl AffordanceNet {
         let (pos, neg) = (mean(&success), mean(&(1.0 - &success)));
         let tile = |v: Tensor| v.view([b, w, 1, 1]).expand([b, w, f, f], false);
         let maps = Tensor::cat(&[q, tile(pos), tile(neg)], 1);
-        (self.head.forward(&self.up.forward(&maps)).sigmoid(), attention)
+        (self.head.forward(&self.up.forward_t(&maps, train)).sigmoid(), attention)
     }
 }
 
@@ -172,7 +178,7 @@ mod tests {
                 success: Tensor::from_slice(&[1f32, 0., 0., 1., 1., 0.]).view([b * n, 1]),
                 n,
             };
-            let (maps, attention) = net.forward(&Tensor::rand([b, 3, 88, 88], opts), &s);
+            let (maps, attention) = net.forward_t(&Tensor::rand([b, 3, 88, 88], opts), &s, false);
             assert_eq!(maps.size(), vec![2, 4, 88, 88], "{model:?}");
             assert_eq!(attention.map(|a| a.size()), model.attention().then(|| vec![6, 1, 88, 88]), "{model:?}");
             assert!(maps.min().double_value(&[]) > 0.0 && maps.max().double_value(&[]) < 1.0);

@@ -387,6 +387,7 @@ pub fn search(ds: &Dataset, opts: &SearchOptions, run: &Path, device: Device, pr
     std::fs::create_dir_all(run).map_err(|e| taxel_datasets::Error::io(run, e))?;
     progress(&format!("training {} for the maps", opts.model.name()));
     let trained = train(&train_eps, opts.model, &opts.network, device, &run.join("affordance"), &mut |_, _| {})?;
+    trained.export(&run.join("affordance"))?;
     let training_objects = search_objects(&train_eps, &trained, &synth, opts.affordance, opts.explorations);
     let test_objects = search_objects(&test_eps, &trained, &synth, opts.affordance, opts.explorations);
     if training_objects.is_empty() || test_objects.is_empty() {

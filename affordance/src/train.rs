@@ -46,7 +46,7 @@ impl Default for TrainOptions {
     /// Sized to finish a five-fold run of the bundled test bed on two CPU cores in minutes; the
     /// paper's are `width = 64`, `epochs = 1000` (on a GPU).
     fn default() -> Self {
-        Self { width: 16, epochs: 12, batch_size: 64, lr: 5e-4, weight_decay: 2e-4, attention_weight: 1.0, max_support: 5, flips: false, seed: 0 }
+        Self { width: 8, epochs: 20, batch_size: 64, lr: 5e-4, weight_decay: 2e-4, attention_weight: 1.0, max_support: 5, flips: false, seed: 0 }
     }
 }
 
@@ -252,7 +252,7 @@ pub fn train(episodes: &[&ObjectEpisode], model: Model, options: &TrainOptions, 
             let flip = if options.flips { (rng.random::<bool>(), rng.random::<bool>()) } else { (false, false) };
             let (query, support, regions, points) = frames.batch(&pool, flip);
             let labels = Tensor::from_slice(&pool.iter().map(|(f, _)| frames.labels[*f]).collect::<Vec<_>>()).to_device(device);
-            let (maps, attention) = trained.net.forward(&query, &support);
+            let (maps, attention) = trained.net.forward_t(&query, &support, true);
             let mut loss = at_points(&maps, &points).clamp(1e-6, 1.0 - 1e-6).binary_cross_entropy::<Tensor>(&labels, None, tch::Reduction::Mean);
             if let Some(att) = attention {
                 let s = Tensor::from_slice(&pool.iter().flat_map(|(_, p)| p.iter().map(|&f| f as i64)).collect::<Vec<_>>()).to_device(device);
@@ -290,7 +290,7 @@ impl Trained {
         let mut out = Vec::with_capacity(queries.len());
         for chunk in queries.chunks(32) {
             let (query, support, _, _) = frames.batch(chunk, (false, false));
-            let maps = tch::no_grad(|| self.net.forward(&query, &support).0).to_device(Device::Cpu);
+            let maps = tch::no_grad(|| self.net.forward_t(&query, &support, false).0).to_device(Device::Cpu);
             let values: Vec<f32> = Vec::try_from(maps.flatten(0, -1)).expect("float maps");
             let per = 4 * SIDE * SIDE;
             for (k, (f, _)) in chunk.iter().enumerate() {

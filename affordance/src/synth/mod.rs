@@ -30,7 +30,7 @@ pub struct SynthOptions {
 
 impl Default for SynthOptions {
     fn default() -> Self {
-        Self { objects: 10, explorations: 12, seed: 0 }
+        Self { objects: 30, explorations: 12, seed: 0 }
     }
 }
 
@@ -111,7 +111,7 @@ pub fn synth(out: &Path, opts: &SynthOptions) -> Result<Synthesised, Error> {
         })
         .collect();
     let provenance = vec![("synth", serde_json::json!({"generator": "taxel affordance synth (seed 003's setting, quasi-static physics)", "options": opts, "base_rates": base_rates}))];
-    let written = exploration::write(out, &episodes, provenance)?;
+    let written = exploration::write(out, &episodes, &format!("taxel affordance synth, seed {}", opts.seed), provenance)?;
     Ok(Synthesised { written, options: opts.clone(), base_rates })
 }
 

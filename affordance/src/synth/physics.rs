@@ -28,7 +28,7 @@ const G: f64 = 9.81;
 /// Grip force (N), pad friction, effective torsional radius of a pad (m), gripper opening (mm).
 const GRIP_N: f64 = 8.0;
 const PAD_MU: f64 = 0.6;
-const PAD_RADIUS_M: f64 = 0.002;
+const PAD_RADIUS_M: f64 = 0.004;
 const OPENING_MM: f64 = 45.0;
 /// Taxel pitch (mm) of a 4 × 4 pad.
 const PITCH_MM: f64 = 4.0;
@@ -263,7 +263,8 @@ mod tests {
         let (cx, cy) = obj.com_mm();
         let (u, v) = ((cx / MM_PER_PX) as usize, (cy / MM_PER_PX) as usize);
         assert!(grasp(&obj, u, v, &offsets, &mut rng).success);
-        let end = grasp(&obj, obj.cells[0].0 + 2, v, &offsets, &mut rng);
+        let left_end = obj.cells.iter().map(|c| c.0).min().unwrap() + 1;
+        let end = grasp(&obj, left_end, v, &offsets, &mut rng);
         assert!(!end.success && end.why.starts_with("slipped"), "{}", end.why);
         // The slipping grasp's pads feel the torque as a rotational shear field (x shear growing
         // with the taxel's z offset); the stable one's hardly.
@@ -276,7 +277,8 @@ mod tests {
     }
 
     /// Lynch's sticking push through the centre of mass translates; far off it, it turns about
-    /// a point near the contact with little travel, clockwise below the centre (image y down).
+    /// a point near the contact with little travel: clockwise above the centre and
+    /// counter-clockwise below it, as the camera sees it (image y down).
     #[test]
     fn pushes_translate_through_the_centre_and_turn_off_it() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);

@@ -83,7 +83,7 @@ pub struct Object {
 }
 
 impl Object {
-    /// `shape` in configuration `config`, rotated by a multiple of 90° and placed at random.
+    /// `shape` in configuration `config`, rotated by a multiple of 90° and placed near the centre.
     pub fn place(shape: Shape, config: usize, rng: &mut ChaCha8Rng) -> Self {
         let turns = rng.random_range(0..4);
         let rotated: Vec<(i32, i32)> = shape
@@ -98,9 +98,12 @@ impl Object {
             .collect();
         let (c0, r0) = (rotated.iter().map(|p| p.0).min().unwrap_or(0), rotated.iter().map(|p| p.1).min().unwrap_or(0));
         let (cols, rows) = (rotated.iter().map(|p| p.0 - c0).max().unwrap_or(0) as usize + 1, rotated.iter().map(|p| p.1 - r0).max().unwrap_or(0) as usize + 1);
-        // A margin of one cell on every side, so that pushes and grasps have room.
-        let free = |n: usize| SIDE - (n + 2) * CELL_PX;
-        let (x0, y0) = (CELL_PX + rng.random_range(0..=free(cols)), CELL_PX + rng.random_range(0..=free(rows)));
+        // Centred on the table, as the robot sets objects down, within half a cell (the paper's
+        // objects lie in a fixed workspace; a pose anywhere in the image would make the test
+        // bed's few hundred labels per affordance a lesson in translation instead of in mass).
+        let centred = |n: usize| (SIDE - n * CELL_PX) / 2;
+        let jitter = CELL_PX as i64 / 2;
+        let (x0, y0) = ((centred(cols) as i64 + rng.random_range(-jitter..=jitter)) as usize, (centred(rows) as i64 + rng.random_range(-jitter..=jitter)) as usize);
         let cells = rotated.iter().map(|&(c, r)| (x0 + (c - c0) as usize * CELL_PX, y0 + (r - r0) as usize * CELL_PX)).collect();
         let heavy = shape.hollow()[config];
         let masses = (0..rotated.len()).map(|i| CELL_KG + if i == heavy { EXTRA_KG } else { 0.0 }).collect();
