@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job on bundled data (`make demo`): everything taxel can do so far, on the recordings
-# and the LeRobot dataset in tests/fixtures, and an offline learner on collected CartPole data.
+# and the LeRobot dataset in tests/fixtures, an offline learner on collected CartPole data, and the
+# affordance networks on the bundled explorations and a small test bed.
 # Outputs go to demo-out/, made anew on each run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -51,4 +52,10 @@ step "offline CQL-DQN from that dataset alone" \
   "$taxel" train cql --dataset "$out/cartpole" --out "$out/cartpole-cql" --config examples/cartpole_cql.toml --steps 4000
 step "how the learned policy does in the environment" \
   "$taxel" eval "$out/cartpole-cql" --env cartpole --episodes 10 --seed 0
+step "a lab's explorations, one folder per trial (examples/explorations), as an exploration dataset" \
+  "$taxel" affordance import examples/explorations --out "$out/explorations"
+step "seed 003's setting as a test bed: look-alike objects with hidden masses, outcomes from physics" \
+  "$taxel" affordance synth --out "$out/synth" --objects 10 --seed 0
+step "tAGN and DAP under five-fold cross-validation (seen protocol): AUROC mean ± SD" \
+  "$taxel" affordance cv --dataset "$out/synth" --models tagn,dap --explorations 1,5 --folds 5 --out "$out/cv"
 printf '\nDone: datasets in %s/ (LeRobot v3.0 layout; pyarrow, polars and DuckDB read them as they are).\n' "$out"
