@@ -208,14 +208,21 @@ fn folds_hold_out_shapes_or_configurations() {
             let shapes = |es: &[&ObjectEpisode]| es.iter().map(|e| e.shape.clone()).collect::<std::collections::BTreeSet<_>>();
             match protocol {
                 "unseen" => assert!(shapes(&test).is_disjoint(&shapes(&train)), "fold {fold}: a shape in both"),
-                _ => assert_eq!(shapes(&train).len(), 5, "seen: fold {fold} trains on every shape"),
+                // Stratified by shape: each fold holds out some configurations of every shape
+                // (six episodes a shape over five folds) and trains on the rest of it.
+                _ => {
+                    assert_eq!(shapes(&train).len(), 5, "seen: fold {fold} trains on every shape");
+                    assert_eq!(shapes(&test).len(), 5, "seen: fold {fold} holds out every shape");
+                }
             }
         }
-        // Every (object, configuration) is held out exactly once: one fold per episode.
-        let mut held: Vec<(i64, i64)> = episodes.iter().map(|e| (e.object_id, e.config)).collect();
+        // Every (object, configuration) is held out exactly once: the folds' test sets partition
+        // the episodes, and an episode is one configuration of one object.
+        let mut held: Vec<(i64, i64)> = (0..5).flat_map(|fold| episodes.iter().zip(&assignment).filter(move |(_, f)| **f == fold).map(|(e, _)| (e.object_id, e.config))).collect();
         held.sort();
+        let before = held.len();
         held.dedup();
-        assert_eq!(held.len(), episodes.len());
+        assert_eq!((before, held.len()), (episodes.len(), episodes.len()));
     }
 }
 
