@@ -52,7 +52,16 @@ fn sorted(scores: &[f64], labels: &[bool]) -> Result<Vec<usize>, AurocError> {
 
 /// The exact counts of `scores` against `labels` (true: positive).
 pub fn counts(scores: &[f64], labels: &[bool]) -> Result<Counts, AurocError> {
+    Ok(counts_in_order(&sorted(scores, labels)?, scores, labels))
+}
+
+/// The exact counts and the ROC curve from one sort.
+pub fn counts_and_roc(scores: &[f64], labels: &[bool]) -> Result<(Counts, Roc), AurocError> {
     let order = sorted(scores, labels)?;
+    Ok((counts_in_order(&order, scores, labels), roc_in_order(&order, scores, labels)))
+}
+
+fn counts_in_order(order: &[usize], scores: &[f64], labels: &[bool]) -> Counts {
     let (mut positives, mut negatives, mut twice_u) = (0u64, 0u64, 0u128);
     let mut i = 0;
     while i < order.len() {
@@ -69,7 +78,7 @@ pub fn counts(scores: &[f64], labels: &[bool]) -> Result<Counts, AurocError> {
         negatives += q;
         i = j;
     }
-    Ok(Counts { positives, negatives, twice_u })
+    Counts { positives, negatives, twice_u }
 }
 
 pub fn auroc(scores: &[f64], labels: &[bool]) -> Result<f64, AurocError> {
@@ -86,14 +95,18 @@ pub struct Roc {
 }
 
 pub fn roc_curve(scores: &[f64], labels: &[bool]) -> Result<Roc, AurocError> {
-    let mut order = sorted(scores, labels)?;
-    order.reverse();
+    Ok(roc_in_order(&sorted(scores, labels)?, scores, labels))
+}
+
+/// The ROC curve from the scores' ascending `order`.
+fn roc_in_order(order: &[usize], scores: &[f64], labels: &[bool]) -> Roc {
     // One point per distinct score, descending: the cumulative positives and negatives above it.
     let (mut tps, mut fps, mut thresholds) = (Vec::new(), Vec::new(), Vec::new());
     let (mut tp, mut fp) = (0u64, 0u64);
-    for (k, &i) in order.iter().enumerate() {
+    for k in (0..order.len()).rev() {
+        let i = order[k];
         if labels[i] { tp += 1 } else { fp += 1 }
-        if k + 1 == order.len() || scores[order[k + 1]] != scores[i] {
+        if k == 0 || scores[order[k - 1]] != scores[i] {
             tps.push(tp);
             fps.push(fp);
             thresholds.push(scores[i]);
@@ -110,7 +123,7 @@ pub fn roc_curve(scores: &[f64], labels: &[bool]) -> Result<Roc, AurocError> {
         roc.tpr.push(tps[k] as f64 / p);
         roc.thresholds.push(thresholds[k]);
     }
-    Ok(roc)
+    roc
 }
 
 #[cfg(test)]

@@ -10,7 +10,7 @@ use arrow::datatypes::DataType;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde::Serialize;
 
-use crate::auroc::{counts, roc_curve, Roc};
+use crate::auroc::{counts_and_roc, Roc};
 use crate::Error;
 
 /// What is wrong with a table of scores.
@@ -82,6 +82,6 @@ pub fn auroc_of_table(path: &Path, score: &str, label: &str) -> Result<TableAuro
             }
         }
     }
-    let c = counts(&scores, &labels)?;
-    Ok(TableAuroc { auroc: c.auroc(), positives: c.positives, negatives: c.negatives, roc: roc_curve(&scores, &labels)? })
+    let (c, roc) = counts_and_roc(&scores, &labels)?;
+    Ok(TableAuroc { auroc: c.auroc(), positives: c.positives, negatives: c.negatives, roc })
 }
