@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-use rand::seq::SliceRandom;
+use rand::seq::IndexedRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -93,9 +93,8 @@ struct Frames {
     /// [F, 1, 88, 88]: the region of the exploration's affordance, and [F] whether known.
     region: Tensor,
     has_region: Tensor,
-    /// Per frame: (u, v) and its action's channel, and its success as a label.
+    /// Per frame: (u, v) and its action's channel.
     points: Vec<(i64, i64, i64)>,
-    labels: Vec<f32>,
     /// First frame of each episode, and its length.
     episodes: Vec<(usize, usize)>,
 }
@@ -147,7 +146,6 @@ impl Frames {
             success: t(&success, &[n, 1]),
             region: t(&region, &[n, 1, s, s]),
             has_region: t(&has_region, &[n]),
-            labels: success.clone(),
             points,
             episodes: starts,
         }
@@ -158,8 +156,8 @@ impl Frames {
         self.episodes.iter().flat_map(|&(start, len)| (n..len).map(move |q| (start + q, (start + q - n..start + q).collect()))).collect()
     }
 
-    /// The batch of `queries`: the query images, the support, and per query (u, v, channel).
-    fn batch(&self, queries: &[(usize, Vec<usize>)], flip: (bool, bool)) -> (Tensor, Support, Tensor, Vec<(i64, i64, i64)>) {
+    /// The batch of `queries`.
+    fn batch(&self, queries: &[(usize, Vec<usize>)], flip: (bool, bool)) -> Batch {
         let device = self.visual.device();
         let index = |v: Vec<i64>| Tensor::from_slice(&v).to_device(device);
         let q = index(queries.iter().map(|(f, _)| *f as i64).collect());
@@ -186,9 +184,28 @@ impl Frames {
                 (if flip.0 { last - u } else { u }, if flip.1 { last - v } else { v }, c)
             })
             .collect();
-        let regions = flipped(self.region.index_select(0, &s));
-        (query, support, regions, points)
+        Batch {
+            query,
+            labels: self.success.index_select(0, &q).view([-1]),
+            regions: flipped(self.region.index_select(0, &s)),
+            known: self.has_region.index_select(0, &s).view([-1, 1, 1, 1]),
+            support,
+            points,
+        }
     }
+}
+
+/// Inputs and targets of one batch.
+struct Batch {
+    /// [B, 3, 88, 88] and [B]: the query images and their successes.
+    query: Tensor,
+    labels: Tensor,
+    support: Support,
+    /// [B·n, 1, 88, 88] and [B·n, 1, 1, 1]: the support's regions and whether each is known.
+    regions: Tensor,
+    known: Tensor,
+    /// Per query (u, v, channel).
+    points: Vec<(i64, i64, i64)>,
 }
 
 /// A trained network with what it needs to run.
@@ -236,29 +253,26 @@ pub fn train(episodes: &[&ObjectEpisode], model: Model, options: &TrainOptions, 
     dir.write_config(&serde_json::json!({"model": model, "train": options}))?;
     let mut metrics = dir.metrics(0)?;
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
-    let per_epoch = frames.queries(1).len().div_ceil(options.batch_size).max(1);
+    // The queries with n previous explorations, for n = 1..=max_support.
+    let pools: Vec<Vec<(usize, Vec<usize>)>> = (1..=options.max_support).map(|n| frames.queries(n)).collect();
+    let per_epoch = pools.first().map_or(0, Vec::len).div_ceil(options.batch_size).max(1);
     let mut step = 0u64;
     for epoch in 0..options.epochs {
         let (mut total, mut count, mut examples) = (0.0, 0, 0usize);
         let started = std::time::Instant::now();
         for _ in 0..per_epoch {
-            let n = rng.random_range(1..=options.max_support);
-            let mut pool = frames.queries(n);
+            let pool = &pools[rng.random_range(0..options.max_support)];
             if pool.is_empty() {
                 continue;
             }
-            pool.shuffle(&mut rng);
-            pool.truncate(options.batch_size);
+            let chosen: Vec<(usize, Vec<usize>)> = pool.choose_multiple(&mut rng, options.batch_size).cloned().collect();
             let flip = if options.flips { (rng.random::<bool>(), rng.random::<bool>()) } else { (false, false) };
-            let (query, support, regions, points) = frames.batch(&pool, flip);
-            let labels = Tensor::from_slice(&pool.iter().map(|(f, _)| frames.labels[*f]).collect::<Vec<_>>()).to_device(device);
-            let (maps, attention) = trained.net.forward_t(&query, &support, true);
-            let mut loss = at_points(&maps, &points).clamp(1e-6, 1.0 - 1e-6).binary_cross_entropy::<Tensor>(&labels, None, tch::Reduction::Mean);
+            let b = frames.batch(&chosen, flip);
+            let (maps, attention) = trained.net.forward_t(&b.query, &b.support, true);
+            let mut loss = at_points(&maps, &b.points).clamp(1e-6, 1.0 - 1e-6).binary_cross_entropy::<Tensor>(&b.labels, None, tch::Reduction::Mean);
             if let Some(att) = attention {
-                let s = Tensor::from_slice(&pool.iter().flat_map(|(_, p)| p.iter().map(|&f| f as i64)).collect::<Vec<_>>()).to_device(device);
-                let known = frames.has_region.index_select(0, &s).view([-1, 1, 1, 1]);
-                let squared = (att - regions).square() * &known;
-                let attention_loss = squared.sum(Kind::Float) / (known.sum(Kind::Float) * (SIDE * SIDE) as f64).clamp_min(1.0);
+                let squared = (att - &b.regions).square() * &b.known;
+                let attention_loss = squared.sum(Kind::Float) / (b.known.sum(Kind::Float) * (SIDE * SIDE) as f64).clamp_min(1.0);
                 loss += attention_loss * options.attention_weight;
             }
             trained.opt.minimize(&loss);
@@ -269,7 +283,7 @@ pub fn train(episodes: &[&ObjectEpisode], model: Model, options: &TrainOptions, 
             total += l;
             count += 1;
             step += 1;
-            examples += pool.len();
+            examples += chosen.len();
         }
         let rate = examples as f64 / started.elapsed().as_secs_f64().max(1e-9);
         metrics.push(epoch as u64 + 1, &[("loss", total / count.max(1) as f64), ("steps", step as f64), ("examples_per_s", rate)])?;
@@ -289,8 +303,8 @@ impl Trained {
         let queries = frames.queries(n);
         let mut out = Vec::with_capacity(queries.len());
         for chunk in queries.chunks(32) {
-            let (query, support, _, _) = frames.batch(chunk, (false, false));
-            let maps = tch::no_grad(|| self.net.forward_t(&query, &support, false).0).to_device(Device::Cpu);
+            let b = frames.batch(chunk, (false, false));
+            let maps = tch::no_grad(|| self.net.forward_t(&b.query, &b.support, false).0).to_device(Device::Cpu);
             let values: Vec<f32> = Vec::try_from(maps.flatten(0, -1)).expect("float maps");
             let per = 4 * SIDE * SIDE;
             for (k, (f, _)) in chunk.iter().enumerate() {
