@@ -9,10 +9,10 @@ use arrow::array::{Array, ArrayRef, AsArray, BooleanArray, Float32Array, Int64Ar
 use arrow::datatypes::Int64Type;
 use indexmap::IndexMap;
 use serde::{Deserialize, Serialize};
-use taxel_datasets::columns::{append_f32, frames, image_bytes, image_column};
+use taxel_datasets::columns::{append_f32, encode_png, frames, image_bytes, image_column};
 use taxel_datasets::{Dataset, DatasetSpec, DatasetWriter, Dtype, Feature, FrameTasks, Written};
 
-use crate::image::{decode_png, encode_png};
+use crate::image::decode_square_png;
 use crate::Error;
 
 /// Image and map side (pixels).
@@ -196,7 +196,7 @@ fn floats(batch: &RecordBatch, name: &str, width: usize, ds: &Dataset) -> Result
 
 fn image(col: &dyn Array, row: usize, channels: usize, name: &str, ds: &Dataset) -> Result<Vec<u8>, Error> {
     let bytes = image_bytes(col, row).ok_or_else(|| Error::Column { dataset: ds.root.clone(), column: name.to_owned(), expected: "PNG images" })?;
-    decode_png(bytes, SIDE, channels).map_err(|problem| Error::Image { dataset: ds.root.clone(), column: name.to_owned(), row, problem })
+    decode_square_png(bytes, SIDE, channels).map_err(|problem| Error::Image { dataset: ds.root.clone(), column: name.to_owned(), row, problem })
 }
 
 /// Every episode of an exploration dataset.

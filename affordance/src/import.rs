@@ -25,7 +25,7 @@ use serde_json::Value;
 use taxel_datasets::{ImageError, Written};
 
 use crate::exploration::{self, ActionType, Exploration, ObjectEpisode, Regions, PADS, SIDE, TACTILE};
-use crate::image::decode_png;
+use crate::image::decode_square_png;
 use crate::Error;
 
 /// What is wrong with one field of a trial.
@@ -104,7 +104,7 @@ fn mask(trial: &Path, name: &str) -> Result<Option<Vec<bool>>, Error> {
         return Ok(None);
     }
     let bytes = std::fs::read(&file).map_err(|e| problem(trial, name, TrialProblem::Io(e)))?;
-    let grey = decode_png(&bytes, SIDE, 1).map_err(|e| problem(trial, name, TrialProblem::Image(e)))?;
+    let grey = decode_square_png(&bytes, SIDE, 1).map_err(|e| problem(trial, name, TrialProblem::Image(e)))?;
     Ok(Some(grey.into_iter().map(|p| p > 127).collect()))
 }
 
@@ -158,7 +158,7 @@ fn trial(dir: &Path) -> Result<Trial, Error> {
     let order = record.get("order").and_then(Value::as_f64).unwrap_or(f64::NAN);
     let image_file = dir.join("image.png");
     let bytes = std::fs::read(&image_file).map_err(|e| problem(dir, "image.png", TrialProblem::Io(e)))?;
-    let image = decode_png(&bytes, SIDE, 3).map_err(|e| problem(dir, "image.png", TrialProblem::Image(e)))?;
+    let image = decode_square_png(&bytes, SIDE, 3).map_err(|e| problem(dir, "image.png", TrialProblem::Image(e)))?;
     let why = text("why").unwrap_or_default();
     let masks = (
         mask(dir, "region_object")?,

@@ -120,6 +120,8 @@ pub enum ImageError {
     TooLarge,
     #[error("PNG has {found} channels of {depth:?}, the feature has {expected} of 8 bits")]
     Channels { found: usize, depth: png::BitDepth, expected: usize },
+    #[error("PNG is {width} × {height} pixels, expected {expected} × {expected}")]
+    Size { width: usize, height: usize, expected: usize },
 }
 
 impl Error {

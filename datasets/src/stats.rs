@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 
 use crate::columns::{append_f64, image_bytes};
-use crate::error::{Error, ImageError};
+use crate::error::Error;
 use crate::meta::{Dtype, Feature, Info};
 
 /// The quantiles LeRobot reports, with their key names.
@@ -233,7 +233,8 @@ impl DatasetStats {
             if *dtype == Dtype::Image {
                 for row in 0..col.len() {
                     let png = image_bytes(col.as_ref(), row).unwrap_or_default();
-                    let pixels = decode_png(png, *width).map_err(|problem| Error::Image { dataset: dataset_path.to_owned(), column: name.clone(), row, problem })?;
+                    let (bytes, ..) = crate::columns::decode_png(png, *width).map_err(|problem| Error::Image { dataset: dataset_path.to_owned(), column: name.clone(), row, problem })?;
+                    let pixels: Vec<f64> = bytes.iter().map(|&b| b as f64 / 255.0).collect();
                     episode.push_image(&pixels);
                     dataset.push_image(&pixels);
                 }
@@ -260,19 +261,6 @@ impl DatasetStats {
             (n, j)
         }).collect())
     }
-}
-
-/// Decodes a PNG into interleaved channel values scaled to [0, 1].
-fn decode_png(bytes: &[u8], channels: usize) -> Result<Vec<f64>, ImageError> {
-    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
-    let mut reader = decoder.read_info().map_err(ImageError::NotPng)?;
-    let mut buf = vec![0; reader.output_buffer_size().ok_or(ImageError::TooLarge)?];
-    let frame = reader.next_frame(&mut buf).map_err(ImageError::NotPng)?;
-    let have = frame.color_type.samples();
-    if frame.bit_depth != png::BitDepth::Eight || have != channels {
-        return Err(ImageError::Channels { found: have, depth: frame.bit_depth, expected: channels });
-    }
-    Ok(buf[..frame.buffer_size()].iter().map(|&b| b as f64 / 255.0).collect())
 }
 
 /// numpy's default ("linear") quantile of sorted values.
