@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use taxel_torch::plot::write_rgb_png;
+use taxel_torch::plot::Canvas;
 
 use crate::auroc::Roc;
 use crate::exploration::{ObjectEpisode, SIDE};
@@ -18,43 +18,6 @@ fn colour(model: Model) -> [u8; 3] {
         Model::Tagn => [31, 119, 180],
         Model::Agn => [255, 127, 14],
         Model::Dap => [44, 160, 44],
-    }
-}
-
-struct Canvas {
-    w: usize,
-    h: usize,
-    px: Vec<u8>,
-}
-
-impl Canvas {
-    fn new(w: usize, h: usize) -> Self {
-        Self { w, h, px: vec![255; w * h * 3] }
-    }
-
-    fn put(&mut self, x: i64, y: i64, c: [u8; 3]) {
-        if x >= 0 && y >= 0 && (x as usize) < self.w && (y as usize) < self.h {
-            let i = (y as usize * self.w + x as usize) * 3;
-            self.px[i..i + 3].copy_from_slice(&c);
-        }
-    }
-
-    fn line(&mut self, a: (f64, f64), b: (f64, f64), c: [u8; 3]) {
-        let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).max(1);
-        for k in 0..=n {
-            let t = k as f64 / n as f64;
-            let (x, y) = (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1));
-            for (dx, dy) in [(0, 0), (1, 0), (0, 1)] {
-                self.put(x as i64 + dx, y as i64 + dy, c);
-            }
-        }
-    }
-
-    fn save(&self, path: &Path) -> Result<(), Error> {
-        if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir).map_err(|e| taxel_datasets::Error::io(dir, e))?;
-        }
-        Ok(write_rgb_png(path, &self.px, self.w, self.h)?)
     }
 }
 
@@ -75,7 +38,7 @@ pub fn roc_png(curves: &[(Model, Roc)], path: &Path) -> Result<(), Error> {
             c.line(at(roc.fpr[k - 1], roc.tpr[k - 1]), at(roc.fpr[k], roc.tpr[k]), colour(*model));
         }
     }
-    c.save(path)
+    Ok(c.save(path)?)
 }
 
 /// A value in [0, 1] on a dark-to-bright heat scale.
