@@ -109,9 +109,12 @@ impl Dqn {
     fn update_summed(&mut self, b: &TensorBatch, actions: &Tensor) -> (Tensor, f64, f64, f64) {
         let (q_sa, value, adv) = Self::summed(&self.online, &b.obs, actions);
         let y = tch::no_grad(|| {
-            let greedy_net = if self.config.double { &self.online } else { &self.target };
-            let best = Tensor::cat(&greedy_net.parts(&b.next_obs).1.iter().map(|a| a.argmax(1, true)).collect::<Vec<_>>(), 1);
-            let (next, _, _) = Self::summed(&self.target, &b.next_obs, &best);
+            // The target network runs once: its advantages pick the greedy action unless
+            // double DQN lets the online network pick it.
+            let (value, adv) = self.target.parts(&b.next_obs);
+            let greedy = if self.config.double { self.online.parts(&b.next_obs).1 } else { adv.iter().map(Tensor::shallow_clone).collect() };
+            let value = value.expect("summed heads have a state value");
+            let next = adv.iter().zip(&greedy).fold(value, |q, (a, g)| q + a.gather(1, &g.argmax(1, true), false));
             &b.reward + self.gamma * (1.0 - &b.done) * next
         });
         let mut loss = self.td_loss(&q_sa, &y);

@@ -58,7 +58,7 @@ pub enum Error {
 
 impl Error {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Self::Run(taxel_torch::Error::io(path, source))
+        Self::Dataset(taxel_datasets::Error::io(&path.into(), source))
     }
 
     pub fn torch(context: impl Into<String>, source: tch::TchError) -> Self {
