@@ -39,11 +39,16 @@ for action in ["grasp", "push_translate", "push_cw", "push_ccw"]:
         train = [(e, r) for e in episodes if e % args.folds != fold for r in episodes[e] if r["action_type"] == action]
         test = [(e, r) for e in episodes if e % args.folds == fold for r in episodes[e] if r["action_type"] == action]
         base = np.mean([r["success"] for _, r in train]) if train else 0.0
+        # The training explorations' offsets and outcomes, grouped by object key, computed once.
+        groups = {}
+        for e, r in train:
+            groups.setdefault(key[e], []).append((np.array(r["action"]) - centre[e], r["success"]))
+        groups = {k: (np.array([o for o, _ in v]), np.array([s for _, s in v], dtype=float)) for k, v in groups.items()}
         scores, labels = [], []
         for e, r in test:
-            offset = np.array(r["action"]) - centre[e]
-            near = [r2["success"] for e2, r2 in train if key[e2] == key[e] and np.abs(np.array(r2["action"]) - centre[e2] - offset).max() <= 4]
-            scores.append(np.mean(near) if near else base)
+            offsets, successes = groups.get(key[e], (np.zeros((0, 2)), np.zeros(0)))
+            near = np.abs(offsets - (np.array(r["action"]) - centre[e])).max(axis=1) <= 4 if len(offsets) else np.zeros(0, bool)
+            scores.append(successes[near].mean() if near.any() else base)
             labels.append(r["success"])
         if 0 < sum(labels) < len(labels):
             per_fold.append(roc_auc_score(labels, scores))

@@ -91,7 +91,7 @@ fn seed000_rewards_of_a_dataset_equal_their_closed_form() {
     let want: Vec<f64> = (0..5).map(|t| closed_form(if t < 4 { 2.0 } else { 0.0 }, false)).collect();
     close(&column(&ds, 1, "next.reward"), &want, "episode 1 rewards");
     assert_eq!(column(&ds, 1, "next.truncated"), vec![0.0, 0.0, 0.0, 0.0, 1.0]);
-    assert_eq!(column(&ds, 1, "action").len(), 15, "every other column is copied");
+    assert_eq!(column(&ds, 1, "action"), (0..15).map(|i| i as f64).collect::<Vec<_>>(), "every other column is copied as it was");
     let taxel = ds.provenance().unwrap();
     assert_eq!(taxel["reward"]["spec"]["preset"], "seed000");
     assert_eq!(taxel["reward"]["goals"], 1);
