@@ -8,6 +8,7 @@ mod ingest_cmd;
 mod output;
 mod progress;
 mod rl_cmd;
+mod sim_cmd;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -66,6 +67,9 @@ enum Command {
     Affordance(affordance_cmd::AffordanceCommand),
     /// AUROC (Mann–Whitney, exact) and ROC curve of a score column against a label column (CSV or Parquet).
     Auroc(affordance_cmd::AurocArgs),
+    /// The MuJoCo simulator (seed 000's tactile retrieval): its objects, episodes recorded as MCAP.
+    #[command(subcommand)]
+    Sim(sim_cmd::SimCommand),
     /// Report the linked libtorch, its threads and the CUDA devices it can use.
     Doctor,
 }
@@ -102,6 +106,7 @@ fn run(command: Command, out: &output::Printer) -> Result<()> {
         Command::Collect(a) => rl_cmd::collect_cmd(a, out),
         Command::Affordance(c) => affordance_cmd::run(c, out),
         Command::Auroc(a) => affordance_cmd::auroc(a, out),
+        Command::Sim(c) => sim_cmd::run(c, out),
         Command::Doctor => out.print(&taxel_torch::device::report(), |r| r.to_string()),
     }
 }
@@ -109,5 +114,7 @@ fn run(command: Command, out: &output::Printer) -> Result<()> {
 /// Every environment `collect`, `eval --env` and training accept: the built-in ones, and those
 /// other crates register.
 fn environments() -> taxel_env::Registry {
-    taxel_env::Registry::builtin()
+    let mut registry = taxel_env::Registry::builtin();
+    taxel_sim::register(&mut registry).expect("the simulator's names are its own");
+    registry
 }

@@ -149,15 +149,21 @@ pub fn collect_cmd(a: CollectArgs, out: &Printer) -> Result<()> {
     let registry = crate::environments();
     let options = EnvOptions::parse(&a.env_options)?;
     let mut env = registry.make(&a.env, &options)?;
-    let run = std::path::Path::new(&a.policy);
-    let mut behaviour: Box<dyn taxel_env::Policy> = match a.policy.as_str() {
-        "random" => Box::new(RandomPolicy::new(env.action_space(), a.seed)),
-        _ if run.join("policy.json").is_file() => Box::new(ExportedPolicy::load(run)?.in_env(env.as_ref())?),
-        controller => registry.controller(&a.env, controller, &options)?,
-    };
+    let mut behaviour = behaviour(&registry, &a.policy, &a.env, env.as_ref(), &options, a.seed)?;
     let opts = CollectOptions { epsilon: a.epsilon, noise: a.noise, steps: a.steps, seed: a.seed };
     let c = collect(env.as_mut(), behaviour.as_mut(), &opts, &a.out).with_context(|| format!("collecting into {}", a.out.display()))?;
     out.print(&c, |c| {
         format!("wrote {} ({} steps) of {}; return {:.2} ± {:.2}", c.written, a.steps, c.returns.env, c.returns.mean, c.returns.std)
+    })
+}
+
+/// The behaviour `--policy` names: `random`, a run directory with an exported policy, or a
+/// controller of environment `env_name`.
+pub fn behaviour(registry: &taxel_env::Registry, policy: &str, env_name: &str, env: &dyn taxel_env::Env, options: &EnvOptions, seed: u64) -> Result<Box<dyn taxel_env::Policy>> {
+    let run = std::path::Path::new(policy);
+    Ok(match policy {
+        "random" => Box::new(RandomPolicy::new(env.action_space(), seed)),
+        _ if run.join("policy.json").is_file() => Box::new(ExportedPolicy::load(run)?.in_env(env)?),
+        controller => registry.controller(env_name, controller, options)?,
     })
 }

@@ -112,7 +112,10 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
                     t0 = first;
                 }
             }
-            let mut ticks: Vec<i64> = (0..).map(|k| t0 + (k as f64 * step_ns).round() as i64).take_while(|&t| t <= t1).collect();
+            let mut ticks: Vec<i64> = match (&spec.action, &action) {
+                (Some(a), Some((_, Align::Each))) => input.times(&a.topic, &spec.clock)?.into_iter().filter(|t| (t0..=t1).contains(t)).collect(),
+                _ => (0..).map(|k| t0 + (k as f64 * step_ns).round() as i64).take_while(|&t| t <= t1).collect(),
+            };
             if let Some(limit) = spec.done.time_limit {
                 ticks.retain(|&t| (t - t0) as f64 / 1e9 <= limit);
             }
@@ -138,7 +141,8 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
                         ticks.truncate(keep);
                         action_values = Some((v, a.width));
                     }
-                    Align::Hold => action_values = Some((a.at(&ticks, source)?.0, a.width)),
+                    // Each: the ticks are the actions' own times.
+                    Align::Hold | Align::Each => action_values = Some((a.at(&ticks, source)?.0, a.width)),
                 }
             }
             if ticks.is_empty() {

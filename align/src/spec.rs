@@ -149,6 +149,10 @@ pub enum Align {
     Hold,
     /// The first action published at or after the tick: what the policy did after seeing it.
     Next,
+    /// One frame per action message, at its time, the observations held from before it: for
+    /// policies that decide at irregular times (a primitive that runs for several control
+    /// periods); `fps` is then nominal.
+    Each,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -88,6 +88,35 @@ pub enum RewardSpec {
     },
 }
 
+/// Table I of seed 000: the constants of eq. 1–4 (forces in N, distances in mm), shared by the
+/// preset and the simulator's online reward.
+pub mod table_i {
+    pub const R_T: f64 = -0.1;
+    pub const ALPHA_R_O: f64 = 5.0;
+    pub const F_N_LOW: f64 = 0.2;
+    pub const F_N_HIGH: f64 = 1.5;
+    pub const R_F_HIGH: f64 = -10.0;
+    pub const ALPHA_R_G: f64 = 2.0;
+    pub const D_G_LOW_MM: f64 = 20.0;
+    pub const D_G_HIGH_MM: f64 = 50.0;
+    pub const R_P: f64 = -10.0;
+    /// The action scaling α_a (III-C): a_x, a_y moves and the primitive's distance, in mm.
+    pub const ALPHA_A_X_MM: f64 = 0.5;
+    pub const ALPHA_A_Y_MM: f64 = 0.2;
+    pub const ALPHA_A_P_MM: f64 = 30.0;
+}
+
+/// Seed 000's eq. 3: r_f from the largest normal force of the pad.
+pub fn seed000_force_term(f_max: f64, f_low: f64, f_high: f64, r_f_high: f64) -> f64 {
+    if f_max < f_low {
+        0.0
+    } else if f_max > f_high {
+        r_f_high
+    } else {
+        (f_max - f_low).powi(2)
+    }
+}
+
 fn one() -> f64 {
     1.0
 }
@@ -101,37 +130,37 @@ fn z_d() -> f64 {
     0.025
 }
 fn r_t() -> f64 {
-    -0.1
+    table_i::R_T
 }
 fn k_o() -> f64 {
-    5.0
+    table_i::ALPHA_R_O
 }
 fn f_low() -> f64 {
-    0.2
+    table_i::F_N_LOW
 }
 fn f_high() -> f64 {
-    1.5
+    table_i::F_N_HIGH
 }
 fn r_f_high() -> f64 {
-    -10.0
+    table_i::R_F_HIGH
 }
 fn k_g() -> f64 {
-    2.0
+    table_i::ALPHA_R_G
 }
 fn d_g() -> f64 {
-    20.0
+    table_i::D_G_LOW_MM
 }
 fn mm_per_unit() -> f64 {
     1000.0
 }
 fn primitive_mm() -> f64 {
-    30.0
+    table_i::ALPHA_A_P_MM
 }
 fn step_mm() -> f64 {
-    0.5
+    table_i::ALPHA_A_X_MM
 }
 fn r_p() -> f64 {
-    -10.0
+    table_i::R_P
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -314,13 +343,7 @@ impl Reward {
             }
             let d_o = (x[s] - x[t]) * mm_per_unit;
             let f_max = row(f, fw, s).iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let r_f = if f_max < *f_low {
-                0.0
-            } else if f_max > *f_high {
-                *r_f_high
-            } else {
-                (f_max - f_low).powi(2)
-            };
+            let r_f = seed000_force_term(f_max, *f_low, *f_high, *r_f_high);
             let mut total = r_t * charged + k_o * d_o + r_f;
             if failed.is_some_and(|c| c[t] != 0.0) {
                 total += r_p;

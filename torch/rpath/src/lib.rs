@@ -32,3 +32,13 @@ pub fn emit() {
         println!("cargo:rustc-link-arg=-Wl,--as-needed");
     }
 }
+
+/// The MuJoCo library's folder (`MUJOCO_DYNAMIC_LINK_DIR`, set in `.cargo/config.toml`) on the
+/// rpath, for the crates whose binaries link taxel-sim: mujoco-rs only links the library.
+pub fn emit_mujoco() {
+    println!("cargo:rerun-if-env-changed=MUJOCO_DYNAMIC_LINK_DIR");
+    match std::env::var("MUJOCO_DYNAMIC_LINK_DIR") {
+        Ok(dir) => println!("cargo:rustc-link-arg=-Wl,-rpath,{dir}"),
+        Err(_) => println!("cargo:warning=MUJOCO_DYNAMIC_LINK_DIR is not set: run scripts/setup.sh"),
+    }
+}
