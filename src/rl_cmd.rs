@@ -11,6 +11,7 @@ use taxel_offline_rl::collect::{collect, CollectOptions};
 use taxel_offline_rl::config::{Overrides, TrainConfig};
 use taxel_offline_rl::eval::{evaluate_run, offline_report};
 use taxel_offline_rl::policy::ExportedPolicy;
+use taxel_offline_rl::online::{train_online, OnlineOptions};
 use taxel_offline_rl::train::{train, Progress};
 use taxel_torch::DeviceChoice;
 
@@ -43,6 +44,22 @@ pub struct TrainArgs {
     /// Continue the run in --out from its newest checkpoint (with its saved config; --steps may extend it).
     #[arg(long)]
     pub resume: bool,
+    /// Train online in this environment instead of from a dataset: --steps environment steps,
+    /// one gradient step each after the warm-up; the replay buffer is kept in RUN/replay/.
+    #[arg(long, requires = "online", conflicts_with_all = ["dataset", "resume"])]
+    pub env: Option<String>,
+    /// Environment settings for --env, KEY=VALUE (repeatable).
+    #[arg(long = "env-option", value_name = "KEY=VALUE", requires = "env")]
+    pub env_options: Vec<String>,
+    /// Learn while acting (needs --env).
+    #[arg(long, requires = "env")]
+    pub online: bool,
+    /// Online: steps of uniformly random actions before learning starts.
+    #[arg(long, default_value_t = 1_000, requires = "online")]
+    pub warmup: u64,
+    /// Online: ε-greedy exploration of discrete learners.
+    #[arg(long, default_value_t = 0.1, requires = "online")]
+    pub epsilon: f64,
 }
 
 struct Bar(ProgressBar);
@@ -63,6 +80,28 @@ pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
     let device = a.device.parse::<DeviceChoice>()?.resolve()?;
     // Training allocates and frees many mid-sized tensors a step: keep freed memory for reuse.
     taxel_torch::keep_freed_memory();
+    if let Some(name) = &a.env {
+        let mut env = crate::environments().make(name, &EnvOptions::parse(&a.env_options)?)?;
+        let mut bar = Bar(progress::bar(config.steps, "training online (environment steps)", false));
+        let options = OnlineOptions { warmup: a.warmup, epsilon: a.epsilon };
+        let s = train_online(&config, &options, env.as_mut(), &a.out, device, &mut bar).with_context(|| format!("training {} online in {name}", a.out.display()))?;
+        bar.0.finish_and_clear();
+        return out.print(&s, |s| {
+            let last: Vec<f64> = s.episodes.iter().rev().take(10).map(|e| e.return_).collect();
+            let mean = last.iter().sum::<f64>() / last.len().max(1) as f64;
+            format!(
+                "trained {} online in {} for {} environment steps ({} gradient steps, {} episodes) -> {}\n  return of the last {} episodes {mean:.2}; replay buffer {}",
+                s.algorithm.name(),
+                s.env,
+                s.env_steps,
+                s.gradient_steps,
+                s.episodes.len(),
+                s.run.display(),
+                last.len(),
+                s.replay
+            )
+        });
+    }
     let mut bar = Bar(progress::bar(config.steps, "training", false));
     let summary = train(&config, &a.out, a.resume, device, &mut bar).with_context(|| format!("training {}", a.out.display()))?;
     bar.0.finish_and_clear();

@@ -53,3 +53,49 @@ fn collect_train_eval_on_cartpole() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("no learner \"ppo\""));
 }
+
+/// Online SAC in Pendulum: the run's replay buffer is a dataset whose every transition carries
+/// the reward gymnasium's Pendulum-v1 defines for its observation and action,
+/// r = −(θ² + 0.1 θ̇² + 0.001 u²), so observations, actions and rewards are aligned; the episodes
+/// are logged; the exported policy runs in `eval`.
+#[test]
+fn online_sac_keeps_its_replay_buffer_as_a_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("online");
+    let run_s = run.to_str().unwrap();
+    let cfg = dir.path().join("cfg.toml");
+    std::fs::write(&cfg, "hidden = [32, 32]\nbatch_size = 64\nlog_every = 100\ncheckpoint_every = 1000\n").unwrap();
+    let t = json_of(&taxel(&["--json", "train", "sac", "--env", "pendulum", "--online", "--warmup", "200", "--steps", "700", "--seed", "1", "--config", cfg.to_str().unwrap(), "--out", run_s]));
+    assert_eq!((t["env_steps"].as_u64(), t["gradient_steps"].as_u64()), (Some(700), Some(500)));
+    // 200-step episodes: three whole ones and the cut fourth.
+    assert_eq!(t["episodes"].as_array().unwrap().len(), 4);
+    let episodes = std::fs::read_to_string(run.join("episodes.csv")).unwrap();
+    assert_eq!(episodes.lines().count(), 5, "{episodes}");
+    for f in ["config.toml", "metrics.csv", "policy.json", "policy.safetensors", "replay/meta/info.json", "checkpoints/step-0000000500/state.json"] {
+        assert!(run.join(f).is_file(), "{f} missing");
+    }
+    let check = r#"
+import sys, math, pyarrow.parquet as pq
+rows = pq.read_table(sys.argv[1] + "/replay/data/chunk-000/file-000.parquet").to_pylist()
+worst, n = 0.0, 0
+for row in rows:
+    if row["final_observation"]:
+        continue
+    c, s, w = row["observation.state"]
+    a = row["action"]
+    u = a[0] if isinstance(a, list) else a
+    th = math.atan2(s, c)
+    worst = max(worst, abs(row["next.reward"] + (th * th + 0.1 * w * w + 0.001 * u * u)))
+    n += 1
+print(n, worst)
+"#;
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let out = Command::new(root.join(".venv/bin/python")).args(["-c", check, run_s]).output().expect("the test venv");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let (n, worst) = text.trim().split_once(' ').unwrap();
+    assert_eq!(n, "700");
+    assert!(worst.parse::<f64>().unwrap() < 1e-4, "largest deviation from Pendulum's reward: {worst}");
+    let e = json_of(&taxel(&["--json", "eval", run_s, "--env", "pendulum", "--episodes", "2"]));
+    assert_eq!(e["episodes"], 2);
+}

@@ -97,3 +97,19 @@ fn the_environment_is_registered_for_collect_and_eval() {
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("objects"));
     assert!(!dir.path().join("x.mcap").exists());
 }
+
+/// Online SAC in the retrieval task, then its policy recording episodes like any other.
+#[test]
+fn online_training_in_the_simulator_and_its_policy_recorded() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let cfg = dir.path().join("cfg.toml");
+    std::fs::write(&cfg, "hidden = [32, 32]\nbatch_size = 32\nlog_every = 50\n").unwrap();
+    let t = json_of(taxel(&["--json", "train", "sac", "--env", "retrieval", "--env-option", "objects=1,5", "--online", "--warmup", "100", "--steps", "250", "--config", s(&cfg), "--out", s(&run)]));
+    assert_eq!(t["env_steps"], 250);
+    let episodes = std::fs::read_to_string(run.join("episodes.csv")).unwrap();
+    assert!(episodes.lines().next().unwrap().contains("advance_mm"), "{episodes}");
+    let mcap = dir.path().join("learned.mcap");
+    let r = json_of(taxel(&["--json", "sim", "record", "--objects", "9", "--policy", s(&run), "--episodes", "1", "--out", s(&mcap)]));
+    assert_eq!(r["episodes"].as_array().unwrap().len(), 1);
+}

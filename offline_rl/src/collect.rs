@@ -37,32 +37,65 @@ pub struct Collected {
     pub returns: EnvReturns,
 }
 
-/// One episode's record, row-major per column.
-struct EpisodeRecord {
-    observations: Vec<f32>,
-    actions: Vec<f32>,
-    rewards: Vec<f32>,
-    terminated: Vec<bool>,
-    truncated: Vec<bool>,
+/// One episode's record, row-major per column: N + 1 observations, N steps.
+#[derive(Default)]
+pub struct EpisodeRecord {
+    pub observations: Vec<f32>,
+    pub actions: Vec<f32>,
+    pub rewards: Vec<f32>,
+    pub terminated: Vec<bool>,
+    pub truncated: Vec<bool>,
+}
+
+/// A dataset of an environment's episodes, as `collect` and online training write them.
+pub struct EpisodeWriter {
+    writer: DatasetWriter,
+    features: IndexMap<String, Feature>,
+    observation_space: taxel_env::ObservationSpace,
+    action_space: ActionSpace,
+    action_dtype: Dtype,
+    task: String,
+}
+
+impl EpisodeWriter {
+    pub fn create(env: &dyn Env, out: &Path) -> Result<Self, Error> {
+        let action_space = env.action_space();
+        let observation_space = env.observation_space();
+        let (action_dtype, aw) = match &action_space {
+            ActionSpace::Box { low, .. } => (Dtype::Float32, low.len()),
+            discrete => (Dtype::Int64, discrete.width()),
+        };
+        let mut features = IndexMap::new();
+        for part in observation_space.parts() {
+            features.insert(format!("observation.{}", part.name), Feature::new(Dtype::Float32, vec![part.width]));
+        }
+        features.insert("action".to_owned(), Feature::new(action_dtype, vec![aw]));
+        features.insert("next.reward".to_owned(), Feature::new(Dtype::Float32, vec![1]));
+        for f in ["next.done", "next.truncated", FINAL_OBSERVATION] {
+            features.insert(f.to_owned(), Feature::new(Dtype::Bool, vec![1]));
+        }
+        let writer = DatasetWriter::create(out, DatasetSpec { fps: env.fps(), robot_type: None, features: features.clone(), record_sources: false })?;
+        Ok(Self { writer, features, observation_space, action_space, action_dtype, task: env.id().to_owned() })
+    }
+
+    pub fn write(&mut self, episode: EpisodeRecord) -> Result<(), Error> {
+        let batch = episode_batch(episode, &self.features, &self.observation_space, self.action_dtype, self.action_space.width())?;
+        self.writer.write_episode(&batch, FrameTasks::Same(&self.task), None)?;
+        Ok(())
+    }
+
+    /// Records the spaces and `how` (the behaviour, options, returns) in the provenance.
+    pub fn finish(mut self, key: &str, how: serde_json::Value) -> Result<Written, Error> {
+        self.writer.set_provenance("action_space", serde_json::to_value(&self.action_space).expect("serialisable"));
+        self.writer.set_provenance("observation_space", serde_json::to_value(&self.observation_space).expect("serialisable"));
+        self.writer.set_provenance(key, how);
+        Ok(self.writer.finish()?)
+    }
 }
 
 pub fn collect(env: &mut dyn Env, behaviour: &mut dyn Policy, opts: &CollectOptions, out: &Path) -> Result<Collected, Error> {
     let space = env.action_space();
-    let observation_space = env.observation_space();
-    let (action_dtype, aw) = match &space {
-        ActionSpace::Box { low, .. } => (Dtype::Float32, low.len()),
-        discrete => (Dtype::Int64, discrete.width()),
-    };
-    let mut features = IndexMap::new();
-    for part in observation_space.parts() {
-        features.insert(format!("observation.{}", part.name), Feature::new(Dtype::Float32, vec![part.width]));
-    }
-    features.insert("action".to_owned(), Feature::new(action_dtype, vec![aw]));
-    features.insert("next.reward".to_owned(), Feature::new(Dtype::Float32, vec![1]));
-    for f in ["next.done", "next.truncated", FINAL_OBSERVATION] {
-        features.insert(f.to_owned(), Feature::new(Dtype::Bool, vec![1]));
-    }
-    let mut writer = DatasetWriter::create(out, DatasetSpec { fps: env.fps(), robot_type: None, features: features.clone(), record_sources: false })?;
+    let mut writer = EpisodeWriter::create(env, out)?;
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
     let (mut done_steps, mut returns) = (0, Vec::new());
     while done_steps < opts.steps {
@@ -92,17 +125,11 @@ pub fn collect(env: &mut dyn Env, behaviour: &mut dyn Policy, opts: &CollectOpti
             }
         }
         returns.push(total);
-        let batch = episode_batch(ep, &features, &observation_space, action_dtype, aw)?;
-        writer.write_episode(&batch, FrameTasks::Same(env.id()), None)?;
+        writer.write(ep)?;
     }
     let returns = summarize(env.id(), returns);
-    writer.set_provenance("action_space", serde_json::to_value(&space).expect("serialisable"));
-    writer.set_provenance("observation_space", serde_json::to_value(&observation_space).expect("serialisable"));
-    writer.set_provenance(
-        "collect",
-        serde_json::json!({"env": env.id(), "behaviour": behaviour.describe(), "options": opts, "episodes": returns.episodes, "mean_return": returns.mean, "std_return": returns.std}),
-    );
-    Ok(Collected { written: writer.finish()?, returns })
+    let how = serde_json::json!({"env": env.id(), "behaviour": behaviour.describe(), "options": opts, "episodes": returns.episodes, "mean_return": returns.mean, "std_return": returns.std});
+    Ok(Collected { written: writer.finish("collect", how)?, returns })
 }
 
 /// The frames of one episode: its N+1 observations split into their parts, the N steps padded

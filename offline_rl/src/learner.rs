@@ -15,6 +15,11 @@ pub trait Learner: Checkpoint {
     fn update(&mut self, batch: &TensorBatch, rng: &mut ChaCha8Rng, step: u64) -> Vec<(&'static str, f64)>;
     /// Greedy actions in learner units (indices, or [-1, 1]) for normalised observations: [B, w].
     fn act(&self, obs: &Tensor) -> Tensor;
+    /// The actions to take while gathering experience online: a stochastic policy samples
+    /// itself (its noise from `rng`); others act greedily (the online loop adds ε-greedy).
+    fn explore(&self, obs: &Tensor, _rng: &mut ChaCha8Rng) -> Tensor {
+        self.act(obs)
+    }
     /// Q(s, a) in learner units: [B, 1] (summed over heads for factorised Q); none for BC.
     fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor>;
     /// The network the exported policy runs: its store, trunk layers and output.

@@ -13,6 +13,7 @@ pub mod eval;
 pub mod export;
 pub mod learner;
 pub mod nets;
+pub mod online;
 pub mod policy;
 pub mod rbfq;
 pub mod sac;

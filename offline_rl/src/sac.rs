@@ -150,6 +150,11 @@ impl Learner for Sac {
         tch::no_grad(|| self.actor.deterministic(obs))
     }
 
+    fn explore(&self, obs: &Tensor, rng: &mut ChaCha8Rng) -> Tensor {
+        let rows = obs.size()[0] as usize;
+        tch::no_grad(|| self.actor.sample(obs, &normal(rng, rows, self.act_dim, obs.device())).0)
+    }
+
     fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
         Some(tch::no_grad(|| self.critic.min(obs, action)))
     }

@@ -18,7 +18,7 @@ use std::sync::Arc;
 use mujoco_rs::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use taxel_env::{Action, ActionSpace, Env, Error, Info, ObservationPart, ObservationSpace, Step};
+use taxel_env::{Action, ActionSpace, Env, Error, Info, ObservationSpace, Step};
 use taxel_features::reward::{seed000_force_term, table_i};
 use taxel_features::seed000::Seed000Observation;
 use taxel_features::slip::SlipParams;
@@ -291,13 +291,10 @@ impl Env for Retrieval {
         "retrieval"
     }
 
+    /// One part, `state` = s = [f_n (4), f_x (4), μ_FFT]: the paper's one vector, the
+    /// `observation.state` column of the recordings' datasets.
     fn observation_space(&self) -> ObservationSpace {
-        ObservationSpace::new(vec![
-            ObservationPart { name: "f_n".into(), width: 4 },
-            ObservationPart { name: "f_x".into(), width: 4 },
-            ObservationPart { name: "mu_fft".into(), width: 1 },
-        ])
-        .expect("distinct parts")
+        ObservationSpace::single("state", Seed000Observation::WIDTH)
     }
 
     fn action_space(&self) -> ActionSpace {
