@@ -1,13 +1,18 @@
-# The README's two commands: `make demo` (the main job on bundled data) and `make test`.
-# Both run the idempotent set-up first.
-.PHONY: setup demo test bench
+# The README's two commands: `make demo` (the main job, `taxel demo`: seed 000's loop in the MuJoCo
+# simulator and seed 003's affordances, written to runs/demo/REPORT.md) and `make test`. Both run the
+# idempotent set-up first. `make tour` walks through the commands on the bundled recordings.
+.PHONY: setup demo tour test bench
 
 setup:
 	@scripts/setup.sh
 
 demo: setup
 	cargo build --quiet
-	scripts/demo.sh "$${CARGO_TARGET_DIR:-target}/debug/taxel"
+	"$${CARGO_TARGET_DIR:-target}/debug/taxel" demo --out runs/demo
+
+tour: setup
+	cargo build --quiet
+	scripts/tour.sh "$${CARGO_TARGET_DIR:-target}/debug/taxel"
 
 test: setup
 	cargo test --workspace

@@ -2,6 +2,7 @@
 //! into a library crate.
 
 mod affordance_cmd;
+mod demo_cmd;
 mod datasets_cmd;
 mod features_cmd;
 mod ingest_cmd;
@@ -31,6 +32,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The main job: seed 000's retrieval in MuJoCo recorded, ingested, built, merged, trained
+    /// offline and evaluated against the heuristic, and seed 003's affordances; writes REPORT.md.
+    Demo(demo_cmd::DemoArgs),
     /// What a recording holds: format, chunks, compression, duration, topics with rates.
     Inspect(ingest_cmd::InspectArgs),
     /// Decode every message of recordings into Parquet topic tables.
@@ -89,6 +93,7 @@ fn main() -> std::process::ExitCode {
 
 fn run(command: Command, out: &output::Printer) -> Result<()> {
     match command {
+        Command::Demo(a) => demo_cmd::demo(a, out),
         Command::Inspect(a) => ingest_cmd::inspect(a, out),
         Command::Ingest(a) => ingest_cmd::ingest(a, out),
         Command::IngestSim(a) => ingest_cmd::ingest_sim(a, out),

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The main job on bundled data (`make demo`): everything taxel can do so far, on the recordings
+# A tour of the commands on bundled data (`make tour`): everything taxel does, on the recordings
 # and the LeRobot dataset in tests/fixtures, an offline learner on collected CartPole data, and the
 # affordance networks on the bundled explorations and a small test bed.
 # Outputs go to demo-out/, made anew on each run.

@@ -1,0 +1,4 @@
+fn main() {
+    taxel_libtorch_rpath::emit();
+    taxel_libtorch_rpath::emit_mujoco();
+}

@@ -1,0 +1,414 @@
+//! taxel-demo: the main job (`taxel demo`), seed 000's loop end to end on the MuJoCo simulator,
+//! then seed 003's affordance cross-validation, written up as `REPORT.md` with its plots.
+//!
+//! 1. Experience on the cuboids (Obj-1..4) and the cylinders (Obj-5..8), recorded as MCAP as a
+//!    robot would record it. The seed trains SAC online on the robot; on two CPU cores online
+//!    SAC in the simulator runs at about 17 environment steps/s (the backward adjustments of an
+//!    exploring policy are long), too slow for the demo's budget, so the behaviour is the
+//!    heuristic planner with ε-random decisions.
+//! 2. `ingest` and `build` (the bundled `examples/retrieval_build.toml`): two datasets with the
+//!    seed-000 observation and reward.
+//! 3. `merge` (focused training), then SAC, SAC+CQL and behaviour cloning (the baseline of what
+//!    the data holds) trained offline on the merged buffer, with no simulator interaction.
+//! 4. Every policy and the heuristic on the training objects and the twelve unseen ones: Table II.
+//! 5. Optionally the ablation of IV-C (no backward adjustment) and IV-D (no curriculum: the
+//!    environment steps to the first goal of online SAC).
+//! 6. The affordance networks under five-fold cross-validation on the synthetic test bed.
+
+mod report;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+use taxel_align::spec::BuildSpec;
+use taxel_datasets::merge::{merge, MergeOptions, Source};
+use taxel_env::{episode_seed, Env, Policy};
+use taxel_ingest::pipeline::IngestOptions;
+use taxel_offline_rl::algorithm::Algorithm;
+use taxel_offline_rl::config::TrainConfig;
+use taxel_offline_rl::data::ActionKind;
+use taxel_offline_rl::online::{train_online, OnlineOptions};
+use taxel_offline_rl::policy::ExportedPolicy;
+use taxel_sim::heuristic::Heuristic;
+use taxel_sim::objects::CATALOGUE;
+use taxel_sim::record::{record, RecordOptions};
+use taxel_sim::retrieval::{info, Goal, Options as SimOptions, Retrieval, SUCCESS_MM};
+
+/// The bundled build spec of the simulator's recordings.
+pub const BUILD_SPEC: &str = include_str!("../../examples/retrieval_build.toml");
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Record(#[from] taxel_sim::record::Error),
+    #[error(transparent)]
+    Env(#[from] taxel_env::Error),
+    #[error(transparent)]
+    Ingest(#[from] taxel_ingest::Error),
+    #[error(transparent)]
+    Build(#[from] taxel_align::Error),
+    #[error("the bundled build spec: {0}")]
+    Spec(#[from] toml::de::Error),
+    #[error(transparent)]
+    Dataset(#[from] taxel_datasets::Error),
+    #[error(transparent)]
+    Learner(#[from] taxel_offline_rl::Error),
+    #[error(transparent)]
+    Affordance(#[from] taxel_affordance::Error),
+    #[error(transparent)]
+    Plot(#[from] taxel_torch::Error),
+}
+
+/// How big a demo to run.
+#[derive(Clone, Debug, Serialize)]
+pub struct DemoOptions {
+    pub out: PathBuf,
+    pub seed: u64,
+    /// Recorded episodes per object set.
+    pub episodes_per_set: usize,
+    /// The behaviour's chance of a random decision.
+    pub epsilon: f64,
+    pub sac_steps: u64,
+    pub cql_steps: u64,
+    pub fqe_steps: u64,
+    pub hidden: Vec<i64>,
+    /// Evaluation trials per object (the paper's 5).
+    pub trials: usize,
+    /// The ablations of IV-C and IV-D.
+    pub ablations: bool,
+    /// Online SAC steps of each curriculum-ablation run.
+    pub online_steps: u64,
+    pub affordance: bool,
+    pub affordance_objects: usize,
+    pub affordance_folds: usize,
+    pub affordance_epochs: usize,
+}
+
+impl DemoOptions {
+    /// The default run: about 15 minutes on two cores.
+    pub fn full(out: &Path) -> Self {
+        Self {
+            out: out.to_owned(),
+            seed: 0,
+            episodes_per_set: 40,
+            epsilon: 0.2,
+            sac_steps: 10_000,
+            cql_steps: 2_000,
+            fqe_steps: 2_000,
+            hidden: vec![256, 256],
+            trials: 5,
+            ablations: false,
+            online_steps: 3_000,
+            affordance: true,
+            affordance_objects: 10,
+            affordance_folds: 5,
+            affordance_epochs: 20,
+        }
+    }
+
+    /// The same steps, small: under 3 minutes, for CI.
+    pub fn quick(out: &Path) -> Self {
+        Self {
+            episodes_per_set: 6,
+            sac_steps: 300,
+            cql_steps: 100,
+            fqe_steps: 100,
+            hidden: vec![64, 64],
+            trials: 1,
+            online_steps: 300,
+            affordance_objects: 4,
+            affordance_folds: 2,
+            affordance_epochs: 2,
+            ..Self::full(out)
+        }
+    }
+}
+
+/// One object set's recording and dataset.
+#[derive(Clone, Debug, Serialize)]
+pub struct SetResult {
+    pub name: String,
+    pub objects: String,
+    pub recording: PathBuf,
+    pub episodes: usize,
+    pub messages: u64,
+    pub behaviour_goal_rate: f64,
+    pub dataset: PathBuf,
+    pub frames: u64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct TrainedPolicy {
+    pub name: String,
+    pub run: PathBuf,
+    pub steps: u64,
+    pub seconds: f64,
+    pub fqe: Option<f64>,
+    /// Its critic's value of the held-out episodes' first states, Q(s₀, π(s₀)).
+    pub initial_value: Option<f64>,
+    /// The data's own discounted return from those states.
+    pub data_return: f64,
+}
+
+/// Successes of one policy on one object.
+#[derive(Clone, Debug, Serialize)]
+pub struct Trials {
+    pub object: u8,
+    pub successes: usize,
+    pub trials: usize,
+    pub mean_advance_mm: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Evaluation {
+    pub policy: String,
+    pub per_object: Vec<Trials>,
+    /// What it did, over every trial: decisions, the share that ran the backward adjustment,
+    /// the mean a_x of the others (the heuristic advances at 0.8).
+    pub decisions: usize,
+    pub adjustment_share: f64,
+    pub mean_a_x: f64,
+}
+
+impl Evaluation {
+    /// Success rate over objects `ids`.
+    pub fn rate(&self, ids: std::ops::RangeInclusive<u8>) -> f64 {
+        let (s, n) = self.per_object.iter().filter(|t| ids.contains(&t.object)).fold((0, 0), |(s, n), t| (s + t.successes, n + t.trials));
+        s as f64 / n.max(1) as f64
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CurriculumAblation {
+    pub goal: String,
+    pub env_steps: u64,
+    /// Environment steps until the first episode that reached its goal.
+    pub first_goal_at: Option<u64>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct DemoReport {
+    pub options: DemoOptions,
+    pub sets: Vec<SetResult>,
+    pub merged: PathBuf,
+    pub policies: Vec<TrainedPolicy>,
+    pub evaluations: Vec<Evaluation>,
+    pub ablation_no_primitive: Option<Evaluation>,
+    pub ablation_curriculum: Vec<CurriculumAblation>,
+    pub affordance_markdown: Option<String>,
+    pub report: PathBuf,
+    pub seconds: f64,
+}
+
+/// Runs the demo into `options.out`; `log` hears each step as it starts.
+pub fn run(options: &DemoOptions, log: &mut dyn FnMut(&str)) -> Result<DemoReport, Error> {
+    let started = Instant::now();
+    let out = &options.out;
+    std::fs::create_dir_all(out).map_err(|e| taxel_datasets::Error::io(out, e))?;
+    let spec: BuildSpec = toml::from_str(BUILD_SPEC)?;
+
+    let mut sets = Vec::new();
+    for (name, objects) in [("cuboids", "1-4"), ("cylinders", "5-8")] {
+        log(&format!("recording {} episodes of the heuristic planner (ε = {}) on the {name} (Obj-{objects}) as MCAP", options.episodes_per_set, options.epsilon));
+        sets.push(record_and_build(options, name, objects, true, &spec)?);
+    }
+
+    log("merging the two buffers (focused training)");
+    let merged = out.join("datasets/focused");
+    let sources: Vec<Source> = sets.iter().map(|s| Source { tag: s.name.clone(), path: s.dataset.clone() }).collect();
+    replace_dir(&merged)?;
+    merge(&sources, &merged, &MergeOptions::default(), &mut |_, _| {})?;
+
+    let mut policies = Vec::new();
+    for (name, algorithm, steps) in [("BC", Algorithm::Bc, options.sac_steps), ("SAC", Algorithm::Sac, options.sac_steps), ("SAC+CQL", Algorithm::Cql, options.cql_steps)] {
+        log(&format!("training {name} offline on the merged buffer for {steps} steps"));
+        policies.push(train_offline(options, name, algorithm, steps, &merged, &out.join(format!("runs/{}", name.to_lowercase().replace('+', "-"))))?);
+    }
+
+    log(&format!("evaluating on Obj-1..20, {} trial(s) each, against the heuristic planner", options.trials));
+    let mut evaluations = vec![evaluate_all(options, "Heuristic", &mut Heuristic, true)?];
+    for p in &policies {
+        let mut policy = loaded(&p.run)?;
+        evaluations.push(evaluate_all(options, &p.name, policy.as_mut(), true)?);
+    }
+
+    let (mut ablation_no_primitive, mut ablation_curriculum) = (None, Vec::new());
+    if options.ablations {
+        log("ablation IV-C: cylinders recorded and SAC trained and evaluated without the backward adjustment");
+        let set = record_and_build(options, "cylinders-no-primitive", "5-8", false, &spec)?;
+        let merged = out.join("datasets/focused-no-primitive");
+        replace_dir(&merged)?;
+        let sources = [Source { tag: "cuboids".into(), path: sets[0].dataset.clone() }, Source { tag: "cylinders".into(), path: set.dataset.clone() }];
+        merge(&sources, &merged, &MergeOptions::default(), &mut |_, _| {})?;
+        let p = train_offline(options, "SAC (no primitive)", Algorithm::Sac, options.sac_steps, &merged, &out.join("runs/sac-no-primitive"))?;
+        let mut policy = loaded(&p.run)?;
+        ablation_no_primitive = Some(evaluate_all(options, &p.name, policy.as_mut(), false)?);
+        policies.push(p);
+        for (goal, label) in [(Goal::default(), "curriculum 20 → 50 mm"), (Goal::Fixed { mm: 50.0 }, "fixed 50 mm")] {
+            log(&format!("ablation IV-D: online SAC on the cylinders, goal {label}, {} steps", options.online_steps));
+            ablation_curriculum.push(curriculum_run(options, goal, label)?);
+        }
+    }
+
+    let affordance_markdown = if options.affordance {
+        log("seed 003: synthesising explorations and cross-validating tAGN and DAP");
+        Some(affordance(options)?)
+    } else {
+        None
+    };
+
+    let mut report = DemoReport {
+        options: options.clone(),
+        sets,
+        merged,
+        policies,
+        evaluations,
+        ablation_no_primitive,
+        ablation_curriculum,
+        affordance_markdown,
+        report: out.join("REPORT.md"),
+        seconds: 0.0,
+    };
+    report.seconds = started.elapsed().as_secs_f64();
+    report::write(&report)?;
+    Ok(report)
+}
+
+fn replace_dir(path: &Path) -> Result<(), Error> {
+    if path.exists() {
+        std::fs::remove_dir_all(path).map_err(|e| taxel_datasets::Error::io(path, e))?;
+    }
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent).map_err(|e| taxel_datasets::Error::io(parent, e))?;
+    }
+    Ok(())
+}
+
+fn record_and_build(options: &DemoOptions, name: &str, objects: &str, primitive: bool, spec: &BuildSpec) -> Result<SetResult, Error> {
+    let out = &options.out;
+    let ids = taxel_sim::objects::parse_ids(objects).expect("the demo's object sets exist");
+    let mut env = Retrieval::new(SimOptions { objects: ids, primitive, ..SimOptions::default() })?;
+    let recording = out.join(format!("recordings/{name}.mcap"));
+    replace_dir(&recording)?;
+    let seed = options.seed + if name.starts_with("cuboids") { 0 } else { 1 };
+    let recorded = record(&mut env, &mut Heuristic, &RecordOptions { episodes: options.episodes_per_set, seed, epsilon: options.epsilon }, &recording, |_| {})?;
+    let topics = out.join(format!("topics/{name}"));
+    replace_dir(&topics)?;
+    taxel_ingest::ingest::ingest(std::slice::from_ref(&recording), &topics, &ingest_options(), &mut |_, _| {})?;
+    let dataset = out.join(format!("datasets/{name}"));
+    replace_dir(&dataset)?;
+    let built = taxel_align::build(spec, std::slice::from_ref(&topics), &dataset, &ingest_options())?;
+    let goals = recorded.episodes.iter().filter(|e| e.goal_reached).count();
+    Ok(SetResult {
+        name: name.to_owned(),
+        objects: objects.to_owned(),
+        recording,
+        episodes: recorded.episodes.len(),
+        messages: recorded.messages,
+        behaviour_goal_rate: goals as f64 / recorded.episodes.len().max(1) as f64,
+        dataset,
+        frames: built.written.frames,
+    })
+}
+
+fn ingest_options() -> IngestOptions {
+    IngestOptions { topics: None, recover: false, jobs: 1, msg_path: None }
+}
+
+fn train_offline(options: &DemoOptions, name: &str, algorithm: Algorithm, steps: u64, dataset: &Path, run: &Path) -> Result<TrainedPolicy, Error> {
+    let config = TrainConfig {
+        algorithm,
+        dataset: dataset.to_owned(),
+        steps,
+        hidden: options.hidden.clone(),
+        seed: options.seed,
+        fqe_steps: options.fqe_steps,
+        log_every: (steps / 20).max(1),
+        checkpoint_every: steps.max(1),
+        action: Some(ActionKind::Continuous { low: vec![-1.0; 3], high: vec![1.0; 3] }),
+        action_semantics: Some("seed000-hybrid".into()),
+        ..TrainConfig::default()
+    };
+    replace_dir(run)?;
+    let t = Instant::now();
+    let summary = taxel_offline_rl::train::train(&config, run, false, tch::Device::Cpu, &mut ())?;
+    Ok(TrainedPolicy { name: name.to_owned(), run: run.to_owned(), steps, seconds: t.elapsed().as_secs_f64(), fqe: summary.offline.fqe_initial_value, initial_value: summary.offline.initial_value, data_return: summary.offline.behaviour_discounted_return })
+}
+
+fn loaded(run: &Path) -> Result<Box<dyn Policy>, Error> {
+    let env = Retrieval::new(SimOptions::default())?;
+    Ok(Box::new(ExportedPolicy::load(run)?.in_env(&env)?))
+}
+
+/// `policy` on every object, `options.trials` trials each, the paper's criterion (100 mm within
+/// 60 s); trial k of every object and policy starts from the same reset seed.
+fn evaluate_all(options: &DemoOptions, name: &str, policy: &mut dyn Policy, primitive: bool) -> Result<Evaluation, Error> {
+    let mut per_object = Vec::new();
+    let (mut decisions, mut adjustments, mut a_x_sum) = (0usize, 0usize, 0.0);
+    for object in CATALOGUE {
+        let mut env = Retrieval::new(SimOptions { objects: vec![object.id], goal: Goal::Fixed { mm: SUCCESS_MM }, primitive, ..SimOptions::default() })?;
+        let (mut successes, mut advance) = (0, 0.0);
+        for trial in 0..options.trials {
+            let mut observation = env.reset(episode_seed(options.seed + 1000, trial as u64));
+            policy.reset();
+            loop {
+                let action = policy.act(&observation)?;
+                if let taxel_env::Action::Continuous(a) = &action {
+                    decisions += 1;
+                    if primitive && a[2] > 0.0 {
+                        adjustments += 1;
+                    } else {
+                        a_x_sum += a[0] as f64;
+                    }
+                }
+                let step = env.step(&action)?;
+                observation = step.observation;
+                if step.terminated || step.truncated {
+                    successes += usize::from(step.info[info::SUCCESS] == 1.0);
+                    advance += step.info[info::ADVANCE_MM];
+                    break;
+                }
+            }
+        }
+        per_object.push(Trials { object: object.id, successes, trials: options.trials, mean_advance_mm: advance / options.trials.max(1) as f64 });
+    }
+    let moves = (decisions - adjustments).max(1);
+    Ok(Evaluation { policy: name.to_owned(), per_object, decisions, adjustment_share: adjustments as f64 / decisions.max(1) as f64, mean_a_x: a_x_sum / moves as f64 })
+}
+
+fn curriculum_run(options: &DemoOptions, goal: Goal, label: &str) -> Result<CurriculumAblation, Error> {
+    let mut env = Retrieval::new(SimOptions { objects: vec![5, 6, 7, 8], goal, ..SimOptions::default() })?;
+    let slug = if matches!(goal, Goal::Curriculum { .. }) { "curriculum" } else { "fixed-50" };
+    let run = options.out.join(format!("runs/online-{slug}"));
+    replace_dir(&run)?;
+    let config = TrainConfig { algorithm: Algorithm::Sac, steps: options.online_steps, hidden: options.hidden.clone(), seed: options.seed, log_every: (options.online_steps / 20).max(1), checkpoint_every: options.online_steps.max(1), ..TrainConfig::default() };
+    let summary = train_online(&config, &OnlineOptions { warmup: (options.online_steps / 10).max(1), epsilon: 0.0 }, &mut env, &run, tch::Device::Cpu, &mut ())?;
+    let reached = |e: &&taxel_offline_rl::online::EpisodeResult| {
+        let get = |k: &str| e.info.iter().find(|(n, _)| n == k).map(|(_, v)| *v);
+        matches!((get(info::ADVANCE_MM), get(info::GOAL_MM)), (Some(a), Some(g)) if a >= g)
+    };
+    Ok(CurriculumAblation { goal: label.to_owned(), env_steps: summary.env_steps, first_goal_at: summary.episodes.iter().find(reached).map(|e| e.env_step) })
+}
+
+fn affordance(options: &DemoOptions) -> Result<String, Error> {
+    use taxel_affordance::cv::{cross_validate, CvOptions, Protocol};
+    use taxel_affordance::nets::Model;
+    use taxel_affordance::synth::{synth, SynthOptions};
+    use taxel_affordance::train::TrainOptions;
+    let data = options.out.join("affordance/explorations");
+    replace_dir(&data)?;
+    synth(&data, &SynthOptions { objects: options.affordance_objects, seed: options.seed, ..SynthOptions::default() })?;
+    let ds = taxel_datasets::Dataset::open(&data)?;
+    let run = options.out.join("affordance/cv");
+    replace_dir(&run)?;
+    let cv = CvOptions {
+        models: vec![Model::Tagn, Model::Dap],
+        explorations: vec![1, 5],
+        folds: options.affordance_folds,
+        protocol: Protocol::Seen,
+        seed: options.seed,
+        train: TrainOptions { epochs: options.affordance_epochs, ..TrainOptions::default() },
+    };
+    Ok(cross_validate(&ds, &cv, &run, tch::Device::Cpu, &mut |_, _, _| {})?.markdown)
+}
