@@ -24,6 +24,12 @@ pub struct DemoArgs {
     pub no_affordance: bool,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Hidden layers of the offline learners (default 64,64; the seed's are 256,256).
+    #[arg(long, value_delimiter = ',')]
+    pub hidden: Option<Vec<i64>>,
+    /// Gradient steps of SAC+CQL (the slowest learner: about 10 steps/s at 256,256 on two cores).
+    #[arg(long)]
+    pub cql_steps: Option<u64>,
 }
 
 pub fn demo(a: DemoArgs, out: &Printer) -> Result<()> {
@@ -31,6 +37,12 @@ pub fn demo(a: DemoArgs, out: &Printer) -> Result<()> {
     options.ablations = a.ablations;
     options.affordance = !a.no_affordance;
     options.seed = a.seed;
+    if let Some(h) = a.hidden {
+        options.hidden = h;
+    }
+    if let Some(s) = a.cql_steps {
+        options.cql_steps = s;
+    }
     let started = std::time::Instant::now();
     let report = run(&options, &mut |step| {
         if !out.json() {

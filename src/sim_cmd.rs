@@ -14,7 +14,12 @@ use crate::output::Printer;
 #[derive(Subcommand)]
 pub enum SimCommand {
     /// The objects of seed 000's experiments (Obj-1..20) as the simulator models them.
-    Objects,
+    Objects {
+        /// Also write each object's scene as MJCF (obj-01.xml ...) into this folder, for
+        /// MuJoCo's own viewer (`python -m mujoco.viewer --mjcf obj-18.xml`).
+        #[arg(long)]
+        mjcf: Option<PathBuf>,
+    },
     /// Run a policy in the retrieval task and record its episodes as MCAP (ROS 2 messages),
     /// for `taxel ingest` and `taxel build` (examples/retrieval_build.toml).
     Record(RecordArgs),
@@ -34,6 +39,9 @@ pub struct RecordArgs {
     /// Probability of a uniformly random action at each decision.
     #[arg(long, default_value_t = 0.0)]
     pub epsilon: f64,
+    /// σ of Gaussian noise on the policy's actions (clipped to [-1, 1]).
+    #[arg(long, default_value_t = 0.0)]
+    pub noise: f64,
     #[arg(long, default_value_t = 10)]
     pub episodes: usize,
     #[arg(long, default_value_t = 0)]
@@ -44,7 +52,14 @@ pub struct RecordArgs {
 
 pub fn run(command: SimCommand, out: &Printer) -> Result<()> {
     match command {
-        SimCommand::Objects => {
+        SimCommand::Objects { mjcf } => {
+            if let Some(dir) = &mjcf {
+                std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+                for o in CATALOGUE.iter() {
+                    let path = dir.join(format!("obj-{:02}.xml", o.id));
+                    taxel_datasets::output::write_file(&path, taxel_sim::scene::mjcf(o, taxel_sim::scene::PAD_FACE_M + 0.005 + o.half_length(), 0.0, 0.0).as_bytes())?;
+                }
+            }
             let rows: Vec<_> = CATALOGUE
                 .iter()
                 .map(|o| serde_json::json!({"id": o.id, "name": o.name, "kind": o.kind(), "shape": format!("{:?}", o.shape), "mass_kg": o.mass_kg, "friction": o.friction, "set": if o.id <= 8 { "train" } else { "test" }}))
@@ -76,7 +91,7 @@ fn record_cmd(a: RecordArgs, out: &Printer) -> Result<()> {
     let mut env = Retrieval::new(Options::parse(&settings)?)?;
     let mut policy = crate::rl_cmd::behaviour(&crate::environments(), &a.policy, "retrieval", &env, &settings, a.seed)?;
     let bar = crate::progress::bar(a.episodes as u64, "recording episodes", false);
-    let options = RecordOptions { episodes: a.episodes, seed: a.seed, epsilon: a.epsilon };
+    let options = RecordOptions { episodes: a.episodes, seed: a.seed, epsilon: a.epsilon, noise: a.noise };
     let recorded = record(&mut env, policy.as_mut(), &options, &a.out, |_| bar.inc(1)).with_context(|| format!("recording into {}", a.out.display()))?;
     bar.finish_and_clear();
     let successes = recorded.episodes.iter().filter(|e| e.success).count();

@@ -69,6 +69,8 @@ pub struct DemoOptions {
     pub episodes_per_set: usize,
     /// The behaviour's chance of a random decision.
     pub epsilon: f64,
+    /// σ of the Gaussian noise on the behaviour's other decisions.
+    pub noise: f64,
     pub sac_steps: u64,
     pub cql_steps: u64,
     pub fqe_steps: u64,
@@ -92,11 +94,15 @@ impl DemoOptions {
             out: out.to_owned(),
             seed: 0,
             episodes_per_set: 40,
-            epsilon: 0.2,
+            epsilon: 0.1,
+            noise: 0.3,
             sac_steps: 10_000,
-            cql_steps: 2_000,
+            cql_steps: 10_000,
             fqe_steps: 2_000,
-            hidden: vec![256, 256],
+            // The seed's networks are 256-256; at that size SAC+CQL runs at about 10 steps/s on
+            // two cores, too few steps in the demo's budget (17 % of the unseen objects' trials
+            // after 3,000 steps, against 43 % for 64-64 after 10,000).
+            hidden: vec![64, 64],
             trials: 5,
             ablations: false,
             online_steps: 3_000,
@@ -210,7 +216,7 @@ pub fn run(options: &DemoOptions, log: &mut dyn FnMut(&str)) -> Result<DemoRepor
 
     let mut sets = Vec::new();
     for (name, objects) in [("cuboids", "1-4"), ("cylinders", "5-8")] {
-        log(&format!("recording {} episodes of the heuristic planner (ε = {}) on the {name} (Obj-{objects}) as MCAP", options.episodes_per_set, options.epsilon));
+        log(&format!("recording {} episodes of the heuristic planner (ε = {}, noise σ = {}) on the {name} (Obj-{objects}) as MCAP", options.episodes_per_set, options.epsilon, options.noise));
         sets.push(record_and_build(options, name, objects, true, &spec)?);
     }
 
@@ -292,7 +298,7 @@ fn record_and_build(options: &DemoOptions, name: &str, objects: &str, primitive:
     let recording = out.join(format!("recordings/{name}.mcap"));
     replace_dir(&recording)?;
     let seed = options.seed + if name.starts_with("cuboids") { 0 } else { 1 };
-    let recorded = record(&mut env, &mut Heuristic, &RecordOptions { episodes: options.episodes_per_set, seed, epsilon: options.epsilon }, &recording, |_| {})?;
+    let recorded = record(&mut env, &mut Heuristic, &RecordOptions { episodes: options.episodes_per_set, seed, epsilon: options.epsilon, noise: options.noise }, &recording, |_| {})?;
     let topics = out.join(format!("topics/{name}"));
     replace_dir(&topics)?;
     taxel_ingest::ingest::ingest(std::slice::from_ref(&recording), &topics, &ingest_options(), &mut |_, _| {})?;

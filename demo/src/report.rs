@@ -57,8 +57,9 @@ pub fn write(r: &DemoReport) -> Result<(), Error> {
     let _ = writeln!(md, "## 1. Experience, recorded as a robot would\n");
     let _ = writeln!(
         md,
-        "The behaviour is the heuristic planner of IV-B with a uniformly random decision {} of the time (the seed trains SAC online on the robot; online SAC in the simulator runs at about 17 environment steps/s on two cores, too slow for this demo). Each set is one MCAP file of ROS 2 messages, ingested and built with `examples/retrieval_build.toml`.\n",
-        percent(r.options.epsilon)
+        "The behaviour is the heuristic planner of IV-B with a uniformly random decision {} of the time and Gaussian noise (σ = {}) on its other decisions (the seed trains SAC online on the robot; online SAC in the simulator runs at about 17 environment steps/s on two cores, too slow for this demo). Each set is one MCAP file of ROS 2 messages, ingested and built with `examples/retrieval_build.toml`.\n",
+        percent(r.options.epsilon),
+        r.options.noise
     );
     let _ = writeln!(md, "| set | objects | episodes | messages | goal d_g reached | dataset frames |\n|---|---|---|---|---|---|");
     for s in &r.sets {

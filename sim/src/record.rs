@@ -55,6 +55,9 @@ pub struct RecordOptions {
     pub seed: u64,
     /// The chance of a uniformly random action instead of the policy's at each decision.
     pub epsilon: f64,
+    /// σ of Gaussian noise added to every component of the policy's actions (then clipped to
+    /// [−1, 1]): exploration around the behaviour rather than anywhere.
+    pub noise: f64,
 }
 
 /// One recorded episode.
@@ -151,7 +154,8 @@ fn write_samples(out: &mut McapOut, ch: &Channels, cdr: &mut Cdr, start_ns: u64,
     Ok(())
 }
 
-/// Records `options.episodes` episodes of `policy` (ε-greedy with uniform actions) into `path`
+/// Records `options.episodes` episodes of `policy` (ε-greedy with uniform actions, Gaussian noise
+/// on the policy's own) into `path`
 /// (written under a temporary name, renamed when complete). `progress` hears each episode.
 pub fn record(env: &mut Retrieval, policy: &mut dyn Policy, options: &RecordOptions, path: &Path, mut progress: impl FnMut(&EpisodeSummary)) -> Result<Recorded, Error> {
     let staged = Staged::file(path, Existing::Replace)?;
@@ -186,7 +190,14 @@ pub fn record(env: &mut Retrieval, policy: &mut dyn Policy, options: &RecordOpti
         // The policy's input, then its answer 1 ms later.
         let mut decide = |out: &mut McapOut, cdr: &mut Cdr, observation: &[f32], at_ns: u64, rng: &mut ChaCha8Rng| -> Result<Action, Error> {
             out.put(ch.observation, at_ns, &float32_array(cdr, "f_n[4],f_x[4],mu_fft", observation))?;
-            let action = if rng.random::<f64>() < options.epsilon { space.sample(rng) } else { policy.act(observation)? };
+            let action = if rng.random::<f64>() < options.epsilon {
+                space.sample(rng)
+            } else {
+                match policy.act(observation)? {
+                    Action::Continuous(a) if options.noise > 0.0 => Action::Continuous(a.iter().map(|&v| (v as f64 + options.noise * crate::pad::normal(rng)).clamp(-1.0, 1.0) as f32).collect()),
+                    a => a,
+                }
+            };
             out.put(ch.action, at_ns + LATENCY_NS, &float32_array(cdr, "a_x,a_y,a_p", &ActionSpace::to_values(&action)))?;
             Ok(action)
         };
