@@ -229,12 +229,13 @@ pub fn run(options: &DemoOptions, log: &mut dyn FnMut(&str)) -> Result<DemoRepor
     let mut policies = Vec::new();
     for (name, algorithm, steps) in [("BC", Algorithm::Bc, options.sac_steps), ("SAC", Algorithm::Sac, options.sac_steps), ("SAC+CQL", Algorithm::Cql, options.cql_steps)] {
         log(&format!("training {name} offline on the merged buffer for {steps} steps"));
-        policies.push(train_offline(options, name, algorithm, steps, &merged, &out.join(format!("runs/{}", name.to_lowercase().replace('+', "-"))))?);
+        policies.push(train_offline(options, name, algorithm, steps, &merged, &out.join(format!("runs/{}", name.to_lowercase().replace('+', "-"))), log)?);
     }
 
     log(&format!("evaluating on Obj-1..20, {} trial(s) each, against the heuristic planner", options.trials));
     let mut evaluations = vec![evaluate_all(options, "Heuristic", &mut Heuristic, true)?];
     for p in &policies {
+        log(&format!("  evaluating {}", p.name));
         let mut policy = loaded(&p.run)?;
         evaluations.push(evaluate_all(options, &p.name, policy.as_mut(), true)?);
     }
@@ -247,7 +248,7 @@ pub fn run(options: &DemoOptions, log: &mut dyn FnMut(&str)) -> Result<DemoRepor
         replace_dir(&merged)?;
         let sources = [Source { tag: "cuboids".into(), path: sets[0].dataset.clone() }, Source { tag: "cylinders".into(), path: set.dataset.clone() }];
         merge(&sources, &merged, &MergeOptions::default(), &mut |_, _| {})?;
-        let p = train_offline(options, "SAC (no primitive)", Algorithm::Sac, options.sac_steps, &merged, &out.join("runs/sac-no-primitive"))?;
+        let p = train_offline(options, "SAC (no primitive)", Algorithm::Sac, options.sac_steps, &merged, &out.join("runs/sac-no-primitive"), log)?;
         let mut policy = loaded(&p.run)?;
         ablation_no_primitive = Some(evaluate_all(options, &p.name, policy.as_mut(), false)?);
         policies.push(p);
@@ -322,7 +323,21 @@ fn ingest_options() -> IngestOptions {
     IngestOptions { topics: None, recover: false, jobs: 1, msg_path: None }
 }
 
-fn train_offline(options: &DemoOptions, name: &str, algorithm: Algorithm, steps: u64, dataset: &Path, run: &Path) -> Result<TrainedPolicy, Error> {
+/// Tells `log` of every tenth of a training run.
+struct Tenths<'a> {
+    name: &'a str,
+    log: &'a mut dyn FnMut(&str),
+}
+
+impl taxel_offline_rl::train::Progress for Tenths<'_> {
+    fn step(&mut self, step: u64, total: u64, _: &[(&'static str, f64)]) {
+        if total >= 10 && step % (total / 10) == 0 && step < total {
+            (self.log)(&format!("  {}: step {step} of {total}", self.name));
+        }
+    }
+}
+
+fn train_offline(options: &DemoOptions, name: &str, algorithm: Algorithm, steps: u64, dataset: &Path, run: &Path, log: &mut dyn FnMut(&str)) -> Result<TrainedPolicy, Error> {
     let config = TrainConfig {
         algorithm,
         dataset: dataset.to_owned(),
@@ -338,7 +353,7 @@ fn train_offline(options: &DemoOptions, name: &str, algorithm: Algorithm, steps:
     };
     replace_dir(run)?;
     let t = Instant::now();
-    let summary = taxel_offline_rl::train::train(&config, run, false, tch::Device::Cpu, &mut ())?;
+    let summary = taxel_offline_rl::train::train(&config, run, false, tch::Device::Cpu, &mut Tenths { name, log })?;
     Ok(TrainedPolicy { name: name.to_owned(), run: run.to_owned(), steps, seconds: t.elapsed().as_secs_f64(), fqe: summary.offline.fqe_initial_value, initial_value: summary.offline.initial_value, data_return: summary.offline.behaviour_discounted_return })
 }
 
