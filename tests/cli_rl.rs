@@ -98,4 +98,12 @@ print(n, worst)
     assert!(worst.parse::<f64>().unwrap() < 1e-4, "largest deviation from Pendulum's reward: {worst}");
     let e = json_of(&taxel(&["--json", "eval", run_s, "--env", "pendulum", "--episodes", "2"]));
     assert_eq!(e["episodes"], 2);
+
+    // DQN online in CartPole: ε-greedy on its Q-values; the buffer holds every step and each
+    // episode's final observation.
+    let dqn = dir.path().join("dqn");
+    let d = json_of(&taxel(&["--json", "train", "dqn", "--env", "cartpole", "--online", "--warmup", "100", "--steps", "400", "--config", cfg.to_str().unwrap(), "--out", dqn.to_str().unwrap()]));
+    assert_eq!(d["gradient_steps"], 300);
+    let episodes = d["episodes"].as_array().unwrap().len() as u64;
+    assert_eq!(d["replay"]["frames"].as_u64().unwrap(), 400 + episodes);
 }

@@ -44,6 +44,11 @@ fn percent(v: f64) -> String {
     format!("{:.0} %", 100.0 * v)
 }
 
+/// A share to a tenth of a percent (the heuristic's rare adjustments).
+fn share(v: f64) -> String {
+    format!("{:.1} %", 100.0 * v)
+}
+
 pub fn write(r: &DemoReport) -> Result<(), Error> {
     let out = &r.options.out;
     let rel = |p: &Path| p.strip_prefix(out).unwrap_or(p).display().to_string();
@@ -92,18 +97,40 @@ pub fn write(r: &DemoReport) -> Result<(), Error> {
     }
     let _ = writeln!(md, "\nWhat each policy did over its trials:\n\n| policy | decisions | backward adjustments | mean a_x of the moves |\n|---|---|---|---|");
     for e in &all {
-        let _ = writeln!(md, "| {} | {} | {} | {:+.2} |", e.policy, e.decisions, percent(e.adjustment_share), e.mean_a_x);
+        let _ = writeln!(md, "| {} | {} | {} | {:+.2} |", e.policy, e.decisions, share(e.adjustment_share), e.mean_a_x);
     }
     if let (Some(heuristic), Some(best)) = (r.evaluations.first(), r.evaluations.iter().skip(1).max_by(|a, b| a.rate(9..=20).total_cmp(&b.rate(9..=20)))) {
         let verdict = if best.rate(9..=20) > heuristic.rate(9..=20) { "beats" } else { "does not beat" };
         let _ = writeln!(
             md,
-            "\nOn the unseen objects the best offline policy, {}, retrieved {} of the trials and {verdict} the heuristic planner ({}); over all twenty objects {} against {}.",
+            "\nOn the unseen objects the best offline policy, {}, retrieved {} of the trials and {verdict} the heuristic planner ({}); over all twenty objects {} against {}.\n",
             best.policy,
             percent(best.rate(9..=20)),
             percent(heuristic.rate(9..=20)),
             percent(best.rate(1..=20)),
             percent(heuristic.rate(1..=20))
+        );
+    }
+    for p in &r.policies {
+        let Some(q) = p.initial_value else { continue };
+        let Some(e) = all.iter().find(|e| e.policy == p.name) else { continue };
+        let (gap, scale) = (q - p.data_return, p.data_return.abs().max(1.0));
+        let reading = if gap > 0.25 * scale {
+            "overrates the start: it values actions the data never took, the extrapolation error of off-policy learning from a fixed buffer"
+        } else if gap < -0.25 * scale {
+            "is conservative: it values its policy below what the data got"
+        } else {
+            "is close to the data's return"
+        };
+        let _ = writeln!(
+            md,
+            "{}'s critic values the held-out first states at {q:.1} against the data's discounted return of {:.1}, so it {reading}; its policy ran the backward adjustment at {} of its decisions and moved with a mean a_x of {:+.2} (the heuristic: {} and {:+.2}).",
+            p.name,
+            p.data_return,
+            share(e.adjustment_share),
+            e.mean_a_x,
+            share(r.evaluations[0].adjustment_share),
+            r.evaluations[0].mean_a_x
         );
     }
     success_bars(&r.evaluations.iter().collect::<Vec<_>>(), &out.join("plots/success.png"))?;
