@@ -36,4 +36,8 @@ fn the_quick_demo_writes_its_report() {
     let frames: u64 = saved["sets"].as_array().unwrap().iter().map(|s| s["frames"].as_u64().unwrap()).sum();
     let info: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("datasets/focused/meta/info.json")).unwrap()).unwrap();
     assert_eq!(info["total_frames"].as_u64().unwrap(), frames);
+
+    // Run again into the same folder (`make demo` twice): what the first run left is replaced.
+    let again = Command::new(env!("CARGO_BIN_EXE_taxel")).args(["--json", "demo", "--quick", "--no-affordance", "--out", out.to_str().unwrap()]).env("OMP_NUM_THREADS", "1").output().expect("taxel runs");
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
 }

@@ -223,7 +223,7 @@ pub fn run(options: &DemoOptions, log: &mut dyn FnMut(&str)) -> Result<DemoRepor
     log("merging the two buffers (focused training)");
     let merged = out.join("datasets/focused");
     let sources: Vec<Source> = sets.iter().map(|s| Source { tag: s.name.clone(), path: s.dataset.clone() }).collect();
-    replace_dir(&merged)?;
+    clear(&merged)?;
     merge(&sources, &merged, &MergeOptions::default(), &mut |_, _| {})?;
 
     let mut policies = Vec::new();
@@ -245,7 +245,7 @@ pub fn run(options: &DemoOptions, log: &mut dyn FnMut(&str)) -> Result<DemoRepor
         log("ablation IV-C: cylinders recorded and SAC trained and evaluated without the backward adjustment");
         let set = record_and_build(options, "cylinders-no-primitive", "5-8", false, &spec)?;
         let merged = out.join("datasets/focused-no-primitive");
-        replace_dir(&merged)?;
+        clear(&merged)?;
         let sources = [Source { tag: "cuboids".into(), path: sets[0].dataset.clone() }, Source { tag: "cylinders".into(), path: set.dataset.clone() }];
         merge(&sources, &merged, &MergeOptions::default(), &mut |_, _| {})?;
         let p = train_offline(options, "SAC (no primitive)", Algorithm::Sac, options.sac_steps, &merged, &out.join("runs/sac-no-primitive"), log)?;
@@ -282,10 +282,17 @@ pub fn run(options: &DemoOptions, log: &mut dyn FnMut(&str)) -> Result<DemoRepor
     Ok(report)
 }
 
-fn replace_dir(path: &Path) -> Result<(), Error> {
-    if path.exists() {
-        std::fs::remove_dir_all(path).map_err(|e| taxel_datasets::Error::io(path, e))?;
-    }
+/// Clears the way for an output of this run: what an earlier run left at `path` (a folder or a
+/// file) goes, its parent folder is made.
+fn clear(path: &Path) -> Result<(), Error> {
+    let removed = if path.is_dir() {
+        std::fs::remove_dir_all(path)
+    } else if path.exists() {
+        std::fs::remove_file(path)
+    } else {
+        Ok(())
+    };
+    removed.map_err(|e| taxel_datasets::Error::io(path, e))?;
     if let Some(parent) = path.parent() {
         std::fs::create_dir_all(parent).map_err(|e| taxel_datasets::Error::io(parent, e))?;
     }
@@ -297,14 +304,14 @@ fn record_and_build(options: &DemoOptions, name: &str, objects: &str, primitive:
     let ids = taxel_sim::objects::parse_ids(objects).expect("the demo's object sets exist");
     let mut env = Retrieval::new(SimOptions { objects: ids, primitive, ..SimOptions::default() })?;
     let recording = out.join(format!("recordings/{name}.mcap"));
-    replace_dir(&recording)?;
+    clear(&recording)?;
     let seed = options.seed + if name.starts_with("cuboids") { 0 } else { 1 };
     let recorded = record(&mut env, &mut Heuristic, &RecordOptions { episodes: options.episodes_per_set, seed, epsilon: options.epsilon, noise: options.noise }, &recording, |_| {})?;
     let topics = out.join(format!("topics/{name}"));
-    replace_dir(&topics)?;
+    clear(&topics)?;
     taxel_ingest::ingest::ingest(std::slice::from_ref(&recording), &topics, &ingest_options(), &mut |_, _| {})?;
     let dataset = out.join(format!("datasets/{name}"));
-    replace_dir(&dataset)?;
+    clear(&dataset)?;
     let built = taxel_align::build(spec, std::slice::from_ref(&topics), &dataset, &ingest_options())?;
     let goals = recorded.episodes.iter().filter(|e| e.goal_reached).count();
     Ok(SetResult {
@@ -351,7 +358,7 @@ fn train_offline(options: &DemoOptions, name: &str, algorithm: Algorithm, steps:
         action_semantics: Some("seed000-hybrid".into()),
         ..TrainConfig::default()
     };
-    replace_dir(run)?;
+    clear(run)?;
     let t = Instant::now();
     let summary = taxel_offline_rl::train::train(&config, run, false, tch::Device::Cpu, &mut Tenths { name, log })?;
     Ok(TrainedPolicy { name: name.to_owned(), run: run.to_owned(), steps, seconds: t.elapsed().as_secs_f64(), fqe: summary.offline.fqe_initial_value, initial_value: summary.offline.initial_value, data_return: summary.offline.behaviour_discounted_return })
@@ -402,7 +409,7 @@ fn curriculum_run(options: &DemoOptions, goal: Goal, label: &str) -> Result<Curr
     let mut env = Retrieval::new(SimOptions { objects: vec![5, 6, 7, 8], goal, ..SimOptions::default() })?;
     let slug = if matches!(goal, Goal::Curriculum { .. }) { "curriculum" } else { "fixed-50" };
     let run = options.out.join(format!("runs/online-{slug}"));
-    replace_dir(&run)?;
+    clear(&run)?;
     let config = TrainConfig { algorithm: Algorithm::Sac, steps: options.online_steps, hidden: options.hidden.clone(), seed: options.seed, log_every: (options.online_steps / 20).max(1), checkpoint_every: options.online_steps.max(1), ..TrainConfig::default() };
     let summary = train_online(&config, &OnlineOptions { warmup: (options.online_steps / 10).max(1), epsilon: 0.0 }, &mut env, &run, tch::Device::Cpu, &mut ())?;
     let reached = |e: &&taxel_offline_rl::online::EpisodeResult| {
@@ -418,11 +425,11 @@ fn affordance(options: &DemoOptions) -> Result<String, Error> {
     use taxel_affordance::synth::{synth, SynthOptions};
     use taxel_affordance::train::TrainOptions;
     let data = options.out.join("affordance/explorations");
-    replace_dir(&data)?;
+    clear(&data)?;
     synth(&data, &SynthOptions { objects: options.affordance_objects, seed: options.seed, ..SynthOptions::default() })?;
     let ds = taxel_datasets::Dataset::open(&data)?;
     let run = options.out.join("affordance/cv");
-    replace_dir(&run)?;
+    clear(&run)?;
     let cv = CvOptions {
         models: vec![Model::Tagn, Model::Dap],
         explorations: vec![1, 5],

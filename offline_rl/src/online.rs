@@ -98,10 +98,6 @@ impl Replay {
         self.current = t.obs.rows as u32 - 1;
     }
 
-    fn start(&mut self, observation: &[f32]) {
-        self.push_frame(observation);
-    }
-
     /// The step from the current frame: its action (dataset units), reward and outcome, then
     /// the observation it led to.
     fn step(&mut self, action: &[f32], reward: f64, terminated: bool, next: &[f32]) {
@@ -178,7 +174,7 @@ pub fn train_online(config: &TrainConfig, options: &OnlineOptions, env: &mut dyn
     let mut last_metrics = Vec::new();
     while env_step < config.steps {
         let mut observation = env.reset(episode_seed(config.seed, episodes.len() as u64));
-        replay.start(&observation);
+        replay.push_frame(&observation);
         let mut record = EpisodeRecord { observations: observation.clone(), ..Default::default() };
         let mut total = 0.0;
         loop {

@@ -110,7 +110,6 @@ pub struct Retrieval {
     observation: Vec<f32>,
     samples: Vec<Sample>,
     ticks: usize,
-    steps: usize,
 }
 
 /// What [`Retrieval`] reports in `Step::info` (besides its reward terms).
@@ -148,7 +147,6 @@ impl Retrieval {
             observation: vec![0.0; Seed000Observation::WIDTH],
             samples: Vec::new(),
             ticks: 0,
-            steps: 0,
         })
     }
 
@@ -329,7 +327,6 @@ impl Env for Retrieval {
         self.encoder.reset();
         self.tool = [0.0; 2];
         self.ticks = 0;
-        self.steps = 0;
         self.samples.clear();
         self.start_x = x;
         self.world_mut().data.forward();
@@ -349,7 +346,6 @@ impl Env for Retrieval {
             self.move_by(a_x * table_i::ALPHA_A_X_MM, a_y * table_i::ALPHA_A_Y_MM);
             (1.0, false)
         };
-        self.steps += 1;
         let advance = self.advance_mm();
         let mut reward = table_i::R_T * charged + table_i::ALPHA_R_O * (advance - before) + seed000_force_term(self.f_n_max(), table_i::F_N_LOW, table_i::F_N_HIGH, table_i::R_F_HIGH);
         if failed {
