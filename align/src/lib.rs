@@ -93,6 +93,11 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
             }
             None => None,
         };
+        // `align = "each"`: the frames are the action messages' times, read once per input.
+        let action_times = match &spec.action {
+            Some(a) if a.align == Align::Each => Some(input.times(&a.topic, &spec.clock)?),
+            _ => None,
+        };
         let file_task = source.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         for window in windows {
             let (mut t0, t1) = (window.start, window.end);
@@ -112,9 +117,9 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
                     t0 = first;
                 }
             }
-            let mut ticks: Vec<i64> = match (&spec.action, &action) {
-                (Some(a), Some((_, Align::Each))) => input.times(&a.topic, &spec.clock)?.into_iter().filter(|t| (t0..=t1).contains(t)).collect(),
-                _ => (0..).map(|k| t0 + (k as f64 * step_ns).round() as i64).take_while(|&t| t <= t1).collect(),
+            let mut ticks: Vec<i64> = match &action_times {
+                Some(times) => times.iter().copied().filter(|t| (t0..=t1).contains(t)).collect(),
+                None => (0..).map(|k| t0 + (k as f64 * step_ns).round() as i64).take_while(|&t| t <= t1).collect(),
             };
             if let Some(limit) = spec.done.time_limit {
                 ticks.retain(|&t| (t - t0) as f64 / 1e9 <= limit);
