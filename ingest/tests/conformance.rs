@@ -4,10 +4,9 @@
 //! their records, no Chunk or MessageIndex records, fields sorted by name, integers as decimal
 //! strings and bytes as arrays of decimal strings.
 //!
-//! The suite's `.mcap` inputs live in Git LFS upstream; where a copy holds only the LFS pointer,
-//! the input is written again from its spec by the `mcap` crate's writer with the variant's
-//! features (as the crate's own conformance writer does). No writer makes the `pad` variants (extra
-//! unknown bytes in records), so those count as unavailable until the real files are present.
+//! The suite belongs to the MCAP project: its 416 real inputs (the `pad` variants, with unknown
+//! bytes inside records, included) are read in place from `../shared/fixtures/mcap-conformance/`,
+//! never copied into this repository.
 
 mod common;
 
@@ -125,106 +124,9 @@ fn stream(path: &Path) -> Result<Vec<Value>, String> {
     Ok(out)
 }
 
-fn field<'a>(record: &'a Value, name: &str) -> &'a Value {
-    record["fields"].as_array().unwrap().iter().find(|f| f[0] == name).map(|f| &f[1]).unwrap_or_else(|| panic!("no field {name}"))
-}
-
-fn num<T: std::str::FromStr>(record: &Value, name: &str) -> T {
-    field(record, name).as_str().and_then(|s| s.parse().ok()).unwrap_or_else(|| panic!("{name} is not a number"))
-}
-
-fn data(record: &Value, name: &str) -> Vec<u8> {
-    field(record, name).as_array().unwrap().iter().map(|b| b.as_str().unwrap().parse().unwrap()).collect()
-}
-
-fn strings(record: &Value, name: &str) -> BTreeMap<String, String> {
-    field(record, name).as_object().unwrap().iter().map(|(k, v)| (k.clone(), v.as_str().unwrap().to_owned())).collect()
-}
-
-/// Writes a conformance input again from its spec with the mcap crate's writer; None for the
-/// variants no writer can make.
-fn regenerate(input: &Path, spec: &Value) -> Option<Vec<u8>> {
-    let stem = input.file_stem()?.to_str()?;
-    let features: Vec<&str> = stem.split('-').skip(1).collect();
-    if features.contains(&"pad") {
-        return None;
-    }
-    let mut options = mcap::WriteOptions::new()
-        .compression(None)
-        .profile("")
-        .library("")
-        .disable_seeking(true)
-        .emit_summary_records(false)
-        .emit_summary_offsets(false)
-        .use_chunks(false)
-        .emit_message_indexes(false);
-    for f in features {
-        options = match f {
-            "ch" => options.use_chunks(true),
-            "st" => options.emit_statistics(true),
-            "sum" => options.emit_summary_offsets(true),
-            "rch" => options.repeat_channels(true),
-            "rsh" => options.repeat_schemas(true),
-            "mx" => options.emit_message_indexes(true),
-            "ax" => options.emit_attachment_indexes(true),
-            "mdx" => options.emit_metadata_indexes(true),
-            "chx" => options.emit_chunk_indexes(true),
-            other => panic!("unknown conformance feature {other}"),
-        };
-    }
-    let mut w = options.create(std::io::Cursor::new(Vec::new())).unwrap();
-    let (mut schemas, mut channels) = (BTreeMap::new(), BTreeMap::new());
-    for r in spec["records"].as_array().unwrap() {
-        match r["type"].as_str().unwrap() {
-            "Schema" => {
-                let id = w.add_schema(field(r, "name").as_str().unwrap(), field(r, "encoding").as_str().unwrap(), &data(r, "data")).unwrap();
-                schemas.insert(num::<u16>(r, "id"), id);
-            }
-            "Channel" => {
-                let schema = match num::<u16>(r, "schema_id") {
-                    0 => 0,
-                    s => schemas[&s],
-                };
-                let id = w.add_channel(schema, field(r, "topic").as_str().unwrap(), field(r, "message_encoding").as_str().unwrap(), &strings(r, "metadata")).unwrap();
-                channels.insert(num::<u16>(r, "id"), id);
-            }
-            "Message" => {
-                let header = mcap::records::MessageHeader {
-                    channel_id: channels[&num::<u16>(r, "channel_id")],
-                    sequence: num(r, "sequence"),
-                    log_time: num(r, "log_time"),
-                    publish_time: num(r, "publish_time"),
-                };
-                w.write_to_known_channel(&header, &data(r, "data")).unwrap();
-            }
-            "Attachment" => w
-                .attach(&mcap::Attachment {
-                    log_time: num(r, "log_time"),
-                    create_time: num(r, "create_time"),
-                    name: field(r, "name").as_str().unwrap().to_owned(),
-                    media_type: field(r, "media_type").as_str().unwrap().to_owned(),
-                    data: std::borrow::Cow::Owned(data(r, "data")),
-                })
-                .unwrap(),
-            "Metadata" => w
-                .write_metadata(&mcap::records::Metadata { name: field(r, "name").as_str().unwrap().to_owned(), metadata: strings(r, "metadata") })
-                .unwrap(),
-            // Everything else the writer produces itself.
-            _ => {}
-        }
-    }
-    w.finish().unwrap();
-    Some(w.into_inner().into_inner())
-}
-
-fn is_lfs_pointer(path: &Path) -> bool {
-    std::fs::read(path).is_ok_and(|b| b.starts_with(b"version https://git-lfs.github.com/spec/"))
-}
-
-fn inputs() -> Vec<PathBuf> {
-    let root = common::fixtures().join("mcap-conformance");
+fn inputs(root: &Path) -> Vec<PathBuf> {
     let mut v = Vec::new();
-    for dir in std::fs::read_dir(&root).unwrap().flatten().filter(|e| e.path().is_dir()) {
+    for dir in std::fs::read_dir(root).unwrap().flatten().filter(|e| e.path().is_dir()) {
         for f in std::fs::read_dir(dir.path()).unwrap().flatten() {
             if f.path().extension().is_some_and(|e| e == "mcap") {
                 v.push(f.path());
@@ -237,30 +139,12 @@ fn inputs() -> Vec<PathBuf> {
 
 #[test]
 fn streamed_reader_passes_the_conformance_suite() {
-    let inputs = inputs();
-    let scratch = tempfile::tempdir().unwrap();
+    let Some(root) = common::shared("mcap-conformance") else { return };
+    let inputs = inputs(&root);
     let mut failures = Vec::new();
-    let mut unavailable = Vec::new();
-    let mut regenerated = 0;
     for input in &inputs {
         let expected = common::load_json(&input.with_extension("json"));
-        let file = if is_lfs_pointer(input) {
-            match regenerate(input, &expected) {
-                Some(bytes) => {
-                    regenerated += 1;
-                    let f = scratch.path().join(input.file_name().unwrap());
-                    std::fs::write(&f, bytes).unwrap();
-                    f
-                }
-                None => {
-                    unavailable.push(input.file_name().unwrap().to_string_lossy().into_owned());
-                    continue;
-                }
-            }
-        } else {
-            input.clone()
-        };
-        match stream(&file) {
+        match stream(input) {
             Ok(records) if Value::Array(records.clone()) == expected["records"] => {}
             Ok(records) => {
                 let want = expected["records"].as_array().unwrap();
@@ -275,13 +159,8 @@ fn streamed_reader_passes_the_conformance_suite() {
             Err(e) => failures.push(format!("{}: {e}", input.display())),
         }
     }
-    let passed = inputs.len() - failures.len() - unavailable.len();
-    println!(
-        "MCAP conformance: {passed} of {} inputs pass ({regenerated} written again from their spec by the mcap crate's writer); {} unavailable (Git LFS pointers of pad variants): {}",
-        inputs.len(),
-        unavailable.len(),
-        unavailable.join(" ")
-    );
+    let passed = inputs.len() - failures.len();
+    println!("MCAP conformance: {passed} of {} inputs pass ({})", inputs.len(), root.display());
     assert_eq!(inputs.len(), 416, "the suite has 416 inputs");
     assert!(failures.is_empty(), "{passed}/{} pass; failures:\n{}", inputs.len(), failures.join("\n"));
 }
