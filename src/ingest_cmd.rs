@@ -19,10 +19,14 @@ fn time_s(ns: Option<i64>) -> String {
 pub struct InspectArgs {
     /// A recording: an MCAP file, a ROS1 bag, a rosbag2 directory (or its metadata.yaml or .db3).
     pub file: PathBuf,
+    /// Message definitions for bags that carry none: a folder with pkg/msg/Name.msg files
+    /// anywhere below it (a ROS install such as /opt/ros/humble, a source tree).
+    #[arg(long, value_name = "DIR")]
+    pub msg_path: Option<PathBuf>,
 }
 
 pub fn inspect(args: InspectArgs, out: &Printer) -> Result<()> {
-    let i = taxel_ingest::inspect::inspect(&args.file).with_context(|| format!("inspecting {}", args.file.display()))?;
+    let i = taxel_ingest::inspect::inspect(&args.file, args.msg_path.as_deref()).with_context(|| format!("inspecting {}", args.file.display()))?;
     out.print(&i, |i| {
         let mut t = format!(
             "{}\n  format {} (profile {:?}, written by {:?}), {:.2} MB, read from the {}\n  {} chunks, compression {}\n  {} messages over {:.3} s, {} .. {} (UNIX s)\n  {} attachments, {} metadata records\ntopics:\n",
@@ -43,9 +47,17 @@ pub fn inspect(args: InspectArgs, out: &Printer) -> Result<()> {
         );
         for tp in &i.topics {
             t += &format!(
-                "  {:<28} {:>7} msgs {:>9.2} Hz  {} ({} / {})\n",
-                tp.topic, tp.count, tp.rate_hz, tp.type_name, tp.schema_encoding, tp.message_encoding
+                "  {:<28} {:>7} msgs {:>9} Hz  {} ({} / {})\n",
+                tp.topic,
+                tp.count,
+                tp.rate_hz.map_or_else(|| "-".to_owned(), |r| format!("{r:.2}")),
+                tp.type_name,
+                tp.schema_encoding,
+                tp.message_encoding
             );
+            if let Some(d) = &tp.definition {
+                t += &format!("    definition: {d}\n");
+            }
         }
         t.trim_end().to_owned()
     })
@@ -69,7 +81,9 @@ pub struct IngestArgs {
     /// Worker threads for decompression and decoding (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
-    /// `.msg` files (DIR/pkg/msg/Name.msg) for rosbag2 bags that do not embed their definitions.
+    /// Message definitions that take precedence over the recording's (and serve bags that carry
+    /// none): pkg/msg/Name.msg and pkg/srv/Name.srv files anywhere below DIR (a ROS install such
+    /// as /opt/ros/humble, a source tree).
     #[arg(long, value_name = "DIR")]
     pub msg_path: Option<PathBuf>,
 }

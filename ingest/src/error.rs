@@ -42,7 +42,7 @@ pub enum Error {
     },
     #[error("no topic {} in the recording; its topics are: {}", .missing.join(", "), .topics.join(", "))]
     NoTopic { missing: Vec<String>, topics: Vec<String> },
-    #[error("{path}: no message definition for {} (the bag has no message_definitions table for them); pass --msg-path DIR with pkg/msg/Name.msg files", .types.join(", "))]
+    #[error("{path}: no message definition for {} (the bag has no message_definitions table for them, and they are not among taxel's standard types); pass --msg-path DIR, a folder holding their .msg files (pkg/msg/Name.msg, a ROS install such as /opt/ros/DISTRO, or a source tree)", .types.join(", "))]
     MissingDefinitions { path: PathBuf, types: Vec<String> },
     #[error("--msg-path {}: {type_name}: {problem}", .dir.display())]
     MsgPath { dir: PathBuf, type_name: String, problem: Box<crate::msgdef::DefinitionError> },

@@ -145,7 +145,7 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
                         Storage::Sqlite3 => {
                             pipeline.begin_input(sources.len(), false)?;
                             let scratch = tmp.join(".salvage");
-                            let (mut events, note) = Db3Events::open(&readable, &bag, options.msg_path.as_deref(), options.recover, &scratch)?;
+                            let (mut events, note) = Db3Events::open(&readable, &bag, &pipeline.library, options.recover, &scratch)?;
                             if let Some(what) = note {
                                 pipeline.warnings.push(Warning { place: file.display().to_string(), what, messages_lost: None });
                             }

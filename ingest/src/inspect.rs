@@ -9,10 +9,11 @@ use std::path::Path;
 use mcap::records::Record;
 use serde::Serialize;
 
-use crate::container::{Event, Item};
+use crate::container::{Event, Item, SchemaDef};
 use crate::error::Error;
 use crate::ingest::{detect, Format};
 use crate::mcap::{chunk_records, McapEvents};
+use crate::msglib::MsgLibrary;
 use crate::rosbag1::BagEvents;
 use crate::rosbag2;
 
@@ -25,7 +26,14 @@ pub struct TopicSummary {
     pub schema_encoding: String,
     pub message_encoding: String,
     pub count: u64,
-    pub rate_hz: f64,
+    /// Messages per second between the topic's first and last message; None below two messages.
+    pub rate_hz: Option<f64>,
+    pub first_time: Option<i64>,
+    pub last_time: Option<i64>,
+    /// Where the definition comes from when not from the recording (`--msg-path`, taxel's
+    /// standard set), or why there is none that decodes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub definition: Option<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -49,11 +57,14 @@ pub struct Inspection {
     pub source: &'static str,
 }
 
-pub fn inspect(path: &Path) -> Result<Inspection, Error> {
+/// What a recording holds. `msg_path` supplies definitions a rosbag2 sqlite3 bag lacks.
+pub fn inspect(path: &Path, msg_path: Option<&Path>) -> Result<Inspection, Error> {
+    let library = MsgLibrary::open(msg_path)?;
+    let topics_of = |tally: &Tally| topics_of(tally, &library);
     match detect(path)? {
-        Format::Mcap => match inspect_mcap_summary(path)? {
+        Format::Mcap => match inspect_mcap_summary(path, &library)? {
             Some(i) => Ok(i),
-            None => inspect_mcap_scan(path),
+            None => inspect_mcap_scan(path, &library),
         },
         Format::Rosbag1 => {
             let mut events = BagEvents::open(path, false)?;
@@ -61,35 +72,41 @@ pub fn inspect(path: &Path) -> Result<Inspection, Error> {
             let (tally, mut facts) = scan(&mut events)?;
             facts.chunks = events.facts.chunks as u64;
             events.facts.compressions.iter().for_each(|c| add_compression(&mut facts, c));
-            let mut i = finish(path, size, Default::default(), tally, facts, "scan");
+            let mut i = finish(path, size, Default::default(), topics_of(&tally), facts, "scan");
             i.format = Format::Rosbag1;
             i.version = events.facts.version.clone();
             Ok(i)
         }
         Format::Rosbag2 => {
             let bag = rosbag2::open(path)?;
-            let mut all = (Tally::default(), Facts::default());
+            let scratch = tempfile::tempdir().map_err(|e| Error::io(&std::env::temp_dir(), e))?;
+            let mut topics: Vec<TopicSummary> = Vec::new();
+            let mut all = Facts::default();
             let mut size = 0;
             for file in &bag.files {
                 size += std::fs::metadata(file).map_or(0, |m| m.len());
                 let (tally, facts) = match bag.storage {
-                    rosbag2::Storage::Mcap => scan(&mut McapEvents::open(file)?)?,
-                    rosbag2::Storage::Sqlite3 => {
-                        let scratch = std::env::temp_dir();
-                        scan(&mut rosbag2::Db3Events::open(file, &bag, None, false, &scratch)?.0)?
+                    rosbag2::Storage::Mcap => {
+                        let mut events = McapEvents::open(file)?;
+                        let (tally, mut facts) = scan(&mut events)?;
+                        facts.chunks = events.facts.chunks;
+                        facts.compressions = events.facts.compressions.clone();
+                        (tally, facts)
                     }
+                    rosbag2::Storage::Sqlite3 => scan(&mut rosbag2::Db3Events::open(file, &bag, &library, false, scratch.path())?.0)?,
                 };
-                all.0.schemas.extend(tally.schemas);
-                all.0.channels.extend(tally.channels);
-                for (k, v) in tally.counts {
-                    *all.0.counts.entry(k).or_default() += v;
-                }
-                all.1.messages += facts.messages;
-                all.1.start = all.1.start.min(facts.start).or(facts.start);
-                all.1.end = all.1.end.max(facts.end);
+                // Channel ids are each file's own: files meet by topic, type and encoding.
+                merge_topics(&mut topics, topics_of(&tally));
+                all.messages += facts.messages;
+                all.chunks += facts.chunks;
+                facts.compressions.iter().for_each(|c| add_compression(&mut all, c));
+                all.start = all.start.min(facts.start).or(facts.start);
+                all.end = all.end.max(facts.end);
             }
-            add_compression(&mut all.1, &bag.compression_format);
-            let mut i = finish(path, size, ("ros2".into(), String::new()), all.0, all.1, "scan");
+            if !bag.compression_format.is_empty() {
+                add_compression(&mut all, &format!("{} ({} mode)", bag.compression_format, bag.compression_mode.to_lowercase()));
+            }
+            let mut i = finish(path, size, ("ros2".into(), String::new()), topics, all, "scan");
             i.format = Format::Rosbag2;
             i.version = bag.version.map(|v| v.to_string()).unwrap_or_default();
             Ok(i)
@@ -99,38 +116,80 @@ pub fn inspect(path: &Path) -> Result<Inspection, Error> {
 
 #[derive(Default)]
 struct Tally {
-    schemas: BTreeMap<u32, (String, String)>,
+    schemas: BTreeMap<u32, SchemaDef>,
     channels: BTreeMap<u32, (String, u32, String)>,
     counts: BTreeMap<u32, u64>,
+    /// First and last log time per channel, where every message was seen.
+    times: BTreeMap<u32, (i64, i64)>,
 }
 
-fn finish(path: &Path, size: u64, header: (String, String), tally: Tally, facts: Facts, source: &'static str) -> Inspection {
+/// A file's topics: its channels by topic, type and encoding.
+fn topics_of(tally: &Tally, library: &MsgLibrary) -> Vec<TopicSummary> {
+    let mut topics: Vec<TopicSummary> = Vec::new();
+    for (id, (topic, schema_id, encoding)) in &tally.channels {
+        let schema = tally.schemas.get(schema_id).cloned();
+        let type_name = schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
+        let missing = schema.as_ref().is_some_and(|s| s.encoding.is_empty() && s.data.is_empty());
+        let (resolved, provenance) = match library.resolve(schema, encoding) {
+            Ok(r) => r,
+            Err(e) => (None, crate::msglib::Provenance { source: None, raw_reason: Some(e.to_string()) }),
+        };
+        let schema_encoding = resolved.map(|s| s.encoding).unwrap_or_default();
+        let definition = match (provenance.source, provenance.raw_reason) {
+            (Some(source), _) => Some(source),
+            (None, Some(reason)) => Some(format!("none that decodes: {reason}")),
+            (None, None) if missing => Some("none in the recording (pass --msg-path)".to_owned()),
+            (None, None) => None,
+        };
+        let times = tally.times.get(id).copied();
+        let summary = TopicSummary {
+            topic: topic.clone(),
+            channel_ids: vec![*id],
+            type_name,
+            schema_encoding,
+            message_encoding: encoding.clone(),
+            count: tally.counts.get(id).copied().unwrap_or(0),
+            rate_hz: None,
+            first_time: times.map(|t| t.0),
+            last_time: times.map(|t| t.1),
+            definition,
+        };
+        merge_topics(&mut topics, vec![summary]);
+    }
+    topics
+}
+
+/// Adds `more` to `topics`: the same topic, type and encoding add up.
+fn merge_topics(topics: &mut Vec<TopicSummary>, more: Vec<TopicSummary>) {
+    for m in more {
+        match topics.iter_mut().find(|t| t.topic == m.topic && t.type_name == m.type_name && t.message_encoding == m.message_encoding) {
+            Some(t) => {
+                for id in m.channel_ids {
+                    if !t.channel_ids.contains(&id) {
+                        t.channel_ids.push(id);
+                    }
+                }
+                t.count += m.count;
+                t.first_time = t.first_time.min(m.first_time).or(t.first_time).or(m.first_time);
+                t.last_time = t.last_time.max(m.last_time);
+            }
+            None => topics.push(m),
+        }
+    }
+}
+
+fn finish(path: &Path, size: u64, header: (String, String), mut topics: Vec<TopicSummary>, facts: Facts, source: &'static str) -> Inspection {
     let duration_s = match (facts.start, facts.end) {
         (Some(s), Some(e)) if e > s => (e - s) as f64 / 1e9,
         _ => 0.0,
     };
-    let mut topics: Vec<TopicSummary> = Vec::new();
-    for (id, (topic, schema_id, encoding)) in &tally.channels {
-        let (type_name, schema_encoding) = tally.schemas.get(schema_id).cloned().unwrap_or_default();
-        let count = tally.counts.get(id).copied().unwrap_or(0);
-        match topics.iter_mut().find(|t| &t.topic == topic && t.type_name == type_name && &t.message_encoding == encoding) {
-            Some(t) => {
-                t.channel_ids.push(*id);
-                t.count += count;
-            }
-            None => topics.push(TopicSummary {
-                topic: topic.clone(),
-                channel_ids: vec![*id],
-                type_name,
-                schema_encoding,
-                message_encoding: encoding.clone(),
-                count,
-                rate_hz: 0.0,
-            }),
-        }
-    }
     for t in &mut topics {
-        t.rate_hz = if duration_s > 0.0 { t.count as f64 / duration_s } else { 0.0 };
+        // A topic's own span where it is known (a scan); the recording's from a summary.
+        let span_s = match (t.first_time, t.last_time) {
+            (Some(a), Some(b)) => (b - a) as f64 / 1e9,
+            _ => duration_s,
+        };
+        t.rate_hz = (t.count >= 2 && span_s > 0.0).then(|| (t.count - 1) as f64 / span_s);
     }
     Inspection {
         path: path.display().to_string(),
@@ -172,7 +231,7 @@ fn add_compression(facts: &mut Facts, c: &str) {
 
 /// Reads the header record, the footer and the summary section; None when there is no usable
 /// summary with statistics (an unindexed or truncated file).
-fn inspect_mcap_summary(path: &Path) -> Result<Option<Inspection>, Error> {
+fn inspect_mcap_summary(path: &Path, library: &MsgLibrary) -> Result<Option<Inspection>, Error> {
     let mut f = File::open(path).map_err(|e| Error::io(path, e))?;
     let size = f.metadata().map_err(|e| Error::io(path, e))?.len();
     // Footer record (opcode, u64 length, 20-byte body) then the end magic: 37 bytes.
@@ -197,8 +256,8 @@ fn inspect_mcap_summary(path: &Path) -> Result<Option<Inspection>, Error> {
     for (op, range) in records {
         let Ok(r) = mcap::parse_record(op, &summary[range]) else { return Ok(None) };
         match r {
-            Record::Schema { header, .. } => {
-                tally.schemas.insert(header.id as u32, (header.name, header.encoding));
+            Record::Schema { header, data } => {
+                tally.schemas.insert(header.id as u32, SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() });
             }
             Record::Channel(c) => {
                 tally.channels.insert(c.id as u32, (c.topic, c.schema_id as u32, c.message_encoding));
@@ -222,7 +281,7 @@ fn inspect_mcap_summary(path: &Path) -> Result<Option<Inspection>, Error> {
     if !have_stats {
         return Ok(None);
     }
-    Ok(Some(finish(path, size, read_header(path)?, tally, facts, "summary")))
+    Ok(Some(finish(path, size, read_header(path)?, topics_of(&tally, library), facts, "summary")))
 }
 
 fn read_header(path: &Path) -> Result<(String, String), Error> {
@@ -238,7 +297,7 @@ fn read_header(path: &Path) -> Result<(String, String), Error> {
 }
 
 /// Counts every message by expanding each chunk (files without a summary).
-fn inspect_mcap_scan(path: &Path) -> Result<Inspection, Error> {
+fn inspect_mcap_scan(path: &Path, library: &MsgLibrary) -> Result<Inspection, Error> {
     let mut events = McapEvents::open(path)?;
     let size = events.size();
     let (tally, mut facts) = scan(&mut events)?;
@@ -247,7 +306,7 @@ fn inspect_mcap_scan(path: &Path) -> Result<Inspection, Error> {
         add_compression(&mut facts, c);
     }
     let header = (events.facts.profile.clone(), events.facts.library.clone());
-    Ok(finish(path, size, header, tally, facts, "scan"))
+    Ok(finish(path, size, header, topics_of(&tally, library), facts, "scan"))
 }
 
 /// Schemas, channels and per-channel counts of every message of a container's events.
@@ -256,6 +315,8 @@ fn scan(events: &mut dyn Iterator<Item = Result<Event, Error>>) -> Result<(Tally
     let mut facts = Facts::default();
     let count = |facts: &mut Facts, tally: &mut Tally, channel: u32, t: i64| {
         *tally.counts.entry(channel).or_default() += 1;
+        let span = tally.times.entry(channel).or_insert((t, t));
+        *span = (span.0.min(t), span.1.max(t));
         facts.messages += 1;
         facts.start = Some(facts.start.map_or(t, |s| s.min(t)));
         facts.end = Some(facts.end.map_or(t, |e| e.max(t)));
@@ -263,7 +324,7 @@ fn scan(events: &mut dyn Iterator<Item = Result<Event, Error>>) -> Result<(Tally
     for event in events {
         match event? {
             Event::Schema { id, schema } => {
-                tally.schemas.insert(id, (schema.name, schema.encoding));
+                tally.schemas.insert(id, schema);
             }
             Event::Channel(c) => {
                 tally.channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));
@@ -273,7 +334,7 @@ fn scan(events: &mut dyn Iterator<Item = Result<Event, Error>>) -> Result<(Tally
                 for item in x.items {
                     match item {
                         Item::Schema { id, schema } => {
-                            tally.schemas.insert(id, (schema.name, schema.encoding));
+                            tally.schemas.insert(id, schema);
                         }
                         Item::Channel(c) => {
                             tally.channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));

@@ -10,6 +10,7 @@ pub mod ingest;
 pub mod inspect;
 pub mod mcap;
 pub mod msgdef;
+pub mod msglib;
 pub mod pipeline;
 pub mod recording;
 pub mod rosbag1;

@@ -10,6 +10,7 @@ use rayon::prelude::*;
 use crate::container::{ChannelDef, Event, Expanded, Item, Place, SchemaDef, UnitError};
 use crate::decode::{Codec, DecodeError};
 use crate::error::Error;
+use crate::msglib::MsgLibrary;
 use crate::recording::{AttachmentInfo, MetadataInfo, Warning};
 use crate::tables::{ChannelRef, TableKey, TableRows, TableSet};
 
@@ -18,7 +19,8 @@ pub struct IngestOptions {
     pub topics: Option<Vec<String>>,
     pub recover: bool,
     pub jobs: usize,
-    /// `.msg` files (`pkg/msg/Name.msg`) for rosbag2 bags that do not embed their definitions.
+    /// Message definitions (`pkg/msg/Name.msg`, `pkg/srv/Name.srv` anywhere below it: a ROS
+    /// install, a source tree) that take precedence over the recording's own.
     pub msg_path: Option<PathBuf>,
 }
 
@@ -44,6 +46,7 @@ pub struct Pipeline<'a> {
     options: &'a IngestOptions,
     out: PathBuf,
     pool: rayon::ThreadPool,
+    pub library: MsgLibrary,
     input: usize,
     has_publish_time: bool,
     registry: FileRegistry,
@@ -78,6 +81,7 @@ impl<'a> Pipeline<'a> {
             options,
             out: out.to_owned(),
             pool,
+            library: MsgLibrary::open(options.msg_path.as_deref())?,
             input: 0,
             has_publish_time: true,
             registry: FileRegistry::default(),
@@ -147,9 +151,10 @@ impl<'a> Pipeline<'a> {
                     what: format!("refers to schema {id}, which no Schema record defined before it"),
                 })?),
             };
+            let (schema, provenance) = self.library.resolve(schema, &c.message_encoding)?;
             let key = TableKey { topic: c.topic.clone(), schema, message_encoding: c.message_encoding.clone() };
             let channel = ChannelRef { input: self.input, id: c.id, metadata: c.metadata.clone() };
-            Some(self.tables.table_for(key, channel, self.has_publish_time)?)
+            Some(self.tables.table_for(key, channel, self.has_publish_time, provenance)?)
         } else {
             None
         };
@@ -183,10 +188,13 @@ impl<'a> Pipeline<'a> {
                 Err(what) => self.damage(&places[i], what.to_string(), None)?,
             }
         }
-        let codecs: Vec<Arc<Codec>> = self.tables.tables.iter().map(|t| t.codec.clone()).collect();
-        let channels = &self.registry.channels;
-        let decoded: Vec<(usize, DecodedUnit)> =
-            self.pool.install(|| good.par_iter().map(|(i, x)| (*i, decode_unit(x, channels, &codecs))).collect());
+        let mut decoded = self.decode(&good);
+        if self.demote_misfits(&decoded) {
+            decoded = self.decode(&good);
+        }
+        // Units in the order of their first message (chunks need not be stored in time order);
+        // the tables merge what still arrives out of order.
+        decoded.sort_by_key(|(i, unit)| (unit.rows.iter().filter_map(|(_, r)| r.log_time.iter().min()).min().copied(), *i));
         for (i, unit) in decoded {
             let place = &places[i];
             for c in &unit.unknown_channels {
@@ -209,6 +217,38 @@ impl<'a> Pipeline<'a> {
             }
         }
         Ok(())
+    }
+
+    fn decode(&self, good: &[(usize, Expanded)]) -> Vec<(usize, DecodedUnit)> {
+        let codecs: Vec<Arc<Codec>> = self.tables.tables.iter().map(|t| t.codec.clone()).collect();
+        let channels = &self.registry.channels;
+        self.pool.install(|| good.par_iter().map(|(i, x)| (*i, decode_unit(x, channels, &codecs))).collect())
+    }
+
+    /// A table whose every message so far fails to decode has a definition that does not fit
+    /// its data (a placeholder, another version of the type): it keeps the raw bytes and the
+    /// reason instead. True when a table was demoted, so the batch is decoded again.
+    fn demote_misfits(&mut self, decoded: &[(usize, DecodedUnit)]) -> bool {
+        let mut first_failure: HashMap<usize, &DecodeError> = HashMap::new();
+        let mut decoded_any: Vec<usize> = Vec::new();
+        for (_, unit) in decoded {
+            for (t, e) in &unit.failures {
+                first_failure.entry(*t).or_insert(e);
+            }
+            decoded_any.extend(unit.rows.iter().filter(|(_, r)| !r.is_empty()).map(|(t, _)| *t));
+        }
+        let mut misfits: Vec<(usize, String)> = Vec::new();
+        for (&t, e) in &first_failure {
+            let table = &self.tables.tables[t];
+            if table.info.rows == 0 && table.info.undecodable_messages == 0 && table.codec.raw_reason().is_none() && !decoded_any.contains(&t) {
+                let name = if table.info.type_name.is_empty() { table.info.topic.clone() } else { table.info.type_name.clone() };
+                misfits.push((t, format!("the definition of {name} does not fit its messages (every one fails: {e}); pass --msg-path with the right .msg files to decode them")));
+            }
+        }
+        for (t, reason) in &misfits {
+            self.tables.demote_to_raw(*t, reason.clone());
+        }
+        !misfits.is_empty()
     }
 
     /// Damage stops the ingest, unless `--recover` asked to skip it with a warning.

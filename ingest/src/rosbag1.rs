@@ -304,6 +304,11 @@ impl BagEvents {
 
     /// Reads connections and chunk infos from the index section; an error if it is not all there.
     fn read_index(&mut self, index_pos: u64) -> Result<(), Error> {
+        // A bag with nothing recorded ends with an empty index: a valid recording of no messages.
+        if index_pos == self.size && self.facts.chunks == 0 && self.facts.connections == 0 {
+            self.chunk_positions = Some(Vec::new().into_iter());
+            return Ok(());
+        }
         if index_pos == 0 || index_pos >= self.size {
             return Err(Error::malformed(
                 &self.path,

@@ -8,7 +8,7 @@ use rusqlite::{Connection, OpenFlags};
 
 use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError};
 use crate::error::Error;
-use crate::msgdef::{self, DefinitionError, Dialect};
+use crate::msglib::{service_of_event, MsgLibrary};
 
 /// Bytes of message data per unit of work.
 const UNIT_BYTES: usize = 8 << 20;
@@ -102,32 +102,6 @@ pub fn open(path: &Path) -> Result<BagInfo, Error> {
     })
 }
 
-/// A `.msg` file for `pkg/Name` under `--msg-path` (`pkg/msg/Name.msg`), with every dependency,
-/// in the concatenated definition format.
-pub fn definition_from_msg_path(type_name: &str, msg_path: &Path) -> Result<String, DefinitionError> {
-    let mut out = String::new();
-    let mut todo = vec![msgdef::normalise(type_name)];
-    let mut done: Vec<String> = Vec::new();
-    while let Some(t) = todo.pop() {
-        if done.contains(&t) {
-            continue;
-        }
-        let (pkg, name) = t.split_once('/').ok_or_else(|| DefinitionError::NotPkgName { name: t.clone() })?;
-        let file = msg_path.join(pkg).join("msg").join(format!("{name}.msg"));
-        let text = std::fs::read_to_string(&file).map_err(|source| DefinitionError::File { path: file.clone(), source })?;
-        if !done.is_empty() {
-            out += &format!("{}\nMSG: {t}\n", "=".repeat(80));
-        }
-        out += &text;
-        if !text.ends_with('\n') {
-            out.push('\n');
-        }
-        todo.extend(msgdef::dependencies(&t, &text, Dialect::Ros2)?);
-        done.push(t);
-    }
-    Ok(out)
-}
-
 /// Events of one `.db3` file: its topics (with definitions), then messages in units.
 pub struct Db3Events {
     path: PathBuf,
@@ -162,7 +136,7 @@ impl Db3Events {
     /// Opens a `.db3`. A truncated file is an error; with `recover` a copy in `scratch` whose
     /// header declares only the pages present is read instead, up to the first missing page, and
     /// the second value says so.
-    pub fn open(path: &Path, info: &BagInfo, msg_path: Option<&Path>, recover: bool, scratch: &Path) -> Result<(Self, Option<String>), Error> {
+    pub fn open(path: &Path, info: &BagInfo, library: &MsgLibrary, recover: bool, scratch: &Path) -> Result<(Self, Option<String>), Error> {
         let mut note = None;
         let mut readable = path.to_owned();
         if let Some((declared, present, page)) = truncation(path)? {
@@ -178,14 +152,33 @@ impl Db3Events {
             std::fs::write(&readable, bytes).map_err(|e| Error::io(&readable, e))?;
             note = Some(format!("{what}; rows are read up to the first missing page"));
         }
-        let mut events = Self::open_readable(&readable, info, msg_path)?;
+        let mut wal = path.as_os_str().to_owned();
+        wal.push("-wal");
+        let wal = PathBuf::from(wal);
+        let log_bytes = std::fs::metadata(&wal).map_or(0, |m| m.len());
+        if log_bytes > 0 {
+            // An unclean stop left committed pages in the log: SQLite would fold them into the
+            // database on opening, so a copy of both is read and the originals stay as they are.
+            std::fs::create_dir_all(scratch).map_err(|e| Error::io(scratch, e))?;
+            if readable == path {
+                let copy = scratch.join(path.file_name().unwrap_or_default());
+                std::fs::copy(path, &copy).map_err(|e| Error::io(&copy, e))?;
+                readable = copy;
+            }
+            let mut copy_wal = readable.as_os_str().to_owned();
+            copy_wal.push("-wal");
+            std::fs::copy(&wal, &copy_wal).map_err(|e| Error::io(Path::new(&copy_wal), e))?;
+            let what = format!("{} holds {log_bytes} bytes of write-ahead log (the recorder did not stop cleanly): read from a copy with the log applied, the originals unchanged", wal.display());
+            note = Some(note.map_or(what.clone(), |n| format!("{n}; {what}")));
+        }
+        let mut events = Self::open_readable(&readable, info, library, log_bytes > 0)?;
         events.path = path.to_owned();
         Ok((events, note))
     }
 
-    fn open_readable(path: &Path, info: &BagInfo, msg_path: Option<&Path>) -> Result<Self, Error> {
+    fn open_readable(path: &Path, info: &BagInfo, library: &MsgLibrary, scratch_copy: bool) -> Result<Self, Error> {
         let sql = |e: rusqlite::Error| Error::malformed(path, 0, "a rosbag2 sqlite3 database", e.to_string());
-        let conn = Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX).map_err(sql)?;
+        let conn = open_unchanged(path, scratch_copy).map_err(sql)?;
         let has_table = |name: &str| -> Result<bool, Error> {
             conn.query_row("SELECT count(*) FROM sqlite_master WHERE type='table' AND name=?1", [name], |r| r.get::<_, i64>(0))
                 .map(|n| n > 0)
@@ -234,20 +227,21 @@ impl Db3Events {
         let mut missing = Vec::new();
         let mut queued = std::collections::VecDeque::new();
         for (id, name, type_name, format, table_meta) in &topics {
-            let found = definitions.iter().find(|(t, _, d)| t == type_name && !d.is_empty());
-            let (encoding, text) = match (found, msg_path) {
-                (Some((_, enc, text)), _) => (enc.clone(), text.clone()),
-                (None, Some(dir)) => (
-                    "ros2msg".to_owned(),
-                    definition_from_msg_path(type_name, dir).map_err(|problem| Error::MsgPath { dir: dir.to_owned(), type_name: type_name.clone(), problem: Box::new(problem) })?,
-                ),
-                (None, None) => {
-                    if !missing.contains(type_name) {
-                        missing.push(type_name.clone());
-                    }
-                    continue;
-                }
+            // A service event's definition is its service's `.srv` text (rosbag2 stores it so).
+            let service = service_of_event(type_name);
+            let found = definitions
+                .iter()
+                .find(|(t, _, d)| (t == type_name || Some(t) == service.as_ref()) && !d.is_empty())
+                .map(|(_, enc, text)| (enc.clone(), text.clone()));
+            // No definition in the file: the pipeline takes it from --msg-path or taxel's
+            // standard set; a service event without one is kept as raw bytes.
+            let known_elsewhere = |dialect| {
+                service.is_some() || library.shipped(type_name, dialect).is_some() || library.from_msg_path(type_name, dialect).is_ok_and(|d| d.is_some())
             };
+            if found.is_none() && format == "cdr" && !known_elsewhere(crate::msgdef::Dialect::Ros2) && !missing.contains(type_name) {
+                missing.push(type_name.clone());
+            }
+            let (encoding, text) = found.unwrap_or_default();
             let mut channel = ChannelDef { id: *id as u32, schema_id: 0, topic: name.clone(), message_encoding: format.clone(), metadata: table_meta.clone() };
             info.annotate(&mut channel);
             // Schema id 0 means "no schema" to the pipeline; topic ids may start at 0.
@@ -306,6 +300,23 @@ impl Db3Events {
     fn row_error(&self, after_id: i64, e: rusqlite::Error) -> Error {
         Error::malformed(&self.path, 0, format!("readable message rows after row {after_id}"), format!("{e} (a damaged or truncated database)"))
     }
+}
+
+/// Opens a database for reading without changing anything beside it: `immutable` keeps SQLite
+/// from creating `-wal` and `-shm` files next to a WAL-mode bag. A scratch copy (made when a
+/// write-ahead log had to be applied) is opened normally, so that SQLite can apply it.
+fn open_unchanged(path: &Path, scratch_copy: bool) -> rusqlite::Result<Connection> {
+    if scratch_copy {
+        return Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX);
+    }
+    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_owned());
+    let encoded: String = absolute
+        .to_string_lossy()
+        .bytes()
+        .map(|b| if b.is_ascii_alphanumeric() || b"/-_.~".contains(&b) { (b as char).to_string() } else { format!("%{b:02X}") })
+        .collect();
+    let flags = OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX | OpenFlags::SQLITE_OPEN_URI;
+    Connection::open_with_flags(format!("file:{encoded}?immutable=1"), flags)
 }
 
 /// Per-message compression: every message is its own zstd frame.

@@ -38,6 +38,8 @@ pub enum Column {
     Struct(StructColumn),
     List(Box<Column>, Vec<i32>, Layout),
     Fixed(Box<Column>, usize, Layout),
+    /// A field made only of messages without fields: read from the wire, no column.
+    Skip(Layout),
 }
 
 /// The fields of a message, side by side.
@@ -80,10 +82,10 @@ impl StructColumn {
         Ok(())
     }
 
-    /// The columns, in field order.
+    /// The columns, in field order (fields without columns left out).
     pub fn finish_columns(&mut self) -> Vec<ArrayRef> {
         self.len = 0;
-        self.children.iter_mut().map(Column::finish).collect()
+        self.children.iter_mut().filter(|c| !matches!(c, Column::Skip(_))).map(Column::finish).collect()
     }
 
     fn finish(&mut self) -> ArrayRef {
@@ -118,6 +120,9 @@ macro_rules! extend_block {
 
 impl Column {
     pub fn new(layout: &Layout) -> Self {
+        if !layout.has_columns() {
+            return Self::Skip(layout.clone());
+        }
         match layout {
             Layout::Prim(p) => match p {
                 Primitive::Bool => Self::Bool(BooleanBuilder::new()),
@@ -141,6 +146,7 @@ impl Column {
             Layout::Struct(fields) => Self::Struct(StructColumn::new(fields)),
             Layout::List(item) => Self::List(Box::new(Column::new(item)), vec![0], (**item).clone()),
             Layout::Fixed(item, n) => Self::Fixed(Box::new(Column::new(item)), *n, (**item).clone()),
+            Layout::Empty => unreachable!("an empty message has no column"),
         }
     }
 
@@ -175,6 +181,7 @@ impl Column {
                 offsets.push(last + n as i32);
             }
             Self::Fixed(child, n, _) => child.decode_many(r, *n)?,
+            Self::Skip(layout) => skip(layout, r)?,
         }
         Ok(())
     }
@@ -264,8 +271,35 @@ impl Column {
                 let field = Arc::new(Field::new("item", item.data_type(), false));
                 Arc::new(FixedSizeListArray::try_new(field, *n as i32, values, None).expect("n values per row"))
             }
+            Self::Skip(_) => unreachable!("fields without columns are not finished"),
         }
     }
+}
+
+/// Reads past a value made only of messages without fields: their CDR dummy bytes and the
+/// sequence counts around them.
+fn skip(layout: &Layout, r: &mut Reader) -> Result<(), DecodeError> {
+    match layout {
+        Layout::Empty => r.empty_message()?,
+        Layout::Struct(fields) => {
+            for (_, l) in fields {
+                skip(l, r)?;
+            }
+        }
+        Layout::List(item) => {
+            let n = r.seq_len(min_wire_size(item))?;
+            for _ in 0..n {
+                skip(item, r)?;
+            }
+        }
+        Layout::Fixed(item, n) => {
+            for _ in 0..*n {
+                skip(item, r)?;
+            }
+        }
+        _ => unreachable!("only layouts without columns are skipped"),
+    }
+    Ok(())
 }
 
 /// JSON numbers, and the strings JSON encoders use for non-finite floats.
@@ -292,5 +326,6 @@ fn min_wire_size(l: &Layout) -> usize {
         Layout::Struct(_) => 0,
         Layout::List(_) => 4,
         Layout::Fixed(item, n) => n * min_wire_size(item),
+        Layout::Empty => 0,
     }
 }

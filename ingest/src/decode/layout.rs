@@ -23,11 +23,15 @@ pub enum Layout {
     Struct(Vec<(String, Layout)>),
     List(Box<Layout>),
     Fixed(Box<Layout>, usize),
+    /// A message without fields: no column, but CDR gives it one dummy byte (the IDL mapping's
+    /// `uint8 structure_needs_at_least_one_member`), ROS1 none.
+    Empty,
 }
 
 impl Layout {
-    /// The top-level layout of a ROS message (a struct of its fields). Fields of messages without
-    /// fields have no column (Parquet stores no empty groups); they are listed in `dropped`.
+    /// The top-level layout of a ROS message (a struct of its fields). Fields made only of messages
+    /// without fields have no column (Parquet stores no empty groups) but are still read from the
+    /// wire; they are listed in `dropped`.
     pub fn from_definitions(defs: &Definitions, dropped: &mut Vec<String>) -> Result<Layout, SchemaError> {
         message_layout(defs, &defs.root, "", 0, dropped)
     }
@@ -43,12 +47,24 @@ impl Layout {
             Self::Struct(fields) => DataType::Struct(struct_fields(fields)),
             Self::List(item) => DataType::List(Arc::new(Field::new("item", item.data_type(), false))),
             Self::Fixed(item, n) => DataType::FixedSizeList(Arc::new(Field::new("item", item.data_type(), false)), *n as i32),
+            Self::Empty => DataType::Null,
+        }
+    }
+
+    /// Whether the layout gives a column: not when it is made only of messages without fields.
+    pub fn has_columns(&self) -> bool {
+        match self {
+            Self::Empty => false,
+            Self::Struct(fields) => fields.iter().any(|(_, l)| l.has_columns()),
+            Self::List(item) | Self::Fixed(item, _) => item.has_columns(),
+            _ => true,
         }
     }
 }
 
+/// The Arrow fields of a struct: those with columns.
 pub fn struct_fields(fields: &[(String, Layout)]) -> Fields {
-    fields.iter().map(|(n, l)| Field::new(n, l.data_type(), false)).collect()
+    fields.iter().filter(|(_, l)| l.has_columns()).map(|(n, l)| Field::new(n, l.data_type(), false)).collect()
 }
 
 pub fn prim_type(p: Primitive) -> DataType {
@@ -74,6 +90,9 @@ fn message_layout(defs: &Definitions, name: &str, path: &str, depth: usize, drop
         return Err(SchemaError::TooDeep { path: name.to_owned(), max: MAX_DEPTH });
     }
     let msg = defs.messages.get(name).ok_or_else(|| SchemaError::Definition(DefinitionError::Unresolved { types: vec![name.to_owned()] }))?;
+    if msg.fields.is_empty() && depth > 0 {
+        return Ok(Layout::Empty);
+    }
     let mut fields = Vec::with_capacity(msg.fields.len());
     for f in &msg.fields {
         let field_path = if path.is_empty() { f.name.clone() } else { format!("{path}.{}", f.name) };
@@ -90,20 +109,16 @@ fn message_layout(defs: &Definitions, name: &str, path: &str, depth: usize, drop
             BaseType::WString => Layout::WString,
             BaseType::Time => Layout::Time,
             BaseType::Duration => Layout::Duration,
-            BaseType::Message(m) => {
-                let inner = message_layout(defs, m, &field_path, depth + 1, dropped)?;
-                if matches!(&inner, Layout::Struct(f) if f.is_empty()) {
-                    dropped.push(field_path);
-                    continue;
-                }
-                inner
-            }
+            BaseType::Message(m) => message_layout(defs, m, &field_path, depth + 1, dropped)?,
         };
         let layout = match f.array {
             Array::Single => base,
             Array::Fixed(n) => Layout::Fixed(Box::new(base), n),
             Array::Sequence { .. } => Layout::List(Box::new(base)),
         };
+        if !layout.has_columns() {
+            dropped.push(field_path);
+        }
         fields.push((f.name.clone(), layout));
     }
     Ok(Layout::Struct(fields))

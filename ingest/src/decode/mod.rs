@@ -110,7 +110,7 @@ impl Codec {
             let defs = msgdef::parse(schema_name, text, dialect)?;
             let mut dropped = Vec::new();
             let layout = Arc::new(Layout::from_definitions(&defs, &mut dropped)?);
-            let warnings = dropped.into_iter().map(|f| format!("field {f} is a message without fields and has no column")).collect();
+            let warnings = dropped.into_iter().map(|f| format!("field {f} holds only messages without fields and has no column")).collect();
             let codec = if dialect == Dialect::Ros1 { Codec::Ros1(layout) } else { Codec::Cdr(layout) };
             Ok(Compiled { codec, warnings })
         };
@@ -153,11 +153,16 @@ impl Codec {
             Codec::Ros1(_) => {
                 let mut r = Reader::ros1(data);
                 rows.decode(&mut r)?;
-                trailing(&r)
+                trailing(r.remaining())
             }
             Codec::Cdr(_) => {
                 let mut r = Reader::cdr(data)?;
-                rows.decode(&mut r)
+                if rows.children.is_empty() && r.remaining() > 0 {
+                    // A top-level message without fields still carries its dummy octet.
+                    r.empty_message()?;
+                }
+                rows.decode(&mut r)?;
+                trailing(r.leftover_beyond_padding())
             }
             Codec::Json(_) => {
                 let v: serde_json::Value = serde_json::from_slice(data).map_err(DecodeError::NotJson)?;
@@ -174,9 +179,10 @@ impl Codec {
     }
 }
 
-/// ROS1 messages fill their bytes exactly; bytes left over mean the definition does not match.
-fn trailing(r: &Reader) -> Result<(), DecodeError> {
-    match r.remaining() {
+/// ROS1 messages fill their bytes exactly, CDR ones up to padding; bytes left over mean the
+/// definition does not match.
+fn trailing(left: usize) -> Result<(), DecodeError> {
+    match left {
         0 => Ok(()),
         n => Err(DecodeError::Trailing(n)),
     }

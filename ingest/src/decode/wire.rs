@@ -168,6 +168,25 @@ impl<'a> Reader<'a> {
         Ok(sec * 1_000_000_000 + nsec)
     }
 
+    /// A message without fields: one dummy octet in CDR, nothing in ROS1.
+    pub fn empty_message(&mut self) -> WireResult<()> {
+        if matches!(self.format, Format::Cdr { .. }) {
+            self.take(1)?;
+        }
+        Ok(())
+    }
+
+    /// Bytes left after the last field that a CDR writer may add: padding up to the next multiple
+    /// of 4 (rmw implementations pad the serialised message so). Anything more means the
+    /// definition does not match the data.
+    pub fn leftover_beyond_padding(&self) -> usize {
+        let left = self.remaining();
+        match self.format {
+            Format::Cdr { .. } if left < 4 && self.buf.len() % 4 == 0 => 0,
+            _ => left,
+        }
+    }
+
     /// `n` primitives of `size` bytes each, aligned as one would be, as raw bytes.
     pub fn prim_block(&mut self, n: usize, size: usize) -> WireResult<(&'a [u8], bool)> {
         if n > 0 {

@@ -1,5 +1,10 @@
 //! Topic tables: one Parquet file per (topic, schema, encoding), written as units are decoded,
 //! the index of them that `recording.json` holds, and ([`reader`]) their typed reader.
+//!
+//! Rows are in log-time order (stable for equal times) whatever order the container stores them
+//! in: rows that arrive in order are written straight to the table; rows earlier than what the
+//! table already holds start a new sorted run, and the runs are merged when the table is closed,
+//! so memory stays bounded by a row group per run.
 
 pub mod reader;
 
@@ -8,7 +13,8 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use arrow::array::{ArrayRef, RecordBatch, TimestampNanosecondArray};
+use arrow::array::{ArrayRef, AsArray, RecordBatch, TimestampNanosecondArray, UInt32Array};
+use arrow::datatypes::TimestampNanosecondType;
 use arrow::datatypes::{DataType, Field, Schema, SchemaRef, TimeUnit};
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, ZstdLevel};
@@ -19,9 +25,13 @@ use crate::container::SchemaDef;
 use crate::decode::column::StructColumn;
 use crate::decode::Codec;
 use crate::error::Error;
+use crate::msglib::Provenance;
 
 /// Rows buffered per table before a row group is flushed: bounds memory per table.
 const ROW_GROUP_BYTES: usize = 16 << 20;
+/// Runs merged at once when a table's rows arrived out of time order, and rows read per run.
+const MERGE_FAN_IN: usize = 64;
+const MERGE_BATCH_ROWS: usize = 1024;
 
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct TableKey {
@@ -49,7 +59,20 @@ pub struct TableInfo {
     pub raw_reason: Option<String>,
     pub undecodable_messages: u64,
     pub warnings: Vec<String>,
+    /// Where the definition came from when not from the recording: `--msg-path FILE`, taxel's
+    /// standard set, a service's `.srv` text.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub definition_source: Option<String>,
+    /// Sorted runs merged because the container stored rows out of log-time order (0: none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub merged_runs: u64,
 }
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
+}
+
+
 
 #[derive(Debug, Serialize, Deserialize, Clone, PartialEq)]
 pub struct ChannelRef {
@@ -66,6 +89,159 @@ pub struct Table {
     has_publish_time: bool,
     writer: Option<ArrowWriter<File>>,
     path: PathBuf,
+    /// Files of earlier sorted runs (rows arrived earlier than the run being written held).
+    runs: Vec<PathBuf>,
+    /// The latest log time of the run being written.
+    run_end: Option<i64>,
+}
+
+fn arrow_schema(codec: &Codec, publish_time: bool) -> SchemaRef {
+    let mut fields = vec![Field::new("log_time", DataType::Timestamp(TimeUnit::Nanosecond, Some("UTC".into())), false)];
+    if publish_time {
+        fields.push(Field::new("publish_time", DataType::Timestamp(TimeUnit::Nanosecond, Some("UTC".into())), false));
+    }
+    if let crate::decode::layout::Layout::Struct(body) = codec.layout() {
+        fields.extend(crate::decode::layout::struct_fields(&body).iter().map(|f| f.as_ref().clone()));
+    }
+    Arc::new(Schema::new(fields))
+}
+
+fn writer_properties() -> WriterProperties {
+    // Sensor values rarely repeat: dictionary pages cost time and then fall back anyway.
+    WriterProperties::builder().set_compression(Compression::ZSTD(ZstdLevel::try_new(1).expect("level 1"))).set_dictionary_enabled(false).build()
+}
+
+fn log_times(batch: &RecordBatch) -> &[i64] {
+    batch.column(0).as_primitive::<TimestampNanosecondType>().values()
+}
+
+/// The batch's rows in log-time order, equal times in their order (a stable sort).
+fn sort_by_log_time(batch: &RecordBatch) -> Result<RecordBatch, arrow::error::ArrowError> {
+    let times = log_times(batch);
+    let mut order: Vec<u32> = (0..batch.num_rows() as u32).collect();
+    order.sort_by_key(|&i| times[i as usize]);
+    arrow::compute::take_record_batch(batch, &UInt32Array::from(order))
+}
+
+/// Merges sorted Parquet runs into one sorted file, stable: for equal times, the earlier run first.
+fn merge_files(inputs: &[PathBuf], out: &Path, schema: &SchemaRef) -> Result<(), Error> {
+    use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    let parquet_error = |path: &Path| {
+        let path = path.to_owned();
+        move |source| Error::Parquet { path: path.clone(), source }
+    };
+    let mut readers: Vec<ParquetRecordBatchReader> = Vec::with_capacity(inputs.len());
+    for p in inputs {
+        let f = File::open(p).map_err(|e| Error::io(p, e))?;
+        let builder = ParquetRecordBatchReaderBuilder::try_new(f).map_err(parquet_error(p))?;
+        readers.push(builder.with_batch_size(MERGE_BATCH_ROWS).build().map_err(parquet_error(p))?);
+    }
+    let next_batch = |r: &mut ParquetRecordBatchReader, p: &Path| -> Result<Option<RecordBatch>, Error> {
+        r.next().transpose().map_err(|source| Error::ReadTable { path: p.to_owned(), source })
+    };
+    // Each run's current batch and the next row in it.
+    let mut current: Vec<Option<(RecordBatch, usize)>> = Vec::with_capacity(inputs.len());
+    let mut heap = BinaryHeap::new();
+    for (i, r) in readers.iter_mut().enumerate() {
+        let b = next_batch(r, &inputs[i])?.filter(|b| b.num_rows() > 0);
+        if let Some(b) = &b {
+            heap.push(Reverse((log_times(b)[0], i)));
+        }
+        current.push(b.map(|b| (b, 0)));
+    }
+    let f = File::create(out).map_err(|e| Error::io(out, e))?;
+    let mut w = ArrowWriter::try_new(f, schema.clone(), Some(writer_properties())).map_err(parquet_error(out))?;
+    // Rows to emit as (batch in `pieces`, row); a piece per run batch taken from.
+    let mut pieces: Vec<RecordBatch> = Vec::new();
+    let mut piece_of: Vec<Option<usize>> = vec![None; inputs.len()];
+    let mut picks: Vec<(usize, usize)> = Vec::with_capacity(MERGE_BATCH_ROWS);
+    let emit = |w: &mut ArrowWriter<File>, pieces: &mut Vec<RecordBatch>, picks: &mut Vec<(usize, usize)>, piece_of: &mut Vec<Option<usize>>| -> Result<(), Error> {
+        if !picks.is_empty() {
+            let refs: Vec<&RecordBatch> = pieces.iter().collect();
+            let batch = arrow::compute::interleave_record_batch(&refs, picks).map_err(|source| Error::ReadTable { path: out.to_owned(), source })?;
+            w.write(&batch).map_err(parquet_error(out))?;
+            if w.in_progress_size() >= ROW_GROUP_BYTES {
+                w.flush().map_err(parquet_error(out))?;
+            }
+        }
+        picks.clear();
+        pieces.clear();
+        piece_of.iter_mut().for_each(|p| *p = None);
+        Ok(())
+    };
+    while let Some(Reverse((_, run))) = heap.pop() {
+        let (batch, row) = current[run].as_mut().expect("a run in the heap has a batch");
+        let piece = *piece_of[run].get_or_insert_with(|| {
+            pieces.push(batch.clone());
+            pieces.len() - 1
+        });
+        picks.push((piece, *row));
+        *row += 1;
+        if *row == batch.num_rows() {
+            // The piece keeps its batch alive until the picks are written.
+            piece_of[run] = None;
+            current[run] = next_batch(&mut readers[run], &inputs[run])?.filter(|b| b.num_rows() > 0).map(|b| (b, 0));
+        }
+        if let Some((b, r)) = &current[run] {
+            heap.push(Reverse((log_times(b)[*r], run)));
+        }
+        if picks.len() >= MERGE_BATCH_ROWS {
+            emit(&mut w, &mut pieces, &mut picks, &mut piece_of)?;
+        }
+    }
+    emit(&mut w, &mut pieces, &mut picks, &mut piece_of)?;
+    w.close().map_err(parquet_error(out))?;
+    Ok(())
+}
+
+impl Table {
+    fn writer(&mut self) -> Result<&mut ArrowWriter<File>, Error> {
+        if self.writer.is_none() {
+            let f = File::create(&self.path).map_err(|e| Error::io(&self.path, e))?;
+            let w = ArrowWriter::try_new(f, self.schema.clone(), Some(writer_properties())).map_err(|e| Error::Parquet { path: self.path.clone(), source: e })?;
+            self.writer = Some(w);
+        }
+        Ok(self.writer.as_mut().expect("opened above"))
+    }
+
+    /// Closes the run being written and starts the next one in a file of its own.
+    fn start_run(&mut self) -> Result<(), Error> {
+        if let Some(w) = self.writer.take() {
+            w.close().map_err(|e| Error::Parquet { path: self.path.clone(), source: e })?;
+        }
+        let run = self.path.with_extension(format!("run{}", self.runs.len()));
+        std::fs::rename(&self.path, &run).map_err(|e| Error::io(&run, e))?;
+        self.runs.push(run);
+        self.run_end = None;
+        Ok(())
+    }
+
+    /// Merges every run (the last one is the table's own file) into the table's file, at most
+    /// MERGE_FAN_IN at a time.
+    fn merge_runs(&mut self) -> Result<(), Error> {
+        let mut runs = std::mem::take(&mut self.runs);
+        let last = self.path.with_extension(format!("run{}", runs.len()));
+        std::fs::rename(&self.path, &last).map_err(|e| Error::io(&last, e))?;
+        runs.push(last);
+        self.info.merged_runs = runs.len() as u64;
+        let mut pass = 0;
+        while runs.len() > MERGE_FAN_IN {
+            let mut next = Vec::new();
+            for (i, group) in runs.chunks(MERGE_FAN_IN).enumerate() {
+                let merged = self.path.with_extension(format!("pass{pass}.{i}"));
+                merge_files(group, &merged, &self.schema)?;
+                group.iter().for_each(|p| drop(std::fs::remove_file(p)));
+                next.push(merged);
+            }
+            runs = next;
+            pass += 1;
+        }
+        merge_files(&runs, &self.path, &self.schema)?;
+        runs.iter().for_each(|p| drop(std::fs::remove_file(p)));
+        Ok(())
+    }
 }
 
 /// Decoded rows of one table, before they become a record batch.
@@ -111,7 +287,7 @@ impl TableSet {
 
     /// The table for a channel, created on first use. `publish_time` says whether the container
     /// stores a publish time.
-    pub fn table_for(&mut self, key: TableKey, channel: ChannelRef, publish_time: bool) -> Result<usize, Error> {
+    pub fn table_for(&mut self, key: TableKey, channel: ChannelRef, publish_time: bool, provenance: Provenance) -> Result<usize, Error> {
         if let Some(&i) = self.by_key.get(&key) {
             let t = &mut self.tables[i];
             if !t.info.channels.contains(&channel) {
@@ -123,22 +299,15 @@ impl TableSet {
             Some(s) => (s.name.clone(), s.encoding.clone(), s.data.clone()),
             None => (String::new(), String::new(), Vec::new()),
         };
-        let compiled = Codec::compile(&schema_name, &schema_encoding, &schema_data, &key.message_encoding);
-        // Provisional and unique; `finish` gives the final names once every channel is known.
-        let name = String::new();
+        let compiled = match provenance.raw_reason {
+            Some(reason) => crate::decode::Compiled { codec: Codec::Raw { reason }, warnings: Vec::new() },
+            None => Codec::compile(&schema_name, &schema_encoding, &schema_data, &key.message_encoding),
+        };
         let codec = Arc::new(compiled.codec);
-        let mut fields = vec![Field::new("log_time", DataType::Timestamp(TimeUnit::Nanosecond, Some("UTC".into())), false)];
-        if publish_time {
-            fields.push(Field::new("publish_time", DataType::Timestamp(TimeUnit::Nanosecond, Some("UTC".into())), false));
-        }
-        if let crate::decode::layout::Layout::Struct(body) = codec.layout() {
-            for (n, l) in body {
-                fields.push(Field::new(n, l.data_type(), false));
-            }
-        }
         let file = format!("topics/.partial/{}.parquet", self.tables.len());
         let info = TableInfo {
-            name,
+            // Provisional; `finish` gives the final names once every channel is known.
+            name: String::new(),
             file: file.clone(),
             topic: key.topic.clone(),
             type_name: schema_name,
@@ -153,54 +322,70 @@ impl TableSet {
             raw_reason: codec.raw_reason().map(str::to_owned),
             undecodable_messages: 0,
             warnings: compiled.warnings,
+            definition_source: provenance.source,
+            merged_runs: 0,
         };
         self.tables.push(Table {
             info,
+            schema: arrow_schema(&codec, publish_time),
             codec,
-            schema: Arc::new(Schema::new(fields)),
             has_publish_time: publish_time,
             writer: None,
             path: self.root.join(file),
+            runs: Vec::new(),
+            run_end: None,
         });
         self.by_key.insert(key, self.tables.len() - 1);
         Ok(self.tables.len() - 1)
     }
 
-    /// Appends decoded rows to a table's Parquet file.
+    /// Keeps a table that has no rows yet as raw bytes, with the reason: its definition turned out
+    /// not to fit its messages.
+    pub fn demote_to_raw(&mut self, table: usize, reason: String) {
+        let t = &mut self.tables[table];
+        debug_assert!(t.info.rows == 0 && t.writer.is_none());
+        t.codec = Arc::new(Codec::Raw { reason: reason.clone() });
+        t.schema = arrow_schema(&t.codec, t.has_publish_time);
+        t.info.decoded = false;
+        t.info.raw_reason = Some(reason);
+        t.info.warnings.clear();
+    }
+
+    /// Appends decoded rows to a table: sorted by log time first if they are not, and in a new
+    /// run if they start before the rows the table holds end.
     pub fn append(&mut self, table: usize, mut rows: TableRows) -> Result<(), Error> {
         if rows.is_empty() {
             return Ok(());
         }
         let t = &mut self.tables[table];
         let n = rows.len();
-        let mut columns: Vec<ArrayRef> = vec![Arc::new(TimestampNanosecondArray::from(std::mem::take(&mut rows.log_time)).with_timezone("UTC"))];
+        let times = std::mem::take(&mut rows.log_time);
+        let (first, last) = (*times.iter().min().expect("rows"), *times.iter().max().expect("rows"));
+        let sorted = times.windows(2).all(|w| w[0] <= w[1]);
+        let mut columns: Vec<ArrayRef> = vec![Arc::new(TimestampNanosecondArray::from(times).with_timezone("UTC"))];
         if t.has_publish_time {
             columns.push(Arc::new(TimestampNanosecondArray::from(std::mem::take(&mut rows.publish_time)).with_timezone("UTC")));
         }
-        let first = match &columns[0].as_any().downcast_ref::<TimestampNanosecondArray>() {
-            Some(a) => (a.value(0), a.value(n - 1)),
-            None => unreachable!("log_time is a timestamp array"),
-        };
         columns.extend(rows.body.finish_columns());
-        let batch = RecordBatch::try_new(t.schema.clone(), columns).map_err(|source| Error::Columns { topic: t.info.topic.clone(), source })?;
-        if t.writer.is_none() {
-            let f = File::create(&t.path).map_err(|e| Error::io(&t.path, e))?;
-            // Sensor values rarely repeat: dictionary pages cost time and then fall back anyway.
-            let props = WriterProperties::builder()
-                .set_compression(Compression::ZSTD(ZstdLevel::try_new(1).expect("level 1")))
-                .set_dictionary_enabled(false)
-                .build();
-            t.writer = Some(ArrowWriter::try_new(f, t.schema.clone(), Some(props)).map_err(|e| Error::Parquet { path: t.path.clone(), source: e })?);
+        let columns_error = |source| Error::Columns { topic: t.info.topic.clone(), source };
+        let mut batch = RecordBatch::try_new(t.schema.clone(), columns).map_err(columns_error)?;
+        if !sorted {
+            batch = sort_by_log_time(&batch).map_err(|source| Error::Columns { topic: t.info.topic.clone(), source })?;
         }
-        let w = t.writer.as_mut().expect("opened above");
-        let err = |e| Error::Parquet { path: t.path.clone(), source: e };
+        if t.run_end.is_some_and(|end| first < end) {
+            t.start_run()?;
+        }
+        let path = t.path.clone();
+        let w = t.writer()?;
+        let err = |e| Error::Parquet { path: path.clone(), source: e };
         w.write(&batch).map_err(err)?;
         if w.in_progress_size() >= ROW_GROUP_BYTES {
-            w.flush().map_err(|e| Error::Parquet { path: t.path.clone(), source: e })?;
+            w.flush().map_err(err)?;
         }
+        t.run_end = Some(t.run_end.map_or(last, |e| e.max(last)));
         t.info.rows += n as u64;
-        t.info.first_log_time = Some(t.info.first_log_time.map_or(first.0, |f| f.min(first.0)));
-        t.info.last_log_time = Some(t.info.last_log_time.map_or(first.1, |l| l.max(first.1)));
+        t.info.first_log_time = Some(t.info.first_log_time.map_or(first, |f| f.min(first)));
+        t.info.last_log_time = Some(t.info.last_log_time.map_or(last, |l| l.max(last)));
         Ok(())
     }
 
@@ -234,14 +419,12 @@ impl TableSet {
     pub fn finish(mut self) -> Result<Vec<TableInfo>, Error> {
         let names = self.final_names();
         for (t, name) in self.tables.iter_mut().zip(names) {
-            let writer = match t.writer.take() {
-                Some(w) => w,
-                None => {
-                    let f = File::create(&t.path).map_err(|e| Error::io(&t.path, e))?;
-                    ArrowWriter::try_new(f, t.schema.clone(), None).map_err(|e| Error::Parquet { path: t.path.clone(), source: e })?
-                }
-            };
+            t.writer()?;
+            let writer = t.writer.take().expect("opened above");
             writer.close().map_err(|e| Error::Parquet { path: t.path.clone(), source: e })?;
+            if !t.runs.is_empty() {
+                t.merge_runs()?;
+            }
             t.info.file = format!("topics/{name}.parquet");
             let target = self.root.join(&t.info.file);
             std::fs::rename(&t.path, &target).map_err(|e| Error::io(&target, e))?;
