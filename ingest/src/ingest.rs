@@ -111,12 +111,7 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
             Err(e) => return Err(e),
         };
         match format {
-            Format::Mcap => {
-                pipeline.begin_input(sources.len(), true)?;
-                let mut events = McapEvents::open(path)?;
-                drive(&mut pipeline, path, &mut events, options.recover, &mut |e| progress(done_before + e.position(), total))?;
-                sources.push(SourceInfo { path: path.display().to_string(), format: "mcap".into(), size: events.size(), facts: json!(events.facts) });
-            }
+            Format::Mcap => drive_mcap(&mut pipeline, path, path, None, &mut sources, options, &mut |p| progress(done_before + p, total))?,
             Format::Rosbag1 => {
                 pipeline.begin_input(sources.len(), false)?;
                 let mut events = BagEvents::open(path, options.recover)?;
@@ -128,20 +123,21 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
             }
             Format::Rosbag2 => {
                 let bag = rosbag2::open(path)?;
+                if let Some(note) = &bag.note {
+                    pipeline.warnings.push(Warning { place: path.display().to_string(), what: note.clone(), messages_lost: None });
+                }
                 for file in &bag.files {
+                    if !file.exists() {
+                        let what = format!("{} is listed in metadata.yaml but missing", file.display());
+                        if !options.recover {
+                            return Err(Error::Damaged { place: path.display().to_string(), what });
+                        }
+                        pipeline.warnings.push(Warning { place: path.display().to_string(), what: format!("{what}: its messages are lost, the other files were read"), messages_lost: None });
+                        continue;
+                    }
                     let (readable, copy) = decompressed_copy(file, &bag, tmp)?;
                     match bag.storage {
-                        Storage::Mcap => {
-                            pipeline.begin_input(sources.len(), true)?;
-                            let mut events = McapEvents::open(&readable)?.map(|event| match event {
-                                Ok(Event::Channel(mut c)) => {
-                                    bag.annotate(&mut c);
-                                    Ok(Event::Channel(c))
-                                }
-                                other => other,
-                            });
-                            drive(&mut pipeline, file, &mut events, options.recover, &mut |_| {})?;
-                        }
+                        Storage::Mcap => drive_mcap(&mut pipeline, file, &readable, Some(&bag), &mut sources, options, &mut |_| {})?,
                         Storage::Sqlite3 => {
                             pipeline.begin_input(sources.len(), false)?;
                             let scratch = tmp.join(".salvage");
@@ -157,8 +153,10 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
                         let _ = std::fs::remove_dir(copy.parent().expect("has a parent"));
                     }
                     let _ = std::fs::remove_dir_all(tmp.join(".salvage"));
-                    let size = std::fs::metadata(file).map_or(0, |m| m.len());
-                    sources.push(SourceInfo { path: file.display().to_string(), format: "rosbag2".into(), size, facts: json!(bag) });
+                    if bag.storage == Storage::Sqlite3 {
+                        let size = std::fs::metadata(file).map_or(0, |m| m.len());
+                        sources.push(SourceInfo { path: file.display().to_string(), format: "rosbag2".into(), size, facts: json!(bag) });
+                    }
                 }
             }
         }
@@ -184,6 +182,47 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
         recovered: options.recover,
         warnings,
     })
+}
+
+/// Reads an MCAP file (`shown` names it, `readable` is where its bytes are) and, under
+/// `--recover`, every MCAP recording concatenated after its end; without it, bytes after the end
+/// magic are an error, since a second recording's messages would silently go missing.
+fn drive_mcap(
+    pipeline: &mut Pipeline,
+    shown: &Path,
+    readable: &Path,
+    bag: Option<&rosbag2::BagInfo>,
+    sources: &mut Vec<SourceInfo>,
+    options: &IngestOptions,
+    progress: &mut dyn FnMut(u64),
+) -> Result<(), Error> {
+    let mut start = 0;
+    loop {
+        pipeline.begin_input(sources.len(), true)?;
+        let mut events = McapEvents::open_at(readable, start, bag.cloned())?;
+        drive(pipeline, shown, &mut events, options.recover, &mut |e| progress(e.position()))?;
+        let path = match start {
+            0 => shown.display().to_string(),
+            _ => format!("{} (the recording from byte {start})", shown.display()),
+        };
+        let facts = match bag {
+            Some(bag) => json!({ "mcap": events.facts, "bag": bag }),
+            None => json!(events.facts),
+        };
+        let format = if bag.is_some() { "rosbag2" } else { "mcap" };
+        sources.push(SourceInfo { path, format: format.into(), size: events.size(), facts });
+        let Some(trailing) = events.trailing()? else { return Ok(()) };
+        let place = format!("{} at byte {}", shown.display(), trailing.offset);
+        if !options.recover {
+            return Err(Error::Damaged { place, what: trailing.describe() });
+        }
+        if !trailing.another_recording {
+            pipeline.warnings.push(Warning { place, what: format!("{}: ignored", trailing.describe()), messages_lost: None });
+            return Ok(());
+        }
+        pipeline.warnings.push(Warning { place, what: format!("{}: its messages were read too", trailing.describe()), messages_lost: None });
+        start = trailing.offset;
+    }
 }
 
 /// A file of a bag compressed whole (`compression_mode: FILE`) is decompressed beside the output

@@ -36,11 +36,18 @@ pub struct McapWalker {
 
 impl McapWalker {
     pub fn open(path: &Path) -> Result<Self, Error> {
-        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        Self::open_at(path, 0)
+    }
+
+    /// Walks the MCAP recording that starts at byte `start` (one concatenated after another).
+    pub fn open_at(path: &Path, start: u64) -> Result<Self, Error> {
+        use std::io::Seek;
+        let mut file = File::open(path).map_err(|e| Error::io(path, e))?;
         let size = file.metadata().map_err(|e| Error::io(path, e))?.len();
         if size == 0 {
             return Err(Error::malformed(path, 0, "an MCAP file", "an empty file (0 bytes)"));
         }
+        file.seek(std::io::SeekFrom::Start(start)).map_err(|e| Error::io(path, e))?;
         let options = LinearReaderOptions::default()
             .with_emit_chunks(true)
             .with_record_length_limit(size.try_into().unwrap_or(usize::MAX));
@@ -49,10 +56,24 @@ impl McapWalker {
             file: BufReader::with_capacity(1 << 16, file),
             reader: LinearReader::new_with_options(options),
             size,
-            fed: 0,
-            record_start: 0,
+            fed: start,
+            record_start: start,
             finished: false,
         })
+    }
+
+    /// Bytes after the end magic once the walk is over: (where they start, how many, whether
+    /// they are another MCAP recording). The reader stops at the end magic and would say nothing.
+    pub fn trailing(&self) -> Result<Option<Trailing>, Error> {
+        if !self.finished || self.fed >= self.size {
+            return Ok(None);
+        }
+        let mut head = [0u8; 8];
+        let mut f = File::open(&self.path).map_err(|e| Error::io(&self.path, e))?;
+        use std::io::Seek;
+        f.seek(std::io::SeekFrom::Start(self.fed)).map_err(|e| Error::io(&self.path, e))?;
+        let n = f.read(&mut head).map_err(|e| Error::io(&self.path, e))?;
+        Ok(Some(Trailing { offset: self.fed, bytes: self.size - self.fed, another_recording: head[..n] == *crate::ingest::MCAP_MAGIC }))
     }
 
     pub fn size(&self) -> u64 {
@@ -131,6 +152,25 @@ impl Iterator for McapWalker {
                     return Some(Err(self.error(e)));
                 }
             }
+        }
+    }
+}
+
+/// Bytes after an MCAP file's end magic.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Trailing {
+    pub offset: u64,
+    pub bytes: u64,
+    /// They start with the MCAP magic: a second recording concatenated to the first.
+    pub another_recording: bool,
+}
+
+impl Trailing {
+    pub fn describe(&self) -> String {
+        if self.another_recording {
+            format!("a second MCAP recording ({} bytes) is concatenated after the end magic", self.bytes)
+        } else {
+            format!("{} bytes that are not MCAP follow the end magic", self.bytes)
         }
     }
 }
@@ -236,11 +276,22 @@ pub struct McapFacts {
 pub struct McapEvents {
     walker: McapWalker,
     pub facts: McapFacts,
+    /// A rosbag2 bag's metadata.yaml, whose QoS profiles and type hashes join each channel's.
+    bag: Option<crate::rosbag2::BagInfo>,
 }
 
 impl McapEvents {
     pub fn open(path: &Path) -> Result<Self, Error> {
-        Ok(Self { walker: McapWalker::open(path)?, facts: McapFacts::default() })
+        Self::open_at(path, 0, None)
+    }
+
+    /// The recording starting at byte `start`, its channels annotated from `bag`.
+    pub fn open_at(path: &Path, start: u64, bag: Option<crate::rosbag2::BagInfo>) -> Result<Self, Error> {
+        Ok(Self { walker: McapWalker::open_at(path, start)?, facts: McapFacts::default(), bag })
+    }
+
+    pub fn trailing(&self) -> Result<Option<Trailing>, Error> {
+        self.walker.trailing()
     }
 
     pub fn size(&self) -> u64 {
@@ -273,7 +324,13 @@ impl Iterator for McapEvents {
                     id: header.id as u32,
                     schema: SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() },
                 },
-                Record::Channel(c) => Event::Channel(channel_def(c)),
+                Record::Channel(c) => {
+                    let mut c = channel_def(c);
+                    if let Some(bag) = &self.bag {
+                        bag.annotate(&mut c);
+                    }
+                    Event::Channel(c)
+                }
                 Record::Chunk { header, data } => {
                     self.facts.chunks += 1;
                     let label = if header.compression.is_empty() { "none".to_owned() } else { header.compression.clone() };

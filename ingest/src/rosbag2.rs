@@ -31,6 +31,13 @@ pub struct BagInfo {
     /// QoS profiles and type hashes per topic, from metadata.yaml.
     #[serde(skip)]
     pub topic_metadata: Vec<(String, Vec<(String, String)>)>,
+    /// The serialization format metadata.yaml declares per topic.
+    #[serde(skip)]
+    pub topic_formats: Vec<(String, String)>,
+    /// Said of the bag as a whole: metadata.yaml was absent (the split files were taken from
+    /// the folder).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
 }
 
 fn yaml_str(v: &serde_yaml::Value, k: &str) -> String {
@@ -52,13 +59,15 @@ impl BagInfo {
 
 /// The bag a path names: a bag directory, its `metadata.yaml`, or a single `.db3` / `.mcap` file.
 pub fn open(path: &Path) -> Result<BagInfo, Error> {
-    let (dir, meta_file) = if path.is_dir() {
+    let (dir, meta_file) = if path.is_dir() && !path.join("metadata.yaml").exists() {
+        return without_metadata(path);
+    } else if path.is_dir() {
         (path.to_owned(), path.join("metadata.yaml"))
     } else if path.file_name().is_some_and(|n| n == "metadata.yaml") {
         (path.parent().unwrap_or(Path::new(".")).to_owned(), path.to_owned())
     } else {
         let storage = if path.extension().is_some_and(|e| e == "mcap") { Storage::Mcap } else { Storage::Sqlite3 };
-        return Ok(BagInfo { version: None, storage, files: vec![path.to_owned()], compression_format: String::new(), compression_mode: String::new(), topic_metadata: Vec::new() });
+        return Ok(BagInfo { storage, files: vec![path.to_owned()], ..BagInfo::bare() });
     };
     let text = std::fs::read_to_string(&meta_file).map_err(|e| Error::io(&meta_file, e))?;
     let doc: serde_yaml::Value = serde_yaml::from_str(&text).map_err(|e| Error::malformed(&meta_file, 0, "rosbag2 metadata YAML", e.to_string()))?;
@@ -81,8 +90,13 @@ pub fn open(path: &Path) -> Result<BagInfo, Error> {
         return Err(Error::malformed(&meta_file, 0, "relative_file_paths", "none"));
     }
     let mut topic_metadata = Vec::new();
+    let mut topic_formats = Vec::new();
     for t in info.get("topics_with_message_count").and_then(|v| v.as_sequence()).into_iter().flatten() {
         let Some(m) = t.get("topic_metadata") else { continue };
+        let format = yaml_str(m, "serialization_format");
+        if !format.is_empty() {
+            topic_formats.push((yaml_str(m, "name"), format));
+        }
         let mut entries = Vec::new();
         for k in ["offered_qos_profiles", "type_description_hash"] {
             let v = yaml_str(m, k);
@@ -99,7 +113,47 @@ pub fn open(path: &Path) -> Result<BagInfo, Error> {
         compression_format: yaml_str(info, "compression_format"),
         compression_mode: yaml_str(info, "compression_mode"),
         topic_metadata,
+        topic_formats,
+        note: None,
     })
+}
+
+impl BagInfo {
+    fn bare() -> Self {
+        Self {
+            version: None,
+            storage: Storage::Sqlite3,
+            files: Vec::new(),
+            compression_format: String::new(),
+            compression_mode: String::new(),
+            topic_metadata: Vec::new(),
+            topic_formats: Vec::new(),
+            note: None,
+        }
+    }
+}
+
+/// A bag folder without metadata.yaml (the input of `ros2 bag reindex`): its `.mcap` or `.db3`
+/// files in the order of the split index rosbag2 appends to their names (`bag_2` before `bag_10`).
+fn without_metadata(dir: &Path) -> Result<BagInfo, Error> {
+    let listing = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+    let mut files: Vec<PathBuf> = listing.flatten().map(|e| e.path()).filter(|p| p.is_file()).collect();
+    let count = |ext: &str| files.iter().filter(|p| p.extension().is_some_and(|e| e == ext)).count();
+    let (storage, ext) = match (count("mcap"), count("db3")) {
+        (0, 0) => return Err(Error::malformed(dir, 0, "a rosbag2 bag folder (metadata.yaml, or .mcap / .db3 files)", "neither")),
+        (m, d) if m > 0 && d > 0 => return Err(Error::malformed(dir, 0, "the files of one bag (all .mcap or all .db3)", "both kinds")),
+        (m, _) if m > 0 => (Storage::Mcap, "mcap"),
+        _ => (Storage::Sqlite3, "db3"),
+    };
+    files.retain(|p| p.extension().is_some_and(|e| e == ext));
+    let split_index = |p: &PathBuf| {
+        let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        let digits: String = stem.chars().rev().take_while(char::is_ascii_digit).collect::<Vec<_>>().into_iter().rev().collect();
+        (stem[..stem.len() - digits.len()].to_owned(), digits.parse::<u64>().unwrap_or(0))
+    };
+    files.sort_by_key(split_index);
+    let note = format!("no metadata.yaml: the folder's {} .{ext} files were read in the order of their split index", files.len());
+    Ok(BagInfo { storage, files, note: Some(note), ..BagInfo::bare() })
 }
 
 /// Events of one `.db3` file: its topics (with definitions), then messages in units.
@@ -242,6 +296,8 @@ impl Db3Events {
                 missing.push(type_name.clone());
             }
             let (encoding, text) = found.unwrap_or_default();
+            // The format metadata.yaml declares for the topic is the bag's word on it.
+            let format = info.topic_formats.iter().find(|(t, _)| t == name).map_or(format, |(_, f)| f);
             let mut channel = ChannelDef { id: *id as u32, schema_id: 0, topic: name.clone(), message_encoding: format.clone(), metadata: table_meta.clone() };
             info.annotate(&mut channel);
             // Schema id 0 means "no schema" to the pipeline; topic ids may start at 0.

@@ -33,6 +33,8 @@ pub enum SchemaError {
     NoJsonSchema,
     #[error("taxel does not decode {message_encoding} messages with {} schemas", if .schema_encoding.is_empty() { "no" } else { .schema_encoding.as_str() })]
     Unsupported { message_encoding: String, schema_encoding: String },
+    #[error("the messages are declared {0:?}, a serialization taxel does not decode (it decodes ros1, cdr and json)")]
+    UnknownSerialization(String),
 }
 
 /// Why one message does not decode with its table's codec.
@@ -119,6 +121,7 @@ impl Codec {
             ("ros2msg", "cdr") => ros(Dialect::Ros2),
             ("jsonschema", "json") => jsonschema::layout(text).map(|l| Compiled { codec: Codec::Json(Arc::new(l)), warnings: Vec::new() }),
             ("", "json") => Err(SchemaError::NoJsonSchema),
+            (_, m) if !matches!(m, "ros1" | "cdr" | "json") => Err(SchemaError::UnknownSerialization(m.to_owned())),
             (s, m) => Err(SchemaError::Unsupported { message_encoding: m.to_owned(), schema_encoding: s.to_owned() }),
         };
         compiled.unwrap_or_else(|e| raw(format!("{schema_name}: {e}")))
