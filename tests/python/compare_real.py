@@ -10,7 +10,9 @@ field and in order, with the topic tables `taxel ingest` wrote:
 Tables taxel keeps as raw bytes are compared byte for byte with the stored message. Prints JSON:
 per topic the messages each side has and the first mismatches.
 
-usage: compare_real.py RECORDING TAXEL_OUT_DIR
+usage: compare_real.py RECORDING TAXEL_OUT_DIR [--store-types]
+  --store-types: decode .db3 messages with rosbags' own Humble types, not the bag's definitions
+                 (for bags whose definitions are placeholders)
 """
 import dataclasses
 import json
@@ -129,14 +131,14 @@ def read_mcap_files(files):
                 yield channel.topic, message.log_time, bytes(message.data), decode
 
 
-def db3_typestore(conn):
+def db3_typestore(conn, store_types):
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS2_HUMBLE)
     service_info = get_typestore(Stores.ROS2_JAZZY).fielddefs["service_msgs/msg/ServiceEventInfo"]
     store.register({"service_msgs/msg/ServiceEventInfo": service_info})
     tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
-    if "message_definitions" not in tables:
+    if "message_definitions" not in tables or store_types:
         return store
     for name, encoding, text in conn.execute("SELECT topic_type, encoding, encoded_message_definition FROM message_definitions"):
         if encoding != "ros2msg" or not text.strip():
@@ -162,9 +164,9 @@ def db3_typestore(conn):
     return store
 
 
-def read_db3(path):
+def read_db3(path, store_types):
     conn = sqlite3.connect(f"file:{Path(path).resolve()}?immutable=1", uri=True)
-    store = db3_typestore(conn)
+    store = db3_typestore(conn, store_types)
     topics = {i: (name, ty) for i, name, ty in conn.execute("SELECT id, name, type FROM topics")}
     for topic_id, t, data in conn.execute("SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp, id"):
         name, ty = topics[topic_id]
@@ -173,21 +175,21 @@ def read_db3(path):
         yield name, t, bytes(data), (lambda data=data, ty=ty: store.deserialize_cdr(data, ty))
 
 
-def messages(recording):
+def messages(recording, store_types):
     p = Path(recording)
     if p.suffix == ".bag":
         return read_ros1(p)
     if p.suffix == ".mcap":
         return read_mcap_files([p])
     if p.suffix == ".db3":
-        return read_db3(p)
+        return read_db3(p, store_types)
     mcaps = sorted(p.glob("*.mcap"))
     if mcaps:
         return read_mcap_files(mcaps)
-    return (m for db in sorted(p.glob("*.db3")) for m in read_db3(db))
+    return (m for db in sorted(p.glob("*.db3")) for m in read_db3(db, store_types))
 
 
-def main(recording, out_dir):
+def main(recording, out_dir, *flags):
     out_dir = Path(out_dir)
     index = json.loads((out_dir / "recording.json").read_text())
     tables = {}
@@ -197,7 +199,7 @@ def main(recording, out_dir):
         tables.setdefault(t["topic"], []).append((t, table.to_pylist()))
     report = {"topics": {}, "messages": 0, "mismatches": 0}
     position = {}
-    for topic, log_time, raw, decode in messages(recording):
+    for topic, log_time, raw, decode in messages(recording, "--store-types" in flags):
         entry = report["topics"].setdefault(topic, {"reference": 0, "taxel": sum(len(r) for _, r in tables.get(topic, [])), "mismatches": []})
         entry["reference"] += 1
         report["messages"] += 1
