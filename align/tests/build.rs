@@ -328,7 +328,8 @@ fn bad_specs_and_data_are_refused_with_what_exists() {
     assert_eq!(built.episodes[0].frames, 6);
     assert!(built.notes.iter().any(|n| n.contains("no end marker")));
 
-    // Time going backwards on a topic.
+    // Messages stored out of time order: the topic table is in log-time order, so the build
+    // holds each value from its own time (x = 3 at 200 ms, x = 2 at 300 ms).
     let file = dir.path().join("backwards.mcap");
     let mut w = mcap::WriteOptions::new().create(std::io::BufWriter::new(std::fs::File::create(&file).unwrap())).unwrap();
     let s = w.add_schema("Object", "jsonschema", br#"{"type":"object","properties":{"x":{"type":"number"}}}"#).unwrap();
@@ -341,6 +342,29 @@ fn bad_specs_and_data_are_refused_with_what_exists() {
     w.finish().unwrap();
     drop(w);
     let spec = spec_from("fps = 10\n[episodes]\nby = \"markers\"\ntopic = \"/episode\"\nstart = \"episode_start\"\nend = \"episode_end\"\n[[observation]]\nname = \"observation.x\"\ntopic = \"/object\"\nfield = \"x\"\n");
+    let (_, ds) = run(&spec, &file, dir.path(), "sorted");
+    assert_eq!(column(&ds, 0, "observation.x"), f32s([1.0, 1.0, 3.0, 2.0]));
+
+    // Header stamps that go backwards (log times in order) are refused on the stamp clock.
+    let file = dir.path().join("stamps_backwards.mcap");
+    let mut w = mcap::WriteOptions::new().profile("ros1").create(std::io::BufWriter::new(std::fs::File::create(&file).unwrap())).unwrap();
+    let definition = format!("std_msgs/Header header\nfloat64 x\n{}\nMSG: std_msgs/Header\nuint32 seq\ntime stamp\nstring frame_id\n", "=".repeat(80));
+    let s = w.add_schema("pkg/Stamped", "ros1msg", definition.as_bytes()).unwrap();
+    let ch = w.add_channel(s, "/object", "ros1", &BTreeMap::new()).unwrap();
+    let markers = w.add_schema("Marker", "jsonschema", br#"{"type":"object","properties":{"data":{"type":"string"}}}"#).unwrap();
+    let ep = w.add_channel(markers, "/episode", "json", &BTreeMap::new()).unwrap();
+    let stamped = |stamp_ms: u32, x: f64| -> Vec<u8> {
+        // ROS1 wire format: seq, stamp (secs, nsecs), frame_id (length 0), x.
+        [0u32.to_le_bytes(), 0u32.to_le_bytes(), (stamp_ms * 1_000_000).to_le_bytes(), 0u32.to_le_bytes()].concat().into_iter().chain(x.to_le_bytes()).collect()
+    };
+    let marker = |text: &str| format!(r#"{{"data":"{text}"}}"#).into_bytes();
+    for (c, t, v) in [(ep, 0u64, marker("episode_start")), (ch, 10, stamped(10, 1.0)), (ch, 100_000_000, stamped(300, 2.0)), (ch, 200_000_000, stamped(200, 3.0)), (ep, 400_000_000, marker("episode_end"))] {
+        w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: c, sequence: 0, log_time: t, publish_time: t }, &v).unwrap();
+    }
+    w.finish().unwrap();
+    drop(w);
+    let mut spec = spec;
+    spec.clock = "header.stamp".into();
     refused(&spec, &file, dir.path(), &["/object", "time goes backwards at row 2"]);
 }
 

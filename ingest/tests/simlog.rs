@@ -55,10 +55,26 @@ fn opts() -> SimOptions {
 
 #[test]
 fn npz_episodes_match_numpy() {
-    let src = fixtures().join("sim/hand_episodes.npz");
+    check_hand_log(&fixtures().join("sim/hand_episodes.npz"));
+}
+
+/// The same log saved the way most simulation scripts save theirs: numpy.savez_compressed
+/// (deflate), written by numpy in the test.
+#[test]
+fn compressed_npz_episodes_match_numpy() {
+    let dir = tempfile::tempdir().unwrap();
+    let compressed = dir.path().join("hand_compressed.npz");
+    let script = "import sys, numpy as np\nwith np.load(sys.argv[1]) as z:\n    np.savez_compressed(sys.argv[2], **dict(z))\n\
+        import zipfile\nassert all(i.compress_type == zipfile.ZIP_DEFLATED for i in zipfile.ZipFile(sys.argv[2]).infolist())\n";
+    run_python(&["-c", script, fixtures().join("sim/hand_episodes.npz").to_str().unwrap(), compressed.to_str().unwrap()]);
+    check_hand_log(&compressed);
+}
+
+/// Imports a MuJoCo hand log and checks every array against numpy's truth file.
+fn check_hand_log(src: &Path) {
     let truth = load_json(&fixtures().join("sim/hand_episodes.npz.truth.json"));
     let dir = tempfile::tempdir().unwrap();
-    let imported = import(&src, &dir.path().join("ds"), &SimOptions { task: Some("push ball".into()), ..opts() }).unwrap();
+    let imported = import(src, &dir.path().join("ds"), &SimOptions { task: Some("push ball".into()), ..opts() }).unwrap();
     assert_eq!(imported.fps, 100, "MuJoCo env dt 0.01 s");
     assert!(!imported.final_observation, "the log holds the state after each step, no extra row");
     let ds = Dataset::open(&dir.path().join("ds")).unwrap();
