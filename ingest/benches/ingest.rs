@@ -6,6 +6,9 @@
 //!   cargo bench --workspace --bench ingest
 //!   TAXEL_BENCH_MB=100 TAXEL_BENCH_FORMATS=mcap,bag,db3 cargo bench --workspace --bench ingest
 //!
+//! With `TAXEL_BENCH_KEEP=1` the recordings stay in `TAXEL_BENCH_DIR` and are reused, so that a
+//! profiler (or `taxel ingest`) can be pointed at the same file.
+//!
 //! The recording's writers are in `recording/`.
 
 mod recording;
@@ -14,17 +17,24 @@ use std::path::Path;
 use std::time::Instant;
 
 use recording::{generate, generate_bag, generate_db3, kb};
-use taxel_ingest::ingest::{ingest, IngestOptions};
+use taxel_ingest::container::Event;
+use taxel_ingest::ingest::{detect, ingest, Format, IngestOptions};
+use taxel_ingest::mcap::McapEvents;
+use taxel_ingest::msglib::MsgLibrary;
+use taxel_ingest::rosbag1::BagEvents;
+use taxel_ingest::rosbag2::{self, Db3Events};
 
 fn main() {
     let mb: u64 = std::env::var("TAXEL_BENCH_MB").ok().and_then(|v| v.parse().ok()).unwrap_or(520);
     let base = std::env::var("TAXEL_BENCH_DIR").unwrap_or_else(|_| std::env::temp_dir().display().to_string());
     let formats = std::env::var("TAXEL_BENCH_FORMATS").unwrap_or_else(|_| "mcap,bag,db3".into());
-    let dir = tempfile::tempdir_in(base).unwrap();
+    let keep = std::env::var_os("TAXEL_BENCH_KEEP").is_some();
+    let dir = tempfile::tempdir_in(&base).unwrap();
     for format in formats.split(',') {
-        let file = dir.path().join(format!("bench.{format}"));
+        let file = if keep { Path::new(&base).join(format!("taxel-bench-{mb}MB.{format}")) } else { dir.path().join(format!("bench.{format}")) };
         let t = Instant::now();
         match format {
+            _ if keep && file.exists() => {}
             "mcap" => {
                 generate(&file, mb << 20);
             }
@@ -34,45 +44,85 @@ fn main() {
         }
         let mb_file = std::fs::metadata(&file).unwrap().len() as f64 / 1e6;
         println!("\n{format}: generated {mb_file:.0} MB in {:.1} s", t.elapsed().as_secs_f64());
-        if format == "mcap" {
-            decompress_only(&file, mb_file);
+        let read_rate = read_only(&file, mb_file);
+        run_ingest(dir.path(), &file, mb_file, read_rate);
+        if !keep {
+            std::fs::remove_file(&file).unwrap();
         }
-        run_ingest(dir.path(), &file, mb_file);
-        std::fs::remove_file(&file).unwrap();
     }
 }
 
-fn decompress_only(file: &Path, mb_file: f64) {
-    // Decompression alone, one thread: the floor under everything else.
-    let t = Instant::now();
-    let mut raw = 0u64;
-    for rec in taxel_ingest::mcap::McapWalker::open(file).unwrap() {
-        if let mcap::records::Record::Chunk { header, data } = rec.unwrap().record {
-            raw += taxel_ingest::mcap::decompress_chunk(&header, &data).unwrap().len() as u64;
+/// Reading the container and expanding every unit (decompressing chunks, splitting records,
+/// selecting rows) on one thread, without decoding a message: the floor under the ingest. MB/s of
+/// recording, the best of three reads after one that warms the page cache.
+fn read_only(file: &Path, mb_file: f64) -> f64 {
+    let scratch = tempfile::tempdir().unwrap();
+    let read = || match detect(file).unwrap() {
+        Format::Mcap => expand_all(McapEvents::open(file).unwrap()),
+        Format::Rosbag1 => expand_all(BagEvents::open(file, false).unwrap()),
+        Format::Rosbag2 => {
+            let bag = rosbag2::open(file).unwrap();
+            let library = MsgLibrary::open(None).unwrap();
+            expand_all(Db3Events::open(file, &bag, &library, false, scratch.path()).unwrap().0)
         }
-    }
-    let secs = t.elapsed().as_secs_f64();
-    println!("decompress only, 1 thread: {:.0} MB/s of file ({:.0} MB/s uncompressed)", mb_file / secs, raw as f64 / 1e6 / secs);
+    };
+    read();
+    let (secs, expanded) = best_of(3, read);
+    println!("read and decompress only, 1 thread: {:.0} MB/s of recording ({:.0} MB/s expanded)", mb_file / secs, expanded as f64 / 1e6 / secs);
+    mb_file / secs
 }
 
-fn run_ingest(dir: &Path, file: &Path, mb_file: f64) {
+/// The shortest of `n` runs (this machine's neighbours make single runs vary) and its result.
+fn best_of<T>(n: usize, mut run: impl FnMut() -> T) -> (f64, T) {
+    (0..n)
+        .map(|_| {
+            let t = Instant::now();
+            let out = run();
+            (t.elapsed().as_secs_f64(), out)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .expect("n > 0")
+}
+
+fn expand_all(events: impl Iterator<Item = Result<Event, taxel_ingest::Error>>) -> u64 {
+    let mut bytes = 0;
+    for event in events {
+        if let Event::Unit { expand, .. } = event.unwrap() {
+            bytes += expand().unwrap().buffer.len() as u64;
+        }
+    }
+    bytes
+}
+
+fn run_ingest(dir: &Path, file: &Path, mb_file: f64, read_rate: f64) {
+    let mut rates = Vec::new();
     for jobs in [1, 2] {
-        let out = dir.join(format!("out{jobs}"));
         let _ = std::fs::write("/proc/self/clear_refs", "5");
         let rss_before = kb("VmRSS:");
-        let t = Instant::now();
-        let rec = ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
-        let secs = t.elapsed().as_secs_f64();
-        let parquet: u64 = std::fs::read_dir(out.join("topics")).unwrap().flatten().map(|e| e.metadata().unwrap().len()).sum();
+        let (secs, (rec, parquet)) = best_of(2, || {
+            let out = dir.join(format!("out{jobs}"));
+            let rec = ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
+            let parquet: u64 = std::fs::read_dir(out.join("topics")).unwrap().flatten().map(|e| e.metadata().unwrap().len()).sum();
+            std::fs::remove_dir_all(&out).unwrap();
+            (rec, parquet)
+        });
+        let rate = mb_file / secs;
+        rates.push(rate);
         println!(
-            "ingest --jobs {jobs}: {} messages in {secs:.1} s = {:.0} MB/s of recording ({:.0} MB/s per thread), Parquet {:.0} MB, peak RSS {:.0} MB (was {:.0} MB before)",
+            "ingest --jobs {jobs}: {} messages in {secs:.2} s = {rate:.0} MB/s of recording ({:.0} MB/s per thread, {:.0} % of reading alone), Parquet {:.0} MB, peak RSS {:.0} MB (was {:.0} MB before)",
             rec.message_count,
-            mb_file / secs,
-            mb_file / secs / jobs as f64,
+            rate / jobs as f64,
+            100.0 * rate / jobs as f64 / read_rate,
             parquet as f64 / 1e6,
             kb("VmHWM:") as f64 / 1e3,
             rss_before as f64 / 1e3
         );
-        std::fs::remove_dir_all(&out).unwrap();
+        let p = &rec.phases;
+        let steps = [("reading", secs - p.expand - p.decode - p.append - p.encode - p.finish), ("expanding", p.expand), ("decoding", p.decode), ("batching", p.append), ("Parquet encoding", p.encode), ("closing", p.finish)];
+        let line: Vec<String> = steps.iter().map(|(name, t)| format!("{name} {:.0} %", 100.0 * t / secs)).collect();
+        let bound = steps.iter().max_by(|a, b| a.1.total_cmp(&b.1)).expect("steps").0;
+        println!("  time (wall, of the best run): {}; bound by {bound}", line.join(", "));
     }
+    println!("  --jobs 2 / --jobs 1: {:.2}x", rates[1] / rates[0]);
 }
+

@@ -61,28 +61,44 @@ pub fn detect(path: &Path) -> Result<Format, Error> {
 }
 
 
-/// Feeds one file's events to the pipeline. An error that stops the framing of the file is fatal,
-/// or with `--recover` a warning that keeps what came before it.
-fn drive<I: Iterator<Item = Result<Event, Error>>>(
+/// Events read ahead of the pipeline: a few units, so that reading the file overlaps decoding and
+/// encoding what came before while memory stays bounded.
+const READ_AHEAD: usize = 8;
+
+/// Feeds one file's events to the pipeline, read on a thread of their own. An error that stops
+/// the framing of the file is fatal, or with `--recover` a warning that keeps what came before it.
+/// `position` says how far into the file the reader is, for `progress`.
+fn drive<I: Iterator<Item = Result<Event, Error>> + Send>(
     pipeline: &mut Pipeline,
     path: &Path,
     events: &mut I,
     recover: bool,
-    progress: &mut dyn FnMut(&I),
+    position: fn(&I) -> u64,
+    progress: &mut dyn FnMut(u64),
 ) -> Result<(), Error> {
-    loop {
-        match events.next() {
-            None => break,
-            Some(Ok(event)) => pipeline.push(event)?,
-            Some(Err(e)) if recover => {
-                pipeline.warnings.push(Warning { place: path.display().to_string(), what: e.detail(), messages_lost: None });
-                break;
+    std::thread::scope(|scope| {
+        let (sender, received) = std::sync::mpsc::sync_channel(READ_AHEAD);
+        scope.spawn(move || {
+            while let Some(event) = events.next() {
+                // A closed channel means the pipeline stopped: so does the reading.
+                if sender.send((event, position(events))).is_err() {
+                    break;
+                }
             }
-            Some(Err(e)) => return Err(e),
+        });
+        for (event, at) in received {
+            match event {
+                Ok(event) => pipeline.push(event)?,
+                Err(e) if recover => {
+                    pipeline.warnings.push(Warning { place: path.display().to_string(), what: e.detail(), messages_lost: None });
+                    break;
+                }
+                Err(e) => return Err(e),
+            }
+            progress(at);
         }
-        progress(events);
-    }
-    pipeline.flush()
+        pipeline.flush()
+    })
 }
 
 /// Ingests `inputs` (one recording, possibly split over several files) into `out`.
@@ -118,7 +134,7 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
                 if let Some(e) = events.index_damage.take() {
                     pipeline.warnings.push(Warning { place: path.display().to_string(), what: format!("{}; read by a linear scan of the chunks", e.detail()), messages_lost: None });
                 }
-                drive(&mut pipeline, path, &mut events, options.recover, &mut |e| progress(done_before + e.position(), total))?;
+                drive(&mut pipeline, path, &mut events, options.recover, BagEvents::position, &mut |p| progress(done_before + p, total))?;
                 sources.push(SourceInfo { path: path.display().to_string(), format: "rosbag1".into(), size: events.size(), facts: json!(events.facts) });
             }
             Format::Rosbag2 => {
@@ -145,7 +161,7 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
                             if let Some(what) = note {
                                 pipeline.warnings.push(Warning { place: file.display().to_string(), what, messages_lost: None });
                             }
-                            drive(&mut pipeline, file, &mut events, options.recover, &mut |_| {})?;
+                            drive(&mut pipeline, file, &mut events, options.recover, |_| 0, &mut |_| {})?;
                         }
                     }
                     if let Some(copy) = copy {
@@ -168,19 +184,23 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
             return Err(Error::NoTopic { missing: missing.into_iter().cloned().collect(), topics: pipeline.topics_seen.clone() });
         }
     }
-    let Pipeline { tables, warnings, attachments, metadata, messages, skipped, start_time, end_time, .. } = pipeline;
+    let Pipeline { tables, warnings, attachments, metadata, messages, skipped, start_time, end_time, mut phases, .. } = pipeline;
+    let finishing = std::time::Instant::now();
+    let tables = tables.finish()?;
+    phases.finish = finishing.elapsed().as_secs_f64();
     Ok(Recording {
         taxel_version: env!("CARGO_PKG_VERSION").to_owned(),
         sources,
         message_count: messages,
         start_time,
         end_time,
-        tables: tables.finish()?,
+        tables,
         attachments,
         metadata,
         skipped_messages: skipped,
         recovered: options.recover,
         warnings,
+        phases,
     })
 }
 
@@ -200,7 +220,7 @@ fn drive_mcap(
     loop {
         pipeline.begin_input(sources.len(), true)?;
         let mut events = McapEvents::open_at(readable, start, bag.cloned())?;
-        drive(pipeline, shown, &mut events, options.recover, &mut |e| progress(e.position()))?;
+        drive(pipeline, shown, &mut events, options.recover, McapEvents::position, progress)?;
         let path = match start {
             0 => shown.display().to_string(),
             _ => format!("{} (the recording from byte {start})", shown.display()),

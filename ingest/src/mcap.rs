@@ -230,6 +230,10 @@ pub fn expand_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Expanded, UnitE
     let mut items = Vec::new();
     for (op, range) in chunk_records(&buffer)? {
         let body = &buffer[range.clone()];
+        if let Some(message) = message_record(op, body, range.start) {
+            items.push(Item::Message(message));
+            continue;
+        }
         let record = mcap::parse_record(op, body).map_err(|source| UnitError::Mcap { at: range.start - 9, source })?;
         match record {
             Record::Schema { header, data } => {
@@ -250,6 +254,24 @@ pub fn expand_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Expanded, UnitE
         }
     }
     Ok(Expanded { buffer, items })
+}
+
+/// A Message record read in place (most of a chunk's records; the general parser costs more than
+/// the message's decoding). None for other records, and for a body too short, which the general
+/// parser then reports.
+fn message_record(op: u8, body: &[u8], start: usize) -> Option<RawMessage> {
+    const HEADER: usize = 2 + 4 + 8 + 8;
+    if op != mcap::records::op::MESSAGE || body.len() < HEADER {
+        return None;
+    }
+    let u64_at = |at: usize| u64::from_le_bytes(body[at..at + 8].try_into().expect("8 bytes"));
+    Some(RawMessage {
+        channel: u16::from_le_bytes([body[0], body[1]]) as u32,
+        sequence: Some(u32::from_le_bytes(body[2..6].try_into().expect("4 bytes"))),
+        log_time: u64_at(6) as i64,
+        publish_time: Some(u64_at(14) as i64),
+        data: start + HEADER..start + body.len(),
+    })
 }
 
 fn channel_def(c: mcap::records::Channel) -> ChannelDef {

@@ -4,6 +4,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::time::Instant;
 
 use rayon::prelude::*;
 
@@ -11,7 +12,7 @@ use crate::container::{ChannelDef, Event, Expanded, Item, Place, SchemaDef, Unit
 use crate::decode::{Codec, DecodeError};
 use crate::error::Error;
 use crate::msglib::MsgLibrary;
-use crate::recording::{AttachmentInfo, MetadataInfo, Warning};
+use crate::recording::{AttachmentInfo, MetadataInfo, Phases, Warning};
 use crate::tables::{ChannelRef, TableKey, TableRows, TableSet};
 
 /// What to ingest and how.
@@ -60,6 +61,7 @@ pub struct Pipeline<'a> {
     pub start_time: Option<i64>,
     pub end_time: Option<i64>,
     pub topics_seen: Vec<String>,
+    pub phases: Phases,
 }
 
 /// Messages of one unit, decoded per table.
@@ -95,6 +97,7 @@ impl<'a> Pipeline<'a> {
             start_time: None,
             end_time: None,
             topics_seen: Vec::new(),
+            phases: Phases::default(),
         })
     }
 
@@ -170,6 +173,7 @@ impl<'a> Pipeline<'a> {
         let units = std::mem::take(&mut self.pending);
         self.pending_bytes = 0;
         let places: Vec<Place> = units.iter().map(|u| u.place.clone()).collect();
+        let started = Instant::now();
         let expanded: Vec<Result<Expanded, UnitError>> = self.pool.install(|| units.into_par_iter().map(|u| (u.expand)()).collect());
         // Channels defined inside units apply from there on: register them in file order first.
         let mut good: Vec<(usize, Expanded)> = Vec::with_capacity(expanded.len());
@@ -188,10 +192,14 @@ impl<'a> Pipeline<'a> {
                 Err(what) => self.damage(&places[i], what.to_string(), None)?,
             }
         }
+        self.phases.expand += started.elapsed().as_secs_f64();
+        let started = Instant::now();
         let mut decoded = self.decode(&good);
         if self.demote_misfits(&decoded) {
             decoded = self.decode(&good);
         }
+        self.phases.decode += started.elapsed().as_secs_f64();
+        let started = Instant::now();
         // Units in the order of their first message (chunks need not be stored in time order);
         // the tables merge what still arrives out of order.
         decoded.sort_by_key(|(i, unit)| (unit.rows.iter().filter_map(|(_, r)| r.log_time.iter().min()).min().copied(), *i));
@@ -216,6 +224,11 @@ impl<'a> Pipeline<'a> {
                 self.tables.append(table, rows)?;
             }
         }
+        self.phases.append += started.elapsed().as_secs_f64();
+        let started = Instant::now();
+        let tables = &mut self.tables;
+        self.pool.install(|| tables.write_pending())?;
+        self.phases.encode += started.elapsed().as_secs_f64();
         Ok(())
     }
 

@@ -58,6 +58,25 @@ pub struct Recording {
     pub skipped_messages: u64,
     pub recovered: bool,
     pub warnings: Vec<Warning>,
+    /// Where the ingest spent its time; not part of `recording.json`.
+    #[serde(skip)]
+    pub phases: Phases,
+}
+
+/// Wall-clock seconds of each step of an ingest (the parallel ones on every worker at once); the
+/// rest of the run is reading the container.
+#[derive(Clone, Debug, Default)]
+pub struct Phases {
+    /// Decompressing units and splitting them into records.
+    pub expand: f64,
+    /// Messages to Arrow columns.
+    pub decode: f64,
+    /// Columns to record batches, sorted by log time where they were not.
+    pub append: f64,
+    /// Parquet: levels, pages, compression, writing row groups.
+    pub encode: f64,
+    /// Closing the tables (and merging sorted runs).
+    pub finish: f64,
 }
 
 impl Recording {

@@ -120,7 +120,7 @@ fn connection(header: &Fields, data: &[u8]) -> Result<(SchemaDef, ChannelDef), R
 }
 
 /// The records of a byte buffer (a decompressed chunk): (header, data range).
-fn records(buf: &[u8]) -> Result<Vec<(Fields, std::ops::Range<usize>)>, RecordError> {
+fn records(buf: &[u8]) -> Result<Vec<(Header, std::ops::Range<usize>)>, RecordError> {
     let mut out = Vec::new();
     let mut pos = 0;
     let u32_at = |p: usize| -> Result<usize, RecordError> {
@@ -135,10 +135,43 @@ fn records(buf: &[u8]) -> Result<Vec<(Fields, std::ops::Range<usize>)>, RecordEr
         if end > buf.len() {
             return Err(RecordError::RecordPastChunk { at: pos });
         }
-        out.push((Fields::parse(header).map_err(|e| RecordError::InChunk { at: pos, inner: Box::new(e) })?, dpos + 4..end));
+        let header = match message_header(header) {
+            Some((conn, time)) => Header::Message { conn, time },
+            None => Header::Other(Fields::parse(header).map_err(|e| RecordError::InChunk { at: pos, inner: Box::new(e) })?),
+        };
+        out.push((header, dpos + 4..end));
         pos = end;
     }
     Ok(out)
+}
+
+/// A record header inside a chunk: message headers (nearly all of them) are read in place.
+enum Header {
+    Message { conn: u32, time: i64 },
+    Other(Fields),
+}
+
+/// The connection and time of a message record's header (`op=0x02`, `conn`, `time`), read without
+/// allocating; None for any other header or one that is not exactly that, which the general
+/// parser then reads or reports.
+fn message_header(mut b: &[u8]) -> Option<(u32, i64)> {
+    let (mut op, mut conn, mut time) = (None, None, None);
+    while !b.is_empty() {
+        let n = u32::from_le_bytes(b.get(..4)?.try_into().ok()?) as usize;
+        let field = b.get(4..4usize.checked_add(n)?)?;
+        match field {
+            [b'o', b'p', b'=', v] => op = Some(*v),
+            [b'c', b'o', b'n', b'n', b'=', v @ ..] => conn = Some(u32::from_le_bytes(v.try_into().ok()?)),
+            [b't', b'i', b'm', b'e', b'=', v @ ..] if v.len() == 8 => {
+                let sec = u32::from_le_bytes(v[..4].try_into().ok()?) as i64;
+                let nsec = u32::from_le_bytes(v[4..].try_into().ok()?) as i64;
+                time = Some(sec * 1_000_000_000 + nsec);
+            }
+            _ => return None,
+        }
+        b = &b[4 + n..];
+    }
+    (op? == OP_MESSAGE).then_some((conn?, time?))
 }
 
 fn decompress(compression: &str, data: &[u8], size: usize) -> Result<Vec<u8>, UnitError> {
@@ -164,21 +197,20 @@ fn expand_chunk(compression: &str, size: usize, data: &[u8]) -> Result<Expanded,
     let buffer = decompress(compression, data, size)?;
     let mut items = Vec::new();
     for (h, range) in records(&buffer)? {
-        match h.op()? {
-            OP_CONNECTION => {
-                let (schema, channel) = connection(&h, &buffer[range])?;
-                items.push(Item::Schema { id: channel.schema_id, schema });
-                items.push(Item::Channel(channel));
-            }
-            OP_MESSAGE => items.push(Item::Message(RawMessage {
-                channel: h.u32("conn")?,
-                log_time: h.time("time")?,
-                publish_time: None,
-                sequence: None,
-                data: range,
-            })),
-            _ => {}
-        }
+        let (conn, time) = match h {
+            Header::Message { conn, time } => (conn, time),
+            Header::Other(h) => match h.op()? {
+                OP_CONNECTION => {
+                    let (schema, channel) = connection(&h, &buffer[range])?;
+                    items.push(Item::Schema { id: channel.schema_id, schema });
+                    items.push(Item::Channel(channel));
+                    continue;
+                }
+                OP_MESSAGE => (h.u32("conn")?, h.time("time")?),
+                _ => continue,
+            },
+        };
+        items.push(Item::Message(RawMessage { channel: conn, log_time: time, publish_time: None, sequence: None, data: range }));
     }
     Ok(Expanded { buffer, items })
 }

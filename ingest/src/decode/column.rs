@@ -48,6 +48,11 @@ pub struct StructColumn {
     pub layouts: Vec<Layout>,
     pub children: Vec<Column>,
     pub len: usize,
+    /// The fields' sizes when every one is a fixed-size number: a run of such structs (a list of
+    /// taxels, of 3-vectors) is read as one block and scattered into the columns.
+    packed: Option<Vec<usize>>,
+    /// Each field's place in a packed struct, reused from run to run.
+    offsets: Vec<usize>,
 }
 
 impl StructColumn {
@@ -57,7 +62,21 @@ impl StructColumn {
             layouts: fields.iter().map(|(_, l)| l.clone()).collect(),
             children: fields.iter().map(|(_, l)| Column::new(l)).collect(),
             len: 0,
+            packed: fields.iter().map(|(_, l)| if let Layout::Prim(p) = l { Some(p.size()) } else { None }).collect::<Option<Vec<_>>>().filter(|s| !s.is_empty()),
+            offsets: Vec::new(),
         }
+    }
+
+    /// Reads `n` structs in a row as one block when they are packed; false when they are not (or
+    /// the block does not fit) and nothing was read.
+    fn decode_packed(&mut self, r: &mut Reader, n: usize) -> bool {
+        let Some(sizes) = &self.packed else { return false };
+        let Some((block, stride, big)) = r.packed_block(sizes, n, &mut self.offsets) else { return false };
+        for (child, &offset) in self.children.iter_mut().zip(&self.offsets) {
+            child.gather(block, stride, offset, big);
+        }
+        self.len += n;
+        true
     }
 
     pub fn decode(&mut self, r: &mut Reader) -> Result<(), DecodeError> {
@@ -206,12 +225,44 @@ impl Column {
             Self::F32(b) => block!(b, f32),
             Self::F64(b) => block!(b, f64),
             other => {
+                if let Self::Struct(s) = other {
+                    if n > 0 && s.decode_packed(r, n) {
+                        return Ok(());
+                    }
+                }
                 for _ in 0..n {
                     other.decode(r)?;
                 }
             }
         }
         Ok(())
+    }
+
+    /// Appends the field at `offset` of every `stride`-byte struct in `block`: a primitive column.
+    fn gather(&mut self, block: &[u8], stride: usize, offset: usize, big: bool) {
+        macro_rules! gather {
+            ($b:expr, $t:ty) => {{
+                const N: usize = std::mem::size_of::<$t>();
+                for s in block.chunks_exact(stride) {
+                    let a: [u8; N] = s[offset..offset + N].try_into().expect("N bytes");
+                    $b.append_value(if big { <$t>::from_be_bytes(a) } else { <$t>::from_le_bytes(a) });
+                }
+            }};
+        }
+        match self {
+            Self::Bool(b) => block.chunks_exact(stride).for_each(|s| b.append_value(s[offset] != 0)),
+            Self::I8(b) => gather!(b, i8),
+            Self::U8(b) => gather!(b, u8),
+            Self::I16(b) => gather!(b, i16),
+            Self::U16(b) => gather!(b, u16),
+            Self::I32(b) => gather!(b, i32),
+            Self::U32(b) => gather!(b, u32),
+            Self::I64(b) => gather!(b, i64),
+            Self::U64(b) => gather!(b, u64),
+            Self::F32(b) => gather!(b, f32),
+            Self::F64(b) => gather!(b, f64),
+            _ => unreachable!("packed structs hold only fixed-size numbers"),
+        }
     }
 
     /// Appends one value from a JSON message (field values as JSON Schema declared them).
@@ -327,5 +378,91 @@ fn min_wire_size(l: &Layout) -> usize {
         Layout::List(_) => 4,
         Layout::Fixed(item, n) => n * min_wire_size(item),
         Layout::Empty => 0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use arrow::array::{Array, AsArray};
+    use arrow::datatypes::{Float64Type, UInt16Type, UInt32Type, UInt8Type};
+
+    use super::super::Codec;
+
+    const DEF: &str = "Taxel[] taxels\nVec3[] vectors\nMixed[] mixed\n================================================================================\nMSG: p/Taxel\nuint16 x\nuint16 y\nuint16 z\n================================================================================\nMSG: p/Vec3\nfloat64 x\nfloat64 y\nfloat64 z\n================================================================================\nMSG: p/Mixed\nuint8 a\nuint32 b\n";
+
+    /// The three lists' columns after decoding one message.
+    fn decode(encoding: &str, schema_encoding: &str, bytes: &[u8]) -> Vec<arrow::array::ArrayRef> {
+        let codec = Codec::compile("p/Msg", schema_encoding, DEF.as_bytes(), encoding).codec;
+        let mut rows = codec.new_rows();
+        codec.decode(bytes, &mut rows).unwrap();
+        rows.finish_columns()
+    }
+
+    fn field<'a>(list: &'a arrow::array::ArrayRef, i: usize) -> &'a arrow::array::ArrayRef {
+        list.as_list::<i32>().values().as_struct().column(i)
+    }
+
+    /// Little-endian CDR as a writer lays it out: members aligned to their size from the end of
+    /// the header, the first struct of a run aligned to its first member.
+    #[test]
+    fn runs_of_number_structs_read_as_blocks_match_their_cdr_layout() {
+        let mut b = vec![0, 1, 0, 0];
+        b.extend(2u32.to_le_bytes());
+        for v in [1u16, 2, 3, 4, 5, 6] {
+            b.extend(v.to_le_bytes());
+        }
+        // Offset 16: the count, then 4 bytes of padding before the first float64 at 24.
+        b.extend(1u32.to_le_bytes());
+        b.extend([0; 4]);
+        for v in [0.5f64, -1.5, 2.25] {
+            b.extend(v.to_le_bytes());
+        }
+        b.extend(2u32.to_le_bytes());
+        for (a, v) in [(7u8, 70000u32), (8, 80000)] {
+            b.push(a);
+            b.extend([0; 3]);
+            b.extend(v.to_le_bytes());
+        }
+        let cols = decode("cdr", "ros2msg", &b);
+        assert_eq!(field(&cols[0], 1).as_primitive::<UInt16Type>().values(), &[2, 5]);
+        assert_eq!(field(&cols[0], 2).as_primitive::<UInt16Type>().values(), &[3, 6]);
+        assert_eq!(field(&cols[1], 2).as_primitive::<Float64Type>().values(), &[2.25]);
+        assert_eq!(field(&cols[2], 0).as_primitive::<UInt8Type>().values(), &[7, 8]);
+        assert_eq!(field(&cols[2], 1).as_primitive::<UInt32Type>().values(), &[70000, 80000]);
+    }
+
+    /// ROS1 packs members without padding.
+    #[test]
+    fn runs_of_number_structs_read_as_blocks_match_their_ros1_layout() {
+        let mut b = Vec::new();
+        b.extend(1u32.to_le_bytes());
+        for v in [9u16, 10, 11] {
+            b.extend(v.to_le_bytes());
+        }
+        b.extend(0u32.to_le_bytes());
+        b.extend(2u32.to_le_bytes());
+        for (a, v) in [(1u8, 5u32), (2, 6)] {
+            b.push(a);
+            b.extend(v.to_le_bytes());
+        }
+        let cols = decode("ros1", "ros1msg", &b);
+        assert_eq!(field(&cols[0], 2).as_primitive::<UInt16Type>().values(), &[11]);
+        assert_eq!(cols[1].len(), 1);
+        assert_eq!(field(&cols[1], 0).len(), 0);
+        assert_eq!(field(&cols[2], 1).as_primitive::<UInt32Type>().values(), &[5, 6]);
+    }
+
+    /// A run that the message ends inside is reported field by field, as without blocks.
+    #[test]
+    fn a_cut_run_names_the_field_it_ends_in() {
+        let mut b = Vec::new();
+        b.extend(2u32.to_le_bytes());
+        for v in [1u16, 2, 3, 4] {
+            b.extend(v.to_le_bytes());
+        }
+        let codec = Codec::compile("p/Msg", "ros1msg", DEF.as_bytes(), "ros1").codec;
+        let mut rows = codec.new_rows();
+        let e = codec.decode(&b, &mut rows).unwrap_err().to_string();
+        assert_eq!(e, "field y: message ends after 12 bytes, 2 more were needed at byte 12");
     }
 }

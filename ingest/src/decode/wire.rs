@@ -187,6 +187,40 @@ impl<'a> Reader<'a> {
         }
     }
 
+    /// The alignment of a primitive of `size` bytes: none in ROS1, its size up to the
+    /// encapsulation's maximum in CDR.
+    #[inline]
+    fn alignment(&self, size: usize) -> usize {
+        match self.format {
+            Format::Ros1 => 1,
+            Format::Cdr { max_align, .. } => size.min(max_align),
+        }
+    }
+
+    /// A run of `n` structs made only of primitives of these sizes, as one block and the stride
+    /// between structs (`offsets` gets each field's place in a struct): when the wire lays every
+    /// struct out the same, always in ROS1, in CDR when the run starts aligned to the widest field
+    /// and the struct's size is a multiple of it. None (nothing read) otherwise, or when the
+    /// block does not fit, so that reading field by field says where it ends.
+    pub fn packed_block(&mut self, sizes: &[usize], n: usize, offsets: &mut Vec<usize>) -> Option<(&'a [u8], usize, bool)> {
+        offsets.clear();
+        let (mut end, mut widest) = (0usize, 1usize);
+        for &size in sizes {
+            let a = self.alignment(size);
+            end = end.next_multiple_of(a);
+            offsets.push(end);
+            end += size;
+            widest = widest.max(a);
+        }
+        let start = self.pos.next_multiple_of(self.alignment(*sizes.first()?));
+        let total = n.checked_mul(end)?;
+        if start % widest != 0 || end % widest != 0 || start.checked_add(total)? > self.buf.len() {
+            return None;
+        }
+        self.pos = start + total;
+        Some((&self.buf[start..start + total], end, self.big_endian()))
+    }
+
     /// `n` primitives of `size` bytes each, aligned as one would be, as raw bytes.
     pub fn prim_block(&mut self, n: usize, size: usize) -> WireResult<(&'a [u8], bool)> {
         if n > 0 {

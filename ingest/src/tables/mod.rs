@@ -6,6 +6,7 @@
 //! table already holds start a new sorted run, and the runs are merged when the table is closed,
 //! so memory stays bounded by a row group per run.
 
+mod file;
 pub mod reader;
 
 use std::collections::HashMap;
@@ -26,6 +27,7 @@ use crate::decode::column::StructColumn;
 use crate::decode::Codec;
 use crate::error::Error;
 use crate::msglib::Provenance;
+use file::TableFile;
 
 /// Rows buffered per table before a row group is flushed: bounds memory per table.
 const ROW_GROUP_BYTES: usize = 16 << 20;
@@ -87,7 +89,9 @@ pub struct Table {
     pub codec: Arc<Codec>,
     schema: SchemaRef,
     has_publish_time: bool,
-    writer: Option<ArrowWriter<File>>,
+    writer: Option<TableFile>,
+    /// Batches appended since the last encoding, in order.
+    pending: Vec<RecordBatch>,
     path: PathBuf,
     /// Files of earlier sorted runs (rows arrived earlier than the run being written held).
     runs: Vec<PathBuf>,
@@ -107,7 +111,10 @@ fn arrow_schema(codec: &Codec, publish_time: bool) -> SchemaRef {
 }
 
 fn writer_properties() -> WriterProperties {
-    // Sensor values rarely repeat: dictionary pages cost time and then fall back anyway.
+    // Sensor values rarely repeat: dictionary pages cost time and then fall back anyway. zstd at
+    // level 1 by measurement on the ingest benchmark: LZ4_RAW ingests 6 % and snappy 10 % faster
+    // but writes 1.30x and 1.34x the bytes (uncompressed: 1.3x faster, 1.6x the bytes); every
+    // Parquet reader (pyarrow, polars, DuckDB) reads zstd.
     WriterProperties::builder().set_compression(Compression::ZSTD(ZstdLevel::try_new(1).expect("level 1"))).set_dictionary_enabled(false).build()
 }
 
@@ -197,19 +204,23 @@ fn merge_files(inputs: &[PathBuf], out: &Path, schema: &SchemaRef) -> Result<(),
 }
 
 impl Table {
-    fn writer(&mut self) -> Result<&mut ArrowWriter<File>, Error> {
+    fn parquet_error(&self) -> impl Fn(parquet::errors::ParquetError) -> Error + '_ {
+        |source| Error::Parquet { path: self.path.clone(), source }
+    }
+
+    fn writer(&mut self) -> Result<&mut TableFile, Error> {
         if self.writer.is_none() {
             let f = File::create(&self.path).map_err(|e| Error::io(&self.path, e))?;
-            let w = ArrowWriter::try_new(f, self.schema.clone(), Some(writer_properties())).map_err(|e| Error::Parquet { path: self.path.clone(), source: e })?;
-            self.writer = Some(w);
+            self.writer = Some(TableFile::create(f, self.schema.clone(), writer_properties()).map_err(self.parquet_error())?);
         }
         Ok(self.writer.as_mut().expect("opened above"))
     }
 
     /// Closes the run being written and starts the next one in a file of its own.
     fn start_run(&mut self) -> Result<(), Error> {
+        TableSet::encode(std::slice::from_mut(self))?;
         if let Some(w) = self.writer.take() {
-            w.close().map_err(|e| Error::Parquet { path: self.path.clone(), source: e })?;
+            w.close().map_err(self.parquet_error())?;
         }
         let run = self.path.with_extension(format!("run{}", self.runs.len()));
         std::fs::rename(&self.path, &run).map_err(|e| Error::io(&run, e))?;
@@ -331,6 +342,7 @@ impl TableSet {
             codec,
             has_publish_time: publish_time,
             writer: None,
+            pending: Vec::new(),
             path: self.root.join(file),
             runs: Vec::new(),
             run_end: None,
@@ -375,13 +387,7 @@ impl TableSet {
         if t.run_end.is_some_and(|end| first < end) {
             t.start_run()?;
         }
-        let path = t.path.clone();
-        let w = t.writer()?;
-        let err = |e| Error::Parquet { path: path.clone(), source: e };
-        w.write(&batch).map_err(err)?;
-        if w.in_progress_size() >= ROW_GROUP_BYTES {
-            w.flush().map_err(err)?;
-        }
+        t.pending.push(batch);
         t.run_end = Some(t.run_end.map_or(last, |e| e.max(last)));
         t.info.rows += n as u64;
         t.info.first_log_time = Some(t.info.first_log_time.map_or(first, |f| f.min(first)));
@@ -414,14 +420,36 @@ impl TableSet {
         names
     }
 
+    /// Encodes the batches appended since the last call, every table's leaf columns in parallel
+    /// on the current thread pool, and closes the row groups that reached their size.
+    pub fn write_pending(&mut self) -> Result<(), Error> {
+        Self::encode(&mut self.tables)
+    }
+
+    fn encode(tables: &mut [Table]) -> Result<(), Error> {
+        let mut work: Vec<(&mut TableFile, Vec<RecordBatch>)> = Vec::new();
+        let mut paths: Vec<&Path> = Vec::new();
+        for t in tables.iter_mut().filter(|t| !t.pending.is_empty()) {
+            t.writer()?;
+            paths.push(&t.path);
+            work.push((t.writer.as_mut().expect("opened above"), std::mem::take(&mut t.pending)));
+        }
+        // Which table failed is not known from a parallel error: name the first of them.
+        let failed = |source| Error::Parquet { path: paths.first().map_or_else(PathBuf::new, |p| p.to_path_buf()), source };
+        file::write_all(&mut work).map_err(&failed)?;
+        let mut full: Vec<&mut TableFile> = work.into_iter().map(|(f, _)| f).filter(|f| f.in_progress_size() >= ROW_GROUP_BYTES).collect();
+        file::close_row_groups(&mut full).map_err(&failed)
+    }
+
     /// Closes every file (a table that received no rows still gets one, with its schema) and gives
     /// the tables their final names.
     pub fn finish(mut self) -> Result<Vec<TableInfo>, Error> {
+        self.write_pending()?;
         let names = self.final_names();
         for (t, name) in self.tables.iter_mut().zip(names) {
             t.writer()?;
             let writer = t.writer.take().expect("opened above");
-            writer.close().map_err(|e| Error::Parquet { path: t.path.clone(), source: e })?;
+            writer.close().map_err(t.parquet_error())?;
             if !t.runs.is_empty() {
                 t.merge_runs()?;
             }
