@@ -1,7 +1,8 @@
 //! Ingest benchmark (numbers, not assertions). The same ≥ 500 MB recording (a 100 Hz XELA-like
 //! tactile stream, 100 Hz F/T, 50 Hz poses) is written three ways: a zstd MCAP (ROS1 encoding,
 //! the mcap crate's writer), an lz4 ROS1 bag and a rosbag2 `.db3` (CDR). Each is ingested to
-//! Parquet with 1 and 2 worker threads; decompression alone is timed to show the bound.
+//! Parquet with 1 and 2 worker threads, each in a fresh process of its own (this binary again)
+//! so that its peak memory is its own; reading and decompressing alone is timed to show the bound.
 //!
 //!   cargo bench --workspace --bench ingest
 //!   TAXEL_BENCH_MB=100 TAXEL_BENCH_FORMATS=mcap,bag,db3 cargo bench --workspace --bench ingest
@@ -24,7 +25,18 @@ use taxel_ingest::msglib::MsgLibrary;
 use taxel_ingest::rosbag1::BagEvents;
 use taxel_ingest::rosbag2::{self, Db3Events};
 
+/// Set in the child processes that run one ingest: `FILE JOBS READ_RATE`.
+const CHILD: &str = "TAXEL_BENCH_INGEST";
+
 fn main() {
+    if let Ok(args) = std::env::var(CHILD) {
+        let mut a = args.splitn(3, ' ');
+        let (jobs, read_rate, file) = (a.next().unwrap().parse().unwrap(), a.next().unwrap().parse().unwrap(), Path::new(a.next().unwrap()));
+        let mb_file = std::fs::metadata(file).unwrap().len() as f64 / 1e6;
+        let rate = ingest_once(file, jobs, mb_file, read_rate);
+        println!("RATE {rate}");
+        return;
+    }
     let mb: u64 = std::env::var("TAXEL_BENCH_MB").ok().and_then(|v| v.parse().ok()).unwrap_or(520);
     let base = std::env::var("TAXEL_BENCH_DIR").unwrap_or_else(|_| std::env::temp_dir().display().to_string());
     let formats = std::env::var("TAXEL_BENCH_FORMATS").unwrap_or_else(|_| "mcap,bag,db3".into());
@@ -45,7 +57,7 @@ fn main() {
         let mb_file = std::fs::metadata(&file).unwrap().len() as f64 / 1e6;
         println!("\n{format}: generated {mb_file:.0} MB in {:.1} s", t.elapsed().as_secs_f64());
         let read_rate = read_only(&file, mb_file);
-        run_ingest(dir.path(), &file, mb_file, read_rate);
+        run_ingest(&file, read_rate);
         if !keep {
             std::fs::remove_file(&file).unwrap();
         }
@@ -94,35 +106,46 @@ fn expand_all(events: impl Iterator<Item = Result<Event, taxel_ingest::Error>>) 
     bytes
 }
 
-fn run_ingest(dir: &Path, file: &Path, mb_file: f64, read_rate: f64) {
+fn run_ingest(file: &Path, read_rate: f64) {
     let mut rates = Vec::new();
     for jobs in [1, 2] {
-        let _ = std::fs::write("/proc/self/clear_refs", "5");
-        let rss_before = kb("VmRSS:");
-        let (secs, (rec, parquet)) = best_of(2, || {
-            let out = dir.join(format!("out{jobs}"));
-            let rec = ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
-            let parquet: u64 = std::fs::read_dir(out.join("topics")).unwrap().flatten().map(|e| e.metadata().unwrap().len()).sum();
-            std::fs::remove_dir_all(&out).unwrap();
-            (rec, parquet)
-        });
-        let rate = mb_file / secs;
-        rates.push(rate);
-        println!(
-            "ingest --jobs {jobs}: {} messages in {secs:.2} s = {rate:.0} MB/s of recording ({:.0} MB/s per thread, {:.0} % of reading alone), Parquet {:.0} MB, peak RSS {:.0} MB (was {:.0} MB before)",
-            rec.message_count,
-            rate / jobs as f64,
-            100.0 * rate / jobs as f64 / read_rate,
-            parquet as f64 / 1e6,
-            kb("VmHWM:") as f64 / 1e3,
-            rss_before as f64 / 1e3
-        );
-        let p = &rec.phases;
-        let steps = [("reading", secs - p.expand - p.decode - p.append - p.encode - p.finish), ("expanding", p.expand), ("decoding", p.decode), ("batching", p.append), ("Parquet encoding", p.encode), ("closing", p.finish)];
-        let line: Vec<String> = steps.iter().map(|(name, t)| format!("{name} {:.0} %", 100.0 * t / secs)).collect();
-        let bound = steps.iter().max_by(|a, b| a.1.total_cmp(&b.1)).expect("steps").0;
-        println!("  time (wall, of the best run): {}; bound by {bound}", line.join(", "));
+        let out = std::process::Command::new(std::env::current_exe().unwrap()).env(CHILD, format!("{jobs} {read_rate} {}", file.display())).output().unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "the ingest with --jobs {jobs} failed: {text}{}", String::from_utf8_lossy(&out.stderr));
+        for line in text.lines() {
+            match line.strip_prefix("RATE ") {
+                Some(rate) => rates.push(rate.parse::<f64>().unwrap()),
+                None => println!("{line}"),
+            }
+        }
     }
     println!("  --jobs 2 / --jobs 1: {:.2}x", rates[1] / rates[0]);
+}
+
+/// One ingest with `jobs` workers (the best of two runs), in a process of its own. MB/s.
+fn ingest_once(file: &Path, jobs: usize, mb_file: f64, read_rate: f64) -> f64 {
+    let dir = tempfile::tempdir_in(file.parent().unwrap()).unwrap();
+    let (secs, (rec, parquet)) = best_of(2, || {
+        let out = dir.path().join("out");
+        let rec = ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
+        let parquet: u64 = std::fs::read_dir(out.join("topics")).unwrap().flatten().map(|e| e.metadata().unwrap().len()).sum();
+        std::fs::remove_dir_all(&out).unwrap();
+        (rec, parquet)
+    });
+    let rate = mb_file / secs;
+    println!(
+        "ingest --jobs {jobs}: {} messages in {secs:.2} s = {rate:.0} MB/s of recording ({:.0} MB/s per thread, {:.0} % of reading alone), Parquet {:.0} MB, peak RSS {:.0} MB",
+        rec.message_count,
+        rate / jobs as f64,
+        100.0 * rate / jobs as f64 / read_rate,
+        parquet as f64 / 1e6,
+        kb("VmHWM:") as f64 / 1e3,
+    );
+    let p = &rec.phases;
+    let steps = [("reading", secs - p.expand - p.decode - p.append - p.encode - p.finish), ("expanding", p.expand), ("decoding", p.decode), ("batching", p.append), ("Parquet encoding", p.encode), ("closing", p.finish)];
+    let line: Vec<String> = steps.iter().map(|(name, t)| format!("{name} {:.0} %", 100.0 * t / secs)).collect();
+    let bound = steps.iter().max_by(|a, b| a.1.total_cmp(&b.1)).expect("steps").0;
+    println!("  time (wall, of the best run): {}; bound by {bound}", line.join(", "));
+    rate
 }
 

@@ -26,7 +26,7 @@ pub struct IngestOptions {
 }
 
 /// Bytes of compressed units decoded together: bounds memory, keeps every core busy.
-const BATCH_BYTES: u64 = 16 << 20;
+const BATCH_BYTES: u64 = 8 << 20;
 const BATCH_UNITS: usize = 256;
 
 struct PendingUnit {
