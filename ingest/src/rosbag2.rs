@@ -328,11 +328,16 @@ impl Db3Events {
                 Ok(None) => break,
                 Err(e) => return Err(self.row_error(self.last_id, e)),
             };
-            let get = |r: &rusqlite::Row| -> rusqlite::Result<(i64, i64, i64, Vec<u8>)> { Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)) };
-            let (id, topic, time, data) = get(row).map_err(|e| self.row_error(self.last_id, e))?;
-            self.last_id = id;
+            let get = |r: &rusqlite::Row| -> rusqlite::Result<(i64, i64, i64)> { Ok((r.get(0)?, r.get(1)?, r.get(2)?)) };
+            let (id, topic, time) = get(row).map_err(|e| self.row_error(self.last_id, e))?;
             let start = buffer.len();
-            buffer.extend_from_slice(&data);
+            match row.get_ref(3) {
+                // The blob is copied once, from SQLite's page straight into the unit.
+                Ok(rusqlite::types::ValueRef::Blob(data)) => buffer.extend_from_slice(data),
+                // Anything else converts as the typed getter converts it, or is the row's error.
+                _ => buffer.extend_from_slice(&row.get::<_, Vec<u8>>(3).map_err(|e| self.row_error(self.last_id, e))?),
+            }
+            self.last_id = id;
             items.push(Item::Message(RawMessage { channel: topic as u32, log_time: time, publish_time: None, sequence: None, data: start..buffer.len() }));
             if buffer.len() >= UNIT_BYTES {
                 break;
