@@ -60,6 +60,10 @@ pub struct TrainArgs {
     /// Online: ε-greedy exploration of discrete learners.
     #[arg(long, default_value_t = 0.1, requires = "online")]
     pub epsilon: f64,
+    /// Fitting steps of the offline evaluation after training (FQE, default 25000 or the config's
+    /// fqe_steps); 0 leaves FQE out.
+    #[arg(long)]
+    pub fqe_steps: Option<u64>,
 }
 
 struct Bar(ProgressBar);
@@ -72,10 +76,18 @@ impl Progress for Bar {
             self.0.set_message(m.join("  "));
         }
     }
+
+    fn fqe(&mut self, step: u64, total: u64) {
+        if step == 1 {
+            self.0.set_length(total);
+            self.0.set_message("offline evaluation: fitting FQE (--fqe-steps sets its length, 0 leaves it out)");
+        }
+        self.0.set_position(step);
+    }
 }
 
 pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
-    let overrides = Overrides { dataset: a.dataset, steps: a.steps, seed: a.seed, observation: a.observation, action_column: a.action };
+    let overrides = Overrides { dataset: a.dataset, steps: a.steps, seed: a.seed, observation: a.observation, action_column: a.action, fqe_steps: a.fqe_steps };
     let config = TrainConfig::for_command(&a.algorithm, a.config.as_deref(), overrides)?;
     let device = a.device.parse::<DeviceChoice>()?.resolve()?;
     // Training allocates and frees many mid-sized tensors a step: keep freed memory for reuse.
@@ -121,6 +133,14 @@ pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
             t += &format!(", FQE {f:.3}");
         }
         t += &format!(" (data's discounted return {:.3})", o.behaviour_discounted_return);
+        let total = s.training_seconds + s.evaluation_seconds;
+        t += &format!(
+            "\n  time: training {:.1} s, offline evaluation {:.1} s ({:.0} % of the run{})",
+            s.training_seconds,
+            s.evaluation_seconds,
+            100.0 * s.evaluation_seconds / total.max(f64::MIN_POSITIVE),
+            o.fqe_backups.map_or(String::new(), |_| "; --fqe-steps 0 leaves FQE out".into())
+        );
         t
     })
 }

@@ -49,6 +49,18 @@ fn collect_train_eval_on_cartpole() {
     assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
     let more = json_of(&taxel(&["--json", "train", "dqn", "--out", run_s, "--steps", "600", "--resume"]));
     assert_eq!(more["resumed_from"], 400);
+    // --fqe-steps overrides the config's 100 (150 steps, a target copy every 50: 3 backups), and
+    // 0 leaves FQE out; the summary says what training and evaluation cost.
+    let fqe = dir.path().join("fqe150");
+    let f = json_of(&taxel(&["--json", "train", "dqn", "--dataset", d_s, "--out", fqe.to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--steps", "100", "--fqe-steps", "150"]));
+    assert_eq!(f["offline"]["fqe_backups"], 3, "{f}");
+    assert!(f["training_seconds"].as_f64().unwrap() > 0.0 && f["evaluation_seconds"].as_f64().unwrap() > 0.0, "{f}");
+    let none = dir.path().join("fqe0");
+    let n = json_of(&taxel(&["--json", "train", "dqn", "--dataset", d_s, "--out", none.to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--steps", "100", "--fqe-steps", "0"]));
+    assert!(n["offline"]["fqe_initial_value"].is_null() && n["offline"]["fqe_backups"].is_null(), "{n}");
+    assert!(std::fs::read_to_string(none.join("config.toml")).unwrap().contains("fqe_steps = 0"));
+    let text = taxel(&["train", "dqn", "--dataset", d_s, "--out", dir.path().join("fqe-text").to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--steps", "100"]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("offline evaluation"), "{}", String::from_utf8_lossy(&text.stdout));
     let bad = taxel(&["train", "ppo", "--dataset", d_s, "--out", dir.path().join("x").to_str().unwrap()]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("no learner \"ppo\""));

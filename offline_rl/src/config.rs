@@ -80,6 +80,8 @@ pub struct Overrides {
     pub seed: Option<u64>,
     pub observation: Option<Vec<String>>,
     pub action_column: Option<String>,
+    /// Fitting steps of the offline evaluation (FQE); 0 leaves it out.
+    pub fqe_steps: Option<u64>,
 }
 
 impl TrainConfig {
@@ -94,7 +96,8 @@ impl TrainConfig {
             None => Self::default(),
         };
         c.algorithm = algorithm.parse()?;
-        let Overrides { dataset, steps, seed, observation, action_column } = overrides;
+        let Overrides { dataset, steps, seed, observation, action_column, fqe_steps } = overrides;
+        c.fqe_steps = fqe_steps.unwrap_or(c.fqe_steps);
         c.dataset = dataset.unwrap_or(c.dataset);
         c.steps = steps.unwrap_or(c.steps);
         c.seed = seed.unwrap_or(c.seed);

@@ -46,7 +46,8 @@ pub struct OfflineMetrics {
 
 const CHUNK: usize = 4096;
 
-pub fn offline_metrics(learner: &dyn Learner, data: &OfflineData, config: &TrainConfig, device: Device) -> Result<OfflineMetrics, Error> {
+/// `fqe_progress` hears (step, of steps) of the FQE fit.
+pub fn offline_metrics(learner: &dyn Learner, data: &OfflineData, config: &TrainConfig, device: Device, fqe_progress: &mut dyn FnMut(u64, u64)) -> Result<OfflineMetrics, Error> {
     config.check()?;
     let (on, set) = if data.holdout.is_empty() { ("train", &data.train) } else { ("holdout", &data.holdout) };
     let initial: Vec<u32> = if data.holdout.is_empty() { episode_starts(data) } else { data.holdout_initial.clone() };
@@ -75,7 +76,7 @@ pub fn offline_metrics(learner: &dyn Learner, data: &OfflineData, config: &Train
     // than the held-out episodes give.
     let fqe = (config.fqe_steps > 0 && have_q).then(|| {
         let all: Vec<u32> = data.train.iter().chain(&data.holdout).copied().collect();
-        fqe(learner, data, &all, &episode_starts(data), config, device)
+        fqe(learner, data, &all, &episode_starts(data), config, device, fqe_progress)
     });
     Ok(OfflineMetrics {
         on: on.into(),
@@ -125,7 +126,7 @@ fn discounted_returns(data: &OfflineData, initial: &[u32], gamma: f64) -> f64 {
 }
 
 /// Fitted Q Evaluation: a fresh Q-function regressed on r + γ(1−d) Q⁻(s', π(s')) over the set.
-fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], config: &TrainConfig, device: Device) -> f64 {
+fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], config: &TrainConfig, device: Device, progress: &mut dyn FnMut(u64, u64)) -> f64 {
     use rand::Rng;
     let init = taxel_torch::seeded(config.seed ^ 0xF0E);
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xF0E);
@@ -176,6 +177,7 @@ fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], 
         if (step + 1) % config.fqe_target_every == 0 {
             polyak(&target, opt.parameters(), 1.0);
         }
+        progress(step + 1, config.fqe_steps);
     }
     let s0 = data.observations(initial, device);
     tch::no_grad(|| scalar(&eval(false, &s0, &learner.act(&s0)).mean(Kind::Float)))

@@ -3,6 +3,7 @@
 //! offline evaluation on held-out episodes, the exported policy and curve plots.
 
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -22,6 +23,8 @@ use crate::learner::Learner;
 /// Progress of a run, for a progress bar.
 pub trait Progress {
     fn step(&mut self, step: u64, total: u64, metrics: &[(&'static str, f64)]);
+    /// A step of the offline evaluation's FQE fit, after training.
+    fn fqe(&mut self, _step: u64, _total: u64) {}
 }
 
 impl Progress for () {
@@ -37,6 +40,10 @@ pub struct RunSummary {
     pub last_metrics: Vec<(String, f64)>,
     pub offline: OfflineMetrics,
     pub device: String,
+    /// Wall-clock seconds of the gradient steps (this session's, on resume) and of the offline
+    /// evaluation after them (FQE's fit most of it).
+    pub training_seconds: f64,
+    pub evaluation_seconds: f64,
 }
 
 /// The RNG of step `step`: every step draws from its own stream, so a resumed run replays the
@@ -96,6 +103,7 @@ pub fn train(config: &TrainConfig, run: &Path, resume: bool, device: Device, pro
     let mut metrics = dir.metrics(start)?;
     let mut last = Vec::new();
     let mut good_checkpoint = checkpoints.latest().map(|(s, _)| format!("step {s}")).unwrap_or_else(|| "none yet".into());
+    let training = Instant::now();
     for step in start + 1..=config.steps {
         let mut rng = step_rng(config.seed, step);
         let batch = data.sample(&mut rng, config.batch_size, device);
@@ -117,7 +125,10 @@ pub fn train(config: &TrainConfig, run: &Path, resume: bool, device: Device, pro
         last = m;
     }
 
-    let offline = offline_metrics(learner.as_ref(), &data, &config, device)?;
+    let training_seconds = training.elapsed().as_secs_f64();
+    let evaluating = Instant::now();
+    let offline = offline_metrics(learner.as_ref(), &data, &config, device, &mut |step, total| progress.fqe(step, total))?;
+    let evaluation_seconds = evaluating.elapsed().as_secs_f64();
     dir.write_json("offline_eval.json", &offline)?;
     export_policy(learner.as_ref(), &data, &config, run)?;
     dir.plot_curves()?;
@@ -129,5 +140,7 @@ pub fn train(config: &TrainConfig, run: &Path, resume: bool, device: Device, pro
         last_metrics: last.into_iter().map(|(n, v)| (n.to_owned(), v)).collect(),
         offline,
         device: format!("{device:?}"),
+        training_seconds,
+        evaluation_seconds,
     })
 }
