@@ -2,9 +2,9 @@
 //! lz4 frames, connections, message data, index data, chunk info). Read through the index at the
 //! end when it is intact; a linear scan of the chunks otherwise (a truncated bag loses its index).
 
-use std::collections::HashMap;
 use std::fs::File;
 use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError};
@@ -46,28 +46,42 @@ pub enum RecordError {
     InChunk { at: usize, inner: Box<RecordError> },
 }
 
-/// The `name=value` fields of a record header.
+/// The `name=value` fields of a record header, kept as places in its bytes: parsing allocates one
+/// small list, whether the bytes are owned (a top-level record) or borrowed (a chunk's message).
 #[derive(Debug, Default)]
-pub struct Fields(HashMap<String, Vec<u8>>);
+pub struct Fields<B = Vec<u8>> {
+    bytes: B,
+    /// (name, value) ranges in `bytes`, in header order.
+    spans: Vec<(Range<usize>, Range<usize>)>,
+}
 
-impl Fields {
-    pub fn parse(mut b: &[u8]) -> Result<Self, RecordError> {
-        let mut m = HashMap::new();
-        while !b.is_empty() {
-            if b.len() < 4 {
+impl<B: AsRef<[u8]>> Fields<B> {
+    pub fn parse(bytes: B) -> Result<Self, RecordError> {
+        let b = bytes.as_ref();
+        let mut spans = Vec::new();
+        let mut pos = 0;
+        while pos < b.len() {
+            if b.len() - pos < 4 {
                 return Err(RecordError::FieldLength);
             }
-            let n = u32::from_le_bytes(b[..4].try_into().expect("4 bytes")) as usize;
-            let field = b.get(4..4 + n).ok_or(RecordError::FieldPastHeader)?;
+            let n = u32::from_le_bytes(b[pos..pos + 4].try_into().expect("4 bytes")) as usize;
+            let start = pos + 4;
+            let field = b.get(start..start + n).ok_or(RecordError::FieldPastHeader)?;
             let eq = field.iter().position(|&c| c == b'=').ok_or(RecordError::FieldWithoutEquals)?;
-            m.insert(String::from_utf8_lossy(&field[..eq]).into_owned(), field[eq + 1..].to_vec());
-            b = &b[4 + n..];
+            spans.push((start..start + eq, start + eq + 1..start + n));
+            pos = start + n;
         }
-        Ok(Self(m))
+        Ok(Self { bytes, spans })
+    }
+
+    /// A field's value; the last one when a name repeats.
+    fn get(&self, k: &str) -> Option<&[u8]> {
+        let b = self.bytes.as_ref();
+        self.spans.iter().rev().find(|(name, _)| &b[name.clone()] == k.as_bytes()).map(|(_, value)| &b[value.clone()])
     }
 
     fn bytes(&self, k: &str) -> Result<&[u8], RecordError> {
-        self.0.get(k).map(Vec::as_slice).ok_or_else(|| RecordError::MissingField { field: k.to_owned() })
+        self.get(k).ok_or_else(|| RecordError::MissingField { field: k.to_owned() })
     }
 
     pub fn op(&self) -> Result<u8, RecordError> {
@@ -98,12 +112,12 @@ impl Fields {
     }
 
     pub fn opt_string(&self, k: &str) -> Option<String> {
-        self.0.get(k).map(|v| String::from_utf8_lossy(v).into_owned())
+        self.get(k).map(|v| String::from_utf8_lossy(v).into_owned())
     }
 }
 
 /// A connection record: its header names the id and topic, its data is the connection header.
-fn connection(header: &Fields, data: &[u8]) -> Result<(SchemaDef, ChannelDef), RecordError> {
+fn connection<B: AsRef<[u8]>>(header: &Fields<B>, data: &[u8]) -> Result<(SchemaDef, ChannelDef), RecordError> {
     let id = header.u32("conn")?;
     let topic = header.string("topic")?;
     let c = Fields::parse(data).map_err(|e| RecordError::Connection { id, inner: Box::new(e) })?;
@@ -120,7 +134,7 @@ fn connection(header: &Fields, data: &[u8]) -> Result<(SchemaDef, ChannelDef), R
 }
 
 /// The records of a byte buffer (a decompressed chunk): (header, data range).
-fn records(buf: &[u8]) -> Result<Vec<(Header, std::ops::Range<usize>)>, RecordError> {
+fn records(buf: &[u8]) -> Result<Vec<(Fields<&[u8]>, Range<usize>)>, RecordError> {
     let mut out = Vec::new();
     let mut pos = 0;
     let u32_at = |p: usize| -> Result<usize, RecordError> {
@@ -135,43 +149,10 @@ fn records(buf: &[u8]) -> Result<Vec<(Header, std::ops::Range<usize>)>, RecordEr
         if end > buf.len() {
             return Err(RecordError::RecordPastChunk { at: pos });
         }
-        let header = match message_header(header) {
-            Some((conn, time)) => Header::Message { conn, time },
-            None => Header::Other(Fields::parse(header).map_err(|e| RecordError::InChunk { at: pos, inner: Box::new(e) })?),
-        };
-        out.push((header, dpos + 4..end));
+        out.push((Fields::parse(header).map_err(|e| RecordError::InChunk { at: pos, inner: Box::new(e) })?, dpos + 4..end));
         pos = end;
     }
     Ok(out)
-}
-
-/// A record header inside a chunk: message headers (nearly all of them) are read in place.
-enum Header {
-    Message { conn: u32, time: i64 },
-    Other(Fields),
-}
-
-/// The connection and time of a message record's header (`op=0x02`, `conn`, `time`), read without
-/// allocating; None for any other header or one that is not exactly that, which the general
-/// parser then reads or reports.
-fn message_header(mut b: &[u8]) -> Option<(u32, i64)> {
-    let (mut op, mut conn, mut time) = (None, None, None);
-    while !b.is_empty() {
-        let n = u32::from_le_bytes(b.get(..4)?.try_into().ok()?) as usize;
-        let field = b.get(4..4usize.checked_add(n)?)?;
-        match field {
-            [b'o', b'p', b'=', v] => op = Some(*v),
-            [b'c', b'o', b'n', b'n', b'=', v @ ..] => conn = Some(u32::from_le_bytes(v.try_into().ok()?)),
-            [b't', b'i', b'm', b'e', b'=', v @ ..] if v.len() == 8 => {
-                let sec = u32::from_le_bytes(v[..4].try_into().ok()?) as i64;
-                let nsec = u32::from_le_bytes(v[4..].try_into().ok()?) as i64;
-                time = Some(sec * 1_000_000_000 + nsec);
-            }
-            _ => return None,
-        }
-        b = &b[4 + n..];
-    }
-    (op? == OP_MESSAGE).then_some((conn?, time?))
 }
 
 fn decompress(compression: &str, data: &[u8], size: usize) -> Result<Vec<u8>, UnitError> {
@@ -197,20 +178,15 @@ fn expand_chunk(compression: &str, size: usize, data: &[u8]) -> Result<Expanded,
     let buffer = decompress(compression, data, size)?;
     let mut items = Vec::new();
     for (h, range) in records(&buffer)? {
-        let (conn, time) = match h {
-            Header::Message { conn, time } => (conn, time),
-            Header::Other(h) => match h.op()? {
-                OP_CONNECTION => {
-                    let (schema, channel) = connection(&h, &buffer[range])?;
-                    items.push(Item::Schema { id: channel.schema_id, schema });
-                    items.push(Item::Channel(channel));
-                    continue;
-                }
-                OP_MESSAGE => (h.u32("conn")?, h.time("time")?),
-                _ => continue,
-            },
-        };
-        items.push(Item::Message(RawMessage { channel: conn, log_time: time, publish_time: None, sequence: None, data: range }));
+        match h.op()? {
+            OP_CONNECTION => {
+                let (schema, channel) = connection(&h, &buffer[range])?;
+                items.push(Item::Schema { id: channel.schema_id, schema });
+                items.push(Item::Channel(channel));
+            }
+            OP_MESSAGE => items.push(Item::Message(RawMessage { channel: h.u32("conn")?, log_time: h.time("time")?, publish_time: None, sequence: None, data: range })),
+            _ => {}
+        }
     }
     Ok(Expanded { buffer, items })
 }
@@ -330,7 +306,7 @@ impl BagEvents {
         let mut data = vec![0u8; dlen as usize];
         self.file.read_exact(&mut data).map_err(|_| truncated("data"))?;
         self.pos = offset + 8 + hlen + dlen;
-        let header = Fields::parse(&header).map_err(|e| Error::malformed(&self.path, offset, "a valid record header", e))?;
+        let header = Fields::parse(header).map_err(|e| Error::malformed(&self.path, offset, "a valid record header", e))?;
         Ok(Some(TopRecord { offset, header, data }))
     }
 
