@@ -240,16 +240,7 @@ pub fn expand_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Expanded, UnitE
                 items.push(Item::Schema { id: header.id as u32, schema: SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() } })
             }
             Record::Channel(c) => items.push(Item::Channel(channel_def(c))),
-            Record::Message { header, data } => {
-                let start = data.as_ptr() as usize - buffer.as_ptr() as usize;
-                items.push(Item::Message(RawMessage {
-                    channel: header.channel_id as u32,
-                    log_time: header.log_time as i64,
-                    publish_time: Some(header.publish_time as i64),
-                    sequence: Some(header.sequence),
-                    data: start..start + data.len(),
-                }));
-            }
+            // Messages were read in place above; the parser is left only the ones it rejects.
             _ => {}
         }
     }
