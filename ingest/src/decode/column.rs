@@ -126,17 +126,6 @@ fn kind(v: &Value) -> &'static str {
     }
 }
 
-/// Appends `n` primitives from a raw block in the wire's byte order.
-macro_rules! extend_block {
-    ($b:expr, $t:ty, $bytes:expr, $big:expr) => {{
-        const N: usize = std::mem::size_of::<$t>();
-        for c in $bytes.chunks_exact(N) {
-            let a: [u8; N] = c.try_into().expect("N bytes");
-            $b.append_value(if $big { <$t>::from_be_bytes(a) } else { <$t>::from_le_bytes(a) });
-        }
-    }};
-}
-
 impl Column {
     pub fn new(layout: &Layout) -> Self {
         if !layout.has_columns() {
@@ -205,40 +194,37 @@ impl Column {
         Ok(())
     }
 
-    /// `n` values in a row: primitive arrays are read as one block.
+    /// `n` values in a row: numbers, and structs of numbers, are read as one block.
     fn decode_many(&mut self, r: &mut Reader, n: usize) -> Result<(), DecodeError> {
-        macro_rules! block {
-            ($b:expr, $t:ty) => {{
-                let (bytes, big) = r.prim_block(n, std::mem::size_of::<$t>())?;
-                extend_block!($b, $t, bytes, big);
-            }};
+        if let Some(size) = self.number_size() {
+            let (bytes, big) = r.prim_block(n, size)?;
+            self.gather(bytes, size, 0, big);
+            return Ok(());
         }
-        match self {
-            Self::I8(b) => block!(b, i8),
-            Self::U8(b) => block!(b, u8),
-            Self::I16(b) => block!(b, i16),
-            Self::U16(b) => block!(b, u16),
-            Self::I32(b) => block!(b, i32),
-            Self::U32(b) => block!(b, u32),
-            Self::I64(b) => block!(b, i64),
-            Self::U64(b) => block!(b, u64),
-            Self::F32(b) => block!(b, f32),
-            Self::F64(b) => block!(b, f64),
-            other => {
-                if let Self::Struct(s) = other {
-                    if n > 0 && s.decode_packed(r, n) {
-                        return Ok(());
-                    }
-                }
-                for _ in 0..n {
-                    other.decode(r)?;
-                }
+        if let Self::Struct(s) = self {
+            if n > 0 && s.decode_packed(r, n) {
+                return Ok(());
             }
+        }
+        for _ in 0..n {
+            self.decode(r)?;
         }
         Ok(())
     }
 
-    /// Appends the field at `offset` of every `stride`-byte struct in `block`: a primitive column.
+    /// The wire size of a number column's values; None for other columns.
+    fn number_size(&self) -> Option<usize> {
+        Some(match self {
+            Self::Bool(_) | Self::I8(_) | Self::U8(_) => 1,
+            Self::I16(_) | Self::U16(_) => 2,
+            Self::I32(_) | Self::U32(_) | Self::F32(_) => 4,
+            Self::I64(_) | Self::U64(_) | Self::F64(_) => 8,
+            _ => return None,
+        })
+    }
+
+    /// Appends the value at `offset` of every `stride`-byte element of `block` (a run of numbers,
+    /// `stride` their size, or one field of a run of structs): a number column.
     fn gather(&mut self, block: &[u8], stride: usize, offset: usize, big: bool) {
         macro_rules! gather {
             ($b:expr, $t:ty) => {{
