@@ -46,7 +46,8 @@ pub struct Pipeline<'a> {
     pub tables: TableSet,
     options: &'a IngestOptions,
     out: PathBuf,
-    pool: rayon::ThreadPool,
+    /// The `--jobs` workers: expanding, decoding and Parquet encoding all run on them.
+    pub pool: rayon::ThreadPool,
     pub library: MsgLibrary,
     input: usize,
     has_publish_time: bool,
@@ -221,7 +222,9 @@ impl<'a> Pipeline<'a> {
                     self.start_time = Some(self.start_time.map_or(first, |s| s.min(first)));
                     self.end_time = Some(self.end_time.map_or(last, |e| e.max(last)));
                 }
-                self.tables.append(table, rows)?;
+                // In the pool: a table starting a sorted run encodes what it holds first.
+                let tables = &mut self.tables;
+                self.pool.install(|| tables.append(table, rows))?;
             }
         }
         self.phases.append += started.elapsed().as_secs_f64();

@@ -3,8 +3,6 @@
 //! pages, compression) side by side while only appending the finished chunks is sequential.
 
 use std::fs::File;
-use std::ops::Range;
-
 use std::sync::Arc;
 
 use arrow::array::{Array, ArrayRef, AsArray, FixedSizeListArray, ListArray, RecordBatch, StructArray};
@@ -20,8 +18,8 @@ pub struct TableFile {
     file: SerializedFileWriter<File>,
     factory: ArrowRowGroupWriterFactory,
     fields: Vec<FieldRef>,
-    /// The leaf columns each top-level field has, in order.
-    leaf_ranges: Vec<Range<usize>>,
+    /// Per leaf column: its top-level field and its place among that field's leaves.
+    leaves: Vec<(usize, usize)>,
     /// The row group in progress, a writer per leaf column; None between row groups.
     columns: Option<Vec<ArrowColumnWriter>>,
 }
@@ -34,11 +32,13 @@ impl TableFile {
         // The ArrowWriter adds the Arrow schema to the footer exactly as readers expect it.
         let (file, factory) = ArrowWriter::try_new(f, schema.clone(), Some(properties))?.into_serialized_writer()?;
         let descr = file.schema_descr();
-        let roots: Vec<usize> = (0..descr.num_columns()).map(|leaf| descr.get_column_root_idx(leaf)).collect();
-        let leaf_ranges = (0..schema.fields().len())
-            .map(|field| roots.iter().position(|&r| r == field).map_or(0..0, |first| first..first + roots.iter().filter(|&&r| r == field).count()))
-            .collect();
-        Ok(Self { file, factory, fields: schema.fields().iter().cloned().collect(), leaf_ranges, columns: None })
+        let mut leaves: Vec<(usize, usize)> = Vec::with_capacity(descr.num_columns());
+        for leaf in 0..descr.num_columns() {
+            let field = descr.get_column_root_idx(leaf);
+            let before = leaves.iter().filter(|(f, _)| *f == field).count();
+            leaves.push((field, before));
+        }
+        Ok(Self { file, factory, fields: schema.fields().iter().cloned().collect(), leaves, columns: None })
     }
 
     /// Bytes the row group in progress holds once encoded (as `ArrowWriter::in_progress_size`).
@@ -54,7 +54,7 @@ impl TableFile {
         Ok(())
     }
 
-    /// Finishes the row group in progress: its chunks were closed in parallel by [`close_all`].
+    /// Finishes the row group in progress with its closed chunks (see [`close_row_groups`]).
     fn append_chunks(&mut self, chunks: Vec<ArrowColumnChunk>) -> Result<(), ParquetError> {
         let mut row_group = self.file.next_row_group()?;
         for chunk in chunks {
@@ -65,10 +65,7 @@ impl TableFile {
     }
 
     pub fn close(mut self) -> Result<(), ParquetError> {
-        if let Some(columns) = self.columns.take() {
-            let chunks = columns.into_iter().map(ArrowColumnWriter::close).collect::<Result<Vec<_>, _>>()?;
-            self.append_chunks(chunks)?;
-        }
+        close_row_groups(&mut [&mut self]).map_err(|(_, e)| e)?;
         self.file.close()?;
         Ok(())
     }
@@ -76,28 +73,31 @@ impl TableFile {
 
 /// Encodes each file's batches into its row group in progress. Every leaf column is a task of
 /// its own: its levels depend only on the fields above it, so it is cut out of its column,
-/// leveled a piece of rows at a time and written, in the batches' order.
-pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)]) -> Result<(), ParquetError> {
+/// leveled a piece of rows at a time and written, in the batches' order. An error says which file
+/// (its index in `files`) failed.
+pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)]) -> Result<(), (usize, ParquetError)> {
     let mut work = Vec::new();
-    for (f, batches) in files.iter_mut() {
-        f.open_row_group()?;
-        let TableFile { fields, leaf_ranges, columns, .. } = &mut **f;
-        for (leaf, writer) in columns.as_mut().expect("opened above").iter_mut().enumerate() {
-            let field = leaf_ranges.iter().position(|r| r.contains(&leaf)).expect("every leaf belongs to a field");
-            work.push((writer, &fields[field], field, leaf - leaf_ranges[field].start, &*batches));
+    for (i, (f, batches)) in files.iter_mut().enumerate() {
+        f.open_row_group().map_err(|e| (i, e))?;
+        let TableFile { fields, leaves, columns, .. } = &mut **f;
+        for (writer, &(field, offset)) in columns.as_mut().expect("opened above").iter_mut().zip(leaves.iter()) {
+            work.push((i, writer, &fields[field], field, offset, &*batches));
         }
     }
-    work.into_par_iter().try_for_each(|(writer, field_ref, field, offset, batches)| {
-        for batch in batches {
-            let (path, column) = leaf_path(field_ref, batch.column(field), offset)?;
-            for start in (0..batch.num_rows()).step_by(PIECE_ROWS) {
-                let piece = column.slice(start, PIECE_ROWS.min(batch.num_rows() - start));
-                for leaf in compute_leaves(&path, &piece)? {
-                    writer.write(&leaf)?;
+    work.into_par_iter().try_for_each(|(i, writer, field_ref, field, offset, batches)| {
+        let mut write = || -> Result<(), ParquetError> {
+            for batch in batches {
+                let (path, column) = leaf_path(field_ref, batch.column(field), offset)?;
+                for start in (0..batch.num_rows()).step_by(PIECE_ROWS) {
+                    let piece = column.slice(start, PIECE_ROWS.min(batch.num_rows() - start));
+                    for leaf in compute_leaves(&path, &piece)? {
+                        writer.write(&leaf)?;
+                    }
                 }
             }
-        }
-        Ok(())
+            Ok(())
+        };
+        write().map_err(|e| (i, e))
     })
 }
 
@@ -144,18 +144,18 @@ fn leaf_path(field: &FieldRef, array: &ArrayRef, leaf: usize) -> Result<(FieldRe
     Ok((Arc::new(field.as_ref().clone().with_data_type(data_type)), array))
 }
 
-/// Closes the row groups in progress of these files, their column chunks in parallel.
-pub fn close_row_groups(files: &mut [&mut TableFile]) -> Result<(), ParquetError> {
-    let closing: Vec<(usize, Vec<ArrowColumnWriter>)> = files.iter_mut().enumerate().filter_map(|(i, f)| f.columns.take().map(|c| (i, c))).collect();
-    let flat: Vec<(usize, ArrowColumnWriter)> = closing.into_iter().flat_map(|(i, cs)| cs.into_iter().map(move |c| (i, c))).collect();
-    let chunks: Vec<(usize, ArrowColumnChunk)> = flat.into_par_iter().map(|(i, c)| c.close().map(|chunk| (i, chunk))).collect::<Result<_, _>>()?;
+/// Closes the row groups in progress of these files, their column chunks in parallel. An error
+/// says which file (its index in `files`) failed.
+pub fn close_row_groups(files: &mut [&mut TableFile]) -> Result<(), (usize, ParquetError)> {
+    let closing: Vec<(usize, ArrowColumnWriter)> = files.iter_mut().enumerate().filter_map(|(i, f)| f.columns.take().map(|c| (i, c))).flat_map(|(i, cs)| cs.into_iter().map(move |c| (i, c))).collect();
+    let chunks: Vec<(usize, ArrowColumnChunk)> = closing.into_par_iter().map(|(i, c)| c.close().map(|chunk| (i, chunk)).map_err(|e| (i, e))).collect::<Result<_, _>>()?;
     let mut by_file: Vec<Vec<ArrowColumnChunk>> = (0..files.len()).map(|_| Vec::new()).collect();
     for (i, chunk) in chunks {
         by_file[i].push(chunk);
     }
-    for (f, chunks) in files.iter_mut().zip(by_file) {
+    for (i, (f, chunks)) in files.iter_mut().zip(by_file).enumerate() {
         if !chunks.is_empty() {
-            f.append_chunks(chunks)?;
+            f.append_chunks(chunks).map_err(|e| (i, e))?;
         }
     }
     Ok(())

@@ -434,11 +434,9 @@ impl TableSet {
             paths.push(&t.path);
             work.push((t.writer.as_mut().expect("opened above"), std::mem::take(&mut t.pending)));
         }
-        // Which table failed is not known from a parallel error: name the first of them.
-        let failed = |source| Error::Parquet { path: paths.first().map_or_else(PathBuf::new, |p| p.to_path_buf()), source };
-        file::write_all(&mut work).map_err(&failed)?;
-        let mut full: Vec<&mut TableFile> = work.into_iter().map(|(f, _)| f).filter(|f| f.in_progress_size() >= ROW_GROUP_BYTES).collect();
-        file::close_row_groups(&mut full).map_err(&failed)
+        file::write_all(&mut work).map_err(|(i, source)| Error::Parquet { path: paths[i].to_owned(), source })?;
+        let (mut full, full_paths): (Vec<&mut TableFile>, Vec<&Path>) = work.into_iter().map(|(f, _)| f).zip(paths).filter(|(f, _)| f.in_progress_size() >= ROW_GROUP_BYTES).unzip();
+        file::close_row_groups(&mut full).map_err(|(i, source)| Error::Parquet { path: full_paths[i].to_owned(), source })
     }
 
     /// Closes every file (a table that received no rows still gets one, with its schema) and gives
