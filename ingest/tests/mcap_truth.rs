@@ -1,4 +1,5 @@
-//! Every topic of every MCAP fixture, ingested, gives exactly the values of its truth file.
+//! Every topic of every MCAP fixture, ingested, gives exactly the values of its truth file, with
+//! one worker and with several (Parquet columns are encoded on every worker).
 
 mod common;
 
@@ -12,9 +13,15 @@ fn options(jobs: usize) -> IngestOptions {
 }
 
 fn check(file: &Path, truth: &Path) {
+    for jobs in [1, 3] {
+        check_with(file, truth, jobs);
+    }
+}
+
+fn check_with(file: &Path, truth: &Path, jobs: usize) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let rec = ingest(&[file.to_owned()], &out, &options(2), &mut |_, _| {}).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    let rec = ingest(&[file.to_owned()], &out, &options(jobs), &mut |_, _| {}).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
     let truth = load_json(truth);
     assert_eq!(rec.message_count, truth["message_count"].as_u64().unwrap(), "{}", file.display());
     assert_eq!(rec.start_time, truth["start_time"].as_i64());

@@ -1,6 +1,7 @@
-//! The Parquet encoding runs on every worker (each leaf column of each table on its own): the
-//! tables must hold the same rows whatever the number of workers, and carry the Arrow schema in
-//! their footer as a plain `ArrowWriter` writes it, so that readers restore timestamps and types.
+//! The Parquet encoding runs on every worker (each leaf column of each table on its own; the
+//! truth-file tests run with one worker and with several): the files carry the Arrow schema in
+//! their footer as a plain `ArrowWriter` writes it, so that readers restore timestamps and types,
+//! and a table larger than a row group is split into several.
 
 mod common;
 
@@ -9,29 +10,15 @@ use parquet::file::reader::{FileReader, SerializedFileReader};
 use taxel_ingest::ingest::{ingest, IngestOptions};
 
 #[test]
-fn tables_are_the_same_with_one_worker_or_several() {
+fn tables_carry_the_arrow_schema_in_their_footer() {
     let dir = tempfile::tempdir().unwrap();
-    for name in ["ros1_zstd.mcap", "ros2_lz4.mcap"] {
-        let file = fixtures().join("mcap").join(name);
-        let outs: Vec<_> = [1, 3]
-            .iter()
-            .map(|&jobs| {
-                let out = dir.path().join(format!("{name}-{jobs}"));
-                let rec = ingest(&[file.clone()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
-                (out, rec)
-            })
-            .collect();
-        let (one, several) = (&outs[0], &outs[1]);
-        assert!(one.1.tables.iter().any(|t| t.schema.contains("[]")), "{name} has list columns");
-        for (a, b) in one.1.tables.iter().zip(&several.1.tables) {
-            assert_eq!(a.file, b.file);
-            let (ta, tb) = (read_table(&one.0.join(&a.file)), read_table(&several.0.join(&b.file)));
-            assert_eq!(ta.num_rows() as u64, a.rows);
-            assert_eq!(ta, tb, "{name}: {} differs between 1 and 3 workers", a.file);
-            let footer = SerializedFileReader::new(std::fs::File::open(one.0.join(&a.file)).unwrap()).unwrap();
-            let keys = footer.metadata().file_metadata().key_value_metadata().cloned().unwrap_or_default();
-            assert!(keys.iter().any(|kv| kv.key == "ARROW:schema"), "{}: no Arrow schema in the footer", a.file);
-        }
+    let out = dir.path().join("out");
+    let rec = ingest(&[fixtures().join("mcap/ros1_zstd.mcap")], &out, &IngestOptions { topics: None, recover: false, jobs: 3, msg_path: None }, &mut |_, _| {}).unwrap();
+    assert!(rec.tables.iter().any(|t| t.schema.contains("[]")), "the recording has list columns");
+    for t in &rec.tables {
+        let footer = SerializedFileReader::new(std::fs::File::open(out.join(&t.file)).unwrap()).unwrap();
+        let keys = footer.metadata().file_metadata().key_value_metadata().cloned().unwrap_or_default();
+        assert!(keys.iter().any(|kv| kv.key == "ARROW:schema"), "{}: no Arrow schema in the footer", t.file);
     }
 }
 
