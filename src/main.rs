@@ -60,7 +60,7 @@ enum Command {
     Features(features_cmd::FeaturesCommand),
     /// Compute a dataset's rewards anew from a reward preset or expression, writing a new dataset.
     Relabel(features_cmd::RelabelArgs),
-    /// Train an offline learner (dqn, sac, cql, rbfq, bc) from a dataset into a run directory.
+    /// Train an offline learner (dqn, sac, cql, iql, td3bc, rbfq, bc) from a dataset into a run directory.
     Train(rl_cmd::TrainArgs),
     /// How good a trained policy is: returns in a built-in environment, or the offline metrics.
     Eval(rl_cmd::EvalArgs),

@@ -20,7 +20,8 @@ use crate::progress;
 
 #[derive(Args)]
 pub struct TrainArgs {
-    /// dqn, sac, cql (DQN+CQL for discrete actions, SAC+CQL(H) for continuous), rbfq or bc.
+    /// dqn, sac, cql (DQN+CQL for discrete actions, SAC+CQL(H) for continuous), iql, td3bc
+    /// (both continuous), rbfq or bc.
     pub algorithm: String,
     #[arg(long)]
     pub dataset: Option<PathBuf>,

@@ -8,9 +8,11 @@ use crate::config::TrainConfig;
 use crate::data::{ActionKind, OfflineData};
 use crate::dqn::Dqn;
 use crate::error::Error;
+use crate::iql::Iql;
 use crate::learner::Learner;
 use crate::rbfq::RbfQ;
 use crate::sac::Sac;
+use crate::td3bc::Td3Bc;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -19,6 +21,10 @@ pub enum Algorithm {
     Sac,
     /// DQN with the discrete CQL regulariser, or SAC with CQL(H), by the dataset's action type.
     Cql,
+    /// Implicit Q-Learning, continuous actions.
+    Iql,
+    /// TD3 with a behaviour-cloning term, continuous actions.
+    Td3bc,
     Rbfq,
     Bc,
 }
@@ -29,6 +35,8 @@ impl Algorithm {
             Self::Dqn => "dqn",
             Self::Sac => "sac",
             Self::Cql => "cql",
+            Self::Iql => "iql",
+            Self::Td3bc => "td3bc",
             Self::Rbfq => "rbfq",
             Self::Bc => "bc",
         }
@@ -38,7 +46,7 @@ impl Algorithm {
 impl std::str::FromStr for Algorithm {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self, Error> {
-        [Self::Dqn, Self::Sac, Self::Cql, Self::Rbfq, Self::Bc].into_iter().find(|a| a.name() == s).ok_or_else(|| Error::UnknownLearner { name: s.to_owned() })
+        [Self::Dqn, Self::Sac, Self::Cql, Self::Iql, Self::Td3bc, Self::Rbfq, Self::Bc].into_iter().find(|a| a.name() == s).ok_or_else(|| Error::UnknownLearner { name: s.to_owned() })
     }
 }
 
@@ -62,6 +70,8 @@ pub fn build(config: &TrainConfig, data: &OfflineData, device: Device) -> Result
             }
             Box::new(Sac::new(data.obs_dim, low.len(), &c.hidden, c.lr, c.gamma, s, device))
         }
+        (Algorithm::Iql, ActionKind::Continuous { low, .. }) => Box::new(Iql::new(data.obs_dim, low.len(), &c.hidden, c.lr, c.gamma, c.steps, c.iql.clone(), device)),
+        (Algorithm::Td3bc, ActionKind::Continuous { low, .. }) => Box::new(Td3Bc::new(data.obs_dim, low.len(), &c.hidden, c.lr, c.gamma, c.td3bc.clone(), device)),
         (Algorithm::Rbfq, ActionKind::Discrete { heads }) if heads.len() == 1 => Box::new(RbfQ::new(data, heads[0], c.gamma, c.rbfq.clone(), c.seed, device)),
         (Algorithm::Bc, a) => Box::new(Bc::new(data.obs_dim, a, &c.hidden, c.lr, device)),
         (alg, a) => return Err(Error::Unsupported { algorithm: alg.name().to_owned(), actions: a.describe() }),

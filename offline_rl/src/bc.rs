@@ -4,18 +4,18 @@
 use rand_chacha::ChaCha8Rng;
 use taxel_torch::checkpoint::Checkpoint;
 use taxel_torch::Adam;
-use tch::nn::{self, Module, VarStore};
+use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
 use crate::data::{ActionKind, TensorBatch};
 use crate::learner::{scalar, Learner};
-use crate::nets::{trunk, trunk_layers, Layer, Output, QNet, QSpec};
+use crate::nets::{trunk_layers, Layer, Output, QNet, QSpec, TanhActor};
 
 pub struct Bc {
     vs: VarStore,
     discrete: Option<QNet>,
     spec: Option<QSpec>,
-    continuous: Option<(taxel_torch::mlp::Mlp, nn::Linear)>,
+    continuous: Option<TanhActor>,
     hidden: Vec<i64>,
     opt: Adam,
 }
@@ -31,8 +31,7 @@ impl Bc {
                 spec = Some(s);
             }
             ActionKind::Continuous { low, .. } => {
-                let h = *hidden.last().unwrap_or(&(obs_dim as i64));
-                continuous = Some((trunk(&(vs.root() / "trunk"), obs_dim as i64, hidden), nn::linear(vs.root() / "mean", h, low.len() as i64, Default::default())));
+                continuous = Some(TanhActor::new(&vs.root(), obs_dim as i64, hidden, low.len() as i64));
             }
         }
         let opt = Adam::new(&vs, lr);
@@ -55,8 +54,8 @@ impl Learner for Bc {
                 }
                 (loss, agree / logits.len() as f64)
             }
-            (None, Some((t, mean))) => {
-                let pred = mean.forward(&t.forward(&b.obs)).tanh();
+            (None, Some(actor)) => {
+                let pred = actor.forward(&b.obs);
                 let loss = pred.mse_loss(&b.action, tch::Reduction::Mean);
                 let agree = scalar(&(&pred - &b.action).abs().mean(Kind::Float));
                 (loss, agree)
@@ -71,7 +70,7 @@ impl Learner for Bc {
     fn act(&self, obs: &Tensor) -> Tensor {
         tch::no_grad(|| match (&self.discrete, &self.continuous) {
             (Some(q), _) => Tensor::cat(&q.forward(obs).iter().map(|l| l.argmax(1, true)).collect::<Vec<_>>(), 1).to_kind(Kind::Float),
-            (None, Some((t, mean))) => mean.forward(&t.forward(obs)).tanh(),
+            (None, Some(actor)) => actor.forward(obs),
             _ => unreachable!("one of the two heads exists"),
         })
     }

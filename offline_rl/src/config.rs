@@ -1,5 +1,5 @@
 //! A run's settings: the ones every learner shares, and a table per learner family (`[dqn]`,
-//! `[sac]`, `[rbfq]`, each defined beside its learner, as d3rlpy gives each algorithm its config).
+//! `[sac]`, `[iql]`, `[td3bc]`, `[rbfq]`, each defined beside its learner, as d3rlpy gives each algorithm its config).
 //! Written to `RUN/config.toml`; a `--config` file may set any of them.
 
 use std::path::{Path, PathBuf};
@@ -10,8 +10,10 @@ use crate::algorithm::Algorithm;
 use crate::data::{ActionKind, Columns};
 use crate::dqn::DqnConfig;
 use crate::error::Error;
+use crate::iql::IqlConfig;
 use crate::rbfq::RbfConfig;
 use crate::sac::SacConfig;
+use crate::td3bc::Td3BcConfig;
 
 /// Everything a run needs; written to `RUN/config.toml`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -42,6 +44,8 @@ pub struct TrainConfig {
     pub action: Option<ActionKind>,
     pub dqn: DqnConfig,
     pub sac: SacConfig,
+    pub iql: IqlConfig,
+    pub td3bc: Td3BcConfig,
     pub rbfq: RbfConfig,
 }
 
@@ -67,6 +71,8 @@ impl Default for TrainConfig {
             action: None,
             dqn: DqnConfig::default(),
             sac: SacConfig::default(),
+            iql: IqlConfig::default(),
+            td3bc: Td3BcConfig::default(),
             rbfq: RbfConfig::default(),
         }
     }

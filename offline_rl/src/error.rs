@@ -12,7 +12,7 @@ pub enum Error {
     /// A loss or parameter became NaN or infinite; the last good checkpoint is kept.
     #[error("training diverged at step {step}: {what} is {value}; the last good checkpoint ({checkpoint}) is kept")]
     Diverged { step: u64, what: String, value: f64, checkpoint: String },
-    #[error("no learner {name:?} (dqn, sac, cql, rbfq, bc)")]
+    #[error("no learner {name:?} (dqn, sac, cql, iql, td3bc, rbfq, bc)")]
     UnknownLearner { name: String },
     #[error("{name} = 0 in the training config; it must be at least 1")]
     ZeroSetting { name: &'static str },
@@ -20,7 +20,7 @@ pub enum Error {
     Hidden { sizes: Vec<i64> },
     #[error("no dataset: pass --dataset D (or `dataset` in --config)")]
     NoDataset,
-    #[error("{algorithm} does not learn {actions} actions (DQN and RBF-Q: discrete; SAC: continuous; CQL and BC: both; RBF-Q: one head)")]
+    #[error("{algorithm} does not learn {actions} actions (DQN and RBF-Q: discrete; SAC, IQL and TD3+BC: continuous; CQL and BC: both; RBF-Q: one head)")]
     Unsupported { algorithm: String, actions: String },
     #[error("unknown action_semantics {name:?} (seed000-hybrid)")]
     UnknownSemantics { name: String },

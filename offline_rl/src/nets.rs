@@ -2,9 +2,11 @@
 //! keys of the exported `policy.safetensors`, and [`Layer`] lists say how to apply them.
 
 use serde::{Deserialize, Serialize};
+use taxel_torch::adam::{flat_target, polyak};
 use taxel_torch::mlp::{Activation, Mlp, MlpSpec};
-use tch::nn::{self, Module};
-use tch::Tensor;
+use taxel_torch::Adam;
+use tch::nn::{self, Module, VarStore};
+use tch::{Device, Tensor};
 
 
 /// One affine layer and the activation after it, as policy.json lists them.
@@ -133,6 +135,62 @@ impl Actor {
     }
 }
 
+/// A deterministic policy a = tanh(mean(trunk(s))): behaviour cloning's and TD3+BC's actor.
+pub struct TanhActor {
+    trunk: Mlp,
+    mean: nn::Linear,
+}
+
+impl TanhActor {
+    pub fn new(p: &nn::Path, obs_dim: i64, hidden: &[i64], act_dim: i64) -> Self {
+        let h = *hidden.last().unwrap_or(&obs_dim);
+        Self { trunk: trunk(&(p / "trunk"), obs_dim, hidden), mean: nn::linear(p / "mean", h, act_dim, Default::default()) }
+    }
+
+    pub fn forward(&self, obs: &Tensor) -> Tensor {
+        self.mean.forward(&self.trunk.forward(obs)).tanh()
+    }
+}
+
+/// IQL's policy (Kostrikov et al. 2021, as their code and d3rlpy build it): a Gaussian whose mean
+/// is tanh(μ(s)) and whose log standard deviation is one learned vector, not a function of the
+/// state, clipped to [−5, 2]. Not squashed, so the data's actions (±1 included) have a finite
+/// density; the greedy action is the mean, which exports as [`Output::Tanh`].
+pub struct GaussianActor {
+    mean: TanhActor,
+    log_std: Tensor,
+}
+
+impl GaussianActor {
+    pub fn new(p: &nn::Path, obs_dim: i64, hidden: &[i64], act_dim: i64) -> Self {
+        Self { mean: TanhActor::new(p, obs_dim, hidden, act_dim), log_std: p.var("log_std", &[act_dim], nn::Init::Const(0.0)) }
+    }
+
+    /// log π(a | s) of the given actions: [B, 1].
+    pub fn log_prob(&self, obs: &Tensor, action: &Tensor) -> Tensor {
+        let log_std = self.log_std.clamp(-5.0, 2.0);
+        let z = (action - self.mean.forward(obs)) / log_std.exp();
+        (z.square() * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln()).sum_dim_intlist(1, true, tch::Kind::Float)
+    }
+
+    /// A sample from the policy for the given standard normal noise, clipped to [−1, 1].
+    pub fn sample(&self, obs: &Tensor, noise: &Tensor) -> Tensor {
+        (self.mean.forward(obs) + self.log_std.clamp(-5.0, 2.0).exp() * noise).clamp(-1.0, 1.0)
+    }
+
+    pub fn deterministic(&self, obs: &Tensor) -> Tensor {
+        self.mean.forward(obs)
+    }
+}
+
+/// A state value V(s): an MLP to one output.
+pub fn value_net(p: &nn::Path, obs_dim: i64, hidden: &[i64]) -> Mlp {
+    let mut sizes = vec![obs_dim];
+    sizes.extend_from_slice(hidden);
+    sizes.push(1);
+    Mlp::new(p, MlpSpec { sizes, hidden_activation: Activation::Relu, output_activation: Activation::Identity })
+}
+
 /// Q(s, a) for continuous actions: an MLP on the concatenation.
 pub struct Critic {
     net: Mlp,
@@ -194,5 +252,59 @@ impl TwinCritic {
     /// min(Q1, Q2): [B, 1].
     pub fn min(&self, obs: &Tensor, action: &Tensor) -> Tensor {
         self.forward(obs, action).amin([0], false)
+    }
+}
+
+/// Twin critics with their Polyak-averaged target and their optimiser: what SAC, IQL and TD3+BC
+/// share. Checkpoints name them `critic` and `critic_target`.
+pub struct Critics {
+    pub vs: VarStore,
+    target_vs: VarStore,
+    /// The target's variables, flat (for one-kernel Polyak steps).
+    target_flat: Tensor,
+    pub online: TwinCritic,
+    pub target: TwinCritic,
+    pub opt: Adam,
+}
+
+impl Critics {
+    pub fn new(obs_dim: i64, act_dim: i64, hidden: &[i64], lr: f64, device: Device) -> Self {
+        let vs = VarStore::new(device);
+        let online = TwinCritic::new(&vs.root(), obs_dim, act_dim, hidden);
+        let mut target_vs = VarStore::new(device);
+        let target = TwinCritic::new(&target_vs.root(), obs_dim, act_dim, hidden);
+        target_vs.copy(&vs).expect("same networks");
+        target_vs.freeze();
+        let opt = Adam::new(&vs, lr);
+        let target_flat = flat_target(&target_vs, &opt);
+        Self { vs, target_vs, target_flat, online, target, opt }
+    }
+
+    /// The sum of both critics' mean squared errors of `q` ([2, B, 1]) against `y` ([B, 1]).
+    pub fn td_loss(q: &Tensor, y: &Tensor) -> Tensor {
+        q.mse_loss(&y.unsqueeze(0).expand_as(q), tch::Reduction::Mean) * 2.0
+    }
+
+    /// One Polyak step of the target towards the critics.
+    pub fn update_target(&self, tau: f64) {
+        polyak(&self.target_flat, self.opt.parameters(), tau);
+    }
+
+    /// min(Q1, Q2) without gradients, for the offline evaluation.
+    pub fn q_value(&self, obs: &Tensor, action: &Tensor) -> Tensor {
+        tch::no_grad(|| self.online.min(obs, action))
+    }
+
+    /// The actor's loss reaches the critics only through the action: `f` runs with the critics'
+    /// weights frozen, which spares a third of its backward pass.
+    pub fn frozen<T>(&mut self, f: impl FnOnce(&TwinCritic) -> T) -> T {
+        self.vs.freeze();
+        let out = f(&self.online);
+        self.vs.unfreeze();
+        out
+    }
+
+    pub fn stores(&mut self) -> [(&'static str, &mut VarStore); 2] {
+        [("critic", &mut self.vs), ("critic_target", &mut self.target_vs)]
     }
 }

@@ -5,7 +5,6 @@
 
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use taxel_torch::adam::{flat_target, polyak};
 use taxel_torch::checkpoint::Checkpoint;
 use taxel_torch::Adam;
 use tch::nn::VarStore;
@@ -13,7 +12,7 @@ use tch::{Device, Kind, Tensor};
 
 use crate::data::TensorBatch;
 use crate::learner::{normal, scalar, uniform, Learner};
-use crate::nets::{trunk_layers, Actor, Layer, Output, TwinCritic};
+use crate::nets::{trunk_layers, Actor, Critics, Layer, Output};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -36,17 +35,11 @@ impl Default for SacConfig {
 
 pub struct Sac {
     actor_vs: VarStore,
-    critic_vs: VarStore,
-    target_vs: VarStore,
-    /// The target critics' variables, flat (for Polyak steps).
-    target_flat: Tensor,
     alpha_vs: VarStore,
     actor: Actor,
-    critic: TwinCritic,
-    target: TwinCritic,
+    critics: Critics,
     log_alpha: Tensor,
     actor_opt: Adam,
-    critic_opt: Adam,
     alpha_opt: Adam,
     hidden: Vec<i64>,
     act_dim: usize,
@@ -59,19 +52,12 @@ impl Sac {
         let (o, a) = (obs_dim as i64, act_dim as i64);
         let actor_vs = VarStore::new(device);
         let actor = Actor::new(&actor_vs.root(), o, hidden, a);
-        let critic_vs = VarStore::new(device);
-        let critic = TwinCritic::new(&critic_vs.root(), o, a, hidden);
-        let mut target_vs = VarStore::new(device);
-        let target = TwinCritic::new(&target_vs.root(), o, a, hidden);
-        target_vs.copy(&critic_vs).expect("same networks");
-        target_vs.freeze();
+        let critics = Critics::new(o, a, hidden, lr, device);
         let alpha_vs = VarStore::new(device);
         let log_alpha = alpha_vs.root().var("log_alpha", &[1], tch::nn::Init::Const(config.initial_alpha.ln()));
         let actor_opt = Adam::new(&actor_vs, lr);
-        let critic_opt = Adam::new(&critic_vs, lr);
         let alpha_opt = Adam::new(&alpha_vs, lr);
-        let target_flat = flat_target(&target_vs, &critic_opt);
-        Self { actor_vs, critic_vs, target_vs, target_flat, alpha_vs, actor, critic, target, log_alpha, actor_opt, critic_opt, alpha_opt, hidden: hidden.to_vec(), act_dim, gamma, config }
+        Self { actor_vs, alpha_vs, actor, critics, log_alpha, actor_opt, alpha_opt, hidden: hidden.to_vec(), act_dim, gamma, config }
     }
 
     /// CQL(H)'s log-sum-exp of both critics over sampled actions, with their importance
@@ -80,7 +66,7 @@ impl Sac {
         let b = obs.size()[0];
         let n = self.config.cql_samples as i64;
         let rep = obs.repeat_interleave_self_int(n, 0, None);
-        let parts: Vec<Tensor> = sampled.iter().map(|(a, logp)| (self.critic.forward(&rep, a) - logp.unsqueeze(0)).view([2, b, n])).collect();
+        let parts: Vec<Tensor> = sampled.iter().map(|(a, logp)| (self.critics.online.forward(&rep, a) - logp.unsqueeze(0)).view([2, b, n])).collect();
         Tensor::cat(&parts, 2).logsumexp([2], true)
     }
 }
@@ -93,12 +79,11 @@ impl Learner for Sac {
         let alpha = self.log_alpha.exp().detach();
         let y: Tensor = tch::no_grad(|| {
             let (a2, logp2) = self.actor.sample(&b.next_obs, &normal(rng, batch, a_dim, dev));
-            let q_next = self.target.min(&b.next_obs, &a2) - &alpha * logp2;
+            let q_next = self.critics.target.min(&b.next_obs, &a2) - &alpha * logp2;
             &b.reward + self.gamma * (1.0 - &b.done) * q_next
         });
-        let q = self.critic.forward(&b.obs, &b.action);
-        // The sum of both critics' mean squared errors.
-        let mut critic_loss = q.mse_loss(&y.unsqueeze(0).expand_as(&q), tch::Reduction::Mean) * 2.0;
+        let q = self.critics.online.forward(&b.obs, &b.action);
+        let mut critic_loss = Critics::td_loss(&q, &y);
         let mut penalty = 0.0;
         if self.config.cql_alpha > 0.0 {
             let n = self.config.cql_samples;
@@ -117,22 +102,20 @@ impl Learner for Sac {
             penalty = scalar(&p) / 2.0;
             critic_loss += p * self.config.cql_alpha;
         }
-        self.critic_opt.minimize(&critic_loss);
+        self.critics.opt.minimize(&critic_loss);
 
-        // The actor's loss reaches the critics only through the action: their weights need no
-        // gradient, which spares a third of the backward pass.
-        self.critic_vs.freeze();
         let (a_pi, logp) = self.actor.sample(&b.obs, &normal(rng, batch, a_dim, dev));
-        let q_pi = self.critic.min(&b.obs, &a_pi);
-        let actor_loss = (&alpha * &logp - &q_pi).mean(Kind::Float);
-        self.actor_opt.minimize(&actor_loss);
-        self.critic_vs.unfreeze();
+        let actor_loss = self.critics.frozen(|critic| {
+            let loss = (&alpha * &logp - critic.min(&b.obs, &a_pi)).mean(Kind::Float);
+            self.actor_opt.minimize(&loss);
+            loss
+        });
         if self.config.learn_alpha {
             let target_entropy = -(a_dim as f64);
             let alpha_loss = -(&self.log_alpha * (logp.detach() + target_entropy)).mean(Kind::Float);
             self.alpha_opt.minimize(&alpha_loss);
         }
-        polyak(&self.target_flat, self.critic_opt.parameters(), self.config.tau);
+        self.critics.update_target(self.config.tau);
         let mut m = vec![
             ("critic_loss", scalar(&critic_loss)),
             ("actor_loss", scalar(&actor_loss)),
@@ -156,7 +139,7 @@ impl Learner for Sac {
     }
 
     fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
-        Some(tch::no_grad(|| self.critic.min(obs, action)))
+        Some(self.critics.q_value(obs, action))
     }
 
     fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
@@ -166,10 +149,11 @@ impl Learner for Sac {
 
 impl Checkpoint for Sac {
     fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {
-        vec![("actor", &mut self.actor_vs), ("critic", &mut self.critic_vs), ("critic_target", &mut self.target_vs), ("alpha", &mut self.alpha_vs)]
+        let [critic, target] = self.critics.stores();
+        vec![("actor", &mut self.actor_vs), critic, target, ("alpha", &mut self.alpha_vs)]
     }
 
     fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
-        vec![("actor", &mut self.actor_opt), ("critic", &mut self.critic_opt), ("alpha", &mut self.alpha_opt)]
+        vec![("actor", &mut self.actor_opt), ("critic", &mut self.critics.opt), ("alpha", &mut self.alpha_opt)]
     }
 }

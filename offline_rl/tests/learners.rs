@@ -85,6 +85,8 @@ fn exported_policies_match_the_learner_and_a_rebuild_from_the_files() {
     let cases = [
         ("dqn-dueling", factorised, &cart),
         ("sac", small(Algorithm::Sac, &pend), &pend),
+        ("iql", small(Algorithm::Iql, &pend), &pend),
+        ("td3bc", small(Algorithm::Td3bc, &pend), &pend),
         ("bc-discrete", small(Algorithm::Bc, &cart), &cart),
         ("bc-continuous", small(Algorithm::Bc, &pend), &pend),
         ("rbfq", small(Algorithm::Rbfq, &cart), &cart),
@@ -132,10 +134,16 @@ fn exported_policies_match_the_learner_and_a_rebuild_from_the_files() {
 fn resume_gives_the_metrics_of_an_uninterrupted_run() {
     tch::set_num_threads(1);
     let dir = tempfile::tempdir().unwrap();
-    for (alg, env_name) in [(Algorithm::Dqn, "cartpole"), (Algorithm::Sac, "pendulum")] {
-        let data = dataset(dir.path(), env_name, 1500);
+    for (alg, env_name) in [(Algorithm::Dqn, "cartpole"), (Algorithm::Sac, "pendulum"), (Algorithm::Iql, "pendulum"), (Algorithm::Td3bc, "pendulum")] {
+        let data = dir.path().join(format!("{env_name}-data"));
+        if !data.exists() {
+            dataset(dir.path(), env_name, 1500);
+        }
         let mut config = small(alg, &data);
         config.steps = 300;
+        // The first part must decay IQL's actor learning rate over the whole run's length too.
+        config.iql.cosine_steps = Some(300);
+        let env_name = format!("{env_name}-{}", alg.name());
         let whole = dir.path().join(format!("{env_name}-whole"));
         train(&config, &whole, false, Device::Cpu, &mut ()).unwrap();
         let parts = dir.path().join(format!("{env_name}-parts"));

@@ -1,0 +1,140 @@
+//! TD3+BC (Fujimoto & Gu 2021): TD3 from a stored buffer with a behaviour-cloning term in the
+//! actor's loss, −λ Q₁(s, π(s)) + (π(s) − a)², λ = α / mean|Q₁(s, π(s))| (α = 2.5), on
+//! normalised observations (the dataset's statistics, as for every learner here). TD3's parts as
+//! the paper keeps them: twin critics, target policy smoothing (noise 0.2 clipped at 0.5), the
+//! actor and the targets updated every second step, Polyak τ = 0.005.
+
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use taxel_torch::adam::{flat_target, polyak};
+use taxel_torch::checkpoint::Checkpoint;
+use taxel_torch::Adam;
+use tch::nn::VarStore;
+use tch::{Device, Kind, Tensor};
+
+use crate::data::TensorBatch;
+use crate::learner::{normal, scalar, Learner};
+use crate::nets::{trunk_layers, Actor, Critics, Layer, Output, TanhActor};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Td3BcConfig {
+    /// α: how much the critic counts against cloning the data's actions.
+    pub alpha: f64,
+    /// The standard deviation of the target policy's smoothing noise, in action units ([-1, 1]).
+    pub policy_noise: f64,
+    pub noise_clip: f64,
+    /// The actor and the targets move every this many critic steps.
+    pub policy_delay: u64,
+    pub tau: f64,
+}
+
+impl Default for Td3BcConfig {
+    fn default() -> Self {
+        Self { alpha: 2.5, policy_noise: 0.2, noise_clip: 0.5, policy_delay: 2, tau: 0.005 }
+    }
+}
+
+pub struct Td3Bc {
+    actor_vs: VarStore,
+    actor_target_vs: VarStore,
+    actor_target_flat: Tensor,
+    actor: TanhActor,
+    actor_target: TanhActor,
+    critics: Critics,
+    actor_opt: Adam,
+    hidden: Vec<i64>,
+    act_dim: usize,
+    gamma: f64,
+    config: Td3BcConfig,
+    /// The actor's loss at its last update, reported on the steps between (not checkpointed: a
+    /// resumed run reports 0 until its first actor step).
+    last_actor_loss: f64,
+}
+
+impl Td3Bc {
+    pub fn new(obs_dim: usize, act_dim: usize, hidden: &[i64], lr: f64, gamma: f64, config: Td3BcConfig, device: Device) -> Self {
+        let (o, a) = (obs_dim as i64, act_dim as i64);
+        let actor_vs = VarStore::new(device);
+        let actor = TanhActor::new(&actor_vs.root(), o, hidden, a);
+        let mut actor_target_vs = VarStore::new(device);
+        let actor_target = TanhActor::new(&actor_target_vs.root(), o, hidden, a);
+        actor_target_vs.copy(&actor_vs).expect("same networks");
+        actor_target_vs.freeze();
+        let actor_opt = Adam::new(&actor_vs, lr);
+        let actor_target_flat = flat_target(&actor_target_vs, &actor_opt);
+        Self {
+            actor_vs,
+            actor_target_vs,
+            actor_target_flat,
+            actor,
+            actor_target,
+            critics: Critics::new(o, a, hidden, lr, device),
+            actor_opt,
+            hidden: hidden.to_vec(),
+            act_dim,
+            gamma,
+            config,
+            last_actor_loss: 0.0,
+        }
+    }
+}
+
+impl Learner for Td3Bc {
+    fn update(&mut self, b: &TensorBatch, rng: &mut ChaCha8Rng, step: u64) -> Vec<(&'static str, f64)> {
+        let batch = b.obs.size()[0] as usize;
+        let c = &self.config;
+        let y: Tensor = tch::no_grad(|| {
+            let noise = (normal(rng, batch, self.act_dim, b.obs.device()) * c.policy_noise).clamp(-c.noise_clip, c.noise_clip);
+            let next = (self.actor_target.forward(&b.next_obs) + noise).clamp(-1.0, 1.0);
+            &b.reward + self.gamma * (1.0 - &b.done) * self.critics.target.min(&b.next_obs, &next)
+        });
+        let q = self.critics.online.forward(&b.obs, &b.action);
+        let critic_loss = Critics::td_loss(&q, &y);
+        self.critics.opt.minimize(&critic_loss);
+
+        if step % c.policy_delay.max(1) == 0 {
+            let pi = self.actor.forward(&b.obs);
+            let actor_loss = self.critics.frozen(|critic| {
+                let q_pi = critic.forward(&b.obs, &pi).get(0);
+                let lambda = c.alpha / scalar(&q_pi.abs().mean(Kind::Float)).max(1e-6);
+                let loss = -q_pi.mean(Kind::Float) * lambda + pi.mse_loss(&b.action, tch::Reduction::Mean);
+                self.actor_opt.minimize(&loss);
+                loss
+            });
+            self.last_actor_loss = scalar(&actor_loss);
+            self.critics.update_target(c.tau);
+            polyak(&self.actor_target_flat, self.actor_opt.parameters(), c.tau);
+        }
+        vec![("critic_loss", scalar(&critic_loss)), ("actor_loss", self.last_actor_loss), ("mean_q", scalar(&q.get(0).mean(Kind::Float)))]
+    }
+
+    fn act(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| self.actor.forward(obs))
+    }
+
+    /// TD3's exploration: Gaussian noise of σ = 0.1 on the greedy action.
+    fn explore(&self, obs: &Tensor, rng: &mut ChaCha8Rng) -> Tensor {
+        let rows = obs.size()[0] as usize;
+        tch::no_grad(|| (self.actor.forward(obs) + normal(rng, rows, self.act_dim, obs.device()) * 0.1).clamp(-1.0, 1.0))
+    }
+
+    fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
+        Some(self.critics.q_value(obs, action))
+    }
+
+    fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
+        (&self.actor_vs, trunk_layers("trunk", &self.hidden), Actor::output())
+    }
+}
+
+impl Checkpoint for Td3Bc {
+    fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {
+        let [critic, target] = self.critics.stores();
+        vec![("actor", &mut self.actor_vs), ("actor_target", &mut self.actor_target_vs), critic, target]
+    }
+
+    fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
+        vec![("actor", &mut self.actor_opt), ("critic", &mut self.critics.opt)]
+    }
+}
