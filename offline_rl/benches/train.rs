@@ -15,6 +15,7 @@ use taxel_datasets::{Dataset, DatasetSpec, DatasetWriter, Dtype, Feature, FrameT
 use taxel_offline_rl::data::{Columns, OfflineData};
 use taxel_offline_rl::algorithm::{build, Algorithm};
 use taxel_offline_rl::config::TrainConfig;
+use taxel_offline_rl::train::train;
 use tch::nn::{self, Module, OptimizerConfig};
 use tch::{Device, Kind, Tensor};
 
@@ -113,6 +114,12 @@ fn main() {
             r / bare,
             100.0 * r / sample_rate
         );
+        // What `taxel train` does: the whole loop with its per-step RNG streams, metrics,
+        // checkpoints and the NaN guard (without FQE, which the run reports apart).
+        let run = dir.path().join(format!("run-{}-{kind}", alg.name()));
+        let summary = train(&TrainConfig { steps: steps as u64, fqe_steps: 0, ..config }, &run, false, Device::Cpu, &mut ()).unwrap();
+        let real = steps as f64 / summary.training_seconds;
+        println!("      {kind:<10} the training loop        {real:8.0} steps/s = {:.2} × the gradient steps alone", real / r);
         std::fs::remove_dir_all(&path).unwrap();
     }
     if tch::Cuda::is_available() {
