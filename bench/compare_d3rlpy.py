@@ -159,6 +159,51 @@ def d3rlpy_learner(name, continuous, low, high):
     raise ValueError(name)
 
 
+def run_taxel(a, ours, pair, ds, steps, seed, env_name):
+    """Trains taxel's learner; its gradient steps/s and its policy's mean return."""
+    run = a.out / f"taxel-{pair}-{seed}"
+    if run.exists():
+        subprocess.run(["rm", "-rf", str(run)], check=True)
+    cfg = a.out / "taxel.toml"
+    # Every frame for training, as d3rlpy gets them; no checkpoints inside the timed loop.
+    cfg.write_text("holdout = 0.0\nlog_every = 1000\ncheckpoint_every = 1000000\n")
+    s = taxel(a.taxel, "train", ours, "--dataset", str(ds), "--out", str(run), "--steps", str(steps), "--seed", str(seed), "--fqe-steps", "0", "--config", str(cfg))
+    return steps / s["training_seconds"], evaluate(env_name, TaxelPolicy(run), a.episodes, 0)
+
+
+def run_d3rlpy(a, theirs, ds, steps, seed, env_name):
+    """Trains d3rlpy's learner on the same frames; its gradient steps/s and its policy's mean return."""
+    import d3rlpy
+
+    obs, action, reward, terminals, timeouts = read_dataset(ds)
+    continuous = action.dtype.kind == "f"
+    low = high = None
+    if continuous:
+        space = json.loads((ds / "meta" / "taxel.json").read_text())["action_space"]
+        low, high = np.asarray(space["low"], np.float32), np.asarray(space["high"], np.float32)
+        action = action.reshape(len(action), -1).astype(np.float32)
+    kind = d3rlpy.ActionSpace.CONTINUOUS if continuous else d3rlpy.ActionSpace.DISCRETE
+    dataset = d3rlpy.dataset.MDPDataset(obs, action, reward, terminals, timeouts, action_space=kind)
+    d3rlpy.seed(seed)
+    learner = d3rlpy_learner(theirs, continuous, low, high).create(device="cpu:0")
+    # Networks built and scalers fitted before the clock starts, as taxel's clock starts after
+    # loading the dataset and building the learner.
+    learner.build_with_dataset(dataset)
+    t0 = time.perf_counter()
+    learner.fit(dataset, n_steps=steps, n_steps_per_epoch=steps, show_progress=False, save_interval=10**9, logger_adapter=d3rlpy.logging.NoopAdapterFactory())
+    rate = steps / (time.perf_counter() - t0)
+    return rate, evaluate(env_name, lambda o: learner.predict(np.asarray(o, np.float32)[None])[0], a.episodes, 0)
+
+
+def summary(results):
+    """Mean steps/s, and the mean return with its spread: the standard deviation over seeds when
+    there are several, else the standard error over the evaluation episodes."""
+    rates = [r for r, _ in results]
+    means = [ret[0] for _, ret in results]
+    spread = float(np.std(means, ddof=1)) if len(means) > 1 else results[0][1][1]
+    return float(np.mean(rates)), float(np.mean(means)), spread, means
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--taxel", required=True, help="the taxel binary")
@@ -166,13 +211,13 @@ def main():
     ap.add_argument("--pairs", default=",".join(PAIRS), help="which of " + ", ".join(PAIRS))
     ap.add_argument("--steps", type=int, default=10000, help="gradient steps of every learner")
     ap.add_argument("--steps-for", action="append", default=[], metavar="PAIR=N", help="another number of steps for one pair (both sides), e.g. cql-sac=3000")
+    ap.add_argument("--seeds", type=int, default=1, help="training seeds 0..N-1 of each learner")
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--threads", type=int, default=2)
     a = ap.parse_args()
 
     import logging
 
-    import d3rlpy
     import structlog
     import torch
 
@@ -188,43 +233,20 @@ def main():
         ds = a.out / data
         if not ds.exists():
             taxel(a.taxel, "collect", *COLLECT[data], "--out", str(ds))
-        run = a.out / f"taxel-{pair}"
-        if run.exists():
-            subprocess.run(["rm", "-rf", str(run)], check=True)
-        cfg = a.out / f"taxel-{pair}.toml"
-        # Every frame for training (as d3rlpy gets them); the fixed CQL(H) weight of d3rlpy's side.
-        cfg.write_text("holdout = 0.0\nlog_every = 1000\ncheckpoint_every = 1000000\n")
-        s = taxel(a.taxel, "train", ours, "--dataset", str(ds), "--out", str(run), "--steps", str(steps), "--fqe-steps", "0", "--config", str(cfg))
-        taxel_rate = steps / s["training_seconds"]
-        taxel_ret = evaluate(env_name, TaxelPolicy(run), a.episodes, 0)
-
-        obs, action, reward, terminals, timeouts = read_dataset(ds)
-        meta = json.loads((ds / "meta" / "taxel.json").read_text())
-        continuous = action.dtype.kind == "f"
-        low = high = None
-        if continuous:
-            space = meta["action_space"]
-            low, high = np.asarray(space["low"], np.float32), np.asarray(space["high"], np.float32)
-            action = action.reshape(len(action), -1).astype(np.float32)
-        dataset = d3rlpy.dataset.MDPDataset(obs, action, reward, terminals, timeouts, action_space=d3rlpy.ActionSpace.CONTINUOUS if continuous else d3rlpy.ActionSpace.DISCRETE)
-        d3rlpy.seed(0)
-        learner = d3rlpy_learner(theirs, continuous, low, high).create(device="cpu:0")
-        # Networks built and scalers fitted before the clock starts, as taxel's clock starts after
-        # loading the dataset and building the learner.
-        learner.build_with_dataset(dataset)
-        t0 = time.perf_counter()
-        learner.fit(dataset, n_steps=steps, n_steps_per_epoch=steps, show_progress=False, save_interval=10**9, logger_adapter=d3rlpy.logging.NoopAdapterFactory())
-        d3_rate = steps / (time.perf_counter() - t0)
-        d3_ret = evaluate(env_name, lambda o: learner.predict(np.asarray(o, np.float32)[None])[0], a.episodes, 0)
-        rows.append((pair, theirs, steps, taxel_rate, d3_rate, taxel_ret, d3_ret))
-        print(f"{pair}: taxel {taxel_rate:.0f} steps/s, return {taxel_ret[0]:.1f} ± {taxel_ret[1]:.1f}; d3rlpy {theirs} {d3_rate:.0f} steps/s, return {d3_ret[0]:.1f} ± {d3_ret[1]:.1f}", flush=True)
+        mine, peer = [], []
+        for seed in range(a.seeds):
+            mine.append(run_taxel(a, ours, pair, ds, steps, seed, env_name))
+            peer.append(run_d3rlpy(a, theirs, ds, steps, seed, env_name))
+            print(f"{pair} seed {seed}: taxel {mine[-1][0]:.0f} steps/s, return {mine[-1][1][0]:.1f}; d3rlpy {theirs} {peer[-1][0]:.0f} steps/s, return {peer[-1][1][0]:.1f}", flush=True)
+        rows.append((pair, theirs, steps, summary(mine), summary(peer)))
 
     print()
-    print(f"batch 256, 256-256, {a.threads} threads; returns over {a.episodes} gymnasium episodes (reset seeds 0–{a.episodes - 1}), mean ± standard error")
+    spread = "standard deviation over seeds" if a.seeds > 1 else "standard error over the episodes"
+    print(f"batch 256, 256-256, {a.threads} threads, seeds 0–{a.seeds - 1}; returns over {a.episodes} gymnasium episodes (reset seeds 0–{a.episodes - 1}): mean ± {spread}")
     print("| pair | gradient steps | taxel steps/s | d3rlpy steps/s | ratio | taxel return | d3rlpy return |")
     print("|---|---|---|---|---|---|---|")
-    for pair, theirs, steps, tr, dr, tret, dret in rows:
-        print(f"| {pair} / {theirs} | {steps} | {tr:.0f} | {dr:.0f} | {tr / dr:.2f}× | {tret[0]:.1f} ± {tret[1]:.1f} | {dret[0]:.1f} ± {dret[1]:.1f} |")
+    for pair, theirs, steps, (tr, tm, ts, _), (dr, dm, dsd, _) in rows:
+        print(f"| {pair} / {theirs} | {steps} | {tr:.0f} | {dr:.0f} | {tr / dr:.2f}× | {tm:.1f} ± {ts:.1f} | {dm:.1f} ± {dsd:.1f} |")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
-//! Gradient steps per second on CPU for DQN and SAC with 256-256 MLPs, batch 256, observation
-//! dim 9 (the reference: a bare tch 9-256-256-3 MLP with Adam), and what sampling and
-//! normalisation cost per step. `cargo bench -p taxel-offline-rl --bench train`; with glibc's
+//! Gradient steps per second on CPU for DQN, SAC, their CQL variants, IQL and TD3+BC with 256-256
+//! MLPs, batch 256, observation dim 9 (the reference: a bare tch 9-256-256-3 MLP with
+//! Adam), what sampling and normalisation cost per step, and the whole training loop. `cargo bench -p taxel-offline-rl --bench train`; with glibc's
 //! allocator settings as `taxel train` sets them (`TAXEL_BENCH_GLIBC_DEFAULTS=1`: as they come).
 
 use std::sync::Arc;
@@ -95,7 +95,7 @@ fn main() {
     let with_ours = rate(2000, &mut |_| ours.minimize(&net.forward(&x).mse_loss(&y, tch::Reduction::Mean)));
     println!("  the same with taxel's resumable Adam {with_ours:8.0} steps/s");
 
-    for (alg, discrete, steps) in [(Algorithm::Dqn, true, 2000), (Algorithm::Sac, false, 1000), (Algorithm::Cql, true, 1000), (Algorithm::Cql, false, 300)] {
+    for (alg, discrete, steps) in [(Algorithm::Dqn, true, 2000), (Algorithm::Sac, false, 1000), (Algorithm::Cql, true, 1000), (Algorithm::Cql, false, 300), (Algorithm::Iql, false, 1000), (Algorithm::Td3bc, false, 1000)] {
         let path = synthetic(dir.path(), discrete);
         let ds = Dataset::open(&path).unwrap();
         let data = OfflineData::load(&ds, &Columns::default(), None, 0.0, 0).unwrap();
