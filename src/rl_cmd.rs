@@ -170,10 +170,15 @@ pub fn eval_cmd(a: EvalArgs, out: &Printer) -> Result<()> {
     };
     let mut env = crate::environments().make(name, &EnvOptions::parse(&a.env_options)?)?;
     let r = evaluate_run(&a.run, env.as_mut(), a.episodes, a.seed).with_context(|| format!("evaluating {} in {name}", a.run.display()))?;
+    // The offline estimate of the same discounted return, when the run fitted FQE.
+    let fqe = offline_report(&a.run).ok().and_then(|o| o["fqe_initial_value"].as_f64());
     out.print(&r, |r| {
         let mut t = format!("{}: {} episodes, return {:.2} ± {:.2} (mean ± std)", r.env, r.episodes, r.mean, r.std);
         if let Some(d) = &r.discounted {
-            t += &format!("; discounted (γ = {}) {:.2}, what the run's FQE estimates", d.gamma, d.mean);
+            t += &format!("; discounted (γ = {}) {:.2}", d.gamma, d.mean);
+            if let Some(f) = fqe {
+                t += &format!(" (the run's FQE estimated {f:.2})");
+            }
         }
         t
     })
