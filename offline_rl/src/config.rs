@@ -114,7 +114,13 @@ impl TrainConfig {
 
     /// Refuses settings that would divide by zero, sample nothing or build no network.
     pub(crate) fn check(&self) -> Result<(), Error> {
-        let sizes = [("batch_size", self.batch_size as u64), ("log_every", self.log_every), ("checkpoint_every", self.checkpoint_every), ("fqe_target_every", self.fqe_target_every)];
+        let sizes = [
+            ("batch_size", self.batch_size as u64),
+            ("log_every", self.log_every),
+            ("checkpoint_every", self.checkpoint_every),
+            ("fqe_target_every", self.fqe_target_every),
+            ("td3bc.policy_delay", self.td3bc.policy_delay),
+        ];
         if let Some((name, _)) = sizes.iter().find(|(_, v)| *v == 0) {
             return Err(Error::ZeroSetting { name });
         }

@@ -21,7 +21,7 @@ use tch::{Device, Kind, Tensor};
 
 use crate::data::TensorBatch;
 use crate::learner::{normal, scalar, Learner};
-use crate::nets::{trunk_layers, value_net, Actor, Critics, GaussianActor, Layer, Output};
+use crate::nets::{scalar_mlp, trunk_layers, Actor, Critics, GaussianActor, Layer, Output};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -71,7 +71,7 @@ impl Iql {
         let actor = GaussianActor::new(&actor_vs.root(), o, hidden, a);
         let critics = Critics::new(o, a, hidden, lr, device);
         let value_vs = VarStore::new(device);
-        let value = value_net(&(value_vs.root() / "value"), o, hidden);
+        let value = scalar_mlp(&(value_vs.root() / "value"), o, hidden);
         let (actor_opt, value_opt) = (Adam::new(&actor_vs, lr), Adam::new(&value_vs, lr));
         Self { actor_vs, value_vs, actor, critics, value, actor_opt, value_opt, hidden: hidden.to_vec(), act_dim, gamma, lr, decay_steps: config.cosine_steps.unwrap_or(steps), config }
     }

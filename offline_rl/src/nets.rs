@@ -166,16 +166,20 @@ impl GaussianActor {
         Self { mean: TanhActor::new(p, obs_dim, hidden, act_dim), log_std: p.var("log_std", &[act_dim], nn::Init::Const(0.0)) }
     }
 
+    fn log_std(&self) -> Tensor {
+        self.log_std.clamp(-5.0, 2.0)
+    }
+
     /// log π(a | s) of the given actions: [B, 1].
     pub fn log_prob(&self, obs: &Tensor, action: &Tensor) -> Tensor {
-        let log_std = self.log_std.clamp(-5.0, 2.0);
+        let log_std = self.log_std();
         let z = (action - self.mean.forward(obs)) / log_std.exp();
         (z.square() * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln()).sum_dim_intlist(1, true, tch::Kind::Float)
     }
 
     /// A sample from the policy for the given standard normal noise, clipped to [−1, 1].
     pub fn sample(&self, obs: &Tensor, noise: &Tensor) -> Tensor {
-        (self.mean.forward(obs) + self.log_std.clamp(-5.0, 2.0).exp() * noise).clamp(-1.0, 1.0)
+        (self.mean.forward(obs) + self.log_std().exp() * noise).clamp(-1.0, 1.0)
     }
 
     pub fn deterministic(&self, obs: &Tensor) -> Tensor {
@@ -183,9 +187,9 @@ impl GaussianActor {
     }
 }
 
-/// A state value V(s): an MLP to one output.
-pub fn value_net(p: &nn::Path, obs_dim: i64, hidden: &[i64]) -> Mlp {
-    let mut sizes = vec![obs_dim];
+/// A ReLU MLP from `input` values to one (IQL's state value V(s), FQE's critic on [s, a]).
+pub fn scalar_mlp(p: &nn::Path, input: i64, hidden: &[i64]) -> Mlp {
+    let mut sizes = vec![input];
     sizes.extend_from_slice(hidden);
     sizes.push(1);
     Mlp::new(p, MlpSpec { sizes, hidden_activation: Activation::Relu, output_activation: Activation::Identity })
@@ -198,10 +202,7 @@ pub struct Critic {
 
 impl Critic {
     pub fn new(p: &nn::Path, obs_dim: i64, act_dim: i64, hidden: &[i64]) -> Self {
-        let mut sizes = vec![obs_dim + act_dim];
-        sizes.extend_from_slice(hidden);
-        sizes.push(1);
-        Self { net: Mlp::new(p, MlpSpec { sizes, hidden_activation: Activation::Relu, output_activation: Activation::Identity }) }
+        Self { net: scalar_mlp(p, obs_dim + act_dim, hidden) }
     }
 
     pub fn forward(&self, obs: &Tensor, action: &Tensor) -> Tensor {
@@ -258,7 +259,7 @@ impl TwinCritic {
 /// Twin critics with their Polyak-averaged target and their optimiser: what SAC, IQL and TD3+BC
 /// share. Checkpoints name them `critic` and `critic_target`.
 pub struct Critics {
-    pub vs: VarStore,
+    vs: VarStore,
     target_vs: VarStore,
     /// The target's variables, flat (for one-kernel Polyak steps).
     target_flat: Tensor,

@@ -93,7 +93,7 @@ impl Learner for Td3Bc {
         let critic_loss = Critics::td_loss(&q, &y);
         self.critics.opt.minimize(&critic_loss);
 
-        if step % c.policy_delay.max(1) == 0 {
+        if step % c.policy_delay == 0 {
             let pi = self.actor.forward(&b.obs);
             let actor_loss = self.critics.frozen(|critic| {
                 let q_pi = critic.forward(&b.obs, &pi).get(0);

@@ -164,12 +164,13 @@ fn resume_gives_the_metrics_of_an_uninterrupted_run() {
 fn zero_intervals_are_refused_before_anything_is_written() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path(), "cartpole", 300);
-    for field in ["log_every", "checkpoint_every", "fqe_target_every", "batch_size"] {
+    for field in ["log_every", "checkpoint_every", "fqe_target_every", "batch_size", "td3bc.policy_delay"] {
         let mut config = small(Algorithm::Dqn, &data);
         match field {
             "log_every" => config.log_every = 0,
             "checkpoint_every" => config.checkpoint_every = 0,
             "fqe_target_every" => config.fqe_target_every = 0,
+            "td3bc.policy_delay" => config.td3bc.policy_delay = 0,
             _ => config.batch_size = 0,
         }
         let run = dir.path().join(field);
