@@ -2,10 +2,10 @@
 and threads, in one run. Run through bench/compare_d3rlpy.sh (`make compare`), which installs
 d3rlpy and builds taxel first.
 
-For each pair it collects nothing anew: both sides read the Parquet files that `taxel collect`
-wrote (d3rlpy through pyarrow), train for the same number of gradient steps without any
-evaluation inside the timed part (taxel with --fqe-steps 0, d3rlpy without evaluators), and then
-run both greedy policies in gymnasium's environment on the same reset seeds. taxel's policy is
+Both sides read the Parquet files that `taxel collect` writes once per environment (d3rlpy
+through pyarrow) and train for the same number of gradient steps without any evaluation inside
+the timed part (taxel with --fqe-steps 0, d3rlpy without evaluators); then both greedy policies
+run in gymnasium's environment on the same reset seeds. taxel's policy is
 rebuilt from policy.json + policy.safetensors with nothing but numpy, as the README's recipe does.
 """
 
@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 # (taxel learner, d3rlpy learner, environment, dataset)
@@ -49,7 +50,7 @@ def read_dataset(path):
     whose successor is used, the terminal frame flagged in `terminals`, and a truncated episode's
     last observation kept (flagged in `timeouts`) so that d3rlpy bootstraps from it."""
     files = sorted(Path(path, "data").glob("chunk-*/file-*.parquet"))
-    t = pq.read_table(files[0]) if len(files) == 1 else __import__("pyarrow").concat_tables([pq.read_table(f) for f in files])
+    t = pa.concat_tables([pq.read_table(f) for f in files])
     obs = np.asarray(t["observation.state"].to_pylist(), dtype=np.float32)
     action = np.asarray(t["action"].to_pylist())
     reward = np.asarray(t["next.reward"].to_pylist(), dtype=np.float32)
@@ -171,19 +172,28 @@ def run_taxel(a, ours, pair, ds, steps, seed, env_name):
     return steps / s["training_seconds"], evaluate(env_name, TaxelPolicy(run), a.episodes, 0)
 
 
-def run_d3rlpy(a, theirs, ds, steps, seed, env_name):
-    """Trains d3rlpy's learner on the same frames; its gradient steps/s and its policy's mean return."""
+def d3rlpy_dataset(ds):
+    """The dataset as d3rlpy's MDPDataset, with the action bounds of a continuous space."""
     import d3rlpy
 
     obs, action, reward, terminals, timeouts = read_dataset(ds)
     continuous = action.dtype.kind == "f"
-    low = high = None
+    bounds = None
     if continuous:
         space = json.loads((ds / "meta" / "taxel.json").read_text())["action_space"]
-        low, high = np.asarray(space["low"], np.float32), np.asarray(space["high"], np.float32)
+        bounds = np.asarray(space["low"], np.float32), np.asarray(space["high"], np.float32)
         action = action.reshape(len(action), -1).astype(np.float32)
     kind = d3rlpy.ActionSpace.CONTINUOUS if continuous else d3rlpy.ActionSpace.DISCRETE
-    dataset = d3rlpy.dataset.MDPDataset(obs, action, reward, terminals, timeouts, action_space=kind)
+    return d3rlpy.dataset.MDPDataset(obs, action, reward, terminals, timeouts, action_space=kind), bounds
+
+
+def run_d3rlpy(a, theirs, data, steps, seed, env_name):
+    """Trains d3rlpy's learner on the same frames; its gradient steps/s and its policy's mean return."""
+    import d3rlpy
+
+    dataset, bounds = data
+    continuous = bounds is not None
+    low, high = bounds if continuous else (None, None)
     d3rlpy.seed(seed)
     learner = d3rlpy_learner(theirs, continuous, low, high).create(device="cpu:0")
     # Networks built and scalers fitted before the clock starts, as taxel's clock starts after
@@ -234,9 +244,10 @@ def main():
         if not ds.exists():
             taxel(a.taxel, "collect", *COLLECT[data], "--out", str(ds))
         mine, peer = [], []
+        theirs_data = d3rlpy_dataset(ds)
         for seed in range(a.seeds):
             mine.append(run_taxel(a, ours, pair, ds, steps, seed, env_name))
-            peer.append(run_d3rlpy(a, theirs, ds, steps, seed, env_name))
+            peer.append(run_d3rlpy(a, theirs, theirs_data, steps, seed, env_name))
             print(f"{pair} seed {seed}: taxel {mine[-1][0]:.0f} steps/s, return {mine[-1][1][0]:.1f}; d3rlpy {theirs} {peer[-1][0]:.0f} steps/s, return {peer[-1][1][0]:.1f}", flush=True)
         rows.append((pair, theirs, steps, summary(mine), summary(peer)))
 
