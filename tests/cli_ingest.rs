@@ -146,6 +146,9 @@ fn build_aligns_the_push_recording_and_names_what_a_bad_spec_misses() {
     let info: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("meta/info.json")).unwrap()).unwrap();
     assert_eq!(info["features"]["observation.tactile"]["shape"], serde_json::json!([48]));
     assert_eq!(info["fps"], 10);
+    // μ_FFT on the pad's 100 Hz samples: one value and its flag, not a 10 Hz constant.
+    assert_eq!(info["features"]["observation.slip"]["shape"], serde_json::json!([1]));
+    assert!(info["features"]["observation.slip.valid"].is_object(), "{}", info["features"]);
 
     let bad = dir.path().join("bad.toml");
     std::fs::write(&bad, std::fs::read_to_string(&spec).unwrap().replace("\"/ee_pose\"", "\"/ee_pos\"")).unwrap();

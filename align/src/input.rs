@@ -14,6 +14,7 @@ use taxel_ingest::ingest::{ingest, IngestOptions};
 use taxel_ingest::tables::reader::{nearest, TableBatches, TopicTables};
 
 use crate::path::{self, Seg};
+use crate::series::SourceEncoder;
 use crate::Error;
 
 /// Rows read per batch: memory per feature is one batch, whatever the recording's length.
@@ -99,6 +100,11 @@ impl Input {
         Ok(out)
     }
 
+    /// The times of a topic's first batch of rows: enough to measure its rate.
+    pub fn first_times(&self, topic: &str, clock: &str) -> Result<Vec<i64>, Error> {
+        Ok(self.batches(topic, &[], clock)?.next_batch()?.map(|(times, _)| times).unwrap_or_default())
+    }
+
     /// A text field of every row, with its time.
     pub fn strings(&self, topic: &str, field: &str, clock: &str) -> Result<Vec<(i64, String)>, Error> {
         let mut b = self.batches(topic, &[field], clock)?;
@@ -116,7 +122,7 @@ impl Input {
         let segs = path::parse(field).map_err(|problem| Error::PathSyntax { input: self.source.clone(), topic: topic.to_owned(), problem })?;
         let Seg::Field(root) = &segs[0] else { unreachable!("parse starts every path with a field") };
         let batches = self.batches(topic, &[root.as_str()], clock)?;
-        Ok(Cursor { batches, segs, field: field.to_owned(), times: Vec::new(), values: Vec::new(), width: None, pos: 0, prev: None })
+        Ok(Cursor { batches, segs, field: field.to_owned(), times: Vec::new(), values: Vec::new(), width: None, encoder: None, pos: 0, prev: None })
     }
 }
 
@@ -162,7 +168,10 @@ pub struct Cursor {
     field: String,
     times: Vec<i64>,
     values: Vec<f64>,
+    /// Values per sample in the topic.
     width: Option<usize>,
+    /// Applied to every sample, in time order, as its batch is read: `values` then hold its output.
+    encoder: Option<SourceEncoder>,
     /// The next unread sample of the current batch.
     pos: usize,
     /// The last sample read: (time, values).
@@ -170,11 +179,19 @@ pub struct Cursor {
 }
 
 impl Cursor {
+    /// Values per sample as the cursor gives them (the encoder's output where there is one).
     pub fn width(&mut self) -> Result<usize, Error> {
         if self.width.is_none() {
             self.peek()?;
         }
-        self.width.ok_or_else(|| Error::NoMessages { input: self.batches.source.clone(), topic: self.batches.topic.clone() })
+        let width = self.width.ok_or_else(|| Error::NoMessages { input: self.batches.source.clone(), topic: self.batches.topic.clone() })?;
+        Ok(if self.encoder.is_some() { SourceEncoder::WIDTH } else { width })
+    }
+
+    /// Encodes every sample from here on; set before the first read.
+    pub fn encode_with(&mut self, encoder: SourceEncoder) {
+        debug_assert!(self.width.is_none(), "an encoder sees every sample");
+        self.encoder = Some(encoder);
     }
 
     /// The next sample's time, loading batches as needed.
@@ -201,8 +218,11 @@ impl Cursor {
                 }
                 _ => self.width = Some(block.width),
             }
+            self.values = match &mut self.encoder {
+                Some(e) => e.encode(&times, &block.values, block.width),
+                None => block.values,
+            };
             self.times = times;
-            self.values = block.values;
             self.pos = 0;
         }
         Ok(Some(self.times[self.pos]))
@@ -210,7 +230,7 @@ impl Cursor {
 
     /// The values of the next sample (after a `peek` that returned a time).
     pub fn next_values(&self) -> &[f64] {
-        let w = self.width.expect("peeked");
+        let w = if self.encoder.is_some() { SourceEncoder::WIDTH } else { self.width.expect("peeked") };
         &self.values[self.pos * w..(self.pos + 1) * w]
     }
 

@@ -88,7 +88,7 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
         }
         let mut action = match &spec.action {
             Some(a) => {
-                let f = FeatureSpec { name: "action".into(), topic: a.topic.clone(), field: a.field.clone(), dtype: spec::Dtype::Float32, resample: Resample::Hold, max_age: a.max_age, stale: Stale::Error };
+                let f = FeatureSpec { name: "action".into(), topic: a.topic.clone(), field: a.field.clone(), dtype: spec::Dtype::Float32, resample: Resample::Hold, max_age: a.max_age, stale: Stale::Error, encode: None };
                 Some((Series::open(input, spec, &f)?, a.align))
             }
             None => None,
@@ -158,8 +158,10 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
             let mut masked = vec![false; ticks.len()];
             for s in feats.iter_mut() {
                 let (v, valid) = s.at(&ticks, source)?;
-                if s.stale == Stale::Mask {
+                if s.stale == Stale::Mask && !s.encoded {
                     masked.iter_mut().zip(&valid).for_each(|(m, ok)| *m |= !ok);
+                }
+                if s.flagged() {
                     frames.insert(format!("{}.valid", s.name), (valid.iter().map(|&b| b as u8 as f64).collect(), 1));
                 }
                 frames.insert(s.name.clone(), (v, s.width));
@@ -300,6 +302,17 @@ pub enum Error {
     PathSyntax { input: PathBuf, topic: String, problem: path::SyntaxError },
     #[error("{input}: topic {topic} field {field:?}: {problem}")]
     Path { input: PathBuf, topic: String, field: String, problem: Box<path::PathError> },
+    #[error("{input}: topic {topic}: {samples} samples at distinct times are too few to measure its rate for the encoding")]
+    NoRate { input: PathBuf, topic: String, samples: usize },
+    #[error("{input}: topic {topic} runs at {measured:.2} Hz (median interval), not the encoding's rate_hz {stated} Hz")]
+    EncodeRate { input: PathBuf, topic: String, measured: f64, stated: f64 },
+    #[error("{input}: feature {feature}: {source}")]
+    Encode {
+        input: PathBuf,
+        feature: String,
+        #[source]
+        source: taxel_features::slip::SlipError,
+    },
     #[error("{input}: topic {topic} has no messages")]
     NoMessages { input: PathBuf, topic: String },
     #[error("{input}: topic {topic} field {field:?}: {width} values per row from row {row}, {before} before")]

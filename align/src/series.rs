@@ -1,12 +1,62 @@
 //! One feature (or the action) resampled onto the output ticks: the last sample at or before a
 //! tick (`hold`, never a later one), the closest (`nearest`), or between the two around it
-//! (`linear`, which uses the future); samples older than `max_age` are stale.
+//! (`linear`, which uses the future); samples older than `max_age` are stale. An encoded feature
+//! (`encode`) is computed on every sample of its topic first, at the topic's own rate.
 
 use std::path::Path;
 
+use taxel_features::slip::{SlipParams, SourceSlip};
+
 use crate::input::{Cursor, Input};
-use crate::spec::{BuildSpec, FeatureSpec, Resample, Stale};
+use crate::spec::{BuildSpec, Encode, FeatureSpec, Resample, Stale};
 use crate::{Error, Staleness};
+
+/// A build-time encoding of a topic's samples: per sample, the value and a 0/1 flag of whether it
+/// is defined (a full window).
+pub struct SourceEncoder {
+    slip: SourceSlip,
+}
+
+impl SourceEncoder {
+    /// The value and its flag.
+    pub const WIDTH: usize = 2;
+
+    fn open(input: &Input, spec: &BuildSpec, f: &FeatureSpec, encode: Encode) -> Result<Self, Error> {
+        let Encode::FftSlip { window, cutoff_hz, rate_hz } = encode;
+        let times = input.first_times(&f.topic, &spec.clock)?;
+        let measured = measured_rate(&times).ok_or_else(|| Error::NoRate { input: input.source.clone(), topic: f.topic.clone(), samples: times.len() })?;
+        if let Some(stated) = rate_hz {
+            if (measured - stated).abs() > 0.05 * stated {
+                return Err(Error::EncodeRate { input: input.source.clone(), topic: f.topic.clone(), measured, stated });
+            }
+        }
+        let params = SlipParams { window, rate_hz: rate_hz.unwrap_or(measured), cutoff_hz };
+        let slip = SourceSlip::new(params).map_err(|source| Error::Encode { input: input.source.clone(), feature: f.name.clone(), source })?;
+        Ok(Self { slip })
+    }
+
+    /// The encoder's output for a batch of samples (`width` values each), in time order.
+    pub fn encode(&mut self, times: &[i64], values: &[f64], width: usize) -> Vec<f64> {
+        let mut out = Vec::with_capacity(times.len() * Self::WIDTH);
+        for (k, &t) in times.iter().enumerate() {
+            let signal = values[k * width..(k + 1) * width].iter().sum();
+            let (mu, full) = self.slip.push(t, signal);
+            out.extend([mu, if full { 1.0 } else { 0.0 }]);
+        }
+        out
+    }
+}
+
+/// The median interval between successive samples, as a rate in Hz; none without two distinct times.
+fn measured_rate(times: &[i64]) -> Option<f64> {
+    let mut gaps: Vec<i64> = times.windows(2).map(|w| w[1] - w[0]).filter(|&g| g > 0).collect();
+    if gaps.is_empty() {
+        return None;
+    }
+    let mid = gaps.len() / 2;
+    let (_, median, _) = gaps.select_nth_unstable(mid);
+    Some(1e9 / *median as f64)
+}
 
 pub struct Series {
     pub name: String,
@@ -15,6 +65,8 @@ pub struct Series {
     resample: Resample,
     max_age_ns: Option<i64>,
     pub stale: Stale,
+    /// Computed at the source by an encoder: the cursor's samples are (value, defined).
+    pub encoded: bool,
     /// The last value given, held through masked frames.
     last: Option<Vec<f64>>,
 }
@@ -22,8 +74,18 @@ pub struct Series {
 impl Series {
     pub fn open(input: &Input, spec: &BuildSpec, f: &FeatureSpec) -> Result<Self, Error> {
         let mut cursor = input.cursor(&f.topic, &f.field, &spec.clock)?;
-        let width = cursor.width()?;
-        Ok(Self { name: f.name.clone(), cursor, width, resample: f.resample, max_age_ns: f.max_age.map(|a| (a * 1e9) as i64), stale: f.stale, last: None })
+        if let Some(encode) = f.encode {
+            cursor.encode_with(SourceEncoder::open(input, spec, f, encode)?);
+        }
+        let width = if f.encode.is_some() { 1 } else { cursor.width()? };
+        // An empty topic says so here, encoded or not.
+        cursor.width()?;
+        Ok(Self { name: f.name.clone(), cursor, width, resample: f.resample, max_age_ns: f.max_age.map(|a| (a * 1e9) as i64), stale: f.stale, encoded: f.encode.is_some(), last: None })
+    }
+
+    /// Whether the feature has a `.valid` column: masked staleness or an encoding's warm-up.
+    pub fn flagged(&self) -> bool {
+        self.stale == Stale::Mask || self.encoded
     }
 
     /// The value at `tick` and the age of the sample(s) it came from; none when no sample
@@ -63,7 +125,12 @@ impl Series {
             let picked = self.sample(tick)?;
             let age = picked.as_ref().map(|p| p.1);
             match picked.filter(|p| self.max_age_ns.is_none_or(|m| p.1 <= m)) {
-                Some((v, _)) => {
+                Some((mut v, _)) => {
+                    if self.encoded {
+                        // Interpolated flags are 1 only where both samples were defined.
+                        valid[k] = v[1] == 1.0;
+                        v.truncate(1);
+                    }
                     out[k * w..(k + 1) * w].copy_from_slice(&v);
                     self.last = Some(v);
                 }

@@ -139,6 +139,33 @@ pub struct FeatureSpec {
     pub max_age: Option<f64>,
     #[serde(default)]
     pub stale: Stale,
+    /// An encoding computed on the topic's own samples before resampling, for encodings whose
+    /// meaning depends on the sample rate; the feature then has a `<name>.valid` column.
+    pub encode: Option<Encode>,
+}
+
+/// Encodings of a topic's samples at the sensor's rate.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "encoding", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Encode {
+    /// μ_FFT of seed 000 (III-B-1) over the sum of the field's values (the taxels' shear x):
+    /// the mean |X_k| / N of the bins above `cutoff_hz` over the last `window` samples. The rate is
+    /// measured from the topic's times; `rate_hz`, when given, must agree with it within 5 %.
+    FftSlip {
+        #[serde(default = "slip_window")]
+        window: usize,
+        #[serde(default = "slip_cutoff")]
+        cutoff_hz: f64,
+        rate_hz: Option<f64>,
+    },
+}
+
+fn slip_window() -> usize {
+    taxel_features::slip::SlipParams::default().window
+}
+
+fn slip_cutoff() -> f64 {
+    taxel_features::slip::SlipParams::default().cutoff_hz
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

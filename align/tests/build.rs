@@ -155,6 +155,69 @@ fn values_at_each_tick_follow_hold_linear_and_next_action_from_the_truth() {
     }
 }
 
+/// μ_FFT by the definition (seed 000, III-B-1): the mean over the bins k ≤ N/2 above 30 Hz of
+/// |Σ_t x_t e^{−2πikt/N}| / N, summed term by term (the independent reference).
+fn direct_mu_fft(window: &[f64], fs: f64) -> f64 {
+    let n = window.len();
+    let bins: Vec<usize> = (0..=n / 2).filter(|&k| k as f64 * fs / n as f64 > 30.0).collect();
+    let magnitude = |k: usize| {
+        let (re, im) = window.iter().enumerate().fold((0.0, 0.0), |(re, im), (t, x)| {
+            let a = -2.0 * std::f64::consts::PI * (k * t) as f64 / n as f64;
+            (re + x * a.cos(), im + x * a.sin())
+        });
+        (re * re + im * im).sqrt() / n as f64
+    };
+    bins.iter().map(|&k| magnitude(k)).sum::<f64>() / bins.len() as f64
+}
+
+#[test]
+fn mu_fft_is_computed_on_the_pads_100_hz_samples_not_the_10_hz_frames() {
+    let truth = load_json(&fixtures().join("mcap/ros2_lz4.mcap.truth.json"));
+    let dir = tempfile::tempdir().unwrap();
+    let (built, ds) = run(&push_spec(), &fixtures().join("mcap/ros2_lz4.mcap"), dir.path(), "ds");
+    assert_eq!(ds.info.fps, 10);
+    // The pad's samples: (log_time, Σ shear x over the 16 taxels).
+    let xela: Vec<(i64, f64)> = messages(&truth, "/xServTopic")
+        .into_iter()
+        .map(|(t, m)| (t, m["sensors"][0]["forces"].as_array().unwrap().iter().map(|f| f["x"].as_f64().unwrap()).sum()))
+        .collect();
+    let (mut defined, mut bursts) = (0, 0);
+    for (e, report) in built.episodes.iter().enumerate() {
+        let (mu, valid) = (column(&ds, e as u64, "observation.slip"), column(&ds, e as u64, "observation.slip.valid"));
+        assert_eq!(mu.len(), report.frames);
+        for (k, (&got, &ok)) in mu.iter().zip(&valid).enumerate() {
+            let tick = report.start_ns + k as i64 * 100_000_000;
+            let last = xela.iter().rposition(|(t, _)| *t <= tick).unwrap();
+            // The samples since the last gap (the 0.8 s between episodes), at most 32.
+            let mut first = last;
+            while first > 0 && last - first + 1 < 32 && xela[first].0 - xela[first - 1].0 <= 15_000_000 {
+                first -= 1;
+            }
+            if last - first + 1 < 32 {
+                assert_eq!((got, ok), (0.0, 0.0), "episode {e} frame {k}: no full window yet");
+                continue;
+            }
+            let window: Vec<f64> = xela[first..=last].iter().map(|(_, x)| *x as f32 as f64).collect();
+            let want = direct_mu_fft(&window, 100.0);
+            assert_eq!(ok, 1.0, "episode {e} frame {k}");
+            assert!((got - want).abs() <= 1e-5 * want.max(1e-3), "episode {e} frame {k}: {got} vs {want}");
+            defined += 1;
+            bursts += (want > 0.01) as usize;
+        }
+    }
+    // Most frames have a window; the recording's 35 Hz slip bursts show above 30 Hz.
+    assert!(defined > 80 && bursts > 3, "{defined} frames defined, {bursts} with a burst");
+
+    // The same feature computed on the 10 Hz frames, or at a stated rate the topic does not have,
+    // is refused, never a constant 0 flagged valid.
+    let mut spec = push_spec();
+    spec.observation[3].encode = Some(taxel_align::spec::Encode::FftSlip { window: 32, cutoff_hz: 30.0, rate_hz: Some(50.0) });
+    refused(&spec, &fixtures().join("mcap/ros2_lz4.mcap"), dir.path(), &["/xServTopic runs at 99.", "rate_hz 50"]);
+    let mut spec = push_spec();
+    spec.observation[3].encode = Some(taxel_align::spec::Encode::FftSlip { window: 32, cutoff_hz: 60.0, rate_hz: None });
+    refused(&spec, &fixtures().join("mcap/ros2_lz4.mcap"), dir.path(), &["observation.slip", "no bin above the 60 Hz cut-off"]);
+}
+
 /// A recording of JSON messages written here by the mcap crate: /episode markers, /object with
 /// the object's x position (m), /tactile with three normal forces (N), /biotac with a pressure and
 /// a distance, /ball with an angular velocity and a height.

@@ -43,6 +43,14 @@ pub enum Error {
     Diverged { epoch: usize, loss: f64 },
     #[error(transparent)]
     Reward(#[from] crate::reward::RewardError),
+    #[error("step {output}: {source}")]
+    Slip {
+        output: String,
+        #[source]
+        source: crate::slip::SlipError,
+    },
+    #[error("step {output}: slip.rate_hz is {stated} but the dataset's frames are at {fps} Hz: μ_FFT's bins follow the frames' rate (leave rate_hz out)")]
+    SlipRate { output: String, stated: f64, fps: f64 },
 }
 
 impl Error {

@@ -97,8 +97,22 @@ impl Step {
         matches!(self, Step::Seed000 { .. } | Step::FftSlip { .. } | Step::TemporalDifference { .. })
     }
 
-    fn slip_params(slip: &Option<SlipParams>, fps: f64) -> SlipParams {
-        slip.unwrap_or(SlipParams { rate_hz: fps, ..SlipParams::default() })
+    /// μ_FFT's parameters at the dataset's frame rate, refused where its bins would not mean
+    /// what they say (a stated rate that is not the frames', no bin above the cut-off).
+    fn slip_params(&self, fps: f64) -> Result<Option<SlipParams>, Error> {
+        let (Step::Seed000 { slip, output, .. } | Step::FftSlip { slip, output, .. }) = self else { return Ok(None) };
+        let params = match slip {
+            Some(p) if (p.rate_hz - fps).abs() > 1e-9 * fps.max(1.0) => return Err(Error::SlipRate { output: output.clone(), stated: p.rate_hz, fps }),
+            Some(p) => *p,
+            None => SlipParams { rate_hz: fps, ..SlipParams::default() },
+        };
+        params.check().map_err(|source| Error::Slip { output: output.clone(), source })?;
+        Ok(Some(params))
+    }
+
+    /// `slip_params` of a step that `FeaturePipeline::new` has checked.
+    fn checked_slip(&self, fps: f64) -> SlipParams {
+        self.slip_params(fps).ok().flatten().expect("checked when the pipeline was made")
     }
 }
 
@@ -136,6 +150,7 @@ impl FeaturePipeline {
     pub fn new(spec: PipelineSpec, inputs: &HashMap<String, usize>, fps: f64) -> Result<Self, Error> {
         let mut widths = inputs.clone();
         for step in &spec.steps {
+            step.slip_params(fps)?;
             let (input, output) = step.io();
             let w = *widths.get(input).ok_or_else(|| {
                 let mut columns: Vec<String> = widths.keys().cloned().collect();
@@ -186,9 +201,9 @@ impl FeaturePipeline {
             .steps
             .iter()
             .map(|s| match s {
-                Step::Seed000 { layout, slip, .. } => State::Seed000(Seed000Observation::new(*layout, Step::slip_params(slip, self.fps))),
+                Step::Seed000 { layout, .. } => State::Seed000(Seed000Observation::new(*layout, s.checked_slip(self.fps))),
                 Step::XelaColumns { layout, .. } => State::Columns(*layout),
-                Step::FftSlip { slip, .. } => State::Slip(FftSlip::new(Step::slip_params(slip, self.fps))),
+                Step::FftSlip { .. } => State::Slip(FftSlip::new(s.checked_slip(self.fps))),
                 Step::TemporalDifference { input, .. } => State::Diff(TemporalDifference::new(self.widths[input])),
                 Step::Modality { modality, .. } => State::Modality(*modality),
                 Step::Normalize { params, input, .. } => State::Normalize(params.clone().unwrap_or(NormParams {
@@ -272,10 +287,10 @@ impl FeaturePipeline {
             let mut valid: Option<Vec<f32>> = None;
             let flag = |v: bool| if v { 1.0 } else { 0.0 };
             match step {
-                Step::Seed000 { layout, slip, .. } => {
+                Step::Seed000 { layout, .. } => {
                     let c = layout.columns();
                     let series: Vec<f64> = (0..rows).map(|r| total_shear_x(&x[r * w..(r + 1) * w]) as f64).collect();
-                    let mu = crate::slip::batch(Step::slip_params(slip, self.fps), &series);
+                    let mu = crate::slip::batch(step.checked_slip(self.fps), &series);
                     for r in 0..rows {
                         let o = &mut out[r * ow..(r + 1) * ow];
                         let (f_n, rest) = o.split_at_mut(c);
@@ -290,9 +305,9 @@ impl FeaturePipeline {
                         column_features(&x[r * w..(r + 1) * w], layout, f_n, f_x);
                     }
                 }
-                Step::FftSlip { slip, .. } => {
+                Step::FftSlip { .. } => {
                     let series: Vec<f64> = (0..rows).map(|r| total_shear_x(&x[r * w..(r + 1) * w]) as f64).collect();
-                    let mu = crate::slip::batch(Step::slip_params(slip, self.fps), &series);
+                    let mu = crate::slip::batch(step.checked_slip(self.fps), &series);
                     out = mu.iter().map(|m| m.0 as f32).collect();
                     valid = Some(mu.iter().map(|m| flag(m.1)).collect());
                 }

@@ -2,6 +2,9 @@
 //! shear-x signal at rate fs, X = DFT(window), and μ_FFT is the mean of |X_k| / N over the bins
 //! whose frequency k·fs/N is strictly above the cut-off (k ≤ N/2). At 100 Hz with N = 32 and a
 //! 30 Hz cut-off those are k = 10…16. Before a full window exists the feature is 0 and flagged.
+//! A rate whose Nyquist frequency is at or below the cut-off has no such bin: that is refused,
+//! never computed as a constant 0 (`SlipParams::check`). At a dataset's control rate (10 Hz) the
+//! feature is computed on the sensor's own samples instead (`SourceSlip`, the build's `encode`).
 
 use std::sync::Arc;
 
@@ -22,6 +25,40 @@ impl Default for SlipParams {
     }
 }
 
+impl SlipParams {
+    /// The DFT bins k ≤ N/2 whose frequency k·fs/N lies strictly above the cut-off.
+    pub fn bins(&self) -> std::ops::RangeInclusive<usize> {
+        let n = self.window.max(2);
+        let first = (0..=n / 2).find(|&k| k as f64 * self.rate_hz / n as f64 > self.cutoff_hz).unwrap_or(n / 2 + 1);
+        first..=n / 2
+    }
+
+    /// Refuses parameters under which μ_FFT would be a constant: no bin above the cut-off, or a
+    /// window too short for a DFT.
+    pub fn check(&self) -> Result<(), SlipError> {
+        if self.window < 2 {
+            return Err(SlipError::Window { window: self.window });
+        }
+        if self.bins().is_empty() {
+            return Err(SlipError::NoBinAboveCutoff { params: *self });
+        }
+        Ok(())
+    }
+}
+
+/// Why μ_FFT cannot be computed as asked.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SlipError {
+    #[error("a {window}-sample window is too short for μ_FFT's DFT (at least 2)")]
+    Window { window: usize },
+    #[error(
+        "at {} Hz a {}-sample DFT has no bin above the {} Hz cut-off (the highest is {} Hz), so μ_FFT would always be 0: \
+         compute it on the sensor's own samples, in the build spec's observation (`encode = {{ encoding = \"fft_slip\" }}`)",
+        .params.rate_hz, .params.window, .params.cutoff_hz, .params.rate_hz / 2.0
+    )]
+    NoBinAboveCutoff { params: SlipParams },
+}
+
 /// Online μ_FFT: push one sample per frame; the FFT is planned once and reused for every window.
 pub struct FftSlip {
     params: SlipParams,
@@ -38,7 +75,6 @@ impl FftSlip {
     pub fn new(params: SlipParams) -> Self {
         let n = params.window.max(2);
         let fft = FftPlanner::new().plan_fft_forward(n);
-        let first = (0..=n / 2).find(|&k| k as f64 * params.rate_hz / n as f64 > params.cutoff_hz).unwrap_or(n / 2 + 1);
         Self {
             scratch: vec![Complex::default(); fft.get_inplace_scratch_len()],
             params,
@@ -47,7 +83,7 @@ impl FftSlip {
             next: 0,
             seen: 0,
             buf: vec![Complex::default(); n],
-            bins: first..=n / 2,
+            bins: params.bins(),
         }
     }
 
@@ -77,6 +113,31 @@ impl FftSlip {
         self.fft.process_with_scratch(&mut self.buf, &mut self.scratch);
         let sum: f64 = self.buf[self.bins.clone()].iter().map(|c| c.norm() / n as f64).sum();
         (sum / self.bins.clone().count() as f64, true)
+    }
+}
+
+/// μ_FFT over a sensor topic's own samples (before any resampling): the window restarts after a
+/// gap of more than 1.5 sample periods (dropped messages, the pause between episodes), so every
+/// DFT is over evenly spaced samples and its bins mean the frequencies they are named for.
+pub struct SourceSlip {
+    slip: FftSlip,
+    max_gap_ns: i64,
+    last_ns: Option<i64>,
+}
+
+impl SourceSlip {
+    pub fn new(params: SlipParams) -> Result<Self, SlipError> {
+        params.check()?;
+        Ok(Self { slip: FftSlip::new(params), max_gap_ns: (1.5e9 / params.rate_hz) as i64, last_ns: None })
+    }
+
+    /// Adds the sample taken at `time_ns`; returns (μ_FFT, whether a full window existed).
+    pub fn push(&mut self, time_ns: i64, sample: f64) -> (f64, bool) {
+        if self.last_ns.is_some_and(|t| time_ns - t > self.max_gap_ns) {
+            self.slip.reset();
+        }
+        self.last_ns = Some(time_ns);
+        self.slip.push(sample)
     }
 }
 
@@ -176,6 +237,33 @@ mod tests {
             / 32.0;
         assert!((out[31].0 - closed).abs() < 1e-12, "{} vs {closed}", out[31].0);
         assert!((out[31].0 - reference(&xs, 100.0, 30.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_rate_without_a_bin_above_the_cutoff_is_refused() {
+        // 10 Hz: the highest bin is 5 Hz, below 30 Hz.
+        let ten = SlipParams { rate_hz: 10.0, ..SlipParams::default() };
+        assert!(ten.bins().is_empty());
+        let e = ten.check().unwrap_err().to_string();
+        assert!(e.contains("no bin above the 30 Hz cut-off") && e.contains("encode"), "{e}");
+        assert!(SourceSlip::new(ten).is_err());
+        // 60 Hz: the Nyquist bin is exactly 30 Hz, not above it.
+        assert!(SlipParams { rate_hz: 60.0, ..SlipParams::default() }.check().is_err());
+        assert_eq!(SlipParams { rate_hz: 62.0, ..SlipParams::default() }.bins(), 16..=16);
+        assert!(SlipParams { window: 1, ..SlipParams::default() }.check().is_err());
+    }
+
+    #[test]
+    fn the_source_window_restarts_after_a_gap() {
+        let mut s = SourceSlip::new(SlipParams::default()).unwrap();
+        let period = 10_000_000;
+        for k in 0..32 {
+            s.push(k * period, 0.0);
+        }
+        assert!(s.push(32 * period, 1.0).1, "a full window of evenly spaced samples");
+        // 15 ms late is within 1.5 periods; 16 ms is a gap.
+        assert!(s.push(32 * period + 15_000_000, 1.0).1);
+        assert_eq!(s.push(32 * period + 31_000_000, 1.0), (0.0, false));
     }
 
     #[test]

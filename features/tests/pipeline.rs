@@ -97,3 +97,19 @@ fn an_unknown_input_names_the_columns_there_are() {
     let err = FeaturePipeline::new(spec, &numeric_columns(&ds), 100.0).err().unwrap().to_string();
     assert!(err.contains("observation.skin is not a column") && err.contains("observation.tactile"), "{err}");
 }
+
+#[test]
+fn mu_fft_at_a_frame_rate_without_a_bin_above_the_cutoff_is_refused() {
+    let ds = fixture();
+    let spec = |slip: &str| {
+        PipelineSpec::from_toml(&format!("[[steps]]\nencoding = \"seed000\"\ninput = \"observation.tactile\"\noutput = \"s\"\n{slip}"), Path::new("p.toml")).unwrap()
+    };
+    // The bundled dataset's 100 Hz frames hold bins 10…16 above 30 Hz; 10 Hz frames hold none.
+    assert!(FeaturePipeline::new(spec(""), &numeric_columns(&ds), 100.0).is_ok());
+    let err = FeaturePipeline::new(spec(""), &numeric_columns(&ds), 10.0).err().unwrap().to_string();
+    assert!(err.contains("at 10 Hz a 32-sample DFT has no bin above the 30 Hz cut-off") && err.contains("encode"), "{err}");
+    // A stated rate that is not the frames' would name the bins wrongly.
+    let stated = spec("slip = { window = 32, rate_hz = 100.0, cutoff_hz = 30.0 }");
+    let err = FeaturePipeline::new(stated, &numeric_columns(&ds), 10.0).err().unwrap().to_string();
+    assert!(err.contains("rate_hz is 100 but the dataset's frames are at 10 Hz"), "{err}");
+}
