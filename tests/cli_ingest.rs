@@ -159,9 +159,9 @@ fn build_aligns_the_push_recording_and_names_what_a_bad_spec_misses() {
     assert!(!dir.path().join("x").exists());
 }
 
-/// Seed 004's reward (eq. 3.1, curriculum 2) on the MuJoCo hand log, through `ingest-sim
-/// --reward` and through `relabel` of the plain import: both equal the closed form over the
-/// imported ball columns (the reward of frame t reads frame t+1; the last frame reads itself).
+/// Seed 004's reward (eq. 3.1, curriculum 2, heights in mm with z_d = 60 mm above the ground as
+/// Table 2.1) on the MuJoCo hand log, through `ingest-sim --reward` and through `relabel` of the
+/// plain import: both equal the closed form over the imported ball columns (the reward of frame t reads frame t+1; the last frame reads itself).
 #[test]
 fn ingest_sim_reward_and_relabel_give_seed004s_closed_form() {
     let dir = tempfile::tempdir().unwrap();
@@ -186,7 +186,7 @@ fn ingest_sim_reward_and_relabel_give_seed004s_closed_form() {
         let n = omega.len() / 3;
         // Curriculum 2 [R | R+L]: the first two of three episodes reward rotation only.
         let c_l = if ep < 2 { 0.0 } else { 0.49 };
-        let want: Vec<f64> = (0..n).map(|t| (t + 1).min(n - 1)).map(|s| 0.51 * omega[3 * s + 1] - c_l * (pos[3 * s + 2] - 0.025).abs()).collect();
+        let want: Vec<f64> = (0..n).map(|t| (t + 1).min(n - 1)).map(|s| 0.51 * omega[3 * s + 1] - c_l * (pos[3 * s + 2] * 1000.0 - 60.0).abs()).collect();
         for root in [&with, &again] {
             let got = read(root, ep, "next.reward");
             assert_eq!(got.len(), n);

@@ -45,7 +45,7 @@ fn recordings_go_through_ingest_and_build_like_a_labs() {
     let python = root().join(".venv/bin/python");
     let compared = Command::new(&python).arg(root().join("tests/python/compare_sim_recording.py")).arg(&mcap).arg(&topics).output().expect("the test venv (scripts/setup.sh)");
     let report: serde_json::Value = serde_json::from_slice(&ok(compared).stdout).unwrap();
-    for topic in ["/xServTopic", "/tool_pose", "/object_pose", "/policy/observation", "/policy/action", "/episode"] {
+    for topic in ["/xServTopic", "/tool_pose", "/object_pose", "/policy/observation", "/policy/action", "/policy/step", "/episode"] {
         let t = &report[topic];
         assert!(t["mcap"].as_u64().unwrap() > 0, "{topic}: {t}");
         assert_eq!(t["mcap"], t["table"], "{topic}: {t}");
@@ -54,6 +54,7 @@ fn recordings_go_through_ingest_and_build_like_a_labs() {
     // One observation and one action per decision, and one more of each for the final state.
     let decisions: u64 = episodes.iter().map(|e| e["decisions"].as_u64().unwrap()).sum();
     assert_eq!(report["/policy/action"]["mcap"].as_u64().unwrap(), decisions + 4);
+    assert_eq!(report["/policy/step"]["mcap"].as_u64().unwrap(), decisions + 4, "one cost per decision, and a zero one to start each episode");
     // The pad at 100 Hz: ten samples per control period, the first period at rest included.
     let periods: f64 = episodes.iter().map(|e| e["duration_s"].as_f64().unwrap()).sum::<f64>() * 10.0;
     assert_eq!(report["/xServTopic"]["mcap"].as_f64().unwrap(), (periods * 10.0).round());
@@ -70,6 +71,16 @@ fn recordings_go_through_ingest_and_build_like_a_labs() {
         let want = e["decisions"].as_u64().unwrap();
         assert!(frames == want || frames == want + 1, "{frames} frames for {want} decisions");
         assert_eq!(b["terminated"], e["goal_reached"], "{b} {e}");
+    }
+    // The build's reward (the preset over the recorded columns, with the steps each adjustment
+    // took) adds up to what the environment paid online, episode by episode.
+    let ds = taxel_datasets::Dataset::open(&data).unwrap();
+    for (k, e) in episodes.iter().enumerate() {
+        let b = ds.read_episode(k as u64, Some(&["next.reward"])).unwrap();
+        let mut r = Vec::new();
+        taxel_datasets::columns::append_f64(b.column(0).as_ref(), 1, &mut r).unwrap();
+        let (got, want) = (r.iter().sum::<f64>(), e["return"].as_f64().unwrap());
+        assert!((got - want).abs() < 1e-3 * want.abs().max(10.0), "episode {k}: built return {got}, online {want}");
     }
     let info = json_of(taxel(&["--json", "info", s(&data)]));
     let text = info.to_string();

@@ -332,14 +332,16 @@ fn reward_presets_and_done_rules_equal_their_closed_forms() {
     }
     assert_eq!(*column(&ds, 0, "next.done").last().unwrap(), 1.0);
 
-    // Seed 004: r = c_R θ̇ − c_L |z − z_d| with the paper's constants; a 2 s time limit truncates.
-    let spec = spec_from(&format!("{REWARD_SPEC}\n[reward]\npreset = \"seed004\"\nangular_velocity = \"observation.omega\"\nheight = \"observation.z\"\n[done]\ntime_limit = 0.45\n"));
+    // Seed 004: r = c_R θ̇ − c_L |z − z_d| with the thesis's constants, heights in mm; z here is
+    // the lift above rest (0 to 28 mm), so z_d = 60 mm above the ground is 25 mm of it; a time
+    // limit truncates.
+    let spec = spec_from(&format!("{REWARD_SPEC}\n[reward]\npreset = \"seed004\"\nangular_velocity = \"observation.omega\"\nheight = \"observation.z\"\nheight_reference = \"rest\"\n[done]\ntime_limit = 0.45\n"));
     let (_, ds) = run(&spec, &rec, dir.path(), "seed004");
     let r = column(&ds, 0, "next.reward");
     assert_eq!(r.len(), 5, "ticks at 0 .. 0.4 s");
     for (t, g) in r.iter().enumerate() {
         let s = (t + 1).min(4);
-        let w = 0.51 * forces[s][1] - 0.49 * (positions[s] - 0.025).abs();
+        let w = 0.51 * forces[s][1] - 0.49 * (positions[s] * 1000.0 - 25.0).abs();
         assert!((g - w).abs() < 1e-5, "seed004 frame {t}: {g} vs {w}");
     }
     assert_eq!(column(&ds, 0, "next.truncated"), vec![0., 0., 0., 0., 1.]);

@@ -85,6 +85,8 @@ struct Channels {
     object: u16,
     observation: u16,
     action: u16,
+    /// What each decision cost: [control steps charged r_t, whether the adjustment failed].
+    step: u16,
     episode: u16,
 }
 
@@ -134,6 +136,8 @@ fn sens_stream(cdr: &mut Cdr, stamp_ns: u64, s: &Sample) -> Vec<u8> {
     cdr.u32(0).finish()
 }
 
+const STEP_LABEL: &str = "charged_steps,primitive_failed";
+
 fn float32_array(cdr: &mut Cdr, label: &str, values: &[f32]) -> Vec<u8> {
     cdr.u32(1).string(label).u32(values.len() as u32).u32(values.len() as u32).u32(0);
     cdr.u32(values.len() as u32);
@@ -173,6 +177,7 @@ pub fn record(env: &mut Retrieval, policy: &mut dyn Policy, options: &RecordOpti
         object: out.channel("/object_pose", cdr::pose_stamped())?,
         observation: out.channel("/policy/observation", cdr::float32_multi_array())?,
         action: out.channel("/policy/action", cdr::float32_multi_array())?,
+        step: out.channel("/policy/step", cdr::float32_multi_array())?,
         episode: out.channel("/episode", cdr::string())?,
     };
     let space = env.action_space();
@@ -187,6 +192,8 @@ pub fn record(env: &mut Retrieval, policy: &mut dyn Policy, options: &RecordOpti
         let object = *env.object();
         let first_ns = start_ns + (env.samples().last().map_or(0.0, |s| s.time_s) * 1e9).round() as u64;
         out.put(ch.episode, first_ns, &cdr.string(&format!("episode_start retrieve Obj-{} {}: {}", object.id, object.kind(), object.name)).finish())?;
+        // Nothing charged before the first decision: the first frame has every topic.
+        out.put(ch.step, first_ns, &float32_array(&mut cdr, STEP_LABEL, &[0.0, 0.0]))?;
         // The policy's input, then its answer 1 ms later.
         let mut decide = |out: &mut McapOut, cdr: &mut Cdr, observation: &[f32], at_ns: u64, rng: &mut ChaCha8Rng| -> Result<Action, Error> {
             out.put(ch.observation, at_ns, &float32_array(cdr, "f_n[4],f_x[4],mu_fft", observation))?;
@@ -209,6 +216,7 @@ pub fn record(env: &mut Retrieval, policy: &mut dyn Policy, options: &RecordOpti
             return_ += step.reward;
             write_samples(&mut out, &ch, &mut cdr, start_ns, env.samples())?;
             last_ns = start_ns + (step.info[info::TIME_S] * 1e9).round() as u64;
+            out.put(ch.step, last_ns, &float32_array(&mut cdr, STEP_LABEL, &[step.info[info::CHARGED_STEPS] as f32, step.info[info::PRIMITIVE_FAILED] as f32]))?;
             observation = step.observation;
             if step.terminated || step.truncated || decisions >= env.max_episode_steps() {
                 let success = step.info[info::SUCCESS] == 1.0;
