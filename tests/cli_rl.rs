@@ -119,3 +119,34 @@ print(n, worst)
     let episodes = d["episodes"].as_array().unwrap().len() as u64;
     assert_eq!(d["replay"]["frames"].as_u64().unwrap(), 400 + episodes);
 }
+
+/// Seed 004's policy sees the hand, not the ball: the learner's state is part of the MuJoCo
+/// log's columns (`observation.qpos[7:]`, the hand's joints after the ball's free joint). The
+/// exported normaliser holds the means of exactly those values, as NumPy computes them from the
+/// log; a part past a column's end is refused with the column's width.
+#[test]
+fn a_learner_reads_parts_of_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let log = root.join("tests/fixtures/sim/hand_episodes.npz");
+    let (data, run) = (dir.path().join("hand"), dir.path().join("run"));
+    let reward = root.join("examples/hand_seed004_reward.toml");
+    json_of(&taxel(&["--json", "ingest-sim", log.to_str().unwrap(), "--out", data.to_str().unwrap(), "--reward", reward.to_str().unwrap()]));
+    let state = "observation.qpos[7:],observation.qvel[6:13],observation.touch";
+    let t = json_of(&taxel(&["--json", "train", "bc", "--dataset", data.to_str().unwrap(), "--out", run.to_str().unwrap(), "--observation", state, "--steps", "20", "--fqe-steps", "0"]));
+    assert_eq!(t["steps"], 20);
+    let policy: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("policy.json")).unwrap()).unwrap();
+    let mean: Vec<f64> = policy["observation"]["mean"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(mean.len(), 7 + 7 + 3);
+    let numpy = std::process::Command::new(root.join(".venv/bin/python"))
+        .args(["-c", "import numpy as np, sys, json; d = np.load(sys.argv[1]); cat = lambda k: np.concatenate([d[f'ep{e}_{k}'] for e in range(3)]); print(json.dumps(np.concatenate([cat('qpos')[:, 7:].mean(0), cat('qvel')[:, 6:13].mean(0), cat('touch').mean(0)]).tolist()))", log.to_str().unwrap()])
+        .output()
+        .expect("the test venv (scripts/setup.sh)");
+    let want: Vec<f64> = serde_json::from_slice(&numpy.stdout).unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&numpy.stderr)));
+    for (k, (g, w)) in mean.iter().zip(&want).enumerate() {
+        assert!((g - w).abs() <= 1e-4 * w.abs().max(1e-2), "value {k}: {g} vs NumPy's {w}");
+    }
+    let past = taxel(&["train", "bc", "--dataset", data.to_str().unwrap(), "--out", dir.path().join("x").to_str().unwrap(), "--observation", "observation.qpos[7:15]", "--steps", "5"]);
+    let err = String::from_utf8_lossy(&past.stderr);
+    assert!(!past.status.success() && err.contains("observation.qpos[7:15]") && err.contains("holds 14 values"), "{err}");
+}

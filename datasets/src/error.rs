@@ -39,6 +39,8 @@ pub enum Error {
     OutputName { path: PathBuf },
     #[error("no column {column} in {}; columns are: {}", .dataset.display(), .columns.join(", "))]
     NoSuchColumn { dataset: PathBuf, column: String, columns: Vec<String> },
+    #[error("{}: {part}: column {column} holds {width} values; a part is [i] or [start:end] (end exclusive) within them", .dataset.display())]
+    ColumnPart { dataset: PathBuf, part: String, column: String, width: usize },
     #[error("{}: column {column} is {dtype:?}, not numeric", .dataset.display())]
     NotNumeric { dataset: PathBuf, column: String, dtype: Dtype },
     /// A column whose values are not what its feature says.

@@ -1,6 +1,7 @@
 //! Opening a dataset (taxel's or LeRobot's own), validating it against its `info.json`, and
 //! reading episodes and columns.
 
+use std::ops::Range;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
@@ -257,8 +258,17 @@ impl Dataset {
     }
 
     /// Loads numeric columns side by side into one contiguous f32 matrix (in frame order).
+    /// Columns or parts of them (`observation.state[0:14]`, see [`Dataset::column_part`]) side
+    /// by side, as f32 rows.
     pub fn load_f32(&self, columns: &[&str]) -> Result<Matrix, Error> {
-        let widths: Vec<usize> = columns
+        let parts: Vec<(&str, Range<usize>)> = columns.iter().map(|c| self.column_part(c)).collect::<Result<_, _>>()?;
+        let mut bases: Vec<&str> = Vec::new();
+        for (base, _) in &parts {
+            if !bases.contains(base) {
+                bases.push(base);
+            }
+        }
+        let widths: Vec<usize> = bases
             .iter()
             .map(|c| match self.info.feature(c) {
                 Some(f) if f.dtype.is_numeric() => Ok(f.width()),
@@ -266,26 +276,52 @@ impl Dataset {
                 None => Err(self.no_such_column(c)),
             })
             .collect::<Result<_, _>>()?;
-        let width: usize = widths.iter().sum();
+        let picks: Vec<(usize, Range<usize>)> = parts.iter().map(|(base, range)| (bases.iter().position(|b| b == base).expect("listed above"), range.clone())).collect();
+        let width: usize = picks.iter().map(|(_, r)| r.len()).sum();
         let rows = self.info.total_frames as usize;
         let mut data = Vec::with_capacity(rows * width);
-        let mut parts: Vec<Vec<f32>> = vec![Vec::new(); columns.len()];
+        let mut values: Vec<Vec<f32>> = vec![Vec::new(); bases.len()];
         for file in &self.files {
-            for batch in self.read_file(file, columns, None)? {
+            for batch in self.read_file(file, &bases, None)? {
                 let batch = batch?;
                 for (i, w) in widths.iter().enumerate() {
-                    parts[i].clear();
-                    append_f32(batch.column(i).as_ref(), *w, &mut parts[i])
-                        .map_err(|e| Error::invalid(&file.path, format!("column {}: {e}", columns[i])))?;
+                    values[i].clear();
+                    append_f32(batch.column(i).as_ref(), *w, &mut values[i])
+                        .map_err(|e| Error::invalid(&file.path, format!("column {}: {e}", bases[i])))?;
                 }
                 for r in 0..batch.num_rows() {
-                    for (i, w) in widths.iter().enumerate() {
-                        data.extend_from_slice(&parts[i][r * w..(r + 1) * w]);
+                    for (i, range) in &picks {
+                        let w = widths[*i];
+                        data.extend_from_slice(&values[*i][r * w..(r + 1) * w][range.clone()]);
                     }
                 }
             }
         }
         Ok(Matrix { data, rows, width })
+    }
+
+    /// A column, or a part of one: `name[i]` (one value) or `name[start:end]` (end exclusive,
+    /// either side may be left out) — for a learner whose state is some of a column's values
+    /// (seed 004's policy sees the hand's state, not the ball's). Returns the column and the
+    /// value range; a name that is a column is the whole of it.
+    pub fn column_part<'a>(&self, name: &'a str) -> Result<(&'a str, Range<usize>), Error> {
+        if let Some(f) = self.info.feature(name) {
+            return Ok((name, 0..f.width()));
+        }
+        let Some((column, inside)) = name.strip_suffix(']').and_then(|n| n.rsplit_once('[')) else { return Err(self.no_such_column(name)) };
+        let feature = self.info.feature(column).ok_or_else(|| self.no_such_column(column))?;
+        let width = feature.width();
+        let bad = || Error::ColumnPart { dataset: self.root.clone(), part: name.to_owned(), column: column.to_owned(), width };
+        let bound = |s: &str, default: usize| if s.trim().is_empty() { Some(default) } else { s.trim().parse::<usize>().ok() };
+        let range = match inside.split_once(':') {
+            Some((a, b)) => bound(a, 0).zip(bound(b, width)).map(|(a, b)| a..b),
+            None => inside.trim().parse::<usize>().ok().map(|i| i..i + 1),
+        }
+        .ok_or_else(bad)?;
+        if range.is_empty() || range.end > width {
+            return Err(bad());
+        }
+        Ok((column, range))
     }
 
     pub fn no_such_column(&self, name: &str) -> Error {

@@ -111,6 +111,8 @@ pub enum Error {
     DuplicatePart { part: String },
     #[error("observation part {part:?} has no values")]
     EmptyPart { part: String },
+    #[error("{pick}: part {part:?} holds {width} values; a part's values are [i] or [start:end] (end exclusive) within them")]
+    PartValues { pick: String, part: String, width: usize },
     #[error("{part}:{reduction}: no such reduction (sum, mean, max, norm)")]
     UnknownReduction { part: String, reduction: String },
     #[error("no environment {name:?}; registered: {known:?}")]

@@ -71,8 +71,10 @@ fn applied_columns_have_the_values_they_promise() {
                     assert_eq!(diff.row(r)[6 + d], ft.row(r - 1)[d] - ft.row(r - 2)[d]);
                 }
             }
+            // Table 2.2's binary layout, [b, 0, 0] per taxel with contact f_n > 0.
             for k in 0..16 {
-                assert_eq!(contact.row(r)[k], if tactile.row(r)[3 * k + 2] > 0.05 { 1.0 } else { 0.0 });
+                let b = if tactile.row(r)[3 * k + 2] > 0.0 { 1.0 } else { 0.0 };
+                assert_eq!(&contact.row(r)[3 * k..3 * k + 3], &[b, 0.0, 0.0]);
             }
         }
     }

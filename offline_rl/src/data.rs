@@ -195,10 +195,13 @@ fn normalizer(ds: &Dataset, cols: &[&str], width: usize) -> Result<Normalizer, E
     let stats = ds.stats()?;
     let (mut mean, mut std) = (Vec::with_capacity(width), Vec::with_capacity(width));
     for c in cols {
-        let s = stats.iter().find(|(n, _)| n == c).map(|(_, s)| s).ok_or_else(|| Error::NoStats { dataset: ds.root.clone(), column: (*c).to_owned() })?;
-        mean.extend(s.mean.iter().map(|&m| m as f32));
+        let (column, range) = ds.column_part(c)?;
+        let s = stats.iter().find(|(n, _)| n == column).map(|(_, s)| s).ok_or_else(|| Error::NoStats { dataset: ds.root.clone(), column: column.to_owned() })?;
+        let (m, sd) = (s.mean.get(range.clone()), s.std.get(range));
+        let (Some(m), Some(sd)) = (m, sd) else { return Err(Error::StatsWidth { dataset: ds.root.clone(), stats: s.mean.len(), frames: width }) };
+        mean.extend(m.iter().map(|&m| m as f32));
         // A constant feature is centred, not scaled.
-        std.extend(s.std.iter().map(|&v| if v > 1e-8 { v as f32 } else { 1.0 }));
+        std.extend(sd.iter().map(|&v| if v > 1e-8 { v as f32 } else { 1.0 }));
     }
     if mean.len() != width {
         return Err(Error::StatsWidth { dataset: ds.root.clone(), stats: mean.len(), frames: width });

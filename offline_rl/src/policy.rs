@@ -168,8 +168,8 @@ impl ExportedPolicy {
             .observation
             .columns
             .iter()
-            .map(|c| PartPick { part: c.strip_prefix("observation.").unwrap_or(c).to_owned(), reduce: None })
-            .collect::<Vec<_>>();
+            .map(|c| c.strip_prefix("observation.").unwrap_or(c).parse::<PartPick>())
+            .collect::<Result<Vec<_>, _>>()?;
         let view = space.view(&picks)?;
         Ok(PolicyInEnv { policy: self, view, actions: env.action_space(), observation: Vec::new() })
     }
