@@ -93,8 +93,8 @@ pub enum Output {
     Q { heads: Vec<Layer>, value: Option<Layer> },
     /// a = tanh(mean layer), then scaled to the action bounds.
     Tanh { mean: Layer },
-    /// Seed 001's RBF network: Q(s, a) = wᵀ φ([s, onehot(a)]), φ_j = exp(−‖v − μ_j‖² / σ²).
-    Rbf { centres: String, weights: String, sigma: f64, actions: usize },
+    /// Seed 001's RBF network: Q(s, a) = wᵀ φ([s, onehot(a)]), φ_j = exp(−‖v − μ_j‖² / σ_j²).
+    Rbf { centres: String, weights: String, sigmas: String, actions: usize },
 }
 
 /// SAC's actor: a tanh-squashed Gaussian on a ReLU trunk.

@@ -90,6 +90,11 @@ impl ExportedPolicy {
             p.weight(&l.weight)?;
             p.weight(&l.bias)?;
         }
+        if let Output::Rbf { centres, weights, sigmas, .. } = &p.json.network.output {
+            for name in [centres, weights, sigmas] {
+                p.weight(name)?;
+            }
+        }
         Ok(p)
     }
 
@@ -139,13 +144,13 @@ impl ExportedPolicy {
                     let (lo, hi) = (Tensor::from_slice(low), Tensor::from_slice(high));
                     &lo + (a + 1.0) / 2.0 * (hi - &lo)
                 }
-                (Output::Rbf { centres, weights, sigma, actions }, _) => {
-                    let (c, w) = (self.weight(centres).expect("exported"), self.weight(weights).expect("exported"));
+                (Output::Rbf { centres, weights, sigmas, actions }, _) => {
+                    let (c, w, sigma) = (self.weight(centres).expect("checked at load"), self.weight(weights).expect("checked at load"), self.weight(sigmas).expect("checked at load"));
                     let b = x.size()[0];
                     let n = *actions as i64;
                     let eye = Tensor::eye(n, (Kind::Float, Device::Cpu));
                     let v = Tensor::cat(&[x.unsqueeze(1).expand([b, n, x.size()[1]], false), eye.unsqueeze(0).expand([b, n, n], false)], 2);
-                    let phi = ((v.unsqueeze(2) - c.unsqueeze(0).unsqueeze(0)).square().sum_dim_intlist(3, false, Kind::Float) / -(sigma * sigma)).exp();
+                    let phi = ((v.unsqueeze(2) - c.unsqueeze(0).unsqueeze(0)).square().sum_dim_intlist(3, false, Kind::Float) / -sigma.square()).exp();
                     phi.matmul(&w.unsqueeze(1)).squeeze_dim(2).argmax(1, true).to_kind(Kind::Float)
                 }
                 (Output::Tanh { .. }, ActionKind::Discrete { .. }) => unreachable!("refused at load"),

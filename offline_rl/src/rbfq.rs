@@ -1,5 +1,5 @@
 //! Seed 001's RBF-network Q-learning (III-B-2, eq. 8–13): Gaussian features
-//! φ_j(v) = exp(−‖v − μ_j‖² / σ²) of the state–action vector v = [s, onehot(a)], Q = wᵀφ, the
+//! φ_j(v) = exp(−‖v − μ_j‖² / σ_j²) of the state–action vector v = [s, onehot(a)], Q = wᵀφ, the
 //! update w ← w + λ (y − Q) φ of eq. 12 with y = r + γ max_a' Q(s', a'; w⁻) (eq. 13) and the
 //! target weights w⁻ copied every C steps. Offline, each C steps of minibatch updates against a
 //! fixed w⁻ are one iteration of fitted Q iteration over the buffer.
@@ -21,7 +21,9 @@ use crate::nets::{Layer, Output};
 pub struct RbfConfig {
     /// Number of Gaussian units m; centres are state–action pairs drawn from the buffer.
     pub centres: usize,
-    /// σ of eq. 9, in normalised observation units.
+    /// How each unit's σ_j of eq. 9 is set.
+    pub widths: Widths,
+    /// σ of every unit with `widths = "shared"`, in normalised observation units.
     pub sigma: f64,
     /// λ of eq. 12.
     pub learning_rate: f64,
@@ -31,14 +33,46 @@ pub struct RbfConfig {
 
 impl Default for RbfConfig {
     fn default() -> Self {
-        Self { centres: 256, sigma: 1.5, learning_rate: 0.05, target_every: 500 }
+        Self { centres: 256, widths: Widths::Nearest, sigma: 1.5, learning_rate: 0.05, target_every: 500 }
     }
+}
+
+/// Eq. 9 gives every unit its own σ_j but the paper does not say how they were chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Widths {
+    /// σ_j = the RMS distance from μ_j to its `NEIGHBOURS` nearest other centres (Moody and
+    /// Darken's rule): wide units where the data are sparse, narrow where dense. The default,
+    /// being eq. 9's per-unit form with a rule that needs no tuning.
+    Nearest,
+    /// One σ for every unit (`sigma`).
+    Shared,
+}
+
+/// The neighbours of a centre that set its width.
+const NEIGHBOURS: i64 = 3;
+
+/// σ_j for each row of `centres` [m, d]: the RMS of its nearest distinct neighbours' distances,
+/// or `fallback` where a centre has none (every other centre the same point).
+fn nearest_widths(centres: &Tensor, fallback: f64) -> Tensor {
+    let m = centres.size()[0];
+    let d2 = (centres.unsqueeze(1) - centres.unsqueeze(0)).square().sum_dim_intlist(2, false, Kind::Float);
+    // Coincident centres (drawn twice from the buffer) are not neighbours.
+    let d2 = d2.where_self(&d2.gt(1e-12), &Tensor::full([], f64::INFINITY, (Kind::Float, centres.device())));
+    let k = NEIGHBOURS.min(m - 1).max(1);
+    let (near, _) = d2.topk(k, 1, false, true);
+    let finite = near.isfinite();
+    let count = finite.sum_dim_intlist(1, false, Kind::Float);
+    let rms = (near.where_self(&finite, &near.zeros_like()).sum_dim_intlist(1, false, Kind::Float) / count.clamp_min(1.0)).sqrt();
+    rms.where_self(&count.gt(0.0), &rms.full_like(fallback))
 }
 
 pub struct RbfQ {
     vs: VarStore,
     target_vs: VarStore,
     centres: Tensor,
+    /// σ_j per unit.
+    sigmas: Tensor,
     weights: Tensor,
     target_weights: Tensor,
     actions: usize,
@@ -54,13 +88,19 @@ impl RbfQ {
         let onehot = b.action.to_kind(Kind::Int64).squeeze_dim(1).one_hot(actions as i64).to_kind(Kind::Float);
         let init = Tensor::cat(&[b.obs, onehot], 1).to_device(device);
         let vs = VarStore::new(device);
+        let widths = match config.widths {
+            Widths::Nearest => nearest_widths(&init, config.sigma),
+            Widths::Shared => Tensor::full([config.centres as i64], config.sigma, (Kind::Float, device)),
+        };
         let centres = vs.root().var_copy("centres", &init.set_requires_grad(false));
+        let sigmas = vs.root().var_copy("sigmas", &widths);
         let weights = vs.root().zeros("weights", &[config.centres as i64]);
         let mut target_vs = VarStore::new(device);
         let _ = target_vs.root().var_copy("centres", &init);
+        let _ = target_vs.root().var_copy("sigmas", &widths);
         let target_weights = target_vs.root().zeros("weights", &[config.centres as i64]);
         target_vs.freeze();
-        Self { vs, target_vs, centres, weights, target_weights, actions, gamma, config }
+        Self { vs, target_vs, centres, sigmas, weights, target_weights, actions, gamma, config }
     }
 
     /// φ for every action: [B, n, m].
@@ -70,7 +110,7 @@ impl RbfQ {
         let eye = Tensor::eye(n, (Kind::Float, obs.device()));
         let v = Tensor::cat(&[obs.unsqueeze(1).expand([b, n, obs.size()[1]], false), eye.unsqueeze(0).expand([b, n, n], false)], 2);
         let d2 = (v.unsqueeze(2) - self.centres.detach().unsqueeze(0).unsqueeze(0)).square().sum_dim_intlist(3, false, Kind::Float);
-        (d2 / -(self.config.sigma * self.config.sigma)).exp()
+        (d2 / -self.sigmas.detach().square()).exp()
     }
 
     fn all_q(&self, obs: &Tensor, w: &Tensor) -> Tensor {
@@ -107,7 +147,7 @@ impl Learner for RbfQ {
     }
 
     fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
-        (&self.vs, Vec::new(), Output::Rbf { centres: "centres".into(), weights: "weights".into(), sigma: self.config.sigma, actions: self.actions })
+        (&self.vs, Vec::new(), Output::Rbf { centres: "centres".into(), weights: "weights".into(), sigmas: "sigmas".into(), actions: self.actions })
     }
 }
 
@@ -119,5 +159,26 @@ impl Checkpoint for RbfQ {
     /// Eq. 12 is applied directly: no optimiser state.
     fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
         Vec::new()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Centres on a line at 0, 1, 3 and 7 (and 7 again): each σ_j is the RMS distance to its
+    /// three nearest distinct others — for 0: √((1 + 9 + 49) / 3) — and the duplicate is no
+    /// neighbour of its twin.
+    #[test]
+    fn each_unit_is_as_wide_as_its_neighbourhood() {
+        let c = Tensor::from_slice(&[0.0f32, 1.0, 3.0, 7.0, 7.0]).view([5, 1]);
+        let got = Vec::<f32>::try_from(nearest_widths(&c, 1.5)).unwrap();
+        let rms = |d: &[f64]| (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt() as f32;
+        let want = [rms(&[1.0, 3.0, 7.0]), rms(&[1.0, 2.0, 6.0]), rms(&[2.0, 3.0, 4.0]), rms(&[4.0, 6.0, 7.0]), rms(&[4.0, 6.0, 7.0])];
+        for (g, w) in got.iter().zip(want) {
+            assert!((g - w).abs() < 1e-5, "{got:?} vs {want:?}");
+        }
+        let same = Tensor::from_slice(&[2.0f32, 2.0]).view([2, 1]);
+        assert_eq!(Vec::<f32>::try_from(nearest_widths(&same, 1.5)).unwrap(), vec![1.5, 1.5], "no distinct neighbour: the shared σ");
     }
 }
