@@ -25,7 +25,7 @@ step "a MuJoCo hand log (numpy.savez) straight into a dataset" \
 step "the same hand as a Minari dataset (N+1 observations: the final one kept)" \
   "$taxel" ingest-sim tests/fixtures/sim/minari/handsim/three-finger-push-v0 --out "$out/hand-minari"
 step "seed 004's reward (eq. 3.1, curriculum 2) on the hand log's ball, as relabel applies it to any dataset" \
-  "$taxel" ingest-sim tests/fixtures/sim/hand_episodes.npz --out "$out/hand-rewarded" --reward examples/hand_seed004_reward.toml
+  "$taxel" ingest-sim tests/fixtures/sim/hand_episodes.npz --out "$out/hand-rewarded" --reward examples/hand_ball_reward.toml
 step "what the bundled dataset (written by LeRobot) holds" "$taxel" info "$data"
 step "per-object replay buffers, as if recorded separately" \
   "$taxel" filter "$data" --where "task LIKE 'push cuboid%'" --out "$out/cuboid"
@@ -41,7 +41,7 @@ step "folds that never split an object across train and test" \
 step "statistics of the merged buffer (recomputed over the union)" \
   "$taxel" stats "$out/focused" --features observation.state,action,next.reward
 step "tactile encodings of seeds 000, 003 and 004 added to the buffer" \
-  "$taxel" features apply --pipeline examples/seed000_pipeline.toml "$out/focused" --out "$out/focused-features"
+  "$taxel" features apply --pipeline examples/tactile_encodings.toml "$out/focused" --out "$out/focused-features"
 step "seed 001's autoencoder on the 48 taxel values (48 -> 10 -> 5)" \
   "$taxel" features ae train --dataset "$out/focused" --input observation.tactile --out "$out/ae" --epochs 200 --seed 0
 step "its goodness of fit and a picture of the latent space" \

@@ -18,7 +18,7 @@ fn taxel_json(args: &[&str]) -> serde_json::Value {
 fn features_and_autoencoder_commands() {
     let dir = tempfile::tempdir().unwrap();
     let data = root().join("tests/fixtures/lerobot/tactile_push");
-    let (d, p) = (data.to_str().unwrap(), root().join("examples/seed000_pipeline.toml"));
+    let (d, p) = (data.to_str().unwrap(), root().join("examples/tactile_encodings.toml"));
     let applied = dir.path().join("applied");
     let r = taxel_json(&["features", "apply", "--pipeline", p.to_str().unwrap(), d, "--out", applied.to_str().unwrap()]);
     assert_eq!(r["written"]["frames"], 225);

@@ -166,7 +166,7 @@ fn build_aligns_the_push_recording_and_names_what_a_bad_spec_misses() {
 fn ingest_sim_reward_and_relabel_give_seed004s_closed_form() {
     let dir = tempfile::tempdir().unwrap();
     let src = fixtures().join("sim/hand_episodes.npz");
-    let reward = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/hand_seed004_reward.toml");
+    let reward = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/hand_ball_reward.toml");
     let (with, plain, again) = (dir.path().join("with"), dir.path().join("plain"), dir.path().join("again"));
     let s = |p: &PathBuf| p.to_str().unwrap().to_owned();
     json_of(&taxel(&["--json", "ingest-sim", &s(&src), "--out", &s(&with), "--reward", &s(&reward)]));

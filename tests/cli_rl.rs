@@ -130,7 +130,7 @@ fn a_learner_reads_parts_of_columns() {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let log = root.join("tests/fixtures/sim/hand_episodes.npz");
     let (data, run) = (dir.path().join("hand"), dir.path().join("run"));
-    let reward = root.join("examples/hand_seed004_reward.toml");
+    let reward = root.join("examples/hand_ball_reward.toml");
     json_of(&taxel(&["--json", "ingest-sim", log.to_str().unwrap(), "--out", data.to_str().unwrap(), "--reward", reward.to_str().unwrap()]));
     let state = "observation.qpos[7:],observation.qvel[6:13],observation.touch";
     let t = json_of(&taxel(&["--json", "train", "bc", "--dataset", data.to_str().unwrap(), "--out", run.to_str().unwrap(), "--observation", state, "--steps", "20", "--fqe-steps", "0"]));

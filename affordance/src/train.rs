@@ -237,6 +237,19 @@ fn at_points(maps: &Tensor, points: &[(i64, i64, i64)]) -> Tensor {
     maps.reshape([b * planes]).index_select(0, &Tensor::from_slice(&flat).to_device(device))
 }
 
+/// Seed 003's eq. 1: the binary cross-entropy of each query's map at its executed point (on its
+/// action's channel) against its success, plus λ times the mean squared error of the predicted
+/// attention maps against the explorations' ground-truth regions, over the pixels of the
+/// explorations whose region is known (`known` is 1 for those).
+fn eq1_loss(maps: &Tensor, points: &[(i64, i64, i64)], labels: &Tensor, attention: Option<(Tensor, &Tensor, &Tensor)>, lambda: f64) -> Tensor {
+    let mut loss = at_points(maps, points).clamp(1e-6, 1.0 - 1e-6).binary_cross_entropy::<Tensor>(labels, None, tch::Reduction::Mean);
+    if let Some((predicted, regions, known)) = attention {
+        let squared = (predicted - regions).square() * known;
+        loss += squared.sum(Kind::Float) / (known.sum(Kind::Float) * (SIDE * SIDE) as f64).clamp_min(1.0) * lambda;
+    }
+    loss
+}
+
 /// Trains `model` on `episodes`, logging into `run` (config, metrics.csv, the checkpoint).
 pub fn train(episodes: &[&ObjectEpisode], model: Model, options: &TrainOptions, device: Device, run: &Path, progress: &mut dyn FnMut(usize, usize)) -> Result<Trained, Error> {
     let normaliser = Normaliser::fit(episodes);
@@ -269,12 +282,7 @@ pub fn train(episodes: &[&ObjectEpisode], model: Model, options: &TrainOptions, 
             let flip = if options.flips { (rng.random::<bool>(), rng.random::<bool>()) } else { (false, false) };
             let b = frames.batch(&chosen, flip);
             let (maps, attention) = trained.net.forward_t(&b.query, &b.support, true);
-            let mut loss = at_points(&maps, &b.points).clamp(1e-6, 1.0 - 1e-6).binary_cross_entropy::<Tensor>(&b.labels, None, tch::Reduction::Mean);
-            if let Some(att) = attention {
-                let squared = (att - &b.regions).square() * &b.known;
-                let attention_loss = squared.sum(Kind::Float) / (b.known.sum(Kind::Float) * (SIDE * SIDE) as f64).clamp_min(1.0);
-                loss += attention_loss * options.attention_weight;
-            }
+            let loss = eq1_loss(&maps, &b.points, &b.labels, attention.map(|a| (a, &b.regions, &b.known)), options.attention_weight);
             trained.opt.minimize(&loss);
             let l = loss.double_value(&[]);
             if !l.is_finite() {
@@ -352,5 +360,40 @@ impl Trained {
         };
         taxel_datasets::output::write_file(&dir.join("model.json"), serde_json::to_string_pretty(&json).expect("serialisable").as_bytes())?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Seed 003 (IV-A-5): Adam with batch 64, learning rate 0.0005, weight decay 0.0002; λ of
+    /// eq. 1 is not given (1). The CPU-sized width, epochs and flips are the stated deviations.
+    #[test]
+    fn defaults_are_the_papers() {
+        let o = TrainOptions::default();
+        assert_eq!((o.batch_size, o.lr, o.weight_decay, o.attention_weight), (64, 5e-4, 2e-4, 1.0));
+        assert_eq!((o.width, o.epochs, o.flips), (8, 20, false), "docs/papers.md states these deviations");
+    }
+
+    /// Eq. 1 on two queries: one that succeeded where its map says 0.8, one that failed where it
+    /// says 0.3, and two explorations of which only the first has a known region (all ones,
+    /// predicted all zeros: a squared error of 1 per pixel).
+    #[test]
+    fn the_loss_is_eq_1() {
+        let side = SIDE as i64;
+        let maps = Tensor::full([2, 4, side, side], 0.5, (Kind::Float, Device::Cpu));
+        let _ = maps.get(0).get(1).get(4).get(3).fill_(0.8);
+        let _ = maps.get(1).get(3).get(20).get(10).fill_(0.3);
+        let labels = Tensor::from_slice(&[1.0f32, 0.0]);
+        let points = [(3, 4, 1), (10, 20, 3)];
+        let bce = -(0.8f64.ln() + 0.7f64.ln()) / 2.0;
+        let alone = eq1_loss(&maps, &points, &labels, None, 0.5).double_value(&[]);
+        assert!((alone - bce).abs() < 1e-6, "{alone} vs {bce}");
+        let predicted = Tensor::zeros([2, 1, side, side], (Kind::Float, Device::Cpu));
+        let regions = Tensor::ones([2, 1, side, side], (Kind::Float, Device::Cpu));
+        let known = Tensor::from_slice(&[1.0f32, 0.0]).view([-1, 1, 1, 1]);
+        let both = eq1_loss(&maps, &points, &labels, Some((predicted, &regions, &known)), 0.5).double_value(&[]);
+        assert!((both - (bce + 0.5 * 1.0)).abs() < 1e-6, "{both} vs {}", bce + 0.5);
     }
 }

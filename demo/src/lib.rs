@@ -355,7 +355,7 @@ fn train_offline(options: &DemoOptions, name: &str, algorithm: Algorithm, steps:
         log_every: (steps / 20).max(1),
         checkpoint_every: steps.max(1),
         action: Some(ActionKind::Continuous { low: vec![-1.0; 3], high: vec![1.0; 3] }),
-        action_semantics: Some("seed000-hybrid".into()),
+        action_semantics: Some("retrieval-hybrid".into()),
         ..TrainConfig::default()
     };
     clear(run)?;

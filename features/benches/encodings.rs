@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use taxel_features::autoencoder::{AeConfig, Autoencoder};
-use taxel_features::seed000::Seed000Observation;
+use taxel_features::retrieval_state::RetrievalObservation;
 use taxel_features::slip::SlipParams;
 use taxel_features::xela::PatchLayout;
 
@@ -21,7 +21,7 @@ fn main() {
             x as f32 / u32::MAX as f32
         })
         .collect();
-    let mut enc = Seed000Observation::new(PatchLayout::default(), SlipParams::default());
+    let mut enc = RetrievalObservation::new(PatchLayout::default(), SlipParams::default());
     let mut out = [0.0f32; 9];
     let mut checksum = 0.0f32;
     let t = Instant::now();

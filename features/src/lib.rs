@@ -8,7 +8,7 @@ pub mod latent_plot;
 pub mod modality;
 pub mod pipeline;
 pub mod reward;
-pub mod seed000;
+pub mod retrieval_state;
 pub mod slip;
 pub mod temporal;
 pub mod xela;

@@ -4,7 +4,7 @@
 //!
 //! ```toml
 //! [[steps]]
-//! encoding = "seed000"             # [f_n (4), f_x (4), μ_FFT]
+//! encoding = "retrieval_state"     # seed 000's s = [f_n (4), f_x (4), μ_FFT]
 //! input = "observation.tactile"
 //! output = "observation.state9"
 //!
@@ -26,7 +26,7 @@ use taxel_datasets::columns::{append_f32, wrap_rows};
 use taxel_datasets::{Dataset, Dtype, Feature, FrameTasks, Written};
 
 use crate::modality::Modality;
-use crate::seed000::Seed000Observation;
+use crate::retrieval_state::RetrievalObservation;
 use crate::slip::{FftSlip, SlipParams};
 use crate::temporal::TemporalDifference;
 use crate::xela::{column_features, total_shear_x, PatchLayout};
@@ -49,7 +49,9 @@ pub struct NormParams {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "encoding", rename_all = "snake_case")]
 pub enum Step {
-    Seed000 {
+    /// Seed 000's s = [f_n (4), f_x (4), μ_FFT].
+    #[serde(rename = "retrieval_state", alias = "seed000")]
+    RetrievalState {
         input: String,
         output: String,
         #[serde(default)]
@@ -83,7 +85,7 @@ pub enum Step {
 impl Step {
     fn io(&self) -> (&str, &str) {
         match self {
-            Step::Seed000 { input, output, .. }
+            Step::RetrievalState { input, output, .. }
             | Step::XelaColumns { input, output, .. }
             | Step::FftSlip { input, output, .. }
             | Step::TemporalDifference { input, output }
@@ -94,13 +96,13 @@ impl Step {
 
     /// Steps whose first frames are placeholders get a `<output>.valid` flag column.
     fn flags_warmup(&self) -> bool {
-        matches!(self, Step::Seed000 { .. } | Step::FftSlip { .. } | Step::TemporalDifference { .. })
+        matches!(self, Step::RetrievalState { .. } | Step::FftSlip { .. } | Step::TemporalDifference { .. })
     }
 
     /// μ_FFT's parameters at the dataset's frame rate, refused where its bins would not mean
     /// what they say (a stated rate that is not the frames', no bin above the cut-off).
     fn slip_params(&self, fps: f64) -> Result<Option<SlipParams>, Error> {
-        let (Step::Seed000 { slip, output, .. } | Step::FftSlip { slip, output, .. }) = self else { return Ok(None) };
+        let (Step::RetrievalState { slip, output, .. } | Step::FftSlip { slip, output, .. }) = self else { return Ok(None) };
         let params = match slip {
             Some(p) if (p.rate_hz - fps).abs() > 1e-9 * fps.max(1.0) => return Err(Error::SlipRate { output: output.clone(), stated: p.rate_hz, fps }),
             Some(p) => *p,
@@ -129,7 +131,7 @@ impl PipelineSpec {
 
 /// The state one step keeps between frames.
 enum State {
-    Seed000(Seed000Observation),
+    RetrievalState(RetrievalObservation),
     Columns(PatchLayout),
     Slip(FftSlip),
     Diff(TemporalDifference),
@@ -158,11 +160,11 @@ impl FeaturePipeline {
                 Error::NoInput { input: input.to_owned(), columns }
             })?;
             let out = match step {
-                Step::Seed000 { layout, .. } | Step::XelaColumns { layout, .. } => {
+                Step::RetrievalState { layout, .. } | Step::XelaColumns { layout, .. } => {
                     if w != layout.width() {
                         return Err(Error::PatchWidth { input: input.to_owned(), width: w, rows: layout.rows, cols: layout.cols });
                     }
-                    if matches!(step, Step::Seed000 { .. }) { 2 * layout.columns() + 1 } else { 2 * layout.columns() }
+                    if matches!(step, Step::RetrievalState { .. }) { 2 * layout.columns() + 1 } else { 2 * layout.columns() }
                 }
                 Step::FftSlip { .. } => {
                     if w % 3 != 0 {
@@ -201,7 +203,7 @@ impl FeaturePipeline {
             .steps
             .iter()
             .map(|s| match s {
-                Step::Seed000 { layout, .. } => State::Seed000(Seed000Observation::new(*layout, s.checked_slip(self.fps))),
+                Step::RetrievalState { layout, .. } => State::RetrievalState(RetrievalObservation::new(*layout, s.checked_slip(self.fps))),
                 Step::XelaColumns { layout, .. } => State::Columns(*layout),
                 Step::FftSlip { .. } => State::Slip(FftSlip::new(s.checked_slip(self.fps))),
                 Step::TemporalDifference { input, .. } => State::Diff(TemporalDifference::new(self.widths[input])),
@@ -244,7 +246,7 @@ impl FeaturePipeline {
             let x = &frame[input];
             let mut out = vec![0.0f32; self.widths[output]];
             let valid = match state {
-                State::Seed000(s) => Some(s.push(x, &mut out)),
+                State::RetrievalState(s) => Some(s.push(x, &mut out)),
                 State::Columns(layout) => {
                     let (f_n, f_x) = out.split_at_mut(layout.columns());
                     column_features(x, layout, f_n, f_x);
@@ -287,7 +289,7 @@ impl FeaturePipeline {
             let mut valid: Option<Vec<f32>> = None;
             let flag = |v: bool| if v { 1.0 } else { 0.0 };
             match step {
-                Step::Seed000 { layout, .. } => {
+                Step::RetrievalState { layout, .. } => {
                     let c = layout.columns();
                     let series: Vec<f64> = (0..rows).map(|r| total_shear_x(&x[r * w..(r + 1) * w]) as f64).collect();
                     let mu = crate::slip::batch(step.checked_slip(self.fps), &series);

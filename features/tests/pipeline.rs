@@ -12,7 +12,7 @@ fn fixture() -> Dataset {
 }
 
 fn example() -> PipelineSpec {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/seed000_pipeline.toml");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/tactile_encodings.toml");
     PipelineSpec::from_toml(&std::fs::read_to_string(&path).unwrap(), &path).unwrap()
 }
 

@@ -93,7 +93,7 @@ fn seed000_rewards_of_a_dataset_equal_their_closed_form() {
     assert_eq!(column(&ds, 1, "next.truncated"), vec![0.0, 0.0, 0.0, 0.0, 1.0]);
     assert_eq!(column(&ds, 1, "action"), (0..15).map(|i| i as f64).collect::<Vec<_>>(), "every other column is copied as it was");
     let taxel = ds.provenance().unwrap();
-    assert_eq!(taxel["reward"]["spec"]["preset"], "seed000");
+    assert_eq!(taxel["reward"]["spec"]["preset"], "retrieval", "written by its name; the spec said seed000, its first name");
     assert_eq!(taxel["reward"]["goals"], 1);
 }
 

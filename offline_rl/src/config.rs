@@ -38,7 +38,7 @@ pub struct TrainConfig {
     /// FQE's steps between target copies; each copy is one Bellman backup, so the estimate sees
     /// `fqe_steps / fqe_target_every` steps of the future (γ^that is what it leaves out).
     pub fqe_target_every: u64,
-    /// `seed000-hybrid` records seed 000's action meaning in policy.json.
+    /// `retrieval-hybrid` (or its first name `seed000-hybrid`) records seed 000's action meaning in policy.json.
     pub action_semantics: Option<String>,
     /// Overrides what the dataset says of its actions.
     pub action: Option<ActionKind>,
@@ -128,5 +128,21 @@ impl TrainConfig {
             return Err(Error::Hidden { sizes: self.hidden.clone() });
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Seed 000 (III-C): SAC's actor and critics have two hidden layers of 256 ReLU units; its other
+    /// settings are those of Stable-Baselines3's SAC, which the paper used as shipped (lr 3e-4,
+    /// γ 0.99, batch 256, τ 0.005, a learned temperature starting at 1).
+    #[test]
+    fn defaults_are_the_seeds() {
+        let c = TrainConfig::default();
+        assert_eq!(c.hidden, vec![256, 256]);
+        assert_eq!((c.lr, c.gamma, c.batch_size), (3e-4, 0.99, 256));
+        assert_eq!((c.sac.tau, c.sac.initial_alpha, c.sac.learn_alpha), (0.005, 1.0, true));
     }
 }

@@ -22,7 +22,7 @@ pub enum Error {
     NoDataset,
     #[error("{algorithm} does not learn {actions} actions (DQN and RBF-Q: discrete; SAC, IQL and TD3+BC: continuous; CQL and BC: both; RBF-Q: one head)")]
     Unsupported { algorithm: String, actions: String },
-    #[error("unknown action_semantics {name:?} (seed000-hybrid)")]
+    #[error("unknown action_semantics {name:?} (retrieval-hybrid)")]
     UnknownSemantics { name: String },
     #[error("{run} exists already; pass --resume to continue it, or choose another --out")]
     RunExists { run: PathBuf },

@@ -28,7 +28,7 @@ pub fn export_policy(learner: &dyn Learner, data: &OfflineData, config: &TrainCo
 pub(crate) fn semantics(config: &TrainConfig) -> Result<Option<serde_json::Value>, Error> {
     match config.action_semantics.as_deref() {
         None => Ok(None),
-        Some("seed000-hybrid") => Ok(Some(policy::seed000_hybrid())),
+        Some("retrieval-hybrid" | "seed000-hybrid") => Ok(Some(policy::retrieval_hybrid())),
         Some(other) => Err(Error::UnknownSemantics { name: other.to_owned() }),
     }
 }

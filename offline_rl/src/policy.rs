@@ -44,9 +44,9 @@ pub struct Network {
 
 /// Seed 000's hybrid action a = [a_x, a_y, a_p] ∈ [-1, 1]³: a_p > 0 runs the backward-adjust
 /// primitive over a_p · 30 mm, else the end effector moves by (a_x · 0.5 mm, a_y · 0.2 mm).
-pub fn seed000_hybrid() -> serde_json::Value {
+pub fn retrieval_hybrid() -> serde_json::Value {
     serde_json::json!({
-        "name": "seed000-hybrid",
+        "name": "retrieval-hybrid",
         "components": ["a_x", "a_y", "a_p"],
         "rule": "a_p > 0: backward-adjust primitive of distance a_p * primitive_mm; else move (a_x * move_mm[0], a_y * move_mm[1])",
         "primitive_mm": 30.0,

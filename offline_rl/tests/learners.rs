@@ -120,14 +120,18 @@ fn exported_policies_match_the_learner_and_a_rebuild_from_the_files() {
             }
         }
     }
-    let mut seed000 = small(Algorithm::Sac, &pend);
-    seed000.action_semantics = Some("seed000-hybrid".into());
-    seed000.steps = 20;
-    let run = dir.path().join("hybrid");
-    train(&seed000, &run, false, Device::Cpu, &mut ()).unwrap();
-    let p: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("policy.json")).unwrap()).unwrap();
-    assert_eq!(p["semantics"]["primitive_mm"], 30.0);
-    assert_eq!(p["semantics"]["move_mm"], serde_json::json!([0.5, 0.2]));
+    // Seed 000's hybrid action, by its name and by its first one (the seed's folder).
+    for name in ["retrieval-hybrid", "seed000-hybrid"] {
+        let mut hybrid = small(Algorithm::Sac, &pend);
+        hybrid.action_semantics = Some(name.into());
+        hybrid.steps = 20;
+        let run = dir.path().join(name);
+        train(&hybrid, &run, false, Device::Cpu, &mut ()).unwrap();
+        let p: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("policy.json")).unwrap()).unwrap();
+        assert_eq!(p["semantics"]["name"], "retrieval-hybrid");
+        assert_eq!(p["semantics"]["primitive_mm"], 30.0);
+        assert_eq!(p["semantics"]["move_mm"], serde_json::json!([0.5, 0.2]));
+    }
 }
 
 #[test]

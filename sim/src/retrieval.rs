@@ -19,8 +19,8 @@ use mujoco_rs::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use taxel_env::{Action, ActionSpace, Env, Error, Info, ObservationSpace, Step};
-use taxel_features::reward::{seed000_force_term, table_i};
-use taxel_features::seed000::Seed000Observation;
+use taxel_features::reward::{retrieval_force_term, table_i};
+use taxel_features::retrieval_state::RetrievalObservation;
 use taxel_features::slip::SlipParams;
 use taxel_features::xela::PatchLayout;
 
@@ -99,7 +99,7 @@ pub struct Retrieval {
     options: Options,
     worlds: Vec<Option<World>>,
     current: usize,
-    encoder: Seed000Observation,
+    encoder: RetrievalObservation,
     rng: ChaCha8Rng,
     offsets: [f64; pad::WIDTH],
     /// d_g now (mm).
@@ -137,14 +137,14 @@ impl Retrieval {
             options,
             worlds,
             current: 0,
-            encoder: Seed000Observation::new(PatchLayout::default(), SlipParams { window: 32, rate_hz: PAD_HZ as f64, cutoff_hz: 30.0 }),
+            encoder: RetrievalObservation::new(PatchLayout::default(), SlipParams { window: 32, rate_hz: PAD_HZ as f64, cutoff_hz: 30.0 }),
             rng: ChaCha8Rng::seed_from_u64(0),
             offsets: [0.0; pad::WIDTH],
             goal_mm,
             tool: [0.0; 2],
             start_x: 0.0,
             last_reading: [0.0; pad::WIDTH],
-            observation: vec![0.0; Seed000Observation::WIDTH],
+            observation: vec![0.0; RetrievalObservation::WIDTH],
             samples: Vec::new(),
             ticks: 0,
         })
@@ -292,7 +292,7 @@ impl Env for Retrieval {
     /// One part, `state` = s = [f_n (4), f_x (4), μ_FFT]: the paper's one vector, the
     /// `observation.state` column of the recordings' datasets.
     fn observation_space(&self) -> ObservationSpace {
-        ObservationSpace::single("state", Seed000Observation::WIDTH)
+        ObservationSpace::single("state", RetrievalObservation::WIDTH)
     }
 
     fn action_space(&self) -> ActionSpace {
@@ -347,7 +347,7 @@ impl Env for Retrieval {
             (1.0, false)
         };
         let advance = self.advance_mm();
-        let mut reward = table_i::R_T * charged + table_i::ALPHA_R_O * (advance - before) + seed000_force_term(self.f_n_max(), table_i::F_N_LOW, table_i::F_N_HIGH, table_i::R_F_HIGH);
+        let mut reward = table_i::R_T * charged + table_i::ALPHA_R_O * (advance - before) + retrieval_force_term(self.f_n_max(), table_i::F_N_LOW, table_i::F_N_HIGH, table_i::R_F_HIGH);
         if failed {
             reward += table_i::R_P;
         }

@@ -25,7 +25,8 @@ pub enum RewardSpec {
     /// `"-0.1 + 5 * 1000 * (observation.x - prev(observation.x))"`.
     Expression { expr: String },
     /// Seed 001, eq. 5: r = −(ρ1 ‖p_dc‖² + ρ2 ‖d‖²) over a pressure and a distance column.
-    Seed001 {
+    #[serde(rename = "cluttered-manoeuvre", alias = "seed001")]
+    ClutteredManoeuvre {
         pressure: String,
         distance: String,
         #[serde(default = "one")]
@@ -37,7 +38,8 @@ pub enum RewardSpec {
     /// thesis works (Table 2.1), heights in mm: z_b the ball centre's height above the ground,
     /// z_d = 60 mm (25 mm above the resting centre at 35 mm); `curriculum` 1–5 (Table 3.2)
     /// switches the coefficients at the middle episode.
-    Seed004 {
+    #[serde(rename = "in-hand-ball", alias = "seed004")]
+    InHandBall {
         /// θ̇_y in rad/s.
         angular_velocity: String,
         /// The ball centre's height, in units of `1 / mm_per_unit` mm from `height_reference`.
@@ -63,7 +65,8 @@ pub enum RewardSpec {
     /// the object's forward displacement this step, r_f from the maximum normal force
     /// (f_n^l = 0.2 N, f_n^h = 1.5 N, r_f^h = −10), r_g = 2.0 · d_g once the displacement reaches
     /// d_g (20 mm, +1 mm per success up to 50 mm), r_p = −10 when a backward adjustment failed.
-    Seed000 {
+    #[serde(rename = "retrieval", alias = "seed000")]
+    Retrieval {
         /// The object's position along the push direction (a one-value column).
         object_position: String,
         /// The tactile normal forces (the maximum over the row is used).
@@ -153,7 +156,7 @@ pub fn primitive_charge(a_p: f64, primitive_mm: f64, step_mm: f64) -> f64 {
 }
 
 /// Seed 000's eq. 3: r_f from the largest normal force of the pad.
-pub fn seed000_force_term(f_max: f64, f_low: f64, f_high: f64, r_f_high: f64) -> f64 {
+pub fn retrieval_force_term(f_max: f64, f_low: f64, f_high: f64, r_f_high: f64) -> f64 {
     if f_max < f_low {
         0.0
     } else if f_max > f_high {
@@ -231,7 +234,7 @@ pub enum RewardError {
     PrimitiveIndex { episode: usize, index: usize, width: usize },
     #[error("episode {episode}: {column} spans {min_mm:.1} to {max_mm:.1} mm above the ground (mm_per_unit = {mm_per_unit}, height_reference = {reference:?}), but seed 004's ball centre rests at {rest_mm} mm and stays below the palm at 200 mm: the units or the reference are not the column's")]
     HeightRange { episode: usize, column: String, min_mm: f64, max_mm: f64, mm_per_unit: f64, reference: HeightReference, rest_mm: f64 },
-    #[error("seed004 curriculum {curriculum}: Table 3.2 has curricula 1 to 5")]
+    #[error("in-hand-ball curriculum {curriculum}: Table 3.2 has curricula 1 to 5")]
     Curriculum { curriculum: u8 },
     #[error("{path}: not a reward spec")]
     Spec {
@@ -319,11 +322,11 @@ impl Reward {
             _ => None,
         };
         let halves = match spec {
-            RewardSpec::Seed004 { curriculum: Some(c), .. } => Some(curriculum(*c)?),
+            RewardSpec::InHandBall { curriculum: Some(c), .. } => Some(curriculum(*c)?),
             _ => None,
         };
         let goal = match spec {
-            RewardSpec::Seed000 { d_g, .. } => *d_g,
+            RewardSpec::Retrieval { d_g, .. } => *d_g,
             _ => 0.0,
         };
         Ok(Self { spec: spec.clone(), expr, goal, halves })
@@ -344,13 +347,13 @@ impl Reward {
                 let parsed = self.expr.as_ref().expect("parsed in new");
                 (0..steps).map(|t| parsed.eval(ep, t, next(t))).collect::<Result<Vec<f64>, _>>().map_err(|problem| RewardError::Evaluation { episode: e, expr: text.clone(), problem })?
             }
-            RewardSpec::Seed001 { pressure, distance, rho1, rho2 } => {
+            RewardSpec::ClutteredManoeuvre { pressure, distance, rho1, rho2 } => {
                 let (p, pw) = column(ep, pressure, e)?;
                 let (d, dw) = column(ep, distance, e)?;
                 let sq = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
                 (0..steps).map(|t| -(rho1 * sq(row(p, pw, next(t))) + rho2 * sq(row(d, dw, next(t))))).collect()
             }
-            RewardSpec::Seed004 { angular_velocity, height, c_r, c_l, z_d, mm_per_unit, height_reference, rest_height_mm, .. } => {
+            RewardSpec::InHandBall { angular_velocity, height, c_r, c_l, z_d, mm_per_unit, height_reference, rest_height_mm, .. } => {
                 let av = scalar(ep, angular_velocity, e)?;
                 let offset = match height_reference {
                     HeightReference::Ground => 0.0,
@@ -369,14 +372,14 @@ impl Reward {
                 let (cr, cl) = (if rot { *c_r } else { 0.0 }, if lift { *c_l } else { 0.0 });
                 (0..steps).map(|t| cr * av[next(t)] - cl * (z[next(t)] - z_d).abs()).collect()
             }
-            RewardSpec::Seed000 { .. } => return self.seed000(ep, steps, e, n),
+            RewardSpec::Retrieval { .. } => return self.retrieval(ep, steps, e, n),
         };
         Ok(EpisodeReward { rewards, goal_at: None })
     }
 
-    fn seed000(&mut self, ep: &Frames, steps: usize, e: usize, n: usize) -> Result<EpisodeReward, RewardError> {
-        let RewardSpec::Seed000 { object_position, normal_force, r_t, k_o, f_low, f_high, r_f_high, k_g, goal_curriculum_max, mm_per_unit, primitive_index, primitive_mm, step_mm, charged_steps, primitive_failed, r_p, .. } = &self.spec else {
-            unreachable!("called for the seed000 preset")
+    fn retrieval(&mut self, ep: &Frames, steps: usize, e: usize, n: usize) -> Result<EpisodeReward, RewardError> {
+        let RewardSpec::Retrieval { object_position, normal_force, r_t, k_o, f_low, f_high, r_f_high, k_g, goal_curriculum_max, mm_per_unit, primitive_index, primitive_mm, step_mm, charged_steps, primitive_failed, r_p, .. } = &self.spec else {
+            unreachable!("called for the retrieval preset")
         };
         let x = &scalar(ep, object_position, e)?;
         let (f, fw) = column(ep, normal_force, e)?;
@@ -405,7 +408,7 @@ impl Reward {
             };
             let d_o = (x[s] - x[t]) * mm_per_unit;
             let f_max = row(f, fw, s).iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let r_f = seed000_force_term(f_max, *f_low, *f_high, *r_f_high);
+            let r_f = retrieval_force_term(f_max, *f_low, *f_high, *r_f_high);
             let mut total = r_t * charged + k_o * d_o + r_f;
             if failed.is_some_and(|c| c[s] != 0.0) {
                 total += r_p;
@@ -437,7 +440,7 @@ mod tests {
     /// Seed 000's curriculum on terminal goals: d_g starts at 20 mm and grows by 1 mm per success.
     #[test]
     fn seed000_goal_grows_after_each_success() {
-        let s = spec("preset = \"seed000\"\nobject_position = \"x\"\nnormal_force = \"f\"\ngoal_curriculum_max = 21.0\n");
+        let s = spec("preset = \"retrieval\"\nobject_position = \"x\"\nnormal_force = \"f\"\ngoal_curriculum_max = 21.0\n");
         let mut reward = Reward::new(&s).unwrap();
         // 10 mm per step: the goal of 20 mm is reached on the step into frame 2, then 21 mm on frame 3.
         let ep = frames(&[("x", vec![0.0, 0.010, 0.020, 0.030, 0.040]), ("f", vec![0.0; 5])]);
@@ -451,12 +454,27 @@ mod tests {
         assert!((r3.rewards[2] - (-0.1 + 50.0 + 2.0 * 21.0)).abs() < 1e-9);
     }
 
+    /// The presets' first names, after the seeds' folders, still read.
+    #[test]
+    fn the_folder_names_are_aliases() {
+        let cases = [
+            ("seed000", "retrieval", "object_position = \"x\"\nnormal_force = \"f\""),
+            ("seed001", "cluttered-manoeuvre", "pressure = \"p\"\ndistance = \"d\""),
+            ("seed004", "in-hand-ball", "angular_velocity = \"w\"\nheight = \"z\""),
+        ];
+        for (old, new, columns) in cases {
+            let parsed = spec(&format!("preset = \"{old}\"\n{columns}\n"));
+            assert_eq!(parsed, spec(&format!("preset = \"{new}\"\n{columns}\n")));
+            assert!(toml::to_string(&parsed).unwrap().starts_with(&format!("preset = \"{new}\"")), "written by its new name");
+        }
+    }
+
     /// A preset named with only its columns has Table I's constants, the curriculum on terminal
     /// goals up to d_g^h = 50 mm included (III-B-3).
     #[test]
     fn seed000_defaults_are_table_i() {
-        let s = spec("preset = \"seed000\"\nobject_position = \"x\"\nnormal_force = \"f\"\n");
-        let RewardSpec::Seed000 { r_t, k_o, f_low, f_high, r_f_high, k_g, d_g, goal_curriculum_max, r_p, primitive_mm, step_mm, .. } = s.clone() else { unreachable!() };
+        let s = spec("preset = \"retrieval\"\nobject_position = \"x\"\nnormal_force = \"f\"\n");
+        let RewardSpec::Retrieval { r_t, k_o, f_low, f_high, r_f_high, k_g, d_g, goal_curriculum_max, r_p, primitive_mm, step_mm, .. } = s.clone() else { unreachable!() };
         assert_eq!((r_t, k_o, f_low, f_high, r_f_high, k_g, r_p), (-0.1, 5.0, 0.2, 1.5, -10.0, 2.0, -10.0));
         assert_eq!((d_g, goal_curriculum_max, primitive_mm, step_mm), (20.0, 50.0, 30.0, 0.5));
         // 40 episodes that each reach their goal at once: d_g climbs 20, 21, …, 50 and stays there.
@@ -473,7 +491,7 @@ mod tests {
     /// knows the steps taken (`charged_steps`) is charged those, and r_p = −10 where it failed.
     #[test]
     fn seed000_charges_the_primitive_as_the_moves_it_replaces() {
-        let with = |extra: &str| spec(&format!("preset = \"seed000\"\nobject_position = \"x\"\nnormal_force = \"f\"\nprimitive_index = 2\n{extra}"));
+        let with = |extra: &str| spec(&format!("preset = \"retrieval\"\nobject_position = \"x\"\nnormal_force = \"f\"\nprimitive_index = 2\n{extra}"));
         let mut ep = frames(&[("x", vec![0.0, 0.0, 0.0]), ("f", vec![0.0; 3]), ("cost", vec![1.0, 73.0, 1.0]), ("failed", vec![0.0, 1.0, 0.0])]);
         ep.insert("action".into(), (vec![0.3, 0.0, 0.5, 0.3, 0.0, -1.0, 0.0, 0.0, 0.0], 3));
         let r = Reward::new(&with("")).unwrap().episode(&ep, 2, 0, 1).unwrap().rewards;
@@ -488,31 +506,31 @@ mod tests {
     /// read as metres, or a lift read from the ground, is refused.
     #[test]
     fn seed004_heights_are_the_theses_millimetres() {
-        let s = spec("preset = \"seed004\"\nangular_velocity = \"w\"\nheight = \"z\"\n");
+        let s = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\n");
         let ep = frames(&[("w", vec![0.0; 5]), ("z", vec![0.060, 0.060, 0.035, 0.035 + 0.01875, 0.035 + 0.03125])]);
         let r = Reward::new(&s).unwrap().episode(&ep, 4, 0, 1).unwrap().rewards;
         let want = [0.0, -0.49 * 25.0, -0.49 * 6.25, -0.49 * 6.25];
         assert!(r.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-9), "{r:?}");
-        let mm = spec("preset = \"seed004\"\nangular_velocity = \"w\"\nheight = \"z\"\nmm_per_unit = 1.0\n");
+        let mm = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\nmm_per_unit = 1.0\n");
         let in_mm = frames(&[("w", vec![0.0; 2]), ("z", vec![35.0, 60.0])]);
         assert!((Reward::new(&mm).unwrap().episode(&in_mm, 1, 0, 1).unwrap().rewards[0]).abs() < 1e-12);
         let err = Reward::new(&s).unwrap().episode(&in_mm, 1, 0, 1).unwrap_err();
         assert!(matches!(err, RewardError::HeightRange { .. }) && err.to_string().contains("60000.0 mm"), "{err}");
         let lift = frames(&[("w", vec![0.0; 2]), ("z", vec![0.0, 0.025])]);
         assert!(matches!(Reward::new(&s).unwrap().episode(&lift, 1, 0, 1), Err(RewardError::HeightRange { .. })));
-        let rest = spec("preset = \"seed004\"\nangular_velocity = \"w\"\nheight = \"z\"\nheight_reference = \"rest\"\n");
+        let rest = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\nheight_reference = \"rest\"\n");
         assert!((Reward::new(&rest).unwrap().episode(&lift, 1, 0, 1).unwrap().rewards[0]).abs() < 1e-12, "25 mm of lift is z_d");
     }
 
     /// Seed 004, curriculum 2 [R | R+L]: the first half of the episodes rewards rotation only.
     #[test]
     fn seed004_curriculum_switches_at_the_middle_episode() {
-        let s = spec("preset = \"seed004\"\nangular_velocity = \"w\"\nheight = \"z\"\ncurriculum = 2\n");
+        let s = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\ncurriculum = 2\n");
         let ep = frames(&[("w", vec![1.0, 1.0]), ("z", vec![0.035, 0.035])]);
         let r = |e| Reward::new(&s).unwrap().episode(&ep, 2, e, 4).unwrap().rewards[0];
         assert!((r(0) - 0.51).abs() < 1e-12 && (r(1) - 0.51).abs() < 1e-12);
         assert!((r(2) - (0.51 - 0.49 * 25.0)).abs() < 1e-12, "35 mm is 25 mm below z_d = 60 mm");
-        let six = spec("preset = \"seed004\"\nangular_velocity = \"w\"\nheight = \"z\"\ncurriculum = 6\n");
+        let six = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\ncurriculum = 6\n");
         assert!(matches!(Reward::new(&six), Err(RewardError::Curriculum { curriculum: 6 })));
     }
 
@@ -520,20 +538,20 @@ mod tests {
     /// be indexed at [0]), and a missing column is named.
     #[test]
     fn preset_columns_of_the_wrong_width_are_errors_not_panics() {
-        let s = spec("preset = \"seed004\"\nangular_velocity = \"w\"\nheight = \"z\"\n");
+        let s = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\n");
         let mut wide = frames(&[("z", vec![0.060, 0.060])]);
         wide.insert("w".into(), (vec![1.0, 2.0, 3.0, 4.0], 2));
         assert!(matches!(Reward::new(&s).unwrap().episode(&wide, 2, 0, 1), Err(RewardError::Width { width: 2, .. })));
         // One element of a vector column: w[1] is 2 then 4; the reward of step 0 reads frame 1.
-        let element = spec("preset = \"seed004\"\nangular_velocity = \"w[1]\"\nheight = \"z\"\n");
+        let element = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w[1]\"\nheight = \"z\"\n");
         let r = Reward::new(&element).unwrap().episode(&wide, 2, 0, 1).unwrap();
         assert!((r.rewards[0] - 0.51 * 4.0).abs() < 1e-12, "{:?}", r.rewards);
-        let past = spec("preset = \"seed004\"\nangular_velocity = \"w[2]\"\nheight = \"z\"\n");
+        let past = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w[2]\"\nheight = \"z\"\n");
         assert!(matches!(Reward::new(&past).unwrap().episode(&wide, 2, 0, 1), Err(RewardError::Element { index: 2, width: 2, .. })));
         let mut empty = frames(&[("z", vec![0.060, 0.060])]);
         empty.insert("w".into(), (Vec::new(), 0));
         assert!(matches!(Reward::new(&s).unwrap().episode(&empty, 2, 0, 1), Err(RewardError::Width { width: 0, .. })));
-        let s0 = spec("preset = \"seed000\"\nobject_position = \"x\"\nnormal_force = \"f\"\nprimitive_index = 2\n");
+        let s0 = spec("preset = \"retrieval\"\nobject_position = \"x\"\nnormal_force = \"f\"\nprimitive_index = 2\n");
         let mut ep = frames(&[("x", vec![0.0, 0.001]), ("f", vec![0.0, 0.0])]);
         ep.insert("action".into(), (vec![0.0; 4], 2));
         assert!(matches!(Reward::new(&s0).unwrap().episode(&ep, 2, 0, 1), Err(RewardError::PrimitiveIndex { index: 2, width: 2, .. })));

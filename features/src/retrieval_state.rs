@@ -4,12 +4,12 @@ use crate::slip::{FftSlip, SlipParams};
 use crate::xela::{column_features, total_shear_x, PatchLayout};
 
 /// Online encoder; `push` one frame of 48 tactile values, read nine values back.
-pub struct Seed000Observation {
+pub struct RetrievalObservation {
     layout: PatchLayout,
     slip: FftSlip,
 }
 
-impl Seed000Observation {
+impl RetrievalObservation {
     pub const WIDTH: usize = 9;
 
     pub fn new(layout: PatchLayout, slip: SlipParams) -> Self {
