@@ -166,6 +166,32 @@ impl Checkpoint for RbfQ {
 mod tests {
     use super::*;
 
+    /// Eq. 12 on one terminal transition from w = 0: Q = 0 and y = r, so w ← λ · r · φ(v) with
+    /// v = [s, onehot(a)] and φ_j = exp(−‖v − μ_j‖² / σ_j²), computed here by hand.
+    #[test]
+    fn an_update_is_eq_12() {
+        let (vs, target_vs) = (VarStore::new(Device::Cpu), VarStore::new(Device::Cpu));
+        let init = Tensor::from_slice(&[0.0f32, 1.0, 0.0, 1.0, 0.0, 1.0]).view([2, 3]);
+        let widths = Tensor::from_slice(&[1.0f32, 2.0]);
+        let centres = vs.root().var_copy("centres", &init);
+        let sigmas = vs.root().var_copy("sigmas", &widths);
+        let weights = vs.root().zeros("weights", &[2]);
+        let _ = target_vs.root().var_copy("centres", &init);
+        let _ = target_vs.root().var_copy("sigmas", &widths);
+        let target_weights = target_vs.root().zeros("weights", &[2]);
+        let config = RbfConfig { centres: 2, widths: Widths::Shared, sigma: 1.0, learning_rate: 0.5, target_every: 1000 };
+        let mut q = RbfQ { vs, target_vs, centres, sigmas, weights, target_weights, actions: 2, gamma: 0.9, config };
+        let column = |v: f32| Tensor::from_slice(&[v]).view([1, 1]);
+        let b = TensorBatch { obs: column(0.5), action: column(0.0), reward: column(2.0), next_obs: column(0.0), done: column(1.0) };
+        q.update(&b, &mut <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0), 1);
+        // v = [0.5, 1, 0]: ‖v − μ_1‖² = 0.25 with σ_1 = 1; ‖v − μ_2‖² = 0.25 + 1 + 1 with σ_2 = 2.
+        let phi = [(-0.25f64).exp(), (-2.25f64 / 4.0).exp()];
+        let got = Vec::<f32>::try_from(&q.weights).unwrap();
+        for (g, p) in got.iter().zip(phi) {
+            assert!((*g as f64 - 0.5 * 2.0 * p).abs() < 1e-6, "{got:?} vs λ r φ with φ = {phi:?}");
+        }
+    }
+
     /// Centres on a line at 0, 1, 3 and 7 (and 7 again): each σ_j is the RMS distance to its
     /// three nearest distinct others — for 0: √((1 + 9 + 49) / 3) — and the duplicate is no
     /// neighbour of its twin.
