@@ -77,9 +77,9 @@ impl Series {
         if let Some(encode) = f.encode {
             cursor.encode_with(SourceEncoder::open(input, spec, f, encode)?);
         }
-        let width = if f.encode.is_some() { 1 } else { cursor.width()? };
-        // An empty topic says so here, encoded or not.
-        cursor.width()?;
+        // An empty topic says so here, encoded or not; an encoded feature is its value alone.
+        let width = cursor.width()?;
+        let width = if f.encode.is_some() { 1 } else { width };
         Ok(Self { name: f.name.clone(), cursor, width, resample: f.resample, max_age_ns: f.max_age.map(|a| (a * 1e9) as i64), stale: f.stale, encoded: f.encode.is_some(), last: None })
     }
 

@@ -1,5 +1,6 @@
 //! How features map to Arrow columns, and typed extraction of their values.
 
+use std::ops::Range;
 use std::sync::Arc;
 
 use arrow::array::{
@@ -12,6 +13,35 @@ use arrow::datatypes::{DataType, Field, Fields, Schema, Float32Type, Float64Type
 use indexmap::IndexMap;
 
 use crate::meta::{Dtype, Feature};
+
+/// Some values of a column, named `name[i]` (one value) or `name[start:end]` (end exclusive,
+/// either bound left out): the one syntax of training columns, reward presets and policies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ColumnPart<'a> {
+    pub column: &'a str,
+    pub start: usize,
+    /// None: to the column's end.
+    pub end: Option<usize>,
+}
+
+impl<'a> ColumnPart<'a> {
+    /// The part `name` names; none without a `[...]` suffix of numbers.
+    pub fn parse(name: &'a str) -> Option<Self> {
+        let (column, inside) = name.strip_suffix(']')?.rsplit_once('[')?;
+        let bound = |b: &str| b.trim().parse::<usize>().ok();
+        let (start, end) = match inside.split_once(':') {
+            Some((a, b)) => (if a.trim().is_empty() { 0 } else { bound(a)? }, if b.trim().is_empty() { None } else { Some(bound(b)?) }),
+            None => bound(inside).map(|i| (i, Some(i + 1)))?,
+        };
+        Some(Self { column, start, end })
+    }
+
+    /// The value range within a row of `width` values; none when it is empty or past the end.
+    pub fn values(&self, width: usize) -> Option<Range<usize>> {
+        let range = self.start..self.end.unwrap_or(width);
+        (!range.is_empty() && range.end <= width).then_some(range)
+    }
+}
 
 /// Why a column's values are not what its feature says.
 #[derive(Debug, thiserror::Error)]
@@ -245,5 +275,23 @@ pub fn image_bytes(array: &dyn Array, row: usize) -> Option<&[u8]> {
         DataType::Binary => Some(bytes.as_binary::<i32>().value(row)),
         DataType::LargeBinary => Some(bytes.as_binary::<i64>().value(row)),
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn column_parts_name_values_like_python_slices() {
+        let part = |s| ColumnPart::parse(s).map(|p| (p.column, p.values(14)));
+        assert_eq!(part("observation.qpos[7:]"), Some(("observation.qpos", Some(7..14))));
+        assert_eq!(part("observation.qpos[:3]"), Some(("observation.qpos", Some(0..3))));
+        assert_eq!(part("a.b[2]"), Some(("a.b", Some(2..3))));
+        assert_eq!(part("a[ 1 : 4 ]"), Some(("a", Some(1..4))));
+        assert_eq!(part("a[7:15]"), Some(("a", None)), "past the end");
+        assert_eq!(part("a[4:4]"), Some(("a", None)), "empty");
+        assert_eq!(part("a[x]"), None);
+        assert_eq!(part("observation.state"), None);
     }
 }

@@ -1,8 +1,8 @@
 //! Opening a dataset (taxel's or LeRobot's own), validating it against its `info.json`, and
 //! reading episodes and columns.
 
-use std::ops::Range;
 use std::fs::File;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use arrow::array::{Array, AsArray, RecordBatch};
@@ -12,7 +12,7 @@ use parquet::arrow::arrow_reader::{ArrowReaderMetadata, ParquetRecordBatchReader
 use parquet::arrow::ProjectionMask;
 use serde_json::Value;
 
-use crate::columns::{append_f32, append_f64, type_matches};
+use crate::columns::{append_f32, append_f64, type_matches, ColumnPart};
 use crate::error::{arrow_err, io_err, parquet_err, Error};
 use crate::meta::{self, Info, ACTION, REWARD};
 use crate::stats::FeatureStats;
@@ -300,28 +300,17 @@ impl Dataset {
         Ok(Matrix { data, rows, width })
     }
 
-    /// A column, or a part of one: `name[i]` (one value) or `name[start:end]` (end exclusive,
-    /// either side may be left out) — for a learner whose state is some of a column's values
-    /// (seed 004's policy sees the hand's state, not the ball's). Returns the column and the
-    /// value range; a name that is a column is the whole of it.
+    /// A column, or a part of one ([`ColumnPart`]: `name[i]`, `name[start:end]`) — for a learner
+    /// whose state is some of a column's values (seed 004's policy sees the hand, not the ball).
+    /// Returns the column and the value range; a name that is a column is the whole of it.
     pub fn column_part<'a>(&self, name: &'a str) -> Result<(&'a str, Range<usize>), Error> {
         if let Some(f) = self.info.feature(name) {
             return Ok((name, 0..f.width()));
         }
-        let Some((column, inside)) = name.strip_suffix(']').and_then(|n| n.rsplit_once('[')) else { return Err(self.no_such_column(name)) };
-        let feature = self.info.feature(column).ok_or_else(|| self.no_such_column(column))?;
-        let width = feature.width();
-        let bad = || Error::ColumnPart { dataset: self.root.clone(), part: name.to_owned(), column: column.to_owned(), width };
-        let bound = |s: &str, default: usize| if s.trim().is_empty() { Some(default) } else { s.trim().parse::<usize>().ok() };
-        let range = match inside.split_once(':') {
-            Some((a, b)) => bound(a, 0).zip(bound(b, width)).map(|(a, b)| a..b),
-            None => inside.trim().parse::<usize>().ok().map(|i| i..i + 1),
-        }
-        .ok_or_else(bad)?;
-        if range.is_empty() || range.end > width {
-            return Err(bad());
-        }
-        Ok((column, range))
+        let part = ColumnPart::parse(name).ok_or_else(|| self.no_such_column(name))?;
+        let width = self.info.feature(part.column).ok_or_else(|| self.no_such_column(part.column))?.width();
+        let range = part.values(width).ok_or_else(|| Error::ColumnPart { dataset: self.root.clone(), part: name.to_owned(), column: part.column.to_owned(), width })?;
+        Ok((part.column, range))
     }
 
     pub fn no_such_column(&self, name: &str) -> Error {

@@ -74,14 +74,13 @@ impl ObservationSpace {
         let mut parts = Vec::with_capacity(picks.len());
         for pick in picks {
             let whole = self.range(&pick.part)?;
-            let range = match &pick.values {
-                Some(v) => {
-                    // An open end (`state[14:]`) is the part's end.
-                    let end = if v.end == usize::MAX { whole.len() } else { v.end };
-                    if v.start >= end || end > whole.len() {
+            let range = match pick.values {
+                Some((start, end)) => {
+                    let end = end.unwrap_or(whole.len());
+                    if start >= end || end > whole.len() {
                         return Err(Error::PartValues { pick: pick.to_string(), part: pick.part.clone(), width: whole.len() });
                     }
-                    whole.start + v.start..whole.start + end
+                    whole.start + start..whole.start + end
                 }
                 None => whole,
             };
@@ -115,21 +114,22 @@ impl Reduction {
     }
 }
 
-/// One part of a view: `tactile` keeps it, `tactile:max` reduces it, `state[0:20]` keeps some
-/// of its values (end exclusive; `state[3]` one), as a dataset's column parts do.
+/// One part of a view: `tactile` keeps it, `tactile:max` reduces it; `values` keeps some of
+/// its values (a policy trained on `observation.state[0:20]`, a dataset's column part).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PartPick {
     pub part: String,
-    pub values: Option<Range<usize>>,
+    /// The first value and the end (exclusive; none: the part's end).
+    pub values: Option<(usize, Option<usize>)>,
     pub reduce: Option<Reduction>,
 }
 
 impl std::fmt::Display for PartPick {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}", self.part)?;
-        match &self.values {
-            Some(v) if v.end == usize::MAX => write!(f, "[{}:]", v.start)?,
-            Some(v) => write!(f, "[{}:{}]", v.start, v.end)?,
+        match self.values {
+            Some((start, Some(end))) => write!(f, "[{start}:{end}]")?,
+            Some((start, None)) => write!(f, "[{start}:]")?,
             None => {}
         }
         if let Some(r) = self.reduce {
@@ -143,32 +143,15 @@ impl std::str::FromStr for PartPick {
     type Err = Error;
 
     fn from_str(s: &str) -> Result<Self, Error> {
-        let split = s.find(']').map_or(0, |i| i + 1);
-        let (head, how) = match s[split..].split_once(':') {
-            Some((before, how)) => (&s[..split + before.len()], Some(how)),
-            None => (s, None),
-        };
-        let (part, values) = match head.strip_suffix(']').and_then(|h| h.rsplit_once('[')) {
-            Some((part, inside)) => {
-                let bad = || Error::PartValues { pick: s.to_owned(), part: part.to_owned(), width: 0 };
-                let bound = |b: &str, default: usize| if b.trim().is_empty() { Some(default) } else { b.trim().parse::<usize>().ok() };
-                let range = match inside.split_once(':') {
-                    Some((a, b)) => bound(a, 0).zip(bound(b, usize::MAX)).map(|(a, b)| a..b),
-                    None => inside.trim().parse::<usize>().ok().map(|i| i..i + 1),
-                };
-                (part, Some(range.ok_or_else(bad)?))
-            }
-            None => (head, None),
-        };
+        let Some((part, how)) = s.split_once(':') else { return Ok(Self { part: s.to_owned(), values: None, reduce: None }) };
         let reduce = match how {
-            None => None,
-            Some("sum") => Some(Reduction::Sum),
-            Some("mean") => Some(Reduction::Mean),
-            Some("max") => Some(Reduction::Max),
-            Some("norm") => Some(Reduction::Norm),
-            Some(other) => return Err(Error::UnknownReduction { part: part.to_owned(), reduction: other.to_owned() }),
+            "sum" => Reduction::Sum,
+            "mean" => Reduction::Mean,
+            "max" => Reduction::Max,
+            "norm" => Reduction::Norm,
+            other => return Err(Error::UnknownReduction { part: part.to_owned(), reduction: other.to_owned() }),
         };
-        Ok(Self { part: part.to_owned(), values, reduce })
+        Ok(Self { part: part.to_owned(), values: None, reduce: Some(reduce) })
     }
 }
 
@@ -327,16 +310,13 @@ mod tests {
         assert_eq!(out, vec![1.0, 2.0, 3.0]);
         assert!(matches!(s.range("tactile"), Err(Error::NoPart { .. })));
         assert!(matches!("normal:median".parse::<PartPick>(), Err(Error::UnknownReduction { .. })));
-        let some: PartPick = "normal[1:3]:sum".parse().unwrap();
-        assert_eq!((some.part.as_str(), some.values.clone(), some.reduce), ("normal", Some(1..3), Some(Reduction::Sum)));
-        assert_eq!(some.to_string(), "normal[1:3]:sum");
-        assert_eq!("normal[2]".parse::<PartPick>().unwrap().values, Some(2..3));
-        assert!(matches!("normal[x]".parse::<PartPick>(), Err(Error::PartValues { .. })));
-        let tail = s.view(&["normal[2:]".parse().unwrap(), "pose[0]".parse().unwrap()]).unwrap();
+        let values = |part: &str, start, end| PartPick { part: part.into(), values: Some((start, end)), reduce: None };
+        let tail = s.view(&[values("normal", 2, None), values("pose", 0, Some(1))]).unwrap();
         let mut some_values = Vec::new();
         tail.apply(&obs, &mut some_values).unwrap();
         assert_eq!(some_values, vec![3.0, 0.5, 1.0], "normal's last two values, then pose's first");
-        assert!(matches!(s.view(&["normal[2:5]".parse().unwrap()]), Err(Error::PartValues { width: 4, .. })));
+        let past = s.view(&[values("normal", 2, Some(5))]).unwrap_err();
+        assert!(matches!(past, Error::PartValues { width: 4, .. }) && past.to_string().starts_with("normal[2:5]"), "{past}");
         assert!(matches!(hidden.apply(&obs[..3], &mut out), Err(Error::ObservationWidth { expected: 8, found: 3 })));
         let mean = s.view(&["normal:mean".parse().unwrap()]).unwrap();
         out.clear();

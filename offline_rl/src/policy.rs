@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use taxel_datasets::output::{Existing, Staged};
+use taxel_datasets::columns::ColumnPart;
 use taxel_env::{Action, ActionSpace, Env, ObservationView, PartPick};
 use tch::{Device, Kind, Tensor};
 
@@ -173,8 +174,14 @@ impl ExportedPolicy {
             .observation
             .columns
             .iter()
-            .map(|c| c.strip_prefix("observation.").unwrap_or(c).parse::<PartPick>())
-            .collect::<Result<Vec<_>, _>>()?;
+            .map(|c| {
+                let name = c.strip_prefix("observation.").unwrap_or(c);
+                match ColumnPart::parse(name) {
+                    Some(p) => PartPick { part: p.column.to_owned(), values: Some((p.start, p.end)), reduce: None },
+                    None => PartPick { part: name.to_owned(), values: None, reduce: None },
+                }
+            })
+            .collect::<Vec<_>>();
         let view = space.view(&picks)?;
         Ok(PolicyInEnv { policy: self, view, actions: env.action_space(), observation: Vec::new() })
     }

@@ -13,6 +13,7 @@ use indexmap::IndexMap;
 use serde::{Deserialize, Serialize};
 
 use expr::{Expr, ExprError};
+use taxel_datasets::columns::ColumnPart;
 
 /// An episode's numeric columns: name → (row-major values, values per frame).
 pub type Frames = IndexMap<String, (Vec<f64>, usize)>;
@@ -295,14 +296,13 @@ fn column<'a>(ep: &'a Frames, name: &str, episode: usize) -> Result<(&'a [f64], 
 }
 
 /// The one value per frame a preset reads: a one-value column, or one element of a vector
-/// column (`observation.ball_pos[2]`).
+/// column (`observation.ball_pos[2]`, a [`ColumnPart`] of one value).
 fn scalar(ep: &Frames, name: &str, episode: usize) -> Result<Vec<f64>, RewardError> {
-    let element = name.strip_suffix(']').and_then(|n| n.rsplit_once('[')).and_then(|(c, i)| Some((c, i.trim().parse::<usize>().ok()?)));
-    match (element, ep.get(name)) {
+    match (ColumnPart::parse(name), ep.get(name)) {
         (_, Some((v, 1))) => Ok(v.clone()),
-        (Some((c, i)), None) => match column(ep, c, episode)? {
-            (v, w) if i < w => Ok(v.chunks(w).map(|row| row[i]).collect()),
-            (_, width) => Err(RewardError::Element { episode, column: c.to_owned(), index: i, width }),
+        (Some(part), None) => match column(ep, part.column, episode)? {
+            (v, w) if part.values(w).is_some_and(|r| r.len() == 1) => Ok(v.chunks(w).map(|row| row[part.start]).collect()),
+            (_, width) => Err(RewardError::Element { episode, column: part.column.to_owned(), index: part.start, width }),
         },
         _ => {
             let (_, width) = column(ep, name, episode)?;
