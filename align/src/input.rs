@@ -184,8 +184,12 @@ impl Cursor {
         if self.width.is_none() {
             self.peek()?;
         }
-        let width = self.width.ok_or_else(|| Error::NoMessages { input: self.batches.source.clone(), topic: self.batches.topic.clone() })?;
-        Ok(if self.encoder.is_some() { SourceEncoder::WIDTH } else { width })
+        self.given_width().ok_or_else(|| Error::NoMessages { input: self.batches.source.clone(), topic: self.batches.topic.clone() })
+    }
+
+    /// Values per sample given out, once a sample has been seen.
+    fn given_width(&self) -> Option<usize> {
+        self.width.map(|w| if self.encoder.is_some() { SourceEncoder::WIDTH } else { w })
     }
 
     /// Encodes every sample from here on; set before the first read.
@@ -230,7 +234,7 @@ impl Cursor {
 
     /// The values of the next sample (after a `peek` that returned a time).
     pub fn next_values(&self) -> &[f64] {
-        let w = if self.encoder.is_some() { SourceEncoder::WIDTH } else { self.width.expect("peeked") };
+        let w = self.given_width().expect("peeked");
         &self.values[self.pos * w..(self.pos + 1) * w]
     }
 
