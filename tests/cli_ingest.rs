@@ -161,7 +161,8 @@ fn build_aligns_the_push_recording_and_names_what_a_bad_spec_misses() {
 
 /// Seed 004's reward (eq. 3.1, curriculum 2, heights in mm with z_d = 60 mm above the ground as
 /// Table 2.1) on the MuJoCo hand log, through `ingest-sim --reward` and through `relabel` of the
-/// plain import: both equal the closed form over the imported ball columns (the reward of frame t reads frame t+1; the last frame reads itself).
+/// plain import: both equal the closed form over the imported ball columns (the reward of frame t
+/// reads frame t+1; the last frame reads itself).
 #[test]
 fn ingest_sim_reward_and_relabel_give_seed004s_closed_form() {
     let dir = tempfile::tempdir().unwrap();
