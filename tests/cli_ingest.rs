@@ -199,3 +199,35 @@ fn ingest_sim_reward_and_relabel_give_seed004s_closed_form() {
     let leftovers = std::fs::read_dir(dir.path()).unwrap().filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().contains("partial")).count();
     assert_eq!(leftovers, 0, "the scratch import is removed");
 }
+
+/// Topic tables as other tools read them: pyarrow, polars and DuckDB each sum a float64 struct
+/// field (the F/T force x) and a float32 list (the XELA force grid) of the ingested MCAP to the
+/// truth file's sums, and the float leaves are byte-stream split (what `writer_properties`
+/// chooses), the rest plain.
+#[test]
+fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
+    let python = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
+    assert!(python.exists(), "{} is missing: run `make setup` (the README's test command does)", python.display());
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let f = fixtures().join("mcap/ros1_zstd.mcap");
+    json_of(&taxel(&["--json", "ingest", f.to_str().unwrap(), "--out", out.to_str().unwrap()]));
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_topic_tables.py");
+    let seen = json_of(&Command::new(python).arg(script).arg(out.join("topics")).output().expect("the test venv"));
+
+    let t = truth("ros1_zstd.mcap");
+    let messages = |topic: &str| t["topics"].as_array().unwrap().iter().find(|x| x["topic"] == topic).unwrap()["messages"].as_array().unwrap().clone();
+    let force_x: f64 = messages("/ft_sensor/wrench").iter().map(|m| m["message"]["wrench"]["force"]["x"].as_f64().unwrap()).sum();
+    let grid: f64 = messages("/xela/force_grid").iter().flat_map(|m| m["message"]["data"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap() as f32 as f64)).sum();
+    for tool in ["pyarrow", "polars", "duckdb"] {
+        for (key, want) in [("force_x", force_x), ("grid", grid)] {
+            let got = seen[tool][key].as_f64().unwrap();
+            assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{tool} {key}: {got}, truth {want}");
+        }
+    }
+    let enc = &seen["encodings"];
+    assert_eq!(enc["wrench.force.x"], serde_json::json!(["BYTE_STREAM_SPLIT"]));
+    assert!(enc["data.list.item"].as_array().unwrap().contains(&serde_json::json!("BYTE_STREAM_SPLIT")), "{enc}");
+    assert_eq!(enc["log_time"], serde_json::json!(["PLAIN"]));
+    assert_eq!(enc["header.seq"], serde_json::json!(["PLAIN"]));
+}

@@ -18,7 +18,7 @@ use arrow::array::{ArrayRef, AsArray, RecordBatch, TimestampNanosecondArray, UIn
 use arrow::datatypes::TimestampNanosecondType;
 use arrow::datatypes::{DataType, Field, Schema, SchemaRef, TimeUnit};
 use parquet::arrow::ArrowWriter;
-use parquet::basic::{Compression, ZstdLevel};
+use parquet::basic::{Compression, Encoding, Type as PhysicalType, ZstdLevel};
 use parquet::file::properties::WriterProperties;
 use serde::{Deserialize, Serialize};
 
@@ -110,12 +110,24 @@ fn arrow_schema(codec: &Codec, publish_time: bool) -> SchemaRef {
     Arc::new(Schema::new(fields))
 }
 
-fn writer_properties() -> WriterProperties {
+fn writer_properties(schema: &Schema) -> WriterProperties {
     // Sensor values rarely repeat: dictionary pages cost time and then fall back anyway. zstd at
     // level 1 by measurement on the ingest benchmark: LZ4_RAW ingests 6 % and snappy 10 % faster
     // but writes 1.30x and 1.34x the bytes (uncompressed: 1.3x faster, 1.6x the bytes); every
     // Parquet reader (pyarrow, polars, DuckDB) reads zstd.
-    WriterProperties::builder().set_compression(Compression::ZSTD(ZstdLevel::try_new(1).expect("level 1"))).set_dictionary_enabled(false).build()
+    let mut builder = WriterProperties::builder().set_compression(Compression::ZSTD(ZstdLevel::try_new(1).expect("level 1"))).set_dictionary_enabled(false);
+    // Floats byte-stream split (the bytes of each significance together) leave zstd runs of
+    // sign and exponent bytes: 10 % smaller tables on the ingest benchmark at the same speed,
+    // read by pyarrow, polars and DuckDB alike. A schema Parquet cannot hold has no leaves to
+    // set here; the writer refuses it with its own error.
+    if let Ok(parquet_schema) = parquet::arrow::ArrowSchemaConverter::new().convert(schema) {
+        for leaf in parquet_schema.columns() {
+            if matches!(leaf.physical_type(), PhysicalType::FLOAT | PhysicalType::DOUBLE) {
+                builder = builder.set_column_encoding(leaf.path().clone(), Encoding::BYTE_STREAM_SPLIT);
+            }
+        }
+    }
+    builder.build()
 }
 
 fn log_times(batch: &RecordBatch) -> &[i64] {
@@ -159,7 +171,7 @@ fn merge_files(inputs: &[PathBuf], out: &Path, schema: &SchemaRef) -> Result<(),
         current.push(b.map(|b| (b, 0)));
     }
     let f = File::create(out).map_err(|e| Error::io(out, e))?;
-    let mut w = ArrowWriter::try_new(f, schema.clone(), Some(writer_properties())).map_err(parquet_error(out))?;
+    let mut w = ArrowWriter::try_new(f, schema.clone(), Some(writer_properties(&schema))).map_err(parquet_error(out))?;
     // Rows to emit as (batch in `pieces`, row); a piece per run batch taken from.
     let mut pieces: Vec<RecordBatch> = Vec::new();
     let mut piece_of: Vec<Option<usize>> = vec![None; inputs.len()];
@@ -211,7 +223,7 @@ impl Table {
     fn writer(&mut self) -> Result<&mut TableFile, Error> {
         if self.writer.is_none() {
             let f = File::create(&self.path).map_err(|e| Error::io(&self.path, e))?;
-            self.writer = Some(TableFile::create(f, self.schema.clone(), writer_properties()).map_err(self.parquet_error())?);
+            self.writer = Some(TableFile::create(f, self.schema.clone(), writer_properties(&self.schema)).map_err(self.parquet_error())?);
         }
         Ok(self.writer.as_mut().expect("opened above"))
     }

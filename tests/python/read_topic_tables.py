@@ -1,0 +1,35 @@
+"""Reads two of `taxel ingest`'s topic tables with pyarrow, polars and DuckDB, as they are, and
+prints as JSON what each saw (sums of a float64 struct field and of a float32 list) and how
+pyarrow says the float leaves are encoded, for tests/cli_ingest.rs to compare with the truth."""
+import json
+import sys
+
+import duckdb
+import polars as pl
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+topics = sys.argv[1]
+wrench = f"{topics}/ft_sensor.wrench.parquet"
+grid = f"{topics}/xela.force_grid.parquet"
+
+arrow_wrench = pq.read_table(wrench).flatten().flatten()
+arrow_grid = pq.read_table(grid).column("data").combine_chunks()
+polars_wrench = pl.read_parquet(wrench).select(pl.col("wrench").struct.field("force").struct.field("x").sum()).item()
+polars_grid = pl.read_parquet(grid).select(pl.col("data").explode().cast(pl.Float64).sum()).item()
+con = duckdb.connect()
+duck_wrench = con.sql(f"SELECT SUM(wrench.force.x) FROM read_parquet('{wrench}')").fetchall()[0][0]
+duck_grid = con.sql(f"SELECT SUM(CAST(v AS DOUBLE)) FROM (SELECT UNNEST(data) AS v FROM read_parquet('{grid}'))").fetchall()[0][0]
+
+
+def encodings(path):
+    meta = pq.ParquetFile(path).metadata.row_group(0)
+    return {meta.column(i).path_in_schema: list(meta.column(i).encodings) for i in range(meta.num_columns)}
+
+
+print(json.dumps({
+    "pyarrow": {"force_x": pc.sum(arrow_wrench.column("wrench.force.x")).as_py(), "grid": pc.sum(pc.cast(arrow_grid.flatten(), "float64")).as_py()},
+    "polars": {"force_x": polars_wrench, "grid": polars_grid},
+    "duckdb": {"force_x": duck_wrench, "grid": duck_grid},
+    "encodings": {**encodings(wrench), **encodings(grid)},
+}))
