@@ -111,11 +111,6 @@ impl Step {
         params.check().map_err(|source| Error::Slip { output: output.clone(), source })?;
         Ok(Some(params))
     }
-
-    /// `slip_params` of a step that `FeaturePipeline::new` has checked.
-    fn checked_slip(&self, fps: f64) -> SlipParams {
-        self.slip_params(fps).ok().flatten().expect("checked when the pipeline was made")
-    }
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -142,7 +137,8 @@ enum State {
 /// A pipeline ready to run: widths resolved against a dataset's features, parameters fitted.
 pub struct FeaturePipeline {
     spec: PipelineSpec,
-    fps: f64,
+    /// Per step, μ_FFT's checked parameters (for the steps that compute it).
+    slips: Vec<Option<SlipParams>>,
     widths: HashMap<String, usize>,
     states: Vec<State>,
 }
@@ -151,8 +147,8 @@ impl FeaturePipeline {
     /// Checks the steps against the input columns' widths (and earlier steps' outputs).
     pub fn new(spec: PipelineSpec, inputs: &HashMap<String, usize>, fps: f64) -> Result<Self, Error> {
         let mut widths = inputs.clone();
+        let slips = spec.steps.iter().map(|step| step.slip_params(fps)).collect::<Result<Vec<_>, _>>()?;
         for step in &spec.steps {
-            step.slip_params(fps)?;
             let (input, output) = step.io();
             let w = *widths.get(input).ok_or_else(|| {
                 let mut columns: Vec<String> = widths.keys().cloned().collect();
@@ -192,7 +188,7 @@ impl FeaturePipeline {
                 return Err(Error::OutputTaken { output: output.to_owned() });
             }
         }
-        let mut p = Self { spec, fps, widths, states: Vec::new() };
+        let mut p = Self { spec, slips, widths, states: Vec::new() };
         p.reset_states();
         Ok(p)
     }
@@ -202,10 +198,11 @@ impl FeaturePipeline {
             .spec
             .steps
             .iter()
-            .map(|s| match s {
-                Step::RetrievalState { layout, .. } => State::RetrievalState(RetrievalObservation::new(*layout, s.checked_slip(self.fps))),
+            .zip(&self.slips)
+            .map(|(s, slip)| match s {
+                Step::RetrievalState { layout, .. } => State::RetrievalState(RetrievalObservation::new(*layout, slip.expect("μ_FFT steps have parameters"))),
                 Step::XelaColumns { layout, .. } => State::Columns(*layout),
-                Step::FftSlip { .. } => State::Slip(FftSlip::new(s.checked_slip(self.fps))),
+                Step::FftSlip { .. } => State::Slip(FftSlip::new(slip.expect("μ_FFT steps have parameters"))),
                 Step::TemporalDifference { input, .. } => State::Diff(TemporalDifference::new(self.widths[input])),
                 Step::Modality { modality, .. } => State::Modality(*modality),
                 Step::Normalize { params, input, .. } => State::Normalize(params.clone().unwrap_or(NormParams {
@@ -280,7 +277,7 @@ impl FeaturePipeline {
     /// by column: the batch path, computed independently of `step`.
     pub fn apply_episode(&self, columns: &HashMap<String, Vec<f32>>, rows: usize) -> HashMap<String, Vec<f32>> {
         let mut cols = columns.clone();
-        for step in &self.spec.steps {
+        for (step, slip) in self.spec.steps.iter().zip(&self.slips) {
             let (input, output) = step.io();
             let x = &cols[input];
             let w = self.widths[input];
@@ -292,7 +289,7 @@ impl FeaturePipeline {
                 Step::RetrievalState { layout, .. } => {
                     let c = layout.columns();
                     let series: Vec<f64> = (0..rows).map(|r| total_shear_x(&x[r * w..(r + 1) * w]) as f64).collect();
-                    let mu = crate::slip::batch(step.checked_slip(self.fps), &series);
+                    let mu = crate::slip::batch(slip.expect("μ_FFT steps have parameters"), &series);
                     for r in 0..rows {
                         let o = &mut out[r * ow..(r + 1) * ow];
                         let (f_n, rest) = o.split_at_mut(c);
@@ -309,7 +306,7 @@ impl FeaturePipeline {
                 }
                 Step::FftSlip { .. } => {
                     let series: Vec<f64> = (0..rows).map(|r| total_shear_x(&x[r * w..(r + 1) * w]) as f64).collect();
-                    let mu = crate::slip::batch(step.checked_slip(self.fps), &series);
+                    let mu = crate::slip::batch(slip.expect("μ_FFT steps have parameters"), &series);
                     out = mu.iter().map(|m| m.0 as f32).collect();
                     valid = Some(mu.iter().map(|m| flag(m.1)).collect());
                 }
