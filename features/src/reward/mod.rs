@@ -233,7 +233,7 @@ pub enum RewardError {
     Element { episode: usize, column: String, index: usize, width: usize },
     #[error("episode {episode}: the primitive's action component {index} is past the {width} action values")]
     PrimitiveIndex { episode: usize, index: usize, width: usize },
-    #[error("episode {episode}: {column} spans {min_mm:.1} to {max_mm:.1} mm above the ground (mm_per_unit = {mm_per_unit}, height_reference = {reference:?}), but seed 004's ball centre rests at {rest_mm} mm and stays below the palm at 200 mm: the units or the reference are not the column's")]
+    #[error("episode {episode}: {column} spans {min_mm:.1} to {max_mm:.1} mm above the ground (mm_per_unit = {mm_per_unit}, height_reference = {reference:?}), but seed 004's ball centre rests at {rest_mm} mm, and a centre below half of that or above 1 m is not the ball's: the units or the reference are not the column's")]
     HeightRange { episode: usize, column: String, min_mm: f64, max_mm: f64, mm_per_unit: f64, reference: HeightReference, rest_mm: f64 },
     #[error("in-hand-ball curriculum {curriculum}: Table 3.2 has curricula 1 to 5")]
     Curriculum { curriculum: u8 },
