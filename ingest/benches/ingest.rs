@@ -142,10 +142,19 @@ fn ingest_once(file: &Path, jobs: usize, mb_file: f64, read_rate: f64) -> f64 {
         kb("VmHWM:") as f64 / 1e3,
     );
     let p = &rec.phases;
-    let steps = [("reading", secs - p.expand - p.decode - p.append - p.encode - p.finish), ("expanding", p.expand), ("decoding", p.decode), ("batching", p.append), ("Parquet encoding", p.encode), ("closing", p.finish)];
-    let line: Vec<String> = steps.iter().map(|(name, t)| format!("{name} {:.0} %", 100.0 * t / secs)).collect();
-    let bound = steps.iter().max_by(|a, b| a.1.total_cmp(&b.1)).expect("steps").0;
-    println!("  time (wall, of the best run): {}; bound by {bound}", line.join(", "));
+    let reading = secs - p.workers - p.append - p.finish;
+    let wall = [("reading", reading), ("batching", p.append), ("closing", p.finish), ("the workers' steps", p.workers)];
+    let wall: Vec<String> = wall.iter().map(|(name, t)| format!("{name} {:.0} %", 100.0 * t / secs)).collect();
+    // The workers' time, of all the time `jobs` workers had: what they spent it on, and idle.
+    let capacity = secs * jobs as f64;
+    let idle = capacity - p.expand - p.decode - p.encode;
+    let steps = [("expanding", p.expand), ("decoding", p.decode), ("Parquet encoding", p.encode), ("idle", idle)];
+    let work: Vec<String> = steps.iter().map(|(name, t)| format!("{name} {:.0} %", 100.0 * t / capacity)).collect();
+    let bound = match steps.iter().max_by(|a, b| a.1.total_cmp(&b.1)).expect("steps").0 {
+        "idle" => "idle workers (waiting for the reading thread or for one long task)",
+        step => step,
+    };
+    println!("  wall (of the best run): {}; workers' time: {}; bound by {bound}", wall.join(", "), work.join(", "));
     rate
 }
 

@@ -184,10 +184,12 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
             return Err(Error::NoTopic { missing: missing.into_iter().cloned().collect(), topics: pipeline.topics_seen.clone() });
         }
     }
+    pipeline.wait_for_encoding()?;
     let Pipeline { tables, warnings, attachments, metadata, messages, skipped, start_time, end_time, mut phases, pool, .. } = pipeline;
     let finishing = std::time::Instant::now();
-    let tables = pool.install(|| tables.finish())?;
+    let (tables, encode_seconds) = pool.install(|| tables.finish())?;
     phases.finish = finishing.elapsed().as_secs_f64();
+    phases.encode += encode_seconds;
     Ok(Recording {
         taxel_version: env!("CARGO_PKG_VERSION").to_owned(),
         sources,

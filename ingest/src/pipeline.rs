@@ -1,19 +1,23 @@
 //! The ingest pipeline: container events in, topic tables out. Units (chunks) are expanded and
-//! decoded in parallel in batches of bounded size, then written in file order.
+//! decoded in parallel in batches of bounded size, then given to their tables in file order; a
+//! batch's Parquet encoding runs in the background on the same workers while the reading thread
+//! reads the next batch and the workers expand and decode it, so that neither the reading nor
+//! the slowest task of one step leaves the workers waiting.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
 use std::time::Instant;
 
 use rayon::prelude::*;
 
 use crate::container::{ChannelDef, Event, Expanded, Item, Place, SchemaDef, UnitError};
-use crate::decode::{Codec, DecodeError};
+use crate::decode::DecodeError;
 use crate::error::Error;
 use crate::msglib::MsgLibrary;
-use crate::recording::{AttachmentInfo, MetadataInfo, Phases, Warning};
-use crate::tables::{ChannelRef, TableKey, TableRows, TableSet};
+use crate::recording::{seconds, timed, AttachmentInfo, MetadataInfo, Phases, Warning};
+use crate::tables::{ChannelRef, EncodeJob, SortedRows, TableKey, TableRows, TableSet, TableShape};
 
 /// What to ingest and how.
 pub struct IngestOptions {
@@ -47,11 +51,13 @@ pub struct Pipeline<'a> {
     options: &'a IngestOptions,
     out: PathBuf,
     /// The `--jobs` workers: expanding, decoding and Parquet encoding all run on them.
-    pub pool: rayon::ThreadPool,
+    pub pool: Arc<rayon::ThreadPool>,
     pub library: MsgLibrary,
     input: usize,
     has_publish_time: bool,
     registry: FileRegistry,
+    /// The encoding of the batch before, running in the background.
+    encoding: Background,
     pending: Vec<PendingUnit>,
     pending_bytes: u64,
     pub warnings: Vec<Warning>,
@@ -67,8 +73,10 @@ pub struct Pipeline<'a> {
 
 /// Messages of one unit, decoded per table.
 struct DecodedUnit {
-    rows: Vec<(usize, TableRows)>,
+    rows: Vec<(usize, SortedRows)>,
     failures: Vec<(usize, DecodeError)>,
+    /// A table whose decoded columns did not make a record batch of its schema.
+    unbatched: Option<(usize, arrow::error::ArrowError)>,
     unknown_channels: Vec<u32>,
     skipped: u64,
 }
@@ -78,7 +86,8 @@ impl<'a> Pipeline<'a> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(options.jobs.max(1))
             .build()
-            .map_err(|source| Error::Threads { jobs: options.jobs, source })?;
+            .map_err(|source| Error::Threads { jobs: options.jobs, source })?
+            .into();
         Ok(Self {
             tables: TableSet::new(out)?,
             options,
@@ -88,6 +97,7 @@ impl<'a> Pipeline<'a> {
             input: 0,
             has_publish_time: true,
             registry: FileRegistry::default(),
+            encoding: Background(None),
             pending: Vec::new(),
             pending_bytes: 0,
             warnings: Vec::new(),
@@ -166,16 +176,81 @@ impl<'a> Pipeline<'a> {
         Ok(())
     }
 
-    /// Expands and decodes the pending units in parallel, then writes them in order.
+    /// Expands and decodes the pending units in parallel, beside the encoding of the batch before,
+    /// gives their rows to the tables in order, and starts their encoding in the background.
     pub fn flush(&mut self) -> Result<(), Error> {
         if self.pending.is_empty() {
             return Ok(());
         }
         let units = std::mem::take(&mut self.pending);
         self.pending_bytes = 0;
-        let places: Vec<Place> = units.iter().map(|u| u.place.clone()).collect();
         let started = Instant::now();
-        let expanded: Vec<Result<Expanded, UnitError>> = self.pool.install(|| units.into_par_iter().map(|u| (u.expand)()).collect());
+        let pool = Arc::clone(&self.pool);
+        let decoded = pool.install(|| self.expand_and_decode(units));
+        self.wait_for_encoding()?;
+        self.phases.workers += started.elapsed().as_secs_f64();
+        let (places, mut decoded) = decoded?;
+        let started = Instant::now();
+        // Units in the order of their first message (chunks need not be stored in time order);
+        // the tables merge what still arrives out of order.
+        decoded.sort_by_key(|(i, unit)| (unit.rows.iter().map(|(_, r)| r.first).min(), *i));
+        for (i, unit) in decoded {
+            let place = &places[i];
+            for c in &unit.unknown_channels {
+                self.damage(place, format!("a message refers to channel {c}, which no Channel record defined"), Some(1))?;
+            }
+            for (table, what) in &unit.failures {
+                // Table names are final only once every channel is known: the topic names it.
+                let topic = self.tables.tables[*table].info.topic.clone();
+                self.tables.tables[*table].info.undecodable_messages += 1;
+                self.damage(place, format!("a message on {topic} does not decode: {what}"), Some(1))?;
+            }
+            if let Some((table, source)) = unit.unbatched {
+                return Err(Error::Columns { topic: self.tables.tables[table].info.topic.clone(), source });
+            }
+            self.skipped += unit.skipped;
+            for (table, rows) in unit.rows {
+                self.messages += rows.batch.num_rows() as u64;
+                self.start_time = Some(self.start_time.map_or(rows.first, |s| s.min(rows.first)));
+                self.end_time = Some(self.end_time.map_or(rows.last, |e| e.max(rows.last)));
+                if self.tables.starts_run(table, &rows) {
+                    // The run being closed encodes what it holds first, on the workers.
+                    let tables = &mut self.tables;
+                    pool.install(|| tables.append(table, rows))?;
+                } else {
+                    self.tables.append(table, rows)?;
+                }
+            }
+        }
+        self.phases.append += started.elapsed().as_secs_f64();
+        // The batch encodes while the reading thread reads the next one and the workers expand it.
+        let mut job = self.tables.take_pending()?;
+        let (done, result) = std::sync::mpsc::channel();
+        self.pool.spawn(move || {
+            let outcome = job.run();
+            // The pipeline waits for this unless it is gone (an error ended the ingest).
+            let _ = done.send((job, outcome));
+        });
+        self.encoding = Background(Some(result));
+        Ok(())
+    }
+
+    /// Waits for the batch encoding in the background and gives the tables their files back.
+    pub fn wait_for_encoding(&mut self) -> Result<(), Error> {
+        let Some(result) = self.encoding.0.take() else { return Ok(()) };
+        let (job, outcome) = result.recv().expect("the encoding job sends its outcome before it ends");
+        self.phases.encode += job.seconds();
+        self.tables.restore(job);
+        outcome
+    }
+
+    /// Expands the units and decodes their messages, on the workers; the units' places and their
+    /// decoded rows, by the units' index in the batch.
+    fn expand_and_decode(&mut self, units: Vec<PendingUnit>) -> Result<(Vec<Place>, Vec<(usize, DecodedUnit)>), Error> {
+        let places: Vec<Place> = units.iter().map(|u| u.place.clone()).collect();
+        let nanos = AtomicU64::new(0);
+        let expanded: Vec<Result<Expanded, UnitError>> = units.into_par_iter().map(|u| timed(&nanos, u.expand)).collect();
+        self.phases.expand += seconds(&nanos);
         // Channels defined inside units apply from there on: register them in file order first.
         let mut good: Vec<(usize, Expanded)> = Vec::with_capacity(expanded.len());
         for (i, e) in expanded.into_iter().enumerate() {
@@ -193,52 +268,20 @@ impl<'a> Pipeline<'a> {
                 Err(what) => self.damage(&places[i], what.to_string(), None)?,
             }
         }
-        self.phases.expand += started.elapsed().as_secs_f64();
-        let started = Instant::now();
         let mut decoded = self.decode(&good);
         if self.demote_misfits(&decoded) {
             decoded = self.decode(&good);
         }
-        self.phases.decode += started.elapsed().as_secs_f64();
-        let started = Instant::now();
-        // Units in the order of their first message (chunks need not be stored in time order);
-        // the tables merge what still arrives out of order.
-        decoded.sort_by_key(|(i, unit)| (unit.rows.iter().filter_map(|(_, r)| r.log_time.iter().min()).min().copied(), *i));
-        for (i, unit) in decoded {
-            let place = &places[i];
-            for c in &unit.unknown_channels {
-                self.damage(place, format!("a message refers to channel {c}, which no Channel record defined"), Some(1))?;
-            }
-            for (table, what) in &unit.failures {
-                // Table names are final only once every channel is known: the topic names it.
-                let topic = self.tables.tables[*table].info.topic.clone();
-                self.tables.tables[*table].info.undecodable_messages += 1;
-                self.damage(place, format!("a message on {topic} does not decode: {what}"), Some(1))?;
-            }
-            self.skipped += unit.skipped;
-            for (table, rows) in unit.rows {
-                self.messages += rows.len() as u64;
-                if let (Some(&first), Some(&last)) = (rows.log_time.iter().min(), rows.log_time.iter().max()) {
-                    self.start_time = Some(self.start_time.map_or(first, |s| s.min(first)));
-                    self.end_time = Some(self.end_time.map_or(last, |e| e.max(last)));
-                }
-                // In the pool: a table starting a sorted run encodes what it holds first.
-                let tables = &mut self.tables;
-                self.pool.install(|| tables.append(table, rows))?;
-            }
-        }
-        self.phases.append += started.elapsed().as_secs_f64();
-        let started = Instant::now();
-        let tables = &mut self.tables;
-        self.pool.install(|| tables.write_pending())?;
-        self.phases.encode += started.elapsed().as_secs_f64();
-        Ok(())
+        Ok((places, decoded))
     }
 
-    fn decode(&self, good: &[(usize, Expanded)]) -> Vec<(usize, DecodedUnit)> {
-        let codecs: Vec<Arc<Codec>> = self.tables.tables.iter().map(|t| t.codec.clone()).collect();
+    fn decode(&mut self, good: &[(usize, Expanded)]) -> Vec<(usize, DecodedUnit)> {
+        let shapes: Vec<TableShape> = (0..self.tables.tables.len()).map(|t| self.tables.shape(t)).collect();
         let channels = &self.registry.channels;
-        self.pool.install(|| good.par_iter().map(|(i, x)| (*i, decode_unit(x, channels, &codecs))).collect())
+        let nanos = AtomicU64::new(0);
+        let decoded = good.par_iter().map(|(i, x)| (*i, timed(&nanos, || decode_unit(x, channels, &shapes)))).collect();
+        self.phases.decode += seconds(&nanos);
+        decoded
     }
 
     /// A table whose every message so far fails to decode has a definition that does not fit
@@ -251,7 +294,7 @@ impl<'a> Pipeline<'a> {
             for (t, e) in &unit.failures {
                 first_failure.entry(*t).or_insert(e);
             }
-            decoded_any.extend(unit.rows.iter().filter(|(_, r)| !r.is_empty()).map(|(t, _)| *t));
+            decoded_any.extend(unit.rows.iter().map(|(t, _)| *t));
         }
         let mut misfits: Vec<(usize, String)> = Vec::new();
         for (&t, e) in &first_failure {
@@ -277,10 +320,25 @@ impl<'a> Pipeline<'a> {
     }
 }
 
-fn decode_unit(x: &Expanded, channels: &HashMap<u32, Option<usize>>, codecs: &[Arc<Codec>]) -> DecodedUnit {
+/// A batch's encoding running on the workers, if one is; dropping it waits for the job, so that
+/// an ingest ended by an error leaves no worker writing into its output.
+struct Background(Option<std::sync::mpsc::Receiver<(EncodeJob, Result<(), Error>)>>);
+
+impl Drop for Background {
+    fn drop(&mut self) {
+        if let Some(result) = self.0.take() {
+            let _ = result.recv();
+        }
+    }
+}
+
+
+/// Decodes a unit's messages into per-table rows, then makes each table's record batch (sorted
+/// by log time), all on the worker.
+fn decode_unit(x: &Expanded, channels: &HashMap<u32, Option<usize>>, shapes: &[TableShape]) -> DecodedUnit {
     let mut rows: Vec<(usize, TableRows)> = Vec::new();
     let mut slot: HashMap<usize, usize> = HashMap::new();
-    let mut out = DecodedUnit { rows: Vec::new(), failures: Vec::new(), unknown_channels: Vec::new(), skipped: 0 };
+    let mut out = DecodedUnit { rows: Vec::new(), failures: Vec::new(), unbatched: None, unknown_channels: Vec::new(), skipped: 0 };
     let messages: Vec<&crate::container::RawMessage> = x.items.iter().filter_map(|i| if let Item::Message(m) = i { Some(m) } else { None }).collect();
     for (mi, m) in messages.iter().enumerate() {
         let table = match channels.get(&m.channel) {
@@ -295,10 +353,10 @@ fn decode_unit(x: &Expanded, channels: &HashMap<u32, Option<usize>>, codecs: &[A
             Some(Some(t)) => *t,
         };
         let s = *slot.entry(table).or_insert_with(|| {
-            rows.push((table, TableRows::new(&codecs[table])));
+            rows.push((table, shapes[table].new_rows()));
             rows.len() - 1
         });
-        let codec = &codecs[table];
+        let codec = &shapes[table].codec;
         let r = &mut rows[s].1;
         match codec.decode(&x.buffer[m.data.clone()], &mut r.body) {
             Ok(()) => {
@@ -322,6 +380,12 @@ fn decode_unit(x: &Expanded, channels: &HashMap<u32, Option<usize>>, codecs: &[A
             }
         }
     }
-    out.rows = rows;
+    for (table, r) in rows {
+        match shapes[table].sorted(r) {
+            Ok(Some(sorted)) => out.rows.push((table, sorted)),
+            Ok(None) => {}
+            Err(e) => out.unbatched = Some((table, e)),
+        }
+    }
     out
 }

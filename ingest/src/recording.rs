@@ -1,6 +1,8 @@
 //! `recording.json`: the index of an ingest's output that readers (and `taxel build`) use.
 
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
@@ -63,20 +65,36 @@ pub struct Recording {
     pub phases: Phases,
 }
 
-/// Wall-clock seconds of each step of an ingest (the parallel ones on every worker at once); the
-/// rest of the run is reading the container.
+/// Where an ingest spent its time. A batch of units expands and decodes on the workers while the
+/// batch before it is Parquet-encoded, so the workers' steps are worker seconds summed over their
+/// tasks; the rest are wall seconds of the reading thread.
 #[derive(Clone, Debug, Default)]
 pub struct Phases {
-    /// Decompressing units and splitting them into records.
-    pub expand: f64,
-    /// Messages to Arrow columns.
-    pub decode: f64,
-    /// Columns to record batches, sorted by log time where they were not.
+    /// Wall: waiting for the workers' steps of each batch.
+    pub workers: f64,
+    /// Wall: a batch's record batches given to their tables in file order, between batches.
     pub append: f64,
-    /// Parquet: levels, pages, compression, writing row groups.
-    pub encode: f64,
-    /// Closing the tables (and merging sorted runs).
+    /// Wall: closing the tables (the last rows' encoding, merging sorted runs).
     pub finish: f64,
+    /// Worker seconds: decompressing units and splitting them into records.
+    pub expand: f64,
+    /// Worker seconds: messages to Arrow record batches, sorted by log time where they were not.
+    pub decode: f64,
+    /// Worker seconds: Parquet levels, pages, compression, row groups.
+    pub encode: f64,
+}
+
+/// Runs a task, adding the time it took to `nanos` (worker time, summed over tasks).
+pub(crate) fn timed<T>(nanos: &AtomicU64, task: impl FnOnce() -> T) -> T {
+    let started = Instant::now();
+    let out = task();
+    nanos.fetch_add(started.elapsed().as_nanos() as u64, Ordering::Relaxed);
+    out
+}
+
+/// Seconds from nanoseconds counted by [`timed`].
+pub(crate) fn seconds(nanos: &AtomicU64) -> f64 {
+    nanos.load(Ordering::Relaxed) as f64 * 1e-9
 }
 
 impl Recording {

@@ -3,6 +3,7 @@
 //! pages, compression) side by side while only appending the finished chunks is sequential.
 
 use std::fs::File;
+use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
 
 use arrow::array::{Array, ArrayRef, AsArray, FixedSizeListArray, ListArray, RecordBatch, StructArray};
@@ -13,6 +14,8 @@ use parquet::errors::ParquetError;
 use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;
 use rayon::prelude::*;
+
+use crate::recording::timed;
 
 pub struct TableFile {
     file: SerializedFileWriter<File>,
@@ -64,8 +67,9 @@ impl TableFile {
         Ok(())
     }
 
-    pub fn close(mut self) -> Result<(), ParquetError> {
-        close_row_groups(&mut [&mut self]).map_err(|(_, e)| e)?;
+    /// Closes the file; the worker time its last row group took is added to `nanos`.
+    pub fn close(mut self, nanos: &AtomicU64) -> Result<(), ParquetError> {
+        close_row_groups(&mut [&mut self], nanos).map_err(|(_, e)| e)?;
         self.file.close()?;
         Ok(())
     }
@@ -74,8 +78,8 @@ impl TableFile {
 /// Encodes each file's batches into its row group in progress. Every leaf column is a task of
 /// its own: its levels depend only on the fields above it, so it is cut out of its column,
 /// leveled a piece of rows at a time and written, in the batches' order. An error says which file
-/// (its index in `files`) failed.
-pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)]) -> Result<(), (usize, ParquetError)> {
+/// (its index in `files`) failed; the tasks' time is added to `nanos`.
+pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)], nanos: &AtomicU64) -> Result<(), (usize, ParquetError)> {
     let mut work = Vec::new();
     for (i, (f, batches)) in files.iter_mut().enumerate() {
         f.open_row_group().map_err(|e| (i, e))?;
@@ -85,7 +89,7 @@ pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)]) -> Result<(),
         }
     }
     work.into_par_iter().try_for_each(|(i, writer, field_ref, field, offset, batches)| {
-        let mut write = || -> Result<(), ParquetError> {
+        let write = || -> Result<(), ParquetError> {
             for batch in batches {
                 let (path, column) = leaf_path(field_ref, batch.column(field), offset)?;
                 for start in (0..batch.num_rows()).step_by(PIECE_ROWS) {
@@ -97,7 +101,7 @@ pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)]) -> Result<(),
             }
             Ok(())
         };
-        write().map_err(|e| (i, e))
+        timed(nanos, write).map_err(|e| (i, e))
     })
 }
 
@@ -145,10 +149,10 @@ fn leaf_path(field: &FieldRef, array: &ArrayRef, leaf: usize) -> Result<(FieldRe
 }
 
 /// Closes the row groups in progress of these files, their column chunks in parallel. An error
-/// says which file (its index in `files`) failed.
-pub fn close_row_groups(files: &mut [&mut TableFile]) -> Result<(), (usize, ParquetError)> {
+/// says which file (its index in `files`) failed; the time the chunks took is added to `nanos`.
+pub fn close_row_groups(files: &mut [&mut TableFile], nanos: &AtomicU64) -> Result<(), (usize, ParquetError)> {
     let closing: Vec<(usize, ArrowColumnWriter)> = files.iter_mut().enumerate().filter_map(|(i, f)| f.columns.take().map(|c| (i, c))).flat_map(|(i, cs)| cs.into_iter().map(move |c| (i, c))).collect();
-    let chunks: Vec<(usize, ArrowColumnChunk)> = closing.into_par_iter().map(|(i, c)| c.close().map(|chunk| (i, chunk)).map_err(|e| (i, e))).collect::<Result<_, _>>()?;
+    let chunks: Vec<(usize, ArrowColumnChunk)> = closing.into_par_iter().map(|(i, c)| timed(nanos, || c.close()).map(|chunk| (i, chunk)).map_err(|e| (i, e))).collect::<Result<_, _>>()?;
     let mut by_file: Vec<Vec<ArrowColumnChunk>> = (0..files.len()).map(|_| Vec::new()).collect();
     for (i, chunk) in chunks {
         by_file[i].push(chunk);

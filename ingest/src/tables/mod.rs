@@ -12,11 +12,13 @@ pub mod reader;
 use std::collections::HashMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
 
 use arrow::array::{ArrayRef, AsArray, RecordBatch, TimestampNanosecondArray, UInt32Array};
 use arrow::datatypes::TimestampNanosecondType;
 use arrow::datatypes::{DataType, Field, Schema, SchemaRef, TimeUnit};
+use arrow::error::ArrowError;
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, Encoding, Type as PhysicalType, ZstdLevel};
 use parquet::file::properties::WriterProperties;
@@ -27,6 +29,7 @@ use crate::decode::column::StructColumn;
 use crate::decode::Codec;
 use crate::error::Error;
 use crate::msglib::Provenance;
+use crate::recording::seconds;
 use file::TableFile;
 
 /// Rows buffered per table before a row group is flushed: bounds memory per table.
@@ -228,17 +231,19 @@ impl Table {
         Ok(self.writer.as_mut().expect("opened above"))
     }
 
-    /// Closes the run being written and starts the next one in a file of its own.
-    fn start_run(&mut self) -> Result<(), Error> {
-        TableSet::encode(std::slice::from_mut(self))?;
+    /// Closes the run being written and starts the next one in a file of its own; the worker
+    /// seconds its encoding took.
+    fn start_run(&mut self) -> Result<f64, Error> {
+        let closing = AtomicU64::new(0);
+        let encoded = encode_tables(std::slice::from_mut(self))?;
         if let Some(w) = self.writer.take() {
-            w.close().map_err(self.parquet_error())?;
+            w.close(&closing).map_err(self.parquet_error())?;
         }
         let run = self.path.with_extension(format!("run{}", self.runs.len()));
         std::fs::rename(&self.path, &run).map_err(|e| Error::io(&run, e))?;
         self.runs.push(run);
         self.run_end = None;
-        Ok(())
+        Ok(encoded + seconds(&closing))
     }
 
     /// Merges every run (the last one is the table's own file) into the table's file, at most
@@ -291,10 +296,102 @@ impl TableRows {
     }
 }
 
+/// What a worker needs to turn a table's messages into its record batches.
+#[derive(Clone)]
+pub struct TableShape {
+    pub codec: Arc<Codec>,
+    schema: SchemaRef,
+    has_publish_time: bool,
+}
+
+impl TableShape {
+    pub fn new_rows(&self) -> TableRows {
+        TableRows::new(&self.codec)
+    }
+
+    /// The rows as one record batch in log-time order (stable for equal times); None when empty.
+    pub fn sorted(&self, mut rows: TableRows) -> Result<Option<SortedRows>, ArrowError> {
+        if rows.is_empty() {
+            return Ok(None);
+        }
+        let times = std::mem::take(&mut rows.log_time);
+        let (first, last) = (*times.iter().min().expect("rows"), *times.iter().max().expect("rows"));
+        let sorted = times.windows(2).all(|w| w[0] <= w[1]);
+        let mut columns: Vec<ArrayRef> = vec![Arc::new(TimestampNanosecondArray::from(times).with_timezone("UTC"))];
+        if self.has_publish_time {
+            columns.push(Arc::new(TimestampNanosecondArray::from(std::mem::take(&mut rows.publish_time)).with_timezone("UTC")));
+        }
+        columns.extend(rows.body.finish_columns());
+        let mut batch = RecordBatch::try_new(self.schema.clone(), columns)?;
+        if !sorted {
+            batch = sort_by_log_time(&batch)?;
+        }
+        Ok(Some(SortedRows { batch, first, last }))
+    }
+}
+
+/// A table's rows of one unit, in log-time order, and their time range.
+pub struct SortedRows {
+    pub batch: RecordBatch,
+    pub first: i64,
+    pub last: i64,
+}
+
+/// Row groups being encoded while the pipeline decodes the next batch: the writers and pending
+/// batches of the tables that have some, taken out of them until [`EncodeJob::restore`].
+pub struct EncodeJob {
+    /// (table, its file, the batches to encode, the file's path for errors).
+    work: Vec<(usize, TableFile, Vec<RecordBatch>, PathBuf)>,
+    nanos: AtomicU64,
+}
+
+impl EncodeJob {
+    fn take(tables: &mut [Table]) -> Result<Self, Error> {
+        let mut work = Vec::new();
+        for (i, t) in tables.iter_mut().enumerate().filter(|(_, t)| !t.pending.is_empty()) {
+            t.writer()?;
+            work.push((i, t.writer.take().expect("opened above"), std::mem::take(&mut t.pending), t.path.clone()));
+        }
+        Ok(Self { work, nanos: AtomicU64::new(0) })
+    }
+
+    /// Encodes every table's leaf columns in parallel on the current thread pool and closes the
+    /// row groups that reached their size.
+    pub fn run(&mut self) -> Result<(), Error> {
+        let (mut files, paths): (Vec<(&mut TableFile, Vec<RecordBatch>)>, Vec<&Path>) = self.work.iter_mut().map(|(_, f, b, p)| ((f, std::mem::take(b)), p.as_path())).unzip();
+        file::write_all(&mut files, &self.nanos).map_err(|(i, source)| Error::Parquet { path: paths[i].to_owned(), source })?;
+        let (mut full, full_paths): (Vec<&mut TableFile>, Vec<&Path>) = files.into_iter().map(|(f, _)| f).zip(paths).filter(|(f, _)| f.in_progress_size() >= ROW_GROUP_BYTES).unzip();
+        file::close_row_groups(&mut full, &self.nanos).map_err(|(i, source)| Error::Parquet { path: full_paths[i].to_owned(), source })
+    }
+
+    /// Worker seconds the encoding took, summed over its tasks.
+    pub fn seconds(&self) -> f64 {
+        seconds(&self.nanos)
+    }
+
+    /// Gives the files back to their tables.
+    fn restore(self, tables: &mut [Table]) {
+        for (i, file, _, _) in self.work {
+            tables[i].writer = Some(file);
+        }
+    }
+}
+
+/// Encodes the tables' pending batches; the worker seconds it took.
+fn encode_tables(tables: &mut [Table]) -> Result<f64, Error> {
+    let mut encoding = EncodeJob::take(tables)?;
+    let result = encoding.run();
+    let seconds = encoding.seconds();
+    encoding.restore(tables);
+    result.map(|()| seconds)
+}
+
 pub struct TableSet {
     root: PathBuf,
     pub tables: Vec<Table>,
     by_key: HashMap<TableKey, usize>,
+    /// Worker seconds of the encodings the set ran itself (new runs, the last rows).
+    pub encode_seconds: f64,
 }
 
 fn sanitise(s: &str) -> String {
@@ -305,7 +402,7 @@ impl TableSet {
     pub fn new(root: &Path) -> Result<Self, Error> {
         let partial = root.join("topics/.partial");
         std::fs::create_dir_all(&partial).map_err(|e| Error::io(&partial, e))?;
-        Ok(Self { root: root.to_owned(), tables: Vec::new(), by_key: HashMap::new() })
+        Ok(Self { root: root.to_owned(), tables: Vec::new(), by_key: HashMap::new(), encode_seconds: 0.0 })
     }
 
     /// The table for a channel, created on first use. `publish_time` says whether the container
@@ -375,29 +472,26 @@ impl TableSet {
         t.info.warnings.clear();
     }
 
-    /// Appends decoded rows to a table: sorted by log time first if they are not, and in a new
-    /// run if they start before the rows the table holds end.
-    pub fn append(&mut self, table: usize, mut rows: TableRows) -> Result<(), Error> {
-        if rows.is_empty() {
-            return Ok(());
-        }
+    /// What a worker needs to make a table's record batches.
+    pub fn shape(&self, table: usize) -> TableShape {
+        let t = &self.tables[table];
+        TableShape { codec: t.codec.clone(), schema: t.schema.clone(), has_publish_time: t.has_publish_time }
+    }
+
+    /// Whether these rows start before the rows the table holds end, so that [`TableSet::append`]
+    /// closes the run being written and starts another.
+    pub fn starts_run(&self, table: usize, rows: &SortedRows) -> bool {
+        self.tables[table].run_end.is_some_and(|end| rows.first < end)
+    }
+
+    /// Appends a unit's sorted rows to a table, in a new run if they start before the rows the
+    /// table holds end.
+    pub fn append(&mut self, table: usize, rows: SortedRows) -> Result<(), Error> {
         let t = &mut self.tables[table];
-        let n = rows.len();
-        let times = std::mem::take(&mut rows.log_time);
-        let (first, last) = (*times.iter().min().expect("rows"), *times.iter().max().expect("rows"));
-        let sorted = times.windows(2).all(|w| w[0] <= w[1]);
-        let mut columns: Vec<ArrayRef> = vec![Arc::new(TimestampNanosecondArray::from(times).with_timezone("UTC"))];
-        if t.has_publish_time {
-            columns.push(Arc::new(TimestampNanosecondArray::from(std::mem::take(&mut rows.publish_time)).with_timezone("UTC")));
-        }
-        columns.extend(rows.body.finish_columns());
-        let columns_error = |source| Error::Columns { topic: t.info.topic.clone(), source };
-        let mut batch = RecordBatch::try_new(t.schema.clone(), columns).map_err(columns_error)?;
-        if !sorted {
-            batch = sort_by_log_time(&batch).map_err(|source| Error::Columns { topic: t.info.topic.clone(), source })?;
-        }
+        let SortedRows { batch, first, last } = rows;
+        let n = batch.num_rows();
         if t.run_end.is_some_and(|end| first < end) {
-            t.start_run()?;
+            self.encode_seconds += t.start_run()?;
         }
         t.pending.push(batch);
         t.run_end = Some(t.run_end.map_or(last, |e| e.max(last)));
@@ -432,34 +526,32 @@ impl TableSet {
         names
     }
 
-    /// Encodes the batches appended since the last call, every table's leaf columns in parallel
-    /// on the current thread pool, and closes the row groups that reached their size.
-    pub fn write_pending(&mut self) -> Result<(), Error> {
-        Self::encode(&mut self.tables)
+    /// Takes the batches appended since the last encoding out of the tables, with their files,
+    /// to encode beside other work; [`TableSet::restore`] gives the files back.
+    pub fn take_pending(&mut self) -> Result<EncodeJob, Error> {
+        EncodeJob::take(&mut self.tables)
     }
 
-    fn encode(tables: &mut [Table]) -> Result<(), Error> {
-        let mut work: Vec<(&mut TableFile, Vec<RecordBatch>)> = Vec::new();
-        let mut paths: Vec<&Path> = Vec::new();
-        for t in tables.iter_mut().filter(|t| !t.pending.is_empty()) {
-            t.writer()?;
-            paths.push(&t.path);
-            work.push((t.writer.as_mut().expect("opened above"), std::mem::take(&mut t.pending)));
-        }
-        file::write_all(&mut work).map_err(|(i, source)| Error::Parquet { path: paths[i].to_owned(), source })?;
-        let (mut full, full_paths): (Vec<&mut TableFile>, Vec<&Path>) = work.into_iter().map(|(f, _)| f).zip(paths).filter(|(f, _)| f.in_progress_size() >= ROW_GROUP_BYTES).unzip();
-        file::close_row_groups(&mut full).map_err(|(i, source)| Error::Parquet { path: full_paths[i].to_owned(), source })
+    pub fn restore(&mut self, encoding: EncodeJob) {
+        encoding.restore(&mut self.tables);
+    }
+
+    /// Encodes the batches appended since the last encoding.
+    pub fn write_pending(&mut self) -> Result<(), Error> {
+        self.encode_seconds += encode_tables(&mut self.tables)?;
+        Ok(())
     }
 
     /// Closes every file (a table that received no rows still gets one, with its schema) and gives
-    /// the tables their final names.
-    pub fn finish(mut self) -> Result<Vec<TableInfo>, Error> {
+    /// the tables their final names; with them, the worker seconds of every encoding the set ran.
+    pub fn finish(mut self) -> Result<(Vec<TableInfo>, f64), Error> {
         self.write_pending()?;
         let names = self.final_names();
+        let closing = AtomicU64::new(0);
         for (t, name) in self.tables.iter_mut().zip(names) {
             t.writer()?;
             let writer = t.writer.take().expect("opened above");
-            writer.close().map_err(t.parquet_error())?;
+            writer.close(&closing).map_err(t.parquet_error())?;
             if !t.runs.is_empty() {
                 t.merge_runs()?;
             }
@@ -469,6 +561,7 @@ impl TableSet {
             t.info.name = name;
         }
         let _ = std::fs::remove_dir(self.root.join("topics/.partial"));
-        Ok(self.tables.into_iter().map(|t| t.info).collect())
+        let encode_seconds = self.encode_seconds + seconds(&closing);
+        Ok((self.tables.into_iter().map(|t| t.info).collect(), encode_seconds))
     }
 }
