@@ -79,6 +79,7 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
+    taxel_ingest::keep_freed_buffers();
     let cli = Cli::parse();
     output::init_logging(cli.verbose, cli.quiet);
     let out = output::Printer::new(cli.json, cli.quiet);

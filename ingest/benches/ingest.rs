@@ -29,6 +29,8 @@ use taxel_ingest::rosbag2::{self, Db3Events};
 const CHILD: &str = "TAXEL_BENCH_INGEST";
 
 fn main() {
+    // As the CLI does.
+    taxel_ingest::keep_freed_buffers();
     if let Ok(args) = std::env::var(CHILD) {
         let mut a = args.splitn(3, ' ');
         let (jobs, read_rate, file) = (a.next().unwrap().parse().unwrap(), a.next().unwrap().parse().unwrap(), Path::new(a.next().unwrap()));
@@ -84,6 +86,18 @@ fn read_only(file: &Path, mb_file: f64) -> f64 {
     mb_file / secs
 }
 
+/// CPU seconds (user and system) this process has used, all its threads together.
+fn cpu_seconds() -> f64 {
+    // SAFETY: getrusage fills the struct it is given.
+    let usage = unsafe {
+        let mut usage: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_SELF, &mut usage);
+        usage
+    };
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    secs(usage.ru_utime) + secs(usage.ru_stime)
+}
+
 /// The shortest of `n` runs (this machine's neighbours make single runs vary) and its result.
 fn best_of<T>(n: usize, mut run: impl FnMut() -> T) -> (f64, T) {
     (0..n)
@@ -125,19 +139,23 @@ fn run_ingest(file: &Path, read_rate: f64) {
 /// One ingest with `jobs` workers (the best of two runs), in a process of its own. MB/s.
 fn ingest_once(file: &Path, jobs: usize, mb_file: f64, read_rate: f64) -> f64 {
     let dir = tempfile::tempdir_in(file.parent().unwrap()).unwrap();
-    let (secs, (rec, parquet)) = best_of(2, || {
+    let (secs, (rec, parquet, cpu)) = best_of(2, || {
         let out = dir.path().join("out");
+        let cpu_before = cpu_seconds();
         let rec = ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
         let parquet: u64 = std::fs::read_dir(out.join("topics")).unwrap().flatten().map(|e| e.metadata().unwrap().len()).sum();
+        let cpu = cpu_seconds() - cpu_before;
         std::fs::remove_dir_all(&out).unwrap();
-        (rec, parquet)
+        (rec, parquet, cpu)
     });
     let rate = mb_file / secs;
+    // Per core: of the CPU time the process used (the reading thread runs beside the workers).
+    let per_core = mb_file / cpu;
     println!(
-        "ingest --jobs {jobs}: {} messages in {secs:.2} s = {rate:.0} MB/s of recording ({:.0} MB/s per thread, {:.0} % of reading alone), Parquet {:.0} MB, peak RSS {:.0} MB",
+        "ingest --jobs {jobs}: {} messages in {secs:.2} s = {rate:.0} MB/s of recording; {:.2} cores busy, {per_core:.0} MB/s per busy core ({:.0} % of reading alone); Parquet {:.0} MB, peak RSS {:.0} MB",
         rec.message_count,
-        rate / jobs as f64,
-        100.0 * rate / jobs as f64 / read_rate,
+        cpu / secs,
+        100.0 * per_core / read_rate,
         parquet as f64 / 1e6,
         kb("VmHWM:") as f64 / 1e3,
     );
