@@ -121,19 +121,35 @@ fn expand_all(events: impl Iterator<Item = Result<Event, taxel_ingest::Error>>) 
 }
 
 fn run_ingest(file: &Path, read_rate: f64) {
+    let start = |jobs: usize| {
+        let mut child = std::process::Command::new(std::env::current_exe().unwrap());
+        child.env(CHILD, format!("{jobs} {read_rate} {}", file.display()));
+        child.stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped()).spawn().unwrap()
+    };
+    // The child's rate and the lines it printed.
+    let finish = |child: std::process::Child| -> (f64, Vec<String>) {
+        let out = child.wait_with_output().unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "an ingest failed: {text}{}", String::from_utf8_lossy(&out.stderr));
+        let rate = text.lines().find_map(|l| l.strip_prefix("RATE ")).expect("the child prints its rate").parse().unwrap();
+        (rate, text.lines().filter(|l| !l.starts_with("RATE ")).map(str::to_owned).collect())
+    };
     let mut rates = Vec::new();
     for jobs in [1, 2] {
-        let out = std::process::Command::new(std::env::current_exe().unwrap()).env(CHILD, format!("{jobs} {read_rate} {}", file.display())).output().unwrap();
-        let text = String::from_utf8_lossy(&out.stdout);
-        assert!(out.status.success(), "the ingest with --jobs {jobs} failed: {text}{}", String::from_utf8_lossy(&out.stderr));
-        for line in text.lines() {
-            match line.strip_prefix("RATE ") {
-                Some(rate) => rates.push(rate.parse::<f64>().unwrap()),
-                None => println!("{line}"),
-            }
-        }
+        let (rate, lines) = finish(start(jobs));
+        lines.iter().for_each(|l| println!("{l}"));
+        rates.push(rate);
     }
-    println!("  --jobs 2 / --jobs 1: {:.2}x", rates[1] / rates[0]);
+    // What a second core gives work that shares nothing: two one-worker ingests at once, in
+    // processes of their own. On a VM whose two cores share a physical one, this is well under 2.
+    let pair = [start(1), start(1)];
+    let together: f64 = pair.map(|c| finish(c).0).iter().sum();
+    let machine = together / rates[0];
+    println!(
+        "  --jobs 2 / --jobs 1: {:.2}x; two --jobs 1 ingests at once: {together:.0} MB/s together, {machine:.2}x one alone (what this machine's second core gives independent work), of which --jobs 2 reaches {:.0} %",
+        rates[1] / rates[0],
+        100.0 * rates[1] / together,
+    );
 }
 
 /// One ingest with `jobs` workers (the best of two runs), in a process of its own. MB/s.
