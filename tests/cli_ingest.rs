@@ -230,4 +230,15 @@ fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
     assert!(enc["data.list.item"].as_array().unwrap().contains(&serde_json::json!("BYTE_STREAM_SPLIT")), "{enc}");
     assert_eq!(enc["log_time"], serde_json::json!(["PLAIN"]));
     assert_eq!(enc["header.seq"], serde_json::json!(["PLAIN"]));
+    // Scalars keep the min/max that readers prune row groups by (each file here is one row
+    // group); list elements go without.
+    let stats = &seen["statistics"];
+    let wrench = messages("/ft_sensor/wrench");
+    let force_x: Vec<f64> = wrench.iter().map(|m| m["message"]["wrench"]["force"]["x"].as_f64().unwrap()).collect();
+    let printed = |v: f64| serde_json::json!(v.to_string());
+    let (low, high) = (force_x.iter().copied().fold(f64::INFINITY, f64::min), force_x.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    assert_eq!(stats["wrench.force.x"], serde_json::json!([printed(low), printed(high)]));
+    let seqs: Vec<u64> = wrench.iter().map(|m| m["message"]["header"]["seq"].as_u64().unwrap()).collect();
+    assert_eq!(stats["header.seq"], serde_json::json!([seqs.iter().min().unwrap().to_string(), seqs.iter().max().unwrap().to_string()]));
+    assert_eq!(stats["data.list.item"], serde_json::Value::Null, "{stats}");
 }

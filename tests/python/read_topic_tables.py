@@ -1,6 +1,7 @@
 """Reads two of `taxel ingest`'s topic tables with pyarrow, polars and DuckDB, as they are, and
-prints as JSON what each saw (sums of a float64 struct field and of a float32 list) and how
-pyarrow says the float leaves are encoded, for tests/cli_ingest.rs to compare with the truth."""
+prints as JSON what each saw (sums of a float64 struct field and of a float32 list), how
+pyarrow says the leaves are encoded and which carry min/max statistics (as DuckDB prints them),
+for tests/cli_ingest.rs to compare with the truth."""
 import json
 import sys
 
@@ -27,9 +28,16 @@ def encodings(path):
     return {meta.column(i).path_in_schema: list(meta.column(i).encodings) for i in range(meta.num_columns)}
 
 
+def statistics(path):
+    # DuckDB's view of the footer: pyarrow leaves float min/max out of its statistics.
+    rows = con.sql(f"SELECT path_in_schema, stats_min_value, stats_max_value FROM parquet_metadata('{path}') WHERE row_group_id = 0").fetchall()
+    return {name.replace(", ", "."): None if low is None else [low, high] for name, low, high in rows}
+
+
 print(json.dumps({
     "pyarrow": {"force_x": pc.sum(arrow_wrench.column("wrench.force.x")).as_py(), "grid": pc.sum(pc.cast(arrow_grid.flatten(), "float64")).as_py()},
     "polars": {"force_x": polars_wrench, "grid": polars_grid},
     "duckdb": {"force_x": duck_wrench, "grid": duck_grid},
     "encodings": {**encodings(wrench), **encodings(grid)},
+    "statistics": {**statistics(wrench), **statistics(grid)},
 }))

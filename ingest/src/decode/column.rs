@@ -229,9 +229,16 @@ impl Column {
         macro_rules! gather {
             ($b:expr, $t:ty) => {{
                 const N: usize = std::mem::size_of::<$t>();
-                for s in block.chunks_exact(stride) {
-                    let a: [u8; N] = s[offset..offset + N].try_into().expect("N bytes");
-                    $b.append_value(if big { <$t>::from_be_bytes(a) } else { <$t>::from_le_bytes(a) });
+                let at = |s: &[u8]| -> [u8; N] { s[offset..offset + N].try_into().expect("N bytes") };
+                let values = block.chunks_exact(stride);
+                // SAFETY: `chunks_exact` knows its exact length, as the builder requires; one
+                // reservation and a loop without checks instead of a push per value.
+                unsafe {
+                    if big {
+                        $b.append_trusted_len_iter(values.map(|s| <$t>::from_be_bytes(at(s))));
+                    } else {
+                        $b.append_trusted_len_iter(values.map(|s| <$t>::from_le_bytes(at(s))));
+                    }
                 }
             }};
         }
