@@ -5,6 +5,7 @@
 
 pub mod container;
 pub mod decode;
+mod decompress;
 pub mod error;
 pub mod ingest;
 pub mod inspect;

@@ -180,14 +180,8 @@ pub fn decompress_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Vec<u8>, Un
     let size = usize::try_from(header.uncompressed_size).map_err(|_| UnitError::TooLarge { size: header.uncompressed_size })?;
     let out = match header.compression.as_str() {
         "" => data.to_vec(),
-        "zstd" => zstd::bulk::decompress(data, size).map_err(|source| UnitError::Decompress { compression: "zstd", source })?,
-        "lz4" => {
-            let mut out = Vec::with_capacity(size);
-            let lz4 = |source| UnitError::Decompress { compression: "lz4", source };
-            let mut dec = lz4::Decoder::new(data).map_err(lz4)?;
-            dec.read_to_end(&mut out).map_err(lz4)?;
-            out
-        }
+        "zstd" => crate::decompress::zstd(data, size).map_err(|source| UnitError::Decompress { compression: "zstd", source })?,
+        "lz4" => crate::decompress::lz4_frame(data, size).map_err(|source| UnitError::Decompress { compression: "lz4", source })?,
         other => return Err(UnitError::Compression { compression: other.to_owned() }),
     };
     if out.len() != size {

@@ -66,8 +66,8 @@ impl<B: AsRef<[u8]>> Fields<B> {
             }
             let n = u32::from_le_bytes(b[pos..pos + 4].try_into().expect("4 bytes")) as usize;
             let start = pos + 4;
-            let field = b.get(start..start + n).ok_or(RecordError::FieldPastHeader)?;
-            let eq = field.iter().position(|&c| c == b'=').ok_or(RecordError::FieldWithoutEquals)?;
+            let field = b.get(start..start + n).ok_or_else(|| RecordError::FieldPastHeader)?;
+            let eq = field.iter().position(|&c| c == b'=').ok_or_else(|| RecordError::FieldWithoutEquals)?;
             spans.push((start..start + eq, start + eq + 1..start + n));
             pos = start + n;
         }
@@ -85,7 +85,7 @@ impl<B: AsRef<[u8]>> Fields<B> {
     }
 
     pub fn op(&self) -> Result<u8, RecordError> {
-        self.bytes("op")?.first().copied().ok_or(RecordError::EmptyOp)
+        self.bytes("op")?.first().copied().ok_or_else(|| RecordError::EmptyOp)
     }
 
     pub fn u32(&self, k: &str) -> Result<u32, RecordError> {
@@ -138,11 +138,11 @@ fn records(buf: &[u8]) -> Result<Vec<(Fields<&[u8]>, Range<usize>)>, RecordError
     let mut out = Vec::new();
     let mut pos = 0;
     let u32_at = |p: usize| -> Result<usize, RecordError> {
-        buf.get(p..p + 4).map(|b| u32::from_le_bytes(b.try_into().expect("4")) as usize).ok_or(RecordError::CutShort { at: p })
+        buf.get(p..p + 4).map(|b| u32::from_le_bytes(b.try_into().expect("4")) as usize).ok_or_else(|| RecordError::CutShort { at: p })
     };
     while pos < buf.len() {
         let hlen = u32_at(pos)?;
-        let header = buf.get(pos + 4..pos + 4 + hlen).ok_or(RecordError::HeaderPastChunk { at: pos })?;
+        let header = buf.get(pos + 4..pos + 4 + hlen).ok_or_else(|| RecordError::HeaderPastChunk { at: pos })?;
         let dpos = pos + 4 + hlen;
         let dlen = u32_at(dpos)?;
         let end = dpos + 4 + dlen;
@@ -156,17 +156,16 @@ fn records(buf: &[u8]) -> Result<Vec<(Fields<&[u8]>, Range<usize>)>, RecordError
 }
 
 fn decompress(compression: &str, data: &[u8], size: usize) -> Result<Vec<u8>, UnitError> {
-    let mut out = Vec::with_capacity(size);
-    match compression {
-        "none" => out.extend_from_slice(data),
+    let out = match compression {
+        "none" => data.to_vec(),
         "bz2" => {
+            let mut out = Vec::with_capacity(size);
             bzip2::read::BzDecoder::new(data).read_to_end(&mut out).map_err(|source| UnitError::Decompress { compression: "bz2", source })?;
+            out
         }
-        "lz4" => {
-            lz4::Decoder::new(data).and_then(|mut d| d.read_to_end(&mut out)).map_err(|source| UnitError::Decompress { compression: "lz4", source })?;
-        }
+        "lz4" => crate::decompress::lz4_frame(data, size).map_err(|source| UnitError::Decompress { compression: "lz4", source })?,
         other => return Err(UnitError::Compression { compression: other.to_owned() }),
-    }
+    };
     if out.len() != size {
         return Err(UnitError::Size { expected: size as u64, found: out.len() as u64 });
     }

@@ -1,0 +1,150 @@
+//! A unit's bytes decompressed straight into a buffer of the size its container states, each
+//! worker keeping its decompression contexts from unit to unit: creating one per chunk (and
+//! zeroing its tables and buffers) and streaming through a reader's buffers cost more than a
+//! tenth of an lz4 bag's ingest.
+
+use std::cell::RefCell;
+use std::io::{Error, ErrorKind};
+
+use lz4::liblz4::{
+    LZ4FDecompressOptions, LZ4FDecompressionContext, LZ4F_createDecompressionContext, LZ4F_decompress, LZ4F_freeDecompressionContext,
+    LZ4F_getErrorName, LZ4F_isError, LZ4F_VERSION,
+};
+
+thread_local! {
+    static ZSTD: RefCell<Option<zstd::bulk::Decompressor<'static>>> = const { RefCell::new(None) };
+    static LZ4: RefCell<Option<Lz4Context>> = const { RefCell::new(None) };
+}
+
+/// A zstd frame of at most `size` bytes.
+pub fn zstd(data: &[u8], size: usize) -> Result<Vec<u8>, Error> {
+    ZSTD.with_borrow_mut(|context| {
+        let decompressor = match context {
+            Some(d) => d,
+            None => context.insert(zstd::bulk::Decompressor::new()?),
+        };
+        decompressor.decompress(data, size)
+    })
+}
+
+struct Lz4Context(LZ4FDecompressionContext);
+
+impl Drop for Lz4Context {
+    fn drop(&mut self) {
+        // SAFETY: the context was created by LZ4F_createDecompressionContext and is freed once.
+        unsafe { LZ4F_freeDecompressionContext(LZ4FDecompressionContext(self.0 .0)) };
+    }
+}
+
+fn lz4_check(code: usize) -> Result<usize, Error> {
+    // SAFETY: LZ4F_getErrorName returns a static NUL-terminated string for any code.
+    if unsafe { LZ4F_isError(code) } != 0 {
+        let name = unsafe { std::ffi::CStr::from_ptr(LZ4F_getErrorName(code)) };
+        return Err(Error::new(ErrorKind::InvalidData, name.to_string_lossy().into_owned()));
+    }
+    Ok(code)
+}
+
+/// One LZ4 frame (ROS1 bags' and MCAP's lz4) of at most `size` bytes; what follows the frame is
+/// not read. Shorter output (a frame cut short) is for the caller to compare with the size.
+pub fn lz4_frame(data: &[u8], size: usize) -> Result<Vec<u8>, Error> {
+    LZ4.with_borrow_mut(|slot| {
+        let context = match slot {
+            Some(c) => c,
+            None => {
+                let mut raw = LZ4FDecompressionContext(std::ptr::null_mut());
+                // SAFETY: the call fills `raw` with a new context or returns an error code.
+                lz4_check(unsafe { LZ4F_createDecompressionContext(&mut raw, LZ4F_VERSION) })?;
+                slot.insert(Lz4Context(raw))
+            }
+        };
+        let result = lz4_into(context, data, size);
+        if result.is_err() {
+            // A context that failed mid-frame is not reused.
+            *slot = None;
+        }
+        result
+    })
+}
+
+fn lz4_into(context: &Lz4Context, data: &[u8], size: usize) -> Result<Vec<u8>, Error> {
+    let mut out: Vec<u8> = Vec::with_capacity(size);
+    // The output stays where it is until the frame ends: no copy through the context's buffers.
+    let options = LZ4FDecompressOptions { stable_dst: 1, reserved: [0; 3] };
+    let (mut written, mut read, mut hint) = (0, 0, 1);
+    while hint != 0 {
+        let (mut dst, mut src) = (size - written, data.len() - read);
+        // SAFETY: dst and src describe the unwritten capacity of `out` and the unread part of
+        // `data`; LZ4F writes at most `dst` bytes and reports what it wrote and read.
+        hint = lz4_check(unsafe {
+            LZ4F_decompress(LZ4FDecompressionContext(context.0 .0), out.as_mut_ptr().add(written), &mut dst, data.as_ptr().add(read), &mut src, &options)
+        })?;
+        written += dst;
+        read += src;
+        if dst == 0 && src == 0 {
+            // The input ended inside the frame, or the frame holds more than `size` bytes.
+            if written == size {
+                return Err(Error::new(ErrorKind::InvalidData, format!("the frame holds more than the {size} bytes stated")));
+            }
+            break;
+        }
+    }
+    // SAFETY: LZ4F wrote the first `written` bytes.
+    unsafe { out.set_len(written) };
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::io::Write;
+
+    use super::*;
+
+    /// A frame as the lz4 crate's encoder (what roslz4 and the mcap writer use) writes it.
+    fn frame(data: &[u8]) -> Vec<u8> {
+        let mut encoder = lz4::EncoderBuilder::new().checksum(lz4::ContentChecksum::ChecksumEnabled).build(Vec::new()).unwrap();
+        encoder.write_all(data).unwrap();
+        let (out, result) = encoder.finish();
+        result.unwrap();
+        out
+    }
+
+    fn sample(n: usize) -> Vec<u8> {
+        (0..n).map(|i| (i * 7 % 251) as u8 ^ (i >> 10) as u8).collect()
+    }
+
+    #[test]
+    fn lz4_frames_decompress_whole_and_the_context_is_reused() {
+        // Larger than one 64 KiB block, so that later blocks refer to earlier ones.
+        for n in [0, 1, 1000, 300_000] {
+            let data = sample(n);
+            assert_eq!(lz4_frame(&frame(&data), n).unwrap(), data, "{n} bytes");
+        }
+    }
+
+    #[test]
+    fn lz4_frames_that_do_not_fit_the_stated_size_are_errors_and_the_next_frame_still_reads() {
+        let data = sample(200_000);
+        let whole = frame(&data);
+        let err = lz4_frame(&whole, 100_000).unwrap_err();
+        assert!(err.to_string().contains("more than the 100000 bytes"), "{err}");
+        // Cut short: what there is, for the caller to compare with the size it was told.
+        let cut = lz4_frame(&whole[..whole.len() / 2], data.len()).unwrap();
+        assert!(cut.len() < data.len() && data.starts_with(&cut));
+        let mut damaged = whole.clone();
+        damaged[whole.len() / 2] ^= 0xff;
+        assert!(lz4_frame(&damaged, data.len()).is_err(), "the content checksum fails");
+        assert_eq!(lz4_frame(&whole, data.len()).unwrap(), data);
+    }
+
+    #[test]
+    fn zstd_frames_decompress_with_one_context_per_thread() {
+        for n in [0, 5000, 300_000] {
+            let data = sample(n);
+            let compressed = zstd::bulk::compress(&data, 3).unwrap();
+            assert_eq!(zstd(&compressed, n).unwrap(), data);
+        }
+        let compressed = zstd::bulk::compress(&sample(5000), 3).unwrap();
+        assert!(zstd(&compressed, 4000).is_err(), "more than the stated size");
+    }
+}
