@@ -221,8 +221,9 @@ pub fn chunk_records(buf: &[u8]) -> Result<Vec<(u8, Range<usize>)>, UnitError> {
 /// Expands a chunk into schema, channel and message items.
 pub fn expand_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Expanded, UnitError> {
     let buffer = decompress_chunk(header, data)?;
-    let mut items = Vec::new();
-    for (op, range) in chunk_records(&buffer)? {
+    let records = chunk_records(&buffer)?;
+    let mut items = Vec::with_capacity(records.len());
+    for (op, range) in records {
         let body = &buffer[range.clone()];
         if let Some(message) = message_record(op, body, range.start) {
             items.push(Item::Message(message));

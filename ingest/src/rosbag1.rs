@@ -175,8 +175,9 @@ fn decompress(compression: &str, data: &[u8], size: usize) -> Result<Vec<u8>, Un
 /// Expands a chunk: connections and messages, in order.
 fn expand_chunk(compression: &str, size: usize, data: &[u8]) -> Result<Expanded, UnitError> {
     let buffer = decompress(compression, data, size)?;
-    let mut items = Vec::new();
-    for (h, range) in records(&buffer)? {
+    let records = records(&buffer)?;
+    let mut items = Vec::with_capacity(records.len());
+    for (h, range) in records {
         match h.op()? {
             OP_CONNECTION => {
                 let (schema, channel) = connection(&h, &buffer[range])?;

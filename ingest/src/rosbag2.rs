@@ -321,7 +321,9 @@ impl Db3Events {
             .map_err(|e| Error::malformed(&self.path, 0, "a readable messages table", e.to_string()))?;
         let first = self.last_id;
         let mut rows = st.query(rusqlite::params![self.last_id, UNIT_MESSAGES as i64]).map_err(|e| self.row_error(first, e))?;
-        let (mut buffer, mut items) = (Vec::new(), Vec::new());
+        // Sized once: grown by doubling, the unit's bytes were copied again on the reading thread
+        // (a sixth of its time), which the workers wait for.
+        let (mut buffer, mut items) = (Vec::with_capacity(UNIT_BYTES + (64 << 10)), Vec::with_capacity(UNIT_MESSAGES));
         loop {
             let row = match rows.next() {
                 Ok(Some(r)) => r,
