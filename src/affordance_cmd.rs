@@ -191,7 +191,6 @@ pub fn run(command: AffordanceCommand, out: &Printer) -> Result<()> {
                 train: a.network.options(a.seed),
             };
             let device = a.network.device.parse::<DeviceChoice>()?.resolve()?;
-            taxel_torch::keep_freed_memory();
             let pb = bar((opts.folds * opts.models.len()) as u64, "cross-validating", false);
             let report = cross_validate(&ds, &opts, &a.out, device, &mut |done, _, what| {
                 pb.set_position(done as u64);
@@ -215,7 +214,6 @@ pub fn run(command: AffordanceCommand, out: &Printer) -> Result<()> {
                 network: a.network.options(a.seed),
             };
             let device = a.network.device.parse::<DeviceChoice>()?.resolve()?;
-            taxel_torch::keep_freed_memory();
             let pb = bar(4, "searching", false);
             let report = search(&ds, &opts, &a.out, device, &mut |what| {
                 pb.inc(1);

@@ -79,7 +79,8 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
-    taxel_ingest::keep_freed_buffers();
+    // Training (tensors) and ingesting (batch buffers) free and allocate megabytes at a time.
+    taxel_torch::keep_freed_memory();
     let cli = Cli::parse();
     output::init_logging(cli.verbose, cli.quiet);
     let out = output::Printer::new(cli.json, cli.quiet);

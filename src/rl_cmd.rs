@@ -91,8 +91,6 @@ pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
     let overrides = Overrides { dataset: a.dataset, steps: a.steps, seed: a.seed, observation: a.observation, action_column: a.action, fqe_steps: a.fqe_steps };
     let config = TrainConfig::for_command(&a.algorithm, a.config.as_deref(), overrides)?;
     let device = a.device.parse::<DeviceChoice>()?.resolve()?;
-    // Training allocates and frees many mid-sized tensors a step: keep freed memory for reuse.
-    taxel_torch::keep_freed_memory();
     if let Some(name) = &a.env {
         let mut env = crate::environments().make(name, &EnvOptions::parse(&a.env_options)?)?;
         let mut bar = Bar(progress::bar(config.steps, "training online (environment steps)", false));

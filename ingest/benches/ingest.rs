@@ -29,8 +29,7 @@ use taxel_ingest::rosbag2::{self, Db3Events};
 const CHILD: &str = "TAXEL_BENCH_INGEST";
 
 fn main() {
-    // As the CLI does.
-    taxel_ingest::keep_freed_buffers();
+    keep_freed_memory();
     if let Ok(args) = std::env::var(CHILD) {
         let mut a = args.splitn(3, ' ');
         let (jobs, read_rate, file) = (a.next().unwrap().parse().unwrap(), a.next().unwrap().parse().unwrap(), Path::new(a.next().unwrap()));
@@ -84,6 +83,17 @@ fn read_only(file: &Path, mb_file: f64) -> f64 {
     let (secs, expanded) = best_of(3, read);
     println!("read and decompress only, 1 thread: {:.0} MB/s of recording ({:.0} MB/s expanded)", mb_file / secs, expanded as f64 / 1e6 / secs);
     mb_file / secs
+}
+
+/// glibc's thresholds as the CLI sets them (`taxel_torch::keep_freed_memory`, which this crate
+/// cannot reach): freed batch buffers of up to 32 MiB stay in the heap instead of coming back as
+/// fresh pages, faulted and zeroed anew.
+fn keep_freed_memory() {
+    // SAFETY: mallopt only changes allocator tunables.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 512 << 20);
+    }
 }
 
 /// CPU seconds (user and system) this process has used, all its threads together.

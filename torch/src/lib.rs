@@ -28,8 +28,10 @@ pub fn seeded(seed: u64) -> std::sync::MutexGuard<'static, ()> {
 /// Makes glibc keep freed memory for reuse instead of returning it to the kernel: a training step
 /// allocates and frees many 0.25–1 MB tensors, and with glibc's defaults each comes back as fresh
 /// pages, so page faults cost as much as the arithmetic (Adam's update over 137 k parameters:
-/// 470 µs with the defaults, 140 µs with these). It changes the whole process and the heap keeps
-/// its high-water mark, so binaries call it (`taxel train`), libraries never do.
+/// 470 µs with the defaults, 140 µs with these); an ingest's batch buffers the same (system time
+/// of two ingests of the benchmark's 300 MB MCAP: 1.2 s with the defaults, 0.5 s with these). It changes
+/// the whole process and the heap keeps its high-water mark, so binaries call it (the CLI, at
+/// start), libraries never do.
 pub fn keep_freed_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only changes allocator tunables; any value is valid.
