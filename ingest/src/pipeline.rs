@@ -5,6 +5,8 @@
 //! the slowest task of one step leaves the workers waiting.
 
 use std::collections::HashMap;
+
+use rustc_hash::FxHashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
@@ -42,8 +44,10 @@ struct PendingUnit {
 #[derive(Default)]
 struct FileRegistry {
     schemas: HashMap<u32, SchemaDef>,
-    /// Channel id → table index, or None when the channel's topic is not wanted.
-    channels: HashMap<u32, Option<usize>>,
+    /// Channel id → table index, or None when the channel's topic is not wanted. Looked up once
+    /// per message: hashed with Fx, not SipHash (ids come from the file, but a file that
+    /// collides them only slows its own ingest).
+    channels: FxHashMap<u32, Option<usize>>,
 }
 
 pub struct Pipeline<'a> {
@@ -335,9 +339,10 @@ impl Drop for Background {
 
 /// Decodes a unit's messages into per-table rows, then makes each table's record batch (sorted
 /// by log time), all on the worker.
-fn decode_unit(x: &Expanded, channels: &HashMap<u32, Option<usize>>, shapes: &[TableShape]) -> DecodedUnit {
+fn decode_unit(x: &Expanded, channels: &FxHashMap<u32, Option<usize>>, shapes: &[TableShape]) -> DecodedUnit {
     let mut rows: Vec<(usize, TableRows)> = Vec::new();
-    let mut slot: HashMap<usize, usize> = HashMap::new();
+    // Table → its place in `rows`.
+    let mut slot: Vec<Option<usize>> = vec![None; shapes.len()];
     let mut out = DecodedUnit { rows: Vec::new(), failures: Vec::new(), unbatched: None, unknown_channels: Vec::new(), skipped: 0 };
     let messages: Vec<&crate::container::RawMessage> = x.items.iter().filter_map(|i| if let Item::Message(m) = i { Some(m) } else { None }).collect();
     for (mi, m) in messages.iter().enumerate() {
@@ -352,7 +357,7 @@ fn decode_unit(x: &Expanded, channels: &HashMap<u32, Option<usize>>, shapes: &[T
             }
             Some(Some(t)) => *t,
         };
-        let s = *slot.entry(table).or_insert_with(|| {
+        let s = *slot[table].get_or_insert_with(|| {
             rows.push((table, shapes[table].new_rows()));
             rows.len() - 1
         });
