@@ -2,10 +2,12 @@
 //! tactile stream, 100 Hz F/T, 50 Hz poses) is written three ways: a zstd MCAP (ROS1 encoding,
 //! the mcap crate's writer), an lz4 ROS1 bag and a rosbag2 `.db3` (CDR). Each is ingested to
 //! Parquet with 1 and 2 worker threads, each in a fresh process of its own (this binary again)
-//! so that its peak memory is its own; reading and decompressing alone is timed to show the bound.
+//! so that its peak memory is its own; reading and decompressing alone is timed to show the bound,
+//! and two one-worker ingests at once show what the machine's second core gives independent work
+//! (a VM's two cores may share one physical core), the ceiling for `--jobs 2`.
 //!
-//!   cargo bench --workspace --bench ingest
-//!   TAXEL_BENCH_MB=100 TAXEL_BENCH_FORMATS=mcap,bag,db3 cargo bench --workspace --bench ingest
+//!   cargo bench -p taxel-ingest --bench ingest
+//!   TAXEL_BENCH_MB=100 TAXEL_BENCH_FORMATS=mcap,bag,db3 cargo bench -p taxel-ingest --bench ingest
 //!
 //! With `TAXEL_BENCH_KEEP=1` the recordings stay in `TAXEL_BENCH_DIR` and are reused, so that a
 //! profiler (or `taxel ingest`) can be pointed at the same file.
