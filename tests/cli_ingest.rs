@@ -201,9 +201,9 @@ fn ingest_sim_reward_and_relabel_give_seed004s_closed_form() {
 }
 
 /// Topic tables as other tools read them: pyarrow, polars and DuckDB each sum a float64 struct
-/// field (the F/T force x) and a float32 list (the XELA force grid) of the ingested MCAP to the
-/// truth file's sums, and the float leaves are byte-stream split (what `writer_properties`
-/// chooses), the rest plain.
+/// field (the F/T force x), a float32 list (the XELA force grid), the int64 log times and a
+/// uint32 field (the header's seq) of the ingested MCAP to the truth file's sums; the number
+/// leaves are byte-stream split (what `writer_properties` chooses), strings plain.
 #[test]
 fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
     let python = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
@@ -213,27 +213,34 @@ fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
     let f = fixtures().join("mcap/ros1_zstd.mcap");
     json_of(&taxel(&["--json", "ingest", f.to_str().unwrap(), "--out", out.to_str().unwrap()]));
     let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_topic_tables.py");
-    let seen = json_of(&Command::new(python).arg(script).arg(out.join("topics")).output().expect("the test venv"));
-
     let t = truth("ros1_zstd.mcap");
     let messages = |topic: &str| t["topics"].as_array().unwrap().iter().find(|x| x["topic"] == topic).unwrap()["messages"].as_array().unwrap().clone();
+    let wrench = messages("/ft_sensor/wrench");
+    // Log times are summed after the first one: their sum would overflow an int64.
+    let t0 = wrench[0]["log_time"].as_i64().unwrap();
+    let seen = json_of(&Command::new(python).arg(script).arg(out.join("topics")).arg(t0.to_string()).output().expect("the test venv"));
+
     let force_x: f64 = messages("/ft_sensor/wrench").iter().map(|m| m["message"]["wrench"]["force"]["x"].as_f64().unwrap()).sum();
     let grid: f64 = messages("/xela/force_grid").iter().flat_map(|m| m["message"]["data"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap() as f32 as f64)).sum();
+    let log_times: i64 = wrench.iter().map(|m| m["log_time"].as_i64().unwrap() - t0).sum();
+    let seqs: u64 = wrench.iter().map(|m| m["message"]["header"]["seq"].as_u64().unwrap()).sum();
     for tool in ["pyarrow", "polars", "duckdb"] {
         for (key, want) in [("force_x", force_x), ("grid", grid)] {
             let got = seen[tool][key].as_f64().unwrap();
             assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{tool} {key}: {got}, truth {want}");
         }
+        assert_eq!(seen[tool]["log_time"].as_i64(), Some(log_times), "{tool} log times");
+        assert_eq!(seen[tool]["seq"].as_u64(), Some(seqs), "{tool} seq");
     }
     let enc = &seen["encodings"];
     assert_eq!(enc["wrench.force.x"], serde_json::json!(["BYTE_STREAM_SPLIT"]));
     assert!(enc["data.list.item"].as_array().unwrap().contains(&serde_json::json!("BYTE_STREAM_SPLIT")), "{enc}");
-    assert_eq!(enc["log_time"], serde_json::json!(["PLAIN"]));
-    assert_eq!(enc["header.seq"], serde_json::json!(["PLAIN"]));
+    assert_eq!(enc["log_time"], serde_json::json!(["BYTE_STREAM_SPLIT"]));
+    assert_eq!(enc["header.seq"], serde_json::json!(["BYTE_STREAM_SPLIT"]));
+    assert_eq!(enc["header.frame_id"], serde_json::json!(["PLAIN"]));
     // Scalars keep the min/max that readers prune row groups by (each file here is one row
     // group); list elements go without.
     let stats = &seen["statistics"];
-    let wrench = messages("/ft_sensor/wrench");
     let force_x: Vec<f64> = wrench.iter().map(|m| m["message"]["wrench"]["force"]["x"].as_f64().unwrap()).collect();
     let printed = |v: f64| serde_json::json!(v.to_string());
     let (low, high) = (force_x.iter().copied().fold(f64::INFINITY, f64::min), force_x.iter().copied().fold(f64::NEG_INFINITY, f64::max));

@@ -119,13 +119,15 @@ fn writer_properties(schema: &Schema) -> WriterProperties {
     // but writes 1.30x and 1.34x the bytes (uncompressed: 1.3x faster, 1.6x the bytes); every
     // Parquet reader (pyarrow, polars, DuckDB) reads zstd.
     let mut builder = WriterProperties::builder().set_compression(Compression::ZSTD(ZstdLevel::try_new(1).expect("level 1"))).set_dictionary_enabled(false);
-    // Floats byte-stream split (the bytes of each significance together) leave zstd runs of
-    // sign and exponent bytes: 10 % smaller tables on the ingest benchmark at the same speed,
-    // read by pyarrow, polars and DuckDB alike. A schema Parquet cannot hold has no leaves to
-    // set here; the writer refuses it with its own error.
+    // Numbers byte-stream split (the bytes of each significance together) leave zstd long runs
+    // of sign and exponent bytes, and of the high bytes of timestamps, counters and small
+    // integers: on the ingest benchmark, floats alone made the tables 10 % smaller at the same
+    // speed; integers too, 18 % smaller again (234 → 191 MB) with 6 % fewer instructions. pyarrow,
+    // polars and DuckDB read both, as a test checks. A schema Parquet cannot hold has no leaves
+    // to set here; the writer refuses it with its own error.
     if let Ok(parquet_schema) = parquet::arrow::ArrowSchemaConverter::new().convert(schema) {
         for leaf in parquet_schema.columns() {
-            if matches!(leaf.physical_type(), PhysicalType::FLOAT | PhysicalType::DOUBLE) {
+            if matches!(leaf.physical_type(), PhysicalType::FLOAT | PhysicalType::DOUBLE | PhysicalType::INT32 | PhysicalType::INT64) {
                 builder = builder.set_column_encoding(leaf.path().clone(), Encoding::BYTE_STREAM_SPLIT);
             }
             // Min/max of list elements (taxels, forces) let no reader skip a row group: every one
