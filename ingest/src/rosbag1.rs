@@ -46,19 +46,43 @@ pub enum RecordError {
     InChunk { at: usize, inner: Box<RecordError> },
 }
 
-/// The `name=value` fields of a record header, kept as places in its bytes: parsing allocates one
-/// small list, whether the bytes are owned (a top-level record) or borrowed (a chunk's message).
+/// The `name=value` fields of a record header, kept as places in its bytes, whether the bytes are
+/// owned (a top-level record) or borrowed (a chunk's message).
 #[derive(Debug, Default)]
 pub struct Fields<B = Vec<u8>> {
     bytes: B,
-    /// (name, value) ranges in `bytes`, in header order.
-    spans: Vec<(Range<usize>, Range<usize>)>,
+    spans: Spans,
+}
+
+/// (name, value) ranges of a header's fields, in header order. A message's header has three (op,
+/// conn, time), held inline so that a chunk's messages allocate nothing; more spill over.
+#[derive(Debug, Default)]
+struct Spans {
+    inline: [(Range<usize>, Range<usize>); 4],
+    len: usize,
+    more: Vec<(Range<usize>, Range<usize>)>,
+}
+
+impl Spans {
+    fn push(&mut self, span: (Range<usize>, Range<usize>)) {
+        match self.inline.get_mut(self.len) {
+            Some(slot) => {
+                *slot = span;
+                self.len += 1;
+            }
+            None => self.more.push(span),
+        }
+    }
+
+    fn iter(&self) -> impl DoubleEndedIterator<Item = &(Range<usize>, Range<usize>)> {
+        self.inline[..self.len].iter().chain(&self.more)
+    }
 }
 
 impl<B: AsRef<[u8]>> Fields<B> {
     pub fn parse(bytes: B) -> Result<Self, RecordError> {
         let b = bytes.as_ref();
-        let mut spans = Vec::new();
+        let mut spans = Spans::default();
         let mut pos = 0;
         while pos < b.len() {
             if b.len() - pos < 4 {
@@ -133,26 +157,32 @@ fn connection<B: AsRef<[u8]>>(header: &Fields<B>, data: &[u8]) -> Result<(Schema
     Ok((schema, ChannelDef { id, schema_id: id + 1, topic, message_encoding: "ros1".into(), metadata }))
 }
 
-/// The records of a byte buffer (a decompressed chunk): (header, data range).
-fn records(buf: &[u8]) -> Result<Vec<(Fields<&[u8]>, Range<usize>)>, RecordError> {
-    let mut out = Vec::new();
-    let mut pos = 0;
+/// The records of a byte buffer (a decompressed chunk), in order: (header, data range). The first
+/// error ends them.
+fn records(buf: &[u8]) -> impl Iterator<Item = Result<(Fields<&[u8]>, Range<usize>), RecordError>> {
     let u32_at = |p: usize| -> Result<usize, RecordError> {
         buf.get(p..p + 4).map(|b| u32::from_le_bytes(b.try_into().expect("4")) as usize).ok_or_else(|| RecordError::CutShort { at: p })
     };
-    while pos < buf.len() {
-        let hlen = u32_at(pos)?;
-        let header = buf.get(pos + 4..pos + 4 + hlen).ok_or_else(|| RecordError::HeaderPastChunk { at: pos })?;
-        let dpos = pos + 4 + hlen;
-        let dlen = u32_at(dpos)?;
-        let end = dpos + 4 + dlen;
-        if end > buf.len() {
-            return Err(RecordError::RecordPastChunk { at: pos });
+    let mut pos = 0;
+    std::iter::from_fn(move || {
+        if pos >= buf.len() {
+            return None;
         }
-        out.push((Fields::parse(header).map_err(|e| RecordError::InChunk { at: pos, inner: Box::new(e) })?, dpos + 4..end));
-        pos = end;
-    }
-    Ok(out)
+        let record = (|| {
+            let hlen = u32_at(pos)?;
+            let header = buf.get(pos + 4..pos + 4 + hlen).ok_or_else(|| RecordError::HeaderPastChunk { at: pos })?;
+            let dpos = pos + 4 + hlen;
+            let end = dpos + 4 + u32_at(dpos)?;
+            if end > buf.len() {
+                return Err(RecordError::RecordPastChunk { at: pos });
+            }
+            let fields = Fields::parse(header).map_err(|e| RecordError::InChunk { at: pos, inner: Box::new(e) })?;
+            Ok((fields, dpos + 4..end, end))
+        })();
+        // After an error nothing more is read.
+        pos = record.as_ref().map_or(buf.len(), |(_, _, end)| *end);
+        Some(record.map(|(fields, data, _)| (fields, data)))
+    })
 }
 
 fn decompress(compression: &str, data: &[u8], size: usize) -> Result<Vec<u8>, UnitError> {
@@ -175,9 +205,9 @@ fn decompress(compression: &str, data: &[u8], size: usize) -> Result<Vec<u8>, Un
 /// Expands a chunk: connections and messages, in order.
 fn expand_chunk(compression: &str, size: usize, data: &[u8]) -> Result<Expanded, UnitError> {
     let buffer = decompress(compression, data, size)?;
-    let records = records(&buffer)?;
-    let mut items = Vec::with_capacity(records.len());
-    for (h, range) in records {
+    let mut items = Vec::new();
+    for record in records(&buffer) {
+        let (h, range) = record?;
         match h.op()? {
             OP_CONNECTION => {
                 let (schema, channel) = connection(&h, &buffer[range])?;
@@ -426,5 +456,35 @@ impl Iterator for BagEvents {
                 other => return Some(Err(Error::malformed(&self.path, r.offset, "a ROS bag record", format!("op 0x{other:02x}")))),
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn header(fields: &[(&str, &[u8])]) -> Vec<u8> {
+        let mut out = Vec::new();
+        for (name, value) in fields {
+            out.extend_from_slice(&((name.len() + 1 + value.len()) as u32).to_le_bytes());
+            out.extend_from_slice(name.as_bytes());
+            out.push(b'=');
+            out.extend_from_slice(value);
+        }
+        out
+    }
+
+    /// Past the four fields held inline the rest spill over, and a repeated name still reads as
+    /// its last value, as rosbag's reader takes it.
+    #[test]
+    fn header_fields_beyond_the_inline_ones_keep_their_order() {
+        let bytes = header(&[("op", &[2]), ("conn", &7u32.to_le_bytes()), ("a", b"1"), ("b", b"2"), ("c", b"3"), ("conn", &9u32.to_le_bytes()), ("d", b"")]);
+        let f = Fields::parse(bytes.as_slice()).unwrap();
+        assert_eq!(f.op().unwrap(), 2);
+        assert_eq!(f.u32("conn").unwrap(), 9);
+        assert_eq!((f.string("c").unwrap(), f.string("d").unwrap()), ("3".to_owned(), String::new()));
+        assert!(matches!(f.bytes("e"), Err(RecordError::MissingField { .. })));
+        let cut = &bytes[..bytes.len() - 1];
+        assert!(matches!(Fields::parse(cut), Err(RecordError::FieldPastHeader)));
     }
 }
