@@ -59,15 +59,16 @@ pub fn lz4_frame(data: &[u8], size: usize) -> Result<Vec<u8>, Error> {
             }
         };
         let result = lz4_into(context, data, size);
-        if result.is_err() {
-            // A context that failed mid-frame is not reused.
+        if !matches!(result, Ok((_, true))) {
+            // A context left inside a frame (failed or cut short) would read the next one wrong.
             *slot = None;
         }
-        result
+        result.map(|(out, _)| out)
     })
 }
 
-fn lz4_into(context: &Lz4Context, data: &[u8], size: usize) -> Result<Vec<u8>, Error> {
+/// The frame's bytes, and whether the frame ended.
+fn lz4_into(context: &Lz4Context, data: &[u8], size: usize) -> Result<(Vec<u8>, bool), Error> {
     let mut out: Vec<u8> = Vec::with_capacity(size);
     // The output stays where it is until the frame ends: no copy through the context's buffers.
     let options = LZ4FDecompressOptions { stable_dst: 1, reserved: [0; 3] };
@@ -82,16 +83,20 @@ fn lz4_into(context: &Lz4Context, data: &[u8], size: usize) -> Result<Vec<u8>, E
         written += dst;
         read += src;
         if dst == 0 && src == 0 {
-            // The input ended inside the frame, or the frame holds more than `size` bytes.
-            if written == size {
+            if read < data.len() {
                 return Err(Error::new(ErrorKind::InvalidData, format!("the frame holds more than the {size} bytes stated")));
             }
+            if written == size {
+                // Every byte is there, but not the end mark and checksum that vouch for them.
+                return Err(Error::new(ErrorKind::InvalidData, "the frame is cut short before its end mark"));
+            }
+            // Cut short inside the content: the caller finds fewer bytes than stated.
             break;
         }
     }
     // SAFETY: LZ4F wrote the first `written` bytes.
     unsafe { out.set_len(written) };
-    Ok(out)
+    Ok((out, hint == 0))
 }
 
 #[cfg(test)]
@@ -131,6 +136,9 @@ mod tests {
         // Cut short: what there is, for the caller to compare with the size it was told.
         let cut = lz4_frame(&whole[..whole.len() / 2], data.len()).unwrap();
         assert!(cut.len() < data.len() && data.starts_with(&cut));
+        // Cut after the content, before the end mark and checksum.
+        let err = lz4_frame(&whole[..whole.len() - 8], data.len()).unwrap_err();
+        assert!(err.to_string().contains("before its end mark"), "{err}");
         let mut damaged = whole.clone();
         damaged[whole.len() / 2] ^= 0xff;
         assert!(lz4_frame(&damaged, data.len()).is_err(), "the content checksum fails");
