@@ -241,11 +241,17 @@ fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
     // Scalars keep the min/max that readers prune row groups by (each file here is one row
     // group); list elements go without.
     let stats = &seen["statistics"];
-    let force_x: Vec<f64> = wrench.iter().map(|m| m["message"]["wrench"]["force"]["x"].as_f64().unwrap()).collect();
-    let printed = |v: f64| serde_json::json!(v.to_string());
-    let (low, high) = (force_x.iter().copied().fold(f64::INFINITY, f64::min), force_x.iter().copied().fold(f64::NEG_INFINITY, f64::max));
-    assert_eq!(stats["wrench.force.x"], serde_json::json!([printed(low), printed(high)]));
-    let seqs: Vec<u64> = wrench.iter().map(|m| m["message"]["header"]["seq"].as_u64().unwrap()).collect();
-    assert_eq!(stats["header.seq"], serde_json::json!([seqs.iter().min().unwrap().to_string(), seqs.iter().max().unwrap().to_string()]));
+    // DuckDB prints the footer's values as text: read back as numbers.
+    let range = |leaf: &str| -> (f64, f64) {
+        let v = stats[leaf].as_array().unwrap_or_else(|| panic!("{leaf} has min/max: {stats}"));
+        let number = |i: usize| v[i].as_str().unwrap().parse::<f64>().unwrap();
+        (number(0), number(1))
+    };
+    let truth_range = |field: &dyn Fn(&serde_json::Value) -> f64| {
+        let values: Vec<f64> = wrench.iter().map(|m| field(&m["message"])).collect();
+        (values.iter().copied().fold(f64::INFINITY, f64::min), values.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+    };
+    assert_eq!(range("wrench.force.x"), truth_range(&|m| m["wrench"]["force"]["x"].as_f64().unwrap()));
+    assert_eq!(range("header.seq"), truth_range(&|m| m["header"]["seq"].as_f64().unwrap()));
     assert_eq!(stats["data.list.item"], serde_json::Value::Null, "{stats}");
 }
