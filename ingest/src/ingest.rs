@@ -187,9 +187,10 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
     pipeline.wait_for_encoding()?;
     let Pipeline { tables, warnings, attachments, metadata, messages, skipped, start_time, end_time, mut phases, pool, .. } = pipeline;
     let finishing = std::time::Instant::now();
-    let (tables, encode_seconds) = pool.install(|| tables.finish())?;
+    let clock = tables.encode_clock();
+    let tables = pool.install(|| tables.finish())?;
     phases.finish = finishing.elapsed().as_secs_f64();
-    phases.encode += encode_seconds;
+    phases.encode = clock.seconds();
     Ok(Recording {
         taxel_version: env!("CARGO_PKG_VERSION").to_owned(),
         sources,

@@ -5,20 +5,18 @@
 //! the slowest task of one step leaves the workers waiting.
 
 use std::collections::HashMap;
-
-use rustc_hash::FxHashMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
 use std::time::Instant;
 
 use rayon::prelude::*;
+use rustc_hash::FxHashMap;
 
 use crate::container::{ChannelDef, Event, Expanded, Item, Place, SchemaDef, UnitError};
 use crate::decode::DecodeError;
 use crate::error::Error;
 use crate::msglib::MsgLibrary;
-use crate::recording::{seconds, timed, AttachmentInfo, MetadataInfo, Phases, Warning};
+use crate::recording::{AttachmentInfo, MetadataInfo, Phases, Warning, WorkClock};
 use crate::tables::{ChannelRef, EncodeJob, SortedRows, TableKey, TableRows, TableSet, TableShape};
 
 /// What to ingest and how.
@@ -243,7 +241,6 @@ impl<'a> Pipeline<'a> {
     pub fn wait_for_encoding(&mut self) -> Result<(), Error> {
         let Some(result) = self.encoding.0.take() else { return Ok(()) };
         let (job, outcome) = result.recv().expect("the encoding job sends its outcome before it ends");
-        self.phases.encode += job.seconds();
         self.tables.restore(job);
         outcome
     }
@@ -252,9 +249,9 @@ impl<'a> Pipeline<'a> {
     /// decoded rows, by the units' index in the batch.
     fn expand_and_decode(&mut self, units: Vec<PendingUnit>) -> Result<(Vec<Place>, Vec<(usize, DecodedUnit)>), Error> {
         let places: Vec<Place> = units.iter().map(|u| u.place.clone()).collect();
-        let nanos = AtomicU64::new(0);
-        let expanded: Vec<Result<Expanded, UnitError>> = units.into_par_iter().map(|u| timed(&nanos, u.expand)).collect();
-        self.phases.expand += seconds(&nanos);
+        let clock = WorkClock::default();
+        let expanded: Vec<Result<Expanded, UnitError>> = units.into_par_iter().map(|u| clock.time(u.expand)).collect();
+        self.phases.expand += clock.seconds();
         // Channels defined inside units apply from there on: register them in file order first.
         let mut good: Vec<(usize, Expanded)> = Vec::with_capacity(expanded.len());
         for (i, e) in expanded.into_iter().enumerate() {
@@ -282,9 +279,9 @@ impl<'a> Pipeline<'a> {
     fn decode(&mut self, good: &[(usize, Expanded)]) -> Vec<(usize, DecodedUnit)> {
         let shapes: Vec<TableShape> = (0..self.tables.tables.len()).map(|t| self.tables.shape(t)).collect();
         let channels = &self.registry.channels;
-        let nanos = AtomicU64::new(0);
-        let decoded = good.par_iter().map(|(i, x)| (*i, timed(&nanos, || decode_unit(x, channels, &shapes)))).collect();
-        self.phases.decode += seconds(&nanos);
+        let clock = WorkClock::default();
+        let decoded = good.par_iter().map(|(i, x)| (*i, clock.time(|| decode_unit(x, channels, &shapes)))).collect();
+        self.phases.decode += clock.seconds();
         decoded
     }
 
@@ -335,7 +332,6 @@ impl Drop for Background {
         }
     }
 }
-
 
 /// Decodes a unit's messages into per-table rows, then makes each table's record batch (sorted
 /// by log time), all on the worker.

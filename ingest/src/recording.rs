@@ -2,6 +2,7 @@
 
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -84,17 +85,23 @@ pub struct Phases {
     pub encode: f64,
 }
 
-/// Runs a task, adding the time it took to `nanos` (worker time, summed over tasks).
-pub(crate) fn timed<T>(nanos: &AtomicU64, task: impl FnOnce() -> T) -> T {
-    let started = Instant::now();
-    let out = task();
-    nanos.fetch_add(started.elapsed().as_nanos() as u64, Ordering::Relaxed);
-    out
-}
+/// Worker time of one step, summed over its tasks on every worker; clones count into the same
+/// total (the files of a table set, an encoding running in the background).
+#[derive(Clone, Default)]
+pub(crate) struct WorkClock(Arc<AtomicU64>);
 
-/// Seconds from nanoseconds counted by [`timed`].
-pub(crate) fn seconds(nanos: &AtomicU64) -> f64 {
-    nanos.load(Ordering::Relaxed) as f64 * 1e-9
+impl WorkClock {
+    /// Runs a task, adding the time it took.
+    pub fn time<T>(&self, task: impl FnOnce() -> T) -> T {
+        let started = Instant::now();
+        let out = task();
+        self.0.fetch_add(started.elapsed().as_nanos() as u64, Ordering::Relaxed);
+        out
+    }
+
+    pub fn seconds(&self) -> f64 {
+        self.0.load(Ordering::Relaxed) as f64 * 1e-9
+    }
 }
 
 impl Recording {

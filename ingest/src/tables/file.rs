@@ -3,7 +3,6 @@
 //! pages, compression) side by side while only appending the finished chunks is sequential.
 
 use std::fs::File;
-use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
 
 use arrow::array::{Array, ArrayRef, AsArray, FixedSizeListArray, ListArray, RecordBatch, StructArray};
@@ -15,7 +14,7 @@ use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;
 use rayon::prelude::*;
 
-use crate::recording::timed;
+use crate::recording::WorkClock;
 
 pub struct TableFile {
     file: SerializedFileWriter<File>,
@@ -25,13 +24,15 @@ pub struct TableFile {
     leaves: Vec<(usize, usize)>,
     /// The row group in progress, a writer per leaf column; None between row groups.
     columns: Option<Vec<ArrowColumnWriter>>,
+    /// Worker time spent encoding, shared by every file of a table set.
+    clock: WorkClock,
 }
 
 /// Rows leveled at once: bounds the levels held per worker.
 const PIECE_ROWS: usize = 4096;
 
 impl TableFile {
-    pub fn create(f: File, schema: SchemaRef, properties: WriterProperties) -> Result<Self, ParquetError> {
+    pub fn create(f: File, schema: SchemaRef, properties: WriterProperties, clock: WorkClock) -> Result<Self, ParquetError> {
         // The ArrowWriter adds the Arrow schema to the footer exactly as readers expect it.
         let (file, factory) = ArrowWriter::try_new(f, schema.clone(), Some(properties))?.into_serialized_writer()?;
         let descr = file.schema_descr();
@@ -41,7 +42,7 @@ impl TableFile {
             let before = leaves.iter().filter(|(f, _)| *f == field).count();
             leaves.push((field, before));
         }
-        Ok(Self { file, factory, fields: schema.fields().iter().cloned().collect(), leaves, columns: None })
+        Ok(Self { file, factory, fields: schema.fields().iter().cloned().collect(), leaves, columns: None, clock })
     }
 
     /// Bytes the row group in progress holds once encoded (as `ArrowWriter::in_progress_size`).
@@ -67,9 +68,8 @@ impl TableFile {
         Ok(())
     }
 
-    /// Closes the file; the worker time its last row group took is added to `nanos`.
-    pub fn close(mut self, nanos: &AtomicU64) -> Result<(), ParquetError> {
-        close_row_groups(&mut [&mut self], nanos).map_err(|(_, e)| e)?;
+    pub fn close(mut self) -> Result<(), ParquetError> {
+        close_row_groups(&mut [&mut self]).map_err(|(_, e)| e)?;
         self.file.close()?;
         Ok(())
     }
@@ -78,17 +78,17 @@ impl TableFile {
 /// Encodes each file's batches into its row group in progress. Every leaf column is a task of
 /// its own: its levels depend only on the fields above it, so it is cut out of its column,
 /// leveled a piece of rows at a time and written, in the batches' order. An error says which file
-/// (its index in `files`) failed; the tasks' time is added to `nanos`.
-pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)], nanos: &AtomicU64) -> Result<(), (usize, ParquetError)> {
+/// (its index in `files`) failed.
+pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)]) -> Result<(), (usize, ParquetError)> {
     let mut work = Vec::new();
     for (i, (f, batches)) in files.iter_mut().enumerate() {
         f.open_row_group().map_err(|e| (i, e))?;
-        let TableFile { fields, leaves, columns, .. } = &mut **f;
+        let TableFile { fields, leaves, columns, clock, .. } = &mut **f;
         for (writer, &(field, offset)) in columns.as_mut().expect("opened above").iter_mut().zip(leaves.iter()) {
-            work.push((i, writer, &fields[field], field, offset, &*batches));
+            work.push((i, writer, &fields[field], field, offset, &*batches, &*clock));
         }
     }
-    work.into_par_iter().try_for_each(|(i, writer, field_ref, field, offset, batches)| {
+    work.into_par_iter().try_for_each(|(i, writer, field_ref, field, offset, batches, clock)| {
         let write = || -> Result<(), ParquetError> {
             for batch in batches {
                 let (path, column) = leaf_path(field_ref, batch.column(field), offset)?;
@@ -101,7 +101,7 @@ pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)], nanos: &Atomi
             }
             Ok(())
         };
-        timed(nanos, write).map_err(|e| (i, e))
+        clock.time(write).map_err(|e| (i, e))
     })
 }
 
@@ -149,10 +149,15 @@ fn leaf_path(field: &FieldRef, array: &ArrayRef, leaf: usize) -> Result<(FieldRe
 }
 
 /// Closes the row groups in progress of these files, their column chunks in parallel. An error
-/// says which file (its index in `files`) failed; the time the chunks took is added to `nanos`.
-pub fn close_row_groups(files: &mut [&mut TableFile], nanos: &AtomicU64) -> Result<(), (usize, ParquetError)> {
-    let closing: Vec<(usize, ArrowColumnWriter)> = files.iter_mut().enumerate().filter_map(|(i, f)| f.columns.take().map(|c| (i, c))).flat_map(|(i, cs)| cs.into_iter().map(move |c| (i, c))).collect();
-    let chunks: Vec<(usize, ArrowColumnChunk)> = closing.into_par_iter().map(|(i, c)| timed(nanos, || c.close()).map(|chunk| (i, chunk)).map_err(|e| (i, e))).collect::<Result<_, _>>()?;
+/// says which file (its index in `files`) failed.
+pub fn close_row_groups(files: &mut [&mut TableFile]) -> Result<(), (usize, ParquetError)> {
+    let closing: Vec<(usize, ArrowColumnWriter, &WorkClock)> = files
+        .iter_mut()
+        .enumerate()
+        .filter_map(|(i, f)| f.columns.take().map(|c| (i, c, &f.clock)))
+        .flat_map(|(i, cs, clock)| cs.into_iter().map(move |c| (i, c, clock)))
+        .collect();
+    let chunks: Vec<(usize, ArrowColumnChunk)> = closing.into_par_iter().map(|(i, c, clock)| clock.time(|| c.close()).map(|chunk| (i, chunk)).map_err(|e| (i, e))).collect::<Result<_, _>>()?;
     let mut by_file: Vec<Vec<ArrowColumnChunk>> = (0..files.len()).map(|_| Vec::new()).collect();
     for (i, chunk) in chunks {
         by_file[i].push(chunk);

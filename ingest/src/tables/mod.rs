@@ -12,7 +12,6 @@ pub mod reader;
 use std::collections::HashMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
 
 use arrow::array::{ArrayRef, AsArray, RecordBatch, TimestampNanosecondArray, UInt32Array};
@@ -29,7 +28,7 @@ use crate::decode::column::StructColumn;
 use crate::decode::Codec;
 use crate::error::Error;
 use crate::msglib::Provenance;
-use crate::recording::seconds;
+use crate::recording::WorkClock;
 use file::TableFile;
 
 /// Rows buffered per table before a row group is flushed: bounds memory per table.
@@ -100,6 +99,8 @@ pub struct Table {
     runs: Vec<PathBuf>,
     /// The latest log time of the run being written.
     run_end: Option<i64>,
+    /// The table set's encoding time, which its files add to.
+    clock: WorkClock,
 }
 
 fn arrow_schema(codec: &Codec, publish_time: bool) -> SchemaRef {
@@ -234,24 +235,22 @@ impl Table {
     fn writer(&mut self) -> Result<&mut TableFile, Error> {
         if self.writer.is_none() {
             let f = File::create(&self.path).map_err(|e| Error::io(&self.path, e))?;
-            self.writer = Some(TableFile::create(f, self.schema.clone(), writer_properties(&self.schema)).map_err(self.parquet_error())?);
+            self.writer = Some(TableFile::create(f, self.schema.clone(), writer_properties(&self.schema), self.clock.clone()).map_err(self.parquet_error())?);
         }
         Ok(self.writer.as_mut().expect("opened above"))
     }
 
-    /// Closes the run being written and starts the next one in a file of its own; the worker
-    /// seconds its encoding took.
-    fn start_run(&mut self) -> Result<f64, Error> {
-        let closing = AtomicU64::new(0);
-        let encoded = encode_tables(std::slice::from_mut(self))?;
+    /// Closes the run being written and starts the next one in a file of its own.
+    fn start_run(&mut self) -> Result<(), Error> {
+        encode_tables(std::slice::from_mut(self))?;
         if let Some(w) = self.writer.take() {
-            w.close(&closing).map_err(self.parquet_error())?;
+            w.close().map_err(self.parquet_error())?;
         }
         let run = self.path.with_extension(format!("run{}", self.runs.len()));
         std::fs::rename(&self.path, &run).map_err(|e| Error::io(&run, e))?;
         self.runs.push(run);
         self.run_end = None;
-        Ok(encoded + seconds(&closing))
+        Ok(())
     }
 
     /// Merges every run (the last one is the table's own file) into the table's file, at most
@@ -293,10 +292,6 @@ impl TableRows {
     /// An empty row set for a table's messages.
     pub fn new(codec: &Codec) -> Self {
         Self { body: codec.new_rows(), log_time: Vec::new(), publish_time: Vec::new(), kept: Vec::new() }
-    }
-
-    pub fn len(&self) -> usize {
-        self.log_time.len()
     }
 
     pub fn is_empty(&self) -> bool {
@@ -350,7 +345,6 @@ pub struct SortedRows {
 pub struct EncodeJob {
     /// (table, its file, the batches to encode, the file's path for errors).
     work: Vec<(usize, TableFile, Vec<RecordBatch>, PathBuf)>,
-    nanos: AtomicU64,
 }
 
 impl EncodeJob {
@@ -360,21 +354,16 @@ impl EncodeJob {
             t.writer()?;
             work.push((i, t.writer.take().expect("opened above"), std::mem::take(&mut t.pending), t.path.clone()));
         }
-        Ok(Self { work, nanos: AtomicU64::new(0) })
+        Ok(Self { work })
     }
 
     /// Encodes every table's leaf columns in parallel on the current thread pool and closes the
     /// row groups that reached their size.
     pub fn run(&mut self) -> Result<(), Error> {
         let (mut files, paths): (Vec<(&mut TableFile, Vec<RecordBatch>)>, Vec<&Path>) = self.work.iter_mut().map(|(_, f, b, p)| ((f, std::mem::take(b)), p.as_path())).unzip();
-        file::write_all(&mut files, &self.nanos).map_err(|(i, source)| Error::Parquet { path: paths[i].to_owned(), source })?;
+        file::write_all(&mut files).map_err(|(i, source)| Error::Parquet { path: paths[i].to_owned(), source })?;
         let (mut full, full_paths): (Vec<&mut TableFile>, Vec<&Path>) = files.into_iter().map(|(f, _)| f).zip(paths).filter(|(f, _)| f.in_progress_size() >= ROW_GROUP_BYTES).unzip();
-        file::close_row_groups(&mut full, &self.nanos).map_err(|(i, source)| Error::Parquet { path: full_paths[i].to_owned(), source })
-    }
-
-    /// Worker seconds the encoding took, summed over its tasks.
-    pub fn seconds(&self) -> f64 {
-        seconds(&self.nanos)
+        file::close_row_groups(&mut full).map_err(|(i, source)| Error::Parquet { path: full_paths[i].to_owned(), source })
     }
 
     /// Gives the files back to their tables.
@@ -385,21 +374,20 @@ impl EncodeJob {
     }
 }
 
-/// Encodes the tables' pending batches; the worker seconds it took.
-fn encode_tables(tables: &mut [Table]) -> Result<f64, Error> {
+/// Encodes the tables' pending batches.
+fn encode_tables(tables: &mut [Table]) -> Result<(), Error> {
     let mut encoding = EncodeJob::take(tables)?;
     let result = encoding.run();
-    let seconds = encoding.seconds();
     encoding.restore(tables);
-    result.map(|()| seconds)
+    result
 }
 
 pub struct TableSet {
     root: PathBuf,
     pub tables: Vec<Table>,
     by_key: HashMap<TableKey, usize>,
-    /// Worker seconds of the encodings the set ran itself (new runs, the last rows).
-    pub encode_seconds: f64,
+    /// Worker time of every encoding of the set's files, wherever it ran.
+    encode_clock: WorkClock,
 }
 
 fn sanitise(s: &str) -> String {
@@ -410,7 +398,7 @@ impl TableSet {
     pub fn new(root: &Path) -> Result<Self, Error> {
         let partial = root.join("topics/.partial");
         std::fs::create_dir_all(&partial).map_err(|e| Error::io(&partial, e))?;
-        Ok(Self { root: root.to_owned(), tables: Vec::new(), by_key: HashMap::new(), encode_seconds: 0.0 })
+        Ok(Self { root: root.to_owned(), tables: Vec::new(), by_key: HashMap::new(), encode_clock: WorkClock::default() })
     }
 
     /// The table for a channel, created on first use. `publish_time` says whether the container
@@ -463,6 +451,7 @@ impl TableSet {
             path: self.root.join(file),
             runs: Vec::new(),
             run_end: None,
+            clock: self.encode_clock.clone(),
         });
         self.by_key.insert(key, self.tables.len() - 1);
         Ok(self.tables.len() - 1)
@@ -499,7 +488,7 @@ impl TableSet {
         let SortedRows { batch, first, last } = rows;
         let n = batch.num_rows();
         if t.run_end.is_some_and(|end| first < end) {
-            self.encode_seconds += t.start_run()?;
+            t.start_run()?;
         }
         t.pending.push(batch);
         t.run_end = Some(t.run_end.map_or(last, |e| e.max(last)));
@@ -546,20 +535,23 @@ impl TableSet {
 
     /// Encodes the batches appended since the last encoding.
     pub fn write_pending(&mut self) -> Result<(), Error> {
-        self.encode_seconds += encode_tables(&mut self.tables)?;
-        Ok(())
+        encode_tables(&mut self.tables)
+    }
+
+    /// The clock of the set's Parquet encoding: it goes on counting through `finish`.
+    pub(crate) fn encode_clock(&self) -> WorkClock {
+        self.encode_clock.clone()
     }
 
     /// Closes every file (a table that received no rows still gets one, with its schema) and gives
-    /// the tables their final names; with them, the worker seconds of every encoding the set ran.
-    pub fn finish(mut self) -> Result<(Vec<TableInfo>, f64), Error> {
+    /// the tables their final names.
+    pub fn finish(mut self) -> Result<Vec<TableInfo>, Error> {
         self.write_pending()?;
         let names = self.final_names();
-        let closing = AtomicU64::new(0);
         for (t, name) in self.tables.iter_mut().zip(names) {
             t.writer()?;
             let writer = t.writer.take().expect("opened above");
-            writer.close(&closing).map_err(t.parquet_error())?;
+            writer.close().map_err(t.parquet_error())?;
             if !t.runs.is_empty() {
                 t.merge_runs()?;
             }
@@ -569,7 +561,6 @@ impl TableSet {
             t.info.name = name;
         }
         let _ = std::fs::remove_dir(self.root.join("topics/.partial"));
-        let encode_seconds = self.encode_seconds + seconds(&closing);
-        Ok((self.tables.into_iter().map(|t| t.info).collect(), encode_seconds))
+        Ok(self.tables.into_iter().map(|t| t.info).collect())
     }
 }
