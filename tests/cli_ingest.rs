@@ -224,6 +224,13 @@ fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
     let grid: f64 = messages("/xela/force_grid").iter().flat_map(|m| m["message"]["data"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap() as f32 as f64)).sum();
     let log_times: i64 = wrench.iter().map(|m| m["log_time"].as_i64().unwrap() - t0).sum();
     let seqs: u64 = wrench.iter().map(|m| m["message"]["header"]["seq"].as_u64().unwrap()).sum();
+    // Numbers in lists in lists: taxel's own list-leaf encoding, levels and all.
+    let taxel_x: u64 = messages("/xServTopic")
+        .iter()
+        .flat_map(|m| m["message"]["sensors"].as_array().unwrap().clone())
+        .flat_map(|s| s["taxels"].as_array().unwrap().clone())
+        .map(|t| t["x"].as_u64().unwrap())
+        .sum();
     for tool in ["pyarrow", "polars", "duckdb"] {
         for (key, want) in [("force_x", force_x), ("grid", grid)] {
             let got = seen[tool][key].as_f64().unwrap();
@@ -231,10 +238,12 @@ fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
         }
         assert_eq!(seen[tool]["log_time"].as_i64(), Some(log_times), "{tool} log times");
         assert_eq!(seen[tool]["seq"].as_u64(), Some(seqs), "{tool} seq");
+        assert_eq!(seen[tool]["taxel_x"].as_u64(), Some(taxel_x), "{tool} taxels' x");
     }
     let enc = &seen["encodings"];
     assert_eq!(enc["wrench.force.x"], serde_json::json!(["BYTE_STREAM_SPLIT"]));
     assert!(enc["data.list.item"].as_array().unwrap().contains(&serde_json::json!("BYTE_STREAM_SPLIT")), "{enc}");
+    assert!(enc["sensors.list.item.taxels.list.item.x"].as_array().unwrap().contains(&serde_json::json!("BYTE_STREAM_SPLIT")), "{enc}");
     assert_eq!(enc["log_time"], serde_json::json!(["BYTE_STREAM_SPLIT"]));
     assert_eq!(enc["header.seq"], serde_json::json!(["BYTE_STREAM_SPLIT"]));
     assert_eq!(enc["header.frame_id"], serde_json::json!(["PLAIN"]));

@@ -9,12 +9,45 @@ use arrow::array::{Array, ArrayRef, AsArray, FixedSizeListArray, ListArray, Reco
 use arrow::datatypes::{DataType, FieldRef, Fields, SchemaRef};
 use parquet::arrow::arrow_writer::{compute_leaves, ArrowColumnChunk, ArrowColumnWriter, ArrowRowGroupWriterFactory};
 use parquet::arrow::ArrowWriter;
+use parquet::column::writer::ColumnCloseResult;
 use parquet::errors::ParquetError;
 use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;
 use rayon::prelude::*;
 
+use super::list_leaf::{ListLeafWriter, Pages};
 use crate::recording::WorkClock;
+
+/// A leaf column's writer for the row group in progress: taxel's for numbers inside lists,
+/// arrow-rs's for the rest.
+enum LeafWriter {
+    Arrow(ArrowColumnWriter),
+    List(Box<ListLeafWriter>),
+}
+
+enum LeafChunk {
+    Arrow(ArrowColumnChunk),
+    List(Pages, ColumnCloseResult),
+}
+
+impl LeafWriter {
+    fn estimated_total_bytes(&self) -> usize {
+        match self {
+            LeafWriter::Arrow(w) => w.get_estimated_total_bytes(),
+            LeafWriter::List(w) => w.estimated_total_bytes(),
+        }
+    }
+
+    fn close(self) -> Result<LeafChunk, ParquetError> {
+        Ok(match self {
+            LeafWriter::Arrow(w) => LeafChunk::Arrow(w.close()?),
+            LeafWriter::List(w) => {
+                let (data, close) = w.close()?;
+                LeafChunk::List(data, close)
+            }
+        })
+    }
+}
 
 pub struct TableFile {
     file: SerializedFileWriter<File>,
@@ -23,7 +56,8 @@ pub struct TableFile {
     /// Per leaf column: its top-level field and its place among that field's leaves.
     leaves: Vec<(usize, usize)>,
     /// The row group in progress, a writer per leaf column; None between row groups.
-    columns: Option<Vec<ArrowColumnWriter>>,
+    columns: Option<Vec<LeafWriter>>,
+    properties: WriterProperties,
     /// Worker time spent encoding, shared by every file of a table set.
     clock: WorkClock,
 }
@@ -34,7 +68,7 @@ const PIECE_ROWS: usize = 4096;
 impl TableFile {
     pub fn create(f: File, schema: SchemaRef, properties: WriterProperties, clock: WorkClock) -> Result<Self, ParquetError> {
         // The ArrowWriter adds the Arrow schema to the footer exactly as readers expect it.
-        let (file, factory) = ArrowWriter::try_new(f, schema.clone(), Some(properties))?.into_serialized_writer()?;
+        let (file, factory) = ArrowWriter::try_new(f, schema.clone(), Some(properties.clone()))?.into_serialized_writer()?;
         let descr = file.schema_descr();
         let mut leaves: Vec<(usize, usize)> = Vec::with_capacity(descr.num_columns());
         for leaf in 0..descr.num_columns() {
@@ -42,27 +76,39 @@ impl TableFile {
             let before = leaves.iter().filter(|(f, _)| *f == field).count();
             leaves.push((field, before));
         }
-        Ok(Self { file, factory, fields: schema.fields().iter().cloned().collect(), leaves, columns: None, clock })
+        Ok(Self { file, factory, fields: schema.fields().iter().cloned().collect(), leaves, columns: None, properties, clock })
     }
 
     /// Bytes the row group in progress holds once encoded (as `ArrowWriter::in_progress_size`).
     pub fn in_progress_size(&self) -> usize {
-        self.columns.iter().flatten().map(|c| c.get_estimated_total_bytes()).sum()
+        self.columns.iter().flatten().map(LeafWriter::estimated_total_bytes).sum()
     }
 
     fn open_row_group(&mut self) -> Result<(), ParquetError> {
         if self.columns.is_none() {
             let index = self.file.flushed_row_groups().len();
-            self.columns = Some(self.factory.create_column_writers(index)?);
+            let descr = self.file.schema_descr();
+            let writers = self.factory.create_column_writers(index)?.into_iter().zip(&self.leaves).enumerate();
+            self.columns = Some(
+                writers
+                    .map(|(i, (arrow, &(field, offset)))| match ListLeafWriter::for_leaf(&self.fields[field], offset, descr.column(i), &self.properties) {
+                        Some(list) => LeafWriter::List(Box::new(list)),
+                        None => LeafWriter::Arrow(arrow),
+                    })
+                    .collect(),
+            );
         }
         Ok(())
     }
 
     /// Finishes the row group in progress with its closed chunks (see [`close_row_groups`]).
-    fn append_chunks(&mut self, chunks: Vec<ArrowColumnChunk>) -> Result<(), ParquetError> {
+    fn append_chunks(&mut self, chunks: Vec<LeafChunk>) -> Result<(), ParquetError> {
         let mut row_group = self.file.next_row_group()?;
         for chunk in chunks {
-            chunk.append_to_row_group(&mut row_group)?;
+            match chunk {
+                LeafChunk::Arrow(chunk) => chunk.append_to_row_group(&mut row_group)?,
+                LeafChunk::List(data, close) => row_group.append_column(&data, close)?,
+            }
         }
         row_group.close()?;
         Ok(())
@@ -90,6 +136,10 @@ pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)]) -> Result<(),
     }
     work.into_par_iter().try_for_each(|(i, writer, field_ref, field, offset, batches, clock)| {
         let write = || -> Result<(), ParquetError> {
+            let writer = match writer {
+                LeafWriter::List(list) => return batches.iter().try_for_each(|batch| list.write(batch.column(field))),
+                LeafWriter::Arrow(writer) => writer,
+            };
             for batch in batches {
                 let (path, column) = leaf_path(field_ref, batch.column(field), offset)?;
                 for start in (0..batch.num_rows()).step_by(PIECE_ROWS) {
@@ -105,7 +155,7 @@ pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)]) -> Result<(),
     })
 }
 
-fn leaf_count(data_type: &DataType) -> usize {
+pub(super) fn leaf_count(data_type: &DataType) -> usize {
     match data_type {
         DataType::Struct(children) => children.iter().map(|c| leaf_count(c.data_type())).sum(),
         DataType::List(item) | DataType::FixedSizeList(item, _) => leaf_count(item.data_type()),
@@ -151,14 +201,14 @@ fn leaf_path(field: &FieldRef, array: &ArrayRef, leaf: usize) -> Result<(FieldRe
 /// Closes the row groups in progress of these files, their column chunks in parallel. An error
 /// says which file (its index in `files`) failed.
 pub fn close_row_groups(files: &mut [&mut TableFile]) -> Result<(), (usize, ParquetError)> {
-    let closing: Vec<(usize, ArrowColumnWriter, &WorkClock)> = files
+    let closing: Vec<(usize, LeafWriter, &WorkClock)> = files
         .iter_mut()
         .enumerate()
         .filter_map(|(i, f)| f.columns.take().map(|c| (i, c, &f.clock)))
         .flat_map(|(i, cs, clock)| cs.into_iter().map(move |c| (i, c, clock)))
         .collect();
-    let chunks: Vec<(usize, ArrowColumnChunk)> = closing.into_par_iter().map(|(i, c, clock)| clock.time(|| c.close()).map(|chunk| (i, chunk)).map_err(|e| (i, e))).collect::<Result<_, _>>()?;
-    let mut by_file: Vec<Vec<ArrowColumnChunk>> = (0..files.len()).map(|_| Vec::new()).collect();
+    let chunks: Vec<(usize, LeafChunk)> = closing.into_par_iter().map(|(i, c, clock)| clock.time(|| c.close()).map(|chunk| (i, chunk)).map_err(|e| (i, e))).collect::<Result<_, _>>()?;
+    let mut by_file: Vec<Vec<LeafChunk>> = (0..files.len()).map(|_| Vec::new()).collect();
     for (i, chunk) in chunks {
         by_file[i].push(chunk);
     }

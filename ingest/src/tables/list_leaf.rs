@@ -1,0 +1,711 @@
+//! The column chunk of a number inside lists (taxels, forces, covariances: most of a tactile
+//! recording's bytes), encoded here instead of by arrow-rs's column writer. That writer computes
+//! each leaf's repetition and definition levels value by value and run-length encodes them one
+//! at a time: a sixth of an MCAP ingest's instructions. Here the levels come as runs straight
+//! from the list offsets, the values are byte-stream split straight from the leaf's array, and
+//! each page is compressed with zstd as arrow-rs does, so the file holds what arrow-rs would
+//! write for these properties (no statistics on list leaves, BYTE_STREAM_SPLIT, v1 data pages
+//! cut at rows, an offset index). Leaves that fit none of this (nullable, strings, booleans,
+//! other properties) keep arrow-rs's writer.
+
+use arrow::array::{Array, ArrayRef, AsArray};
+use arrow::datatypes::{self as types, DataType, Field};
+use bytes::Bytes;
+use parquet::basic::{Compression, Encoding, EncodingMask, PageType, Type as PhysicalType};
+use parquet::column::page::{CompressedPage, Page, PageWriter};
+use parquet::column::writer::ColumnCloseResult;
+use parquet::errors::ParquetError;
+use parquet::file::metadata::{ColumnChunkMetaData, OffsetIndexBuilder, PageEncodingStats};
+use parquet::file::properties::{EnabledStatistics, WriterProperties, WriterVersion};
+use parquet::file::reader::{ChunkReader, Length};
+use parquet::file::writer::{SerializedPageWriter, TrackedWrite};
+use parquet::schema::types::ColumnDescPtr;
+
+/// One step from a table's column down to the leaf.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Step {
+    /// A struct's child, by index.
+    Child(usize),
+    List,
+    Fixed(usize),
+}
+
+/// A list level of the column as written: where each list's items are in the next array.
+enum Lists<'a> {
+    Offsets(&'a [i32]),
+    Fixed(usize),
+}
+
+impl Lists<'_> {
+    /// Where the items of list `i` start in the next array (`i` up to the number of lists: the end).
+    fn start(&self, i: usize) -> usize {
+        match self {
+            Lists::Offsets(o) => o[i] as usize,
+            Lists::Fixed(n) => i * n,
+        }
+    }
+
+    fn items(&self, i: usize) -> (usize, usize) {
+        (self.start(i), self.start(i + 1))
+    }
+}
+
+/// Where the leaf values of rows from `row` on start.
+fn leaf_start(lists: &[Lists], row: usize) -> usize {
+    lists.iter().fold(row, |i, l| l.start(i))
+}
+
+/// The leaf's Arrow type and its Parquet physical width (INT32/FLOAT: 4, INT64/DOUBLE: 8).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Leaf {
+    I8,
+    I16,
+    I32,
+    I64,
+    U8,
+    U16,
+    U32,
+    U64,
+    F32,
+    F64,
+}
+
+impl Leaf {
+    fn of(data_type: &DataType) -> Option<Self> {
+        Some(match data_type {
+            DataType::Int8 => Leaf::I8,
+            DataType::Int16 => Leaf::I16,
+            DataType::Int32 => Leaf::I32,
+            DataType::Int64 => Leaf::I64,
+            DataType::UInt8 => Leaf::U8,
+            DataType::UInt16 => Leaf::U16,
+            DataType::UInt32 => Leaf::U32,
+            DataType::UInt64 => Leaf::U64,
+            DataType::Float32 => Leaf::F32,
+            DataType::Float64 => Leaf::F64,
+            _ => return None,
+        })
+    }
+
+    /// How arrow-rs stores it: small integers widened, unsigned ones reinterpreted.
+    fn physical(self) -> PhysicalType {
+        match self {
+            Leaf::F32 => PhysicalType::FLOAT,
+            Leaf::F64 => PhysicalType::DOUBLE,
+            Leaf::I64 | Leaf::U64 => PhysicalType::INT64,
+            _ => PhysicalType::INT32,
+        }
+    }
+
+    fn width(self) -> usize {
+        match self {
+            Leaf::I64 | Leaf::U64 | Leaf::F64 => 8,
+            _ => 4,
+        }
+    }
+}
+
+/// The levels of one page, RLE / bit-packed hybrid encoded (Parquet's level encoding) from runs.
+struct Levels {
+    bit_width: usize,
+    out: Vec<u8>,
+    /// Values not yet written, to be bit-packed (runs too short to be worth an RLE run).
+    literal: Vec<u8>,
+    run_value: u8,
+    run_len: usize,
+}
+
+/// Literal values bit-packed at once: whole groups of 8 are written when this many are pending.
+const LITERAL_FLUSH: usize = 512;
+
+impl Levels {
+    fn new(max_level: u8) -> Self {
+        let bit_width = (8 - max_level.leading_zeros()) as usize;
+        Self { bit_width, out: Vec::new(), literal: Vec::new(), run_value: 0, run_len: 0 }
+    }
+
+    fn push(&mut self, value: u8, count: usize) {
+        if count == 0 {
+            return;
+        }
+        if value == self.run_value {
+            self.run_len += count;
+        } else {
+            self.end_run();
+            self.run_value = value;
+            self.run_len = count;
+        }
+    }
+
+    /// Ends the current run: an RLE run if, after topping the pending literals up to a whole
+    /// group of 8 from it, 8 or more values are left; otherwise the run joins the literals.
+    fn end_run(&mut self) {
+        let top_up = (8 - self.literal.len() % 8) % 8;
+        if self.run_len >= top_up + 8 {
+            self.literal.extend(std::iter::repeat_n(self.run_value, top_up));
+            self.pack_literal();
+            let n = self.run_len - top_up;
+            self.varint(n << 1);
+            self.out.push(self.run_value);
+        } else {
+            self.literal.extend(std::iter::repeat_n(self.run_value, self.run_len));
+            if self.literal.len() >= LITERAL_FLUSH {
+                let whole = self.literal.len() / 8 * 8;
+                self.pack(whole);
+            }
+        }
+        self.run_len = 0;
+    }
+
+    /// Bit-packs all pending literals (a whole number of groups).
+    fn pack_literal(&mut self) {
+        debug_assert_eq!(self.literal.len() % 8, 0);
+        self.pack(self.literal.len());
+    }
+
+    /// Bit-packs the first `n` (a multiple of 8) pending literals, LSB first.
+    fn pack(&mut self, n: usize) {
+        if n == 0 {
+            return;
+        }
+        self.varint((n / 8) << 1 | 1);
+        let w = self.bit_width;
+        for group in self.literal[..n].chunks_exact(8) {
+            let bits = group.iter().enumerate().fold(0u64, |acc, (i, &v)| acc | (v as u64) << (i * w));
+            self.out.extend_from_slice(&bits.to_le_bytes()[..w]);
+        }
+        self.literal.drain(..n);
+    }
+
+    fn varint(&mut self, mut v: usize) {
+        while v >= 0x80 {
+            self.out.push(v as u8 | 0x80);
+            v >>= 7;
+        }
+        self.out.push(v as u8);
+    }
+
+    /// The encoded levels, with their 4-byte length as a v1 data page holds them, appended to
+    /// `page`; ready for the next page.
+    fn finish_into(&mut self, page: &mut Vec<u8>) {
+        self.end_run();
+        if !self.literal.is_empty() {
+            // The last group is padded; readers stop at the page's value count.
+            self.literal.resize(self.literal.len().div_ceil(8) * 8, 0);
+            self.pack_literal();
+        }
+        page.extend_from_slice(&(self.out.len() as u32).to_le_bytes());
+        page.extend_from_slice(&self.out);
+        self.out.clear();
+        self.run_value = 0;
+    }
+
+    fn len(&self) -> usize {
+        self.out.len() + self.literal.len()
+    }
+}
+
+pub struct ListLeafWriter {
+    descr: ColumnDescPtr,
+    /// From the table's column to the leaf.
+    steps: Vec<Step>,
+    leaf: Leaf,
+    /// Lists on the way (the leaf's maximum repetition and definition level).
+    depth: u8,
+    level: i32,
+    compression: Compression,
+    page_bytes: usize,
+    page_rows: usize,
+    // The page in progress.
+    rep: Levels,
+    def: Levels,
+    /// The values' bytes, byte-stream split: one stream per byte of the physical value.
+    streams: Vec<Vec<u8>>,
+    levels_in_page: usize,
+    rows_in_page: usize,
+    body: Vec<u8>,
+    // The column chunk.
+    pages: Pages,
+    offset_index: Option<OffsetIndexBuilder>,
+    num_values: i64,
+    compressed: i64,
+    uncompressed: i64,
+    rows: u64,
+}
+
+impl ListLeafWriter {
+    /// A writer for the `leaf`-th leaf of the table's column `field`, if taxel's encoding applies:
+    /// a non-null number below at least one non-null list, written with zstd, byte-stream split,
+    /// no dictionary, no statistics, no bloom filter, v1 pages; otherwise None (arrow-rs writes it).
+    pub fn for_leaf(field: &Field, leaf: usize, descr: ColumnDescPtr, properties: &WriterProperties) -> Option<Self> {
+        let mut steps = Vec::new();
+        let leaf_type = walk_down(field, leaf, &mut steps)?;
+        let depth = steps.iter().filter(|s| !matches!(s, Step::Child(_))).count();
+        let path = descr.path();
+        let level = match properties.compression(path) {
+            Compression::ZSTD(level) => level.compression_level(),
+            _ => return None,
+        };
+        let applies = depth > 0
+            && depth <= u8::MAX as usize
+            && descr.max_rep_level() as usize == depth
+            && descr.max_def_level() as usize == depth
+            && properties.encoding(path) == Some(Encoding::BYTE_STREAM_SPLIT)
+            && !properties.dictionary_enabled(path)
+            && properties.statistics_enabled(path) == EnabledStatistics::None
+            && properties.bloom_filter_properties(path).is_none()
+            && properties.writer_version() == WriterVersion::PARQUET_1_0
+            && descr.physical_type() == leaf_type.physical();
+        if !applies {
+            return None;
+        }
+        let depth = depth as u8;
+        Some(Self {
+            compression: properties.compression(path),
+            page_bytes: properties.data_page_size_limit(),
+            page_rows: properties.data_page_row_count_limit(),
+            offset_index: (!properties.offset_index_disabled()).then(OffsetIndexBuilder::new),
+            descr,
+            steps,
+            leaf: leaf_type,
+            depth,
+            level,
+            rep: Levels::new(depth),
+            def: Levels::new(depth),
+            // Sized for a page once: growing them copied each stream's bytes again.
+            streams: vec![Vec::with_capacity(properties.data_page_size_limit() / leaf_type.width() + 1024); leaf_type.width()],
+            levels_in_page: 0,
+            rows_in_page: 0,
+            body: Vec::with_capacity(properties.data_page_size_limit() + properties.data_page_size_limit() / 8),
+            pages: Pages::default(),
+            num_values: 0,
+            compressed: 0,
+            uncompressed: 0,
+            rows: 0,
+        })
+    }
+
+    /// Bytes of the chunk so far, its page in progress as it stands (before compression).
+    pub fn estimated_total_bytes(&self) -> usize {
+        self.pages.bytes as usize + self.streams.iter().map(Vec::len).sum::<usize>() + self.rep.len() + self.def.len()
+    }
+
+    /// Appends every row of the table's `column`.
+    pub fn write(&mut self, column: &ArrayRef) -> Result<(), ParquetError> {
+        let mut lists = Vec::with_capacity(self.depth as usize);
+        let mut array: &dyn Array = column.as_ref();
+        for step in &self.steps {
+            if array.null_count() > 0 {
+                return Err(ParquetError::General(format!("{} holds nulls where its schema has none", self.descr.path())));
+            }
+            array = match *step {
+                Step::Child(i) => array.as_struct().column(i).as_ref(),
+                Step::List => {
+                    let l = array.as_list::<i32>();
+                    lists.push(Lists::Offsets(l.value_offsets()));
+                    l.values().as_ref()
+                }
+                Step::Fixed(n) => {
+                    lists.push(Lists::Fixed(n));
+                    array.as_fixed_size_list().values().as_ref()
+                }
+            };
+        }
+        if array.null_count() > 0 {
+            return Err(ParquetError::General(format!("{} holds nulls where its schema has none", self.descr.path())));
+        }
+        let values = array;
+        let rows = column.len();
+        let mut row = 0;
+        while row < rows {
+            // About the rows that fill the page, by its bytes per row so far (at least one).
+            let current = self.estimated_page_bytes();
+            let fit = match current.checked_div(self.rows_in_page) {
+                Some(per_row) if per_row > 0 => (self.page_bytes.saturating_sub(current) / per_row).max(1),
+                _ => 64,
+            };
+            let take = fit.min(self.page_rows - self.rows_in_page).min(rows - row);
+            self.levels(&lists, 0, row, row + take, 0, 0);
+            self.push_values(values, leaf_start(&lists, row), leaf_start(&lists, row + take));
+            self.rows_in_page += take;
+            row += take;
+            if self.estimated_page_bytes() >= self.page_bytes || self.rows_in_page >= self.page_rows {
+                self.flush_page()?;
+            }
+        }
+        Ok(())
+    }
+
+    fn estimated_page_bytes(&self) -> usize {
+        self.streams[0].len() * self.streams.len() + self.rep.len() + self.def.len()
+    }
+
+    /// The levels of lists `lo..hi` at list depth `depth` (rows at depth 0): the first gets
+    /// repetition level `first_rep`, the others `rest_rep`.
+    fn levels(&mut self, lists: &[Lists], depth: usize, lo: usize, hi: usize, first_rep: u8, rest_rep: u8) {
+        let level = depth as u8 + 1;
+        let innermost = depth + 1 == lists.len();
+        for i in lo..hi {
+            let rep = if i == lo { first_rep } else { rest_rep };
+            let (a, b) = lists[depth].items(i);
+            if a == b {
+                // An empty list: one level, defined down to the list above it.
+                self.rep.push(rep, 1);
+                self.def.push(depth as u8, 1);
+                self.levels_in_page += 1;
+            } else if innermost {
+                self.rep.push(rep, 1);
+                self.rep.push(level, b - a - 1);
+                self.def.push(level, b - a);
+                self.levels_in_page += b - a;
+            } else {
+                self.levels(lists, depth + 1, a, b, rep, level);
+            }
+        }
+    }
+
+    /// Splits the values `first..end` of the leaf array into the page's byte streams.
+    fn push_values(&mut self, values: &dyn Array, first: usize, end: usize) {
+        if first >= end {
+            return;
+        }
+        let streams = &mut self.streams;
+        match self.leaf {
+            Leaf::I8 => split(streams, &values.as_primitive::<types::Int8Type>().values()[first..end], |v| v as i32 as u32 as u64),
+            Leaf::I16 => split(streams, &values.as_primitive::<types::Int16Type>().values()[first..end], |v| v as i32 as u32 as u64),
+            Leaf::I32 => split(streams, &values.as_primitive::<types::Int32Type>().values()[first..end], |v| v as u32 as u64),
+            Leaf::I64 => split(streams, &values.as_primitive::<types::Int64Type>().values()[first..end], |v| v as u64),
+            Leaf::U8 => split(streams, &values.as_primitive::<types::UInt8Type>().values()[first..end], |v| v as u64),
+            Leaf::U16 => split(streams, &values.as_primitive::<types::UInt16Type>().values()[first..end], |v| v as u64),
+            Leaf::U32 => split(streams, &values.as_primitive::<types::UInt32Type>().values()[first..end], |v| v as u64),
+            Leaf::U64 => split(streams, &values.as_primitive::<types::UInt64Type>().values()[first..end], |v| v),
+            Leaf::F32 => split(streams, &values.as_primitive::<types::Float32Type>().values()[first..end], |v| v.to_bits() as u64),
+            Leaf::F64 => split(streams, &values.as_primitive::<types::Float64Type>().values()[first..end], |v| v.to_bits()),
+        }
+    }
+
+    fn flush_page(&mut self) -> Result<(), ParquetError> {
+        if self.levels_in_page == 0 {
+            return Ok(());
+        }
+        self.body.clear();
+        self.rep.finish_into(&mut self.body);
+        self.def.finish_into(&mut self.body);
+        for stream in &mut self.streams {
+            self.body.extend_from_slice(stream);
+            stream.clear();
+        }
+        let compressed = zstd_compress(&self.body, self.level).map_err(|e| ParquetError::External(Box::new(e)))?;
+        let page = Page::DataPage {
+            buf: Bytes::from(compressed),
+            num_values: self.levels_in_page as u32,
+            encoding: Encoding::BYTE_STREAM_SPLIT,
+            def_level_encoding: Encoding::RLE,
+            rep_level_encoding: Encoding::RLE,
+            statistics: None,
+        };
+        // Each page is a buffer of its own (its header and data), not appended to one growing
+        // buffer of the chunk, which copied every page again as it grew.
+        let mut sink = TrackedWrite::new(Vec::with_capacity(page.buffer().len() + 64));
+        let spec = SerializedPageWriter::new(&mut sink).write_page(CompressedPage::new(page, self.body.len()))?;
+        let offset = self.pages.bytes;
+        self.pages.push(Bytes::from(sink.into_inner()?));
+        if let Some(index) = &mut self.offset_index {
+            index.append_offset_and_size(offset as i64, spec.bytes_written as i32);
+            index.append_row_count(self.rows_in_page as i64);
+        }
+        self.compressed += spec.compressed_size as i64;
+        self.uncompressed += spec.uncompressed_size as i64;
+        self.num_values += self.levels_in_page as i64;
+        self.rows += self.rows_in_page as u64;
+        self.levels_in_page = 0;
+        self.rows_in_page = 0;
+        Ok(())
+    }
+
+    /// The finished column chunk: its bytes (offsets in its metadata count from their start) and
+    /// what the row group writer needs to append it.
+    pub fn close(mut self) -> Result<(Pages, ColumnCloseResult), ParquetError> {
+        self.flush_page()?;
+        let mut metadata = ColumnChunkMetaData::builder(self.descr.clone())
+            .set_compression(self.compression)
+            .set_encodings_mask(EncodingMask::new_from_encodings([Encoding::RLE, Encoding::BYTE_STREAM_SPLIT].iter()))
+            .set_total_compressed_size(self.compressed)
+            .set_total_uncompressed_size(self.uncompressed)
+            .set_num_values(self.num_values)
+            .set_data_page_offset(0);
+        if !self.pages.pages.is_empty() {
+            let count = self.pages.pages.len() as i32;
+            metadata = metadata.set_page_encoding_stats(vec![PageEncodingStats { page_type: PageType::DATA_PAGE, encoding: Encoding::BYTE_STREAM_SPLIT, count }]);
+        }
+        let close = ColumnCloseResult {
+            bytes_written: self.pages.bytes,
+            rows_written: self.rows,
+            metadata: metadata.build()?,
+            bloom_filter: None,
+            column_index: None,
+            offset_index: self.offset_index.map(OffsetIndexBuilder::build),
+        };
+        Ok((self.pages, close))
+    }
+}
+
+/// A column chunk's pages, each with its header, in order: what the row group writer copies
+/// into the file.
+#[derive(Default)]
+pub struct Pages {
+    pages: Vec<Bytes>,
+    bytes: u64,
+}
+
+impl Pages {
+    fn push(&mut self, page: Bytes) {
+        self.bytes += page.len() as u64;
+        self.pages.push(page);
+    }
+
+    /// The pages' bytes from `start` on, as one sequence.
+    fn from(&self, start: u64) -> impl Iterator<Item = Bytes> + '_ {
+        let mut skip = start as usize;
+        self.pages.iter().filter_map(move |p| {
+            let cut = skip.min(p.len());
+            skip -= cut;
+            (cut < p.len()).then(|| p.slice(cut..))
+        })
+    }
+}
+
+impl Length for Pages {
+    fn len(&self) -> u64 {
+        self.bytes
+    }
+}
+
+impl ChunkReader for Pages {
+    type T = PagesRead;
+
+    fn get_read(&self, start: u64) -> Result<PagesRead, ParquetError> {
+        Ok(PagesRead { rest: self.from(start).collect::<Vec<_>>().into_iter(), current: Bytes::new() })
+    }
+
+    fn get_bytes(&self, start: u64, length: usize) -> Result<Bytes, ParquetError> {
+        let mut out = Vec::with_capacity(length);
+        for page in self.from(start) {
+            let n = page.len().min(length - out.len());
+            out.extend_from_slice(&page[..n]);
+            if out.len() == length {
+                return Ok(out.into());
+            }
+        }
+        Err(ParquetError::EOF(format!("{length} bytes from {start} in a column chunk of {}", self.bytes)))
+    }
+}
+
+pub struct PagesRead {
+    rest: std::vec::IntoIter<Bytes>,
+    current: Bytes,
+}
+
+impl std::io::Read for PagesRead {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        while self.current.is_empty() {
+            match self.rest.next() {
+                Some(page) => self.current = page,
+                None => return Ok(0),
+            }
+        }
+        let n = buf.len().min(self.current.len());
+        buf[..n].copy_from_slice(&self.current[..n]);
+        self.current = self.current.slice(n..);
+        Ok(n)
+    }
+}
+
+/// The types along the way to the `leaf`-th leaf of `field`, if every field on it is non-null
+/// and the leaf is a number.
+fn walk_down(field: &Field, leaf: usize, steps: &mut Vec<Step>) -> Option<Leaf> {
+    if field.is_nullable() {
+        return None;
+    }
+    match field.data_type() {
+        DataType::Struct(children) => {
+            let mut first = 0;
+            for (i, child) in children.iter().enumerate() {
+                let n = super::file::leaf_count(child.data_type());
+                if leaf < first + n {
+                    steps.push(Step::Child(i));
+                    return walk_down(child, leaf - first, steps);
+                }
+                first += n;
+            }
+            None
+        }
+        DataType::List(item) => {
+            steps.push(Step::List);
+            walk_down(item, leaf, steps)
+        }
+        DataType::FixedSizeList(item, n) => {
+            steps.push(Step::Fixed(usize::try_from(*n).ok()?));
+            walk_down(item, leaf, steps)
+        }
+        other => Leaf::of(other),
+    }
+}
+
+/// Appends `values`, each as its physical little-endian bytes, byte `k` to `streams[k]`.
+fn split<T: Copy>(streams: &mut [Vec<u8>], values: &[T], bits: impl Fn(T) -> u64) {
+    for (k, stream) in streams.iter_mut().enumerate() {
+        let shift = 8 * k;
+        stream.extend(values.iter().map(|&v| (bits(v) >> shift) as u8));
+    }
+}
+
+thread_local! {
+    /// Each worker's zstd context, kept from page to page (creating one per page zeroes its tables).
+    static ZSTD: std::cell::RefCell<Option<(i32, zstd::bulk::Compressor<'static>)>> = const { std::cell::RefCell::new(None) };
+}
+
+fn zstd_compress(data: &[u8], level: i32) -> std::io::Result<Vec<u8>> {
+    ZSTD.with_borrow_mut(|slot| {
+        let compressor = match slot {
+            Some((l, c)) if *l == level => c,
+            _ => &mut slot.insert((level, zstd::bulk::Compressor::new(level)?)).1,
+        };
+        compressor.compress(data)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use arrow::array::{
+        Array, ArrayRef, FixedSizeListArray, Float32Array, Float64Array, Int16Array, Int64Array, Int8Array, ListArray, RecordBatch, StringArray, StructArray,
+        UInt16Array, UInt32Array, UInt64Array, UInt8Array,
+    };
+    use arrow::buffer::OffsetBuffer;
+    use arrow::datatypes::{DataType, Field, Fields, Schema};
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+
+    use super::super::file::{close_row_groups, write_all, TableFile};
+    use super::super::writer_properties;
+    use crate::recording::WorkClock;
+
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            self.0
+        }
+        /// Mostly `typical`, sometimes 0 (an empty list) or up to `most`.
+        fn len(&mut self, typical: usize, most: usize) -> usize {
+            match self.next() % 10 {
+                0 => 0,
+                1 => (self.next() % (most as u64 + 1)) as usize,
+                _ => typical,
+            }
+        }
+    }
+
+    fn list(item: ArrayRef, lens: &[usize]) -> ListArray {
+        let field = Arc::new(Field::new("item", item.data_type().clone(), false));
+        ListArray::new(field, OffsetBuffer::from_lengths(lens.iter().copied()), item, None)
+    }
+
+    /// Rows of every kind of list leaf: structs of numbers in lists in lists (empty ones at each
+    /// depth), fixed-size lists, each integer width and sign at its extremes, floats with NaN
+    /// and -0, and strings in a list and a scalar, which arrow-rs writes.
+    fn batch(rng: &mut Rng, rows: usize) -> RecordBatch {
+        let sensors: Vec<usize> = (0..rows).map(|_| rng.len(4, 6)).collect();
+        let n_sensors: usize = sensors.iter().sum();
+        let taxels: Vec<usize> = (0..n_sensors).map(|_| rng.len(16, 20)).collect();
+        let n_taxels: usize = taxels.iter().sum();
+        let x = UInt16Array::from_iter_values((0..n_taxels).map(|_| rng.next() as u16));
+        let z = Int8Array::from_iter_values((0..n_taxels).map(|_| rng.next() as i8));
+        let taxel = Fields::from(vec![Field::new("x", DataType::UInt16, false), Field::new("z", DataType::Int8, false)]);
+        let taxel = StructArray::new(taxel, vec![Arc::new(x), Arc::new(z)], None);
+        let temps: Vec<usize> = (0..n_sensors).map(|_| rng.len(3, 5)).collect();
+        let t = Float32Array::from_iter_values(temps.iter().flat_map(|&n| 0..n).map(|i| [f32::NAN, -0.0, 1.5e-38, f32::MAX][i % 4]));
+        let sensor = Fields::from(vec![
+            Field::new("time", DataType::Float64, false),
+            Field::new("taxels", DataType::List(Arc::new(Field::new("item", taxel.data_type().clone(), false))), false),
+            Field::new("temps", DataType::List(Arc::new(Field::new("item", DataType::Float32, false))), false),
+        ]);
+        let time = Float64Array::from_iter_values((0..n_sensors).map(|i| i as f64 * 0.01));
+        let sensor = StructArray::new(sensor, vec![Arc::new(time), Arc::new(list(Arc::new(taxel), &taxels)), Arc::new(list(Arc::new(t), &temps))], None);
+        let cov = Float64Array::from_iter_values((0..rows * 9).map(|_| f64::from_bits(rng.next() >> 2)));
+        let cov = FixedSizeListArray::new(Arc::new(Field::new("item", DataType::Float64, false)), 9, Arc::new(cov), None);
+        let lens: Vec<usize> = (0..rows).map(|_| rng.len(2, 7)).collect();
+        let n: usize = lens.iter().sum();
+        let extremes = |i: usize, values: [u64; 3]| values[i % 3];
+        let u32s = UInt32Array::from_iter_values((0..n).map(|i| extremes(i, [0, u32::MAX as u64, 1 << 31]) as u32));
+        let u64s = UInt64Array::from_iter_values((0..n).map(|i| extremes(i, [0, u64::MAX, 1 << 63])));
+        let i64s = Int64Array::from_iter_values((0..n).map(|i| [i64::MIN, -1, i64::MAX][i % 3]));
+        let i16s = Int16Array::from_iter_values((0..n).map(|i| [i16::MIN, -1, i16::MAX][i % 3]));
+        let u8s = UInt8Array::from_iter_values((0..n).map(|i| [0, 255, 128][i % 3]));
+        let names = StringArray::from_iter_values((0..n).map(|i| format!("s{i}")));
+        let columns: Vec<(&str, ArrayRef)> = vec![
+            ("stamp", Arc::new(Int64Array::from_iter_values((0..rows as i64).map(|i| i * 10)))),
+            ("sensors", Arc::new(list(Arc::new(sensor), &sensors))),
+            ("covariance", Arc::new(cov)),
+            ("u32s", Arc::new(list(Arc::new(u32s), &lens))),
+            ("u64s", Arc::new(list(Arc::new(u64s), &lens))),
+            ("i64s", Arc::new(list(Arc::new(i64s), &lens))),
+            ("i16s", Arc::new(list(Arc::new(i16s), &lens))),
+            ("u8s", Arc::new(list(Arc::new(u8s), &lens))),
+            ("names", Arc::new(list(Arc::new(names), &lens))),
+        ];
+        let schema = Schema::new(columns.iter().map(|(name, a)| Field::new(*name, a.data_type().clone(), false)).collect::<Vec<_>>());
+        RecordBatch::try_new(Arc::new(schema), columns.into_iter().map(|(_, a)| a).collect()).unwrap()
+    }
+
+    #[test]
+    fn list_leaves_read_back_as_written() {
+        let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+        let whole = batch(&mut rng, 30_000);
+        let schema = whole.schema();
+        let properties = writer_properties(&schema);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.parquet");
+        let mut file = TableFile::create(std::fs::File::create(&path).unwrap(), schema.clone(), properties.clone(), WorkClock::default()).unwrap();
+        // Sliced batches (offsets not from 0), two encodings into one row group, then a second.
+        let pieces = [whole.slice(0, 7), whole.slice(7, 12_000), whole.slice(12_007, 8_000), whole.slice(20_007, 9_993)];
+        write_all(&mut [(&mut file, pieces[..2].to_vec())]).unwrap();
+        write_all(&mut [(&mut file, pieces[2..3].to_vec())]).unwrap();
+        close_row_groups(&mut [&mut file]).unwrap();
+        write_all(&mut [(&mut file, pieces[3..].to_vec())]).unwrap();
+        file.close().unwrap();
+
+        // Every list leaf went through taxel's writer, the strings through arrow-rs's.
+        let reader = SerializedFileReader::new(std::fs::File::open(&path).unwrap()).unwrap();
+        let metadata = reader.metadata();
+        assert_eq!(metadata.num_row_groups(), 2);
+        let descr = metadata.file_metadata().schema_descr();
+        for i in 0..descr.num_columns() {
+            let leaf = descr.column(i);
+            let fields: Vec<&Field> = schema.fields().iter().map(|f| f.as_ref()).collect();
+            let field = fields[descr.get_column_root_idx(i)];
+            let before = (0..i).filter(|&j| descr.get_column_root_idx(j) == descr.get_column_root_idx(i)).count();
+            let ours = super::ListLeafWriter::for_leaf(field, before, leaf.clone(), &properties).is_some();
+            assert_eq!(ours, leaf.max_rep_level() > 0 && field.name() != "names", "{}", leaf.path());
+        }
+        let x = (0..descr.num_columns()).find(|&i| {
+            let column = descr.column(i);
+            let parts = column.path().parts();
+            parts.contains(&"taxels".to_string()) && parts.last().unwrap() == "x"
+        }).unwrap();
+        let pages = reader.get_row_group(0).unwrap().get_column_page_reader(x).unwrap().map(Result::unwrap).filter(|p| p.is_data_page()).count();
+        assert!(pages > 1, "taxels.x spans pages: {pages}");
+
+        let read: Vec<RecordBatch> = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap()).unwrap().build().unwrap().map(Result::unwrap).collect();
+        let read = arrow::compute::concat_batches(&read[0].schema(), &read).unwrap();
+        assert_eq!(read.num_rows(), whole.num_rows());
+        for (i, field) in schema.fields().iter().enumerate() {
+            // Arrow compares the logical values (slices as what they show), numbers by their bits.
+            assert!(read.column(i).to_data() == whole.column(i).to_data(), "{} differs", field.name());
+        }
+    }
+}
