@@ -105,23 +105,20 @@ impl Leaf {
     }
 }
 
-/// The levels of one page, RLE / bit-packed hybrid encoded (Parquet's level encoding) from runs.
+/// The levels of one page, Parquet's RLE / bit-packed hybrid written as RLE runs only, each run
+/// as the lists' offsets give it (a list's first level, then the rest of its items, a run each).
+/// Bit-packing short runs (in groups of 8, topped up from the next run) cost a tenth of the
+/// ingest's instructions; at two bytes a run, a list of 4 or more items takes no more bytes
+/// than at two bits a level, and zstd folds the repeating runs of shorter ones.
 struct Levels {
-    bit_width: usize,
     out: Vec<u8>,
-    /// Values not yet written, to be bit-packed (runs too short to be worth an RLE run).
-    literal: Vec<u8>,
     run_value: u8,
     run_len: usize,
 }
 
-/// Literal values bit-packed at once: whole groups of 8 are written when this many are pending.
-const LITERAL_FLUSH: usize = 512;
-
 impl Levels {
-    fn new(max_level: u8) -> Self {
-        let bit_width = (8 - max_level.leading_zeros()) as usize;
-        Self { bit_width, out: Vec::new(), literal: Vec::new(), run_value: 0, run_len: 0 }
+    fn new() -> Self {
+        Self { out: Vec::new(), run_value: 0, run_len: 0 }
     }
 
     fn push(&mut self, value: u8, count: usize) {
@@ -137,72 +134,35 @@ impl Levels {
         }
     }
 
-    /// Ends the current run: an RLE run if, after topping the pending literals up to a whole
-    /// group of 8 from it, 8 or more values are left; otherwise the run joins the literals.
     fn end_run(&mut self) {
-        let top_up = (8 - self.literal.len() % 8) % 8;
-        if self.run_len >= top_up + 8 {
-            self.literal.extend(std::iter::repeat_n(self.run_value, top_up));
-            self.pack_literal();
-            let n = self.run_len - top_up;
-            self.varint(n << 1);
+        if self.run_len > 0 {
+            varint((self.run_len << 1) as u64, &mut self.out);
+            // Levels fit one byte at any bit width up to 8.
             self.out.push(self.run_value);
-        } else {
-            self.literal.extend(std::iter::repeat_n(self.run_value, self.run_len));
-            if self.literal.len() >= LITERAL_FLUSH {
-                let whole = self.literal.len() / 8 * 8;
-                self.pack(whole);
-            }
+            self.run_len = 0;
         }
-        self.run_len = 0;
-    }
-
-    /// Bit-packs all pending literals (a whole number of groups).
-    fn pack_literal(&mut self) {
-        debug_assert_eq!(self.literal.len() % 8, 0);
-        self.pack(self.literal.len());
-    }
-
-    /// Bit-packs the first `n` (a multiple of 8) pending literals, LSB first.
-    fn pack(&mut self, n: usize) {
-        if n == 0 {
-            return;
-        }
-        self.varint((n / 8) << 1 | 1);
-        let w = self.bit_width;
-        for group in self.literal[..n].chunks_exact(8) {
-            let bits = group.iter().enumerate().fold(0u64, |acc, (i, &v)| acc | (v as u64) << (i * w));
-            self.out.extend_from_slice(&bits.to_le_bytes()[..w]);
-        }
-        self.literal.drain(..n);
-    }
-
-    fn varint(&mut self, mut v: usize) {
-        while v >= 0x80 {
-            self.out.push(v as u8 | 0x80);
-            v >>= 7;
-        }
-        self.out.push(v as u8);
-    }
-
-    /// The encoded levels, with their 4-byte length as a v1 data page holds them, appended to
-    /// `page`; ready for the next page.
-    fn finish_into(&mut self, page: &mut Vec<u8>) {
-        self.end_run();
-        if !self.literal.is_empty() {
-            // The last group is padded; readers stop at the page's value count.
-            self.literal.resize(self.literal.len().div_ceil(8) * 8, 0);
-            self.pack_literal();
-        }
-        page.extend_from_slice(&(self.out.len() as u32).to_le_bytes());
-        page.extend_from_slice(&self.out);
-        self.out.clear();
-        self.run_value = 0;
     }
 
     fn len(&self) -> usize {
-        self.out.len() + self.literal.len()
+        self.out.len() + 2
     }
+
+    /// The levels, with their 4-byte length as a v1 data page holds them, appended to `page`;
+    /// ready for the next page.
+    fn finish_into(&mut self, page: &mut Vec<u8>) {
+        self.end_run();
+        page.extend_from_slice(&(self.out.len() as u32).to_le_bytes());
+        page.extend_from_slice(&self.out);
+        self.out.clear();
+    }
+}
+
+fn varint(mut v: u64, out: &mut Vec<u8>) {
+    while v >= 0x80 {
+        out.push(v as u8 | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
 }
 
 pub struct ListLeafWriter {
@@ -270,8 +230,8 @@ impl ListLeafWriter {
             leaf: leaf_type,
             depth,
             level,
-            rep: Levels::new(depth),
-            def: Levels::new(depth),
+            rep: Levels::new(),
+            def: Levels::new(),
             // Sized for a page once: growing them copied each stream's bytes again.
             streams: vec![Vec::with_capacity(properties.data_page_size_limit() / leaf_type.width() + 1024); leaf_type.width()],
             levels_in_page: 0,
@@ -647,6 +607,9 @@ mod tests {
         let i16s = Int16Array::from_iter_values((0..n).map(|i| [i16::MIN, -1, i16::MAX][i % 3]));
         let u8s = UInt8Array::from_iter_values((0..n).map(|i| [0, 255, 128][i % 3]));
         let names = StringArray::from_iter_values((0..n).map(|i| format!("s{i}")));
+        // Long lists: runs of repetition levels long enough to be RLE-encoded.
+        let long_lens: Vec<usize> = (0..rows).map(|_| rng.len(100, 300)).collect();
+        let long = Float32Array::from_iter_values((0..long_lens.iter().sum::<usize>()).map(|i| i as f32));
         let columns: Vec<(&str, ArrayRef)> = vec![
             ("stamp", Arc::new(Int64Array::from_iter_values((0..rows as i64).map(|i| i * 10)))),
             ("sensors", Arc::new(list(Arc::new(sensor), &sensors))),
@@ -657,6 +620,7 @@ mod tests {
             ("i16s", Arc::new(list(Arc::new(i16s), &lens))),
             ("u8s", Arc::new(list(Arc::new(u8s), &lens))),
             ("names", Arc::new(list(Arc::new(names), &lens))),
+            ("long", Arc::new(list(Arc::new(long), &long_lens))),
         ];
         let schema = Schema::new(columns.iter().map(|(name, a)| Field::new(*name, a.data_type().clone(), false)).collect::<Vec<_>>());
         RecordBatch::try_new(Arc::new(schema), columns.into_iter().map(|(_, a)| a).collect()).unwrap()
