@@ -1,8 +1,9 @@
-//! The ingest pipeline: container events in, topic tables out. Units (chunks) are expanded and
-//! decoded in parallel in batches of bounded size, then given to their tables in file order; a
-//! batch's Parquet encoding runs in the background on the same workers while the reading thread
-//! reads the next batch and the workers expand and decode it, so that neither the reading nor
-//! the slowest task of one step leaves the workers waiting.
+//! The ingest pipeline: container events in, topic tables out. Each unit (chunk) is expanded and
+//! decoded on a worker as soon as it is read (a unit that needs a channel defined only in this
+//! batch is decoded once the batch's channels are registered); batches of bounded size are given
+//! to their tables in file order, and a batch's Parquet encoding runs in the background on the
+//! same workers while the reading thread reads the next batch and the workers expand and decode
+//! it, so that neither the reading nor the slowest task of one step leaves the workers waiting.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -33,10 +34,36 @@ pub struct IngestOptions {
 const BATCH_BYTES: u64 = 8 << 20;
 const BATCH_UNITS: usize = 256;
 
-/// A unit read and already expanding on a worker, while the reading thread reads the next.
+/// A unit read and already expanding (and decoding) on a worker, while the reading thread reads
+/// the next.
 struct PendingUnit {
     place: Place,
-    expanded: std::sync::mpsc::Receiver<Result<Expanded, UnitError>>,
+    ready: std::sync::mpsc::Receiver<ReadyUnit>,
+}
+
+/// A unit expanded on a worker, and decoded there too when its messages needed no channel that
+/// only this batch defines.
+struct ReadyUnit {
+    expanded: Result<Expanded, UnitError>,
+    decoded: Option<(DecodedUnit, Arc<DecodeContext>)>,
+}
+
+/// What messages decode against: the channels and the tables' shapes as they stood when a unit
+/// was read. A unit decoded against a context that is no longer current is decoded again.
+struct DecodeContext {
+    channels: FxHashMap<u32, Option<usize>>,
+    shapes: Vec<TableShape>,
+}
+
+impl DecodeContext {
+    /// Whether a unit's messages decode against this context alone: it defines no schema or
+    /// channel of its own and refers to none this context lacks.
+    fn covers(&self, x: &Expanded) -> bool {
+        x.items.iter().all(|item| match item {
+            Item::Message(m) => self.channels.contains_key(&m.channel),
+            Item::Schema { .. } | Item::Channel(_) => false,
+        })
+    }
 }
 
 /// Per input file: its schemas and channels, by the ids the file uses.
@@ -63,8 +90,11 @@ pub struct Pipeline<'a> {
     encoding: Background,
     pending: Vec<PendingUnit>,
     pending_bytes: u64,
-    /// Worker time spent expanding units, all of them so far.
+    /// Worker time spent expanding units, all of them so far, and decoding them.
     expand_clock: WorkClock,
+    decode_clock: WorkClock,
+    /// The current decode context; None once a channel or a table's shape changed.
+    context: Option<Arc<DecodeContext>>,
     pub warnings: Vec<Warning>,
     pub attachments: Vec<AttachmentInfo>,
     pub metadata: Vec<MetadataInfo>,
@@ -106,6 +136,8 @@ impl<'a> Pipeline<'a> {
             pending: Vec::new(),
             pending_bytes: 0,
             expand_clock: WorkClock::default(),
+            decode_clock: WorkClock::default(),
+            context: None,
             warnings: Vec::new(),
             attachments: Vec::new(),
             metadata: Vec::new(),
@@ -124,6 +156,7 @@ impl<'a> Pipeline<'a> {
         self.input = index;
         self.has_publish_time = has_publish_time;
         self.registry = FileRegistry::default();
+        self.context = None;
         Ok(())
     }
 
@@ -132,16 +165,22 @@ impl<'a> Pipeline<'a> {
             Event::Schema { id, schema } => self.add_schema(id, schema),
             Event::Channel(c) => self.add_channel(c)?,
             Event::Unit { place, bytes, expand } => {
-                // Expanded as soon as read: the workers decompress while the reading thread reads
-                // the rest of the batch (MCAP and bags: 4-16 % faster with one worker, 3-11 %
-                // with two), instead of the whole batch after it was read.
-                let (sent, expanded) = std::sync::mpsc::sync_channel(1);
-                let clock = self.expand_clock.clone();
+                // Expanded and decoded as soon as read: the workers decompress and decode while
+                // the reading thread reads the rest of the batch (expanding alone made MCAP and
+                // bags 4-16 % faster with one worker, 3-11 % with two), instead of the whole
+                // batch after it was read.
+                let (sent, ready) = std::sync::mpsc::sync_channel(1);
+                let (expand_clock, decode_clock, context) = (self.expand_clock.clone(), self.decode_clock.clone(), self.context());
                 self.pool.spawn(move || {
+                    let expanded = expand_clock.time(expand);
+                    let decoded = match &expanded {
+                        Ok(x) if context.covers(x) => Some((decode_clock.time(|| decode_unit(x, &context.channels, &context.shapes)), context)),
+                        _ => None,
+                    };
                     // The pipeline takes this unless an error ended the ingest.
-                    let _ = sent.send(clock.time(expand));
+                    let _ = sent.send(ReadyUnit { expanded, decoded });
                 });
-                self.pending.push(PendingUnit { place, expanded });
+                self.pending.push(PendingUnit { place, ready });
                 self.pending_bytes += bytes;
                 if self.pending_bytes >= BATCH_BYTES || self.pending.len() >= BATCH_UNITS {
                     self.flush()?;
@@ -188,12 +227,13 @@ impl<'a> Pipeline<'a> {
             None
         };
         self.registry.channels.insert(c.id, table);
+        self.context = None;
         Ok(())
     }
 
-    /// Decodes the pending units (expanded on the workers as they were read) in parallel, beside
-    /// the encoding of the batch before, gives their rows to the tables in order, and starts their
-    /// encoding in the background.
+    /// Takes the pending units (expanded and mostly decoded on the workers as they were read),
+    /// decodes the rest in parallel, beside the encoding of the batch before, gives their rows to
+    /// the tables in order, and starts their encoding in the background.
     pub fn flush(&mut self) -> Result<(), Error> {
         if self.pending.is_empty() {
             return Ok(());
@@ -203,10 +243,10 @@ impl<'a> Pipeline<'a> {
         let started = Instant::now();
         let pool = Arc::clone(&self.pool);
         // Waited for here, not on a worker: a worker waiting could hold up the very task it awaits.
-        let (places, expanded): (Vec<Place>, Vec<Result<Expanded, UnitError>>) =
-            units.into_iter().map(|u| (u.place, u.expanded.recv().expect("an expanding unit sends its result"))).unzip();
+        let (places, ready): (Vec<Place>, Vec<ReadyUnit>) = units.into_iter().map(|u| (u.place, u.ready.recv().expect("an expanding unit sends its result"))).unzip();
+        let decoded = pool.install(|| self.register_and_decode(places, ready));
         self.phases.expand = self.expand_clock.seconds();
-        let decoded = pool.install(|| self.register_and_decode(places, expanded));
+        self.phases.decode = self.decode_clock.seconds();
         self.wait_for_encoding()?;
         self.phases.workers += started.elapsed().as_secs_f64();
         let (places, mut decoded) = decoded?;
@@ -266,11 +306,12 @@ impl<'a> Pipeline<'a> {
     /// Registers the channels defined inside the expanded units, in file order, and decodes the
     /// units' messages on the workers; the units' places and their decoded rows, by the units'
     /// index in the batch.
-    fn register_and_decode(&mut self, places: Vec<Place>, expanded: Vec<Result<Expanded, UnitError>>) -> Result<(Vec<Place>, Vec<(usize, DecodedUnit)>), Error> {
+    fn register_and_decode(&mut self, places: Vec<Place>, ready: Vec<ReadyUnit>) -> Result<(Vec<Place>, Vec<(usize, DecodedUnit)>), Error> {
         // Channels defined inside units apply from there on: register them in file order first.
-        let mut good: Vec<(usize, Expanded)> = Vec::with_capacity(expanded.len());
-        for (i, e) in expanded.into_iter().enumerate() {
-            match e {
+        let mut good: Vec<(usize, Expanded)> = Vec::with_capacity(ready.len());
+        let mut early: Vec<Option<(DecodedUnit, Arc<DecodeContext>)>> = Vec::with_capacity(ready.len());
+        for (i, unit) in ready.into_iter().enumerate() {
+            match unit.expanded {
                 Ok(x) => {
                     for item in &x.items {
                         match item {
@@ -280,24 +321,42 @@ impl<'a> Pipeline<'a> {
                         }
                     }
                     good.push((i, x));
+                    early.push(unit.decoded);
                 }
                 Err(what) => self.damage(&places[i], what.to_string(), None)?,
             }
         }
-        let mut decoded = self.decode(&good);
+        let mut decoded = self.decode(&good, early);
         if self.demote_misfits(&decoded) {
-            decoded = self.decode(&good);
+            decoded = self.decode(&good, Vec::new());
         }
         Ok((places, decoded))
     }
 
-    fn decode(&mut self, good: &[(usize, Expanded)]) -> Vec<(usize, DecodedUnit)> {
-        let shapes: Vec<TableShape> = (0..self.tables.tables.len()).map(|t| self.tables.shape(t)).collect();
-        let channels = &self.registry.channels;
-        let clock = WorkClock::default();
-        let decoded = good.par_iter().map(|(i, x)| (*i, clock.time(|| decode_unit(x, channels, &shapes)))).collect();
-        self.phases.decode += clock.seconds();
-        decoded
+    /// The current decode context, made anew after a change.
+    fn context(&mut self) -> Arc<DecodeContext> {
+        if let Some(c) = &self.context {
+            return c.clone();
+        }
+        let shapes = (0..self.tables.tables.len()).map(|t| self.tables.shape(t)).collect();
+        let context = Arc::new(DecodeContext { channels: self.registry.channels.clone(), shapes });
+        self.context = Some(context.clone());
+        context
+    }
+
+    /// The units decoded against the current context: those decoded early against it as they
+    /// are, the others (`early` may be shorter than `good`) decoded now, in parallel.
+    fn decode(&mut self, good: &[(usize, Expanded)], mut early: Vec<Option<(DecodedUnit, Arc<DecodeContext>)>>) -> Vec<(usize, DecodedUnit)> {
+        let context = self.context();
+        early.resize_with(good.len(), || None);
+        let clock = &self.decode_clock;
+        good.par_iter()
+            .zip(early)
+            .map(|((i, x), done)| match done {
+                Some((unit, against)) if Arc::ptr_eq(&against, &context) => (*i, unit),
+                _ => (*i, clock.time(|| decode_unit(x, &context.channels, &context.shapes))),
+            })
+            .collect()
     }
 
     /// A table whose every message so far fails to decode has a definition that does not fit
@@ -322,6 +381,7 @@ impl<'a> Pipeline<'a> {
         }
         for (t, reason) in &misfits {
             self.tables.demote_to_raw(*t, reason.clone());
+            self.context = None;
         }
         !misfits.is_empty()
     }
