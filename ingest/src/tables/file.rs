@@ -158,7 +158,12 @@ pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)]) -> Result<(),
 pub(super) fn leaf_count(data_type: &DataType) -> usize {
     match data_type {
         DataType::Struct(children) => children.iter().map(|c| leaf_count(c.data_type())).sum(),
-        DataType::List(item) | DataType::FixedSizeList(item, _) => leaf_count(item.data_type()),
+        DataType::List(item)
+        | DataType::LargeList(item)
+        | DataType::ListView(item)
+        | DataType::LargeListView(item)
+        | DataType::FixedSizeList(item, _) => leaf_count(item.data_type()),
+        DataType::Map(entries, _) => leaf_count(entries.data_type()),
         _ => 1,
     }
 }

@@ -220,10 +220,11 @@ impl ListLeafWriter {
             return None;
         }
         let depth = depth as u8;
+        let page_bytes = properties.column_data_page_size_limit(path);
         Some(Self {
             compression: properties.compression(path),
-            page_bytes: properties.data_page_size_limit(),
-            page_rows: properties.data_page_row_count_limit(),
+            page_bytes,
+            page_rows: properties.column_data_page_row_count_limit(path).max(1),
             offset_index: (!properties.offset_index_disabled()).then(OffsetIndexBuilder::new),
             descr,
             steps,
@@ -233,10 +234,10 @@ impl ListLeafWriter {
             rep: Levels::new(),
             def: Levels::new(),
             // Sized for a page once: growing them copied each stream's bytes again.
-            streams: vec![Vec::with_capacity(properties.data_page_size_limit() / leaf_type.width() + 1024); leaf_type.width()],
+            streams: (0..leaf_type.width()).map(|_| Vec::with_capacity(page_bytes / leaf_type.width() + 1024)).collect(),
             levels_in_page: 0,
             rows_in_page: 0,
-            body: Vec::with_capacity(properties.data_page_size_limit() + properties.data_page_size_limit() / 8),
+            body: Vec::with_capacity(page_bytes + page_bytes / 8),
             pages: Pages::default(),
             num_values: 0,
             compressed: 0,
@@ -278,11 +279,12 @@ impl ListLeafWriter {
         let rows = column.len();
         let mut row = 0;
         while row < rows {
-            // About the rows that fill the page, by its bytes per row so far (at least one).
+            // About the rows that fill the page, by its bytes per row so far (at least one; a
+            // page's first row alone, so that rows of any size keep pages near the limit).
             let current = self.estimated_page_bytes();
             let fit = match current.checked_div(self.rows_in_page) {
                 Some(per_row) if per_row > 0 => (self.page_bytes.saturating_sub(current) / per_row).max(1),
-                _ => 64,
+                _ => 1,
             };
             let take = fit.min(self.page_rows - self.rows_in_page).min(rows - row);
             self.levels(&lists, 0, row, row + take, 0, 0);
@@ -624,6 +626,37 @@ mod tests {
         ];
         let schema = Schema::new(columns.iter().map(|(name, a)| Field::new(*name, a.data_type().clone(), false)).collect::<Vec<_>>());
         RecordBatch::try_new(Arc::new(schema), columns.into_iter().map(|(_, a)| a).collect()).unwrap()
+    }
+
+    /// Pages end near the size limit whatever a row holds: a page never takes more than one row
+    /// beyond it, and rows of a megabyte each get a page of their own.
+    #[test]
+    fn pages_stay_near_the_size_limit() {
+        let floats = |per_row: usize, rows: usize| -> ArrayRef {
+            let values = Float32Array::from_iter_values((0..per_row * rows).map(|i| i as f32));
+            Arc::new(list(Arc::new(values), &vec![per_row; rows]))
+        };
+        let columns = [("big", floats(300_000, 6)), ("small", floats(1_000, 3_000))];
+        for (name, column) in columns {
+            let schema = Arc::new(Schema::new(vec![Field::new(name, column.data_type().clone(), false)]));
+            let batch = RecordBatch::try_new(schema.clone(), vec![column.clone()]).unwrap();
+            let properties = writer_properties(&schema);
+            let limit = properties.data_page_size_limit();
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("t.parquet");
+            let mut file = TableFile::create(std::fs::File::create(&path).unwrap(), schema.clone(), properties, WorkClock::default()).unwrap();
+            write_all(&mut [(&mut file, vec![batch.clone()])]).unwrap();
+            file.close().unwrap();
+            let reader = SerializedFileReader::new(std::fs::File::open(&path).unwrap()).unwrap();
+            let row_bytes = column.to_data().child_data()[0].len() / column.len() * 4;
+            let pages: Vec<usize> = reader.get_row_group(0).unwrap().get_column_page_reader(0).unwrap().map(|p| p.unwrap().buffer().len()).collect();
+            assert!(pages.len() > 1, "{name}: {pages:?}");
+            for size in &pages {
+                assert!(*size <= limit + row_bytes + (64 << 10), "{name}: a page of {size} bytes, limit {limit}, rows of {row_bytes}: {pages:?}");
+            }
+            let read: Vec<RecordBatch> = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap()).unwrap().build().unwrap().map(Result::unwrap).collect();
+            assert!(arrow::compute::concat_batches(&schema, &read).unwrap().column(0).to_data() == column.to_data(), "{name} differs");
+        }
     }
 
     #[test]
