@@ -229,6 +229,8 @@ impl Column {
         macro_rules! gather {
             ($b:expr, $t:ty) => {{
                 const N: usize = std::mem::size_of::<$t>();
+                // Stated once, so that the compiler drops the bounds check from every value.
+                assert!(offset + N <= stride, "a field of {N} bytes at {offset} lies inside a {stride}-byte element");
                 let at = |s: &[u8]| -> [u8; N] { s[offset..offset + N].try_into().expect("N bytes") };
                 let values = block.chunks_exact(stride);
                 // SAFETY: `chunks_exact` knows its exact length, as the builder requires; one
