@@ -244,12 +244,12 @@ impl<'a> Pipeline<'a> {
         let pool = Arc::clone(&self.pool);
         // Waited for here, not on a worker: a worker waiting could hold up the very task it awaits.
         let (places, ready): (Vec<Place>, Vec<ReadyUnit>) = units.into_iter().map(|u| (u.place, u.ready.recv().expect("an expanding unit sends its result"))).unzip();
-        let decoded = pool.install(|| self.register_and_decode(places, ready));
+        let decoded = pool.install(|| self.register_and_decode(&places, ready));
         self.phases.expand = self.expand_clock.seconds();
         self.phases.decode = self.decode_clock.seconds();
         self.wait_for_encoding()?;
         self.phases.workers += started.elapsed().as_secs_f64();
-        let (places, mut decoded) = decoded?;
+        let mut decoded = decoded?;
         let started = Instant::now();
         // Units in the order of their first message (chunks need not be stored in time order);
         // the tables merge what still arrives out of order.
@@ -304,9 +304,8 @@ impl<'a> Pipeline<'a> {
     }
 
     /// Registers the channels defined inside the expanded units, in file order, and decodes the
-    /// units' messages on the workers; the units' places and their decoded rows, by the units'
-    /// index in the batch.
-    fn register_and_decode(&mut self, places: Vec<Place>, ready: Vec<ReadyUnit>) -> Result<(Vec<Place>, Vec<(usize, DecodedUnit)>), Error> {
+    /// units' messages on the workers; their decoded rows, by the units' index in the batch.
+    fn register_and_decode(&mut self, places: &[Place], ready: Vec<ReadyUnit>) -> Result<Vec<(usize, DecodedUnit)>, Error> {
         // Channels defined inside units apply from there on: register them in file order first.
         let mut good: Vec<(usize, Expanded)> = Vec::with_capacity(ready.len());
         let mut early: Vec<Option<(DecodedUnit, Arc<DecodeContext>)>> = Vec::with_capacity(ready.len());
@@ -330,7 +329,7 @@ impl<'a> Pipeline<'a> {
         if self.demote_misfits(&decoded) {
             decoded = self.decode(&good, Vec::new());
         }
-        Ok((places, decoded))
+        Ok(decoded)
     }
 
     /// The current decode context, made anew after a change.

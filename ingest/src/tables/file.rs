@@ -1,6 +1,7 @@
 //! A table's Parquet file with its column chunks encoded on the pool's workers: each leaf column
-//! of the row group in progress has its own writer, so the leaves of every table encode (levels,
-//! pages, compression) side by side while only appending the finished chunks is sequential.
+//! of the row group in progress has its own writer (taxel's for numbers inside lists, arrow-rs's
+//! for the rest), so the leaves of every table encode (levels, pages, compression) side by side
+//! while only appending the finished chunks is sequential.
 
 use std::fs::File;
 use std::sync::Arc;
@@ -15,7 +16,7 @@ use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;
 use rayon::prelude::*;
 
-use super::list_leaf::{ListLeafWriter, Pages};
+use super::list_leaf::{ListLeaf, ListLeafWriter, Pages};
 use crate::recording::WorkClock;
 
 /// A leaf column's writer for the row group in progress: taxel's for numbers inside lists,
@@ -55,9 +56,10 @@ pub struct TableFile {
     fields: Vec<FieldRef>,
     /// Per leaf column: its top-level field and its place among that field's leaves.
     leaves: Vec<(usize, usize)>,
+    /// Per leaf column: how taxel's writer writes it, if it does.
+    list_leaves: Vec<Option<Arc<ListLeaf>>>,
     /// The row group in progress, a writer per leaf column; None between row groups.
     columns: Option<Vec<LeafWriter>>,
-    properties: WriterProperties,
     /// Worker time spent encoding, shared by every file of a table set.
     clock: WorkClock,
 }
@@ -68,7 +70,8 @@ const PIECE_ROWS: usize = 4096;
 impl TableFile {
     pub fn create(f: File, schema: SchemaRef, properties: WriterProperties, clock: WorkClock) -> Result<Self, ParquetError> {
         // The ArrowWriter adds the Arrow schema to the footer exactly as readers expect it.
-        let (file, factory) = ArrowWriter::try_new(f, schema.clone(), Some(properties.clone()))?.into_serialized_writer()?;
+        let fields: Vec<FieldRef> = schema.fields().iter().cloned().collect();
+        let (file, factory) = ArrowWriter::try_new(f, schema, Some(properties.clone()))?.into_serialized_writer()?;
         let descr = file.schema_descr();
         let mut leaves: Vec<(usize, usize)> = Vec::with_capacity(descr.num_columns());
         for leaf in 0..descr.num_columns() {
@@ -76,7 +79,8 @@ impl TableFile {
             let before = leaves.iter().filter(|(f, _)| *f == field).count();
             leaves.push((field, before));
         }
-        Ok(Self { file, factory, fields: schema.fields().iter().cloned().collect(), leaves, columns: None, properties, clock })
+        let list_leaves = leaves.iter().enumerate().map(|(i, &(field, offset))| ListLeaf::for_leaf(&fields[field], offset, descr.column(i), &properties).map(Arc::new)).collect();
+        Ok(Self { file, factory, fields, leaves, list_leaves, columns: None, clock })
     }
 
     /// Bytes the row group in progress holds once encoded (as `ArrowWriter::in_progress_size`).
@@ -87,12 +91,11 @@ impl TableFile {
     fn open_row_group(&mut self) -> Result<(), ParquetError> {
         if self.columns.is_none() {
             let index = self.file.flushed_row_groups().len();
-            let descr = self.file.schema_descr();
-            let writers = self.factory.create_column_writers(index)?.into_iter().zip(&self.leaves).enumerate();
+            let writers = self.factory.create_column_writers(index)?.into_iter().zip(&self.list_leaves);
             self.columns = Some(
                 writers
-                    .map(|(i, (arrow, &(field, offset)))| match ListLeafWriter::for_leaf(&self.fields[field], offset, descr.column(i), &self.properties) {
-                        Some(list) => LeafWriter::List(Box::new(list)),
+                    .map(|(arrow, list)| match list {
+                        Some(list) => LeafWriter::List(Box::new(list.writer())),
                         None => LeafWriter::Arrow(arrow),
                     })
                     .collect(),

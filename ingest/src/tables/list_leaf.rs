@@ -8,10 +8,12 @@
 //! cut at rows, an offset index). Leaves that fit none of this (nullable, strings, booleans,
 //! other properties) keep arrow-rs's writer.
 
+use std::sync::Arc;
+
 use arrow::array::{Array, ArrayRef, AsArray};
 use arrow::datatypes::{self as types, DataType, Field};
 use bytes::Bytes;
-use parquet::basic::{Compression, Encoding, EncodingMask, PageType, Type as PhysicalType};
+use parquet::basic::{Compression, Encoding, EncodingMask, PageType, Type as PhysicalType, ZstdLevel};
 use parquet::column::page::{CompressedPage, Page, PageWriter};
 use parquet::column::writer::ColumnCloseResult;
 use parquet::errors::ParquetError;
@@ -165,47 +167,28 @@ fn varint(mut v: u64, out: &mut Vec<u8>) {
     out.push(v as u8);
 }
 
-pub struct ListLeafWriter {
+/// How one leaf of a table is written by taxel's writer: decided once per file.
+pub struct ListLeaf {
     descr: ColumnDescPtr,
     /// From the table's column to the leaf.
     steps: Vec<Step>,
     leaf: Leaf,
-    /// Lists on the way (the leaf's maximum repetition and definition level).
-    depth: u8,
-    level: i32,
-    compression: Compression,
+    zstd: ZstdLevel,
     page_bytes: usize,
     page_rows: usize,
-    // The page in progress.
-    rep: Levels,
-    def: Levels,
-    /// The values' bytes, byte-stream split: one stream per byte of the physical value.
-    streams: Vec<Vec<u8>>,
-    levels_in_page: usize,
-    rows_in_page: usize,
-    body: Vec<u8>,
-    // The column chunk.
-    pages: Pages,
-    offset_index: Option<OffsetIndexBuilder>,
-    num_values: i64,
-    compressed: i64,
-    uncompressed: i64,
-    rows: u64,
+    offset_index: bool,
 }
 
-impl ListLeafWriter {
-    /// A writer for the `leaf`-th leaf of the table's column `field`, if taxel's encoding applies:
-    /// a non-null number below at least one non-null list, written with zstd, byte-stream split,
-    /// no dictionary, no statistics, no bloom filter, v1 pages; otherwise None (arrow-rs writes it).
+impl ListLeaf {
+    /// The `leaf`-th leaf of the table's column `field`, if taxel's encoding applies: a non-null
+    /// number below at least one non-null list, written with zstd, byte-stream split, no
+    /// dictionary, no statistics, no bloom filter, v1 pages; otherwise None (arrow-rs writes it).
     pub fn for_leaf(field: &Field, leaf: usize, descr: ColumnDescPtr, properties: &WriterProperties) -> Option<Self> {
         let mut steps = Vec::new();
         let leaf_type = walk_down(field, leaf, &mut steps)?;
         let depth = steps.iter().filter(|s| !matches!(s, Step::Child(_))).count();
         let path = descr.path();
-        let level = match properties.compression(path) {
-            Compression::ZSTD(level) => level.compression_level(),
-            _ => return None,
-        };
+        let Compression::ZSTD(zstd) = properties.compression(path) else { return None };
         let applies = depth > 0
             && depth <= u8::MAX as usize
             && descr.max_rep_level() as usize == depth
@@ -219,46 +202,66 @@ impl ListLeafWriter {
         if !applies {
             return None;
         }
-        let depth = depth as u8;
-        let page_bytes = properties.column_data_page_size_limit(path);
-        Some(Self {
-            compression: properties.compression(path),
-            page_bytes,
-            page_rows: properties.column_data_page_row_count_limit(path).max(1),
-            offset_index: (!properties.offset_index_disabled()).then(OffsetIndexBuilder::new),
-            descr,
-            steps,
-            leaf: leaf_type,
-            depth,
-            level,
+        let (page_bytes, page_rows) = (properties.column_data_page_size_limit(path), properties.column_data_page_row_count_limit(path).max(1));
+        Some(Self { page_bytes, page_rows, offset_index: !properties.offset_index_disabled(), descr, steps, leaf: leaf_type, zstd })
+    }
+
+    /// A writer for this leaf's chunk in a row group.
+    pub fn writer(self: &Arc<Self>) -> ListLeafWriter {
+        let width = self.leaf.width();
+        ListLeafWriter {
+            plan: self.clone(),
             rep: Levels::new(),
             def: Levels::new(),
             // Sized for a page once: growing them copied each stream's bytes again.
-            streams: (0..leaf_type.width()).map(|_| Vec::with_capacity(page_bytes / leaf_type.width() + 1024)).collect(),
+            streams: (0..width).map(|_| Vec::with_capacity(self.page_bytes / width + 1024)).collect(),
             levels_in_page: 0,
             rows_in_page: 0,
-            body: Vec::with_capacity(page_bytes + page_bytes / 8),
+            body: Vec::with_capacity(self.page_bytes + self.page_bytes / 8),
             pages: Pages::default(),
+            offset_index: self.offset_index.then(OffsetIndexBuilder::new),
             num_values: 0,
-            compressed: 0,
             uncompressed: 0,
             rows: 0,
-        })
+        }
     }
+}
 
+pub struct ListLeafWriter {
+    plan: Arc<ListLeaf>,
+    // The page in progress.
+    rep: Levels,
+    def: Levels,
+    /// The values' bytes, byte-stream split: one stream per byte of the physical value.
+    streams: Vec<Vec<u8>>,
+    levels_in_page: usize,
+    rows_in_page: usize,
+    body: Vec<u8>,
+    // The column chunk (its compressed size is the pages' bytes).
+    pages: Pages,
+    offset_index: Option<OffsetIndexBuilder>,
+    num_values: i64,
+    uncompressed: i64,
+    rows: u64,
+}
+
+impl ListLeafWriter {
     /// Bytes of the chunk so far, its page in progress as it stands (before compression).
     pub fn estimated_total_bytes(&self) -> usize {
-        self.pages.bytes as usize + self.streams.iter().map(Vec::len).sum::<usize>() + self.rep.len() + self.def.len()
+        self.pages.bytes as usize + self.estimated_page_bytes()
     }
 
     /// Appends every row of the table's `column`.
     pub fn write(&mut self, column: &ArrayRef) -> Result<(), ParquetError> {
-        let mut lists = Vec::with_capacity(self.depth as usize);
+        let plan = Arc::clone(&self.plan);
+        let no_nulls = |array: &dyn Array| match array.null_count() {
+            0 => Ok(()),
+            _ => Err(ParquetError::General(format!("{} holds nulls where its schema has none", plan.descr.path()))),
+        };
+        let mut lists = Vec::with_capacity(plan.steps.len());
         let mut array: &dyn Array = column.as_ref();
-        for step in &self.steps {
-            if array.null_count() > 0 {
-                return Err(ParquetError::General(format!("{} holds nulls where its schema has none", self.descr.path())));
-            }
+        for step in &plan.steps {
+            no_nulls(array)?;
             array = match *step {
                 Step::Child(i) => array.as_struct().column(i).as_ref(),
                 Step::List => {
@@ -272,9 +275,7 @@ impl ListLeafWriter {
                 }
             };
         }
-        if array.null_count() > 0 {
-            return Err(ParquetError::General(format!("{} holds nulls where its schema has none", self.descr.path())));
-        }
+        no_nulls(array)?;
         let values = array;
         let rows = column.len();
         let mut row = 0;
@@ -283,15 +284,15 @@ impl ListLeafWriter {
             // page's first row alone, so that rows of any size keep pages near the limit).
             let current = self.estimated_page_bytes();
             let fit = match current.checked_div(self.rows_in_page) {
-                Some(per_row) if per_row > 0 => (self.page_bytes.saturating_sub(current) / per_row).max(1),
+                Some(per_row) if per_row > 0 => (plan.page_bytes.saturating_sub(current) / per_row).max(1),
                 _ => 1,
             };
-            let take = fit.min(self.page_rows - self.rows_in_page).min(rows - row);
+            let take = fit.min(plan.page_rows - self.rows_in_page).min(rows - row);
             self.levels(&lists, 0, row, row + take, 0, 0);
             self.push_values(values, leaf_start(&lists, row), leaf_start(&lists, row + take));
             self.rows_in_page += take;
             row += take;
-            if self.estimated_page_bytes() >= self.page_bytes || self.rows_in_page >= self.page_rows {
+            if self.estimated_page_bytes() >= plan.page_bytes || self.rows_in_page >= plan.page_rows {
                 self.flush_page()?;
             }
         }
@@ -332,7 +333,7 @@ impl ListLeafWriter {
             return;
         }
         let streams = &mut self.streams;
-        match self.leaf {
+        match self.plan.leaf {
             Leaf::I8 => split(streams, &values.as_primitive::<types::Int8Type>().values()[first..end], |v| v as i32 as u32 as u64),
             Leaf::I16 => split(streams, &values.as_primitive::<types::Int16Type>().values()[first..end], |v| v as i32 as u32 as u64),
             Leaf::I32 => split(streams, &values.as_primitive::<types::Int32Type>().values()[first..end], |v| v as u32 as u64),
@@ -357,7 +358,7 @@ impl ListLeafWriter {
             self.body.extend_from_slice(stream);
             stream.clear();
         }
-        let compressed = zstd_compress(&self.body, self.level).map_err(|e| ParquetError::External(Box::new(e)))?;
+        let compressed = zstd_compress(&self.body, self.plan.zstd.compression_level()).map_err(|e| ParquetError::External(Box::new(e)))?;
         let page = Page::DataPage {
             buf: Bytes::from(compressed),
             num_values: self.levels_in_page as u32,
@@ -376,7 +377,6 @@ impl ListLeafWriter {
             index.append_offset_and_size(offset as i64, spec.bytes_written as i32);
             index.append_row_count(self.rows_in_page as i64);
         }
-        self.compressed += spec.compressed_size as i64;
         self.uncompressed += spec.uncompressed_size as i64;
         self.num_values += self.levels_in_page as i64;
         self.rows += self.rows_in_page as u64;
@@ -389,10 +389,10 @@ impl ListLeafWriter {
     /// what the row group writer needs to append it.
     pub fn close(mut self) -> Result<(Pages, ColumnCloseResult), ParquetError> {
         self.flush_page()?;
-        let mut metadata = ColumnChunkMetaData::builder(self.descr.clone())
-            .set_compression(self.compression)
+        let mut metadata = ColumnChunkMetaData::builder(self.plan.descr.clone())
+            .set_compression(Compression::ZSTD(self.plan.zstd))
             .set_encodings_mask(EncodingMask::new_from_encodings([Encoding::RLE, Encoding::BYTE_STREAM_SPLIT].iter()))
-            .set_total_compressed_size(self.compressed)
+            .set_total_compressed_size(self.pages.bytes as i64)
             .set_total_uncompressed_size(self.uncompressed)
             .set_num_values(self.num_values)
             .set_data_page_offset(0);
@@ -686,7 +686,7 @@ mod tests {
             let fields: Vec<&Field> = schema.fields().iter().map(|f| f.as_ref()).collect();
             let field = fields[descr.get_column_root_idx(i)];
             let before = (0..i).filter(|&j| descr.get_column_root_idx(j) == descr.get_column_root_idx(i)).count();
-            let ours = super::ListLeafWriter::for_leaf(field, before, leaf.clone(), &properties).is_some();
+            let ours = super::ListLeaf::for_leaf(field, before, leaf.clone(), &properties).is_some();
             assert_eq!(ours, leaf.max_rep_level() > 0 && field.name() != "names", "{}", leaf.path());
         }
         let x = (0..descr.num_columns()).find(|&i| {
