@@ -32,6 +32,8 @@ pub struct McapWalker {
     /// Where the record being read starts (the end of the last one yielded).
     record_start: u64,
     finished: bool,
+    /// Opcodes of records the caller has no use for: skipped unparsed (see [`Self::skipping`]).
+    skipped: &'static [u8],
 }
 
 impl McapWalker {
@@ -59,7 +61,17 @@ impl McapWalker {
             fed: start,
             record_start: start,
             finished: false,
+            skipped: &[],
         })
+    }
+
+    /// Records with these opcodes are passed over without being parsed. An ingest reads no index
+    /// (the chunks come in file order): parsing the message indexes alone, an entry per message,
+    /// took 0.6 % of an MCAP ingest's instructions; and a damaged index no longer stops a read of
+    /// intact data.
+    pub fn skipping(mut self, opcodes: &'static [u8]) -> Self {
+        self.skipped = opcodes;
+        self
     }
 
     /// Bytes after the end magic once the walk is over: (where they start, how many, whether
@@ -135,6 +147,7 @@ impl Iterator for McapWalker {
                     self.reader.notify_read(got);
                     self.fed += got as u64;
                 }
+                Ok(LinearReadEvent::Record { opcode, .. }) if self.skipped.contains(&opcode) => self.record_start = self.fed,
                 Ok(LinearReadEvent::Record { data, opcode }) => {
                     let offset = self.fed - data.len() as u64 - 9;
                     self.record_start = self.fed;
@@ -280,6 +293,13 @@ pub struct McapFacts {
     pub has_summary: bool,
 }
 
+/// The records of the file's indexes and summary that an ingest does not read (the summary's
+/// copies of schemas and channels it does; the footer says whether there is a summary).
+const INDEXES: [u8; 7] = {
+    use mcap::records::op;
+    [op::MESSAGE_INDEX, op::CHUNK_INDEX, op::ATTACHMENT_INDEX, op::STATISTICS, op::METADATA_INDEX, op::SUMMARY_OFFSET, op::DATA_END]
+};
+
 /// Turns the walk of an MCAP file into ingest events. Top-level messages become units of one.
 pub struct McapEvents {
     walker: McapWalker,
@@ -295,7 +315,7 @@ impl McapEvents {
 
     /// The recording starting at byte `start`, its channels annotated from `bag`.
     pub fn open_at(path: &Path, start: u64, bag: Option<crate::rosbag2::BagInfo>) -> Result<Self, Error> {
-        Ok(Self { walker: McapWalker::open_at(path, start)?, facts: McapFacts::default(), bag })
+        Ok(Self { walker: McapWalker::open_at(path, start)?.skipping(&INDEXES), facts: McapFacts::default(), bag })
     }
 
     pub fn trailing(&self) -> Result<Option<Trailing>, Error> {

@@ -438,6 +438,13 @@ fn decode_unit(x: &Expanded, channels: &FxHashMap<u32, Option<usize>>, shapes: &
                 r.log_time.push(m.log_time);
                 r.publish_time.push(m.publish_time.unwrap_or(m.log_time));
                 r.kept.push(mi);
+                if r.kept.len() == 1 {
+                    // As many rows as the last unit held, but no more than messages of this one's
+                    // size fit in the unit: a large message after many small ones reserves no
+                    // more than the unit's bytes.
+                    let fit = x.buffer.len() / m.data.len().max(1);
+                    r.reserve(shapes[table].rows_per_unit().min(fit).saturating_sub(1));
+                }
             }
             Err(what) => {
                 out.failures.push((table, what));
@@ -456,6 +463,7 @@ fn decode_unit(x: &Expanded, channels: &FxHashMap<u32, Option<usize>>, shapes: &
         }
     }
     for (table, r) in rows {
+        shapes[table].set_rows_per_unit(r.log_time.len());
         match shapes[table].sorted(r) {
             Ok(Some(sorted)) => out.rows.push((table, sorted)),
             Ok(None) => {}

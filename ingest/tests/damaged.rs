@@ -100,3 +100,30 @@ fn random_bytes_named_mcap() {
     let v: Value = load_json(&out.join("recording.json"));
     assert!(v["warnings"][0]["what"].as_str().unwrap().contains("not an MCAP file"));
 }
+
+/// A damaged message index costs no message: an ingest reads no index (the chunks come in file
+/// order), so every message of the truth is there, without --recover and without a warning.
+#[test]
+fn damaged_message_index_is_not_read() {
+    use mcap::records::Record;
+    use taxel_ingest::mcap::McapWalker;
+    let original = fixtures().join("mcap/ros1_zstd.mcap");
+    let index = McapWalker::open(&original).unwrap().map(Result::unwrap).find(|r| matches!(r.record, Record::MessageIndex(_)));
+    let at = index.expect("the writer indexes its chunks").offset as usize;
+    // After the opcode, the record's length and the channel id: the entries' byte length, set
+    // beyond the record's end.
+    let mut bytes = std::fs::read(&original).unwrap();
+    bytes[at + 11..at + 15].copy_from_slice(&u32::MAX.to_le_bytes());
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("damaged_index.mcap");
+    std::fs::write(&f, &bytes).unwrap();
+    assert!(McapWalker::open(&f).unwrap().any(|r| r.is_err()), "the index no longer parses");
+    let out = dir.path().join("out");
+    let rec = run(&f, &out, false).unwrap();
+    let truth = load_json(&fixtures().join("mcap/ros1_zstd.mcap.truth.json"));
+    assert_eq!(rec.message_count, truth["message_count"].as_u64().unwrap());
+    assert!(rec.warnings.is_empty(), "{:?}", rec.warnings);
+    for t in truth["topics"].as_array().unwrap() {
+        compare_topic(&table_of(&out, t["topic"].as_str().unwrap()), t, None).unwrap_or_else(|e| panic!("{e}"));
+    }
+}

@@ -1,15 +1,18 @@
-//! Typed Arrow builders shaped like a [`Layout`], filled straight from the wire (no intermediate
-//! value tree), one message at a time.
+//! Columns shaped like a [`Layout`], filled straight from the wire (no intermediate value tree),
+//! one message at a time. Plain vectors rather than Arrow builders: they can be sized for a whole
+//! unit once its first message shows how much a row holds, and they become Arrow buffers without a
+//! copy.
 
 use std::sync::Arc;
 
 use arrow::array::{
-    ArrayRef, BinaryBuilder, BooleanBuilder, DurationNanosecondBuilder, FixedSizeBinaryBuilder, FixedSizeListArray,
-    Float32Builder, Float64Builder, Int16Builder, Int32Builder, Int64Builder, Int8Builder, ListArray, StringBuilder,
-    StructArray, TimestampNanosecondBuilder, UInt16Builder, UInt32Builder, UInt64Builder, UInt8Builder,
+    ArrayRef, BinaryArray, BooleanArray, DurationNanosecondArray, FixedSizeBinaryArray, FixedSizeListArray, ListArray, PrimitiveArray, StringArray,
+    StructArray, TimestampNanosecondArray,
 };
-use arrow::buffer::OffsetBuffer;
-use arrow::datatypes::Field;
+use arrow::buffer::{Buffer, OffsetBuffer, ScalarBuffer};
+use arrow::datatypes::{
+    ArrowPrimitiveType, Field, Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type, UInt16Type, UInt32Type, UInt64Type, UInt8Type,
+};
 use base64::Engine;
 use serde_json::Value;
 
@@ -19,27 +22,71 @@ use super::{DecodeError, JsonProblem};
 use crate::msgdef::Primitive;
 
 pub enum Column {
-    Bool(BooleanBuilder),
-    I8(Int8Builder),
-    U8(UInt8Builder),
-    I16(Int16Builder),
-    U16(UInt16Builder),
-    I32(Int32Builder),
-    U32(UInt32Builder),
-    I64(Int64Builder),
-    U64(UInt64Builder),
-    F32(Float32Builder),
-    F64(Float64Builder),
-    Utf8(StringBuilder, bool),
-    Bytes(BinaryBuilder),
-    FixedBytes(FixedSizeBinaryBuilder, usize),
-    Time(TimestampNanosecondBuilder),
-    Duration(DurationNanosecondBuilder),
+    Bool(Vec<bool>),
+    I8(Vec<i8>),
+    U8(Vec<u8>),
+    I16(Vec<i16>),
+    U16(Vec<u16>),
+    I32(Vec<i32>),
+    U32(Vec<u32>),
+    I64(Vec<i64>),
+    U64(Vec<u64>),
+    F32(Vec<f32>),
+    F64(Vec<f64>),
+    /// UTF-8 strings (every value pushed is a `&str`); true for wide strings on the wire.
+    Utf8(VarValues, bool),
+    Bytes(VarValues),
+    FixedBytes { values: Vec<u8>, width: usize, len: usize },
+    Time(Vec<i64>),
+    Duration(Vec<i64>),
     Struct(StructColumn),
     List(Box<Column>, Vec<i32>, Layout),
     Fixed(Box<Column>, usize, Layout),
     /// A field made only of messages without fields: read from the wire, no column.
     Skip(Layout),
+}
+
+/// What reading a binary message gives: its error boxed, so that the result of every field read
+/// (a call per field) fits a register.
+pub type Decoded = Result<(), Box<DecodeError>>;
+
+/// Variable-length values as Arrow lays them out: their bytes end to end, and where each ends.
+pub struct VarValues {
+    bytes: Vec<u8>,
+    ends: Vec<i32>,
+}
+
+impl VarValues {
+    fn new() -> Self {
+        Self { bytes: Vec::new(), ends: vec![0] }
+    }
+
+    pub fn push(&mut self, value: &[u8]) {
+        self.bytes.extend_from_slice(value);
+        // The same limit as Arrow's builders: 2 GiB of values in one column of one unit.
+        self.ends.push(i32::try_from(self.bytes.len()).expect("a unit's strings of one column fit in 2 GiB"));
+    }
+
+    fn reserve(&mut self, rows: usize, more: usize) {
+        reserve(&mut self.bytes, rows, more);
+        reserve(&mut self.ends, rows, more);
+    }
+
+    fn take(&mut self) -> (OffsetBuffer<i32>, Buffer) {
+        let ends = std::mem::replace(&mut self.ends, vec![0]);
+        // SAFETY: the ends start at 0 and grow with every value pushed.
+        let offsets = unsafe { OffsetBuffer::new_unchecked(ScalarBuffer::from(ends)) };
+        (offsets, Buffer::from_vec(std::mem::take(&mut self.bytes)))
+    }
+}
+
+/// Room for `more` rows beyond the `rows` that `v` holds now, at the same number of values a row.
+fn reserve<T>(v: &mut Vec<T>, rows: usize, more: usize) {
+    v.reserve(v.len() / rows * more);
+}
+
+fn primitive<T: ArrowPrimitiveType>(v: &mut Vec<T::Native>) -> ArrayRef {
+    Arc::new(PrimitiveArray::<T>::new(ScalarBuffer::from(std::mem::take(v)), None))
 }
 
 /// The fields of a message, side by side.
@@ -67,6 +114,17 @@ impl StructColumn {
         }
     }
 
+    /// Makes room for `more` rows like the `rows` held now (a unit's first message shows what a
+    /// row of its table holds): one allocation per column instead of a doubling series.
+    pub fn reserve(&mut self, rows: usize, more: usize) {
+        if rows == 0 {
+            return;
+        }
+        for child in &mut self.children {
+            child.reserve(rows, more);
+        }
+    }
+
     /// Reads `n` structs in a row as one block when they are packed; false when they are not (or
     /// the block does not fit) and nothing was read.
     fn decode_packed(&mut self, r: &mut Reader, n: usize) -> bool {
@@ -79,12 +137,12 @@ impl StructColumn {
         true
     }
 
-    pub fn decode(&mut self, r: &mut Reader) -> Result<(), DecodeError> {
+    pub fn decode(&mut self, r: &mut Reader) -> Decoded {
         for (child, name) in self.children.iter_mut().zip(&self.names) {
             // The innermost field that failed names the error.
-            child.decode(r).map_err(|e| match e {
-                DecodeError::Wire(problem) => DecodeError::Field { field: name.clone(), problem },
-                named => named,
+            child.decode(r).map_err(|e| match *e {
+                DecodeError::Wire(problem) => Box::new(DecodeError::Field { field: name.clone(), problem }),
+                named => Box::new(named),
             })?;
         }
         self.len += 1;
@@ -133,24 +191,24 @@ impl Column {
         }
         match layout {
             Layout::Prim(p) => match p {
-                Primitive::Bool => Self::Bool(BooleanBuilder::new()),
-                Primitive::Int8 => Self::I8(Int8Builder::new()),
-                Primitive::UInt8 => Self::U8(UInt8Builder::new()),
-                Primitive::Int16 => Self::I16(Int16Builder::new()),
-                Primitive::UInt16 => Self::U16(UInt16Builder::new()),
-                Primitive::Int32 => Self::I32(Int32Builder::new()),
-                Primitive::UInt32 => Self::U32(UInt32Builder::new()),
-                Primitive::Int64 => Self::I64(Int64Builder::new()),
-                Primitive::UInt64 => Self::U64(UInt64Builder::new()),
-                Primitive::Float32 => Self::F32(Float32Builder::new()),
-                Primitive::Float64 => Self::F64(Float64Builder::new()),
+                Primitive::Bool => Self::Bool(Vec::new()),
+                Primitive::Int8 => Self::I8(Vec::new()),
+                Primitive::UInt8 => Self::U8(Vec::new()),
+                Primitive::Int16 => Self::I16(Vec::new()),
+                Primitive::UInt16 => Self::U16(Vec::new()),
+                Primitive::Int32 => Self::I32(Vec::new()),
+                Primitive::UInt32 => Self::U32(Vec::new()),
+                Primitive::Int64 => Self::I64(Vec::new()),
+                Primitive::UInt64 => Self::U64(Vec::new()),
+                Primitive::Float32 => Self::F32(Vec::new()),
+                Primitive::Float64 => Self::F64(Vec::new()),
             },
-            Layout::String => Self::Utf8(StringBuilder::new(), false),
-            Layout::WString => Self::Utf8(StringBuilder::new(), true),
-            Layout::Bytes => Self::Bytes(BinaryBuilder::new()),
-            Layout::FixedBytes(n) => Self::FixedBytes(FixedSizeBinaryBuilder::new(*n as i32), *n),
-            Layout::Time => Self::Time(TimestampNanosecondBuilder::new().with_timezone("UTC")),
-            Layout::Duration => Self::Duration(DurationNanosecondBuilder::new()),
+            Layout::String => Self::Utf8(VarValues::new(), false),
+            Layout::WString => Self::Utf8(VarValues::new(), true),
+            Layout::Bytes => Self::Bytes(VarValues::new()),
+            Layout::FixedBytes(n) => Self::FixedBytes { values: Vec::new(), width: *n, len: 0 },
+            Layout::Time => Self::Time(Vec::new()),
+            Layout::Duration => Self::Duration(Vec::new()),
             Layout::Struct(fields) => Self::Struct(StructColumn::new(fields)),
             Layout::List(item) => Self::List(Box::new(Column::new(item)), vec![0], (**item).clone()),
             Layout::Fixed(item, n) => Self::Fixed(Box::new(Column::new(item)), *n, (**item).clone()),
@@ -158,29 +216,68 @@ impl Column {
         }
     }
 
-    /// Reads one value of this column's type from the wire.
-    pub fn decode(&mut self, r: &mut Reader) -> Result<(), DecodeError> {
+    fn reserve(&mut self, rows: usize, more: usize) {
         match self {
-            Self::Bool(b) => b.append_value(r.u8()? != 0),
-            Self::I8(b) => b.append_value(r.i8()?),
-            Self::U8(b) => b.append_value(r.u8()?),
-            Self::I16(b) => b.append_value(r.i16()?),
-            Self::U16(b) => b.append_value(r.u16()?),
-            Self::I32(b) => b.append_value(r.i32()?),
-            Self::U32(b) => b.append_value(r.u32()?),
-            Self::I64(b) => b.append_value(r.i64()?),
-            Self::U64(b) => b.append_value(r.u64()?),
-            Self::F32(b) => b.append_value(r.f32()?),
-            Self::F64(b) => b.append_value(r.f64()?),
-            Self::Utf8(b, false) => b.append_value(r.string()?),
-            Self::Utf8(b, true) => b.append_value(r.wstring()?),
-            Self::Bytes(b) => {
-                let n = r.seq_len(1)?;
-                b.append_value(r.take(n)?);
+            Self::Bool(v) => reserve(v, rows, more),
+            Self::I8(v) => reserve(v, rows, more),
+            Self::U8(v) => reserve(v, rows, more),
+            Self::I16(v) => reserve(v, rows, more),
+            Self::U16(v) => reserve(v, rows, more),
+            Self::I32(v) => reserve(v, rows, more),
+            Self::U32(v) => reserve(v, rows, more),
+            Self::I64(v) | Self::Time(v) | Self::Duration(v) => reserve(v, rows, more),
+            Self::U64(v) => reserve(v, rows, more),
+            Self::F32(v) => reserve(v, rows, more),
+            Self::F64(v) => reserve(v, rows, more),
+            Self::Utf8(v, _) | Self::Bytes(v) => v.reserve(rows, more),
+            Self::FixedBytes { values, .. } => reserve(values, rows, more),
+            Self::Struct(s) => s.reserve(rows, more),
+            Self::List(child, offsets, _) => {
+                offsets.reserve((offsets.len() - 1) / rows * more);
+                child.reserve(rows, more);
             }
-            Self::FixedBytes(b, n) => b.append_value(r.take(*n)?).expect("take gives the builder's width"),
-            Self::Time(b) => b.append_value(r.time()?),
-            Self::Duration(b) => b.append_value(r.duration()?),
+            Self::Fixed(child, _, _) => child.reserve(rows, more),
+            Self::Skip(_) => {}
+        }
+    }
+
+    /// Reads one value of this column's type from the wire. Numbers are read here, inlined into
+    /// the loop over a struct's fields (a call per field was a tenth of decoding); the rest in
+    /// `decode_other`.
+    #[inline(always)]
+    pub fn decode(&mut self, r: &mut Reader) -> Decoded {
+        match self {
+            Self::Bool(v) => v.push(r.u8()? != 0),
+            Self::I8(v) => v.push(r.i8()?),
+            Self::U8(v) => v.push(r.u8()?),
+            Self::I16(v) => v.push(r.i16()?),
+            Self::U16(v) => v.push(r.u16()?),
+            Self::I32(v) => v.push(r.i32()?),
+            Self::U32(v) => v.push(r.u32()?),
+            Self::I64(v) => v.push(r.i64()?),
+            Self::U64(v) => v.push(r.u64()?),
+            Self::F32(v) => v.push(r.f32()?),
+            Self::F64(v) => v.push(r.f64()?),
+            Self::Time(v) => v.push(r.time()?),
+            other => other.decode_other(r)?,
+        }
+        Ok(())
+    }
+
+    #[inline(never)]
+    fn decode_other(&mut self, r: &mut Reader) -> Decoded {
+        match self {
+            Self::Utf8(v, false) => v.push(r.string()?.as_bytes()),
+            Self::Utf8(v, true) => v.push(r.wstring()?.as_bytes()),
+            Self::Bytes(v) => {
+                let n = r.seq_len(1)?;
+                v.push(r.take(n)?);
+            }
+            Self::FixedBytes { values, width, len } => {
+                values.extend_from_slice(r.take(*width)?);
+                *len += 1;
+            }
+            Self::Duration(v) => v.push(r.duration()?),
             Self::Struct(s) => s.decode(r)?,
             Self::List(child, offsets, item) => {
                 let n = r.seq_len(min_wire_size(item))?;
@@ -190,12 +287,13 @@ impl Column {
             }
             Self::Fixed(child, n, _) => child.decode_many(r, *n)?,
             Self::Skip(layout) => skip(layout, r)?,
+            _ => unreachable!("numbers are read by decode"),
         }
         Ok(())
     }
 
     /// `n` values in a row: numbers, and structs of numbers, are read as one block.
-    fn decode_many(&mut self, r: &mut Reader, n: usize) -> Result<(), DecodeError> {
+    fn decode_many(&mut self, r: &mut Reader, n: usize) -> Decoded {
         if let Some(size) = self.number_size() {
             let (bytes, big) = r.prim_block(n, size)?;
             self.gather(bytes, size, 0, big);
@@ -226,36 +324,44 @@ impl Column {
     /// Appends the value at `offset` of every `stride`-byte element of `block` (a run of numbers,
     /// `stride` their size, or one field of a run of structs): a number column.
     fn gather(&mut self, block: &[u8], stride: usize, offset: usize, big: bool) {
+        // `$bits`: the integer the value's bytes are read as; `$from` makes the value of it.
         macro_rules! gather {
-            ($b:expr, $t:ty) => {{
-                const N: usize = std::mem::size_of::<$t>();
-                // Stated once, so that the compiler drops the bounds check from every value.
-                assert!(offset + N <= stride, "a field of {N} bytes at {offset} lies inside a {stride}-byte element");
-                let at = |s: &[u8]| -> [u8; N] { s[offset..offset + N].try_into().expect("N bytes") };
-                let values = block.chunks_exact(stride);
-                // SAFETY: `chunks_exact` knows its exact length, as the builder requires; one
-                // reservation and a loop without checks instead of a push per value.
-                unsafe {
-                    if big {
-                        $b.append_trusted_len_iter(values.map(|s| <$t>::from_be_bytes(at(s))));
-                    } else {
-                        $b.append_trusted_len_iter(values.map(|s| <$t>::from_le_bytes(at(s))));
-                    }
+            ($v:expr, $bits:ty, $from:expr) => {{
+                const N: usize = std::mem::size_of::<$bits>();
+                let n = block.len() / stride;
+                // Every read below lies inside the block (`n` whole elements): checked once here,
+                // not per value.
+                assert!(offset + N <= stride, "a field of {N} bytes at {offset} lies inside each {stride}-byte element");
+                // Written into the spare capacity with a pointer stepping by the stride: indexing
+                // as `i * stride` kept the stride in memory and multiplied for every value.
+                $v.reserve(n);
+                let len = $v.len();
+                let slots = &mut $v.spare_capacity_mut()[..n];
+                // SAFETY: value `i` is read from bytes `i * stride + offset ..+ N`, inside the block
+                // as asserted (the pointer after the last value is one stride past it, not read);
+                // unaligned reads, as the wire packs its values.
+                let mut at = unsafe { block.as_ptr().add(offset) };
+                for slot in slots {
+                    let bits = unsafe { std::ptr::read_unaligned(at as *const $bits) };
+                    slot.write($from(if big { <$bits>::from_be(bits) } else { <$bits>::from_le(bits) }));
+                    at = at.wrapping_add(stride);
                 }
+                // SAFETY: the loop wrote the `n` slots after `len`.
+                unsafe { $v.set_len(len + n) };
             }};
         }
         match self {
-            Self::Bool(b) => block.chunks_exact(stride).for_each(|s| b.append_value(s[offset] != 0)),
-            Self::I8(b) => gather!(b, i8),
-            Self::U8(b) => gather!(b, u8),
-            Self::I16(b) => gather!(b, i16),
-            Self::U16(b) => gather!(b, u16),
-            Self::I32(b) => gather!(b, i32),
-            Self::U32(b) => gather!(b, u32),
-            Self::I64(b) => gather!(b, i64),
-            Self::U64(b) => gather!(b, u64),
-            Self::F32(b) => gather!(b, f32),
-            Self::F64(b) => gather!(b, f64),
+            Self::Bool(v) => v.extend(block.chunks_exact(stride).map(|s| s[offset] != 0)),
+            Self::I8(v) => gather!(v, i8, |x: i8| x),
+            Self::U8(v) => gather!(v, u8, |x: u8| x),
+            Self::I16(v) => gather!(v, i16, |x: i16| x),
+            Self::U16(v) => gather!(v, u16, |x: u16| x),
+            Self::I32(v) => gather!(v, i32, |x: i32| x),
+            Self::U32(v) => gather!(v, u32, |x: u32| x),
+            Self::I64(v) => gather!(v, i64, |x: i64| x),
+            Self::U64(v) => gather!(v, u64, |x: u64| x),
+            Self::F32(v) => gather!(v, u32, f32::from_bits),
+            Self::F64(v) => gather!(v, u64, f64::from_bits),
             _ => unreachable!("packed structs hold only fixed-size numbers"),
         }
     }
@@ -264,14 +370,14 @@ impl Column {
     pub fn decode_json(&mut self, v: &Value) -> Result<(), DecodeError> {
         let mismatch = |want: &'static str| DecodeError::json(JsonProblem::Expected { want, found: kind(v) });
         match self {
-            Self::Bool(b) => b.append_value(v.as_bool().ok_or_else(|| mismatch("a boolean"))?),
-            Self::I64(b) => b.append_value(v.as_i64().ok_or_else(|| mismatch("an integer"))?),
-            Self::F64(b) => b.append_value(json_number(v).ok_or_else(|| mismatch("a number"))?),
-            Self::Utf8(b, _) => b.append_value(v.as_str().ok_or_else(|| mismatch("a string"))?),
+            Self::Bool(b) => b.push(v.as_bool().ok_or_else(|| mismatch("a boolean"))?),
+            Self::I64(b) => b.push(v.as_i64().ok_or_else(|| mismatch("an integer"))?),
+            Self::F64(b) => b.push(json_number(v).ok_or_else(|| mismatch("a number"))?),
+            Self::Utf8(b, _) => b.push(v.as_str().ok_or_else(|| mismatch("a string"))?.as_bytes()),
             Self::Bytes(b) => {
                 let s = v.as_str().ok_or_else(|| mismatch("a base64 string"))?;
                 let bytes = base64::engine::general_purpose::STANDARD.decode(s).map_err(|e| DecodeError::json(JsonProblem::Base64(e)))?;
-                b.append_value(bytes);
+                b.push(&bytes);
             }
             Self::Struct(s) => s.decode_json(v)?,
             Self::List(child, offsets, _) => {
@@ -289,22 +395,33 @@ impl Column {
 
     pub fn finish(&mut self) -> ArrayRef {
         match self {
-            Self::Bool(b) => Arc::new(b.finish()),
-            Self::I8(b) => Arc::new(b.finish()),
-            Self::U8(b) => Arc::new(b.finish()),
-            Self::I16(b) => Arc::new(b.finish()),
-            Self::U16(b) => Arc::new(b.finish()),
-            Self::I32(b) => Arc::new(b.finish()),
-            Self::U32(b) => Arc::new(b.finish()),
-            Self::I64(b) => Arc::new(b.finish()),
-            Self::U64(b) => Arc::new(b.finish()),
-            Self::F32(b) => Arc::new(b.finish()),
-            Self::F64(b) => Arc::new(b.finish()),
-            Self::Utf8(b, _) => Arc::new(b.finish()),
-            Self::Bytes(b) => Arc::new(b.finish()),
-            Self::FixedBytes(b, _) => Arc::new(b.finish()),
-            Self::Time(b) => Arc::new(b.finish()),
-            Self::Duration(b) => Arc::new(b.finish()),
+            Self::Bool(v) => Arc::new(BooleanArray::from(std::mem::take(v))),
+            Self::I8(v) => primitive::<Int8Type>(v),
+            Self::U8(v) => primitive::<UInt8Type>(v),
+            Self::I16(v) => primitive::<Int16Type>(v),
+            Self::U16(v) => primitive::<UInt16Type>(v),
+            Self::I32(v) => primitive::<Int32Type>(v),
+            Self::U32(v) => primitive::<UInt32Type>(v),
+            Self::I64(v) => primitive::<Int64Type>(v),
+            Self::U64(v) => primitive::<UInt64Type>(v),
+            Self::F32(v) => primitive::<Float32Type>(v),
+            Self::F64(v) => primitive::<Float64Type>(v),
+            Self::Utf8(v, _) => {
+                let (offsets, bytes) = v.take();
+                // SAFETY: every value pushed was a `&str`, so each one, and all of them, are UTF-8.
+                Arc::new(unsafe { StringArray::new_unchecked(offsets, bytes, None) })
+            }
+            Self::Bytes(v) => {
+                let (offsets, bytes) = v.take();
+                Arc::new(BinaryArray::new(offsets, bytes, None))
+            }
+            Self::FixedBytes { values, width, len } => {
+                let values = Buffer::from_vec(std::mem::take(values));
+                let array = FixedSizeBinaryArray::try_new_with_len(*width as i32, values, None, std::mem::take(len));
+                Arc::new(array.expect("width bytes a value"))
+            }
+            Self::Time(v) => Arc::new(TimestampNanosecondArray::new(ScalarBuffer::from(std::mem::take(v)), None).with_timezone("UTC")),
+            Self::Duration(v) => Arc::new(DurationNanosecondArray::new(ScalarBuffer::from(std::mem::take(v)), None)),
             Self::Struct(s) => s.finish(),
             Self::List(child, offsets, item) => {
                 let values = child.finish();
@@ -324,7 +441,7 @@ impl Column {
 
 /// Reads past a value made only of messages without fields: their CDR dummy bytes and the
 /// sequence counts around them.
-fn skip(layout: &Layout, r: &mut Reader) -> Result<(), DecodeError> {
+fn skip(layout: &Layout, r: &mut Reader) -> Decoded {
     match layout {
         Layout::Empty => r.empty_message()?,
         Layout::Struct(fields) => {
@@ -397,33 +514,43 @@ mod tests {
         list.as_list::<i32>().values().as_struct().column(i)
     }
 
-    /// Little-endian CDR as a writer lays it out: members aligned to their size from the end of
-    /// the header, the first struct of a run aligned to its first member.
+    /// CDR as a writer lays it out, little- and big-endian (headers 0, 1 and 0, 0): members
+    /// aligned to their size from the end of the header, the first struct of a run aligned to its
+    /// first member.
     #[test]
     fn runs_of_number_structs_read_as_blocks_match_their_cdr_layout() {
-        let mut b = vec![0, 1, 0, 0];
-        b.extend(2u32.to_le_bytes());
-        for v in [1u16, 2, 3, 4, 5, 6] {
-            b.extend(v.to_le_bytes());
+        for big in [false, true] {
+            let mut b = vec![0, u8::from(!big), 0, 0];
+            macro_rules! put {
+                ($v:expr) => {
+                    b.extend(if big { $v.to_be_bytes() } else { $v.to_le_bytes() })
+                };
+            }
+            put!(2u32);
+            for v in [1u16, 2, 3, 0x0102, 0xfffe, 6] {
+                put!(v);
+            }
+            // Offset 16: the count, then 4 bytes of padding before the first float64 at 24.
+            put!(1u32);
+            b.extend([0; 4]);
+            for v in [0.5f64, -1.5, 2.25] {
+                put!(v);
+            }
+            put!(2u32);
+            for (a, v) in [(7u8, 70000u32), (8, 0x0102_0304)] {
+                b.push(a);
+                b.extend([0; 3]);
+                put!(v);
+            }
+            let cols = decode("cdr", "ros2msg", &b);
+            assert_eq!(field(&cols[0], 0).as_primitive::<UInt16Type>().values(), &[1, 0x0102], "big endian: {big}");
+            assert_eq!(field(&cols[0], 1).as_primitive::<UInt16Type>().values(), &[2, 0xfffe]);
+            assert_eq!(field(&cols[0], 2).as_primitive::<UInt16Type>().values(), &[3, 6]);
+            assert_eq!(field(&cols[1], 1).as_primitive::<Float64Type>().values(), &[-1.5]);
+            assert_eq!(field(&cols[1], 2).as_primitive::<Float64Type>().values(), &[2.25]);
+            assert_eq!(field(&cols[2], 0).as_primitive::<UInt8Type>().values(), &[7, 8]);
+            assert_eq!(field(&cols[2], 1).as_primitive::<UInt32Type>().values(), &[70000, 0x0102_0304]);
         }
-        // Offset 16: the count, then 4 bytes of padding before the first float64 at 24.
-        b.extend(1u32.to_le_bytes());
-        b.extend([0; 4]);
-        for v in [0.5f64, -1.5, 2.25] {
-            b.extend(v.to_le_bytes());
-        }
-        b.extend(2u32.to_le_bytes());
-        for (a, v) in [(7u8, 70000u32), (8, 80000)] {
-            b.push(a);
-            b.extend([0; 3]);
-            b.extend(v.to_le_bytes());
-        }
-        let cols = decode("cdr", "ros2msg", &b);
-        assert_eq!(field(&cols[0], 1).as_primitive::<UInt16Type>().values(), &[2, 5]);
-        assert_eq!(field(&cols[0], 2).as_primitive::<UInt16Type>().values(), &[3, 6]);
-        assert_eq!(field(&cols[1], 2).as_primitive::<Float64Type>().values(), &[2.25]);
-        assert_eq!(field(&cols[2], 0).as_primitive::<UInt8Type>().values(), &[7, 8]);
-        assert_eq!(field(&cols[2], 1).as_primitive::<UInt32Type>().values(), &[70000, 80000]);
     }
 
     /// ROS1 packs members without padding.

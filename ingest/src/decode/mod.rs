@@ -66,6 +66,12 @@ pub enum JsonProblem {
     Unsupported,
 }
 
+impl From<WireError> for Box<DecodeError> {
+    fn from(problem: WireError) -> Self {
+        Box::new(DecodeError::Wire(problem))
+    }
+}
+
 impl DecodeError {
     pub(crate) fn json(problem: JsonProblem) -> Self {
         Self::Json { path: String::new(), problem }
@@ -155,7 +161,7 @@ impl Codec {
         match self {
             Codec::Ros1(_) => {
                 let mut r = Reader::ros1(data);
-                rows.decode(&mut r)?;
+                rows.decode(&mut r).map_err(|e| *e)?;
                 trailing(r.remaining())
             }
             Codec::Cdr(_) => {
@@ -164,7 +170,7 @@ impl Codec {
                     // A top-level message without fields still carries its dummy octet.
                     r.empty_message()?;
                 }
-                rows.decode(&mut r)?;
+                rows.decode(&mut r).map_err(|e| *e)?;
                 trailing(r.leftover_beyond_padding())
             }
             Codec::Json(_) => {
@@ -173,7 +179,7 @@ impl Codec {
             }
             Codec::Raw { .. } => {
                 if let column::Column::Bytes(b) = &mut rows.children[0] {
-                    b.append_value(data);
+                    b.push(data);
                 }
                 rows.len += 1;
                 Ok(())

@@ -4,6 +4,7 @@
 //! while only appending the finished chunks is sequential.
 
 use std::fs::File;
+use std::io::BufWriter;
 use std::sync::Arc;
 
 use arrow::array::{Array, ArrayRef, AsArray, FixedSizeListArray, ListArray, RecordBatch, StructArray};
@@ -51,7 +52,7 @@ impl LeafWriter {
 }
 
 pub struct TableFile {
-    file: SerializedFileWriter<File>,
+    file: SerializedFileWriter<BufWriter<File>>,
     factory: ArrowRowGroupWriterFactory,
     fields: Vec<FieldRef>,
     /// Per leaf column: its top-level field and its place among that field's leaves.
@@ -67,10 +68,17 @@ pub struct TableFile {
 /// Rows leveled at once: bounds the levels held per worker.
 const PIECE_ROWS: usize = 4096;
 
+/// What a table file gathers before writing to the disk.
+const WRITE_BUFFER_BYTES: usize = 1 << 20;
+
 impl TableFile {
     pub fn create(f: File, schema: SchemaRef, properties: WriterProperties, clock: WorkClock) -> Result<Self, ParquetError> {
         // The ArrowWriter adds the Arrow schema to the footer exactly as readers expect it.
         let fields: Vec<FieldRef> = schema.fields().iter().cloned().collect();
+        // Parquet's own buffer is 8 KiB and column chunks are copied into it in 8 KiB pieces: each
+        // became a write at an unaligned offset, for which the kernel zeroed the rest of a new
+        // block first (1.5 % of an MCAP ingest). Gathered to a MiB, the writes are few and large.
+        let f = BufWriter::with_capacity(WRITE_BUFFER_BYTES, f);
         let (file, factory) = ArrowWriter::try_new(f, schema, Some(properties.clone()))?.into_serialized_writer()?;
         let descr = file.schema_descr();
         let mut leaves: Vec<(usize, usize)> = Vec::with_capacity(descr.num_columns());

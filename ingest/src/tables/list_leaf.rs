@@ -3,11 +3,14 @@
 //! each leaf's repetition and definition levels value by value and run-length encodes them one
 //! at a time: a sixth of an MCAP ingest's instructions. Here the levels come as runs straight
 //! from the list offsets, the values are byte-stream split straight from the leaf's array, and
-//! each page is compressed with zstd as arrow-rs does, so the file holds what arrow-rs would
-//! write for these properties (no statistics on list leaves, BYTE_STREAM_SPLIT, v1 data pages
-//! cut at rows, an offset index). Leaves that fit none of this (nullable, strings, booleans,
+//! each page is compressed with zstd at the properties' level (its match finder's table made
+//! smaller, see [`ZSTD_HASH_LOG`]), so the file holds what arrow-rs would write for these
+//! properties, page for page once decompressed (no statistics on list leaves, BYTE_STREAM_SPLIT,
+//! v1 data pages cut at rows, an offset index). Leaves that fit none of this (nullable, strings, booleans,
 //! other properties) keep arrow-rs's writer.
 
+use std::mem::MaybeUninit;
+use std::ops::Range;
 use std::sync::Arc;
 
 use arrow::array::{Array, ArrayRef, AsArray};
@@ -123,6 +126,7 @@ impl Levels {
         Self { out: Vec::new(), run_value: 0, run_len: 0 }
     }
 
+    #[inline(always)]
     fn push(&mut self, value: u8, count: usize) {
         if count == 0 {
             return;
@@ -208,13 +212,12 @@ impl ListLeaf {
 
     /// A writer for this leaf's chunk in a row group.
     pub fn writer(self: &Arc<Self>) -> ListLeafWriter {
-        let width = self.leaf.width();
         ListLeafWriter {
             plan: self.clone(),
             rep: Levels::new(),
             def: Levels::new(),
-            // Sized for a page once: growing them copied each stream's bytes again.
-            streams: (0..width).map(|_| Vec::with_capacity(self.page_bytes / width + 1024)).collect(),
+            values: Vec::new(),
+            values_in_page: 0,
             levels_in_page: 0,
             rows_in_page: 0,
             body: Vec::with_capacity(self.page_bytes + self.page_bytes / 8),
@@ -232,8 +235,11 @@ pub struct ListLeafWriter {
     // The page in progress.
     rep: Levels,
     def: Levels,
-    /// The values' bytes, byte-stream split: one stream per byte of the physical value.
-    streams: Vec<Vec<u8>>,
+    /// The page's values: ranges of leaf arrays, split into the page's byte streams only when
+    /// it is written, straight into place (split into streams of their own first, every value
+    /// was copied once more to join them).
+    values: Vec<(ArrayRef, Range<usize>)>,
+    values_in_page: usize,
     levels_in_page: usize,
     rows_in_page: usize,
     body: Vec<u8>,
@@ -258,25 +264,30 @@ impl ListLeafWriter {
             0 => Ok(()),
             _ => Err(ParquetError::General(format!("{} holds nulls where its schema has none", plan.descr.path()))),
         };
-        let mut lists = Vec::with_capacity(plan.steps.len());
-        let mut array: &dyn Array = column.as_ref();
+        // The arrays from the column down to its leaf, then the lists among them.
+        let mut chain: Vec<ArrayRef> = vec![Arc::clone(column)];
         for step in &plan.steps {
+            let array = chain.last().expect("the column");
             no_nulls(array)?;
-            array = match *step {
-                Step::Child(i) => array.as_struct().column(i).as_ref(),
-                Step::List => {
-                    let l = array.as_list::<i32>();
-                    lists.push(Lists::Offsets(l.value_offsets()));
-                    l.values().as_ref()
-                }
-                Step::Fixed(n) => {
-                    lists.push(Lists::Fixed(n));
-                    array.as_fixed_size_list().values().as_ref()
-                }
+            let next = match *step {
+                Step::Child(i) => array.as_struct().column(i),
+                Step::List => array.as_list::<i32>().values(),
+                Step::Fixed(_) => array.as_fixed_size_list().values(),
             };
+            chain.push(Arc::clone(next));
         }
-        no_nulls(array)?;
-        let values = array;
+        let values = chain.last().expect("the leaf");
+        no_nulls(values)?;
+        let lists: Vec<Lists> = plan
+            .steps
+            .iter()
+            .zip(&chain)
+            .filter_map(|(step, array)| match *step {
+                Step::Child(_) => None,
+                Step::List => Some(Lists::Offsets(array.as_list::<i32>().value_offsets())),
+                Step::Fixed(n) => Some(Lists::Fixed(n)),
+            })
+            .collect();
         let rows = column.len();
         let mut row = 0;
         while row < rows {
@@ -300,64 +311,118 @@ impl ListLeafWriter {
     }
 
     fn estimated_page_bytes(&self) -> usize {
-        self.streams[0].len() * self.streams.len() + self.rep.len() + self.def.len()
+        self.values_in_page * self.plan.leaf.width() + self.rep.len() + self.def.len()
     }
 
     /// The levels of lists `lo..hi` at list depth `depth` (rows at depth 0): the first gets
     /// repetition level `first_rep`, the others `rest_rep`.
     fn levels(&mut self, lists: &[Lists], depth: usize, lo: usize, hi: usize, first_rep: u8, rest_rep: u8) {
         let level = depth as u8 + 1;
-        let innermost = depth + 1 == lists.len();
+        if depth + 1 == lists.len() {
+            // The innermost lists, in one loop over their lengths.
+            let mut rep = first_rep;
+            match lists[depth] {
+                Lists::Offsets(o) => {
+                    for w in o[lo..=hi].windows(2) {
+                        self.innermost_list(rep, level, (w[1] - w[0]) as usize);
+                        rep = rest_rep;
+                    }
+                }
+                Lists::Fixed(n) => {
+                    for _ in lo..hi {
+                        self.innermost_list(rep, level, n);
+                        rep = rest_rep;
+                    }
+                }
+            }
+            return;
+        }
         for i in lo..hi {
             let rep = if i == lo { first_rep } else { rest_rep };
             let (a, b) = lists[depth].items(i);
             if a == b {
-                // An empty list: one level, defined down to the list above it.
-                self.rep.push(rep, 1);
-                self.def.push(depth as u8, 1);
-                self.levels_in_page += 1;
-            } else if innermost {
-                self.rep.push(rep, 1);
-                self.rep.push(level, b - a - 1);
-                self.def.push(level, b - a);
-                self.levels_in_page += b - a;
+                self.empty_list(rep, depth as u8);
             } else {
                 self.levels(lists, depth + 1, a, b, rep, level);
             }
         }
     }
 
-    /// Splits the values `first..end` of the leaf array into the page's byte streams.
-    fn push_values(&mut self, values: &dyn Array, first: usize, end: usize) {
-        if first >= end {
+    /// The levels of an innermost list of `n` items at `level`: its first item repeats at `rep`,
+    /// the rest at the list's own level.
+    #[inline(always)]
+    fn innermost_list(&mut self, rep: u8, level: u8, n: usize) {
+        if n == 0 {
+            self.empty_list(rep, level - 1);
             return;
         }
-        let streams = &mut self.streams;
-        match self.plan.leaf {
-            Leaf::I8 => split(streams, &values.as_primitive::<types::Int8Type>().values()[first..end], |v| v as i32 as u32 as u64),
-            Leaf::I16 => split(streams, &values.as_primitive::<types::Int16Type>().values()[first..end], |v| v as i32 as u32 as u64),
-            Leaf::I32 => split(streams, &values.as_primitive::<types::Int32Type>().values()[first..end], |v| v as u32 as u64),
-            Leaf::I64 => split(streams, &values.as_primitive::<types::Int64Type>().values()[first..end], |v| v as u64),
-            Leaf::U8 => split(streams, &values.as_primitive::<types::UInt8Type>().values()[first..end], |v| v as u64),
-            Leaf::U16 => split(streams, &values.as_primitive::<types::UInt16Type>().values()[first..end], |v| v as u64),
-            Leaf::U32 => split(streams, &values.as_primitive::<types::UInt32Type>().values()[first..end], |v| v as u64),
-            Leaf::U64 => split(streams, &values.as_primitive::<types::UInt64Type>().values()[first..end], |v| v),
-            Leaf::F32 => split(streams, &values.as_primitive::<types::Float32Type>().values()[first..end], |v| v.to_bits() as u64),
-            Leaf::F64 => split(streams, &values.as_primitive::<types::Float64Type>().values()[first..end], |v| v.to_bits()),
+        self.rep.push(rep, 1);
+        self.rep.push(level, n - 1);
+        self.def.push(level, n);
+        self.levels_in_page += n;
+    }
+
+    /// An empty list: one level, defined down to the list above it.
+    #[inline(always)]
+    fn empty_list(&mut self, rep: u8, defined: u8) {
+        self.rep.push(rep, 1);
+        self.def.push(defined, 1);
+        self.levels_in_page += 1;
+    }
+
+    /// Adds the values `first..end` of the leaf array to the page.
+    fn push_values(&mut self, values: &ArrayRef, first: usize, end: usize) {
+        if first < end {
+            self.values.push((Arc::clone(values), first..end));
+            self.values_in_page += end - first;
         }
+    }
+
+    /// Byte-stream splits the page's values into `streams` (as many bytes as the page's values
+    /// take, not yet written: zeroing them first cost as much as the copy this saves), byte `k`
+    /// of the value at `i` to `streams[k * values + i]`, every byte written once.
+    fn split_values(&mut self, streams: &mut [MaybeUninit<u8>]) {
+        let n = self.values_in_page;
+        if n == 0 {
+            return;
+        }
+        let mut at = 0;
+        for (values, range) in self.values.drain(..) {
+            let len = range.len();
+            match self.plan.leaf {
+                Leaf::I8 => split(streams, n, at, &values.as_primitive::<types::Int8Type>().values()[range], |v| v as i32 as u32),
+                Leaf::I16 => split(streams, n, at, &values.as_primitive::<types::Int16Type>().values()[range], |v| v as i32 as u32),
+                Leaf::I32 => split(streams, n, at, &values.as_primitive::<types::Int32Type>().values()[range], |v| v as u32),
+                Leaf::I64 => split(streams, n, at, &values.as_primitive::<types::Int64Type>().values()[range], |v| v as u64),
+                Leaf::U8 => split(streams, n, at, &values.as_primitive::<types::UInt8Type>().values()[range], |v| v as u32),
+                Leaf::U16 => split(streams, n, at, &values.as_primitive::<types::UInt16Type>().values()[range], |v| v as u32),
+                Leaf::U32 => split(streams, n, at, &values.as_primitive::<types::UInt32Type>().values()[range], |v| v),
+                Leaf::U64 => split(streams, n, at, &values.as_primitive::<types::UInt64Type>().values()[range], |v| v),
+                Leaf::F32 => split(streams, n, at, &values.as_primitive::<types::Float32Type>().values()[range], |v| v.to_bits()),
+                Leaf::F64 => split(streams, n, at, &values.as_primitive::<types::Float64Type>().values()[range], |v| v.to_bits()),
+            }
+            at += len;
+        }
+        assert_eq!(at, n, "the page's value ranges hold the values it counts");
+        self.values_in_page = 0;
     }
 
     fn flush_page(&mut self) -> Result<(), ParquetError> {
         if self.levels_in_page == 0 {
             return Ok(());
         }
-        self.body.clear();
-        self.rep.finish_into(&mut self.body);
-        self.def.finish_into(&mut self.body);
-        for stream in &mut self.streams {
-            self.body.extend_from_slice(stream);
-            stream.clear();
-        }
+        let mut body = std::mem::take(&mut self.body);
+        body.clear();
+        self.rep.finish_into(&mut body);
+        self.def.finish_into(&mut body);
+        let levels = body.len();
+        let values = self.values_in_page * self.plan.leaf.width();
+        body.reserve(values);
+        self.split_values(&mut body.spare_capacity_mut()[..values]);
+        // SAFETY: `split_values` wrote every byte of the values' streams (it checks that its
+        // ranges held as many values as the page counts).
+        unsafe { body.set_len(levels + values) };
+        self.body = body;
         let compressed = zstd_compress(&self.body, self.plan.zstd.compression_level()).map_err(|e| ParquetError::External(Box::new(e)))?;
         let page = Page::DataPage {
             buf: Bytes::from(compressed),
@@ -514,11 +579,33 @@ fn walk_down(field: &Field, leaf: usize, steps: &mut Vec<Step>) -> Option<Leaf> 
     }
 }
 
-/// Appends `values`, each as its physical little-endian bytes, byte `k` to `streams[k]`.
-fn split<T: Copy>(streams: &mut [Vec<u8>], values: &[T], bits: impl Fn(T) -> u64) {
-    for (k, stream) in streams.iter_mut().enumerate() {
-        let shift = 8 * k;
-        stream.extend(values.iter().map(|&v| (bits(v) >> shift) as u8));
+/// Writes `values`, the page's from `at` on, each as its physical little-endian bytes: byte `k`
+/// into stream `k` of `streams` (`n` bytes each, one for every value of the page). Shifted at
+/// the physical width (not widened to 64 bits), so that the loops vectorise.
+fn split<T: Copy, P: Physical>(streams: &mut [MaybeUninit<u8>], n: usize, at: usize, values: &[T], bits: impl Fn(T) -> P) {
+    for (k, stream) in streams.chunks_exact_mut(n).enumerate() {
+        for (byte, &v) in stream[at..at + values.len()].iter_mut().zip(values) {
+            byte.write(bits(v).byte(k));
+        }
+    }
+}
+
+/// Parquet's physical integers (and the bits of its floats).
+trait Physical: Copy {
+    fn byte(self, k: usize) -> u8;
+}
+
+impl Physical for u32 {
+    #[inline(always)]
+    fn byte(self, k: usize) -> u8 {
+        (self >> (8 * k)) as u8
+    }
+}
+
+impl Physical for u64 {
+    #[inline(always)]
+    fn byte(self, k: usize) -> u8 {
+        (self >> (8 * k)) as u8
     }
 }
 
@@ -527,11 +614,22 @@ thread_local! {
     static ZSTD: std::cell::RefCell<Option<(i32, zstd::bulk::Compressor<'static>)>> = const { std::cell::RefCell::new(None) };
 }
 
+/// The hash table of zstd's match finder, 2^8 entries instead of level 1's 2^13 for a page of
+/// over 256 KiB: a byte-split page's streams repeat at short distances (sign and exponent bytes,
+/// high bytes), which a small table finds as well, and it stays in the L1 cache. On the ingest
+/// benchmark's pages (zstd's own benchmark, `zstd -b1 --zstd=hlog=8`): compression 1.3-1.8x as
+/// fast, the pages 0.5 % smaller. Readers see ordinary zstd frames.
+const ZSTD_HASH_LOG: u32 = 8;
+
 fn zstd_compress(data: &[u8], level: i32) -> std::io::Result<Vec<u8>> {
     ZSTD.with_borrow_mut(|slot| {
         let compressor = match slot {
             Some((l, c)) if *l == level => c,
-            _ => &mut slot.insert((level, zstd::bulk::Compressor::new(level)?)).1,
+            _ => {
+                let mut compressor = zstd::bulk::Compressor::new(level)?;
+                compressor.set_parameter(zstd::stream::raw::CParameter::HashLog(ZSTD_HASH_LOG))?;
+                &mut slot.insert((level, compressor)).1
+            }
         };
         compressor.compress(data)
     })

@@ -13,6 +13,7 @@ pub mod reader;
 use std::collections::HashMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use arrow::array::{ArrayRef, AsArray, RecordBatch, TimestampNanosecondArray, UInt32Array};
@@ -102,6 +103,8 @@ pub struct Table {
     run_end: Option<i64>,
     /// The table set's encoding time, which its files add to.
     clock: WorkClock,
+    /// Rows of this table in the unit decoded last (see [`TableShape::rows_per_unit`]).
+    rows_per_unit: Arc<AtomicUsize>,
 }
 
 fn arrow_schema(codec: &Codec, publish_time: bool) -> SchemaRef {
@@ -295,6 +298,14 @@ impl TableRows {
         Self { body: codec.new_rows(), log_time: Vec::new(), publish_time: Vec::new(), kept: Vec::new() }
     }
 
+    /// Makes room for `more` rows like those held now.
+    pub fn reserve(&mut self, more: usize) {
+        self.body.reserve(self.log_time.len(), more);
+        self.log_time.reserve(more);
+        self.publish_time.reserve(more);
+        self.kept.reserve(more);
+    }
+
     pub fn is_empty(&self) -> bool {
         self.log_time.is_empty()
     }
@@ -306,11 +317,23 @@ pub struct TableShape {
     pub codec: Arc<Codec>,
     schema: SchemaRef,
     has_publish_time: bool,
+    /// How many rows the unit decoded last held, shared by every worker: units of one recording
+    /// hold about as many of a table's messages each, so a unit's rows are sized for that many
+    /// once its first message is decoded.
+    rows_per_unit: Arc<AtomicUsize>,
 }
 
 impl TableShape {
     pub fn new_rows(&self) -> TableRows {
         TableRows::new(&self.codec)
+    }
+
+    pub fn rows_per_unit(&self) -> usize {
+        self.rows_per_unit.load(Ordering::Relaxed)
+    }
+
+    pub fn set_rows_per_unit(&self, rows: usize) {
+        self.rows_per_unit.store(rows, Ordering::Relaxed);
     }
 
     /// The rows as one record batch in log-time order (stable for equal times); None when empty.
@@ -453,6 +476,7 @@ impl TableSet {
             runs: Vec::new(),
             run_end: None,
             clock: self.encode_clock.clone(),
+            rows_per_unit: Arc::default(),
         });
         self.by_key.insert(key, self.tables.len() - 1);
         Ok(self.tables.len() - 1)
@@ -473,7 +497,7 @@ impl TableSet {
     /// What a worker needs to make a table's record batches.
     pub fn shape(&self, table: usize) -> TableShape {
         let t = &self.tables[table];
-        TableShape { codec: t.codec.clone(), schema: t.schema.clone(), has_publish_time: t.has_publish_time }
+        TableShape { codec: t.codec.clone(), schema: t.schema.clone(), has_publish_time: t.has_publish_time, rows_per_unit: t.rows_per_unit.clone() }
     }
 
     /// Whether these rows start before the rows the table holds end, so that [`TableSet::append`]
