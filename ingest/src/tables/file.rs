@@ -1,6 +1,6 @@
 //! A table's Parquet file with its column chunks encoded on the pool's workers: each leaf column
-//! of the row group in progress has its own writer (taxel's for numbers inside lists, arrow-rs's
-//! for the rest), so the leaves of every table encode (levels, pages, compression) side by side
+//! of the row group in progress has its own writer (taxel's for non-null numbers, in lists or
+//! not, arrow-rs's for the rest), so the leaves of every table encode (levels, pages, compression) side by side
 //! while only appending the finished chunks is sequential.
 
 use std::fs::File;
@@ -17,35 +17,35 @@ use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;
 use rayon::prelude::*;
 
-use super::list_leaf::{ListLeaf, ListLeafWriter, Pages};
+use super::number_leaf::{NumberLeaf, NumberLeafWriter, Pages};
 use crate::recording::WorkClock;
 
-/// A leaf column's writer for the row group in progress: taxel's for numbers inside lists,
-/// arrow-rs's for the rest.
+/// A leaf column's writer for the row group in progress: taxel's for non-null numbers, arrow-rs's
+/// for the rest.
 enum LeafWriter {
     Arrow(ArrowColumnWriter),
-    List(Box<ListLeafWriter>),
+    Number(Box<NumberLeafWriter>),
 }
 
 enum LeafChunk {
     Arrow(ArrowColumnChunk),
-    List(Pages, ColumnCloseResult),
+    Number(Pages, ColumnCloseResult),
 }
 
 impl LeafWriter {
     fn estimated_total_bytes(&self) -> usize {
         match self {
             LeafWriter::Arrow(w) => w.get_estimated_total_bytes(),
-            LeafWriter::List(w) => w.estimated_total_bytes(),
+            LeafWriter::Number(w) => w.estimated_total_bytes(),
         }
     }
 
     fn close(self) -> Result<LeafChunk, ParquetError> {
         Ok(match self {
             LeafWriter::Arrow(w) => LeafChunk::Arrow(w.close()?),
-            LeafWriter::List(w) => {
+            LeafWriter::Number(w) => {
                 let (data, close) = w.close()?;
-                LeafChunk::List(data, close)
+                LeafChunk::Number(data, close)
             }
         })
     }
@@ -58,7 +58,7 @@ pub struct TableFile {
     /// Per leaf column: its top-level field and its place among that field's leaves.
     leaves: Vec<(usize, usize)>,
     /// Per leaf column: how taxel's writer writes it, if it does.
-    list_leaves: Vec<Option<Arc<ListLeaf>>>,
+    number_leaves: Vec<Option<Arc<NumberLeaf>>>,
     /// The row group in progress, a writer per leaf column; None between row groups.
     columns: Option<Vec<LeafWriter>>,
     /// Worker time spent encoding, shared by every file of a table set.
@@ -87,8 +87,8 @@ impl TableFile {
             let before = leaves.iter().filter(|(f, _)| *f == field).count();
             leaves.push((field, before));
         }
-        let list_leaves = leaves.iter().enumerate().map(|(i, &(field, offset))| ListLeaf::for_leaf(&fields[field], offset, descr.column(i), &properties).map(Arc::new)).collect();
-        Ok(Self { file, factory, fields, leaves, list_leaves, columns: None, clock })
+        let number_leaves = leaves.iter().enumerate().map(|(i, &(field, offset))| NumberLeaf::for_leaf(&fields[field], offset, descr.column(i), &properties).map(Arc::new)).collect();
+        Ok(Self { file, factory, fields, leaves, number_leaves, columns: None, clock })
     }
 
     /// Bytes the row group in progress holds once encoded (as `ArrowWriter::in_progress_size`).
@@ -99,11 +99,11 @@ impl TableFile {
     fn open_row_group(&mut self) -> Result<(), ParquetError> {
         if self.columns.is_none() {
             let index = self.file.flushed_row_groups().len();
-            let writers = self.factory.create_column_writers(index)?.into_iter().zip(&self.list_leaves);
+            let writers = self.factory.create_column_writers(index)?.into_iter().zip(&self.number_leaves);
             self.columns = Some(
                 writers
                     .map(|(arrow, list)| match list {
-                        Some(list) => LeafWriter::List(Box::new(list.writer())),
+                        Some(list) => LeafWriter::Number(Box::new(list.writer())),
                         None => LeafWriter::Arrow(arrow),
                     })
                     .collect(),
@@ -118,7 +118,7 @@ impl TableFile {
         for chunk in chunks {
             match chunk {
                 LeafChunk::Arrow(chunk) => chunk.append_to_row_group(&mut row_group)?,
-                LeafChunk::List(data, close) => row_group.append_column(&data, close)?,
+                LeafChunk::Number(data, close) => row_group.append_column(&data, close)?,
             }
         }
         row_group.close()?;
@@ -148,7 +148,7 @@ pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)]) -> Result<(),
     work.into_par_iter().try_for_each(|(i, writer, field_ref, field, offset, batches, clock)| {
         let write = || -> Result<(), ParquetError> {
             let writer = match writer {
-                LeafWriter::List(list) => return batches.iter().try_for_each(|batch| list.write(batch.column(field))),
+                LeafWriter::Number(list) => return batches.iter().try_for_each(|batch| list.write(batch.column(field))),
                 LeafWriter::Arrow(writer) => writer,
             };
             for batch in batches {

@@ -7,7 +7,7 @@
 //! so memory stays bounded by a row group per run.
 
 mod file;
-mod list_leaf;
+mod number_leaf;
 pub mod reader;
 
 use std::collections::HashMap;

@@ -1,13 +1,15 @@
-//! The column chunk of a number inside lists (taxels, forces, covariances: most of a tactile
-//! recording's bytes), encoded here instead of by arrow-rs's column writer. That writer computes
-//! each leaf's repetition and definition levels value by value and run-length encodes them one
-//! at a time: a sixth of an MCAP ingest's instructions. Here the levels come as runs straight
-//! from the list offsets, the values are byte-stream split straight from the leaf's array, and
-//! each page is compressed with zstd at the properties' level (its match finder's table made
-//! smaller, see [`ZSTD_HASH_LOG`]), so the file holds what arrow-rs would write for these
-//! properties, page for page once decompressed (no statistics on list leaves, BYTE_STREAM_SPLIT,
-//! v1 data pages cut at rows, an offset index). Leaves that fit none of this (nullable, strings, booleans,
-//! other properties) keep arrow-rs's writer.
+//! The column chunk of a non-null number (taxels, forces, covariances inside lists: most of a
+//! tactile recording's bytes; stamps, log times and vector components outside them), encoded here
+//! instead of by arrow-rs's column writer. That writer computes each leaf's repetition and
+//! definition levels value by value and run-length encodes them one at a time: a sixth of an
+//! MCAP ingest's instructions; and it passes every scalar through its generic value encoder and
+//! statistics. Here the levels come as runs straight from the list offsets, the values are
+//! byte-stream split straight from the leaf's array, and each page is compressed with zstd at the
+//! properties' level (its match finder's table made smaller, see [`ZSTD_HASH_LOG`]), so the file
+//! holds what arrow-rs would write for these properties once decompressed (BYTE_STREAM_SPLIT, v1
+//! data pages cut at rows, an offset index; no statistics on list leaves, and on scalars the
+//! chunk's min/max and the column index of the pages' as arrow-rs computes them). Leaves that fit
+//! none of this (nullable, strings, booleans, other properties) keep arrow-rs's writer.
 
 use std::mem::MaybeUninit;
 use std::ops::Range;
@@ -16,13 +18,15 @@ use std::sync::Arc;
 use arrow::array::{Array, ArrayRef, AsArray};
 use arrow::datatypes::{self as types, DataType, Field};
 use bytes::Bytes;
-use parquet::basic::{Compression, Encoding, EncodingMask, PageType, Type as PhysicalType, ZstdLevel};
+use parquet::basic::{BoundaryOrder, Compression, Encoding, EncodingMask, PageType, Type as PhysicalType, ZstdLevel};
 use parquet::column::page::{CompressedPage, Page, PageWriter};
 use parquet::column::writer::ColumnCloseResult;
 use parquet::errors::ParquetError;
-use parquet::file::metadata::{ColumnChunkMetaData, OffsetIndexBuilder, PageEncodingStats};
+use parquet::file::metadata::{ColumnChunkMetaData, ColumnIndexBuilder, OffsetIndexBuilder, PageEncodingStats};
+use parquet::file::page_index::column_index::ColumnIndexMetaData;
 use parquet::file::properties::{EnabledStatistics, WriterProperties, WriterVersion};
 use parquet::file::reader::{ChunkReader, Length};
+use parquet::file::statistics::{Statistics, ValueStatistics};
 use parquet::file::writer::{SerializedPageWriter, TrackedWrite};
 use parquet::schema::types::ColumnDescPtr;
 
@@ -73,11 +77,14 @@ enum Leaf {
     U64,
     F32,
     F64,
+    /// Nanoseconds since the epoch (log times, stamps): INT64.
+    Time,
 }
 
 impl Leaf {
     fn of(data_type: &DataType) -> Option<Self> {
         Some(match data_type {
+            DataType::Timestamp(types::TimeUnit::Nanosecond, _) => Leaf::Time,
             DataType::Int8 => Leaf::I8,
             DataType::Int16 => Leaf::I16,
             DataType::Int32 => Leaf::I32,
@@ -97,17 +104,98 @@ impl Leaf {
         match self {
             Leaf::F32 => PhysicalType::FLOAT,
             Leaf::F64 => PhysicalType::DOUBLE,
-            Leaf::I64 | Leaf::U64 => PhysicalType::INT64,
+            Leaf::I64 | Leaf::U64 | Leaf::Time => PhysicalType::INT64,
             _ => PhysicalType::INT32,
         }
     }
 
     fn width(self) -> usize {
-        match self {
-            Leaf::I64 | Leaf::U64 | Leaf::F64 => 8,
+        match self.physical() {
+            PhysicalType::INT64 | PhysicalType::DOUBLE => 8,
             _ => 4,
         }
     }
+
+    fn is_float(self) -> bool {
+        matches!(self, Leaf::F32 | Leaf::F64)
+    }
+
+    /// A value's physical bits (as [`split`] writes them) turned into a key that orders as
+    /// arrow-rs compares the column's values: unsigned integers as they are, signed ones with
+    /// the sign bit flipped, floats in IEEE 754 total order (-0 before +0, NaN at the ends).
+    #[inline(always)]
+    fn order_key(self, bits: u64) -> u64 {
+        const SIGN: u64 = 1 << 63;
+        match self {
+            Leaf::U8 | Leaf::U16 | Leaf::U32 | Leaf::U64 => bits,
+            Leaf::I8 | Leaf::I16 | Leaf::I32 => (bits as u32 as i32 as i64 as u64) ^ SIGN,
+            Leaf::I64 | Leaf::Time => bits ^ SIGN,
+            Leaf::F32 => (total_order_32(bits as u32 as i32) as i64 as u64) ^ SIGN,
+            Leaf::F64 => (total_order_64(bits as i64) as u64) ^ SIGN,
+        }
+    }
+
+    #[inline(always)]
+    fn is_nan(self, bits: u64) -> bool {
+        match self {
+            Leaf::F32 => f32::from_bits(bits as u32).is_nan(),
+            Leaf::F64 => f64::from_bits(bits).is_nan(),
+            _ => false,
+        }
+    }
+
+    /// Whether the value with this order key is NaN.
+    fn key_is_nan(self, key: u64) -> bool {
+        let bytes = self.value_bytes(key);
+        match self {
+            Leaf::F32 => f32::from_le_bytes(bytes.try_into().expect("4 bytes")).is_nan(),
+            Leaf::F64 => f64::from_le_bytes(bytes.try_into().expect("8 bytes")).is_nan(),
+            _ => false,
+        }
+    }
+
+    /// The physical little-endian bytes of the value with this order key.
+    fn value_bytes(self, key: u64) -> Vec<u8> {
+        const SIGN: u64 = 1 << 63;
+        match self {
+            Leaf::U8 | Leaf::U16 | Leaf::U32 => (key as u32).to_le_bytes().to_vec(),
+            Leaf::U64 => key.to_le_bytes().to_vec(),
+            Leaf::I8 | Leaf::I16 | Leaf::I32 => (((key ^ SIGN) as i64) as i32).to_le_bytes().to_vec(),
+            Leaf::I64 | Leaf::Time => (key ^ SIGN).to_le_bytes().to_vec(),
+            Leaf::F32 => total_order_32(((key ^ SIGN) as i64) as i32).to_le_bytes().to_vec(),
+            Leaf::F64 => total_order_64((key ^ SIGN) as i64).to_le_bytes().to_vec(),
+        }
+    }
+
+    /// The column chunk's statistics as arrow-rs writes them: no distinct count, no nulls, the
+    /// NaN count for floats, the deprecated min/max fields too where the sort order is signed
+    /// (`signed_order`).
+    fn statistics(self, extremes: Option<(u64, u64)>, nans: u64, signed_order: bool) -> Statistics {
+        macro_rules! stats {
+            ($t:ty) => {{
+                let value = |key: u64| <$t>::from_le_bytes(self.value_bytes(key).try_into().expect("the physical width"));
+                let (min, max) = (extremes.map(|e| value(e.0)), extremes.map(|e| value(e.1)));
+                let stats = ValueStatistics::<$t>::new(min, max, None, Some(0), false).with_nan_count(self.is_float().then_some(nans));
+                stats.with_backwards_compatible_min_max(signed_order).into()
+            }};
+        }
+        match self.physical() {
+            PhysicalType::INT64 => stats!(i64),
+            PhysicalType::FLOAT => stats!(f32),
+            PhysicalType::DOUBLE => stats!(f64),
+            _ => stats!(i32),
+        }
+    }
+}
+
+/// IEEE 754 total order as a signed integer order (an involution: it also turns a key back into
+/// the float's bits).
+fn total_order_32(bits: i32) -> i32 {
+    bits ^ (((bits >> 31) as u32) >> 1) as i32
+}
+
+fn total_order_64(bits: i64) -> i64 {
+    bits ^ (((bits >> 63) as u64) >> 1) as i64
 }
 
 /// The levels of one page, Parquet's RLE / bit-packed hybrid written as RLE runs only, each run
@@ -172,7 +260,7 @@ fn varint(mut v: u64, out: &mut Vec<u8>) {
 }
 
 /// How one leaf of a table is written by taxel's writer: decided once per file.
-pub struct ListLeaf {
+pub struct NumberLeaf {
     descr: ColumnDescPtr,
     /// From the table's column to the leaf.
     steps: Vec<Step>,
@@ -181,25 +269,30 @@ pub struct ListLeaf {
     page_bytes: usize,
     page_rows: usize,
     offset_index: bool,
+    /// Only scalars (no levels) carry statistics: the chunk's min/max and, at `Page`, the
+    /// pages' in a column index.
+    statistics: EnabledStatistics,
 }
 
-impl ListLeaf {
+impl NumberLeaf {
     /// The `leaf`-th leaf of the table's column `field`, if taxel's encoding applies: a non-null
-    /// number below at least one non-null list, written with zstd, byte-stream split, no
-    /// dictionary, no statistics, no bloom filter, v1 pages; otherwise None (arrow-rs writes it).
+    /// number, below non-null lists (written without statistics) or in no list at all (a
+    /// scalar: a stamp, a force component, the log time, with the statistics asked for),
+    /// written with zstd, byte-stream split, no dictionary, no bloom filter, v1 pages;
+    /// otherwise None (arrow-rs writes it).
     pub fn for_leaf(field: &Field, leaf: usize, descr: ColumnDescPtr, properties: &WriterProperties) -> Option<Self> {
         let mut steps = Vec::new();
         let leaf_type = walk_down(field, leaf, &mut steps)?;
         let depth = steps.iter().filter(|s| !matches!(s, Step::Child(_))).count();
         let path = descr.path();
         let Compression::ZSTD(zstd) = properties.compression(path) else { return None };
-        let applies = depth > 0
-            && depth <= u8::MAX as usize
+        let statistics = properties.statistics_enabled(path);
+        let applies = depth <= u8::MAX as usize
             && descr.max_rep_level() as usize == depth
             && descr.max_def_level() as usize == depth
+            && (depth == 0 || statistics == EnabledStatistics::None)
             && properties.encoding(path) == Some(Encoding::BYTE_STREAM_SPLIT)
             && !properties.dictionary_enabled(path)
-            && properties.statistics_enabled(path) == EnabledStatistics::None
             && properties.bloom_filter_properties(path).is_none()
             && properties.writer_version() == WriterVersion::PARQUET_1_0
             && descr.physical_type() == leaf_type.physical();
@@ -207,12 +300,16 @@ impl ListLeaf {
             return None;
         }
         let (page_bytes, page_rows) = (properties.column_data_page_size_limit(path), properties.column_data_page_row_count_limit(path).max(1));
-        Some(Self { page_bytes, page_rows, offset_index: !properties.offset_index_disabled(), descr, steps, leaf: leaf_type, zstd })
+        Some(Self { page_bytes, page_rows, offset_index: !properties.offset_index_disabled(), descr, steps, leaf: leaf_type, zstd, statistics })
+    }
+
+    fn has_levels(&self) -> bool {
+        self.descr.max_rep_level() > 0
     }
 
     /// A writer for this leaf's chunk in a row group.
-    pub fn writer(self: &Arc<Self>) -> ListLeafWriter {
-        ListLeafWriter {
+    pub fn writer(self: &Arc<Self>) -> NumberLeafWriter {
+        NumberLeafWriter {
             plan: self.clone(),
             rep: Levels::new(),
             def: Levels::new(),
@@ -223,6 +320,9 @@ impl ListLeaf {
             body: Vec::with_capacity(self.page_bytes + self.page_bytes / 8),
             pages: Pages::default(),
             offset_index: self.offset_index.then(OffsetIndexBuilder::new),
+            column_index: (self.statistics == EnabledStatistics::Page).then(|| PageExtremes::new(self.descr.physical_type())),
+            extremes: None,
+            nans: 0,
             num_values: 0,
             uncompressed: 0,
             rows: 0,
@@ -230,8 +330,45 @@ impl ListLeaf {
     }
 }
 
-pub struct ListLeafWriter {
-    plan: Arc<ListLeaf>,
+/// The column index in progress: each page's extremes, and whether they ascend or descend from
+/// page to page (the boundary order, judged as arrow-rs does).
+struct PageExtremes {
+    index: ColumnIndexBuilder,
+    last: Option<(u64, u64)>,
+    ascending: bool,
+    descending: bool,
+}
+
+impl PageExtremes {
+    fn new(physical: PhysicalType) -> Self {
+        Self { index: ColumnIndexBuilder::new(physical), last: None, ascending: true, descending: true }
+    }
+
+    fn push(&mut self, leaf: Leaf, page: Option<((u64, u64), u64)>) {
+        let Some(((min, max), nans)) = page else { return self.index.to_invalid() };
+        if let Some((last_min, last_max)) = self.last {
+            self.ascending &= last_min <= min && last_max <= max;
+            self.descending &= min <= last_min && max <= last_max;
+        }
+        self.last = Some((min, max));
+        self.index.append(false, leaf.value_bytes(min), leaf.value_bytes(max), 0, leaf.is_float().then_some(nans as i64));
+    }
+
+    fn build(mut self) -> Result<Option<ColumnIndexMetaData>, ParquetError> {
+        if !self.index.valid() {
+            return Ok(None);
+        }
+        self.index.set_boundary_order(match (self.ascending, self.descending) {
+            (true, _) => BoundaryOrder::ASCENDING,
+            (false, true) => BoundaryOrder::DESCENDING,
+            (false, false) => BoundaryOrder::UNORDERED,
+        });
+        self.index.build().map(Some)
+    }
+}
+
+pub struct NumberLeafWriter {
+    plan: Arc<NumberLeaf>,
     // The page in progress.
     rep: Levels,
     def: Levels,
@@ -246,12 +383,17 @@ pub struct ListLeafWriter {
     // The column chunk (its compressed size is the pages' bytes).
     pages: Pages,
     offset_index: Option<OffsetIndexBuilder>,
+    column_index: Option<PageExtremes>,
+    /// The order keys of the chunk's smallest and largest values and its NaN count, when it has
+    /// statistics.
+    extremes: Option<(u64, u64)>,
+    nans: u64,
     num_values: i64,
     uncompressed: i64,
     rows: u64,
 }
 
-impl ListLeafWriter {
+impl NumberLeafWriter {
     /// Bytes of the chunk so far, its page in progress as it stands (before compression).
     pub fn estimated_total_bytes(&self) -> usize {
         self.pages.bytes as usize + self.estimated_page_bytes()
@@ -299,7 +441,12 @@ impl ListLeafWriter {
                 _ => 1,
             };
             let take = fit.min(plan.page_rows - self.rows_in_page).min(rows - row);
-            self.levels(&lists, 0, row, row + take, 0, 0);
+            if lists.is_empty() {
+                // A scalar: a value a row, no levels.
+                self.levels_in_page += take;
+            } else {
+                self.levels(&lists, 0, row, row + take, 0, 0);
+            }
             self.push_values(values, leaf_start(&lists, row), leaf_start(&lists, row + take));
             self.rows_in_page += take;
             row += take;
@@ -311,7 +458,8 @@ impl ListLeafWriter {
     }
 
     fn estimated_page_bytes(&self) -> usize {
-        self.values_in_page * self.plan.leaf.width() + self.rep.len() + self.def.len()
+        let levels = if self.plan.has_levels() { self.rep.len() + self.def.len() } else { 0 };
+        self.values_in_page * self.plan.leaf.width() + levels
     }
 
     /// The levels of lists `lo..hi` at list depth `depth` (rows at depth 0): the first gets
@@ -378,6 +526,47 @@ impl ListLeafWriter {
         }
     }
 
+    /// The order keys of the page's smallest and largest values and how many are NaN. As
+    /// arrow-rs: NaN is left out, unless every value is NaN, when the first is both; None for a
+    /// page without values.
+    fn page_extremes(&self) -> Option<((u64, u64), u64)> {
+        let leaf = self.plan.leaf;
+        let (mut min, mut max, mut nans, mut first) = (u64::MAX, 0u64, 0u64, None);
+        let mut fold = |bits: u64| {
+            first.get_or_insert(bits);
+            if leaf.is_nan(bits) {
+                nans += 1;
+            } else {
+                let key = leaf.order_key(bits);
+                min = min.min(key);
+                max = max.max(key);
+            }
+        };
+        for (values, range) in &self.values {
+            let range = range.clone();
+            macro_rules! each {
+                ($t:ty, $bits:expr) => {
+                    values.as_primitive::<$t>().values()[range].iter().for_each(|&v| fold($bits(v)))
+                };
+            }
+            match leaf {
+                Leaf::I8 => each!(types::Int8Type, |v: i8| v as i32 as u32 as u64),
+                Leaf::I16 => each!(types::Int16Type, |v: i16| v as i32 as u32 as u64),
+                Leaf::I32 => each!(types::Int32Type, |v: i32| v as u32 as u64),
+                Leaf::I64 => each!(types::Int64Type, |v: i64| v as u64),
+                Leaf::Time => each!(types::TimestampNanosecondType, |v: i64| v as u64),
+                Leaf::U8 => each!(types::UInt8Type, |v: u8| v as u64),
+                Leaf::U16 => each!(types::UInt16Type, |v: u16| v as u64),
+                Leaf::U32 => each!(types::UInt32Type, |v: u32| v as u64),
+                Leaf::U64 => each!(types::UInt64Type, |v: u64| v),
+                Leaf::F32 => each!(types::Float32Type, |v: f32| v.to_bits() as u64),
+                Leaf::F64 => each!(types::Float64Type, |v: f64| v.to_bits()),
+            }
+        }
+        let first = leaf.order_key(first?);
+        Some((if (nans as usize) < self.values_in_page { (min, max) } else { (first, first) }, nans))
+    }
+
     /// Byte-stream splits the page's values into `streams` (as many bytes as the page's values
     /// take, not yet written: zeroing them first cost as much as the copy this saves), byte `k`
     /// of the value at `i` to `streams[k * values + i]`, every byte written once.
@@ -394,6 +583,7 @@ impl ListLeafWriter {
                 Leaf::I16 => split(streams, n, at, &values.as_primitive::<types::Int16Type>().values()[range], |v| v as i32 as u32),
                 Leaf::I32 => split(streams, n, at, &values.as_primitive::<types::Int32Type>().values()[range], |v| v as u32),
                 Leaf::I64 => split(streams, n, at, &values.as_primitive::<types::Int64Type>().values()[range], |v| v as u64),
+                Leaf::Time => split(streams, n, at, &values.as_primitive::<types::TimestampNanosecondType>().values()[range], |v| v as u64),
                 Leaf::U8 => split(streams, n, at, &values.as_primitive::<types::UInt8Type>().values()[range], |v| v as u32),
                 Leaf::U16 => split(streams, n, at, &values.as_primitive::<types::UInt16Type>().values()[range], |v| v as u32),
                 Leaf::U32 => split(streams, n, at, &values.as_primitive::<types::UInt32Type>().values()[range], |v| v),
@@ -411,10 +601,33 @@ impl ListLeafWriter {
         if self.levels_in_page == 0 {
             return Ok(());
         }
+        if self.plan.statistics != EnabledStatistics::None {
+            let page = self.page_extremes();
+            if let Some(((min, max), nans)) = page {
+                let leaf = self.plan.leaf;
+                // As arrow-rs merges them: a NaN extreme gives way to any number, a number
+                // never to NaN, two numbers (or two NaN) by order.
+                let (chunk_min, chunk_max) = self.extremes.get_or_insert((min, max));
+                let merge = |current: &mut u64, new: u64, better: fn(u64, u64) -> bool| match (leaf.key_is_nan(*current), leaf.key_is_nan(new)) {
+                    (false, true) => {}
+                    (true, false) => *current = new,
+                    _ if better(new, *current) => *current = new,
+                    _ => {}
+                };
+                merge(chunk_min, min, |new, current| new < current);
+                merge(chunk_max, max, |new, current| new > current);
+                self.nans += nans;
+            }
+            if let Some(index) = &mut self.column_index {
+                index.push(self.plan.leaf, page);
+            }
+        }
         let mut body = std::mem::take(&mut self.body);
         body.clear();
-        self.rep.finish_into(&mut body);
-        self.def.finish_into(&mut body);
+        if self.plan.has_levels() {
+            self.rep.finish_into(&mut body);
+            self.def.finish_into(&mut body);
+        }
         let levels = body.len();
         let values = self.values_in_page * self.plan.leaf.width();
         body.reserve(values);
@@ -454,9 +667,10 @@ impl ListLeafWriter {
     /// what the row group writer needs to append it.
     pub fn close(mut self) -> Result<(Pages, ColumnCloseResult), ParquetError> {
         self.flush_page()?;
+        let encodings: &[Encoding] = if self.plan.has_levels() { &[Encoding::RLE, Encoding::BYTE_STREAM_SPLIT] } else { &[Encoding::BYTE_STREAM_SPLIT] };
         let mut metadata = ColumnChunkMetaData::builder(self.plan.descr.clone())
             .set_compression(Compression::ZSTD(self.plan.zstd))
-            .set_encodings_mask(EncodingMask::new_from_encodings([Encoding::RLE, Encoding::BYTE_STREAM_SPLIT].iter()))
+            .set_encodings_mask(EncodingMask::new_from_encodings(encodings.iter()))
             .set_total_compressed_size(self.pages.bytes as i64)
             .set_total_uncompressed_size(self.uncompressed)
             .set_num_values(self.num_values)
@@ -465,12 +679,16 @@ impl ListLeafWriter {
             let count = self.pages.pages.len() as i32;
             metadata = metadata.set_page_encoding_stats(vec![PageEncodingStats { page_type: PageType::DATA_PAGE, encoding: Encoding::BYTE_STREAM_SPLIT, count }]);
         }
+        if self.plan.statistics != EnabledStatistics::None {
+            let signed_order = self.plan.descr.sort_order().is_signed();
+            metadata = metadata.set_statistics(self.plan.leaf.statistics(self.extremes, self.nans, signed_order));
+        }
         let close = ColumnCloseResult {
             bytes_written: self.pages.bytes,
             rows_written: self.rows,
             metadata: metadata.build()?,
             bloom_filter: None,
-            column_index: None,
+            column_index: self.column_index.map(PageExtremes::build).transpose()?.flatten(),
             offset_index: self.offset_index.map(OffsetIndexBuilder::build),
         };
         Ok((self.pages, close))
@@ -758,7 +976,7 @@ mod tests {
     }
 
     #[test]
-    fn list_leaves_read_back_as_written() {
+    fn number_leaves_read_back_as_written() {
         let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
         let whole = batch(&mut rng, 30_000);
         let schema = whole.schema();
@@ -774,7 +992,7 @@ mod tests {
         write_all(&mut [(&mut file, pieces[3..].to_vec())]).unwrap();
         file.close().unwrap();
 
-        // Every list leaf went through taxel's writer, the strings through arrow-rs's.
+        // Every number went through taxel's writer, the strings through arrow-rs's.
         let reader = SerializedFileReader::new(std::fs::File::open(&path).unwrap()).unwrap();
         let metadata = reader.metadata();
         assert_eq!(metadata.num_row_groups(), 2);
@@ -784,8 +1002,8 @@ mod tests {
             let fields: Vec<&Field> = schema.fields().iter().map(|f| f.as_ref()).collect();
             let field = fields[descr.get_column_root_idx(i)];
             let before = (0..i).filter(|&j| descr.get_column_root_idx(j) == descr.get_column_root_idx(i)).count();
-            let ours = super::ListLeaf::for_leaf(field, before, leaf.clone(), &properties).is_some();
-            assert_eq!(ours, leaf.max_rep_level() > 0 && field.name() != "names", "{}", leaf.path());
+            let ours = super::NumberLeaf::for_leaf(field, before, leaf.clone(), &properties).is_some();
+            assert_eq!(ours, field.name() != "names", "{}", leaf.path());
         }
         let x = (0..descr.num_columns()).find(|&i| {
             let column = descr.column(i);
@@ -801,6 +1019,117 @@ mod tests {
         for (i, field) in schema.fields().iter().enumerate() {
             // Arrow compares the logical values (slices as what they show), numbers by their bits.
             assert!(read.column(i).to_data() == whole.column(i).to_data(), "{} differs", field.name());
+        }
+    }
+
+    /// Scalars written by taxel's writer carry the statistics arrow-rs's writer gives the same
+    /// rows with the same page limits: the chunks' min/max (unsigned integers in unsigned order,
+    /// floats in total order with -0 below +0, NaN left out and counted), every page's extremes
+    /// and NaN count in the column index, and its boundary order, equal, also where pages or the
+    /// whole column hold NaN alone (then NaN is the extreme); both files read back the same.
+    #[test]
+    fn scalar_statistics_match_arrow_rs() {
+        use arrow::array::{Float32Array, Float64Array, Int32Array, Int64Array, TimestampNanosecondArray};
+        use parquet::arrow::ArrowWriter;
+        use parquet::file::serialized_reader::ReadOptionsBuilder;
+
+        let rows = 50_000;
+        let mut rng = Rng(0x2545_F491_4F6C_DD1D);
+        let mut r = || rng.next();
+        let pick = |edges: &[i64], r: &mut dyn FnMut() -> u64| -> i64 { if r() % 7 == 0 { edges[(r() % edges.len() as u64) as usize] } else { r() as i64 } };
+        let i8s = Int8Array::from_iter_values((0..rows).map(|_| pick(&[i8::MIN as i64, -1, 0, i8::MAX as i64], &mut r) as i8));
+        let i16s = Int16Array::from_iter_values((0..rows).map(|_| pick(&[i16::MIN as i64, i16::MAX as i64], &mut r) as i16));
+        let i32s = Int32Array::from_iter_values((0..rows).map(|_| pick(&[i32::MIN as i64, i32::MAX as i64], &mut r) as i32));
+        let i64s = Int64Array::from_iter_values((0..rows).map(|_| pick(&[i64::MIN, i64::MAX], &mut r)));
+        // Unsigned values with the top bit set: above i32::MAX / i64::MAX only in unsigned order.
+        let u8s = UInt8Array::from_iter_values((0..rows).map(|i| [3u8, 200, 128, 255][i % 4]));
+        let u16s = UInt16Array::from_iter_values((0..rows).map(|_| r() as u16));
+        let u32s = UInt32Array::from_iter_values((0..rows).map(|i| if i % 3 == 0 { (1 << 31) + i as u32 } else { i as u32 }));
+        let u64s = UInt64Array::from_iter_values((0..rows).map(|_| r() | if r() % 2 == 0 { 1 << 63 } else { 0 }));
+        let f32s = Float32Array::from_iter_values((0..rows).map(|i| match i % 97 {
+            0 => f32::NAN,
+            1 => -f32::NAN,
+            2 => -0.0,
+            3 => f32::NEG_INFINITY,
+            _ => (r() % 2000) as f32 / 10.0 - 100.0,
+        }));
+        let f64s = Float64Array::from_iter_values((0..rows).map(|_| f64::from_bits(r() >> 1) * if r() % 2 == 0 { -1.0 } else { 1.0 }));
+        let zeros = Float64Array::from_iter_values((0..rows).map(|i| if i % 2 == 0 { 0.0 } else { -0.0 }));
+        let nans = Float64Array::from_iter_values((0..rows).map(|_| f64::NAN));
+        // Pages (of 8192 rows) of NaN alone, then of -NaN alone, between pages of numbers.
+        let gaps = Float32Array::from_iter_values((0..rows).map(|i| match i / 8192 {
+            1 => f32::NAN,
+            3 => -f32::NAN,
+            _ => i as f32 - 20_000.0,
+        }));
+        let log_time = TimestampNanosecondArray::from_iter_values((0..rows as i64).map(|i| 1_717_000_000_000_000_000 + i * 10_000_000)).with_timezone("UTC");
+        let countdown = Int64Array::from_iter_values((0..rows as i64).map(|i| 1_000_000 - i * 3));
+        let point = Fields::from(vec![Field::new("x", DataType::Float64, false), Field::new("y", DataType::Float32, false)]);
+        let x = Float64Array::from_iter_values((0..rows).map(|_| (r() % 1000) as f64 * 1e-3));
+        let y = Float32Array::from_iter_values((0..rows).map(|i| i as f32));
+        let point = StructArray::new(point, vec![Arc::new(x), Arc::new(y)], None);
+        let columns: Vec<(&str, ArrayRef)> = vec![
+            ("log_time", Arc::new(log_time)),
+            ("i8s", Arc::new(i8s)),
+            ("i16s", Arc::new(i16s)),
+            ("i32s", Arc::new(i32s)),
+            ("i64s", Arc::new(i64s)),
+            ("u8s", Arc::new(u8s)),
+            ("u16s", Arc::new(u16s)),
+            ("u32s", Arc::new(u32s)),
+            ("u64s", Arc::new(u64s)),
+            ("f32s", Arc::new(f32s)),
+            ("f64s", Arc::new(f64s)),
+            ("zeros", Arc::new(zeros)),
+            ("countdown", Arc::new(countdown)),
+            ("point", Arc::new(point)),
+            ("nans", Arc::new(nans)),
+            ("gaps", Arc::new(gaps)),
+        ];
+        let schema = Arc::new(Schema::new(columns.iter().map(|(name, a)| Field::new(*name, a.data_type().clone(), false)).collect::<Vec<_>>()));
+        let batch = RecordBatch::try_new(schema.clone(), columns.into_iter().map(|(_, a)| a).collect()).unwrap();
+        // Pages of a whole number of arrow-rs's 1024-row batches, so that both cut them alike.
+        let properties = writer_properties(&schema).into_builder().set_data_page_row_count_limit(8192).build();
+
+        let dir = tempfile::tempdir().unwrap();
+        let ours = dir.path().join("ours.parquet");
+        let mut file = TableFile::create(std::fs::File::create(&ours).unwrap(), schema.clone(), properties.clone(), WorkClock::default()).unwrap();
+        write_all(&mut [(&mut file, vec![batch.slice(0, 30_000), batch.slice(30_000, rows - 30_000)])]).unwrap();
+        file.close().unwrap();
+        let theirs = dir.path().join("theirs.parquet");
+        let mut writer = ArrowWriter::try_new(std::fs::File::create(&theirs).unwrap(), schema.clone(), Some(properties.clone())).unwrap();
+        writer.write(&batch).unwrap();
+        writer.close().unwrap();
+
+        let open = |path: &std::path::Path| SerializedFileReader::new_with_options(std::fs::File::open(path).unwrap(), ReadOptionsBuilder::new().with_page_index().build()).unwrap();
+        let (ours_reader, theirs_reader) = (open(&ours), open(&theirs));
+        let (ours_meta, theirs_meta) = (ours_reader.metadata(), theirs_reader.metadata());
+        assert_eq!(ours_meta.num_row_groups(), 1);
+        let descr = ours_meta.file_metadata().schema_descr();
+        let (ours_index, theirs_index) = (ours_meta.page_index_for_row_group(0), theirs_meta.page_index_for_row_group(0));
+        for i in 0..descr.num_columns() {
+            let path = descr.column(i).path().string();
+            let field = schema.field(descr.get_column_root_idx(i));
+            let before = (0..i).filter(|&j| descr.get_column_root_idx(j) == descr.get_column_root_idx(i)).count();
+            assert!(super::NumberLeaf::for_leaf(field, before, descr.column(i), &properties).is_some(), "{path} is taxel's");
+            let first_rows = |pages: &parquet::file::page_index::offset_index::OffsetIndexMetaData| pages.page_locations().iter().map(|p| p.first_row_index).collect::<Vec<_>>();
+            assert_eq!(first_rows(ours_index.offset_index(i).unwrap()), first_rows(theirs_index.offset_index(i).unwrap()), "{path}: pages cut alike");
+            let (stats, theirs_stats) = (ours_meta.row_group(0).column(i).statistics().unwrap(), theirs_meta.row_group(0).column(i).statistics().unwrap());
+            // Debug output tells -0 from +0, which float equality does not.
+            assert_eq!(format!("{stats:?}"), format!("{theirs_stats:?}"), "{path}: chunk statistics");
+            assert_eq!(stats.nan_count_opt(), theirs_stats.nan_count_opt(), "{path}: NaN count");
+            assert_eq!(stats.min_bytes_opt(), theirs_stats.min_bytes_opt(), "{path}: the minimum's bits");
+            assert_eq!(stats.max_bytes_opt(), theirs_stats.max_bytes_opt(), "{path}: the maximum's bits");
+            let index = ours_index.column_index(i).unwrap_or_else(|| panic!("{path}: a column index"));
+            assert_eq!(format!("{:?}", Some(index)), format!("{:?}", theirs_index.column_index(i)), "{path}: column index");
+        }
+        let read = |path: &std::path::Path| -> Vec<RecordBatch> { ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(path).unwrap()).unwrap().build().unwrap().map(Result::unwrap).collect() };
+        let (ours_rows, theirs_rows) = (read(&ours), read(&theirs));
+        let ours_rows = arrow::compute::concat_batches(&ours_rows[0].schema(), &ours_rows).unwrap();
+        let theirs_rows = arrow::compute::concat_batches(&theirs_rows[0].schema(), &theirs_rows).unwrap();
+        for i in 0..schema.fields().len() {
+            assert!(ours_rows.column(i).to_data() == batch.column(i).to_data(), "{} differs", schema.field(i).name());
+            assert!(theirs_rows.column(i).to_data() == batch.column(i).to_data(), "{} differs as arrow-rs wrote it", schema.field(i).name());
         }
     }
 }
