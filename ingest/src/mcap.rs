@@ -1,6 +1,6 @@
-//! MCAP files through the `mcap` crate's record layer: a streaming walk over the top-level records
-//! (chunks are handed out whole, to be decompressed in parallel), chunk expansion with CRC checks,
-//! and the summary section for `inspect`.
+//! MCAP files: a streaming walk over the top-level records, framed here and parsed by the `mcap`
+//! crate's record parser (chunks are handed out whole, to be decompressed in parallel), chunk
+//! expansion with CRC checks, and the summary section for `inspect`.
 
 use std::fs::File;
 use std::io::{BufReader, Read};
@@ -8,8 +8,6 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use mcap::records::{ChunkHeader, Record};
-use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
-use mcap::McapError;
 
 use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError};
 use crate::error::Error;
@@ -21,20 +19,36 @@ pub struct TopRecord {
 }
 
 /// Walks the top-level records of an MCAP file, reading only as much as each record needs (memory
-/// is bounded by the largest record, a chunk). Chunks are yielded whole.
+/// is bounded by the largest record, a chunk). Chunks are yielded whole, their compressed bytes
+/// read from the file straight into the buffer they are handed out in: read through a reading
+/// buffer and copied out of it, every chunk was copied once more (2 % of an MCAP ingest, on the
+/// thread that every worker waits for).
 pub struct McapWalker {
     path: PathBuf,
     file: BufReader<File>,
-    reader: LinearReader,
     size: u64,
-    /// Bytes handed to the reader so far: a record just yielded ends here.
+    /// Bytes read or passed over so far: a record just yielded ends here.
     fed: u64,
     /// Where the record being read starts (the end of the last one yielded).
     record_start: u64,
-    finished: bool,
+    /// What the walk reads next.
+    next: Next,
     /// Opcodes of records the caller has no use for: skipped unparsed (see [`Self::skipping`]).
     skipped: &'static [u8],
 }
+
+#[derive(Clone, Copy, PartialEq)]
+enum Next {
+    Magic,
+    Record,
+    /// After the footer.
+    EndMagic,
+    Finished,
+}
+
+/// Bytes of a chunk record before its compressed records: three times, the CRC, the compression
+/// name's length (then the name and the records' length).
+const CHUNK_FIXED: usize = 8 + 8 + 8 + 4 + 4;
 
 impl McapWalker {
     pub fn open(path: &Path) -> Result<Self, Error> {
@@ -50,22 +64,18 @@ impl McapWalker {
             return Err(Error::malformed(path, 0, "an MCAP file", "an empty file (0 bytes)"));
         }
         file.seek(std::io::SeekFrom::Start(start)).map_err(|e| Error::io(path, e))?;
-        let options = LinearReaderOptions::default()
-            .with_emit_chunks(true)
-            .with_record_length_limit(size.try_into().unwrap_or(usize::MAX));
         Ok(Self {
             path: path.to_owned(),
             file: BufReader::with_capacity(1 << 16, file),
-            reader: LinearReader::new_with_options(options),
             size,
             fed: start,
             record_start: start,
-            finished: false,
+            next: Next::Magic,
             skipped: &[],
         })
     }
 
-    /// Records with these opcodes are passed over without being parsed. An ingest reads no index
+    /// Records with these opcodes are passed over without being read. An ingest reads no index
     /// (the chunks come in file order): parsing the message indexes alone, an entry per message,
     /// took 0.6 % of an MCAP ingest's instructions; and a damaged index no longer stops a read of
     /// intact data.
@@ -75,9 +85,9 @@ impl McapWalker {
     }
 
     /// Bytes after the end magic once the walk is over: (where they start, how many, whether
-    /// they are another MCAP recording). The reader stops at the end magic and would say nothing.
+    /// they are another MCAP recording). The walk stops at the end magic and would say nothing.
     pub fn trailing(&self) -> Result<Option<Trailing>, Error> {
-        if !self.finished || self.fed >= self.size {
+        if self.next != Next::Finished || self.fed >= self.size {
             return Ok(None);
         }
         let mut head = [0u8; 8];
@@ -92,24 +102,137 @@ impl McapWalker {
         self.size
     }
 
-    fn error(&self, e: McapError) -> Error {
-        let p = &self.path;
-        match e {
-            McapError::BadMagic if self.fed <= 8 => Error::malformed(p, 0, "the MCAP magic \\x89MCAP0\\r\\n", "other bytes: not an MCAP file"),
-            McapError::BadMagic => Error::malformed(p, self.fed, "the MCAP end magic", "other bytes"),
-            McapError::UnexpectedEof => Error::malformed(
-                p,
-                self.record_start,
-                "a complete record",
-                format!("the end of the file at byte {}: the file is truncated inside this record", self.size),
-            ),
-            McapError::RecordTooLarge { opcode, len } => Error::malformed(
-                p,
-                self.record_start,
-                "a record that fits in the file",
-                format!("a record (opcode 0x{opcode:02x}) claiming {len} bytes, more than the file holds: truncated or damaged"),
-            ),
-            other => Error::malformed(p, self.record_start, "a valid MCAP record", other.to_string()),
+    fn truncated(&self) -> Error {
+        Error::malformed(
+            &self.path,
+            self.record_start,
+            "a complete record",
+            format!("the end of the file at byte {}: the file is truncated inside this record", self.size),
+        )
+    }
+
+    fn bad_record(&self, opcode: u8, what: impl std::fmt::Display) -> Error {
+        Error::malformed(&self.path, self.record_start, format!("a valid record with opcode 0x{opcode:02x}"), what)
+    }
+
+    /// Exactly `n` bytes appended to `out`, read straight into its spare room (a read that would
+    /// fill a vector of zeros first paid for the zeros); the file ending first is truncation.
+    fn read_into(&mut self, n: u64, out: &mut Vec<u8>) -> Result<(), Error> {
+        out.reserve(usize::try_from(n).map_err(|_| self.truncated())?);
+        let before = out.len();
+        (&mut self.file).take(n).read_to_end(out).map_err(|e| Error::io(&self.path, e))?;
+        self.fed += (out.len() - before) as u64;
+        if ((out.len() - before) as u64) < n {
+            return Err(self.truncated());
+        }
+        Ok(())
+    }
+
+    fn read_array<const N: usize>(&mut self) -> Result<[u8; N], Error> {
+        let mut bytes = Vec::with_capacity(N);
+        self.read_into(N as u64, &mut bytes)?;
+        Ok(bytes.try_into().expect("N bytes read"))
+    }
+
+    fn skip(&mut self, n: u64) -> Result<(), Error> {
+        let n_signed = i64::try_from(n).map_err(|_| self.truncated())?;
+        self.file.seek_relative(n_signed).map_err(|e| Error::io(&self.path, e))?;
+        self.fed += n;
+        Ok(())
+    }
+
+    /// The magic at the start (or, after the footer, the end) of the recording.
+    fn magic(&mut self, expected: &str, found: &str) -> Result<(), Error> {
+        let at = self.fed;
+        let mut head = Vec::with_capacity(8);
+        (&mut self.file).take(8).read_to_end(&mut head).map_err(|e| Error::io(&self.path, e))?;
+        self.fed += head.len() as u64;
+        if head != crate::ingest::MCAP_MAGIC {
+            return Err(Error::malformed(&self.path, at, expected, found));
+        }
+        Ok(())
+    }
+
+    /// A chunk record of `len` bytes, its header parsed here and its compressed records read
+    /// into a buffer of their own.
+    fn chunk(&mut self, len: u64) -> Result<Record<'static>, Error> {
+        let op = mcap::records::op::CHUNK;
+        let cut = |what: &str| format!("a chunk record of {len} bytes ends inside its {what}");
+        if len < CHUNK_FIXED as u64 {
+            return Err(self.bad_record(op, cut("header")));
+        }
+        let fixed: [u8; CHUNK_FIXED] = self.read_array()?;
+        let u64_at = |at: usize| u64::from_le_bytes(fixed[at..at + 8].try_into().expect("8 bytes"));
+        let name_len = u32::from_le_bytes(fixed[28..32].try_into().expect("4 bytes")) as u64;
+        let mut rest = len - CHUNK_FIXED as u64;
+        if name_len.saturating_add(8) > rest {
+            return Err(self.bad_record(op, cut("compression name")));
+        }
+        let mut name = Vec::new();
+        self.read_into(name_len, &mut name)?;
+        let compression = String::from_utf8(name).map_err(|e| self.bad_record(op, format!("a compression name that is not UTF-8: {e}")))?;
+        let compressed_size = u64::from_le_bytes(self.read_array()?);
+        rest -= name_len + 8;
+        if compressed_size > rest {
+            return Err(self.bad_record(op, format!("a chunk whose records claim {compressed_size} bytes, {rest} are left in the record")));
+        }
+        let mut data = Vec::new();
+        self.read_into(compressed_size, &mut data)?;
+        // Bytes after the records (a later version's fields) are passed over.
+        self.skip(rest - compressed_size)?;
+        let header = ChunkHeader { message_start_time: u64_at(0), message_end_time: u64_at(8), uncompressed_size: u64_at(16), uncompressed_crc: u32::from_le_bytes(fixed[24..28].try_into().expect("4 bytes")), compression, compressed_size };
+        Ok(Record::Chunk { header, data: std::borrow::Cow::Owned(data) })
+    }
+
+    /// The next record: None after the end magic.
+    fn record(&mut self) -> Result<Option<TopRecord>, Error> {
+        loop {
+            match self.next {
+                Next::Finished => return Ok(None),
+                Next::Magic => {
+                    self.magic("the MCAP magic \\x89MCAP0\\r\\n", "other bytes: not an MCAP file")?;
+                    self.next = Next::Record;
+                }
+                Next::EndMagic => {
+                    self.magic("the MCAP end magic", "other bytes")?;
+                    self.next = Next::Finished;
+                    return Ok(None);
+                }
+                Next::Record => {
+                    self.record_start = self.fed;
+                    let head: [u8; 9] = self.read_array()?;
+                    let opcode = head[0];
+                    let len = u64::from_le_bytes(head[1..].try_into().expect("8 bytes"));
+                    if len > self.size {
+                        return Err(Error::malformed(
+                            &self.path,
+                            self.record_start,
+                            "a record that fits in the file",
+                            format!("a record (opcode 0x{opcode:02x}) claiming {len} bytes, more than the file holds: truncated or damaged"),
+                        ));
+                    }
+                    if self.fed + len > self.size {
+                        return Err(self.truncated());
+                    }
+                    if self.skipped.contains(&opcode) {
+                        self.skip(len)?;
+                        continue;
+                    }
+                    let offset = self.record_start;
+                    let record = if opcode == mcap::records::op::CHUNK {
+                        self.chunk(len)?
+                    } else {
+                        let mut body = Vec::new();
+                        self.read_into(len, &mut body)?;
+                        mcap::parse_record(opcode, &body).map(Record::into_owned).map_err(|e| self.bad_record(opcode, e))?
+                    };
+                    if matches!(record, Record::Footer(_)) {
+                        self.next = Next::EndMagic;
+                    }
+                    self.record_start = self.fed;
+                    return Ok(Some(TopRecord { offset, record }));
+                }
+            }
         }
     }
 }
@@ -118,52 +241,12 @@ impl Iterator for McapWalker {
     type Item = Result<TopRecord, Error>;
 
     fn next(&mut self) -> Option<Self::Item> {
-        if self.finished {
-            return None;
-        }
-        loop {
-            let event = match self.reader.next_event() {
-                None => {
-                    self.finished = true;
-                    return None;
-                }
-                Some(e) => e,
-            };
-            match event {
-                Ok(LinearReadEvent::ReadRequest(n)) => {
-                    let buf = self.reader.insert(n);
-                    let mut got = 0;
-                    while got < n {
-                        match self.file.read(&mut buf[got..]) {
-                            Ok(0) => break,
-                            Ok(k) => got += k,
-                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                            Err(e) => {
-                                self.finished = true;
-                                return Some(Err(Error::io(&self.path, e)));
-                            }
-                        }
-                    }
-                    self.reader.notify_read(got);
-                    self.fed += got as u64;
-                }
-                Ok(LinearReadEvent::Record { opcode, .. }) if self.skipped.contains(&opcode) => self.record_start = self.fed,
-                Ok(LinearReadEvent::Record { data, opcode }) => {
-                    let offset = self.fed - data.len() as u64 - 9;
-                    self.record_start = self.fed;
-                    let parsed = mcap::parse_record(opcode, data).map(Record::into_owned);
-                    return Some(match parsed {
-                        Ok(record) => Ok(TopRecord { offset, record }),
-                        Err(e) => {
-                            self.finished = true;
-                            Err(Error::malformed(&self.path, offset, format!("a valid record with opcode 0x{opcode:02x}"), e.to_string()))
-                        }
-                    });
-                }
-                Err(e) => {
-                    self.finished = true;
-                    return Some(Err(self.error(e)));
-                }
+        match self.record() {
+            Ok(record) => record.map(Ok),
+            Err(e) => {
+                // A walk ends at its first fault; what follows it is not read.
+                self.next = Next::Finished;
+                Some(Err(e))
             }
         }
     }

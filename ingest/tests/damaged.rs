@@ -127,3 +127,24 @@ fn damaged_message_index_is_not_read() {
         compare_topic(&table_of(&out, t["topic"].as_str().unwrap()), t, None).unwrap_or_else(|e| panic!("{e}"));
     }
 }
+
+/// A chunk whose records claim more bytes than its record holds is refused at the chunk, by
+/// opcode, without reading past the record.
+#[test]
+fn chunk_claiming_more_than_its_record() {
+    use mcap::records::Record;
+    use taxel_ingest::mcap::McapWalker;
+    let original = fixtures().join("mcap/ros1_zstd.mcap");
+    let chunk = McapWalker::open(&original).unwrap().map(Result::unwrap).find(|r| matches!(r.record, Record::Chunk { .. })).expect("a chunked file");
+    let Record::Chunk { header, .. } = &chunk.record else { unreachable!() };
+    // After the opcode and length: three times, the CRC, the compression name, then the
+    // records' length.
+    let at = chunk.offset as usize + 9 + 8 * 3 + 4 + 4 + header.compression.len();
+    let mut bytes = std::fs::read(&original).unwrap();
+    assert_eq!(bytes[at..at + 8], header.compressed_size.to_le_bytes(), "the records' length where the format puts it");
+    bytes[at..at + 8].copy_from_slice(&(header.compressed_size + 1000).to_le_bytes());
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("long_chunk.mcap");
+    std::fs::write(&f, &bytes).unwrap();
+    refused(&f, &[&format!("at byte {}", chunk.offset), "opcode 0x06", &format!("claim {} bytes", header.compressed_size + 1000)]);
+}
