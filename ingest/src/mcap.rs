@@ -129,9 +129,15 @@ impl McapWalker {
     }
 
     fn read_array<const N: usize>(&mut self) -> Result<[u8; N], Error> {
-        let mut bytes = Vec::with_capacity(N);
-        self.read_into(N as u64, &mut bytes)?;
-        Ok(bytes.try_into().expect("N bytes read"))
+        let mut bytes = [0; N];
+        match self.file.read_exact(&mut bytes) {
+            Ok(()) => {
+                self.fed += N as u64;
+                Ok(bytes)
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => Err(self.truncated()),
+            Err(e) => Err(Error::io(&self.path, e)),
+        }
     }
 
     fn skip(&mut self, n: u64) -> Result<(), Error> {

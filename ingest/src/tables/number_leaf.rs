@@ -144,27 +144,21 @@ impl Leaf {
         }
     }
 
-    /// Whether the value with this order key is NaN.
-    fn key_is_nan(self, key: u64) -> bool {
-        let bytes = self.value_bytes(key);
+    /// The physical bits of the value with this order key (the inverse of [`Self::order_key`]).
+    fn bits(self, key: u64) -> u64 {
+        const SIGN: u64 = 1 << 63;
         match self {
-            Leaf::F32 => f32::from_le_bytes(bytes.try_into().expect("4 bytes")).is_nan(),
-            Leaf::F64 => f64::from_le_bytes(bytes.try_into().expect("8 bytes")).is_nan(),
-            _ => false,
+            Leaf::U8 | Leaf::U16 | Leaf::U32 | Leaf::U64 => key,
+            Leaf::I8 | Leaf::I16 | Leaf::I32 => ((key ^ SIGN) as i32) as u32 as u64,
+            Leaf::I64 | Leaf::Time => key ^ SIGN,
+            Leaf::F32 => total_order_32((key ^ SIGN) as i32) as u32 as u64,
+            Leaf::F64 => total_order_64((key ^ SIGN) as i64) as u64,
         }
     }
 
     /// The physical little-endian bytes of the value with this order key.
     fn value_bytes(self, key: u64) -> Vec<u8> {
-        const SIGN: u64 = 1 << 63;
-        match self {
-            Leaf::U8 | Leaf::U16 | Leaf::U32 => (key as u32).to_le_bytes().to_vec(),
-            Leaf::U64 => key.to_le_bytes().to_vec(),
-            Leaf::I8 | Leaf::I16 | Leaf::I32 => (((key ^ SIGN) as i64) as i32).to_le_bytes().to_vec(),
-            Leaf::I64 | Leaf::Time => (key ^ SIGN).to_le_bytes().to_vec(),
-            Leaf::F32 => total_order_32(((key ^ SIGN) as i64) as i32).to_le_bytes().to_vec(),
-            Leaf::F64 => total_order_64((key ^ SIGN) as i64).to_le_bytes().to_vec(),
-        }
+        self.bits(key).to_le_bytes()[..self.width()].to_vec()
     }
 
     /// The column chunk's statistics as arrow-rs writes them: no distinct count, no nulls, the
@@ -172,18 +166,18 @@ impl Leaf {
     /// (`signed_order`).
     fn statistics(self, extremes: Option<(u64, u64)>, nans: u64, signed_order: bool) -> Statistics {
         macro_rules! stats {
-            ($t:ty) => {{
-                let value = |key: u64| <$t>::from_le_bytes(self.value_bytes(key).try_into().expect("the physical width"));
+            ($t:ty, $from:expr) => {{
+                let value = |key: u64| $from(self.bits(key));
                 let (min, max) = (extremes.map(|e| value(e.0)), extremes.map(|e| value(e.1)));
                 let stats = ValueStatistics::<$t>::new(min, max, None, Some(0), false).with_nan_count(self.is_float().then_some(nans));
                 stats.with_backwards_compatible_min_max(signed_order).into()
             }};
         }
         match self.physical() {
-            PhysicalType::INT64 => stats!(i64),
-            PhysicalType::FLOAT => stats!(f32),
-            PhysicalType::DOUBLE => stats!(f64),
-            _ => stats!(i32),
+            PhysicalType::INT64 => stats!(i64, |bits: u64| bits as i64),
+            PhysicalType::FLOAT => stats!(f32, |bits: u64| f32::from_bits(bits as u32)),
+            PhysicalType::DOUBLE => stats!(f64, f64::from_bits),
+            _ => stats!(i32, |bits: u64| bits as u32 as i32),
         }
     }
 }
@@ -608,7 +602,7 @@ impl NumberLeafWriter {
                 // As arrow-rs merges them: a NaN extreme gives way to any number, a number
                 // never to NaN, two numbers (or two NaN) by order.
                 let (chunk_min, chunk_max) = self.extremes.get_or_insert((min, max));
-                let merge = |current: &mut u64, new: u64, better: fn(u64, u64) -> bool| match (leaf.key_is_nan(*current), leaf.key_is_nan(new)) {
+                let merge = |current: &mut u64, new: u64, better: fn(u64, u64) -> bool| match (leaf.is_nan(leaf.bits(*current)), leaf.is_nan(leaf.bits(new))) {
                     (false, true) => {}
                     (true, false) => *current = new,
                     _ if better(new, *current) => *current = new,
