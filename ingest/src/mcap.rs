@@ -43,7 +43,10 @@ enum Next {
     Record,
     /// After the footer.
     EndMagic,
+    /// After the end magic.
     Finished,
+    /// After a fault: the rest of the file is unread, not known to follow an end magic.
+    Failed,
 }
 
 /// Bytes of a chunk record before its compressed records: three times, the CRC, the compression
@@ -194,7 +197,7 @@ impl McapWalker {
     fn record(&mut self) -> Result<Option<TopRecord>, Error> {
         loop {
             match self.next {
-                Next::Finished => return Ok(None),
+                Next::Finished | Next::Failed => return Ok(None),
                 Next::Magic => {
                     self.magic("the MCAP magic \\x89MCAP0\\r\\n", "other bytes: not an MCAP file")?;
                     self.next = Next::Record;
@@ -251,7 +254,7 @@ impl Iterator for McapWalker {
             Ok(record) => record.map(Ok),
             Err(e) => {
                 // A walk ends at its first fault; what follows it is not read.
-                self.next = Next::Finished;
+                self.next = Next::Failed;
                 Some(Err(e))
             }
         }

@@ -147,4 +147,9 @@ fn chunk_claiming_more_than_its_record() {
     let f = dir.path().join("long_chunk.mcap");
     std::fs::write(&f, &bytes).unwrap();
     refused(&f, &[&format!("at byte {}", chunk.offset), "opcode 0x06", &format!("claim {} bytes", header.compressed_size + 1000)]);
+    // Salvaged, the walk stops at the damage: one warning, and the bytes it did not read are not
+    // taken for something after the end magic.
+    let rec = run(&f, &dir.path().join("out"), true).unwrap();
+    assert_eq!(rec.warnings.len(), 1, "{:?}", rec.warnings);
+    assert!(rec.warnings[0].what.contains("opcode 0x06"), "{:?}", rec.warnings);
 }
