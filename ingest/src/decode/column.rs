@@ -17,7 +17,7 @@ use base64::Engine;
 use serde_json::Value;
 
 use super::layout::{struct_fields, Layout};
-use super::wire::Reader;
+use super::wire::{Reader, RunLayout, Wire};
 use super::{DecodeError, JsonProblem};
 use crate::msgdef::Primitive;
 
@@ -89,29 +89,86 @@ fn primitive<T: ArrowPrimitiveType>(v: &mut Vec<T::Native>) -> ArrayRef {
     Arc::new(PrimitiveArray::<T>::new(ScalarBuffer::from(std::mem::take(v)), None))
 }
 
-/// The fields of a message, side by side.
+/// The fields of a message, side by side. Fields that are structs themselves are dissolved into
+/// their fields (the leaves) and rebuilt only when the columns are finished, so that a message is
+/// read as one flat series of steps: no call per nested struct (a header, a pose's position),
+/// and a run of fixed-size fields (a stamp and its sequence number, a wrench's six forces and
+/// torques) checked against the bytes left once rather than field by field.
 pub struct StructColumn {
-    pub names: Vec<String>,
-    pub layouts: Vec<Layout>,
-    pub children: Vec<Column>,
+    fields: Vec<(String, Layout)>,
+    /// The fields that are not structs with columns, in wire order, nested structs' among them.
+    leaves: Vec<Column>,
+    /// Each leaf's own field name: the innermost field that failed names the error.
+    names: Vec<String>,
+    steps: Vec<Step>,
     pub len: usize,
-    /// The fields' sizes when every one is a fixed-size number: a run of such structs (a list of
-    /// taxels, of 3-vectors) is read as one block and scattered into the columns.
-    packed: Option<Vec<usize>>,
-    /// Each field's place in a packed struct, reused from run to run.
-    offsets: Vec<usize>,
+    /// The layout of the leaves when every one is a number: a list of such structs (taxels,
+    /// 3-vectors) is read as one block and scattered into the columns.
+    packed: Option<[RunLayout; 3]>,
+}
+
+/// One step of reading a struct from the wire.
+enum Step {
+    /// A leaf read on its own: a string, a list, a lone number.
+    Leaf(usize),
+    /// Leaves `first..` that are fixed-size numbers or times, laid out under each alignment rule.
+    Run { first: usize, layouts: [RunLayout; 3] },
+}
+
+/// A leaf's (wire size, alignment unit) when it is a fixed-size number or time.
+fn fixed_size(layout: &Layout) -> Option<(usize, usize)> {
+    match layout {
+        Layout::Prim(p) => Some((p.size(), p.size())),
+        Layout::Time | Layout::Duration => Some((8, 4)),
+        _ => None,
+    }
+}
+
+/// The leaves of `fields`, nested structs' fields in their place.
+fn flatten<'a>(fields: &'a [(String, Layout)], out: &mut Vec<(&'a str, &'a Layout)>) {
+    for (name, layout) in fields {
+        match layout {
+            Layout::Struct(inner) if layout.has_columns() => flatten(inner, out),
+            _ => out.push((name, layout)),
+        }
+    }
 }
 
 impl StructColumn {
     pub fn new(fields: &[(String, Layout)]) -> Self {
-        Self {
-            names: fields.iter().map(|(n, _)| n.clone()).collect(),
-            layouts: fields.iter().map(|(_, l)| l.clone()).collect(),
-            children: fields.iter().map(|(_, l)| Column::new(l)).collect(),
-            len: 0,
-            packed: fields.iter().map(|(_, l)| if let Layout::Prim(p) = l { Some(p.size()) } else { None }).collect::<Option<Vec<_>>>().filter(|s| !s.is_empty()),
-            offsets: Vec::new(),
+        let mut flat = Vec::new();
+        flatten(fields, &mut flat);
+        let mut steps = Vec::new();
+        let mut i = 0;
+        while i < flat.len() {
+            let run: Vec<(usize, usize)> = flat[i..].iter().map_while(|(_, l)| fixed_size(l)).collect();
+            if run.len() >= 2 {
+                steps.push(Step::Run { first: i, layouts: RunLayout::all(&run) });
+                i += run.len();
+            } else {
+                steps.push(Step::Leaf(i));
+                i += 1;
+            }
         }
+        let numbers: Option<Vec<(usize, usize)>> = flat.iter().map(|(_, l)| if let Layout::Prim(p) = l { Some((p.size(), p.size())) } else { None }).collect();
+        Self {
+            fields: fields.to_vec(),
+            leaves: flat.iter().map(|(_, l)| Column::new(l)).collect(),
+            names: flat.iter().map(|(n, _)| n.to_string()).collect(),
+            steps,
+            len: 0,
+            packed: numbers.filter(|n| !n.is_empty()).map(|n| RunLayout::all(&n)),
+        }
+    }
+
+    /// Whether the message has no fields at all.
+    pub fn is_empty_message(&self) -> bool {
+        self.leaves.is_empty()
+    }
+
+    /// The first leaf: a raw table's `data`.
+    pub fn first_leaf(&mut self) -> Option<&mut Column> {
+        self.leaves.first_mut()
     }
 
     /// Makes room for `more` rows like the `rows` held now (a unit's first message shows what a
@@ -120,57 +177,105 @@ impl StructColumn {
         if rows == 0 {
             return;
         }
-        for child in &mut self.children {
-            child.reserve(rows, more);
+        for leaf in &mut self.leaves {
+            leaf.reserve(rows, more);
         }
     }
 
     /// Reads `n` structs in a row as one block when they are packed; false when they are not (or
     /// the block does not fit) and nothing was read.
     fn decode_packed(&mut self, r: &mut Reader, n: usize) -> bool {
-        let Some(sizes) = &self.packed else { return false };
-        let Some((block, stride, big)) = r.packed_block(sizes, n, &mut self.offsets) else { return false };
-        for (child, &offset) in self.children.iter_mut().zip(&self.offsets) {
-            child.gather(block, stride, offset, big);
+        let Some(layouts) = &self.packed else { return false };
+        let layout = &layouts[r.alignment_rule() as usize];
+        let Some((block, stride, big)) = r.packed_block(layout, n) else { return false };
+        for (leaf, &offset) in self.leaves.iter_mut().zip(&layout.offsets) {
+            leaf.gather(block, stride, offset, big);
         }
         self.len += n;
         true
     }
 
     pub fn decode(&mut self, r: &mut Reader) -> Decoded {
-        for (child, name) in self.children.iter_mut().zip(&self.names) {
-            // The innermost field that failed names the error.
-            child.decode(r).map_err(|e| match *e {
-                DecodeError::Wire(problem) => Box::new(DecodeError::Field { field: name.clone(), problem }),
-                named => Box::new(named),
-            })?;
+        for step in &self.steps {
+            match step {
+                Step::Leaf(i) => decode_leaf(&mut self.leaves[*i], &self.names[*i], r)?,
+                Step::Run { first, layouts } => {
+                    let layout = &layouts[r.alignment_rule() as usize];
+                    let leaves = &mut self.leaves[*first..*first + layout.offsets.len()];
+                    match r.run(layout) {
+                        Some(wire) => leaves.iter_mut().zip(&layout.offsets).for_each(|(leaf, &at)| leaf.read_at(&wire, at)),
+                        // Off its alignment or cut short: field by field, which says where.
+                        None => {
+                            for (leaf, name) in leaves.iter_mut().zip(&self.names[*first..]) {
+                                decode_leaf(leaf, name, r)?;
+                            }
+                        }
+                    }
+                }
+            }
         }
         self.len += 1;
         Ok(())
     }
 
     pub fn decode_json(&mut self, v: &Value) -> Result<(), DecodeError> {
-        let obj = v.as_object().ok_or_else(|| DecodeError::json(JsonProblem::Expected { want: "an object", found: kind(v) }))?;
-        for (child, name) in self.children.iter_mut().zip(&self.names) {
-            let value = obj.get(name).ok_or_else(|| DecodeError::json(JsonProblem::Missing { field: name.clone() }))?;
-            child.decode_json(value).map_err(|e| e.within(&format!(".{name}")))?;
-        }
+        decode_json_fields(&self.fields, &mut self.leaves.iter_mut(), v)?;
         self.len += 1;
         Ok(())
     }
 
-    /// The columns, in field order (fields without columns left out).
+    /// The columns, in field order (fields without columns left out), nested structs rebuilt.
     pub fn finish_columns(&mut self) -> Vec<ArrayRef> {
-        self.len = 0;
-        self.children.iter_mut().filter(|c| !matches!(c, Column::Skip(_))).map(Column::finish).collect()
+        let len = std::mem::take(&mut self.len);
+        finish_fields(&self.fields, &mut self.leaves.iter_mut(), len)
     }
 
     fn finish(&mut self) -> ArrayRef {
-        let fields: Vec<(String, Layout)> = self.names.iter().cloned().zip(self.layouts.iter().cloned()).collect();
         let len = self.len;
         let columns = self.finish_columns();
-        Arc::new(StructArray::try_new_with_length(struct_fields(&fields), columns, None, len).expect("children match their fields"))
+        Arc::new(StructArray::try_new_with_length(struct_fields(&self.fields), columns, None, len).expect("children match their fields"))
     }
+}
+
+/// Reads one leaf, naming the field when the wire is what failed.
+#[inline(always)]
+fn decode_leaf(leaf: &mut Column, name: &str, r: &mut Reader) -> Decoded {
+    leaf.decode(r).map_err(|e| match *e {
+        DecodeError::Wire(problem) => Box::new(DecodeError::Field { field: name.to_owned(), problem }),
+        named => Box::new(named),
+    })
+}
+
+/// A JSON object's values for `fields` into their leaves, nested objects for nested structs.
+fn decode_json_fields(fields: &[(String, Layout)], leaves: &mut std::slice::IterMut<Column>, v: &Value) -> Result<(), DecodeError> {
+    let obj = v.as_object().ok_or_else(|| DecodeError::json(JsonProblem::Expected { want: "an object", found: kind(v) }))?;
+    for (name, layout) in fields {
+        let value = obj.get(name).ok_or_else(|| DecodeError::json(JsonProblem::Missing { field: name.clone() }))?;
+        let decoded = match layout {
+            Layout::Struct(inner) if layout.has_columns() => decode_json_fields(inner, leaves, value),
+            _ => leaves.next().expect("a leaf for every field").decode_json(value),
+        };
+        decoded.map_err(|e| e.within(&format!(".{name}")))?;
+    }
+    Ok(())
+}
+
+/// The arrays of `fields` from their leaves, `len` rows, nested structs rebuilt.
+fn finish_fields(fields: &[(String, Layout)], leaves: &mut std::slice::IterMut<Column>, len: usize) -> Vec<ArrayRef> {
+    let mut columns = Vec::with_capacity(fields.len());
+    for (_, layout) in fields {
+        match layout {
+            Layout::Struct(inner) if layout.has_columns() => {
+                let children = finish_fields(inner, leaves, len);
+                columns.push(Arc::new(StructArray::try_new_with_length(struct_fields(inner), children, None, len).expect("children match their fields")) as ArrayRef);
+            }
+            _ => match leaves.next().expect("a leaf for every field") {
+                Column::Skip(_) => {}
+                leaf => columns.push(leaf.finish()),
+            },
+        }
+    }
+    columns
 }
 
 fn kind(v: &Value) -> &'static str {
@@ -262,6 +367,54 @@ impl Column {
             other => other.decode_other(r)?,
         }
         Ok(())
+    }
+
+    /// Appends the number or time at `at` in a run whose bytes were checked as a whole.
+    #[inline(always)]
+    fn read_at(&mut self, wire: &Wire, at: usize) {
+        macro_rules! num {
+            ($t:ty) => {{
+                let bytes: [u8; std::mem::size_of::<$t>()] = wire.bytes[at..at + std::mem::size_of::<$t>()].try_into().expect("the size of the number");
+                if wire.big_endian {
+                    <$t>::from_be_bytes(bytes)
+                } else {
+                    <$t>::from_le_bytes(bytes)
+                }
+            }};
+        }
+        // A time's or duration's two 4-byte integers.
+        let two_words = |offset: usize| -> (u32, u32) {
+            let word = |o: usize| -> u32 {
+                let bytes: [u8; 4] = wire.bytes[o..o + 4].try_into().expect("4 bytes");
+                if wire.big_endian { u32::from_be_bytes(bytes) } else { u32::from_le_bytes(bytes) }
+            };
+            (word(offset), word(offset + 4))
+        };
+        match self {
+            Self::Bool(v) => v.push(wire.bytes[at] != 0),
+            Self::I8(v) => v.push(num!(i8)),
+            Self::U8(v) => v.push(num!(u8)),
+            Self::I16(v) => v.push(num!(i16)),
+            Self::U16(v) => v.push(num!(u16)),
+            Self::I32(v) => v.push(num!(i32)),
+            Self::U32(v) => v.push(num!(u32)),
+            Self::I64(v) => v.push(num!(i64)),
+            Self::U64(v) => v.push(num!(u64)),
+            Self::F32(v) => v.push(num!(f32)),
+            Self::F64(v) => v.push(num!(f64)),
+            // As `Reader::time` and `Reader::duration` read them.
+            Self::Time(v) => {
+                let (sec, nsec) = two_words(at);
+                let sec = if wire.ros1 { sec as i64 } else { sec as i32 as i64 };
+                v.push(sec * 1_000_000_000 + nsec as i64);
+            }
+            Self::Duration(v) => {
+                let (sec, nsec) = two_words(at);
+                let nsec = if wire.ros1 { nsec as i32 as i64 } else { nsec as i64 };
+                v.push(sec as i32 as i64 * 1_000_000_000 + nsec);
+            }
+            _ => unreachable!("runs hold only numbers and times"),
+        }
     }
 
     #[inline(never)]
@@ -496,7 +649,7 @@ fn min_wire_size(l: &Layout) -> usize {
 #[cfg(test)]
 mod tests {
     use arrow::array::{Array, AsArray};
-    use arrow::datatypes::{Float64Type, UInt16Type, UInt32Type, UInt8Type};
+    use arrow::datatypes::{DurationNanosecondType, Float64Type, Int16Type, TimestampNanosecondType, UInt16Type, UInt32Type, UInt8Type};
 
     use super::super::Codec;
 
@@ -572,6 +725,88 @@ mod tests {
         assert_eq!(cols[1].len(), 1);
         assert_eq!(field(&cols[1], 0).len(), 0);
         assert_eq!(field(&cols[2], 1).as_primitive::<UInt32Type>().values(), &[5, 6]);
+    }
+
+    /// A message as a CDR writer lays it out: members aligned to their size (up to `max_align`)
+    /// from the end of the header.
+    struct CdrWriter {
+        b: Vec<u8>,
+        big: bool,
+        max_align: usize,
+    }
+
+    impl CdrWriter {
+        fn new(big: bool, max_align: usize) -> Self {
+            let kind = match (big, max_align) {
+                (true, 8) => 0x00,
+                (false, 8) => 0x01,
+                (true, _) => 0x06,
+                (false, _) => 0x07,
+            };
+            Self { b: vec![0, kind, 0, 0], big, max_align }
+        }
+
+        fn put(&mut self, le: &[u8], be: &[u8]) {
+            let a = le.len().min(self.max_align);
+            while (self.b.len() - 4) % a != 0 {
+                self.b.push(0);
+            }
+            self.b.extend_from_slice(if self.big { be } else { le });
+        }
+    }
+
+    /// Consecutive fixed-size fields across nested structs (a sequence number, a time, a
+    /// duration, a float64) are read as one run where the wire lays them out as the run expects,
+    /// field by field where it does not (a CDR run starting off its widest alignment): the values
+    /// are the ones written either way, in every byte order and alignment rule.
+    #[test]
+    fn runs_of_fixed_fields_read_the_values_written() {
+        let ros2 = "uint8 flag\np/Stamped s\nbool ok\nint16 i\n================================================================================\nMSG: p/Stamped\nuint32 seq\nbuiltin_interfaces/Time stamp\nbuiltin_interfaces/Duration d\nfloat64 v\n";
+        // The run (seq .. i) starts at byte 4 of the CDR body: off the 8-byte alignment of its
+        // float64 under the 8-byte rule (read field by field), on it under the 4-byte rule.
+        for (big, max_align) in [(false, 8), (true, 8), (false, 4), (true, 4)] {
+            let mut w = CdrWriter::new(big, max_align);
+            w.put(&[7], &[7]);
+            w.put(&0xffff_fff0u32.to_le_bytes(), &0xffff_fff0u32.to_be_bytes());
+            for v in [-5i32 as u32, 123, -2i32 as u32, 4_000_000_000] {
+                w.put(&v.to_le_bytes(), &v.to_be_bytes());
+            }
+            w.put(&2.5f64.to_le_bytes(), &2.5f64.to_be_bytes());
+            w.put(&[1], &[1]);
+            w.put(&(-300i16).to_le_bytes(), &(-300i16).to_be_bytes());
+            let codec = Codec::compile("p/Msg", "ros2msg", ros2.as_bytes(), "cdr").codec;
+            let mut rows = codec.new_rows();
+            codec.decode(&w.b, &mut rows).unwrap();
+            let cols = rows.finish_columns();
+            let s = cols[1].as_struct();
+            assert_eq!(cols[0].as_primitive::<UInt8Type>().value(0), 7);
+            assert_eq!(s.column(0).as_primitive::<UInt32Type>().value(0), 0xffff_fff0, "{big} {max_align}");
+            assert_eq!(s.column(1).as_primitive::<TimestampNanosecondType>().value(0), -5_000_000_000 + 123);
+            assert_eq!(s.column(2).as_primitive::<DurationNanosecondType>().value(0), -2_000_000_000 + 4_000_000_000);
+            assert_eq!(s.column(3).as_primitive::<Float64Type>().value(0), 2.5);
+            assert!(cols[2].as_boolean().value(0));
+            assert_eq!(cols[3].as_primitive::<Int16Type>().value(0), -300);
+        }
+        // ROS1: unsigned seconds of a time, signed nanoseconds of a duration.
+        let ros1 = ros2.replace("builtin_interfaces/Time", "time").replace("builtin_interfaces/Duration", "duration");
+        let mut b = vec![7];
+        for v in [0xffff_fff0u32, 3_000_000_000, 9, 1, -5i32 as u32] {
+            b.extend(v.to_le_bytes());
+        }
+        b.extend(2.5f64.to_le_bytes());
+        b.push(0);
+        b.extend((-300i16).to_le_bytes());
+        let codec = Codec::compile("p/Msg", "ros1msg", ros1.as_bytes(), "ros1").codec;
+        let mut rows = codec.new_rows();
+        codec.decode(&b, &mut rows).unwrap();
+        let cols = rows.finish_columns();
+        let s = cols[1].as_struct();
+        assert_eq!(s.column(1).as_primitive::<TimestampNanosecondType>().value(0), 3_000_000_000 * 1_000_000_000 + 9);
+        assert_eq!(s.column(2).as_primitive::<DurationNanosecondType>().value(0), 1_000_000_000 - 5);
+        assert!(!cols[2].as_boolean().value(0));
+        // Cut inside the run: the field it ends in is named.
+        let e = codec.decode(&b[..12], &mut codec.new_rows()).unwrap_err().to_string();
+        assert_eq!(e, "field stamp: message ends after 12 bytes, 4 more were needed at byte 9");
     }
 
     /// A run that the message ends inside is reported field by field, as without blocks.

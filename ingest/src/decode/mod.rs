@@ -166,7 +166,7 @@ impl Codec {
             }
             Codec::Cdr(_) => {
                 let mut r = Reader::cdr(data)?;
-                if rows.children.is_empty() && r.remaining() > 0 {
+                if rows.is_empty_message() && r.remaining() > 0 {
                     // A top-level message without fields still carries its dummy octet.
                     r.empty_message()?;
                 }
@@ -178,7 +178,7 @@ impl Codec {
                 rows.decode_json(&v)
             }
             Codec::Raw { .. } => {
-                if let column::Column::Bytes(b) = &mut rows.children[0] {
+                if let Some(column::Column::Bytes(b)) = rows.first_leaf() {
                     b.push(data);
                 }
                 rows.len += 1;

@@ -187,38 +187,43 @@ impl<'a> Reader<'a> {
         }
     }
 
-    /// The alignment of a primitive of `size` bytes: none in ROS1, its size up to the
-    /// encapsulation's maximum in CDR.
-    #[inline]
-    fn alignment(&self, size: usize) -> usize {
-        match self.format {
-            Format::Ros1 => 1,
-            Format::Cdr { max_align, .. } => size.min(max_align),
-        }
-    }
-
-    /// A run of `n` structs made only of primitives of these sizes, as one block and the stride
-    /// between structs (`offsets` gets each field's place in a struct): when the wire lays every
-    /// struct out the same, always in ROS1, in CDR when the run starts aligned to the widest field
-    /// and the struct's size is a multiple of it. None (nothing read) otherwise, or when the
-    /// block does not fit, so that reading field by field says where it ends.
-    pub fn packed_block(&mut self, sizes: &[usize], n: usize, offsets: &mut Vec<usize>) -> Option<(&'a [u8], usize, bool)> {
-        offsets.clear();
-        let (mut end, mut widest) = (0usize, 1usize);
-        for &size in sizes {
-            let a = self.alignment(size);
-            end = end.next_multiple_of(a);
-            offsets.push(end);
-            end += size;
-            widest = widest.max(a);
-        }
-        let start = self.pos.next_multiple_of(self.alignment(*sizes.first()?));
-        let total = n.checked_mul(end)?;
-        if start % widest != 0 || end % widest != 0 || start.checked_add(total)? > self.buf.len() {
+    /// A run of `n` structs made only of primitives laid out as `run` says, as one block, its
+    /// stride between structs and byte order: when the wire lays every struct out the same, always
+    /// in ROS1, in CDR when the run starts aligned to the widest field and the struct's size is a
+    /// multiple of it. None (nothing read) otherwise, or when the block does not fit, so that
+    /// reading field by field says where it ends.
+    pub fn packed_block(&mut self, run: &RunLayout, n: usize) -> Option<(&'a [u8], usize, bool)> {
+        let start = self.pos.next_multiple_of(run.first_align);
+        let total = n.checked_mul(run.size)?;
+        if start % run.widest != 0 || run.size % run.widest != 0 || start.checked_add(total)? > self.buf.len() {
             return None;
         }
         self.pos = start + total;
-        Some((&self.buf[start..start + total], end, self.big_endian()))
+        Some((&self.buf[start..start + total], run.size, self.big_endian()))
+    }
+
+    /// Which of a [`RunLayout`]'s three alignments this message's fields follow.
+    #[inline]
+    pub fn alignment_rule(&self) -> AlignmentRule {
+        match self.format {
+            Format::Ros1 => AlignmentRule::Packed,
+            Format::Cdr { max_align: 8, .. } => AlignmentRule::UpTo8,
+            Format::Cdr { .. } => AlignmentRule::UpTo4,
+        }
+    }
+
+    /// The bytes of a run of fixed-size fields laid out as `run` says, read at once; None (nothing
+    /// read) when the wire lays them out otherwise here (a CDR run that starts off its widest
+    /// alignment) or they do not fit, so that reading field by field says where they end.
+    #[inline]
+    pub fn run(&mut self, run: &RunLayout) -> Option<Wire<'a>> {
+        let start = self.pos.next_multiple_of(run.first_align);
+        let end = start.checked_add(run.size)?;
+        if start % run.widest != 0 || end > self.buf.len() {
+            return None;
+        }
+        self.pos = end;
+        Some(Wire { bytes: &self.buf[start..end], big_endian: self.big_endian(), ros1: self.format == Format::Ros1 })
     }
 
     /// `n` primitives of `size` bytes each, aligned as one would be, as raw bytes.
@@ -230,6 +235,62 @@ impl<'a> Reader<'a> {
         let big = self.big_endian();
         Ok((self.take(total)?, big))
     }
+}
+
+/// How a format aligns a field whose unit (a number's size; 4 for a time's two integers) is `u`:
+/// ROS1 not at all, CDR to `u` up to the encapsulation's maximum of 8 or 4.
+#[derive(Clone, Copy)]
+pub enum AlignmentRule {
+    Packed = 0,
+    UpTo8 = 1,
+    UpTo4 = 2,
+}
+
+impl AlignmentRule {
+    const ALL: [AlignmentRule; 3] = [Self::Packed, Self::UpTo8, Self::UpTo4];
+
+    fn align(self, unit: usize) -> usize {
+        match self {
+            Self::Packed => 1,
+            Self::UpTo8 => unit.min(8),
+            Self::UpTo4 => unit.min(4),
+        }
+    }
+}
+
+/// Where each of a run of fixed-size fields lies, relative to the run's start, under one
+/// alignment rule: valid wherever the run starts at a multiple of its widest alignment.
+pub struct RunLayout {
+    pub offsets: Vec<usize>,
+    size: usize,
+    first_align: usize,
+    widest: usize,
+}
+
+impl RunLayout {
+    /// The layouts of fields of these (size, alignment unit), under each rule, by
+    /// [`AlignmentRule`] index.
+    pub fn all(fields: &[(usize, usize)]) -> [RunLayout; 3] {
+        AlignmentRule::ALL.map(|rule| {
+            let (mut offsets, mut end, mut widest) = (Vec::with_capacity(fields.len()), 0usize, 1usize);
+            for &(size, unit) in fields {
+                let a = rule.align(unit);
+                end = end.next_multiple_of(a);
+                offsets.push(end);
+                end += size;
+                widest = widest.max(a);
+            }
+            RunLayout { offsets, size: end, first_align: fields.first().map_or(1, |&(_, unit)| rule.align(unit)), widest }
+        })
+    }
+}
+
+/// A run's bytes and how to read the numbers in them.
+pub struct Wire<'a> {
+    pub bytes: &'a [u8],
+    pub big_endian: bool,
+    /// ROS1 times count unsigned seconds, ROS2 ones signed; their durations the other way round.
+    pub ros1: bool,
 }
 
 /// A string's bytes as UTF-8. Short ASCII ones (frame ids, model names: most strings in a
