@@ -19,7 +19,6 @@ use arrow::array::{Array, ArrayRef, AsArray};
 use arrow::datatypes::{self as types, DataType, Field};
 use bytes::Bytes;
 use parquet::basic::{BoundaryOrder, Compression, Encoding, EncodingMask, PageType, Type as PhysicalType, ZstdLevel};
-use parquet::column::page::{CompressedPage, Page, PageWriter};
 use parquet::column::writer::ColumnCloseResult;
 use parquet::errors::ParquetError;
 use parquet::file::metadata::{ColumnChunkMetaData, ColumnIndexBuilder, OffsetIndexBuilder, PageEncodingStats};
@@ -27,7 +26,6 @@ use parquet::file::page_index::column_index::ColumnIndexMetaData;
 use parquet::file::properties::{EnabledStatistics, WriterProperties, WriterVersion};
 use parquet::file::reader::{ChunkReader, Length};
 use parquet::file::statistics::{Statistics, ValueStatistics};
-use parquet::file::writer::{SerializedPageWriter, TrackedWrite};
 use parquet::schema::types::ColumnDescPtr;
 
 /// One step from a table's column down to the leaf.
@@ -320,6 +318,7 @@ impl NumberLeaf {
             num_values: 0,
             uncompressed: 0,
             rows: 0,
+            data_pages: 0,
         }
     }
 }
@@ -385,6 +384,7 @@ pub struct NumberLeafWriter {
     num_values: i64,
     uncompressed: i64,
     rows: u64,
+    data_pages: i32,
 }
 
 impl NumberLeafWriter {
@@ -631,25 +631,18 @@ impl NumberLeafWriter {
         unsafe { body.set_len(levels + values) };
         self.body = body;
         let compressed = zstd_compress(&self.body, self.plan.zstd.compression_level()).map_err(|e| ParquetError::External(Box::new(e)))?;
-        let page = Page::DataPage {
-            buf: Bytes::from(compressed),
-            num_values: self.levels_in_page as u32,
-            encoding: Encoding::BYTE_STREAM_SPLIT,
-            def_level_encoding: Encoding::RLE,
-            rep_level_encoding: Encoding::RLE,
-            statistics: None,
-        };
-        // Each page is a buffer of its own (its header and data), not appended to one growing
-        // buffer of the chunk, which copied every page again as it grew.
-        let mut sink = TrackedWrite::new(Vec::with_capacity(page.buffer().len() + 64));
-        let spec = SerializedPageWriter::new(&mut sink).write_page(CompressedPage::new(page, self.body.len()))?;
+        let header = data_page_header(self.body.len(), compressed.len(), self.levels_in_page)?;
         let offset = self.pages.bytes;
-        self.pages.push(Bytes::from(sink.into_inner()?));
+        let written = header.len() + compressed.len();
+        self.uncompressed += (header.len() + self.body.len()) as i64;
+        // The header and the compressed page are two buffers, neither copied into the other.
+        self.pages.push(Bytes::from(header));
+        self.pages.push(Bytes::from(compressed));
+        self.data_pages += 1;
         if let Some(index) = &mut self.offset_index {
-            index.append_offset_and_size(offset as i64, spec.bytes_written as i32);
+            index.append_offset_and_size(offset as i64, written as i32);
             index.append_row_count(self.rows_in_page as i64);
         }
-        self.uncompressed += spec.uncompressed_size as i64;
         self.num_values += self.levels_in_page as i64;
         self.rows += self.rows_in_page as u64;
         self.levels_in_page = 0;
@@ -669,9 +662,8 @@ impl NumberLeafWriter {
             .set_total_uncompressed_size(self.uncompressed)
             .set_num_values(self.num_values)
             .set_data_page_offset(0);
-        if !self.pages.pages.is_empty() {
-            let count = self.pages.pages.len() as i32;
-            metadata = metadata.set_page_encoding_stats(vec![PageEncodingStats { page_type: PageType::DATA_PAGE, encoding: Encoding::BYTE_STREAM_SPLIT, count }]);
+        if self.data_pages > 0 {
+            metadata = metadata.set_page_encoding_stats(vec![PageEncodingStats { page_type: PageType::DATA_PAGE, encoding: Encoding::BYTE_STREAM_SPLIT, count: self.data_pages }]);
         }
         if self.plan.statistics != EnabledStatistics::None {
             let signed_order = self.plan.descr.sort_order().is_signed();
@@ -689,8 +681,44 @@ impl NumberLeafWriter {
     }
 }
 
-/// A column chunk's pages, each with its header, in order: what the row group writer copies
-/// into the file.
+/// A data page's header (Thrift compact protocol), as arrow-rs's page writer serialises it for a
+/// v1 page of this writer's encodings without statistics: written here so that the compressed
+/// page goes to the file as it came from zstd, not copied behind its header first.
+fn data_page_header(uncompressed: usize, compressed: usize, num_values: usize) -> Result<Vec<u8>, ParquetError> {
+    let int = |n: usize, what: &str| i32::try_from(n).map_err(|_| ParquetError::General(format!("page {what} overflow: {n}")));
+    let (uncompressed, compressed, num_values) = (int(uncompressed, "uncompressed size")?, int(compressed, "compressed size")?, int(num_values, "value count")?);
+    // Field headers: the field id's delta from the one before (high nibble) and the type (low):
+    // 5 an i32, 12 a struct; 0 ends a struct.
+    const I32_NEXT: u8 = 0x15;
+    const STRUCT_AFTER_NEXT: u8 = 0x2c;
+    let mut out = Vec::with_capacity(32);
+    // An i32 field, the next id, zigzag varint.
+    let i32_field = |out: &mut Vec<u8>, v: i32| {
+        out.push(I32_NEXT);
+        varint(((v << 1) ^ (v >> 31)) as u32 as u64, out);
+    };
+    // PageHeader: 1 type, 2 uncompressed_page_size, 3 compressed_page_size, (4 crc left out),
+    // 5 data_page_header.
+    i32_field(&mut out, PAGE_TYPE_DATA_PAGE);
+    i32_field(&mut out, uncompressed);
+    i32_field(&mut out, compressed);
+    out.push(STRUCT_AFTER_NEXT);
+    // DataPageHeader: 1 num_values, 2 encoding, 3 definition and 4 repetition level encodings.
+    i32_field(&mut out, num_values);
+    i32_field(&mut out, ENCODING_BYTE_STREAM_SPLIT);
+    i32_field(&mut out, ENCODING_RLE);
+    i32_field(&mut out, ENCODING_RLE);
+    out.extend([0, 0]);
+    Ok(out)
+}
+
+/// parquet.thrift's numbers for the page type and encodings the header names.
+const PAGE_TYPE_DATA_PAGE: i32 = 0;
+const ENCODING_RLE: i32 = 3;
+const ENCODING_BYTE_STREAM_SPLIT: i32 = 9;
+
+/// A column chunk's pages, headers and data, in order: what the row group writer copies into the
+/// file.
 #[derive(Default)]
 pub struct Pages {
     pages: Vec<Bytes>,
@@ -791,13 +819,20 @@ fn walk_down(field: &Field, leaf: usize, steps: &mut Vec<Step>) -> Option<Leaf> 
     }
 }
 
+/// Values split together: every stream's bytes of them are written while they are in the L1
+/// cache, instead of a pass over the page's values (up to a megabyte) for each stream.
+const SPLIT_BLOCK: usize = 2048;
+
 /// Writes `values`, the page's from `at` on, each as its physical little-endian bytes: byte `k`
 /// into stream `k` of `streams` (`n` bytes each, one for every value of the page). Shifted at
 /// the physical width (not widened to 64 bits), so that the loops vectorise.
 fn split<T: Copy, P: Physical>(streams: &mut [MaybeUninit<u8>], n: usize, at: usize, values: &[T], bits: impl Fn(T) -> P) {
-    for (k, stream) in streams.chunks_exact_mut(n).enumerate() {
-        for (byte, &v) in stream[at..at + values.len()].iter_mut().zip(values) {
-            byte.write(bits(v).byte(k));
+    for (b, block) in values.chunks(SPLIT_BLOCK).enumerate() {
+        let start = at + b * SPLIT_BLOCK;
+        for (k, stream) in streams.chunks_exact_mut(n).enumerate() {
+            for (byte, &v) in stream[start..start + block.len()].iter_mut().zip(block) {
+                byte.write(bits(v).byte(k));
+            }
         }
     }
 }
@@ -863,6 +898,32 @@ mod tests {
     use super::super::file::{close_row_groups, write_all, TableFile};
     use super::super::writer_properties;
     use crate::recording::WorkClock;
+
+    /// The page headers written here are the bytes arrow-rs's page writer serialises for the same
+    /// v1 data page, at sizes whose varints take one to five bytes.
+    #[test]
+    fn data_page_headers_match_arrow_rs() {
+        use parquet::basic::Encoding;
+        use parquet::column::page::{CompressedPage, Page, PageWriter};
+        use parquet::file::writer::{SerializedPageWriter, TrackedWrite};
+        for (uncompressed, compressed, values) in [(0, 0, 0), (1, 1, 1), (63, 64, 65), (1 << 20, 300_123, 262_144), (i32::MAX as usize, 1 << 30, 123_456_789)] {
+            let data = vec![0u8; compressed];
+            let page = Page::DataPage {
+                buf: bytes::Bytes::from(data),
+                num_values: values as u32,
+                encoding: Encoding::BYTE_STREAM_SPLIT,
+                def_level_encoding: Encoding::RLE,
+                rep_level_encoding: Encoding::RLE,
+                statistics: None,
+            };
+            let mut sink = TrackedWrite::new(Vec::new());
+            SerializedPageWriter::new(&mut sink).write_page(CompressedPage::new(page, uncompressed)).unwrap();
+            let written = sink.into_inner().unwrap();
+            let ours = super::data_page_header(uncompressed, compressed, values).unwrap();
+            assert_eq!(ours, written[..written.len() - compressed], "{uncompressed} {compressed} {values}");
+        }
+        assert!(super::data_page_header(i32::MAX as usize + 1, 1, 1).is_err());
+    }
 
     struct Rng(u64);
     impl Rng {
