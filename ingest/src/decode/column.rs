@@ -189,7 +189,7 @@ impl StructColumn {
         let layout = &layouts[r.alignment_rule() as usize];
         let Some((block, stride, big)) = r.packed_block(layout, n) else { return false };
         for (leaf, &offset) in self.leaves.iter_mut().zip(&layout.offsets) {
-            leaf.gather(block, stride, offset, big);
+            leaf.gather(block, n, stride, offset, big);
         }
         self.len += n;
         true
@@ -449,7 +449,7 @@ impl Column {
     fn decode_many(&mut self, r: &mut Reader, n: usize) -> Decoded {
         if let Some(size) = self.number_size() {
             let (bytes, big) = r.prim_block(n, size)?;
-            self.gather(bytes, size, 0, big);
+            self.gather(bytes, n, size, 0, big);
             return Ok(());
         }
         if let Self::Struct(s) = self {
@@ -474,37 +474,22 @@ impl Column {
         })
     }
 
-    /// Appends the value at `offset` of every `stride`-byte element of `block` (a run of numbers,
-    /// `stride` their size, or one field of a run of structs): a number column.
-    fn gather(&mut self, block: &[u8], stride: usize, offset: usize, big: bool) {
-        // `$bits`: the integer the value's bytes are read as; `$from` makes the value of it.
+    /// Appends the value at `offset` of each of the `n` `stride`-byte elements of `block` (a run
+    /// of numbers, `stride` their size, or one field of a run of structs): a number column.
+    fn gather(&mut self, block: &[u8], n: usize, stride: usize, offset: usize, big: bool) {
+        // `$bits`: the integer the value's bytes are read as; `$from` makes the value of it. The
+        // byte order is chosen once, not per value.
         macro_rules! gather {
-            ($v:expr, $bits:ty, $from:expr) => {{
-                const N: usize = std::mem::size_of::<$bits>();
-                let n = block.len() / stride;
-                // Every read below lies inside the block (`n` whole elements): checked once here,
-                // not per value.
-                assert!(offset + N <= stride, "a field of {N} bytes at {offset} lies inside each {stride}-byte element");
-                // Written into the spare capacity with a pointer stepping by the stride: indexing
-                // as `i * stride` kept the stride in memory and multiplied for every value.
-                $v.reserve(n);
-                let len = $v.len();
-                let slots = &mut $v.spare_capacity_mut()[..n];
-                // SAFETY: value `i` is read from bytes `i * stride + offset ..+ N`, inside the block
-                // as asserted (the pointer after the last value is one stride past it, not read);
-                // unaligned reads, as the wire packs its values.
-                let mut at = unsafe { block.as_ptr().add(offset) };
-                for slot in slots {
-                    let bits = unsafe { std::ptr::read_unaligned(at as *const $bits) };
-                    slot.write($from(if big { <$bits>::from_be(bits) } else { <$bits>::from_le(bits) }));
-                    at = at.wrapping_add(stride);
+            ($v:expr, $bits:ty, $from:expr) => {
+                if big {
+                    gather_values($v, block, n, stride, offset, |b: $bits| $from(<$bits>::from_be(b)))
+                } else {
+                    gather_values($v, block, n, stride, offset, |b: $bits| $from(<$bits>::from_le(b)))
                 }
-                // SAFETY: the loop wrote the `n` slots after `len`.
-                unsafe { $v.set_len(len + n) };
-            }};
+            };
         }
         match self {
-            Self::Bool(v) => v.extend(block.chunks_exact(stride).map(|s| s[offset] != 0)),
+            Self::Bool(v) => v.extend(block.chunks_exact(stride).take(n).map(|s| s[offset] != 0)),
             Self::I8(v) => gather!(v, i8, |x: i8| x),
             Self::U8(v) => gather!(v, u8, |x: u8| x),
             Self::I16(v) => gather!(v, i16, |x: i16| x),
@@ -590,6 +575,32 @@ impl Column {
             Self::Skip(_) => unreachable!("fields without columns are not finished"),
         }
     }
+}
+
+/// Appends to `v` the value at `offset` of each of the `n` `stride`-byte elements of `block`,
+/// read as the bits `B` and made a value by `value`.
+#[inline(always)]
+fn gather_values<B: Copy, V>(v: &mut Vec<V>, block: &[u8], n: usize, stride: usize, offset: usize, value: impl Fn(B) -> V) {
+    let size = std::mem::size_of::<B>();
+    // Every read below lies inside the block (`n` whole elements): checked once here, not per
+    // value. (The caller's count, not the block's length over the stride: a division for every
+    // run of values.)
+    assert!(offset + size <= stride && n.checked_mul(stride).is_some_and(|b| b <= block.len()), "{n} elements of {stride} bytes with a field of {size} at {offset} lie inside the block");
+    // Written into the spare capacity with a pointer stepping by the stride: indexing as
+    // `i * stride` kept the stride in memory and multiplied for every value.
+    v.reserve(n);
+    let len = v.len();
+    let slots = &mut v.spare_capacity_mut()[..n];
+    // SAFETY: value `i` is read from bytes `i * stride + offset ..+ size`, inside the block as
+    // asserted (the pointer after the last value is one stride past it, not read); unaligned
+    // reads, as the wire packs its values.
+    let mut at = unsafe { block.as_ptr().add(offset) };
+    for slot in slots {
+        slot.write(value(unsafe { std::ptr::read_unaligned(at as *const B) }));
+        at = at.wrapping_add(stride);
+    }
+    // SAFETY: the loop wrote the `n` slots after `len`.
+    unsafe { v.set_len(len + n) };
 }
 
 /// Reads past a value made only of messages without fields: their CDR dummy bytes and the

@@ -829,8 +829,25 @@ const SPLIT_BLOCK: usize = 2048;
 
 /// Writes `values`, the page's from `at` on, each as its physical little-endian bytes: byte `k`
 /// into stream `k` of `streams` (`n` bytes each, one for every value of the page). Shifted at
-/// the physical width (not widened to 64 bits), so that the loops vectorise.
+/// the physical width (not widened to 64 bits), so that the loops vectorise: with AVX2 where the
+/// CPU has it (the build targets baseline x86-64, whose SSE2 has no byte shuffle).
 fn split<T: Copy, P: Physical>(streams: &mut [MaybeUninit<u8>], n: usize, at: usize, values: &[T], bits: impl Fn(T) -> P) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, as just checked.
+        return unsafe { split_avx2(streams, n, at, values, bits) };
+    }
+    split_blocks(streams, n, at, values, bits)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn split_avx2<T: Copy, P: Physical>(streams: &mut [MaybeUninit<u8>], n: usize, at: usize, values: &[T], bits: impl Fn(T) -> P) {
+    split_blocks(streams, n, at, values, bits)
+}
+
+#[inline(always)]
+fn split_blocks<T: Copy, P: Physical>(streams: &mut [MaybeUninit<u8>], n: usize, at: usize, values: &[T], bits: impl Fn(T) -> P) {
     for (b, block) in values.chunks(SPLIT_BLOCK).enumerate() {
         let start = at + b * SPLIT_BLOCK;
         for (k, stream) in streams.chunks_exact_mut(n).enumerate() {
@@ -902,6 +919,26 @@ mod tests {
     use super::super::file::{close_row_groups, write_all, TableFile};
     use super::super::writer_properties;
     use crate::recording::WorkClock;
+
+    /// Byte-stream splitting, portable and with the CPU's vector unit where it has one, puts byte
+    /// `k` of value `i` at `k * n + i`, for values written into the page from any position and
+    /// runs longer than a block.
+    #[test]
+    fn byte_split_puts_each_byte_in_its_stream() {
+        use std::mem::MaybeUninit;
+        let mut rng = Rng(0x5eed);
+        let values: Vec<u64> = (0..5000).map(|_| rng.next()).collect();
+        let (n, at) = (values.len() + 7, 7);
+        let expected: Vec<u8> = (0..8).flat_map(|k| (0..n).map(move |i| (k, i))).map(|(k, i)| if i < at { 0 } else { (values[i - at] >> (8 * k)) as u8 }).collect();
+        type Split = fn(&mut [MaybeUninit<u8>], usize, usize, &[u64], fn(u64) -> u64);
+        let ways: [(&str, Split); 2] = [("portable", |s, n, at, v, b| super::split_blocks(s, n, at, v, b)), ("dispatched", |s, n, at, v, b| super::split(s, n, at, v, b))];
+        for (way, split) in ways {
+            let mut streams = vec![MaybeUninit::new(0u8); 8 * n];
+            split(&mut streams, n, at, &values, |v| v);
+            let got: Vec<u8> = streams.iter().map(|b| unsafe { b.assume_init() }).collect();
+            assert!(got == expected, "{way}");
+        }
+    }
 
     /// The page headers written here are the bytes arrow-rs's page writer serialises for the same
     /// v1 data page, at sizes whose varints take one to five bytes.
