@@ -312,11 +312,15 @@ impl<'a> Pipeline<'a> {
         for (i, unit) in ready.into_iter().enumerate() {
             match unit.expanded {
                 Ok(x) => {
-                    for item in &x.items {
-                        match item {
-                            Item::Schema { id, schema } => self.add_schema(*id, schema.clone()),
-                            Item::Channel(c) => self.add_channel(c.clone())?,
-                            Item::Message(_) => {}
+                    // A unit decoded on its worker defines nothing (`DecodeContext::covers`): its
+                    // thousands of messages need no second look here, on the pipeline's thread.
+                    if unit.decoded.is_none() {
+                        for item in &x.items {
+                            match item {
+                                Item::Schema { id, schema } => self.add_schema(*id, schema.clone()),
+                                Item::Channel(c) => self.add_channel(c.clone())?,
+                                Item::Message(_) => {}
+                            }
                         }
                     }
                     good.push((i, x));
