@@ -34,11 +34,34 @@ pub struct IngestOptions {
 const BATCH_BYTES: u64 = 8 << 20;
 const BATCH_UNITS: usize = 256;
 
+/// Units of the next batch set expanding while the workers finish the last units of a full one:
+/// without them, one worker waits, idle, for the other's last unit of every batch (4-8 % of two
+/// workers' time). A few units, not a whole second batch, to keep memory near one batch's.
+const OVERLAP_UNITS: usize = 8;
+
 /// A unit read and already expanding (and decoding) on a worker, while the reading thread reads
 /// the next.
 struct PendingUnit {
     place: Place,
     ready: std::sync::mpsc::Receiver<ReadyUnit>,
+    /// What the worker sent, once taken.
+    got: Option<ReadyUnit>,
+}
+
+impl PendingUnit {
+    /// Whether the worker is done with the unit, without waiting for it.
+    fn is_ready(&mut self) -> bool {
+        if self.got.is_none() {
+            self.got = self.ready.try_recv().ok();
+        }
+        self.got.is_some()
+    }
+
+    /// The worker's result, waited for.
+    fn take(self) -> (Place, ReadyUnit) {
+        let got = self.got.unwrap_or_else(|| self.ready.recv().expect("an expanding unit sends its result"));
+        (self.place, got)
+    }
 }
 
 /// A unit expanded on a worker, and decoded there too when its messages needed no channel that
@@ -88,8 +111,14 @@ pub struct Pipeline<'a> {
     registry: FileRegistry,
     /// The encoding of the batch before, running in the background.
     encoding: Background,
+    /// The batch being read: its units expanding on the workers.
     pending: Vec<PendingUnit>,
     pending_bytes: u64,
+    /// The full batch before it, given to the tables once the workers are done with every unit
+    /// of it, or once `OVERLAP_UNITS` of the next batch are expanding too.
+    sealed: Vec<PendingUnit>,
+    /// How many of the sealed batch's first units are known to be done.
+    sealed_ready: usize,
     /// Worker time spent expanding units, all of them so far, and decoding them.
     expand_clock: WorkClock,
     decode_clock: WorkClock,
@@ -135,6 +164,8 @@ impl<'a> Pipeline<'a> {
             encoding: Background(None),
             pending: Vec::new(),
             pending_bytes: 0,
+            sealed: Vec::new(),
+            sealed_ready: 0,
             expand_clock: WorkClock::default(),
             decode_clock: WorkClock::default(),
             context: None,
@@ -180,10 +211,15 @@ impl<'a> Pipeline<'a> {
                     // The pipeline takes this unless an error ended the ingest.
                     let _ = sent.send(ReadyUnit { expanded, decoded });
                 });
-                self.pending.push(PendingUnit { place, ready });
+                self.pending.push(PendingUnit { place, ready, got: None });
                 self.pending_bytes += bytes;
+                if !self.sealed.is_empty() && (self.pending.len() >= OVERLAP_UNITS || self.sealed_is_ready()) {
+                    self.give_sealed()?;
+                }
                 if self.pending_bytes >= BATCH_BYTES || self.pending.len() >= BATCH_UNITS {
-                    self.flush()?;
+                    self.give_sealed()?;
+                    self.sealed = std::mem::take(&mut self.pending);
+                    self.pending_bytes = 0;
                 }
             }
             Event::Attachment { name, media_type, log_time, create_time, data } => {
@@ -231,19 +267,35 @@ impl<'a> Pipeline<'a> {
         Ok(())
     }
 
-    /// Takes the pending units (expanded and mostly decoded on the workers as they were read),
+    /// Gives every unit read so far to the tables.
+    pub fn flush(&mut self) -> Result<(), Error> {
+        self.give_sealed()?;
+        self.sealed = std::mem::take(&mut self.pending);
+        self.pending_bytes = 0;
+        self.give_sealed()
+    }
+
+    /// Whether the workers are done with every unit of the sealed batch.
+    fn sealed_is_ready(&mut self) -> bool {
+        while self.sealed_ready < self.sealed.len() && self.sealed[self.sealed_ready].is_ready() {
+            self.sealed_ready += 1;
+        }
+        self.sealed_ready == self.sealed.len()
+    }
+
+    /// Takes the sealed units (expanded and mostly decoded on the workers as they were read),
     /// decodes the rest in parallel, beside the encoding of the batch before, gives their rows to
     /// the tables in order, and starts their encoding in the background.
-    pub fn flush(&mut self) -> Result<(), Error> {
-        if self.pending.is_empty() {
+    fn give_sealed(&mut self) -> Result<(), Error> {
+        if self.sealed.is_empty() {
             return Ok(());
         }
-        let units = std::mem::take(&mut self.pending);
-        self.pending_bytes = 0;
+        let units = std::mem::take(&mut self.sealed);
+        self.sealed_ready = 0;
         let started = Instant::now();
         let pool = Arc::clone(&self.pool);
         // Waited for here, not on a worker: a worker waiting could hold up the very task it awaits.
-        let (places, ready): (Vec<Place>, Vec<ReadyUnit>) = units.into_iter().map(|u| (u.place, u.ready.recv().expect("an expanding unit sends its result"))).unzip();
+        let (places, ready): (Vec<Place>, Vec<ReadyUnit>) = units.into_iter().map(PendingUnit::take).unzip();
         let decoded = pool.install(|| self.register_and_decode(&places, ready));
         self.phases.expand = self.expand_clock.seconds();
         self.phases.decode = self.decode_clock.seconds();
