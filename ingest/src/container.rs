@@ -33,13 +33,16 @@ pub struct RawMessage {
     pub data: Range<usize>,
 }
 
-/// Records found inside a unit, in file order.
+/// Records found inside a unit, in file order. The rare definitions boxed, so that an item is
+/// no larger than a message (thousands of them a unit, written and read back once each).
 #[derive(Debug)]
 pub enum Item {
-    Schema { id: u32, schema: SchemaDef },
-    Channel(ChannelDef),
+    Schema { id: u32, schema: Box<SchemaDef> },
+    Channel(Box<ChannelDef>),
     Message(RawMessage),
 }
+
+const _: () = assert!(std::mem::size_of::<Item>() <= std::mem::size_of::<RawMessage>() + 8, "an item is about a message's size");
 
 /// A unit after expansion: its bytes and what they hold.
 #[derive(Debug, Default)]

@@ -334,7 +334,7 @@ fn scan(events: &mut dyn Iterator<Item = Result<Event, Error>>) -> Result<(Tally
                 for item in x.items {
                     match item {
                         Item::Schema { id, schema } => {
-                            tally.schemas.insert(id, schema);
+                            tally.schemas.insert(id, *schema);
                         }
                         Item::Channel(c) => {
                             tally.channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));

@@ -337,9 +337,9 @@ pub fn expand_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Expanded, UnitE
         let record = mcap::parse_record(op, body).map_err(|source| UnitError::Mcap { at: range.start - 9, source })?;
         match record {
             Record::Schema { header, data } => {
-                items.push(Item::Schema { id: header.id as u32, schema: SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() } })
+                items.push(Item::Schema { id: header.id as u32, schema: Box::new(SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() }) })
             }
-            Record::Channel(c) => items.push(Item::Channel(channel_def(c))),
+            Record::Channel(c) => items.push(Item::Channel(Box::new(channel_def(c)))),
             // Messages were read in place above; the parser is left only the ones it rejects.
             _ => {}
         }

@@ -369,8 +369,8 @@ impl<'a> Pipeline<'a> {
                     if unit.decoded.is_none() {
                         for item in &x.items {
                             match item {
-                                Item::Schema { id, schema } => self.add_schema(*id, schema.clone()),
-                                Item::Channel(c) => self.add_channel(c.clone())?,
+                                Item::Schema { id, schema } => self.add_schema(*id, (**schema).clone()),
+                                Item::Channel(c) => self.add_channel((**c).clone())?,
                                 Item::Message(_) => {}
                             }
                         }

@@ -211,8 +211,8 @@ fn expand_chunk(compression: &str, size: usize, data: &[u8]) -> Result<Expanded,
         match h.op()? {
             OP_CONNECTION => {
                 let (schema, channel) = connection(&h, &buffer[range])?;
-                items.push(Item::Schema { id: channel.schema_id, schema });
-                items.push(Item::Channel(channel));
+                items.push(Item::Schema { id: channel.schema_id, schema: Box::new(schema) });
+                items.push(Item::Channel(Box::new(channel)));
             }
             OP_MESSAGE => items.push(Item::Message(RawMessage { channel: h.u32("conn")?, log_time: h.time("time")?, publish_time: None, sequence: None, data: range })),
             _ => {}
