@@ -2,7 +2,8 @@
 //! tactile stream, 100 Hz F/T, 50 Hz poses) is written three ways: a zstd MCAP (ROS1 encoding,
 //! the mcap crate's writer), an lz4 ROS1 bag and a rosbag2 `.db3` (CDR). Each is ingested to
 //! Parquet with 1 and 2 worker threads, each in a fresh process of its own (this binary again)
-//! so that its peak memory is its own; reading and decompressing alone is timed to show the bound,
+//! so that its peak memory is its own, in turn for `TAXEL_BENCH_ROUNDS` rounds (3; the best of
+//! each is shown, with the range and the round-by-round scaling); reading and decompressing alone is timed to show the bound,
 //! and two one-worker ingests at once show what the machine's second core gives independent work
 //! (a VM's two cores may share one physical core), the ceiling for `--jobs 2`.
 //!
@@ -146,20 +147,34 @@ fn run_ingest(file: &Path, read_rate: f64) {
         let rate = text.lines().find_map(|l| l.strip_prefix("RATE ")).expect("the child prints its rate").parse().unwrap();
         (rate, text.lines().filter(|l| !l.starts_with("RATE ")).map(str::to_owned).collect())
     };
-    let mut rates = Vec::new();
-    for jobs in [1, 2] {
-        let (rate, lines) = finish(start(jobs));
-        lines.iter().for_each(|l| println!("{l}"));
-        rates.push(rate);
+    // `--jobs 1` and `--jobs 2` in turn, a few rounds: the machine's neighbours change its speed
+    // from one minute to the next (by a tenth and more), which two configurations measured one
+    // after the other would take for a difference between them.
+    let rounds: usize = std::env::var("TAXEL_BENCH_ROUNDS").ok().and_then(|v| v.parse().ok()).unwrap_or(3).max(1);
+    let mut runs: [Vec<(f64, Vec<String>)>; 2] = [Vec::new(), Vec::new()];
+    for _ in 0..rounds {
+        for (k, jobs) in [1, 2].into_iter().enumerate() {
+            runs[k].push(finish(start(jobs)));
+        }
     }
+    let mut rates = Vec::new();
+    for (k, jobs) in [1, 2].into_iter().enumerate() {
+        let best = runs[k].iter().max_by(|a, b| a.0.total_cmp(&b.0)).expect("a round");
+        best.1.iter().for_each(|l| println!("{l}"));
+        let (low, high) = runs[k].iter().fold((f64::MAX, 0f64), |(lo, hi), r| (lo.min(r.0), hi.max(r.0)));
+        println!("  --jobs {jobs} over {rounds} rounds: {low:.0}-{high:.0} MB/s (the best above)");
+        rates.push(best.0);
+    }
+    let per_round: Vec<String> = runs[0].iter().zip(&runs[1]).map(|(one, two)| format!("{:.2}", two.0 / one.0)).collect();
     // What a second core gives work that shares nothing: two one-worker ingests at once, in
     // processes of their own. On a VM whose two cores share a physical one, this is well under 2.
     let pair = [start(1), start(1)];
     let together: f64 = pair.map(|c| finish(c).0).iter().sum();
     let machine = together / rates[0];
     println!(
-        "  --jobs 2 / --jobs 1: {:.2}x; two --jobs 1 ingests at once: {together:.0} MB/s together, {machine:.2}x one alone (what this machine's second core gives independent work), of which --jobs 2 reaches {:.0} %",
+        "  --jobs 2 / --jobs 1: {:.2}x (round by round: {}); two --jobs 1 ingests at once: {together:.0} MB/s together, {machine:.2}x one alone (what this machine's second core gives independent work), of which --jobs 2 reaches {:.0} %",
         rates[1] / rates[0],
+        per_round.join(", "),
         100.0 * rates[1] / together,
     );
 }
