@@ -84,8 +84,8 @@ impl<'a> Reader<'a> {
     #[inline]
     pub fn align(&mut self, n: usize) -> WireResult<()> {
         if let Format::Cdr { max_align, .. } = self.format {
-            let n = n.min(max_align);
-            let pad = (n - self.pos % n) % n;
+            // Alignments are powers of two: masks, not divisions (a division per field read).
+            let pad = self.pos.wrapping_neg() & (n.min(max_align) - 1);
             if pad > 0 {
                 self.take(pad)?;
             }
@@ -193,9 +193,9 @@ impl<'a> Reader<'a> {
     /// multiple of it. None (nothing read) otherwise, or when the block does not fit, so that
     /// reading field by field says where it ends.
     pub fn packed_block(&mut self, run: &RunLayout, n: usize) -> Option<(&'a [u8], usize, bool)> {
-        let start = self.pos.next_multiple_of(run.first_align);
+        let start = align_up(self.pos, run.first_align);
         let total = n.checked_mul(run.size)?;
-        if start % run.widest != 0 || run.size % run.widest != 0 || start.checked_add(total)? > self.buf.len() {
+        if start & (run.widest - 1) != 0 || run.size & (run.widest - 1) != 0 || start.checked_add(total)? > self.buf.len() {
             return None;
         }
         self.pos = start + total;
@@ -217,9 +217,9 @@ impl<'a> Reader<'a> {
     /// alignment) or they do not fit, so that reading field by field says where they end.
     #[inline]
     pub fn run(&mut self, run: &RunLayout) -> Option<Wire<'a>> {
-        let start = self.pos.next_multiple_of(run.first_align);
+        let start = align_up(self.pos, run.first_align);
         let end = start.checked_add(run.size)?;
-        if start % run.widest != 0 || end > self.buf.len() {
+        if start & (run.widest - 1) != 0 || end > self.buf.len() {
             return None;
         }
         self.pos = end;
@@ -235,6 +235,12 @@ impl<'a> Reader<'a> {
         let big = self.big_endian();
         Ok((self.take(total)?, big))
     }
+}
+
+/// `pos` rounded up to a multiple of `align`, a power of two (1, 2, 4 or 8).
+#[inline]
+fn align_up(pos: usize, align: usize) -> usize {
+    (pos + align - 1) & !(align - 1)
 }
 
 /// How a format aligns a field whose unit (a number's size; 4 for a time's two integers) is `u`:
@@ -274,6 +280,7 @@ impl RunLayout {
         AlignmentRule::ALL.map(|rule| {
             let (mut offsets, mut end, mut widest) = (Vec::with_capacity(fields.len()), 0usize, 1usize);
             for &(size, unit) in fields {
+                assert!(unit.is_power_of_two(), "alignment units are 1, 2, 4 or 8 bytes");
                 let a = rule.align(unit);
                 end = end.next_multiple_of(a);
                 offsets.push(end);
