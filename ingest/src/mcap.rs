@@ -6,6 +6,7 @@ use std::fs::File;
 use std::io::{BufReader, Read};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use mcap::records::{ChunkHeader, Record};
 
@@ -323,8 +324,9 @@ pub fn chunk_records(buf: &[u8]) -> Result<Vec<(u8, Range<usize>)>, UnitError> {
     Ok(out)
 }
 
-/// Expands a chunk into schema, channel and message items.
-pub fn expand_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Expanded, UnitError> {
+/// Expands a chunk into schema, channel and message items; a rosbag2 bag's `metadata.yaml`
+/// annotates the channels defined in it as it does those outside chunks.
+pub fn expand_chunk(header: &ChunkHeader, data: &[u8], bag: Option<&crate::rosbag2::BagInfo>) -> Result<Expanded, UnitError> {
     let buffer = decompress_chunk(header, data)?;
     let records = chunk_records(&buffer)?;
     let mut items = Vec::with_capacity(records.len());
@@ -339,7 +341,13 @@ pub fn expand_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Expanded, UnitE
             Record::Schema { header, data } => {
                 items.push(Item::Schema { id: header.id as u32, schema: Box::new(SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() }) })
             }
-            Record::Channel(c) => items.push(Item::Channel(Box::new(channel_def(c)))),
+            Record::Channel(c) => {
+                let mut c = channel_def(c);
+                if let Some(bag) = bag {
+                    bag.annotate(&mut c);
+                }
+                items.push(Item::Channel(Box::new(c)))
+            }
             // Messages were read in place above; the parser is left only the ones it rejects.
             _ => {}
         }
@@ -397,7 +405,8 @@ pub struct McapEvents {
     walker: McapWalker,
     pub facts: McapFacts,
     /// A rosbag2 bag's metadata.yaml, whose QoS profiles and type hashes join each channel's.
-    bag: Option<crate::rosbag2::BagInfo>,
+    /// Shared with the chunks' expansions, which annotate the channels defined inside them.
+    bag: Option<Arc<crate::rosbag2::BagInfo>>,
 }
 
 impl McapEvents {
@@ -407,7 +416,7 @@ impl McapEvents {
 
     /// The recording starting at byte `start`, its channels annotated from `bag`.
     pub fn open_at(path: &Path, start: u64, bag: Option<crate::rosbag2::BagInfo>) -> Result<Self, Error> {
-        Ok(Self { walker: McapWalker::open_at(path, start)?.skipping(&INDEXES), facts: McapFacts::default(), bag })
+        Ok(Self { walker: McapWalker::open_at(path, start)?.skipping(&INDEXES), facts: McapFacts::default(), bag: bag.map(Arc::new) })
     }
 
     pub fn trailing(&self) -> Result<Option<Trailing>, Error> {
@@ -458,7 +467,8 @@ impl Iterator for McapEvents {
                         self.facts.compressions.push(label);
                     }
                     let bytes = data.len() as u64;
-                    Event::Unit { place: place("chunk"), bytes, expand: Box::new(move || expand_chunk(&header, &data)) }
+                    let bag = self.bag.clone();
+                    Event::Unit { place: place("chunk"), bytes, expand: Box::new(move || expand_chunk(&header, &data, bag.as_deref())) }
                 }
                 Record::Message { header, data } => {
                     let data = data.into_owned();

@@ -192,6 +192,13 @@ impl<'a> Pipeline<'a> {
     }
 
     pub fn push(&mut self, event: Event) -> Result<(), Error> {
+        if matches!(event, Event::Schema { .. } | Event::Channel(_)) {
+            // The units read before a definition (an MCAP summary's, a bag's index section's)
+            // may define schemas and channels of their own, earlier in the file: they go to the
+            // tables first, so that tables are made (and named, and first definitions win) in
+            // file order, not in the order of the batches or of a race with the workers.
+            self.flush()?;
+        }
         match event {
             Event::Schema { id, schema } => self.add_schema(id, schema),
             Event::Channel(c) => self.add_channel(c)?,

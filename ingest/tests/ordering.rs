@@ -45,3 +45,34 @@ fn tables_are_in_log_time_order_whatever_the_chunk_order() {
     assert_eq!(got, want);
     assert!(!out.join("topics/.partial").exists());
 }
+
+/// Tables are made in the order in which the file first defines their channels, whatever the
+/// batches and the timing of the workers: channels defined in the first chunk as 3, 1, 2 (the
+/// summary at the end lists them again, by id), then one chunk per message, for files smaller
+/// than a batch, files whose chunks fill the pipeline's batches exactly and files whose chunks
+/// do not.
+#[test]
+fn tables_are_made_in_the_order_the_file_defines_them() {
+    for messages in [10u32, 255, 256, 257, 512] {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("defined.mcap");
+        {
+            let mut w = mcap::WriteOptions::new().compression(None).chunk_size(Some(1)).create(std::io::BufWriter::new(std::fs::File::create(&file).unwrap())).unwrap();
+            let schema = w.add_schema("pkg.Sample", "protobuf", b"").unwrap();
+            for (id, topic) in [(3, "/c"), (1, "/a"), (2, "/b")] {
+                w.add_channel_with_id(id, schema, topic, "protobuf", &BTreeMap::new()).unwrap();
+            }
+            for i in 0..messages {
+                let header = mcap::records::MessageHeader { channel_id: [3, 1, 2][i as usize % 3], sequence: i, log_time: u64::from(i), publish_time: u64::from(i) };
+                w.write_to_known_channel(&header, &i.to_le_bytes()).unwrap();
+            }
+            w.finish().unwrap();
+        }
+        for jobs in [1, 2] {
+            let out = dir.path().join(format!("out{jobs}"));
+            let rec = ingest(&[file.clone()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
+            let topics: Vec<&str> = rec.tables.iter().map(|t| t.topic.as_str()).collect();
+            assert_eq!(topics, ["/c", "/a", "/b"], "{messages} messages, {jobs} workers");
+        }
+    }
+}

@@ -591,11 +591,12 @@ fn gather_values<B: Copy, V>(v: &mut Vec<V>, block: &[u8], n: usize, stride: usi
     v.reserve(n);
     let len = v.len();
     let slots = &mut v.spare_capacity_mut()[..n];
-    // SAFETY: value `i` is read from bytes `i * stride + offset ..+ size`, inside the block as
-    // asserted (the pointer after the last value is one stride past it, not read); unaligned
-    // reads, as the wire packs its values.
-    let mut at = unsafe { block.as_ptr().add(offset) };
+    // Stepped with wrapping arithmetic: the pointer past the last value (or at `offset` of an
+    // empty block) is never read.
+    let mut at = block.as_ptr().wrapping_add(offset);
     for slot in slots {
+        // SAFETY: value `i` is read from bytes `i * stride + offset ..+ size`, inside the block
+        // as asserted; unaligned reads, as the wire packs its values.
         slot.write(value(unsafe { std::ptr::read_unaligned(at as *const B) }));
         at = at.wrapping_add(stride);
     }

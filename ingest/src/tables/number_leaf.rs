@@ -947,7 +947,7 @@ mod tests {
         use parquet::basic::Encoding;
         use parquet::column::page::{CompressedPage, Page, PageWriter};
         use parquet::file::writer::{SerializedPageWriter, TrackedWrite};
-        for (uncompressed, compressed, values) in [(0, 0, 0), (1, 1, 1), (63, 64, 65), (1 << 20, 300_123, 262_144), (i32::MAX as usize, 1 << 30, 123_456_789)] {
+        for (uncompressed, compressed, values) in [(0, 0, 0), (1, 1, 1), (63, 64, 65), (1 << 20, 300_123, 262_144), (i32::MAX as usize, 1 << 20, i32::MAX as usize)] {
             let data = vec![0u8; compressed];
             let page = Page::DataPage {
                 buf: bytes::Bytes::from(data),
