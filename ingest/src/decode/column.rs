@@ -382,14 +382,6 @@ impl Column {
                 }
             }};
         }
-        // A time's or duration's two 4-byte integers.
-        let two_words = |offset: usize| -> (u32, u32) {
-            let word = |o: usize| -> u32 {
-                let bytes: [u8; 4] = wire.bytes[o..o + 4].try_into().expect("4 bytes");
-                if wire.big_endian { u32::from_be_bytes(bytes) } else { u32::from_le_bytes(bytes) }
-            };
-            (word(offset), word(offset + 4))
-        };
         match self {
             Self::Bool(v) => v.push(wire.bytes[at] != 0),
             Self::I8(v) => v.push(num!(i8)),
@@ -402,17 +394,8 @@ impl Column {
             Self::U64(v) => v.push(num!(u64)),
             Self::F32(v) => v.push(num!(f32)),
             Self::F64(v) => v.push(num!(f64)),
-            // As `Reader::time` and `Reader::duration` read them.
-            Self::Time(v) => {
-                let (sec, nsec) = two_words(at);
-                let sec = if wire.ros1 { sec as i64 } else { sec as i32 as i64 };
-                v.push(sec * 1_000_000_000 + nsec as i64);
-            }
-            Self::Duration(v) => {
-                let (sec, nsec) = two_words(at);
-                let nsec = if wire.ros1 { nsec as i32 as i64 } else { nsec as i64 };
-                v.push(sec as i32 as i64 * 1_000_000_000 + nsec);
-            }
+            Self::Time(v) => v.push(wire.time(at)),
+            Self::Duration(v) => v.push(wire.duration(at)),
             _ => unreachable!("runs hold only numbers and times"),
         }
     }

@@ -151,21 +151,14 @@ impl<'a> Reader<'a> {
 
     /// ROS1 `time` (u32 secs, u32 nsecs) or ROS2 `Time` (i32 sec, u32 nanosec), in nanoseconds.
     pub fn time(&mut self) -> WireResult<i64> {
-        let sec = match self.format {
-            Format::Ros1 => self.u32()? as i64,
-            Format::Cdr { .. } => self.i32()? as i64,
-        };
-        Ok(sec * 1_000_000_000 + self.u32()? as i64)
+        let ros1 = self.format == Format::Ros1;
+        Ok(time_nanos(self.u32()?, self.u32()?, ros1))
     }
 
     /// ROS1 `duration` (i32, i32) or ROS2 `Duration` (i32 sec, u32 nanosec), in nanoseconds.
     pub fn duration(&mut self) -> WireResult<i64> {
-        let sec = self.i32()? as i64;
-        let nsec = match self.format {
-            Format::Ros1 => self.i32()? as i64,
-            Format::Cdr { .. } => self.u32()? as i64,
-        };
-        Ok(sec * 1_000_000_000 + nsec)
+        let ros1 = self.format == Format::Ros1;
+        Ok(duration_nanos(self.u32()?, self.u32()?, ros1))
     }
 
     /// A message without fields: one dummy octet in CDR, nothing in ROS1.
@@ -193,13 +186,11 @@ impl<'a> Reader<'a> {
     /// multiple of it. None (nothing read) otherwise, or when the block does not fit, so that
     /// reading field by field says where it ends.
     pub fn packed_block(&mut self, run: &RunLayout, n: usize) -> Option<(&'a [u8], usize, bool)> {
-        let start = align_up(self.pos, run.first_align);
-        let total = n.checked_mul(run.size)?;
-        if start & (run.widest - 1) != 0 || run.size & (run.widest - 1) != 0 || start.checked_add(total)? > self.buf.len() {
+        if run.size & (run.widest - 1) != 0 {
             return None;
         }
-        self.pos = start + total;
-        Some((&self.buf[start..start + total], run.size, self.big_endian()))
+        let block = self.laid_out(run, n.checked_mul(run.size)?)?;
+        Some((block, run.size, self.big_endian()))
     }
 
     /// Which of a [`RunLayout`]'s three alignments this message's fields follow.
@@ -217,13 +208,21 @@ impl<'a> Reader<'a> {
     /// alignment) or they do not fit, so that reading field by field says where they end.
     #[inline]
     pub fn run(&mut self, run: &RunLayout) -> Option<Wire<'a>> {
+        let bytes = self.laid_out(run, run.size)?;
+        Some(Wire { bytes, big_endian: self.big_endian(), ros1: self.format == Format::Ros1 })
+    }
+
+    /// `total` bytes from where `run` starts (its first field's alignment), if the run's
+    /// offsets hold there (it starts at a multiple of its widest alignment) and they fit.
+    #[inline]
+    fn laid_out(&mut self, run: &RunLayout, total: usize) -> Option<&'a [u8]> {
         let start = align_up(self.pos, run.first_align);
-        let end = start.checked_add(run.size)?;
+        let end = start.checked_add(total)?;
         if start & (run.widest - 1) != 0 || end > self.buf.len() {
             return None;
         }
         self.pos = end;
-        Some(Wire { bytes: &self.buf[start..end], big_endian: self.big_endian(), ros1: self.format == Format::Ros1 })
+        Some(&self.buf[start..end])
     }
 
     /// `n` primitives of `size` bytes each, aligned as one would be, as raw bytes.
@@ -298,6 +297,35 @@ pub struct Wire<'a> {
     pub big_endian: bool,
     /// ROS1 times count unsigned seconds, ROS2 ones signed; their durations the other way round.
     pub ros1: bool,
+}
+
+impl Wire<'_> {
+    fn word(&self, at: usize) -> u32 {
+        let bytes: [u8; 4] = self.bytes[at..at + 4].try_into().expect("4 bytes");
+        if self.big_endian { u32::from_be_bytes(bytes) } else { u32::from_le_bytes(bytes) }
+    }
+
+    /// The time at `at`, as [`Reader::time`] reads it.
+    pub fn time(&self, at: usize) -> i64 {
+        time_nanos(self.word(at), self.word(at + 4), self.ros1)
+    }
+
+    /// The duration at `at`, as [`Reader::duration`] reads it.
+    pub fn duration(&self, at: usize) -> i64 {
+        duration_nanos(self.word(at), self.word(at + 4), self.ros1)
+    }
+}
+
+/// A time's nanoseconds from its two words: ROS1 seconds unsigned, ROS2 seconds signed.
+fn time_nanos(sec: u32, nsec: u32, ros1: bool) -> i64 {
+    let sec = if ros1 { sec as i64 } else { sec as i32 as i64 };
+    sec * 1_000_000_000 + nsec as i64
+}
+
+/// A duration's nanoseconds from its two words: signed seconds; ROS1 nanoseconds signed too.
+fn duration_nanos(sec: u32, nsec: u32, ros1: bool) -> i64 {
+    let nsec = if ros1 { nsec as i32 as i64 } else { nsec as i64 };
+    sec as i32 as i64 * 1_000_000_000 + nsec
 }
 
 /// A string's bytes as UTF-8. Short ASCII ones (frame ids, model names: most strings in a
