@@ -117,8 +117,6 @@ pub struct Pipeline<'a> {
     /// The full batch before it, given to the tables once the workers are done with every unit
     /// of it, or once `OVERLAP_UNITS` of the next batch are expanding too.
     sealed: Vec<PendingUnit>,
-    /// How many of the sealed batch's first units are known to be done.
-    sealed_ready: usize,
     /// Worker time spent expanding units, all of them so far, and decoding them.
     expand_clock: WorkClock,
     decode_clock: WorkClock,
@@ -165,7 +163,6 @@ impl<'a> Pipeline<'a> {
             pending: Vec::new(),
             pending_bytes: 0,
             sealed: Vec::new(),
-            sealed_ready: 0,
             expand_clock: WorkClock::default(),
             decode_clock: WorkClock::default(),
             context: None,
@@ -224,9 +221,7 @@ impl<'a> Pipeline<'a> {
                     self.give_sealed()?;
                 }
                 if self.pending_bytes >= BATCH_BYTES || self.pending.len() >= BATCH_UNITS {
-                    self.give_sealed()?;
-                    self.sealed = std::mem::take(&mut self.pending);
-                    self.pending_bytes = 0;
+                    self.seal()?;
                 }
             }
             Event::Attachment { name, media_type, log_time, create_time, data } => {
@@ -276,18 +271,22 @@ impl<'a> Pipeline<'a> {
 
     /// Gives every unit read so far to the tables.
     pub fn flush(&mut self) -> Result<(), Error> {
-        self.give_sealed()?;
-        self.sealed = std::mem::take(&mut self.pending);
-        self.pending_bytes = 0;
+        self.seal()?;
         self.give_sealed()
     }
 
-    /// Whether the workers are done with every unit of the sealed batch.
+    /// Ends the batch being read: the one sealed before it goes to the tables first.
+    fn seal(&mut self) -> Result<(), Error> {
+        self.give_sealed()?;
+        self.sealed = std::mem::take(&mut self.pending);
+        self.pending_bytes = 0;
+        Ok(())
+    }
+
+    /// Whether the workers are done with every unit of the sealed batch (each unit asked until
+    /// one is not; the answers are kept).
     fn sealed_is_ready(&mut self) -> bool {
-        while self.sealed_ready < self.sealed.len() && self.sealed[self.sealed_ready].is_ready() {
-            self.sealed_ready += 1;
-        }
-        self.sealed_ready == self.sealed.len()
+        self.sealed.iter_mut().all(PendingUnit::is_ready)
     }
 
     /// Takes the sealed units (expanded and mostly decoded on the workers as they were read),
@@ -298,7 +297,6 @@ impl<'a> Pipeline<'a> {
             return Ok(());
         }
         let units = std::mem::take(&mut self.sealed);
-        self.sealed_ready = 0;
         let started = Instant::now();
         let pool = Arc::clone(&self.pool);
         // Waited for here, not on a worker: a worker waiting could hold up the very task it awaits.

@@ -1,7 +1,7 @@
 //! A table's Parquet file with its column chunks encoded on the pool's workers: each leaf column
 //! of the row group in progress has its own writer (taxel's for non-null numbers, in lists or
-//! not, arrow-rs's for the rest), so the leaves of every table encode (levels, pages, compression) side by side
-//! while only appending the finished chunks is sequential.
+//! not, arrow-rs's for the rest), so the leaves of every table encode (levels, pages,
+//! compression) side by side while only appending the finished chunks is sequential.
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -102,8 +102,8 @@ impl TableFile {
             let writers = self.factory.create_column_writers(index)?.into_iter().zip(&self.number_leaves);
             self.columns = Some(
                 writers
-                    .map(|(arrow, list)| match list {
-                        Some(list) => LeafWriter::Number(Box::new(list.writer())),
+                    .map(|(arrow, number)| match number {
+                        Some(number) => LeafWriter::Number(Box::new(number.writer())),
                         None => LeafWriter::Arrow(arrow),
                     })
                     .collect(),
@@ -148,7 +148,7 @@ pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)]) -> Result<(),
     work.into_par_iter().try_for_each(|(i, writer, field_ref, field, offset, batches, clock)| {
         let write = || -> Result<(), ParquetError> {
             let writer = match writer {
-                LeafWriter::Number(list) => return batches.iter().try_for_each(|batch| list.write(batch.column(field))),
+                LeafWriter::Number(number) => return batches.iter().try_for_each(|batch| number.write(batch.column(field))),
                 LeafWriter::Arrow(writer) => writer,
             };
             for batch in batches {
