@@ -324,8 +324,7 @@ pub fn chunk_records(buf: &[u8]) -> Result<Vec<(u8, Range<usize>)>, UnitError> {
     Ok(out)
 }
 
-/// Expands a chunk into schema, channel and message items; a rosbag2 bag's `metadata.yaml`
-/// annotates the channels defined in it as it does those outside chunks.
+/// Expands a chunk into schema, channel and message items (its channels annotated from `bag`).
 pub fn expand_chunk(header: &ChunkHeader, data: &[u8], bag: Option<&crate::rosbag2::BagInfo>) -> Result<Expanded, UnitError> {
     let buffer = decompress_chunk(header, data)?;
     let records = chunk_records(&buffer)?;
@@ -341,13 +340,7 @@ pub fn expand_chunk(header: &ChunkHeader, data: &[u8], bag: Option<&crate::rosba
             Record::Schema { header, data } => {
                 items.push(Item::Schema { id: header.id as u32, schema: Box::new(SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() }) })
             }
-            Record::Channel(c) => {
-                let mut c = channel_def(c);
-                if let Some(bag) = bag {
-                    bag.annotate(&mut c);
-                }
-                items.push(Item::Channel(Box::new(c)))
-            }
+            Record::Channel(c) => items.push(Item::Channel(Box::new(channel_def(c, bag)))),
             // Messages were read in place above; the parser is left only the ones it rejects.
             _ => {}
         }
@@ -373,14 +366,20 @@ fn message_record(op: u8, body: &[u8], start: usize) -> Option<RawMessage> {
     })
 }
 
-fn channel_def(c: mcap::records::Channel) -> ChannelDef {
-    ChannelDef {
+/// A channel record as the pipeline takes it; a rosbag2 bag's `metadata.yaml` adds what it knows
+/// of the topic, wherever the record stands (inside a chunk or not).
+fn channel_def(c: mcap::records::Channel, bag: Option<&crate::rosbag2::BagInfo>) -> ChannelDef {
+    let mut channel = ChannelDef {
         id: c.id as u32,
         schema_id: c.schema_id as u32,
         topic: c.topic,
         message_encoding: c.message_encoding,
         metadata: c.metadata.into_iter().collect(),
+    };
+    if let Some(bag) = bag {
+        bag.annotate(&mut channel);
     }
+    channel
 }
 
 /// Facts of the file besides its messages, gathered while walking it.
@@ -453,13 +452,7 @@ impl Iterator for McapEvents {
                     id: header.id as u32,
                     schema: SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() },
                 },
-                Record::Channel(c) => {
-                    let mut c = channel_def(c);
-                    if let Some(bag) = &self.bag {
-                        bag.annotate(&mut c);
-                    }
-                    Event::Channel(c)
-                }
+                Record::Channel(c) => Event::Channel(channel_def(c, self.bag.as_deref())),
                 Record::Chunk { header, data } => {
                     self.facts.chunks += 1;
                     let label = if header.compression.is_empty() { "none".to_owned() } else { header.compression.clone() };
