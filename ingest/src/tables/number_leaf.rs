@@ -180,6 +180,28 @@ impl Leaf {
     }
 }
 
+/// Calls `$f($args.., values, bits)` with a leaf array's values in `range` as their Arrow type and
+/// the function giving each one's physical bits (as Parquet stores them: narrow integers widened
+/// to 32 bits, floats as their IEEE bits).
+macro_rules! with_leaf_values {
+    ($leaf:expr, $array:expr, $range:expr, $f:ident($($arg:expr),*)) => {{
+        let (array, range) = ($array, $range);
+        match $leaf {
+            Leaf::I8 => $f($($arg,)* &array.as_primitive::<types::Int8Type>().values()[range], |v: i8| v as i32 as u32),
+            Leaf::I16 => $f($($arg,)* &array.as_primitive::<types::Int16Type>().values()[range], |v: i16| v as i32 as u32),
+            Leaf::I32 => $f($($arg,)* &array.as_primitive::<types::Int32Type>().values()[range], |v: i32| v as u32),
+            Leaf::I64 => $f($($arg,)* &array.as_primitive::<types::Int64Type>().values()[range], |v: i64| v as u64),
+            Leaf::Time => $f($($arg,)* &array.as_primitive::<types::TimestampNanosecondType>().values()[range], |v: i64| v as u64),
+            Leaf::U8 => $f($($arg,)* &array.as_primitive::<types::UInt8Type>().values()[range], |v: u8| v as u32),
+            Leaf::U16 => $f($($arg,)* &array.as_primitive::<types::UInt16Type>().values()[range], |v: u16| v as u32),
+            Leaf::U32 => $f($($arg,)* &array.as_primitive::<types::UInt32Type>().values()[range], |v: u32| v),
+            Leaf::U64 => $f($($arg,)* &array.as_primitive::<types::UInt64Type>().values()[range], |v: u64| v),
+            Leaf::F32 => $f($($arg,)* &array.as_primitive::<types::Float32Type>().values()[range], |v: f32| v.to_bits()),
+            Leaf::F64 => $f($($arg,)* &array.as_primitive::<types::Float64Type>().values()[range], |v: f64| v.to_bits()),
+        }
+    }};
+}
+
 /// IEEE 754 total order as a signed integer order (an involution: it also turns a key back into
 /// the float's bits).
 fn total_order_32(bits: i32) -> i32 {
@@ -525,38 +547,11 @@ impl NumberLeafWriter {
     /// page without values.
     fn page_extremes(&self) -> Option<((u64, u64), u64)> {
         let leaf = self.plan.leaf;
-        let (mut min, mut max, mut nans, mut first) = (u64::MAX, 0u64, 0u64, None);
-        let mut fold = |bits: u64| {
-            first.get_or_insert(bits);
-            if leaf.is_nan(bits) {
-                nans += 1;
-            } else {
-                let key = leaf.order_key(bits);
-                min = min.min(key);
-                max = max.max(key);
-            }
-        };
+        let mut fold = PageFold { min: u64::MAX, max: 0, nans: 0, first: None };
         for (values, range) in &self.values {
-            let range = range.clone();
-            macro_rules! each {
-                ($t:ty, $bits:expr) => {
-                    values.as_primitive::<$t>().values()[range].iter().for_each(|&v| fold($bits(v)))
-                };
-            }
-            match leaf {
-                Leaf::I8 => each!(types::Int8Type, |v: i8| v as i32 as u32 as u64),
-                Leaf::I16 => each!(types::Int16Type, |v: i16| v as i32 as u32 as u64),
-                Leaf::I32 => each!(types::Int32Type, |v: i32| v as u32 as u64),
-                Leaf::I64 => each!(types::Int64Type, |v: i64| v as u64),
-                Leaf::Time => each!(types::TimestampNanosecondType, |v: i64| v as u64),
-                Leaf::U8 => each!(types::UInt8Type, |v: u8| v as u64),
-                Leaf::U16 => each!(types::UInt16Type, |v: u16| v as u64),
-                Leaf::U32 => each!(types::UInt32Type, |v: u32| v as u64),
-                Leaf::U64 => each!(types::UInt64Type, |v: u64| v),
-                Leaf::F32 => each!(types::Float32Type, |v: f32| v.to_bits() as u64),
-                Leaf::F64 => each!(types::Float64Type, |v: f64| v.to_bits()),
-            }
+            with_leaf_values!(leaf, values, range.clone(), fold_values(&mut fold, leaf));
         }
+        let PageFold { min, max, nans, first } = fold;
         let first = leaf.order_key(first?);
         Some((if (nans as usize) < self.values_in_page { (min, max) } else { (first, first) }, nans))
     }
@@ -572,19 +567,7 @@ impl NumberLeafWriter {
         let mut at = 0;
         for (values, range) in self.values.drain(..) {
             let len = range.len();
-            match self.plan.leaf {
-                Leaf::I8 => split(streams, n, at, &values.as_primitive::<types::Int8Type>().values()[range], |v| v as i32 as u32),
-                Leaf::I16 => split(streams, n, at, &values.as_primitive::<types::Int16Type>().values()[range], |v| v as i32 as u32),
-                Leaf::I32 => split(streams, n, at, &values.as_primitive::<types::Int32Type>().values()[range], |v| v as u32),
-                Leaf::I64 => split(streams, n, at, &values.as_primitive::<types::Int64Type>().values()[range], |v| v as u64),
-                Leaf::Time => split(streams, n, at, &values.as_primitive::<types::TimestampNanosecondType>().values()[range], |v| v as u64),
-                Leaf::U8 => split(streams, n, at, &values.as_primitive::<types::UInt8Type>().values()[range], |v| v as u32),
-                Leaf::U16 => split(streams, n, at, &values.as_primitive::<types::UInt16Type>().values()[range], |v| v as u32),
-                Leaf::U32 => split(streams, n, at, &values.as_primitive::<types::UInt32Type>().values()[range], |v| v),
-                Leaf::U64 => split(streams, n, at, &values.as_primitive::<types::UInt64Type>().values()[range], |v| v),
-                Leaf::F32 => split(streams, n, at, &values.as_primitive::<types::Float32Type>().values()[range], |v| v.to_bits()),
-                Leaf::F64 => split(streams, n, at, &values.as_primitive::<types::Float64Type>().values()[range], |v| v.to_bits()),
-            }
+            with_leaf_values!(self.plan.leaf, &values, range, split(streams, n, at));
             at += len;
         }
         assert_eq!(at, n, "the page's value ranges hold the values it counts");
@@ -823,6 +806,28 @@ fn walk_down(field: &Field, leaf: usize, steps: &mut Vec<Step>) -> Option<Leaf> 
     }
 }
 
+/// A page's values folded into their extremes (order keys), NaN count and first value's bits.
+struct PageFold {
+    min: u64,
+    max: u64,
+    nans: u64,
+    first: Option<u64>,
+}
+
+fn fold_values<T: Copy, P: Physical>(fold: &mut PageFold, leaf: Leaf, values: &[T], bits: impl Fn(T) -> P) {
+    for &v in values {
+        let bits = bits(v).widen();
+        fold.first.get_or_insert(bits);
+        if leaf.is_nan(bits) {
+            fold.nans += 1;
+        } else {
+            let key = leaf.order_key(bits);
+            fold.min = fold.min.min(key);
+            fold.max = fold.max.max(key);
+        }
+    }
+}
+
 /// Values split together: every stream's bytes of them are written while they are in the L1
 /// cache, instead of a pass over the page's values (up to a megabyte) for each stream.
 const SPLIT_BLOCK: usize = 2048;
@@ -861,6 +866,7 @@ fn split_blocks<T: Copy, P: Physical>(streams: &mut [MaybeUninit<u8>], n: usize,
 /// Parquet's physical integers (and the bits of its floats).
 trait Physical: Copy {
     fn byte(self, k: usize) -> u8;
+    fn widen(self) -> u64;
 }
 
 impl Physical for u32 {
@@ -868,12 +874,22 @@ impl Physical for u32 {
     fn byte(self, k: usize) -> u8 {
         (self >> (8 * k)) as u8
     }
+
+    #[inline(always)]
+    fn widen(self) -> u64 {
+        self as u64
+    }
 }
 
 impl Physical for u64 {
     #[inline(always)]
     fn byte(self, k: usize) -> u8 {
         (self >> (8 * k)) as u8
+    }
+
+    #[inline(always)]
+    fn widen(self) -> u64 {
+        self
     }
 }
 
