@@ -87,6 +87,8 @@ pub enum UnitError {
     Mcap { at: usize, source: mcap::McapError },
     #[error(transparent)]
     Bag(#[from] crate::rosbag1::RecordError),
+    #[error(transparent)]
+    Sqlite(#[from] crate::sqlite_pages::PageError),
     #[error("a zstd-compressed message does not decompress: {0}")]
     Message(#[source] std::io::Error),
 }

@@ -17,6 +17,7 @@ pub mod recording;
 pub mod rosbag1;
 pub mod rosbag2;
 pub mod simlog;
+pub mod sqlite_pages;
 pub mod tables;
 
 pub use error::Error;

@@ -8,11 +8,13 @@ use rusqlite::{Connection, OpenFlags};
 
 use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError};
 use crate::error::Error;
+use crate::sqlite_pages::{self, Leaves, MessageColumns, PageError, Pages};
 use crate::msglib::{service_of_event, MsgLibrary};
 
-/// Bytes of message data per unit of work.
-const UNIT_BYTES: usize = 8 << 20;
-const UNIT_MESSAGES: usize = 8192;
+/// Bytes of a messages table's pages (and their overflow) per unit of work: small enough that the
+/// pages a worker has taken apart are still in its core's cache when it decodes their messages
+/// (with 8 MB units the workers spent 24 % of their time taking rows apart, with 1 MB 14 %).
+const UNIT_BYTES: u64 = 1 << 20;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -156,15 +158,18 @@ fn without_metadata(dir: &Path) -> Result<BagInfo, Error> {
     Ok(BagInfo { storage, files, note: Some(note), ..BagInfo::bare() })
 }
 
-/// Events of one `.db3` file: its topics (with definitions), then messages in units.
+/// Events of one `.db3` file: its topics (with definitions), then messages in units of the
+/// messages table's leaf pages, in rowid order (the order of rosbag2's `id INTEGER PRIMARY KEY`).
 pub struct Db3Events {
     path: PathBuf,
-    conn: Connection,
     queued: std::collections::VecDeque<Event>,
-    last_id: i64,
+    pages: std::sync::Arc<Pages>,
+    /// The reading thread's handle for the leaf pages it reads in runs.
+    stream: std::fs::File,
+    leaves: Leaves,
+    columns: MessageColumns,
     per_message_zstd: bool,
     finished: bool,
-    pub rows: u64,
 }
 
 /// (pages the header declares, whole pages present, page size) when a database file is shorter
@@ -309,59 +314,65 @@ impl Db3Events {
         if !missing.is_empty() {
             return Err(Error::MissingDefinitions { path: path.to_owned(), types: missing });
         }
+        let root: i64 = conn.query_row("SELECT rootpage FROM sqlite_master WHERE type='table' AND name='messages'", [], |r| r.get(0)).map_err(sql)?;
+        let mut names = Vec::new();
+        {
+            let mut st = conn.prepare("SELECT name FROM pragma_table_info('messages') ORDER BY cid").map_err(sql)?;
+            for c in st.query_map([], |r| r.get::<_, String>(0)).map_err(sql)? {
+                names.push(c.map_err(sql)?);
+            }
+        }
+        let column = |name: &str| names.iter().position(|n| n == name);
+        let Some(columns) = column("topic_id").zip(column("timestamp")).zip(column("data")).map(|((topic, time), data)| MessageColumns { topic, time, data }) else {
+            return Err(Error::malformed(path, 0, "a messages table with the columns topic_id, timestamp and data", format!("the columns {}", names.join(", "))));
+        };
+        if scratch_copy {
+            // The rows are read from the database file's pages: the log's pages go there first.
+            let busy: i64 = conn.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |r| r.get(0)).map_err(sql)?;
+            if busy != 0 {
+                return Err(Error::malformed(path, 0, "a write-ahead log that can be applied", "a database busy in another process"));
+            }
+        }
+        drop(conn);
+        let pages = std::sync::Arc::new(Pages::open(path)?);
+        let root = u32::try_from(root).ok().filter(|&r| r > 0).ok_or_else(|| Error::malformed(path, 0, "the messages table's root page", root))?;
+        let leaves = Leaves::new(pages.clone(), root);
+        let stream = pages.stream().map_err(|e| Error::io(path, e))?;
         let per_message_zstd = info.compression_mode.eq_ignore_ascii_case("message") && info.compression_format == "zstd";
-        Ok(Self { path: path.to_owned(), conn, queued, last_id: i64::MIN, per_message_zstd, finished: false, rows: 0 })
+        Ok(Self { path: path.to_owned(), queued, pages, stream, leaves, columns, per_message_zstd, finished: false })
     }
 
-    /// The next unit of up to UNIT_MESSAGES rows after the last one read.
+    /// The next unit: leaf pages read in runs until they and the data overflowing from them hold
+    /// UNIT_BYTES. Their rows are taken apart on a worker.
     fn next_unit(&mut self) -> Result<Option<Event>, Error> {
-        let mut st = self
-            .conn
-            .prepare_cached("SELECT id, topic_id, timestamp, data FROM messages WHERE id > ?1 ORDER BY id LIMIT ?2")
-            .map_err(|e| Error::malformed(&self.path, 0, "a readable messages table", e.to_string()))?;
-        let first = self.last_id;
-        let mut rows = st.query(rusqlite::params![self.last_id, UNIT_MESSAGES as i64]).map_err(|e| self.row_error(first, e))?;
-        // Sized once: grown by doubling, the unit's bytes were copied again on the reading thread
-        // (a sixth of its time), which the workers wait for.
-        let (mut buffer, mut items) = (Vec::with_capacity(UNIT_BYTES + (64 << 10)), Vec::with_capacity(UNIT_MESSAGES));
-        loop {
-            let row = match rows.next() {
-                Ok(Some(r)) => r,
-                Ok(None) => break,
-                Err(e) => return Err(self.row_error(self.last_id, e)),
-            };
-            let get = |r: &rusqlite::Row| -> rusqlite::Result<(i64, i64, i64)> { Ok((r.get(0)?, r.get(1)?, r.get(2)?)) };
-            let (id, topic, time) = get(row).map_err(|e| self.row_error(self.last_id, e))?;
-            let start = buffer.len();
-            match row.get_ref(3) {
-                // The blob is copied once, from SQLite's page straight into the unit.
-                Ok(rusqlite::types::ValueRef::Blob(data)) => buffer.extend_from_slice(data),
-                // Anything else converts as the typed getter converts it, or is the row's error.
-                _ => buffer.extend_from_slice(&row.get::<_, Vec<u8>>(3).map_err(|e| self.row_error(self.last_id, e))?),
-            }
-            self.last_id = id;
-            items.push(Item::Message(RawMessage { channel: topic as u32, log_time: time, publish_time: None, sequence: None, data: start..buffer.len() }));
-            if buffer.len() >= UNIT_BYTES {
-                break;
-            }
+        let page_size = self.pages.page_size();
+        let (mut unit, mut numbers, mut overflow) = (Vec::with_capacity(UNIT_BYTES as usize), Vec::new(), 0);
+        while (unit.len() as u64 + overflow) < UNIT_BYTES {
+            let room = (UNIT_BYTES - unit.len() as u64 - overflow) as usize / page_size;
+            let Some(run) = self.leaves.next_run(room.max(1)).map_err(|e| self.page_error(e))? else { break };
+            let at = unit.len();
+            self.pages.append(&mut self.stream, run.clone(), &mut unit).map_err(|e| self.page_error(e))?;
+            overflow += sqlite_pages::overflowing_bytes(&self.pages, run.start, &unit[at..]);
+            numbers.extend(run);
         }
-        drop(rows);
-        drop(st);
-        if items.is_empty() {
-            return Ok(None);
-        }
-        self.rows += items.len() as u64;
-        let per_message_zstd = self.per_message_zstd;
-        let bytes = buffer.len() as u64;
+        let Some(&first) = numbers.first() else { return Ok(None) };
+        let (pages, columns, per_message_zstd) = (self.pages.clone(), self.columns, self.per_message_zstd);
         Ok(Some(Event::Unit {
-            place: Place { file: self.path.clone(), offset: (first.max(0) + 1) as u64, what: "messages from row" },
-            bytes,
-            expand: Box::new(move || if per_message_zstd { decompress_messages(buffer, items) } else { Ok(Expanded { buffer, items }) }),
+            place: Place { file: self.path.clone(), offset: self.pages.offset(first), what: "messages table leaf page" },
+            bytes: unit.len() as u64 + overflow,
+            expand: Box::new(move || {
+                let rows = sqlite_pages::rows(&pages, &numbers, &mut unit, columns)?;
+                let items = rows
+                    .into_iter()
+                    .map(|r| Item::Message(RawMessage { channel: r.topic as u32, log_time: r.time, publish_time: None, sequence: None, data: r.data }))
+                    .collect();
+                if per_message_zstd { decompress_messages(unit, items) } else { Ok(Expanded { buffer: unit, items }) }
+            }),
         }))
     }
 
-    fn row_error(&self, after_id: i64, e: rusqlite::Error) -> Error {
-        Error::malformed(&self.path, 0, format!("readable message rows after row {after_id}"), format!("{e} (a damaged or truncated database)"))
+    fn page_error(&self, e: PageError) -> Error {
+        Error::malformed(&self.path, e.offset, format!("page {}: {}", e.page, e.expected), e.found)
     }
 }
 

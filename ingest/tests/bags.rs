@@ -148,6 +148,42 @@ fn truncated_db3() {
     assert!(rec.message_count < 2958);
 }
 
+/// A damaged leaf page in the middle of a `.db3`'s messages table: the plain ingest names the
+/// page; --recover loses the rows of the unit it is in and reads the rest, after it too.
+#[test]
+fn a_damaged_db3_page_loses_only_its_unit() {
+    use taxel_ingest::sqlite_pages::{Leaves, Pages};
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("big.db3");
+    std::fs::copy(fixtures().join("ros2/push_sqlite/push_sqlite.db3"), &db).unwrap();
+    let mut perm = std::fs::metadata(&db).unwrap().permissions();
+    #[allow(clippy::permissions_set_readonly_false)]
+    perm.set_readonly(false);
+    std::fs::set_permissions(&db, perm).unwrap();
+    let conn = rusqlite::Connection::open(&db).unwrap();
+    for _ in 0..3 {
+        conn.execute("INSERT INTO messages (topic_id, timestamp, data) SELECT topic_id, timestamp + 100000000000, data FROM messages", []).unwrap();
+    }
+    let total = conn.query_row("SELECT count(*) FROM messages", [], |r| r.get::<_, i64>(0)).unwrap() as u64;
+    let root: u32 = conn.query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| r.get(0)).unwrap();
+    drop(conn);
+    let pages = std::sync::Arc::new(Pages::open(&db).unwrap());
+    let mut walk = Leaves::new(pages.clone(), root);
+    let leaves: Vec<u32> = std::iter::from_fn(|| walk.next_run(1).unwrap()).map(|r| r.start).collect();
+    let damaged = leaves[leaves.len() * 2 / 5];
+    let mut bytes = std::fs::read(&db).unwrap();
+    bytes[pages.offset(damaged) as usize] = 0x42;
+    std::fs::write(&db, &bytes).unwrap();
+
+    let out = dir.path().join("out");
+    let err = run(&[db.clone()], &out, false, None).unwrap_err().to_string();
+    assert!(err.contains("big.db3") && err.contains(&format!("page {damaged} ")) && err.contains("found page type 66"), "{err}");
+    let rec = run(&[db], &out, true, None).unwrap();
+    assert!(rec.message_count < total && rec.message_count > total * 3 / 4, "{} of {total} rows read", rec.message_count);
+    assert_eq!(rec.warnings.len(), 1, "{:?}", rec.warnings);
+    assert!(rec.warnings[0].what.contains(&format!("page {damaged} (file byte {})", pages.offset(damaged))), "{:?}", rec.warnings);
+}
+
 /// A bag without the message_definitions table needs --msg-path; .msg files are cut from the
 /// definitions the fixture does carry.
 #[test]

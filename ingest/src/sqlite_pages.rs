@@ -1,0 +1,584 @@
+//! The rows of a rowid table read straight from an SQLite database file's b-tree pages (the
+//! format of sqlite.org/fileformat2.html, stable since 2004). Read through SQLite, a `.db3` bag's
+//! message rows pass one at a time through one cursor on the reading thread, which bounds the
+//! ingest at about 1.2× one core however many workers wait; read as pages, the reading thread only
+//! copies the table's leaf pages into units and the workers take their rows apart in parallel.
+//! SQLite still reads the small tables, applies write-ahead logs and checks the schema.
+
+use std::collections::VecDeque;
+use std::fs::File;
+use std::io::{Read, Seek, SeekFrom};
+use std::ops::Range;
+use std::os::unix::fs::FileExt;
+use std::path::Path;
+
+use crate::error::Error;
+
+const TABLE_LEAF: u8 = 13;
+const TABLE_INTERIOR: u8 = 5;
+
+/// Why a page or a row on it cannot be read: the page, its byte in the file, and what was expected
+/// there.
+#[derive(Debug, thiserror::Error)]
+#[error("page {page} (file byte {offset}): expected {expected}, found {found}")]
+pub struct PageError {
+    pub page: u32,
+    pub offset: u64,
+    pub expected: &'static str,
+    pub found: String,
+}
+
+/// A database file opened for reading its pages from any thread.
+#[derive(Debug)]
+pub struct Pages {
+    file: File,
+    page_size: usize,
+    /// The page size less the bytes each page reserves at its end (for extensions such as
+    /// checksums): the size the cell layout is computed from.
+    usable: usize,
+    count: u32,
+}
+
+impl Pages {
+    pub fn open(path: &Path) -> Result<Self, Error> {
+        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        let mut header = [0u8; 100];
+        file.read_exact_at(&mut header, 0).map_err(|e| Error::io(path, e))?;
+        if !header.starts_with(b"SQLite format 3\0") {
+            return Err(Error::malformed(path, 0, "an SQLite database", "other bytes"));
+        }
+        let page_size = match u16::from_be_bytes([header[16], header[17]]) {
+            1 => 65536,
+            n if n >= 512 && n.is_power_of_two() => n as usize,
+            n => return Err(Error::malformed(path, 16, "a page size that is a power of two from 512 to 65536", n.to_string())),
+        };
+        let usable = page_size - header[20] as usize;
+        if usable < 480 {
+            return Err(Error::malformed(path, 20, "reserved bytes that leave 480 of a page usable", header[20].to_string()));
+        }
+        let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+        let count = u32::try_from(len / page_size as u64).unwrap_or(u32::MAX);
+        Ok(Self { file, page_size, usable, count })
+    }
+
+    pub fn page_size(&self) -> usize {
+        self.page_size
+    }
+
+    /// The file byte page `page` starts at.
+    pub fn offset(&self, page: u32) -> u64 {
+        (page as u64 - 1) * self.page_size as u64
+    }
+
+    fn error(&self, page: u32, at: usize, expected: &'static str, found: impl Into<String>) -> PageError {
+        PageError { page, offset: self.offset(page) + at as u64, expected, found: found.into() }
+    }
+
+    fn check_held(&self, pages: Range<u32>) -> Result<(), PageError> {
+        if pages.start == 0 || pages.end - 1 > self.count {
+            return Err(self.error(pages.start.max(1), 0, "a page the file holds", format!("page {} of a file of {} pages", pages.end - 1, self.count)));
+        }
+        Ok(())
+    }
+
+    /// Reads `out.len() / page_size` consecutive pages from `first` on, at their place: any
+    /// thread may read so at the same time.
+    fn read(&self, first: u32, out: &mut [u8]) -> Result<(), PageError> {
+        self.check_held(first..first + (out.len() / self.page_size) as u32)?;
+        self.file.read_exact_at(out, self.offset(first)).map_err(|e| self.error(first, 0, "a readable page", e.to_string()))
+    }
+
+    /// A handle for [`Pages::append`]: its position is its own (the positional reads leave it
+    /// alone).
+    pub fn stream(&self) -> std::io::Result<File> {
+        self.file.try_clone()
+    }
+
+    /// Appends the pages `run` to `out` through `stream`: read into `out`'s spare room by the
+    /// standard library, which does not zero it first (zeroing was a third of the reading
+    /// thread's time).
+    pub fn append(&self, stream: &mut File, run: Range<u32>, out: &mut Vec<u8>) -> Result<(), PageError> {
+        self.check_held(run.clone())?;
+        let len = run.len() as u64 * self.page_size as u64;
+        let failed = |e: std::io::Error| self.error(run.start, 0, "a readable page", e.to_string());
+        stream.seek(SeekFrom::Start(self.offset(run.start))).map_err(failed)?;
+        let got = stream.take(len).read_to_end(out).map_err(failed)?;
+        if got as u64 != len {
+            return Err(self.error(run.start, got, "a page the file holds", "the file's end"));
+        }
+        Ok(())
+    }
+
+    fn page(&self, number: u32) -> Result<Vec<u8>, PageError> {
+        let mut page = vec![0; self.page_size];
+        self.read(number, &mut page)?;
+        Ok(page)
+    }
+
+    /// A leaf cell at page byte `at`: its rowid and where its payload lies.
+    fn cell(&self, page: u32, bytes: &[u8], at: usize) -> Result<Cell, PageError> {
+        let end_of_page = || self.error(page, at, "a cell that ends on its page", "the page's end");
+        let (size, n) = varint(&bytes[at..self.usable]).ok_or_else(end_of_page)?;
+        let (rowid, m) = varint(&bytes[at + n..self.usable]).ok_or_else(end_of_page)?;
+        let start = at + n + m;
+        if size > self.count as u64 * self.usable as u64 {
+            return Err(self.error(page, at, "a payload that fits in the file", format!("{size} bytes")));
+        }
+        let local = self.local_size(size);
+        let overflow = local < size as usize;
+        let end = start + local + if overflow { 4 } else { 0 };
+        if end > self.usable {
+            return Err(self.error(page, at, "a cell that ends on its page", format!("{size} bytes of payload from page byte {start}")));
+        }
+        let next = if overflow { u32::from_be_bytes(bytes[end - 4..end].try_into().expect("4 bytes")) } else { 0 };
+        Ok(Cell { rowid: rowid as i64, size, local: start..start + local, next })
+    }
+
+    /// The bytes of a payload of `size` kept on a table leaf page, the rest going to overflow
+    /// pages (the file format's rule, section 1.6).
+    fn local_size(&self, size: u64) -> usize {
+        let u = self.usable as u64;
+        let max_local = u - 35;
+        if size <= max_local {
+            return size as usize;
+        }
+        let min_local = (u - 12) * 32 / 255 - 23;
+        let k = min_local + (size - min_local) % (u - 4);
+        (if k <= max_local { k } else { min_local }) as usize
+    }
+
+    /// Appends a payload's overflow part, `size` bytes from page `next` on, to `out`.
+    fn overflow(&self, mut next: u32, mut size: usize, out: &mut Vec<u8>) -> Result<(), PageError> {
+        let mut page = vec![0; self.page_size];
+        let mut pages = 0u32;
+        while size > 0 {
+            pages += 1;
+            if pages > self.count {
+                return Err(self.error(next, 0, "an overflow chain that ends", "a chain longer than the file"));
+            }
+            self.read(next, &mut page)?;
+            let take = size.min(self.usable - 4);
+            out.extend_from_slice(&page[4..4 + take]);
+            size -= take;
+            next = u32::from_be_bytes(page[..4].try_into().expect("4 bytes"));
+        }
+        Ok(())
+    }
+}
+
+/// A table leaf cell: the payload's size, its part on the page, and the first overflow page
+/// holding the rest (0 when none).
+struct Cell {
+    rowid: i64,
+    size: u64,
+    local: Range<usize>,
+    next: u32,
+}
+
+/// An SQLite varint: one to nine bytes, big-endian groups of seven bits, the ninth byte whole.
+#[inline]
+fn varint(bytes: &[u8]) -> Option<(u64, usize)> {
+    match bytes.first() {
+        Some(&b) if b < 0x80 => Some((b as u64, 1)),
+        _ => long_varint(bytes),
+    }
+}
+
+fn long_varint(bytes: &[u8]) -> Option<(u64, usize)> {
+    let mut value = 0u64;
+    for (i, &b) in bytes.iter().enumerate().take(9) {
+        if i == 8 {
+            return Some(((value << 8) | b as u64, 9));
+        }
+        value = (value << 7) | (b & 0x7f) as u64;
+        if b & 0x80 == 0 {
+            return Some((value, i + 1));
+        }
+    }
+    None
+}
+
+/// The leaf pages of one table's b-tree in key order, found by reading its interior pages.
+pub struct Leaves {
+    pages: std::sync::Arc<Pages>,
+    /// Interior pages still to open, the next one last.
+    interior: Vec<u32>,
+    leaves: VecDeque<u32>,
+    opened: u32,
+}
+
+impl Leaves {
+    pub fn new(pages: std::sync::Arc<Pages>, root: u32) -> Self {
+        Self { pages, interior: vec![root], leaves: VecDeque::new(), opened: 0 }
+    }
+
+    /// The next leaf page, and up to `most - 1` leaves that follow it in the file too (a table
+    /// written in key order keeps its leaves in runs, read with one call each).
+    pub fn next_run(&mut self, most: usize) -> Result<Option<Range<u32>>, PageError> {
+        while self.leaves.is_empty() {
+            let Some(page) = self.interior.pop() else { return Ok(None) };
+            self.open(page)?;
+        }
+        let first = self.leaves.pop_front().expect("a leaf");
+        let mut end = first + 1;
+        while end - first < most as u32 && self.leaves.front() == Some(&end) {
+            self.leaves.pop_front();
+            end += 1;
+        }
+        Ok(Some(first..end))
+    }
+
+    /// Reads an interior page (or a root that is a leaf) and queues what it points to. A page's
+    /// children are all leaves or all interior pages (the tree is balanced), told by the first.
+    fn open(&mut self, number: u32) -> Result<(), PageError> {
+        let pages = &self.pages;
+        self.opened += 1;
+        if self.opened > pages.count {
+            return Err(pages.error(number, 0, "a b-tree that visits each page once", "a page visited again (a loop)"));
+        }
+        let page = pages.page(number)?;
+        let at = if number == 1 { 100 } else { 0 };
+        match page[at] {
+            TABLE_LEAF if self.opened == 1 => {
+                self.leaves.push_back(number);
+                return Ok(());
+            }
+            TABLE_INTERIOR => {}
+            t => return Err(pages.error(number, at, "an interior page of a rowid table (type 5)", format!("page type {t}"))),
+        }
+        let cells = u16::from_be_bytes([page[at + 3], page[at + 4]]) as usize;
+        if at + 12 + 2 * cells > pages.usable {
+            return Err(pages.error(number, at + 3, "a cell count that fits the page", cells.to_string()));
+        }
+        let mut children = Vec::with_capacity(cells + 1);
+        for i in 0..cells {
+            let pointer = at + 12 + 2 * i;
+            let cell = u16::from_be_bytes([page[pointer], page[pointer + 1]]) as usize;
+            if cell + 4 > pages.usable {
+                return Err(pages.error(number, pointer, "a cell pointer within the page", cell.to_string()));
+            }
+            children.push(u32::from_be_bytes(page[cell..cell + 4].try_into().expect("4 bytes")));
+        }
+        children.push(u32::from_be_bytes(page[at + 8..at + 12].try_into().expect("4 bytes")));
+        let first = pages.page(children[0])?;
+        if first[0] == TABLE_LEAF {
+            self.leaves.extend(children);
+        } else {
+            self.interior.extend(children.into_iter().rev());
+        }
+        Ok(())
+    }
+}
+
+/// Where a messages row's fields sit in its record: the table's column positions.
+#[derive(Clone, Copy, Debug)]
+pub struct MessageColumns {
+    pub topic: usize,
+    pub time: usize,
+    pub data: usize,
+}
+
+/// One row of a messages table: its topic, time, and where its data lies in the unit.
+#[derive(Debug)]
+pub struct Row {
+    pub topic: i64,
+    pub time: i64,
+    pub data: Range<usize>,
+}
+
+/// The payload bytes of the cells of `run` (whole leaf pages from page `first` on) that overflow
+/// to other pages: at most what taking its rows apart appends to it (their data, read whole),
+/// which the reading thread counts to size units. A page that is not a well-formed leaf counts as far as it can be
+/// read; the rows' reader says what is wrong with it.
+pub fn overflowing_bytes(pages: &Pages, first: u32, run: &[u8]) -> u64 {
+    let mut bytes = 0;
+    for (number, page) in (first..).zip(run.chunks_exact(pages.page_size)) {
+        let _ = cells(pages, number, page, |at| {
+            let cell = pages.cell(number, page, at)?;
+            if cell.next != 0 {
+                bytes += cell.size;
+            }
+            Ok(())
+        });
+    }
+    bytes
+}
+
+/// Calls `each` with the page offset of every cell of a table leaf page.
+fn cells(pages: &Pages, number: u32, page: &[u8], mut each: impl FnMut(usize) -> Result<(), PageError>) -> Result<(), PageError> {
+    if page[0] != TABLE_LEAF {
+        return Err(pages.error(number, 0, "a leaf page of a rowid table (type 13)", format!("page type {}", page[0])));
+    }
+    let count = u16::from_be_bytes([page[3], page[4]]) as usize;
+    if 8 + 2 * count > pages.usable {
+        return Err(pages.error(number, 3, "a cell count that fits the page", count.to_string()));
+    }
+    for i in 0..count {
+        let at = u16::from_be_bytes([page[8 + 2 * i], page[9 + 2 * i]]) as usize;
+        if at < 8 + 2 * count || at >= pages.usable {
+            return Err(pages.error(number, 8 + 2 * i, "a cell pointer within the page's cell area", at.to_string()));
+        }
+        each(at)?;
+    }
+    Ok(())
+}
+
+/// The rows of `unit`, the leaf pages `numbers` one after another, in key order. Data on a page
+/// is referred to where it lies; data that overflows to other pages is read and appended to `unit`.
+pub fn rows(pages: &Pages, numbers: &[u32], unit: &mut Vec<u8>, columns: MessageColumns) -> Result<Vec<Row>, PageError> {
+    let leaf_bytes = unit.len();
+    let mut overflowed = Vec::new();
+    let mut rows = Vec::new();
+    let mut assembled = Vec::new();
+    for (i, (page, &number)) in unit.chunks_exact(pages.page_size).zip(numbers).enumerate() {
+        let base = i * pages.page_size;
+        cells(pages, number, page, |at| {
+            let cell = pages.cell(number, page, at)?;
+            let on_page = cell.next == 0;
+            let payload = if on_page {
+                &page[cell.local.clone()]
+            } else {
+                assembled.clear();
+                assembled.extend_from_slice(&page[cell.local.clone()]);
+                pages.overflow(cell.next, cell.size as usize - cell.local.len(), &mut assembled)?;
+                &assembled[..]
+            };
+            let fields = record(payload, columns).map_err(|(expected, found)| pages.error(number, at, expected, format!("{found} (row {})", cell.rowid)))?;
+            let data = if on_page {
+                base + cell.local.start + fields.data.start..base + cell.local.start + fields.data.end
+            } else {
+                let start = leaf_bytes + overflowed.len();
+                overflowed.extend_from_slice(&payload[fields.data.clone()]);
+                start..leaf_bytes + overflowed.len()
+            };
+            rows.push(Row { topic: fields.topic, time: fields.time, data });
+            Ok(())
+        })?;
+    }
+    unit.extend_from_slice(&overflowed);
+    Ok(rows)
+}
+
+struct Fields {
+    topic: i64,
+    time: i64,
+    data: Range<usize>,
+}
+
+/// A record's topic, time and data (section 2.1 of the format: a header of serial types, then
+/// the values one after another).
+fn record(payload: &[u8], columns: MessageColumns) -> Result<Fields, (&'static str, String)> {
+    let cut = || ("a record as long as its header says", format!("{} bytes", payload.len()));
+    let (header_len, mut at) = varint(payload).ok_or_else(cut)?;
+    let header_len = usize::try_from(header_len).map_err(|_| cut())?;
+    if header_len > payload.len() {
+        return Err(cut());
+    }
+    let mut body = header_len;
+    let (mut topic, mut time, mut data) = (None, None, None);
+    let mut column = 0;
+    while at < header_len {
+        let (serial, n) = varint(&payload[at..header_len]).ok_or_else(cut)?;
+        at += n;
+        let len = match serial {
+            0 | 8 | 9 => 0,
+            1..=4 => serial as usize,
+            5 => 6,
+            6 | 7 => 8,
+            10 | 11 => return Err(("a serial type of the file format", format!("reserved type {serial}"))),
+            _ => ((serial - 12) / 2) as usize,
+        };
+        let value = body..body.checked_add(len).filter(|&e| e <= payload.len()).ok_or_else(cut)?;
+        if column == columns.topic || column == columns.time {
+            let int = integer(serial, &payload[value.clone()]).ok_or_else(|| ("an integer topic_id and timestamp", format!("serial type {serial}")))?;
+            if column == columns.topic { topic = Some(int) } else { time = Some(int) }
+        } else if column == columns.data {
+            if serial < 12 {
+                return Err(("message data as a blob", format!("serial type {serial}")));
+            }
+            data = Some(value.clone());
+        }
+        body = value.end;
+        column += 1;
+    }
+    match (topic, time, data) {
+        (Some(topic), Some(time), Some(data)) => Ok(Fields { topic, time, data }),
+        _ => Err(("a topic_id, timestamp and data in every row", format!("a record of {column} columns"))),
+    }
+}
+
+fn integer(serial: u64, bytes: &[u8]) -> Option<i64> {
+    match serial {
+        8 => Some(0),
+        9 => Some(1),
+        1..=6 => {
+            let mut wide = [if bytes[0] & 0x80 != 0 { 0xff } else { 0 }; 8];
+            wide[8 - bytes.len()..].copy_from_slice(bytes);
+            Some(i64::from_be_bytes(wide))
+        }
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rusqlite::types::ValueRef;
+    use std::path::PathBuf;
+    use std::sync::Arc;
+
+    type Rows = Vec<(i64, i64, Vec<u8>)>;
+
+    /// The rows as SQLite reads them.
+    fn sqlite_rows(path: &Path) -> Rows {
+        let conn = rusqlite::Connection::open(path).unwrap();
+        let mut st = conn.prepare("SELECT topic_id, timestamp, data FROM messages ORDER BY id").unwrap();
+        let rows = st.query_map([], |r| {
+            let data = match r.get_ref(2)? {
+                ValueRef::Blob(b) | ValueRef::Text(b) => b.to_vec(),
+                other => panic!("data {other:?}"),
+            };
+            Ok((r.get(0)?, r.get(1)?, data))
+        });
+        rows.unwrap().map(Result::unwrap).collect()
+    }
+
+    /// The rows as this module reads them, in units of `per_unit` runs of at most `run` pages;
+    /// checks that a unit grows by no more than its overflowing bytes.
+    fn page_rows(path: &Path, run: usize, per_unit: usize) -> Result<Rows, PageError> {
+        let conn = rusqlite::Connection::open(path).unwrap();
+        let root: u32 = conn.query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| r.get(0)).unwrap();
+        let names: Vec<String> = conn.prepare("SELECT name FROM pragma_table_info('messages') ORDER BY cid").unwrap().query_map([], |r| r.get(0)).unwrap().map(Result::unwrap).collect();
+        let column = |n: &str| names.iter().position(|c| c == n).unwrap();
+        let columns = MessageColumns { topic: column("topic_id"), time: column("timestamp"), data: column("data") };
+        let pages = Arc::new(Pages::open(path).unwrap());
+        let (mut stream, mut leaves, mut out) = (pages.stream().unwrap(), Leaves::new(pages.clone(), root), Vec::new());
+        let mut done = false;
+        while !done {
+            let (mut unit, mut numbers, mut overflowing) = (Vec::new(), Vec::new(), 0);
+            for _ in 0..per_unit {
+                let Some(r) = leaves.next_run(run)? else {
+                    done = true;
+                    break;
+                };
+                assert!(r.len() <= run);
+                let at = unit.len();
+                pages.append(&mut stream, r.clone(), &mut unit)?;
+                overflowing += overflowing_bytes(&pages, r.start, &unit[at..]);
+                numbers.extend(r);
+            }
+            let leaf_bytes = unit.len();
+            let rows = rows(&pages, &numbers, &mut unit, columns)?;
+            assert!((unit.len() - leaf_bytes) as u64 <= overflowing);
+            out.extend(rows.into_iter().map(|r| (r.topic, r.time, unit[r.data].to_vec())));
+        }
+        Ok(out)
+    }
+
+    /// A messages table SQLite writes with `pragmas`, its columns in the order `columns`:
+    /// sizes from empty to several overflow pages, integers of every serial type, text data,
+    /// rows deleted and inserted again (leaves out of file order, free pages reused).
+    fn database(dir: &Path, name: &str, pragmas: &str, columns: &str, rows: usize) -> PathBuf {
+        let path = dir.join(name);
+        let mut conn = rusqlite::Connection::open(&path).unwrap();
+        conn.execute_batch(&format!("{pragmas}; CREATE TABLE messages({columns});")).unwrap();
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let ints = [0i64, 1, -1, 127, -128, 300, 40_000, -8_388_608, 2_000_000_000, 1 << 40, -(1 << 47), i64::MAX, i64::MIN];
+        let sizes = [0usize, 1, 200, 470, 480, 1000, 4000, 4100, 9000, 70_000, 300_000];
+        let mut insert = |conn: &mut rusqlite::Connection, n: usize| {
+            let tx = conn.transaction().unwrap();
+            for i in 0..n {
+                let r = next();
+                let size = if i % 50 == 0 { sizes[r as usize % sizes.len()] } else { (r % 700) as usize };
+                let data: Vec<u8> = (0..size).map(|k| (k as u64 ^ r) as u8).collect();
+                let (topic, time) = (ints[i % ints.len()], ints[(r >> 8) as usize % ints.len()]);
+                if i % 97 == 0 {
+                    let text: String = data.iter().map(|b| char::from(b'a' + b % 26)).collect();
+                    tx.execute("INSERT INTO messages (topic_id, timestamp, data) VALUES (?1, ?2, ?3)", rusqlite::params![topic, time, text]).unwrap();
+                } else {
+                    tx.execute("INSERT INTO messages (topic_id, timestamp, data) VALUES (?1, ?2, ?3)", rusqlite::params![topic, time, data]).unwrap();
+                }
+            }
+            tx.commit().unwrap();
+        };
+        insert(&mut conn, rows);
+        conn.execute("DELETE FROM messages WHERE id % 7 = 3 OR (id > 100 AND id < 400)", []).unwrap();
+        insert(&mut conn, rows / 3);
+        path
+    }
+
+    const ROSBAG2: &str = "id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL, timestamp INTEGER NOT NULL, data BLOB NOT NULL";
+
+    #[test]
+    fn rows_read_from_pages_are_the_rows_sqlite_reads() {
+        let dir = tempfile::tempdir().unwrap();
+        let cases = [
+            database(dir.path(), "small_pages.db3", "PRAGMA page_size = 512", ROSBAG2, 6000),
+            database(dir.path(), "default.db3", "", ROSBAG2, 6000),
+            database(dir.path(), "large_pages.db3", "PRAGMA page_size = 65536", ROSBAG2, 3000),
+            database(dir.path(), "pointer_maps.db3", "PRAGMA page_size = 1024; PRAGMA auto_vacuum = FULL", ROSBAG2, 3000),
+            database(dir.path(), "other_order.db3", "", "data BLOB, timestamp INTEGER, id INTEGER PRIMARY KEY, topic_id INTEGER", 3000),
+        ];
+        for db in &cases {
+            let expected = sqlite_rows(db);
+            assert!(expected.len() > 2000);
+            for (run, per_unit) in [(1, 1), (3, 2), (1000, 4)] {
+                let got = page_rows(db, run, per_unit).unwrap();
+                assert!(got == expected, "{}: runs of {run} pages, {per_unit} a unit: {} rows, SQLite {}", db.display(), got.len(), expected.len());
+            }
+        }
+    }
+
+    #[test]
+    fn a_damaged_page_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = database(dir.path(), "d.db3", "PRAGMA page_size = 512", ROSBAG2, 3000);
+        let pages = Pages::open(&db).unwrap();
+        let conn = rusqlite::Connection::open(&db).unwrap();
+        let root: u32 = conn.query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| r.get(0)).unwrap();
+        drop(conn);
+        let mut leaves = Leaves::new(Arc::new(Pages::open(&db).unwrap()), root);
+        let leaf = leaves.next_run(1).unwrap().unwrap().start;
+        let mut bytes = std::fs::read(&db).unwrap();
+        let at = pages.offset(leaf) as usize;
+        // A cell pointer past the page's end.
+        bytes[at + 8..at + 10].copy_from_slice(&600u16.to_be_bytes());
+        // The root's right-most child is the root itself: a loop.
+        let root_at = pages.offset(root) as usize;
+        bytes[root_at + 8..root_at + 12].copy_from_slice(&root.to_be_bytes());
+        std::fs::write(&db, &bytes).unwrap();
+        let err = page_rows(&db, 1, 1).unwrap_err();
+        assert_eq!((err.page, err.offset), (leaf, at as u64 + 8), "{err}");
+        assert!(err.to_string().contains("a cell pointer within the page's cell area, found 600"), "{err}");
+        let mut walk = Leaves::new(Arc::new(Pages::open(&db).unwrap()), root);
+        let loop_error = std::iter::from_fn(|| walk.next_run(1000).transpose()).find_map(Result::err).unwrap();
+        assert!(loop_error.to_string().contains("a loop"), "{loop_error}");
+    }
+
+    /// Damage anywhere in the table's pages is an error or other rows, never a panic.
+    #[test]
+    fn random_damage_never_panics() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = database(dir.path(), "r.db3", "PRAGMA page_size = 512", ROSBAG2, 1500);
+        let good = std::fs::read(&db).unwrap();
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        for _ in 0..300 {
+            let mut bytes = good.clone();
+            for _ in 0..6 {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                let at = 512 + (state >> 20) as usize % (bytes.len() - 512);
+                bytes[at] = (state >> 8) as u8;
+            }
+            std::fs::write(&db, &bytes).unwrap();
+            let _ = page_rows(&db, 7, 2);
+        }
+    }
+}
