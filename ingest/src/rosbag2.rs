@@ -169,6 +169,8 @@ pub struct Db3Events {
     leaves: Leaves,
     columns: MessageColumns,
     per_message_zstd: bool,
+    /// Damage met after the pages of the last unit: the next event.
+    failed: Option<Error>,
     finished: bool,
 }
 
@@ -339,21 +341,45 @@ impl Db3Events {
         let leaves = Leaves::new(pages.clone(), root);
         let stream = pages.stream().map_err(|e| Error::io(path, e))?;
         let per_message_zstd = info.compression_mode.eq_ignore_ascii_case("message") && info.compression_format == "zstd";
-        Ok(Self { path: path.to_owned(), queued, pages, stream, leaves, columns, per_message_zstd, finished: false })
+        Ok(Self { path: path.to_owned(), queued, pages, stream, leaves, columns, per_message_zstd, failed: None, finished: false })
     }
 
     /// The next unit: leaf pages read in runs until they and the data overflowing from them hold
-    /// UNIT_BYTES. Their rows are taken apart on a worker.
+    /// UNIT_BYTES. Their rows are taken apart on a worker. Damage met on this thread (an interior
+    /// page, a page past the file's end) ends the file's rows after the pages read before it.
     fn next_unit(&mut self) -> Result<Option<Event>, Error> {
         let page_size = self.pages.page_size();
         let (mut unit, mut numbers, mut overflow) = (Vec::with_capacity(UNIT_BYTES as usize), Vec::new(), 0);
         while (unit.len() as u64 + overflow) < UNIT_BYTES {
             let room = (UNIT_BYTES - unit.len() as u64 - overflow) as usize / page_size;
-            let Some(run) = self.leaves.next_run(room.max(1)).map_err(|e| self.page_error(e))? else { break };
             let at = unit.len();
-            self.pages.append(&mut self.stream, run.clone(), &mut unit).map_err(|e| self.page_error(e))?;
-            overflow += sqlite_pages::overflowing_bytes(&self.pages, run.start, &unit[at..]);
-            numbers.extend(run);
+            let read = self.leaves.next_run(room.max(1)).and_then(|run| match run {
+                Some(run) => self.pages.append(&mut self.stream, run.clone(), &mut unit).map(|()| Some(run)),
+                None => Ok(None),
+            });
+            let run = match read {
+                Ok(Some(run)) => run,
+                Ok(None) => break,
+                Err(e) if numbers.is_empty() => return Err(self.page_error(e)),
+                Err(e) => {
+                    unit.truncate(at);
+                    self.failed = Some(self.page_error(e));
+                    break;
+                }
+            };
+            // Counted page by page: a run of leaves whose rows overflow to megabytes each ends
+            // where the unit is full, and the rest goes back for the next unit.
+            let mut kept = 0;
+            for (number, page) in run.clone().zip(unit[at..].chunks_exact(page_size)) {
+                overflow += sqlite_pages::overflowing_bytes(&self.pages, number, page);
+                kept += 1;
+                if (at + kept * page_size) as u64 + overflow >= UNIT_BYTES {
+                    break;
+                }
+            }
+            unit.truncate(at + kept * page_size);
+            self.leaves.put_back(run.start + kept as u32..run.end);
+            numbers.extend(run.start..run.start + kept as u32);
         }
         let Some(&first) = numbers.first() else { return Ok(None) };
         let (pages, columns, per_message_zstd) = (self.pages.clone(), self.columns, self.per_message_zstd);
@@ -418,6 +444,10 @@ impl Iterator for Db3Events {
         }
         if self.finished {
             return None;
+        }
+        if let Some(e) = self.failed.take() {
+            self.finished = true;
+            return Some(Err(e));
         }
         match self.next_unit() {
             Ok(Some(e)) => Some(Ok(e)),

@@ -16,6 +16,10 @@ use crate::error::Error;
 
 const TABLE_LEAF: u8 = 13;
 const TABLE_INTERIOR: u8 = 5;
+/// SQLite's own bound on a b-tree's depth (`BTCURSOR_MAX_DEPTH`): deeper is damage.
+const MAX_DEPTH: u8 = 20;
+/// The most pages a database can have.
+const MAX_PAGES: u64 = 4_294_967_294;
 
 /// Why a page or a row on it cannot be read: the page, its byte in the file, and what was expected
 /// there.
@@ -37,6 +41,8 @@ pub struct Pages {
     /// checksums): the size the cell layout is computed from.
     usable: usize,
     count: u32,
+    /// Whether text values are UTF-8 (the header's text encoding 1; 2 and 3 are UTF-16).
+    utf8: bool,
 }
 
 impl Pages {
@@ -57,8 +63,9 @@ impl Pages {
             return Err(Error::malformed(path, 20, "reserved bytes that leave 480 of a page usable", header[20].to_string()));
         }
         let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
-        let count = u32::try_from(len / page_size as u64).unwrap_or(u32::MAX);
-        Ok(Self { file, page_size, usable, count })
+        let count = (len / page_size as u64).min(MAX_PAGES) as u32;
+        let utf8 = !matches!(u32::from_be_bytes(header[56..60].try_into().expect("4 bytes")), 2 | 3);
+        Ok(Self { file, page_size, usable, count, utf8 })
     }
 
     pub fn page_size(&self) -> usize {
@@ -67,16 +74,25 @@ impl Pages {
 
     /// The file byte page `page` starts at.
     pub fn offset(&self, page: u32) -> u64 {
-        (page as u64 - 1) * self.page_size as u64
+        (page as u64).saturating_sub(1) * self.page_size as u64
+    }
+
+    /// A page number read at byte `at` of page `from`, if the file holds that page.
+    fn number(&self, raw: u32, from: u32, at: usize) -> Result<u32, PageError> {
+        if raw == 0 || raw > self.count {
+            return Err(self.error(from, at, "the number of a page the file holds", format!("page {raw} of a file of {} pages", self.count)));
+        }
+        Ok(raw)
     }
 
     fn error(&self, page: u32, at: usize, expected: &'static str, found: impl Into<String>) -> PageError {
         PageError { page, offset: self.offset(page) + at as u64, expected, found: found.into() }
     }
 
-    fn check_held(&self, pages: Range<u32>) -> Result<(), PageError> {
-        if pages.start == 0 || pages.end - 1 > self.count {
-            return Err(self.error(pages.start.max(1), 0, "a page the file holds", format!("page {} of a file of {} pages", pages.end - 1, self.count)));
+    fn check_held(&self, first: u32, pages: usize) -> Result<(), PageError> {
+        let last = first as u64 + pages as u64 - 1;
+        if first == 0 || last > self.count as u64 {
+            return Err(self.error(first.max(1), 0, "a page the file holds", format!("page {last} of a file of {} pages", self.count)));
         }
         Ok(())
     }
@@ -84,7 +100,7 @@ impl Pages {
     /// Reads `out.len() / page_size` consecutive pages from `first` on, at their place: any
     /// thread may read so at the same time.
     fn read(&self, first: u32, out: &mut [u8]) -> Result<(), PageError> {
-        self.check_held(first..first + (out.len() / self.page_size) as u32)?;
+        self.check_held(first, out.len() / self.page_size)?;
         self.file.read_exact_at(out, self.offset(first)).map_err(|e| self.error(first, 0, "a readable page", e.to_string()))
     }
 
@@ -98,7 +114,7 @@ impl Pages {
     /// standard library, which does not zero it first (zeroing was a third of the reading
     /// thread's time).
     pub fn append(&self, stream: &mut File, run: Range<u32>, out: &mut Vec<u8>) -> Result<(), PageError> {
-        self.check_held(run.clone())?;
+        self.check_held(run.start, run.len())?;
         let len = run.len() as u64 * self.page_size as u64;
         let failed = |e: std::io::Error| self.error(run.start, 0, "a readable page", e.to_string());
         stream.seek(SeekFrom::Start(self.offset(run.start))).map_err(failed)?;
@@ -130,7 +146,7 @@ impl Pages {
         if end > self.usable {
             return Err(self.error(page, at, "a cell that ends on its page", format!("{size} bytes of payload from page byte {start}")));
         }
-        let next = if overflow { u32::from_be_bytes(bytes[end - 4..end].try_into().expect("4 bytes")) } else { 0 };
+        let next = if overflow { self.number(u32::from_be_bytes(bytes[end - 4..end].try_into().expect("4 bytes")), page, end - 4)? } else { 0 };
         Ok(Cell { rowid: rowid as i64, size, local: start..start + local, next })
     }
 
@@ -160,7 +176,9 @@ impl Pages {
             let take = size.min(self.usable - 4);
             out.extend_from_slice(&page[4..4 + take]);
             size -= take;
-            next = u32::from_be_bytes(page[..4].try_into().expect("4 bytes"));
+            if size > 0 {
+                next = self.number(u32::from_be_bytes(page[..4].try_into().expect("4 bytes")), next, 0)?;
+            }
         }
         Ok(())
     }
@@ -198,75 +216,124 @@ fn long_varint(bytes: &[u8]) -> Option<(u64, usize)> {
     None
 }
 
-/// The leaf pages of one table's b-tree in key order, found by reading its interior pages.
+/// The leaf pages of one table's b-tree in key order, found by reading its interior pages (and,
+/// once, the first page at each depth, to learn at which depth the leaves are: all are at one).
 pub struct Leaves {
     pages: std::sync::Arc<Pages>,
-    /// Interior pages still to open, the next one last.
-    interior: Vec<u32>,
+    /// Interior pages still to open and their depth, the next one last.
+    interior: Vec<(u32, u8)>,
     leaves: VecDeque<u32>,
-    opened: u32,
+    leaf_depth: Option<u8>,
+    /// Pages the walk has met: a page named twice is a loop or damage, not more rows.
+    seen: Vec<u64>,
 }
 
 impl Leaves {
     pub fn new(pages: std::sync::Arc<Pages>, root: u32) -> Self {
-        Self { pages, interior: vec![root], leaves: VecDeque::new(), opened: 0 }
+        let seen = vec![0; pages.count as usize / 64 + 1];
+        Self { pages, interior: vec![(root, 0)], leaves: VecDeque::new(), leaf_depth: None, seen }
     }
 
     /// The next leaf page, and up to `most - 1` leaves that follow it in the file too (a table
     /// written in key order keeps its leaves in runs, read with one call each).
     pub fn next_run(&mut self, most: usize) -> Result<Option<Range<u32>>, PageError> {
         while self.leaves.is_empty() {
-            let Some(page) = self.interior.pop() else { return Ok(None) };
-            self.open(page)?;
+            let Some((page, depth)) = self.interior.pop() else { return Ok(None) };
+            self.open(page, depth)?;
         }
         let first = self.leaves.pop_front().expect("a leaf");
         let mut end = first + 1;
-        while end - first < most as u32 && self.leaves.front() == Some(&end) {
+        while ((end - first) as usize) < most && self.leaves.front() == Some(&end) {
             self.leaves.pop_front();
             end += 1;
         }
         Ok(Some(first..end))
     }
 
-    /// Reads an interior page (or a root that is a leaf) and queues what it points to. A page's
-    /// children are all leaves or all interior pages (the tree is balanced), told by the first.
-    fn open(&mut self, number: u32) -> Result<(), PageError> {
-        let pages = &self.pages;
-        self.opened += 1;
-        if self.opened > pages.count {
-            return Err(pages.error(number, 0, "a b-tree that visits each page once", "a page visited again (a loop)"));
+    /// Gives back the leaves of a run that a unit had no room for: the next run starts with them.
+    pub fn put_back(&mut self, run: Range<u32>) {
+        for page in run.rev() {
+            self.leaves.push_front(page);
         }
-        let page = pages.page(number)?;
-        let at = if number == 1 { 100 } else { 0 };
-        match page[at] {
-            TABLE_LEAF if self.opened == 1 => {
-                self.leaves.push_back(number);
-                return Ok(());
+    }
+
+    fn meet(&mut self, page: u32, from: u32) -> Result<(), PageError> {
+        let (word, bit) = (page as usize / 64, 1u64 << (page % 64));
+        if self.seen[word] & bit != 0 {
+            return Err(self.pages.error(from, 0, "a b-tree whose pages one parent each names", format!("page {page} named again (a loop or damage)")));
+        }
+        self.seen[word] |= bit;
+        Ok(())
+    }
+
+    /// Reads an interior page (or a root that is a leaf) at `depth` and queues its children.
+    fn open(&mut self, number: u32, depth: u8) -> Result<(), PageError> {
+        if depth == 0 {
+            self.meet(number, number)?;
+        }
+        let page = self.pages.page(number)?;
+        if depth == 0 && page[0] == TABLE_LEAF {
+            self.leaf_depth = Some(0);
+            self.leaves.push_back(number);
+            return Ok(());
+        }
+        let children = self.children(number, &page)?;
+        let leaf_depth = match self.leaf_depth {
+            Some(d) => d,
+            None => self.find_leaf_depth(children[0], depth + 1)?,
+        };
+        if depth + 1 > leaf_depth {
+            return Err(self.pages.error(number, 0, "a leaf page at the depth of the others", format!("an interior page at depth {depth}, the leaves at {leaf_depth}")));
+        }
+        for &child in &children {
+            self.meet(child, number)?;
+        }
+        if depth + 1 == leaf_depth {
+            self.leaves.extend(children);
+        } else {
+            self.interior.extend(children.into_iter().rev().map(|c| (c, depth + 1)));
+        }
+        Ok(())
+    }
+
+    /// The depth of the leaves: the first leaf below `page`, which is at `depth`.
+    fn find_leaf_depth(&mut self, mut page: u32, mut depth: u8) -> Result<u8, PageError> {
+        loop {
+            if depth > MAX_DEPTH {
+                return Err(self.pages.error(page, 0, "a b-tree at most 20 pages deep", format!("page {page} at depth {depth}")));
             }
-            TABLE_INTERIOR => {}
-            t => return Err(pages.error(number, at, "an interior page of a rowid table (type 5)", format!("page type {t}"))),
+            let bytes = self.pages.page(page)?;
+            if bytes[0] == TABLE_LEAF {
+                self.leaf_depth = Some(depth);
+                return Ok(depth);
+            }
+            page = self.children(page, &bytes)?[0];
+            depth += 1;
         }
-        let cells = u16::from_be_bytes([page[at + 3], page[at + 4]]) as usize;
-        if at + 12 + 2 * cells > pages.usable {
-            return Err(pages.error(number, at + 3, "a cell count that fits the page", cells.to_string()));
+    }
+
+    /// An interior page's children in key order (the right-most last), each a page the file
+    /// holds.
+    fn children(&self, number: u32, page: &[u8]) -> Result<Vec<u32>, PageError> {
+        let pages = &self.pages;
+        if page[0] != TABLE_INTERIOR {
+            return Err(pages.error(number, 0, "an interior page of a rowid table (type 5)", format!("page type {}", page[0])));
+        }
+        let cells = u16::from_be_bytes([page[3], page[4]]) as usize;
+        if 12 + 2 * cells > pages.usable {
+            return Err(pages.error(number, 3, "a cell count that fits the page", cells.to_string()));
         }
         let mut children = Vec::with_capacity(cells + 1);
         for i in 0..cells {
-            let pointer = at + 12 + 2 * i;
+            let pointer = 12 + 2 * i;
             let cell = u16::from_be_bytes([page[pointer], page[pointer + 1]]) as usize;
             if cell + 4 > pages.usable {
                 return Err(pages.error(number, pointer, "a cell pointer within the page", cell.to_string()));
             }
-            children.push(u32::from_be_bytes(page[cell..cell + 4].try_into().expect("4 bytes")));
+            children.push(pages.number(u32::from_be_bytes(page[cell..cell + 4].try_into().expect("4 bytes")), number, cell)?);
         }
-        children.push(u32::from_be_bytes(page[at + 8..at + 12].try_into().expect("4 bytes")));
-        let first = pages.page(children[0])?;
-        if first[0] == TABLE_LEAF {
-            self.leaves.extend(children);
-        } else {
-            self.interior.extend(children.into_iter().rev());
-        }
-        Ok(())
+        children.push(pages.number(u32::from_be_bytes(page[8..12].try_into().expect("4 bytes")), number, 8)?);
+        Ok(children)
     }
 }
 
@@ -286,21 +353,19 @@ pub struct Row {
     pub data: Range<usize>,
 }
 
-/// The payload bytes of the cells of `run` (whole leaf pages from page `first` on) that overflow
-/// to other pages: at most what taking its rows apart appends to it (their data, read whole),
-/// which the reading thread counts to size units. A page that is not a well-formed leaf counts as far as it can be
-/// read; the rows' reader says what is wrong with it.
-pub fn overflowing_bytes(pages: &Pages, first: u32, run: &[u8]) -> u64 {
+/// The payload bytes of the cells of leaf page `number` that overflow to other pages: at most
+/// what taking its rows apart appends to its unit (their data, read whole), which the reading
+/// thread counts to size units (so each cell is parsed twice, here and on a worker). A page that
+/// is not a well-formed leaf counts as far as it can be read; the rows' reader says what is wrong.
+pub fn overflowing_bytes(pages: &Pages, number: u32, page: &[u8]) -> u64 {
     let mut bytes = 0;
-    for (number, page) in (first..).zip(run.chunks_exact(pages.page_size)) {
-        let _ = cells(pages, number, page, |at| {
-            let cell = pages.cell(number, page, at)?;
-            if cell.next != 0 {
-                bytes += cell.size;
-            }
-            Ok(())
-        });
-    }
+    let _ = cells(pages, number, page, |at| {
+        let cell = pages.cell(number, page, at)?;
+        if cell.next != 0 {
+            bytes += cell.size;
+        }
+        Ok(())
+    });
     bytes
 }
 
@@ -343,7 +408,7 @@ pub fn rows(pages: &Pages, numbers: &[u32], unit: &mut Vec<u8>, columns: Message
                 pages.overflow(cell.next, cell.size as usize - cell.local.len(), &mut assembled)?;
                 &assembled[..]
             };
-            let fields = record(payload, columns).map_err(|(expected, found)| pages.error(number, at, expected, format!("{found} (row {})", cell.rowid)))?;
+            let fields = record(payload, columns, pages.utf8).map_err(|(expected, found)| pages.error(number, at, expected, format!("{found} (row {})", cell.rowid)))?;
             let data = if on_page {
                 base + cell.local.start + fields.data.start..base + cell.local.start + fields.data.end
             } else {
@@ -367,7 +432,7 @@ struct Fields {
 
 /// A record's topic, time and data (section 2.1 of the format: a header of serial types, then
 /// the values one after another).
-fn record(payload: &[u8], columns: MessageColumns) -> Result<Fields, (&'static str, String)> {
+fn record(payload: &[u8], columns: MessageColumns, utf8: bool) -> Result<Fields, (&'static str, String)> {
     let cut = || ("a record as long as its header says", format!("{} bytes", payload.len()));
     let (header_len, mut at) = varint(payload).ok_or_else(cut)?;
     let header_len = usize::try_from(header_len).map_err(|_| cut())?;
@@ -393,8 +458,9 @@ fn record(payload: &[u8], columns: MessageColumns) -> Result<Fields, (&'static s
             let int = integer(serial, &payload[value.clone()]).ok_or_else(|| ("an integer topic_id and timestamp", format!("serial type {serial}")))?;
             if column == columns.topic { topic = Some(int) } else { time = Some(int) }
         } else if column == columns.data {
-            if serial < 12 {
-                return Err(("message data as a blob", format!("serial type {serial}")));
+            // Text is taken as its bytes where they are UTF-8, as a blob holding them would be.
+            if serial < 12 || (serial % 2 == 1 && !utf8) {
+                return Err(("message data as a blob (or UTF-8 text)", format!("serial type {serial} in a database of {} text", if utf8 { "UTF-8" } else { "UTF-16" })));
             }
             data = Some(value.clone());
         }
@@ -464,7 +530,7 @@ mod tests {
                 assert!(r.len() <= run);
                 let at = unit.len();
                 pages.append(&mut stream, r.clone(), &mut unit)?;
-                overflowing += overflowing_bytes(&pages, r.start, &unit[at..]);
+                overflowing += r.clone().zip(unit[at..].chunks_exact(pages.page_size())).map(|(n, page)| overflowing_bytes(&pages, n, page)).sum::<u64>();
                 numbers.extend(r);
             }
             let leaf_bytes = unit.len();
@@ -510,7 +576,23 @@ mod tests {
         insert(&mut conn, rows);
         conn.execute("DELETE FROM messages WHERE id % 7 = 3 OR (id > 100 AND id < 400)", []).unwrap();
         insert(&mut conn, rows / 3);
+        // Rowids of nine-byte varints, and below the others.
+        for id in [-1, i64::MIN, i64::MAX] {
+            conn.execute("INSERT INTO messages (id, topic_id, timestamp, data) VALUES (?1, 7, ?1, x'0102')", [id]).unwrap();
+        }
         path
+    }
+
+    /// Rewrites a database with `n` bytes reserved at the end of every page (as checksum
+    /// extensions do), through SQLite's own file control and VACUUM.
+    fn reserve_bytes(path: &Path, n: i32) {
+        let conn = rusqlite::Connection::open(path).unwrap();
+        let mut n = n;
+        // SAFETY: an open connection's handle, a NUL-terminated schema name, and the int this
+        // opcode reads and writes.
+        let rc = unsafe { rusqlite::ffi::sqlite3_file_control(conn.handle(), c"main".as_ptr(), rusqlite::ffi::SQLITE_FCNTL_RESERVE_BYTES, (&mut n as *mut i32).cast()) };
+        assert_eq!(rc, 0);
+        conn.execute_batch("VACUUM").unwrap();
     }
 
     const ROSBAG2: &str = "id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL, timestamp INTEGER NOT NULL, data BLOB NOT NULL";
@@ -518,47 +600,66 @@ mod tests {
     #[test]
     fn rows_read_from_pages_are_the_rows_sqlite_reads() {
         let dir = tempfile::tempdir().unwrap();
+        let reserved = database(dir.path(), "reserved.db3", "PRAGMA page_size = 1024", ROSBAG2, 3000);
+        reserve_bytes(&reserved, 40);
+        assert_eq!(std::fs::read(&reserved).unwrap()[20], 40, "SQLite reserved the bytes");
+        let empty = dir.path().join("empty.db3");
+        rusqlite::Connection::open(&empty).unwrap().execute_batch(&format!("CREATE TABLE messages({ROSBAG2})")).unwrap();
         let cases = [
             database(dir.path(), "small_pages.db3", "PRAGMA page_size = 512", ROSBAG2, 6000),
             database(dir.path(), "default.db3", "", ROSBAG2, 6000),
             database(dir.path(), "large_pages.db3", "PRAGMA page_size = 65536", ROSBAG2, 3000),
             database(dir.path(), "pointer_maps.db3", "PRAGMA page_size = 1024; PRAGMA auto_vacuum = FULL", ROSBAG2, 3000),
             database(dir.path(), "other_order.db3", "", "data BLOB, timestamp INTEGER, id INTEGER PRIMARY KEY, topic_id INTEGER", 3000),
+            database(dir.path(), "leaf_root.db3", "", ROSBAG2, 2),
+            reserved,
+            empty,
         ];
         for db in &cases {
             let expected = sqlite_rows(db);
-            assert!(expected.len() > 2000);
             for (run, per_unit) in [(1, 1), (3, 2), (1000, 4)] {
                 let got = page_rows(db, run, per_unit).unwrap();
                 assert!(got == expected, "{}: runs of {run} pages, {per_unit} a unit: {} rows, SQLite {}", db.display(), got.len(), expected.len());
             }
         }
+        let utf16 = database(dir.path(), "utf16.db3", "PRAGMA encoding = 'UTF-16le'", ROSBAG2, 300);
+        let err = page_rows(&utf16, 1000, 1).unwrap_err();
+        assert!(err.to_string().contains("serial type") && err.to_string().contains("UTF-16 text"), "{err}");
     }
 
     #[test]
-    fn a_damaged_page_is_named() {
+    fn damage_is_named() {
         let dir = tempfile::tempdir().unwrap();
         let db = database(dir.path(), "d.db3", "PRAGMA page_size = 512", ROSBAG2, 3000);
-        let pages = Pages::open(&db).unwrap();
+        let good = std::fs::read(&db).unwrap();
+        let pages = Arc::new(Pages::open(&db).unwrap());
         let conn = rusqlite::Connection::open(&db).unwrap();
         let root: u32 = conn.query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| r.get(0)).unwrap();
         drop(conn);
-        let mut leaves = Leaves::new(Arc::new(Pages::open(&db).unwrap()), root);
-        let leaf = leaves.next_run(1).unwrap().unwrap().start;
-        let mut bytes = std::fs::read(&db).unwrap();
-        let at = pages.offset(leaf) as usize;
-        // A cell pointer past the page's end.
-        bytes[at + 8..at + 10].copy_from_slice(&600u16.to_be_bytes());
-        // The root's right-most child is the root itself: a loop.
-        let root_at = pages.offset(root) as usize;
-        bytes[root_at + 8..root_at + 12].copy_from_slice(&root.to_be_bytes());
-        std::fs::write(&db, &bytes).unwrap();
-        let err = page_rows(&db, 1, 1).unwrap_err();
-        assert_eq!((err.page, err.offset), (leaf, at as u64 + 8), "{err}");
+        let leaf = Leaves::new(pages.clone(), root).next_run(1).unwrap().unwrap().start;
+        let damaged = |change: &dyn Fn(&mut Vec<u8>)| {
+            let mut bytes = good.clone();
+            change(&mut bytes);
+            std::fs::write(&db, &bytes).unwrap();
+            page_rows(&db, 1, 1).unwrap_err()
+        };
+        let (leaf_at, root_at) = (pages.offset(leaf) as usize, pages.offset(root) as usize);
+        let err = damaged(&|b| b[leaf_at + 8..leaf_at + 10].copy_from_slice(&600u16.to_be_bytes()));
+        assert_eq!((err.page, err.offset), (leaf, leaf_at as u64 + 8), "{err}");
         assert!(err.to_string().contains("a cell pointer within the page's cell area, found 600"), "{err}");
-        let mut walk = Leaves::new(Arc::new(Pages::open(&db).unwrap()), root);
-        let loop_error = std::iter::from_fn(|| walk.next_run(1000).transpose()).find_map(Result::err).unwrap();
-        assert!(loop_error.to_string().contains("a loop"), "{loop_error}");
+        // A payload size of nine 0xff bytes.
+        let first_cell = u16::from_be_bytes([good[leaf_at + 8], good[leaf_at + 9]]) as usize;
+        let err = damaged(&|b| b[leaf_at + first_cell..leaf_at + first_cell + 9].fill(0xff));
+        assert!(err.to_string().contains("a payload that fits in the file"), "{err}");
+        // The root's right-most child is the root itself: a loop, found before a row is read twice.
+        let err = damaged(&|b| b[root_at + 8..root_at + 12].copy_from_slice(&root.to_be_bytes()));
+        assert!(err.to_string().contains(&format!("page {root} named again")), "{err}");
+        // A child that is page 0, past the file's end, or the largest number.
+        let child_cell = u16::from_be_bytes([good[root_at + 12], good[root_at + 13]]) as usize;
+        for bad in [0, pages.count + 1, u32::MAX] {
+            let err = damaged(&|b| b[root_at + child_cell..root_at + child_cell + 4].copy_from_slice(&bad.to_be_bytes()));
+            assert!(err.to_string().contains(&format!("the number of a page the file holds, found page {bad} of a file of")), "{err}");
+        }
     }
 
     /// Damage anywhere in the table's pages is an error or other rows, never a panic.

@@ -184,6 +184,46 @@ fn a_damaged_db3_page_loses_only_its_unit() {
     assert!(rec.warnings[0].what.contains(&format!("page {damaged} (file byte {})", pages.offset(damaged))), "{:?}", rec.warnings);
 }
 
+/// Rows of 600 kB (overflowing to chains of pages, a camera's images) in leaf pages that follow
+/// each other in the file: a unit ends at the leaf whose rows' data reach 1 MB, not after the run
+/// of leaves.
+#[test]
+fn a_db3_of_large_rows_is_read_in_bounded_units() {
+    use taxel_ingest::container::{Event, Item};
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("images.db3");
+    std::fs::copy(fixtures().join("ros2/push_sqlite/push_sqlite.db3"), &db).unwrap();
+    let mut perm = std::fs::metadata(&db).unwrap().permissions();
+    #[allow(clippy::permissions_set_readonly_false)]
+    perm.set_readonly(false);
+    std::fs::set_permissions(&db, perm).unwrap();
+    let conn = rusqlite::Connection::open(&db).unwrap();
+    conn.execute("DELETE FROM messages", []).unwrap();
+    conn.execute("VACUUM", []).unwrap();
+    // Rows of 490 bytes fill eight consecutive leaf pages; grown to payloads whose part kept on
+    // the leaf is the smallest the format allows (601,921 bytes with their 9 of header, topic and
+    // time), they stay on those leaves, eight a page, their overflow chains after them.
+    for i in 0..64i64 {
+        conn.execute("INSERT INTO messages (topic_id, timestamp, data) VALUES (1, ?1, zeroblob(490))", [100 + i]).unwrap();
+    }
+    conn.execute("UPDATE messages SET data = zeroblob(601912)", []).unwrap();
+    drop(conn);
+    let bag = taxel_ingest::rosbag2::open(&db).unwrap();
+    let library = taxel_ingest::msglib::MsgLibrary::open(None).unwrap();
+    let (events, _) = taxel_ingest::rosbag2::Db3Events::open(&db, &bag, &library, false, dir.path()).unwrap();
+    let (mut units, mut rows) = (0, 0);
+    for event in events {
+        if let Event::Unit { expand, .. } = event.unwrap() {
+            let unit = expand().unwrap();
+            assert!(unit.buffer.len() < 6_000_000, "a unit of {} bytes", unit.buffer.len());
+            rows += unit.items.iter().filter(|i| matches!(i, Item::Message(m) if m.data.len() == 601_912)).count();
+            units += 1;
+        }
+    }
+    assert_eq!(rows, 64);
+    assert!(units >= 8, "{units} units");
+}
+
 /// A bag without the message_definitions table needs --msg-path; .msg files are cut from the
 /// definitions the fixture does carry.
 #[test]
