@@ -148,6 +148,16 @@ fn truncated_db3() {
     assert!(rec.message_count < 2958);
 }
 
+/// A writable copy of the rosbag2 fixture's `.db3` at `db`, opened.
+fn writable_fixture_db3(db: &Path) -> rusqlite::Connection {
+    std::fs::copy(fixtures().join("ros2/push_sqlite/push_sqlite.db3"), db).unwrap();
+    let mut perm = std::fs::metadata(db).unwrap().permissions();
+    #[allow(clippy::permissions_set_readonly_false)]
+    perm.set_readonly(false);
+    std::fs::set_permissions(db, perm).unwrap();
+    rusqlite::Connection::open(db).unwrap()
+}
+
 /// A damaged leaf page in the middle of a `.db3`'s messages table: the plain ingest names the
 /// page; --recover loses the rows of the unit it is in and reads the rest, after it too.
 #[test]
@@ -155,12 +165,7 @@ fn a_damaged_db3_page_loses_only_its_unit() {
     use taxel_ingest::sqlite_pages::{Leaves, Pages};
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("big.db3");
-    std::fs::copy(fixtures().join("ros2/push_sqlite/push_sqlite.db3"), &db).unwrap();
-    let mut perm = std::fs::metadata(&db).unwrap().permissions();
-    #[allow(clippy::permissions_set_readonly_false)]
-    perm.set_readonly(false);
-    std::fs::set_permissions(&db, perm).unwrap();
-    let conn = rusqlite::Connection::open(&db).unwrap();
+    let conn = writable_fixture_db3(&db);
     for _ in 0..3 {
         conn.execute("INSERT INTO messages (topic_id, timestamp, data) SELECT topic_id, timestamp + 100000000000, data FROM messages", []).unwrap();
     }
@@ -192,12 +197,7 @@ fn a_db3_of_large_rows_is_read_in_bounded_units() {
     use taxel_ingest::container::{Event, Item};
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("images.db3");
-    std::fs::copy(fixtures().join("ros2/push_sqlite/push_sqlite.db3"), &db).unwrap();
-    let mut perm = std::fs::metadata(&db).unwrap().permissions();
-    #[allow(clippy::permissions_set_readonly_false)]
-    perm.set_readonly(false);
-    std::fs::set_permissions(&db, perm).unwrap();
-    let conn = rusqlite::Connection::open(&db).unwrap();
+    let conn = writable_fixture_db3(&db);
     conn.execute("DELETE FROM messages", []).unwrap();
     conn.execute("VACUUM", []).unwrap();
     // Rows of 490 bytes fill eight consecutive leaf pages; grown to payloads whose part kept on
@@ -230,14 +230,9 @@ fn a_db3_of_large_rows_is_read_in_bounded_units() {
 fn msg_path_supplies_missing_definitions() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("old.db3");
-    std::fs::copy(fixtures().join("ros2/push_sqlite/push_sqlite.db3"), &db).unwrap();
     let msgs = dir.path().join("msgs");
     {
-        let mut perm = std::fs::metadata(&db).unwrap().permissions();
-        #[allow(clippy::permissions_set_readonly_false)]
-        perm.set_readonly(false);
-        std::fs::set_permissions(&db, perm).unwrap();
-        let conn = rusqlite::Connection::open(&db).unwrap();
+        let conn = writable_fixture_db3(&db);
         let mut st = conn.prepare("SELECT topic_type, encoded_message_definition FROM message_definitions").unwrap();
         let defs: Vec<(String, String)> = st.query_map([], |r| Ok((r.get(0)?, r.get(1)?))).unwrap().map(Result::unwrap).collect();
         for (ty, text) in defs {
