@@ -49,6 +49,9 @@ const _: () = assert!(std::mem::size_of::<Item>() <= std::mem::size_of::<RawMess
 pub struct Expanded {
     pub buffer: Vec<u8>,
     pub items: Vec<Item>,
+    /// Damage that cost some of the unit's messages, not all (a `.db3` leaf page, a message's
+    /// own zstd frame): each is reported as a unit's error is, the other messages kept.
+    pub lost: Vec<UnitError>,
 }
 
 /// Where a unit sits in its file, for error messages.

@@ -331,6 +331,9 @@ fn scan(events: &mut dyn Iterator<Item = Result<Event, Error>>) -> Result<(Tally
             }
             Event::Unit { place, expand, .. } => {
                 let x = expand().map_err(|what| Error::Damaged { place: place.to_string(), what: what.to_string() })?;
+                if let Some(what) = x.lost.first() {
+                    return Err(Error::Damaged { place: place.to_string(), what: what.to_string() });
+                }
                 for item in x.items {
                     match item {
                         Item::Schema { id, schema } => {

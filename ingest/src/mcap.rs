@@ -345,7 +345,7 @@ pub fn expand_chunk(header: &ChunkHeader, data: &[u8], bag: Option<&crate::rosba
             _ => {}
         }
     }
-    Ok(Expanded { buffer, items })
+    Ok(Expanded { buffer, items, lost: Vec::new() })
 }
 
 /// A Message record read in place (most of a chunk's records; the general parser costs more than
@@ -480,6 +480,7 @@ impl Iterator for McapEvents {
                                     sequence: Some(header.sequence),
                                     data: 0..n,
                                 })],
+                                lost: Vec::new(),
                             })
                         }),
                     }

@@ -369,6 +369,10 @@ impl<'a> Pipeline<'a> {
         for (i, unit) in ready.into_iter().enumerate() {
             match unit.expanded {
                 Ok(x) => {
+                    for what in &x.lost {
+                        let messages = matches!(what, UnitError::Message(_)).then_some(1);
+                        self.damage(&places[i], what.to_string(), messages)?;
+                    }
                     // A unit decoded on its worker defines nothing (`DecodeContext::covers`): its
                     // thousands of messages need no second look here, on the pipeline's thread.
                     if unit.decoded.is_none() {

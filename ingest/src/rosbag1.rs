@@ -218,7 +218,7 @@ fn expand_chunk(compression: &str, size: usize, data: &[u8]) -> Result<Expanded,
             _ => {}
         }
     }
-    Ok(Expanded { buffer, items })
+    Ok(Expanded { buffer, items, lost: Vec::new() })
 }
 
 #[derive(Debug, Default, Clone, serde::Serialize)]
@@ -449,6 +449,7 @@ impl Iterator for BagEvents {
                             Ok(Expanded {
                                 buffer: data,
                                 items: vec![Item::Message(RawMessage { channel: conn, log_time: time, publish_time: None, sequence: None, data: 0..n })],
+                                lost: Vec::new(),
                             })
                         }),
                     }));

@@ -387,12 +387,13 @@ impl Db3Events {
             place: Place { file: self.path.clone(), offset: self.pages.offset(first), what: "messages table leaf page" },
             bytes: unit.len() as u64 + overflow,
             expand: Box::new(move || {
-                let rows = sqlite_pages::rows(&pages, &numbers, &mut unit, columns)?;
+                let (rows, damage) = sqlite_pages::rows(&pages, &numbers, &mut unit, columns);
                 let items = rows
                     .into_iter()
                     .map(|r| Item::Message(RawMessage { channel: r.topic as u32, log_time: r.time, publish_time: None, sequence: None, data: r.data }))
                     .collect();
-                if per_message_zstd { decompress_messages(unit, items) } else { Ok(Expanded { buffer: unit, items }) }
+                let expanded = Expanded { buffer: unit, items, lost: damage.into_iter().map(UnitError::Sqlite).collect() };
+                Ok(if per_message_zstd { decompress_messages(expanded) } else { expanded })
             }),
         }))
     }
@@ -419,20 +420,25 @@ fn open_unchanged(path: &Path, scratch_copy: bool) -> rusqlite::Result<Connectio
     Connection::open_with_flags(format!("file:{encoded}?immutable=1"), flags)
 }
 
-/// Per-message compression: every message is its own zstd frame.
-fn decompress_messages(buffer: Vec<u8>, items: Vec<Item>) -> Result<Expanded, UnitError> {
-    let mut out = Vec::with_capacity(buffer.len() * 2);
-    let mut new_items = Vec::with_capacity(items.len());
-    for item in items {
+/// Per-message compression: every message is its own zstd frame; one that does not decompress
+/// is lost alone.
+fn decompress_messages(unit: Expanded) -> Expanded {
+    let mut out = Vec::with_capacity(unit.buffer.len() * 2);
+    let (mut items, mut lost) = (Vec::with_capacity(unit.items.len()), unit.lost);
+    for item in unit.items {
         if let Item::Message(mut m) = item {
-            let start = out.len();
-            let data = zstd::stream::decode_all(&buffer[m.data.clone()]).map_err(UnitError::Message)?;
-            out.extend_from_slice(&data);
-            m.data = start..out.len();
-            new_items.push(Item::Message(m));
+            match zstd::stream::decode_all(&unit.buffer[m.data.clone()]) {
+                Ok(data) => {
+                    let start = out.len();
+                    out.extend_from_slice(&data);
+                    m.data = start..out.len();
+                    items.push(Item::Message(m));
+                }
+                Err(e) => lost.push(UnitError::Message(e)),
+            }
         }
     }
-    Ok(Expanded { buffer: out, items: new_items })
+    Expanded { buffer: out, items, lost }
 }
 
 impl Iterator for Db3Events {

@@ -388,16 +388,18 @@ fn cells(pages: &Pages, number: u32, page: &[u8], mut each: impl FnMut(usize) ->
     Ok(())
 }
 
-/// The rows of `unit`, the leaf pages `numbers` one after another, in key order. Data on a page
-/// is referred to where it lies; data that overflows to other pages is read and appended to `unit`.
-pub fn rows(pages: &Pages, numbers: &[u32], unit: &mut Vec<u8>, columns: MessageColumns) -> Result<Vec<Row>, PageError> {
+/// The rows of `unit`, the leaf pages `numbers` one after another, in key order, and the damage
+/// of the pages that could not be read to their end (their rows from the damage on are lost, the
+/// other pages' kept). Data on a page is referred to where it lies; data that overflows to other
+/// pages is read and appended to `unit`.
+pub fn rows(pages: &Pages, numbers: &[u32], unit: &mut Vec<u8>, columns: MessageColumns) -> (Vec<Row>, Vec<PageError>) {
     let leaf_bytes = unit.len();
     let mut overflowed = Vec::new();
-    let mut rows = Vec::new();
+    let (mut rows, mut damage) = (Vec::new(), Vec::new());
     let mut assembled = Vec::new();
     for (i, (page, &number)) in unit.chunks_exact(pages.page_size).zip(numbers).enumerate() {
         let base = i * pages.page_size;
-        cells(pages, number, page, |at| {
+        let read = cells(pages, number, page, |at| {
             let cell = pages.cell(number, page, at)?;
             let on_page = cell.next == 0;
             let payload = if on_page {
@@ -418,10 +420,11 @@ pub fn rows(pages: &Pages, numbers: &[u32], unit: &mut Vec<u8>, columns: Message
             };
             rows.push(Row { topic: fields.topic, time: fields.time, data });
             Ok(())
-        })?;
+        });
+        damage.extend(read.err());
     }
     unit.extend_from_slice(&overflowed);
-    Ok(rows)
+    (rows, damage)
 }
 
 struct Fields {
@@ -534,7 +537,10 @@ mod tests {
                 numbers.extend(r);
             }
             let leaf_bytes = unit.len();
-            let rows = rows(&pages, &numbers, &mut unit, columns)?;
+            let (rows, damage) = rows(&pages, &numbers, &mut unit, columns);
+            if let Some(e) = damage.into_iter().next() {
+                return Err(e);
+            }
             assert!((unit.len() - leaf_bytes) as u64 <= overflowing);
             out.extend(rows.into_iter().map(|r| (r.topic, r.time, unit[r.data].to_vec())));
         }

@@ -159,9 +159,9 @@ fn writable_fixture_db3(db: &Path) -> rusqlite::Connection {
 }
 
 /// A damaged leaf page in the middle of a `.db3`'s messages table: the plain ingest names the
-/// page; --recover loses the rows of the unit it is in and reads the rest, after it too.
+/// page; --recover loses the rows of that page alone and reads the rest, after it too.
 #[test]
-fn a_damaged_db3_page_loses_only_its_unit() {
+fn a_damaged_db3_page_loses_only_its_rows() {
     use taxel_ingest::sqlite_pages::{Leaves, Pages};
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("big.db3");
@@ -177,16 +177,19 @@ fn a_damaged_db3_page_loses_only_its_unit() {
     let leaves: Vec<u32> = std::iter::from_fn(|| walk.next_run(1).unwrap()).map(|r| r.start).collect();
     let damaged = leaves[leaves.len() * 2 / 5];
     let mut bytes = std::fs::read(&db).unwrap();
-    bytes[pages.offset(damaged) as usize] = 0x42;
+    let at = pages.offset(damaged) as usize;
+    let rows_on_page = u16::from_be_bytes([bytes[at + 3], bytes[at + 4]]) as u64;
+    bytes[at] = 0x42;
     std::fs::write(&db, &bytes).unwrap();
 
     let out = dir.path().join("out");
     let err = run(&[db.clone()], &out, false, None).unwrap_err().to_string();
     assert!(err.contains("big.db3") && err.contains(&format!("page {damaged} ")) && err.contains("found page type 66"), "{err}");
     let rec = run(&[db], &out, true, None).unwrap();
-    assert!(rec.message_count < total && rec.message_count > total * 3 / 4, "{} of {total} rows read", rec.message_count);
+    assert!(rows_on_page > 3);
+    assert_eq!(rec.message_count, total - rows_on_page);
     assert_eq!(rec.warnings.len(), 1, "{:?}", rec.warnings);
-    assert!(rec.warnings[0].what.contains(&format!("page {damaged} (file byte {})", pages.offset(damaged))), "{:?}", rec.warnings);
+    assert!(rec.warnings[0].what.contains(&format!("page {damaged} (file byte {at})")), "{:?}", rec.warnings);
 }
 
 /// Rows of 600 kB (overflowing to chains of pages, a camera's images) in leaf pages that follow
@@ -282,4 +285,16 @@ fn compressed_rosbag2_variants() {
         let left: Vec<_> = std::fs::read_dir(&out).unwrap().flatten().map(|e| e.file_name()).collect();
         assert!(left.iter().all(|n| n == "topics" || n == "recording.json"), "{name}: no decompressed copies are left: {left:?}");
     }
+    // A message whose own zstd frame is cut: an error, and with --recover that message alone lost.
+    let bag = dir.path().join("sqlite_message_zstd");
+    let db = std::fs::read_dir(&bag).unwrap().flatten().map(|e| e.path()).find(|p| p.extension().is_some_and(|e| e == "db3")).unwrap();
+    let conn = rusqlite::Connection::open(&db).unwrap();
+    conn.execute("UPDATE messages SET data = substr(data, 1, 6) WHERE id = (SELECT min(id) + 5 FROM messages)", []).unwrap();
+    drop(conn);
+    let err = run(std::slice::from_ref(&bag), &dir.path().join("cut"), false, None).unwrap_err().to_string();
+    assert!(err.contains("a zstd-compressed message does not decompress"), "{err}");
+    let rec = run(&[bag], &dir.path().join("cut"), true, None).unwrap();
+    let truth = load_json(&dir.path().join("sqlite_message_zstd.truth.json"));
+    assert_eq!(rec.message_count, truth["message_count"].as_u64().unwrap() - 1);
+    assert_eq!(rec.warnings.iter().map(|w| w.messages_lost).collect::<Vec<_>>(), [Some(1)], "{:?}", rec.warnings);
 }
