@@ -128,7 +128,9 @@ fn expand_all(events: impl Iterator<Item = Result<Event, taxel_ingest::Error>>) 
     let mut bytes = 0;
     for event in events {
         if let Event::Unit { expand, .. } = event.unwrap() {
-            bytes += expand().unwrap().buffer.len() as u64;
+            let expanded = expand().unwrap();
+            assert!(expanded.lost.is_empty(), "{:?}", expanded.lost);
+            bytes += expanded.buffer.len() as u64;
         }
     }
     bytes

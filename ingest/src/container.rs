@@ -49,9 +49,16 @@ const _: () = assert!(std::mem::size_of::<Item>() <= std::mem::size_of::<RawMess
 pub struct Expanded {
     pub buffer: Vec<u8>,
     pub items: Vec<Item>,
-    /// Damage that cost some of the unit's messages, not all (a `.db3` leaf page, a message's
-    /// own zstd frame): each is reported as a unit's error is, the other messages kept.
-    pub lost: Vec<UnitError>,
+    /// Damage that cost some of the unit's messages, not all (a `.db3` leaf page or row, a
+    /// message's own zstd frame): each is reported as a unit's error is, the other messages kept.
+    pub lost: Vec<Loss>,
+}
+
+/// Damage inside a unit, and the messages it cost where that is known.
+#[derive(Debug)]
+pub struct Loss {
+    pub what: UnitError,
+    pub messages: Option<u64>,
 }
 
 /// Where a unit sits in its file, for error messages.
@@ -69,7 +76,8 @@ impl std::fmt::Display for Place {
     }
 }
 
-/// Why a unit could not be expanded: it is damaged, and `--recover` skips it.
+/// Why a unit, or part of one, could not be expanded: it is damaged, and `--recover` skips what
+/// is damaged.
 #[derive(Debug, thiserror::Error)]
 pub enum UnitError {
     #[error("{compression} decompression failed: {source}")]
@@ -91,7 +99,7 @@ pub enum UnitError {
     #[error(transparent)]
     Bag(#[from] crate::rosbag1::RecordError),
     #[error(transparent)]
-    Sqlite(#[from] crate::sqlite_pages::PageError),
+    Sqlite(crate::sqlite_pages::PageError),
     #[error("a zstd-compressed message does not decompress: {0}")]
     Message(#[source] std::io::Error),
 }

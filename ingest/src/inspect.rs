@@ -331,8 +331,8 @@ fn scan(events: &mut dyn Iterator<Item = Result<Event, Error>>) -> Result<(Tally
             }
             Event::Unit { place, expand, .. } => {
                 let x = expand().map_err(|what| Error::Damaged { place: place.to_string(), what: what.to_string() })?;
-                if let Some(what) = x.lost.first() {
-                    return Err(Error::Damaged { place: place.to_string(), what: what.to_string() });
+                if let Some(loss) = x.lost.first() {
+                    return Err(Error::Damaged { place: place.to_string(), what: loss.what.to_string() });
                 }
                 for item in x.items {
                     match item {

@@ -369,9 +369,8 @@ impl<'a> Pipeline<'a> {
         for (i, unit) in ready.into_iter().enumerate() {
             match unit.expanded {
                 Ok(x) => {
-                    for what in &x.lost {
-                        let messages = matches!(what, UnitError::Message(_)).then_some(1);
-                        self.damage(&places[i], what.to_string(), messages)?;
+                    for loss in &x.lost {
+                        self.damage(&places[i], loss.what.to_string(), loss.messages)?;
                     }
                     // A unit decoded on its worker defines nothing (`DecodeContext::covers`): its
                     // thousands of messages need no second look here, on the pipeline's thread.

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use rusqlite::{Connection, OpenFlags};
 
-use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError};
+use crate::container::{ChannelDef, Event, Expanded, Item, Loss, Place, RawMessage, SchemaDef, UnitError};
 use crate::error::Error;
 use crate::sqlite_pages::{self, Leaves, MessageColumns, PageError, Pages};
 use crate::msglib::{service_of_event, MsgLibrary};
@@ -171,6 +171,8 @@ pub struct Db3Events {
     per_message_zstd: bool,
     /// Damage met after the pages of the last unit: the next event.
     failed: Option<Error>,
+    /// The payload bytes of the overflowing rows read so far.
+    overflowing: u64,
     finished: bool,
 }
 
@@ -184,12 +186,12 @@ fn truncation(path: &Path) -> Result<Option<(u64, u64, u64)>, Error> {
     if file.read_exact(&mut bytes).is_err() || !bytes.starts_with(b"SQLite format 3\0") {
         return Err(Error::malformed(path, 0, "an SQLite database (a rosbag2 .db3 file)", "other bytes"));
     }
-    let page = match u16::from_be_bytes([bytes[16], bytes[17]]) {
-        1 => 65536,
-        n => n as u64,
-    };
+    let page = sqlite_pages::page_size(&bytes).map_err(|found| Error::malformed(path, 16, "a page size that is a power of two from 512 to 65536", found))? as u64;
     let declared = u32::from_be_bytes(bytes[28..32].try_into().expect("4 bytes")) as u64;
     let present = len / page;
+    if present == 0 {
+        return Err(Error::malformed(path, 0, "an SQLite database of one page at least", format!("{len} bytes")));
+    }
     Ok((declared > present).then_some((declared, present, page)))
 }
 
@@ -341,7 +343,7 @@ impl Db3Events {
         let leaves = Leaves::new(pages.clone(), root);
         let stream = pages.stream().map_err(|e| Error::io(path, e))?;
         let per_message_zstd = info.compression_mode.eq_ignore_ascii_case("message") && info.compression_format == "zstd";
-        Ok(Self { path: path.to_owned(), queued, pages, stream, leaves, columns, per_message_zstd, failed: None, finished: false })
+        Ok(Self { path: path.to_owned(), queued, pages, stream, leaves, columns, per_message_zstd, failed: None, overflowing: 0, finished: false })
     }
 
     /// The next unit: leaf pages read in runs until they and the data overflowing from them hold
@@ -371,7 +373,16 @@ impl Db3Events {
             // where the unit is full, and the rest goes back for the next unit.
             let mut kept = 0;
             for (number, page) in run.clone().zip(unit[at..].chunks_exact(page_size)) {
-                overflow += sqlite_pages::overflowing_bytes(&self.pages, number, page);
+                let page_overflow = sqlite_pages::overflowing_bytes(&self.pages, number, page);
+                // Rows' payloads cannot hold more than the file unless their overflow chains are
+                // shared or loop: each row would then be a copy of the file.
+                self.overflowing += page_overflow;
+                if self.overflowing > self.pages.capacity() {
+                    let what = format!("{} bytes of overflowing rows by this page in a file of {} (overflow chains shared or looping)", self.overflowing, self.pages.capacity());
+                    self.failed = Some(Error::malformed(&self.path, self.pages.offset(number), format!("page {number}: rows that fit in the file"), what));
+                    break;
+                }
+                overflow += page_overflow;
                 kept += 1;
                 if (at + kept * page_size) as u64 + overflow >= UNIT_BYTES {
                     break;
@@ -380,19 +391,23 @@ impl Db3Events {
             unit.truncate(at + kept * page_size);
             self.leaves.put_back(run.start + kept as u32..run.end);
             numbers.extend(run.start..run.start + kept as u32);
+            if self.failed.is_some() {
+                break;
+            }
         }
-        let Some(&first) = numbers.first() else { return Ok(None) };
+        let Some(&first) = numbers.first() else { return self.failed.take().map_or(Ok(None), Err) };
         let (pages, columns, per_message_zstd) = (self.pages.clone(), self.columns, self.per_message_zstd);
         Ok(Some(Event::Unit {
-            place: Place { file: self.path.clone(), offset: self.pages.offset(first), what: "messages table leaf page" },
+            place: Place { file: self.path.clone(), offset: self.pages.offset(first), what: "messages table leaf pages, the first" },
             bytes: unit.len() as u64 + overflow,
             expand: Box::new(move || {
                 let (rows, damage) = sqlite_pages::rows(&pages, &numbers, &mut unit, columns);
+                let lost = damage.into_iter().map(|d| Loss { what: UnitError::Sqlite(d.error), messages: d.rows }).collect();
                 let items = rows
                     .into_iter()
                     .map(|r| Item::Message(RawMessage { channel: r.topic as u32, log_time: r.time, publish_time: None, sequence: None, data: r.data }))
                     .collect();
-                let expanded = Expanded { buffer: unit, items, lost: damage.into_iter().map(UnitError::Sqlite).collect() };
+                let expanded = Expanded { buffer: unit, items, lost };
                 Ok(if per_message_zstd { decompress_messages(expanded) } else { expanded })
             }),
         }))
@@ -420,6 +435,20 @@ fn open_unchanged(path: &Path, scratch_copy: bool) -> rusqlite::Result<Connectio
     Connection::open_with_flags(format!("file:{encoded}?immutable=1"), flags)
 }
 
+/// The most bytes one message may decompress to: a frame that gives more is damage (or a
+/// decompression bomb), not a message.
+const MESSAGE_LIMIT: u64 = 1 << 30;
+
+fn decompress_message(frame: &[u8]) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut out = Vec::new();
+    zstd::stream::read::Decoder::with_buffer(frame)?.take(MESSAGE_LIMIT + 1).read_to_end(&mut out)?;
+    if out.len() as u64 > MESSAGE_LIMIT {
+        return Err(std::io::Error::other(format!("it decompresses to more than {MESSAGE_LIMIT} bytes")));
+    }
+    Ok(out)
+}
+
 /// Per-message compression: every message is its own zstd frame; one that does not decompress
 /// is lost alone.
 fn decompress_messages(unit: Expanded) -> Expanded {
@@ -427,14 +456,14 @@ fn decompress_messages(unit: Expanded) -> Expanded {
     let (mut items, mut lost) = (Vec::with_capacity(unit.items.len()), unit.lost);
     for item in unit.items {
         if let Item::Message(mut m) = item {
-            match zstd::stream::decode_all(&unit.buffer[m.data.clone()]) {
+            match decompress_message(&unit.buffer[m.data.clone()]) {
                 Ok(data) => {
                     let start = out.len();
                     out.extend_from_slice(&data);
                     m.data = start..out.len();
                     items.push(Item::Message(m));
                 }
-                Err(e) => lost.push(UnitError::Message(e)),
+                Err(e) => lost.push(Loss { what: UnitError::Message(e), messages: Some(1) }),
             }
         }
     }

@@ -32,6 +32,15 @@ pub struct PageError {
     pub found: String,
 }
 
+/// The page size a database header declares (1 meaning 65536), or the field's value.
+pub fn page_size(header: &[u8; 100]) -> Result<usize, u16> {
+    match u16::from_be_bytes([header[16], header[17]]) {
+        1 => Ok(65536),
+        n if n >= 512 && n.is_power_of_two() => Ok(n as usize),
+        n => Err(n),
+    }
+}
+
 /// A database file opened for reading its pages from any thread.
 #[derive(Debug)]
 pub struct Pages {
@@ -53,11 +62,7 @@ impl Pages {
         if !header.starts_with(b"SQLite format 3\0") {
             return Err(Error::malformed(path, 0, "an SQLite database", "other bytes"));
         }
-        let page_size = match u16::from_be_bytes([header[16], header[17]]) {
-            1 => 65536,
-            n if n >= 512 && n.is_power_of_two() => n as usize,
-            n => return Err(Error::malformed(path, 16, "a page size that is a power of two from 512 to 65536", n.to_string())),
-        };
+        let page_size = page_size(&header).map_err(|found| Error::malformed(path, 16, "a page size that is a power of two from 512 to 65536", found))?;
         let usable = page_size - header[20] as usize;
         if usable < 480 {
             return Err(Error::malformed(path, 20, "reserved bytes that leave 480 of a page usable", header[20].to_string()));
@@ -70,6 +75,12 @@ impl Pages {
 
     pub fn page_size(&self) -> usize {
         self.page_size
+    }
+
+    /// The most payload the file's pages can hold: what all its rows' payloads together cannot
+    /// exceed, unless overflow chains are shared or loop.
+    pub fn capacity(&self) -> u64 {
+        self.count as u64 * self.usable as u64
     }
 
     /// The file byte page `page` starts at.
@@ -137,7 +148,7 @@ impl Pages {
         let (size, n) = varint(&bytes[at..self.usable]).ok_or_else(end_of_page)?;
         let (rowid, m) = varint(&bytes[at + n..self.usable]).ok_or_else(end_of_page)?;
         let start = at + n + m;
-        if size > self.count as u64 * self.usable as u64 {
+        if size > self.capacity() {
             return Err(self.error(page, at, "a payload that fits in the file", format!("{size} bytes")));
         }
         let local = self.local_size(size);
@@ -269,6 +280,7 @@ impl Leaves {
     /// Reads an interior page (or a root that is a leaf) at `depth` and queues its children.
     fn open(&mut self, number: u32, depth: u8) -> Result<(), PageError> {
         if depth == 0 {
+            self.pages.number(number, number, 0)?;
             self.meet(number, number)?;
         }
         let page = self.pages.page(number)?;
@@ -278,13 +290,12 @@ impl Leaves {
             return Ok(());
         }
         let children = self.children(number, &page)?;
+        // Interior pages are queued only above the leaves' depth, so their children are at most
+        // at it.
         let leaf_depth = match self.leaf_depth {
             Some(d) => d,
-            None => self.find_leaf_depth(children[0], depth + 1)?,
+            None => *self.leaf_depth.insert(self.find_leaf_depth(children[0], depth + 1)?),
         };
-        if depth + 1 > leaf_depth {
-            return Err(self.pages.error(number, 0, "a leaf page at the depth of the others", format!("an interior page at depth {depth}, the leaves at {leaf_depth}")));
-        }
         for &child in &children {
             self.meet(child, number)?;
         }
@@ -296,15 +307,14 @@ impl Leaves {
         Ok(())
     }
 
-    /// The depth of the leaves: the first leaf below `page`, which is at `depth`.
-    fn find_leaf_depth(&mut self, mut page: u32, mut depth: u8) -> Result<u8, PageError> {
+    /// The depth of the leaves: that of the first leaf below `page`, which is at `depth`.
+    fn find_leaf_depth(&self, mut page: u32, mut depth: u8) -> Result<u8, PageError> {
         loop {
-            if depth > MAX_DEPTH {
-                return Err(self.pages.error(page, 0, "a b-tree at most 20 pages deep", format!("page {page} at depth {depth}")));
+            if depth >= MAX_DEPTH {
+                return Err(self.pages.error(page, 0, "a b-tree of at most 20 levels", format!("page {page} at level {} (or a loop of first children)", depth + 1)));
             }
             let bytes = self.pages.page(page)?;
             if bytes[0] == TABLE_LEAF {
-                self.leaf_depth = Some(depth);
                 return Ok(depth);
             }
             page = self.children(page, &bytes)?[0];
@@ -388,18 +398,26 @@ fn cells(pages: &Pages, number: u32, page: &[u8], mut each: impl FnMut(usize) ->
     Ok(())
 }
 
+/// Damage met taking a unit's rows apart: a row (one lost), or a page from the damage on.
+#[derive(Debug)]
+pub struct Damage {
+    pub error: PageError,
+    /// The rows it cost, where known.
+    pub rows: Option<u64>,
+}
+
 /// The rows of `unit`, the leaf pages `numbers` one after another, in key order, and the damage
-/// of the pages that could not be read to their end (their rows from the damage on are lost, the
-/// other pages' kept). Data on a page is referred to where it lies; data that overflows to other
+/// that cost some of them: a row that cannot be read is lost alone, a page whose cells cannot be
+/// found from there on. Data on a page is referred to where it lies; data that overflows to other
 /// pages is read and appended to `unit`.
-pub fn rows(pages: &Pages, numbers: &[u32], unit: &mut Vec<u8>, columns: MessageColumns) -> (Vec<Row>, Vec<PageError>) {
+pub fn rows(pages: &Pages, numbers: &[u32], unit: &mut Vec<u8>, columns: MessageColumns) -> (Vec<Row>, Vec<Damage>) {
     let leaf_bytes = unit.len();
     let mut overflowed = Vec::new();
     let (mut rows, mut damage) = (Vec::new(), Vec::new());
     let mut assembled = Vec::new();
     for (i, (page, &number)) in unit.chunks_exact(pages.page_size).zip(numbers).enumerate() {
         let base = i * pages.page_size;
-        let read = cells(pages, number, page, |at| {
+        let mut row = |at: usize| -> Result<Row, PageError> {
             let cell = pages.cell(number, page, at)?;
             let on_page = cell.next == 0;
             let payload = if on_page {
@@ -418,10 +436,18 @@ pub fn rows(pages: &Pages, numbers: &[u32], unit: &mut Vec<u8>, columns: Message
                 overflowed.extend_from_slice(&payload[fields.data.clone()]);
                 start..leaf_bytes + overflowed.len()
             };
-            rows.push(Row { topic: fields.topic, time: fields.time, data });
+            Ok(Row { topic: fields.topic, time: fields.time, data })
+        };
+        let found = cells(pages, number, page, |at| {
+            match row(at) {
+                Ok(r) => rows.push(r),
+                Err(error) => damage.push(Damage { error, rows: Some(1) }),
+            }
             Ok(())
         });
-        damage.extend(read.err());
+        if let Err(error) = found {
+            damage.push(Damage { error, rows: None });
+        }
     }
     unit.extend_from_slice(&overflowed);
     (rows, damage)
@@ -538,8 +564,8 @@ mod tests {
             }
             let leaf_bytes = unit.len();
             let (rows, damage) = rows(&pages, &numbers, &mut unit, columns);
-            if let Some(e) = damage.into_iter().next() {
-                return Err(e);
+            if let Some(d) = damage.into_iter().next() {
+                return Err(d.error);
             }
             assert!((unit.len() - leaf_bytes) as u64 <= overflowing);
             out.extend(rows.into_iter().map(|r| (r.topic, r.time, unit[r.data].to_vec())));
@@ -665,6 +691,9 @@ mod tests {
         for bad in [0, pages.count + 1, u32::MAX] {
             let err = damaged(&|b| b[root_at + child_cell..root_at + child_cell + 4].copy_from_slice(&bad.to_be_bytes()));
             assert!(err.to_string().contains(&format!("the number of a page the file holds, found page {bad} of a file of")), "{err}");
+            // A root page the schema names outside the file.
+            let err = Leaves::new(pages.clone(), bad).next_run(1).unwrap_err();
+            assert!(err.to_string().contains(&format!("found page {bad} of a file of")), "{err}");
         }
     }
 

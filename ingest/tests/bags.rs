@@ -158,8 +158,9 @@ fn writable_fixture_db3(db: &Path) -> rusqlite::Connection {
     rusqlite::Connection::open(db).unwrap()
 }
 
-/// A damaged leaf page in the middle of a `.db3`'s messages table: the plain ingest names the
-/// page; --recover loses the rows of that page alone and reads the rest, after it too.
+/// A damaged leaf page in the middle of a `.db3`'s messages table, and a damaged row on another:
+/// the plain ingest names the page; --recover loses the rows of that page and that row alone and
+/// reads the rest, after them too.
 #[test]
 fn a_damaged_db3_page_loses_only_its_rows() {
     use taxel_ingest::sqlite_pages::{Leaves, Pages};
@@ -180,16 +181,41 @@ fn a_damaged_db3_page_loses_only_its_rows() {
     let at = pages.offset(damaged) as usize;
     let rows_on_page = u16::from_be_bytes([bytes[at + 3], bytes[at + 4]]) as u64;
     bytes[at] = 0x42;
+    // On a later leaf, the first row's first serial type (its id, NULL: 0) made the reserved 10.
+    let other = pages.offset(leaves[leaves.len() * 3 / 5]) as usize;
+    let cell = other + u16::from_be_bytes([bytes[other + 8], bytes[other + 9]]) as usize;
+    let varint_len = |at: usize| bytes[at..].iter().position(|b| b & 0x80 == 0).unwrap() + 1;
+    let first_serial = cell + varint_len(cell) + varint_len(cell + varint_len(cell)) + 1;
+    assert_eq!(bytes[first_serial], 0);
+    bytes[first_serial] = 10;
     std::fs::write(&db, &bytes).unwrap();
 
     let out = dir.path().join("out");
-    let err = run(&[db.clone()], &out, false, None).unwrap_err().to_string();
+    let err = run(std::slice::from_ref(&db), &out, false, None).unwrap_err().to_string();
     assert!(err.contains("big.db3") && err.contains(&format!("page {damaged} ")) && err.contains("found page type 66"), "{err}");
     let rec = run(&[db], &out, true, None).unwrap();
     assert!(rows_on_page > 3);
-    assert_eq!(rec.message_count, total - rows_on_page);
-    assert_eq!(rec.warnings.len(), 1, "{:?}", rec.warnings);
+    assert_eq!(rec.message_count, total - rows_on_page - 1);
+    assert_eq!(rec.warnings.iter().map(|w| w.messages_lost).collect::<Vec<_>>(), [None, Some(1)], "{:?}", rec.warnings);
     assert!(rec.warnings[0].what.contains(&format!("page {damaged} (file byte {at})")), "{:?}", rec.warnings);
+    assert!(rec.warnings[1].what.contains("reserved type 10"), "{:?}", rec.warnings);
+}
+
+/// Headers that give no page to read are errors, with --recover too.
+#[test]
+fn db3_headers_without_pages_are_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read(fixtures().join("ros2/push_sqlite/push_sqlite.db3")).unwrap();
+    let mut no_size = good.clone();
+    no_size[16..18].fill(0);
+    for (name, bytes, expected) in [("no_size.db3", &no_size[..], "a page size that is a power of two"), ("short.db3", &good[..1000], "one page at least")] {
+        let db = dir.path().join(name);
+        std::fs::write(&db, bytes).unwrap();
+        for recover in [false, true] {
+            let err = run(std::slice::from_ref(&db), &dir.path().join("out"), recover, None).unwrap_err().to_string();
+            assert!(err.contains(name) && err.contains(expected), "{err}");
+        }
+    }
 }
 
 /// Rows of 600 kB (overflowing to chains of pages, a camera's images) in leaf pages that follow
@@ -218,6 +244,7 @@ fn a_db3_of_large_rows_is_read_in_bounded_units() {
     for event in events {
         if let Event::Unit { expand, .. } = event.unwrap() {
             let unit = expand().unwrap();
+            assert!(unit.lost.is_empty(), "{:?}", unit.lost);
             assert!(unit.buffer.len() < 6_000_000, "a unit of {} bytes", unit.buffer.len());
             rows += unit.items.iter().filter(|i| matches!(i, Item::Message(m) if m.data.len() == 601_912)).count();
             units += 1;
