@@ -463,7 +463,10 @@ fn decompress_messages(unit: Expanded) -> Expanded {
                     m.data = start..out.len();
                     items.push(Item::Message(m));
                 }
-                Err(e) => lost.push(Loss { what: UnitError::Message(e), messages: Some(1) }),
+                Err(e) => {
+                    let e = std::io::Error::new(e.kind(), format!("{e} (the message of topic id {} logged at {} ns)", m.channel, m.log_time));
+                    lost.push(Loss { what: UnitError::Message(e), messages: Some(1) });
+                }
             }
         }
     }

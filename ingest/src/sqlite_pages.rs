@@ -425,7 +425,9 @@ pub fn rows(pages: &Pages, numbers: &[u32], unit: &mut Vec<u8>, columns: Message
             } else {
                 assembled.clear();
                 assembled.extend_from_slice(&page[cell.local.clone()]);
-                pages.overflow(cell.next, cell.size as usize - cell.local.len(), &mut assembled)?;
+                pages
+                    .overflow(cell.next, cell.size as usize - cell.local.len(), &mut assembled)
+                    .map_err(|e| PageError { found: format!("{} (in the overflow of row {} on leaf page {number})", e.found, cell.rowid), ..e })?;
                 &assembled[..]
             };
             let fields = record(payload, columns, pages.utf8).map_err(|(expected, found)| pages.error(number, at, expected, format!("{found} (row {})", cell.rowid)))?;
@@ -683,6 +685,23 @@ mod tests {
         let first_cell = u16::from_be_bytes([good[leaf_at + 8], good[leaf_at + 9]]) as usize;
         let err = damaged(&|b| b[leaf_at + first_cell..leaf_at + first_cell + 9].fill(0xff));
         assert!(err.to_string().contains("a payload that fits in the file"), "{err}");
+        // A row's overflow chain cut after its first page: the error names the row.
+        let (mut walk, mut chain) = (Leaves::new(pages.clone(), root), None);
+        while chain.is_none() {
+            let page_number = walk.next_run(1).unwrap().unwrap().start;
+            let page = pages.page(page_number).unwrap();
+            let _ = cells(&pages, page_number, &page, |at| {
+                let cell = pages.cell(page_number, &page, at)?;
+                if cell.next != 0 && cell.size as usize - cell.local.len() > pages.usable - 4 {
+                    chain.get_or_insert((cell.next, cell.rowid));
+                }
+                Ok(())
+            });
+        }
+        let (first_overflow, rowid) = chain.unwrap();
+        let overflow_at = pages.offset(first_overflow) as usize;
+        let err = damaged(&|b| b[overflow_at..overflow_at + 4].fill(0));
+        assert!(err.to_string().contains(&format!("found page 0 of a file of {} pages (in the overflow of row {rowid} on leaf page", pages.count)), "{err}");
         // The root's right-most child is the root itself: a loop, found before a row is read twice.
         let err = damaged(&|b| b[root_at + 8..root_at + 12].copy_from_slice(&root.to_be_bytes()));
         assert!(err.to_string().contains(&format!("page {root} named again")), "{err}");

@@ -324,4 +324,5 @@ fn compressed_rosbag2_variants() {
     let truth = load_json(&dir.path().join("sqlite_message_zstd.truth.json"));
     assert_eq!(rec.message_count, truth["message_count"].as_u64().unwrap() - 1);
     assert_eq!(rec.warnings.iter().map(|w| w.messages_lost).collect::<Vec<_>>(), [Some(1)], "{:?}", rec.warnings);
+    assert!(rec.warnings[0].what.contains("logged at"), "{:?}", rec.warnings);
 }
