@@ -363,15 +363,16 @@ pub struct Row {
     pub data: Range<usize>,
 }
 
-/// The payload bytes of the cells of leaf page `number` that overflow to other pages: at most
-/// what taking its rows apart appends to its unit (their data, read whole), which the reading
+/// The payload bytes of the cells of leaf page `number` that overflow to other pages: what taking
+/// its rows apart appends to its unit (their payloads, assembled whole), which the reading
 /// thread counts to size units (so each cell is parsed twice, here and on a worker). A page that
-/// is not a well-formed leaf counts as far as it can be read; the rows' reader says what is wrong.
+/// is not a well-formed leaf counts as far as its cells can be found; the rows' reader says what
+/// is wrong.
 pub fn overflowing_bytes(pages: &Pages, number: u32, page: &[u8]) -> u64 {
     let mut bytes = 0;
+    // Cell by cell as the rows are read: a damaged cell is skipped, the cells after it counted.
     let _ = cells(pages, number, page, |at| {
-        let cell = pages.cell(number, page, at)?;
-        if cell.next != 0 {
+        if let Some(cell) = pages.cell(number, page, at).ok().filter(|c| c.next != 0) {
             bytes += cell.size;
         }
         Ok(())
@@ -408,37 +409,39 @@ pub struct Damage {
 
 /// The rows of `unit`, the leaf pages `numbers` one after another, in key order, and the damage
 /// that cost some of them: a row that cannot be read is lost alone, a page whose cells cannot be
-/// found from there on. Data on a page is referred to where it lies; data that overflows to other
-/// pages is read and appended to `unit`.
+/// found from there on. Data on a page is referred to where it lies; a row that overflows to
+/// other pages has its whole payload assembled after the pages, its data referred to there.
 pub fn rows(pages: &Pages, numbers: &[u32], unit: &mut Vec<u8>, columns: MessageColumns) -> (Vec<Row>, Vec<Damage>) {
     let leaf_bytes = unit.len();
     let mut overflowed = Vec::new();
     let (mut rows, mut damage) = (Vec::new(), Vec::new());
-    let mut assembled = Vec::new();
     for (i, (page, &number)) in unit.chunks_exact(pages.page_size).zip(numbers).enumerate() {
         let base = i * pages.page_size;
         let mut row = |at: usize| -> Result<Row, PageError> {
             let cell = pages.cell(number, page, at)?;
-            let on_page = cell.next == 0;
-            let payload = if on_page {
-                &page[cell.local.clone()]
+            // Where the payload starts in the unit as it will be, and the payload.
+            let (start, payload) = if cell.next == 0 {
+                (base + cell.local.start, &page[cell.local.clone()])
             } else {
-                assembled.clear();
-                assembled.extend_from_slice(&page[cell.local.clone()]);
-                pages
-                    .overflow(cell.next, cell.size as usize - cell.local.len(), &mut assembled)
-                    .map_err(|e| PageError { found: format!("{} (in the overflow of row {} on leaf page {number})", e.found, cell.rowid), ..e })?;
-                &assembled[..]
+                let start = overflowed.len();
+                overflowed.extend_from_slice(&page[cell.local.clone()]);
+                let chain = pages.overflow(cell.next, cell.size as usize - cell.local.len(), &mut overflowed);
+                if let Err(e) = chain {
+                    overflowed.truncate(start);
+                    return Err(PageError { found: format!("{} (in the overflow of row {} on leaf page {number})", e.found, cell.rowid), ..e });
+                }
+                (leaf_bytes + start, &overflowed[start..])
             };
-            let fields = record(payload, columns, pages.utf8).map_err(|(expected, found)| pages.error(number, at, expected, format!("{found} (row {})", cell.rowid)))?;
-            let data = if on_page {
-                base + cell.local.start + fields.data.start..base + cell.local.start + fields.data.end
-            } else {
-                let start = leaf_bytes + overflowed.len();
-                overflowed.extend_from_slice(&payload[fields.data.clone()]);
-                start..leaf_bytes + overflowed.len()
+            let fields = match record(payload, columns, pages.utf8) {
+                Ok(fields) => fields,
+                Err((expected, found)) => {
+                    if cell.next != 0 {
+                        overflowed.truncate(start - leaf_bytes);
+                    }
+                    return Err(pages.error(number, at, expected, format!("{found} (row {})", cell.rowid)));
+                }
             };
-            Ok(Row { topic: fields.topic, time: fields.time, data })
+            Ok(Row { topic: fields.topic, time: fields.time, data: start + fields.data.start..start + fields.data.end })
         };
         let found = cells(pages, number, page, |at| {
             match row(at) {
@@ -543,13 +546,19 @@ mod tests {
     /// The rows as this module reads them, in units of `per_unit` runs of at most `run` pages;
     /// checks that a unit grows by no more than its overflowing bytes.
     fn page_rows(path: &Path, run: usize, per_unit: usize) -> Result<Rows, PageError> {
+        let (rows, damage) = read_units(path, run, per_unit)?;
+        damage.into_iter().next().map_or(Ok(rows), |d| Err(d.error))
+    }
+
+    /// The rows read as [`page_rows`] reads them, and the damage that cost some.
+    fn read_units(path: &Path, run: usize, per_unit: usize) -> Result<(Rows, Vec<Damage>), PageError> {
         let conn = rusqlite::Connection::open(path).unwrap();
         let root: u32 = conn.query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| r.get(0)).unwrap();
         let names: Vec<String> = conn.prepare("SELECT name FROM pragma_table_info('messages') ORDER BY cid").unwrap().query_map([], |r| r.get(0)).unwrap().map(Result::unwrap).collect();
         let column = |n: &str| names.iter().position(|c| c == n).unwrap();
         let columns = MessageColumns { topic: column("topic_id"), time: column("timestamp"), data: column("data") };
         let pages = Arc::new(Pages::open(path).unwrap());
-        let (mut stream, mut leaves, mut out) = (pages.stream().unwrap(), Leaves::new(pages.clone(), root), Vec::new());
+        let (mut stream, mut leaves, mut out, mut lost) = (pages.stream().unwrap(), Leaves::new(pages.clone(), root), Vec::new(), Vec::new());
         let mut done = false;
         while !done {
             let (mut unit, mut numbers, mut overflowing) = (Vec::new(), Vec::new(), 0);
@@ -566,13 +575,11 @@ mod tests {
             }
             let leaf_bytes = unit.len();
             let (rows, damage) = rows(&pages, &numbers, &mut unit, columns);
-            if let Some(d) = damage.into_iter().next() {
-                return Err(d.error);
-            }
             assert!((unit.len() - leaf_bytes) as u64 <= overflowing);
             out.extend(rows.into_iter().map(|r| (r.topic, r.time, unit[r.data].to_vec())));
+            lost.extend(damage);
         }
-        Ok(out)
+        Ok((out, lost))
     }
 
     /// A messages table SQLite writes with `pragmas`, its columns in the order `columns`:
@@ -714,6 +721,45 @@ mod tests {
             let err = Leaves::new(pages.clone(), bad).next_run(1).unwrap_err();
             assert!(err.to_string().contains(&format!("found page {bad} of a file of")), "{err}");
         }
+    }
+
+    /// A row whose record is damaged is lost alone: the rows beside it, overflowing ones among
+    /// them, are read as SQLite reads them.
+    #[test]
+    fn a_damaged_row_is_lost_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = database(dir.path(), "row.db3", "PRAGMA page_size = 512", ROSBAG2, 1500);
+        let conn = rusqlite::Connection::open(&db).unwrap();
+        let root: u32 = conn.query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| r.get(0)).unwrap();
+        let ids: Vec<i64> = conn.prepare("SELECT id FROM messages ORDER BY id").unwrap().query_map([], |r| r.get(0)).unwrap().map(Result::unwrap).collect();
+        drop(conn);
+        let expected = sqlite_rows(&db);
+        let pages = Arc::new(Pages::open(&db).unwrap());
+        // A row kept whole on its leaf, in the middle of the table.
+        let mut walk = Leaves::new(pages.clone(), root);
+        let leaves: Vec<u32> = std::iter::from_fn(|| walk.next_run(1).unwrap()).map(|r| r.start).collect();
+        let (leaf, cell) = leaves[leaves.len() / 2..]
+            .iter()
+            .find_map(|&leaf| {
+                let page = pages.page(leaf).unwrap();
+                let at = u16::from_be_bytes([page[8], page[9]]) as usize;
+                let cell = pages.cell(leaf, &page, at).unwrap();
+                (cell.next == 0).then_some((leaf, (at, cell)))
+            })
+            .unwrap();
+        let (at, cell) = cell;
+        let mut bytes = std::fs::read(&db).unwrap();
+        // The record's first serial type (the id's NULL) made the reserved 10.
+        bytes[pages.offset(leaf) as usize + cell.local.start + 1] = 10;
+        std::fs::write(&db, &bytes).unwrap();
+        let (got, lost) = read_units(&db, 1000, 8).unwrap();
+        assert_eq!(lost.len(), 1);
+        assert_eq!((lost[0].error.page, lost[0].error.offset, lost[0].rows), (leaf, pages.offset(leaf) + at as u64, Some(1)));
+        let gone = ids.iter().position(|&id| id == cell.rowid).unwrap();
+        let mut kept = expected;
+        kept.remove(gone);
+        assert!(got == kept, "{} rows, {} expected", got.len(), kept.len());
+        assert!(kept.iter().any(|(_, _, data)| data.len() > 5000), "overflowing rows are among them");
     }
 
     /// Damage anywhere in the table's pages is an error or other rows, never a panic.
