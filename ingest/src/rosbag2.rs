@@ -339,7 +339,7 @@ impl Db3Events {
         }
         drop(conn);
         let pages = std::sync::Arc::new(Pages::open(path)?);
-        let root = u32::try_from(root).ok().filter(|&r| r > 0).ok_or_else(|| Error::malformed(path, 0, "the messages table's root page", root))?;
+        let root = u32::try_from(root).map_err(|_| Error::malformed(path, 0, "the messages table's root page", root))?;
         let leaves = Leaves::new(pages.clone(), root);
         let stream = pages.stream().map_err(|e| Error::io(path, e))?;
         let per_message_zstd = info.compression_mode.eq_ignore_ascii_case("message") && info.compression_format == "zstd";
@@ -439,14 +439,20 @@ fn open_unchanged(path: &Path, scratch_copy: bool) -> rusqlite::Result<Connectio
 /// decompression bomb), not a message.
 const MESSAGE_LIMIT: u64 = 1 << 30;
 
-fn decompress_message(frame: &[u8]) -> std::io::Result<Vec<u8>> {
+/// Appends the message a zstd frame holds to `out`; on an error `out` is as it was.
+fn decompress_message(frame: &[u8], out: &mut Vec<u8>) -> std::io::Result<()> {
     use std::io::Read;
-    let mut out = Vec::new();
-    zstd::stream::read::Decoder::with_buffer(frame)?.take(MESSAGE_LIMIT + 1).read_to_end(&mut out)?;
-    if out.len() as u64 > MESSAGE_LIMIT {
-        return Err(std::io::Error::other(format!("it decompresses to more than {MESSAGE_LIMIT} bytes")));
+    let start = out.len();
+    let read = zstd::stream::read::Decoder::with_buffer(frame).and_then(|d| d.take(MESSAGE_LIMIT + 1).read_to_end(out));
+    let result = match read {
+        Ok(n) if n as u64 > MESSAGE_LIMIT => Err(std::io::Error::other(format!("it decompresses to more than {MESSAGE_LIMIT} bytes"))),
+        Ok(_) => Ok(()),
+        Err(e) => Err(e),
+    };
+    if result.is_err() {
+        out.truncate(start);
     }
-    Ok(out)
+    result
 }
 
 /// Per-message compression: every message is its own zstd frame; one that does not decompress
@@ -456,10 +462,9 @@ fn decompress_messages(unit: Expanded) -> Expanded {
     let (mut items, mut lost) = (Vec::with_capacity(unit.items.len()), unit.lost);
     for item in unit.items {
         if let Item::Message(mut m) = item {
-            match decompress_message(&unit.buffer[m.data.clone()]) {
-                Ok(data) => {
-                    let start = out.len();
-                    out.extend_from_slice(&data);
+            let start = out.len();
+            match decompress_message(&unit.buffer[m.data.clone()], &mut out) {
+                Ok(()) => {
                     m.data = start..out.len();
                     items.push(Item::Message(m));
                 }
