@@ -259,13 +259,7 @@ impl Db3Events {
             }
         }
         // Newer schemas keep QoS profiles and type hashes in the topics table too.
-        let mut columns = Vec::new();
-        {
-            let mut st = conn.prepare("SELECT name FROM pragma_table_info('topics')").map_err(sql)?;
-            for c in st.query_map([], |r| r.get::<_, String>(0)).map_err(sql)? {
-                columns.push(c.map_err(sql)?);
-            }
-        }
+        let columns = column_names(&conn, "topics").map_err(sql)?;
         let optional: Vec<&str> = ["offered_qos_profiles", "type_description_hash"].into_iter().filter(|c| columns.iter().any(|x| x == c)).collect();
         let mut topics: Vec<(i64, String, String, String, Vec<(String, String)>)> = Vec::new();
         {
@@ -319,13 +313,7 @@ impl Db3Events {
             return Err(Error::MissingDefinitions { path: path.to_owned(), types: missing });
         }
         let root: i64 = conn.query_row("SELECT rootpage FROM sqlite_master WHERE type='table' AND name='messages'", [], |r| r.get(0)).map_err(sql)?;
-        let mut names = Vec::new();
-        {
-            let mut st = conn.prepare("SELECT name FROM pragma_table_info('messages') ORDER BY cid").map_err(sql)?;
-            for c in st.query_map([], |r| r.get::<_, String>(0)).map_err(sql)? {
-                names.push(c.map_err(sql)?);
-            }
-        }
+        let names = column_names(&conn, "messages").map_err(sql)?;
         let column = |name: &str| names.iter().position(|n| n == name);
         let Some(columns) = column("topic_id").zip(column("timestamp")).zip(column("data")).map(|((topic, time), data)| MessageColumns { topic, time, data }) else {
             return Err(Error::malformed(path, 0, "a messages table with the columns topic_id, timestamp and data", format!("the columns {}", names.join(", "))));
@@ -416,6 +404,13 @@ impl Db3Events {
     fn page_error(&self, e: PageError) -> Error {
         Error::malformed(&self.path, e.offset, format!("page {}: {}", e.page, e.expected), e.found)
     }
+}
+
+/// A table's column names, in their order in its records.
+fn column_names(conn: &Connection, table: &str) -> rusqlite::Result<Vec<String>> {
+    let mut st = conn.prepare("SELECT name FROM pragma_table_info(?1) ORDER BY cid")?;
+    let names = st.query_map([table], |r| r.get(0))?.collect();
+    names
 }
 
 /// Opens a database for reading without changing anything beside it: `immutable` keeps SQLite
