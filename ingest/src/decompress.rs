@@ -67,11 +67,31 @@ pub fn lz4_frame(data: &[u8], size: usize) -> Result<Vec<u8>, Error> {
     })
 }
 
+/// An LZ4 frame's magic number, and the bits of its flag byte that say which checksums it holds.
+const LZ4_MAGIC: [u8; 4] = 0x184D2204u32.to_le_bytes();
+const LZ4_BLOCK_CHECKSUMS: u8 = 0x10;
+const LZ4_CONTENT_CHECKSUM: u8 = 0x04;
+
+/// Whether a frame's content checksum (XXH32 of all its content) is left to [`lz4_into`] rather
+/// than to liblz4, and whether the frame has one. liblz4's XXH32, compiled for the x86-64
+/// baseline, is vectorised with SSE2's slow 32-bit multiplies: about 2 GB/s here, two thirds of
+/// a roslz4 chunk's decompression, against 12 GB/s for twox-hash's (an lz4 bag's ingest 24-30 %
+/// faster). Block checksums (roslz4 and most MCAP writers write none) are left to liblz4, since
+/// skipping checksums skips them too.
+fn content_checksum_here(data: &[u8]) -> (bool, bool) {
+    match data {
+        [m0, m1, m2, m3, flags, ..] if [*m0, *m1, *m2, *m3] == LZ4_MAGIC && flags & LZ4_BLOCK_CHECKSUMS == 0 => (true, flags & LZ4_CONTENT_CHECKSUM != 0),
+        _ => (false, false),
+    }
+}
+
 /// The frame's bytes, and whether the frame ended.
 fn lz4_into(context: &Lz4Context, data: &[u8], size: usize) -> Result<(Vec<u8>, bool), Error> {
     let mut out: Vec<u8> = Vec::with_capacity(size);
+    let (here, has_checksum) = content_checksum_here(data);
     // The output stays where it is until the frame ends: no copy through the context's buffers.
-    let options = LZ4FDecompressOptions { stable_dst: 1, reserved: [0; 3] };
+    // `reserved[0]` is liblz4's `skipChecksums` (lz4 1.9.4 on; the binding predates it).
+    let options = LZ4FDecompressOptions { stable_dst: 1, reserved: [here as u32, 0, 0] };
     let (mut written, mut read, mut hint) = (0, 0, 1);
     while hint != 0 {
         let (mut dst, mut src) = (size - written, data.len() - read);
@@ -96,6 +116,13 @@ fn lz4_into(context: &Lz4Context, data: &[u8], size: usize) -> Result<(Vec<u8>, 
     }
     // SAFETY: LZ4F wrote the first `written` bytes.
     unsafe { out.set_len(written) };
+    if hint == 0 && has_checksum {
+        // The frame ended: its last four bytes, after the end mark, are the checksum.
+        let stored = u32::from_le_bytes(data[read - 4..read].try_into().expect("4 bytes"));
+        if twox_hash::XxHash32::oneshot(0, &out) != stored {
+            return Err(Error::new(ErrorKind::InvalidData, "the frame's content does not match its checksum"));
+        }
+    }
     Ok((out, hint == 0))
 }
 
@@ -105,25 +132,53 @@ mod tests {
 
     use super::*;
 
-    /// A frame as the lz4 crate's encoder (what roslz4 and the mcap writer use) writes it.
-    fn frame(data: &[u8]) -> Vec<u8> {
-        let mut encoder = lz4::EncoderBuilder::new().checksum(lz4::ContentChecksum::ChecksumEnabled).build(Vec::new()).unwrap();
+    /// A frame as the lz4 crate's encoder writes it with these options.
+    fn encode(data: &[u8], mode: lz4::BlockMode, blocks: lz4::liblz4::BlockChecksum, content: lz4::ContentChecksum) -> Vec<u8> {
+        let mut encoder = lz4::EncoderBuilder::new().block_mode(mode).block_checksum(blocks).checksum(content).build(Vec::new()).unwrap();
         encoder.write_all(data).unwrap();
         let (out, result) = encoder.finish();
         result.unwrap();
         out
     }
 
+    /// A frame as roslz4 writes a ROS1 bag's chunks: independent blocks, a content checksum and
+    /// no block checksums (the flag byte 0x64 of rosbag.js's `example-lz4.bag`).
+    fn frame(data: &[u8]) -> Vec<u8> {
+        let frame = encode(data, lz4::BlockMode::Independent, lz4::liblz4::BlockChecksum::NoBlockChecksum, lz4::ContentChecksum::ChecksumEnabled);
+        assert_eq!(frame[4], 0x64, "the flags roslz4 writes");
+        frame
+    }
+
+    /// A frame as the lz4 crate writes one by default: linked blocks, each with its checksum, and
+    /// a content checksum.
+    fn linked_frame(data: &[u8]) -> Vec<u8> {
+        encode(data, lz4::BlockMode::Linked, lz4::liblz4::BlockChecksum::BlockChecksumEnabled, lz4::ContentChecksum::ChecksumEnabled)
+    }
+
     fn sample(n: usize) -> Vec<u8> {
         (0..n).map(|i| (i * 7 % 251) as u8 ^ (i >> 10) as u8).collect()
     }
 
+    /// Bytes that LZ4 cannot compress, so that a frame's blocks hold them as they are.
+    fn noise(n: usize) -> Vec<u8> {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        (0..n)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                x as u8
+            })
+            .collect()
+    }
+
     #[test]
     fn lz4_frames_decompress_whole_and_the_context_is_reused() {
-        // Larger than one 64 KiB block, so that later blocks refer to earlier ones.
+        // Larger than one 64 KiB block, so that linked blocks refer to earlier ones.
         for n in [0, 1, 1000, 300_000] {
             let data = sample(n);
             assert_eq!(lz4_frame(&frame(&data), n).unwrap(), data, "{n} bytes");
+            assert_eq!(lz4_frame(&linked_frame(&data), n).unwrap(), data, "{n} bytes, linked");
         }
     }
 
@@ -143,6 +198,34 @@ mod tests {
         damaged[whole.len() / 2] ^= 0xff;
         assert!(lz4_frame(&damaged, data.len()).is_err(), "the content checksum fails");
         assert_eq!(lz4_frame(&whole, data.len()).unwrap(), data);
+    }
+
+    #[test]
+    fn a_changed_byte_is_caught_by_the_content_checksum() {
+        let data = noise(100_000);
+        // A byte of the first block, stored as it is: the frame still decompresses, to other bytes.
+        let mut damaged = frame(&data);
+        damaged[1000] ^= 0x01;
+        let err = lz4_frame(&damaged, data.len()).unwrap_err();
+        assert!(err.to_string().contains("does not match its checksum"), "{err}");
+        // Without a content checksum nothing vouches for the bytes (python-lz4's and the MCAP
+        // writers' default).
+        let unchecked = encode(&data, lz4::BlockMode::Independent, lz4::liblz4::BlockChecksum::NoBlockChecksum, lz4::ContentChecksum::NoChecksum);
+        assert_eq!(lz4_frame(&unchecked, data.len()).unwrap(), data);
+        let mut damaged = unchecked.clone();
+        damaged[1000] ^= 0x01;
+        assert_ne!(lz4_frame(&damaged, data.len()).unwrap(), data);
+    }
+
+    #[test]
+    fn frames_with_block_checksums_are_checked_by_liblz4() {
+        let data = noise(200_000);
+        let whole = linked_frame(&data);
+        let mut damaged = whole.clone();
+        damaged[1000] ^= 0x01;
+        let err = lz4_frame(&damaged, data.len()).unwrap_err();
+        assert!(err.to_string().contains("blockChecksum"), "{err}");
+        assert_eq!(lz4_frame(&whole, data.len()).unwrap(), data, "the context is fresh after an error");
     }
 
     #[test]

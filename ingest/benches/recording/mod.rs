@@ -196,7 +196,13 @@ pub fn generate_bag(path: &Path, target_bytes: u64) {
     let (mut start, mut end) = (u64::MAX, 0u64);
     let mut flush = |f: &mut std::io::BufWriter<std::fs::File>, chunk: &mut Vec<u8>, counts: &mut [u32; 3], start: &mut u64, end: &mut u64| {
         let pos = f.stream_position().unwrap();
-        let mut enc = lz4::EncoderBuilder::new().build(Vec::new()).unwrap();
+        // As roslz4 writes chunks: independent blocks, a content checksum, no block checksums.
+        let mut enc = lz4::EncoderBuilder::new()
+            .block_mode(lz4::BlockMode::Independent)
+            .block_checksum(lz4::liblz4::BlockChecksum::NoBlockChecksum)
+            .checksum(lz4::ContentChecksum::ChecksumEnabled)
+            .build(Vec::new())
+            .unwrap();
         enc.write_all(chunk).unwrap();
         let (compressed, r) = enc.finish();
         r.unwrap();
