@@ -214,7 +214,8 @@ fn leaf_path(field: &FieldRef, array: &ArrayRef, leaf: usize) -> Result<(FieldRe
     Ok((Arc::new(field.as_ref().clone().with_data_type(data_type)), array))
 }
 
-/// Closes the row groups in progress of these files, their column chunks in parallel. An error
+/// Closes the row groups in progress of these files, their column chunks in parallel and the files
+/// written in parallel too. An error
 /// says which file (its index in `files`) failed.
 pub fn close_row_groups(files: &mut [&mut TableFile]) -> Result<(), (usize, ParquetError)> {
     let closing: Vec<(usize, LeafWriter, &WorkClock)> = files
@@ -228,10 +229,7 @@ pub fn close_row_groups(files: &mut [&mut TableFile]) -> Result<(), (usize, Parq
     for (i, chunk) in chunks {
         by_file[i].push(chunk);
     }
-    for (i, (f, chunks)) in files.iter_mut().zip(by_file).enumerate() {
-        if !chunks.is_empty() {
-            f.append_chunks(chunks).map_err(|e| (i, e))?;
-        }
-    }
-    Ok(())
+    // Each file's chunks written to it on a worker of its own: at the end of an ingest every
+    // table's last row group (up to 16 MB each) is written at once.
+    files.par_iter_mut().zip(by_file).enumerate().filter(|(_, (_, chunks))| !chunks.is_empty()).try_for_each(|(i, (f, chunks))| f.append_chunks(chunks).map_err(|e| (i, e)))
 }

@@ -572,6 +572,14 @@ impl TableSet {
     /// the tables their final names.
     pub fn finish(mut self) -> Result<Vec<TableInfo>, Error> {
         self.write_pending()?;
+        // Every table's last row group at once: the leaves' last pages compressed and the files
+        // written in parallel, not one table after another while the other workers wait (12 ms
+        // down to 7-8 at the end of the benchmark's two-worker ingests).
+        for t in &mut self.tables {
+            t.writer()?;
+        }
+        let (mut files, paths): (Vec<&mut TableFile>, Vec<&Path>) = self.tables.iter_mut().map(|t| (t.writer.as_mut().expect("opened above"), t.path.as_path())).unzip();
+        file::close_row_groups(&mut files).map_err(|(i, source)| Error::Parquet { path: paths[i].to_owned(), source })?;
         let names = self.final_names();
         for (t, name) in self.tables.iter_mut().zip(names) {
             t.writer()?;
