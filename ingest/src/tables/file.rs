@@ -215,8 +215,7 @@ fn leaf_path(field: &FieldRef, array: &ArrayRef, leaf: usize) -> Result<(FieldRe
 }
 
 /// Closes the row groups in progress of these files, their column chunks in parallel and the files
-/// written in parallel too. An error
-/// says which file (its index in `files`) failed.
+/// written in parallel too. An error says which file (its index in `files`) failed.
 pub fn close_row_groups(files: &mut [&mut TableFile]) -> Result<(), (usize, ParquetError)> {
     let closing: Vec<(usize, LeafWriter, &WorkClock)> = files
         .iter_mut()
