@@ -34,11 +34,6 @@ pub struct IngestOptions {
 const BATCH_BYTES: u64 = 8 << 20;
 const BATCH_UNITS: usize = 256;
 
-/// Units of the next batch set expanding while the workers finish the last units of a full one:
-/// without them, one worker waits, idle, for the other's last unit of every batch (4-8 % of two
-/// workers' time). A few units, not a whole second batch, to keep memory near one batch's.
-const OVERLAP_UNITS: usize = 8;
-
 /// A unit read and already expanding (and decoding) on a worker, while the reading thread reads
 /// the next.
 struct PendingUnit {
@@ -115,7 +110,10 @@ pub struct Pipeline<'a> {
     pending: Vec<PendingUnit>,
     pending_bytes: u64,
     /// The full batch before it, given to the tables once the workers are done with every unit
-    /// of it, or once `OVERLAP_UNITS` of the next batch are expanding too.
+    /// of it and with the encoding before it, or, waiting for them, once the next batch is full
+    /// too. Giving it sooner (once a few units of the next were expanding) made the pipeline
+    /// wait for the encoding while a worker had run out of units; memory is up to three batches
+    /// (encoding, sealed, being read): +0-30 MB of peak RSS, 2-4 % faster with two workers.
     sealed: Vec<PendingUnit>,
     /// Worker time spent expanding units, all of them so far, and decoding them.
     expand_clock: WorkClock,
@@ -159,7 +157,7 @@ impl<'a> Pipeline<'a> {
             input: 0,
             has_publish_time: true,
             registry: FileRegistry::default(),
-            encoding: Background(None),
+            encoding: Background { running: None, done: None },
             pending: Vec::new(),
             pending_bytes: 0,
             sealed: Vec::new(),
@@ -217,7 +215,9 @@ impl<'a> Pipeline<'a> {
                 });
                 self.pending.push(PendingUnit { place, ready, got: None });
                 self.pending_bytes += bytes;
-                if !self.sealed.is_empty() && (self.pending.len() >= OVERLAP_UNITS || self.sealed_is_ready()) {
+                // Given once it waits for nothing: until then the reading thread goes on reading the
+                // next batch, and the workers expanding it, while the batch before encodes.
+                if !self.sealed.is_empty() && self.sealed_is_ready() && self.encoding.is_done() {
                     self.give_sealed()?;
                 }
                 if self.pending_bytes >= BATCH_BYTES || self.pending.len() >= BATCH_UNITS {
@@ -348,14 +348,13 @@ impl<'a> Pipeline<'a> {
             // The pipeline waits for this unless it is gone (an error ended the ingest).
             let _ = done.send((job, outcome));
         });
-        self.encoding = Background(Some(result));
+        self.encoding = Background { running: Some(result), done: None };
         Ok(())
     }
 
     /// Waits for the batch encoding in the background and gives the tables their files back.
     pub fn wait_for_encoding(&mut self) -> Result<(), Error> {
-        let Some(result) = self.encoding.0.take() else { return Ok(()) };
-        let (job, outcome) = result.recv().expect("the encoding job sends its outcome before it ends");
+        let Some((job, outcome)) = self.encoding.wait() else { return Ok(()) };
         self.tables.restore(job);
         outcome
     }
@@ -461,13 +460,31 @@ impl<'a> Pipeline<'a> {
 
 /// A batch's encoding running on the workers, if one is; dropping it waits for the job, so that
 /// an ingest ended by an error leaves no worker writing into its output.
-struct Background(Option<std::sync::mpsc::Receiver<(EncodeJob, Result<(), Error>)>>);
+struct Background {
+    running: Option<std::sync::mpsc::Receiver<(EncodeJob, Result<(), Error>)>>,
+    /// What the job sent, once asked without waiting.
+    done: Option<(EncodeJob, Result<(), Error>)>,
+}
+
+impl Background {
+    /// Whether no encoding is left to wait for, without waiting.
+    fn is_done(&mut self) -> bool {
+        if let (None, Some(running)) = (&self.done, &self.running) {
+            self.done = running.try_recv().ok();
+        }
+        self.done.is_some() || self.running.is_none()
+    }
+
+    /// The job and its outcome, waited for, if one was started.
+    fn wait(&mut self) -> Option<(EncodeJob, Result<(), Error>)> {
+        let running = self.running.take()?;
+        Some(self.done.take().unwrap_or_else(|| running.recv().expect("the encoding job sends its outcome before it ends")))
+    }
+}
 
 impl Drop for Background {
     fn drop(&mut self) {
-        if let Some(result) = self.0.take() {
-            let _ = result.recv();
-        }
+        let _ = self.wait();
     }
 }
 
