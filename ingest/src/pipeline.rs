@@ -111,7 +111,7 @@ pub struct Pipeline<'a> {
     pending_bytes: u64,
     /// The full batch before it, given to the tables once the workers are done with every unit
     /// of it and with the encoding before it, or, waiting for them, once the next batch is full
-    /// too. Giving it sooner (once a few units of the next were expanding) made the pipeline
+    /// too or a flush (a definition, the next input, the end) asks for it. Giving it sooner (once a few units of the next were expanding) made the pipeline
     /// wait for the encoding while a worker had run out of units; memory is up to three batches
     /// (encoding, sealed, being read): +0-30 MB of peak RSS, 2-4 % faster with two workers.
     sealed: Vec<PendingUnit>,
@@ -290,8 +290,8 @@ impl<'a> Pipeline<'a> {
     }
 
     /// Takes the sealed units (expanded and mostly decoded on the workers as they were read),
-    /// decodes the rest in parallel, beside the encoding of the batch before, gives their rows to
-    /// the tables in order, and starts their encoding in the background.
+    /// decodes the rest in parallel, beside the encoding of the batch before if it still runs,
+    /// gives their rows to the tables in order, and starts their encoding in the background.
     fn give_sealed(&mut self) -> Result<(), Error> {
         if self.sealed.is_empty() {
             return Ok(());
@@ -484,7 +484,10 @@ impl Background {
 
 impl Drop for Background {
     fn drop(&mut self) {
-        let _ = self.wait();
+        // Not `wait`: a job gone without a word must not panic here, during another's unwinding.
+        if let (Some(running), None) = (self.running.take(), &self.done) {
+            let _ = running.recv();
+        }
     }
 }
 

@@ -582,7 +582,6 @@ impl TableSet {
         file::close_row_groups(&mut files).map_err(|(i, source)| Error::Parquet { path: paths[i].to_owned(), source })?;
         let names = self.final_names();
         for (t, name) in self.tables.iter_mut().zip(names) {
-            t.writer()?;
             let writer = t.writer.take().expect("opened above");
             writer.close().map_err(t.parquet_error())?;
             if !t.runs.is_empty() {
