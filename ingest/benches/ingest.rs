@@ -185,15 +185,22 @@ fn run_ingest(file: &Path, read_rate: f64) {
 /// One ingest with `jobs` workers (the best of two runs), in a process of its own. MB/s.
 fn ingest_once(file: &Path, jobs: usize, mb_file: f64, read_rate: f64) -> f64 {
     let dir = tempfile::tempdir_in(file.parent().unwrap()).unwrap();
-    let (secs, (rec, parquet, cpu)) = best_of(2, || {
-        let out = dir.path().join("out");
-        let cpu_before = cpu_seconds();
-        let rec = ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
-        let parquet: u64 = std::fs::read_dir(out.join("topics")).unwrap().flatten().map(|e| e.metadata().unwrap().len()).sum();
-        let cpu = cpu_seconds() - cpu_before;
-        std::fs::remove_dir_all(&out).unwrap();
-        (rec, parquet, cpu)
-    });
+    // Timed from the call to its return: measuring and removing the output (the kernel freeing
+    // 190 MB of page cache on one thread, 10-20 ms) is not the ingest's.
+    let (secs, rec, parquet, cpu) = (0..2)
+        .map(|_| {
+            let out = dir.path().join("out");
+            let cpu_before = cpu_seconds();
+            let started = Instant::now();
+            let rec = ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
+            let secs = started.elapsed().as_secs_f64();
+            let cpu = cpu_seconds() - cpu_before;
+            let parquet: u64 = std::fs::read_dir(out.join("topics")).unwrap().flatten().map(|e| e.metadata().unwrap().len()).sum();
+            std::fs::remove_dir_all(&out).unwrap();
+            (secs, rec, parquet, cpu)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .expect("two runs");
     let rate = mb_file / secs;
     // Per core: of the CPU time the process used (the reading thread runs beside the workers).
     let per_core = mb_file / cpu;
