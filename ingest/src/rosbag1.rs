@@ -333,8 +333,13 @@ impl BagEvents {
         if offset + 8 + hlen + dlen > self.size {
             return Err(truncated("data"));
         }
-        let mut data = vec![0u8; dlen as usize];
-        self.file.read_exact(&mut data).map_err(|_| truncated("data"))?;
+        // Read into the vector's spare room: zeroing a chunk's megabyte first was a third of the
+        // reading thread's time.
+        let mut data = Vec::with_capacity(dlen as usize);
+        (&mut self.file).take(dlen).read_to_end(&mut data).map_err(|_| truncated("data"))?;
+        if (data.len() as u64) < dlen {
+            return Err(truncated("data"));
+        }
         self.pos = offset + 8 + hlen + dlen;
         let header = Fields::parse(header).map_err(|e| Error::malformed(&self.path, offset, "a valid record header", e))?;
         Ok(Some(TopRecord { offset, header, data }))
