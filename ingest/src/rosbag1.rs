@@ -47,54 +47,59 @@ pub enum RecordError {
 }
 
 /// The `name=value` fields of a record header, kept as places in its bytes, whether the bytes are
-/// owned (a top-level record) or borrowed (a chunk's message).
+/// owned (a top-level record) or borrowed (a chunk's connection record).
 #[derive(Debug, Default)]
 pub struct Fields<B = Vec<u8>> {
     bytes: B,
-    spans: Spans,
+    /// (name, value) ranges of the fields, in header order.
+    spans: Vec<(Range<usize>, Range<usize>)>,
 }
 
-/// (name, value) ranges of a header's fields, in header order. A message's header has three (op,
-/// conn, time), held inline so that a chunk's messages allocate nothing; more spill over.
-#[derive(Debug, Default)]
-struct Spans {
-    inline: [(Range<usize>, Range<usize>); 4],
-    len: usize,
-    more: Vec<(Range<usize>, Range<usize>)>,
-}
-
-impl Spans {
-    fn push(&mut self, span: (Range<usize>, Range<usize>)) {
-        match self.inline.get_mut(self.len) {
-            Some(slot) => {
-                *slot = span;
-                self.len += 1;
-            }
-            None => self.more.push(span),
+/// Calls `each` with the (name, value) ranges of every `name=value` field of a record header, in
+/// header order.
+fn each_field(b: &[u8], mut each: impl FnMut(Range<usize>, Range<usize>)) -> Result<(), RecordError> {
+    let mut pos = 0;
+    while pos < b.len() {
+        if b.len() - pos < 4 {
+            return Err(RecordError::FieldLength);
         }
+        let n = u32::from_le_bytes(b[pos..pos + 4].try_into().expect("4 bytes")) as usize;
+        let start = pos + 4;
+        let field = b.get(start..start + n).ok_or_else(|| RecordError::FieldPastHeader)?;
+        let eq = field.iter().position(|&c| c == b'=').ok_or_else(|| RecordError::FieldWithoutEquals)?;
+        each(start..start + eq, start + eq + 1..start + n);
+        pos = start + n;
     }
+    Ok(())
+}
 
-    fn iter(&self) -> impl DoubleEndedIterator<Item = &(Range<usize>, Range<usize>)> {
-        self.inline[..self.len].iter().chain(&self.more)
+fn present<'a>(k: &str, value: Option<&'a [u8]>) -> Result<&'a [u8], RecordError> {
+    value.ok_or_else(|| RecordError::MissingField { field: k.to_owned() })
+}
+
+fn op_value(value: Option<&[u8]>) -> Result<u8, RecordError> {
+    present("op", value)?.first().copied().ok_or_else(|| RecordError::EmptyOp)
+}
+
+fn u32_value(k: &str, value: Option<&[u8]>) -> Result<u32, RecordError> {
+    Ok(u32::from_le_bytes(present(k, value)?.try_into().map_err(|_| RecordError::FieldSize { field: k.to_owned(), expected: 4 })?))
+}
+
+/// ROS time: u32 seconds then u32 nanoseconds, as ns.
+fn time_value(k: &str, value: Option<&[u8]>) -> Result<i64, RecordError> {
+    let b = present(k, value)?;
+    if b.len() != 8 {
+        return Err(RecordError::FieldSize { field: k.to_owned(), expected: 8 });
     }
+    let s = u32::from_le_bytes(b[..4].try_into().expect("4")) as i64;
+    let n = u32::from_le_bytes(b[4..].try_into().expect("4")) as i64;
+    Ok(s * 1_000_000_000 + n)
 }
 
 impl<B: AsRef<[u8]>> Fields<B> {
     pub fn parse(bytes: B) -> Result<Self, RecordError> {
-        let b = bytes.as_ref();
-        let mut spans = Spans::default();
-        let mut pos = 0;
-        while pos < b.len() {
-            if b.len() - pos < 4 {
-                return Err(RecordError::FieldLength);
-            }
-            let n = u32::from_le_bytes(b[pos..pos + 4].try_into().expect("4 bytes")) as usize;
-            let start = pos + 4;
-            let field = b.get(start..start + n).ok_or_else(|| RecordError::FieldPastHeader)?;
-            let eq = field.iter().position(|&c| c == b'=').ok_or_else(|| RecordError::FieldWithoutEquals)?;
-            spans.push((start..start + eq, start + eq + 1..start + n));
-            pos = start + n;
-        }
+        let mut spans = Vec::new();
+        each_field(bytes.as_ref(), |name, value| spans.push((name, value)))?;
         Ok(Self { bytes, spans })
     }
 
@@ -105,30 +110,23 @@ impl<B: AsRef<[u8]>> Fields<B> {
     }
 
     fn bytes(&self, k: &str) -> Result<&[u8], RecordError> {
-        self.get(k).ok_or_else(|| RecordError::MissingField { field: k.to_owned() })
+        present(k, self.get(k))
     }
 
     pub fn op(&self) -> Result<u8, RecordError> {
-        self.bytes("op")?.first().copied().ok_or_else(|| RecordError::EmptyOp)
+        op_value(self.get("op"))
     }
 
     pub fn u32(&self, k: &str) -> Result<u32, RecordError> {
-        Ok(u32::from_le_bytes(self.bytes(k)?.try_into().map_err(|_| RecordError::FieldSize { field: k.to_owned(), expected: 4 })?))
+        u32_value(k, self.get(k))
     }
 
     pub fn u64(&self, k: &str) -> Result<u64, RecordError> {
         Ok(u64::from_le_bytes(self.bytes(k)?.try_into().map_err(|_| RecordError::FieldSize { field: k.to_owned(), expected: 8 })?))
     }
 
-    /// ROS time: u32 seconds then u32 nanoseconds, as ns.
     pub fn time(&self, k: &str) -> Result<i64, RecordError> {
-        let b = self.bytes(k)?;
-        if b.len() != 8 {
-            return Err(RecordError::FieldSize { field: k.to_owned(), expected: 8 });
-        }
-        let s = u32::from_le_bytes(b[..4].try_into().expect("4")) as i64;
-        let n = u32::from_le_bytes(b[4..].try_into().expect("4")) as i64;
-        Ok(s * 1_000_000_000 + n)
+        time_value(k, self.get(k))
     }
 
     pub fn string(&self, k: &str) -> Result<String, RecordError> {
@@ -157,9 +155,9 @@ fn connection<B: AsRef<[u8]>>(header: &Fields<B>, data: &[u8]) -> Result<(Schema
     Ok((schema, ChannelDef { id, schema_id: id + 1, topic, message_encoding: "ros1".into(), metadata }))
 }
 
-/// The records of a byte buffer (a decompressed chunk), in order: (header, data range). The first
-/// error ends them.
-fn records(buf: &[u8]) -> impl Iterator<Item = Result<(Fields<&[u8]>, Range<usize>), RecordError>> {
+/// The records of a byte buffer (a decompressed chunk), in order: (their chunk byte, header bytes,
+/// data range). The first error ends them.
+fn records(buf: &[u8]) -> impl Iterator<Item = Result<(usize, &[u8], Range<usize>), RecordError>> {
     let u32_at = |p: usize| -> Result<usize, RecordError> {
         buf.get(p..p + 4).map(|b| u32::from_le_bytes(b.try_into().expect("4")) as usize).ok_or_else(|| RecordError::CutShort { at: p })
     };
@@ -168,20 +166,20 @@ fn records(buf: &[u8]) -> impl Iterator<Item = Result<(Fields<&[u8]>, Range<usiz
         if pos >= buf.len() {
             return None;
         }
+        let at = pos;
         let record = (|| {
-            let hlen = u32_at(pos)?;
-            let header = buf.get(pos + 4..pos + 4 + hlen).ok_or_else(|| RecordError::HeaderPastChunk { at: pos })?;
-            let dpos = pos + 4 + hlen;
+            let hlen = u32_at(at)?;
+            let header = buf.get(at + 4..at + 4 + hlen).ok_or_else(|| RecordError::HeaderPastChunk { at })?;
+            let dpos = at + 4 + hlen;
             let end = dpos + 4 + u32_at(dpos)?;
             if end > buf.len() {
-                return Err(RecordError::RecordPastChunk { at: pos });
+                return Err(RecordError::RecordPastChunk { at });
             }
-            let fields = Fields::parse(header).map_err(|e| RecordError::InChunk { at: pos, inner: Box::new(e) })?;
-            Ok((fields, dpos + 4..end, end))
+            Ok((header, dpos + 4..end, end))
         })();
         // After an error nothing more is read.
         pos = record.as_ref().map_or(buf.len(), |(_, _, end)| *end);
-        Some(record.map(|(fields, data, _)| (fields, data)))
+        Some(record.map(|(header, data, _)| (at, header, data)))
     })
 }
 
@@ -207,14 +205,27 @@ fn expand_chunk(compression: &str, size: usize, data: &[u8]) -> Result<Expanded,
     let buffer = decompress(compression, data, size)?;
     let mut items = Vec::new();
     for record in records(&buffer) {
-        let (h, range) = record?;
-        match h.op()? {
+        let (at, header, range) = record?;
+        let in_chunk = |e| RecordError::InChunk { at, inner: Box::new(e) };
+        // A message's three fields found in one pass (the last of a name that repeats), without
+        // making its `Fields`: moving those through the records' iterator was 4 % of a bag's
+        // ingest.
+        let (mut op, mut conn, mut time) = (None, None, None);
+        each_field(header, |name, value| match &header[name] {
+            b"op" => op = Some(&header[value]),
+            b"conn" => conn = Some(&header[value]),
+            b"time" => time = Some(&header[value]),
+            _ => {}
+        })
+        .map_err(in_chunk)?;
+        match op_value(op)? {
             OP_CONNECTION => {
+                let h = Fields::parse(header).map_err(in_chunk)?;
                 let (schema, channel) = connection(&h, &buffer[range])?;
                 items.push(Item::Schema { id: channel.schema_id, schema: Box::new(schema) });
                 items.push(Item::Channel(Box::new(channel)));
             }
-            OP_MESSAGE => items.push(Item::Message(RawMessage { channel: h.u32("conn")?, log_time: h.time("time")?, publish_time: None, sequence: None, data: range })),
+            OP_MESSAGE => items.push(Item::Message(RawMessage { channel: u32_value("conn", conn)?, log_time: time_value("time", time)?, publish_time: None, sequence: None, data: range })),
             _ => {}
         }
     }
@@ -480,10 +491,9 @@ mod tests {
         out
     }
 
-    /// Past the four fields held inline the rest spill over, and a repeated name still reads as
-    /// its last value, as rosbag's reader takes it.
+    /// A repeated name reads as its last value, as rosbag's reader takes it.
     #[test]
-    fn header_fields_beyond_the_inline_ones_keep_their_order() {
+    fn header_fields_keep_their_order_and_a_repeated_name_reads_as_its_last() {
         let bytes = header(&[("op", &[2]), ("conn", &7u32.to_le_bytes()), ("a", b"1"), ("b", b"2"), ("c", b"3"), ("conn", &9u32.to_le_bytes()), ("d", b"")]);
         let f = Fields::parse(bytes.as_slice()).unwrap();
         assert_eq!(f.op().unwrap(), 2);
@@ -492,5 +502,53 @@ mod tests {
         assert!(matches!(f.bytes("e"), Err(RecordError::MissingField { .. })));
         let cut = &bytes[..bytes.len() - 1];
         assert!(matches!(Fields::parse(cut), Err(RecordError::FieldPastHeader)));
+    }
+
+    fn record(out: &mut Vec<u8>, header: &[u8], data: &[u8]) {
+        out.extend_from_slice(&(header.len() as u32).to_le_bytes());
+        out.extend_from_slice(header);
+        out.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        out.extend_from_slice(data);
+    }
+
+    fn time(s: u32, ns: u32) -> Vec<u8> {
+        [s.to_le_bytes(), ns.to_le_bytes()].concat()
+    }
+
+    /// A chunk's messages read by the one-pass reading of their headers as `Fields` reads them:
+    /// in any field order, with fields of other names, the last of a repeated name; a damaged
+    /// header names its chunk byte.
+    #[test]
+    fn a_chunks_message_headers_read_as_fields_reads_them() {
+        let mut chunk = Vec::new();
+        record(&mut chunk, &header(&[("op", &[OP_MESSAGE]), ("conn", &3u32.to_le_bytes()), ("time", &time(1, 5))]), b"first");
+        let second = header(&[("time", &time(2, 0)), ("extra", b"x"), ("conn", &4u32.to_le_bytes()), ("op", &[OP_MESSAGE]), ("conn", &6u32.to_le_bytes())]);
+        record(&mut chunk, &second, b"second");
+        let expanded = expand_chunk("none", chunk.len(), &chunk).unwrap();
+        let messages: Vec<(u32, i64, &[u8])> = expanded
+            .items
+            .iter()
+            .map(|item| match item {
+                Item::Message(m) => (m.channel, m.log_time, &expanded.buffer[m.data.clone()]),
+                _ => panic!("only messages"),
+            })
+            .collect();
+        assert_eq!(messages, [(3, 1_000_000_005, &b"first"[..]), (6, 2_000_000_000, &b"second"[..])]);
+        let f = Fields::parse(second.as_slice()).unwrap();
+        assert_eq!((f.u32("conn").unwrap(), f.time("time").unwrap()), (6, 2_000_000_000));
+
+        let at = chunk.len();
+        let mut damaged = chunk.clone();
+        record(&mut damaged, &second[..second.len() - 1], b"third");
+        match expand_chunk("none", damaged.len(), &damaged) {
+            Err(UnitError::Bag(RecordError::InChunk { at: found, inner })) => {
+                assert_eq!(found, at);
+                assert!(matches!(*inner, RecordError::FieldPastHeader), "{inner}");
+            }
+            other => panic!("expected a damaged header at chunk byte {at}: {other:?}"),
+        }
+        let mut untimed = chunk.clone();
+        record(&mut untimed, &header(&[("op", &[OP_MESSAGE]), ("conn", &3u32.to_le_bytes())]), b"");
+        assert!(matches!(expand_chunk("none", untimed.len(), &untimed), Err(UnitError::Bag(RecordError::MissingField { .. }))));
     }
 }
