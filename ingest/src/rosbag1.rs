@@ -47,7 +47,8 @@ pub enum RecordError {
 }
 
 /// The `name=value` fields of a record header, kept as places in its bytes, whether the bytes are
-/// owned (a top-level record) or borrowed (a chunk's connection record).
+/// owned (a top-level record) or borrowed (a chunk's connection record, or a connection record's
+/// data).
 #[derive(Debug, Default)]
 pub struct Fields<B = Vec<u8>> {
     bytes: B,
@@ -493,7 +494,7 @@ mod tests {
 
     /// A repeated name reads as its last value, as rosbag's reader takes it.
     #[test]
-    fn header_fields_keep_their_order_and_a_repeated_name_reads_as_its_last() {
+    fn a_repeated_header_field_reads_as_its_last_and_a_missing_or_cut_one_is_an_error() {
         let bytes = header(&[("op", &[2]), ("conn", &7u32.to_le_bytes()), ("a", b"1"), ("b", b"2"), ("c", b"3"), ("conn", &9u32.to_le_bytes()), ("d", b"")]);
         let f = Fields::parse(bytes.as_slice()).unwrap();
         assert_eq!(f.op().unwrap(), 2);
