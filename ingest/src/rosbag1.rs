@@ -66,8 +66,8 @@ fn each_field(b: &[u8], mut each: impl FnMut(Range<usize>, Range<usize>)) -> Res
         }
         let n = u32::from_le_bytes(b[pos..pos + 4].try_into().expect("4 bytes")) as usize;
         let start = pos + 4;
-        let field = b.get(start..start + n).ok_or_else(|| RecordError::FieldPastHeader)?;
-        let eq = field.iter().position(|&c| c == b'=').ok_or_else(|| RecordError::FieldWithoutEquals)?;
+        let field = b.get(start..start + n).ok_or(RecordError::FieldPastHeader)?;
+        let eq = field.iter().position(|&c| c == b'=').ok_or(RecordError::FieldWithoutEquals)?;
         each(start..start + eq, start + eq + 1..start + n);
         pos = start + n;
     }
@@ -79,7 +79,7 @@ fn present<'a>(k: &str, value: Option<&'a [u8]>) -> Result<&'a [u8], RecordError
 }
 
 fn op_value(value: Option<&[u8]>) -> Result<u8, RecordError> {
-    present("op", value)?.first().copied().ok_or_else(|| RecordError::EmptyOp)
+    present("op", value)?.first().copied().ok_or(RecordError::EmptyOp)
 }
 
 fn u32_value(k: &str, value: Option<&[u8]>) -> Result<u32, RecordError> {
