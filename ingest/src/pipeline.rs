@@ -111,9 +111,10 @@ pub struct Pipeline<'a> {
     pending_bytes: u64,
     /// The full batch before it, given to the tables once the workers are done with every unit
     /// of it and with the encoding before it, or, waiting for them, once the next batch is full
-    /// too or a flush (a definition, the next input, the end) asks for it. Giving it sooner (once a few units of the next were expanding) made the pipeline
-    /// wait for the encoding while a worker had run out of units; memory is up to three batches
-    /// (encoding, sealed, being read): +0-30 MB of peak RSS, 2-4 % faster with two workers.
+    /// too or a flush (a definition, the next input, the end) asks for it. Given sooner (once a
+    /// few units of the next were expanding), the pipeline waited for the encoding while a worker
+    /// had run out of units. Memory is up to three batches (encoding, sealed, being read): +0-30
+    /// MB of peak RSS, 2-4 % faster with two workers.
     sealed: Vec<PendingUnit>,
     /// Worker time spent expanding units, all of them so far, and decoding them.
     expand_clock: WorkClock,
@@ -157,7 +158,7 @@ impl<'a> Pipeline<'a> {
             input: 0,
             has_publish_time: true,
             registry: FileRegistry::default(),
-            encoding: Background { running: None, done: None },
+            encoding: Background(Encoding::Idle),
             pending: Vec::new(),
             pending_bytes: 0,
             sealed: Vec::new(),
@@ -348,7 +349,7 @@ impl<'a> Pipeline<'a> {
             // The pipeline waits for this unless it is gone (an error ended the ingest).
             let _ = done.send((job, outcome));
         });
-        self.encoding = Background { running: Some(result), done: None };
+        self.encoding = Background(Encoding::Running(result));
         Ok(())
     }
 
@@ -458,34 +459,43 @@ impl<'a> Pipeline<'a> {
     }
 }
 
-/// A batch's encoding running on the workers, if one is; dropping it waits for the job, so that
-/// an ingest ended by an error leaves no worker writing into its output.
-struct Background {
-    running: Option<std::sync::mpsc::Receiver<(EncodeJob, Result<(), Error>)>>,
-    /// What the job sent, once asked without waiting.
-    done: Option<(EncodeJob, Result<(), Error>)>,
+/// A batch's encoding on the workers; dropping it waits for a running job, so that an ingest
+/// ended by an error leaves no worker writing into its output.
+struct Background(Encoding);
+
+enum Encoding {
+    Idle,
+    Running(std::sync::mpsc::Receiver<(EncodeJob, Result<(), Error>)>),
+    /// What the job sent, taken without waiting and not yet waited for.
+    Done(EncodeJob, Result<(), Error>),
 }
 
 impl Background {
     /// Whether no encoding is left to wait for, without waiting.
     fn is_done(&mut self) -> bool {
-        if let (None, Some(running)) = (&self.done, &self.running) {
-            self.done = running.try_recv().ok();
+        if let Encoding::Running(running) = &self.0 {
+            match running.try_recv() {
+                Ok((job, outcome)) => self.0 = Encoding::Done(job, outcome),
+                Err(_) => return false,
+            }
         }
-        self.done.is_some() || self.running.is_none()
+        true
     }
 
     /// The job and its outcome, waited for, if one was started.
     fn wait(&mut self) -> Option<(EncodeJob, Result<(), Error>)> {
-        let running = self.running.take()?;
-        Some(self.done.take().unwrap_or_else(|| running.recv().expect("the encoding job sends its outcome before it ends")))
+        match std::mem::replace(&mut self.0, Encoding::Idle) {
+            Encoding::Idle => None,
+            Encoding::Running(running) => Some(running.recv().expect("the encoding job sends its outcome before it ends")),
+            Encoding::Done(job, outcome) => Some((job, outcome)),
+        }
     }
 }
 
 impl Drop for Background {
     fn drop(&mut self) {
         // Not `wait`: a job gone without a word must not panic here, during another's unwinding.
-        if let (Some(running), None) = (self.running.take(), &self.done) {
+        if let Encoding::Running(running) = &self.0 {
             let _ = running.recv();
         }
     }
