@@ -114,14 +114,16 @@ fn cpu_seconds() -> f64 {
 
 /// The shortest of `n` runs (this machine's neighbours make single runs vary) and its result.
 fn best_of<T>(n: usize, mut run: impl FnMut() -> T) -> (f64, T) {
-    (0..n)
-        .map(|_| {
-            let t = Instant::now();
-            let out = run();
-            (t.elapsed().as_secs_f64(), out)
-        })
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .expect("n > 0")
+    fastest(n, || {
+        let t = Instant::now();
+        let out = run();
+        (t.elapsed().as_secs_f64(), out)
+    })
+}
+
+/// The run of `n` whose own timing (the seconds it returns) is shortest, and its result.
+fn fastest<T>(n: usize, run: impl FnMut() -> (f64, T)) -> (f64, T) {
+    (0..n).map(|_| run()).min_by(|a, b| a.0.total_cmp(&b.0)).expect("n > 0")
 }
 
 fn expand_all(events: impl Iterator<Item = Result<Event, taxel_ingest::Error>>) -> u64 {
@@ -187,20 +189,17 @@ fn ingest_once(file: &Path, jobs: usize, mb_file: f64, read_rate: f64) -> f64 {
     let dir = tempfile::tempdir_in(file.parent().unwrap()).unwrap();
     // Timed from the call to its return: measuring and removing the output (the kernel freeing
     // 190 MB of page cache on one thread, 10-20 ms) is not the ingest's.
-    let (secs, rec, parquet, cpu) = (0..2)
-        .map(|_| {
-            let out = dir.path().join("out");
-            let cpu_before = cpu_seconds();
-            let started = Instant::now();
-            let rec = ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
-            let secs = started.elapsed().as_secs_f64();
-            let cpu = cpu_seconds() - cpu_before;
-            let parquet: u64 = std::fs::read_dir(out.join("topics")).unwrap().flatten().map(|e| e.metadata().unwrap().len()).sum();
-            std::fs::remove_dir_all(&out).unwrap();
-            (secs, rec, parquet, cpu)
-        })
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .expect("two runs");
+    let (secs, (rec, parquet, cpu)) = fastest(2, || {
+        let out = dir.path().join("out");
+        let cpu_before = cpu_seconds();
+        let started = Instant::now();
+        let rec = ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
+        let secs = started.elapsed().as_secs_f64();
+        let cpu = cpu_seconds() - cpu_before;
+        let parquet: u64 = std::fs::read_dir(out.join("topics")).unwrap().flatten().map(|e| e.metadata().unwrap().len()).sum();
+        std::fs::remove_dir_all(&out).unwrap();
+        (secs, (rec, parquet, cpu))
+    });
     let rate = mb_file / secs;
     // Per core: of the CPU time the process used (the reading thread runs beside the workers).
     let per_core = mb_file / cpu;
