@@ -122,7 +122,7 @@ fn best_of<T>(n: usize, mut run: impl FnMut() -> T) -> (f64, T) {
 }
 
 /// The run of `n` whose own timing (the seconds it returns) is shortest, and its result.
-fn fastest<T>(n: usize, run: impl FnMut() -> (f64, T)) -> (f64, T) {
+fn fastest<T>(n: usize, mut run: impl FnMut() -> (f64, T)) -> (f64, T) {
     (0..n).map(|_| run()).min_by(|a, b| a.0.total_cmp(&b.0)).expect("n > 0")
 }
 
