@@ -11,7 +11,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use rayon::prelude::*;
-use rustc_hash::FxHashMap;
+use rustc_hash::{FxHashMap, FxHashSet};
 
 use crate::container::{ChannelDef, Event, Expanded, Item, Place, SchemaDef, UnitError};
 use crate::decode::DecodeError;
@@ -66,20 +66,24 @@ struct ReadyUnit {
     decoded: Option<(DecodedUnit, Arc<DecodeContext>)>,
 }
 
-/// What messages decode against: the channels and the tables' shapes as they stood when a unit
-/// was read. A unit decoded against a context that is no longer current is decoded again.
+/// What messages decode against: the schemas, channels and tables' shapes as they stood when a
+/// unit was read. A unit decoded against a context that is no longer current is decoded again.
 struct DecodeContext {
+    schemas: FxHashSet<u32>,
     channels: FxHashMap<u32, Option<usize>>,
     shapes: Vec<TableShape>,
 }
 
 impl DecodeContext {
     /// Whether a unit's messages decode against this context alone: it defines no schema or
-    /// channel of its own and refers to none this context lacks.
+    /// channel this context lacks (the first definition of an id is the one kept, so a repeated
+    /// one changes nothing: a bag repeats its connections in every chunk that uses them, an MCAP
+    /// chunk may too) and refers to none it lacks.
     fn covers(&self, x: &Expanded) -> bool {
         x.items.iter().all(|item| match item {
             Item::Message(m) => self.channels.contains_key(&m.channel),
-            Item::Schema { .. } | Item::Channel(_) => false,
+            Item::Channel(c) => self.channels.contains_key(&c.id),
+            Item::Schema { id, .. } => self.schemas.contains(id),
         })
     }
 }
@@ -239,7 +243,10 @@ impl<'a> Pipeline<'a> {
     }
 
     fn add_schema(&mut self, id: u32, schema: SchemaDef) {
-        self.registry.schemas.entry(id).or_insert(schema);
+        if let std::collections::hash_map::Entry::Vacant(e) = self.registry.schemas.entry(id) {
+            e.insert(schema);
+            self.context = None;
+        }
     }
 
     fn add_channel(&mut self, c: ChannelDef) -> Result<(), Error> {
@@ -302,7 +309,7 @@ impl<'a> Pipeline<'a> {
         let pool = Arc::clone(&self.pool);
         // Waited for here, not on a worker: a worker waiting could hold up the very task it awaits.
         let (places, ready): (Vec<Place>, Vec<ReadyUnit>) = units.into_iter().map(PendingUnit::take).unzip();
-        let decoded = pool.install(|| self.register_and_decode(&places, ready));
+        let decoded = self.register_and_decode(&places, ready);
         self.phases.expand = self.expand_clock.seconds();
         self.phases.decode = self.decode_clock.seconds();
         self.wait_for_encoding()?;
@@ -372,7 +379,7 @@ impl<'a> Pipeline<'a> {
                     for loss in &x.lost {
                         self.damage(&places[i], loss.what.to_string(), loss.messages)?;
                     }
-                    // A unit decoded on its worker defines nothing (`DecodeContext::covers`): its
+                    // A unit decoded on its worker defines nothing new (`DecodeContext::covers`): its
                     // thousands of messages need no second look here, on the pipeline's thread.
                     if unit.decoded.is_none() {
                         for item in &x.items {
@@ -402,24 +409,28 @@ impl<'a> Pipeline<'a> {
             return c.clone();
         }
         let shapes = (0..self.tables.tables.len()).map(|t| self.tables.shape(t)).collect();
-        let context = Arc::new(DecodeContext { channels: self.registry.channels.clone(), shapes });
+        let context = Arc::new(DecodeContext { schemas: self.registry.schemas.keys().copied().collect(), channels: self.registry.channels.clone(), shapes });
         self.context = Some(context.clone());
         context
     }
 
     /// The units decoded against the current context: those decoded early against it as they
-    /// are, the others (`early` may be shorter than `good`) decoded now, in parallel.
+    /// are, the others (`early` may be shorter than `good`) decoded now, in parallel on the
+    /// workers. Only then does the reading thread wait for the workers: a task it gives them
+    /// queues behind every unit read since, and meanwhile it reads none.
     fn decode(&mut self, good: &[(usize, Expanded)], mut early: Vec<Option<(DecodedUnit, Arc<DecodeContext>)>>) -> Vec<(usize, DecodedUnit)> {
         let context = self.context();
         early.resize_with(good.len(), || None);
         let clock = &self.decode_clock;
-        good.par_iter()
-            .zip(early)
-            .map(|((i, x), done)| match done {
-                Some((unit, against)) if Arc::ptr_eq(&against, &context) => (*i, unit),
-                _ => (*i, clock.time(|| decode_unit(x, &context.channels, &context.shapes))),
-            })
-            .collect()
+        let current = |done: &Option<(DecodedUnit, Arc<DecodeContext>)>| matches!(done, Some((_, against)) if Arc::ptr_eq(against, &context));
+        let decoded = |((i, x), done): (&(usize, Expanded), Option<(DecodedUnit, Arc<DecodeContext>)>)| match done {
+            Some((unit, against)) if Arc::ptr_eq(&against, &context) => (*i, unit),
+            _ => (*i, clock.time(|| decode_unit(x, &context.channels, &context.shapes))),
+        };
+        if early.iter().all(current) {
+            return good.iter().zip(early).map(decoded).collect();
+        }
+        self.pool.install(|| good.par_iter().zip(early).map(decoded).collect())
     }
 
     /// A table whose every message so far fails to decode has a definition that does not fit
@@ -565,4 +576,43 @@ fn decode_unit(x: &Expanded, channels: &FxHashMap<u32, Option<usize>>, shapes: &
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::container::RawMessage;
+
+    fn unit(items: Vec<Item>) -> Expanded {
+        Expanded { buffer: Vec::new(), items, lost: Vec::new() }
+    }
+
+    fn schema(id: u32) -> Item {
+        Item::Schema { id, schema: Box::new(SchemaDef { name: "std_msgs/String".into(), encoding: "ros1msg".into(), data: b"string data".to_vec() }) }
+    }
+
+    fn channel(id: u32) -> Item {
+        Item::Channel(Box::new(ChannelDef { id, schema_id: id, topic: format!("/topic{id}"), message_encoding: "ros1".into(), metadata: Vec::new() }))
+    }
+
+    fn message(channel: u32) -> Item {
+        Item::Message(RawMessage { channel, log_time: 0, publish_time: None, sequence: None, data: 0..0 })
+    }
+
+    #[test]
+    fn a_unit_that_repeats_known_definitions_decodes_against_the_context_alone() {
+        // Channel 1 is known and wanted, channel 2 known and not wanted: a bag chunk repeats the
+        // connections it uses before their messages.
+        let context = DecodeContext { schemas: [1, 2].into_iter().collect(), channels: [(1, Some(0)), (2, None)].into_iter().collect(), shapes: Vec::new() };
+        assert!(context.covers(&unit(vec![schema(1), channel(1), message(1), schema(2), channel(2), message(2), message(1)])));
+        assert!(context.covers(&unit(vec![message(2)])));
+    }
+
+    #[test]
+    fn a_unit_that_defines_or_uses_anything_new_waits_for_the_registry() {
+        let context = DecodeContext { schemas: [1].into_iter().collect(), channels: [(1, Some(0))].into_iter().collect(), shapes: Vec::new() };
+        assert!(!context.covers(&unit(vec![schema(3), message(1)])), "a new schema");
+        assert!(!context.covers(&unit(vec![channel(3), message(1)])), "a new channel");
+        assert!(!context.covers(&unit(vec![message(1), message(3)])), "a message on a channel not yet defined");
+    }
 }
