@@ -1,6 +1,6 @@
 //! The ingest pipeline: container events in, topic tables out. Each unit (chunk) is expanded and
-//! decoded on a worker as soon as it is read (a unit that needs a channel defined only in this
-//! batch is decoded once the batch's channels are registered); batches of bounded size are given
+//! decoded on a worker as soon as it is read (a unit that defines or uses a schema or channel
+//! not yet registered is decoded once its batch's are); batches of bounded size are given
 //! to their tables in file order, and a batch's Parquet encoding runs in the background on the
 //! same workers while the reading thread reads the next batch and the workers expand and decode
 //! it, so that neither the reading nor the slowest task of one step leaves the workers waiting.
@@ -59,8 +59,8 @@ impl PendingUnit {
     }
 }
 
-/// A unit expanded on a worker, and decoded there too when its messages needed no channel that
-/// only this batch defines.
+/// A unit expanded on a worker, and decoded there too when it defined and used no schema or
+/// channel that was not yet registered.
 struct ReadyUnit {
     expanded: Result<Expanded, UnitError>,
     decoded: Option<(DecodedUnit, Arc<DecodeContext>)>,
@@ -123,7 +123,7 @@ pub struct Pipeline<'a> {
     /// Worker time spent expanding units, all of them so far, and decoding them.
     expand_clock: WorkClock,
     decode_clock: WorkClock,
-    /// The current decode context; None once a channel or a table's shape changed.
+    /// The current decode context; None once a schema, a channel or a table's shape changed.
     context: Option<Arc<DecodeContext>>,
     pub warnings: Vec<Warning>,
     pub attachments: Vec<AttachmentInfo>,
@@ -367,8 +367,9 @@ impl<'a> Pipeline<'a> {
         outcome
     }
 
-    /// Registers the channels defined inside the expanded units, in file order, and decodes the
-    /// units' messages on the workers; their decoded rows, by the units' index in the batch.
+    /// Registers the schemas and channels defined inside the expanded units, in file order, and
+    /// decodes the units not decoded early against the current context; their decoded rows, by
+    /// the units' index in the batch.
     fn register_and_decode(&mut self, places: &[Place], ready: Vec<ReadyUnit>) -> Result<Vec<(usize, DecodedUnit)>, Error> {
         // Channels defined inside units apply from there on: register them in file order first.
         let mut good: Vec<(usize, Expanded)> = Vec::with_capacity(ready.len());
@@ -379,8 +380,9 @@ impl<'a> Pipeline<'a> {
                     for loss in &x.lost {
                         self.damage(&places[i], loss.what.to_string(), loss.messages)?;
                     }
-                    // A unit decoded on its worker defines nothing new (`DecodeContext::covers`): its
-                    // thousands of messages need no second look here, on the pipeline's thread.
+                    // A unit decoded on its worker defines nothing new (`DecodeContext::covers`; the
+                    // registry only gains ids, and keeps an id's first definition): its thousands
+                    // of messages need no second look here, on the pipeline's thread.
                     if unit.decoded.is_none() {
                         for item in &x.items {
                             match item {
@@ -416,8 +418,8 @@ impl<'a> Pipeline<'a> {
 
     /// The units decoded against the current context: those decoded early against it as they
     /// are, the others (`early` may be shorter than `good`) decoded now, in parallel on the
-    /// workers. Only then does the reading thread wait for the workers: a task it gives them
-    /// queues behind every unit read since, and meanwhile it reads none.
+    /// workers. The workers get a task from here only when a unit is left to decode: it queues
+    /// behind every unit read since, and the reading thread, waiting for it, reads none.
     fn decode(&mut self, good: &[(usize, Expanded)], mut early: Vec<Option<(DecodedUnit, Arc<DecodeContext>)>>) -> Vec<(usize, DecodedUnit)> {
         let context = self.context();
         early.resize_with(good.len(), || None);
