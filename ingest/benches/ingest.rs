@@ -29,14 +29,21 @@ use taxel_ingest::msglib::MsgLibrary;
 use taxel_ingest::rosbag1::BagEvents;
 use taxel_ingest::rosbag2::{self, Db3Events};
 
-/// Set in the child processes that run one ingest: `FILE JOBS READ_RATE`.
+/// Set in the child processes that run one ingest: `JOBS READ_RATE FILE`.
 const CHILD: &str = "TAXEL_BENCH_INGEST";
+
+/// Set, beside `CHILD`, in the two children of a pair (see [`pair_rate`]).
+const PAIRED: &str = "TAXEL_BENCH_PAIRED";
 
 fn main() {
     keep_freed_memory();
     if let Ok(args) = std::env::var(CHILD) {
         let mut a = args.splitn(3, ' ');
         let (jobs, read_rate, file) = (a.next().unwrap().parse().unwrap(), a.next().unwrap().parse().unwrap(), Path::new(a.next().unwrap()));
+        if std::env::var_os(PAIRED).is_some() {
+            paired_ingest(file);
+            return;
+        }
         let mb_file = std::fs::metadata(file).unwrap().len() as f64 / 1e6;
         let rate = ingest_once(file, jobs, mb_file, read_rate);
         println!("RATE {rate}");
@@ -171,17 +178,71 @@ fn run_ingest(file: &Path, read_rate: f64) {
         rates.push(best.0);
     }
     let per_round: Vec<String> = runs[0].iter().zip(&runs[1]).map(|(one, two)| format!("{:.2}", two.0 / one.0)).collect();
-    // What a second core gives work that shares nothing: two one-worker ingests at once, in
-    // processes of their own. On a VM whose two cores share a physical one, this is well under 2.
-    let pair = [start(1), start(1)];
-    let together: f64 = pair.map(|c| finish(c).0).iter().sum();
+    // What a second core gives work that shares nothing. On a VM whose two cores share a
+    // physical one, this is well under 2.
+    let mb_file = std::fs::metadata(file).unwrap().len() as f64 / 1e6;
+    let together = (0..rounds).map(|_| pair_rate(file, mb_file)).fold(0.0, f64::max);
     let machine = together / rates[0];
     println!(
-        "  --jobs 2 / --jobs 1: {:.2}x (round by round: {}); two --jobs 1 ingests at once: {together:.0} MB/s together, {machine:.2}x one alone (what this machine's second core gives independent work), of which --jobs 2 reaches {:.0} %",
+        "  --jobs 2 / --jobs 1: {:.2}x (round by round: {}); two --jobs 1 ingests at once (started together, the best of {rounds}): {together:.0} MB/s together, {machine:.2}x one alone (what this machine's second core gives independent work), of which --jobs 2 reaches {:.0} %",
         rates[1] / rates[0],
         per_round.join(", "),
         100.0 * rates[1] / together,
     );
+}
+
+/// Two one-worker ingests at once, each in a process of its own, started together once both
+/// are warm: both files over the time until the later one is done (the earlier one's end ran
+/// alone). Summing each one's best of two separate runs, as this did before, let a run that
+/// found the other process already gone count as one of the pair. MB/s.
+fn pair_rate(file: &Path, mb_file: f64) -> f64 {
+    use std::io::{BufRead, Write};
+    let mut children: Vec<std::process::Child> = (0..2)
+        .map(|_| {
+            std::process::Command::new(std::env::current_exe().unwrap())
+                .env(CHILD, format!("1 0 {}", file.display()))
+                .env(PAIRED, "1")
+                .stdin(std::process::Stdio::piped())
+                .stdout(std::process::Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    let mut lines: Vec<_> = children.iter_mut().map(|c| std::io::BufReader::new(c.stdout.take().unwrap()).lines()).collect();
+    let mut said = |child: usize, prefix: &str| -> String {
+        lines[child].by_ref().find_map(|l| l.unwrap().strip_prefix(prefix).map(str::to_owned)).unwrap_or_else(|| panic!("a paired ingest ended before saying {prefix}"))
+    };
+    for child in 0..2 {
+        said(child, "READY");
+    }
+    for c in &mut children {
+        writeln!(c.stdin.as_mut().unwrap(), "go").unwrap();
+    }
+    let secs = (0..2).map(|child| said(child, "SECS ").parse::<f64>().unwrap()).fold(0.0, f64::max);
+    for mut c in children {
+        assert!(c.wait().unwrap().success(), "a paired ingest failed");
+    }
+    2.0 * mb_file / secs
+}
+
+/// One child of a pair: an ingest to warm up (as the first of the best of two is), then, once
+/// the parent says go, one timed from the call to its return.
+fn paired_ingest(file: &Path) {
+    use std::io::Write;
+    let dir = tempfile::tempdir_in(file.parent().unwrap()).unwrap();
+    let once = || {
+        let out = dir.path().join("out");
+        let started = Instant::now();
+        ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs: 1, msg_path: None }, &mut |_, _| {}).unwrap();
+        let secs = started.elapsed().as_secs_f64();
+        std::fs::remove_dir_all(&out).unwrap();
+        secs
+    };
+    once();
+    println!("READY");
+    std::io::stdout().flush().unwrap();
+    std::io::stdin().read_line(&mut String::new()).unwrap();
+    println!("SECS {}", once());
 }
 
 /// One ingest with `jobs` workers (the best of two runs), in a process of its own. MB/s.
