@@ -161,11 +161,16 @@ impl Pages {
         Ok(Cell { rowid: rowid as i64, size, local: start..start + local, next })
     }
 
+    /// The largest payload a table leaf page keeps whole (the file format's rule, section 1.6).
+    fn max_local(&self) -> u64 {
+        self.usable as u64 - 35
+    }
+
     /// The bytes of a payload of `size` kept on a table leaf page, the rest going to overflow
     /// pages (the file format's rule, section 1.6).
     fn local_size(&self, size: u64) -> usize {
         let u = self.usable as u64;
-        let max_local = u - 35;
+        let max_local = self.max_local();
         if size <= max_local {
             return size as usize;
         }
@@ -372,7 +377,10 @@ pub fn overflowing_bytes(pages: &Pages, number: u32, page: &[u8]) -> u64 {
     let mut bytes = 0;
     // Cell by cell as the rows are read: a damaged cell is skipped, the cells after it counted.
     let _ = cells(pages, number, page, |at| {
-        if let Some(cell) = pages.cell(number, page, at).ok().filter(|c| c.next != 0) {
+        // Most payloads stay on their page, which their size alone says: the cell is parsed
+        // whole (its rowid, its bounds, its overflow page) only when it may overflow.
+        let may_overflow = varint(&page[at..pages.usable]).is_some_and(|(size, _)| size > pages.max_local());
+        if let Some(cell) = may_overflow.then(|| pages.cell(number, page, at).ok()).flatten().filter(|c| c.next != 0) {
             bytes += cell.size;
         }
         Ok(())
