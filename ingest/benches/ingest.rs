@@ -4,9 +4,10 @@
 //! Parquet with 1 and 2 worker threads, each in a fresh process of its own (this binary again)
 //! so that its peak memory is its own, in turn for `TAXEL_BENCH_ROUNDS` rounds (3; the best of
 //! each is shown, with the range and the round-by-round scaling); reading and decompressing
-//! alone is timed to show the bound, and two one-worker ingests at once show what the machine's
-//! second core gives independent work (a VM's two cores may share one physical core), the
-//! ceiling for `--jobs 2`.
+//! alone is timed to show the bound, and two one-worker ingests at once (in processes of their
+//! own, started together, timed until the later is done) show what the machine's second core
+//! gives independent work (a VM's two cores may share one physical core): what `--jobs 2` is
+//! measured against.
 //!
 //!   cargo bench -p taxel-ingest --bench ingest
 //!   TAXEL_BENCH_MB=100 TAXEL_BENCH_FORMATS=mcap,bag,db3 cargo bench -p taxel-ingest --bench ingest
