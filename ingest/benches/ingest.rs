@@ -42,7 +42,7 @@ fn main() {
         let mut a = args.splitn(3, ' ');
         let (jobs, read_rate, file) = (a.next().unwrap().parse().unwrap(), a.next().unwrap().parse().unwrap(), Path::new(a.next().unwrap()));
         if std::env::var_os(PAIRED).is_some() {
-            paired_ingest(file);
+            paired_ingest(file, jobs);
             return;
         }
         let mb_file = std::fs::metadata(file).unwrap().len() as f64 / 1e6;
@@ -193,7 +193,7 @@ fn run_ingest(file: &Path, read_rate: f64) {
 }
 
 /// Two one-worker ingests at once, each in a process of its own, started together once both
-/// are warm: both files over the time until the later one is done (the earlier one's end ran
+/// are warm: both files over the time until the later one is done (the later one's end ran
 /// alone). Summing each one's best of two separate runs, as this did before, let a run that
 /// found the other process already gone count as one of the pair. MB/s.
 fn pair_rate(file: &Path, mb_file: f64) -> f64 {
@@ -228,21 +228,23 @@ fn pair_rate(file: &Path, mb_file: f64) -> f64 {
 
 /// One child of a pair: an ingest to warm up (as the first of the best of two is), then, once
 /// the parent says go, one timed from the call to its return.
-fn paired_ingest(file: &Path) {
-    use std::io::Write;
+fn paired_ingest(file: &Path, jobs: usize) {
     let dir = tempfile::tempdir_in(file.parent().unwrap()).unwrap();
     let once = || {
         let out = dir.path().join("out");
         let started = Instant::now();
-        ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs: 1, msg_path: None }, &mut |_, _| {}).unwrap();
+        ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
         let secs = started.elapsed().as_secs_f64();
         std::fs::remove_dir_all(&out).unwrap();
         secs
     };
     once();
+    // Standard output is line-buffered, piped or not: the parent reads this at once.
     println!("READY");
-    std::io::stdout().flush().unwrap();
-    std::io::stdin().read_line(&mut String::new()).unwrap();
+    // No word (the parent gone, its pipe closed): no timed run.
+    if std::io::stdin().read_line(&mut String::new()).unwrap() == 0 {
+        return;
+    }
     println!("SECS {}", once());
 }
 

@@ -370,7 +370,8 @@ pub struct Row {
 
 /// The payload bytes of the cells of leaf page `number` that overflow to other pages: what taking
 /// its rows apart appends to its unit (their payloads, assembled whole), which the reading
-/// thread counts to size units (so each cell is parsed twice, here and on a worker). A page that
+/// thread counts to size units (a cell whose size says it may overflow is parsed whole twice,
+/// here and on a worker; the others only their size here). A page that
 /// is not a well-formed leaf counts as far as its cells can be found; the rows' reader says what
 /// is wrong.
 pub fn overflowing_bytes(pages: &Pages, number: u32, page: &[u8]) -> u64 {
