@@ -423,16 +423,13 @@ impl<'a> Pipeline<'a> {
     fn decode(&mut self, good: &[(usize, Expanded)], mut early: Vec<Option<(DecodedUnit, Arc<DecodeContext>)>>) -> Vec<(usize, DecodedUnit)> {
         let context = self.context();
         early.resize_with(good.len(), || None);
+        let current: Vec<Option<DecodedUnit>> = early.into_iter().map(|done| done.filter(|(_, against)| Arc::ptr_eq(against, &context)).map(|(unit, _)| unit)).collect();
         let clock = &self.decode_clock;
-        let current = |done: &Option<(DecodedUnit, Arc<DecodeContext>)>| matches!(done, Some((_, against)) if Arc::ptr_eq(against, &context));
-        let decoded = |((i, x), done): (&(usize, Expanded), Option<(DecodedUnit, Arc<DecodeContext>)>)| match done {
-            Some((unit, against)) if Arc::ptr_eq(&against, &context) => (*i, unit),
-            _ => (*i, clock.time(|| decode_unit(x, &context.channels, &context.shapes))),
-        };
-        if early.iter().all(current) {
-            return good.iter().zip(early).map(decoded).collect();
+        let decoded = |((i, x), done): (&(usize, Expanded), Option<DecodedUnit>)| (*i, done.unwrap_or_else(|| clock.time(|| decode_unit(x, &context.channels, &context.shapes))));
+        if current.iter().all(Option::is_some) {
+            return good.iter().zip(current).map(decoded).collect();
         }
-        self.pool.install(|| good.par_iter().zip(early).map(decoded).collect())
+        self.pool.install(|| good.par_iter().zip(current).map(decoded).collect())
     }
 
     /// A table whose every message so far fails to decode has a definition that does not fit
