@@ -385,9 +385,9 @@ impl EncodeJob {
     /// row groups that reached their size.
     pub fn run(&mut self) -> Result<(), Error> {
         let (mut files, paths): (Vec<(&mut TableFile, Vec<RecordBatch>)>, Vec<&Path>) = self.work.iter_mut().map(|(_, f, b, p)| ((f, std::mem::take(b)), p.as_path())).unzip();
-        file::write_all(&mut files).map_err(|(i, source)| Error::Parquet { path: paths[i].to_owned(), source })?;
+        file::write_all(&mut files).map_err(failed_in(&paths))?;
         let (mut full, full_paths): (Vec<&mut TableFile>, Vec<&Path>) = files.into_iter().map(|(f, _)| f).zip(paths).filter(|(f, _)| f.in_progress_size() >= ROW_GROUP_BYTES).unzip();
-        file::close_row_groups(&mut full).map_err(|(i, source)| Error::Parquet { path: full_paths[i].to_owned(), source })
+        file::close_row_groups(&mut full).map_err(failed_in(&full_paths))
     }
 
     /// Gives the files back to their tables.
@@ -396,6 +396,12 @@ impl EncodeJob {
             tables[i].writer = Some(file);
         }
     }
+}
+
+/// The error of a set of files' encoding, which names the file (by its index in `paths`) that
+/// failed.
+fn failed_in<'a>(paths: &'a [&Path]) -> impl Fn((usize, parquet::errors::ParquetError)) -> Error + 'a {
+    |(i, source)| Error::Parquet { path: paths[i].to_owned(), source }
 }
 
 /// Encodes the tables' pending batches.
@@ -579,7 +585,7 @@ impl TableSet {
             t.writer()?;
         }
         let (mut files, paths): (Vec<&mut TableFile>, Vec<&Path>) = self.tables.iter_mut().map(|t| (t.writer.as_mut().expect("opened above"), t.path.as_path())).unzip();
-        file::close_row_groups(&mut files).map_err(|(i, source)| Error::Parquet { path: paths[i].to_owned(), source })?;
+        file::close_row_groups(&mut files).map_err(failed_in(&paths))?;
         let names = self.final_names();
         for (t, name) in self.tables.iter_mut().zip(names) {
             let writer = t.writer.take().expect("opened above");
