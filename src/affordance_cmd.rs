@@ -76,7 +76,15 @@ pub struct NetworkArgs {
 
 impl NetworkArgs {
     fn options(&self, seed: u64) -> TrainOptions {
-        TrainOptions { epochs: self.epochs, width: self.width, lr: self.lr, attention_weight: self.attention_weight, flips: self.flips, seed, ..Default::default() }
+        TrainOptions {
+            epochs: self.epochs,
+            width: self.width,
+            lr: self.lr,
+            attention_weight: self.attention_weight,
+            flips: self.flips,
+            seed,
+            ..Default::default()
+        }
     }
 }
 
@@ -147,7 +155,8 @@ pub struct AurocArgs {
 }
 
 fn model(name: &str) -> Result<Model> {
-    Model::parse(name).ok_or_else(|| taxel_affordance::Error::UnknownModel { name: name.to_owned() }.into())
+    Model::parse(name)
+        .ok_or_else(|| taxel_affordance::Error::UnknownModel { name: name.to_owned() }.into())
 }
 
 fn open(path: &std::path::Path) -> Result<Dataset> {
@@ -157,18 +166,29 @@ fn open(path: &std::path::Path) -> Result<Dataset> {
 pub fn run(command: AffordanceCommand, out: &Printer) -> Result<()> {
     match command {
         AffordanceCommand::Synth(a) => {
-            let opts = SynthOptions { objects: a.objects, explorations: a.explorations, seed: a.seed };
-            let s = synth(&a.out, &opts).with_context(|| format!("generating {}", a.out.display()))?;
+            let opts =
+                SynthOptions { objects: a.objects, explorations: a.explorations, seed: a.seed };
+            let s =
+                synth(&a.out, &opts).with_context(|| format!("generating {}", a.out.display()))?;
             out.print(&s, |s| {
-                let mut t = format!("wrote {}: {} episodes (objects × 3 mass configurations), {} explorations\n", s.written.path.display(), s.written.episodes, s.written.frames);
+                let mut t = format!(
+                    "wrote {}: {} episodes (objects × 3 mass configurations), {} explorations\n",
+                    s.written.path.display(),
+                    s.written.episodes,
+                    s.written.frames
+                );
                 for (action, tried, succeeded) in &s.base_rates {
-                    t += &format!("  {action:<15} {succeeded:>5} of {tried:>5} succeeded ({:.1} %)\n", 100.0 * *succeeded as f64 / (*tried).max(1) as f64);
+                    t += &format!(
+                        "  {action:<15} {succeeded:>5} of {tried:>5} succeeded ({:.1} %)\n",
+                        100.0 * *succeeded as f64 / (*tried).max(1) as f64
+                    );
                 }
                 t.trim_end().to_owned()
             })
         }
         AffordanceCommand::Import(a) => {
-            let i = import(&a.dir, &a.out).with_context(|| format!("importing {}", a.dir.display()))?;
+            let i =
+                import(&a.dir, &a.out).with_context(|| format!("importing {}", a.dir.display()))?;
             out.print(&i, |i| {
                 format!(
                     "wrote {}: {} trials as {} episodes, {} frames; ground-truth regions: {}",
@@ -198,11 +218,22 @@ pub fn run(command: AffordanceCommand, out: &Printer) -> Result<()> {
             })
             .with_context(|| format!("cross-validating on {}", a.dataset.display()))?;
             pb.finish_and_clear();
-            out.print(&report, |r| format!("{}\nfolds, models, ROC curves and maps in {}", r.markdown.trim_end(), r.run.display()))
+            out.print(&report, |r| {
+                format!(
+                    "{}\nfolds, models, ROC curves and maps in {}",
+                    r.markdown.trim_end(),
+                    r.run.display()
+                )
+            })
         }
         AffordanceCommand::Search(a) => {
             let ds = open(&a.dataset)?;
-            let affordance = ActionType::parse(&a.affordance).ok_or_else(|| anyhow::anyhow!("no affordance {:?} (grasp, push_translate, push_cw, push_ccw)", a.affordance))?;
+            let affordance = ActionType::parse(&a.affordance).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "no affordance {:?} (grasp, push_translate, push_cw, push_ccw)",
+                    a.affordance
+                )
+            })?;
             let opts = SearchOptions {
                 model: model(&a.model)?,
                 affordance,
@@ -221,12 +252,26 @@ pub fn run(command: AffordanceCommand, out: &Printer) -> Result<()> {
             })
             .with_context(|| format!("the search on {}", a.dataset.display()))?;
             pb.finish_and_clear();
-            out.print(&report, |r| format!("{}\nthe affordance network, logged searches, DQN run and report in {}", r.markdown.trim_end(), r.run.display()))
+            out.print(&report, |r| {
+                format!(
+                    "{}\nthe affordance network, logged searches, DQN run and report in {}",
+                    r.markdown.trim_end(),
+                    r.run.display()
+                )
+            })
         }
     }
 }
 
 pub fn auroc(a: AurocArgs, out: &Printer) -> Result<()> {
     let r = auroc_of_table(&a.input, &a.score, &a.label)?;
-    out.print(&r, |r| format!("AUROC {:.6} ({} positives, {} negatives; {} ROC points)", r.auroc, r.positives, r.negatives, r.roc.fpr.len()))
+    out.print(&r, |r| {
+        format!(
+            "AUROC {:.6} ({} positives, {} negatives; {} ROC points)",
+            r.auroc,
+            r.positives,
+            r.negatives,
+            r.roc.fpr.len()
+        )
+    })
 }

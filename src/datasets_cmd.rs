@@ -80,17 +80,32 @@ pub fn stats(args: StatsArgs, out: &Printer) -> Result<()> {
     } else {
         ds.stats()?
     };
-    let stats: Vec<_> = all.into_iter().filter(|(n, _)| args.features.is_empty() || args.features.contains(n)).collect();
-    let json: serde_json::Map<String, serde_json::Value> =
-        stats.iter().map(|(n, s)| (n.clone(), s.to_json(ds.info.features[n].dtype == taxel_datasets::Dtype::Image))).collect();
+    let stats: Vec<_> = all
+        .into_iter()
+        .filter(|(n, _)| args.features.is_empty() || args.features.contains(n))
+        .collect();
+    let json: serde_json::Map<String, serde_json::Value> = stats
+        .iter()
+        .map(|(n, s)| {
+            (n.clone(), s.to_json(ds.info.features[n].dtype == taxel_datasets::Dtype::Image))
+        })
+        .collect();
     out.print(&json, |_| {
-        let mut t = format!("{:<32} {:>10} {:>12} {:>12} {:>12} {:>12} {:>12}\n", "feature[dim]", "count", "min", "max", "mean", "std", "median");
+        let mut t = format!(
+            "{:<32} {:>10} {:>12} {:>12} {:>12} {:>12} {:>12}\n",
+            "feature[dim]", "count", "min", "max", "mean", "std", "median"
+        );
         for (name, s) in &stats {
             for d in 0..s.mean.len() {
                 let label = if s.mean.len() == 1 { name.clone() } else { format!("{name}[{d}]") };
                 t += &format!(
                     "{label:<32} {:>10} {:>12.5} {:>12.5} {:>12.5} {:>12.5} {:>12.5}\n",
-                    s.count, s.min[d], s.max[d], s.mean[d], s.std[d], s.quantiles[2].get(d).copied().unwrap_or(f64::NAN)
+                    s.count,
+                    s.min[d],
+                    s.max[d],
+                    s.mean[d],
+                    s.std[d],
+                    s.quantiles[2].get(d).copied().unwrap_or(f64::NAN)
                 );
             }
         }
@@ -111,12 +126,16 @@ pub struct QueryArgs {
 
 pub fn query(args: QueryArgs, out: &Printer) -> Result<()> {
     let ds = open(&args.dataset)?;
-    let mut df = taxel_datasets::query::query(&ds, &args.sql).with_context(|| format!("running {:?}", args.sql))?;
+    let mut df = taxel_datasets::query::query(&ds, &args.sql)
+        .with_context(|| format!("running {:?}", args.sql))?;
     if let Some(path) = &args.out {
         taxel_datasets::query::write_table(&mut df, path)?;
-        return out.print(&serde_json::json!({"out": path, "rows": df.height(), "columns": df.width()}), |_| {
-            format!("wrote {} rows x {} columns to {}", df.height(), df.width(), path.display())
-        });
+        return out.print(
+            &serde_json::json!({"out": path, "rows": df.height(), "columns": df.width()}),
+            |_| {
+                format!("wrote {} rows x {} columns to {}", df.height(), df.width(), path.display())
+            },
+        );
     }
     if out.json() {
         out.text(&taxel_datasets::query::to_json(&mut df)?);
@@ -150,16 +169,26 @@ pub fn merge(args: MergeArgs, out: &Printer) -> Result<()> {
     let mix = taxel_datasets::merge::parse_mix(&args.mix)?;
     let options = MergeOptions { mix, frames: args.frames, seed: args.seed };
     let bar = progress::bar(0, "merging episodes", false);
-    let report = taxel_datasets::merge::merge(&sources, &args.out, &options, &mut |done, total| {
-        bar.set_length(total);
-        bar.set_position(done);
-    })?;
+    let report =
+        taxel_datasets::merge::merge(&sources, &args.out, &options, &mut |done, total| {
+            bar.set_length(total);
+            bar.set_position(done);
+        })?;
     bar.finish_and_clear();
     out.print(&report, |r| {
-        let mut t = format!("wrote {}: {} episodes, {} frames, {} tasks\n", r.written.path.display(), r.written.episodes, r.written.frames, r.written.tasks);
+        let mut t = format!(
+            "wrote {}: {} episodes, {} frames, {} tasks\n",
+            r.written.path.display(),
+            r.written.episodes,
+            r.written.frames,
+            r.written.tasks
+        );
         for s in &r.sources {
             let share = 100.0 * s.frames as f64 / r.written.frames.max(1) as f64;
-            t += &format!("  {:<16} {:>6} of {:>6} episodes, {:>8} frames ({share:.1} %)  {}\n", s.tag, s.episodes, s.episodes_available, s.frames, s.path);
+            t += &format!(
+                "  {:<16} {:>6} of {:>6} episodes, {:>8} frames ({share:.1} %)  {}\n",
+                s.tag, s.episodes, s.episodes_available, s.frames, s.path
+            );
         }
         t.trim_end().to_owned()
     })
@@ -181,7 +210,13 @@ pub struct FilterArgs {
 pub fn filter(args: FilterArgs, out: &Printer) -> Result<()> {
     let ds = open(&args.dataset)?;
     let bar = progress::bar(ds.info.total_episodes, "filtering episodes", false);
-    let report = taxel_datasets::filter::filter(&ds, &args.predicate, args.frames, &args.out, &mut |done, _| bar.set_position(done))?;
+    let report = taxel_datasets::filter::filter(
+        &ds,
+        &args.predicate,
+        args.frames,
+        &args.out,
+        &mut |done, _| bar.set_position(done),
+    )?;
     bar.finish_and_clear();
     out.print(&report, |r| {
         format!(
@@ -212,7 +247,12 @@ pub struct SplitArgs {
 
 pub fn split(args: SplitArgs, out: &Printer) -> Result<()> {
     let ds = open(&args.dataset)?;
-    let options = SplitOptions { folds: args.folds, stratify: args.stratify.clone(), group: args.group.clone(), seed: args.seed };
+    let options = SplitOptions {
+        folds: args.folds,
+        stratify: args.stratify.clone(),
+        group: args.group.clone(),
+        seed: args.seed,
+    };
     let split = taxel_datasets::split::kfold(&ds, &options)?;
     taxel_datasets::split::save_kfold(&ds, &split)?;
     let labels = match &args.stratify {
@@ -220,7 +260,12 @@ pub fn split(args: SplitArgs, out: &Printer) -> Result<()> {
         None => None,
     };
     out.print(&split, |s| {
-        let mut t = format!("{} folds over {} episodes, saved in {}/meta/taxel.json\n", s.folds, s.assignment.len(), ds.root.display());
+        let mut t = format!(
+            "{} folds over {} episodes, saved in {}/meta/taxel.json\n",
+            s.folds,
+            s.assignment.len(),
+            ds.root.display()
+        );
         for k in 0..s.folds {
             let (test, _) = s.test_train(k);
             let frames: u64 = test.iter().map(|&e| ds.episodes[e as usize].length).sum();
@@ -230,7 +275,10 @@ pub fn split(args: SplitArgs, out: &Printer) -> Result<()> {
                 for &e in &test {
                     *counts.entry(labels[e as usize].as_str()).or_default() += 1;
                 }
-                t += &format!("  {}", counts.iter().map(|(l, c)| format!("{l}: {c}")).collect::<Vec<_>>().join(", "));
+                t += &format!(
+                    "  {}",
+                    counts.iter().map(|(l, c)| format!("{l}: {c}")).collect::<Vec<_>>().join(", ")
+                );
             }
             t += "\n";
         }

@@ -26,7 +26,8 @@ pub struct InspectArgs {
 }
 
 pub fn inspect(args: InspectArgs, out: &Printer) -> Result<()> {
-    let i = taxel_ingest::inspect::inspect(&args.file, args.msg_path.as_deref()).with_context(|| format!("inspecting {}", args.file.display()))?;
+    let i = taxel_ingest::inspect::inspect(&args.file, args.msg_path.as_deref())
+        .with_context(|| format!("inspecting {}", args.file.display()))?;
     out.print(&i, |i| {
         let mut t = format!(
             "{}\n  format {} (profile {:?}, written by {:?}), {:.2} MB, read from the {}\n  {} chunks, compression {}\n  {} messages over {:.3} s, {} .. {} (UNIX s)\n  {} attachments, {} metadata records\ntopics:\n",
@@ -92,7 +93,9 @@ pub fn ingest(args: IngestArgs, out: &Printer) -> Result<()> {
     let options = IngestOptions {
         topics: (!args.topics.is_empty()).then(|| args.topics.clone()),
         recover: args.recover,
-        jobs: args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+        jobs: args
+            .jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
         msg_path: args.msg_path.clone(),
     };
     let bar = progress::bar(0, "ingesting", true);
@@ -100,7 +103,12 @@ pub fn ingest(args: IngestArgs, out: &Printer) -> Result<()> {
         bar.set_length(total);
         bar.set_position(done);
     })
-    .with_context(|| format!("ingesting {}", args.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", ")))?;
+    .with_context(|| {
+        format!(
+            "ingesting {}",
+            args.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", ")
+        )
+    })?;
     bar.finish_and_clear();
     for w in &rec.warnings {
         eprintln!("warning: {}: {}", w.place, w.what);
@@ -115,11 +123,18 @@ pub fn ingest(args: IngestArgs, out: &Printer) -> Result<()> {
             time_s(r.end_time)
         );
         for tb in &r.tables {
-            let raw = tb.raw_reason.as_deref().map(|w| format!("  [raw bytes: {w}]")).unwrap_or_default();
-            t += &format!("  {:<32} {:>7} rows  {} ({}){raw}\n", tb.file, tb.rows, tb.type_name, tb.message_encoding);
+            let raw =
+                tb.raw_reason.as_deref().map(|w| format!("  [raw bytes: {w}]")).unwrap_or_default();
+            t += &format!(
+                "  {:<32} {:>7} rows  {} ({}){raw}\n",
+                tb.file, tb.rows, tb.type_name, tb.message_encoding
+            );
         }
         if !r.warnings.is_empty() {
-            t += &format!("{} warnings (damage skipped with --recover), listed in recording.json\n", r.warnings.len());
+            t += &format!(
+                "{} warnings (damage skipped with --recover), listed in recording.json\n",
+                r.warnings.len()
+            );
         }
         t.trim_end().to_owned()
     })
@@ -150,7 +165,8 @@ pub struct IngestSimArgs {
 pub fn ingest_sim(args: IngestSimArgs, out: &Printer) -> Result<()> {
     let opts = SimOptions { map: args.map, task: args.task, fps: args.fps };
     let reward = args.reward.as_deref().map(taxel_features::reward::read_spec).transpose()?;
-    let result = taxel_align::simlog::import(&args.source, &args.out, &opts, reward.as_ref()).with_context(|| format!("importing {}", args.source.display()))?;
+    let result = taxel_align::simlog::import(&args.source, &args.out, &opts, reward.as_ref())
+        .with_context(|| format!("importing {}", args.source.display()))?;
     out.print(&result, |r| {
         let i = &r.imported;
         let mut t = format!(
@@ -171,7 +187,12 @@ pub fn ingest_sim(args: IngestSimArgs, out: &Printer) -> Result<()> {
             t += &format!("  note: {n}\n");
         }
         if let (Some(rl), Some(path)) = (&r.relabelled, &args.reward) {
-            t += &format!("  rewards from {}: {} episodes reached the goal ({} frames after it dropped)\n", path.display(), rl.goals, rl.frames_dropped);
+            t += &format!(
+                "  rewards from {}: {} episodes reached the goal ({} frames after it dropped)\n",
+                path.display(),
+                rl.goals,
+                rl.frames_dropped
+            );
         }
         t.trim_end().to_owned()
     })
@@ -194,12 +215,29 @@ pub struct BuildArgs {
 pub fn build(args: BuildArgs, out: &Printer) -> Result<()> {
     let spec = taxel_align::spec::BuildSpec::read(&args.spec)?;
     let options = IngestOptions { topics: None, recover: false, jobs: 1, msg_path: args.msg_path };
-    let built = taxel_align::build(&spec, &args.inputs, &args.out, &options).with_context(|| format!("building {}", args.out.display()))?;
+    let built = taxel_align::build(&spec, &args.inputs, &args.out, &options)
+        .with_context(|| format!("building {}", args.out.display()))?;
     out.print(&built, |b| {
-        let mut t = format!("wrote {}: {} episodes, {} frames at {} fps\n", b.written.path.display(), b.written.episodes, b.written.frames, spec.fps);
+        let mut t = format!(
+            "wrote {}: {} episodes, {} frames at {} fps\n",
+            b.written.path.display(),
+            b.written.episodes,
+            b.written.frames,
+            spec.fps
+        );
         for e in &b.episodes {
             let end = if e.terminated { "terminated" } else { "truncated" };
-            t += &format!("  {:<40} {:<24} {:>5} frames, {end}{}\n", e.input, e.task, e.frames, if e.masked_frames > 0 { format!(", {} masked", e.masked_frames) } else { String::new() });
+            t += &format!(
+                "  {:<40} {:<24} {:>5} frames, {end}{}\n",
+                e.input,
+                e.task,
+                e.frames,
+                if e.masked_frames > 0 {
+                    format!(", {} masked", e.masked_frames)
+                } else {
+                    String::new()
+                }
+            );
         }
         for n in &b.notes {
             t += &format!("  note: {n}\n");

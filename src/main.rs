@@ -15,7 +15,11 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "taxel", version, about = "Tactile robot recordings to replay buffers and offline learners")]
+#[command(
+    name = "taxel",
+    version,
+    about = "Tactile robot recordings to replay buffers and offline learners"
+)]
 struct Cli {
     /// More log output (-v info, -vv debug, -vvv trace).
     #[arg(short, long, action = clap::ArgAction::Count, global = true)]

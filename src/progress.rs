@@ -12,7 +12,9 @@ pub fn bar(len: u64, message: &str, bytes: bool) -> ProgressBar {
     } else {
         "{msg} [{bar:30}] {pos}/{len} {per_sec} eta {eta}"
     };
-    pb.set_style(ProgressStyle::with_template(template).expect("valid template").progress_chars("=> "));
+    pb.set_style(
+        ProgressStyle::with_template(template).expect("valid template").progress_chars("=> "),
+    );
     pb.set_message(message.to_owned());
     pb
 }

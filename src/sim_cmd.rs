@@ -54,10 +54,20 @@ pub fn run(command: SimCommand, out: &Printer) -> Result<()> {
     match command {
         SimCommand::Objects { mjcf } => {
             if let Some(dir) = &mjcf {
-                std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("creating {}", dir.display()))?;
                 for o in CATALOGUE.iter() {
                     let path = dir.join(format!("obj-{:02}.xml", o.id));
-                    taxel_datasets::output::write_file(&path, taxel_sim::scene::mjcf(o, taxel_sim::scene::PAD_FACE_M + 0.005 + o.half_length(), 0.0, 0.0).as_bytes())?;
+                    taxel_datasets::output::write_file(
+                        &path,
+                        taxel_sim::scene::mjcf(
+                            o,
+                            taxel_sim::scene::PAD_FACE_M + 0.005 + o.half_length(),
+                            0.0,
+                            0.0,
+                        )
+                        .as_bytes(),
+                    )?;
                 }
             }
             let rows: Vec<_> = CATALOGUE
@@ -69,13 +79,34 @@ pub fn run(command: SimCommand, out: &Printer) -> Result<()> {
                     .iter()
                     .map(|o| {
                         let shape = match o.shape {
-                            Shape::Cuboid { x, y, z } => format!("cuboid {:.0}×{:.0}×{:.0} mm", x * 1e3, y * 1e3, z * 1e3),
-                            Shape::LyingCylinder { radius, length } => format!("lying cylinder r {:.0} mm, {:.0} mm long", radius * 1e3, length * 1e3),
-                            Shape::UprightCylinder { radius, height } => format!("upright cylinder r {:.0} mm, {:.0} mm tall", radius * 1e3, height * 1e3),
+                            Shape::Cuboid { x, y, z } => {
+                                format!("cuboid {:.0}×{:.0}×{:.0} mm", x * 1e3, y * 1e3, z * 1e3)
+                            }
+                            Shape::LyingCylinder { radius, length } => format!(
+                                "lying cylinder r {:.0} mm, {:.0} mm long",
+                                radius * 1e3,
+                                length * 1e3
+                            ),
+                            Shape::UprightCylinder { radius, height } => format!(
+                                "upright cylinder r {:.0} mm, {:.0} mm tall",
+                                radius * 1e3,
+                                height * 1e3
+                            ),
                             Shape::Sphere { radius } => format!("sphere r {:.0} mm", radius * 1e3),
-                            Shape::Mug { radius, height, .. } => format!("mug r {:.0} mm, {:.0} mm tall, handle", radius * 1e3, height * 1e3),
+                            Shape::Mug { radius, height, .. } => format!(
+                                "mug r {:.0} mm, {:.0} mm tall, handle",
+                                radius * 1e3,
+                                height * 1e3
+                            ),
                         };
-                        format!("Obj-{:<2} {:<5} {:<24} {shape}, {:.2} kg, μ {:.2}", o.id, if o.id <= 8 { "train" } else { "test" }, o.name, o.mass_kg, o.friction)
+                        format!(
+                            "Obj-{:<2} {:<5} {:<24} {shape}, {:.2} kg, μ {:.2}",
+                            o.id,
+                            if o.id <= 8 { "train" } else { "test" },
+                            o.name,
+                            o.mass_kg,
+                            o.friction
+                        )
                     })
                     .collect::<Vec<_>>()
                     .join("\n")
@@ -89,10 +120,19 @@ fn record_cmd(a: RecordArgs, out: &Printer) -> Result<()> {
     let mut settings = EnvOptions::parse(&a.env_options)?;
     settings.set("objects", a.objects.clone());
     let mut env = Retrieval::new(Options::parse(&settings)?)?;
-    let mut policy = crate::rl_cmd::behaviour(&crate::environments(), &a.policy, "retrieval", &env, &settings, a.seed)?;
+    let mut policy = crate::rl_cmd::behaviour(
+        &crate::environments(),
+        &a.policy,
+        "retrieval",
+        &env,
+        &settings,
+        a.seed,
+    )?;
     let bar = crate::progress::bar(a.episodes as u64, "recording episodes", false);
-    let options = RecordOptions { episodes: a.episodes, seed: a.seed, epsilon: a.epsilon, noise: a.noise };
-    let recorded = record(&mut env, policy.as_mut(), &options, &a.out, |_| bar.inc(1)).with_context(|| format!("recording into {}", a.out.display()))?;
+    let options =
+        RecordOptions { episodes: a.episodes, seed: a.seed, epsilon: a.epsilon, noise: a.noise };
+    let recorded = record(&mut env, policy.as_mut(), &options, &a.out, |_| bar.inc(1))
+        .with_context(|| format!("recording into {}", a.out.display()))?;
     bar.finish_and_clear();
     let successes = recorded.episodes.iter().filter(|e| e.success).count();
     let goals = recorded.episodes.iter().filter(|e| e.goal_reached).count();

@@ -40,7 +40,11 @@ fn auroc_by_hand_with_ties_and_refusals() {
     assert_eq!((a["positives"].as_u64(), a["negatives"].as_u64()), (Some(2), Some(2)));
     // Ties count ½ per pair: positives {0.5, 0.9} against negatives {0.5, 0.5, 0.2}:
     // 0.9 beats 3, 0.5 ties 2 and beats 1 → (3 + 1 + ½ · 2) / 6.
-    let t = json_of(&auroc_of(dir.path(), "t.csv", "score,label\n0.5,true\n0.5,false\n0.9,true\n0.5,false\n0.2,false\n"));
+    let t = json_of(&auroc_of(
+        dir.path(),
+        "t.csv",
+        "score,label\n0.5,true\n0.5,false\n0.9,true\n0.5,false\n0.2,false\n",
+    ));
     assert!((t["auroc"].as_f64().unwrap() - 5.0 / 6.0).abs() < 1e-15, "{t}");
     // Every score tied: exactly one half.
     let h = json_of(&auroc_of(dir.path(), "h.csv", "score,label\n1,1\n1,0\n1,0\n"));
@@ -64,7 +68,11 @@ fn auroc_by_hand_with_ties_and_refusals() {
 #[test]
 fn auroc_agrees_with_scikit_learn() {
     let python = root().join(".venv/bin/python");
-    assert!(python.exists(), "{} is missing: run `make setup` (the README's test command does)", python.display());
+    assert!(
+        python.exists(),
+        "{} is missing: run `make setup` (the README's test command does)",
+        python.display()
+    );
     let dir = tempfile::tempdir().unwrap();
     // 20 000 scores on a grid of 50 values (many ties), positives shifted up.
     let mut state = 0x2545_f491_4f6c_dd1du64;
@@ -82,8 +90,22 @@ fn auroc_agrees_with_scikit_learn() {
     }
     let file = dir.path().join("scores.csv");
     std::fs::write(&file, &csv).unwrap();
-    let ours = json_of(&taxel(&["--json", "auroc", "--input", s(&file), "--score", "score", "--label", "label"]));
-    let out = Command::new(python).arg(root().join("tests/python/auroc_reference.py")).arg(&file).args(["score", "label"]).output().unwrap();
+    let ours = json_of(&taxel(&[
+        "--json",
+        "auroc",
+        "--input",
+        s(&file),
+        "--score",
+        "score",
+        "--label",
+        "label",
+    ]));
+    let out = Command::new(python)
+        .arg(root().join("tests/python/auroc_reference.py"))
+        .arg(&file)
+        .args(["score", "label"])
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let reference: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let (a, b) = (ours["auroc"].as_f64().unwrap(), reference["auroc"].as_f64().unwrap());
@@ -92,7 +114,10 @@ fn auroc_agrees_with_scikit_learn() {
         let (x, y) = (ours["roc"][key].as_array().unwrap(), reference[key].as_array().unwrap());
         assert_eq!(x.len(), y.len(), "{key}: ROC points (scikit-learn drops the collinear ones)");
         for (p, q) in x.iter().zip(y) {
-            assert!(p == q || (p.as_f64().unwrap() - q.as_f64().unwrap()).abs() < 1e-12, "{key}: {p} vs {q}");
+            assert!(
+                p == q || (p.as_f64().unwrap() - q.as_f64().unwrap()).abs() < 1e-12,
+                "{key}: {p} vs {q}"
+            );
         }
     }
 }
@@ -115,16 +140,25 @@ fn import_reads_the_bundled_trials_and_names_the_broken_field() {
     let example = root().join("examples/explorations");
     let out = dir.path().join("imported");
     let r = json_of(&taxel(&["--json", "affordance", "import", s(&example), "--out", s(&out)]));
-    assert_eq!((r["trials"].as_u64(), r["episodes"].as_u64(), r["with_regions"].as_bool()), (Some(24), Some(6), Some(true)));
+    assert_eq!(
+        (r["trials"].as_u64(), r["episodes"].as_u64(), r["with_regions"].as_bool()),
+        (Some(24), Some(6), Some(true))
+    );
     let episodes = exploration::load(&taxel_datasets::Dataset::open(&out).unwrap()).unwrap();
     assert_eq!(episodes.len(), 6);
     // One trial of each record format, read back field by field against its own file.
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(example.join("object1-config2-01/record.json")).unwrap()).unwrap();
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(example.join("object1-config2-01/record.json")).unwrap(),
+    )
+    .unwrap();
     let ep = episodes.iter().find(|e| e.object_id == 1 && e.config == 2).unwrap();
     let x = &ep.explorations[1];
     assert_eq!(x.action.name(), json["action"]);
     assert_eq!(x.success, json["success"]);
-    assert_eq!(x.point.map(f64::from).to_vec(), json["point"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect::<Vec<_>>());
+    assert_eq!(
+        x.point.map(f64::from).to_vec(),
+        json["point"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect::<Vec<_>>()
+    );
     assert_eq!(x.tactile.len(), TACTILE);
     assert!((x.tactile[5] as f64 - json["tactile"][5].as_f64().unwrap()).abs() < 1e-6);
     assert_eq!(x.why, json["why"]);
@@ -133,7 +167,10 @@ fn import_reads_the_bundled_trials_and_names_the_broken_field() {
     let x = &episodes.iter().find(|e| e.object_id == 0 && e.config == 1).unwrap().explorations[2];
     assert_eq!(x.action.name(), values[5]);
     assert_eq!(x.success.to_string(), values[6]);
-    assert!((x.ft[2] as f64 - values[8].split(' ').nth(2).unwrap().parse::<f64>().unwrap()).abs() < 1e-6);
+    assert!(
+        (x.ft[2] as f64 - values[8].split(' ').nth(2).unwrap().parse::<f64>().unwrap()).abs()
+            < 1e-6
+    );
     assert!(ep.regions.as_ref().unwrap().object.iter().any(|&on| on));
 
     // Broken copies: the error names the trial folder and the field.
@@ -148,13 +185,17 @@ fn import_reads_the_bundled_trials_and_names_the_broken_field() {
         let copy = dir.path().join(format!("broken{k}"));
         copy_dir(&example, &copy);
         let record = copy.join(trial).join("record.json");
-        let mut r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
+        let mut r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
         damage(&mut r);
         std::fs::write(&record, r.to_string()).unwrap();
         let target = dir.path().join(format!("out{k}"));
         let o = taxel(&["affordance", "import", s(&copy), "--out", s(&target)]);
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success() && err.contains(trial) && err.contains(field) && err.contains(says), "{field}: {err}");
+        assert!(
+            !o.status.success() && err.contains(trial) && err.contains(field) && err.contains(says),
+            "{field}: {err}"
+        );
         assert!(!target.exists(), "a failed import leaves no dataset");
     }
     let copy = dir.path().join("noimage");
@@ -170,12 +211,25 @@ fn synth_is_deterministic_and_says_its_seed() {
     let dir = tempfile::tempdir().unwrap();
     let run = |name: &str, seed: &str| {
         let out = dir.path().join(name);
-        let r = json_of(&taxel(&["--json", "affordance", "synth", "--out", s(&out), "--objects", "5", "--explorations", "6", "--seed", seed]));
+        let r = json_of(&taxel(&[
+            "--json",
+            "affordance",
+            "synth",
+            "--out",
+            s(&out),
+            "--objects",
+            "5",
+            "--explorations",
+            "6",
+            "--seed",
+            seed,
+        ]));
         (out, r)
     };
     let ((a, ra), (b, _), (c, _)) = (run("a", "4"), run("b", "4"), run("c", "5"));
     assert_eq!(ra["written"]["episodes"], 15);
-    let tried: u64 = ra["base_rates"].as_array().unwrap().iter().map(|r| r[1].as_u64().unwrap()).sum();
+    let tried: u64 =
+        ra["base_rates"].as_array().unwrap().iter().map(|r| r[1].as_u64().unwrap()).sum();
     assert_eq!(tried, 90);
     let load = |p: &Path| exploration::load(&taxel_datasets::Dataset::open(p).unwrap()).unwrap();
     let (ea, eb, ec) = (load(&a), load(&b), load(&c));
@@ -184,7 +238,12 @@ fn synth_is_deterministic_and_says_its_seed() {
     let ds = taxel_datasets::Dataset::open(&a).unwrap();
     let tasks = &ds.tasks;
     assert_eq!(tasks.len(), 15);
-    assert!(tasks.iter().all(|t| t.contains("seed 4") && t.contains("object") && t.contains("configuration")), "{tasks:?}");
+    assert!(
+        tasks
+            .iter()
+            .all(|t| t.contains("seed 4") && t.contains("object") && t.contains("configuration")),
+        "{tasks:?}"
+    );
     assert!(ea.iter().flat_map(|e| &e.explorations).all(|x| !x.why.is_empty()));
 }
 
@@ -192,22 +251,80 @@ fn synth_is_deterministic_and_says_its_seed() {
 fn folds_hold_out_shapes_or_configurations() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("synth");
-    json_of(&taxel(&["--json", "affordance", "synth", "--out", s(&data), "--objects", "10", "--explorations", "3"]));
+    json_of(&taxel(&[
+        "--json",
+        "affordance",
+        "synth",
+        "--out",
+        s(&data),
+        "--objects",
+        "10",
+        "--explorations",
+        "3",
+    ]));
     let episodes = exploration::load(&taxel_datasets::Dataset::open(&data).unwrap()).unwrap();
     for protocol in ["seen", "unseen"] {
         let run = dir.path().join(protocol);
-        let r = json_of(&taxel(&["--json", "affordance", "cv", "--dataset", s(&data), "--out", s(&run), "--models", "dap", "--epochs", "0", "--width", "4", "--explorations", "1", "--protocol", protocol]));
-        let folds: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("folds.json")).unwrap()).unwrap();
-        let assignment: Vec<usize> = folds["assignment"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as usize).collect();
-        assert_eq!(assignment, r["assignment"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as usize).collect::<Vec<_>>());
+        let r = json_of(&taxel(&[
+            "--json",
+            "affordance",
+            "cv",
+            "--dataset",
+            s(&data),
+            "--out",
+            s(&run),
+            "--models",
+            "dap",
+            "--epochs",
+            "0",
+            "--width",
+            "4",
+            "--explorations",
+            "1",
+            "--protocol",
+            protocol,
+        ]));
+        let folds: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("folds.json")).unwrap())
+                .unwrap();
+        let assignment: Vec<usize> = folds["assignment"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap() as usize)
+            .collect();
+        assert_eq!(
+            assignment,
+            r["assignment"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_u64().unwrap() as usize)
+                .collect::<Vec<_>>()
+        );
         assert_eq!(assignment.len(), episodes.len());
         for fold in 0..5 {
-            let test: Vec<&ObjectEpisode> = episodes.iter().zip(&assignment).filter(|(_, f)| **f == fold).map(|(e, _)| e).collect();
-            let train: Vec<&ObjectEpisode> = episodes.iter().zip(&assignment).filter(|(_, f)| **f != fold).map(|(e, _)| e).collect();
+            let test: Vec<&ObjectEpisode> = episodes
+                .iter()
+                .zip(&assignment)
+                .filter(|(_, f)| **f == fold)
+                .map(|(e, _)| e)
+                .collect();
+            let train: Vec<&ObjectEpisode> = episodes
+                .iter()
+                .zip(&assignment)
+                .filter(|(_, f)| **f != fold)
+                .map(|(e, _)| e)
+                .collect();
             assert!(!test.is_empty(), "{protocol}: fold {fold} is empty");
-            let shapes = |es: &[&ObjectEpisode]| es.iter().map(|e| e.shape.clone()).collect::<std::collections::BTreeSet<_>>();
+            let shapes = |es: &[&ObjectEpisode]| {
+                es.iter().map(|e| e.shape.clone()).collect::<std::collections::BTreeSet<_>>()
+            };
             match protocol {
-                "unseen" => assert!(shapes(&test).is_disjoint(&shapes(&train)), "fold {fold}: a shape in both"),
+                "unseen" => assert!(
+                    shapes(&test).is_disjoint(&shapes(&train)),
+                    "fold {fold}: a shape in both"
+                ),
                 // Stratified by shape: each fold holds out some configurations of every shape
                 // (six episodes a shape over five folds) and trains on the rest of it.
                 _ => {
@@ -218,7 +335,15 @@ fn folds_hold_out_shapes_or_configurations() {
         }
         // Every (object, configuration) is held out exactly once: the folds' test sets partition
         // the episodes, and an episode is one configuration of one object.
-        let mut held: Vec<(i64, i64)> = (0..5).flat_map(|fold| episodes.iter().zip(&assignment).filter(move |(_, f)| **f == fold).map(|(e, _)| (e.object_id, e.config))).collect();
+        let mut held: Vec<(i64, i64)> = (0..5)
+            .flat_map(|fold| {
+                episodes
+                    .iter()
+                    .zip(&assignment)
+                    .filter(move |(_, f)| **f == fold)
+                    .map(|(e, _)| (e.object_id, e.config))
+            })
+            .collect();
         held.sort();
         let before = held.len();
         held.dedup();
@@ -238,16 +363,37 @@ fn planted_dataset(out: &Path) {
     let episodes: Vec<ObjectEpisode> = (0..60)
         .map(|e| {
             let (x0, y0) = (next(88 - PATCH), next(88 - PATCH));
-            let on = |u: usize, v: usize| (x0..x0 + PATCH).contains(&u) && (y0..y0 + PATCH).contains(&v);
-            let image: Vec<u8> = (0..88 * 88).flat_map(|i| [if on(i % 88, i / 88) { 230u8 } else { 90 }; 3]).collect();
+            let on =
+                |u: usize, v: usize| (x0..x0 + PATCH).contains(&u) && (y0..y0 + PATCH).contains(&v);
+            let image: Vec<u8> = (0..88 * 88)
+                .flat_map(|i| [if on(i % 88, i / 88) { 230u8 } else { 90 }; 3])
+                .collect();
             let explorations = (0..8)
                 .map(|_| {
-                    let (u, v) = if next(2) == 0 { (x0 + next(PATCH), y0 + next(PATCH)) } else { (next(88), next(88)) };
+                    let (u, v) = if next(2) == 0 {
+                        (x0 + next(PATCH), y0 + next(PATCH))
+                    } else {
+                        (next(88), next(88))
+                    };
                     let success = on(u, v);
-                    Exploration { image: image.clone(), point: [u as f32, v as f32], action: ActionType::Grasp, tactile: vec![0.0; TACTILE], ft: [0.0; 6], success, why: String::new() }
+                    Exploration {
+                        image: image.clone(),
+                        point: [u as f32, v as f32],
+                        action: ActionType::Grasp,
+                        tactile: vec![0.0; TACTILE],
+                        ft: [0.0; 6],
+                        success,
+                        why: String::new(),
+                    }
                 })
                 .collect();
-            ObjectEpisode { object_id: e, shape: "patch".into(), config: 0, explorations, regions: None }
+            ObjectEpisode {
+                object_id: e,
+                shape: "patch".into(),
+                config: 0,
+                explorations,
+                regions: None,
+            }
         })
         .collect();
     exploration::write(out, &episodes, "planted signal", vec![]).unwrap();
@@ -259,12 +405,42 @@ fn cross_validation_learns_a_planted_signal() {
     let data = dir.path().join("planted");
     planted_dataset(&data);
     let run = dir.path().join("run");
-    let r = json_of(&taxel(&["--json", "affordance", "cv", "--dataset", s(&data), "--out", s(&run), "--models", "dap", "--folds", "2", "--epochs", "50", "--width", "8", "--explorations", "1", "--device", "cpu"]));
+    let r = json_of(&taxel(&[
+        "--json",
+        "affordance",
+        "cv",
+        "--dataset",
+        s(&data),
+        "--out",
+        s(&run),
+        "--models",
+        "dap",
+        "--folds",
+        "2",
+        "--epochs",
+        "50",
+        "--width",
+        "8",
+        "--explorations",
+        "1",
+        "--device",
+        "cpu",
+    ]));
     let grasp = r["cells"].as_array().unwrap().iter().find(|c| c["affordance"] == "grasp").unwrap();
-    let folds: Vec<f64> = grasp["per_fold"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let folds: Vec<f64> =
+        grasp["per_fold"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     println!("planted signal, AUROC per fold: {folds:?}");
     assert!(folds.iter().all(|&a| a > 0.62) && grasp["mean"].as_f64().unwrap() > 0.7, "{grasp}");
-    for f in ["folds.json", "report.md", "report.json", "dap/fold-0/metrics.csv", "dap/fold-0/model.safetensors", "dap/fold-0/model.json", "dap/fold-1/plots/loss.png", "roc/grasp-n1.png"] {
+    for f in [
+        "folds.json",
+        "report.md",
+        "report.json",
+        "dap/fold-0/metrics.csv",
+        "dap/fold-0/model.safetensors",
+        "dap/fold-0/model.json",
+        "dap/fold-1/plots/loss.png",
+        "roc/grasp-n1.png",
+    ] {
         assert!(run.join(f).is_file(), "{f} missing");
     }
     assert!(r["markdown"].as_str().unwrap().contains("| dap | grasp |"));
@@ -274,30 +450,85 @@ fn cross_validation_learns_a_planted_signal() {
 fn dqn_guided_search_beside_the_map_only_planners() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("synth");
-    json_of(&taxel(&["--json", "affordance", "synth", "--out", s(&data), "--objects", "15", "--explorations", "4"]));
+    json_of(&taxel(&[
+        "--json",
+        "affordance",
+        "synth",
+        "--out",
+        s(&data),
+        "--objects",
+        "15",
+        "--explorations",
+        "4",
+    ]));
     let run = dir.path().join("search");
     let r = json_of(&taxel(&[
-        "--json", "affordance", "search", "--dataset", s(&data), "--out", s(&run), "--affordance", "push_translate", "--budget", "6", "--logged-steps", "3000", "--steps", "400", "--epochs", "2", "--width", "4", "--device", "cpu",
+        "--json",
+        "affordance",
+        "search",
+        "--dataset",
+        s(&data),
+        "--out",
+        s(&run),
+        "--affordance",
+        "push_translate",
+        "--budget",
+        "6",
+        "--logged-steps",
+        "3000",
+        "--steps",
+        "400",
+        "--epochs",
+        "2",
+        "--width",
+        "4",
+        "--device",
+        "cpu",
     ]));
     let curves = r["curves"].as_array().unwrap();
     assert_eq!(curves.len(), 3, "DQN, map argmax, random point");
     for c in curves {
-        let within: Vec<f64> = c["within"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let within: Vec<f64> =
+            c["within"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
         assert_eq!(within.len(), 6);
-        assert!(within.windows(2).all(|w| w[0] <= w[1]) && within.iter().all(|v| (0.0..=1.0).contains(v)), "{c}");
+        assert!(
+            within.windows(2).all(|w| w[0] <= w[1])
+                && within.iter().all(|v| (0.0..=1.0).contains(v)),
+            "{c}"
+        );
     }
     assert!(r["test_objects"].as_u64().unwrap() > 0 && r["training_objects"].as_u64().unwrap() > 0);
-    for f in ["report.md", "report.json", "affordance/model.safetensors", "logged/meta/info.json", "dqn/policy.safetensors", "dqn/policy.json"] {
+    for f in [
+        "report.md",
+        "report.json",
+        "affordance/model.safetensors",
+        "logged/meta/info.json",
+        "dqn/policy.safetensors",
+        "dqn/policy.json",
+    ] {
         assert!(run.join(f).is_file(), "{f} missing");
     }
     // Eq. 3's form: one value plus the direction and step-size heads, one target.
     let config = std::fs::read_to_string(run.join("dqn/config.toml")).unwrap();
     assert!(config.contains("heads = \"sum\""), "{config}");
-    let policy: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("dqn/policy.json")).unwrap()).unwrap();
+    let policy: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("dqn/policy.json")).unwrap())
+            .unwrap();
     assert_eq!(policy["network"]["output"]["heads"].as_array().unwrap().len(), 2);
     // Not a test-bed dataset: refused with the reason.
     let planted = dir.path().join("planted");
     planted_dataset(&planted);
-    let o = taxel(&["affordance", "search", "--dataset", s(&planted), "--out", s(&dir.path().join("x"))]);
-    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("synth"), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = taxel(&[
+        "affordance",
+        "search",
+        "--dataset",
+        s(&planted),
+        "--out",
+        s(&dir.path().join("x")),
+    ]);
+    assert!(
+        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("synth"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }

@@ -14,7 +14,11 @@ fn fixture() -> PathBuf {
 }
 
 fn truth() -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(root().join("tests/fixtures/lerobot/tactile_push.truth.json")).unwrap()).unwrap()
+    serde_json::from_str(
+        &std::fs::read_to_string(root().join("tests/fixtures/lerobot/tactile_push.truth.json"))
+            .unwrap(),
+    )
+    .unwrap()
 }
 
 fn taxel(args: &[&str]) -> Output {
@@ -25,8 +29,14 @@ fn ok_json(args: &[&str]) -> serde_json::Value {
     let mut all = vec!["--json"];
     all.extend_from_slice(args);
     let out = taxel(&all);
-    assert!(out.status.success(), "taxel {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("taxel {args:?} printed no JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
+    assert!(
+        out.status.success(),
+        "taxel {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!("taxel {args:?} printed no JSON ({e}): {}", String::from_utf8_lossy(&out.stdout))
+    })
 }
 
 fn s(p: &Path) -> &str {
@@ -41,18 +51,32 @@ fn info_reports_the_fixture() {
     assert_eq!(info["episodes"], truth["episodes"]);
     assert_eq!(info["tasks"], truth["tasks"]);
     assert_eq!(info["fps"], truth["fps"]);
-    let image = info["features"].as_array().unwrap().iter().find(|f| f["name"] == "observation.images.wrist").unwrap();
+    let image = info["features"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["name"] == "observation.images.wrist")
+        .unwrap();
     assert_eq!(image["shape"], serde_json::json!([32, 32, 3]));
 }
 
 #[test]
 fn merge_filter_split_query_from_the_command_line() {
     let dir = tempfile::tempdir().unwrap();
-    let (cuboid, cylinder, merged) = (dir.path().join("cuboid"), dir.path().join("cylinder"), dir.path().join("merged"));
+    let (cuboid, cylinder, merged) =
+        (dir.path().join("cuboid"), dir.path().join("cylinder"), dir.path().join("merged"));
     let f = fixture();
     ok_json(&["filter", s(&f), "--where", "task LIKE 'push cuboid%'", "--out", s(&cuboid)]);
     ok_json(&["filter", s(&f), "--where", "task LIKE 'push cylinder%'", "--out", s(&cylinder)]);
-    let report = ok_json(&["merge", "--tag", &format!("cuboid={}", s(&cuboid)), "--tag", &format!("cylinder={}", s(&cylinder)), "--out", s(&merged)]);
+    let report = ok_json(&[
+        "merge",
+        "--tag",
+        &format!("cuboid={}", s(&cuboid)),
+        "--tag",
+        &format!("cylinder={}", s(&cylinder)),
+        "--out",
+        s(&merged),
+    ]);
     let lengths = truth()["episode_lengths"].clone();
     let len = |i: usize| lengths[i].as_u64().unwrap();
     // Tasks alternate cuboid, cylinder, cuboid, cylinder in the fixture.
@@ -67,7 +91,14 @@ fn merge_filter_split_query_from_the_command_line() {
     assert_ne!(a[0], a[2]);
 
     let csv = dir.path().join("returns.csv");
-    let out = taxel(&["query", s(&merged), "--sql", "SELECT source, SUM(\"next.reward\") AS r FROM frames GROUP BY source ORDER BY source", "--out", s(&csv)]);
+    let out = taxel(&[
+        "query",
+        s(&merged),
+        "--sql",
+        "SELECT source, SUM(\"next.reward\") AS r FROM frames GROUP BY source ORDER BY source",
+        "--out",
+        s(&csv),
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(&csv).unwrap();
     assert!(text.starts_with("source,r\ncuboid,"), "{text}");
@@ -94,12 +125,28 @@ fn failures_exit_non_zero_and_name_the_problem() {
 #[test]
 fn python_tools_read_taxels_datasets() {
     let python = root().join(".venv/bin/python");
-    assert!(python.exists(), "{} is missing: run `make setup` (the README's test command does)", python.display());
+    assert!(
+        python.exists(),
+        "{} is missing: run `make setup` (the README's test command does)",
+        python.display()
+    );
     let dir = tempfile::tempdir().unwrap();
     let merged = dir.path().join("merged");
     let f = fixture();
-    ok_json(&["merge", "--tag", &format!("a={}", s(&f)), "--tag", &format!("b={}", s(&f)), "--out", s(&merged)]);
-    let out = Command::new(python).arg(root().join("tests/python/read_dataset.py")).arg(&merged).output().unwrap();
+    ok_json(&[
+        "merge",
+        "--tag",
+        &format!("a={}", s(&f)),
+        "--tag",
+        &format!("b={}", s(&f)),
+        "--out",
+        s(&merged),
+    ]);
+    let out = Command::new(python)
+        .arg(root().join("tests/python/read_dataset.py"))
+        .arg(&merged)
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let seen: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let truth = truth();
@@ -113,16 +160,29 @@ fn python_tools_read_taxels_datasets() {
     assert_eq!(seen["pandas_tasks"]["index_name"], "task");
     assert_eq!(seen["pandas_tasks"]["tasks"], truth["tasks"]);
     assert_eq!(seen["polars"]["frames"], frames);
-    assert_eq!(seen["polars"]["sources"], serde_json::json!(["a", "a", "a", "a", "b", "b", "b", "b"]));
+    assert_eq!(
+        seen["polars"]["sources"],
+        serde_json::json!(["a", "a", "a", "a", "b", "b", "b", "b"])
+    );
     for tool in ["polars", "duckdb"] {
-        assert!((seen[tool]["reward_sum"].as_f64().unwrap() - reward).abs() < 1e-3, "{tool}: {}", seen[tool]);
+        assert!(
+            (seen[tool]["reward_sum"].as_f64().unwrap() - reward).abs() < 1e-3,
+            "{tool}: {}",
+            seen[tool]
+        );
     }
     assert_eq!(seen["duckdb"]["frames"], frames);
     let hf = &seen["hf_datasets"];
     assert_eq!(hf["rows"], frames);
-    assert_eq!(hf["image_feature"], "Image", "images load as images, as LeRobot's hf_dataset needs");
+    assert_eq!(
+        hf["image_feature"], "Image",
+        "images load as images, as LeRobot's hf_dataset needs"
+    );
     assert_eq!(hf["first_image"], serde_json::json!([32, 32, "RGB"]));
     assert!((hf["state_sum"].as_f64().unwrap() - state).abs() < 1e-3 * state.abs());
-    assert_eq!(hf["done_sum"].as_f64().unwrap(), 2.0 * truth["columns"]["next.done"]["sum"].as_f64().unwrap());
+    assert_eq!(
+        hf["done_sum"].as_f64().unwrap(),
+        2.0 * truth["columns"]["next.done"]["sum"].as_f64().unwrap()
+    );
     assert_eq!(seen["duckdb"]["episodes"], 8);
 }

@@ -18,7 +18,10 @@ fn json_of(out: &Output) -> serde_json::Value {
 }
 
 fn truth(name: &str) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(fixtures().join(format!("mcap/{name}.truth.json"))).unwrap()).unwrap()
+    serde_json::from_str(
+        &std::fs::read_to_string(fixtures().join(format!("mcap/{name}.truth.json"))).unwrap(),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -34,7 +37,12 @@ fn inspect_reads_the_summary_or_scans() {
         assert_eq!(i["chunks"], t["file_info"]["chunk_count"]);
         assert_eq!(i["compressions"], serde_json::json!(["lz4"]));
         for topic in t["topics"].as_array().unwrap() {
-            let row = i["topics"].as_array().unwrap().iter().find(|r| r["topic"] == topic["topic"]).unwrap();
+            let row = i["topics"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|r| r["topic"] == topic["topic"])
+                .unwrap();
             assert_eq!(row["count"], topic["message_count"], "{name} {}", topic["topic"]);
             assert_eq!(row["type"], topic["message_type"]);
         }
@@ -46,18 +54,39 @@ fn ingest_selected_topics() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let f = fixtures().join("mcap/ros1_zstd.mcap");
-    let rec = json_of(&taxel(&["--json", "ingest", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--topics", "/xServTopic,/episode"]));
-    let names: Vec<&str> = rec["tables"].as_array().unwrap().iter().map(|t| t["name"].as_str().unwrap()).collect();
+    let rec = json_of(&taxel(&[
+        "--json",
+        "ingest",
+        f.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--topics",
+        "/xServTopic,/episode",
+    ]));
+    let names: Vec<&str> =
+        rec["tables"].as_array().unwrap().iter().map(|t| t["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["episode", "xServTopic"]);
     assert_eq!(rec["message_count"], 1004);
     assert_eq!(rec["skipped_messages"], 2958 - 1004);
     assert!(out.join("topics/xServTopic.parquet").is_file());
-    let on_disk: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("recording.json")).unwrap()).unwrap();
+    let on_disk: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("recording.json")).unwrap())
+            .unwrap();
     assert_eq!(on_disk["tables"][1]["rows"], 1000);
     assert_eq!(on_disk["tables"][1]["schema_encoding"], "ros1msg");
-    assert!(on_disk["tables"][1]["schema"].as_str().unwrap().contains("MSG: xela_server_ros/SensorFull"));
+    assert!(on_disk["tables"][1]["schema"]
+        .as_str()
+        .unwrap()
+        .contains("MSG: xela_server_ros/SensorFull"));
 
-    let bad = taxel(&["ingest", f.to_str().unwrap(), "--out", dir.path().join("x").to_str().unwrap(), "--topics", "/nope"]);
+    let bad = taxel(&[
+        "ingest",
+        f.to_str().unwrap(),
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+        "--topics",
+        "/nope",
+    ]);
     assert!(!bad.status.success());
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("no topic /nope") && err.contains("/xServTopic"), "{err}");
@@ -72,42 +101,77 @@ fn damaged_files_fail_or_are_salvaged() {
     let r = taxel(&["ingest", f.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert!(!r.status.success());
     let err = String::from_utf8_lossy(&r.stderr);
-    assert!(err.contains("ros1_zstd_bitflip.mcap") && err.contains("chunk at byte") && err.contains("CRC mismatch"), "{err}");
+    assert!(
+        err.contains("ros1_zstd_bitflip.mcap")
+            && err.contains("chunk at byte")
+            && err.contains("CRC mismatch"),
+        "{err}"
+    );
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 
     let r = taxel(&["ingest", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--recover"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(String::from_utf8_lossy(&r.stderr).contains("warning:"));
-    let rec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("recording.json")).unwrap()).unwrap();
+    let rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("recording.json")).unwrap())
+            .unwrap();
     assert_eq!(rec["message_count"], 2887);
     assert_eq!(rec["warnings"].as_array().unwrap().len(), 1);
 }
 
 #[test]
 fn inspect_and_ingest_bags() {
-    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(fixtures().join("ros1/push_lz4.bag.truth.json")).unwrap()).unwrap();
-    for (path, format) in [("ros1/push_lz4.bag", "rosbag1"), ("ros2/push_sqlite", "rosbag2"), ("ros2/push_mcap/metadata.yaml", "rosbag2")] {
+    let t: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(fixtures().join("ros1/push_lz4.bag.truth.json")).unwrap(),
+    )
+    .unwrap();
+    for (path, format) in [
+        ("ros1/push_lz4.bag", "rosbag1"),
+        ("ros2/push_sqlite", "rosbag2"),
+        ("ros2/push_mcap/metadata.yaml", "rosbag2"),
+    ] {
         let p = fixtures().join(path);
         let i = json_of(&taxel(&["--json", "inspect", p.to_str().unwrap()]));
         assert_eq!(i["format"], format);
         assert_eq!(i["message_count"], 2958, "{path}");
         assert_eq!(i["start_time"], t["start_time"]);
         assert_eq!(i["end_time"], t["end_time"]);
-        let xela = i["topics"].as_array().unwrap().iter().find(|r| r["topic"] == "/xServTopic").unwrap();
+        let xela =
+            i["topics"].as_array().unwrap().iter().find(|r| r["topic"] == "/xServTopic").unwrap();
         assert_eq!(xela["count"], 1000);
     }
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let rec = json_of(&taxel(&["--json", "ingest", fixtures().join("ros1/push_bz2.bag").to_str().unwrap(), "--out", out.to_str().unwrap()]));
+    let rec = json_of(&taxel(&[
+        "--json",
+        "ingest",
+        fixtures().join("ros1/push_bz2.bag").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]));
     assert_eq!(rec["message_count"], 2958);
     assert_eq!(rec["sources"][0]["format"], "rosbag1");
     let truncated = fixtures().join("corrupt/push_lz4_truncated.bag");
-    let r = taxel(&["ingest", truncated.to_str().unwrap(), "--out", dir.path().join("t").to_str().unwrap()]);
+    let r = taxel(&[
+        "ingest",
+        truncated.to_str().unwrap(),
+        "--out",
+        dir.path().join("t").to_str().unwrap(),
+    ]);
     assert!(!r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("index is missing"));
-    let r = taxel(&["ingest", truncated.to_str().unwrap(), "--out", dir.path().join("t").to_str().unwrap(), "--recover"]);
+    let r = taxel(&[
+        "ingest",
+        truncated.to_str().unwrap(),
+        "--out",
+        dir.path().join("t").to_str().unwrap(),
+        "--recover",
+    ]);
     assert!(r.status.success());
-    let rec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("t/recording.json")).unwrap()).unwrap();
+    let rec: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("t/recording.json")).unwrap(),
+    )
+    .unwrap();
     assert_eq!(rec["message_count"], 1763);
 }
 
@@ -116,17 +180,39 @@ fn ingest_sim_reads_the_minari_fixture_and_refuses_a_non_hdf5_file() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("hand");
     let src = fixtures().join("sim/minari/handsim/three-finger-push-v0");
-    let j = json_of(&taxel(&["--json", "ingest-sim", src.to_str().unwrap(), "--out", out.to_str().unwrap(), "--task", "push ball"]));
-    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(fixtures().join("sim/minari.truth.json")).unwrap()).unwrap();
+    let j = json_of(&taxel(&[
+        "--json",
+        "ingest-sim",
+        src.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--task",
+        "push ball",
+    ]));
+    let t: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(fixtures().join("sim/minari.truth.json")).unwrap(),
+    )
+    .unwrap();
     assert_eq!(j["format"], "minari-hdf5");
     assert_eq!(j["written"]["episodes"], t["total_episodes"]);
-    assert_eq!(j["steps"].as_array().unwrap().iter().map(|s| s.as_u64().unwrap()).sum::<u64>(), t["total_steps"].as_u64().unwrap());
-    assert_eq!(j["written"]["frames"], t["total_steps"].as_u64().unwrap() + t["total_episodes"].as_u64().unwrap());
+    assert_eq!(
+        j["steps"].as_array().unwrap().iter().map(|s| s.as_u64().unwrap()).sum::<u64>(),
+        t["total_steps"].as_u64().unwrap()
+    );
+    assert_eq!(
+        j["written"]["frames"],
+        t["total_steps"].as_u64().unwrap() + t["total_episodes"].as_u64().unwrap()
+    );
     assert!(out.join("meta/info.json").is_file());
 
     let bad = dir.path().join("log.hdf5");
     std::fs::write(&bad, b"not an HDF5 file at all").unwrap();
-    let o = taxel(&["ingest-sim", bad.to_str().unwrap(), "--out", dir.path().join("x").to_str().unwrap()]);
+    let o = taxel(&[
+        "ingest-sim",
+        bad.to_str().unwrap(),
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+    ]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("log.hdf5") && err.contains("HDF5"), "{err}");
@@ -140,10 +226,20 @@ fn build_aligns_the_push_recording_and_names_what_a_bad_spec_misses() {
     let spec = root.join("examples/push_build.toml");
     let out = dir.path().join("push");
     let rec = fixtures().join("mcap/ros2_lz4.mcap");
-    let j = json_of(&taxel(&["--json", "build", "--spec", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), rec.to_str().unwrap()]));
+    let j = json_of(&taxel(&[
+        "--json",
+        "build",
+        "--spec",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        rec.to_str().unwrap(),
+    ]));
     assert_eq!(j["written"]["episodes"], 2);
     assert_eq!(j["episodes"][0]["task"], "push");
-    let info: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("meta/info.json")).unwrap()).unwrap();
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("meta/info.json")).unwrap())
+            .unwrap();
     assert_eq!(info["features"]["observation.tactile"]["shape"], serde_json::json!([48]));
     assert_eq!(info["fps"], 10);
     // μ_FFT on the pad's 100 Hz samples: one value and its flag, not a 10 Hz constant.
@@ -151,8 +247,19 @@ fn build_aligns_the_push_recording_and_names_what_a_bad_spec_misses() {
     assert!(info["features"]["observation.slip.valid"].is_object(), "{}", info["features"]);
 
     let bad = dir.path().join("bad.toml");
-    std::fs::write(&bad, std::fs::read_to_string(&spec).unwrap().replace("\"/ee_pose\"", "\"/ee_pos\"")).unwrap();
-    let o = taxel(&["build", "--spec", bad.to_str().unwrap(), "--out", dir.path().join("x").to_str().unwrap(), rec.to_str().unwrap()]);
+    std::fs::write(
+        &bad,
+        std::fs::read_to_string(&spec).unwrap().replace("\"/ee_pose\"", "\"/ee_pos\""),
+    )
+    .unwrap();
+    let o = taxel(&[
+        "build",
+        "--spec",
+        bad.to_str().unwrap(),
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+        rec.to_str().unwrap(),
+    ]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("no topic \"/ee_pos\"") && err.contains("/ee_pose"), "{err}");
@@ -168,11 +275,28 @@ fn ingest_sim_reward_and_relabel_give_seed004s_closed_form() {
     let dir = tempfile::tempdir().unwrap();
     let src = fixtures().join("sim/hand_episodes.npz");
     let reward = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/hand_ball_reward.toml");
-    let (with, plain, again) = (dir.path().join("with"), dir.path().join("plain"), dir.path().join("again"));
+    let (with, plain, again) =
+        (dir.path().join("with"), dir.path().join("plain"), dir.path().join("again"));
     let s = |p: &PathBuf| p.to_str().unwrap().to_owned();
-    json_of(&taxel(&["--json", "ingest-sim", &s(&src), "--out", &s(&with), "--reward", &s(&reward)]));
+    json_of(&taxel(&[
+        "--json",
+        "ingest-sim",
+        &s(&src),
+        "--out",
+        &s(&with),
+        "--reward",
+        &s(&reward),
+    ]));
     json_of(&taxel(&["--json", "ingest-sim", &s(&src), "--out", &s(&plain)]));
-    let j = json_of(&taxel(&["--json", "relabel", "--reward", &s(&reward), &s(&plain), "--out", &s(&again)]));
+    let j = json_of(&taxel(&[
+        "--json",
+        "relabel",
+        "--reward",
+        &s(&reward),
+        &s(&plain),
+        "--out",
+        &s(&again),
+    ]));
     assert_eq!(j["goals"], 0);
     let read = |root: &PathBuf, ep: u64, name: &str| -> Vec<f64> {
         let ds = taxel_datasets::Dataset::open(root).unwrap();
@@ -183,20 +307,33 @@ fn ingest_sim_reward_and_relabel_give_seed004s_closed_form() {
         v
     };
     for ep in 0..3u64 {
-        let (omega, pos) = (read(&plain, ep, "observation.ball_ang_vel"), read(&plain, ep, "observation.ball_pos"));
+        let (omega, pos) = (
+            read(&plain, ep, "observation.ball_ang_vel"),
+            read(&plain, ep, "observation.ball_pos"),
+        );
         let n = omega.len() / 3;
         // Curriculum 2 [R | R+L]: the first two of three episodes reward rotation only.
         let c_l = if ep < 2 { 0.0 } else { 0.49 };
-        let want: Vec<f64> = (0..n).map(|t| (t + 1).min(n - 1)).map(|s| 0.51 * omega[3 * s + 1] - c_l * (pos[3 * s + 2] * 1000.0 - 60.0).abs()).collect();
+        let want: Vec<f64> = (0..n)
+            .map(|t| (t + 1).min(n - 1))
+            .map(|s| 0.51 * omega[3 * s + 1] - c_l * (pos[3 * s + 2] * 1000.0 - 60.0).abs())
+            .collect();
         for root in [&with, &again] {
             let got = read(root, ep, "next.reward");
             assert_eq!(got.len(), n);
             for (t, (g, w)) in got.iter().zip(&want).enumerate() {
-                assert!((g - w).abs() <= 1e-5 * w.abs().max(1.0), "{} episode {ep} frame {t}: {g} vs {w}", root.display());
+                assert!(
+                    (g - w).abs() <= 1e-5 * w.abs().max(1.0),
+                    "{} episode {ep} frame {t}: {g} vs {w}",
+                    root.display()
+                );
             }
         }
     }
-    let leftovers = std::fs::read_dir(dir.path()).unwrap().filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().contains("partial")).count();
+    let leftovers = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().contains("partial"))
+        .count();
     assert_eq!(leftovers, 0, "the scratch import is removed");
 }
 
@@ -207,21 +344,50 @@ fn ingest_sim_reward_and_relabel_give_seed004s_closed_form() {
 #[test]
 fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
     let python = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
-    assert!(python.exists(), "{} is missing: run `make setup` (the README's test command does)", python.display());
+    assert!(
+        python.exists(),
+        "{} is missing: run `make setup` (the README's test command does)",
+        python.display()
+    );
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let f = fixtures().join("mcap/ros1_zstd.mcap");
     json_of(&taxel(&["--json", "ingest", f.to_str().unwrap(), "--out", out.to_str().unwrap()]));
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_topic_tables.py");
+    let script =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_topic_tables.py");
     let t = truth("ros1_zstd.mcap");
-    let messages = |topic: &str| t["topics"].as_array().unwrap().iter().find(|x| x["topic"] == topic).unwrap()["messages"].as_array().unwrap().clone();
+    let messages = |topic: &str| {
+        t["topics"].as_array().unwrap().iter().find(|x| x["topic"] == topic).unwrap()["messages"]
+            .as_array()
+            .unwrap()
+            .clone()
+    };
     let wrench = messages("/ft_sensor/wrench");
     // Log times are summed after the first one: their sum would overflow an int64.
     let t0 = wrench[0]["log_time"].as_i64().unwrap();
-    let seen = json_of(&Command::new(python).arg(script).arg(out.join("topics")).arg(t0.to_string()).output().expect("the test venv"));
+    let seen = json_of(
+        &Command::new(python)
+            .arg(script)
+            .arg(out.join("topics"))
+            .arg(t0.to_string())
+            .output()
+            .expect("the test venv"),
+    );
 
-    let force_x: f64 = messages("/ft_sensor/wrench").iter().map(|m| m["message"]["wrench"]["force"]["x"].as_f64().unwrap()).sum();
-    let grid: f64 = messages("/xela/force_grid").iter().flat_map(|m| m["message"]["data"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap() as f32 as f64)).sum();
+    let force_x: f64 = messages("/ft_sensor/wrench")
+        .iter()
+        .map(|m| m["message"]["wrench"]["force"]["x"].as_f64().unwrap())
+        .sum();
+    let grid: f64 = messages("/xela/force_grid")
+        .iter()
+        .flat_map(|m| {
+            m["message"]["data"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap() as f32 as f64)
+        })
+        .sum();
     let log_times: i64 = wrench.iter().map(|m| m["log_time"].as_i64().unwrap() - t0).sum();
     let seqs: u64 = wrench.iter().map(|m| m["message"]["header"]["seq"].as_u64().unwrap()).sum();
     // Numbers in lists in lists: taxel's own list-leaf encoding, levels and all.
@@ -234,7 +400,10 @@ fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
     for tool in ["pyarrow", "polars", "duckdb"] {
         for (key, want) in [("force_x", force_x), ("grid", grid)] {
             let got = seen[tool][key].as_f64().unwrap();
-            assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{tool} {key}: {got}, truth {want}");
+            assert!(
+                (got - want).abs() <= 1e-9 * want.abs().max(1.0),
+                "{tool} {key}: {got}, truth {want}"
+            );
         }
         assert_eq!(seen[tool]["log_time"].as_i64(), Some(log_times), "{tool} log times");
         assert_eq!(seen[tool]["seq"].as_u64(), Some(seqs), "{tool} seq");
@@ -242,8 +411,17 @@ fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
     }
     let enc = &seen["encodings"];
     assert_eq!(enc["wrench.force.x"], serde_json::json!(["BYTE_STREAM_SPLIT"]));
-    assert!(enc["data.list.item"].as_array().unwrap().contains(&serde_json::json!("BYTE_STREAM_SPLIT")), "{enc}");
-    assert!(enc["sensors.list.item.taxels.list.item.x"].as_array().unwrap().contains(&serde_json::json!("BYTE_STREAM_SPLIT")), "{enc}");
+    assert!(
+        enc["data.list.item"].as_array().unwrap().contains(&serde_json::json!("BYTE_STREAM_SPLIT")),
+        "{enc}"
+    );
+    assert!(
+        enc["sensors.list.item.taxels.list.item.x"]
+            .as_array()
+            .unwrap()
+            .contains(&serde_json::json!("BYTE_STREAM_SPLIT")),
+        "{enc}"
+    );
     assert_eq!(enc["log_time"], serde_json::json!(["BYTE_STREAM_SPLIT"]));
     assert_eq!(enc["header.seq"], serde_json::json!(["BYTE_STREAM_SPLIT"]));
     assert_eq!(enc["header.frame_id"], serde_json::json!(["PLAIN"]));
@@ -258,9 +436,15 @@ fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
     };
     let truth_range = |field: &dyn Fn(&serde_json::Value) -> f64| {
         let values: Vec<f64> = wrench.iter().map(|m| field(&m["message"])).collect();
-        (values.iter().copied().fold(f64::INFINITY, f64::min), values.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+        (
+            values.iter().copied().fold(f64::INFINITY, f64::min),
+            values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        )
     };
-    assert_eq!(range("wrench.force.x"), truth_range(&|m| m["wrench"]["force"]["x"].as_f64().unwrap()));
+    assert_eq!(
+        range("wrench.force.x"),
+        truth_range(&|m| m["wrench"]["force"]["x"].as_f64().unwrap())
+    );
     assert_eq!(range("header.seq"), truth_range(&|m| m["header"]["seq"].as_f64().unwrap()));
     assert_eq!(stats["data.list.item"], serde_json::Value::Null, "{stats}");
 }

@@ -21,8 +21,15 @@ fn real() -> Option<PathBuf> {
     if dir.exists() {
         return Some(dir);
     }
-    assert!(std::env::var_os("TAXEL_REQUIRE_SHARED").is_none(), "{} is missing and TAXEL_REQUIRE_SHARED is set", dir.display());
-    eprintln!("skipped: {} is not here (other projects' recordings are read from ../shared in place)", dir.display());
+    assert!(
+        std::env::var_os("TAXEL_REQUIRE_SHARED").is_none(),
+        "{} is missing and TAXEL_REQUIRE_SHARED is set",
+        dir.display()
+    );
+    eprintln!(
+        "skipped: {} is not here (other projects' recordings are read from ../shared in place)",
+        dir.display()
+    );
     None
 }
 
@@ -41,7 +48,11 @@ fn ok_json(out: Output) -> Value {
 
 fn python() -> PathBuf {
     let p = root().join(".venv/bin/python");
-    assert!(p.exists(), "{} is missing: run `make setup` (the README's test command does)", p.display());
+    assert!(
+        p.exists(),
+        "{} is missing: run `make setup` (the README's test command does)",
+        p.display()
+    );
     p
 }
 
@@ -53,7 +64,13 @@ fn ingest(recording: &Path, out: &Path, extra: &[&str]) -> Value {
 
 /// The independent readers' comparison of `recording` with taxel's output in `out`.
 fn compare(recording: &Path, out: &Path, flags: &[&str]) -> Value {
-    let o = Command::new(python()).arg(root().join("tests/python/compare_real.py")).arg(recording).arg(out).args(flags).output().unwrap();
+    let o = Command::new(python())
+        .arg(root().join("tests/python/compare_real.py"))
+        .arg(recording)
+        .arg(out)
+        .args(flags)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "compare_real.py: {}", String::from_utf8_lossy(&o.stderr));
     serde_json::from_slice(&o.stdout).unwrap()
 }
@@ -65,7 +82,12 @@ fn assert_same(recording: &Path, out: &Path, flags: &[&str]) -> Value {
 }
 
 fn table<'a>(rec: &'a Value, topic: &str) -> &'a Value {
-    rec["tables"].as_array().unwrap().iter().find(|t| t["topic"] == topic).unwrap_or_else(|| panic!("no table for {topic}"))
+    rec["tables"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["topic"] == topic)
+        .unwrap_or_else(|| panic!("no table for {topic}"))
 }
 
 /// Every message of every recording in `real/` that taxel decodes equals the independent
@@ -108,7 +130,10 @@ fn chunks_out_of_time_order_give_a_table_in_time_order() {
     let out = dir.path().join("t");
     let rec = ingest(&bag, &out, &[]);
     let foo = table(&rec, "foo");
-    assert_eq!((foo["rows"].as_u64(), foo["first_log_time"].as_i64(), foo["last_log_time"].as_i64()), (Some(3), Some(1_000_000_000), Some(3_000_000_000)));
+    assert_eq!(
+        (foo["rows"].as_u64(), foo["first_log_time"].as_i64(), foo["last_log_time"].as_i64()),
+        (Some(3), Some(1_000_000_000), Some(3_000_000_000))
+    );
     assert_same(&bag, &out, &[]);
 }
 
@@ -121,8 +146,19 @@ fn empty_nested_messages_in_cdr() {
     let bag = real.join("rosbag2/rosbag2_tests/resources/mcap/cdr_test");
     let rec = ingest(&bag, &dir.path().join("t"), &[]);
     let arrays = table(&rec, "/array_topic");
-    assert_eq!((arrays["decoded"].as_bool(), arrays["rows"].as_u64()), (Some(true), Some(4)), "{arrays:#}");
-    assert!(arrays["warnings"].as_array().unwrap().iter().any(|w| w.as_str().unwrap().contains("constants_values")), "{arrays:#}");
+    assert_eq!(
+        (arrays["decoded"].as_bool(), arrays["rows"].as_u64()),
+        (Some(true), Some(4)),
+        "{arrays:#}"
+    );
+    assert!(
+        arrays["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("constants_values")),
+        "{arrays:#}"
+    );
     assert_same(&bag, &dir.path().join("t"), &[]);
 }
 
@@ -173,7 +209,10 @@ fn definitions_that_do_not_fit_keep_raw_bytes_and_msg_path_wins() {
 }
 
 fn listing(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     v.sort();
     v
 }
@@ -185,7 +224,9 @@ fn inspect_split_and_chunked_rosbag2_mcap_bags() {
     let Some(real) = real() else { return };
     let wbag = real.join("rosbag2/rosbag2_py/test/resources/mcap/wbag");
     let i = ok_json(taxel(&["--json", "inspect", s(&wbag)]));
-    let meta: serde_yaml::Value = serde_yaml::from_str(&std::fs::read_to_string(wbag.join("metadata.yaml")).unwrap()).unwrap();
+    let meta: serde_yaml::Value =
+        serde_yaml::from_str(&std::fs::read_to_string(wbag.join("metadata.yaml")).unwrap())
+            .unwrap();
     let info = &meta["rosbag2_bagfile_information"];
     for t in info["topics_with_message_count"].as_sequence().unwrap() {
         let name = t["topic_metadata"]["name"].as_str().unwrap();
@@ -195,7 +236,8 @@ fn inspect_split_and_chunked_rosbag2_mcap_bags() {
     assert_eq!(i["message_count"].as_u64(), info["message_count"].as_u64());
     assert_eq!(i["chunks"], 5);
     assert_eq!(i["compressions"], serde_json::json!(["zstd"]));
-    let one = ok_json(taxel(&["--json", "inspect", s(&real.join("rosbag2parquet/testdata/array_msgs"))]));
+    let one =
+        ok_json(taxel(&["--json", "inspect", s(&real.join("rosbag2parquet/testdata/array_msgs"))]));
     for t in one["topics"].as_array().unwrap() {
         assert_eq!((t["count"].as_u64(), &t["rate_hz"]), (Some(1), &Value::Null), "{t:#}");
     }
@@ -216,7 +258,13 @@ fn bags_without_definitions() {
     let share = dir.path().join("opt/ros/galactic/share/std_msgs/msg");
     std::fs::create_dir_all(&share).unwrap();
     std::fs::write(share.join("String.msg"), "# the data\nstring data\n").unwrap();
-    let i = ok_json(taxel(&["--json", "inspect", s(&chatter), "--msg-path", s(&dir.path().join("opt/ros/galactic"))]));
+    let i = ok_json(taxel(&[
+        "--json",
+        "inspect",
+        s(&chatter),
+        "--msg-path",
+        s(&dir.path().join("opt/ros/galactic")),
+    ]));
     assert!(i["topics"][0]["definition"].as_str().unwrap().contains("String.msg"), "{i:#}");
 }
 
@@ -228,7 +276,10 @@ fn an_empty_bag_is_a_recording_with_no_messages() {
     let bag = real.join("rosbag.js/fixtures/no-messages.bag");
     assert_eq!(ok_json(taxel(&["--json", "inspect", s(&bag)]))["message_count"], 0);
     let rec = ingest(&bag, &dir.path().join("t"), &[]);
-    assert_eq!((rec["message_count"].as_u64(), rec["tables"].as_array().map(Vec::len)), (Some(0), Some(0)));
+    assert_eq!(
+        (rec["message_count"].as_u64(), rec["tables"].as_array().map(Vec::len)),
+        (Some(0), Some(0))
+    );
 }
 
 /// Service-event topics in sqlite3: decoded from the `.srv` text the bag stores (request and
@@ -240,14 +291,24 @@ fn service_events_in_sqlite3() {
     let db = real.join("rosbag2/rosbag2_cpp/test/rosbag2_cpp/bags/topics_and_services.db3");
     let rec = ingest(&db, &dir.path().join("t"), &[]);
     let events = table(&rec, "/add_two_ints/_service_event");
-    assert_eq!((events["decoded"].as_bool(), events["rows"].as_u64()), (Some(true), Some(6)), "{events:#}");
+    assert_eq!(
+        (events["decoded"].as_bool(), events["rows"].as_u64()),
+        (Some(true), Some(6)),
+        "{events:#}"
+    );
     assert_same(&db, &dir.path().join("t"), &[]);
     let copy = writable_copy(&db, dir.path());
     sqlite(&copy, "DELETE FROM message_definitions WHERE topic_type LIKE '%/srv/%'");
     let rec = ingest(&copy, &dir.path().join("u"), &[]);
     let events = table(&rec, "/add_two_ints/_service_event");
     assert_eq!(events["decoded"], false);
-    assert!(events["raw_reason"].as_str().unwrap().contains("no definition of the service example_interfaces/srv/AddTwoInts"), "{events:#}");
+    assert!(
+        events["raw_reason"]
+            .as_str()
+            .unwrap()
+            .contains("no definition of the service example_interfaces/srv/AddTwoInts"),
+        "{events:#}"
+    );
     assert_eq!(table(&rec, "/parameter_events")["decoded"], true);
     assert_same(&copy, &dir.path().join("u"), &[]);
 }
@@ -285,20 +346,32 @@ fn bytes_after_the_end_of_an_mcap_file() {
     let first = root().join("tests/fixtures/mcap/json_uncompressed.mcap");
     let second = root().join("tests/fixtures/mcap/ros2_lz4.mcap");
     let both = dir.path().join("both.mcap");
-    std::fs::write(&both, [std::fs::read(&first).unwrap(), std::fs::read(&second).unwrap()].concat()).unwrap();
+    std::fs::write(
+        &both,
+        [std::fs::read(&first).unwrap(), std::fs::read(&second).unwrap()].concat(),
+    )
+    .unwrap();
     let plain = taxel(&["ingest", s(&both), "--out", s(&dir.path().join("a"))]);
     assert!(!plain.status.success());
-    assert!(String::from_utf8_lossy(&plain.stderr).contains("a second MCAP recording"), "{}", String::from_utf8_lossy(&plain.stderr));
+    assert!(
+        String::from_utf8_lossy(&plain.stderr).contains("a second MCAP recording"),
+        "{}",
+        String::from_utf8_lossy(&plain.stderr)
+    );
     assert!(!dir.path().join("a").exists());
     let rec = ingest(&both, &dir.path().join("b"), &["--recover"]);
-    let count = |f: &Path| ok_json(taxel(&["--json", "inspect", s(f)]))["message_count"].as_u64().unwrap();
+    let count =
+        |f: &Path| ok_json(taxel(&["--json", "inspect", s(f)]))["message_count"].as_u64().unwrap();
     assert_eq!(rec["message_count"].as_u64().unwrap(), count(&first) + count(&second));
     assert_eq!(rec["sources"].as_array().unwrap().len(), 2);
     let junk = dir.path().join("junk.mcap");
     std::fs::write(&junk, [std::fs::read(&first).unwrap(), b"not mcap".to_vec()].concat()).unwrap();
     assert!(!taxel(&["ingest", s(&junk), "--out", s(&dir.path().join("c"))]).status.success());
     let rec = ingest(&junk, &dir.path().join("d"), &["--recover"]);
-    assert!(rec["warnings"][0]["what"].as_str().unwrap().contains("8 bytes that are not MCAP"), "{rec:#}");
+    assert!(
+        rec["warnings"][0]["what"].as_str().unwrap().contains("8 bytes that are not MCAP"),
+        "{rec:#}"
+    );
 }
 
 /// A split bag with a file missing: the plain ingest names it; --recover reads the others (every
@@ -317,9 +390,20 @@ fn recover_a_split_bag_with_a_missing_file() {
     }
     let plain = taxel(&["ingest", s(&bag), "--out", s(&dir.path().join("a"))]);
     let err = String::from_utf8_lossy(&plain.stderr);
-    assert!(!plain.status.success() && err.contains("wbag_2.mcap is listed in metadata.yaml but missing"), "{err}");
+    assert!(
+        !plain.status.success()
+            && err.contains("wbag_2.mcap is listed in metadata.yaml but missing"),
+        "{err}"
+    );
     let rec = ingest(&bag, &dir.path().join("b"), &["--recover"]);
-    assert!(rec["warnings"].as_array().unwrap().iter().any(|w| w["what"].as_str().unwrap().contains("wbag_2.mcap")), "{rec:#}");
+    assert!(
+        rec["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w["what"].as_str().unwrap().contains("wbag_2.mcap")),
+        "{rec:#}"
+    );
     let report = assert_same(&bag, &dir.path().join("b"), &[]);
     assert!(report["messages"].as_u64().unwrap() > 4000);
 }
@@ -358,7 +442,9 @@ fn a_write_ahead_log_is_read_without_touching_the_bag() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let wal = dir.path().join("chatter.db3-wal");
     assert!(std::fs::metadata(&wal).unwrap().len() > 0, "the log holds the new row");
-    let files = |names: &[&str]| names.iter().map(|n| std::fs::read(dir.path().join(n)).ok()).collect::<Vec<_>>();
+    let files = |names: &[&str]| {
+        names.iter().map(|n| std::fs::read(dir.path().join(n)).ok()).collect::<Vec<_>>()
+    };
     let before = files(&["chatter.db3", "chatter.db3-wal", "chatter.db3-shm"]);
     let rec = ingest(&db, &dir.path().join("t"), &[]);
     assert_eq!(rec["message_count"], 8, "7 rows in the database and 1 in the log");

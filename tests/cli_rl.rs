@@ -4,7 +4,11 @@
 use std::process::{Command, Output};
 
 fn taxel(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_taxel")).args(args).env("OMP_NUM_THREADS", "1").output().expect("taxel runs")
+    Command::new(env!("CARGO_BIN_EXE_taxel"))
+        .args(args)
+        .env("OMP_NUM_THREADS", "1")
+        .output()
+        .expect("taxel runs")
 }
 
 fn json_of(out: &Output) -> serde_json::Value {
@@ -18,22 +22,74 @@ fn collect_train_eval_on_cartpole() {
     let d = dir.path().join("cartpole");
     let run = dir.path().join("run");
     let (d_s, run_s) = (d.to_str().unwrap(), run.to_str().unwrap());
-    let c = json_of(&taxel(&["--json", "collect", "--env", "cartpole", "--policy", "heuristic", "--epsilon", "0.4", "--steps", "3000", "--seed", "1", "--out", d_s]));
+    let c = json_of(&taxel(&[
+        "--json",
+        "collect",
+        "--env",
+        "cartpole",
+        "--policy",
+        "heuristic",
+        "--epsilon",
+        "0.4",
+        "--steps",
+        "3000",
+        "--seed",
+        "1",
+        "--out",
+        d_s,
+    ]));
     assert_eq!(c["returns"]["env"], "CartPole-v1");
     let cfg = dir.path().join("cfg.toml");
-    std::fs::write(&cfg, "hidden = [32, 32]\nlog_every = 100\ncheckpoint_every = 200\nfqe_steps = 100\n").unwrap();
-    let t = json_of(&taxel(&["--json", "train", "dqn", "--dataset", d_s, "--out", run_s, "--config", cfg.to_str().unwrap(), "--steps", "400", "--seed", "3"]));
+    std::fs::write(
+        &cfg,
+        "hidden = [32, 32]\nlog_every = 100\ncheckpoint_every = 200\nfqe_steps = 100\n",
+    )
+    .unwrap();
+    let t = json_of(&taxel(&[
+        "--json",
+        "train",
+        "dqn",
+        "--dataset",
+        d_s,
+        "--out",
+        run_s,
+        "--config",
+        cfg.to_str().unwrap(),
+        "--steps",
+        "400",
+        "--seed",
+        "3",
+    ]));
     assert_eq!(t["steps"], 400);
     assert!(t["offline"]["td_error"].as_f64().unwrap().is_finite());
-    for f in ["config.toml", "metrics.csv", "policy.json", "policy.safetensors", "offline_eval.json", "plots/loss.png", "checkpoints/step-0000000400/state.json"] {
+    for f in [
+        "config.toml",
+        "metrics.csv",
+        "policy.json",
+        "policy.safetensors",
+        "offline_eval.json",
+        "plots/loss.png",
+        "checkpoints/step-0000000400/state.json",
+    ] {
         assert!(run.join(f).is_file(), "{f} missing");
     }
     let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
     assert_eq!(metrics.lines().next().unwrap(), "step,loss,td_error,mean_q");
     assert_eq!(metrics.lines().count(), 5);
-    let e = json_of(&taxel(&["--json", "eval", run_s, "--env", "cartpole", "--episodes", "3", "--seed", "2"]));
+    let e = json_of(&taxel(&[
+        "--json",
+        "eval",
+        run_s,
+        "--env",
+        "cartpole",
+        "--episodes",
+        "3",
+        "--seed",
+        "2",
+    ]));
     assert_eq!(e["episodes"], 3);
-    let r: Vec<f64> = e["returns"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let r: Vec<f64> =
+        e["returns"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     assert!(r.iter().all(|&x| (1.0..=500.0).contains(&x)));
     let mean = r.iter().sum::<f64>() / 3.0;
     assert!((e["mean"].as_f64().unwrap() - mean).abs() < 1e-9);
@@ -47,21 +103,73 @@ fn collect_train_eval_on_cartpole() {
     let again = taxel(&["train", "dqn", "--dataset", d_s, "--out", run_s, "--steps", "400"]);
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
-    let more = json_of(&taxel(&["--json", "train", "dqn", "--out", run_s, "--steps", "600", "--resume"]));
+    let more =
+        json_of(&taxel(&["--json", "train", "dqn", "--out", run_s, "--steps", "600", "--resume"]));
     assert_eq!(more["resumed_from"], 400);
     // --fqe-steps overrides the config's 100 (150 steps, a target copy every 50: 3 backups), and
     // 0 leaves FQE out; the summary says what training and evaluation cost.
     let fqe = dir.path().join("fqe150");
-    let f = json_of(&taxel(&["--json", "train", "dqn", "--dataset", d_s, "--out", fqe.to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--steps", "100", "--fqe-steps", "150"]));
+    let f = json_of(&taxel(&[
+        "--json",
+        "train",
+        "dqn",
+        "--dataset",
+        d_s,
+        "--out",
+        fqe.to_str().unwrap(),
+        "--config",
+        cfg.to_str().unwrap(),
+        "--steps",
+        "100",
+        "--fqe-steps",
+        "150",
+    ]));
     assert_eq!(f["offline"]["fqe_backups"], 3, "{f}");
-    assert!(f["training_seconds"].as_f64().unwrap() > 0.0 && f["evaluation_seconds"].as_f64().unwrap() > 0.0, "{f}");
+    assert!(
+        f["training_seconds"].as_f64().unwrap() > 0.0
+            && f["evaluation_seconds"].as_f64().unwrap() > 0.0,
+        "{f}"
+    );
     let none = dir.path().join("fqe0");
-    let n = json_of(&taxel(&["--json", "train", "dqn", "--dataset", d_s, "--out", none.to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--steps", "100", "--fqe-steps", "0"]));
-    assert!(n["offline"]["fqe_initial_value"].is_null() && n["offline"]["fqe_backups"].is_null(), "{n}");
+    let n = json_of(&taxel(&[
+        "--json",
+        "train",
+        "dqn",
+        "--dataset",
+        d_s,
+        "--out",
+        none.to_str().unwrap(),
+        "--config",
+        cfg.to_str().unwrap(),
+        "--steps",
+        "100",
+        "--fqe-steps",
+        "0",
+    ]));
+    assert!(
+        n["offline"]["fqe_initial_value"].is_null() && n["offline"]["fqe_backups"].is_null(),
+        "{n}"
+    );
     assert!(std::fs::read_to_string(none.join("config.toml")).unwrap().contains("fqe_steps = 0"));
-    let text = taxel(&["train", "dqn", "--dataset", d_s, "--out", dir.path().join("fqe-text").to_str().unwrap(), "--config", cfg.to_str().unwrap(), "--steps", "100"]);
-    assert!(String::from_utf8_lossy(&text.stdout).contains("offline evaluation"), "{}", String::from_utf8_lossy(&text.stdout));
-    let bad = taxel(&["train", "ppo", "--dataset", d_s, "--out", dir.path().join("x").to_str().unwrap()]);
+    let text = taxel(&[
+        "train",
+        "dqn",
+        "--dataset",
+        d_s,
+        "--out",
+        dir.path().join("fqe-text").to_str().unwrap(),
+        "--config",
+        cfg.to_str().unwrap(),
+        "--steps",
+        "100",
+    ]);
+    assert!(
+        String::from_utf8_lossy(&text.stdout).contains("offline evaluation"),
+        "{}",
+        String::from_utf8_lossy(&text.stdout)
+    );
+    let bad =
+        taxel(&["train", "ppo", "--dataset", d_s, "--out", dir.path().join("x").to_str().unwrap()]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("no learner \"ppo\""));
 }
@@ -76,14 +184,42 @@ fn online_sac_keeps_its_replay_buffer_as_a_dataset() {
     let run = dir.path().join("online");
     let run_s = run.to_str().unwrap();
     let cfg = dir.path().join("cfg.toml");
-    std::fs::write(&cfg, "hidden = [32, 32]\nbatch_size = 64\nlog_every = 100\ncheckpoint_every = 1000\n").unwrap();
-    let t = json_of(&taxel(&["--json", "train", "sac", "--env", "pendulum", "--online", "--warmup", "200", "--steps", "700", "--seed", "1", "--config", cfg.to_str().unwrap(), "--out", run_s]));
+    std::fs::write(
+        &cfg,
+        "hidden = [32, 32]\nbatch_size = 64\nlog_every = 100\ncheckpoint_every = 1000\n",
+    )
+    .unwrap();
+    let t = json_of(&taxel(&[
+        "--json",
+        "train",
+        "sac",
+        "--env",
+        "pendulum",
+        "--online",
+        "--warmup",
+        "200",
+        "--steps",
+        "700",
+        "--seed",
+        "1",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        run_s,
+    ]));
     assert_eq!((t["env_steps"].as_u64(), t["gradient_steps"].as_u64()), (Some(700), Some(500)));
     // 200-step episodes: three whole ones and the cut fourth.
     assert_eq!(t["episodes"].as_array().unwrap().len(), 4);
     let episodes = std::fs::read_to_string(run.join("episodes.csv")).unwrap();
     assert_eq!(episodes.lines().count(), 5, "{episodes}");
-    for f in ["config.toml", "metrics.csv", "policy.json", "policy.safetensors", "replay/meta/info.json", "checkpoints/step-0000000500/state.json"] {
+    for f in [
+        "config.toml",
+        "metrics.csv",
+        "policy.json",
+        "policy.safetensors",
+        "replay/meta/info.json",
+        "checkpoints/step-0000000500/state.json",
+    ] {
         assert!(run.join(f).is_file(), "{f} missing");
     }
     let check = r#"
@@ -102,19 +238,40 @@ for row in rows:
 print(n, worst)
 "#;
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let out = Command::new(root.join(".venv/bin/python")).args(["-c", check, run_s]).output().expect("the test venv");
+    let out = Command::new(root.join(".venv/bin/python"))
+        .args(["-c", check, run_s])
+        .output()
+        .expect("the test venv");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout).to_string();
     let (n, worst) = text.trim().split_once(' ').unwrap();
     assert_eq!(n, "700");
-    assert!(worst.parse::<f64>().unwrap() < 1e-4, "largest deviation from Pendulum's reward: {worst}");
+    assert!(
+        worst.parse::<f64>().unwrap() < 1e-4,
+        "largest deviation from Pendulum's reward: {worst}"
+    );
     let e = json_of(&taxel(&["--json", "eval", run_s, "--env", "pendulum", "--episodes", "2"]));
     assert_eq!(e["episodes"], 2);
 
     // DQN online in CartPole: ε-greedy on its Q-values; the buffer holds every step and each
     // episode's final observation.
     let dqn = dir.path().join("dqn");
-    let d = json_of(&taxel(&["--json", "train", "dqn", "--env", "cartpole", "--online", "--warmup", "100", "--steps", "400", "--config", cfg.to_str().unwrap(), "--out", dqn.to_str().unwrap()]));
+    let d = json_of(&taxel(&[
+        "--json",
+        "train",
+        "dqn",
+        "--env",
+        "cartpole",
+        "--online",
+        "--warmup",
+        "100",
+        "--steps",
+        "400",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        dqn.to_str().unwrap(),
+    ]));
     assert_eq!(d["gradient_steps"], 300);
     let episodes = d["episodes"].as_array().unwrap().len() as u64;
     assert_eq!(d["replay"]["frames"].as_u64().unwrap(), 400 + episodes);
@@ -131,22 +288,67 @@ fn a_learner_reads_parts_of_columns() {
     let log = root.join("tests/fixtures/sim/hand_episodes.npz");
     let (data, run) = (dir.path().join("hand"), dir.path().join("run"));
     let reward = root.join("examples/hand_ball_reward.toml");
-    json_of(&taxel(&["--json", "ingest-sim", log.to_str().unwrap(), "--out", data.to_str().unwrap(), "--reward", reward.to_str().unwrap()]));
+    json_of(&taxel(&[
+        "--json",
+        "ingest-sim",
+        log.to_str().unwrap(),
+        "--out",
+        data.to_str().unwrap(),
+        "--reward",
+        reward.to_str().unwrap(),
+    ]));
     let state = "observation.qpos[7:],observation.qvel[6:13],observation.touch";
-    let t = json_of(&taxel(&["--json", "train", "bc", "--dataset", data.to_str().unwrap(), "--out", run.to_str().unwrap(), "--observation", state, "--steps", "20", "--fqe-steps", "0"]));
+    let t = json_of(&taxel(&[
+        "--json",
+        "train",
+        "bc",
+        "--dataset",
+        data.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--observation",
+        state,
+        "--steps",
+        "20",
+        "--fqe-steps",
+        "0",
+    ]));
     assert_eq!(t["steps"], 20);
-    let policy: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("policy.json")).unwrap()).unwrap();
-    let mean: Vec<f64> = policy["observation"]["mean"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let policy: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("policy.json")).unwrap()).unwrap();
+    let mean: Vec<f64> = policy["observation"]["mean"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
     assert_eq!(mean.len(), 7 + 7 + 3);
     let numpy = std::process::Command::new(root.join(".venv/bin/python"))
         .args(["-c", "import numpy as np, sys, json; d = np.load(sys.argv[1]); cat = lambda k: np.concatenate([d[f'ep{e}_{k}'] for e in range(3)]); print(json.dumps(np.concatenate([cat('qpos')[:, 7:].mean(0), cat('qvel')[:, 6:13].mean(0), cat('touch').mean(0)]).tolist()))", log.to_str().unwrap()])
         .output()
         .expect("the test venv (scripts/setup.sh)");
-    let want: Vec<f64> = serde_json::from_slice(&numpy.stdout).unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&numpy.stderr)));
+    let want: Vec<f64> = serde_json::from_slice(&numpy.stdout)
+        .unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&numpy.stderr)));
     for (k, (g, w)) in mean.iter().zip(&want).enumerate() {
         assert!((g - w).abs() <= 1e-4 * w.abs().max(1e-2), "value {k}: {g} vs NumPy's {w}");
     }
-    let past = taxel(&["train", "bc", "--dataset", data.to_str().unwrap(), "--out", dir.path().join("x").to_str().unwrap(), "--observation", "observation.qpos[7:15]", "--steps", "5"]);
+    let past = taxel(&[
+        "train",
+        "bc",
+        "--dataset",
+        data.to_str().unwrap(),
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+        "--observation",
+        "observation.qpos[7:15]",
+        "--steps",
+        "5",
+    ]);
     let err = String::from_utf8_lossy(&past.stderr);
-    assert!(!past.status.success() && err.contains("observation.qpos[7:15]") && err.contains("holds 14 values"), "{err}");
+    assert!(
+        !past.status.success()
+            && err.contains("observation.qpos[7:15]")
+            && err.contains("holds 14 values"),
+        "{err}"
+    );
 }

@@ -70,7 +70,11 @@ fn counts_in_order(order: &[usize], scores: &[f64], labels: &[bool]) -> Counts {
         let (mut p, mut q) = (0u64, 0u64);
         let mut j = i;
         while j < order.len() && scores[order[j]] == scores[order[i]] {
-            if labels[order[j]] { p += 1 } else { q += 1 }
+            if labels[order[j]] {
+                p += 1
+            } else {
+                q += 1
+            }
             j += 1;
         }
         twice_u += 2 * p as u128 * negatives as u128 + p as u128 * q as u128;
@@ -105,7 +109,11 @@ fn roc_in_order(order: &[usize], scores: &[f64], labels: &[bool]) -> Roc {
     let (mut tp, mut fp) = (0u64, 0u64);
     for k in (0..order.len()).rev() {
         let i = order[k];
-        if labels[i] { tp += 1 } else { fp += 1 }
+        if labels[i] {
+            tp += 1
+        } else {
+            fp += 1
+        }
         if k == 0 || scores[order[k - 1]] != scores[i] {
             tps.push(tp);
             fps.push(fp);
@@ -115,7 +123,8 @@ fn roc_in_order(order: &[usize], scores: &[f64], labels: &[bool]) -> Roc {
     // Keep the ends and every point where the curve bends (a non-zero second difference).
     let n = tps.len();
     let bends = |v: &[u64], k: usize| v[k + 1] as i128 - 2 * v[k] as i128 + v[k - 1] as i128 != 0;
-    let keep: Vec<usize> = (0..n).filter(|&k| k == 0 || k + 1 == n || bends(&fps, k) || bends(&tps, k)).collect();
+    let keep: Vec<usize> =
+        (0..n).filter(|&k| k == 0 || k + 1 == n || bends(&fps, k) || bends(&tps, k)).collect();
     let (p, q) = (tp as f64, fp as f64);
     let mut roc = Roc { fpr: vec![0.0], tpr: vec![0.0], thresholds: vec![f64::INFINITY] };
     for k in keep {
@@ -152,9 +161,18 @@ mod tests {
 
     #[test]
     fn degenerate_inputs_are_errors_not_numbers() {
-        assert_eq!(auroc(&[0.1, 0.2], &[true, true]), Err(AurocError::OneClass { class: "positive", count: 2 }));
-        assert_eq!(auroc(&[0.1, 0.2], &[false, false]), Err(AurocError::OneClass { class: "negative", count: 2 }));
-        assert!(matches!(auroc(&[0.1, f64::NAN], &[true, false]), Err(AurocError::NotFinite { index: 1, .. })));
+        assert_eq!(
+            auroc(&[0.1, 0.2], &[true, true]),
+            Err(AurocError::OneClass { class: "positive", count: 2 })
+        );
+        assert_eq!(
+            auroc(&[0.1, 0.2], &[false, false]),
+            Err(AurocError::OneClass { class: "negative", count: 2 })
+        );
+        assert!(matches!(
+            auroc(&[0.1, f64::NAN], &[true, false]),
+            Err(AurocError::NotFinite { index: 1, .. })
+        ));
         assert!(matches!(auroc(&[0.1], &[true, false]), Err(AurocError::Lengths { .. })));
         assert!(matches!(auroc(&[], &[]), Err(AurocError::OneClass { .. })));
     }

@@ -85,12 +85,19 @@ fn mean_sd(values: &[f64]) -> (Option<f64>, Option<f64>) {
     }
     let n = values.len() as f64;
     let mean = values.iter().sum::<f64>() / n;
-    let sd = (values.len() > 1).then(|| (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt());
+    let sd = (values.len() > 1)
+        .then(|| (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt());
     (Some(mean), sd)
 }
 
 /// Runs the cross-validation into `run`; `progress(done, total, what)` hears of each training.
-pub fn cross_validate(ds: &Dataset, opts: &CvOptions, run: &Path, device: Device, progress: &mut dyn FnMut(usize, usize, &str)) -> Result<CvReport, Error> {
+pub fn cross_validate(
+    ds: &Dataset,
+    opts: &CvOptions,
+    run: &Path,
+    device: Device,
+    progress: &mut dyn FnMut(usize, usize, &str),
+) -> Result<CvReport, Error> {
     let episodes = exploration::load(ds)?;
     let split = SplitOptions {
         folds: opts.folds,
@@ -100,20 +107,40 @@ pub fn cross_validate(ds: &Dataset, opts: &CvOptions, run: &Path, device: Device
     };
     let kf = kfold(ds, &split)?;
     std::fs::create_dir_all(run).map_err(|e| Error::from(taxel_datasets::Error::io(run, e)))?;
-    taxel_datasets::output::write_file(&run.join("folds.json"), serde_json::to_string_pretty(&kf).expect("folds serialise").as_bytes())?;
+    taxel_datasets::output::write_file(
+        &run.join("folds.json"),
+        serde_json::to_string_pretty(&kf).expect("folds serialise").as_bytes(),
+    )?;
     // Per (model, affordance, n): per fold the point AUROC and the map AUROC, and pooled scores.
     type Key = (Model, ActionType, usize);
-    let mut per_fold: std::collections::BTreeMap<(usize, usize, usize), (Vec<Option<f64>>, Vec<f64>)> = Default::default();
-    let mut pooled: std::collections::BTreeMap<(usize, usize, usize), (Vec<f64>, Vec<bool>)> = Default::default();
-    let key = |(m, a, n): Key| (opts.models.iter().position(|x| *x == m).unwrap_or(0), a.index(), n);
+    let mut per_fold: std::collections::BTreeMap<
+        (usize, usize, usize),
+        (Vec<Option<f64>>, Vec<f64>),
+    > = Default::default();
+    let mut pooled: std::collections::BTreeMap<(usize, usize, usize), (Vec<f64>, Vec<bool>)> =
+        Default::default();
+    let key =
+        |(m, a, n): Key| (opts.models.iter().position(|x| *x == m).unwrap_or(0), a.index(), n);
     for fold in 0..opts.folds {
         let (test, training) = kf.test_train(fold);
-        let train_eps: Vec<&ObjectEpisode> = training.iter().map(|&e| &episodes[e as usize]).collect();
+        let train_eps: Vec<&ObjectEpisode> =
+            training.iter().map(|&e| &episodes[e as usize]).collect();
         let test_eps: Vec<&ObjectEpisode> = test.iter().map(|&e| &episodes[e as usize]).collect();
         for (m, &model) in opts.models.iter().enumerate() {
-            progress(fold * opts.models.len() + m, opts.folds * opts.models.len(), &format!("fold {} of {}: {}", fold + 1, opts.folds, model.name()));
+            progress(
+                fold * opts.models.len() + m,
+                opts.folds * opts.models.len(),
+                &format!("fold {} of {}: {}", fold + 1, opts.folds, model.name()),
+            );
             let dir = run.join(model.name()).join(format!("fold-{fold}"));
-            let trained = train(&train_eps, model, &TrainOptions { seed: opts.train.seed + fold as u64, ..opts.train.clone() }, device, &dir, &mut |_, _| {})?;
+            let trained = train(
+                &train_eps,
+                model,
+                &TrainOptions { seed: opts.train.seed + fold as u64, ..opts.train.clone() },
+                device,
+                &dir,
+                &mut |_, _| {},
+            )?;
             trained.export(&dir)?;
             for &n in &opts.explorations {
                 let predictions = trained.predict(&test_eps, n);
@@ -124,7 +151,11 @@ pub fn cross_validate(ds: &Dataset, opts: &CvOptions, run: &Path, device: Device
                         let x = &test_eps[*e].explorations[*q];
                         let plane = &maps[a.index() * SIDE * SIDE..(a.index() + 1) * SIDE * SIDE];
                         if x.action == a {
-                            scores.push(plane[(x.point[1] as usize).min(SIDE - 1) * SIDE + (x.point[0] as usize).min(SIDE - 1)] as f64);
+                            scores.push(
+                                plane[(x.point[1] as usize).min(SIDE - 1) * SIDE
+                                    + (x.point[0] as usize).min(SIDE - 1)]
+                                    as f64,
+                            );
                             labels.push(x.success);
                         }
                         if let (Some(regions), true) = (&test_eps[*e].regions, x.action == a) {
@@ -146,7 +177,12 @@ pub fn cross_validate(ds: &Dataset, opts: &CvOptions, run: &Path, device: Device
                 }
             }
             if fold == 0 && model == opts.models[0] {
-                plots::sample_maps(&test_eps, &trained, opts.explorations.iter().copied().max().unwrap_or(1), &run.join("maps"))?;
+                plots::sample_maps(
+                    &test_eps,
+                    &trained,
+                    opts.explorations.iter().copied().max().unwrap_or(1),
+                    &run.join("maps"),
+                )?;
             }
         }
     }
@@ -157,19 +193,48 @@ pub fn cross_validate(ds: &Dataset, opts: &CvOptions, run: &Path, device: Device
                 let (points, maps) = per_fold.remove(&key((model, a, n))).unwrap_or_default();
                 let (mean, sd) = mean_sd(&points.iter().flatten().copied().collect::<Vec<_>>());
                 let (map_mean, map_sd) = mean_sd(&maps);
-                cells.push(Cell { model, affordance: a, explorations: n, per_fold: points, mean, sd, map_mean, map_sd });
+                cells.push(Cell {
+                    model,
+                    affordance: a,
+                    explorations: n,
+                    per_fold: points,
+                    mean,
+                    sd,
+                    map_mean,
+                    map_sd,
+                });
             }
         }
     }
     let n_max = opts.explorations.iter().copied().max().unwrap_or(1);
     for a in ActionType::ALL {
-        let curves: Vec<(Model, Roc)> = opts.models.iter().filter_map(|&m| pooled.get(&key((m, a, n_max))).and_then(|(s, l)| roc_curve(s, l).ok()).map(|r| (m, r))).collect();
+        let curves: Vec<(Model, Roc)> = opts
+            .models
+            .iter()
+            .filter_map(|&m| {
+                pooled
+                    .get(&key((m, a, n_max)))
+                    .and_then(|(s, l)| roc_curve(s, l).ok())
+                    .map(|r| (m, r))
+            })
+            .collect();
         plots::roc_png(&curves, &run.join("roc").join(format!("{}-n{n_max}.png", a.name())))?;
     }
     let markdown = table(&cells, opts);
     taxel_datasets::output::write_file(&run.join("report.md"), markdown.as_bytes())?;
-    let report = CvReport { run: run.to_owned(), protocol: opts.protocol, folds: opts.folds, seed: opts.seed, assignment: kf.assignment.clone(), cells, markdown };
-    taxel_datasets::output::write_file(&run.join("report.json"), serde_json::to_string_pretty(&report).expect("the report serialises").as_bytes())?;
+    let report = CvReport {
+        run: run.to_owned(),
+        protocol: opts.protocol,
+        folds: opts.folds,
+        seed: opts.seed,
+        assignment: kf.assignment.clone(),
+        cells,
+        markdown,
+    };
+    taxel_datasets::output::write_file(
+        &run.join("report.json"),
+        serde_json::to_string_pretty(&report).expect("the report serialises").as_bytes(),
+    )?;
     Ok(report)
 }
 
@@ -192,7 +257,10 @@ fn table(cells: &[Cell], opts: &CvOptions) -> String {
         for a in ActionType::ALL {
             let _ = write!(t, "| {} | {} |", model.name(), a.name());
             for &n in &opts.explorations {
-                if let Some(c) = cells.iter().find(|c| c.model == model && c.affordance == a && c.explorations == n) {
+                if let Some(c) = cells
+                    .iter()
+                    .find(|c| c.model == model && c.affordance == a && c.explorations == n)
+                {
                     let _ = write!(t, " {} [{}] |", fmt(c.mean, c.sd), fmt(c.map_mean, c.map_sd));
                 }
             }

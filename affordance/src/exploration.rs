@@ -5,7 +5,9 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use arrow::array::{Array, ArrayRef, AsArray, BooleanArray, Float32Array, Int64Array, RecordBatch, StringArray};
+use arrow::array::{
+    Array, ArrayRef, AsArray, BooleanArray, Float32Array, Int64Array, RecordBatch, StringArray,
+};
 use arrow::datatypes::Int64Type;
 use indexmap::IndexMap;
 use serde::{Deserialize, Serialize};
@@ -45,7 +47,8 @@ pub enum ActionType {
 }
 
 impl ActionType {
-    pub const ALL: [ActionType; 4] = [Self::Grasp, Self::PushTranslate, Self::PushCw, Self::PushCcw];
+    pub const ALL: [ActionType; 4] =
+        [Self::Grasp, Self::PushTranslate, Self::PushCw, Self::PushCcw];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -100,7 +103,9 @@ impl Regions {
     pub fn candidates(&self, affordance: ActionType) -> Vec<usize> {
         match affordance {
             ActionType::Grasp => (0..SIDE * SIDE).filter(|&i| self.object[i]).collect(),
-            _ => (0..SIDE).filter_map(|v| (0..SIDE).map(|u| v * SIDE + u).find(|&i| self.object[i])).collect(),
+            _ => (0..SIDE)
+                .filter_map(|v| (0..SIDE).map(|u| v * SIDE + u).find(|&i| self.object[i]))
+                .collect(),
         }
     }
 }
@@ -121,7 +126,9 @@ pub const OBJECT_MASK: &str = "region.object";
 
 /// The mask columns: the object's, then each affordance's region.
 fn mask_columns() -> Vec<String> {
-    std::iter::once(OBJECT_MASK.to_owned()).chain(ActionType::ALL.map(|a| a.region_column())).collect()
+    std::iter::once(OBJECT_MASK.to_owned())
+        .chain(ActionType::ALL.map(|a| a.region_column()))
+        .collect()
 }
 
 fn features(regions: bool) -> IndexMap<String, Feature> {
@@ -146,10 +153,23 @@ fn features(regions: bool) -> IndexMap<String, Feature> {
 
 /// Writes `episodes` as an exploration dataset at `out` (10 fps: one frame an exploration); each
 /// episode's task names its object and configuration, and `origin` (for the generator, its seed).
-pub fn write(out: &Path, episodes: &[ObjectEpisode], origin: &str, provenance: Vec<(&str, serde_json::Value)>) -> Result<Written, Error> {
+pub fn write(
+    out: &Path,
+    episodes: &[ObjectEpisode],
+    origin: &str,
+    provenance: Vec<(&str, serde_json::Value)>,
+) -> Result<Written, Error> {
     let with_regions = episodes.iter().all(|e| e.regions.is_some());
     let features = features(with_regions);
-    let mut writer = DatasetWriter::create(out, DatasetSpec { fps: 10, robot_type: Some("gripper with two XELA uSkin pads and an F/T sensor".into()), features: features.clone(), record_sources: false })?;
+    let mut writer = DatasetWriter::create(
+        out,
+        DatasetSpec {
+            fps: 10,
+            robot_type: Some("gripper with two XELA uSkin pads and an F/T sensor".into()),
+            features: features.clone(),
+            record_sources: false,
+        },
+    )?;
     for ep in episodes {
         let n = ep.explorations.len();
         let x = &ep.explorations;
@@ -157,13 +177,35 @@ pub fn write(out: &Path, episodes: &[ObjectEpisode], origin: &str, provenance: V
             (OBJECT_ID.into(), Arc::new(Int64Array::from(vec![ep.object_id; n]))),
             (SHAPE.into(), Arc::new(StringArray::from(vec![ep.shape.as_str(); n]))),
             (CONFIG.into(), Arc::new(Int64Array::from(vec![ep.config; n]))),
-            (IMAGE.into(), image_column(&x.iter().map(|e| encode_png(&e.image, SIDE, SIDE, 3)).collect::<Vec<_>>())),
-            (POINT.into(), Arc::new(Float32Array::from(x.iter().flat_map(|e| e.point).collect::<Vec<_>>()))),
-            (ACTION_TYPE.into(), Arc::new(StringArray::from(x.iter().map(|e| e.action.name()).collect::<Vec<_>>()))),
-            (TACTILE_COLUMN.into(), Arc::new(Float32Array::from(x.iter().flat_map(|e| e.tactile.iter().copied()).collect::<Vec<_>>()))),
-            (FT.into(), Arc::new(Float32Array::from(x.iter().flat_map(|e| e.ft).collect::<Vec<_>>()))),
+            (
+                IMAGE.into(),
+                image_column(
+                    &x.iter().map(|e| encode_png(&e.image, SIDE, SIDE, 3)).collect::<Vec<_>>(),
+                ),
+            ),
+            (
+                POINT.into(),
+                Arc::new(Float32Array::from(x.iter().flat_map(|e| e.point).collect::<Vec<_>>())),
+            ),
+            (
+                ACTION_TYPE.into(),
+                Arc::new(StringArray::from(x.iter().map(|e| e.action.name()).collect::<Vec<_>>())),
+            ),
+            (
+                TACTILE_COLUMN.into(),
+                Arc::new(Float32Array::from(
+                    x.iter().flat_map(|e| e.tactile.iter().copied()).collect::<Vec<_>>(),
+                )),
+            ),
+            (
+                FT.into(),
+                Arc::new(Float32Array::from(x.iter().flat_map(|e| e.ft).collect::<Vec<_>>())),
+            ),
             (SUCCESS.into(), Arc::new(x.iter().map(|e| Some(e.success)).collect::<BooleanArray>())),
-            (WHY.into(), Arc::new(StringArray::from(x.iter().map(|e| e.why.as_str()).collect::<Vec<_>>()))),
+            (
+                WHY.into(),
+                Arc::new(StringArray::from(x.iter().map(|e| e.why.as_str()).collect::<Vec<_>>())),
+            ),
         ];
         if let (true, Some(regions)) = (with_regions, &ep.regions) {
             let masks = std::iter::once(&regions.object).chain(&regions.affordances);
@@ -172,7 +214,10 @@ pub fn write(out: &Path, episodes: &[ObjectEpisode], origin: &str, provenance: V
                 cols.push((column, image_column(&vec![encode_png(&gray, SIDE, SIDE, 1); n])));
             }
         }
-        let task = format!("explore {} (object {}, configuration {}; {origin})", ep.shape, ep.object_id, ep.config);
+        let task = format!(
+            "explore {} (object {}, configuration {}; {origin})",
+            ep.shape, ep.object_id, ep.config
+        );
         writer.write_episode(&frames(&features, cols)?, FrameTasks::Same(&task), None)?;
     }
     for (key, value) in provenance {
@@ -183,20 +228,43 @@ pub fn write(out: &Path, episodes: &[ObjectEpisode], origin: &str, provenance: V
 
 fn strings<'a>(batch: &'a RecordBatch, name: &str, ds: &Dataset) -> Result<Vec<&'a str>, Error> {
     let col = batch.column_by_name(name).ok_or_else(|| ds.no_such_column(name))?;
-    let s = col.as_string_opt::<i32>().ok_or_else(|| Error::Column { dataset: ds.root.clone(), column: name.to_owned(), expected: "text" })?;
+    let s = col.as_string_opt::<i32>().ok_or_else(|| Error::Column {
+        dataset: ds.root.clone(),
+        column: name.to_owned(),
+        expected: "text",
+    })?;
     Ok((0..s.len()).map(|i| s.value(i)).collect())
 }
 
 fn floats(batch: &RecordBatch, name: &str, width: usize, ds: &Dataset) -> Result<Vec<f32>, Error> {
     let col = batch.column_by_name(name).ok_or_else(|| ds.no_such_column(name))?;
     let mut v = Vec::with_capacity(batch.num_rows() * width);
-    append_f32(col.as_ref(), width, &mut v).map_err(|problem| taxel_datasets::Error::Column { path: ds.root.clone(), column: name.to_owned(), problem })?;
+    append_f32(col.as_ref(), width, &mut v).map_err(|problem| taxel_datasets::Error::Column {
+        path: ds.root.clone(),
+        column: name.to_owned(),
+        problem,
+    })?;
     Ok(v)
 }
 
-fn image(col: &dyn Array, row: usize, channels: usize, name: &str, ds: &Dataset) -> Result<Vec<u8>, Error> {
-    let bytes = image_bytes(col, row).ok_or_else(|| Error::Column { dataset: ds.root.clone(), column: name.to_owned(), expected: "PNG images" })?;
-    decode_square_png(bytes, SIDE, channels).map_err(|problem| Error::Image { dataset: ds.root.clone(), column: name.to_owned(), row, problem })
+fn image(
+    col: &dyn Array,
+    row: usize,
+    channels: usize,
+    name: &str,
+    ds: &Dataset,
+) -> Result<Vec<u8>, Error> {
+    let bytes = image_bytes(col, row).ok_or_else(|| Error::Column {
+        dataset: ds.root.clone(),
+        column: name.to_owned(),
+        expected: "PNG images",
+    })?;
+    decode_square_png(bytes, SIDE, channels).map_err(|problem| Error::Image {
+        dataset: ds.root.clone(),
+        column: name.to_owned(),
+        row,
+        problem,
+    })
 }
 
 /// Every episode of an exploration dataset.
@@ -208,17 +276,41 @@ pub fn load(ds: &Dataset) -> Result<Vec<ObjectEpisode>, Error> {
         let n = b.num_rows();
         let ints = |name: &str| -> Result<Vec<i64>, Error> {
             let col = b.column_by_name(name).ok_or_else(|| ds.no_such_column(name))?;
-            Ok(col.as_primitive_opt::<Int64Type>().ok_or_else(|| Error::Column { dataset: ds.root.clone(), column: name.to_owned(), expected: "int64" })?.values().to_vec())
+            Ok(col
+                .as_primitive_opt::<Int64Type>()
+                .ok_or_else(|| Error::Column {
+                    dataset: ds.root.clone(),
+                    column: name.to_owned(),
+                    expected: "int64",
+                })?
+                .values()
+                .to_vec())
         };
         let (object, config, shape) = (ints(OBJECT_ID)?, ints(CONFIG)?, strings(&b, SHAPE, ds)?);
         let actions = strings(&b, ACTION_TYPE, ds)?;
-        let (points, tactile, ft) = (floats(&b, POINT, 2, ds)?, floats(&b, TACTILE_COLUMN, TACTILE, ds)?, floats(&b, FT, 6, ds)?);
-        let success = b.column_by_name(SUCCESS).and_then(|c| c.as_boolean_opt().cloned()).ok_or_else(|| Error::Column { dataset: ds.root.clone(), column: SUCCESS.into(), expected: "booleans" })?;
+        let (points, tactile, ft) = (
+            floats(&b, POINT, 2, ds)?,
+            floats(&b, TACTILE_COLUMN, TACTILE, ds)?,
+            floats(&b, FT, 6, ds)?,
+        );
+        let success = b
+            .column_by_name(SUCCESS)
+            .and_then(|c| c.as_boolean_opt().cloned())
+            .ok_or_else(|| Error::Column {
+                dataset: ds.root.clone(),
+                column: SUCCESS.into(),
+                expected: "booleans",
+            })?;
         let why = strings(&b, WHY, ds)?;
         let images = b.column_by_name(IMAGE).ok_or_else(|| ds.no_such_column(IMAGE))?;
         let mut explorations = Vec::with_capacity(n);
         for r in 0..n {
-            let action = ActionType::parse(actions[r]).ok_or_else(|| Error::ActionType { dataset: ds.root.clone(), episode: ep.index, frame: r, found: actions[r].to_owned() })?;
+            let action = ActionType::parse(actions[r]).ok_or_else(|| Error::ActionType {
+                dataset: ds.root.clone(),
+                episode: ep.index,
+                frame: r,
+                found: actions[r].to_owned(),
+            })?;
             explorations.push(Exploration {
                 image: image(images.as_ref(), r, 3, IMAGE, ds)?,
                 point: [points[2 * r], points[2 * r + 1]],
@@ -233,14 +325,25 @@ pub fn load(ds: &Dataset) -> Result<Vec<ObjectEpisode>, Error> {
             let mut masks = Vec::with_capacity(5);
             for column in mask_columns() {
                 let c = b.column_by_name(&column).ok_or_else(|| ds.no_such_column(&column))?;
-                masks.push(image(c.as_ref(), 0, 1, &column, ds)?.into_iter().map(|p| p > 127).collect::<Vec<bool>>());
+                masks.push(
+                    image(c.as_ref(), 0, 1, &column, ds)?
+                        .into_iter()
+                        .map(|p| p > 127)
+                        .collect::<Vec<bool>>(),
+                );
             }
             let object = masks.remove(0);
             Some(Regions { object, affordances: masks.try_into().expect("four affordance masks") })
         } else {
             None
         };
-        out.push(ObjectEpisode { object_id: object.first().copied().unwrap_or(0), shape: shape.first().map_or_else(String::new, |s| s.to_string()), config: config.first().copied().unwrap_or(0), explorations, regions });
+        out.push(ObjectEpisode {
+            object_id: object.first().copied().unwrap_or(0),
+            shape: shape.first().map_or_else(String::new, |s| s.to_string()),
+            config: config.first().copied().unwrap_or(0),
+            explorations,
+            regions,
+        });
     }
     Ok(out)
 }

@@ -29,9 +29,13 @@ pub enum Error {
     Auroc(#[from] auroc::AurocError),
     #[error("{dataset} is not from `taxel affordance synth` (its meta/taxel.json has no synth options): the search explores the test bed's objects")]
     NotSynthetic { dataset: PathBuf },
-    #[error("a search budget of {budget} leaves nothing to search after the first try (at least 2)")]
+    #[error(
+        "a search budget of {budget} leaves nothing to search after the first try (at least 2)"
+    )]
     Budget { budget: usize },
-    #[error("{dataset}: no object where a {affordance} succeeds anywhere, in training or held out")]
+    #[error(
+        "{dataset}: no object where a {affordance} succeeds anywhere, in training or held out"
+    )]
     NothingToSearch { dataset: PathBuf, affordance: &'static str },
     #[error("{dataset}: column {column} does not hold {expected}")]
     Column { dataset: PathBuf, column: String, expected: &'static str },

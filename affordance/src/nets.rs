@@ -105,18 +105,43 @@ impl AffordanceNet {
         let support = Encoder::new(&(p / "peb"), &[4, enc[0], enc[1], enc[2]]);
         let squeeze = model.attention().then(|| {
             let a = p / "attention";
-            (nn::linear(&a / "fc0", w, (w / 4).max(1), Default::default()), nn::linear(&a / "fc1", (w / 4).max(1), w, Default::default()), nn::conv2d(&a / "spatial", w, 1, 1, Default::default()))
+            (
+                nn::linear(&a / "fc0", w, (w / 4).max(1), Default::default()),
+                nn::linear(&a / "fc1", (w / 4).max(1), w, Default::default()),
+                nn::conv2d(&a / "spatial", w, 1, 1, Default::default()),
+            )
         });
         let flat = w * FEATURE_SIDE * FEATURE_SIDE;
         let image_fc = nn::linear(p / "peb_fc", flat, w, Default::default());
-        let tactile_fc = model.tactile().then(|| nn::linear(p / "tactile_fc", TACTILE as i64, w, Default::default()));
+        let tactile_fc = model
+            .tactile()
+            .then(|| nn::linear(p / "tactile_fc", TACTILE as i64, w, Default::default()));
         let ft_fc = nn::linear(p / "ft_fc", 6, w / 2, Default::default());
         let merged_in = w + if model.tactile() { w } else { 0 } + w / 2 + 4;
         let merge = nn::linear(p / "merge", merged_in, w, Default::default());
         let c = 3 * w;
         let up = Upsampler::new(&(p / "usb"), &[c, c / 2, c / 4, c / 8]);
-        let head = nn::conv2d(p / "head", c / 8, 4, 3, nn::ConvConfig { padding: 1, ..Default::default() });
-        Self { model, width, query, context, support, squeeze, image_fc, tactile_fc, ft_fc, merge, up, head }
+        let head = nn::conv2d(
+            p / "head",
+            c / 8,
+            4,
+            3,
+            nn::ConvConfig { padding: 1, ..Default::default() },
+        );
+        Self {
+            model,
+            width,
+            query,
+            context,
+            support,
+            squeeze,
+            image_fc,
+            tactile_fc,
+            ft_fc,
+            merge,
+            up,
+            head,
+        }
     }
 
     pub fn model(&self) -> Model {
@@ -129,11 +154,19 @@ impl AffordanceNet {
     pub fn forward_t(&self, query: &Tensor, s: &Support, train: bool) -> (Tensor, Option<Tensor>) {
         let b = query.size()[0];
         let (w, f) = (self.width, FEATURE_SIDE);
-        let q = self.context.iter().fold(self.query.forward_t(query, train), |h, c| c.forward(&h).relu());
+        let q = self
+            .context
+            .iter()
+            .fold(self.query.forward_t(query, train), |h, c| c.forward(&h).relu());
         let feats = self.support.forward_t(&s.images, train);
         let (attended, attention) = match &self.squeeze {
             Some((fc0, fc1, spatial)) => {
-                let channel = fc1.forward(&fc0.forward(&feats.mean_dim([2i64, 3].as_slice(), false, Kind::Float)).relu()).sigmoid();
+                let channel = fc1
+                    .forward(
+                        &fc0.forward(&feats.mean_dim([2i64, 3].as_slice(), false, Kind::Float))
+                            .relu(),
+                    )
+                    .sigmoid();
                 let weighted = &feats * channel.view([-1, w, 1, 1]);
                 let h = spatial.forward(&weighted).sigmoid();
                 let up = h.upsample_bilinear2d([SIDE as i64, SIDE as i64], false, None, None);
@@ -149,7 +182,10 @@ impl AffordanceNet {
         parts.push(s.action.shallow_clone());
         let vectors = self.merge.forward(&Tensor::cat(&parts, 1)).relu().view([b, s.n, w]);
         let success = s.success.view([b, s.n, 1]);
-        let mean = |mask: &Tensor| (&vectors * mask).sum_dim_intlist(1, false, Kind::Float) / mask.sum_dim_intlist(1, false, Kind::Float).clamp_min(1.0);
+        let mean = |mask: &Tensor| {
+            (&vectors * mask).sum_dim_intlist(1, false, Kind::Float)
+                / mask.sum_dim_intlist(1, false, Kind::Float).clamp_min(1.0)
+        };
         let (pos, neg) = (mean(&success), mean(&(1.0 - &success)));
         let tile = |v: Tensor| v.view([b, w, 1, 1]).expand([b, w, f, f], false);
         let maps = Tensor::cat(&[q, tile(pos), tile(neg)], 1);
@@ -180,7 +216,11 @@ mod tests {
             };
             let (maps, attention) = net.forward_t(&Tensor::rand([b, 3, 88, 88], opts), &s, false);
             assert_eq!(maps.size(), vec![2, 4, 88, 88], "{model:?}");
-            assert_eq!(attention.map(|a| a.size()), model.attention().then(|| vec![6, 1, 88, 88]), "{model:?}");
+            assert_eq!(
+                attention.map(|a| a.size()),
+                model.attention().then(|| vec![6, 1, 88, 88]),
+                "{model:?}"
+            );
             assert!(maps.min().double_value(&[]) > 0.0 && maps.max().double_value(&[]) < 1.0);
         }
     }

@@ -44,11 +44,20 @@ pub fn roc_png(curves: &[(Model, Roc)], path: &Path) -> Result<(), Error> {
 /// A value in [0, 1] on a dark-to-bright heat scale.
 fn heat(v: f32) -> [u8; 3] {
     let v = v.clamp(0.0, 1.0);
-    [(255.0 * (1.5 * v).min(1.0)) as u8, (255.0 * (1.5 * v - 0.5).clamp(0.0, 1.0)) as u8, (255.0 * (3.0 * v - 2.0).clamp(0.0, 1.0)) as u8]
+    [
+        (255.0 * (1.5 * v).min(1.0)) as u8,
+        (255.0 * (1.5 * v - 0.5).clamp(0.0, 1.0)) as u8,
+        (255.0 * (3.0 * v - 2.0).clamp(0.0, 1.0)) as u8,
+    ]
 }
 
 /// For the first three episodes: the first query with `n` previous explorations, as one strip.
-pub fn sample_maps(episodes: &[&ObjectEpisode], trained: &Trained, n: usize, dir: &Path) -> Result<(), Error> {
+pub fn sample_maps(
+    episodes: &[&ObjectEpisode],
+    trained: &Trained,
+    n: usize,
+    dir: &Path,
+) -> Result<(), Error> {
     let predictions = trained.predict(episodes, n);
     let mut done: Vec<usize> = Vec::new();
     for (e, q, maps) in predictions {
@@ -66,16 +75,29 @@ pub fn sample_maps(episodes: &[&ObjectEpisode], trained: &Trained, n: usize, dir
             for a in 0..4 {
                 c.put(u + ((1 + a) * (SIDE + 4)) as i64, v, heat(maps[a * SIDE * SIDE + i]));
                 if let Some(r) = &ep.regions {
-                    let g = if r.affordances[a][i] { 255 } else if r.object[i] { 90 } else { 20 };
+                    let g = if r.affordances[a][i] {
+                        255
+                    } else if r.object[i] {
+                        90
+                    } else {
+                        20
+                    };
                     c.put(u + ((5 + a) * (SIDE + 4)) as i64, v, [g, g, g]);
                 }
             }
         }
-        let marks = ep.explorations[q - n..q].iter().map(|p| (p.point, if p.success { [40, 200, 60] } else { [220, 40, 40] })).chain([(x.point, [40, 90, 255])]);
+        let marks = ep.explorations[q - n..q]
+            .iter()
+            .map(|p| (p.point, if p.success { [40, 200, 60] } else { [220, 40, 40] }))
+            .chain([(x.point, [40, 90, 255])]);
         for (point, col) in marks {
             for tile in 0..tiles {
                 for (dx, dy) in [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)] {
-                    c.put(point[0] as i64 + dx + (tile * (SIDE + 4)) as i64, point[1] as i64 + dy, col);
+                    c.put(
+                        point[0] as i64 + dx + (tile * (SIDE + 4)) as i64,
+                        point[1] as i64 + dy,
+                        col,
+                    );
                 }
             }
         }

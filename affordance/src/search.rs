@@ -14,7 +14,9 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use taxel_datasets::split::{kfold, SplitOptions};
 use taxel_datasets::Dataset;
-use taxel_env::{Action, ActionSpace, Env, ObservationPart, ObservationSpace, Policy, RandomPolicy, Step};
+use taxel_env::{
+    Action, ActionSpace, Env, ObservationPart, ObservationSpace, Policy, RandomPolicy, Step,
+};
 use taxel_offline_rl::algorithm::Algorithm;
 use taxel_offline_rl::collect::CollectOptions;
 use taxel_offline_rl::config::TrainConfig;
@@ -33,7 +35,8 @@ use crate::Error;
 pub const INTERVAL: i64 = 2;
 /// Side of the map in the state: the 88 × 88 map averaged over 4 × 4 blocks.
 pub const MAP_SIDE: usize = 22;
-const DIRECTIONS: [(i64, i64); 8] = [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)];
+const DIRECTIONS: [(i64, i64); 8] =
+    [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)];
 
 /// One object to search on: the object itself (for outcomes and touch) and the predicted map.
 pub struct SearchObject {
@@ -56,13 +59,26 @@ pub struct SearchEnv {
 }
 
 /// The exploration of `affordance` at (u, v) on `obj`: its success and touch.
-pub fn explore(obj: &SearchObject, affordance: ActionType, u: usize, v: usize, rng: &mut rand_chacha::ChaCha8Rng) -> (bool, Vec<f32>) {
+pub fn explore(
+    obj: &SearchObject,
+    affordance: ActionType,
+    u: usize,
+    v: usize,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> (bool, Vec<f32>) {
     let o = match affordance {
         ActionType::Grasp => physics::grasp(&obj.object, u, v, &obj.offsets, rng),
         push => physics::push(&obj.object, v, push, &obj.offsets, rng),
     };
     let [r0, r1, r2] = &o.readings;
-    (o.success, r2.iter().zip(r1).map(|(a, b)| a - b).chain(r1.iter().zip(r0).map(|(a, b)| a - b)).collect())
+    (
+        o.success,
+        r2.iter()
+            .zip(r1)
+            .map(|(a, b)| a - b)
+            .chain(r1.iter().zip(r0).map(|(a, b)| a - b))
+            .collect(),
+    )
 }
 
 /// The map's highest point (ties: the first).
@@ -74,7 +90,16 @@ pub fn argmax(map: &[f32]) -> (i64, i64) {
 impl SearchEnv {
     pub fn new(objects: Vec<SearchObject>, affordance: ActionType, budget: usize) -> Self {
         use rand::SeedableRng;
-        Self { objects, affordance, budget, current: 0, point: (0, 0), steps: 0, tactile_scale: 1.0, rng: rand_chacha::ChaCha8Rng::seed_from_u64(0) }
+        Self {
+            objects,
+            affordance,
+            budget,
+            current: 0,
+            point: (0, 0),
+            steps: 0,
+            tactile_scale: 1.0,
+            rng: rand_chacha::ChaCha8Rng::seed_from_u64(0),
+        }
     }
 
     fn observation(&self, tactile: &[f32]) -> Vec<f32> {
@@ -83,7 +108,10 @@ impl SearchEnv {
         let mut obs = Vec::with_capacity(MAP_SIDE * MAP_SIDE + 2 + TACTILE);
         for y in 0..MAP_SIDE {
             for x in 0..MAP_SIDE {
-                obs.push((0..b * b).map(|k| map[(y * b + k / b) * SIDE + x * b + k % b]).sum::<f32>() / (b * b) as f32);
+                obs.push(
+                    (0..b * b).map(|k| map[(y * b + k / b) * SIDE + x * b + k % b]).sum::<f32>()
+                        / (b * b) as f32,
+                );
             }
         }
         obs.extend([self.point.0 as f32 / SIDE as f32, self.point.1 as f32 / SIDE as f32]);
@@ -125,7 +153,13 @@ impl Env for SearchEnv {
         for _ in 0..64 {
             self.current = self.rng.random_range(0..self.objects.len());
             self.point = argmax(&self.objects[self.current].map);
-            let (success, tactile) = explore(&self.objects[self.current], self.affordance, self.point.0 as usize, self.point.1 as usize, &mut self.rng);
+            let (success, tactile) = explore(
+                &self.objects[self.current],
+                self.affordance,
+                self.point.0 as usize,
+                self.point.1 as usize,
+                &mut self.rng,
+            );
             if !success {
                 self.steps = 0;
                 return self.observation(&tactile);
@@ -141,12 +175,27 @@ impl Env for SearchEnv {
         let (dx, dy) = DIRECTIONS[a[0]];
         let size = a[1] as i64 + 1;
         let last = SIDE as i64 - 1;
-        self.point = ((self.point.0 + dx * size * INTERVAL).clamp(0, last), (self.point.1 + dy * size * INTERVAL).clamp(0, last));
+        self.point = (
+            (self.point.0 + dx * size * INTERVAL).clamp(0, last),
+            (self.point.1 + dy * size * INTERVAL).clamp(0, last),
+        );
         self.steps += 1;
-        let (success, tactile) = explore(&self.objects[self.current], self.affordance, self.point.0 as usize, self.point.1 as usize, &mut self.rng);
+        let (success, tactile) = explore(
+            &self.objects[self.current],
+            self.affordance,
+            self.point.0 as usize,
+            self.point.1 as usize,
+            &mut self.rng,
+        );
         // Eq. 5 with z in the denominator: the sooner, the better.
         let reward = if success { 1.0 / self.steps as f64 } else { 0.0 };
-        Ok(Step { observation: self.observation(&tactile), reward, terminated: success, truncated: false, info: Default::default() })
+        Ok(Step {
+            observation: self.observation(&tactile),
+            reward,
+            terminated: success,
+            truncated: false,
+            info: Default::default(),
+        })
     }
 }
 
@@ -192,7 +241,13 @@ impl Planner for MapArgmax {
 
     fn next(&mut self, obj: &SearchObject, _: (i64, i64), _: &[f32]) -> (i64, i64) {
         let near = |p: (i64, i64), q: &(i64, i64)| (p.0 - q.0).abs() <= 2 && (p.1 - q.1).abs() <= 2;
-        let best = (0..SIDE * SIDE).map(|i| ((i % SIDE) as i64, (i / SIDE) as i64)).filter(|p| !self.tried.iter().any(|q| near(*p, q))).max_by(|a, b| obj.map[a.1 as usize * SIDE + a.0 as usize].total_cmp(&obj.map[b.1 as usize * SIDE + b.0 as usize]));
+        let best = (0..SIDE * SIDE)
+            .map(|i| ((i % SIDE) as i64, (i / SIDE) as i64))
+            .filter(|p| !self.tried.iter().any(|q| near(*p, q)))
+            .max_by(|a, b| {
+                obj.map[a.1 as usize * SIDE + a.0 as usize]
+                    .total_cmp(&obj.map[b.1 as usize * SIDE + b.0 as usize])
+            });
         let p = best.unwrap_or((0, 0));
         self.tried.push(p);
         p
@@ -220,7 +275,8 @@ impl Planner for RandomPoint {
 
     fn next(&mut self, obj: &SearchObject, point: (i64, i64), _: &[f32]) -> (i64, i64) {
         use rand::Rng;
-        let on: Vec<usize> = (0..SIDE * SIDE).filter(|&i| obj.object.covers(i % SIDE, i / SIDE)).collect();
+        let on: Vec<usize> =
+            (0..SIDE * SIDE).filter(|&i| obj.object.covers(i % SIDE, i / SIDE)).collect();
         match on.is_empty() {
             true => point,
             false => {
@@ -252,7 +308,10 @@ impl Planner for PolicyPlanner<'_> {
             Ok(Action::Discrete(a)) if a.len() == 2 && a[0] < 8 => {
                 let (dx, dy) = DIRECTIONS[a[0]];
                 let size = a[1] as i64 + 1;
-                ((point.0 + dx * size * INTERVAL).clamp(0, last), (point.1 + dy * size * INTERVAL).clamp(0, last))
+                (
+                    (point.0 + dx * size * INTERVAL).clamp(0, last),
+                    (point.1 + dy * size * INTERVAL).clamp(0, last),
+                )
             }
             _ => point,
         }
@@ -261,29 +320,44 @@ impl Planner for PolicyPlanner<'_> {
 
 /// Each planner on every object: the first try at the map's highest point, then the planner's
 /// points, until success or `budget` explorations.
-pub fn success_curve(env: &mut SearchEnv, planner: &mut dyn Planner, budget: usize, seed: u64) -> SuccessCurve {
+pub fn success_curve(
+    env: &mut SearchEnv,
+    planner: &mut dyn Planner,
+    budget: usize,
+    seed: u64,
+) -> SuccessCurve {
     use rand::SeedableRng;
     let mut found_at: Vec<Option<usize>> = Vec::with_capacity(env.objects.len());
     for k in 0..env.objects.len() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(taxel_env::episode_seed(seed, k as u64));
+        let mut rng =
+            rand_chacha::ChaCha8Rng::seed_from_u64(taxel_env::episode_seed(seed, k as u64));
         env.current = k;
         let obj = &env.objects[k];
         planner.start(obj);
         let mut point = argmax(&obj.map);
-        let (mut success, mut tactile) = explore(obj, env.affordance, point.0 as usize, point.1 as usize, &mut rng);
+        let (mut success, mut tactile) =
+            explore(obj, env.affordance, point.0 as usize, point.1 as usize, &mut rng);
         let mut tries = 1;
         while !success && tries < budget {
             env.point = point;
             let observation = env.observation(&tactile);
             point = planner.next(&env.objects[k], point, &observation);
-            let (s, t) = explore(&env.objects[k], env.affordance, point.0 as usize, point.1 as usize, &mut rng);
+            let (s, t) = explore(
+                &env.objects[k],
+                env.affordance,
+                point.0 as usize,
+                point.1 as usize,
+                &mut rng,
+            );
             (success, tactile) = (s, t);
             tries += 1;
         }
         found_at.push(success.then_some(tries));
     }
     let n = found_at.len().max(1) as f64;
-    let within = (1..=budget).map(|k| found_at.iter().filter(|f| f.is_some_and(|t| t <= k)).count() as f64 / n).collect();
+    let within = (1..=budget)
+        .map(|k| found_at.iter().filter(|f| f.is_some_and(|t| t <= k)).count() as f64 / n)
+        .collect();
     SuccessCurve { planner: planner.name(), within }
 }
 
@@ -308,7 +382,16 @@ pub struct SearchOptions {
 
 impl Default for SearchOptions {
     fn default() -> Self {
-        Self { model: Model::Tagn, affordance: ActionType::Grasp, explorations: 1, budget: 10, logged_steps: 20_000, train_steps: 6_000, seed: 0, network: TrainOptions::default() }
+        Self {
+            model: Model::Tagn,
+            affordance: ActionType::Grasp,
+            explorations: 1,
+            budget: 10,
+            logged_steps: 20_000,
+            train_steps: 6_000,
+            seed: 0,
+            network: TrainOptions::default(),
+        }
     }
 }
 
@@ -327,19 +410,27 @@ pub struct SearchReport {
 /// Search objects of `episodes`: each one's object rebuilt from the test bed's options and its
 /// map predicted from its first `n` explorations; objects where the affordance succeeds nowhere
 /// are left out (there is nothing to find).
-fn search_objects(episodes: &[&ObjectEpisode], trained: &Trained, synth: &SynthOptions, affordance: ActionType, n: usize) -> Vec<SearchObject> {
+fn search_objects(
+    episodes: &[&ObjectEpisode],
+    trained: &Trained,
+    synth: &SynthOptions,
+    affordance: ActionType,
+    n: usize,
+) -> Vec<SearchObject> {
     let plane = SIDE * SIDE;
     let mut maps: Vec<Option<Vec<f32>>> = vec![None; episodes.len()];
     for (e, q, m) in trained.predict(episodes, n) {
         if q == n {
-            maps[e] = Some(m[affordance.index() * plane..(affordance.index() + 1) * plane].to_vec());
+            maps[e] =
+                Some(m[affordance.index() * plane..(affordance.index() + 1) * plane].to_vec());
         }
     }
     episodes
         .iter()
         .zip(maps)
         .filter_map(|(ep, map)| {
-            let (object, offsets, _) = crate::synth::instance(synth, ep.object_id as usize, ep.config as usize);
+            let (object, offsets, _) =
+                crate::synth::instance(synth, ep.object_id as usize, ep.config as usize);
             let findable = physics::region(&object, affordance).into_iter().any(|on| on);
             findable.then_some(SearchObject { object, offsets, map: map? })
         })
@@ -374,30 +465,62 @@ fn within_table(curves: &[SuccessCurve], opts: &SearchOptions, objects: usize) -
 /// Trains the affordance network on most of `ds` (a test-bed dataset), logs random searches on
 /// the training objects' maps, trains a DQN with eq. 3's summed heads offline from them, and
 /// compares it with the map-only planners on the held-out objects.
-pub fn search(ds: &Dataset, opts: &SearchOptions, run: &Path, device: Device, progress: &mut dyn FnMut(&str)) -> Result<SearchReport, Error> {
-    let synth = crate::synth::options_of(ds).ok_or_else(|| Error::NotSynthetic { dataset: ds.root.clone() })?;
+pub fn search(
+    ds: &Dataset,
+    opts: &SearchOptions,
+    run: &Path,
+    device: Device,
+    progress: &mut dyn FnMut(&str),
+) -> Result<SearchReport, Error> {
+    let synth = crate::synth::options_of(ds)
+        .ok_or_else(|| Error::NotSynthetic { dataset: ds.root.clone() })?;
     if opts.budget < 2 {
         return Err(Error::Budget { budget: opts.budget });
     }
     let episodes = exploration::load(ds)?;
-    let kf = kfold(ds, &SplitOptions { folds: 5, stratify: Some(exploration::SHAPE.to_owned()), group: None, seed: opts.seed })?;
+    let kf = kfold(
+        ds,
+        &SplitOptions {
+            folds: 5,
+            stratify: Some(exploration::SHAPE.to_owned()),
+            group: None,
+            seed: opts.seed,
+        },
+    )?;
     let (test, training) = kf.test_train(0);
-    let pick = |ids: &[u64]| ids.iter().map(|&e| &episodes[e as usize]).collect::<Vec<&ObjectEpisode>>();
+    let pick =
+        |ids: &[u64]| ids.iter().map(|&e| &episodes[e as usize]).collect::<Vec<&ObjectEpisode>>();
     let (train_eps, test_eps) = (pick(&training), pick(&test));
     std::fs::create_dir_all(run).map_err(|e| taxel_datasets::Error::io(run, e))?;
     progress(&format!("training {} for the maps", opts.model.name()));
-    let trained = train(&train_eps, opts.model, &opts.network, device, &run.join("affordance"), &mut |_, _| {})?;
+    let trained = train(
+        &train_eps,
+        opts.model,
+        &opts.network,
+        device,
+        &run.join("affordance"),
+        &mut |_, _| {},
+    )?;
     trained.export(&run.join("affordance"))?;
-    let training_objects = search_objects(&train_eps, &trained, &synth, opts.affordance, opts.explorations);
-    let test_objects = search_objects(&test_eps, &trained, &synth, opts.affordance, opts.explorations);
+    let training_objects =
+        search_objects(&train_eps, &trained, &synth, opts.affordance, opts.explorations);
+    let test_objects =
+        search_objects(&test_eps, &trained, &synth, opts.affordance, opts.explorations);
     if training_objects.is_empty() || test_objects.is_empty() {
-        return Err(Error::NothingToSearch { dataset: ds.root.clone(), affordance: opts.affordance.name() });
+        return Err(Error::NothingToSearch {
+            dataset: ds.root.clone(),
+            affordance: opts.affordance.name(),
+        });
     }
     let (n_train, n_test) = (training_objects.len(), test_objects.len());
-    progress(&format!("logging {} steps of random searches on {n_train} objects", opts.logged_steps));
+    progress(&format!(
+        "logging {} steps of random searches on {n_train} objects",
+        opts.logged_steps
+    ));
     let mut env = SearchEnv::new(training_objects, opts.affordance, opts.budget);
     let logged = run.join("logged");
-    let collect = CollectOptions { epsilon: 1.0, noise: 0.0, steps: opts.logged_steps, seed: opts.seed };
+    let collect =
+        CollectOptions { epsilon: 1.0, noise: 0.0, steps: opts.logged_steps, seed: opts.seed };
     let mut random = RandomPolicy::new(env.action_space(), opts.seed);
     taxel_offline_rl::collect::collect(&mut env, &mut random, &collect, &logged)?;
     progress(&format!("training the DQN for {} steps", opts.train_steps));
@@ -419,12 +542,30 @@ pub fn search(ds: &Dataset, opts: &SearchOptions, run: &Path, device: Device, pr
     progress("searching the held-out objects");
     let mut env = SearchEnv::new(test_objects, opts.affordance, opts.budget);
     let mut policy = ExportedPolicy::load(&dqn_run)?.in_env(&env)?;
-    let mut curves = vec![success_curve(&mut env, &mut PolicyPlanner { policy: &mut policy, name: format!("DQN on {} maps (eq. 3)", opts.model.name()) }, opts.budget, opts.seed)];
+    let mut curves = vec![success_curve(
+        &mut env,
+        &mut PolicyPlanner {
+            policy: &mut policy,
+            name: format!("DQN on {} maps (eq. 3)", opts.model.name()),
+        },
+        opts.budget,
+        opts.seed,
+    )];
     curves.push(success_curve(&mut env, &mut MapArgmax::new(), opts.budget, opts.seed));
     curves.push(success_curve(&mut env, &mut RandomPoint::new(opts.seed), opts.budget, opts.seed));
     let markdown = within_table(&curves, opts, n_test);
     taxel_datasets::output::write_file(&run.join("report.md"), markdown.as_bytes())?;
-    let report = SearchReport { run: run.to_owned(), options: opts.clone(), training_objects: n_train, test_objects: n_test, curves, markdown };
-    taxel_datasets::output::write_file(&run.join("report.json"), serde_json::to_string_pretty(&report).expect("the report serialises").as_bytes())?;
+    let report = SearchReport {
+        run: run.to_owned(),
+        options: opts.clone(),
+        training_objects: n_train,
+        test_objects: n_test,
+        curves,
+        markdown,
+    };
+    taxel_datasets::output::write_file(
+        &run.join("report.json"),
+        serde_json::to_string_pretty(&report).expect("the report serialises").as_bytes(),
+    )?;
     Ok(report)
 }

@@ -40,11 +40,20 @@ fn batches(path: &Path) -> Result<Vec<RecordBatch>, TableProblem> {
     let read = |e: &dyn std::fmt::Display| TableProblem::Read(e.to_string());
     let file = File::open(path).map_err(|e| read(&e))?;
     if path.extension().and_then(|e| e.to_str()) == Some("csv") {
-        let (schema, _) = arrow::csv::reader::Format::default().with_header(true).infer_schema(File::open(path).map_err(|e| read(&e))?, None).map_err(|e| read(&e))?;
-        let reader = arrow::csv::ReaderBuilder::new(Arc::new(schema)).with_header(true).build(file).map_err(|e| read(&e))?;
+        let (schema, _) = arrow::csv::reader::Format::default()
+            .with_header(true)
+            .infer_schema(File::open(path).map_err(|e| read(&e))?, None)
+            .map_err(|e| read(&e))?;
+        let reader = arrow::csv::ReaderBuilder::new(Arc::new(schema))
+            .with_header(true)
+            .build(file)
+            .map_err(|e| read(&e))?;
         reader.collect::<Result<_, _>>().map_err(|e| read(&e))
     } else {
-        let reader = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| read(&e))?.build().map_err(|e| read(&e))?;
+        let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+            .map_err(|e| read(&e))?
+            .build()
+            .map_err(|e| read(&e))?;
         reader.collect::<Result<_, _>>().map_err(|e| read(&e))
     }
 }
@@ -52,7 +61,12 @@ fn batches(path: &Path) -> Result<Vec<RecordBatch>, TableProblem> {
 fn column(batches: &[RecordBatch], name: &str) -> Result<Vec<ArrayRef>, TableProblem> {
     batches
         .iter()
-        .map(|b| b.column_by_name(name).cloned().ok_or_else(|| TableProblem::NoColumn { column: name.to_owned(), columns: b.schema().fields().iter().map(|f| f.name().clone()).collect() }))
+        .map(|b| {
+            b.column_by_name(name).cloned().ok_or_else(|| TableProblem::NoColumn {
+                column: name.to_owned(),
+                columns: b.schema().fields().iter().map(|f| f.name().clone()).collect(),
+            })
+        })
         .collect()
 }
 
@@ -62,23 +76,44 @@ pub fn auroc_of_table(path: &Path, score: &str, label: &str) -> Result<TableAuro
     let all = batches(path).map_err(at)?;
     let (mut scores, mut labels) = (Vec::new(), Vec::new());
     for array in column(&all, score).map_err(at)? {
-        let f = cast(&array, &DataType::Float64).map_err(|_| at(TableProblem::NotNumbers { column: score.to_owned(), dtype: array.data_type().clone() }))?;
+        let f = cast(&array, &DataType::Float64).map_err(|_| {
+            at(TableProblem::NotNumbers {
+                column: score.to_owned(),
+                dtype: array.data_type().clone(),
+            })
+        })?;
         let f = f.as_primitive::<arrow::datatypes::Float64Type>();
         if let Some(row) = (0..f.len()).find(|&r| f.is_null(r)) {
-            return Err(at(TableProblem::Null { column: score.to_owned(), row: scores.len() + row }));
+            return Err(at(TableProblem::Null {
+                column: score.to_owned(),
+                row: scores.len() + row,
+            }));
         }
         scores.extend(f.values().iter().copied());
     }
     for array in column(&all, label).map_err(at)? {
         let base = labels.len();
-        let f = cast(&array, &DataType::Float64).map_err(|_| at(TableProblem::NotNumbers { column: label.to_owned(), dtype: array.data_type().clone() }))?;
+        let f = cast(&array, &DataType::Float64).map_err(|_| {
+            at(TableProblem::NotNumbers {
+                column: label.to_owned(),
+                dtype: array.data_type().clone(),
+            })
+        })?;
         let f = f.as_primitive::<arrow::datatypes::Float64Type>();
         for r in 0..f.len() {
             match (f.is_null(r), f.value(r)) {
-                (true, _) => return Err(at(TableProblem::Null { column: label.to_owned(), row: base + r })),
+                (true, _) => {
+                    return Err(at(TableProblem::Null { column: label.to_owned(), row: base + r }))
+                }
                 (false, v) if v == 1.0 => labels.push(true),
                 (false, v) if v == 0.0 => labels.push(false),
-                (false, v) => return Err(at(TableProblem::Label { column: label.to_owned(), row: base + r, value: v.to_string() })),
+                (false, v) => {
+                    return Err(at(TableProblem::Label {
+                        column: label.to_owned(),
+                        row: base + r,
+                        value: v.to_string(),
+                    }))
+                }
             }
         }
     }

@@ -46,7 +46,17 @@ impl Default for TrainOptions {
     /// Sized to finish a five-fold run of the bundled test bed on two CPU cores in minutes; the
     /// paper's are `width = 64`, `epochs = 1000` (on a GPU).
     fn default() -> Self {
-        Self { width: 8, epochs: 20, batch_size: 64, lr: 5e-4, weight_decay: 2e-4, attention_weight: 1.0, max_support: 5, flips: false, seed: 0 }
+        Self {
+            width: 8,
+            epochs: 20,
+            batch_size: 64,
+            lr: 5e-4,
+            weight_decay: 2e-4,
+            attention_weight: 1.0,
+            max_support: 5,
+            flips: false,
+            seed: 0,
+        }
     }
 }
 
@@ -71,7 +81,11 @@ impl Normaliser {
                     sq[d] += (v as f64).powi(2) / n;
                 }
             }
-            let std = mean.iter().zip(&sq).map(|(m, s)| ((s - m * m).max(0.0).sqrt().max(1e-6)) as f32).collect();
+            let std = mean
+                .iter()
+                .zip(&sq)
+                .map(|(m, s)| ((s - m * m).max(0.0).sqrt().max(1e-6)) as f32)
+                .collect();
             (mean.into_iter().map(|m| m as f32).collect::<Vec<_>>(), std)
         };
         let (tactile_mean, tactile_std) = moments(&|i| x[i].tactile.clone(), TACTILE);
@@ -101,15 +115,26 @@ struct Frames {
 
 fn heat_map(u: f32, v: f32) -> Vec<f32> {
     let s2 = 2.0 * 3.0f32.powi(2);
-    (0..SIDE * SIDE).map(|i| (-(((i % SIDE) as f32 - u).powi(2) + ((i / SIDE) as f32 - v).powi(2)) / s2).exp()).collect()
+    (0..SIDE * SIDE)
+        .map(|i| (-(((i % SIDE) as f32 - u).powi(2) + ((i / SIDE) as f32 - v).powi(2)) / s2).exp())
+        .collect()
 }
 
 impl Frames {
     fn new(episodes: &[&ObjectEpisode], norm: &Normaliser, device: Device) -> Self {
         let n: usize = episodes.iter().map(|e| e.explorations.len()).sum();
         let px = SIDE * SIDE;
-        let (mut visual, mut tactile, mut ft) = (Vec::with_capacity(n * 4 * px), Vec::with_capacity(n * TACTILE), Vec::with_capacity(n * 6));
-        let (mut action, mut success, mut region, mut has_region) = (Vec::with_capacity(n * 4), Vec::with_capacity(n), Vec::with_capacity(n * px), Vec::with_capacity(n));
+        let (mut visual, mut tactile, mut ft) = (
+            Vec::with_capacity(n * 4 * px),
+            Vec::with_capacity(n * TACTILE),
+            Vec::with_capacity(n * 6),
+        );
+        let (mut action, mut success, mut region, mut has_region) = (
+            Vec::with_capacity(n * 4),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n * px),
+            Vec::with_capacity(n),
+        );
         let (mut points, mut starts) = (Vec::with_capacity(n), Vec::with_capacity(episodes.len()));
         for ep in episodes {
             starts.push((points.len(), ep.explorations.len()));
@@ -118,13 +143,26 @@ impl Frames {
                     visual.extend((0..px).map(|i| x.image[i * 3 + c] as f32 / 255.0));
                 }
                 visual.extend(heat_map(x.point[0], x.point[1]));
-                tactile.extend(x.tactile.iter().enumerate().map(|(d, v)| (v - norm.tactile_mean[d]) / norm.tactile_std[d]));
-                ft.extend(x.ft.iter().enumerate().map(|(d, v)| (v - norm.ft_mean[d]) / norm.ft_std[d]));
+                tactile.extend(
+                    x.tactile
+                        .iter()
+                        .enumerate()
+                        .map(|(d, v)| (v - norm.tactile_mean[d]) / norm.tactile_std[d]),
+                );
+                ft.extend(
+                    x.ft.iter().enumerate().map(|(d, v)| (v - norm.ft_mean[d]) / norm.ft_std[d]),
+                );
                 action.extend(ActionType::ALL.map(|a| if a == x.action { 1.0f32 } else { 0.0 }));
                 success.push(if x.success { 1.0f32 } else { 0.0 });
                 match &ep.regions {
                     Some(r) => {
-                        region.extend(r.affordances[x.action.index()].iter().map(|&on| if on { 1.0f32 } else { 0.0 }));
+                        region.extend(r.affordances[x.action.index()].iter().map(|&on| {
+                            if on {
+                                1.0f32
+                            } else {
+                                0.0
+                            }
+                        }));
                         has_region.push(1.0f32);
                     }
                     None => {
@@ -153,7 +191,12 @@ impl Frames {
 
     /// (query frame, its `n` previous frames) of every frame with `n` explorations before it.
     fn queries(&self, n: usize) -> Vec<(usize, Vec<usize>)> {
-        self.episodes.iter().flat_map(|&(start, len)| (n..len).map(move |q| (start + q, (start + q - n..start + q).collect()))).collect()
+        self.episodes
+            .iter()
+            .flat_map(|&(start, len)| {
+                (n..len).map(move |q| (start + q, (start + q - n..start + q).collect()))
+            })
+            .collect()
     }
 
     /// The batch of `queries`.
@@ -165,7 +208,11 @@ impl Frames {
         let n = queries.first().map_or(0, |(_, p)| p.len()) as i64;
         let flipped = |t: Tensor| {
             let t = if flip.0 { t.flip([3]) } else { t };
-            if flip.1 { t.flip([2]) } else { t }
+            if flip.1 {
+                t.flip([2])
+            } else {
+                t
+            }
         };
         let query = flipped(self.visual.index_select(0, &q).narrow(1, 0, 3));
         let support = Support {
@@ -233,7 +280,11 @@ fn at_points(maps: &Tensor, points: &[(i64, i64, i64)]) -> Tensor {
     let device = maps.device();
     let b = points.len() as i64;
     let (side, planes) = (SIDE as i64, 4 * SIDE as i64 * SIDE as i64);
-    let flat: Vec<i64> = points.iter().enumerate().map(|(i, &(u, v, c))| i as i64 * planes + c * side * side + v * side + u).collect();
+    let flat: Vec<i64> = points
+        .iter()
+        .enumerate()
+        .map(|(i, &(u, v, c))| i as i64 * planes + c * side * side + v * side + u)
+        .collect();
     maps.reshape([b * planes]).index_select(0, &Tensor::from_slice(&flat).to_device(device))
 }
 
@@ -241,17 +292,36 @@ fn at_points(maps: &Tensor, points: &[(i64, i64, i64)]) -> Tensor {
 /// action's channel) against its success, plus λ times the mean squared error of the predicted
 /// attention maps against the explorations' ground-truth regions, over the pixels of the
 /// explorations whose region is known (`known` is 1 for those).
-fn eq1_loss(maps: &Tensor, points: &[(i64, i64, i64)], labels: &Tensor, attention: Option<(Tensor, &Tensor, &Tensor)>, lambda: f64) -> Tensor {
-    let mut loss = at_points(maps, points).clamp(1e-6, 1.0 - 1e-6).binary_cross_entropy::<Tensor>(labels, None, tch::Reduction::Mean);
+fn eq1_loss(
+    maps: &Tensor,
+    points: &[(i64, i64, i64)],
+    labels: &Tensor,
+    attention: Option<(Tensor, &Tensor, &Tensor)>,
+    lambda: f64,
+) -> Tensor {
+    let mut loss = at_points(maps, points).clamp(1e-6, 1.0 - 1e-6).binary_cross_entropy::<Tensor>(
+        labels,
+        None,
+        tch::Reduction::Mean,
+    );
     if let Some((predicted, regions, known)) = attention {
         let squared = (predicted - regions).square() * known;
-        loss += squared.sum(Kind::Float) / (known.sum(Kind::Float) * (SIDE * SIDE) as f64).clamp_min(1.0) * lambda;
+        loss += squared.sum(Kind::Float)
+            / (known.sum(Kind::Float) * (SIDE * SIDE) as f64).clamp_min(1.0)
+            * lambda;
     }
     loss
 }
 
 /// Trains `model` on `episodes`, logging into `run` (config, metrics.csv, the checkpoint).
-pub fn train(episodes: &[&ObjectEpisode], model: Model, options: &TrainOptions, device: Device, run: &Path, progress: &mut dyn FnMut(usize, usize)) -> Result<Trained, Error> {
+pub fn train(
+    episodes: &[&ObjectEpisode],
+    model: Model,
+    options: &TrainOptions,
+    device: Device,
+    run: &Path,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Trained, Error> {
     let normaliser = Normaliser::fit(episodes);
     let frames = Frames::new(episodes, &normaliser, device);
     let vs = VarStore::new(device);
@@ -267,7 +337,8 @@ pub fn train(episodes: &[&ObjectEpisode], model: Model, options: &TrainOptions, 
     let mut metrics = dir.metrics(0)?;
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
     // The queries with n previous explorations, for n = 1..=max_support.
-    let pools: Vec<Vec<(usize, Vec<usize>)>> = (1..=options.max_support).map(|n| frames.queries(n)).collect();
+    let pools: Vec<Vec<(usize, Vec<usize>)>> =
+        (1..=options.max_support).map(|n| frames.queries(n)).collect();
     let per_epoch = pools.first().map_or(0, Vec::len).div_ceil(options.batch_size).max(1);
     let mut step = 0u64;
     for epoch in 0..options.epochs {
@@ -278,11 +349,22 @@ pub fn train(episodes: &[&ObjectEpisode], model: Model, options: &TrainOptions, 
             if pool.is_empty() {
                 continue;
             }
-            let chosen: Vec<(usize, Vec<usize>)> = pool.choose_multiple(&mut rng, options.batch_size).cloned().collect();
-            let flip = if options.flips { (rng.random::<bool>(), rng.random::<bool>()) } else { (false, false) };
+            let chosen: Vec<(usize, Vec<usize>)> =
+                pool.choose_multiple(&mut rng, options.batch_size).cloned().collect();
+            let flip = if options.flips {
+                (rng.random::<bool>(), rng.random::<bool>())
+            } else {
+                (false, false)
+            };
             let b = frames.batch(&chosen, flip);
             let (maps, attention) = trained.net.forward_t(&b.query, &b.support, true);
-            let loss = eq1_loss(&maps, &b.points, &b.labels, attention.map(|a| (a, &b.regions, &b.known)), options.attention_weight);
+            let loss = eq1_loss(
+                &maps,
+                &b.points,
+                &b.labels,
+                attention.map(|a| (a, &b.regions, &b.known)),
+                options.attention_weight,
+            );
             trained.opt.minimize(&loss);
             let l = loss.double_value(&[]);
             if !l.is_finite() {
@@ -294,7 +376,14 @@ pub fn train(episodes: &[&ObjectEpisode], model: Model, options: &TrainOptions, 
             examples += chosen.len();
         }
         let rate = examples as f64 / started.elapsed().as_secs_f64().max(1e-9);
-        metrics.push(epoch as u64 + 1, &[("loss", total / count.max(1) as f64), ("steps", step as f64), ("examples_per_s", rate)])?;
+        metrics.push(
+            epoch as u64 + 1,
+            &[
+                ("loss", total / count.max(1) as f64),
+                ("steps", step as f64),
+                ("examples_per_s", rate),
+            ],
+        )?;
         progress(epoch + 1, options.epochs);
     }
     dir.checkpoints().write(&mut trained, options.epochs as u64)?;
@@ -312,11 +401,16 @@ impl Trained {
         let mut out = Vec::with_capacity(queries.len());
         for chunk in queries.chunks(32) {
             let b = frames.batch(chunk, (false, false));
-            let maps = tch::no_grad(|| self.net.forward_t(&b.query, &b.support, false).0).to_device(Device::Cpu);
+            let maps = tch::no_grad(|| self.net.forward_t(&b.query, &b.support, false).0)
+                .to_device(Device::Cpu);
             let values: Vec<f32> = Vec::try_from(maps.flatten(0, -1)).expect("float maps");
             let per = 4 * SIDE * SIDE;
             for (k, (f, _)) in chunk.iter().enumerate() {
-                let e = frames.episodes.iter().rposition(|&(start, _)| start <= *f).expect("a frame of an episode");
+                let e = frames
+                    .episodes
+                    .iter()
+                    .rposition(|&(start, _)| start <= *f)
+                    .expect("a frame of an episode");
                 out.push((e, f - frames.episodes[e].0, values[k * per..(k + 1) * per].to_vec()));
             }
         }
@@ -339,9 +433,15 @@ pub struct ModelJson {
 impl Trained {
     /// Writes `model.safetensors` and `model.json` into `dir`.
     pub fn export(&self, dir: &Path) -> Result<(), Error> {
-        let weights: Vec<(String, Tensor)> = self.vs.variables().into_iter().map(|(n, t)| (n, t.to_device(Device::Cpu))).collect();
-        let staged = taxel_datasets::output::Staged::file(&dir.join("model.safetensors"), taxel_datasets::output::Existing::Replace)?;
-        Tensor::write_safetensors(&weights, staged.path()).map_err(|e| taxel_torch::Error::torch(format!("writing {}", staged.target().display()), e))?;
+        let weights: Vec<(String, Tensor)> =
+            self.vs.variables().into_iter().map(|(n, t)| (n, t.to_device(Device::Cpu))).collect();
+        let staged = taxel_datasets::output::Staged::file(
+            &dir.join("model.safetensors"),
+            taxel_datasets::output::Existing::Replace,
+        )?;
+        Tensor::write_safetensors(&weights, staged.path()).map_err(|e| {
+            taxel_torch::Error::torch(format!("writing {}", staged.target().display()), e)
+        })?;
         staged.commit()?;
         let json = ModelJson {
             format: "taxel-affordance/1".into(),
@@ -356,9 +456,13 @@ impl Trained {
                 "support_action": "[B·n, 4] one-hot: grasp, push_translate, push_cw, push_ccw",
                 "support_success": "[B·n, 1]"
             }),
-            output: "[B, 4, 88, 88] in (0, 1): one map per affordance, in the action order above".into(),
+            output: "[B, 4, 88, 88] in (0, 1): one map per affordance, in the action order above"
+                .into(),
         };
-        taxel_datasets::output::write_file(&dir.join("model.json"), serde_json::to_string_pretty(&json).expect("serialisable").as_bytes())?;
+        taxel_datasets::output::write_file(
+            &dir.join("model.json"),
+            serde_json::to_string_pretty(&json).expect("serialisable").as_bytes(),
+        )?;
         Ok(())
     }
 }
@@ -373,7 +477,11 @@ mod tests {
     fn defaults_are_the_papers() {
         let o = TrainOptions::default();
         assert_eq!((o.batch_size, o.lr, o.weight_decay, o.attention_weight), (64, 5e-4, 2e-4, 1.0));
-        assert_eq!((o.width, o.epochs, o.flips), (8, 20, false), "docs/papers.md states these deviations");
+        assert_eq!(
+            (o.width, o.epochs, o.flips),
+            (8, 20, false),
+            "docs/papers.md states these deviations"
+        );
     }
 
     /// Eq. 1 on two queries: one that succeeded where its map says 0.8, one that failed where it
@@ -393,7 +501,8 @@ mod tests {
         let predicted = Tensor::zeros([2, 1, side, side], (Kind::Float, Device::Cpu));
         let regions = Tensor::ones([2, 1, side, side], (Kind::Float, Device::Cpu));
         let known = Tensor::from_slice(&[1.0f32, 0.0]).view([-1, 1, 1, 1]);
-        let both = eq1_loss(&maps, &points, &labels, Some((predicted, &regions, &known)), 0.5).double_value(&[]);
+        let both = eq1_loss(&maps, &points, &labels, Some((predicted, &regions, &known)), 0.5)
+            .double_value(&[]);
         assert!((both - (bce + 0.5 * 1.0)).abs() < 1e-6, "{both} vs {}", bce + 0.5);
     }
 }

@@ -20,7 +20,13 @@ fn main() {
     let file = dir.path().join("bench.mcap");
     generate(&file, mb << 20);
     let tables = dir.path().join("tables");
-    ingest(std::slice::from_ref(&file), &tables, &IngestOptions { topics: None, recover: false, jobs: 2, msg_path: None }, &mut |_, _| {}).unwrap();
+    ingest(
+        std::slice::from_ref(&file),
+        &tables,
+        &IngestOptions { topics: None, recover: false, jobs: 2, msg_path: None },
+        &mut |_, _| {},
+    )
+    .unwrap();
     let spec: BuildSpec = toml::from_str(
         r#"
 fps = 100
@@ -49,7 +55,13 @@ field = "pose.position"
     let rss_before = kb("VmRSS:");
     let _ = std::fs::write("/proc/self/clear_refs", "5");
     let t = Instant::now();
-    let built = taxel_align::build(&spec, &[tables], &out, &IngestOptions { topics: None, recover: false, jobs: 1, msg_path: None }).unwrap();
+    let built = taxel_align::build(
+        &spec,
+        &[tables],
+        &out,
+        &IngestOptions { topics: None, recover: false, jobs: 1, msg_path: None },
+    )
+    .unwrap();
     let secs = t.elapsed().as_secs_f64();
     println!(
         "build (100 Hz, tactile 48 + wrench 3 + pose 3, hold): {} frames in {secs:.1} s = {:.0} frames/s, peak RSS {:.0} MB (was {:.0} MB before)",

@@ -15,13 +15,24 @@ pub struct Flags {
 }
 
 /// Episode `e` of `n_episodes` (in build order), its frames `ep`.
-pub fn episode_flags(spec: &BuildSpec, reward: Option<&mut Reward>, ep: &Frames, e: usize, n_episodes: usize, notes: &mut Vec<String>) -> Result<Flags, Error> {
+pub fn episode_flags(
+    spec: &BuildSpec,
+    reward: Option<&mut Reward>,
+    ep: &Frames,
+    e: usize,
+    n_episodes: usize,
+    notes: &mut Vec<String>,
+) -> Result<Flags, Error> {
     let n = ep.values().next().map_or(0, |(v, w)| v.len() / (*w).max(1));
     // Terminal rules: when one holds on frame k, the step k−1 → k ended the episode: frame
     // k−1 is its last, terminal, and its reward reads frame k.
     let mut end = n;
     for th in &spec.done.terminal {
-        let (v, w) = ep.get(&th.column).ok_or_else(|| Error::DoneColumn { episode: e, column: th.column.clone(), columns: ep.keys().cloned().collect() })?;
+        let (v, w) = ep.get(&th.column).ok_or_else(|| Error::DoneColumn {
+            episode: e,
+            column: th.column.clone(),
+            columns: ep.keys().cloned().collect(),
+        })?;
         for t in 0..end {
             let m = v[t * w..(t + 1) * w].iter().copied().fold(f64::NEG_INFINITY, f64::max);
             if th.above.is_some_and(|a| m > a) || th.below.is_some_and(|b| m < b) {
@@ -31,7 +42,9 @@ pub fn episode_flags(spec: &BuildSpec, reward: Option<&mut Reward>, ep: &Frames,
         }
     }
     if end == 0 {
-        notes.push(format!("episode {e}: a terminal rule holds on its first frame: it has no step and is left out"));
+        notes.push(format!(
+            "episode {e}: a terminal rule holds on its first frame: it has no step and is left out"
+        ));
     }
     let mut done = vec![false; n];
     let rewards = match reward {

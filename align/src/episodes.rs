@@ -12,11 +12,19 @@ pub struct Window {
     pub task: String,
 }
 
-pub fn windows(spec: &BuildSpec, input: &Input, notes: &mut Vec<String>) -> Result<Vec<Window>, Error> {
+pub fn windows(
+    spec: &BuildSpec,
+    input: &Input,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Window>, Error> {
     let src = input.source.display();
     match &spec.episodes {
         Episodes::Markers { topic, field, start, end, unterminated } => {
-            let refuse = |problem| Error::Markers { input: input.source.clone(), topic: topic.clone(), problem };
+            let refuse = |problem| Error::Markers {
+                input: input.source.clone(),
+                topic: topic.clone(),
+                problem,
+            };
             let mut out = Vec::new();
             let mut open: Option<(i64, String)> = None;
             for (time, text) in input.strings(topic, field, &spec.clock)? {
@@ -26,18 +34,26 @@ pub fn windows(spec: &BuildSpec, input: &Input, notes: &mut Vec<String>) -> Resu
                     }
                     open = Some((time, rest.trim().to_owned()));
                 } else if text.starts_with(end.as_str()) {
-                    let (t0, task) = open.take().ok_or_else(|| refuse(MarkerProblem::EndWithoutStart { at: time, text: text.clone() }))?;
+                    let (t0, task) = open.take().ok_or_else(|| {
+                        refuse(MarkerProblem::EndWithoutStart { at: time, text: text.clone() })
+                    })?;
                     out.push(Window { start: t0, end: time, task });
                 }
             }
             if let Some((t0, task)) = open {
                 match unterminated {
-                    Unterminated::Error => return Err(refuse(MarkerProblem::Unterminated { open: t0 })),
-                    Unterminated::Drop => notes.push(format!("{src}: the episode started at {t0} ns has no end marker: dropped")),
+                    Unterminated::Error => {
+                        return Err(refuse(MarkerProblem::Unterminated { open: t0 }))
+                    }
+                    Unterminated::Drop => notes.push(format!(
+                        "{src}: the episode started at {t0} ns has no end marker: dropped"
+                    )),
                     Unterminated::End => {
                         let mut last = t0;
                         for f in &spec.observation {
-                            last = last.max(input.times(&f.topic, &spec.clock)?.last().copied().unwrap_or(t0));
+                            last = last.max(
+                                input.times(&f.topic, &spec.clock)?.last().copied().unwrap_or(t0),
+                            );
                         }
                         notes.push(format!("{src}: the episode started at {t0} ns has no end marker: ended at the last sample ({last} ns)"));
                         out.push(Window { start: t0, end: last, task });
@@ -61,7 +77,11 @@ pub fn windows(spec: &BuildSpec, input: &Input, notes: &mut Vec<String>) -> Resu
         }
         Episodes::File { topic } => {
             let times = input.times(topic, &spec.clock)?;
-            Ok(times.first().zip(times.last()).map(|(a, b)| vec![Window { start: *a, end: *b, task: String::new() }]).unwrap_or_default())
+            Ok(times
+                .first()
+                .zip(times.last())
+                .map(|(a, b)| vec![Window { start: *a, end: *b, task: String::new() }])
+                .unwrap_or_default())
         }
     }
 }

@@ -39,31 +39,61 @@ impl Drop for Input {
 
 impl Input {
     /// `source` as topic tables; a recording is ingested first, only its `topics`.
-    pub fn open(source: &Path, index: usize, topics: &[String], options: &IngestOptions) -> Result<Self, Error> {
+    pub fn open(
+        source: &Path,
+        index: usize,
+        topics: &[String],
+        options: &IngestOptions,
+    ) -> Result<Self, Error> {
         if TopicTables::is_ingest_output(source) {
-            return Ok(Self { source: source.to_owned(), tables: TopicTables::open(source)?, scratch: None, on_log_time: Default::default() });
+            return Ok(Self {
+                source: source.to_owned(),
+                tables: TopicTables::open(source)?,
+                scratch: None,
+                on_log_time: Default::default(),
+            });
         }
         static BUILDS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
         let unique = BUILDS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let dir = std::env::temp_dir().join(format!("taxel-build-{}-{unique}-{index}", std::process::id()));
+        let dir = std::env::temp_dir()
+            .join(format!("taxel-build-{}-{unique}-{index}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        let options = IngestOptions { topics: Some(topics.to_vec()), recover: options.recover, jobs: options.jobs, msg_path: options.msg_path.clone() };
+        let options = IngestOptions {
+            topics: Some(topics.to_vec()),
+            recover: options.recover,
+            jobs: options.jobs,
+            msg_path: options.msg_path.clone(),
+        };
         ingest(&[source.to_owned()], &dir, &options, &mut |_, _| {}).map_err(|e| match e {
-            taxel_ingest::Error::NoTopic { missing, topics } => {
-                Error::NoTopic { input: source.to_owned(), nearest: nearest(&missing[0], topics.iter().map(String::as_str)), topic: missing[0].clone() }
-            }
+            taxel_ingest::Error::NoTopic { missing, topics } => Error::NoTopic {
+                input: source.to_owned(),
+                nearest: nearest(&missing[0], topics.iter().map(String::as_str)),
+                topic: missing[0].clone(),
+            },
             other => other.into(),
         })?;
         let tables = TopicTables::open(&dir);
-        let input = Self { source: source.to_owned(), tables: tables?, scratch: Some(dir), on_log_time: Default::default() };
+        let input = Self {
+            source: source.to_owned(),
+            tables: tables?,
+            scratch: Some(dir),
+            on_log_time: Default::default(),
+        };
         Ok(input)
     }
 
     /// An error of the topic tables, said of this input.
     fn named(&self, e: taxel_ingest::Error, topic: &str) -> Error {
         match e {
-            taxel_ingest::Error::NoTable { nearest, .. } => Error::NoTopic { input: self.source.clone(), topic: topic.to_owned(), nearest },
-            taxel_ingest::Error::NoTableColumn { column, nearest, .. } => Error::NoField { input: self.source.clone(), topic: topic.to_owned(), field: column, nearest },
+            taxel_ingest::Error::NoTable { nearest, .. } => {
+                Error::NoTopic { input: self.source.clone(), topic: topic.to_owned(), nearest }
+            }
+            taxel_ingest::Error::NoTableColumn { column, nearest, .. } => Error::NoField {
+                input: self.source.clone(),
+                topic: topic.to_owned(),
+                field: column,
+                nearest,
+            },
             other => other.into(),
         }
     }
@@ -87,7 +117,14 @@ impl Input {
         let clock_root = if clock == "log_time" { "log_time" } else { clock_root };
         let columns: Vec<&str> = roots.iter().copied().chain([clock_root]).collect();
         let reader = table.read(&columns, BATCH_ROWS).map_err(|e| self.named(e, topic))?;
-        Ok(Batches { reader, topic: topic.to_owned(), clock: clock.to_owned(), source: self.source.clone(), last: i64::MIN, row: 0 })
+        Ok(Batches {
+            reader,
+            topic: topic.to_owned(),
+            clock: clock.to_owned(),
+            source: self.source.clone(),
+            last: i64::MIN,
+            row: 0,
+        })
     }
 
     /// Every time of a topic (the clock column alone).
@@ -102,16 +139,30 @@ impl Input {
 
     /// The times of a topic's first batch of rows: enough to measure its rate.
     pub fn first_times(&self, topic: &str, clock: &str) -> Result<Vec<i64>, Error> {
-        Ok(self.batches(topic, &[], clock)?.next_batch()?.map(|(times, _)| times).unwrap_or_default())
+        Ok(self
+            .batches(topic, &[], clock)?
+            .next_batch()?
+            .map(|(times, _)| times)
+            .unwrap_or_default())
     }
 
     /// A text field of every row, with its time.
-    pub fn strings(&self, topic: &str, field: &str, clock: &str) -> Result<Vec<(i64, String)>, Error> {
+    pub fn strings(
+        &self,
+        topic: &str,
+        field: &str,
+        clock: &str,
+    ) -> Result<Vec<(i64, String)>, Error> {
         let mut b = self.batches(topic, &[field], clock)?;
         let mut out = Vec::new();
         while let Some((times, batch)) = b.next_batch()? {
             let col = batch.column_by_name(field).expect("projected");
-            let s = col.as_string_opt::<i32>().ok_or_else(|| Error::NotText { input: self.source.clone(), topic: topic.to_owned(), field: field.to_owned(), dtype: col.data_type().clone() })?;
+            let s = col.as_string_opt::<i32>().ok_or_else(|| Error::NotText {
+                input: self.source.clone(),
+                topic: topic.to_owned(),
+                field: field.to_owned(),
+                dtype: col.data_type().clone(),
+            })?;
             out.extend(times.into_iter().zip((0..s.len()).map(|i| s.value(i).to_owned())));
         }
         Ok(out)
@@ -119,10 +170,26 @@ impl Input {
 
     /// A cursor over the values `field` gives on `topic`, in time order.
     pub fn cursor(&self, topic: &str, field: &str, clock: &str) -> Result<Cursor, Error> {
-        let segs = path::parse(field).map_err(|problem| Error::PathSyntax { input: self.source.clone(), topic: topic.to_owned(), problem })?;
-        let Seg::Field(root) = &segs[0] else { unreachable!("parse starts every path with a field") };
+        let segs = path::parse(field).map_err(|problem| Error::PathSyntax {
+            input: self.source.clone(),
+            topic: topic.to_owned(),
+            problem,
+        })?;
+        let Seg::Field(root) = &segs[0] else {
+            unreachable!("parse starts every path with a field")
+        };
         let batches = self.batches(topic, &[root.as_str()], clock)?;
-        Ok(Cursor { batches, segs, field: field.to_owned(), times: Vec::new(), values: Vec::new(), width: None, encoder: None, pos: 0, prev: None })
+        Ok(Cursor {
+            batches,
+            segs,
+            field: field.to_owned(),
+            times: Vec::new(),
+            values: Vec::new(),
+            width: None,
+            encoder: None,
+            pos: 0,
+            prev: None,
+        })
     }
 }
 
@@ -149,10 +216,21 @@ impl Batches {
             }
             a.as_ref().and_then(timestamps)
         }
-        .ok_or_else(|| Error::Clock { input: self.source.clone(), topic: self.topic.clone(), clock: self.clock.clone() })?;
+        .ok_or_else(|| Error::Clock {
+            input: self.source.clone(),
+            topic: self.topic.clone(),
+            clock: self.clock.clone(),
+        })?;
         for (i, &t) in times.iter().enumerate() {
             if t < self.last {
-                return Err(Error::Backwards { input: self.source.clone(), topic: self.topic.clone(), row: self.row + i, time: t, last: self.last, clock: self.clock.clone() });
+                return Err(Error::Backwards {
+                    input: self.source.clone(),
+                    topic: self.topic.clone(),
+                    row: self.row + i,
+                    time: t,
+                    last: self.last,
+                    clock: self.clock.clone(),
+                });
             }
             self.last = t;
         }
@@ -184,7 +262,10 @@ impl Cursor {
         if self.width.is_none() {
             self.peek()?;
         }
-        self.given_width().ok_or_else(|| Error::NoMessages { input: self.batches.source.clone(), topic: self.batches.topic.clone() })
+        self.given_width().ok_or_else(|| Error::NoMessages {
+            input: self.batches.source.clone(),
+            topic: self.batches.topic.clone(),
+        })
     }
 
     /// Values per sample given out, once a sample has been seen.
@@ -268,10 +349,13 @@ impl Cursor {
 
 fn timestamps(a: &ArrayRef) -> Option<Vec<i64>> {
     match a.data_type() {
-        DataType::Timestamp(TimeUnit::Nanosecond, _) => Some(a.as_primitive::<arrow::datatypes::TimestampNanosecondType>().values().to_vec()),
+        DataType::Timestamp(TimeUnit::Nanosecond, _) => {
+            Some(a.as_primitive::<arrow::datatypes::TimestampNanosecondType>().values().to_vec())
+        }
         DataType::Int64 => Some(a.as_primitive::<arrow::datatypes::Int64Type>().values().to_vec()),
         DataType::Timestamp(..) => {
-            let c = arrow::compute::cast(a, &DataType::Timestamp(TimeUnit::Nanosecond, None)).ok()?;
+            let c =
+                arrow::compute::cast(a, &DataType::Timestamp(TimeUnit::Nanosecond, None)).ok()?;
             timestamps(&c)
         }
         _ => None,

@@ -49,7 +49,12 @@ pub struct Built {
 }
 
 /// Builds the dataset `out` from `inputs` (and the spec's own inputs).
-pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &IngestOptions) -> Result<Built, Error> {
+pub fn build(
+    spec: &BuildSpec,
+    inputs: &[PathBuf],
+    out: &Path,
+    ingest_options: &IngestOptions,
+) -> Result<Built, Error> {
     let inputs: Vec<PathBuf> = spec.inputs.iter().chain(inputs).cloned().collect();
     if inputs.is_empty() {
         return Err(Error::NoInputs);
@@ -66,7 +71,12 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
     for (i, source) in inputs.iter().enumerate() {
         let input = Input::open(source, i, &topics, ingest_options)?;
         if input.ingested() {
-            notes.push(format!("{}: ingested only the {} topics the spec reads: {}", source.display(), topics.len(), topics.join(", ")));
+            notes.push(format!(
+                "{}: ingested only the {} topics the spec reads: {}",
+                source.display(),
+                topics.len(),
+                topics.join(", ")
+            ));
         }
         let windows = episodes::windows(spec, &input, &mut notes)?;
         opened.push((input, windows));
@@ -88,7 +98,16 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
         }
         let mut action = match &spec.action {
             Some(a) => {
-                let f = FeatureSpec { name: "action".into(), topic: a.topic.clone(), field: a.field.clone(), dtype: spec::Dtype::Float32, resample: Resample::Hold, max_age: a.max_age, stale: Stale::Error, encode: None };
+                let f = FeatureSpec {
+                    name: "action".into(),
+                    topic: a.topic.clone(),
+                    field: a.field.clone(),
+                    dtype: spec::Dtype::Float32,
+                    resample: Resample::Hold,
+                    max_age: a.max_age,
+                    stale: Stale::Error,
+                    encode: None,
+                };
                 Some((Series::open(input, spec, &f)?, a.align))
             }
             None => None,
@@ -98,7 +117,8 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
             Some(a) if a.align == Align::Each => Some(input.times(&a.topic, &spec.clock)?),
             _ => None,
         };
-        let file_task = source.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let file_task =
+            source.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         for window in windows {
             let (mut t0, t1) = (window.start, window.end);
             let index = e;
@@ -119,7 +139,10 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
             }
             let mut ticks: Vec<i64> = match &action_times {
                 Some(times) => times.iter().copied().filter(|t| (t0..=t1).contains(t)).collect(),
-                None => (0..).map(|k| t0 + (k as f64 * step_ns).round() as i64).take_while(|&t| t <= t1).collect(),
+                None => (0..)
+                    .map(|k| t0 + (k as f64 * step_ns).round() as i64)
+                    .take_while(|&t| t <= t1)
+                    .collect(),
             };
             if let Some(limit) = spec.done.time_limit {
                 ticks.retain(|&t| (t - t0) as f64 / 1e9 <= limit);
@@ -147,11 +170,16 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
                         action_values = Some((v, a.width));
                     }
                     // Each: the ticks are the actions' own times.
-                    Align::Hold | Align::Each => action_values = Some((a.at(&ticks, source)?.0, a.width)),
+                    Align::Hold | Align::Each => {
+                        action_values = Some((a.at(&ticks, source)?.0, a.width))
+                    }
                 }
             }
             if ticks.is_empty() {
-                notes.push(format!("{}: the episode at {t0}..{t1} ns holds no tick: left out", source.display()));
+                notes.push(format!(
+                    "{}: the episode at {t0}..{t1} ns holds no tick: left out",
+                    source.display()
+                ));
                 continue;
             }
             let mut frames: Frames = IndexMap::new();
@@ -162,14 +190,18 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
                     masked.iter_mut().zip(&valid).for_each(|(m, ok)| *m |= !ok);
                 }
                 if s.flagged() {
-                    frames.insert(format!("{}.valid", s.name), (valid.iter().map(|&b| b as u8 as f64).collect(), 1));
+                    frames.insert(
+                        format!("{}.valid", s.name),
+                        (valid.iter().map(|&b| b as u8 as f64).collect(), 1),
+                    );
                 }
                 frames.insert(s.name.clone(), (v, s.width));
             }
             if let Some(a) = action_values {
                 frames.insert("action".into(), a);
             }
-            let flags = done::episode_flags(spec, reward.as_mut(), &frames, index, n_episodes, &mut notes)?;
+            let flags =
+                done::episode_flags(spec, reward.as_mut(), &frames, index, n_episodes, &mut notes)?;
             let n = flags.done.len();
             if n == 0 {
                 continue;
@@ -186,7 +218,15 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
                 writer = Some(create_writer(spec, &frames, flags.reward.is_some(), out)?);
             }
             let (w, features) = writer.as_mut().expect("created above");
-            write_episode(w, features, &frames, &flags, &task, &source.display().to_string(), index)?;
+            write_episode(
+                w,
+                features,
+                &frames,
+                &flags,
+                &task,
+                &source.display().to_string(),
+                index,
+            )?;
             reports.push(EpisodeReport {
                 input: source.display().to_string(),
                 task,
@@ -202,16 +242,31 @@ pub fn build(spec: &BuildSpec, inputs: &[PathBuf], out: &Path, ingest_options: &
     for (input, _) in &opened {
         let fallback = input.on_log_time.borrow();
         if !fallback.is_empty() {
-            notes.push(format!("{}: {} lack the clock field {:?}: read on log_time", input.source.display(), fallback.iter().cloned().collect::<Vec<_>>().join(", "), spec.clock));
+            notes.push(format!(
+                "{}: {} lack the clock field {:?}: read on log_time",
+                input.source.display(),
+                fallback.iter().cloned().collect::<Vec<_>>().join(", "),
+                spec.clock
+            ));
         }
     }
     let (mut w, _) = writer.ok_or(Error::NoFrames)?;
-    let non_causal: Vec<&str> = spec.observation.iter().filter(|f| f.resample == Resample::Linear).map(|f| f.name.as_str()).collect();
+    let non_causal: Vec<&str> = spec
+        .observation
+        .iter()
+        .filter(|f| f.resample == Resample::Linear)
+        .map(|f| f.name.as_str())
+        .collect();
     w.set_provenance("build", serde_json::json!({"spec": spec, "inputs": inputs, "non_causal_features": non_causal, "notes": &notes}));
     Ok(Built { written: w.finish()?, episodes: reports, notes })
 }
 
-fn create_writer(spec: &BuildSpec, frames: &Frames, reward: bool, out: &Path) -> Result<(DatasetWriter, IndexMap<String, Feature>), Error> {
+fn create_writer(
+    spec: &BuildSpec,
+    frames: &Frames,
+    reward: bool,
+    out: &Path,
+) -> Result<(DatasetWriter, IndexMap<String, Feature>), Error> {
     let mut features = IndexMap::new();
     for (name, (_, w)) in frames {
         let dtype = if name.ends_with(".valid") {
@@ -229,16 +284,38 @@ fn create_writer(spec: &BuildSpec, frames: &Frames, reward: bool, out: &Path) ->
     }
     features.insert("next.done".into(), Feature::new(Dtype::Bool, vec![1]));
     features.insert("next.truncated".into(), Feature::new(Dtype::Bool, vec![1]));
-    let w = DatasetWriter::create(out, DatasetSpec { fps: spec.fps, robot_type: None, features: features.clone(), record_sources: true })?;
+    let w = DatasetWriter::create(
+        out,
+        DatasetSpec {
+            fps: spec.fps,
+            robot_type: None,
+            features: features.clone(),
+            record_sources: true,
+        },
+    )?;
     Ok((w, features))
 }
 
-fn write_episode(w: &mut DatasetWriter, features: &IndexMap<String, Feature>, frames: &Frames, flags: &done::Flags, task: &str, source: &str, index: usize) -> Result<(), Error> {
+fn write_episode(
+    w: &mut DatasetWriter,
+    features: &IndexMap<String, Feature>,
+    frames: &Frames,
+    flags: &done::Flags,
+    task: &str,
+    source: &str,
+    index: usize,
+) -> Result<(), Error> {
     let mut fields = Vec::new();
     let mut arrays: Vec<ArrayRef> = Vec::new();
     let mut push = |name: &str, values: &[f64]| -> Result<(), Error> {
-        let f = features.get(name).ok_or_else(|| Error::NewColumn { episode: index, column: name.to_owned() })?;
-        let a = numeric_column(f, values).map_err(|problem| Error::Column { episode: index, column: name.to_owned(), problem })?;
+        let f = features
+            .get(name)
+            .ok_or_else(|| Error::NewColumn { episode: index, column: name.to_owned() })?;
+        let a = numeric_column(f, values).map_err(|problem| Error::Column {
+            episode: index,
+            column: name.to_owned(),
+            problem,
+        })?;
         fields.push(Field::new(name, a.data_type().clone(), false));
         arrays.push(a);
         Ok(())
@@ -252,7 +329,8 @@ fn write_episode(w: &mut DatasetWriter, features: &IndexMap<String, Feature>, fr
     let ones = |b: &[bool]| b.iter().map(|&x| if x { 1.0 } else { 0.0 }).collect::<Vec<f64>>();
     push("next.done", &ones(&flags.done))?;
     push("next.truncated", &ones(&flags.truncated))?;
-    let batch = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|source| Error::Frames { episode: index, source })?;
+    let batch = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
+        .map_err(|source| Error::Frames { episode: index, source })?;
     w.write_episode(&batch, FrameTasks::Same(task), Some(source))?;
     Ok(())
 }
@@ -316,7 +394,14 @@ pub enum Error {
     #[error("{input}: topic {topic} has no messages")]
     NoMessages { input: PathBuf, topic: String },
     #[error("{input}: topic {topic} field {field:?}: {width} values per row from row {row}, {before} before")]
-    WidthChange { input: PathBuf, topic: String, field: String, width: usize, before: usize, row: usize },
+    WidthChange {
+        input: PathBuf,
+        topic: String,
+        field: String,
+        width: usize,
+        before: usize,
+        row: usize,
+    },
     #[error("episode {episode}: no column {column:?} for the done rules; the frames hold {}", .columns.join(", "))]
     DoneColumn { episode: usize, column: String, columns: Vec<String> },
     #[error("episode {episode}: column {column}: {problem}")]

@@ -40,15 +40,26 @@ pub fn parse(path: &str) -> Result<Vec<Seg>, SyntaxError> {
             continue;
         }
         if let Some(r) = rest.strip_prefix('[') {
-            let (inside, after) = r.split_once(']').ok_or_else(|| SyntaxError::Unclosed { path: path.to_owned(), open: '[', close: ']' })?;
+            let (inside, after) = r.split_once(']').ok_or_else(|| SyntaxError::Unclosed {
+                path: path.to_owned(),
+                open: '[',
+                close: ']',
+            })?;
             segs.push(if inside.trim() == "*" {
                 Seg::All
             } else {
-                Seg::Index(inside.trim().parse().map_err(|_| SyntaxError::Index { path: path.to_owned(), inside: inside.to_owned() })?)
+                Seg::Index(inside.trim().parse().map_err(|_| SyntaxError::Index {
+                    path: path.to_owned(),
+                    inside: inside.to_owned(),
+                })?)
             });
             rest = after;
         } else if let Some(r) = rest.strip_prefix('{') {
-            let (inside, after) = r.split_once('}').ok_or_else(|| SyntaxError::Unclosed { path: path.to_owned(), open: '{', close: '}' })?;
+            let (inside, after) = r.split_once('}').ok_or_else(|| SyntaxError::Unclosed {
+                path: path.to_owned(),
+                open: '{',
+                close: '}',
+            })?;
             segs.push(Seg::Fields(inside.split(',').map(|f| f.trim().to_owned()).collect()));
             rest = after;
         } else {
@@ -125,11 +136,18 @@ pub fn extract(root: &ArrayRef, segs: &[Seg]) -> Result<Block, PathError> {
                         Seg::Fields(ns) => ns.iter().collect(),
                         _ => unreachable!(),
                     };
-                    let s = col.as_struct_opt().ok_or_else(|| PathError { at: at.clone(), problem: PathProblem::NotStruct { dtype: col.data_type().clone() } })?;
+                    let s = col.as_struct_opt().ok_or_else(|| PathError {
+                        at: at.clone(),
+                        problem: PathProblem::NotStruct { dtype: col.data_type().clone() },
+                    })?;
                     for n in names {
-                        let child = s
-                            .column_by_name(n)
-                            .ok_or_else(|| PathError { at: at.clone(), problem: PathProblem::NoField { name: n.clone(), nearest: nearest(n, field_names(s.fields())) } })?;
+                        let child = s.column_by_name(n).ok_or_else(|| PathError {
+                            at: at.clone(),
+                            problem: PathProblem::NoField {
+                                name: n.clone(),
+                                nearest: nearest(n, field_names(s.fields())),
+                            },
+                        })?;
                         next.push(child.clone());
                     }
                 }
@@ -176,7 +194,9 @@ fn seg_text(seg: &Seg) -> String {
 /// Element `i` of every list (each of the `per_row` elements of a row is a list).
 fn take_index(col: &ArrayRef, i: usize, at: &str) -> Result<ArrayRef, PathError> {
     let bad = |problem| PathError { at: at.to_owned(), problem };
-    let (offsets, values): (Vec<usize>, ArrayRef) = list_parts(col).ok_or_else(|| bad(PathProblem::NotList { seg: format!("[{i}]"), dtype: col.data_type().clone() }))?;
+    let (offsets, values): (Vec<usize>, ArrayRef) = list_parts(col).ok_or_else(|| {
+        bad(PathProblem::NotList { seg: format!("[{i}]"), dtype: col.data_type().clone() })
+    })?;
     let mut idx = Vec::with_capacity(offsets.len() - 1);
     for (r, w) in offsets.windows(2).enumerate() {
         if i >= w[1] - w[0] {
@@ -209,7 +229,9 @@ fn list_parts(col: &ArrayRef) -> Option<(Vec<usize>, ArrayRef)> {
 /// The elements of every list, which must all be as long: (values, length).
 fn flatten_list(col: &ArrayRef, per_row: usize, at: &str) -> Result<(ArrayRef, usize), PathError> {
     let bad = |problem| PathError { at: at.to_owned(), problem };
-    let (offsets, values) = list_parts(col).ok_or_else(|| bad(PathProblem::NotList { seg: "[*]".into(), dtype: col.data_type().clone() }))?;
+    let (offsets, values) = list_parts(col).ok_or_else(|| {
+        bad(PathProblem::NotList { seg: "[*]".into(), dtype: col.data_type().clone() })
+    })?;
     let lens: Vec<usize> = offsets.windows(2).map(|w| w[1] - w[0]).collect();
     let n = lens.first().copied().unwrap_or(0);
     if let Some((r, l)) = lens.iter().enumerate().find(|(_, &l)| l != n) {
@@ -219,19 +241,33 @@ fn flatten_list(col: &ArrayRef, per_row: usize, at: &str) -> Result<(ArrayRef, u
 }
 
 /// Below a struct or a list at the end of a path: its numeric leaves, depth first.
-fn leaf_columns(col: &ArrayRef, per_row: usize, at: &str) -> Result<(Vec<ArrayRef>, usize), PathError> {
+fn leaf_columns(
+    col: &ArrayRef,
+    per_row: usize,
+    at: &str,
+) -> Result<(Vec<ArrayRef>, usize), PathError> {
     match col.data_type() {
         DataType::Struct(_) => {
             let s = col.as_struct();
             let mut out = Vec::new();
             let mut k = per_row;
             for c in s.columns() {
-                if matches!(c.data_type(), DataType::Utf8 | DataType::LargeUtf8 | DataType::Binary | DataType::LargeBinary | DataType::Timestamp(..)) {
+                if matches!(
+                    c.data_type(),
+                    DataType::Utf8
+                        | DataType::LargeUtf8
+                        | DataType::Binary
+                        | DataType::LargeBinary
+                        | DataType::Timestamp(..)
+                ) {
                     continue;
                 }
                 let (cols, kk) = leaf_columns(c, per_row, at)?;
                 if !out.is_empty() && kk != k {
-                    return Err(PathError { at: at.to_owned(), problem: PathProblem::UnevenFields });
+                    return Err(PathError {
+                        at: at.to_owned(),
+                        problem: PathProblem::UnevenFields,
+                    });
                 }
                 k = kk;
                 out.extend(cols);
@@ -249,7 +285,8 @@ fn leaf_columns(col: &ArrayRef, per_row: usize, at: &str) -> Result<(Vec<ArrayRe
 /// Every value of a flat numeric column as f64 (nulls refused: never silent zeros).
 fn numbers(a: &ArrayRef, at: &str) -> Result<Vec<f64>, PathError> {
     let mut v = Vec::with_capacity(a.len());
-    taxel_datasets::columns::append_f64(a.as_ref(), 1, &mut v).map_err(|e| PathError { at: at.to_owned(), problem: e.into() })?;
+    taxel_datasets::columns::append_f64(a.as_ref(), 1, &mut v)
+        .map_err(|e| PathError { at: at.to_owned(), problem: e.into() })?;
     Ok(v)
 }
 
@@ -266,7 +303,13 @@ mod tests {
     fn parses_fields_indices_wildcards_and_groups() {
         assert_eq!(
             parse("sensors[0].forces[*].{x, y,z}").unwrap(),
-            vec![Seg::Field("sensors".into()), Seg::Index(0), Seg::Field("forces".into()), Seg::All, Seg::Fields(vec!["x".into(), "y".into(), "z".into()])]
+            vec![
+                Seg::Field("sensors".into()),
+                Seg::Index(0),
+                Seg::Field("forces".into()),
+                Seg::All,
+                Seg::Fields(vec!["x".into(), "y".into(), "z".into()])
+            ]
         );
         assert!(matches!(parse("a["), Err(SyntaxError::Unclosed { .. })));
         assert!(matches!(parse("a[x]"), Err(SyntaxError::Index { .. })));
@@ -278,10 +321,21 @@ mod tests {
     fn wildcards_interleave_per_element() {
         let xs = Arc::new(Float32Array::from(vec![1.0, 2.0, 3.0, 4.0]));
         let ys = Arc::new(Float32Array::from(vec![10.0, 20.0, 30.0, 40.0]));
-        let item = StructArray::from(vec![(Arc::new(Field::new("x", DataType::Float32, false)), xs as ArrayRef), (Arc::new(Field::new("y", DataType::Float32, false)), ys as ArrayRef)]);
+        let item = StructArray::from(vec![
+            (Arc::new(Field::new("x", DataType::Float32, false)), xs as ArrayRef),
+            (Arc::new(Field::new("y", DataType::Float32, false)), ys as ArrayRef),
+        ]);
         let field = Arc::new(Field::new("item", item.data_type().clone(), false));
-        let list = ListArray::new(field, arrow::buffer::OffsetBuffer::from_lengths([2, 2]), Arc::new(item), None);
-        let root: ArrayRef = Arc::new(StructArray::from(vec![(Arc::new(Field::new("v", list.data_type().clone(), false)), Arc::new(list) as ArrayRef)]));
+        let list = ListArray::new(
+            field,
+            arrow::buffer::OffsetBuffer::from_lengths([2, 2]),
+            Arc::new(item),
+            None,
+        );
+        let root: ArrayRef = Arc::new(StructArray::from(vec![(
+            Arc::new(Field::new("v", list.data_type().clone(), false)),
+            Arc::new(list) as ArrayRef,
+        )]));
         let b = extract(&root, &parse("v[*].{x,y}").unwrap()).unwrap();
         assert_eq!((b.width, b.values), (4, vec![1.0, 10.0, 2.0, 20.0, 3.0, 30.0, 4.0, 40.0]));
         let b = extract(&root, &parse("v[1].y").unwrap()).unwrap();
@@ -289,7 +343,10 @@ mod tests {
         let b = extract(&root, &parse("v").unwrap()).unwrap();
         assert_eq!(b.width, 4, "a list of structs at the end: every number below it");
         let e = extract(&root, &parse("v[*].w").unwrap()).unwrap_err();
-        assert!(matches!(&e.problem, PathProblem::NoField { nearest, .. } if nearest[0] == "x"), "{e}");
+        assert!(
+            matches!(&e.problem, PathProblem::NoField { nearest, .. } if nearest[0] == "x"),
+            "{e}"
+        );
         let e = extract(&root, &parse("v[2]").unwrap()).unwrap_err();
         assert!(matches!(e.problem, PathProblem::PastEnd { index: 2, len: 2, row: 0 }), "{e}");
     }

@@ -21,17 +21,35 @@ impl SourceEncoder {
     /// The value and its flag.
     pub const WIDTH: usize = 2;
 
-    fn open(input: &Input, spec: &BuildSpec, f: &FeatureSpec, encode: Encode) -> Result<Self, Error> {
+    fn open(
+        input: &Input,
+        spec: &BuildSpec,
+        f: &FeatureSpec,
+        encode: Encode,
+    ) -> Result<Self, Error> {
         let Encode::FftSlip { window, cutoff_hz, rate_hz } = encode;
         let times = input.first_times(&f.topic, &spec.clock)?;
-        let measured = measured_rate(&times).ok_or_else(|| Error::NoRate { input: input.source.clone(), topic: f.topic.clone(), samples: times.len() })?;
+        let measured = measured_rate(&times).ok_or_else(|| Error::NoRate {
+            input: input.source.clone(),
+            topic: f.topic.clone(),
+            samples: times.len(),
+        })?;
         if let Some(stated) = rate_hz {
             if (measured - stated).abs() > 0.05 * stated {
-                return Err(Error::EncodeRate { input: input.source.clone(), topic: f.topic.clone(), measured, stated });
+                return Err(Error::EncodeRate {
+                    input: input.source.clone(),
+                    topic: f.topic.clone(),
+                    measured,
+                    stated,
+                });
             }
         }
         let params = SlipParams { window, rate_hz: rate_hz.unwrap_or(measured), cutoff_hz };
-        let slip = SourceSlip::new(params).map_err(|source| Error::Encode { input: input.source.clone(), feature: f.name.clone(), source })?;
+        let slip = SourceSlip::new(params).map_err(|source| Error::Encode {
+            input: input.source.clone(),
+            feature: f.name.clone(),
+            source,
+        })?;
         Ok(Self { slip })
     }
 
@@ -80,7 +98,16 @@ impl Series {
         // An empty topic says so here, encoded or not; an encoded feature is its value alone.
         let width = cursor.width()?;
         let width = if f.encode.is_some() { 1 } else { width };
-        Ok(Self { name: f.name.clone(), cursor, width, resample: f.resample, max_age_ns: f.max_age.map(|a| (a * 1e9) as i64), stale: f.stale, encoded: f.encode.is_some(), last: None })
+        Ok(Self {
+            name: f.name.clone(),
+            cursor,
+            width,
+            resample: f.resample,
+            max_age_ns: f.max_age.map(|a| (a * 1e9) as i64),
+            stale: f.stale,
+            encoded: f.encode.is_some(),
+            last: None,
+        })
     }
 
     /// Whether the feature has a `.valid` column: masked staleness or an encoding's warm-up.
@@ -96,7 +123,9 @@ impl Series {
         Ok(match self.resample {
             Resample::Hold => prev.map(|(t, v)| (v, tick - t)),
             Resample::Nearest => match (prev, self.cursor.peek()?) {
-                (Some((tb, _)), Some(tn)) if tn - tick < tick - tb => Some((self.cursor.next_values().to_vec(), tn - tick)),
+                (Some((tb, _)), Some(tn)) if tn - tick < tick - tb => {
+                    Some((self.cursor.next_values().to_vec(), tn - tick))
+                }
                 (Some((tb, v)), _) => Some((v, tick - tb)),
                 (None, Some(tn)) => Some((self.cursor.next_values().to_vec(), tn - tick)),
                 (None, None) => None,
@@ -107,7 +136,10 @@ impl Series {
                     Some(tn) => {
                         let w = (tick - tb) as f64 / (tn - tb) as f64;
                         let vn = self.cursor.next_values();
-                        Some((vb.iter().zip(vn).map(|(a, b)| a + (b - a) * w).collect(), (tick - tb).max(tn - tick)))
+                        Some((
+                            vb.iter().zip(vn).map(|(a, b)| a + (b - a) * w).collect(),
+                            (tick - tb).max(tn - tick),
+                        ))
                     }
                     None => None,
                 },
@@ -140,7 +172,12 @@ impl Series {
                             None => Staleness::NoSample,
                             Some(a) => Staleness::Old { age_s: a as f64 / 1e9 },
                         };
-                        return Err(Error::Stale { input: input.to_owned(), feature: self.name.clone(), tick, why });
+                        return Err(Error::Stale {
+                            input: input.to_owned(),
+                            feature: self.name.clone(),
+                            tick,
+                            why,
+                        });
                     }
                     valid[k] = false;
                     if let Some(v) = &self.last {

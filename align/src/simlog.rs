@@ -23,7 +23,12 @@ pub struct SimImport {
 }
 
 /// Imports the log at `src` into `out`, with rewards from `reward` when given.
-pub fn import(src: &Path, out: &Path, opts: &SimOptions, reward: Option<&RewardSpec>) -> Result<SimImport, Error> {
+pub fn import(
+    src: &Path,
+    out: &Path,
+    opts: &SimOptions,
+    reward: Option<&RewardSpec>,
+) -> Result<SimImport, Error> {
     let Some(spec) = reward else {
         return Ok(SimImport { imported: simlog::import(src, out, opts)?, relabelled: None });
     };

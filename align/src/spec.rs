@@ -215,7 +215,8 @@ pub struct Threshold {
 impl BuildSpec {
     pub fn read(path: &Path) -> Result<Self, Error> {
         let text = std::fs::read_to_string(path).map_err(|e| taxel_datasets::Error::io(path, e))?;
-        let spec: Self = toml::from_str(&text).map_err(|source| Error::Spec { path: path.to_owned(), source })?;
+        let spec: Self = toml::from_str(&text)
+            .map_err(|source| Error::Spec { path: path.to_owned(), source })?;
         if spec.fps == 0 {
             return Err(Error::ZeroFps { path: path.to_owned() });
         }
@@ -225,10 +226,14 @@ impl BuildSpec {
     /// Every topic the spec reads: the episode topic, the observations' and the action's.
     pub fn topics(&self) -> Vec<String> {
         let episodes = match &self.episodes {
-            Episodes::Markers { topic, .. } | Episodes::Gap { topic, .. } | Episodes::File { topic } => topic,
+            Episodes::Markers { topic, .. }
+            | Episodes::Gap { topic, .. }
+            | Episodes::File { topic } => topic,
         };
         let mut topics = vec![episodes.clone()];
-        for t in self.observation.iter().map(|f| &f.topic).chain(self.action.iter().map(|a| &a.topic)) {
+        for t in
+            self.observation.iter().map(|f| &f.topic).chain(self.action.iter().map(|a| &a.topic))
+        {
             if !topics.contains(t) {
                 topics.push(t.clone());
             }

@@ -24,7 +24,10 @@ const EPISODE: usize = 1000;
 
 fn proc_status_kb(key: &str) -> u64 {
     let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    s.lines().find_map(|l| l.strip_prefix(key)).and_then(|v| v.split_whitespace().next()?.parse().ok()).unwrap_or(0)
+    s.lines()
+        .find_map(|l| l.strip_prefix(key))
+        .and_then(|v| v.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0)
 }
 
 fn reset_peak() {
@@ -51,7 +54,11 @@ fn generate(out: &Path, frames: usize, salt: u32) {
         x ^= x << 5;
         (x as f32 / u32::MAX as f32) * 2.0 - 1.0
     };
-    let fields: Vec<Field> = spec.features.iter().map(|(n, f)| Field::new(n, taxel_datasets::columns::arrow_type(f).unwrap(), true)).collect();
+    let fields: Vec<Field> = spec
+        .features
+        .iter()
+        .map(|(n, f)| Field::new(n, taxel_datasets::columns::arrow_type(f).unwrap(), true))
+        .collect();
     let schema = Arc::new(Schema::new(fields));
     for e in 0..frames.div_ceil(EPISODE) {
         let n = EPISODE.min(frames - e * EPISODE);
@@ -59,12 +66,15 @@ fn generate(out: &Path, frames: usize, salt: u32) {
             let values = Float32Array::from_iter_values((0..n * width).map(|_| next()));
             wrap_rows(&spec.features[name], Arc::new(values)).unwrap()
         };
-        let batch = RecordBatch::try_new(schema.clone(), vec![
-            col("observation.state", OBS, &mut next),
-            col("action", ACT, &mut next),
-            col("next.reward", 1, &mut next),
-            Arc::new(BooleanArray::from_iter((0..n).map(|t| Some(t + 1 == n)))),
-        ])
+        let batch = RecordBatch::try_new(
+            schema.clone(),
+            vec![
+                col("observation.state", OBS, &mut next),
+                col("action", ACT, &mut next),
+                col("next.reward", 1, &mut next),
+                Arc::new(BooleanArray::from_iter((0..n).map(|t| Some(t + 1 == n)))),
+            ],
+        )
         .unwrap();
         w.write_episode(&batch, FrameTasks::Same("bench"), None).unwrap();
     }
@@ -72,25 +82,48 @@ fn generate(out: &Path, frames: usize, salt: u32) {
 }
 
 fn dir_bytes(p: &Path) -> u64 {
-    std::fs::read_dir(p).unwrap().flatten().map(|e| if e.file_type().unwrap().is_dir() { dir_bytes(&e.path()) } else { e.metadata().unwrap().len() }).sum()
+    std::fs::read_dir(p)
+        .unwrap()
+        .flatten()
+        .map(|e| {
+            if e.file_type().unwrap().is_dir() {
+                dir_bytes(&e.path())
+            } else {
+                e.metadata().unwrap().len()
+            }
+        })
+        .sum()
 }
 
 fn main() {
     // `cargo bench` passes --bench; nothing else is taken from the command line.
-    let frames: usize = std::env::var("TAXEL_BENCH_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(10_000_000);
-    let tmp = tempfile::tempdir_in(std::env::var("TAXEL_BENCH_DIR").unwrap_or_else(|_| std::env::temp_dir().display().to_string())).unwrap();
+    let frames: usize =
+        std::env::var("TAXEL_BENCH_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(10_000_000);
+    let tmp = tempfile::tempdir_in(
+        std::env::var("TAXEL_BENCH_DIR")
+            .unwrap_or_else(|_| std::env::temp_dir().display().to_string()),
+    )
+    .unwrap();
 
     let big = tmp.path().join("big");
     let t = Instant::now();
     generate(&big, frames, 1);
     let secs = t.elapsed().as_secs_f64();
-    println!("write: {frames} frames ({:.0} MB on disk) in {secs:.1} s = {:.2} M frames/s", dir_bytes(&big) as f64 / 1e6, frames as f64 / secs / 1e6);
+    println!(
+        "write: {frames} frames ({:.0} MB on disk) in {secs:.1} s = {:.2} M frames/s",
+        dir_bytes(&big) as f64 / 1e6,
+        frames as f64 / secs / 1e6
+    );
 
     reset_peak();
     let t = Instant::now();
     let ds = Dataset::open(&big).unwrap();
     let transitions = Transitions::load(&ds, &["observation.state"], "action").unwrap();
-    let loaded_mb = (transitions.obs.data.len() + transitions.action.data.len() + transitions.reward.len()) as f64 * 4.0 / 1e6;
+    let loaded_mb = (transitions.obs.data.len()
+        + transitions.action.data.len()
+        + transitions.reward.len()) as f64
+        * 4.0
+        / 1e6;
     println!(
         "open + load: {:.1} s, {} transitions, columns {loaded_mb:.0} MB, peak RSS {:.0} MB",
         t.elapsed().as_secs_f64(),
@@ -117,7 +150,10 @@ fn main() {
     drop(ds);
 
     // Two datasets of about 1 GB each (3.5 M frames of 64 + 3 + 1 floats).
-    let merge_frames: usize = std::env::var("TAXEL_BENCH_MERGE_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(3_500_000);
+    let merge_frames: usize = std::env::var("TAXEL_BENCH_MERGE_FRAMES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(3_500_000);
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
     generate(&a, merge_frames, 2);
     generate(&b, merge_frames, 3);
@@ -125,7 +161,9 @@ fn main() {
     reset_peak();
     let t = Instant::now();
     let sources = vec![Source { tag: "a".into(), path: a }, Source { tag: "b".into(), path: b }];
-    let report = merge(&sources, &tmp.path().join("merged"), &MergeOptions::default(), &mut |_, _| {}).unwrap();
+    let report =
+        merge(&sources, &tmp.path().join("merged"), &MergeOptions::default(), &mut |_, _| {})
+            .unwrap();
     let secs = t.elapsed().as_secs_f64();
     println!(
         "merge: {input_mb:.0} MB of input, {} frames in {secs:.1} s ({:.0} MB/s), peak RSS {:.0} MB",

@@ -3,12 +3,15 @@
 use std::ops::Range;
 use std::sync::Arc;
 
-use arrow::array::{
-    Array, ArrayRef, AsArray, BooleanArray, FixedSizeListArray, Float32Array, Float64Array, Int32Array,
-    Int64Array,
-};
 use arrow::array::RecordBatch;
-use arrow::datatypes::{DataType, Field, Fields, Schema, Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type, UInt16Type, UInt32Type, UInt64Type, UInt8Type};
+use arrow::array::{
+    Array, ArrayRef, AsArray, BooleanArray, FixedSizeListArray, Float32Array, Float64Array,
+    Int32Array, Int64Array,
+};
+use arrow::datatypes::{
+    DataType, Field, Fields, Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type,
+    Schema, UInt16Type, UInt32Type, UInt64Type, UInt8Type,
+};
 
 use indexmap::IndexMap;
 
@@ -30,7 +33,10 @@ impl<'a> ColumnPart<'a> {
         let (column, inside) = name.strip_suffix(']')?.rsplit_once('[')?;
         let bound = |b: &str| b.trim().parse::<usize>().ok();
         let (start, end) = match inside.split_once(':') {
-            Some((a, b)) => (if a.trim().is_empty() { 0 } else { bound(a)? }, if b.trim().is_empty() { None } else { Some(bound(b)?) }),
+            Some((a, b)) => (
+                if a.trim().is_empty() { 0 } else { bound(a)? },
+                if b.trim().is_empty() { None } else { Some(bound(b)?) },
+            ),
             None => bound(inside).map(|i| (i, Some(i + 1)))?,
         };
         Some(Self { column, start, end })
@@ -88,7 +94,10 @@ fn scalar_type(dtype: Dtype) -> Option<DataType> {
 }
 
 pub fn image_fields() -> Fields {
-    Fields::from(vec![Field::new("bytes", DataType::Binary, true), Field::new("path", DataType::Utf8, true)])
+    Fields::from(vec![
+        Field::new("bytes", DataType::Binary, true),
+        Field::new("path", DataType::Utf8, true),
+    ])
 }
 
 /// The Arrow type a feature is written as: shape (1,) as a scalar column, (N,) as a fixed-size
@@ -100,7 +109,9 @@ pub fn arrow_type(feature: &Feature) -> Result<DataType, ColumnError> {
     let scalar = scalar_type(feature.dtype).ok_or(ColumnError::Video)?;
     match feature.shape.as_slice() {
         [1] => Ok(scalar),
-        [n] if feature.dtype != Dtype::String => Ok(DataType::FixedSizeList(element_field(scalar), *n as i32)),
+        [n] if feature.dtype != Dtype::String => {
+            Ok(DataType::FixedSizeList(element_field(scalar), *n as i32))
+        }
         shape => Err(ColumnError::Shape { dtype: feature.dtype, shape: shape.to_vec() }),
     }
 }
@@ -113,7 +124,9 @@ pub fn type_matches(feature: &Feature, found: &DataType) -> bool {
         (DataType::FixedSizeList(e, _), DataType::FixedSizeList(f, _)) if feature.width() > 0 => {
             e.data_type() == f.data_type() && expected_len(found) == Some(feature.width())
         }
-        (DataType::FixedSizeList(e, _), DataType::List(f) | DataType::LargeList(f)) => e.data_type() == f.data_type(),
+        (DataType::FixedSizeList(e, _), DataType::List(f) | DataType::LargeList(f)) => {
+            e.data_type() == f.data_type()
+        }
         (DataType::Struct(_), DataType::Struct(f)) => {
             f.iter().any(|x| x.name() == "bytes") && f.iter().any(|x| x.name() == "path")
         }
@@ -140,7 +153,11 @@ pub fn append_f32(array: &dyn Array, width: usize, out: &mut Vec<f32>) -> Result
     append_values(array, width, &mut |v| out.push(v as f32))
 }
 
-fn append_values(array: &dyn Array, width: usize, push: &mut dyn FnMut(f64)) -> Result<(), ColumnError> {
+fn append_values(
+    array: &dyn Array,
+    width: usize,
+    push: &mut dyn FnMut(f64),
+) -> Result<(), ColumnError> {
     if array.null_count() > 0 {
         return Err(ColumnError::Nulls { count: array.null_count() });
     }
@@ -182,17 +199,39 @@ fn append_flat(array: &dyn Array, push: &mut dyn FnMut(f64)) -> Result<(), Colum
         return Err(ColumnError::Nulls { count: array.null_count() });
     }
     match array.data_type() {
-        DataType::Float32 => array.as_primitive::<Float32Type>().values().iter().for_each(|&v| push(v as f64)),
-        DataType::Float64 => array.as_primitive::<Float64Type>().values().iter().for_each(|&v| push(v)),
-        DataType::Int64 => array.as_primitive::<Int64Type>().values().iter().for_each(|&v| push(v as f64)),
-        DataType::Int32 => array.as_primitive::<Int32Type>().values().iter().for_each(|&v| push(v as f64)),
-        DataType::Int16 => array.as_primitive::<Int16Type>().values().iter().for_each(|&v| push(v as f64)),
-        DataType::Int8 => array.as_primitive::<Int8Type>().values().iter().for_each(|&v| push(v as f64)),
-        DataType::UInt64 => array.as_primitive::<UInt64Type>().values().iter().for_each(|&v| push(v as f64)),
-        DataType::UInt32 => array.as_primitive::<UInt32Type>().values().iter().for_each(|&v| push(v as f64)),
-        DataType::UInt16 => array.as_primitive::<UInt16Type>().values().iter().for_each(|&v| push(v as f64)),
-        DataType::UInt8 => array.as_primitive::<UInt8Type>().values().iter().for_each(|&v| push(v as f64)),
-        DataType::Boolean => array.as_boolean().iter().for_each(|v| push(if v == Some(true) { 1.0 } else { 0.0 })),
+        DataType::Float32 => {
+            array.as_primitive::<Float32Type>().values().iter().for_each(|&v| push(v as f64))
+        }
+        DataType::Float64 => {
+            array.as_primitive::<Float64Type>().values().iter().for_each(|&v| push(v))
+        }
+        DataType::Int64 => {
+            array.as_primitive::<Int64Type>().values().iter().for_each(|&v| push(v as f64))
+        }
+        DataType::Int32 => {
+            array.as_primitive::<Int32Type>().values().iter().for_each(|&v| push(v as f64))
+        }
+        DataType::Int16 => {
+            array.as_primitive::<Int16Type>().values().iter().for_each(|&v| push(v as f64))
+        }
+        DataType::Int8 => {
+            array.as_primitive::<Int8Type>().values().iter().for_each(|&v| push(v as f64))
+        }
+        DataType::UInt64 => {
+            array.as_primitive::<UInt64Type>().values().iter().for_each(|&v| push(v as f64))
+        }
+        DataType::UInt32 => {
+            array.as_primitive::<UInt32Type>().values().iter().for_each(|&v| push(v as f64))
+        }
+        DataType::UInt16 => {
+            array.as_primitive::<UInt16Type>().values().iter().for_each(|&v| push(v as f64))
+        }
+        DataType::UInt8 => {
+            array.as_primitive::<UInt8Type>().values().iter().for_each(|&v| push(v as f64))
+        }
+        DataType::Boolean => {
+            array.as_boolean().iter().for_each(|v| push(if v == Some(true) { 1.0 } else { 0.0 }))
+        }
         other => return Err(ColumnError::NotNumeric { dtype: other.clone() }),
     }
     Ok(())
@@ -201,7 +240,9 @@ fn append_flat(array: &dyn Array, push: &mut dyn FnMut(f64)) -> Result<(), Colum
 /// Builds the column of a numeric feature from row-major f64 values.
 pub fn numeric_column(feature: &Feature, values: &[f64]) -> Result<ArrayRef, ColumnError> {
     let scalar: ArrayRef = match feature.dtype {
-        Dtype::Float32 => Arc::new(Float32Array::from_iter_values(values.iter().map(|&v| v as f32))),
+        Dtype::Float32 => {
+            Arc::new(Float32Array::from_iter_values(values.iter().map(|&v| v as f32)))
+        }
         Dtype::Float64 => Arc::new(Float64Array::from_iter_values(values.iter().copied())),
         Dtype::Int64 => Arc::new(Int64Array::from_iter_values(values.iter().map(|&v| v as i64))),
         Dtype::Int32 => Arc::new(Int32Array::from_iter_values(values.iter().map(|&v| v as i32))),
@@ -214,19 +255,26 @@ pub fn numeric_column(feature: &Feature, values: &[f64]) -> Result<ArrayRef, Col
 /// Wraps a flat value array into the feature's column shape (scalar or fixed-size list).
 pub fn wrap_rows(feature: &Feature, flat: ArrayRef) -> Result<ArrayRef, ColumnError> {
     match arrow_type(feature)? {
-        DataType::FixedSizeList(field, n) => Ok(Arc::new(FixedSizeListArray::try_new(field, n, flat, None)?)),
+        DataType::FixedSizeList(field, n) => {
+            Ok(Arc::new(FixedSizeListArray::try_new(field, n, flat, None)?))
+        }
         _ => Ok(flat),
     }
 }
 
 /// One episode's frames as a batch: every column flat (row-major values), shaped as its
 /// feature in `features` says (a scalar column, or a fixed-size list per row).
-pub fn frames(features: &IndexMap<String, Feature>, columns: Vec<(String, ArrayRef)>) -> Result<RecordBatch, crate::Error> {
+pub fn frames(
+    features: &IndexMap<String, Feature>,
+    columns: Vec<(String, ArrayRef)>,
+) -> Result<RecordBatch, crate::Error> {
     let mut fields = Vec::with_capacity(columns.len());
     let mut arrays = Vec::with_capacity(columns.len());
     for (name, flat) in columns {
-        let feature = features.get(&name).ok_or_else(|| crate::Error::NotAFeature { name: name.clone() })?;
-        let array = wrap_rows(feature, flat).map_err(|problem| crate::Error::Feature { name: name.clone(), problem })?;
+        let feature =
+            features.get(&name).ok_or_else(|| crate::Error::NotAFeature { name: name.clone() })?;
+        let array = wrap_rows(feature, flat)
+            .map_err(|problem| crate::Error::Feature { name: name.clone(), problem })?;
         fields.push(Field::new(name, array.data_type().clone(), false));
         arrays.push(array);
     }
@@ -254,9 +302,13 @@ pub fn encode_png(pixels: &[u8], width: usize, height: usize, channels: usize) -
 
 /// A PNG of `channels` 8-bit channels: its pixels (rows of width × channels bytes), width and
 /// height.
-pub fn decode_png(bytes: &[u8], channels: usize) -> Result<(Vec<u8>, usize, usize), crate::ImageError> {
+pub fn decode_png(
+    bytes: &[u8],
+    channels: usize,
+) -> Result<(Vec<u8>, usize, usize), crate::ImageError> {
     use crate::ImageError;
-    let mut reader = png::Decoder::new(std::io::Cursor::new(bytes)).read_info().map_err(ImageError::NotPng)?;
+    let mut reader =
+        png::Decoder::new(std::io::Cursor::new(bytes)).read_info().map_err(ImageError::NotPng)?;
     let mut buf = vec![0; reader.output_buffer_size().ok_or(ImageError::TooLarge)?];
     let frame = reader.next_frame(&mut buf).map_err(ImageError::NotPng)?;
     let found = frame.color_type.samples();

@@ -44,16 +44,29 @@ pub fn filter(
             m.next();
         }
         if any {
-            copy_episode(ds, ep.index, frames_only.then_some(keep.as_slice()), &mut writer, ep.source.as_deref())?;
+            copy_episode(
+                ds,
+                ep.index,
+                frames_only.then_some(keep.as_slice()),
+                &mut writer,
+                ep.source.as_deref(),
+            )?;
         }
         on_episode(ep.index + 1, ds.info.total_episodes);
     }
-    writer.set_provenance("filter", json!({
-        "input": ds.root.display().to_string(),
-        "predicate": predicate,
-        "frames_only": frames_only,
-        "input_provenance": ds.provenance(),
-    }));
+    writer.set_provenance(
+        "filter",
+        json!({
+            "input": ds.root.display().to_string(),
+            "predicate": predicate,
+            "frames_only": frames_only,
+            "input_provenance": ds.provenance(),
+        }),
+    );
     let written = writer.finish()?;
-    Ok(FilterReport { written, episodes_in: ds.info.total_episodes, frames_in: ds.info.total_frames })
+    Ok(FilterReport {
+        written,
+        episodes_in: ds.info.total_episodes,
+        frames_in: ds.info.total_frames,
+    })
 }

@@ -31,7 +31,12 @@ fn pair(text: &str) -> Result<(&str, &str), Error> {
 pub fn sources(inputs: &[PathBuf], tags: &[String]) -> Result<Vec<Source>, Error> {
     let mut sources: Vec<Source> = inputs
         .iter()
-        .map(|p| Source { tag: p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned()), path: p.clone() })
+        .map(|p| Source {
+            tag: p
+                .file_name()
+                .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned()),
+            path: p.clone(),
+        })
         .collect();
     let mut tagged = vec![false; sources.len()];
     for t in tags {
@@ -65,7 +70,9 @@ pub fn parse_mix(shares: &[String]) -> Result<Option<Vec<(String, f64)>>, Error>
         .iter()
         .map(|m| {
             let (tag, p) = pair(m)?;
-            let share = p.parse::<f64>().map_err(|_| Error::MixNumber { tag: tag.to_owned(), text: p.to_owned() })?;
+            let share = p
+                .parse::<f64>()
+                .map_err(|_| Error::MixNumber { tag: tag.to_owned(), text: p.to_owned() })?;
             Ok((tag.to_owned(), share))
         })
         .collect::<Result<_, Error>>()?;
@@ -101,21 +108,34 @@ pub struct MergeReport {
 /// Refuses inputs a learner could not train on together, naming the first difference.
 pub fn check_compatible(a: (&str, &Dataset), b: (&str, &Dataset)) -> Result<(), Error> {
     let ((ta, da), (tb, db)) = (a, b);
-    let refuse = |difference: String| Err(Error::Incompatible { first: ta.to_owned(), second: tb.to_owned(), difference });
+    let refuse = |difference: String| {
+        Err(Error::Incompatible { first: ta.to_owned(), second: tb.to_owned(), difference })
+    };
     if da.info.fps != db.info.fps {
         return refuse(format!("fps {} vs {}", da.info.fps, db.info.fps));
     }
     let (fa, fb) = (da.info.user_features(), db.info.user_features());
     for (name, f) in &fa {
-        let Some(g) = fb.get(name) else { return refuse(format!("feature {name} is in {ta} but not in {tb}")) };
+        let Some(g) = fb.get(name) else {
+            return refuse(format!("feature {name} is in {ta} but not in {tb}"));
+        };
         if f.dtype != g.dtype {
-            return refuse(format!("feature {name} is {:?} in {ta} but {:?} in {tb}", f.dtype, g.dtype));
+            return refuse(format!(
+                "feature {name} is {:?} in {ta} but {:?} in {tb}",
+                f.dtype, g.dtype
+            ));
         }
         if f.shape != g.shape {
-            return refuse(format!("feature {name} has shape {:?} in {ta} but {:?} in {tb}", f.shape, g.shape));
+            return refuse(format!(
+                "feature {name} has shape {:?} in {ta} but {:?} in {tb}",
+                f.shape, g.shape
+            ));
         }
         if name == crate::meta::ACTION && f.names != g.names {
-            return refuse(format!("the action spaces differ: names {} in {ta} but {} in {tb}", f.names, g.names));
+            return refuse(format!(
+                "the action spaces differ: names {} in {ta} but {} in {tb}",
+                f.names, g.names
+            ));
         }
     }
     if let Some(name) = fb.keys().find(|n| !fa.contains_key(*n)) {
@@ -140,7 +160,8 @@ fn sample_episodes(ds: &Dataset, target: u64, rng: &mut ChaCha8Rng) -> Vec<u64> 
         }
     }
     let gap = target - total;
-    if let Some(&best) = rest.iter().min_by_key(|&&e| ds.episodes[e as usize].length.abs_diff(gap)) {
+    if let Some(&best) = rest.iter().min_by_key(|&&e| ds.episodes[e as usize].length.abs_diff(gap))
+    {
         if ds.episodes[best as usize].length.abs_diff(gap) < gap {
             taken.push(best);
         }
@@ -161,7 +182,8 @@ pub fn merge(
     if options.mix.is_none() && options.frames.is_some() {
         return Err(Error::FramesWithoutMix);
     }
-    let datasets: Vec<Dataset> = sources.iter().map(|s| Dataset::open(&s.path)).collect::<Result<_, _>>()?;
+    let datasets: Vec<Dataset> =
+        sources.iter().map(|s| Dataset::open(&s.path)).collect::<Result<_, _>>()?;
     for (s, d) in sources.iter().zip(&datasets).skip(1) {
         check_compatible((&sources[0].tag, &datasets[0]), (&s.tag, d))?;
     }
@@ -200,19 +222,29 @@ pub fn merge(
     Ok(MergeReport { written, sources: counts })
 }
 
-fn mix_selection(sources: &[Source], datasets: &[Dataset], mix: &[(String, f64)], options: &MergeOptions) -> Result<Vec<Vec<u64>>, Error> {
+fn mix_selection(
+    sources: &[Source],
+    datasets: &[Dataset],
+    mix: &[(String, f64)],
+    options: &MergeOptions,
+) -> Result<Vec<Vec<u64>>, Error> {
     let sum: f64 = mix.iter().map(|(_, p)| p).sum();
     if (sum - 1.0).abs() > 1e-6 || mix.iter().any(|(_, p)| *p < 0.0) {
         return Err(Error::MixShares { sum });
     }
     let share = |tag: &str| mix.iter().find(|(t, _)| t == tag).map(|(_, p)| *p);
     if let Some((t, _)) = mix.iter().find(|(t, _)| !sources.iter().any(|s| &s.tag == t)) {
-        return Err(Error::MixSource { tag: t.clone(), sources: sources.iter().map(|s| s.tag.clone()).collect() });
+        return Err(Error::MixSource {
+            tag: t.clone(),
+            sources: sources.iter().map(|s| s.tag.clone()).collect(),
+        });
     }
     let feasible = sources
         .iter()
         .zip(datasets)
-        .filter_map(|(s, d)| share(&s.tag).filter(|p| *p > 0.0).map(|p| d.info.total_frames as f64 / p))
+        .filter_map(|(s, d)| {
+            share(&s.tag).filter(|p| *p > 0.0).map(|p| d.info.total_frames as f64 / p)
+        })
         .fold(f64::INFINITY, f64::min);
     let frames = options.frames.unwrap_or(feasible.floor() as u64);
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
@@ -222,7 +254,12 @@ fn mix_selection(sources: &[Source], datasets: &[Dataset], mix: &[(String, f64)]
         .map(|(s, d)| {
             let target = (share(&s.tag).unwrap_or(0.0) * frames as f64).round() as u64;
             if target > d.info.total_frames {
-                return Err(Error::MixShare { tag: s.tag.clone(), available: d.info.total_frames, frames, wanted: target });
+                return Err(Error::MixShare {
+                    tag: s.tag.clone(),
+                    available: d.info.total_frames,
+                    frames,
+                    wanted: target,
+                });
             }
             Ok(sample_episodes(d, target, &mut rng))
         })
@@ -237,7 +274,8 @@ mod tests {
     fn tags_name_inputs_or_add_them() {
         let inputs = [PathBuf::from("runs/a"), PathBuf::from("runs/b")];
         let s = sources(&inputs, &["cuboid=runs/b".into(), "cylinder=runs/c".into()]).unwrap();
-        let got: Vec<(&str, &str)> = s.iter().map(|s| (s.tag.as_str(), s.path.to_str().unwrap())).collect();
+        let got: Vec<(&str, &str)> =
+            s.iter().map(|s| (s.tag.as_str(), s.path.to_str().unwrap())).collect();
         assert_eq!(got, vec![("a", "runs/a"), ("cuboid", "runs/b"), ("cylinder", "runs/c")]);
         // The same path twice: each tag names the next untagged copy.
         let twice = [PathBuf::from("x/d"), PathBuf::from("x/d")];
@@ -245,7 +283,10 @@ mod tests {
         assert_eq!(s.iter().map(|s| s.tag.as_str()).collect::<Vec<_>>(), vec!["one", "two"]);
         assert!(matches!(sources(&twice, &[]), Err(Error::DuplicateTag { .. })));
         assert!(matches!(sources(&inputs, &["cuboid".into()]), Err(Error::Pair { .. })));
-        assert_eq!(parse_mix(&["a=0.4".into(), "b=0.6".into()]).unwrap(), Some(vec![("a".into(), 0.4), ("b".into(), 0.6)]));
+        assert_eq!(
+            parse_mix(&["a=0.4".into(), "b=0.6".into()]).unwrap(),
+            Some(vec![("a".into(), 0.4), ("b".into(), 0.6)])
+        );
         assert!(matches!(parse_mix(&["a=lots".into()]), Err(Error::MixNumber { .. })));
         assert_eq!(parse_mix(&[]).unwrap(), None);
     }

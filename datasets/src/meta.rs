@@ -14,7 +14,8 @@ pub const DATA_PATH: &str = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.
 pub const EPISODES_PATH: &str = "meta/episodes/chunk-000/file-000.parquet";
 
 /// The columns every frame has besides its features, in LeRobot's order.
-pub const DEFAULT_COLUMNS: [&str; 5] = ["timestamp", "frame_index", "episode_index", "index", "task_index"];
+pub const DEFAULT_COLUMNS: [&str; 5] =
+    ["timestamp", "frame_index", "episode_index", "index", "task_index"];
 
 /// Column names taxel gives the learner-facing features.
 pub const ACTION: &str = "action";
@@ -108,12 +109,16 @@ impl Info {
     pub fn read(root: &Path) -> Result<Self, Error> {
         let path = root.join("meta/info.json");
         let text = std::fs::read_to_string(&path).map_err(|e| io_err(&path, e))?;
-        let info: Info = serde_json::from_str(&text).map_err(|e| Error::Json { path: path.clone(), source: e })?;
+        let info: Info = serde_json::from_str(&text)
+            .map_err(|e| Error::Json { path: path.clone(), source: e })?;
         if !info.codebase_version.starts_with("v3") {
-            return Err(Error::invalid(&path, format!(
-                "codebase_version {} is not supported: taxel reads the LeRobot v3.0 layout",
-                info.codebase_version
-            )));
+            return Err(Error::invalid(
+                &path,
+                format!(
+                    "codebase_version {} is not supported: taxel reads the LeRobot v3.0 layout",
+                    info.codebase_version
+                ),
+            ));
         }
         Ok(info)
     }

@@ -53,7 +53,12 @@ impl Staged {
         if existing == Existing::Refuse && target.exists() {
             return Err(Error::OutputExists { path: target.to_owned() });
         }
-        Ok(Self { target: target.to_owned(), tmp: temporary_name(target)?, existing, committed: false })
+        Ok(Self {
+            target: target.to_owned(),
+            tmp: temporary_name(target)?,
+            existing,
+            committed: false,
+        })
     }
 
     /// Where to write.
@@ -85,7 +90,11 @@ impl Staged {
 impl Drop for Staged {
     fn drop(&mut self) {
         if !self.committed {
-            let _ = if self.tmp.is_dir() { std::fs::remove_dir_all(&self.tmp) } else { std::fs::remove_file(&self.tmp) };
+            let _ = if self.tmp.is_dir() {
+                std::fs::remove_dir_all(&self.tmp)
+            } else {
+                std::fs::remove_file(&self.tmp)
+            };
         }
     }
 }
@@ -109,7 +118,11 @@ mod tests {
         std::fs::write(staged.path().join("a"), "1").unwrap();
         assert!(!target.exists());
         drop(staged);
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "an abandoned output leaves nothing");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            0,
+            "an abandoned output leaves nothing"
+        );
 
         let staged = Staged::dir(&target, Existing::Refuse).unwrap();
         std::fs::write(staged.path().join("a"), "1").unwrap();
@@ -120,13 +133,23 @@ mod tests {
         let again = Staged::dir(&target, Existing::Replace).unwrap();
         std::fs::write(again.path().join("b"), "2").unwrap();
         again.commit().unwrap();
-        assert!(!target.join("a").exists() && target.join("b").exists(), "a replaced directory holds only the new files");
+        assert!(
+            !target.join("a").exists() && target.join("b").exists(),
+            "a replaced directory holds only the new files"
+        );
 
         let file = dir.path().join("f.json");
         write_file(&file, b"x").unwrap();
         write_file(&file, b"y").unwrap();
         assert_eq!(std::fs::read_to_string(&file).unwrap(), "y");
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "no temporary names are left");
-        assert!(matches!(Staged::file(Path::new("/"), Existing::Replace), Err(Error::OutputName { .. })));
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            2,
+            "no temporary names are left"
+        );
+        assert!(matches!(
+            Staged::file(Path::new("/"), Existing::Replace),
+            Err(Error::OutputName { .. })
+        ));
     }
 }

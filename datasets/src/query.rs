@@ -12,7 +12,9 @@ use std::sync::Arc;
 use polars_core::df;
 use polars_core::prelude::*;
 use polars_core::schema::SchemaExt;
-use polars_io::prelude::{CsvWriter, JsonFormat, JsonWriter, ParquetReader, ParquetWriter, SerReader, SerWriter};
+use polars_io::prelude::{
+    CsvWriter, JsonFormat, JsonWriter, ParquetReader, ParquetWriter, SerReader, SerWriter,
+};
 use polars_lazy::prelude::*;
 use polars_sql::SQLContext;
 
@@ -28,7 +30,8 @@ struct ParquetFiles {
 
 impl ParquetFiles {
     fn reader(path: &Path) -> PolarsResult<ParquetReader<std::fs::File>> {
-        let file = std::fs::File::open(path).map_err(|e| polars_err!(ComputeError: "{}: {e}", path.display()))?;
+        let file = std::fs::File::open(path)
+            .map_err(|e| polars_err!(ComputeError: "{}: {e}", path.display()))?;
         Ok(ParquetReader::new(file))
     }
 }
@@ -39,7 +42,8 @@ impl AnonymousScan for ParquetFiles {
     }
 
     fn scan(&self, args: AnonymousScanArgs) -> PolarsResult<DataFrame> {
-        let columns: Option<Vec<String>> = args.with_columns.map(|c| c.iter().map(|n| n.to_string()).collect());
+        let columns: Option<Vec<String>> =
+            args.with_columns.map(|c| c.iter().map(|n| n.to_string()).collect());
         let mut out: Option<DataFrame> = None;
         for path in &self.paths {
             let df = Self::reader(path)?.with_columns(columns.clone()).finish()?;
@@ -68,9 +72,13 @@ impl AnonymousScan for ParquetFiles {
 
 fn scan(paths: &[PathBuf]) -> Result<LazyFrame, Error> {
     let first = paths.first().ok_or_else(|| polars_err!(ComputeError: "no files to scan"))?;
-    let schema = Arc::new(Schema::from_arrow_schema(ParquetFiles::reader(first)?.schema()?.as_ref()));
+    let schema =
+        Arc::new(Schema::from_arrow_schema(ParquetFiles::reader(first)?.schema()?.as_ref()));
     let files = ParquetFiles { paths: paths.to_vec(), schema: schema.clone() };
-    Ok(LazyFrame::anonymous_scan(Arc::new(files), ScanArgsAnonymous { schema: Some(schema), name: "taxel dataset", ..Default::default() })?)
+    Ok(LazyFrame::anonymous_scan(
+        Arc::new(files),
+        ScanArgsAnonymous { schema: Some(schema), name: "taxel dataset", ..Default::default() },
+    )?)
 }
 
 /// The `frames` table with each frame's `task` string and its episode's `source` (when recorded)
@@ -82,14 +90,24 @@ fn frames_with_context(ds: &Dataset) -> Result<LazyFrame, Error> {
         "task" => ds.tasks.clone(),
     )?
     .lazy();
-    let mut frames = scan(&files)?.join(tasks, [col("task_index")], [col("task_index")], JoinArgs::new(JoinType::Left));
+    let mut frames = scan(&files)?.join(
+        tasks,
+        [col("task_index")],
+        [col("task_index")],
+        JoinArgs::new(JoinType::Left),
+    );
     if ds.episodes.iter().any(|e| e.source.is_some()) {
         let sources = df!(
             "episode_index" => ds.episodes.iter().map(|e| e.index as i64).collect::<Vec<_>>(),
             "source" => ds.episodes.iter().map(|e| e.source.clone()).collect::<Vec<_>>(),
         )?
         .lazy();
-        frames = frames.join(sources, [col("episode_index")], [col("episode_index")], JoinArgs::new(JoinType::Left));
+        frames = frames.join(
+            sources,
+            [col("episode_index")],
+            [col("episode_index")],
+            JoinArgs::new(JoinType::Left),
+        );
     }
     Ok(frames)
 }

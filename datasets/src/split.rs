@@ -36,7 +36,8 @@ pub struct KFold {
 impl KFold {
     /// Episodes of fold `k` (the test fold) and of all others (the training folds).
     pub fn test_train(&self, k: usize) -> (Vec<u64>, Vec<u64>) {
-        let (test, train): (Vec<_>, Vec<_>) = (0..self.assignment.len() as u64).partition(|&e| self.assignment[e as usize] == k);
+        let (test, train): (Vec<_>, Vec<_>) =
+            (0..self.assignment.len() as u64).partition(|&e| self.assignment[e as usize] == k);
         (test, train)
     }
 }
@@ -58,11 +59,18 @@ pub fn episode_values(ds: &Dataset, column: &str) -> Result<Vec<String>, Error> 
     let mut out = Vec::with_capacity(ds.episodes.len());
     for ep in &ds.episodes {
         let batch = ds.read_episode(ep.index, Some(&[column]))?;
-        let values = cast(batch.column(0), &DataType::Utf8).map_err(|e| cast_error(ds, column, e))?;
+        let values =
+            cast(batch.column(0), &DataType::Utf8).map_err(|e| cast_error(ds, column, e))?;
         let values = values.as_string::<i32>();
         let first = if values.is_valid(0) { values.value(0) } else { "" };
         if let Some(r) = (0..values.len()).find(|&r| values.value(r) != first) {
-            return Err(Error::LabelChanges { column: column.to_owned(), episode: ep.index, first: first.to_owned(), other: values.value(r).to_owned(), frame: r });
+            return Err(Error::LabelChanges {
+                column: column.to_owned(),
+                episode: ep.index,
+                first: first.to_owned(),
+                other: values.value(r).to_owned(),
+                frame: r,
+            });
         }
         out.push(first.to_owned());
     }
@@ -79,7 +87,8 @@ pub fn frame_labels(ds: &Dataset, column: &str) -> Result<Vec<String>, Error> {
     }
     for ep in &ds.episodes {
         let batch = ds.read_episode(ep.index, Some(&[column]))?;
-        let values = cast(batch.column(0), &DataType::Utf8).map_err(|e| cast_error(ds, column, e))?;
+        let values =
+            cast(batch.column(0), &DataType::Utf8).map_err(|e| cast_error(ds, column, e))?;
         out.extend(values.as_string::<i32>().iter().map(|v| v.unwrap_or("").to_owned()));
     }
     Ok(out)
@@ -118,7 +127,10 @@ pub fn kfold(ds: &Dataset, options: &SplitOptions) -> Result<KFold, Error> {
     for group in &order {
         let fold = (0..k)
             .min_by_key(|&f| {
-                let rarity: usize = group.iter().map(|&e| label_counts[f].get(labels[e].as_str()).copied().unwrap_or(0)).sum();
+                let rarity: usize = group
+                    .iter()
+                    .map(|&e| label_counts[f].get(labels[e].as_str()).copied().unwrap_or(0))
+                    .sum();
                 (rarity, sizes[f], f)
             })
             .expect("k >= 2");
@@ -128,7 +140,13 @@ pub fn kfold(ds: &Dataset, options: &SplitOptions) -> Result<KFold, Error> {
         }
         sizes[fold] += group.len();
     }
-    Ok(KFold { folds: k, seed: options.seed, stratify: options.stratify.clone(), group: options.group.clone(), assignment })
+    Ok(KFold {
+        folds: k,
+        seed: options.seed,
+        stratify: options.stratify.clone(),
+        group: options.group.clone(),
+        assignment,
+    })
 }
 
 /// Stores the split in `meta/taxel.json` under `splits.kfold` (written to a temporary file and
@@ -136,10 +154,14 @@ pub fn kfold(ds: &Dataset, options: &SplitOptions) -> Result<KFold, Error> {
 pub fn save_kfold(ds: &Dataset, split: &KFold) -> Result<(), Error> {
     let path = ds.root.join("meta/taxel.json");
     let mut taxel = ds.provenance().unwrap_or_else(|| serde_json::json!({}));
-    let obj = taxel.as_object_mut().ok_or_else(|| Error::invalid(&path, "expected a JSON object"))?;
+    let obj =
+        taxel.as_object_mut().ok_or_else(|| Error::invalid(&path, "expected a JSON object"))?;
     let splits = obj.entry("splits").or_insert_with(|| serde_json::json!({}));
     splits["kfold"] = serde_json::to_value(split).expect("split serialises");
-    write_file(&path, (serde_json::to_string_pretty(&taxel).expect("JSON serialises") + "\n").as_bytes())
+    write_file(
+        &path,
+        (serde_json::to_string_pretty(&taxel).expect("JSON serialises") + "\n").as_bytes(),
+    )
 }
 
 /// The split saved by [`save_kfold`], if any.

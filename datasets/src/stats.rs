@@ -15,7 +15,8 @@ use crate::error::Error;
 use crate::meta::{Dtype, Feature, Info};
 
 /// The quantiles LeRobot reports, with their key names.
-pub const QUANTILES: [(&str, f64); 5] = [("q01", 0.01), ("q10", 0.10), ("q50", 0.50), ("q90", 0.90), ("q99", 0.99)];
+pub const QUANTILES: [(&str, f64); 5] =
+    [("q01", 0.01), ("q10", 0.10), ("q50", 0.50), ("q90", 0.90), ("q99", 0.99)];
 
 /// Rows kept for the dataset-level quantiles: exact up to this many, a uniform reservoir beyond.
 pub const DATASET_QUANTILE_ROWS: usize = 10_000;
@@ -211,15 +212,24 @@ pub struct DatasetStats {
 
 impl DatasetStats {
     pub fn new(info: &Info) -> Self {
-        let features: Vec<(String, Dtype, usize)> =
-            info.data_columns().filter_map(|(n, f)| stats_width(f).map(|w| (n.clone(), f.dtype, w))).collect();
-        let accumulators = features.iter().map(|(n, _, w)| (n.clone(), StatsAccumulator::new(*w, DATASET_QUANTILE_ROWS))).collect();
+        let features: Vec<(String, Dtype, usize)> = info
+            .data_columns()
+            .filter_map(|(n, f)| stats_width(f).map(|w| (n.clone(), f.dtype, w)))
+            .collect();
+        let accumulators = features
+            .iter()
+            .map(|(n, _, w)| (n.clone(), StatsAccumulator::new(*w, DATASET_QUANTILE_ROWS)))
+            .collect();
         Self { features, accumulators }
     }
 
     /// Adds an episode's frames (every data column) and returns that episode's own statistics.
     /// `dataset_path` names the dataset in errors.
-    pub fn push_episode(&mut self, batch: &RecordBatch, dataset_path: &Path) -> Result<Vec<(String, FeatureStats)>, Error> {
+    pub fn push_episode(
+        &mut self,
+        batch: &RecordBatch,
+        dataset_path: &Path,
+    ) -> Result<Vec<(String, FeatureStats)>, Error> {
         let mut per_episode = Vec::with_capacity(self.features.len());
         let mut values = Vec::new();
         for (name, dtype, width) in &self.features {
@@ -233,14 +243,26 @@ impl DatasetStats {
             if *dtype == Dtype::Image {
                 for row in 0..col.len() {
                     let png = image_bytes(col.as_ref(), row).unwrap_or_default();
-                    let (bytes, ..) = crate::columns::decode_png(png, *width).map_err(|problem| Error::Image { dataset: dataset_path.to_owned(), column: name.clone(), row, problem })?;
+                    let (bytes, ..) =
+                        crate::columns::decode_png(png, *width).map_err(|problem| {
+                            Error::Image {
+                                dataset: dataset_path.to_owned(),
+                                column: name.clone(),
+                                row,
+                                problem,
+                            }
+                        })?;
                     let pixels: Vec<f64> = bytes.iter().map(|&b| b as f64 / 255.0).collect();
                     episode.push_image(&pixels);
                     dataset.push_image(&pixels);
                 }
             } else {
                 values.clear();
-                append_f64(col.as_ref(), *width, &mut values).map_err(|problem| Error::Column { path: dataset_path.to_owned(), column: name.clone(), problem })?;
+                append_f64(col.as_ref(), *width, &mut values).map_err(|problem| Error::Column {
+                    path: dataset_path.to_owned(),
+                    column: name.clone(),
+                    problem,
+                })?;
                 episode.push_frames(&values);
                 dataset.push_frames(&values);
             }
@@ -255,11 +277,17 @@ impl DatasetStats {
 
     /// The `meta/stats.json` document.
     pub fn to_json(&self) -> Value {
-        let images: Vec<&str> = self.features.iter().filter(|f| f.1 == Dtype::Image).map(|f| f.0.as_str()).collect();
-        Value::Object(self.finish().into_iter().map(|(n, s)| {
-            let j = s.to_json(images.contains(&n.as_str()));
-            (n, j)
-        }).collect())
+        let images: Vec<&str> =
+            self.features.iter().filter(|f| f.1 == Dtype::Image).map(|f| f.0.as_str()).collect();
+        Value::Object(
+            self.finish()
+                .into_iter()
+                .map(|(n, s)| {
+                    let j = s.to_json(images.contains(&n.as_str()));
+                    (n, j)
+                })
+                .collect(),
+        )
     }
 }
 

@@ -59,14 +59,23 @@ impl Dataset {
                 .info
                 .features
                 .iter()
-                .map(|(n, f)| FeatureSummary { name: n.clone(), dtype: f.dtype, shape: f.shape.clone(), names: f.names.clone() })
+                .map(|(n, f)| FeatureSummary {
+                    name: n.clone(),
+                    dtype: f.dtype,
+                    shape: f.shape.clone(),
+                    names: f.names.clone(),
+                })
                 .collect(),
             data_files: self.files.len(),
             size_bytes: self.size_bytes(),
             episode_length: LengthSummary {
                 min: lengths.iter().copied().min().unwrap_or(0),
                 max: lengths.iter().copied().max().unwrap_or(0),
-                mean: if lengths.is_empty() { 0.0 } else { lengths.iter().sum::<u64>() as f64 / lengths.len() as f64 },
+                mean: if lengths.is_empty() {
+                    0.0
+                } else {
+                    lengths.iter().sum::<u64>() as f64 / lengths.len() as f64
+                },
             },
             sources,
         }

@@ -30,7 +30,10 @@ impl Transitions {
     /// Loads `obs_columns` side by side as the observation and `action_column` as the action.
     pub fn load(ds: &Dataset, obs_columns: &[&str], action_column: &str) -> Result<Self, Error> {
         if ds.info.total_frames > u32::MAX as u64 {
-            return Err(Error::TooManyFrames { dataset: ds.root.clone(), frames: ds.info.total_frames });
+            return Err(Error::TooManyFrames {
+                dataset: ds.root.clone(),
+                frames: ds.info.total_frames,
+            });
         }
         let obs = ds.load_f32(obs_columns)?;
         let action = ds.load_f32(&[action_column])?;

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use arrow::array::{
-    Array, ArrayRef, Float32Array, Float64Builder, Int64Array, Int64Builder, ListBuilder, RecordBatch,
-    StringArray, StringBuilder,
+    Array, ArrayRef, Float32Array, Float64Builder, Int64Array, Int64Builder, ListBuilder,
+    RecordBatch, StringArray, StringBuilder,
 };
 use arrow::compute::cast;
 use arrow::datatypes::{DataType, Field, Schema, SchemaRef};
@@ -20,8 +20,8 @@ use serde_json::{json, Value};
 
 use crate::columns::{append_f64, arrow_type, type_matches, ColumnError};
 use crate::error::{arrow_err, io_err, parquet_err, EpisodeError, Error};
-use crate::output::{Existing, Staged};
 use crate::meta::{self, default_features, Dtype, Feature, Info, ACTION, DEFAULT_COLUMNS, REWARD};
+use crate::output::{Existing, Staged};
 use crate::stats::{stats_width, DatasetStats, FeatureStats, QUANTILES};
 
 /// What a new dataset holds: its rate and its features (LeRobot's bookkeeping columns are added).
@@ -111,7 +111,8 @@ impl DatasetWriter {
         }
         let data_schema = data_schema(&info);
         let stats = DatasetStats::new(&info);
-        let episodes = EpisodeMetaWriter::create(&tmp.join(meta::EPISODES_PATH), &info, spec.record_sources)?;
+        let episodes =
+            EpisodeMetaWriter::create(&tmp.join(meta::EPISODES_PATH), &info, spec.record_sources)?;
         Ok(Self {
             staged,
             tmp,
@@ -144,24 +145,45 @@ impl DatasetWriter {
 
     /// Appends one episode. `frames` holds the features (any order; LeRobot's bookkeeping columns,
     /// if present, are recomputed). Actions and rewards must be finite.
-    pub fn write_episode(&mut self, frames: &RecordBatch, tasks: FrameTasks<'_>, source: Option<&str>) -> Result<(), Error> {
+    pub fn write_episode(
+        &mut self,
+        frames: &RecordBatch,
+        tasks: FrameTasks<'_>,
+        source: Option<&str>,
+    ) -> Result<(), Error> {
         let n = frames.num_rows();
         let episode_index = self.info.total_episodes;
         let first_index = self.info.total_frames;
         let dataset = self.staged.target().to_owned();
-        let refuse = |problem| Error::Episode { dataset: dataset.clone(), episode: episode_index, problem };
+        let refuse =
+            |problem| Error::Episode { dataset: dataset.clone(), episode: episode_index, problem };
         if n == 0 {
             return Err(refuse(EpisodeError::Empty));
         }
         let mut columns: Vec<ArrayRef> = Vec::with_capacity(self.data_schema.fields().len());
         for (name, feature) in self.info.user_features() {
-            let Some(col) = frames.column_by_name(&name) else { return Err(refuse(EpisodeError::MissingColumn { column: name })) };
-            let column_problem = |problem| refuse(EpisodeError::Column { column: name.clone(), problem });
+            let Some(col) = frames.column_by_name(&name) else {
+                return Err(refuse(EpisodeError::MissingColumn { column: name }));
+            };
+            let column_problem =
+                |problem| refuse(EpisodeError::Column { column: name.clone(), problem });
             if !type_matches(&feature, col.data_type()) {
-                return Err(column_problem(ColumnError::Type { found: col.data_type().clone(), dtype: feature.dtype, shape: feature.shape.clone() }));
+                return Err(column_problem(ColumnError::Type {
+                    found: col.data_type().clone(),
+                    dtype: feature.dtype,
+                    shape: feature.shape.clone(),
+                }));
             }
-            let target = self.data_schema.field_with_name(&name).expect("schema has every feature").data_type();
-            let col = if col.data_type() == target { col.clone() } else { cast(col, target).map_err(|e| column_problem(e.into()))? };
+            let target = self
+                .data_schema
+                .field_with_name(&name)
+                .expect("schema has every feature")
+                .data_type();
+            let col = if col.data_type() == target {
+                col.clone()
+            } else {
+                cast(col, target).map_err(|e| column_problem(e.into()))?
+            };
             if name == ACTION || name == REWARD {
                 check_finite(&feature, col.as_ref(), first_index).map_err(column_problem)?;
             }
@@ -176,7 +198,9 @@ impl DatasetWriter {
         let task_per_frame: Vec<&str> = match &tasks {
             FrameTasks::Same(t) => vec![t; n],
             FrameTasks::PerFrame(v) if v.len() == n => v.clone(),
-            FrameTasks::PerFrame(v) => return Err(refuse(EpisodeError::TaskCount { tasks: v.len(), frames: n })),
+            FrameTasks::PerFrame(v) => {
+                return Err(refuse(EpisodeError::TaskCount { tasks: v.len(), frames: n }))
+            }
         };
         let mut episode_tasks: Vec<String> = Vec::new();
         let task_index: Vec<i64> = task_per_frame
@@ -192,10 +216,16 @@ impl DatasetWriter {
         let fps = self.info.fps as f32;
         columns.push(Arc::new(Float32Array::from_iter_values((0..n).map(|i| i as f32 / fps))));
         columns.push(Arc::new(Int64Array::from_iter_values(0..n as i64)));
-        columns.push(Arc::new(Int64Array::from_iter_values(std::iter::repeat_n(episode_index as i64, n))));
-        columns.push(Arc::new(Int64Array::from_iter_values(first_index as i64..(first_index as i64 + n as i64))));
+        columns.push(Arc::new(Int64Array::from_iter_values(std::iter::repeat_n(
+            episode_index as i64,
+            n,
+        ))));
+        columns.push(Arc::new(Int64Array::from_iter_values(
+            first_index as i64..(first_index as i64 + n as i64),
+        )));
         columns.push(Arc::new(Int64Array::from(task_index)));
-        let batch = RecordBatch::try_new(self.data_schema.clone(), columns).map_err(|e| arrow_err(&self.tmp, e))?;
+        let batch = RecordBatch::try_new(self.data_schema.clone(), columns)
+            .map_err(|e| arrow_err(&self.tmp, e))?;
 
         let episode_stats = self.stats.push_episode(&batch, self.staged.target())?;
         let (chunk, file) = self.write_frames(&batch)?;
@@ -217,7 +247,10 @@ impl DatasetWriter {
 
     /// Writes the episode as its own row group, starting a new file past the size limit.
     fn write_frames(&mut self, batch: &RecordBatch) -> Result<(u64, u64), Error> {
-        let full = self.data.as_ref().is_some_and(|d| d.writer.bytes_written() as u64 >= self.file_size_limit);
+        let full = self
+            .data
+            .as_ref()
+            .is_some_and(|d| d.writer.bytes_written() as u64 >= self.file_size_limit);
         if full {
             self.close_data_file()?;
         }
@@ -225,11 +258,15 @@ impl DatasetWriter {
             let (chunk, file) = self.next_file;
             let rel = meta::data_file_path(chunk, file);
             let path = self.tmp.join(&rel);
-            std::fs::create_dir_all(path.parent().expect("data file has a folder")).map_err(|e| io_err(&path, e))?;
+            std::fs::create_dir_all(path.parent().expect("data file has a folder"))
+                .map_err(|e| io_err(&path, e))?;
             let f = File::create(&path).map_err(|e| io_err(&path, e))?;
-            let writer = ArrowWriter::try_new(f, self.data_schema.clone(), Some(writer_properties())).map_err(|e| parquet_err(&path, e))?;
+            let writer =
+                ArrowWriter::try_new(f, self.data_schema.clone(), Some(writer_properties()))
+                    .map_err(|e| parquet_err(&path, e))?;
             self.data = Some(OpenDataFile { writer, chunk, file });
-            self.next_file = if file + 1 >= meta::CHUNKS_SIZE { (chunk + 1, 0) } else { (chunk, file + 1) };
+            self.next_file =
+                if file + 1 >= meta::CHUNKS_SIZE { (chunk + 1, 0) } else { (chunk, file + 1) };
         }
         let data = self.data.as_mut().expect("data file is open");
         let err = |e| parquet_err(&self.tmp, e);
@@ -253,7 +290,10 @@ impl DatasetWriter {
         self.info.splits.insert("train".into(), format!("0:{}", self.info.total_episodes));
         write_tasks(&self.tmp.join("meta/tasks.parquet"), &self.tasks)?;
         write_json(&self.tmp.join("meta/stats.json"), &self.stats.to_json())?;
-        write_json(&self.tmp.join("meta/info.json"), &serde_json::to_value(&self.info).expect("info serialises"))?;
+        write_json(
+            &self.tmp.join("meta/info.json"),
+            &serde_json::to_value(&self.info).expect("info serialises"),
+        )?;
         let mut taxel = serde_json::Map::new();
         taxel.insert("taxel_version".into(), json!(env!("CARGO_PKG_VERSION")));
         taxel.extend(std::mem::take(&mut self.provenance));
@@ -279,8 +319,10 @@ fn data_schema(info: &Info) -> SchemaRef {
         .data_columns()
         .map(|(n, f)| Field::new(n, arrow_type(f).expect("checked at create"), true))
         .collect();
-    let hf: serde_json::Map<String, Value> = info.data_columns().map(|(n, f)| (n.clone(), hf_feature(f))).collect();
-    let metadata = HashMap::from([("huggingface".to_owned(), json!({"info": {"features": hf}}).to_string())]);
+    let hf: serde_json::Map<String, Value> =
+        info.data_columns().map(|(n, f)| (n.clone(), hf_feature(f))).collect();
+    let metadata =
+        HashMap::from([("huggingface".to_owned(), json!({"info": {"features": hf}}).to_string())]);
     Arc::new(Schema::new_with_metadata(fields, metadata))
 }
 
@@ -308,7 +350,11 @@ fn check_finite(feature: &Feature, col: &dyn Array, first_index: u64) -> Result<
     append_f64(col, feature.width(), &mut values)?;
     if let Some(pos) = values.iter().position(|v| !v.is_finite()) {
         let frame = pos / feature.width();
-        return Err(ColumnError::NonFinite { value: values[pos], frame, index: first_index + frame as u64 });
+        return Err(ColumnError::NonFinite {
+            value: values[pos],
+            frame,
+            index: first_index + frame as u64,
+        });
     }
     Ok(())
 }
@@ -332,7 +378,10 @@ fn write_tasks(path: &Path, tasks: &IndexMap<String, i64>) -> Result<(), Error> 
         "pandas_version": "2.3.3"
     });
     let schema = Arc::new(Schema::new_with_metadata(
-        vec![Field::new("task_index", DataType::Int64, true), Field::new("task", DataType::Utf8, true)],
+        vec![
+            Field::new("task_index", DataType::Int64, true),
+            Field::new("task", DataType::Utf8, true),
+        ],
         HashMap::from([("pandas".to_owned(), pandas.to_string())]),
     ));
     let batch = RecordBatch::try_new(
@@ -348,7 +397,8 @@ fn write_tasks(path: &Path, tasks: &IndexMap<String, i64>) -> Result<(), Error> 
 
 pub(crate) fn write_parquet(path: &Path, batch: &RecordBatch) -> Result<(), Error> {
     let f = File::create(path).map_err(|e| io_err(path, e))?;
-    let mut w = ArrowWriter::try_new(f, batch.schema(), Some(writer_properties())).map_err(|e| parquet_err(path, e))?;
+    let mut w = ArrowWriter::try_new(f, batch.schema(), Some(writer_properties()))
+        .map_err(|e| parquet_err(path, e))?;
     w.write(batch).map_err(|e| parquet_err(path, e))?;
     w.close().map_err(|e| parquet_err(path, e))?;
     Ok(())
@@ -388,7 +438,11 @@ impl EpisodeMetaWriter {
         let i64_list = DataType::List(Arc::new(Field::new("element", DataType::Int64, true)));
         let mut fields = vec![
             Field::new("episode_index", DataType::Int64, true),
-            Field::new("tasks", DataType::List(Arc::new(Field::new("element", DataType::Utf8, true))), true),
+            Field::new(
+                "tasks",
+                DataType::List(Arc::new(Field::new("element", DataType::Utf8, true))),
+                true,
+            ),
             Field::new("length", DataType::Int64, true),
             Field::new("data/chunk_index", DataType::Int64, true),
             Field::new("data/file_index", DataType::Int64, true),
@@ -436,10 +490,15 @@ impl EpisodeMetaWriter {
         let batch = self.batch(&rows)?;
         if self.writer.is_none() {
             let f = File::create(&self.path).map_err(|e| io_err(&self.path, e))?;
-            let w = ArrowWriter::try_new(f, self.schema.clone(), Some(writer_properties())).map_err(|e| parquet_err(&self.path, e))?;
+            let w = ArrowWriter::try_new(f, self.schema.clone(), Some(writer_properties()))
+                .map_err(|e| parquet_err(&self.path, e))?;
             self.writer = Some(w);
         }
-        self.writer.as_mut().expect("opened above").write(&batch).map_err(|e| parquet_err(&self.path, e))
+        self.writer
+            .as_mut()
+            .expect("opened above")
+            .write(&batch)
+            .map_err(|e| parquet_err(&self.path, e))
     }
 
     fn close(&mut self) -> Result<(), Error> {
@@ -453,8 +512,14 @@ impl EpisodeMetaWriter {
     }
 
     fn batch(&self, rows: &[EpisodeRow]) -> Result<RecordBatch, Error> {
-        let int = |f: &dyn Fn(&EpisodeRow) -> u64| -> ArrayRef { Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| f(r) as i64))) };
-        let mut tasks = ListBuilder::new(StringBuilder::new()).with_field(Arc::new(Field::new("element", DataType::Utf8, true)));
+        let int = |f: &dyn Fn(&EpisodeRow) -> u64| -> ArrayRef {
+            Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| f(r) as i64)))
+        };
+        let mut tasks = ListBuilder::new(StringBuilder::new()).with_field(Arc::new(Field::new(
+            "element",
+            DataType::Utf8,
+            true,
+        )));
         for r in rows {
             for t in &r.tasks {
                 tasks.values().append_value(t);
@@ -471,12 +536,18 @@ impl EpisodeMetaWriter {
             int(&|r| r.to),
         ];
         for (fi, &image) in self.image_features.iter().enumerate() {
-            let stat = |get: &dyn Fn(&FeatureStats) -> &Vec<f64>| stats_list(rows.iter().map(|r| get(&r.stats[fi].1)), image);
+            let stat = |get: &dyn Fn(&FeatureStats) -> &Vec<f64>| {
+                stats_list(rows.iter().map(|r| get(&r.stats[fi].1)), image)
+            };
             columns.push(stat(&|s| &s.min));
             columns.push(stat(&|s| &s.max));
             columns.push(stat(&|s| &s.mean));
             columns.push(stat(&|s| &s.std));
-            let mut count = ListBuilder::new(Int64Builder::new()).with_field(Arc::new(Field::new("element", DataType::Int64, true)));
+            let mut count = ListBuilder::new(Int64Builder::new()).with_field(Arc::new(Field::new(
+                "element",
+                DataType::Int64,
+                true,
+            )));
             for r in rows {
                 count.values().append_value(r.stats[fi].1.count as i64);
                 count.append(true);
@@ -489,7 +560,8 @@ impl EpisodeMetaWriter {
         columns.push(int(&|_| 0));
         columns.push(int(&|_| 0));
         if self.with_source {
-            columns.push(Arc::new(rows.iter().map(|r| r.source.as_deref()).collect::<StringArray>()));
+            columns
+                .push(Arc::new(rows.iter().map(|r| r.source.as_deref()).collect::<StringArray>()));
         }
         RecordBatch::try_new(self.schema.clone(), columns).map_err(|e| arrow_err(&self.path, e))
     }
@@ -500,8 +572,13 @@ fn stats_list<'a>(rows: impl Iterator<Item = &'a Vec<f64>>, image: bool) -> Arra
     let field = |dt| Arc::new(Field::new("element", dt, true));
     if image {
         let l1 = DataType::List(field(DataType::Float64));
-        let mut b = ListBuilder::new(ListBuilder::new(ListBuilder::new(Float64Builder::new()).with_field(field(DataType::Float64))).with_field(field(l1.clone())))
-            .with_field(field(DataType::List(field(l1))));
+        let mut b = ListBuilder::new(
+            ListBuilder::new(
+                ListBuilder::new(Float64Builder::new()).with_field(field(DataType::Float64)),
+            )
+            .with_field(field(l1.clone())),
+        )
+        .with_field(field(DataType::List(field(l1))));
         for values in rows {
             for &v in values {
                 b.values().values().values().append_value(v);

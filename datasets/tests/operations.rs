@@ -11,7 +11,12 @@ use taxel_datasets::{Dataset, Error};
 
 fn episodes(n: usize, task: &'static str, seed: usize) -> Vec<SynthEpisode> {
     (0..n)
-        .map(|i| SynthEpisode { length: 20 + (i * 37 + seed * 11) % 61, task, terminated: i % 3 != 0, label: (i % 2) as i64 })
+        .map(|i| SynthEpisode {
+            length: 20 + (i * 37 + seed * 11) % 61,
+            task,
+            terminated: i % 3 != 0,
+            label: (i % 2) as i64,
+        })
         .collect()
 }
 
@@ -54,7 +59,9 @@ fn merge_concatenates_reindexes_and_records_sources() {
     // Per-dataset stats were recomputed over the union: reward mean = mean of t/10 over frames.
     let stats = ds.stats().unwrap();
     let reward = &stats.iter().find(|(n, _)| n == "next.reward").unwrap().1;
-    let expected: f64 = a.iter().chain(&b).flat_map(|e| (0..e.length).map(|t| t as f64 / 10.0)).sum::<f64>() / ds.info.total_frames as f64;
+    let expected: f64 =
+        a.iter().chain(&b).flat_map(|e| (0..e.length).map(|t| t as f64 / 10.0)).sum::<f64>()
+            / ds.info.total_frames as f64;
     assert!((reward.mean[0] - expected).abs() < 1e-5);
 }
 
@@ -68,7 +75,11 @@ fn mix_samples_episodes_to_the_requested_shares() {
         Source { tag: "old".into(), path: dir.path().join("old") },
         Source { tag: "new".into(), path: dir.path().join("new") },
     ];
-    let options = MergeOptions { mix: Some(vec![("old".into(), 0.4), ("new".into(), 0.6)]), frames: Some(3000), seed: 9 };
+    let options = MergeOptions {
+        mix: Some(vec![("old".into(), 0.4), ("new".into(), 0.6)]),
+        frames: Some(3000),
+        seed: 9,
+    };
     let report = merge(&sources, &dir.path().join("mix"), &options, &mut |_, _| {}).unwrap();
     let old_frames = report.sources[0].frames as f64;
     let new_frames = report.sources[1].frames as f64;
@@ -90,13 +101,19 @@ fn merge_refuses_incompatible_inputs_naming_the_first_difference() {
     let mut spec = synth_spec();
     spec.fps = 20;
     let mut w = taxel_datasets::DatasetWriter::create(&dir.path().join("b"), spec).unwrap();
-    w.write_episode(&synth_batch(0, &episodes(1, "b", 0)[0]), taxel_datasets::FrameTasks::Same("b"), None).unwrap();
+    w.write_episode(
+        &synth_batch(0, &episodes(1, "b", 0)[0]),
+        taxel_datasets::FrameTasks::Same("b"),
+        None,
+    )
+    .unwrap();
     w.finish().unwrap();
     let sources = vec![
         Source { tag: "a".into(), path: dir.path().join("a") },
         Source { tag: "b".into(), path: dir.path().join("b") },
     ];
-    let err = merge(&sources, &dir.path().join("m"), &MergeOptions::default(), &mut |_, _| {}).unwrap_err();
+    let err = merge(&sources, &dir.path().join("m"), &MergeOptions::default(), &mut |_, _| {})
+        .unwrap_err();
     assert_eq!(err.to_string(), "cannot merge a and b: fps 10 vs 20");
     assert!(!dir.path().join("m").exists());
 }
@@ -105,25 +122,48 @@ fn merge_refuses_incompatible_inputs_naming_the_first_difference() {
 fn stratified_folds_balance_classes_and_groups_never_split() {
     let dir = tempfile::tempdir().unwrap();
     let eps: Vec<SynthEpisode> = (0..53)
-        .map(|i| SynthEpisode { length: 3, task: ["obj-1", "obj-2", "obj-3", "obj-4", "obj-5", "obj-6", "obj-7"][i % 7], terminated: true, label: (i % 3 == 0) as i64 })
+        .map(|i| SynthEpisode {
+            length: 3,
+            task: ["obj-1", "obj-2", "obj-3", "obj-4", "obj-5", "obj-6", "obj-7"][i % 7],
+            terminated: true,
+            label: (i % 3 == 0) as i64,
+        })
         .collect();
     write_synth(&dir.path().join("d"), &eps);
     let ds = Dataset::open(&dir.path().join("d")).unwrap();
-    let split = kfold(&ds, &SplitOptions { folds: 5, stratify: Some("label".into()), group: None, seed: 1 }).unwrap();
+    let split = kfold(
+        &ds,
+        &SplitOptions { folds: 5, stratify: Some("label".into()), group: None, seed: 1 },
+    )
+    .unwrap();
     for label in [0, 1] {
-        let per_fold: Vec<usize> = (0..5).map(|k| (0..53).filter(|&e| split.assignment[e] == k && eps[e].label == label).count()).collect();
+        let per_fold: Vec<usize> = (0..5)
+            .map(|k| (0..53).filter(|&e| split.assignment[e] == k && eps[e].label == label).count())
+            .collect();
         let (lo, hi) = (per_fold.iter().min().unwrap(), per_fold.iter().max().unwrap());
         assert!(hi - lo <= 1, "label {label}: {per_fold:?}");
     }
-    let grouped = kfold(&ds, &SplitOptions { folds: 5, stratify: Some("label".into()), group: Some("task".into()), seed: 1 }).unwrap();
+    let grouped = kfold(
+        &ds,
+        &SplitOptions {
+            folds: 5,
+            stratify: Some("label".into()),
+            group: Some("task".into()),
+            seed: 1,
+        },
+    )
+    .unwrap();
     for obj in 0..7 {
-        let folds: std::collections::BTreeSet<usize> = (0..53).filter(|e| e % 7 == obj).map(|e| grouped.assignment[e]).collect();
+        let folds: std::collections::BTreeSet<usize> =
+            (0..53).filter(|e| e % 7 == obj).map(|e| grouped.assignment[e]).collect();
         assert_eq!(folds.len(), 1, "object {obj} spans folds {folds:?}");
     }
     assert!((0..5).all(|k| grouped.assignment.contains(&k)), "every fold is used");
     taxel_datasets::split::save_kfold(&ds, &grouped).unwrap();
     assert_eq!(taxel_datasets::split::load_kfold(&ds).unwrap(), grouped);
-    let err = kfold(&ds, &SplitOptions { folds: 8, group: Some("task".into()), ..Default::default() }).unwrap_err();
+    let err =
+        kfold(&ds, &SplitOptions { folds: 8, group: Some("task".into()), ..Default::default() })
+            .unwrap_err();
     assert!(err.to_string().contains("8 folds need at least 8 groups"), "{err}");
 }
 
@@ -133,20 +173,54 @@ fn query_and_filter_select_by_predicate() {
     let eps = episodes(5, "t", 5);
     write_synth(&dir.path().join("d"), &eps);
     let ds = Dataset::open(&dir.path().join("d")).unwrap();
-    let df = taxel_datasets::query::query(&ds, "SELECT COUNT(*) AS n, SUM(\"next.reward\") AS r FROM frames").unwrap();
-    let n = df.column("n").unwrap().cast(&polars_core::prelude::DataType::Int64).unwrap().i64().unwrap().get(0).unwrap();
+    let df = taxel_datasets::query::query(
+        &ds,
+        "SELECT COUNT(*) AS n, SUM(\"next.reward\") AS r FROM frames",
+    )
+    .unwrap();
+    let n = df
+        .column("n")
+        .unwrap()
+        .cast(&polars_core::prelude::DataType::Int64)
+        .unwrap()
+        .i64()
+        .unwrap()
+        .get(0)
+        .unwrap();
     assert_eq!(n as u64, total(&eps));
-    let r = df.column("r").unwrap().cast(&polars_core::prelude::DataType::Float64).unwrap().f64().unwrap().get(0).unwrap();
+    let r = df
+        .column("r")
+        .unwrap()
+        .cast(&polars_core::prelude::DataType::Float64)
+        .unwrap()
+        .f64()
+        .unwrap()
+        .get(0)
+        .unwrap();
     let expected: f64 = eps.iter().flat_map(|e| (0..e.length).map(|t| t as f64 / 10.0)).sum();
     assert!((r - expected).abs() < 1e-3);
 
     // Whole episodes that contain a frame with t >= 50: those longer than 50.
-    let report = taxel_datasets::filter::filter(&ds, "\"frame_index\" >= 50", false, &dir.path().join("long"), &mut |_, _| {}).unwrap();
+    let report = taxel_datasets::filter::filter(
+        &ds,
+        "\"frame_index\" >= 50",
+        false,
+        &dir.path().join("long"),
+        &mut |_, _| {},
+    )
+    .unwrap();
     let long: Vec<&SynthEpisode> = eps.iter().filter(|e| e.length > 50).collect();
     assert_eq!(report.written.episodes, long.len() as u64);
     assert_eq!(report.written.frames, long.iter().map(|e| e.length as u64).sum::<u64>());
     // Frames only: the first ten of each episode, re-numbered.
-    let report = taxel_datasets::filter::filter(&ds, "frame_index < 10", true, &dir.path().join("head"), &mut |_, _| {}).unwrap();
+    let report = taxel_datasets::filter::filter(
+        &ds,
+        "frame_index < 10",
+        true,
+        &dir.path().join("head"),
+        &mut |_, _| {},
+    )
+    .unwrap();
     assert_eq!(report.written.frames, 50);
     let head = Dataset::open(&dir.path().join("head")).unwrap();
     assert!(head.episodes.iter().all(|e| e.length == 10));
@@ -206,12 +280,30 @@ fn writer_refuses_non_finite_rewards_and_leaves_nothing() {
     let mut w = taxel_datasets::DatasetWriter::create(&out, synth_spec()).unwrap();
     let good = synth_batch(0, &episodes(1, "t", 0)[0]);
     let schema = good.schema();
-    let mut cols: Vec<(&str, arrow::array::ArrayRef)> = schema.fields().iter().map(|f| f.name().as_str()).zip(good.columns().iter().cloned()).collect();
+    let mut cols: Vec<(&str, arrow::array::ArrayRef)> = schema
+        .fields()
+        .iter()
+        .map(|f| f.name().as_str())
+        .zip(good.columns().iter().cloned())
+        .collect();
     let n = good.num_rows();
-    cols[2].1 = std::sync::Arc::new(arrow::array::Float32Array::from_iter_values((0..n).map(|t| if t == 3 { f32::NAN } else { 0.0 })));
+    cols[2].1 =
+        std::sync::Arc::new(arrow::array::Float32Array::from_iter_values((0..n).map(|t| {
+            if t == 3 {
+                f32::NAN
+            } else {
+                0.0
+            }
+        })));
     let bad = batch(cols);
     let err = w.write_episode(&bad, taxel_datasets::FrameTasks::Same("t"), None).unwrap_err();
-    assert!(matches!(err, Error::Episode { episode: 0, problem: taxel_datasets::EpisodeError::Column { .. }, .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            Error::Episode { episode: 0, problem: taxel_datasets::EpisodeError::Column { .. }, .. }
+        ),
+        "{err}"
+    );
     assert!(err.to_string().contains("column next.reward: NaN at frame 3"), "{err}");
     drop(w);
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "no partial dataset is left");
@@ -225,7 +317,8 @@ fn datasets_spread_over_several_files_read_as_one() {
     let mut w = taxel_datasets::DatasetWriter::create(&out, synth_spec()).unwrap();
     w.set_file_size_limit(1);
     for (i, e) in eps.iter().enumerate() {
-        w.write_episode(&synth_batch(i, e), taxel_datasets::FrameTasks::Same(e.task), None).unwrap();
+        w.write_episode(&synth_batch(i, e), taxel_datasets::FrameTasks::Same(e.task), None)
+            .unwrap();
     }
     w.finish().unwrap();
     let ds = Dataset::open(&out).unwrap();
@@ -234,10 +327,27 @@ fn datasets_spread_over_several_files_read_as_one() {
     let obs = ds.load_f32(&["observation.state"]).unwrap();
     assert_eq!(obs.rows as u64, total(&eps));
     assert_eq!(obs.row(obs.rows - 1)[0], 6.0);
-    let df = taxel_datasets::query::query(&ds, "SELECT COUNT(DISTINCT episode_index) AS n FROM frames").unwrap();
-    assert_eq!(df.column("n").unwrap().cast(&polars_core::prelude::DataType::Int64).unwrap().i64().unwrap().get(0), Some(7));
+    let df =
+        taxel_datasets::query::query(&ds, "SELECT COUNT(DISTINCT episode_index) AS n FROM frames")
+            .unwrap();
+    assert_eq!(
+        df.column("n")
+            .unwrap()
+            .cast(&polars_core::prelude::DataType::Int64)
+            .unwrap()
+            .i64()
+            .unwrap()
+            .get(0),
+        Some(7)
+    );
     let t = Transitions::load(&ds, &["observation.state"], "action").unwrap();
-    assert!(t.next.iter().zip(&t.starts).all(|(n, s)| obs.row(*n as usize)[0] == obs.row(*s as usize)[0]), "successors stay in their episode");
+    assert!(
+        t.next
+            .iter()
+            .zip(&t.starts)
+            .all(|(n, s)| obs.row(*n as usize)[0] == obs.row(*s as usize)[0]),
+        "successors stay in their episode"
+    );
 }
 
 #[test]
@@ -256,7 +366,10 @@ fn statistics_recomputed_from_the_data_have_their_closed_form() {
     let state = get("observation.state");
     assert_eq!(state.count, steps.len() as u64);
     assert!((state.mean[1] - mean_t).abs() < 1e-9 && (state.std[1] - var_t.sqrt()).abs() < 1e-9);
-    assert_eq!((state.max[2], state.min[3], state.max[3], state.std[3]), (longest * longest, 1.0, 1.0, 0.0));
+    assert_eq!(
+        (state.max[2], state.min[3], state.max[3], state.std[3]),
+        (longest * longest, 1.0, 1.0, 0.0)
+    );
     let reward = get("next.reward");
     assert!((reward.mean[0] - mean_t / 10.0).abs() < 1e-6);
 }

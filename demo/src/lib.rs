@@ -180,7 +180,11 @@ pub struct Evaluation {
 impl Evaluation {
     /// Success rate over objects `ids`.
     pub fn rate(&self, ids: std::ops::RangeInclusive<u8>) -> f64 {
-        let (s, n) = self.per_object.iter().filter(|t| ids.contains(&t.object)).fold((0, 0), |(s, n), t| (s + t.successes, n + t.trials));
+        let (s, n) = self
+            .per_object
+            .iter()
+            .filter(|t| ids.contains(&t.object))
+            .fold((0, 0), |(s, n), t| (s + t.successes, n + t.trials));
         s as f64 / n.max(1) as f64
     }
 }
@@ -222,17 +226,33 @@ pub fn run(options: &DemoOptions, log: &mut dyn FnMut(&str)) -> Result<DemoRepor
 
     log("merging the two buffers (focused training)");
     let merged = out.join("datasets/focused");
-    let sources: Vec<Source> = sets.iter().map(|s| Source { tag: s.name.clone(), path: s.dataset.clone() }).collect();
+    let sources: Vec<Source> =
+        sets.iter().map(|s| Source { tag: s.name.clone(), path: s.dataset.clone() }).collect();
     clear(&merged)?;
     merge(&sources, &merged, &MergeOptions::default(), &mut |_, _| {})?;
 
     let mut policies = Vec::new();
-    for (name, algorithm, steps) in [("BC", Algorithm::Bc, options.sac_steps), ("SAC", Algorithm::Sac, options.sac_steps), ("SAC+CQL", Algorithm::Cql, options.cql_steps)] {
+    for (name, algorithm, steps) in [
+        ("BC", Algorithm::Bc, options.sac_steps),
+        ("SAC", Algorithm::Sac, options.sac_steps),
+        ("SAC+CQL", Algorithm::Cql, options.cql_steps),
+    ] {
         log(&format!("training {name} offline on the merged buffer for {steps} steps"));
-        policies.push(train_offline(options, name, algorithm, steps, &merged, &out.join(format!("runs/{}", name.to_lowercase().replace('+', "-"))), log)?);
+        policies.push(train_offline(
+            options,
+            name,
+            algorithm,
+            steps,
+            &merged,
+            &out.join(format!("runs/{}", name.to_lowercase().replace('+', "-"))),
+            log,
+        )?);
     }
 
-    log(&format!("evaluating on Obj-1..20, {} trial(s) each, against the heuristic planner", options.trials));
+    log(&format!(
+        "evaluating on Obj-1..20, {} trial(s) each, against the heuristic planner",
+        options.trials
+    ));
     let mut evaluations = vec![evaluate_all(options, "Heuristic", &mut Heuristic, true)?];
     for p in &policies {
         log(&format!("  evaluating {}", p.name));
@@ -246,14 +266,30 @@ pub fn run(options: &DemoOptions, log: &mut dyn FnMut(&str)) -> Result<DemoRepor
         let set = record_and_build(options, "cylinders-no-primitive", "5-8", false, &spec)?;
         let merged = out.join("datasets/focused-no-primitive");
         clear(&merged)?;
-        let sources = [Source { tag: "cuboids".into(), path: sets[0].dataset.clone() }, Source { tag: "cylinders".into(), path: set.dataset.clone() }];
+        let sources = [
+            Source { tag: "cuboids".into(), path: sets[0].dataset.clone() },
+            Source { tag: "cylinders".into(), path: set.dataset.clone() },
+        ];
         merge(&sources, &merged, &MergeOptions::default(), &mut |_, _| {})?;
-        let p = train_offline(options, "SAC (no primitive)", Algorithm::Sac, options.sac_steps, &merged, &out.join("runs/sac-no-primitive"), log)?;
+        let p = train_offline(
+            options,
+            "SAC (no primitive)",
+            Algorithm::Sac,
+            options.sac_steps,
+            &merged,
+            &out.join("runs/sac-no-primitive"),
+            log,
+        )?;
         let mut policy = loaded(&p.run)?;
         ablation_no_primitive = Some(evaluate_all(options, &p.name, policy.as_mut(), false)?);
         policies.push(p);
-        for (goal, label) in [(Goal::default(), "curriculum 20 → 50 mm"), (Goal::Fixed { mm: 50.0 }, "fixed 50 mm")] {
-            log(&format!("ablation IV-D: online SAC on the cylinders, goal {label}, {} steps", options.online_steps));
+        for (goal, label) in
+            [(Goal::default(), "curriculum 20 → 50 mm"), (Goal::Fixed { mm: 50.0 }, "fixed 50 mm")]
+        {
+            log(&format!(
+                "ablation IV-D: online SAC on the cylinders, goal {label}, {} steps",
+                options.online_steps
+            ));
             ablation_curriculum.push(curriculum_run(options, goal, label)?);
         }
     }
@@ -299,20 +335,43 @@ fn clear(path: &Path) -> Result<(), Error> {
     Ok(())
 }
 
-fn record_and_build(options: &DemoOptions, name: &str, objects: &str, primitive: bool, spec: &BuildSpec) -> Result<SetResult, Error> {
+fn record_and_build(
+    options: &DemoOptions,
+    name: &str,
+    objects: &str,
+    primitive: bool,
+    spec: &BuildSpec,
+) -> Result<SetResult, Error> {
     let out = &options.out;
     let ids = taxel_sim::objects::parse_ids(objects).expect("the demo's object sets exist");
     let mut env = Retrieval::new(SimOptions { objects: ids, primitive, ..SimOptions::default() })?;
     let recording = out.join(format!("recordings/{name}.mcap"));
     clear(&recording)?;
     let seed = options.seed + if name.starts_with("cuboids") { 0 } else { 1 };
-    let recorded = record(&mut env, &mut Heuristic, &RecordOptions { episodes: options.episodes_per_set, seed, epsilon: options.epsilon, noise: options.noise }, &recording, |_| {})?;
+    let recorded = record(
+        &mut env,
+        &mut Heuristic,
+        &RecordOptions {
+            episodes: options.episodes_per_set,
+            seed,
+            epsilon: options.epsilon,
+            noise: options.noise,
+        },
+        &recording,
+        |_| {},
+    )?;
     let topics = out.join(format!("topics/{name}"));
     clear(&topics)?;
-    taxel_ingest::ingest::ingest(std::slice::from_ref(&recording), &topics, &ingest_options(), &mut |_, _| {})?;
+    taxel_ingest::ingest::ingest(
+        std::slice::from_ref(&recording),
+        &topics,
+        &ingest_options(),
+        &mut |_, _| {},
+    )?;
     let dataset = out.join(format!("datasets/{name}"));
     clear(&dataset)?;
-    let built = taxel_align::build(spec, std::slice::from_ref(&topics), &dataset, &ingest_options())?;
+    let built =
+        taxel_align::build(spec, std::slice::from_ref(&topics), &dataset, &ingest_options())?;
     let goals = recorded.episodes.iter().filter(|e| e.goal_reached).count();
     Ok(SetResult {
         name: name.to_owned(),
@@ -344,7 +403,15 @@ impl taxel_offline_rl::train::Progress for Tenths<'_> {
     }
 }
 
-fn train_offline(options: &DemoOptions, name: &str, algorithm: Algorithm, steps: u64, dataset: &Path, run: &Path, log: &mut dyn FnMut(&str)) -> Result<TrainedPolicy, Error> {
+fn train_offline(
+    options: &DemoOptions,
+    name: &str,
+    algorithm: Algorithm,
+    steps: u64,
+    dataset: &Path,
+    run: &Path,
+    log: &mut dyn FnMut(&str),
+) -> Result<TrainedPolicy, Error> {
     let config = TrainConfig {
         algorithm,
         dataset: dataset.to_owned(),
@@ -360,8 +427,22 @@ fn train_offline(options: &DemoOptions, name: &str, algorithm: Algorithm, steps:
     };
     clear(run)?;
     let t = Instant::now();
-    let summary = taxel_offline_rl::train::train(&config, run, false, tch::Device::Cpu, &mut Tenths { name, log })?;
-    Ok(TrainedPolicy { name: name.to_owned(), run: run.to_owned(), steps, seconds: t.elapsed().as_secs_f64(), fqe: summary.offline.fqe_initial_value, initial_value: summary.offline.initial_value, data_return: summary.offline.behaviour_discounted_return })
+    let summary = taxel_offline_rl::train::train(
+        &config,
+        run,
+        false,
+        tch::Device::Cpu,
+        &mut Tenths { name, log },
+    )?;
+    Ok(TrainedPolicy {
+        name: name.to_owned(),
+        run: run.to_owned(),
+        steps,
+        seconds: t.elapsed().as_secs_f64(),
+        fqe: summary.offline.fqe_initial_value,
+        initial_value: summary.offline.initial_value,
+        data_return: summary.offline.behaviour_discounted_return,
+    })
 }
 
 fn loaded(run: &Path) -> Result<Box<dyn Policy>, Error> {
@@ -371,11 +452,21 @@ fn loaded(run: &Path) -> Result<Box<dyn Policy>, Error> {
 
 /// `policy` on every object, `options.trials` trials each, the paper's criterion (100 mm within
 /// 60 s); trial k of every object and policy starts from the same reset seed.
-fn evaluate_all(options: &DemoOptions, name: &str, policy: &mut dyn Policy, primitive: bool) -> Result<Evaluation, Error> {
+fn evaluate_all(
+    options: &DemoOptions,
+    name: &str,
+    policy: &mut dyn Policy,
+    primitive: bool,
+) -> Result<Evaluation, Error> {
     let mut per_object = Vec::new();
     let (mut decisions, mut adjustments, mut a_x_sum) = (0usize, 0usize, 0.0);
     for object in CATALOGUE {
-        let mut env = Retrieval::new(SimOptions { objects: vec![object.id], goal: Goal::Fixed { mm: SUCCESS_MM }, primitive, ..SimOptions::default() })?;
+        let mut env = Retrieval::new(SimOptions {
+            objects: vec![object.id],
+            goal: Goal::Fixed { mm: SUCCESS_MM },
+            primitive,
+            ..SimOptions::default()
+        })?;
         let (mut successes, mut advance) = (0, 0.0);
         for trial in 0..options.trials {
             let mut observation = env.reset(episode_seed(options.seed + 1000, trial as u64));
@@ -399,24 +490,59 @@ fn evaluate_all(options: &DemoOptions, name: &str, policy: &mut dyn Policy, prim
                 }
             }
         }
-        per_object.push(Trials { object: object.id, successes, trials: options.trials, mean_advance_mm: advance / options.trials.max(1) as f64 });
+        per_object.push(Trials {
+            object: object.id,
+            successes,
+            trials: options.trials,
+            mean_advance_mm: advance / options.trials.max(1) as f64,
+        });
     }
     let moves = (decisions - adjustments).max(1);
-    Ok(Evaluation { policy: name.to_owned(), per_object, decisions, adjustment_share: adjustments as f64 / decisions.max(1) as f64, mean_a_x: a_x_sum / moves as f64 })
+    Ok(Evaluation {
+        policy: name.to_owned(),
+        per_object,
+        decisions,
+        adjustment_share: adjustments as f64 / decisions.max(1) as f64,
+        mean_a_x: a_x_sum / moves as f64,
+    })
 }
 
-fn curriculum_run(options: &DemoOptions, goal: Goal, label: &str) -> Result<CurriculumAblation, Error> {
-    let mut env = Retrieval::new(SimOptions { objects: vec![5, 6, 7, 8], goal, ..SimOptions::default() })?;
+fn curriculum_run(
+    options: &DemoOptions,
+    goal: Goal,
+    label: &str,
+) -> Result<CurriculumAblation, Error> {
+    let mut env =
+        Retrieval::new(SimOptions { objects: vec![5, 6, 7, 8], goal, ..SimOptions::default() })?;
     let slug = if matches!(goal, Goal::Curriculum { .. }) { "curriculum" } else { "fixed-50" };
     let run = options.out.join(format!("runs/online-{slug}"));
     clear(&run)?;
-    let config = TrainConfig { algorithm: Algorithm::Sac, steps: options.online_steps, hidden: options.hidden.clone(), seed: options.seed, log_every: (options.online_steps / 20).max(1), checkpoint_every: options.online_steps.max(1), ..TrainConfig::default() };
-    let summary = train_online(&config, &OnlineOptions { warmup: (options.online_steps / 10).max(1), epsilon: 0.0 }, &mut env, &run, tch::Device::Cpu, &mut ())?;
+    let config = TrainConfig {
+        algorithm: Algorithm::Sac,
+        steps: options.online_steps,
+        hidden: options.hidden.clone(),
+        seed: options.seed,
+        log_every: (options.online_steps / 20).max(1),
+        checkpoint_every: options.online_steps.max(1),
+        ..TrainConfig::default()
+    };
+    let summary = train_online(
+        &config,
+        &OnlineOptions { warmup: (options.online_steps / 10).max(1), epsilon: 0.0 },
+        &mut env,
+        &run,
+        tch::Device::Cpu,
+        &mut (),
+    )?;
     let reached = |e: &&taxel_offline_rl::online::EpisodeResult| {
         let get = |k: &str| e.info.iter().find(|(n, _)| n == k).map(|(_, v)| *v);
         matches!((get(info::ADVANCE_MM), get(info::GOAL_MM)), (Some(a), Some(g)) if a >= g)
     };
-    Ok(CurriculumAblation { goal: label.to_owned(), env_steps: summary.env_steps, first_goal_at: summary.episodes.iter().find(reached).map(|e| e.env_step) })
+    Ok(CurriculumAblation {
+        goal: label.to_owned(),
+        env_steps: summary.env_steps,
+        first_goal_at: summary.episodes.iter().find(reached).map(|e| e.env_step),
+    })
 }
 
 fn affordance(options: &DemoOptions) -> Result<String, Error> {
@@ -426,7 +552,14 @@ fn affordance(options: &DemoOptions) -> Result<String, Error> {
     use taxel_affordance::train::TrainOptions;
     let data = options.out.join("affordance/explorations");
     clear(&data)?;
-    synth(&data, &SynthOptions { objects: options.affordance_objects, seed: options.seed, ..SynthOptions::default() })?;
+    synth(
+        &data,
+        &SynthOptions {
+            objects: options.affordance_objects,
+            seed: options.seed,
+            ..SynthOptions::default()
+        },
+    )?;
     let ds = taxel_datasets::Dataset::open(&data)?;
     let run = options.out.join("affordance/cv");
     clear(&run)?;

@@ -8,7 +8,8 @@ use taxel_torch::plot::Canvas;
 
 use crate::{DemoReport, Error, Evaluation};
 
-const COLOURS: [[u8; 3]; 5] = [[90, 90, 90], [44, 160, 44], [31, 119, 180], [214, 39, 40], [148, 103, 189]];
+const COLOURS: [[u8; 3]; 5] =
+    [[90, 90, 90], [44, 160, 44], [31, 119, 180], [214, 39, 40], [148, 103, 189]];
 
 /// Success rate per object as grouped bars, one colour per policy (in the report's order).
 fn success_bars(evaluations: &[&Evaluation], path: &Path) -> Result<(), Error> {
@@ -24,7 +25,11 @@ fn success_bars(evaluations: &[&Evaluation], path: &Path) -> Result<(), Error> {
         // The unseen objects over a light band.
         if object.id >= 9 {
             for x in margin + o * slot..margin + (o + 1) * slot {
-                c.line((x as f64, (h - margin + 4) as f64), (x as f64, (h - margin + 8) as f64), [200, 200, 200]);
+                c.line(
+                    (x as f64, (h - margin + 4) as f64),
+                    (x as f64, (h - margin + 8) as f64),
+                    [200, 200, 200],
+                );
             }
         }
         for (p, e) in evaluations.iter().enumerate() {
@@ -33,7 +38,11 @@ fn success_bars(evaluations: &[&Evaluation], path: &Path) -> Result<(), Error> {
             let top = (h - margin) as f64 - rate * (h - 2 * margin) as f64;
             let x0 = margin + o * slot + 2 + p * bar;
             for x in x0..x0 + bar.saturating_sub(1) {
-                c.line((x as f64, (h - margin) as f64), (x as f64, top.min((h - margin - 1) as f64)), COLOURS[p % COLOURS.len()]);
+                c.line(
+                    (x as f64, (h - margin) as f64),
+                    (x as f64, top.min((h - margin - 1) as f64)),
+                    COLOURS[p % COLOURS.len()],
+                );
             }
         }
     }
@@ -68,17 +77,41 @@ pub fn write(r: &DemoReport) -> Result<(), Error> {
     );
     let _ = writeln!(md, "| set | objects | episodes | messages | goal d_g reached | dataset frames |\n|---|---|---|---|---|---|");
     for s in &r.sets {
-        let _ = writeln!(md, "| {} | Obj-{} | {} | {} | {} | {} |", s.name, s.objects, s.episodes, s.messages, percent(s.behaviour_goal_rate), s.frames);
+        let _ = writeln!(
+            md,
+            "| {} | Obj-{} | {} | {} | {} | {} |",
+            s.name,
+            s.objects,
+            s.episodes,
+            s.messages,
+            percent(s.behaviour_goal_rate),
+            s.frames
+        );
     }
     let _ = writeln!(md, "\nMerged (focused training): `{}`.\n", rel(&r.merged));
-    let _ = writeln!(md, "## 2. Offline training on the merged buffer (no simulator interaction)\n");
+    let _ =
+        writeln!(md, "## 2. Offline training on the merged buffer (no simulator interaction)\n");
     let _ = writeln!(md, "On the held-out episodes' first states: the critic's own value Q(s₀, π(s₀)), Fitted Q Evaluation of the policy, and the data's discounted return (what the behaviour got).\n");
     let _ = writeln!(md, "| policy | gradient steps | seconds | Q(s₀, π(s₀)) | FQE | data's return | learning curves |\n|---|---|---|---|---|---|---|");
     let value = |v: Option<f64>| v.map_or("—".into(), |v| format!("{v:.1}"));
     for p in &r.policies {
-        let _ = writeln!(md, "| {} | {} | {:.0} | {} | {} | {:.1} | `{}/plots/` |", p.name, p.steps, p.seconds, value(p.initial_value), value(p.fqe), p.data_return, rel(&p.run));
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.0} | {} | {} | {:.1} | `{}/plots/` |",
+            p.name,
+            p.steps,
+            p.seconds,
+            value(p.initial_value),
+            value(p.fqe),
+            p.data_return,
+            rel(&p.run)
+        );
     }
-    let _ = writeln!(md, "\n## 3. Retrieval success (Table II): 100 mm within 60 s, {} trial(s) per object\n", r.options.trials);
+    let _ = writeln!(
+        md,
+        "\n## 3. Retrieval success (Table II): 100 mm within 60 s, {} trial(s) per object\n",
+        r.options.trials
+    );
     let mut header = String::from("| policy |");
     let mut rule = String::from("|---|");
     for o in CATALOGUE {
@@ -93,14 +126,31 @@ pub fn write(r: &DemoReport) -> Result<(), Error> {
         for t in &e.per_object {
             let _ = write!(row, " {}/{} |", t.successes, t.trials);
         }
-        let _ = writeln!(md, "{row} {} | {} | {} |", percent(e.rate(1..=8)), percent(e.rate(9..=20)), percent(e.rate(1..=20)));
+        let _ = writeln!(
+            md,
+            "{row} {} | {} | {} |",
+            percent(e.rate(1..=8)),
+            percent(e.rate(9..=20)),
+            percent(e.rate(1..=20))
+        );
     }
     let _ = writeln!(md, "\nWhat each policy did over its trials:\n\n| policy | decisions | backward adjustments | mean a_x of the moves |\n|---|---|---|---|");
     for e in &all {
-        let _ = writeln!(md, "| {} | {} | {} | {:+.2} |", e.policy, e.decisions, share(e.adjustment_share), e.mean_a_x);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:+.2} |",
+            e.policy,
+            e.decisions,
+            share(e.adjustment_share),
+            e.mean_a_x
+        );
     }
-    if let (Some(heuristic), Some(best)) = (r.evaluations.first(), r.evaluations.iter().skip(1).max_by(|a, b| a.rate(9..=20).total_cmp(&b.rate(9..=20)))) {
-        let verdict = if best.rate(9..=20) > heuristic.rate(9..=20) { "beats" } else { "does not beat" };
+    if let (Some(heuristic), Some(best)) = (
+        r.evaluations.first(),
+        r.evaluations.iter().skip(1).max_by(|a, b| a.rate(9..=20).total_cmp(&b.rate(9..=20))),
+    ) {
+        let verdict =
+            if best.rate(9..=20) > heuristic.rate(9..=20) { "beats" } else { "does not beat" };
         let _ = writeln!(
             md,
             "\nOn the unseen objects the best offline policy, {}, retrieved {} of the trials and {verdict} the heuristic planner ({}); over all twenty objects {} against {}.\n",
@@ -134,11 +184,24 @@ pub fn write(r: &DemoReport) -> Result<(), Error> {
         );
     }
     success_bars(&r.evaluations.iter().collect::<Vec<_>>(), &out.join("plots/success.png"))?;
-    let legend: Vec<String> = r.evaluations.iter().zip(["grey", "green", "blue", "red", "purple"]).map(|(e, c)| format!("{} {c}", e.policy)).collect();
+    let legend: Vec<String> = r
+        .evaluations
+        .iter()
+        .zip(["grey", "green", "blue", "red", "purple"])
+        .map(|(e, c)| format!("{} {c}", e.policy))
+        .collect();
     let _ = writeln!(md, "\n![success per object](plots/success.png)\n\nSuccess rate per object, Obj-1 to Obj-20 left to right (the unseen ones over a grey band): {}.\n", legend.join(", "));
     let _ = writeln!(md, "The objects (`taxel sim objects`):\n");
     for o in CATALOGUE {
-        let _ = writeln!(md, "- Obj-{} {} ({}, {:.2} kg, μ {:.2})", o.id, o.name, o.kind(), o.mass_kg, o.friction);
+        let _ = writeln!(
+            md,
+            "- Obj-{} {} ({}, {:.2} kg, μ {:.2})",
+            o.id,
+            o.name,
+            o.kind(),
+            o.mass_kg,
+            o.friction
+        );
     }
     if r.ablation_no_primitive.is_some() || !r.ablation_curriculum.is_empty() {
         let _ = writeln!(md, "\n## 4. Ablations\n");
@@ -148,7 +211,13 @@ pub fn write(r: &DemoReport) -> Result<(), Error> {
         if !r.ablation_curriculum.is_empty() {
             let _ = writeln!(md, "IV-D: online SAC on the cylinders; environment steps until the first episode that reached its terminal goal.\n\n| goal | environment steps | first goal at |\n|---|---|---|");
             for a in &r.ablation_curriculum {
-                let _ = writeln!(md, "| {} | {} | {} |", a.goal, a.env_steps, a.first_goal_at.map_or("not reached".into(), |s| s.to_string()));
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {} |",
+                    a.goal,
+                    a.env_steps,
+                    a.first_goal_at.map_or("not reached".into(), |s| s.to_string())
+                );
             }
         }
     }
@@ -156,7 +225,10 @@ pub fn write(r: &DemoReport) -> Result<(), Error> {
         let _ = writeln!(md, "\n## 5. Seed 003: affordances under {}-fold cross-validation (synthetic test bed of {} objects)\n", r.options.affordance_folds, r.options.affordance_objects);
         let _ = writeln!(md, "{table}\n\nROC curves: `affordance/cv/roc/`; sample affordance maps: `affordance/cv/maps/`.");
     }
-    taxel_datasets::output::write_file(&out.join("demo.json"), serde_json::to_string_pretty(r).expect("serialisable").as_bytes())?;
+    taxel_datasets::output::write_file(
+        &out.join("demo.json"),
+        serde_json::to_string_pretty(r).expect("serialisable").as_bytes(),
+    )?;
     taxel_datasets::output::write_file(&r.report, md.as_bytes())?;
     Ok(())
 }

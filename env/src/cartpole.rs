@@ -68,12 +68,25 @@ impl Env for CartPole {
         let force = if *action == Action::Discrete(vec![1]) { FORCE_MAG } else { -FORCE_MAG };
         let (sin, cos) = theta.sin_cos();
         let temp = (force + POLE_MASS_LENGTH * theta_dot * theta_dot * sin) / TOTAL_MASS;
-        let theta_acc = (GRAVITY * sin - cos * temp) / (LENGTH * (4.0 / 3.0 - MASS_POLE * cos * cos / TOTAL_MASS));
+        let theta_acc = (GRAVITY * sin - cos * temp)
+            / (LENGTH * (4.0 / 3.0 - MASS_POLE * cos * cos / TOTAL_MASS));
         let x_acc = temp - POLE_MASS_LENGTH * theta_acc * cos / TOTAL_MASS;
-        self.state = [x + TAU * x_dot, x_dot + TAU * x_acc, theta + TAU * theta_dot, theta_dot + TAU * theta_acc];
+        self.state = [
+            x + TAU * x_dot,
+            x_dot + TAU * x_acc,
+            theta + TAU * theta_dot,
+            theta_dot + TAU * theta_acc,
+        ];
         let [x, _, theta, _] = self.state;
-        let terminated = !(-X_THRESHOLD..=X_THRESHOLD).contains(&x) || !(-THETA_THRESHOLD..=THETA_THRESHOLD).contains(&theta);
-        Ok(Step { observation: self.observation(), reward: 1.0, terminated, truncated: false, info: Default::default() })
+        let terminated = !(-X_THRESHOLD..=X_THRESHOLD).contains(&x)
+            || !(-THETA_THRESHOLD..=THETA_THRESHOLD).contains(&theta);
+        Ok(Step {
+            observation: self.observation(),
+            reward: 1.0,
+            terminated,
+            truncated: false,
+            info: Default::default(),
+        })
     }
 }
 
@@ -96,5 +109,11 @@ impl Policy for PoleAnglePd {
 }
 
 pub(crate) fn entry() -> EnvEntry {
-    EnvEntry::without_options("cartpole", &["cartpole-v1"], "gymnasium's CartPole-v1", || Box::new(CartPole::default()), ("PD on the pole angle, u = 10 θ + 0.15 θ̇", || Box::new(PoleAnglePd)))
+    EnvEntry::without_options(
+        "cartpole",
+        &["cartpole-v1"],
+        "gymnasium's CartPole-v1",
+        || Box::new(CartPole::default()),
+        ("PD on the pole angle, u = 10 θ + 0.15 θ̇", || Box::new(PoleAnglePd)),
+    )
 }

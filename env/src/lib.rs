@@ -15,7 +15,9 @@ use rand_chacha::ChaCha8Rng;
 pub use cartpole::{CartPole, PoleAnglePd};
 pub use pendulum::{EnergySwingUp, Pendulum};
 pub use registry::{EnvOptions, Registry};
-pub use space::{Action, ActionSpace, ObservationPart, ObservationSpace, ObservationView, PartPick, Reduction};
+pub use space::{
+    Action, ActionSpace, ObservationPart, ObservationSpace, ObservationView, PartPick, Reduction,
+};
 
 /// Named numbers an environment reports beside the observation (the object's pose, success).
 pub type Info = BTreeMap<String, f64>;
@@ -154,13 +156,21 @@ mod tests {
         let mut pd = PoleAnglePd;
         assert_eq!(pd.act(&[0.0, 0.0, 0.1, 0.0]).unwrap(), Action::Discrete(vec![1]));
         assert_eq!(pd.act(&[0.0, 0.0, -0.1, 0.0]).unwrap(), Action::Discrete(vec![0]));
-        assert!(matches!(pd.act(&[0.0; 3]), Err(Error::ObservationWidth { expected: 4, found: 3 })));
+        assert!(matches!(
+            pd.act(&[0.0; 3]),
+            Err(Error::ObservationWidth { expected: 4, found: 3 })
+        ));
         let mut swing = EnergySwingUp;
-        let Action::Continuous(u) = swing.act(&[1.0, 0.0, 0.0]).unwrap() else { panic!("a torque") };
+        let Action::Continuous(u) = swing.act(&[1.0, 0.0, 0.0]).unwrap() else {
+            panic!("a torque")
+        };
         assert_eq!(u, vec![0.0], "upright at rest needs no torque");
         let mut cart = CartPole::default();
         assert!(matches!(cart.step(&Action::Discrete(vec![2])), Err(Error::Action { .. })));
-        assert!(matches!(Pendulum::default().step(&Action::Continuous(vec![f32::NAN])), Err(Error::Action { .. })));
+        assert!(matches!(
+            Pendulum::default().step(&Action::Continuous(vec![f32::NAN])),
+            Err(Error::Action { .. })
+        ));
         let mut random = RandomPolicy::new(ActionSpace::Discrete { n: 2 }, 3);
         assert!((0..20).all(|_| cart.action_space().contains(&random.act(&[]).unwrap())));
     }

@@ -66,17 +66,32 @@ impl Env for Pendulum {
     fn step(&mut self, action: &Action) -> Result<Step, Error> {
         // gymnasium clips out-of-bounds torques rather than refusing them.
         let u = match action {
-            Action::Continuous(v) if v.len() == 1 && v[0].is_finite() => v[0].clamp(-MAX_TORQUE, MAX_TORQUE),
-            other => return Err(Error::Action { env: self.id().to_owned(), space: self.action_space(), action: other.clone() }),
+            Action::Continuous(v) if v.len() == 1 && v[0].is_finite() => {
+                v[0].clamp(-MAX_TORQUE, MAX_TORQUE)
+            }
+            other => {
+                return Err(Error::Action {
+                    env: self.id().to_owned(),
+                    space: self.action_space(),
+                    action: other.clone(),
+                })
+            }
         };
         let [th, thdot] = self.state;
         // gymnasium keeps the clipped action in float32, and NumPy computes `0.001 * u**2` and
         // `3 / (m l²) * u` in float32 before they meet the float64 state.
         let costs = angle_normalize(th).powi(2) + 0.1 * thdot * thdot + (0.001f32 * (u * u)) as f64;
         let torque_term = ((3.0 / (M * L * L)) as f32 * u) as f64;
-        let new_thdot = (thdot + (3.0 * G / (2.0 * L) * th.sin() + torque_term) * DT).clamp(-MAX_SPEED, MAX_SPEED);
+        let new_thdot = (thdot + (3.0 * G / (2.0 * L) * th.sin() + torque_term) * DT)
+            .clamp(-MAX_SPEED, MAX_SPEED);
         self.state = [th + new_thdot * DT, new_thdot];
-        Ok(Step { observation: self.observation(), reward: -costs, terminated: false, truncated: false, info: Default::default() })
+        Ok(Step {
+            observation: self.observation(),
+            reward: -costs,
+            terminated: false,
+            truncated: false,
+            info: Default::default(),
+        })
     }
 }
 
@@ -107,5 +122,11 @@ impl Policy for EnergySwingUp {
 }
 
 pub(crate) fn entry() -> EnvEntry {
-    EnvEntry::without_options("pendulum", &["pendulum-v1"], "gymnasium's Pendulum-v1", || Box::new(Pendulum::default()), ("energy swing-up, PD near the top", || Box::new(EnergySwingUp)))
+    EnvEntry::without_options(
+        "pendulum",
+        &["pendulum-v1"],
+        "gymnasium's Pendulum-v1",
+        || Box::new(Pendulum::default()),
+        ("energy swing-up, PD near the top", || Box::new(EnergySwingUp)),
+    )
 }

@@ -18,7 +18,9 @@ impl EnvOptions {
         let mut values = BTreeMap::new();
         for pair in pairs {
             let pair = pair.as_ref();
-            let (k, v) = pair.split_once('=').ok_or_else(|| Error::OptionSyntax { text: pair.to_owned() })?;
+            let (k, v) = pair
+                .split_once('=')
+                .ok_or_else(|| Error::OptionSyntax { text: pair.to_owned() })?;
             values.insert(k.trim().to_owned(), v.trim().to_owned());
         }
         Ok(Self { values })
@@ -36,14 +38,23 @@ impl EnvOptions {
     pub fn number(&self, env: &str, key: &str, default: f64) -> Result<f64, Error> {
         match self.get(key) {
             None => Ok(default),
-            Some(v) => v.parse().map_err(|_| Error::OptionValue { env: env.to_owned(), option: key.to_owned(), value: v.to_owned(), expected: "a number" }),
+            Some(v) => v.parse().map_err(|_| Error::OptionValue {
+                env: env.to_owned(),
+                option: key.to_owned(),
+                value: v.to_owned(),
+                expected: "a number",
+            }),
         }
     }
 
     /// Refuses options the environment does not know.
     pub fn only(&self, env: &str, known: &[&str]) -> Result<(), Error> {
         match self.values.keys().find(|k| !known.contains(&k.as_str())) {
-            Some(k) => Err(Error::UnknownOption { env: env.to_owned(), option: k.clone(), known: known.iter().map(|s| s.to_string()).collect() }),
+            Some(k) => Err(Error::UnknownOption {
+                env: env.to_owned(),
+                option: k.clone(),
+                known: known.iter().map(|s| s.to_string()).collect(),
+            }),
             None => Ok(()),
         }
     }
@@ -70,14 +81,24 @@ pub struct EnvEntry {
 
 impl EnvEntry {
     /// An environment that takes no options, with a `heuristic` controller that takes none.
-    pub fn without_options(name: &'static str, aliases: &'static [&'static str], about: &'static str, env: fn() -> Box<dyn Env>, heuristic: (&'static str, fn() -> Box<dyn Policy>)) -> Self {
+    pub fn without_options(
+        name: &'static str,
+        aliases: &'static [&'static str],
+        about: &'static str,
+        env: fn() -> Box<dyn Env>,
+        heuristic: (&'static str, fn() -> Box<dyn Policy>),
+    ) -> Self {
         let (heuristic_about, controller) = heuristic;
         EnvEntry {
             name,
             aliases,
             about,
             make: Box::new(move |o| o.only(name, &[]).map(|_| env())),
-            controllers: vec![Controller { name: "heuristic", about: heuristic_about, make: Box::new(move |o| o.only(name, &[]).map(|_| controller())) }],
+            controllers: vec![Controller {
+                name: "heuristic",
+                about: heuristic_about,
+                make: Box::new(move |o| o.only(name, &[]).map(|_| controller())),
+            }],
         }
     }
 }
@@ -98,7 +119,10 @@ impl Registry {
 
     /// Adds an environment; its name and aliases must be new.
     pub fn register(&mut self, entry: EnvEntry) -> Result<(), Error> {
-        if let Some(taken) = std::iter::once(entry.name).chain(entry.aliases.iter().copied()).find(|n| self.find(n).is_some()) {
+        if let Some(taken) = std::iter::once(entry.name)
+            .chain(entry.aliases.iter().copied())
+            .find(|n| self.find(n).is_some())
+        {
             return Err(Error::DuplicateEnv { name: taken.to_owned() });
         }
         self.entries.push(entry);
@@ -110,11 +134,17 @@ impl Registry {
     }
 
     fn find(&self, name: &str) -> Option<&EnvEntry> {
-        self.entries.iter().find(|e| e.name.eq_ignore_ascii_case(name) || e.aliases.iter().any(|a| a.eq_ignore_ascii_case(name)))
+        self.entries.iter().find(|e| {
+            e.name.eq_ignore_ascii_case(name)
+                || e.aliases.iter().any(|a| a.eq_ignore_ascii_case(name))
+        })
     }
 
     pub fn entry(&self, name: &str) -> Result<&EnvEntry, Error> {
-        self.find(name).ok_or_else(|| Error::UnknownEnv { name: name.to_owned(), known: self.entries.iter().map(|e| e.name.to_owned()).collect() })
+        self.find(name).ok_or_else(|| Error::UnknownEnv {
+            name: name.to_owned(),
+            known: self.entries.iter().map(|e| e.name.to_owned()).collect(),
+        })
     }
 
     /// A new environment `name` with `options`.
@@ -123,12 +153,19 @@ impl Registry {
     }
 
     /// Controller `controller` of environment `env`.
-    pub fn controller(&self, env: &str, controller: &str, options: &EnvOptions) -> Result<Box<dyn Policy>, Error> {
+    pub fn controller(
+        &self,
+        env: &str,
+        controller: &str,
+        options: &EnvOptions,
+    ) -> Result<Box<dyn Policy>, Error> {
         let entry = self.entry(env)?;
-        let c = entry.controllers.iter().find(|c| c.name == controller).ok_or_else(|| Error::UnknownController {
-            env: entry.name.to_owned(),
-            name: controller.to_owned(),
-            known: entry.controllers.iter().map(|c| c.name.to_owned()).collect(),
+        let c = entry.controllers.iter().find(|c| c.name == controller).ok_or_else(|| {
+            Error::UnknownController {
+                env: entry.name.to_owned(),
+                name: controller.to_owned(),
+                known: entry.controllers.iter().map(|c| c.name.to_owned()).collect(),
+            }
         })?;
         (c.make)(options)
     }
@@ -146,7 +183,10 @@ mod tests {
         assert_eq!(r.make("pendulum", &none).unwrap().id(), "Pendulum-v1");
         assert!(matches!(r.make("retrieval", &none), Err(Error::UnknownEnv { .. })));
         assert!(r.controller("cartpole", "heuristic", &none).is_ok());
-        assert!(matches!(r.controller("cartpole", "planner", &none), Err(Error::UnknownController { .. })));
+        assert!(matches!(
+            r.controller("cartpole", "planner", &none),
+            Err(Error::UnknownController { .. })
+        ));
         let opts = EnvOptions::parse(&["objects=1-4"]).unwrap();
         assert!(matches!(r.make("cartpole", &opts), Err(Error::UnknownOption { .. })));
         assert!(matches!(EnvOptions::parse(&["objects"]), Err(Error::OptionSyntax { .. })));

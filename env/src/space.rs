@@ -78,7 +78,11 @@ impl ObservationSpace {
                 Some((start, end)) => {
                     let end = end.unwrap_or(whole.len());
                     if start >= end || end > whole.len() {
-                        return Err(Error::PartValues { pick: pick.to_string(), part: pick.part.clone(), width: whole.len() });
+                        return Err(Error::PartValues {
+                            pick: pick.to_string(),
+                            part: pick.part.clone(),
+                            width: whole.len(),
+                        });
                     }
                     whole.start + start..whole.start + end
                 }
@@ -143,13 +147,20 @@ impl std::str::FromStr for PartPick {
     type Err = Error;
 
     fn from_str(s: &str) -> Result<Self, Error> {
-        let Some((part, how)) = s.split_once(':') else { return Ok(Self { part: s.to_owned(), values: None, reduce: None }) };
+        let Some((part, how)) = s.split_once(':') else {
+            return Ok(Self { part: s.to_owned(), values: None, reduce: None });
+        };
         let reduce = match how {
             "sum" => Reduction::Sum,
             "mean" => Reduction::Mean,
             "max" => Reduction::Max,
             "norm" => Reduction::Norm,
-            other => return Err(Error::UnknownReduction { part: part.to_owned(), reduction: other.to_owned() }),
+            other => {
+                return Err(Error::UnknownReduction {
+                    part: part.to_owned(),
+                    reduction: other.to_owned(),
+                })
+            }
         };
         Ok(Self { part: part.to_owned(), values: None, reduce: Some(reduce) })
     }
@@ -172,7 +183,10 @@ impl ObservationView {
     /// Appends the view of `observation` to `out`.
     pub fn apply(&self, observation: &[f32], out: &mut Vec<f32>) -> Result<(), Error> {
         if observation.len() != self.source_width {
-            return Err(Error::ObservationWidth { expected: self.source_width, found: observation.len() });
+            return Err(Error::ObservationWidth {
+                expected: self.source_width,
+                found: observation.len(),
+            });
         }
         for (range, reduce) in &self.ranges {
             let part = &observation[range.clone()];
@@ -227,8 +241,12 @@ impl ActionSpace {
     /// Whether `action` belongs to the space.
     pub fn contains(&self, action: &Action) -> bool {
         match (self.factors(), action) {
-            (Some(f), Action::Discrete(a)) => a.len() == f.len() && a.iter().zip(&f).all(|(i, n)| i < n),
-            (None, Action::Continuous(v)) => v.len() == self.width() && v.iter().all(|x| x.is_finite()),
+            (Some(f), Action::Discrete(a)) => {
+                a.len() == f.len() && a.iter().zip(&f).all(|(i, n)| i < n)
+            }
+            (None, Action::Continuous(v)) => {
+                v.len() == self.width() && v.iter().all(|x| x.is_finite())
+            }
             _ => false,
         }
     }
@@ -245,8 +263,17 @@ impl ActionSpace {
     /// A uniform draw from the space.
     pub fn sample(&self, rng: &mut impl Rng) -> Action {
         match self {
-            Self::Box { low, high } => Action::Continuous(low.iter().zip(high).map(|(l, h)| l + (h - l) * rng.random::<f32>()).collect()),
-            discrete => Action::Discrete(discrete.factors().unwrap_or_default().iter().map(|&n| rng.random_range(0..n.max(1))).collect()),
+            Self::Box { low, high } => Action::Continuous(
+                low.iter().zip(high).map(|(l, h)| l + (h - l) * rng.random::<f32>()).collect(),
+            ),
+            discrete => Action::Discrete(
+                discrete
+                    .factors()
+                    .unwrap_or_default()
+                    .iter()
+                    .map(|&n| rng.random_range(0..n.max(1)))
+                    .collect(),
+            ),
         }
     }
 
@@ -263,7 +290,9 @@ impl ActionSpace {
     pub fn from_values(&self, values: &[f32]) -> Result<Action, Error> {
         let action = match self {
             Self::Box { .. } => Action::Continuous(values.to_vec()),
-            _ if values.iter().any(|v| !(v.is_finite() && *v >= -0.5)) => Action::Continuous(values.to_vec()),
+            _ if values.iter().any(|v| !(v.is_finite() && *v >= -0.5)) => {
+                Action::Continuous(values.to_vec())
+            }
             _ => Action::Discrete(values.iter().map(|v| v.round() as usize).collect()),
         };
         if self.contains(&action) {
@@ -294,10 +323,18 @@ mod tests {
         assert_eq!(s.width(), 8);
         assert_eq!(s.range("normal").unwrap(), 3..7);
         let obs = [1.0, 2.0, 3.0, 0.5, -1.0, 3.0, 0.5, 9.0];
-        let picks: Vec<PartPick> = ["speed", "normal:max", "pose:norm", "normal:sum", "normal:mean"].iter().map(|p| p.parse().unwrap()).collect();
+        let picks: Vec<PartPick> =
+            ["speed", "normal:max", "pose:norm", "normal:sum", "normal:mean"]
+                .iter()
+                .map(|p| p.parse().unwrap())
+                .collect();
         let view = s.view(&picks).unwrap_err();
-        assert!(matches!(view, Error::DuplicatePart { .. }), "a part viewed twice is refused: {view}");
-        let picks: Vec<PartPick> = ["speed", "normal:max", "pose:norm"].iter().map(|p| p.parse().unwrap()).collect();
+        assert!(
+            matches!(view, Error::DuplicatePart { .. }),
+            "a part viewed twice is refused: {view}"
+        );
+        let picks: Vec<PartPick> =
+            ["speed", "normal:max", "pose:norm"].iter().map(|p| p.parse().unwrap()).collect();
         let view = s.view(&picks).unwrap();
         let mut out = Vec::new();
         view.apply(&obs, &mut out).unwrap();
@@ -310,14 +347,25 @@ mod tests {
         assert_eq!(out, vec![1.0, 2.0, 3.0]);
         assert!(matches!(s.range("tactile"), Err(Error::NoPart { .. })));
         assert!(matches!("normal:median".parse::<PartPick>(), Err(Error::UnknownReduction { .. })));
-        let values = |part: &str, start, end| PartPick { part: part.into(), values: Some((start, end)), reduce: None };
+        let values = |part: &str, start, end| PartPick {
+            part: part.into(),
+            values: Some((start, end)),
+            reduce: None,
+        };
         let tail = s.view(&[values("normal", 2, None), values("pose", 0, Some(1))]).unwrap();
         let mut some_values = Vec::new();
         tail.apply(&obs, &mut some_values).unwrap();
         assert_eq!(some_values, vec![3.0, 0.5, 1.0], "normal's last two values, then pose's first");
         let past = s.view(&[values("normal", 2, Some(5))]).unwrap_err();
-        assert!(matches!(past, Error::PartValues { width: 4, .. }) && past.to_string().starts_with("normal[2:5]"), "{past}");
-        assert!(matches!(hidden.apply(&obs[..3], &mut out), Err(Error::ObservationWidth { expected: 8, found: 3 })));
+        assert!(
+            matches!(past, Error::PartValues { width: 4, .. })
+                && past.to_string().starts_with("normal[2:5]"),
+            "{past}"
+        );
+        assert!(matches!(
+            hidden.apply(&obs[..3], &mut out),
+            Err(Error::ObservationWidth { expected: 8, found: 3 })
+        ));
         let mean = s.view(&["normal:mean".parse().unwrap()]).unwrap();
         out.clear();
         mean.apply(&obs, &mut out).unwrap();
@@ -328,7 +376,10 @@ mod tests {
     fn spaces_refuse_empty_and_duplicate_parts() {
         let p = |n: &str, w| ObservationPart { name: n.into(), width: w };
         assert!(matches!(ObservationSpace::new(vec![p("a", 0)]), Err(Error::EmptyPart { .. })));
-        assert!(matches!(ObservationSpace::new(vec![p("a", 1), p("a", 2)]), Err(Error::DuplicatePart { .. })));
+        assert!(matches!(
+            ObservationSpace::new(vec![p("a", 1), p("a", 2)]),
+            Err(Error::DuplicatePart { .. })
+        ));
     }
 
     #[test]

@@ -17,7 +17,12 @@ fn gymnasium(cases: &Value) -> Value {
     let dir = tempfile::tempdir().unwrap();
     let (input, output) = (dir.path().join("in.json"), dir.path().join("out.json"));
     std::fs::write(&input, cases.to_string()).unwrap();
-    let status = Command::new(python).arg(root.join("tests/python/gym_reference.py")).arg(&input).arg(&output).status().unwrap();
+    let status = Command::new(python)
+        .arg(root.join("tests/python/gym_reference.py"))
+        .arg(&input)
+        .arg(&output)
+        .status()
+        .unwrap();
     assert!(status.success());
     serde_json::from_str(&std::fs::read_to_string(output).unwrap()).unwrap()
 }
@@ -50,10 +55,16 @@ fn cartpole_and_pendulum_step_like_gymnasium() {
             }
         };
         let probe = start(&vec![0.0; if key == "cartpole" { 4 } else { 2 }]);
-        assert_eq!(probe.max_episode_steps() as u64, t["max_episode_steps"].as_u64().unwrap(), "{key}");
+        assert_eq!(
+            probe.max_episode_steps() as u64,
+            t["max_episode_steps"].as_u64().unwrap(),
+            "{key}"
+        );
         let space = probe.action_space();
         match &space {
-            ActionSpace::Discrete { n } => assert_eq!(*n as u64, t["action_space"]["n"].as_u64().unwrap()),
+            ActionSpace::Discrete { n } => {
+                assert_eq!(*n as u64, t["action_space"]["n"].as_u64().unwrap())
+            }
             ActionSpace::Box { low, high } => {
                 assert_eq!(low[0] as f64, t["action_space"]["low"][0].as_f64().unwrap());
                 assert_eq!(high[0] as f64, t["action_space"]["high"][0].as_f64().unwrap());
@@ -64,19 +75,34 @@ fn cartpole_and_pendulum_step_like_gymnasium() {
         for (case, run) in cases.iter().zip(t["runs"].as_array().unwrap()) {
             let state: Vec<f64> = serde_json::from_value(case["state"].clone()).unwrap();
             let mut env = start(&state);
-            for (i, a) in case["actions"].as_array().unwrap().iter().enumerate().take(run["rewards"].as_array().unwrap().len()) {
+            for (i, a) in case["actions"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .enumerate()
+                .take(run["rewards"].as_array().unwrap().len())
+            {
                 let a = a.as_f64().unwrap();
                 let action = match space {
                     ActionSpace::Box { .. } => Action::Continuous(vec![a as f32]),
                     _ => Action::Discrete(vec![a as usize]),
                 };
                 let s = env.step(&action).unwrap();
-                let want: Vec<f32> = serde_json::from_value(run["observations"][i].clone()).unwrap();
+                let want: Vec<f32> =
+                    serde_json::from_value(run["observations"][i].clone()).unwrap();
                 for (g, w) in s.observation.iter().zip(&want) {
-                    assert!((g - w).abs() <= 1e-5 * w.abs().max(1.0), "{key} step {i}: {:?} vs {want:?}", s.observation);
+                    assert!(
+                        (g - w).abs() <= 1e-5 * w.abs().max(1.0),
+                        "{key} step {i}: {:?} vs {want:?}",
+                        s.observation
+                    );
                 }
                 let r = run["rewards"][i].as_f64().unwrap();
-                assert!((s.reward - r).abs() <= 1e-6 * r.abs().max(1.0), "{key} step {i}: reward {} vs {r}", s.reward);
+                assert!(
+                    (s.reward - r).abs() <= 1e-6 * r.abs().max(1.0),
+                    "{key} step {i}: reward {} vs {r}",
+                    s.reward
+                );
                 assert_eq!(s.terminated, run["terminated"][i].as_bool().unwrap(), "{key} step {i}");
                 steps += 1;
             }

@@ -35,10 +35,20 @@ fn main() {
 
     taxel_torch::set_threads(1);
     tch::manual_seed(0);
-    let data: Vec<f32> = Vec::try_from(tch::Tensor::rand([15_000, 19], (tch::Kind::Float, tch::Device::Cpu)).flatten(0, -1)).unwrap();
+    let data: Vec<f32> = Vec::try_from(
+        tch::Tensor::rand([15_000, 19], (tch::Kind::Float, tch::Device::Cpu)).flatten(0, -1),
+    )
+    .unwrap();
     let epochs = 20;
     let t = Instant::now();
-    let ae = Autoencoder::train("x", &data, 19, AeConfig { max_epochs: epochs, patience: epochs, ..Default::default() }, tch::Device::Cpu).unwrap();
+    let ae = Autoencoder::train(
+        "x",
+        &data,
+        19,
+        AeConfig { max_epochs: epochs, patience: epochs, ..Default::default() },
+        tch::Device::Cpu,
+    )
+    .unwrap();
     let secs = t.elapsed().as_secs_f64();
     let rec = ae.meta.record.unwrap();
     println!(

@@ -11,8 +11,8 @@ use taxel_datasets::output::{write_file, Existing, Staged};
 use tch::nn::{self, Module, OptimizerConfig};
 use tch::{Device, Kind, Tensor};
 
-use taxel_torch::mlp::{Activation, Mlp, MlpSpec};
 use crate::Error;
+use taxel_torch::mlp::{Activation, Mlp, MlpSpec};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AeConfig {
@@ -29,7 +29,16 @@ pub struct AeConfig {
 
 impl Default for AeConfig {
     fn default() -> Self {
-        Self { hidden: 10, latent: 5, max_epochs: 500, batch_size: 128, learning_rate: 1e-2, test_fraction: 0.2, patience: 30, seed: 0 }
+        Self {
+            hidden: 10,
+            latent: 5,
+            max_epochs: 500,
+            batch_size: 128,
+            learning_rate: 1e-2,
+            test_fraction: 0.2,
+            patience: 30,
+            seed: 0,
+        }
     }
 }
 
@@ -69,7 +78,11 @@ pub struct Autoencoder {
 }
 
 fn specs(k: i64, l: i64, p: i64) -> (MlpSpec, MlpSpec) {
-    let logistic = |sizes| MlpSpec { sizes, hidden_activation: Activation::Sigmoid, output_activation: Activation::Sigmoid };
+    let logistic = |sizes| MlpSpec {
+        sizes,
+        hidden_activation: Activation::Sigmoid,
+        output_activation: Activation::Sigmoid,
+    };
     (logistic(vec![k, l, p]), logistic(vec![p, l, k]))
 }
 
@@ -77,11 +90,19 @@ fn specs(k: i64, l: i64, p: i64) -> (MlpSpec, MlpSpec) {
 pub fn goodness_of_fit(x: &Tensor, y: &Tensor) -> (f64, Vec<f64>) {
     let res = (x - y).square();
     let dev = (x - x.mean_dim(1, true, Kind::Float)).square();
-    let ratio: Tensor = res.sum_dim_intlist(1, false, Kind::Float) / dev.sum_dim_intlist(1, false, Kind::Float).clamp_min(1e-12);
+    let ratio: Tensor = res.sum_dim_intlist(1, false, Kind::Float)
+        / dev.sum_dim_intlist(1, false, Kind::Float).clamp_min(1e-12);
     let per_sample: Tensor = ratio.neg() + 1.0;
-    let col_dev = (x - x.mean_dim(0, true, Kind::Float)).square().sum_dim_intlist(0, false, Kind::Float).clamp_min(1e-12);
+    let col_dev = (x - x.mean_dim(0, true, Kind::Float))
+        .square()
+        .sum_dim_intlist(0, false, Kind::Float)
+        .clamp_min(1e-12);
     let per_channel: Tensor = (res.sum_dim_intlist(0, false, Kind::Float) / col_dev).neg() + 1.0;
-    (per_sample.mean(Kind::Float).double_value(&[]), Vec::<f64>::try_from(per_channel.to_kind(Kind::Double).to_device(Device::Cpu)).unwrap_or_default())
+    (
+        per_sample.mean(Kind::Float).double_value(&[]),
+        Vec::<f64>::try_from(per_channel.to_kind(Kind::Double).to_device(Device::Cpu))
+            .unwrap_or_default(),
+    )
 }
 
 impl Autoencoder {
@@ -99,12 +120,19 @@ impl Autoencoder {
     /// Min-max scaling, on the autoencoder's device.
     fn scale(&self, x: &Tensor) -> Tensor {
         let min = Tensor::from_slice(&self.meta.min).to_device(self.device());
-        let range = (Tensor::from_slice(&self.meta.max).to_device(self.device()) - &min).clamp_min(1e-12);
+        let range =
+            (Tensor::from_slice(&self.meta.max).to_device(self.device()) - &min).clamp_min(1e-12);
         (x.to_device(self.device()) - min) / range
     }
 
     /// Trains on `rows` samples of `k` values (row-major) of column `input`, on `device`.
-    pub fn train(input: &str, data: &[f32], k: usize, config: AeConfig, device: Device) -> Result<Self, Error> {
+    pub fn train(
+        input: &str,
+        data: &[f32],
+        k: usize,
+        config: AeConfig,
+        device: Device,
+    ) -> Result<Self, Error> {
         let n = data.len() / k.max(1);
         if n < 10 || k == 0 {
             return Err(Error::TooFewSamples { samples: n, width: k });
@@ -116,12 +144,28 @@ impl Autoencoder {
         let n_test = ((n as f64 * config.test_fraction).round() as i64).clamp(1, n as i64 - 1);
         let test_raw = all.index_select(0, &order.narrow(0, 0, n_test));
         let train_raw = all.index_select(0, &order.narrow(0, n_test, n as i64 - n_test));
-        let min: Vec<f32> = Vec::try_from(train_raw.amin(0, false)).map_err(|e| Error::torch("min", e))?;
-        let max: Vec<f32> = Vec::try_from(train_raw.amax(0, false)).map_err(|e| Error::torch("max", e))?;
+        let min: Vec<f32> =
+            Vec::try_from(train_raw.amin(0, false)).map_err(|e| Error::torch("min", e))?;
+        let max: Vec<f32> =
+            Vec::try_from(train_raw.amax(0, false)).map_err(|e| Error::torch("max", e))?;
         let (encoder, decoder) = specs(k as i64, config.hidden, config.latent);
-        let mut ae = Self::build(AeMeta { input: input.to_owned(), inputs: k as i64, encoder, decoder, min, max, config: config.clone(), record: None }, device);
+        let mut ae = Self::build(
+            AeMeta {
+                input: input.to_owned(),
+                inputs: k as i64,
+                encoder,
+                decoder,
+                min,
+                max,
+                config: config.clone(),
+                record: None,
+            },
+            device,
+        );
         let (train, test) = (ae.scale(&train_raw), ae.scale(&test_raw));
-        let mut opt = nn::Adam::default().build(&ae.vs, config.learning_rate).map_err(|e| Error::torch("Adam", e))?;
+        let mut opt = nn::Adam::default()
+            .build(&ae.vs, config.learning_rate)
+            .map_err(|e| Error::torch("Adam", e))?;
         let mut best = (f64::INFINITY, 0usize);
         let mut best_vs = nn::VarStore::new(device);
         let _ = Mlp::new(&(best_vs.root() / "encoder"), ae.meta.encoder.clone());
@@ -139,7 +183,9 @@ impl Autoencoder {
                 opt.backward_step(&loss);
                 start += len;
             }
-            let test_loss = tch::no_grad(|| ae.reconstruct_scaled(&test).mse_loss(&test, tch::Reduction::Mean).double_value(&[]));
+            let test_loss = tch::no_grad(|| {
+                ae.reconstruct_scaled(&test).mse_loss(&test, tch::Reduction::Mean).double_value(&[])
+            });
             if !test_loss.is_finite() {
                 return Err(Error::Diverged { epoch, loss: test_loss });
             }
@@ -161,7 +207,10 @@ impl Autoencoder {
             )
         });
         ae.meta.record = Some(TrainingRecord {
-            optimizer: format!("Adam, learning rate {}, batch {} (the paper used scaled conjugate gradients)", config.learning_rate, config.batch_size),
+            optimizer: format!(
+                "Adam, learning rate {}, batch {} (the paper used scaled conjugate gradients)",
+                config.learning_rate, config.batch_size
+            ),
             epochs,
             best_epoch: best.1,
             train_samples: n_train as usize,
@@ -197,7 +246,9 @@ impl Autoencoder {
     pub fn save(&self, dir: &Path) -> Result<(), Error> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let weights = Staged::file(&dir.join("ae.safetensors"), Existing::Replace)?;
-        self.vs.save(weights.path()).map_err(|e| Error::torch(format!("saving {}", dir.display()), e))?;
+        self.vs
+            .save(weights.path())
+            .map_err(|e| Error::torch(format!("saving {}", dir.display()), e))?;
         weights.commit()?;
         let json = serde_json::to_string_pretty(&self.meta).expect("metadata serialises");
         Ok(write_file(&dir.join("ae.json"), (json + "\n").as_bytes())?)
@@ -206,15 +257,24 @@ impl Autoencoder {
     pub fn load(dir: &Path, device: Device) -> Result<Self, Error> {
         let path = dir.join("ae.json");
         let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        let meta: AeMeta = serde_json::from_str(&text).map_err(|source| Error::AeMeta { path: path.clone(), source })?;
+        let meta: AeMeta = serde_json::from_str(&text)
+            .map_err(|source| Error::AeMeta { path: path.clone(), source })?;
         let mut ae = Self::build(meta, device);
-        ae.vs.load(dir.join("ae.safetensors")).map_err(|e| Error::torch(format!("loading {}", dir.display()), e))?;
+        ae.vs
+            .load(dir.join("ae.safetensors"))
+            .map_err(|e| Error::torch(format!("loading {}", dir.display()), e))?;
         Ok(ae)
     }
 }
 
 /// `taxel features ae train`: trains on every frame of column `input` of `ds` and saves to `dir`.
-pub fn train_on_dataset(ds: &taxel_datasets::Dataset, input: &str, config: AeConfig, device: Device, dir: &Path) -> Result<Autoencoder, Error> {
+pub fn train_on_dataset(
+    ds: &taxel_datasets::Dataset,
+    input: &str,
+    config: AeConfig,
+    device: Device,
+    dir: &Path,
+) -> Result<Autoencoder, Error> {
     let x = ds.load_f32(&[input])?;
     let ae = Autoencoder::train(input, &x.data, x.width, config, device)?;
     ae.save(dir)?;
@@ -223,11 +283,20 @@ pub fn train_on_dataset(ds: &taxel_datasets::Dataset, input: &str, config: AeCon
 
 /// `taxel features ae encode`: `out` = `ds` plus `observation.latent`, the codes of the column the
 /// autoencoder was trained on.
-pub fn encode_dataset(ae: &Autoencoder, ds: &taxel_datasets::Dataset, out: &Path) -> Result<taxel_datasets::Written, Error> {
+pub fn encode_dataset(
+    ae: &Autoencoder,
+    ds: &taxel_datasets::Dataset,
+    out: &Path,
+) -> Result<taxel_datasets::Written, Error> {
     let input = ae.meta.input.clone();
     let k = ae.meta.inputs as usize;
-    let new = [("observation.latent".to_owned(), ae.meta.encoder.sizes.last().copied().unwrap_or(0) as usize, false)];
-    let provenance = vec![("autoencoder", serde_json::to_value(&ae.meta).expect("metadata serialises"))];
+    let new = [(
+        "observation.latent".to_owned(),
+        ae.meta.encoder.sizes.last().copied().unwrap_or(0) as usize,
+        false,
+    )];
+    let provenance =
+        vec![("autoencoder", serde_json::to_value(&ae.meta).expect("metadata serialises"))];
     crate::pipeline::write_with_columns(ds, out, &new, provenance, |batch| {
         let x = crate::pipeline::column_f32(batch, &input, k)?;
         Ok(std::collections::HashMap::from([("observation.latent".to_owned(), ae.encode(&x))]))
@@ -248,18 +317,31 @@ pub struct AeReport {
     pub legend: Vec<(String, [u8; 3])>,
 }
 
-pub fn report(ae: &Autoencoder, ds: &taxel_datasets::Dataset, png: Option<&Path>, label: &str) -> Result<AeReport, Error> {
+pub fn report(
+    ae: &Autoencoder,
+    ds: &taxel_datasets::Dataset,
+    png: Option<&Path>,
+    label: &str,
+) -> Result<AeReport, Error> {
     let x = ds.load_f32(&[&ae.meta.input])?;
     let (r2, r2_per_channel) = ae.evaluate(&x.data);
     let legend = match png {
         Some(png) => {
             let labels = taxel_datasets::split::frame_labels(ds, label)?;
-            let points = crate::latent_plot::pca_2d(&ae.encode(&x.data), ae.meta.config.latent as usize)?;
+            let points =
+                crate::latent_plot::pca_2d(&ae.encode(&x.data), ae.meta.config.latent as usize)?;
             crate::latent_plot::scatter_png(&points, &labels, png, 512)?
         }
         None => Vec::new(),
     };
-    Ok(AeReport { input: ae.meta.input.clone(), frames: x.rows, r2, r2_per_channel, png: png.map(Path::to_owned), legend })
+    Ok(AeReport {
+        input: ae.meta.input.clone(),
+        frames: x.rows,
+        r2,
+        r2_per_channel,
+        png: png.map(Path::to_owned),
+        legend,
+    })
 }
 
 #[cfg(test)]
@@ -274,7 +356,9 @@ mod tests {
         let w = Tensor::rand([5, 19], (Kind::Float, Device::Cpu)) * 2.0 - 1.0;
         let offsets = Tensor::rand([1, 19], (Kind::Float, Device::Cpu)) * 4.0;
         tch::manual_seed(seed + 1);
-        let x = z.matmul(&w) + offsets + Tensor::randn([n as i64, 19], (Kind::Float, Device::Cpu)) * 0.01;
+        let x = z.matmul(&w)
+            + offsets
+            + Tensor::randn([n as i64, 19], (Kind::Float, Device::Cpu)) * 0.01;
         Vec::try_from(x.flatten(0, -1)).unwrap()
     }
 
@@ -282,7 +366,14 @@ mod tests {
     fn learns_five_dimensional_structure_and_round_trips() {
         taxel_torch::set_threads(1);
         let data = synthetic(4000, 3);
-        let ae = Autoencoder::train("x", &data, 19, AeConfig { max_epochs: 300, ..Default::default() }, Device::Cpu).unwrap();
+        let ae = Autoencoder::train(
+            "x",
+            &data,
+            19,
+            AeConfig { max_epochs: 300, ..Default::default() },
+            Device::Cpu,
+        )
+        .unwrap();
         let rec = ae.meta.record.clone().unwrap();
         assert!(rec.r2_test >= 0.95, "held-out R² {} (train {})", rec.r2_test, rec.r2_train);
         let fresh = synthetic(1000, 99);

@@ -41,8 +41,11 @@ impl Modality {
     pub fn per_taxel(self) -> usize {
         match self {
             Self::None => 0,
-            Self::BinaryContact { layout: Slots::Compact, .. } | Self::NormalOnly { layout: Slots::Compact } => 1,
-            Self::BinaryContact { layout: Slots::Paper, .. } | Self::NormalOnly { layout: Slots::Paper } | Self::Full3d => 3,
+            Self::BinaryContact { layout: Slots::Compact, .. }
+            | Self::NormalOnly { layout: Slots::Compact } => 1,
+            Self::BinaryContact { layout: Slots::Paper, .. }
+            | Self::NormalOnly { layout: Slots::Paper }
+            | Self::Full3d => 3,
         }
     }
 
@@ -85,11 +88,18 @@ mod tests {
             out
         };
         let binary = parse("mode = \"binary_contact\"");
-        assert_eq!(binary, Modality::BinaryContact { threshold: 0.0, layout: Slots::Paper }, "contact is f_n > 0");
+        assert_eq!(
+            binary,
+            Modality::BinaryContact { threshold: 0.0, layout: Slots::Paper },
+            "contact is f_n > 0"
+        );
         assert_eq!(reduce(binary), [0.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
         assert_eq!(reduce(parse("mode = \"normal_only\"")), [0.0, 0.0, 0.0, 0.0, 0.0, 0.5]);
         assert_eq!(reduce(Modality::Full3d), taxels);
-        assert_eq!(reduce(parse("mode = \"binary_contact\"\nlayout = \"compact\"\nthreshold = 0.6")), [0.0, 0.0]);
+        assert_eq!(
+            reduce(parse("mode = \"binary_contact\"\nlayout = \"compact\"\nthreshold = 0.6")),
+            [0.0, 0.0]
+        );
         assert_eq!(reduce(parse("mode = \"normal_only\"\nlayout = \"compact\"")), [0.0, 0.5]);
         assert!(reduce(Modality::None).is_empty());
     }

@@ -71,8 +71,15 @@ pub enum Step {
         #[serde(default)]
         slip: Option<SlipParams>,
     },
-    TemporalDifference { input: String, output: String },
-    Modality { input: String, output: String, modality: Modality },
+    TemporalDifference {
+        input: String,
+        output: String,
+    },
+    Modality {
+        input: String,
+        output: String,
+        modality: Modality,
+    },
     Normalize {
         input: String,
         output: String,
@@ -96,15 +103,23 @@ impl Step {
 
     /// Steps whose first frames are placeholders get a `<output>.valid` flag column.
     fn flags_warmup(&self) -> bool {
-        matches!(self, Step::RetrievalState { .. } | Step::FftSlip { .. } | Step::TemporalDifference { .. })
+        matches!(
+            self,
+            Step::RetrievalState { .. } | Step::FftSlip { .. } | Step::TemporalDifference { .. }
+        )
     }
 
     /// μ_FFT's parameters at the dataset's frame rate, refused where its bins would not mean
     /// what they say (a stated rate that is not the frames', no bin above the cut-off).
     fn slip_params(&self, fps: f64) -> Result<Option<SlipParams>, Error> {
-        let (Step::RetrievalState { slip, output, .. } | Step::FftSlip { slip, output, .. }) = self else { return Ok(None) };
+        let (Step::RetrievalState { slip, output, .. } | Step::FftSlip { slip, output, .. }) = self
+        else {
+            return Ok(None);
+        };
         let params = match slip {
-            Some(p) if (p.rate_hz - fps).abs() > 1e-9 * fps.max(1.0) => return Err(Error::SlipRate { output: output.clone(), stated: p.rate_hz, fps }),
+            Some(p) if (p.rate_hz - fps).abs() > 1e-9 * fps.max(1.0) => {
+                return Err(Error::SlipRate { output: output.clone(), stated: p.rate_hz, fps })
+            }
             Some(p) => *p,
             None => SlipParams { rate_hz: fps, ..SlipParams::default() },
         };
@@ -145,9 +160,14 @@ pub struct FeaturePipeline {
 
 impl FeaturePipeline {
     /// Checks the steps against the input columns' widths (and earlier steps' outputs).
-    pub fn new(spec: PipelineSpec, inputs: &HashMap<String, usize>, fps: f64) -> Result<Self, Error> {
+    pub fn new(
+        spec: PipelineSpec,
+        inputs: &HashMap<String, usize>,
+        fps: f64,
+    ) -> Result<Self, Error> {
         let mut widths = inputs.clone();
-        let slips = spec.steps.iter().map(|step| step.slip_params(fps)).collect::<Result<Vec<_>, _>>()?;
+        let slips =
+            spec.steps.iter().map(|step| step.slip_params(fps)).collect::<Result<Vec<_>, _>>()?;
         for step in &spec.steps {
             let (input, output) = step.io();
             let w = *widths.get(input).ok_or_else(|| {
@@ -158,9 +178,18 @@ impl FeaturePipeline {
             let out = match step {
                 Step::RetrievalState { layout, .. } | Step::XelaColumns { layout, .. } => {
                     if w != layout.width() {
-                        return Err(Error::PatchWidth { input: input.to_owned(), width: w, rows: layout.rows, cols: layout.cols });
+                        return Err(Error::PatchWidth {
+                            input: input.to_owned(),
+                            width: w,
+                            rows: layout.rows,
+                            cols: layout.cols,
+                        });
                     }
-                    if matches!(step, Step::RetrievalState { .. }) { 2 * layout.columns() + 1 } else { 2 * layout.columns() }
+                    if matches!(step, Step::RetrievalState { .. }) {
+                        2 * layout.columns() + 1
+                    } else {
+                        2 * layout.columns()
+                    }
                 }
                 Step::FftSlip { .. } => {
                     if w % 3 != 0 {
@@ -178,7 +207,11 @@ impl FeaturePipeline {
                 Step::Normalize { params, .. } => {
                     if let Some(p) = params {
                         if p.offset.len() != w || p.scale.len() != w {
-                            return Err(Error::NormWidth { input: input.to_owned(), params: p.offset.len(), width: w });
+                            return Err(Error::NormWidth {
+                                input: input.to_owned(),
+                                params: p.offset.len(),
+                                width: w,
+                            });
                         }
                     }
                     w
@@ -200,15 +233,23 @@ impl FeaturePipeline {
             .iter()
             .zip(&self.slips)
             .map(|(s, slip)| match s {
-                Step::RetrievalState { layout, .. } => State::RetrievalState(RetrievalObservation::new(*layout, slip.expect("μ_FFT steps have parameters"))),
+                Step::RetrievalState { layout, .. } => State::RetrievalState(
+                    RetrievalObservation::new(*layout, slip.expect("μ_FFT steps have parameters")),
+                ),
                 Step::XelaColumns { layout, .. } => State::Columns(*layout),
-                Step::FftSlip { .. } => State::Slip(FftSlip::new(slip.expect("μ_FFT steps have parameters"))),
-                Step::TemporalDifference { input, .. } => State::Diff(TemporalDifference::new(self.widths[input])),
+                Step::FftSlip { .. } => {
+                    State::Slip(FftSlip::new(slip.expect("μ_FFT steps have parameters")))
+                }
+                Step::TemporalDifference { input, .. } => {
+                    State::Diff(TemporalDifference::new(self.widths[input]))
+                }
                 Step::Modality { modality, .. } => State::Modality(*modality),
-                Step::Normalize { params, input, .. } => State::Normalize(params.clone().unwrap_or(NormParams {
-                    offset: vec![0.0; self.widths[input]],
-                    scale: vec![1.0; self.widths[input]],
-                })),
+                Step::Normalize { params, input, .. } => {
+                    State::Normalize(params.clone().unwrap_or(NormParams {
+                        offset: vec![0.0; self.widths[input]],
+                        scale: vec![1.0; self.widths[input]],
+                    }))
+                }
             })
             .collect();
     }
@@ -275,7 +316,11 @@ impl FeaturePipeline {
 
     /// Applies the pipeline to a whole episode given as row-major columns (`rows` frames), column
     /// by column: the batch path, computed independently of `step`.
-    pub fn apply_episode(&self, columns: &HashMap<String, Vec<f32>>, rows: usize) -> HashMap<String, Vec<f32>> {
+    pub fn apply_episode(
+        &self,
+        columns: &HashMap<String, Vec<f32>>,
+        rows: usize,
+    ) -> HashMap<String, Vec<f32>> {
         let mut cols = columns.clone();
         for (step, slip) in self.spec.steps.iter().zip(&self.slips) {
             let (input, output) = step.io();
@@ -288,8 +333,10 @@ impl FeaturePipeline {
             match step {
                 Step::RetrievalState { layout, .. } => {
                     let c = layout.columns();
-                    let series: Vec<f64> = (0..rows).map(|r| total_shear_x(&x[r * w..(r + 1) * w]) as f64).collect();
-                    let mu = crate::slip::batch(slip.expect("μ_FFT steps have parameters"), &series);
+                    let series: Vec<f64> =
+                        (0..rows).map(|r| total_shear_x(&x[r * w..(r + 1) * w]) as f64).collect();
+                    let mu =
+                        crate::slip::batch(slip.expect("μ_FFT steps have parameters"), &series);
                     for r in 0..rows {
                         let o = &mut out[r * ow..(r + 1) * ow];
                         let (f_n, rest) = o.split_at_mut(c);
@@ -305,8 +352,10 @@ impl FeaturePipeline {
                     }
                 }
                 Step::FftSlip { .. } => {
-                    let series: Vec<f64> = (0..rows).map(|r| total_shear_x(&x[r * w..(r + 1) * w]) as f64).collect();
-                    let mu = crate::slip::batch(slip.expect("μ_FFT steps have parameters"), &series);
+                    let series: Vec<f64> =
+                        (0..rows).map(|r| total_shear_x(&x[r * w..(r + 1) * w]) as f64).collect();
+                    let mu =
+                        crate::slip::batch(slip.expect("μ_FFT steps have parameters"), &series);
                     out = mu.iter().map(|m| m.0 as f32).collect();
                     valid = Some(mu.iter().map(|m| flag(m.1)).collect());
                 }
@@ -325,7 +374,9 @@ impl FeaturePipeline {
                     }
                 }
                 Step::Normalize { params, .. } => {
-                    let p = params.clone().unwrap_or(NormParams { offset: vec![0.0; w], scale: vec![1.0; w] });
+                    let p = params
+                        .clone()
+                        .unwrap_or(NormParams { offset: vec![0.0; w], scale: vec![1.0; w] });
                     for (i, v) in x.iter().enumerate() {
                         out[i] = (v - p.offset[i % w]) / p.scale[i % w];
                     }
@@ -343,10 +394,18 @@ impl FeaturePipeline {
     /// Fits the normalisation steps that have no parameters, in order, over every frame of `ds`.
     pub fn fit(&mut self, ds: &Dataset) -> Result<(), Error> {
         for i in 0..self.spec.steps.len() {
-            let Step::Normalize { input, method, params: None, .. } = &self.spec.steps[i] else { continue };
+            let Step::Normalize { input, method, params: None, .. } = &self.spec.steps[i] else {
+                continue;
+            };
             let (input, method) = (input.clone(), *method);
             let w = self.widths[&input];
-            let (mut n, mut sum, mut sq, mut lo, mut hi) = (0f64, vec![0f64; w], vec![0f64; w], vec![f64::INFINITY; w], vec![f64::NEG_INFINITY; w]);
+            let (mut n, mut sum, mut sq, mut lo, mut hi) = (
+                0f64,
+                vec![0f64; w],
+                vec![0f64; w],
+                vec![f64::INFINITY; w],
+                vec![f64::NEG_INFINITY; w],
+            );
             self.for_each_episode(ds, |out, rows| {
                 let x = &out[&input];
                 for r in 0..rows {
@@ -364,9 +423,14 @@ impl FeaturePipeline {
             let params = match method {
                 NormMethod::Zscore => NormParams {
                     offset: sum.iter().map(|s| (s / n) as f32).collect(),
-                    scale: (0..w).map(|d| guard((sq[d] / n - (sum[d] / n).powi(2)).max(0.0).sqrt()) as f32).collect(),
+                    scale: (0..w)
+                        .map(|d| guard((sq[d] / n - (sum[d] / n).powi(2)).max(0.0).sqrt()) as f32)
+                        .collect(),
                 },
-                NormMethod::Minmax => NormParams { offset: lo.iter().map(|&v| v as f32).collect(), scale: (0..w).map(|d| guard(hi[d] - lo[d]) as f32).collect() },
+                NormMethod::Minmax => NormParams {
+                    offset: lo.iter().map(|&v| v as f32).collect(),
+                    scale: (0..w).map(|d| guard(hi[d] - lo[d]) as f32).collect(),
+                },
             };
             if let Step::Normalize { params: p, .. } = &mut self.spec.steps[i] {
                 *p = Some(params);
@@ -388,7 +452,11 @@ impl FeaturePipeline {
         v
     }
 
-    fn for_each_episode(&mut self, ds: &Dataset, mut f: impl FnMut(&HashMap<String, Vec<f32>>, usize)) -> Result<(), Error> {
+    fn for_each_episode(
+        &mut self,
+        ds: &Dataset,
+        mut f: impl FnMut(&HashMap<String, Vec<f32>>, usize),
+    ) -> Result<(), Error> {
         let inputs = self.dataset_inputs(ds);
         for ep in &ds.episodes {
             let names: Vec<&str> = inputs.iter().map(String::as_str).collect();
@@ -408,7 +476,12 @@ impl FeaturePipeline {
 
 /// Numeric columns of a dataset and their widths: what pipeline steps may read.
 pub fn numeric_columns(ds: &Dataset) -> HashMap<String, usize> {
-    ds.info.user_features().into_iter().filter(|(_, f)| f.dtype.is_numeric()).map(|(n, f)| (n, f.width())).collect()
+    ds.info
+        .user_features()
+        .into_iter()
+        .filter(|(_, f)| f.dtype.is_numeric())
+        .map(|(n, f)| (n, f.width()))
+        .collect()
 }
 
 /// Writes `out` = `ds` plus new float32 (or, for flags, bool) columns computed per episode by
@@ -425,9 +498,21 @@ pub fn write_with_columns(
         if features.contains_key(name) {
             return Err(Error::ColumnExists { column: name.clone() });
         }
-        features.insert(name.clone(), if *flag { Feature::new(Dtype::Bool, vec![1]) } else { Feature::new(Dtype::Float32, vec![*w]) });
+        features.insert(
+            name.clone(),
+            if *flag {
+                Feature::new(Dtype::Bool, vec![1])
+            } else {
+                Feature::new(Dtype::Float32, vec![*w])
+            },
+        );
     }
-    let mut writer = taxel_datasets::copy::writer_like(ds, out, features.clone(), ds.episodes.iter().any(|e| e.source.is_some()))?;
+    let mut writer = taxel_datasets::copy::writer_like(
+        ds,
+        out,
+        features.clone(),
+        ds.episodes.iter().any(|e| e.source.is_some()),
+    )?;
     let user: Vec<String> = ds.info.user_features().into_keys().collect();
     let mut names: Vec<&str> = user.iter().map(String::as_str).collect();
     names.push("task_index");
@@ -445,14 +530,22 @@ pub fn write_with_columns(
             let array: ArrayRef = if *flag {
                 Arc::new(v.iter().map(|&x| Some(x > 0.5)).collect::<BooleanArray>())
             } else {
-                wrap_rows(&features[name], Arc::new(Float32Array::from(v.clone()))).map_err(|problem| Error::Column { column: name.clone(), problem })?
+                wrap_rows(&features[name], Arc::new(Float32Array::from(v.clone())))
+                    .map_err(|problem| Error::Column { column: name.clone(), problem })?
             };
             fields.push(Field::new(name, array.data_type().clone(), true));
             arrays.push(array);
         }
-        let frames = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|e| Error::Column { column: "(episode frames)".into(), problem: e.into() })?;
-        let task_index = batch.column(user.len()).as_any().downcast_ref::<arrow::array::Int64Array>().expect("task_index is int64").clone();
-        let tasks: Vec<&str> = task_index.values().iter().map(|&t| ds.tasks[t as usize].as_str()).collect();
+        let frames = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
+            .map_err(|e| Error::Column { column: "(episode frames)".into(), problem: e.into() })?;
+        let task_index = batch
+            .column(user.len())
+            .as_any()
+            .downcast_ref::<arrow::array::Int64Array>()
+            .expect("task_index is int64")
+            .clone();
+        let tasks: Vec<&str> =
+            task_index.values().iter().map(|&t| ds.tasks[t as usize].as_str()).collect();
         writer.write_episode(&frames, FrameTasks::PerFrame(tasks), ep.source.as_deref())?;
     }
     for (k, v) in provenance {
@@ -464,20 +557,28 @@ pub fn write_with_columns(
 
 /// Reads a numeric column of an episode batch as row-major f32.
 pub fn column_f32(batch: &RecordBatch, name: &str, width: usize) -> Result<Vec<f32>, Error> {
-    let col = batch.column_by_name(name).ok_or_else(|| Error::MissingColumn { column: name.to_owned() })?;
+    let col = batch
+        .column_by_name(name)
+        .ok_or_else(|| Error::MissingColumn { column: name.to_owned() })?;
     let mut v = Vec::with_capacity(batch.num_rows() * width);
-    append_f32(col.as_ref(), width, &mut v).map_err(|problem| Error::Column { column: name.to_owned(), problem })?;
+    append_f32(col.as_ref(), width, &mut v)
+        .map_err(|problem| Error::Column { column: name.to_owned(), problem })?;
     Ok(v)
 }
 
 /// `taxel features apply`: fits the pipeline on `ds` and writes `out` = `ds` plus the pipeline's
 /// columns; the fitted pipeline goes to `meta/taxel.json`.
-pub fn apply(spec: PipelineSpec, ds: &Dataset, out: &Path) -> Result<(Written, PipelineSpec), Error> {
+pub fn apply(
+    spec: PipelineSpec,
+    ds: &Dataset,
+    out: &Path,
+) -> Result<(Written, PipelineSpec), Error> {
     let mut pipeline = FeaturePipeline::new(spec, &numeric_columns(ds), ds.info.fps as f64)?;
     pipeline.fit(ds)?;
     let inputs = pipeline.dataset_inputs(ds);
     let fitted = pipeline.spec().clone();
-    let provenance = vec![("feature_pipeline", serde_json::to_value(&fitted).expect("pipeline serialises"))];
+    let provenance =
+        vec![("feature_pipeline", serde_json::to_value(&fitted).expect("pipeline serialises"))];
     let written = write_with_columns(ds, out, &pipeline.outputs(), provenance, |batch| {
         let mut columns = HashMap::new();
         for name in &inputs {

@@ -29,7 +29,9 @@ impl SlipParams {
     /// The DFT bins k ≤ N/2 whose frequency k·fs/N lies strictly above the cut-off.
     pub fn bins(&self) -> std::ops::RangeInclusive<usize> {
         let n = self.window.max(2);
-        let first = (0..=n / 2).find(|&k| k as f64 * self.rate_hz / n as f64 > self.cutoff_hz).unwrap_or(n / 2 + 1);
+        let first = (0..=n / 2)
+            .find(|&k| k as f64 * self.rate_hz / n as f64 > self.cutoff_hz)
+            .unwrap_or(n / 2 + 1);
         first..=n / 2
     }
 
@@ -128,7 +130,11 @@ pub struct SourceSlip {
 impl SourceSlip {
     pub fn new(params: SlipParams) -> Result<Self, SlipError> {
         params.check()?;
-        Ok(Self { slip: FftSlip::new(params), max_gap_ns: (1.5e9 / params.rate_hz) as i64, last_ns: None })
+        Ok(Self {
+            slip: FftSlip::new(params),
+            max_gap_ns: (1.5e9 / params.rate_hz) as i64,
+            last_ns: None,
+        })
     }
 
     /// Adds the sample taken at `time_ns`; returns (μ_FFT, whether a full window existed).
@@ -157,7 +163,11 @@ pub fn batch(params: SlipParams, series: &[f64]) -> Vec<(f64, bool)> {
                 *b = Complex::new(x, 0.0);
             }
             probe.fft.process_with_scratch(&mut buf, &mut scratch);
-            (buf[bins.clone()].iter().map(|c| c.norm() / n as f64).sum::<f64>() / bins.clone().count() as f64, true)
+            (
+                buf[bins.clone()].iter().map(|c| c.norm() / n as f64).sum::<f64>()
+                    / bins.clone().count() as f64,
+                true,
+            )
         })
         .collect()
 }
@@ -196,8 +206,12 @@ mod tests {
     #[test]
     fn a_35_hz_sinusoid_gives_the_analytic_value() {
         let a = 0.2;
-        let (out, xs) = run(|t| a * (2.0 * std::f64::consts::PI * 35.0 * t as f64 / 100.0).sin(), 80);
-        assert!(out[..31].iter().all(|&(v, full)| v == 0.0 && !full), "no value before a full window");
+        let (out, xs) =
+            run(|t| a * (2.0 * std::f64::consts::PI * 35.0 * t as f64 / 100.0).sin(), 80);
+        assert!(
+            out[..31].iter().all(|&(v, full)| v == 0.0 && !full),
+            "no value before a full window"
+        );
         for t in 31..80 {
             let want = reference(&xs[t + 1 - 32..=t], 100.0, 30.0);
             assert!((out[t].0 - want).abs() < 1e-12, "frame {t}: {} vs {want}", out[t].0);
@@ -209,7 +223,8 @@ mod tests {
 
     #[test]
     fn low_frequencies_give_only_their_leakage() {
-        let sine = |f: f64| move |t: usize| (2.0 * std::f64::consts::PI * f * t as f64 / 100.0).sin();
+        let sine =
+            |f: f64| move |t: usize| (2.0 * std::f64::consts::PI * f * t as f64 / 100.0).sin();
         // A bin-centred 6.25 Hz sine (two periods per window) puts nothing above 30 Hz.
         let (centred, _) = run(sine(6.25), 64);
         assert!(centred[63].0 < 1e-12, "{}", centred[63].0);
@@ -230,7 +245,9 @@ mod tests {
         let closed: f64 = (10..=16)
             .map(|k| {
                 let k = k as f64;
-                ((std::f64::consts::PI * k * m as f64 / 32.0).sin() / (std::f64::consts::PI * k / 32.0).sin()).abs()
+                ((std::f64::consts::PI * k * m as f64 / 32.0).sin()
+                    / (std::f64::consts::PI * k / 32.0).sin())
+                .abs()
             })
             .sum::<f64>()
             / 7.0

@@ -34,11 +34,19 @@ impl PatchLayout {
 
     /// How many column features there are.
     pub fn columns(&self) -> usize {
-        if self.columns_are_rows { self.rows } else { self.cols }
+        if self.columns_are_rows {
+            self.rows
+        } else {
+            self.cols
+        }
     }
 
     fn taxel(&self, row: usize, col: usize) -> usize {
-        if self.row_major { row * self.cols + col } else { col * self.rows + row }
+        if self.row_major {
+            row * self.cols + col
+        } else {
+            col * self.rows + row
+        }
     }
 
     /// The taxel indices of feature column `i`.
@@ -76,7 +84,11 @@ mod tests {
 
     /// A patch where taxel k = row·4 + col has x = (k − 7.5) with sign alternating by row, z = k.
     fn patch() -> Vec<f32> {
-        (0..16).flat_map(|k| [if (k / 4) % 2 == 0 { k as f32 - 7.5 } else { 7.5 - k as f32 }, 0.1, k as f32]).collect()
+        (0..16)
+            .flat_map(|k| {
+                [if (k / 4) % 2 == 0 { k as f32 - 7.5 } else { 7.5 - k as f32 }, 0.1, k as f32]
+            })
+            .collect()
     }
 
     #[test]

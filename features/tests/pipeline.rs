@@ -8,7 +8,10 @@ use taxel_datasets::Dataset;
 use taxel_features::pipeline::{apply, numeric_columns, FeaturePipeline, PipelineSpec};
 
 fn fixture() -> Dataset {
-    Dataset::open(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/lerobot/tactile_push")).unwrap()
+    Dataset::open(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/lerobot/tactile_push"),
+    )
+    .unwrap()
 }
 
 fn example() -> PipelineSpec {
@@ -22,10 +25,13 @@ fn online_steps_agree_with_the_batch_path() {
     let mut p = FeaturePipeline::new(example(), &numeric_columns(&ds), ds.info.fps as f64).unwrap();
     p.fit(&ds).unwrap();
     for ep in &ds.episodes {
-        let batch = ds.read_episode(ep.index, Some(&["observation.tactile", "observation.ft"])).unwrap();
+        let batch =
+            ds.read_episode(ep.index, Some(&["observation.tactile", "observation.ft"])).unwrap();
         let rows = batch.num_rows();
         let mut columns = HashMap::new();
-        for (i, (name, w)) in [("observation.tactile", 48), ("observation.ft", 6)].into_iter().enumerate() {
+        for (i, (name, w)) in
+            [("observation.tactile", 48), ("observation.ft", 6)].into_iter().enumerate()
+        {
             let mut v = Vec::new();
             taxel_datasets::columns::append_f32(batch.column(i).as_ref(), w, &mut v).unwrap();
             columns.insert(name.to_owned(), v);
@@ -33,11 +39,18 @@ fn online_steps_agree_with_the_batch_path() {
         let all = p.apply_episode(&columns, rows);
         p.reset();
         for r in 0..rows {
-            let mut frame: HashMap<String, Vec<f32>> =
-                columns.iter().map(|(n, v)| (n.clone(), v[r * v.len() / rows..(r + 1) * v.len() / rows].to_vec())).collect();
+            let mut frame: HashMap<String, Vec<f32>> = columns
+                .iter()
+                .map(|(n, v)| (n.clone(), v[r * v.len() / rows..(r + 1) * v.len() / rows].to_vec()))
+                .collect();
             p.step(&mut frame);
             for (name, w, _) in p.outputs() {
-                assert_eq!(frame[&name], all[&name][r * w..(r + 1) * w], "episode {} frame {r} {name}", ep.index);
+                assert_eq!(
+                    frame[&name],
+                    all[&name][r * w..(r + 1) * w],
+                    "episode {} frame {r} {name}",
+                    ep.index
+                );
             }
         }
     }
@@ -60,8 +73,16 @@ fn applied_columns_have_the_values_they_promise() {
     for ep in &out.episodes {
         for r in ep.from as usize..ep.to as usize {
             let t = r - ep.from as usize;
-            assert_eq!(&s9.row(r)[..8], &state.row(r)[..8], "f_n and f_x as the fixture kit computed them");
-            assert_eq!(valid.row(r)[0], if t >= 31 { 1.0 } else { 0.0 }, "a full 32-sample window from frame 31 of each episode");
+            assert_eq!(
+                &s9.row(r)[..8],
+                &state.row(r)[..8],
+                "f_n and f_x as the fixture kit computed them"
+            );
+            assert_eq!(
+                valid.row(r)[0],
+                if t >= 31 { 1.0 } else { 0.0 },
+                "a full 32-sample window from frame 31 of each episode"
+            );
             if t < 31 {
                 assert_eq!(s9.row(r)[8], 0.0);
             }
@@ -89,15 +110,25 @@ fn applied_columns_have_the_values_they_promise() {
     let saved = out.provenance().unwrap();
     let fitted_json = serde_json::to_value(&fitted).unwrap();
     assert_eq!(saved["feature_pipeline"], fitted_json);
-    assert!(fitted_json["steps"][1]["params"]["offset"].as_array().unwrap().len() == 9, "the fitted statistics are kept");
+    assert!(
+        fitted_json["steps"][1]["params"]["offset"].as_array().unwrap().len() == 9,
+        "the fitted statistics are kept"
+    );
 }
 
 #[test]
 fn an_unknown_input_names_the_columns_there_are() {
     let ds = fixture();
-    let spec = PipelineSpec::from_toml("[[steps]]\nencoding = \"xela_columns\"\ninput = \"observation.skin\"\noutput = \"x\"\n", Path::new("p.toml")).unwrap();
+    let spec = PipelineSpec::from_toml(
+        "[[steps]]\nencoding = \"xela_columns\"\ninput = \"observation.skin\"\noutput = \"x\"\n",
+        Path::new("p.toml"),
+    )
+    .unwrap();
     let err = FeaturePipeline::new(spec, &numeric_columns(&ds), 100.0).err().unwrap().to_string();
-    assert!(err.contains("observation.skin is not a column") && err.contains("observation.tactile"), "{err}");
+    assert!(
+        err.contains("observation.skin is not a column") && err.contains("observation.tactile"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -108,8 +139,13 @@ fn mu_fft_at_a_frame_rate_without_a_bin_above_the_cutoff_is_refused() {
     };
     // The bundled dataset's 100 Hz frames hold bins 10…16 above 30 Hz; 10 Hz frames hold none.
     assert!(FeaturePipeline::new(spec(""), &numeric_columns(&ds), 100.0).is_ok());
-    let err = FeaturePipeline::new(spec(""), &numeric_columns(&ds), 10.0).err().unwrap().to_string();
-    assert!(err.contains("at 10 Hz a 32-sample DFT has no bin above the 30 Hz cut-off") && err.contains("encode"), "{err}");
+    let err =
+        FeaturePipeline::new(spec(""), &numeric_columns(&ds), 10.0).err().unwrap().to_string();
+    assert!(
+        err.contains("at 10 Hz a 32-sample DFT has no bin above the 30 Hz cut-off")
+            && err.contains("encode"),
+        "{err}"
+    );
     // A stated rate that is not the frames' would name the bins wrongly.
     let stated = spec("slip = { window = 32, rate_hz = 100.0, cutoff_hz = 30.0 }");
     let err = FeaturePipeline::new(stated, &numeric_columns(&ds), 10.0).err().unwrap().to_string();

@@ -9,7 +9,10 @@ use taxel_features::xela::{column_features, PatchLayout};
 
 #[test]
 fn column_features_match_the_fixture() {
-    let ds = Dataset::open(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/lerobot/tactile_push")).unwrap();
+    let ds = Dataset::open(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/lerobot/tactile_push"),
+    )
+    .unwrap();
     let tactile = ds.load_f32(&["observation.tactile"]).unwrap();
     let state = ds.load_f32(&["observation.state"]).unwrap();
     let layout = PatchLayout::default();

@@ -40,7 +40,11 @@ fn main() {
     keep_freed_memory();
     if let Ok(args) = std::env::var(CHILD) {
         let mut a = args.splitn(3, ' ');
-        let (jobs, read_rate, file) = (a.next().unwrap().parse().unwrap(), a.next().unwrap().parse().unwrap(), Path::new(a.next().unwrap()));
+        let (jobs, read_rate, file) = (
+            a.next().unwrap().parse().unwrap(),
+            a.next().unwrap().parse().unwrap(),
+            Path::new(a.next().unwrap()),
+        );
         if std::env::var_os(PAIRED).is_some() {
             paired_ingest(file, jobs);
             return;
@@ -51,12 +55,17 @@ fn main() {
         return;
     }
     let mb: u64 = std::env::var("TAXEL_BENCH_MB").ok().and_then(|v| v.parse().ok()).unwrap_or(520);
-    let base = std::env::var("TAXEL_BENCH_DIR").unwrap_or_else(|_| std::env::temp_dir().display().to_string());
+    let base = std::env::var("TAXEL_BENCH_DIR")
+        .unwrap_or_else(|_| std::env::temp_dir().display().to_string());
     let formats = std::env::var("TAXEL_BENCH_FORMATS").unwrap_or_else(|_| "mcap,bag,db3".into());
     let keep = std::env::var_os("TAXEL_BENCH_KEEP").is_some();
     let dir = tempfile::tempdir_in(&base).unwrap();
     for format in formats.split(',') {
-        let file = if keep { Path::new(&base).join(format!("taxel-bench-{mb}MB.{format}")) } else { dir.path().join(format!("bench.{format}")) };
+        let file = if keep {
+            Path::new(&base).join(format!("taxel-bench-{mb}MB.{format}"))
+        } else {
+            dir.path().join(format!("bench.{format}"))
+        };
         let t = Instant::now();
         match format {
             _ if keep && file.exists() => {}
@@ -93,7 +102,11 @@ fn read_only(file: &Path, mb_file: f64) -> f64 {
     };
     read();
     let (secs, expanded) = best_of(3, read);
-    println!("read and decompress only, 1 thread: {:.0} MB/s of recording ({:.0} MB/s expanded)", mb_file / secs, expanded as f64 / 1e6 / secs);
+    println!(
+        "read and decompress only, 1 thread: {:.0} MB/s of recording ({:.0} MB/s expanded)",
+        mb_file / secs,
+        expanded as f64 / 1e6 / secs
+    );
     mb_file / secs
 }
 
@@ -150,20 +163,34 @@ fn run_ingest(file: &Path, read_rate: f64) {
     let start = |jobs: usize| {
         let mut child = std::process::Command::new(std::env::current_exe().unwrap());
         child.env(CHILD, format!("{jobs} {read_rate} {}", file.display()));
-        child.stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped()).spawn().unwrap()
+        child
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
     };
     // The child's rate and the lines it printed.
     let finish = |child: std::process::Child| -> (f64, Vec<String>) {
         let out = child.wait_with_output().unwrap();
         let text = String::from_utf8_lossy(&out.stdout);
-        assert!(out.status.success(), "an ingest failed: {text}{}", String::from_utf8_lossy(&out.stderr));
-        let rate = text.lines().find_map(|l| l.strip_prefix("RATE ")).expect("the child prints its rate").parse().unwrap();
+        assert!(
+            out.status.success(),
+            "an ingest failed: {text}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let rate = text
+            .lines()
+            .find_map(|l| l.strip_prefix("RATE "))
+            .expect("the child prints its rate")
+            .parse()
+            .unwrap();
         (rate, text.lines().filter(|l| !l.starts_with("RATE ")).map(str::to_owned).collect())
     };
     // `--jobs 1` and `--jobs 2` in turn, a few rounds: the machine's neighbours change its speed
     // from one minute to the next (by a tenth and more), which two configurations measured one
     // after the other would take for a difference between them.
-    let rounds: usize = std::env::var("TAXEL_BENCH_ROUNDS").ok().and_then(|v| v.parse().ok()).unwrap_or(3).max(1);
+    let rounds: usize =
+        std::env::var("TAXEL_BENCH_ROUNDS").ok().and_then(|v| v.parse().ok()).unwrap_or(3).max(1);
     let mut runs: [Vec<(f64, Vec<String>)>; 2] = [Vec::new(), Vec::new()];
     for _ in 0..rounds {
         for (k, jobs) in [1, 2].into_iter().enumerate() {
@@ -174,11 +201,13 @@ fn run_ingest(file: &Path, read_rate: f64) {
     for (k, jobs) in [1, 2].into_iter().enumerate() {
         let best = runs[k].iter().max_by(|a, b| a.0.total_cmp(&b.0)).expect("a round");
         best.1.iter().for_each(|l| println!("{l}"));
-        let (low, high) = runs[k].iter().fold((f64::MAX, 0f64), |(lo, hi), r| (lo.min(r.0), hi.max(r.0)));
+        let (low, high) =
+            runs[k].iter().fold((f64::MAX, 0f64), |(lo, hi), r| (lo.min(r.0), hi.max(r.0)));
         println!("  --jobs {jobs} over {rounds} rounds: {low:.0}-{high:.0} MB/s (the best above)");
         rates.push(best.0);
     }
-    let per_round: Vec<String> = runs[0].iter().zip(&runs[1]).map(|(one, two)| format!("{:.2}", two.0 / one.0)).collect();
+    let per_round: Vec<String> =
+        runs[0].iter().zip(&runs[1]).map(|(one, two)| format!("{:.2}", two.0 / one.0)).collect();
     // What a second core gives work that shares nothing. On a VM whose two cores share a
     // physical one, this is well under 2.
     let mb_file = std::fs::metadata(file).unwrap().len() as f64 / 1e6;
@@ -209,9 +238,15 @@ fn pair_rate(file: &Path, mb_file: f64) -> f64 {
                 .unwrap()
         })
         .collect();
-    let mut lines: Vec<_> = children.iter_mut().map(|c| std::io::BufReader::new(c.stdout.take().unwrap()).lines()).collect();
+    let mut lines: Vec<_> = children
+        .iter_mut()
+        .map(|c| std::io::BufReader::new(c.stdout.take().unwrap()).lines())
+        .collect();
     let mut said = |child: usize, prefix: &str| -> String {
-        lines[child].by_ref().find_map(|l| l.unwrap().strip_prefix(prefix).map(str::to_owned)).unwrap_or_else(|| panic!("a paired ingest ended before saying {prefix}"))
+        lines[child]
+            .by_ref()
+            .find_map(|l| l.unwrap().strip_prefix(prefix).map(str::to_owned))
+            .unwrap_or_else(|| panic!("a paired ingest ended before saying {prefix}"))
     };
     for child in 0..2 {
         said(child, "READY");
@@ -233,7 +268,13 @@ fn paired_ingest(file: &Path, jobs: usize) {
     let once = || {
         let out = dir.path().join("out");
         let started = Instant::now();
-        ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
+        ingest(
+            &[file.to_owned()],
+            &out,
+            &IngestOptions { topics: None, recover: false, jobs, msg_path: None },
+            &mut |_, _| {},
+        )
+        .unwrap();
         let secs = started.elapsed().as_secs_f64();
         std::fs::remove_dir_all(&out).unwrap();
         secs
@@ -257,10 +298,20 @@ fn ingest_once(file: &Path, jobs: usize, mb_file: f64, read_rate: f64) -> f64 {
         let out = dir.path().join("out");
         let cpu_before = cpu_seconds();
         let started = Instant::now();
-        let rec = ingest(&[file.to_owned()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
+        let rec = ingest(
+            &[file.to_owned()],
+            &out,
+            &IngestOptions { topics: None, recover: false, jobs, msg_path: None },
+            &mut |_, _| {},
+        )
+        .unwrap();
         let secs = started.elapsed().as_secs_f64();
         let cpu = cpu_seconds() - cpu_before;
-        let parquet: u64 = std::fs::read_dir(out.join("topics")).unwrap().flatten().map(|e| e.metadata().unwrap().len()).sum();
+        let parquet: u64 = std::fs::read_dir(out.join("topics"))
+            .unwrap()
+            .flatten()
+            .map(|e| e.metadata().unwrap().len())
+            .sum();
         std::fs::remove_dir_all(&out).unwrap();
         (secs, (rec, parquet, cpu))
     });
@@ -277,18 +328,33 @@ fn ingest_once(file: &Path, jobs: usize, mb_file: f64, read_rate: f64) -> f64 {
     );
     let p = &rec.phases;
     let reading = secs - p.workers - p.append - p.finish;
-    let wall = [("reading", reading), ("batching", p.append), ("closing", p.finish), ("the workers' steps", p.workers)];
-    let wall: Vec<String> = wall.iter().map(|(name, t)| format!("{name} {:.0} %", 100.0 * t / secs)).collect();
+    let wall = [
+        ("reading", reading),
+        ("batching", p.append),
+        ("closing", p.finish),
+        ("the workers' steps", p.workers),
+    ];
+    let wall: Vec<String> =
+        wall.iter().map(|(name, t)| format!("{name} {:.0} %", 100.0 * t / secs)).collect();
     // The workers' time, of all the time `jobs` workers had: what they spent it on, and idle.
     let capacity = secs * jobs as f64;
     let idle = capacity - p.expand - p.decode - p.encode;
-    let steps = [("expanding", p.expand), ("decoding", p.decode), ("Parquet encoding", p.encode), ("idle", idle)];
-    let work: Vec<String> = steps.iter().map(|(name, t)| format!("{name} {:.0} %", 100.0 * t / capacity)).collect();
+    let steps = [
+        ("expanding", p.expand),
+        ("decoding", p.decode),
+        ("Parquet encoding", p.encode),
+        ("idle", idle),
+    ];
+    let work: Vec<String> =
+        steps.iter().map(|(name, t)| format!("{name} {:.0} %", 100.0 * t / capacity)).collect();
     let bound = match steps.iter().max_by(|a, b| a.1.total_cmp(&b.1)).expect("steps").0 {
         "idle" => "idle workers (waiting for the reading thread or for one long task)",
         step => step,
     };
-    println!("  wall (of the best run): {}; workers' time: {}; bound by {bound}", wall.join(", "), work.join(", "));
+    println!(
+        "  wall (of the best run): {}; workers' time: {}; bound by {bound}",
+        wall.join(", "),
+        work.join(", ")
+    );
     rate
 }
-

@@ -42,7 +42,10 @@ pub enum Item {
     Message(RawMessage),
 }
 
-const _: () = assert!(std::mem::size_of::<Item>() <= std::mem::size_of::<RawMessage>() + 8, "an item is about a message's size");
+const _: () = assert!(
+    std::mem::size_of::<Item>() <= std::mem::size_of::<RawMessage>() + 8,
+    "an item is about a message's size"
+);
 
 /// A unit after expansion: its bytes and what they hold.
 #[derive(Debug, Default)]
@@ -88,7 +91,9 @@ pub enum UnitError {
     TooLarge { size: u64 },
     #[error("chunk decompressed to {found} bytes, its header says {expected}")]
     Size { expected: u64, found: u64 },
-    #[error("CRC mismatch: the chunk's data hashes to {found:08x}, its header says {expected:08x}")]
+    #[error(
+        "CRC mismatch: the chunk's data hashes to {found:08x}, its header says {expected:08x}"
+    )]
     Crc { expected: u32, found: u32 },
     #[error("a record header at chunk byte {at} is cut short")]
     HeaderCut { at: usize },

@@ -7,8 +7,8 @@ use std::cell::RefCell;
 use std::io::{Error, ErrorKind};
 
 use lz4::liblz4::{
-    LZ4FDecompressOptions, LZ4FDecompressionContext, LZ4F_createDecompressionContext, LZ4F_decompress, LZ4F_freeDecompressionContext,
-    LZ4F_getErrorName, LZ4F_isError, LZ4F_VERSION,
+    LZ4FDecompressOptions, LZ4FDecompressionContext, LZ4F_createDecompressionContext,
+    LZ4F_decompress, LZ4F_freeDecompressionContext, LZ4F_getErrorName, LZ4F_isError, LZ4F_VERSION,
 };
 
 thread_local! {
@@ -80,7 +80,11 @@ const LZ4_CONTENT_CHECKSUM: u8 = 0x04;
 /// skipping checksums skips them too.
 fn content_checksum_here(data: &[u8]) -> (bool, bool) {
     match data {
-        [m0, m1, m2, m3, flags, ..] if [*m0, *m1, *m2, *m3] == LZ4_MAGIC && flags & LZ4_BLOCK_CHECKSUMS == 0 => (true, flags & LZ4_CONTENT_CHECKSUM != 0),
+        [m0, m1, m2, m3, flags, ..]
+            if [*m0, *m1, *m2, *m3] == LZ4_MAGIC && flags & LZ4_BLOCK_CHECKSUMS == 0 =>
+        {
+            (true, flags & LZ4_CONTENT_CHECKSUM != 0)
+        }
         _ => (false, false),
     }
 }
@@ -98,17 +102,30 @@ fn lz4_into(context: &Lz4Context, data: &[u8], size: usize) -> Result<(Vec<u8>, 
         // SAFETY: dst and src describe the unwritten capacity of `out` and the unread part of
         // `data`; LZ4F writes at most `dst` bytes and reports what it wrote and read.
         hint = lz4_check(unsafe {
-            LZ4F_decompress(LZ4FDecompressionContext(context.0 .0), out.as_mut_ptr().add(written), &mut dst, data.as_ptr().add(read), &mut src, &options)
+            LZ4F_decompress(
+                LZ4FDecompressionContext(context.0 .0),
+                out.as_mut_ptr().add(written),
+                &mut dst,
+                data.as_ptr().add(read),
+                &mut src,
+                &options,
+            )
         })?;
         written += dst;
         read += src;
         if dst == 0 && src == 0 {
             if read < data.len() {
-                return Err(Error::new(ErrorKind::InvalidData, format!("the frame holds more than the {size} bytes stated")));
+                return Err(Error::new(
+                    ErrorKind::InvalidData,
+                    format!("the frame holds more than the {size} bytes stated"),
+                ));
             }
             if written == size {
                 // Every byte is there, but not the end mark and checksum that vouch for them.
-                return Err(Error::new(ErrorKind::InvalidData, "the frame is cut short before its end mark"));
+                return Err(Error::new(
+                    ErrorKind::InvalidData,
+                    "the frame is cut short before its end mark",
+                ));
             }
             // Cut short inside the content: the caller finds fewer bytes than stated.
             break;
@@ -120,7 +137,10 @@ fn lz4_into(context: &Lz4Context, data: &[u8], size: usize) -> Result<(Vec<u8>, 
         // The frame ended: its last four bytes, after the end mark, are the checksum.
         let stored = u32::from_le_bytes(data[read - 4..read].try_into().expect("4 bytes"));
         if twox_hash::XxHash32::oneshot(0, &out) != stored {
-            return Err(Error::new(ErrorKind::InvalidData, "the frame's content does not match its checksum"));
+            return Err(Error::new(
+                ErrorKind::InvalidData,
+                "the frame's content does not match its checksum",
+            ));
         }
     }
     Ok((out, hint == 0))
@@ -133,8 +153,18 @@ mod tests {
     use super::*;
 
     /// A frame as the lz4 crate's encoder writes it with these options.
-    fn encode(data: &[u8], mode: lz4::BlockMode, blocks: lz4::liblz4::BlockChecksum, content: lz4::ContentChecksum) -> Vec<u8> {
-        let mut encoder = lz4::EncoderBuilder::new().block_mode(mode).block_checksum(blocks).checksum(content).build(Vec::new()).unwrap();
+    fn encode(
+        data: &[u8],
+        mode: lz4::BlockMode,
+        blocks: lz4::liblz4::BlockChecksum,
+        content: lz4::ContentChecksum,
+    ) -> Vec<u8> {
+        let mut encoder = lz4::EncoderBuilder::new()
+            .block_mode(mode)
+            .block_checksum(blocks)
+            .checksum(content)
+            .build(Vec::new())
+            .unwrap();
         encoder.write_all(data).unwrap();
         let (out, result) = encoder.finish();
         result.unwrap();
@@ -144,7 +174,12 @@ mod tests {
     /// A frame as roslz4 writes a ROS1 bag's chunks: independent blocks, a content checksum and
     /// no block checksums (the flag byte 0x64 of rosbag.js's `example-lz4.bag`).
     fn frame(data: &[u8]) -> Vec<u8> {
-        let frame = encode(data, lz4::BlockMode::Independent, lz4::liblz4::BlockChecksum::NoBlockChecksum, lz4::ContentChecksum::ChecksumEnabled);
+        let frame = encode(
+            data,
+            lz4::BlockMode::Independent,
+            lz4::liblz4::BlockChecksum::NoBlockChecksum,
+            lz4::ContentChecksum::ChecksumEnabled,
+        );
         assert_eq!(frame[4], 0x64, "the flags roslz4 writes");
         frame
     }
@@ -152,7 +187,12 @@ mod tests {
     /// A frame as the lz4 crate writes one by default: linked blocks, each with its checksum, and
     /// a content checksum.
     fn linked_frame(data: &[u8]) -> Vec<u8> {
-        encode(data, lz4::BlockMode::Linked, lz4::liblz4::BlockChecksum::BlockChecksumEnabled, lz4::ContentChecksum::ChecksumEnabled)
+        encode(
+            data,
+            lz4::BlockMode::Linked,
+            lz4::liblz4::BlockChecksum::BlockChecksumEnabled,
+            lz4::ContentChecksum::ChecksumEnabled,
+        )
     }
 
     fn sample(n: usize) -> Vec<u8> {
@@ -210,7 +250,12 @@ mod tests {
         assert!(err.to_string().contains("does not match its checksum"), "{err}");
         // Without a content checksum nothing vouches for the bytes (python-lz4's and the MCAP
         // writers' default).
-        let unchecked = encode(&data, lz4::BlockMode::Independent, lz4::liblz4::BlockChecksum::NoBlockChecksum, lz4::ContentChecksum::NoChecksum);
+        let unchecked = encode(
+            &data,
+            lz4::BlockMode::Independent,
+            lz4::liblz4::BlockChecksum::NoBlockChecksum,
+            lz4::ContentChecksum::NoChecksum,
+        );
         assert_eq!(lz4_frame(&unchecked, data.len()).unwrap(), data);
         let mut damaged = unchecked.clone();
         damaged[1000] ^= 0x01;
@@ -225,7 +270,11 @@ mod tests {
         damaged[1000] ^= 0x01;
         let err = lz4_frame(&damaged, data.len()).unwrap_err();
         assert!(err.to_string().contains("blockChecksum"), "{err}");
-        assert_eq!(lz4_frame(&whole, data.len()).unwrap(), data, "the context is fresh after an error");
+        assert_eq!(
+            lz4_frame(&whole, data.len()).unwrap(),
+            data,
+            "the context is fresh after an error"
+        );
     }
 
     #[test]

@@ -68,7 +68,9 @@ impl Error {
     /// The message without the file name, for warnings that name the file already.
     pub fn detail(&self) -> String {
         match self {
-            Self::Malformed { offset, expected, found, .. } => format!("at byte {offset}: expected {expected}, found {found}"),
+            Self::Malformed { offset, expected, found, .. } => {
+                format!("at byte {offset}: expected {expected}, found {found}")
+            }
             other => other.to_string(),
         }
     }
@@ -81,7 +83,17 @@ impl Error {
         Self::Array { path: path.to_owned(), array: array.into(), problem: problem.to_string() }
     }
 
-    pub fn malformed(path: &Path, offset: u64, expected: impl Into<String>, found: impl Display) -> Self {
-        Self::Malformed { path: path.to_owned(), offset, expected: expected.into(), found: found.to_string() }
+    pub fn malformed(
+        path: &Path,
+        offset: u64,
+        expected: impl Into<String>,
+        found: impl Display,
+    ) -> Self {
+        Self::Malformed {
+            path: path.to_owned(),
+            offset,
+            expected: expected.into(),
+            found: found.to_string(),
+        }
     }
 }

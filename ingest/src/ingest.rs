@@ -9,11 +9,11 @@ use serde_json::json;
 use crate::container::Event;
 use crate::error::Error;
 use crate::mcap::McapEvents;
-use crate::rosbag1::BagEvents;
-use crate::rosbag2::{self, Db3Events, Storage};
 pub use crate::pipeline::IngestOptions;
 use crate::pipeline::Pipeline;
 use crate::recording::{Recording, SourceInfo, Warning};
+use crate::rosbag1::BagEvents;
+use crate::rosbag2::{self, Db3Events, Storage};
 use taxel_datasets::output::{Existing, Staged};
 
 /// Container formats, told apart by their first bytes.
@@ -53,13 +53,27 @@ pub fn detect(path: &Path) -> Result<Format, Error> {
     }
     let what = format!("the bytes {:02x?}", &head[..n.min(8)]);
     match ext {
-        "mcap" => Err(Error::malformed(path, 0, "the MCAP magic \\x89MCAP0\\r\\n", format!("{what}: not an MCAP file"))),
-        "bag" => Err(Error::malformed(path, 0, "the ROS bag header #ROSBAG V2.0", format!("{what}: not a ROS1 bag"))),
-        "db3" => Err(Error::malformed(path, 0, "an SQLite database", format!("{what}: not a rosbag2 .db3 file"))),
+        "mcap" => Err(Error::malformed(
+            path,
+            0,
+            "the MCAP magic \\x89MCAP0\\r\\n",
+            format!("{what}: not an MCAP file"),
+        )),
+        "bag" => Err(Error::malformed(
+            path,
+            0,
+            "the ROS bag header #ROSBAG V2.0",
+            format!("{what}: not a ROS1 bag"),
+        )),
+        "db3" => Err(Error::malformed(
+            path,
+            0,
+            "an SQLite database",
+            format!("{what}: not a rosbag2 .db3 file"),
+        )),
         _ => Err(Error::malformed(path, 0, "an MCAP file, a ROS1 bag or a rosbag2 bag", what)),
     }
 }
-
 
 /// Events read ahead of the pipeline: a few units, so that reading the file overlaps decoding and
 /// encoding what came before while memory stays bounded.
@@ -90,7 +104,11 @@ fn drive<I: Iterator<Item = Result<Event, Error>> + Send>(
             match event {
                 Ok(event) => pipeline.push(event)?,
                 Err(e) if recover => {
-                    pipeline.warnings.push(Warning { place: path.display().to_string(), what: e.detail(), messages_lost: None });
+                    pipeline.warnings.push(Warning {
+                        place: path.display().to_string(),
+                        what: e.detail(),
+                        messages_lost: None,
+                    });
                     break;
                 }
                 Err(e) => return Err(e),
@@ -102,16 +120,27 @@ fn drive<I: Iterator<Item = Result<Event, Error>> + Send>(
 }
 
 /// Ingests `inputs` (one recording, possibly split over several files) into `out`.
-pub fn ingest(inputs: &[PathBuf], out: &Path, options: &IngestOptions, progress: &mut dyn FnMut(u64, u64)) -> Result<Recording, Error> {
+pub fn ingest(
+    inputs: &[PathBuf],
+    out: &Path,
+    options: &IngestOptions,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Recording, Error> {
     let staged = Staged::dir(out, Existing::Refuse)?;
-    std::fs::create_dir_all(staged.path().join("topics")).map_err(|e| Error::io(staged.path(), e))?;
+    std::fs::create_dir_all(staged.path().join("topics"))
+        .map_err(|e| Error::io(staged.path(), e))?;
     let recording = ingest_into(inputs, staged.path(), options, progress)?;
     recording.write(staged.path())?;
     staged.commit()?;
     Ok(recording)
 }
 
-fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress: &mut dyn FnMut(u64, u64)) -> Result<Recording, Error> {
+fn ingest_into(
+    inputs: &[PathBuf],
+    tmp: &Path,
+    options: &IngestOptions,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Recording, Error> {
     let mut pipeline = Pipeline::new(tmp, options)?;
     let mut sources = Vec::new();
     let total: u64 = inputs.iter().map(|p| std::fs::metadata(p).map_or(0, |m| m.len())).sum();
@@ -120,48 +149,113 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
         let format = match detect(path) {
             Ok(f) => f,
             Err(e) if options.recover => {
-                pipeline.warnings.push(Warning { place: path.display().to_string(), what: e.detail(), messages_lost: None });
-                sources.push(SourceInfo { path: path.display().to_string(), format: "unknown".into(), size: 0, facts: json!({}) });
+                pipeline.warnings.push(Warning {
+                    place: path.display().to_string(),
+                    what: e.detail(),
+                    messages_lost: None,
+                });
+                sources.push(SourceInfo {
+                    path: path.display().to_string(),
+                    format: "unknown".into(),
+                    size: 0,
+                    facts: json!({}),
+                });
                 continue;
             }
             Err(e) => return Err(e),
         };
         match format {
-            Format::Mcap => drive_mcap(&mut pipeline, path, path, None, &mut sources, options, &mut |p| progress(done_before + p, total))?,
+            Format::Mcap => {
+                drive_mcap(&mut pipeline, path, path, None, &mut sources, options, &mut |p| {
+                    progress(done_before + p, total)
+                })?
+            }
             Format::Rosbag1 => {
                 pipeline.begin_input(sources.len(), false)?;
                 let mut events = BagEvents::open(path, options.recover)?;
                 if let Some(e) = events.index_damage.take() {
-                    pipeline.warnings.push(Warning { place: path.display().to_string(), what: format!("{}; read by a linear scan of the chunks", e.detail()), messages_lost: None });
+                    pipeline.warnings.push(Warning {
+                        place: path.display().to_string(),
+                        what: format!("{}; read by a linear scan of the chunks", e.detail()),
+                        messages_lost: None,
+                    });
                 }
-                drive(&mut pipeline, path, &mut events, options.recover, BagEvents::position, &mut |p| progress(done_before + p, total))?;
-                sources.push(SourceInfo { path: path.display().to_string(), format: "rosbag1".into(), size: events.size(), facts: json!(events.facts) });
+                drive(
+                    &mut pipeline,
+                    path,
+                    &mut events,
+                    options.recover,
+                    BagEvents::position,
+                    &mut |p| progress(done_before + p, total),
+                )?;
+                sources.push(SourceInfo {
+                    path: path.display().to_string(),
+                    format: "rosbag1".into(),
+                    size: events.size(),
+                    facts: json!(events.facts),
+                });
             }
             Format::Rosbag2 => {
                 let bag = rosbag2::open(path)?;
                 if let Some(note) = &bag.note {
-                    pipeline.warnings.push(Warning { place: path.display().to_string(), what: note.clone(), messages_lost: None });
+                    pipeline.warnings.push(Warning {
+                        place: path.display().to_string(),
+                        what: note.clone(),
+                        messages_lost: None,
+                    });
                 }
                 for file in &bag.files {
                     if !file.exists() {
-                        let what = format!("{} is listed in metadata.yaml but missing", file.display());
+                        let what =
+                            format!("{} is listed in metadata.yaml but missing", file.display());
                         if !options.recover {
                             return Err(Error::Damaged { place: path.display().to_string(), what });
                         }
-                        pipeline.warnings.push(Warning { place: path.display().to_string(), what: format!("{what}: its messages are lost, the other files were read"), messages_lost: None });
+                        pipeline.warnings.push(Warning {
+                            place: path.display().to_string(),
+                            what: format!(
+                                "{what}: its messages are lost, the other files were read"
+                            ),
+                            messages_lost: None,
+                        });
                         continue;
                     }
                     let (readable, copy) = decompressed_copy(file, &bag, tmp)?;
                     match bag.storage {
-                        Storage::Mcap => drive_mcap(&mut pipeline, file, &readable, Some(&bag), &mut sources, options, &mut |_| {})?,
+                        Storage::Mcap => drive_mcap(
+                            &mut pipeline,
+                            file,
+                            &readable,
+                            Some(&bag),
+                            &mut sources,
+                            options,
+                            &mut |_| {},
+                        )?,
                         Storage::Sqlite3 => {
                             pipeline.begin_input(sources.len(), false)?;
                             let scratch = tmp.join(".salvage");
-                            let (mut events, note) = Db3Events::open(&readable, &bag, &pipeline.library, options.recover, &scratch)?;
+                            let (mut events, note) = Db3Events::open(
+                                &readable,
+                                &bag,
+                                &pipeline.library,
+                                options.recover,
+                                &scratch,
+                            )?;
                             if let Some(what) = note {
-                                pipeline.warnings.push(Warning { place: file.display().to_string(), what, messages_lost: None });
+                                pipeline.warnings.push(Warning {
+                                    place: file.display().to_string(),
+                                    what,
+                                    messages_lost: None,
+                                });
                             }
-                            drive(&mut pipeline, file, &mut events, options.recover, |_| 0, &mut |_| {})?;
+                            drive(
+                                &mut pipeline,
+                                file,
+                                &mut events,
+                                options.recover,
+                                |_| 0,
+                                &mut |_| {},
+                            )?;
                         }
                     }
                     if let Some(copy) = copy {
@@ -171,7 +265,12 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
                     let _ = std::fs::remove_dir_all(tmp.join(".salvage"));
                     if bag.storage == Storage::Sqlite3 {
                         let size = std::fs::metadata(file).map_or(0, |m| m.len());
-                        sources.push(SourceInfo { path: file.display().to_string(), format: "rosbag2".into(), size, facts: json!(bag) });
+                        sources.push(SourceInfo {
+                            path: file.display().to_string(),
+                            format: "rosbag2".into(),
+                            size,
+                            facts: json!(bag),
+                        });
                     }
                 }
             }
@@ -179,13 +278,29 @@ fn ingest_into(inputs: &[PathBuf], tmp: &Path, options: &IngestOptions, progress
         done_before += std::fs::metadata(path).map_or(0, |m| m.len());
     }
     if let Some(wanted) = &options.topics {
-        let missing: Vec<&String> = wanted.iter().filter(|t| !pipeline.topics_seen.contains(t)).collect();
+        let missing: Vec<&String> =
+            wanted.iter().filter(|t| !pipeline.topics_seen.contains(t)).collect();
         if !missing.is_empty() {
-            return Err(Error::NoTopic { missing: missing.into_iter().cloned().collect(), topics: pipeline.topics_seen.clone() });
+            return Err(Error::NoTopic {
+                missing: missing.into_iter().cloned().collect(),
+                topics: pipeline.topics_seen.clone(),
+            });
         }
     }
     pipeline.wait_for_encoding()?;
-    let Pipeline { tables, warnings, attachments, metadata, messages, skipped, start_time, end_time, mut phases, pool, .. } = pipeline;
+    let Pipeline {
+        tables,
+        warnings,
+        attachments,
+        metadata,
+        messages,
+        skipped,
+        start_time,
+        end_time,
+        mut phases,
+        pool,
+        ..
+    } = pipeline;
     let finishing = std::time::Instant::now();
     let clock = tables.encode_clock();
     let tables = pool.install(|| tables.finish())?;
@@ -240,26 +355,40 @@ fn drive_mcap(
             return Err(Error::Damaged { place, what: trailing.describe() });
         }
         if !trailing.another_recording {
-            pipeline.warnings.push(Warning { place, what: format!("{}: ignored", trailing.describe()), messages_lost: None });
+            pipeline.warnings.push(Warning {
+                place,
+                what: format!("{}: ignored", trailing.describe()),
+                messages_lost: None,
+            });
             return Ok(());
         }
-        pipeline.warnings.push(Warning { place, what: format!("{}: its messages were read too", trailing.describe()), messages_lost: None });
+        pipeline.warnings.push(Warning {
+            place,
+            what: format!("{}: its messages were read too", trailing.describe()),
+            messages_lost: None,
+        });
         start = trailing.offset;
     }
 }
 
 /// A file of a bag compressed whole (`compression_mode: FILE`) is decompressed beside the output
 /// first; the copy is removed with the temporary output directory.
-fn decompressed_copy(file: &Path, bag: &rosbag2::BagInfo, tmp: &Path) -> Result<(PathBuf, Option<PathBuf>), Error> {
+fn decompressed_copy(
+    file: &Path,
+    bag: &rosbag2::BagInfo,
+    tmp: &Path,
+) -> Result<(PathBuf, Option<PathBuf>), Error> {
     // Files of a FILE-compressed bag are named `x.db3.zstd`; the copy is `x.db3`.
     if !(bag.compression_mode.eq_ignore_ascii_case("file") && bag.compression_format == "zstd") {
         return Ok((file.to_owned(), None));
     }
     let name = file.file_stem().map(|s| s.to_owned()).unwrap_or_default();
     let copy = tmp.join(".decompressed").join(name);
-    std::fs::create_dir_all(copy.parent().expect("has a parent")).map_err(|e| Error::io(&copy, e))?;
+    std::fs::create_dir_all(copy.parent().expect("has a parent"))
+        .map_err(|e| Error::io(&copy, e))?;
     let src = std::fs::File::open(file).map_err(|e| Error::io(file, e))?;
     let mut dst = std::fs::File::create(&copy).map_err(|e| Error::io(&copy, e))?;
-    zstd::stream::copy_decode(src, &mut dst).map_err(|e| Error::malformed(file, 0, "a zstd-compressed bag file", e.to_string()))?;
+    zstd::stream::copy_decode(src, &mut dst)
+        .map_err(|e| Error::malformed(file, 0, "a zstd-compressed bag file", e.to_string()))?;
     Ok((copy.clone(), Some(copy)))
 }

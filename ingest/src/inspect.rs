@@ -93,7 +93,10 @@ pub fn inspect(path: &Path, msg_path: Option<&Path>) -> Result<Inspection, Error
                         facts.compressions = events.facts.compressions.clone();
                         (tally, facts)
                     }
-                    rosbag2::Storage::Sqlite3 => scan(&mut rosbag2::Db3Events::open(file, &bag, &library, false, scratch.path())?.0)?,
+                    rosbag2::Storage::Sqlite3 => scan(
+                        &mut rosbag2::Db3Events::open(file, &bag, &library, false, scratch.path())?
+                            .0,
+                    )?,
                 };
                 // Channel ids are each file's own: files meet by topic, type and encoding.
                 merge_topics(&mut topics, topics_of(&tally));
@@ -104,7 +107,14 @@ pub fn inspect(path: &Path, msg_path: Option<&Path>) -> Result<Inspection, Error
                 all.end = all.end.max(facts.end);
             }
             if !bag.compression_format.is_empty() {
-                add_compression(&mut all, &format!("{} ({} mode)", bag.compression_format, bag.compression_mode.to_lowercase()));
+                add_compression(
+                    &mut all,
+                    &format!(
+                        "{} ({} mode)",
+                        bag.compression_format,
+                        bag.compression_mode.to_lowercase()
+                    ),
+                );
             }
             let mut i = finish(path, size, ("ros2".into(), String::new()), topics, all, "scan");
             i.format = Format::Rosbag2;
@@ -132,7 +142,9 @@ fn topics_of(tally: &Tally, library: &MsgLibrary) -> Vec<TopicSummary> {
         let missing = schema.as_ref().is_some_and(|s| s.encoding.is_empty() && s.data.is_empty());
         let (resolved, provenance) = match library.resolve(schema, encoding) {
             Ok(r) => r,
-            Err(e) => (None, crate::msglib::Provenance { source: None, raw_reason: Some(e.to_string()) }),
+            Err(e) => {
+                (None, crate::msglib::Provenance { source: None, raw_reason: Some(e.to_string()) })
+            }
         };
         let schema_encoding = resolved.map(|s| s.encoding).unwrap_or_default();
         let definition = match (provenance.source, provenance.raw_reason) {
@@ -162,7 +174,11 @@ fn topics_of(tally: &Tally, library: &MsgLibrary) -> Vec<TopicSummary> {
 /// Adds `more` to `topics`: the same topic, type and encoding add up.
 fn merge_topics(topics: &mut Vec<TopicSummary>, more: Vec<TopicSummary>) {
     for m in more {
-        match topics.iter_mut().find(|t| t.topic == m.topic && t.type_name == m.type_name && t.message_encoding == m.message_encoding) {
+        match topics.iter_mut().find(|t| {
+            t.topic == m.topic
+                && t.type_name == m.type_name
+                && t.message_encoding == m.message_encoding
+        }) {
             Some(t) => {
                 for id in m.channel_ids {
                     if !t.channel_ids.contains(&id) {
@@ -178,7 +194,14 @@ fn merge_topics(topics: &mut Vec<TopicSummary>, more: Vec<TopicSummary>) {
     }
 }
 
-fn finish(path: &Path, size: u64, header: (String, String), mut topics: Vec<TopicSummary>, facts: Facts, source: &'static str) -> Inspection {
+fn finish(
+    path: &Path,
+    size: u64,
+    header: (String, String),
+    mut topics: Vec<TopicSummary>,
+    facts: Facts,
+    source: &'static str,
+) -> Inspection {
     let duration_s = match (facts.start, facts.end) {
         (Some(s), Some(e)) if e > s => (e - s) as f64 / 1e9,
         _ => 0.0,
@@ -239,16 +262,22 @@ fn inspect_mcap_summary(path: &Path, library: &MsgLibrary) -> Result<Option<Insp
         return Ok(None);
     }
     let mut tail = [0u8; 37];
-    f.seek(SeekFrom::Start(size - 37)).and_then(|_| f.read_exact(&mut tail)).map_err(|e| Error::io(path, e))?;
+    f.seek(SeekFrom::Start(size - 37))
+        .and_then(|_| f.read_exact(&mut tail))
+        .map_err(|e| Error::io(path, e))?;
     if &tail[29..] != crate::ingest::MCAP_MAGIC || tail[0] != 0x02 {
         return Ok(None);
     }
-    let Ok(Record::Footer(footer)) = mcap::parse_record(0x02, &tail[9..29]) else { return Ok(None) };
+    let Ok(Record::Footer(footer)) = mcap::parse_record(0x02, &tail[9..29]) else {
+        return Ok(None);
+    };
     if footer.summary_start == 0 || footer.summary_start >= size - 37 {
         return Ok(None);
     }
     let mut summary = vec![0u8; (size - 37 - footer.summary_start) as usize];
-    f.seek(SeekFrom::Start(footer.summary_start)).and_then(|_| f.read_exact(&mut summary)).map_err(|e| Error::io(path, e))?;
+    f.seek(SeekFrom::Start(footer.summary_start))
+        .and_then(|_| f.read_exact(&mut summary))
+        .map_err(|e| Error::io(path, e))?;
     let Ok(records) = chunk_records(&summary) else { return Ok(None) };
     let mut tally = Tally::default();
     let mut facts = Facts::default();
@@ -257,10 +286,19 @@ fn inspect_mcap_summary(path: &Path, library: &MsgLibrary) -> Result<Option<Insp
         let Ok(r) = mcap::parse_record(op, &summary[range]) else { return Ok(None) };
         match r {
             Record::Schema { header, data } => {
-                tally.schemas.insert(header.id as u32, SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() });
+                tally.schemas.insert(
+                    header.id as u32,
+                    SchemaDef {
+                        name: header.name,
+                        encoding: header.encoding,
+                        data: data.into_owned(),
+                    },
+                );
             }
             Record::Channel(c) => {
-                tally.channels.insert(c.id as u32, (c.topic, c.schema_id as u32, c.message_encoding));
+                tally
+                    .channels
+                    .insert(c.id as u32, (c.topic, c.schema_id as u32, c.message_encoding));
             }
             Record::Statistics(s) => {
                 have_stats = true;
@@ -272,7 +310,8 @@ fn inspect_mcap_summary(path: &Path, library: &MsgLibrary) -> Result<Option<Insp
                     facts.start = Some(s.message_start_time as i64);
                     facts.end = Some(s.message_end_time as i64);
                 }
-                tally.counts = s.channel_message_counts.iter().map(|(k, v)| (*k as u32, *v)).collect();
+                tally.counts =
+                    s.channel_message_counts.iter().map(|(k, v)| (*k as u32, *v)).collect();
             }
             Record::ChunkIndex(c) => add_compression(&mut facts, &c.compression),
             _ => {}
@@ -330,9 +369,15 @@ fn scan(events: &mut dyn Iterator<Item = Result<Event, Error>>) -> Result<(Tally
                 tally.channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));
             }
             Event::Unit { place, expand, .. } => {
-                let x = expand().map_err(|what| Error::Damaged { place: place.to_string(), what: what.to_string() })?;
+                let x = expand().map_err(|what| Error::Damaged {
+                    place: place.to_string(),
+                    what: what.to_string(),
+                })?;
                 if let Some(loss) = x.lost.first() {
-                    return Err(Error::Damaged { place: place.to_string(), what: loss.what.to_string() });
+                    return Err(Error::Damaged {
+                        place: place.to_string(),
+                        what: loss.what.to_string(),
+                    });
                 }
                 for item in x.items {
                     match item {

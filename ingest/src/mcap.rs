@@ -10,7 +10,9 @@ use std::sync::Arc;
 
 use mcap::records::{ChunkHeader, Record};
 
-use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError};
+use crate::container::{
+    ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError,
+};
 use crate::error::Error;
 
 /// A top-level record with its position in the file.
@@ -99,7 +101,11 @@ impl McapWalker {
         use std::io::Seek;
         f.seek(std::io::SeekFrom::Start(self.fed)).map_err(|e| Error::io(&self.path, e))?;
         let n = f.read(&mut head).map_err(|e| Error::io(&self.path, e))?;
-        Ok(Some(Trailing { offset: self.fed, bytes: self.size - self.fed, another_recording: head[..n] == *crate::ingest::MCAP_MAGIC }))
+        Ok(Some(Trailing {
+            offset: self.fed,
+            bytes: self.size - self.fed,
+            another_recording: head[..n] == *crate::ingest::MCAP_MAGIC,
+        }))
     }
 
     pub fn size(&self) -> u64 {
@@ -111,12 +117,20 @@ impl McapWalker {
             &self.path,
             self.record_start,
             "a complete record",
-            format!("the end of the file at byte {}: the file is truncated inside this record", self.size),
+            format!(
+                "the end of the file at byte {}: the file is truncated inside this record",
+                self.size
+            ),
         )
     }
 
     fn bad_record(&self, opcode: u8, what: impl std::fmt::Display) -> Error {
-        Error::malformed(&self.path, self.record_start, format!("a valid record with opcode 0x{opcode:02x}"), what)
+        Error::malformed(
+            &self.path,
+            self.record_start,
+            format!("a valid record with opcode 0x{opcode:02x}"),
+            what,
+        )
     }
 
     /// Exactly `n` bytes appended to `out`, read straight into its spare room (a read that would
@@ -180,7 +194,9 @@ impl McapWalker {
         }
         let mut name = Vec::new();
         self.read_into(name_len, &mut name)?;
-        let compression = String::from_utf8(name).map_err(|e| self.bad_record(op, format!("a compression name that is not UTF-8: {e}")))?;
+        let compression = String::from_utf8(name).map_err(|e| {
+            self.bad_record(op, format!("a compression name that is not UTF-8: {e}"))
+        })?;
         let compressed_size = u64::from_le_bytes(self.read_array()?);
         rest -= name_len + 8;
         if compressed_size > rest {
@@ -190,7 +206,14 @@ impl McapWalker {
         self.read_into(compressed_size, &mut data)?;
         // Bytes after the records (a later version's fields) are passed over.
         self.skip(rest - compressed_size)?;
-        let header = ChunkHeader { message_start_time: u64_at(0), message_end_time: u64_at(8), uncompressed_size: u64_at(16), uncompressed_crc: u32::from_le_bytes(fixed[24..28].try_into().expect("4 bytes")), compression, compressed_size };
+        let header = ChunkHeader {
+            message_start_time: u64_at(0),
+            message_end_time: u64_at(8),
+            uncompressed_size: u64_at(16),
+            uncompressed_crc: u32::from_le_bytes(fixed[24..28].try_into().expect("4 bytes")),
+            compression,
+            compressed_size,
+        };
         Ok(Record::Chunk { header, data: std::borrow::Cow::Owned(data) })
     }
 
@@ -234,7 +257,9 @@ impl McapWalker {
                     } else {
                         let mut body = Vec::new();
                         self.read_into(len, &mut body)?;
-                        mcap::parse_record(opcode, &body).map(Record::into_owned).map_err(|e| self.bad_record(opcode, e))?
+                        mcap::parse_record(opcode, &body)
+                            .map(Record::into_owned)
+                            .map_err(|e| self.bad_record(opcode, e))?
                     };
                     if matches!(record, Record::Footer(_)) {
                         self.next = Next::EndMagic;
@@ -274,7 +299,10 @@ pub struct Trailing {
 impl Trailing {
     pub fn describe(&self) -> String {
         if self.another_recording {
-            format!("a second MCAP recording ({} bytes) is concatenated after the end magic", self.bytes)
+            format!(
+                "a second MCAP recording ({} bytes) is concatenated after the end magic",
+                self.bytes
+            )
         } else {
             format!("{} bytes that are not MCAP follow the end magic", self.bytes)
         }
@@ -283,11 +311,14 @@ impl Trailing {
 
 /// Decompresses a chunk and checks its CRC.
 pub fn decompress_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Vec<u8>, UnitError> {
-    let size = usize::try_from(header.uncompressed_size).map_err(|_| UnitError::TooLarge { size: header.uncompressed_size })?;
+    let size = usize::try_from(header.uncompressed_size)
+        .map_err(|_| UnitError::TooLarge { size: header.uncompressed_size })?;
     let out = match header.compression.as_str() {
         "" => data.to_vec(),
-        "zstd" => crate::decompress::zstd(data, size).map_err(|source| UnitError::Decompress { compression: "zstd", source })?,
-        "lz4" => crate::decompress::lz4_frame(data, size).map_err(|source| UnitError::Decompress { compression: "lz4", source })?,
+        "zstd" => crate::decompress::zstd(data, size)
+            .map_err(|source| UnitError::Decompress { compression: "zstd", source })?,
+        "lz4" => crate::decompress::lz4_frame(data, size)
+            .map_err(|source| UnitError::Decompress { compression: "lz4", source })?,
         other => return Err(UnitError::Compression { compression: other.to_owned() }),
     };
     if out.len() != size {
@@ -314,7 +345,10 @@ pub fn chunk_records(buf: &[u8]) -> Result<Vec<(u8, Range<usize>)>, UnitError> {
         let op = buf[pos];
         let len = u64::from_le_bytes(buf[pos + 1..pos + 9].try_into().expect("8 bytes"));
         let start = pos + 9;
-        let end = usize::try_from(len).ok().and_then(|l| start.checked_add(l)).filter(|&e| e <= buf.len());
+        let end = usize::try_from(len)
+            .ok()
+            .and_then(|l| start.checked_add(l))
+            .filter(|&e| e <= buf.len());
         let Some(end) = end else {
             return Err(UnitError::RecordLength { at: pos, len });
         };
@@ -325,7 +359,11 @@ pub fn chunk_records(buf: &[u8]) -> Result<Vec<(u8, Range<usize>)>, UnitError> {
 }
 
 /// Expands a chunk into schema, channel and message items (its channels annotated from `bag`).
-pub fn expand_chunk(header: &ChunkHeader, data: &[u8], bag: Option<&crate::rosbag2::BagInfo>) -> Result<Expanded, UnitError> {
+pub fn expand_chunk(
+    header: &ChunkHeader,
+    data: &[u8],
+    bag: Option<&crate::rosbag2::BagInfo>,
+) -> Result<Expanded, UnitError> {
     let buffer = decompress_chunk(header, data)?;
     let records = chunk_records(&buffer)?;
     let mut items = Vec::with_capacity(records.len());
@@ -335,11 +373,17 @@ pub fn expand_chunk(header: &ChunkHeader, data: &[u8], bag: Option<&crate::rosba
             items.push(Item::Message(message));
             continue;
         }
-        let record = mcap::parse_record(op, body).map_err(|source| UnitError::Mcap { at: range.start - 9, source })?;
+        let record = mcap::parse_record(op, body)
+            .map_err(|source| UnitError::Mcap { at: range.start - 9, source })?;
         match record {
-            Record::Schema { header, data } => {
-                items.push(Item::Schema { id: header.id as u32, schema: Box::new(SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() }) })
-            }
+            Record::Schema { header, data } => items.push(Item::Schema {
+                id: header.id as u32,
+                schema: Box::new(SchemaDef {
+                    name: header.name,
+                    encoding: header.encoding,
+                    data: data.into_owned(),
+                }),
+            }),
             Record::Channel(c) => items.push(Item::Channel(Box::new(channel_def(c, bag)))),
             // Messages were read in place above; the parser is left only the ones it rejects.
             _ => {}
@@ -396,7 +440,15 @@ pub struct McapFacts {
 /// copies of schemas and channels it does; the footer says whether there is a summary).
 const INDEXES: [u8; 7] = {
     use mcap::records::op;
-    [op::MESSAGE_INDEX, op::CHUNK_INDEX, op::ATTACHMENT_INDEX, op::STATISTICS, op::METADATA_INDEX, op::SUMMARY_OFFSET, op::DATA_END]
+    [
+        op::MESSAGE_INDEX,
+        op::CHUNK_INDEX,
+        op::ATTACHMENT_INDEX,
+        op::STATISTICS,
+        op::METADATA_INDEX,
+        op::SUMMARY_OFFSET,
+        op::DATA_END,
+    ]
 };
 
 /// Turns the walk of an MCAP file into ingest events. Top-level messages become units of one.
@@ -414,8 +466,16 @@ impl McapEvents {
     }
 
     /// The recording starting at byte `start`, its channels annotated from `bag`.
-    pub fn open_at(path: &Path, start: u64, bag: Option<crate::rosbag2::BagInfo>) -> Result<Self, Error> {
-        Ok(Self { walker: McapWalker::open_at(path, start)?.skipping(&INDEXES), facts: McapFacts::default(), bag: bag.map(Arc::new) })
+    pub fn open_at(
+        path: &Path,
+        start: u64,
+        bag: Option<crate::rosbag2::BagInfo>,
+    ) -> Result<Self, Error> {
+        Ok(Self {
+            walker: McapWalker::open_at(path, start)?.skipping(&INDEXES),
+            facts: McapFacts::default(),
+            bag: bag.map(Arc::new),
+        })
     }
 
     pub fn trailing(&self) -> Result<Option<Trailing>, Error> {
@@ -450,18 +510,30 @@ impl Iterator for McapEvents {
                 }
                 Record::Schema { header, data } => Event::Schema {
                     id: header.id as u32,
-                    schema: SchemaDef { name: header.name, encoding: header.encoding, data: data.into_owned() },
+                    schema: SchemaDef {
+                        name: header.name,
+                        encoding: header.encoding,
+                        data: data.into_owned(),
+                    },
                 },
                 Record::Channel(c) => Event::Channel(channel_def(c, self.bag.as_deref())),
                 Record::Chunk { header, data } => {
                     self.facts.chunks += 1;
-                    let label = if header.compression.is_empty() { "none".to_owned() } else { header.compression.clone() };
+                    let label = if header.compression.is_empty() {
+                        "none".to_owned()
+                    } else {
+                        header.compression.clone()
+                    };
                     if !self.facts.compressions.contains(&label) {
                         self.facts.compressions.push(label);
                     }
                     let bytes = data.len() as u64;
                     let bag = self.bag.clone();
-                    Event::Unit { place: place("chunk"), bytes, expand: Box::new(move || expand_chunk(&header, &data, bag.as_deref())) }
+                    Event::Unit {
+                        place: place("chunk"),
+                        bytes,
+                        expand: Box::new(move || expand_chunk(&header, &data, bag.as_deref())),
+                    }
                 }
                 Record::Message { header, data } => {
                     let data = data.into_owned();
@@ -492,7 +564,9 @@ impl Iterator for McapEvents {
                     create_time: header.create_time as i64,
                     data: data.into_owned(),
                 },
-                Record::Metadata(m) => Event::Metadata { name: m.name, entries: m.metadata.into_iter().collect() },
+                Record::Metadata(m) => {
+                    Event::Metadata { name: m.name, entries: m.metadata.into_iter().collect() }
+                }
                 Record::Footer(f) => {
                     self.facts.has_summary = f.summary_start != 0;
                     continue;

@@ -55,7 +55,9 @@ pub enum Array {
     Single,
     Fixed(usize),
     /// `T[]`, or ROS2 `T[<=N]` (same wire format, bound kept for information).
-    Sequence { bound: Option<usize> },
+    Sequence {
+        bound: Option<usize>,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -137,7 +139,11 @@ fn package_of(name: &str) -> Option<&str> {
 }
 
 /// Parses a concatenated definition of type `root_name`. Errors name the line and what was wrong.
-pub fn parse(root_name: &str, text: &str, dialect: Dialect) -> Result<Definitions, DefinitionError> {
+pub fn parse(
+    root_name: &str,
+    text: &str,
+    dialect: Dialect,
+) -> Result<Definitions, DefinitionError> {
     let root = normalise(root_name);
     let mut sections: Vec<(String, Vec<&str>)> = vec![(root.clone(), Vec::new())];
     for line in text.lines() {
@@ -173,7 +179,11 @@ pub fn parse(root_name: &str, text: &str, dialect: Dialect) -> Result<Definition
 }
 
 /// The message types a single definition (no dependency sections) refers to.
-pub fn dependencies(owner: &str, text: &str, dialect: Dialect) -> Result<Vec<String>, DefinitionError> {
+pub fn dependencies(
+    owner: &str,
+    text: &str,
+    dialect: Dialect,
+) -> Result<Vec<String>, DefinitionError> {
     let lines: Vec<&str> = text.lines().collect();
     Ok(parse_fields(owner, &lines, dialect)?
         .into_iter()
@@ -210,15 +220,25 @@ fn check_resolved(defs: &Definitions) -> Result<(), DefinitionError> {
     }
 }
 
-fn parse_fields(owner: &str, lines: &[&str], dialect: Dialect) -> Result<Vec<Field>, DefinitionError> {
+fn parse_fields(
+    owner: &str,
+    lines: &[&str],
+    dialect: Dialect,
+) -> Result<Vec<Field>, DefinitionError> {
     let mut fields = Vec::new();
     for (i, raw) in lines.iter().enumerate() {
         let line = raw.trim();
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
-        let ctx = |problem| DefinitionError::Line { message: owner.to_owned(), line: i + 1, text: line.to_owned(), problem };
-        let (ty, rest) = line.split_once(char::is_whitespace).ok_or_else(|| ctx(LineProblem::NotTypeName))?;
+        let ctx = |problem| DefinitionError::Line {
+            message: owner.to_owned(),
+            line: i + 1,
+            text: line.to_owned(),
+            problem,
+        };
+        let (ty, rest) =
+            line.split_once(char::is_whitespace).ok_or_else(|| ctx(LineProblem::NotTypeName))?;
         let rest = rest.trim_start();
         // A constant: `TYPE NAME=VALUE`. String constants keep the rest of the line, '#' too.
         let name_end = rest.find(|c: char| c.is_whitespace() || c == '=').unwrap_or(rest.len());
@@ -241,11 +261,15 @@ fn parse_type(ty: &str, owner: &str, dialect: Dialect) -> Result<(BaseType, Arra
     let (base, array) = match ty.find('[') {
         None => (ty, Array::Single),
         Some(open) => {
-            let inner = ty[open + 1..].strip_suffix(']').ok_or_else(|| LineProblem::UnclosedArray(ty.to_owned()))?;
+            let inner = ty[open + 1..]
+                .strip_suffix(']')
+                .ok_or_else(|| LineProblem::UnclosedArray(ty.to_owned()))?;
             let array = if inner.is_empty() {
                 Array::Sequence { bound: None }
             } else if let Some(b) = inner.strip_prefix("<=") {
-                Array::Sequence { bound: Some(b.parse().map_err(|_| LineProblem::Bound(ty.to_owned()))?) }
+                Array::Sequence {
+                    bound: Some(b.parse().map_err(|_| LineProblem::Bound(ty.to_owned()))?),
+                }
             } else {
                 Array::Fixed(inner.parse().map_err(|_| LineProblem::Size(ty.to_owned()))?)
             };
@@ -327,8 +351,17 @@ mod tests {
     #[test]
     fn missing_dependencies_are_named() {
         let e = parse("pkg/T", "pkg/Missing m\nOther o\n", Dialect::Ros1).unwrap_err();
-        assert!(matches!(&e, DefinitionError::Unresolved { types } if types == &["pkg/Missing", "pkg/Other"]), "{e}");
+        assert!(
+            matches!(&e, DefinitionError::Unresolved { types } if types == &["pkg/Missing", "pkg/Other"]),
+            "{e}"
+        );
         let e = parse("pkg/T", "int32[x y\n", Dialect::Ros1).unwrap_err();
-        assert!(matches!(&e, DefinitionError::Line { line: 1, problem: LineProblem::UnclosedArray(_), .. }), "{e}");
+        assert!(
+            matches!(
+                &e,
+                DefinitionError::Line { line: 1, problem: LineProblem::UnclosedArray(_), .. }
+            ),
+            "{e}"
+        );
     }
 }

@@ -14,7 +14,8 @@ use crate::msgdef::{self, DefinitionError, Dialect};
 
 const SHIPPED_ROS1: &str = include_str!("../typestores/ros1_noetic.msgs");
 const SHIPPED_ROS2: &str = include_str!("../typestores/ros2_humble.msgs");
-const SEPARATOR: &str = "================================================================================";
+const SEPARATOR: &str =
+    "================================================================================";
 
 /// Folders deeper than this below `--msg-path` are not searched (a source tree or an install
 /// keeps its packages a few levels down).
@@ -56,7 +57,12 @@ impl MsgLibrary {
     pub fn open(msg_path: Option<&Path>) -> Result<Self, Error> {
         let Some(root) = msg_path else { return Ok(Self::default()) };
         if !root.is_dir() {
-            return Err(Error::malformed(root, 0, "a folder of message definitions (--msg-path)", "no such folder"));
+            return Err(Error::malformed(
+                root,
+                0,
+                "a folder of message definitions (--msg-path)",
+                "no such folder",
+            ));
         }
         let mut files = HashMap::new();
         let mut level = vec![root.to_owned()];
@@ -67,7 +73,10 @@ impl MsgLibrary {
                 let mut entries: Vec<PathBuf> = entries.flatten().map(|e| e.path()).collect();
                 entries.sort();
                 for path in entries {
-                    let hidden = path.file_name().and_then(|n| n.to_str()).is_none_or(|n| n.starts_with('.'));
+                    let hidden = path
+                        .file_name()
+                        .and_then(|n| n.to_str())
+                        .is_none_or(|n| n.starts_with('.'));
                     if path.is_dir() && !hidden {
                         next.push(path);
                     } else if let Some(key) = type_key(&path) {
@@ -86,7 +95,11 @@ impl MsgLibrary {
 
     /// The complete definition of `type_name` from `--msg-path`, its dependencies from there or
     /// else the shipped set; None when `--msg-path` has no file for the type itself.
-    pub fn from_msg_path(&self, type_name: &str, dialect: Dialect) -> Result<Option<(String, PathBuf)>, DefinitionError> {
+    pub fn from_msg_path(
+        &self,
+        type_name: &str,
+        dialect: Dialect,
+    ) -> Result<Option<(String, PathBuf)>, DefinitionError> {
         if let Some(service) = service_of_event(type_name) {
             let Some(file) = self.files.get(&service) else { return Ok(None) };
             let srv = read(file)?;
@@ -101,7 +114,11 @@ impl MsgLibrary {
     /// The definition a channel's messages are decoded with: `--msg-path` first, then the
     /// recording's own, then (where the recording has none) taxel's standard set. A service
     /// event's `.srv` text becomes the event message rosbag2 records.
-    pub fn resolve(&self, schema: Option<SchemaDef>, message_encoding: &str) -> Result<(Option<SchemaDef>, Provenance), Error> {
+    pub fn resolve(
+        &self,
+        schema: Option<SchemaDef>,
+        message_encoding: &str,
+    ) -> Result<(Option<SchemaDef>, Provenance), Error> {
         let dialect = match message_encoding {
             "ros1" => Dialect::Ros1,
             "cdr" => Dialect::Ros2,
@@ -109,22 +126,43 @@ impl MsgLibrary {
         };
         let Some(schema) = schema else { return Ok((None, Provenance::default())) };
         let encoding = if dialect == Dialect::Ros1 { "ros1msg" } else { "ros2msg" };
-        let with = |text: String| Some(SchemaDef { name: schema.name.clone(), encoding: encoding.to_owned(), data: text.into_bytes() });
+        let with = |text: String| {
+            Some(SchemaDef {
+                name: schema.name.clone(),
+                encoding: encoding.to_owned(),
+                data: text.into_bytes(),
+            })
+        };
         let from = |source: String| Provenance { source: Some(source), raw_reason: None };
-        let problem = |problem| Error::MsgPath { dir: self.root().unwrap_or(Path::new("")).to_owned(), type_name: schema.name.clone(), problem: Box::new(problem) };
+        let problem = |problem| Error::MsgPath {
+            dir: self.root().unwrap_or(Path::new("")).to_owned(),
+            type_name: schema.name.clone(),
+            problem: Box::new(problem),
+        };
         if let Some((text, file)) = self.from_msg_path(&schema.name, dialect).map_err(problem)? {
             return Ok((with(text), from(format!("--msg-path {}", file.display()))));
         }
         let text = String::from_utf8_lossy(&schema.data).into_owned();
         if let Some(service) = service_of_event(&schema.name) {
             if text.trim().is_empty() {
-                let reason = format!("{}: no definition of the service {service} in the recording or on --msg-path", schema.name);
+                let reason = format!(
+                    "{}: no definition of the service {service} in the recording or on --msg-path",
+                    schema.name
+                );
                 return Ok((Some(schema), Provenance { source: None, raw_reason: Some(reason) }));
             }
             if text.lines().any(|l| l.trim() == "---") {
                 return match self.service_event(&schema.name, &text, dialect) {
-                    Ok(event) => Ok((with(event), from(format!("the recording's definition of {service}")))),
-                    Err(e) => Ok((Some(schema.clone()), Provenance { source: None, raw_reason: Some(format!("{}: {e}", schema.name)) })),
+                    Ok(event) => {
+                        Ok((with(event), from(format!("the recording's definition of {service}"))))
+                    }
+                    Err(e) => Ok((
+                        Some(schema.clone()),
+                        Provenance {
+                            source: None,
+                            raw_reason: Some(format!("{}: {e}", schema.name)),
+                        },
+                    )),
                 };
             }
         }
@@ -146,8 +184,14 @@ impl MsgLibrary {
     /// The definition of a service event (`pkg/srv/Name_Event`) from its service's `.srv` text:
     /// `service_msgs/ServiceEventInfo info`, then the request and the response as sequences of at
     /// most one, as rosbag2 records them.
-    pub fn service_event(&self, type_name: &str, srv: &str, dialect: Dialect) -> Result<String, DefinitionError> {
-        let service = service_of_event(type_name).ok_or_else(|| DefinitionError::NotPkgName { name: type_name.to_owned() })?;
+    pub fn service_event(
+        &self,
+        type_name: &str,
+        srv: &str,
+        dialect: Dialect,
+    ) -> Result<String, DefinitionError> {
+        let service = service_of_event(type_name)
+            .ok_or_else(|| DefinitionError::NotPkgName { name: type_name.to_owned() })?;
         let (pkg, name) = service.split_once("/srv/").expect("service_of_event gives pkg/srv/Name");
         // The service's own text ends where its dependency sections (if any) start.
         let (own, deps) = match srv.find(SEPARATOR) {
@@ -177,7 +221,12 @@ impl MsgLibrary {
 
     /// `text` with a section appended for every type it uses but does not define: from
     /// `--msg-path` first, else the shipped set.
-    pub fn complete(&self, type_name: &str, text: &str, dialect: Dialect) -> Result<String, DefinitionError> {
+    pub fn complete(
+        &self,
+        type_name: &str,
+        text: &str,
+        dialect: Dialect,
+    ) -> Result<String, DefinitionError> {
         let mut text = text.to_owned();
         if !text.ends_with('\n') {
             text.push('\n');
@@ -220,7 +269,8 @@ fn type_key(path: &Path) -> Option<String> {
 }
 
 fn read(file: &Path) -> Result<String, DefinitionError> {
-    std::fs::read_to_string(file).map_err(|source| DefinitionError::File { path: file.to_owned(), source })
+    std::fs::read_to_string(file)
+        .map_err(|source| DefinitionError::File { path: file.to_owned(), source })
 }
 
 /// The shipped set of a dialect: `pkg/Name` → its own definition text.
@@ -251,7 +301,10 @@ mod tests {
         let lib = MsgLibrary::default();
         let imu = lib.shipped("sensor_msgs/msg/Imu", Dialect::Ros2).unwrap();
         let defs = msgdef::parse("sensor_msgs/msg/Imu", &imu, Dialect::Ros2).unwrap();
-        assert!(defs.messages.contains_key("geometry_msgs/Quaternion") && defs.messages.contains_key("std_msgs/Header"));
+        assert!(
+            defs.messages.contains_key("geometry_msgs/Quaternion")
+                && defs.messages.contains_key("std_msgs/Header")
+        );
         let header = lib.shipped("std_msgs/Header", Dialect::Ros1).unwrap();
         assert!(header.starts_with("uint32 seq\ntime stamp\nstring frame_id"), "{header}");
         assert!(lib.shipped("tactile_msgs/Nothing", Dialect::Ros2).is_none());
@@ -264,15 +317,21 @@ mod tests {
         let source = dir.path().join("src/my_pkgs/tactile_msgs/srv");
         std::fs::create_dir_all(&install).unwrap();
         std::fs::create_dir_all(&source).unwrap();
-        std::fs::write(install.join("Taxel.msg"), "std_msgs/Header header\ngeometry_msgs/Vector3 force\n").unwrap();
+        std::fs::write(
+            install.join("Taxel.msg"),
+            "std_msgs/Header header\ngeometry_msgs/Vector3 force\n",
+        )
+        .unwrap();
         std::fs::write(source.join("Tare.srv"), "uint8 sensor\n---\nbool ok\n").unwrap();
         let lib = MsgLibrary::open(Some(dir.path())).unwrap();
-        let (text, file) = lib.from_msg_path("xela_msgs/msg/Taxel", Dialect::Ros2).unwrap().unwrap();
+        let (text, file) =
+            lib.from_msg_path("xela_msgs/msg/Taxel", Dialect::Ros2).unwrap().unwrap();
         assert_eq!(file, install.join("Taxel.msg"));
         // The dependencies the user's tree lacks come from the shipped set.
         let defs = msgdef::parse("xela_msgs/Taxel", &text, Dialect::Ros2).unwrap();
         assert_eq!(defs.get("geometry_msgs/Vector3").fields.len(), 3);
-        let (event, _) = lib.from_msg_path("tactile_msgs/srv/Tare_Event", Dialect::Ros2).unwrap().unwrap();
+        let (event, _) =
+            lib.from_msg_path("tactile_msgs/srv/Tare_Event", Dialect::Ros2).unwrap().unwrap();
         let defs = msgdef::parse("tactile_msgs/srv/Tare_Event", &event, Dialect::Ros2).unwrap();
         let names: Vec<&str> = defs.root().fields.iter().map(|f| f.name.as_str()).collect();
         assert_eq!(names, ["info", "request", "response"]);

@@ -54,7 +54,9 @@ impl PendingUnit {
 
     /// The worker's result, waited for.
     fn take(self) -> (Place, ReadyUnit) {
-        let got = self.got.unwrap_or_else(|| self.ready.recv().expect("an expanding unit sends its result"));
+        let got = self
+            .got
+            .unwrap_or_else(|| self.ready.recv().expect("an expanding unit sends its result"));
         (self.place, got)
     }
 }
@@ -208,11 +210,16 @@ impl<'a> Pipeline<'a> {
                 // bags 4-16 % faster with one worker, 3-11 % with two), instead of the whole
                 // batch after it was read.
                 let (sent, ready) = std::sync::mpsc::sync_channel(1);
-                let (expand_clock, decode_clock, context) = (self.expand_clock.clone(), self.decode_clock.clone(), self.context());
+                let (expand_clock, decode_clock, context) =
+                    (self.expand_clock.clone(), self.decode_clock.clone(), self.context());
                 self.pool.spawn(move || {
                     let expanded = expand_clock.time(expand);
                     let decoded = match &expanded {
-                        Ok(x) if context.covers(x) => Some((decode_clock.time(|| decode_unit(x, &context.channels, &context.shapes)), context)),
+                        Ok(x) if context.covers(x) => Some((
+                            decode_clock
+                                .time(|| decode_unit(x, &context.channels, &context.shapes)),
+                            context,
+                        )),
                         _ => None,
                     };
                     // The pipeline takes this unless an error ended the ingest.
@@ -232,12 +239,32 @@ impl<'a> Pipeline<'a> {
             Event::Attachment { name, media_type, log_time, create_time, data } => {
                 let dir = self.out.join("attachments");
                 std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-                let safe: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') { c } else { '_' }).collect();
+                let safe: String = name
+                    .chars()
+                    .map(|c| {
+                        if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
+                            c
+                        } else {
+                            '_'
+                        }
+                    })
+                    .collect();
                 let file = format!("attachments/{:03}-{safe}", self.attachments.len());
-                std::fs::write(self.out.join(&file), &data).map_err(|e| Error::io(&self.out.join(&file), e))?;
-                self.attachments.push(AttachmentInfo { input: self.input, name, media_type, log_time, create_time, size: data.len() as u64, file });
+                std::fs::write(self.out.join(&file), &data)
+                    .map_err(|e| Error::io(&self.out.join(&file), e))?;
+                self.attachments.push(AttachmentInfo {
+                    input: self.input,
+                    name,
+                    media_type,
+                    log_time,
+                    create_time,
+                    size: data.len() as u64,
+                    file,
+                });
             }
-            Event::Metadata { name, entries } => self.metadata.push(MetadataInfo { input: self.input, name, entries }),
+            Event::Metadata { name, entries } => {
+                self.metadata.push(MetadataInfo { input: self.input, name, entries })
+            }
         }
         Ok(())
     }
@@ -260,13 +287,21 @@ impl<'a> Pipeline<'a> {
         let table = if wanted {
             let schema = match c.schema_id {
                 0 => None,
-                id => Some(self.registry.schemas.get(&id).cloned().ok_or_else(|| Error::Damaged {
-                    place: format!("channel {} ({})", c.id, c.topic),
-                    what: format!("refers to schema {id}, which no Schema record defined before it"),
-                })?),
+                id => {
+                    Some(self.registry.schemas.get(&id).cloned().ok_or_else(|| Error::Damaged {
+                        place: format!("channel {} ({})", c.id, c.topic),
+                        what: format!(
+                            "refers to schema {id}, which no Schema record defined before it"
+                        ),
+                    })?)
+                }
             };
             let (schema, provenance) = self.library.resolve(schema, &c.message_encoding)?;
-            let key = TableKey { topic: c.topic.clone(), schema, message_encoding: c.message_encoding.clone() };
+            let key = TableKey {
+                topic: c.topic.clone(),
+                schema,
+                message_encoding: c.message_encoding.clone(),
+            };
             let channel = ChannelRef { input: self.input, id: c.id, metadata: c.metadata.clone() };
             Some(self.tables.table_for(key, channel, self.has_publish_time, provenance)?)
         } else {
@@ -308,7 +343,8 @@ impl<'a> Pipeline<'a> {
         let started = Instant::now();
         let pool = Arc::clone(&self.pool);
         // Waited for here, not on a worker: a worker waiting could hold up the very task it awaits.
-        let (places, ready): (Vec<Place>, Vec<ReadyUnit>) = units.into_iter().map(PendingUnit::take).unzip();
+        let (places, ready): (Vec<Place>, Vec<ReadyUnit>) =
+            units.into_iter().map(PendingUnit::take).unzip();
         let decoded = self.register_and_decode(&places, ready);
         self.phases.expand = self.expand_clock.seconds();
         self.phases.decode = self.decode_clock.seconds();
@@ -322,16 +358,27 @@ impl<'a> Pipeline<'a> {
         for (i, unit) in decoded {
             let place = &places[i];
             for c in &unit.unknown_channels {
-                self.damage(place, format!("a message refers to channel {c}, which no Channel record defined"), Some(1))?;
+                self.damage(
+                    place,
+                    format!("a message refers to channel {c}, which no Channel record defined"),
+                    Some(1),
+                )?;
             }
             for (table, what) in &unit.failures {
                 // Table names are final only once every channel is known: the topic names it.
                 let topic = self.tables.tables[*table].info.topic.clone();
                 self.tables.tables[*table].info.undecodable_messages += 1;
-                self.damage(place, format!("a message on {topic} does not decode: {what}"), Some(1))?;
+                self.damage(
+                    place,
+                    format!("a message on {topic} does not decode: {what}"),
+                    Some(1),
+                )?;
             }
             if let Some((table, source)) = unit.unbatched {
-                return Err(Error::Columns { topic: self.tables.tables[table].info.topic.clone(), source });
+                return Err(Error::Columns {
+                    topic: self.tables.tables[table].info.topic.clone(),
+                    source,
+                });
             }
             self.skipped += unit.skipped;
             for (table, rows) in unit.rows {
@@ -370,10 +417,15 @@ impl<'a> Pipeline<'a> {
     /// Registers the schemas and channels defined inside the expanded units, in file order, and
     /// decodes the units not decoded early against the current context; their decoded rows, by
     /// the units' index in the batch.
-    fn register_and_decode(&mut self, places: &[Place], ready: Vec<ReadyUnit>) -> Result<Vec<(usize, DecodedUnit)>, Error> {
+    fn register_and_decode(
+        &mut self,
+        places: &[Place],
+        ready: Vec<ReadyUnit>,
+    ) -> Result<Vec<(usize, DecodedUnit)>, Error> {
         // Channels defined inside units apply from there on: register them in file order first.
         let mut good: Vec<(usize, Expanded)> = Vec::with_capacity(ready.len());
-        let mut early: Vec<Option<(DecodedUnit, Arc<DecodeContext>)>> = Vec::with_capacity(ready.len());
+        let mut early: Vec<Option<(DecodedUnit, Arc<DecodeContext>)>> =
+            Vec::with_capacity(ready.len());
         for (i, unit) in ready.into_iter().enumerate() {
             match unit.expanded {
                 Ok(x) => {
@@ -386,7 +438,9 @@ impl<'a> Pipeline<'a> {
                     if unit.decoded.is_none() {
                         for item in &x.items {
                             match item {
-                                Item::Schema { id, schema } => self.add_schema(*id, (**schema).clone()),
+                                Item::Schema { id, schema } => {
+                                    self.add_schema(*id, (**schema).clone())
+                                }
                                 Item::Channel(c) => self.add_channel((**c).clone())?,
                                 Item::Message(_) => {}
                             }
@@ -411,7 +465,11 @@ impl<'a> Pipeline<'a> {
             return c.clone();
         }
         let shapes = (0..self.tables.tables.len()).map(|t| self.tables.shape(t)).collect();
-        let context = Arc::new(DecodeContext { schemas: self.registry.schemas.keys().copied().collect(), channels: self.registry.channels.clone(), shapes });
+        let context = Arc::new(DecodeContext {
+            schemas: self.registry.schemas.keys().copied().collect(),
+            channels: self.registry.channels.clone(),
+            shapes,
+        });
         self.context = Some(context.clone());
         context
     }
@@ -420,12 +478,28 @@ impl<'a> Pipeline<'a> {
     /// are, the others (`early` may be shorter than `good`) decoded now, in parallel on the
     /// workers. The workers get a task from here only when a unit is left to decode: it queues
     /// behind every unit read since, and the reading thread, waiting for it, reads none.
-    fn decode(&mut self, good: &[(usize, Expanded)], mut early: Vec<Option<(DecodedUnit, Arc<DecodeContext>)>>) -> Vec<(usize, DecodedUnit)> {
+    fn decode(
+        &mut self,
+        good: &[(usize, Expanded)],
+        mut early: Vec<Option<(DecodedUnit, Arc<DecodeContext>)>>,
+    ) -> Vec<(usize, DecodedUnit)> {
         let context = self.context();
         early.resize_with(good.len(), || None);
-        let current: Vec<Option<DecodedUnit>> = early.into_iter().map(|done| done.filter(|(_, against)| Arc::ptr_eq(against, &context)).map(|(unit, _)| unit)).collect();
+        let current: Vec<Option<DecodedUnit>> = early
+            .into_iter()
+            .map(|done| {
+                done.filter(|(_, against)| Arc::ptr_eq(against, &context)).map(|(unit, _)| unit)
+            })
+            .collect();
         let clock = &self.decode_clock;
-        let decoded = |((i, x), done): (&(usize, Expanded), Option<DecodedUnit>)| (*i, done.unwrap_or_else(|| clock.time(|| decode_unit(x, &context.channels, &context.shapes))));
+        let decoded = |((i, x), done): (&(usize, Expanded), Option<DecodedUnit>)| {
+            (
+                *i,
+                done.unwrap_or_else(|| {
+                    clock.time(|| decode_unit(x, &context.channels, &context.shapes))
+                }),
+            )
+        };
         if current.iter().all(Option::is_some) {
             return good.iter().zip(current).map(decoded).collect();
         }
@@ -447,8 +521,16 @@ impl<'a> Pipeline<'a> {
         let mut misfits: Vec<(usize, String)> = Vec::new();
         for (&t, e) in &first_failure {
             let table = &self.tables.tables[t];
-            if table.info.rows == 0 && table.info.undecodable_messages == 0 && table.codec.raw_reason().is_none() && !decoded_any.contains(&t) {
-                let name = if table.info.type_name.is_empty() { table.info.topic.clone() } else { table.info.type_name.clone() };
+            if table.info.rows == 0
+                && table.info.undecodable_messages == 0
+                && table.codec.raw_reason().is_none()
+                && !decoded_any.contains(&t)
+            {
+                let name = if table.info.type_name.is_empty() {
+                    table.info.topic.clone()
+                } else {
+                    table.info.type_name.clone()
+                };
                 misfits.push((t, format!("the definition of {name} does not fit its messages (every one fails: {e}); pass --msg-path with the right .msg files to decode them")));
             }
         }
@@ -460,7 +542,12 @@ impl<'a> Pipeline<'a> {
     }
 
     /// Damage stops the ingest, unless `--recover` asked to skip it with a warning.
-    pub fn damage(&mut self, place: &Place, what: String, messages_lost: Option<u64>) -> Result<(), Error> {
+    pub fn damage(
+        &mut self,
+        place: &Place,
+        what: String,
+        messages_lost: Option<u64>,
+    ) -> Result<(), Error> {
         if !self.options.recover {
             return Err(Error::Damaged { place: place.to_string(), what });
         }
@@ -496,7 +583,9 @@ impl Background {
     fn wait(&mut self) -> Option<(EncodeJob, Result<(), Error>)> {
         match std::mem::replace(&mut self.0, Encoding::Idle) {
             Encoding::Idle => None,
-            Encoding::Running(running) => Some(running.recv().expect("the encoding job sends its outcome before it ends")),
+            Encoding::Running(running) => {
+                Some(running.recv().expect("the encoding job sends its outcome before it ends"))
+            }
             Encoding::Done(job, outcome) => Some((job, outcome)),
         }
     }
@@ -513,12 +602,26 @@ impl Drop for Background {
 
 /// Decodes a unit's messages into per-table rows, then makes each table's record batch (sorted
 /// by log time), all on the worker.
-fn decode_unit(x: &Expanded, channels: &FxHashMap<u32, Option<usize>>, shapes: &[TableShape]) -> DecodedUnit {
+fn decode_unit(
+    x: &Expanded,
+    channels: &FxHashMap<u32, Option<usize>>,
+    shapes: &[TableShape],
+) -> DecodedUnit {
     let mut rows: Vec<(usize, TableRows)> = Vec::new();
     // Table → its place in `rows`.
     let mut slot: Vec<Option<usize>> = vec![None; shapes.len()];
-    let mut out = DecodedUnit { rows: Vec::new(), failures: Vec::new(), unbatched: None, unknown_channels: Vec::new(), skipped: 0 };
-    let messages: Vec<&crate::container::RawMessage> = x.items.iter().filter_map(|i| if let Item::Message(m) = i { Some(m) } else { None }).collect();
+    let mut out = DecodedUnit {
+        rows: Vec::new(),
+        failures: Vec::new(),
+        unbatched: None,
+        unknown_channels: Vec::new(),
+        skipped: 0,
+    };
+    let messages: Vec<&crate::container::RawMessage> = x
+        .items
+        .iter()
+        .filter_map(|i| if let Item::Message(m) = i { Some(m) } else { None })
+        .collect();
     for (mi, m) in messages.iter().enumerate() {
         let table = match channels.get(&m.channel) {
             None => {
@@ -557,7 +660,9 @@ fn decode_unit(x: &Expanded, channels: &FxHashMap<u32, Option<usize>>, shapes: &
                 let mut fresh = TableRows::new(codec);
                 for &k in &kept {
                     let km = messages[k];
-                    codec.decode(&x.buffer[km.data.clone()], &mut fresh.body).expect("decoded before");
+                    codec
+                        .decode(&x.buffer[km.data.clone()], &mut fresh.body)
+                        .expect("decoded before");
                     fresh.log_time.push(km.log_time);
                     fresh.publish_time.push(km.publish_time.unwrap_or(km.log_time));
                 }
@@ -587,31 +692,69 @@ mod tests {
     }
 
     fn schema(id: u32) -> Item {
-        Item::Schema { id, schema: Box::new(SchemaDef { name: "std_msgs/String".into(), encoding: "ros1msg".into(), data: b"string data".to_vec() }) }
+        Item::Schema {
+            id,
+            schema: Box::new(SchemaDef {
+                name: "std_msgs/String".into(),
+                encoding: "ros1msg".into(),
+                data: b"string data".to_vec(),
+            }),
+        }
     }
 
     fn channel(id: u32) -> Item {
-        Item::Channel(Box::new(ChannelDef { id, schema_id: id, topic: format!("/topic{id}"), message_encoding: "ros1".into(), metadata: Vec::new() }))
+        Item::Channel(Box::new(ChannelDef {
+            id,
+            schema_id: id,
+            topic: format!("/topic{id}"),
+            message_encoding: "ros1".into(),
+            metadata: Vec::new(),
+        }))
     }
 
     fn message(channel: u32) -> Item {
-        Item::Message(RawMessage { channel, log_time: 0, publish_time: None, sequence: None, data: 0..0 })
+        Item::Message(RawMessage {
+            channel,
+            log_time: 0,
+            publish_time: None,
+            sequence: None,
+            data: 0..0,
+        })
     }
 
     #[test]
     fn a_unit_that_repeats_known_definitions_decodes_against_the_context_alone() {
         // Channel 1 is known and wanted, channel 2 known and not wanted: a bag chunk repeats the
         // connections it uses before their messages.
-        let context = DecodeContext { schemas: [1, 2].into_iter().collect(), channels: [(1, Some(0)), (2, None)].into_iter().collect(), shapes: Vec::new() };
-        assert!(context.covers(&unit(vec![schema(1), channel(1), message(1), schema(2), channel(2), message(2), message(1)])));
+        let context = DecodeContext {
+            schemas: [1, 2].into_iter().collect(),
+            channels: [(1, Some(0)), (2, None)].into_iter().collect(),
+            shapes: Vec::new(),
+        };
+        assert!(context.covers(&unit(vec![
+            schema(1),
+            channel(1),
+            message(1),
+            schema(2),
+            channel(2),
+            message(2),
+            message(1)
+        ])));
         assert!(context.covers(&unit(vec![message(2)])));
     }
 
     #[test]
     fn a_unit_that_defines_or_uses_anything_new_waits_for_the_registry() {
-        let context = DecodeContext { schemas: [1].into_iter().collect(), channels: [(1, Some(0))].into_iter().collect(), shapes: Vec::new() };
+        let context = DecodeContext {
+            schemas: [1].into_iter().collect(),
+            channels: [(1, Some(0))].into_iter().collect(),
+            shapes: Vec::new(),
+        };
         assert!(!context.covers(&unit(vec![schema(3), message(1)])), "a new schema");
         assert!(!context.covers(&unit(vec![channel(3), message(1)])), "a new channel");
-        assert!(!context.covers(&unit(vec![message(1), message(3)])), "a message on a channel not yet defined");
+        assert!(
+            !context.covers(&unit(vec![message(1), message(3)])),
+            "a message on a channel not yet defined"
+        );
     }
 }

@@ -7,7 +7,9 @@ use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use crate::container::{ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError};
+use crate::container::{
+    ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError,
+};
 use crate::error::Error;
 
 pub const MAGIC: &[u8] = b"#ROSBAG V2.0\n";
@@ -58,7 +60,10 @@ pub struct Fields<B = Vec<u8>> {
 
 /// Calls `each` with the (name, value) ranges of every `name=value` field of a record header, in
 /// header order.
-fn each_field(b: &[u8], mut each: impl FnMut(Range<usize>, Range<usize>)) -> Result<(), RecordError> {
+fn each_field(
+    b: &[u8],
+    mut each: impl FnMut(Range<usize>, Range<usize>),
+) -> Result<(), RecordError> {
     let mut pos = 0;
     while pos < b.len() {
         if b.len() - pos < 4 {
@@ -83,7 +88,11 @@ fn op_value(value: Option<&[u8]>) -> Result<u8, RecordError> {
 }
 
 fn u32_value(k: &str, value: Option<&[u8]>) -> Result<u32, RecordError> {
-    Ok(u32::from_le_bytes(present(k, value)?.try_into().map_err(|_| RecordError::FieldSize { field: k.to_owned(), expected: 4 })?))
+    Ok(u32::from_le_bytes(
+        present(k, value)?
+            .try_into()
+            .map_err(|_| RecordError::FieldSize { field: k.to_owned(), expected: 4 })?,
+    ))
 }
 
 /// ROS time: u32 seconds then u32 nanoseconds, as ns.
@@ -107,7 +116,11 @@ impl<B: AsRef<[u8]>> Fields<B> {
     /// A field's value; the last one when a name repeats.
     fn get(&self, k: &str) -> Option<&[u8]> {
         let b = self.bytes.as_ref();
-        self.spans.iter().rev().find(|(name, _)| &b[name.clone()] == k.as_bytes()).map(|(_, value)| &b[value.clone()])
+        self.spans
+            .iter()
+            .rev()
+            .find(|(name, _)| &b[name.clone()] == k.as_bytes())
+            .map(|(_, value)| &b[value.clone()])
     }
 
     fn bytes(&self, k: &str) -> Result<&[u8], RecordError> {
@@ -123,7 +136,11 @@ impl<B: AsRef<[u8]>> Fields<B> {
     }
 
     pub fn u64(&self, k: &str) -> Result<u64, RecordError> {
-        Ok(u64::from_le_bytes(self.bytes(k)?.try_into().map_err(|_| RecordError::FieldSize { field: k.to_owned(), expected: 8 })?))
+        Ok(u64::from_le_bytes(
+            self.bytes(k)?
+                .try_into()
+                .map_err(|_| RecordError::FieldSize { field: k.to_owned(), expected: 8 })?,
+        ))
     }
 
     pub fn time(&self, k: &str) -> Result<i64, RecordError> {
@@ -140,7 +157,10 @@ impl<B: AsRef<[u8]>> Fields<B> {
 }
 
 /// A connection record: its header names the id and topic, its data is the connection header.
-fn connection<B: AsRef<[u8]>>(header: &Fields<B>, data: &[u8]) -> Result<(SchemaDef, ChannelDef), RecordError> {
+fn connection<B: AsRef<[u8]>>(
+    header: &Fields<B>,
+    data: &[u8],
+) -> Result<(SchemaDef, ChannelDef), RecordError> {
     let id = header.u32("conn")?;
     let topic = header.string("topic")?;
     let c = Fields::parse(data).map_err(|e| RecordError::Connection { id, inner: Box::new(e) })?;
@@ -151,16 +171,25 @@ fn connection<B: AsRef<[u8]>>(header: &Fields<B>, data: &[u8]) -> Result<(Schema
             metadata.push((k.to_owned(), v));
         }
     }
-    let schema = SchemaDef { name: type_name, encoding: "ros1msg".into(), data: c.bytes("message_definition")?.to_vec() };
+    let schema = SchemaDef {
+        name: type_name,
+        encoding: "ros1msg".into(),
+        data: c.bytes("message_definition")?.to_vec(),
+    };
     // Schema id 0 means "no schema" to the pipeline (as in MCAP); connection ids start at 0.
-    Ok((schema, ChannelDef { id, schema_id: id + 1, topic, message_encoding: "ros1".into(), metadata }))
+    Ok((
+        schema,
+        ChannelDef { id, schema_id: id + 1, topic, message_encoding: "ros1".into(), metadata },
+    ))
 }
 
 /// The records of a byte buffer (a decompressed chunk), in order: (their chunk byte, header bytes,
 /// data range). The first error ends them.
 fn records(buf: &[u8]) -> impl Iterator<Item = Result<(usize, &[u8], Range<usize>), RecordError>> {
     let u32_at = |p: usize| -> Result<usize, RecordError> {
-        buf.get(p..p + 4).map(|b| u32::from_le_bytes(b.try_into().expect("4")) as usize).ok_or_else(|| RecordError::CutShort { at: p })
+        buf.get(p..p + 4)
+            .map(|b| u32::from_le_bytes(b.try_into().expect("4")) as usize)
+            .ok_or_else(|| RecordError::CutShort { at: p })
     };
     let mut pos = 0;
     std::iter::from_fn(move || {
@@ -170,7 +199,9 @@ fn records(buf: &[u8]) -> impl Iterator<Item = Result<(usize, &[u8], Range<usize
         let at = pos;
         let record = (|| {
             let hlen = u32_at(at)?;
-            let header = buf.get(at + 4..at + 4 + hlen).ok_or_else(|| RecordError::HeaderPastChunk { at })?;
+            let header = buf
+                .get(at + 4..at + 4 + hlen)
+                .ok_or_else(|| RecordError::HeaderPastChunk { at })?;
             let dpos = at + 4 + hlen;
             let end = dpos + 4 + u32_at(dpos)?;
             if end > buf.len() {
@@ -189,10 +220,13 @@ fn decompress(compression: &str, data: &[u8], size: usize) -> Result<Vec<u8>, Un
         "none" => data.to_vec(),
         "bz2" => {
             let mut out = Vec::with_capacity(size);
-            bzip2::read::BzDecoder::new(data).read_to_end(&mut out).map_err(|source| UnitError::Decompress { compression: "bz2", source })?;
+            bzip2::read::BzDecoder::new(data)
+                .read_to_end(&mut out)
+                .map_err(|source| UnitError::Decompress { compression: "bz2", source })?;
             out
         }
-        "lz4" => crate::decompress::lz4_frame(data, size).map_err(|source| UnitError::Decompress { compression: "lz4", source })?,
+        "lz4" => crate::decompress::lz4_frame(data, size)
+            .map_err(|source| UnitError::Decompress { compression: "lz4", source })?,
         other => return Err(UnitError::Compression { compression: other.to_owned() }),
     };
     if out.len() != size {
@@ -226,7 +260,13 @@ fn expand_chunk(compression: &str, size: usize, data: &[u8]) -> Result<Expanded,
                 items.push(Item::Schema { id: channel.schema_id, schema: Box::new(schema) });
                 items.push(Item::Channel(Box::new(channel)));
             }
-            OP_MESSAGE => items.push(Item::Message(RawMessage { channel: u32_value("conn", conn)?, log_time: time_value("time", time)?, publish_time: None, sequence: None, data: range })),
+            OP_MESSAGE => items.push(Item::Message(RawMessage {
+                channel: u32_value("conn", conn)?,
+                log_time: time_value("time", time)?,
+                publish_time: None,
+                sequence: None,
+                data: range,
+            })),
             _ => {}
         }
     }
@@ -281,17 +321,36 @@ impl BagEvents {
             index_damage: None,
         };
         let mut magic = [0u8; 13];
-        ev.file.read_exact(&mut magic).map_err(|_| Error::malformed(path, 0, "the ROS bag header #ROSBAG V2.0", "a shorter file"))?;
+        ev.file.read_exact(&mut magic).map_err(|_| {
+            Error::malformed(path, 0, "the ROS bag header #ROSBAG V2.0", "a shorter file")
+        })?;
         if magic != MAGIC {
-            return Err(Error::malformed(path, 0, "the ROS bag header #ROSBAG V2.0", "other bytes: not a ROS1 bag v2.0"));
+            return Err(Error::malformed(
+                path,
+                0,
+                "the ROS bag header #ROSBAG V2.0",
+                "other bytes: not a ROS1 bag v2.0",
+            ));
         }
         ev.pos = 13;
-        let header = ev.read_record()?.ok_or_else(|| Error::malformed(path, 13, "the bag header record", "the end of the file"))?;
+        let header = ev.read_record()?.ok_or_else(|| {
+            Error::malformed(path, 13, "the bag header record", "the end of the file")
+        })?;
         if header.header.op().ok() != Some(OP_BAG_HEADER) {
-            return Err(Error::malformed(path, 13, "the bag header record (op 0x03)", "another record"));
+            return Err(Error::malformed(
+                path,
+                13,
+                "the bag header record (op 0x03)",
+                "another record",
+            ));
         }
         let after_header = ev.pos;
-        let field = |k: &str| header.header.u64(k).map_err(|e| Error::malformed(path, 13, "a bag header with index_pos", e));
+        let field = |k: &str| {
+            header
+                .header
+                .u64(k)
+                .map_err(|e| Error::malformed(path, 13, "a bag header with index_pos", e))
+        };
         let index_pos = field("index_pos")?;
         ev.facts.connections = header.header.u32("conn_count").unwrap_or(0);
         ev.facts.chunks = header.header.u32("chunk_count").unwrap_or(0);
@@ -331,10 +390,20 @@ impl BagEvents {
             return Ok(None);
         }
         let truncated = |what: &str| {
-            Error::malformed(&self.path, offset, format!("a complete record ({what})"), format!("the end of the file at byte {}: the bag is truncated inside this record", self.size))
+            Error::malformed(
+                &self.path,
+                offset,
+                format!("a complete record ({what})"),
+                format!(
+                    "the end of the file at byte {}: the bag is truncated inside this record",
+                    self.size
+                ),
+            )
         };
         let mut len = [0u8; 4];
-        let mut read_len = |f: &mut BufReader<File>| -> Option<u64> { f.read_exact(&mut len).ok().map(|_| u32::from_le_bytes(len) as u64) };
+        let mut read_len = |f: &mut BufReader<File>| -> Option<u64> {
+            f.read_exact(&mut len).ok().map(|_| u32::from_le_bytes(len) as u64)
+        };
         let hlen = read_len(&mut self.file).ok_or_else(|| truncated("header length"))?;
         if offset + 8 + hlen > self.size {
             return Err(truncated("header"));
@@ -353,7 +422,8 @@ impl BagEvents {
             return Err(truncated("data"));
         }
         self.pos = offset + 8 + hlen + dlen;
-        let header = Fields::parse(header).map_err(|e| Error::malformed(&self.path, offset, "a valid record header", e))?;
+        let header = Fields::parse(header)
+            .map_err(|e| Error::malformed(&self.path, offset, "a valid record header", e))?;
         Ok(Some(TopRecord { offset, header, data }))
     }
 
@@ -375,19 +445,38 @@ impl BagEvents {
         self.seek(index_pos)?;
         let mut chunks = Vec::new();
         while let Some(r) = self.read_record()? {
-            let op = r.header.op().map_err(|e| Error::malformed(&self.path, r.offset, "an index record", e))?;
+            let op = r
+                .header
+                .op()
+                .map_err(|e| Error::malformed(&self.path, r.offset, "an index record", e))?;
             match op {
                 OP_CONNECTION => {
-                    let (schema, channel) = connection(&r.header, &r.data).map_err(|e| Error::malformed(&self.path, r.offset, "a connection record", e))?;
+                    let (schema, channel) = connection(&r.header, &r.data).map_err(|e| {
+                        Error::malformed(&self.path, r.offset, "a connection record", e)
+                    })?;
                     self.queued.push_back(Event::Schema { id: channel.schema_id, schema });
                     self.queued.push_back(Event::Channel(channel));
                 }
-                OP_CHUNK_INFO => chunks.push(r.header.u64("chunk_pos").map_err(|e| Error::malformed(&self.path, r.offset, "a chunk info record", e))?),
-                other => return Err(Error::malformed(&self.path, r.offset, "a connection or chunk info record in the index", format!("op 0x{other:02x}"))),
+                OP_CHUNK_INFO => chunks.push(r.header.u64("chunk_pos").map_err(|e| {
+                    Error::malformed(&self.path, r.offset, "a chunk info record", e)
+                })?),
+                other => {
+                    return Err(Error::malformed(
+                        &self.path,
+                        r.offset,
+                        "a connection or chunk info record in the index",
+                        format!("op 0x{other:02x}"),
+                    ))
+                }
             }
         }
         if chunks.len() as u32 != self.facts.chunks {
-            return Err(Error::malformed(&self.path, index_pos, format!("{} chunk infos", self.facts.chunks), format!("{} in the index", chunks.len())));
+            return Err(Error::malformed(
+                &self.path,
+                index_pos,
+                format!("{} chunk infos", self.facts.chunks),
+                format!("{} in the index", chunks.len()),
+            ));
         }
         chunks.sort_unstable();
         self.chunk_positions = Some(chunks.into_iter());
@@ -395,8 +484,15 @@ impl BagEvents {
     }
 
     fn chunk_event(&mut self, r: TopRecord) -> Result<Event, Error> {
-        let compression = r.header.string("compression").map_err(|e| Error::malformed(&self.path, r.offset, "a chunk record", e))?;
-        let size = r.header.u32("size").map_err(|e| Error::malformed(&self.path, r.offset, "a chunk record", e))? as usize;
+        let compression = r
+            .header
+            .string("compression")
+            .map_err(|e| Error::malformed(&self.path, r.offset, "a chunk record", e))?;
+        let size = r
+            .header
+            .u32("size")
+            .map_err(|e| Error::malformed(&self.path, r.offset, "a chunk record", e))?
+            as usize;
         if !self.facts.compressions.contains(&compression) {
             self.facts.compressions.push(compression.clone());
         }
@@ -422,7 +518,12 @@ impl Iterator for BagEvents {
             let r = self.seek(pos).and_then(|_| self.read_record());
             return Some(match r {
                 Ok(Some(r)) if r.header.op().ok() == Some(OP_CHUNK) => self.chunk_event(r),
-                Ok(_) => Err(Error::malformed(&self.path, pos, "a chunk record where the index places one", "something else")),
+                Ok(_) => Err(Error::malformed(
+                    &self.path,
+                    pos,
+                    "a chunk record where the index places one",
+                    "something else",
+                )),
                 Err(e) => Err(e),
             });
         }
@@ -440,7 +541,14 @@ impl Iterator for BagEvents {
             };
             let op = match r.header.op() {
                 Ok(op) => op,
-                Err(e) => return Some(Err(Error::malformed(&self.path, r.offset, "a record with an op field", e))),
+                Err(e) => {
+                    return Some(Err(Error::malformed(
+                        &self.path,
+                        r.offset,
+                        "a record with an op field",
+                        e,
+                    )))
+                }
             };
             match op {
                 OP_CHUNK => return Some(self.chunk_event(r)),
@@ -449,13 +557,27 @@ impl Iterator for BagEvents {
                         self.queued.push_back(Event::Channel(channel.clone()));
                         return Some(Ok(Event::Schema { id: channel.schema_id, schema }));
                     }
-                    Err(e) => return Some(Err(Error::malformed(&self.path, r.offset, "a connection record", e))),
+                    Err(e) => {
+                        return Some(Err(Error::malformed(
+                            &self.path,
+                            r.offset,
+                            "a connection record",
+                            e,
+                        )))
+                    }
                 },
                 OP_INDEX | OP_CHUNK_INFO | OP_BAG_HEADER => continue,
                 OP_MESSAGE => {
                     let (conn, time) = match (r.header.u32("conn"), r.header.time("time")) {
                         (Ok(c), Ok(t)) => (c, t),
-                        (Err(e), _) | (_, Err(e)) => return Some(Err(Error::malformed(&self.path, r.offset, "a message data record", e))),
+                        (Err(e), _) | (_, Err(e)) => {
+                            return Some(Err(Error::malformed(
+                                &self.path,
+                                r.offset,
+                                "a message data record",
+                                e,
+                            )))
+                        }
                     };
                     let n = r.data.len();
                     let data = r.data;
@@ -465,13 +587,26 @@ impl Iterator for BagEvents {
                         expand: Box::new(move || {
                             Ok(Expanded {
                                 buffer: data,
-                                items: vec![Item::Message(RawMessage { channel: conn, log_time: time, publish_time: None, sequence: None, data: 0..n })],
+                                items: vec![Item::Message(RawMessage {
+                                    channel: conn,
+                                    log_time: time,
+                                    publish_time: None,
+                                    sequence: None,
+                                    data: 0..n,
+                                })],
                                 lost: Vec::new(),
                             })
                         }),
                     }));
                 }
-                other => return Some(Err(Error::malformed(&self.path, r.offset, "a ROS bag record", format!("op 0x{other:02x}")))),
+                other => {
+                    return Some(Err(Error::malformed(
+                        &self.path,
+                        r.offset,
+                        "a ROS bag record",
+                        format!("op 0x{other:02x}"),
+                    )))
+                }
             }
         }
     }
@@ -495,11 +630,22 @@ mod tests {
     /// A repeated name reads as its last value, as rosbag's reader takes it.
     #[test]
     fn a_repeated_header_field_reads_as_its_last_and_a_missing_or_cut_one_is_an_error() {
-        let bytes = header(&[("op", &[2]), ("conn", &7u32.to_le_bytes()), ("a", b"1"), ("b", b"2"), ("c", b"3"), ("conn", &9u32.to_le_bytes()), ("d", b"")]);
+        let bytes = header(&[
+            ("op", &[2]),
+            ("conn", &7u32.to_le_bytes()),
+            ("a", b"1"),
+            ("b", b"2"),
+            ("c", b"3"),
+            ("conn", &9u32.to_le_bytes()),
+            ("d", b""),
+        ]);
         let f = Fields::parse(bytes.as_slice()).unwrap();
         assert_eq!(f.op().unwrap(), 2);
         assert_eq!(f.u32("conn").unwrap(), 9);
-        assert_eq!((f.string("c").unwrap(), f.string("d").unwrap()), ("3".to_owned(), String::new()));
+        assert_eq!(
+            (f.string("c").unwrap(), f.string("d").unwrap()),
+            ("3".to_owned(), String::new())
+        );
         assert!(matches!(f.bytes("e"), Err(RecordError::MissingField { .. })));
         let cut = &bytes[..bytes.len() - 1];
         assert!(matches!(Fields::parse(cut), Err(RecordError::FieldPastHeader)));
@@ -522,8 +668,18 @@ mod tests {
     #[test]
     fn a_chunks_message_headers_read_as_fields_reads_them() {
         let mut chunk = Vec::new();
-        record(&mut chunk, &header(&[("op", &[OP_MESSAGE]), ("conn", &3u32.to_le_bytes()), ("time", &time(1, 5))]), b"first");
-        let second = header(&[("time", &time(2, 0)), ("extra", b"x"), ("conn", &4u32.to_le_bytes()), ("op", &[OP_MESSAGE]), ("conn", &6u32.to_le_bytes())]);
+        record(
+            &mut chunk,
+            &header(&[("op", &[OP_MESSAGE]), ("conn", &3u32.to_le_bytes()), ("time", &time(1, 5))]),
+            b"first",
+        );
+        let second = header(&[
+            ("time", &time(2, 0)),
+            ("extra", b"x"),
+            ("conn", &4u32.to_le_bytes()),
+            ("op", &[OP_MESSAGE]),
+            ("conn", &6u32.to_le_bytes()),
+        ]);
         record(&mut chunk, &second, b"second");
         let expanded = expand_chunk("none", chunk.len(), &chunk).unwrap();
         let messages: Vec<(u32, i64, &[u8])> = expanded
@@ -534,7 +690,10 @@ mod tests {
                 _ => panic!("only messages"),
             })
             .collect();
-        assert_eq!(messages, [(3, 1_000_000_005, &b"first"[..]), (6, 2_000_000_000, &b"second"[..])]);
+        assert_eq!(
+            messages,
+            [(3, 1_000_000_005, &b"first"[..]), (6, 2_000_000_000, &b"second"[..])]
+        );
         let f = Fields::parse(second.as_slice()).unwrap();
         assert_eq!((f.u32("conn").unwrap(), f.time("time").unwrap()), (6, 2_000_000_000));
 
@@ -550,6 +709,9 @@ mod tests {
         }
         let mut untimed = chunk.clone();
         record(&mut untimed, &header(&[("op", &[OP_MESSAGE]), ("conn", &3u32.to_le_bytes())]), b"");
-        assert!(matches!(expand_chunk("none", untimed.len(), &untimed), Err(UnitError::Bag(RecordError::MissingField { .. }))));
+        assert!(matches!(
+            expand_chunk("none", untimed.len(), &untimed),
+            Err(UnitError::Bag(RecordError::MissingField { .. }))
+        ));
     }
 }

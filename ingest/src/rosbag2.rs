@@ -6,10 +6,12 @@ use std::path::{Path, PathBuf};
 
 use rusqlite::{Connection, OpenFlags};
 
-use crate::container::{ChannelDef, Event, Expanded, Item, Loss, Place, RawMessage, SchemaDef, UnitError};
+use crate::container::{
+    ChannelDef, Event, Expanded, Item, Loss, Place, RawMessage, SchemaDef, UnitError,
+};
 use crate::error::Error;
-use crate::sqlite_pages::{self, Leaves, MessageColumns, PageError, Pages};
 use crate::msglib::{service_of_event, MsgLibrary};
+use crate::sqlite_pages::{self, Leaves, MessageColumns, PageError, Pages};
 
 /// Bytes of a messages table's pages (and their overflow) per unit of work: small enough that the
 /// pages a worker has taken apart are still in its core's cache when it decodes their messages
@@ -68,20 +70,39 @@ pub fn open(path: &Path) -> Result<BagInfo, Error> {
     } else if path.file_name().is_some_and(|n| n == "metadata.yaml") {
         (path.parent().unwrap_or(Path::new(".")).to_owned(), path.to_owned())
     } else {
-        let storage = if path.extension().is_some_and(|e| e == "mcap") { Storage::Mcap } else { Storage::Sqlite3 };
+        let storage = if path.extension().is_some_and(|e| e == "mcap") {
+            Storage::Mcap
+        } else {
+            Storage::Sqlite3
+        };
         return Ok(BagInfo { storage, files: vec![path.to_owned()], ..BagInfo::bare() });
     };
     let text = std::fs::read_to_string(&meta_file).map_err(|e| Error::io(&meta_file, e))?;
-    let doc: serde_yaml::Value = serde_yaml::from_str(&text).map_err(|e| Error::malformed(&meta_file, 0, "rosbag2 metadata YAML", e.to_string()))?;
-    let info = doc.get("rosbag2_bagfile_information").ok_or_else(|| Error::malformed(&meta_file, 0, "a rosbag2_bagfile_information mapping", "something else"))?;
+    let doc: serde_yaml::Value = serde_yaml::from_str(&text)
+        .map_err(|e| Error::malformed(&meta_file, 0, "rosbag2 metadata YAML", e.to_string()))?;
+    let info = doc.get("rosbag2_bagfile_information").ok_or_else(|| {
+        Error::malformed(&meta_file, 0, "a rosbag2_bagfile_information mapping", "something else")
+    })?;
     let version = info.get("version").and_then(|v| v.as_u64());
     if version.is_some_and(|v| v > 9) {
-        return Err(Error::malformed(&meta_file, 0, "metadata version 9 or older", format!("version {}", version.unwrap_or(0))));
+        return Err(Error::malformed(
+            &meta_file,
+            0,
+            "metadata version 9 or older",
+            format!("version {}", version.unwrap_or(0)),
+        ));
     }
     let storage = match yaml_str(info, "storage_identifier").as_str() {
         "sqlite3" => Storage::Sqlite3,
         "mcap" => Storage::Mcap,
-        other => return Err(Error::malformed(&meta_file, 0, "storage sqlite3 or mcap", format!("storage {other:?}"))),
+        other => {
+            return Err(Error::malformed(
+                &meta_file,
+                0,
+                "storage sqlite3 or mcap",
+                format!("storage {other:?}"),
+            ))
+        }
     };
     let files: Vec<PathBuf> = info
         .get("relative_file_paths")
@@ -93,7 +114,9 @@ pub fn open(path: &Path) -> Result<BagInfo, Error> {
     }
     let mut topic_metadata = Vec::new();
     let mut topic_formats = Vec::new();
-    for t in info.get("topics_with_message_count").and_then(|v| v.as_sequence()).into_iter().flatten() {
+    for t in
+        info.get("topics_with_message_count").and_then(|v| v.as_sequence()).into_iter().flatten()
+    {
         let Some(m) = t.get("topic_metadata") else { continue };
         let format = yaml_str(m, "serialization_format");
         if !format.is_empty() {
@@ -139,18 +162,41 @@ impl BagInfo {
 /// files in the order of the split index rosbag2 appends to their names (`bag_2` before `bag_10`).
 fn without_metadata(dir: &Path) -> Result<BagInfo, Error> {
     let listing = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
-    let mut files: Vec<PathBuf> = listing.flatten().map(|e| e.path()).filter(|p| p.is_file()).collect();
-    let count = |ext: &str| files.iter().filter(|p| p.extension().is_some_and(|e| e == ext)).count();
+    let mut files: Vec<PathBuf> =
+        listing.flatten().map(|e| e.path()).filter(|p| p.is_file()).collect();
+    let count =
+        |ext: &str| files.iter().filter(|p| p.extension().is_some_and(|e| e == ext)).count();
     let (storage, ext) = match (count("mcap"), count("db3")) {
-        (0, 0) => return Err(Error::malformed(dir, 0, "a rosbag2 bag folder (metadata.yaml, or .mcap / .db3 files)", "neither")),
-        (m, d) if m > 0 && d > 0 => return Err(Error::malformed(dir, 0, "the files of one bag (all .mcap or all .db3)", "both kinds")),
+        (0, 0) => {
+            return Err(Error::malformed(
+                dir,
+                0,
+                "a rosbag2 bag folder (metadata.yaml, or .mcap / .db3 files)",
+                "neither",
+            ))
+        }
+        (m, d) if m > 0 && d > 0 => {
+            return Err(Error::malformed(
+                dir,
+                0,
+                "the files of one bag (all .mcap or all .db3)",
+                "both kinds",
+            ))
+        }
         (m, _) if m > 0 => (Storage::Mcap, "mcap"),
         _ => (Storage::Sqlite3, "db3"),
     };
     files.retain(|p| p.extension().is_some_and(|e| e == ext));
     let split_index = |p: &PathBuf| {
         let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
-        let digits: String = stem.chars().rev().take_while(char::is_ascii_digit).collect::<Vec<_>>().into_iter().rev().collect();
+        let digits: String = stem
+            .chars()
+            .rev()
+            .take_while(char::is_ascii_digit)
+            .collect::<Vec<_>>()
+            .into_iter()
+            .rev()
+            .collect();
         (stem[..stem.len() - digits.len()].to_owned(), digits.parse::<u64>().unwrap_or(0))
     };
     files.sort_by_key(split_index);
@@ -184,13 +230,25 @@ fn truncation(path: &Path) -> Result<Option<(u64, u64, u64)>, Error> {
     let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
     let mut bytes = [0u8; 100];
     if file.read_exact(&mut bytes).is_err() || !bytes.starts_with(b"SQLite format 3\0") {
-        return Err(Error::malformed(path, 0, "an SQLite database (a rosbag2 .db3 file)", "other bytes"));
+        return Err(Error::malformed(
+            path,
+            0,
+            "an SQLite database (a rosbag2 .db3 file)",
+            "other bytes",
+        ));
     }
-    let page = sqlite_pages::page_size(&bytes).map_err(|found| Error::malformed(path, 16, "a page size that is a power of two from 512 to 65536", found))? as u64;
+    let page = sqlite_pages::page_size(&bytes).map_err(|found| {
+        Error::malformed(path, 16, "a page size that is a power of two from 512 to 65536", found)
+    })? as u64;
     let declared = u32::from_be_bytes(bytes[28..32].try_into().expect("4 bytes")) as u64;
     let present = len / page;
     if present == 0 {
-        return Err(Error::malformed(path, 0, "an SQLite database of one page at least", format!("{len} bytes")));
+        return Err(Error::malformed(
+            path,
+            0,
+            "an SQLite database of one page at least",
+            format!("{len} bytes"),
+        ));
     }
     Ok((declared > present).then_some((declared, present, page)))
 }
@@ -199,7 +257,13 @@ impl Db3Events {
     /// Opens a `.db3`. A truncated file is an error; with `recover` a copy in `scratch` whose
     /// header declares only the pages present is read instead, up to the first missing page, and
     /// the second value says so.
-    pub fn open(path: &Path, info: &BagInfo, library: &MsgLibrary, recover: bool, scratch: &Path) -> Result<(Self, Option<String>), Error> {
+    pub fn open(
+        path: &Path,
+        info: &BagInfo,
+        library: &MsgLibrary,
+        recover: bool,
+        scratch: &Path,
+    ) -> Result<(Self, Option<String>), Error> {
         let mut note = None;
         let mut readable = path.to_owned();
         if let Some((declared, present, page)) = truncation(path)? {
@@ -239,32 +303,59 @@ impl Db3Events {
         Ok((events, note))
     }
 
-    fn open_readable(path: &Path, info: &BagInfo, library: &MsgLibrary, scratch_copy: bool) -> Result<Self, Error> {
-        let sql = |e: rusqlite::Error| Error::malformed(path, 0, "a rosbag2 sqlite3 database", e.to_string());
+    fn open_readable(
+        path: &Path,
+        info: &BagInfo,
+        library: &MsgLibrary,
+        scratch_copy: bool,
+    ) -> Result<Self, Error> {
+        let sql = |e: rusqlite::Error| {
+            Error::malformed(path, 0, "a rosbag2 sqlite3 database", e.to_string())
+        };
         let conn = open_unchanged(path, scratch_copy).map_err(sql)?;
         let has_table = |name: &str| -> Result<bool, Error> {
-            conn.query_row("SELECT count(*) FROM sqlite_master WHERE type='table' AND name=?1", [name], |r| r.get::<_, i64>(0))
-                .map(|n| n > 0)
-                .map_err(sql)
+            conn.query_row(
+                "SELECT count(*) FROM sqlite_master WHERE type='table' AND name=?1",
+                [name],
+                |r| r.get::<_, i64>(0),
+            )
+            .map(|n| n > 0)
+            .map_err(sql)
         };
         if !has_table("topics")? || !has_table("messages")? {
-            return Err(Error::malformed(path, 0, "the rosbag2 tables topics and messages", "a database without them"));
+            return Err(Error::malformed(
+                path,
+                0,
+                "the rosbag2 tables topics and messages",
+                "a database without them",
+            ));
         }
         let mut definitions: Vec<(String, String, String)> = Vec::new();
         if has_table("message_definitions")? {
             let mut st = conn.prepare("SELECT topic_type, encoding, encoded_message_definition FROM message_definitions").map_err(sql)?;
-            let rows = st.query_map([], |r| Ok((r.get::<_, String>(0)?, r.get::<_, String>(1)?, r.get::<_, String>(2)?))).map_err(sql)?;
+            let rows = st
+                .query_map([], |r| {
+                    Ok((r.get::<_, String>(0)?, r.get::<_, String>(1)?, r.get::<_, String>(2)?))
+                })
+                .map_err(sql)?;
             for r in rows {
                 definitions.push(r.map_err(sql)?);
             }
         }
         // Newer schemas keep QoS profiles and type hashes in the topics table too.
         let columns = column_names(&conn, "topics").map_err(sql)?;
-        let optional: Vec<&str> = ["offered_qos_profiles", "type_description_hash"].into_iter().filter(|c| columns.iter().any(|x| x == c)).collect();
+        let optional: Vec<&str> = ["offered_qos_profiles", "type_description_hash"]
+            .into_iter()
+            .filter(|c| columns.iter().any(|x| x == c))
+            .collect();
         let mut topics: Vec<(i64, String, String, String, Vec<(String, String)>)> = Vec::new();
         {
             let extra: String = optional.iter().map(|c| format!(", {c}")).collect();
-            let mut st = conn.prepare(&format!("SELECT id, name, type, serialization_format{extra} FROM topics ORDER BY id")).map_err(sql)?;
+            let mut st = conn
+                .prepare(&format!(
+                    "SELECT id, name, type, serialization_format{extra} FROM topics ORDER BY id"
+                ))
+                .map_err(sql)?;
             let rows = st
                 .query_map([], |r| {
                     let mut meta = Vec::new();
@@ -293,45 +384,95 @@ impl Db3Events {
             // No definition in the file: the pipeline takes it from --msg-path or taxel's
             // standard set; a service event without one is kept as raw bytes.
             let known_elsewhere = |dialect| {
-                service.is_some() || library.shipped(type_name, dialect).is_some() || library.from_msg_path(type_name, dialect).is_ok_and(|d| d.is_some())
+                service.is_some()
+                    || library.shipped(type_name, dialect).is_some()
+                    || library.from_msg_path(type_name, dialect).is_ok_and(|d| d.is_some())
             };
-            if found.is_none() && format == "cdr" && !known_elsewhere(crate::msgdef::Dialect::Ros2) && !missing.contains(type_name) {
+            if found.is_none()
+                && format == "cdr"
+                && !known_elsewhere(crate::msgdef::Dialect::Ros2)
+                && !missing.contains(type_name)
+            {
                 missing.push(type_name.clone());
             }
             let (encoding, text) = found.unwrap_or_default();
             // The format metadata.yaml declares for the topic is the bag's word on it.
-            let format = info.topic_formats.iter().find(|(t, _)| t == name).map_or(format, |(_, f)| f);
-            let mut channel = ChannelDef { id: *id as u32, schema_id: 0, topic: name.clone(), message_encoding: format.clone(), metadata: table_meta.clone() };
+            let format =
+                info.topic_formats.iter().find(|(t, _)| t == name).map_or(format, |(_, f)| f);
+            let mut channel = ChannelDef {
+                id: *id as u32,
+                schema_id: 0,
+                topic: name.clone(),
+                message_encoding: format.clone(),
+                metadata: table_meta.clone(),
+            };
             info.annotate(&mut channel);
             // Schema id 0 means "no schema" to the pipeline; topic ids may start at 0.
             let schema_id = *id as u32 + 1;
-            queued.push_back(Event::Schema { id: schema_id, schema: SchemaDef { name: type_name.clone(), encoding, data: text.into_bytes() } });
+            queued.push_back(Event::Schema {
+                id: schema_id,
+                schema: SchemaDef { name: type_name.clone(), encoding, data: text.into_bytes() },
+            });
             channel.schema_id = schema_id;
             queued.push_back(Event::Channel(channel));
         }
         if !missing.is_empty() {
             return Err(Error::MissingDefinitions { path: path.to_owned(), types: missing });
         }
-        let root: i64 = conn.query_row("SELECT rootpage FROM sqlite_master WHERE type='table' AND name='messages'", [], |r| r.get(0)).map_err(sql)?;
+        let root: i64 = conn
+            .query_row(
+                "SELECT rootpage FROM sqlite_master WHERE type='table' AND name='messages'",
+                [],
+                |r| r.get(0),
+            )
+            .map_err(sql)?;
         let names = column_names(&conn, "messages").map_err(sql)?;
         let column = |name: &str| names.iter().position(|n| n == name);
-        let Some(columns) = column("topic_id").zip(column("timestamp")).zip(column("data")).map(|((topic, time), data)| MessageColumns { topic, time, data }) else {
-            return Err(Error::malformed(path, 0, "a messages table with the columns topic_id, timestamp and data", format!("the columns {}", names.join(", "))));
+        let Some(columns) = column("topic_id")
+            .zip(column("timestamp"))
+            .zip(column("data"))
+            .map(|((topic, time), data)| MessageColumns { topic, time, data })
+        else {
+            return Err(Error::malformed(
+                path,
+                0,
+                "a messages table with the columns topic_id, timestamp and data",
+                format!("the columns {}", names.join(", ")),
+            ));
         };
         if scratch_copy {
             // The rows are read from the database file's pages: the log's pages go there first.
-            let busy: i64 = conn.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |r| r.get(0)).map_err(sql)?;
+            let busy: i64 =
+                conn.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |r| r.get(0)).map_err(sql)?;
             if busy != 0 {
-                return Err(Error::malformed(path, 0, "a write-ahead log that can be applied", "a database busy in another process"));
+                return Err(Error::malformed(
+                    path,
+                    0,
+                    "a write-ahead log that can be applied",
+                    "a database busy in another process",
+                ));
             }
         }
         drop(conn);
         let pages = std::sync::Arc::new(Pages::open(path)?);
-        let root = u32::try_from(root).map_err(|_| Error::malformed(path, 0, "the messages table's root page", root))?;
+        let root = u32::try_from(root)
+            .map_err(|_| Error::malformed(path, 0, "the messages table's root page", root))?;
         let leaves = Leaves::new(pages.clone(), root);
         let stream = pages.stream().map_err(|e| Error::io(path, e))?;
-        let per_message_zstd = info.compression_mode.eq_ignore_ascii_case("message") && info.compression_format == "zstd";
-        Ok(Self { path: path.to_owned(), queued, pages, stream, leaves, columns, per_message_zstd, failed: None, overflowing: 0, finished: false })
+        let per_message_zstd = info.compression_mode.eq_ignore_ascii_case("message")
+            && info.compression_format == "zstd";
+        Ok(Self {
+            path: path.to_owned(),
+            queued,
+            pages,
+            stream,
+            leaves,
+            columns,
+            per_message_zstd,
+            failed: None,
+            overflowing: 0,
+            finished: false,
+        })
     }
 
     /// The next unit: leaf pages read in runs until they and the data overflowing from them hold
@@ -339,12 +480,15 @@ impl Db3Events {
     /// page, a page past the file's end) ends the file's rows after the pages read before it.
     fn next_unit(&mut self) -> Result<Option<Event>, Error> {
         let page_size = self.pages.page_size();
-        let (mut unit, mut numbers, mut overflow) = (Vec::with_capacity(UNIT_BYTES as usize), Vec::new(), 0);
+        let (mut unit, mut numbers, mut overflow) =
+            (Vec::with_capacity(UNIT_BYTES as usize), Vec::new(), 0);
         while (unit.len() as u64 + overflow) < UNIT_BYTES {
             let room = (UNIT_BYTES - unit.len() as u64 - overflow) as usize / page_size;
             let at = unit.len();
             let read = self.leaves.next_run(room.max(1)).and_then(|run| match run {
-                Some(run) => self.pages.append(&mut self.stream, run.clone(), &mut unit).map(|()| Some(run)),
+                Some(run) => {
+                    self.pages.append(&mut self.stream, run.clone(), &mut unit).map(|()| Some(run))
+                }
                 None => Ok(None),
             });
             let run = match read {
@@ -367,7 +511,12 @@ impl Db3Events {
                 self.overflowing += page_overflow;
                 if self.overflowing > self.pages.capacity() {
                     let what = format!("{} bytes of overflowing rows by this page in a file of {} (overflow chains shared or looping)", self.overflowing, self.pages.capacity());
-                    self.failed = Some(Error::malformed(&self.path, self.pages.offset(number), format!("page {number}: rows that fit in the file"), what));
+                    self.failed = Some(Error::malformed(
+                        &self.path,
+                        self.pages.offset(number),
+                        format!("page {number}: rows that fit in the file"),
+                        what,
+                    ));
                     break;
                 }
                 overflow += page_overflow;
@@ -384,16 +533,32 @@ impl Db3Events {
             }
         }
         let Some(&first) = numbers.first() else { return self.failed.take().map_or(Ok(None), Err) };
-        let (pages, columns, per_message_zstd) = (self.pages.clone(), self.columns, self.per_message_zstd);
+        let (pages, columns, per_message_zstd) =
+            (self.pages.clone(), self.columns, self.per_message_zstd);
         Ok(Some(Event::Unit {
-            place: Place { file: self.path.clone(), offset: self.pages.offset(first), what: "messages table leaf pages, the first" },
+            place: Place {
+                file: self.path.clone(),
+                offset: self.pages.offset(first),
+                what: "messages table leaf pages, the first",
+            },
             bytes: unit.len() as u64 + overflow,
             expand: Box::new(move || {
                 let (rows, damage) = sqlite_pages::rows(&pages, &numbers, &mut unit, columns);
-                let lost = damage.into_iter().map(|d| Loss { what: UnitError::Sqlite(d.error), messages: d.rows }).collect();
+                let lost = damage
+                    .into_iter()
+                    .map(|d| Loss { what: UnitError::Sqlite(d.error), messages: d.rows })
+                    .collect();
                 let items = rows
                     .into_iter()
-                    .map(|r| Item::Message(RawMessage { channel: r.topic as u32, log_time: r.time, publish_time: None, sequence: None, data: r.data }))
+                    .map(|r| {
+                        Item::Message(RawMessage {
+                            channel: r.topic as u32,
+                            log_time: r.time,
+                            publish_time: None,
+                            sequence: None,
+                            data: r.data,
+                        })
+                    })
                     .collect();
                 let expanded = Expanded { buffer: unit, items, lost };
                 Ok(if per_message_zstd { decompress_messages(expanded) } else { expanded })
@@ -418,15 +583,26 @@ fn column_names(conn: &Connection, table: &str) -> rusqlite::Result<Vec<String>>
 /// write-ahead log had to be applied) is opened normally, so that SQLite can apply it.
 fn open_unchanged(path: &Path, scratch_copy: bool) -> rusqlite::Result<Connection> {
     if scratch_copy {
-        return Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX);
+        return Connection::open_with_flags(
+            path,
+            OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+        );
     }
     let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_owned());
     let encoded: String = absolute
         .to_string_lossy()
         .bytes()
-        .map(|b| if b.is_ascii_alphanumeric() || b"/-_.~".contains(&b) { (b as char).to_string() } else { format!("%{b:02X}") })
+        .map(|b| {
+            if b.is_ascii_alphanumeric() || b"/-_.~".contains(&b) {
+                (b as char).to_string()
+            } else {
+                format!("%{b:02X}")
+            }
+        })
         .collect();
-    let flags = OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX | OpenFlags::SQLITE_OPEN_URI;
+    let flags = OpenFlags::SQLITE_OPEN_READ_ONLY
+        | OpenFlags::SQLITE_OPEN_NO_MUTEX
+        | OpenFlags::SQLITE_OPEN_URI;
     Connection::open_with_flags(format!("file:{encoded}?immutable=1"), flags)
 }
 
@@ -438,9 +614,12 @@ const MESSAGE_LIMIT: u64 = 1 << 30;
 fn decompress_message(frame: &[u8], out: &mut Vec<u8>) -> std::io::Result<()> {
     use std::io::Read;
     let start = out.len();
-    let read = zstd::stream::read::Decoder::with_buffer(frame).and_then(|d| d.take(MESSAGE_LIMIT + 1).read_to_end(out));
+    let read = zstd::stream::read::Decoder::with_buffer(frame)
+        .and_then(|d| d.take(MESSAGE_LIMIT + 1).read_to_end(out));
     let result = match read {
-        Ok(n) if n as u64 > MESSAGE_LIMIT => Err(std::io::Error::other(format!("it decompresses to more than {MESSAGE_LIMIT} bytes"))),
+        Ok(n) if n as u64 > MESSAGE_LIMIT => Err(std::io::Error::other(format!(
+            "it decompresses to more than {MESSAGE_LIMIT} bytes"
+        ))),
         Ok(_) => Ok(()),
         Err(e) => Err(e),
     };
@@ -464,7 +643,13 @@ fn decompress_messages(unit: Expanded) -> Expanded {
                     items.push(Item::Message(m));
                 }
                 Err(e) => {
-                    let e = std::io::Error::new(e.kind(), format!("{e} (the message of topic id {} logged at {} ns)", m.channel, m.log_time));
+                    let e = std::io::Error::new(
+                        e.kind(),
+                        format!(
+                            "{e} (the message of topic id {} logged at {} ns)",
+                            m.channel, m.log_time
+                        ),
+                    );
                     lost.push(Loss { what: UnitError::Message(e), messages: Some(1) });
                 }
             }

@@ -62,14 +62,27 @@ impl Pages {
         if !header.starts_with(b"SQLite format 3\0") {
             return Err(Error::malformed(path, 0, "an SQLite database", "other bytes"));
         }
-        let page_size = page_size(&header).map_err(|found| Error::malformed(path, 16, "a page size that is a power of two from 512 to 65536", found))?;
+        let page_size = page_size(&header).map_err(|found| {
+            Error::malformed(
+                path,
+                16,
+                "a page size that is a power of two from 512 to 65536",
+                found,
+            )
+        })?;
         let usable = page_size - header[20] as usize;
         if usable < 480 {
-            return Err(Error::malformed(path, 20, "reserved bytes that leave 480 of a page usable", header[20].to_string()));
+            return Err(Error::malformed(
+                path,
+                20,
+                "reserved bytes that leave 480 of a page usable",
+                header[20].to_string(),
+            ));
         }
         let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
         let count = (len / page_size as u64).min(MAX_PAGES) as u32;
-        let utf8 = !matches!(u32::from_be_bytes(header[56..60].try_into().expect("4 bytes")), 2 | 3);
+        let utf8 =
+            !matches!(u32::from_be_bytes(header[56..60].try_into().expect("4 bytes")), 2 | 3);
         Ok(Self { file, page_size, usable, count, utf8 })
     }
 
@@ -91,19 +104,35 @@ impl Pages {
     /// A page number read at byte `at` of page `from`, if the file holds that page.
     fn number(&self, raw: u32, from: u32, at: usize) -> Result<u32, PageError> {
         if raw == 0 || raw > self.count {
-            return Err(self.error(from, at, "the number of a page the file holds", format!("page {raw} of a file of {} pages", self.count)));
+            return Err(self.error(
+                from,
+                at,
+                "the number of a page the file holds",
+                format!("page {raw} of a file of {} pages", self.count),
+            ));
         }
         Ok(raw)
     }
 
-    fn error(&self, page: u32, at: usize, expected: &'static str, found: impl Into<String>) -> PageError {
+    fn error(
+        &self,
+        page: u32,
+        at: usize,
+        expected: &'static str,
+        found: impl Into<String>,
+    ) -> PageError {
         PageError { page, offset: self.offset(page) + at as u64, expected, found: found.into() }
     }
 
     fn check_held(&self, first: u32, pages: usize) -> Result<(), PageError> {
         let last = first as u64 + pages as u64 - 1;
         if first == 0 || last > self.count as u64 {
-            return Err(self.error(first.max(1), 0, "a page the file holds", format!("page {last} of a file of {} pages", self.count)));
+            return Err(self.error(
+                first.max(1),
+                0,
+                "a page the file holds",
+                format!("page {last} of a file of {} pages", self.count),
+            ));
         }
         Ok(())
     }
@@ -112,7 +141,9 @@ impl Pages {
     /// thread may read so at the same time.
     fn read(&self, first: u32, out: &mut [u8]) -> Result<(), PageError> {
         self.check_held(first, out.len() / self.page_size)?;
-        self.file.read_exact_at(out, self.offset(first)).map_err(|e| self.error(first, 0, "a readable page", e.to_string()))
+        self.file
+            .read_exact_at(out, self.offset(first))
+            .map_err(|e| self.error(first, 0, "a readable page", e.to_string()))
     }
 
     /// A handle for [`Pages::append`]: its position is its own (the positional reads leave it
@@ -124,7 +155,12 @@ impl Pages {
     /// Appends the pages `run` to `out` through `stream`: read into `out`'s spare room by the
     /// standard library, which does not zero it first (zeroing was a third of the reading
     /// thread's time).
-    pub fn append(&self, stream: &mut File, run: Range<u32>, out: &mut Vec<u8>) -> Result<(), PageError> {
+    pub fn append(
+        &self,
+        stream: &mut File,
+        run: Range<u32>,
+        out: &mut Vec<u8>,
+    ) -> Result<(), PageError> {
         self.check_held(run.start, run.len())?;
         let len = run.len() as u64 * self.page_size as u64;
         let failed = |e: std::io::Error| self.error(run.start, 0, "a readable page", e.to_string());
@@ -149,15 +185,33 @@ impl Pages {
         let (rowid, m) = varint(&bytes[at + n..self.usable]).ok_or_else(end_of_page)?;
         let start = at + n + m;
         if size > self.capacity() {
-            return Err(self.error(page, at, "a payload that fits in the file", format!("{size} bytes")));
+            return Err(self.error(
+                page,
+                at,
+                "a payload that fits in the file",
+                format!("{size} bytes"),
+            ));
         }
         let local = self.local_size(size);
         let overflow = local < size as usize;
         let end = start + local + if overflow { 4 } else { 0 };
         if end > self.usable {
-            return Err(self.error(page, at, "a cell that ends on its page", format!("{size} bytes of payload from page byte {start}")));
+            return Err(self.error(
+                page,
+                at,
+                "a cell that ends on its page",
+                format!("{size} bytes of payload from page byte {start}"),
+            ));
         }
-        let next = if overflow { self.number(u32::from_be_bytes(bytes[end - 4..end].try_into().expect("4 bytes")), page, end - 4)? } else { 0 };
+        let next = if overflow {
+            self.number(
+                u32::from_be_bytes(bytes[end - 4..end].try_into().expect("4 bytes")),
+                page,
+                end - 4,
+            )?
+        } else {
+            0
+        };
         Ok(Cell { rowid: rowid as i64, size, local: start..start + local, next })
     }
 
@@ -186,14 +240,23 @@ impl Pages {
         while size > 0 {
             pages += 1;
             if pages > self.count {
-                return Err(self.error(next, 0, "an overflow chain that ends", "a chain longer than the file"));
+                return Err(self.error(
+                    next,
+                    0,
+                    "an overflow chain that ends",
+                    "a chain longer than the file",
+                ));
             }
             self.read(next, &mut page)?;
             let take = size.min(self.usable - 4);
             out.extend_from_slice(&page[4..4 + take]);
             size -= take;
             if size > 0 {
-                next = self.number(u32::from_be_bytes(page[..4].try_into().expect("4 bytes")), next, 0)?;
+                next = self.number(
+                    u32::from_be_bytes(page[..4].try_into().expect("4 bytes")),
+                    next,
+                    0,
+                )?;
             }
         }
         Ok(())
@@ -276,7 +339,12 @@ impl Leaves {
     fn meet(&mut self, page: u32, from: u32) -> Result<(), PageError> {
         let (word, bit) = (page as usize / 64, 1u64 << (page % 64));
         if self.seen[word] & bit != 0 {
-            return Err(self.pages.error(from, 0, "a b-tree whose pages one parent each names", format!("page {page} named again (a loop or damage)")));
+            return Err(self.pages.error(
+                from,
+                0,
+                "a b-tree whose pages one parent each names",
+                format!("page {page} named again (a loop or damage)"),
+            ));
         }
         self.seen[word] |= bit;
         Ok(())
@@ -316,7 +384,12 @@ impl Leaves {
     fn find_leaf_depth(&self, mut page: u32, mut depth: u8) -> Result<u8, PageError> {
         loop {
             if depth >= MAX_DEPTH {
-                return Err(self.pages.error(page, 0, "a b-tree of at most 20 levels", format!("page {page} at level {} (or a loop of first children)", depth + 1)));
+                return Err(self.pages.error(
+                    page,
+                    0,
+                    "a b-tree of at most 20 levels",
+                    format!("page {page} at level {} (or a loop of first children)", depth + 1),
+                ));
             }
             let bytes = self.pages.page(page)?;
             if bytes[0] == TABLE_LEAF {
@@ -332,22 +405,45 @@ impl Leaves {
     fn children(&self, number: u32, page: &[u8]) -> Result<Vec<u32>, PageError> {
         let pages = &self.pages;
         if page[0] != TABLE_INTERIOR {
-            return Err(pages.error(number, 0, "an interior page of a rowid table (type 5)", format!("page type {}", page[0])));
+            return Err(pages.error(
+                number,
+                0,
+                "an interior page of a rowid table (type 5)",
+                format!("page type {}", page[0]),
+            ));
         }
         let cells = u16::from_be_bytes([page[3], page[4]]) as usize;
         if 12 + 2 * cells > pages.usable {
-            return Err(pages.error(number, 3, "a cell count that fits the page", cells.to_string()));
+            return Err(pages.error(
+                number,
+                3,
+                "a cell count that fits the page",
+                cells.to_string(),
+            ));
         }
         let mut children = Vec::with_capacity(cells + 1);
         for i in 0..cells {
             let pointer = 12 + 2 * i;
             let cell = u16::from_be_bytes([page[pointer], page[pointer + 1]]) as usize;
             if cell + 4 > pages.usable {
-                return Err(pages.error(number, pointer, "a cell pointer within the page", cell.to_string()));
+                return Err(pages.error(
+                    number,
+                    pointer,
+                    "a cell pointer within the page",
+                    cell.to_string(),
+                ));
             }
-            children.push(pages.number(u32::from_be_bytes(page[cell..cell + 4].try_into().expect("4 bytes")), number, cell)?);
+            children.push(pages.number(
+                u32::from_be_bytes(page[cell..cell + 4].try_into().expect("4 bytes")),
+                number,
+                cell,
+            )?);
         }
-        children.push(pages.number(u32::from_be_bytes(page[8..12].try_into().expect("4 bytes")), number, 8)?);
+        children.push(pages.number(
+            u32::from_be_bytes(page[8..12].try_into().expect("4 bytes")),
+            number,
+            8,
+        )?);
         Ok(children)
     }
 }
@@ -380,8 +476,13 @@ pub fn overflowing_bytes(pages: &Pages, number: u32, page: &[u8]) -> u64 {
     let _ = cells(pages, number, page, |at| {
         // Most payloads stay on their page, which their size alone says: the cell is parsed
         // whole (its rowid, its bounds, its overflow page) only when it may overflow.
-        let may_overflow = varint(&page[at..pages.usable]).is_some_and(|(size, _)| size > pages.max_local());
-        if let Some(cell) = may_overflow.then(|| pages.cell(number, page, at).ok()).flatten().filter(|c| c.next != 0) {
+        let may_overflow =
+            varint(&page[at..pages.usable]).is_some_and(|(size, _)| size > pages.max_local());
+        if let Some(cell) = may_overflow
+            .then(|| pages.cell(number, page, at).ok())
+            .flatten()
+            .filter(|c| c.next != 0)
+        {
             bytes += cell.size;
         }
         Ok(())
@@ -390,9 +491,19 @@ pub fn overflowing_bytes(pages: &Pages, number: u32, page: &[u8]) -> u64 {
 }
 
 /// Calls `each` with the page offset of every cell of a table leaf page.
-fn cells(pages: &Pages, number: u32, page: &[u8], mut each: impl FnMut(usize) -> Result<(), PageError>) -> Result<(), PageError> {
+fn cells(
+    pages: &Pages,
+    number: u32,
+    page: &[u8],
+    mut each: impl FnMut(usize) -> Result<(), PageError>,
+) -> Result<(), PageError> {
     if page[0] != TABLE_LEAF {
-        return Err(pages.error(number, 0, "a leaf page of a rowid table (type 13)", format!("page type {}", page[0])));
+        return Err(pages.error(
+            number,
+            0,
+            "a leaf page of a rowid table (type 13)",
+            format!("page type {}", page[0]),
+        ));
     }
     let count = u16::from_be_bytes([page[3], page[4]]) as usize;
     if 8 + 2 * count > pages.usable {
@@ -401,7 +512,12 @@ fn cells(pages: &Pages, number: u32, page: &[u8], mut each: impl FnMut(usize) ->
     for i in 0..count {
         let at = u16::from_be_bytes([page[8 + 2 * i], page[9 + 2 * i]]) as usize;
         if at < 8 + 2 * count || at >= pages.usable {
-            return Err(pages.error(number, 8 + 2 * i, "a cell pointer within the page's cell area", at.to_string()));
+            return Err(pages.error(
+                number,
+                8 + 2 * i,
+                "a cell pointer within the page's cell area",
+                at.to_string(),
+            ));
         }
         each(at)?;
     }
@@ -420,7 +536,12 @@ pub struct Damage {
 /// that cost some of them: a row that cannot be read is lost alone, a page whose cells cannot be
 /// found from there on. Data on a page is referred to where it lies; a row that overflows to
 /// other pages has its whole payload assembled after the pages, its data referred to there.
-pub fn rows(pages: &Pages, numbers: &[u32], unit: &mut Vec<u8>, columns: MessageColumns) -> (Vec<Row>, Vec<Damage>) {
+pub fn rows(
+    pages: &Pages,
+    numbers: &[u32],
+    unit: &mut Vec<u8>,
+    columns: MessageColumns,
+) -> (Vec<Row>, Vec<Damage>) {
     let leaf_bytes = unit.len();
     let mut overflowed = Vec::new();
     let (mut rows, mut damage) = (Vec::new(), Vec::new());
@@ -434,10 +555,20 @@ pub fn rows(pages: &Pages, numbers: &[u32], unit: &mut Vec<u8>, columns: Message
             } else {
                 let start = overflowed.len();
                 overflowed.extend_from_slice(&page[cell.local.clone()]);
-                let chain = pages.overflow(cell.next, cell.size as usize - cell.local.len(), &mut overflowed);
+                let chain = pages.overflow(
+                    cell.next,
+                    cell.size as usize - cell.local.len(),
+                    &mut overflowed,
+                );
                 if let Err(e) = chain {
                     overflowed.truncate(start);
-                    return Err(PageError { found: format!("{} (in the overflow of row {} on leaf page {number})", e.found, cell.rowid), ..e });
+                    return Err(PageError {
+                        found: format!(
+                            "{} (in the overflow of row {} on leaf page {number})",
+                            e.found, cell.rowid
+                        ),
+                        ..e
+                    });
                 }
                 (leaf_bytes + start, &overflowed[start..])
             };
@@ -447,10 +578,19 @@ pub fn rows(pages: &Pages, numbers: &[u32], unit: &mut Vec<u8>, columns: Message
                     if cell.next != 0 {
                         overflowed.truncate(start - leaf_bytes);
                     }
-                    return Err(pages.error(number, at, expected, format!("{found} (row {})", cell.rowid)));
+                    return Err(pages.error(
+                        number,
+                        at,
+                        expected,
+                        format!("{found} (row {})", cell.rowid),
+                    ));
                 }
             };
-            Ok(Row { topic: fields.topic, time: fields.time, data: start + fields.data.start..start + fields.data.end })
+            Ok(Row {
+                topic: fields.topic,
+                time: fields.time,
+                data: start + fields.data.start..start + fields.data.end,
+            })
         };
         let found = cells(pages, number, page, |at| {
             match row(at) {
@@ -475,7 +615,11 @@ struct Fields {
 
 /// A record's topic, time and data (section 2.1 of the format: a header of serial types, then
 /// the values one after another).
-fn record(payload: &[u8], columns: MessageColumns, utf8: bool) -> Result<Fields, (&'static str, String)> {
+fn record(
+    payload: &[u8],
+    columns: MessageColumns,
+    utf8: bool,
+) -> Result<Fields, (&'static str, String)> {
     let cut = || ("a record as long as its header says", format!("{} bytes", payload.len()));
     let (header_len, mut at) = varint(payload).ok_or_else(cut)?;
     let header_len = usize::try_from(header_len).map_err(|_| cut())?;
@@ -493,17 +637,31 @@ fn record(payload: &[u8], columns: MessageColumns, utf8: bool) -> Result<Fields,
             1..=4 => serial as usize,
             5 => 6,
             6 | 7 => 8,
-            10 | 11 => return Err(("a serial type of the file format", format!("reserved type {serial}"))),
+            10 | 11 => {
+                return Err(("a serial type of the file format", format!("reserved type {serial}")))
+            }
             _ => ((serial - 12) / 2) as usize,
         };
         let value = body..body.checked_add(len).filter(|&e| e <= payload.len()).ok_or_else(cut)?;
         if column == columns.topic || column == columns.time {
-            let int = integer(serial, &payload[value.clone()]).ok_or_else(|| ("an integer topic_id and timestamp", format!("serial type {serial}")))?;
-            if column == columns.topic { topic = Some(int) } else { time = Some(int) }
+            let int = integer(serial, &payload[value.clone()]).ok_or_else(|| {
+                ("an integer topic_id and timestamp", format!("serial type {serial}"))
+            })?;
+            if column == columns.topic {
+                topic = Some(int)
+            } else {
+                time = Some(int)
+            }
         } else if column == columns.data {
             // Text is taken as its bytes where they are UTF-8, as a blob holding them would be.
             if serial < 12 || (serial % 2 == 1 && !utf8) {
-                return Err(("message data as a blob (or UTF-8 text)", format!("serial type {serial} in a database of {} text", if utf8 { "UTF-8" } else { "UTF-16" })));
+                return Err((
+                    "message data as a blob (or UTF-8 text)",
+                    format!(
+                        "serial type {serial} in a database of {} text",
+                        if utf8 { "UTF-8" } else { "UTF-16" }
+                    ),
+                ));
             }
             data = Some(value.clone());
         }
@@ -512,7 +670,10 @@ fn record(payload: &[u8], columns: MessageColumns, utf8: bool) -> Result<Fields,
     }
     match (topic, time, data) {
         (Some(topic), Some(time), Some(data)) => Ok(Fields { topic, time, data }),
-        _ => Err(("a topic_id, timestamp and data in every row", format!("a record of {column} columns"))),
+        _ => Err((
+            "a topic_id, timestamp and data in every row",
+            format!("a record of {column} columns"),
+        )),
     }
 }
 
@@ -541,7 +702,8 @@ mod tests {
     /// The rows as SQLite reads them.
     fn sqlite_rows(path: &Path) -> Rows {
         let conn = rusqlite::Connection::open(path).unwrap();
-        let mut st = conn.prepare("SELECT topic_id, timestamp, data FROM messages ORDER BY id").unwrap();
+        let mut st =
+            conn.prepare("SELECT topic_id, timestamp, data FROM messages ORDER BY id").unwrap();
         let rows = st.query_map([], |r| {
             let data = match r.get_ref(2)? {
                 ValueRef::Blob(b) | ValueRef::Text(b) => b.to_vec(),
@@ -560,14 +722,33 @@ mod tests {
     }
 
     /// The rows read as [`page_rows`] reads them, and the damage that cost some.
-    fn read_units(path: &Path, run: usize, per_unit: usize) -> Result<(Rows, Vec<Damage>), PageError> {
+    fn read_units(
+        path: &Path,
+        run: usize,
+        per_unit: usize,
+    ) -> Result<(Rows, Vec<Damage>), PageError> {
         let conn = rusqlite::Connection::open(path).unwrap();
-        let root: u32 = conn.query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| r.get(0)).unwrap();
-        let names: Vec<String> = conn.prepare("SELECT name FROM pragma_table_info('messages') ORDER BY cid").unwrap().query_map([], |r| r.get(0)).unwrap().map(Result::unwrap).collect();
+        let root: u32 = conn
+            .query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| {
+                r.get(0)
+            })
+            .unwrap();
+        let names: Vec<String> = conn
+            .prepare("SELECT name FROM pragma_table_info('messages') ORDER BY cid")
+            .unwrap()
+            .query_map([], |r| r.get(0))
+            .unwrap()
+            .map(Result::unwrap)
+            .collect();
         let column = |n: &str| names.iter().position(|c| c == n).unwrap();
-        let columns = MessageColumns { topic: column("topic_id"), time: column("timestamp"), data: column("data") };
+        let columns = MessageColumns {
+            topic: column("topic_id"),
+            time: column("timestamp"),
+            data: column("data"),
+        };
         let pages = Arc::new(Pages::open(path).unwrap());
-        let (mut stream, mut leaves, mut out, mut lost) = (pages.stream().unwrap(), Leaves::new(pages.clone(), root), Vec::new(), Vec::new());
+        let (mut stream, mut leaves, mut out, mut lost) =
+            (pages.stream().unwrap(), Leaves::new(pages.clone(), root), Vec::new(), Vec::new());
         let mut done = false;
         while !done {
             let (mut unit, mut numbers, mut overflowing) = (Vec::new(), Vec::new(), 0);
@@ -579,7 +760,11 @@ mod tests {
                 assert!(r.len() <= run);
                 let at = unit.len();
                 pages.append(&mut stream, r.clone(), &mut unit)?;
-                overflowing += r.clone().zip(unit[at..].chunks_exact(pages.page_size())).map(|(n, page)| overflowing_bytes(&pages, n, page)).sum::<u64>();
+                overflowing += r
+                    .clone()
+                    .zip(unit[at..].chunks_exact(pages.page_size()))
+                    .map(|(n, page)| overflowing_bytes(&pages, n, page))
+                    .sum::<u64>();
                 numbers.extend(r);
             }
             let leaf_bytes = unit.len();
@@ -605,30 +790,58 @@ mod tests {
             state ^= state << 17;
             state
         };
-        let ints = [0i64, 1, -1, 127, -128, 300, 40_000, -8_388_608, 2_000_000_000, 1 << 40, -(1 << 47), i64::MAX, i64::MIN];
+        let ints = [
+            0i64,
+            1,
+            -1,
+            127,
+            -128,
+            300,
+            40_000,
+            -8_388_608,
+            2_000_000_000,
+            1 << 40,
+            -(1 << 47),
+            i64::MAX,
+            i64::MIN,
+        ];
         let sizes = [0usize, 1, 200, 470, 480, 1000, 4000, 4100, 9000, 70_000, 300_000];
         let mut insert = |conn: &mut rusqlite::Connection, n: usize| {
             let tx = conn.transaction().unwrap();
             for i in 0..n {
                 let r = next();
-                let size = if i % 50 == 0 { sizes[r as usize % sizes.len()] } else { (r % 700) as usize };
+                let size =
+                    if i % 50 == 0 { sizes[r as usize % sizes.len()] } else { (r % 700) as usize };
                 let data: Vec<u8> = (0..size).map(|k| (k as u64 ^ r) as u8).collect();
                 let (topic, time) = (ints[i % ints.len()], ints[(r >> 8) as usize % ints.len()]);
                 if i % 97 == 0 {
                     let text: String = data.iter().map(|b| char::from(b'a' + b % 26)).collect();
-                    tx.execute("INSERT INTO messages (topic_id, timestamp, data) VALUES (?1, ?2, ?3)", rusqlite::params![topic, time, text]).unwrap();
+                    tx.execute(
+                        "INSERT INTO messages (topic_id, timestamp, data) VALUES (?1, ?2, ?3)",
+                        rusqlite::params![topic, time, text],
+                    )
+                    .unwrap();
                 } else {
-                    tx.execute("INSERT INTO messages (topic_id, timestamp, data) VALUES (?1, ?2, ?3)", rusqlite::params![topic, time, data]).unwrap();
+                    tx.execute(
+                        "INSERT INTO messages (topic_id, timestamp, data) VALUES (?1, ?2, ?3)",
+                        rusqlite::params![topic, time, data],
+                    )
+                    .unwrap();
                 }
             }
             tx.commit().unwrap();
         };
         insert(&mut conn, rows);
-        conn.execute("DELETE FROM messages WHERE id % 7 = 3 OR (id > 100 AND id < 400)", []).unwrap();
+        conn.execute("DELETE FROM messages WHERE id % 7 = 3 OR (id > 100 AND id < 400)", [])
+            .unwrap();
         insert(&mut conn, rows / 3);
         // Rowids of nine-byte varints, and below the others.
         for id in [-1, i64::MIN, i64::MAX] {
-            conn.execute("INSERT INTO messages (id, topic_id, timestamp, data) VALUES (?1, 7, ?1, x'0102')", [id]).unwrap();
+            conn.execute(
+                "INSERT INTO messages (id, topic_id, timestamp, data) VALUES (?1, 7, ?1, x'0102')",
+                [id],
+            )
+            .unwrap();
         }
         path
     }
@@ -640,7 +853,14 @@ mod tests {
         let mut n = n;
         // SAFETY: an open connection's handle, a NUL-terminated schema name, and the int this
         // opcode reads and writes.
-        let rc = unsafe { rusqlite::ffi::sqlite3_file_control(conn.handle(), c"main".as_ptr(), rusqlite::ffi::SQLITE_FCNTL_RESERVE_BYTES, (&mut n as *mut i32).cast()) };
+        let rc = unsafe {
+            rusqlite::ffi::sqlite3_file_control(
+                conn.handle(),
+                c"main".as_ptr(),
+                rusqlite::ffi::SQLITE_FCNTL_RESERVE_BYTES,
+                (&mut n as *mut i32).cast(),
+            )
+        };
         assert_eq!(rc, 0);
         conn.execute_batch("VACUUM").unwrap();
     }
@@ -650,17 +870,33 @@ mod tests {
     #[test]
     fn rows_read_from_pages_are_the_rows_sqlite_reads() {
         let dir = tempfile::tempdir().unwrap();
-        let reserved = database(dir.path(), "reserved.db3", "PRAGMA page_size = 1024", ROSBAG2, 3000);
+        let reserved =
+            database(dir.path(), "reserved.db3", "PRAGMA page_size = 1024", ROSBAG2, 3000);
         reserve_bytes(&reserved, 40);
         assert_eq!(std::fs::read(&reserved).unwrap()[20], 40, "SQLite reserved the bytes");
         let empty = dir.path().join("empty.db3");
-        rusqlite::Connection::open(&empty).unwrap().execute_batch(&format!("CREATE TABLE messages({ROSBAG2})")).unwrap();
+        rusqlite::Connection::open(&empty)
+            .unwrap()
+            .execute_batch(&format!("CREATE TABLE messages({ROSBAG2})"))
+            .unwrap();
         let cases = [
             database(dir.path(), "small_pages.db3", "PRAGMA page_size = 512", ROSBAG2, 6000),
             database(dir.path(), "default.db3", "", ROSBAG2, 6000),
             database(dir.path(), "large_pages.db3", "PRAGMA page_size = 65536", ROSBAG2, 3000),
-            database(dir.path(), "pointer_maps.db3", "PRAGMA page_size = 1024; PRAGMA auto_vacuum = FULL", ROSBAG2, 3000),
-            database(dir.path(), "other_order.db3", "", "data BLOB, timestamp INTEGER, id INTEGER PRIMARY KEY, topic_id INTEGER", 3000),
+            database(
+                dir.path(),
+                "pointer_maps.db3",
+                "PRAGMA page_size = 1024; PRAGMA auto_vacuum = FULL",
+                ROSBAG2,
+                3000,
+            ),
+            database(
+                dir.path(),
+                "other_order.db3",
+                "",
+                "data BLOB, timestamp INTEGER, id INTEGER PRIMARY KEY, topic_id INTEGER",
+                3000,
+            ),
             database(dir.path(), "leaf_root.db3", "", ROSBAG2, 2),
             reserved,
             empty,
@@ -669,12 +905,21 @@ mod tests {
             let expected = sqlite_rows(db);
             for (run, per_unit) in [(1, 1), (3, 2), (1000, 4)] {
                 let got = page_rows(db, run, per_unit).unwrap();
-                assert!(got == expected, "{}: runs of {run} pages, {per_unit} a unit: {} rows, SQLite {}", db.display(), got.len(), expected.len());
+                assert!(
+                    got == expected,
+                    "{}: runs of {run} pages, {per_unit} a unit: {} rows, SQLite {}",
+                    db.display(),
+                    got.len(),
+                    expected.len()
+                );
             }
         }
         let utf16 = database(dir.path(), "utf16.db3", "PRAGMA encoding = 'UTF-16le'", ROSBAG2, 300);
         let err = page_rows(&utf16, 1000, 1).unwrap_err();
-        assert!(err.to_string().contains("serial type") && err.to_string().contains("UTF-16 text"), "{err}");
+        assert!(
+            err.to_string().contains("serial type") && err.to_string().contains("UTF-16 text"),
+            "{err}"
+        );
     }
 
     #[test]
@@ -684,7 +929,11 @@ mod tests {
         let good = std::fs::read(&db).unwrap();
         let pages = Arc::new(Pages::open(&db).unwrap());
         let conn = rusqlite::Connection::open(&db).unwrap();
-        let root: u32 = conn.query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| r.get(0)).unwrap();
+        let root: u32 = conn
+            .query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| {
+                r.get(0)
+            })
+            .unwrap();
         drop(conn);
         let leaf = Leaves::new(pages.clone(), root).next_run(1).unwrap().unwrap().start;
         let damaged = |change: &dyn Fn(&mut Vec<u8>)| {
@@ -696,7 +945,10 @@ mod tests {
         let (leaf_at, root_at) = (pages.offset(leaf) as usize, pages.offset(root) as usize);
         let err = damaged(&|b| b[leaf_at + 8..leaf_at + 10].copy_from_slice(&600u16.to_be_bytes()));
         assert_eq!((err.page, err.offset), (leaf, leaf_at as u64 + 8), "{err}");
-        assert!(err.to_string().contains("a cell pointer within the page's cell area, found 600"), "{err}");
+        assert!(
+            err.to_string().contains("a cell pointer within the page's cell area, found 600"),
+            "{err}"
+        );
         // A payload size of nine 0xff bytes.
         let first_cell = u16::from_be_bytes([good[leaf_at + 8], good[leaf_at + 9]]) as usize;
         let err = damaged(&|b| b[leaf_at + first_cell..leaf_at + first_cell + 9].fill(0xff));
@@ -717,15 +969,29 @@ mod tests {
         let (first_overflow, rowid) = chain.unwrap();
         let overflow_at = pages.offset(first_overflow) as usize;
         let err = damaged(&|b| b[overflow_at..overflow_at + 4].fill(0));
-        assert!(err.to_string().contains(&format!("found page 0 of a file of {} pages (in the overflow of row {rowid} on leaf page", pages.count)), "{err}");
+        assert!(
+            err.to_string().contains(&format!(
+                "found page 0 of a file of {} pages (in the overflow of row {rowid} on leaf page",
+                pages.count
+            )),
+            "{err}"
+        );
         // The root's right-most child is the root itself: a loop, found before a row is read twice.
         let err = damaged(&|b| b[root_at + 8..root_at + 12].copy_from_slice(&root.to_be_bytes()));
         assert!(err.to_string().contains(&format!("page {root} named again")), "{err}");
         // A child that is page 0, past the file's end, or the largest number.
         let child_cell = u16::from_be_bytes([good[root_at + 12], good[root_at + 13]]) as usize;
         for bad in [0, pages.count + 1, u32::MAX] {
-            let err = damaged(&|b| b[root_at + child_cell..root_at + child_cell + 4].copy_from_slice(&bad.to_be_bytes()));
-            assert!(err.to_string().contains(&format!("the number of a page the file holds, found page {bad} of a file of")), "{err}");
+            let err = damaged(&|b| {
+                b[root_at + child_cell..root_at + child_cell + 4]
+                    .copy_from_slice(&bad.to_be_bytes())
+            });
+            assert!(
+                err.to_string().contains(&format!(
+                    "the number of a page the file holds, found page {bad} of a file of"
+                )),
+                "{err}"
+            );
             // A root page the schema names outside the file.
             let err = Leaves::new(pages.clone(), bad).next_run(1).unwrap_err();
             assert!(err.to_string().contains(&format!("found page {bad} of a file of")), "{err}");
@@ -739,14 +1005,25 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let db = database(dir.path(), "row.db3", "PRAGMA page_size = 512", ROSBAG2, 1500);
         let conn = rusqlite::Connection::open(&db).unwrap();
-        let root: u32 = conn.query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| r.get(0)).unwrap();
-        let ids: Vec<i64> = conn.prepare("SELECT id FROM messages ORDER BY id").unwrap().query_map([], |r| r.get(0)).unwrap().map(Result::unwrap).collect();
+        let root: u32 = conn
+            .query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| {
+                r.get(0)
+            })
+            .unwrap();
+        let ids: Vec<i64> = conn
+            .prepare("SELECT id FROM messages ORDER BY id")
+            .unwrap()
+            .query_map([], |r| r.get(0))
+            .unwrap()
+            .map(Result::unwrap)
+            .collect();
         drop(conn);
         let expected = sqlite_rows(&db);
         let pages = Arc::new(Pages::open(&db).unwrap());
         // A row kept whole on its leaf, in the middle of the table.
         let mut walk = Leaves::new(pages.clone(), root);
-        let leaves: Vec<u32> = std::iter::from_fn(|| walk.next_run(1).unwrap()).map(|r| r.start).collect();
+        let leaves: Vec<u32> =
+            std::iter::from_fn(|| walk.next_run(1).unwrap()).map(|r| r.start).collect();
         let (leaf, cell) = leaves[leaves.len() / 2..]
             .iter()
             .find_map(|&leaf| {
@@ -763,12 +1040,18 @@ mod tests {
         std::fs::write(&db, &bytes).unwrap();
         let (got, lost) = read_units(&db, 1000, 8).unwrap();
         assert_eq!(lost.len(), 1);
-        assert_eq!((lost[0].error.page, lost[0].error.offset, lost[0].rows), (leaf, pages.offset(leaf) + at as u64, Some(1)));
+        assert_eq!(
+            (lost[0].error.page, lost[0].error.offset, lost[0].rows),
+            (leaf, pages.offset(leaf) + at as u64, Some(1))
+        );
         let gone = ids.iter().position(|&id| id == cell.rowid).unwrap();
         let mut kept = expected;
         kept.remove(gone);
         assert!(got == kept, "{} rows, {} expected", got.len(), kept.len());
-        assert!(kept.iter().any(|(_, _, data)| data.len() > 5000), "overflowing rows are among them");
+        assert!(
+            kept.iter().any(|(_, _, data)| data.len() > 5000),
+            "overflowing rows are among them"
+        );
     }
 
     /// Damage anywhere in the table's pages is an error or other rows, never a panic.

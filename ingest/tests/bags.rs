@@ -10,14 +10,20 @@ use common::*;
 use taxel_ingest::ingest::{ingest, IngestOptions};
 use taxel_ingest::recording::Recording;
 
-fn run(inputs: &[PathBuf], out: &Path, recover: bool, msg_path: Option<PathBuf>) -> Result<Recording, taxel_ingest::Error> {
+fn run(
+    inputs: &[PathBuf],
+    out: &Path,
+    recover: bool,
+    msg_path: Option<PathBuf>,
+) -> Result<Recording, taxel_ingest::Error> {
     ingest(inputs, out, &IngestOptions { topics: None, recover, jobs: 2, msg_path }, &mut |_, _| {})
 }
 
 fn check_truth(input: &Path, truth: &Path) -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let rec = run(&[input.to_owned()], &out, false, None).unwrap_or_else(|e| panic!("{}: {e}", input.display()));
+    let rec = run(&[input.to_owned()], &out, false, None)
+        .unwrap_or_else(|e| panic!("{}: {e}", input.display()));
     let truth = load_json(truth);
     assert_eq!(rec.message_count, truth["message_count"].as_u64().unwrap());
     for t in truth["topics"].as_array().unwrap() {
@@ -25,12 +31,24 @@ fn check_truth(input: &Path, truth: &Path) -> (tempfile::TempDir, PathBuf) {
         let info = rec.tables.iter().find(|x| x.topic == topic).unwrap();
         assert_eq!(info.type_name, t["message_type"].as_str().unwrap());
         if let Some(md5) = t.get("md5sum") {
-            assert!(info.channels[0].metadata.contains(&("md5sum".to_owned(), md5.as_str().unwrap().to_owned())), "{topic} md5sum");
+            assert!(
+                info.channels[0]
+                    .metadata
+                    .contains(&("md5sum".to_owned(), md5.as_str().unwrap().to_owned())),
+                "{topic} md5sum"
+            );
         }
         if let Some(hash) = t.get("type_description_hash") {
-            assert!(info.channels[0].metadata.iter().any(|(k, v)| k == "type_description_hash" && v == hash.as_str().unwrap()), "{topic} hash");
+            assert!(
+                info.channels[0]
+                    .metadata
+                    .iter()
+                    .any(|(k, v)| k == "type_description_hash" && v == hash.as_str().unwrap()),
+                "{topic} hash"
+            );
         }
-        compare_topic(&table_of(&out, topic), t, None).unwrap_or_else(|e| panic!("{}: {e}", input.display()));
+        compare_topic(&table_of(&out, topic), t, None)
+            .unwrap_or_else(|e| panic!("{}: {e}", input.display()));
     }
     (dir, out)
 }
@@ -41,7 +59,10 @@ fn ros1_bags_match_their_truth() {
         let f = fixtures().join(format!("ros1/{name}.bag"));
         let (_dir, out) = check_truth(&f, &f.with_extension("bag.truth.json"));
         let rec = load_json(&out.join("recording.json"));
-        assert_eq!(rec["sources"][0]["facts"]["read"], "index", "an intact bag is read through its index");
+        assert_eq!(
+            rec["sources"][0]["facts"]["read"], "index",
+            "an intact bag is read through its index"
+        );
     }
 }
 
@@ -65,7 +86,9 @@ fn tables(input: &Path) -> Vec<(String, RecordBatch)> {
         .iter()
         .map(|t| {
             let b = read_table(&out.join(&t.file));
-            let keep: Vec<usize> = (0..b.num_columns()).filter(|&i| b.schema().field(i).name() != "publish_time").collect();
+            let keep: Vec<usize> = (0..b.num_columns())
+                .filter(|&i| b.schema().field(i).name() != "publish_time")
+                .collect();
             (t.topic.clone(), b.project(&keep).unwrap())
         })
         .collect();
@@ -80,7 +103,13 @@ fn same_tables(files: &[PathBuf]) {
         assert_eq!(reference.len(), other.len());
         for ((ta, a), (tb, b)) in reference.iter().zip(&other) {
             assert_eq!(ta, tb);
-            assert_eq!(a.schema().fields(), b.schema().fields(), "{ta}: {} vs {}", files[0].display(), f.display());
+            assert_eq!(
+                a.schema().fields(),
+                b.schema().fields(),
+                "{ta}: {} vs {}",
+                files[0].display(),
+                f.display()
+            );
             assert_eq!(a, b, "{ta}: {} vs {}", files[0].display(), f.display());
         }
     }
@@ -89,13 +118,23 @@ fn same_tables(files: &[PathBuf]) {
 #[test]
 fn ros1_containers_give_identical_tables() {
     let fx = fixtures();
-    same_tables(&[fx.join("ros1/push_uncompressed.bag"), fx.join("ros1/push_bz2.bag"), fx.join("ros1/push_lz4.bag"), fx.join("mcap/ros1_zstd.mcap")]);
+    same_tables(&[
+        fx.join("ros1/push_uncompressed.bag"),
+        fx.join("ros1/push_bz2.bag"),
+        fx.join("ros1/push_lz4.bag"),
+        fx.join("mcap/ros1_zstd.mcap"),
+    ]);
 }
 
 #[test]
 fn ros2_containers_give_identical_tables() {
     let fx = fixtures();
-    same_tables(&[fx.join("ros2/push_sqlite"), fx.join("ros2/push_mcap"), fx.join("mcap/ros2_lz4.mcap"), fx.join("mcap/ros2_unindexed.mcap")]);
+    same_tables(&[
+        fx.join("ros2/push_sqlite"),
+        fx.join("ros2/push_mcap"),
+        fx.join("mcap/ros2_lz4.mcap"),
+        fx.join("mcap/ros2_unindexed.mcap"),
+    ]);
 }
 
 #[test]
@@ -104,7 +143,12 @@ fn truncated_bag_fails_without_recover_and_is_salvaged_with_it() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let err = run(&[f.clone()], &out, false, None).unwrap_err().to_string();
-    assert!(err.contains("push_lz4_truncated.bag") && err.contains("653878") && err.contains("index is missing"), "{err}");
+    assert!(
+        err.contains("push_lz4_truncated.bag")
+            && err.contains("653878")
+            && err.contains("index is missing"),
+        "{err}"
+    );
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 
     let rec = run(&[f.clone()], &out, true, None).unwrap();
@@ -115,7 +159,13 @@ fn truncated_bag_fails_without_recover_and_is_salvaged_with_it() {
     let original = load_json(&fixtures().join("ros1/push_lz4.bag.truth.json"));
     for t in original["topics"].as_array().unwrap() {
         let topic = t["topic"].as_str().unwrap();
-        let times: Vec<i64> = intact["messages"].as_array().unwrap().iter().filter(|m| m[0] == topic).map(|m| m[1].as_i64().unwrap()).collect();
+        let times: Vec<i64> = intact["messages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|m| m[0] == topic)
+            .map(|m| m[1].as_i64().unwrap())
+            .collect();
         compare_topic(&table_of(&out, topic), t, Some(&times)).unwrap_or_else(|e| panic!("{e}"));
     }
 }
@@ -170,12 +220,16 @@ fn a_damaged_db3_page_loses_only_its_rows() {
     for _ in 0..3 {
         conn.execute("INSERT INTO messages (topic_id, timestamp, data) SELECT topic_id, timestamp + 100000000000, data FROM messages", []).unwrap();
     }
-    let total = conn.query_row("SELECT count(*) FROM messages", [], |r| r.get::<_, i64>(0)).unwrap() as u64;
-    let root: u32 = conn.query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| r.get(0)).unwrap();
+    let total =
+        conn.query_row("SELECT count(*) FROM messages", [], |r| r.get::<_, i64>(0)).unwrap() as u64;
+    let root: u32 = conn
+        .query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| r.get(0))
+        .unwrap();
     drop(conn);
     let pages = std::sync::Arc::new(Pages::open(&db).unwrap());
     let mut walk = Leaves::new(pages.clone(), root);
-    let leaves: Vec<u32> = std::iter::from_fn(|| walk.next_run(1).unwrap()).map(|r| r.start).collect();
+    let leaves: Vec<u32> =
+        std::iter::from_fn(|| walk.next_run(1).unwrap()).map(|r| r.start).collect();
     let damaged = leaves[leaves.len() * 2 / 5];
     let mut bytes = std::fs::read(&db).unwrap();
     let at = pages.offset(damaged) as usize;
@@ -192,12 +246,26 @@ fn a_damaged_db3_page_loses_only_its_rows() {
 
     let out = dir.path().join("out");
     let err = run(std::slice::from_ref(&db), &out, false, None).unwrap_err().to_string();
-    assert!(err.contains("big.db3") && err.contains(&format!("page {damaged} ")) && err.contains("found page type 66"), "{err}");
+    assert!(
+        err.contains("big.db3")
+            && err.contains(&format!("page {damaged} "))
+            && err.contains("found page type 66"),
+        "{err}"
+    );
     let rec = run(&[db], &out, true, None).unwrap();
     assert!(rows_on_page > 3);
     assert_eq!(rec.message_count, total - rows_on_page - 1);
-    assert_eq!(rec.warnings.iter().map(|w| w.messages_lost).collect::<Vec<_>>(), [None, Some(1)], "{:?}", rec.warnings);
-    assert!(rec.warnings[0].what.contains(&format!("page {damaged} (file byte {at})")), "{:?}", rec.warnings);
+    assert_eq!(
+        rec.warnings.iter().map(|w| w.messages_lost).collect::<Vec<_>>(),
+        [None, Some(1)],
+        "{:?}",
+        rec.warnings
+    );
+    assert!(
+        rec.warnings[0].what.contains(&format!("page {damaged} (file byte {at})")),
+        "{:?}",
+        rec.warnings
+    );
     assert!(rec.warnings[1].what.contains("reserved type 10"), "{:?}", rec.warnings);
 }
 
@@ -208,11 +276,16 @@ fn db3_headers_without_pages_are_errors() {
     let good = std::fs::read(fixtures().join("ros2/push_sqlite/push_sqlite.db3")).unwrap();
     let mut no_size = good.clone();
     no_size[16..18].fill(0);
-    for (name, bytes, expected) in [("no_size.db3", &no_size[..], "a page size that is a power of two"), ("short.db3", &good[..1000], "one page at least")] {
+    for (name, bytes, expected) in [
+        ("no_size.db3", &no_size[..], "a page size that is a power of two"),
+        ("short.db3", &good[..1000], "one page at least"),
+    ] {
         let db = dir.path().join(name);
         std::fs::write(&db, bytes).unwrap();
         for recover in [false, true] {
-            let err = run(std::slice::from_ref(&db), &dir.path().join("out"), recover, None).unwrap_err().to_string();
+            let err = run(std::slice::from_ref(&db), &dir.path().join("out"), recover, None)
+                .unwrap_err()
+                .to_string();
             assert!(err.contains(name) && err.contains(expected), "{err}");
         }
     }
@@ -233,20 +306,29 @@ fn a_db3_of_large_rows_is_read_in_bounded_units() {
     // the leaf is the smallest the format allows (601,921 bytes with their 9 of header, topic and
     // time), they stay on those leaves, eight a page, their overflow chains after them.
     for i in 0..64i64 {
-        conn.execute("INSERT INTO messages (topic_id, timestamp, data) VALUES (1, ?1, zeroblob(490))", [100 + i]).unwrap();
+        conn.execute(
+            "INSERT INTO messages (topic_id, timestamp, data) VALUES (1, ?1, zeroblob(490))",
+            [100 + i],
+        )
+        .unwrap();
     }
     conn.execute("UPDATE messages SET data = zeroblob(601912)", []).unwrap();
     drop(conn);
     let bag = taxel_ingest::rosbag2::open(&db).unwrap();
     let library = taxel_ingest::msglib::MsgLibrary::open(None).unwrap();
-    let (events, _) = taxel_ingest::rosbag2::Db3Events::open(&db, &bag, &library, false, dir.path()).unwrap();
+    let (events, _) =
+        taxel_ingest::rosbag2::Db3Events::open(&db, &bag, &library, false, dir.path()).unwrap();
     let (mut units, mut rows) = (0, 0);
     for event in events {
         if let Event::Unit { expand, .. } = event.unwrap() {
             let unit = expand().unwrap();
             assert!(unit.lost.is_empty(), "{:?}", unit.lost);
             assert!(unit.buffer.len() < 6_000_000, "a unit of {} bytes", unit.buffer.len());
-            rows += unit.items.iter().filter(|i| matches!(i, Item::Message(m) if m.data.len() == 601_912)).count();
+            rows += unit
+                .items
+                .iter()
+                .filter(|i| matches!(i, Item::Message(m) if m.data.len() == 601_912))
+                .count();
             units += 1;
         }
     }
@@ -263,12 +345,17 @@ fn msg_path_supplies_missing_definitions() {
     let msgs = dir.path().join("msgs");
     {
         let conn = writable_fixture_db3(&db);
-        let mut st = conn.prepare("SELECT topic_type, encoded_message_definition FROM message_definitions").unwrap();
-        let defs: Vec<(String, String)> = st.query_map([], |r| Ok((r.get(0)?, r.get(1)?))).unwrap().map(Result::unwrap).collect();
+        let mut st = conn
+            .prepare("SELECT topic_type, encoded_message_definition FROM message_definitions")
+            .unwrap();
+        let defs: Vec<(String, String)> =
+            st.query_map([], |r| Ok((r.get(0)?, r.get(1)?))).unwrap().map(Result::unwrap).collect();
         for (ty, text) in defs {
             let mut name = taxel_ingest::msgdef::normalise(&ty);
             for (i, section) in text.split(&format!("{}\n", "=".repeat(80))).enumerate() {
-                let body = if i == 0 { section.to_owned() } else {
+                let body = if i == 0 {
+                    section.to_owned()
+                } else {
                     let (header, rest) = section.split_once('\n').unwrap();
                     name = header.trim_start_matches("MSG: ").trim().to_owned();
                     rest.to_owned()
@@ -276,19 +363,26 @@ fn msg_path_supplies_missing_definitions() {
                 let (pkg, n) = name.split_once('/').unwrap();
                 let p = msgs.join(pkg).join("msg");
                 std::fs::create_dir_all(&p).unwrap();
-                std::fs::write(p.join(format!("{}.msg", n.trim_start_matches("msg/"))), body).unwrap();
+                std::fs::write(p.join(format!("{}.msg", n.trim_start_matches("msg/"))), body)
+                    .unwrap();
             }
         }
         drop(st);
         conn.execute("DROP TABLE message_definitions", []).unwrap();
     }
     let err = run(&[db.clone()], &dir.path().join("a"), false, None).unwrap_err().to_string();
-    assert!(err.contains("no message definition for") && err.contains("xela_server_ros/msg/SensStream") && err.contains("--msg-path"), "{err}");
+    assert!(
+        err.contains("no message definition for")
+            && err.contains("xela_server_ros/msg/SensStream")
+            && err.contains("--msg-path"),
+        "{err}"
+    );
     let out = dir.path().join("b");
     run(&[db], &out, false, Some(msgs)).unwrap();
     let truth = load_json(&fixtures().join("ros2/push_sqlite.truth.json"));
     for t in truth["topics"].as_array().unwrap() {
-        compare_topic(&table_of(&out, t["topic"].as_str().unwrap()), t, None).unwrap_or_else(|e| panic!("{e}"));
+        compare_topic(&table_of(&out, t["topic"].as_str().unwrap()), t, None)
+            .unwrap_or_else(|e| panic!("{e}"));
     }
 }
 
@@ -297,32 +391,58 @@ fn msg_path_supplies_missing_definitions() {
 fn compressed_rosbag2_variants() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let python = root.join(".venv/bin/python");
-    assert!(python.exists(), "{} is missing: run `make setup` (the README's test command does)", python.display());
+    assert!(
+        python.exists(),
+        "{} is missing: run `make setup` (the README's test command does)",
+        python.display()
+    );
     let dir = tempfile::tempdir().unwrap();
-    let status = std::process::Command::new(&python).arg(root.join("tests/python/write_rosbag2_variants.py")).arg(dir.path()).status().unwrap();
+    let status = std::process::Command::new(&python)
+        .arg(root.join("tests/python/write_rosbag2_variants.py"))
+        .arg(dir.path())
+        .status()
+        .unwrap();
     assert!(status.success());
     for name in ["sqlite_message_zstd", "sqlite_file_zstd", "mcap_file_zstd"] {
         let out = dir.path().join(format!("{name}.out"));
-        let rec = run(&[dir.path().join(name)], &out, false, None).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let rec = run(&[dir.path().join(name)], &out, false, None)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         let truth = load_json(&dir.path().join(format!("{name}.truth.json")));
         assert_eq!(rec.message_count, truth["message_count"].as_u64().unwrap(), "{name}");
         for t in truth["topics"].as_array().unwrap() {
-            compare_topic(&table_of(&out, t["topic"].as_str().unwrap()), t, None).unwrap_or_else(|e| panic!("{name}: {e}"));
+            compare_topic(&table_of(&out, t["topic"].as_str().unwrap()), t, None)
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
         }
-        let left: Vec<_> = std::fs::read_dir(&out).unwrap().flatten().map(|e| e.file_name()).collect();
-        assert!(left.iter().all(|n| n == "topics" || n == "recording.json"), "{name}: no decompressed copies are left: {left:?}");
+        let left: Vec<_> =
+            std::fs::read_dir(&out).unwrap().flatten().map(|e| e.file_name()).collect();
+        assert!(
+            left.iter().all(|n| n == "topics" || n == "recording.json"),
+            "{name}: no decompressed copies are left: {left:?}"
+        );
     }
     // A message whose own zstd frame is cut: an error, and with --recover that message alone lost.
     let bag = dir.path().join("sqlite_message_zstd");
-    let db = std::fs::read_dir(&bag).unwrap().flatten().map(|e| e.path()).find(|p| p.extension().is_some_and(|e| e == "db3")).unwrap();
+    let db = std::fs::read_dir(&bag)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|e| e == "db3"))
+        .unwrap();
     let conn = rusqlite::Connection::open(&db).unwrap();
     conn.execute("UPDATE messages SET data = substr(data, 1, 6) WHERE id = (SELECT min(id) + 5 FROM messages)", []).unwrap();
     drop(conn);
-    let err = run(std::slice::from_ref(&bag), &dir.path().join("cut"), false, None).unwrap_err().to_string();
+    let err = run(std::slice::from_ref(&bag), &dir.path().join("cut"), false, None)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("a zstd-compressed message does not decompress"), "{err}");
     let rec = run(&[bag], &dir.path().join("cut"), true, None).unwrap();
     let truth = load_json(&dir.path().join("sqlite_message_zstd.truth.json"));
     assert_eq!(rec.message_count, truth["message_count"].as_u64().unwrap() - 1);
-    assert_eq!(rec.warnings.iter().map(|w| w.messages_lost).collect::<Vec<_>>(), [Some(1)], "{:?}", rec.warnings);
+    assert_eq!(
+        rec.warnings.iter().map(|w| w.messages_lost).collect::<Vec<_>>(),
+        [Some(1)],
+        "{:?}",
+        rec.warnings
+    );
     assert!(rec.warnings[0].what.contains("logged at"), "{:?}", rec.warnings);
 }

@@ -29,82 +29,118 @@ fn int_map<K: ToString, V: ToString>(m: &BTreeMap<K, V>) -> Value {
 fn normalise(r: &Record) -> Option<Value> {
     let s = |v: &dyn ToString| json!(v.to_string());
     let (ty, mut fields): (&str, Vec<(&str, Value)>) = match r {
-        Record::Header(h) => ("Header", vec![("library", json!(h.library)), ("profile", json!(h.profile))]),
-        Record::Footer(f) => ("Footer", vec![
-            ("summary_crc", s(&f.summary_crc)),
-            ("summary_offset_start", s(&f.summary_offset_start)),
-            ("summary_start", s(&f.summary_start)),
-        ]),
-        Record::Schema { header, data } => ("Schema", vec![
-            ("data", bytes(data)),
-            ("encoding", json!(header.encoding)),
-            ("id", s(&header.id)),
-            ("name", json!(header.name)),
-        ]),
-        Record::Channel(c) => ("Channel", vec![
-            ("id", s(&c.id)),
-            ("message_encoding", json!(c.message_encoding)),
-            ("metadata", json!(c.metadata)),
-            ("schema_id", s(&c.schema_id)),
-            ("topic", json!(c.topic)),
-        ]),
-        Record::Message { header, data } => ("Message", vec![
-            ("channel_id", s(&header.channel_id)),
-            ("data", bytes(data)),
-            ("log_time", s(&header.log_time)),
-            ("publish_time", s(&header.publish_time)),
-            ("sequence", s(&header.sequence)),
-        ]),
-        Record::ChunkIndex(c) => ("ChunkIndex", vec![
-            ("chunk_length", s(&c.chunk_length)),
-            ("chunk_start_offset", s(&c.chunk_start_offset)),
-            ("compressed_size", s(&c.compressed_size)),
-            ("compression", json!(c.compression)),
-            ("message_end_time", s(&c.message_end_time)),
-            ("message_index_length", s(&c.message_index_length)),
-            ("message_index_offsets", int_map(&c.message_index_offsets)),
-            ("message_start_time", s(&c.message_start_time)),
-            ("uncompressed_size", s(&c.uncompressed_size)),
-        ]),
-        Record::Attachment { header, data, .. } => ("Attachment", vec![
-            ("create_time", s(&header.create_time)),
-            ("data", bytes(data)),
-            ("log_time", s(&header.log_time)),
-            ("media_type", json!(header.media_type)),
-            ("name", json!(header.name)),
-        ]),
-        Record::AttachmentIndex(a) => ("AttachmentIndex", vec![
-            ("create_time", s(&a.create_time)),
-            ("data_size", s(&a.data_size)),
-            ("length", s(&a.length)),
-            ("log_time", s(&a.log_time)),
-            ("media_type", json!(a.media_type)),
-            ("name", json!(a.name)),
-            ("offset", s(&a.offset)),
-        ]),
-        Record::Statistics(st) => ("Statistics", vec![
-            ("attachment_count", s(&st.attachment_count)),
-            ("channel_count", s(&st.channel_count)),
-            ("channel_message_counts", int_map(&st.channel_message_counts)),
-            ("chunk_count", s(&st.chunk_count)),
-            ("message_count", s(&st.message_count)),
-            ("message_end_time", s(&st.message_end_time)),
-            ("message_start_time", s(&st.message_start_time)),
-            ("metadata_count", s(&st.metadata_count)),
-            ("schema_count", s(&st.schema_count)),
-        ]),
-        Record::Metadata(m) => ("Metadata", vec![("metadata", json!(m.metadata)), ("name", json!(m.name))]),
-        Record::MetadataIndex(m) => ("MetadataIndex", vec![("length", s(&m.length)), ("name", json!(m.name)), ("offset", s(&m.offset))]),
-        Record::SummaryOffset(o) => ("SummaryOffset", vec![
-            ("group_length", s(&o.group_length)),
-            ("group_opcode", s(&o.group_opcode)),
-            ("group_start", s(&o.group_start)),
-        ]),
+        Record::Header(h) => {
+            ("Header", vec![("library", json!(h.library)), ("profile", json!(h.profile))])
+        }
+        Record::Footer(f) => (
+            "Footer",
+            vec![
+                ("summary_crc", s(&f.summary_crc)),
+                ("summary_offset_start", s(&f.summary_offset_start)),
+                ("summary_start", s(&f.summary_start)),
+            ],
+        ),
+        Record::Schema { header, data } => (
+            "Schema",
+            vec![
+                ("data", bytes(data)),
+                ("encoding", json!(header.encoding)),
+                ("id", s(&header.id)),
+                ("name", json!(header.name)),
+            ],
+        ),
+        Record::Channel(c) => (
+            "Channel",
+            vec![
+                ("id", s(&c.id)),
+                ("message_encoding", json!(c.message_encoding)),
+                ("metadata", json!(c.metadata)),
+                ("schema_id", s(&c.schema_id)),
+                ("topic", json!(c.topic)),
+            ],
+        ),
+        Record::Message { header, data } => (
+            "Message",
+            vec![
+                ("channel_id", s(&header.channel_id)),
+                ("data", bytes(data)),
+                ("log_time", s(&header.log_time)),
+                ("publish_time", s(&header.publish_time)),
+                ("sequence", s(&header.sequence)),
+            ],
+        ),
+        Record::ChunkIndex(c) => (
+            "ChunkIndex",
+            vec![
+                ("chunk_length", s(&c.chunk_length)),
+                ("chunk_start_offset", s(&c.chunk_start_offset)),
+                ("compressed_size", s(&c.compressed_size)),
+                ("compression", json!(c.compression)),
+                ("message_end_time", s(&c.message_end_time)),
+                ("message_index_length", s(&c.message_index_length)),
+                ("message_index_offsets", int_map(&c.message_index_offsets)),
+                ("message_start_time", s(&c.message_start_time)),
+                ("uncompressed_size", s(&c.uncompressed_size)),
+            ],
+        ),
+        Record::Attachment { header, data, .. } => (
+            "Attachment",
+            vec![
+                ("create_time", s(&header.create_time)),
+                ("data", bytes(data)),
+                ("log_time", s(&header.log_time)),
+                ("media_type", json!(header.media_type)),
+                ("name", json!(header.name)),
+            ],
+        ),
+        Record::AttachmentIndex(a) => (
+            "AttachmentIndex",
+            vec![
+                ("create_time", s(&a.create_time)),
+                ("data_size", s(&a.data_size)),
+                ("length", s(&a.length)),
+                ("log_time", s(&a.log_time)),
+                ("media_type", json!(a.media_type)),
+                ("name", json!(a.name)),
+                ("offset", s(&a.offset)),
+            ],
+        ),
+        Record::Statistics(st) => (
+            "Statistics",
+            vec![
+                ("attachment_count", s(&st.attachment_count)),
+                ("channel_count", s(&st.channel_count)),
+                ("channel_message_counts", int_map(&st.channel_message_counts)),
+                ("chunk_count", s(&st.chunk_count)),
+                ("message_count", s(&st.message_count)),
+                ("message_end_time", s(&st.message_end_time)),
+                ("message_start_time", s(&st.message_start_time)),
+                ("metadata_count", s(&st.metadata_count)),
+                ("schema_count", s(&st.schema_count)),
+            ],
+        ),
+        Record::Metadata(m) => {
+            ("Metadata", vec![("metadata", json!(m.metadata)), ("name", json!(m.name))])
+        }
+        Record::MetadataIndex(m) => (
+            "MetadataIndex",
+            vec![("length", s(&m.length)), ("name", json!(m.name)), ("offset", s(&m.offset))],
+        ),
+        Record::SummaryOffset(o) => (
+            "SummaryOffset",
+            vec![
+                ("group_length", s(&o.group_length)),
+                ("group_opcode", s(&o.group_opcode)),
+                ("group_start", s(&o.group_start)),
+            ],
+        ),
         Record::DataEnd(d) => ("DataEnd", vec![("data_section_crc", s(&d.data_section_crc))]),
         Record::Chunk { .. } | Record::MessageIndex(_) | Record::Unknown { .. } => return None,
     };
     fields.sort_by(|a, b| a.0.cmp(b.0));
-    Some(json!({"type": ty, "fields": fields.into_iter().map(|(k, v)| json!([k, v])).collect::<Vec<_>>()}))
+    Some(
+        json!({"type": ty, "fields": fields.into_iter().map(|(k, v)| json!([k, v])).collect::<Vec<_>>()}),
+    )
 }
 
 fn stream(path: &Path) -> Result<Vec<Value>, String> {
@@ -148,7 +184,11 @@ fn streamed_reader_passes_the_conformance_suite() {
             Ok(records) if Value::Array(records.clone()) == expected["records"] => {}
             Ok(records) => {
                 let want = expected["records"].as_array().unwrap();
-                let first = records.iter().zip(want).position(|(a, b)| a != b).unwrap_or(records.len().min(want.len()));
+                let first = records
+                    .iter()
+                    .zip(want)
+                    .position(|(a, b)| a != b)
+                    .unwrap_or(records.len().min(want.len()));
                 failures.push(format!(
                     "{}: record {first} differs: got {} want {}",
                     input.display(),
@@ -162,5 +202,10 @@ fn streamed_reader_passes_the_conformance_suite() {
     let passed = inputs.len() - failures.len();
     println!("MCAP conformance: {passed} of {} inputs pass ({})", inputs.len(), root.display());
     assert_eq!(inputs.len(), 416, "the suite has 416 inputs");
-    assert!(failures.is_empty(), "{passed}/{} pass; failures:\n{}", inputs.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{passed}/{} pass; failures:\n{}",
+        inputs.len(),
+        failures.join("\n")
+    );
 }

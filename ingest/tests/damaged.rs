@@ -9,8 +9,17 @@ use common::*;
 use serde_json::Value;
 use taxel_ingest::ingest::{ingest, IngestOptions};
 
-fn run(file: &Path, out: &Path, recover: bool) -> Result<taxel_ingest::recording::Recording, taxel_ingest::Error> {
-    ingest(&[file.to_owned()], out, &IngestOptions { topics: None, recover, jobs: 2, msg_path: None }, &mut |_, _| {})
+fn run(
+    file: &Path,
+    out: &Path,
+    recover: bool,
+) -> Result<taxel_ingest::recording::Recording, taxel_ingest::Error> {
+    ingest(
+        &[file.to_owned()],
+        out,
+        &IngestOptions { topics: None, recover, jobs: 2, msg_path: None },
+        &mut |_, _| {},
+    )
 }
 
 fn corrupt(name: &str) -> PathBuf {
@@ -32,8 +41,16 @@ fn refused(file: &Path, must_contain: &[&str]) {
 
 /// Salvaged with --recover: the intact messages of the truth, each with the original's values.
 fn salvaged(file: &Path) -> taxel_ingest::recording::Recording {
-    let truth = load_json(&file.with_extension(format!("{}.truth.json", file.extension().unwrap().to_str().unwrap())));
-    let original = load_json(&file.parent().unwrap().join(truth["derived_from"].as_str().unwrap()).with_extension("mcap.truth.json"));
+    let truth = load_json(
+        &file.with_extension(format!("{}.truth.json", file.extension().unwrap().to_str().unwrap())),
+    );
+    let original = load_json(
+        &file
+            .parent()
+            .unwrap()
+            .join(truth["derived_from"].as_str().unwrap())
+            .with_extension("mcap.truth.json"),
+    );
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let rec = run(file, &out, true).unwrap();
@@ -108,7 +125,10 @@ fn damaged_message_index_is_not_read() {
     use mcap::records::Record;
     use taxel_ingest::mcap::McapWalker;
     let original = fixtures().join("mcap/ros1_zstd.mcap");
-    let index = McapWalker::open(&original).unwrap().map(Result::unwrap).find(|r| matches!(r.record, Record::MessageIndex(_)));
+    let index = McapWalker::open(&original)
+        .unwrap()
+        .map(Result::unwrap)
+        .find(|r| matches!(r.record, Record::MessageIndex(_)));
     let at = index.expect("the writer indexes its chunks").offset as usize;
     // After the opcode, the record's length and the channel id: the entries' byte length, set
     // beyond the record's end.
@@ -124,7 +144,8 @@ fn damaged_message_index_is_not_read() {
     assert_eq!(rec.message_count, truth["message_count"].as_u64().unwrap());
     assert!(rec.warnings.is_empty(), "{:?}", rec.warnings);
     for t in truth["topics"].as_array().unwrap() {
-        compare_topic(&table_of(&out, t["topic"].as_str().unwrap()), t, None).unwrap_or_else(|e| panic!("{e}"));
+        compare_topic(&table_of(&out, t["topic"].as_str().unwrap()), t, None)
+            .unwrap_or_else(|e| panic!("{e}"));
     }
 }
 
@@ -135,18 +156,33 @@ fn chunk_claiming_more_than_its_record() {
     use mcap::records::Record;
     use taxel_ingest::mcap::McapWalker;
     let original = fixtures().join("mcap/ros1_zstd.mcap");
-    let chunk = McapWalker::open(&original).unwrap().map(Result::unwrap).find(|r| matches!(r.record, Record::Chunk { .. })).expect("a chunked file");
+    let chunk = McapWalker::open(&original)
+        .unwrap()
+        .map(Result::unwrap)
+        .find(|r| matches!(r.record, Record::Chunk { .. }))
+        .expect("a chunked file");
     let Record::Chunk { header, .. } = &chunk.record else { unreachable!() };
     // After the opcode and length: three times, the CRC, the compression name, then the
     // records' length.
     let at = chunk.offset as usize + 9 + 8 * 3 + 4 + 4 + header.compression.len();
     let mut bytes = std::fs::read(&original).unwrap();
-    assert_eq!(bytes[at..at + 8], header.compressed_size.to_le_bytes(), "the records' length where the format puts it");
+    assert_eq!(
+        bytes[at..at + 8],
+        header.compressed_size.to_le_bytes(),
+        "the records' length where the format puts it"
+    );
     bytes[at..at + 8].copy_from_slice(&(header.compressed_size + 1000).to_le_bytes());
     let dir = tempfile::tempdir().unwrap();
     let f = dir.path().join("long_chunk.mcap");
     std::fs::write(&f, &bytes).unwrap();
-    refused(&f, &[&format!("at byte {}", chunk.offset), "opcode 0x06", &format!("claim {} bytes", header.compressed_size + 1000)]);
+    refused(
+        &f,
+        &[
+            &format!("at byte {}", chunk.offset),
+            "opcode 0x06",
+            &format!("claim {} bytes", header.compressed_size + 1000),
+        ],
+    );
     // Salvaged, the walk stops at the damage: one warning, and the bytes it did not read are not
     // taken for something after the end magic.
     let rec = run(&f, &dir.path().join("out"), true).unwrap();

@@ -21,7 +21,8 @@ fn check(file: &Path, truth: &Path) {
 fn check_with(file: &Path, truth: &Path, jobs: usize) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let rec = ingest(&[file.to_owned()], &out, &options(jobs), &mut |_, _| {}).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    let rec = ingest(&[file.to_owned()], &out, &options(jobs), &mut |_, _| {})
+        .unwrap_or_else(|e| panic!("{}: {e}", file.display()));
     let truth = load_json(truth);
     assert_eq!(rec.message_count, truth["message_count"].as_u64().unwrap(), "{}", file.display());
     assert_eq!(rec.start_time, truth["start_time"].as_i64());
@@ -34,9 +35,13 @@ fn check_with(file: &Path, truth: &Path, jobs: usize) {
         assert_eq!(info.type_name, t["message_type"].as_str().unwrap());
         assert_eq!(info.message_encoding, t["message_encoding"].as_str().unwrap());
         if let Some(id) = t.get("channel_id") {
-            assert_eq!(info.channels.iter().map(|c| c.id as u64).collect::<Vec<_>>(), vec![id.as_u64().unwrap()]);
+            assert_eq!(
+                info.channels.iter().map(|c| c.id as u64).collect::<Vec<_>>(),
+                vec![id.as_u64().unwrap()]
+            );
         }
-        let n = compare_topic(&table_of(&out, topic), t, None).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        let n = compare_topic(&table_of(&out, topic), t, None)
+            .unwrap_or_else(|e| panic!("{}: {e}", file.display()));
         assert_eq!(n as u64, t["message_count"].as_u64().unwrap());
     }
 }
@@ -67,7 +72,10 @@ fn ros2_unindexed() {
 
 #[test]
 fn rosbag2_mcap_storage() {
-    check(&fixtures().join("ros2/push_mcap/push_mcap.mcap"), &fixtures().join("ros2/push_mcap.truth.json"));
+    check(
+        &fixtures().join("ros2/push_mcap/push_mcap.mcap"),
+        &fixtures().join("ros2/push_mcap.truth.json"),
+    );
 }
 
 #[test]
@@ -77,6 +85,10 @@ fn one_job_and_many_give_the_same_tables() {
     ingest(&[f.clone()], &dir.path().join("one"), &options(1), &mut |_, _| {}).unwrap();
     ingest(&[f], &dir.path().join("four"), &options(4), &mut |_, _| {}).unwrap();
     for topic in ["/xServTopic", "/camera/color/image_raw", "/episode"] {
-        assert_eq!(table_of(&dir.path().join("one"), topic), table_of(&dir.path().join("four"), topic), "{topic}");
+        assert_eq!(
+            table_of(&dir.path().join("one"), topic),
+            table_of(&dir.path().join("four"), topic),
+            "{topic}"
+        );
     }
 }

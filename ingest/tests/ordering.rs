@@ -21,24 +21,45 @@ fn tables_are_in_log_time_order_whatever_the_chunk_order() {
     // Messages i and i+1 (i even) share a time; file order runs from the latest time to the first.
     let time = |i: u32| 1_000_000 + u64::from((n - 1 - i) / 2) * 1_000;
     {
-        let mut w = mcap::WriteOptions::new().compression(None).chunk_size(Some(1)).create(std::io::BufWriter::new(std::fs::File::create(&file).unwrap())).unwrap();
+        let mut w = mcap::WriteOptions::new()
+            .compression(None)
+            .chunk_size(Some(1))
+            .create(std::io::BufWriter::new(std::fs::File::create(&file).unwrap()))
+            .unwrap();
         let schema = w.add_schema("pkg.Sample", "protobuf", b"").unwrap();
         let channel = w.add_channel(schema, "/samples", "protobuf", &BTreeMap::new()).unwrap();
         for i in 0..n {
-            let header = mcap::records::MessageHeader { channel_id: channel, sequence: i, log_time: time(i), publish_time: time(i) };
+            let header = mcap::records::MessageHeader {
+                channel_id: channel,
+                sequence: i,
+                log_time: time(i),
+                publish_time: time(i),
+            };
             w.write_to_known_channel(&header, &i.to_le_bytes()).unwrap();
         }
         w.finish().unwrap();
     }
     let out = dir.path().join("out");
-    let rec = ingest(&[file], &out, &IngestOptions { topics: None, recover: false, jobs: 2, msg_path: None }, &mut |_, _| {}).unwrap();
+    let rec = ingest(
+        &[file],
+        &out,
+        &IngestOptions { topics: None, recover: false, jobs: 2, msg_path: None },
+        &mut |_, _| {},
+    )
+    .unwrap();
     let table = &rec.tables[0];
-    assert!(table.merged_runs > 64, "rows arrived across batches out of order: {} runs", table.merged_runs);
+    assert!(
+        table.merged_runs > 64,
+        "rows arrived across batches out of order: {} runs",
+        table.merged_runs
+    );
     let batch = read_table(&out.join(&table.file));
     let times = batch.column_by_name("log_time").unwrap().as_primitive::<TimestampNanosecondType>();
     assert_eq!(times.len(), n as usize);
     let data = batch.column_by_name("data").unwrap().as_binary::<i32>();
-    let got: Vec<(i64, u32)> = (0..batch.num_rows()).map(|r| (times.value(r), u32::from_le_bytes(data.value(r).try_into().unwrap()))).collect();
+    let got: Vec<(i64, u32)> = (0..batch.num_rows())
+        .map(|r| (times.value(r), u32::from_le_bytes(data.value(r).try_into().unwrap())))
+        .collect();
     let mut want: Vec<(i64, u32)> = (0..n).map(|i| (time(i) as i64, i)).collect();
     // By time; for equal times, the order of the file.
     want.sort_by_key(|&(t, i)| (t, i));
@@ -57,20 +78,35 @@ fn tables_are_made_in_the_order_the_file_defines_them() {
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("defined.mcap");
         {
-            let mut w = mcap::WriteOptions::new().compression(None).chunk_size(Some(1)).create(std::io::BufWriter::new(std::fs::File::create(&file).unwrap())).unwrap();
+            let mut w = mcap::WriteOptions::new()
+                .compression(None)
+                .chunk_size(Some(1))
+                .create(std::io::BufWriter::new(std::fs::File::create(&file).unwrap()))
+                .unwrap();
             let schema = w.add_schema("pkg.Sample", "protobuf", b"").unwrap();
             for (id, topic) in [(3, "/c"), (1, "/a"), (2, "/b")] {
                 w.add_channel_with_id(id, schema, topic, "protobuf", &BTreeMap::new()).unwrap();
             }
             for i in 0..messages {
-                let header = mcap::records::MessageHeader { channel_id: [3, 1, 2][i as usize % 3], sequence: i, log_time: u64::from(i), publish_time: u64::from(i) };
+                let header = mcap::records::MessageHeader {
+                    channel_id: [3, 1, 2][i as usize % 3],
+                    sequence: i,
+                    log_time: u64::from(i),
+                    publish_time: u64::from(i),
+                };
                 w.write_to_known_channel(&header, &i.to_le_bytes()).unwrap();
             }
             w.finish().unwrap();
         }
         for jobs in [1, 2] {
             let out = dir.path().join(format!("out{jobs}"));
-            let rec = ingest(&[file.clone()], &out, &IngestOptions { topics: None, recover: false, jobs, msg_path: None }, &mut |_, _| {}).unwrap();
+            let rec = ingest(
+                &[file.clone()],
+                &out,
+                &IngestOptions { topics: None, recover: false, jobs, msg_path: None },
+                &mut |_, _| {},
+            )
+            .unwrap();
             let topics: Vec<&str> = rec.tables.iter().map(|t| t.topic.as_str()).collect();
             assert_eq!(topics, ["/c", "/a", "/b"], "{messages} messages, {jobs} workers");
         }

@@ -40,7 +40,11 @@ fn column(ds: &Dataset, ep: u64, column: &str) -> Vec<f64> {
 
 fn python() -> PathBuf {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/python");
-    assert!(p.exists(), "{} is missing: run `make setup` (the README's test command does)", p.display());
+    assert!(
+        p.exists(),
+        "{} is missing: run `make setup` (the README's test command does)",
+        p.display()
+    );
     p
 }
 
@@ -66,7 +70,12 @@ fn compressed_npz_episodes_match_numpy() {
     let compressed = dir.path().join("hand_compressed.npz");
     let script = "import sys, numpy as np\nwith np.load(sys.argv[1]) as z:\n    np.savez_compressed(sys.argv[2], **dict(z))\n\
         import zipfile\nassert all(i.compress_type == zipfile.ZIP_DEFLATED for i in zipfile.ZipFile(sys.argv[2]).infolist())\n";
-    run_python(&["-c", script, fixtures().join("sim/hand_episodes.npz").to_str().unwrap(), compressed.to_str().unwrap()]);
+    run_python(&[
+        "-c",
+        script,
+        fixtures().join("sim/hand_episodes.npz").to_str().unwrap(),
+        compressed.to_str().unwrap(),
+    ]);
     check_hand_log(&compressed);
 }
 
@@ -74,7 +83,12 @@ fn compressed_npz_episodes_match_numpy() {
 fn check_hand_log(src: &Path) {
     let truth = load_json(&fixtures().join("sim/hand_episodes.npz.truth.json"));
     let dir = tempfile::tempdir().unwrap();
-    let imported = import(src, &dir.path().join("ds"), &SimOptions { task: Some("push ball".into()), ..opts() }).unwrap();
+    let imported = import(
+        src,
+        &dir.path().join("ds"),
+        &SimOptions { task: Some("push ball".into()), ..opts() },
+    )
+    .unwrap();
     assert_eq!(imported.fps, 100, "MuJoCo env dt 0.01 s");
     assert!(!imported.final_observation, "the log holds the state after each step, no extra row");
     let ds = Dataset::open(&dir.path().join("ds")).unwrap();
@@ -82,7 +96,8 @@ fn check_hand_log(src: &Path) {
     assert_eq!(imported.written.episodes as usize, episodes.len());
     for (e, ep) in episodes.iter().enumerate() {
         assert_eq!(ds.episodes[e].length, ep["steps"].as_u64().unwrap());
-        let (done, trunc) = (column(&ds, e as u64, "next.done"), column(&ds, e as u64, "next.truncated"));
+        let (done, trunc) =
+            (column(&ds, e as u64, "next.done"), column(&ds, e as u64, "next.truncated"));
         assert_eq!(*done.last().unwrap() == 1.0, ep["terminated"].as_bool().unwrap());
         assert_eq!(*trunc.last().unwrap() == 1.0, ep["truncated"].as_bool().unwrap());
         assert_eq!(trunc.iter().sum::<f64>(), 1.0, "only the last frame is truncated");
@@ -98,13 +113,24 @@ fn check_hand_log(src: &Path) {
         assert_eq!(values.len(), shape.iter().product::<usize>(), "{key}");
         let sum: f64 = values.iter().sum();
         let want_sum = want["sum"].as_f64().unwrap();
-        assert!((sum - want_sum).abs() <= 1e-9 * want_sum.abs().max(1.0), "{key}: sum {sum} vs {want_sum}");
+        assert!(
+            (sum - want_sum).abs() <= 1e-9 * want_sum.abs().max(1.0),
+            "{key}: sum {sum} vs {want_sum}"
+        );
         let (first, last) = (flat(&want["first"]), flat(&want["last"]));
         let w = first.len();
         assert_eq!(&values[..w], first.as_slice(), "{key} first row");
         assert_eq!(&values[values.len() - w..], last.as_slice(), "{key} last row");
-        assert_eq!(values.iter().copied().fold(f64::INFINITY, f64::min), want["min"].as_f64().unwrap(), "{key} min");
-        assert_eq!(values.iter().copied().fold(f64::NEG_INFINITY, f64::max), want["max"].as_f64().unwrap(), "{key} max");
+        assert_eq!(
+            values.iter().copied().fold(f64::INFINITY, f64::min),
+            want["min"].as_f64().unwrap(),
+            "{key} min"
+        );
+        assert_eq!(
+            values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            want["max"].as_f64().unwrap(),
+            "{key} max"
+        );
     }
 }
 
@@ -113,7 +139,8 @@ fn minari_hdf5_fixture_matches_minari() {
     let truth = load_json(&fixtures().join("sim/minari.truth.json"));
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("ds");
-    let imported = import(&fixtures().join("sim/minari/handsim/three-finger-push-v0"), &out, &opts()).unwrap();
+    let imported =
+        import(&fixtures().join("sim/minari/handsim/three-finger-push-v0"), &out, &opts()).unwrap();
     assert_eq!(imported.format, "minari-hdf5");
     assert!(imported.final_observation);
     assert_eq!(imported.fps, 100, "from infos/sim_time");
@@ -125,7 +152,11 @@ fn minari_hdf5_fixture_matches_minari() {
     for (e, ep) in truth["episodes"].as_array().unwrap().iter().enumerate() {
         let e = e as u64;
         let steps = ep["actions"]["shape"][0].as_u64().unwrap() as usize;
-        assert_eq!(ds.episodes[e as usize].length as usize, steps + 1, "N steps and the final observation");
+        assert_eq!(
+            ds.episodes[e as usize].length as usize,
+            steps + 1,
+            "N steps and the final observation"
+        );
         for (key, col, rows) in [
             ("observations", "observation.state", steps + 1),
             ("actions", "action", steps),
@@ -141,20 +172,34 @@ fn minari_hdf5_fixture_matches_minari() {
             assert_eq!(v.len(), shape.iter().product::<usize>(), "{key}");
             let sum: f64 = v.iter().sum();
             let want_sum = want["sum"].as_f64().unwrap();
-            assert!((sum - want_sum).abs() <= 1e-9 * want_sum.abs().max(1.0), "episode {e} {key}: {sum} vs {want_sum}");
+            assert!(
+                (sum - want_sum).abs() <= 1e-9 * want_sum.abs().max(1.0),
+                "episode {e} {key}: {sum} vs {want_sum}"
+            );
             let abs: f64 = v.iter().map(|x| x.abs()).sum();
             assert!((abs - want["abs_sum"].as_f64().unwrap()).abs() <= 1e-9 * abs.max(1.0));
             assert_eq!(&v[..w], flat(&want["first"]).as_slice(), "episode {e} {key} first");
             assert_eq!(&v[v.len() - w..], flat(&want["last"]).as_slice(), "episode {e} {key} last");
-            assert_eq!(v.iter().copied().fold(f64::INFINITY, f64::min), want["min"].as_f64().unwrap());
-            assert_eq!(v.iter().copied().fold(f64::NEG_INFINITY, f64::max), want["max"].as_f64().unwrap());
+            assert_eq!(
+                v.iter().copied().fold(f64::INFINITY, f64::min),
+                want["min"].as_f64().unwrap()
+            );
+            assert_eq!(
+                v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                want["max"].as_f64().unwrap()
+            );
             if rows == steps {
-                assert!(values[rows * w..].iter().all(|&x| x == 0.0), "the final frame's {key} is zero padding");
+                assert!(
+                    values[rows * w..].iter().all(|&x| x == 0.0),
+                    "the final frame's {key} is zero padding"
+                );
             }
         }
         let t = column(&ds, e, "info.sim_time");
         assert_eq!(t.len(), steps + 1);
-        assert!((t.iter().sum::<f64>() - ep["infos"]["sim_time"]["sum"].as_f64().unwrap()).abs() < 1e-9);
+        assert!(
+            (t.iter().sum::<f64>() - ep["infos"]["sim_time"]["sum"].as_f64().unwrap()).abs() < 1e-9
+        );
         assert_eq!(t[steps], ep["infos"]["sim_time"]["last"].as_f64().unwrap());
         let fin = column(&ds, e, "final_observation");
         assert_eq!(fin.iter().sum::<f64>(), 1.0);
@@ -182,11 +227,16 @@ fn minari_hdf5_fixture_matches_minari() {
 fn minari_backends_and_numpy_layouts_match_their_writers() {
     let dir = tempfile::tempdir().unwrap();
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    run_python(&[root.join("tests/python/write_sim_variants.py").to_str().unwrap(), dir.path().to_str().unwrap()]);
+    run_python(&[
+        root.join("tests/python/write_sim_variants.py").to_str().unwrap(),
+        dir.path().to_str().unwrap(),
+    ]);
     let truth = load_json(&dir.path().join("truth.json"));
     for backend in ["hdf5", "arrow"] {
         let out = dir.path().join(format!("ds-{backend}"));
-        let imported = import(&dir.path().join(format!("minari/test/dict-{backend}-v0")), &out, &opts()).unwrap();
+        let imported =
+            import(&dir.path().join(format!("minari/test/dict-{backend}-v0")), &out, &opts())
+                .unwrap();
         assert_eq!(imported.format, format!("minari-{backend}"));
         let ds = Dataset::open(&out).unwrap();
         let episodes = truth[format!("dict-{backend}")].as_array().unwrap();
@@ -199,12 +249,20 @@ fn minari_backends_and_numpy_layouts_match_their_writers() {
             for (col, values) in want.as_object().unwrap() {
                 let expected = flat(values);
                 let got = column(&ds, e as u64, col);
-                assert_eq!(&got[..expected.len()], expected.as_slice(), "{backend} episode {e} {col}");
+                assert_eq!(
+                    &got[..expected.len()],
+                    expected.as_slice(),
+                    "{backend} episode {e} {col}"
+                );
             }
         }
-        assert_eq!(ds.info.feature("observation.touch.1").unwrap().dtype, taxel_datasets::Dtype::Int64);
+        assert_eq!(
+            ds.info.feature("observation.touch.1").unwrap().dtype,
+            taxel_datasets::Dtype::Int64
+        );
         assert_eq!(ds.info.feature("info.contact.force").unwrap().shape, vec![4]);
-        let space = &load_json(&out.join("meta/taxel.json"))["source"]["minari"]["observation_space"];
+        let space =
+            &load_json(&out.join("meta/taxel.json"))["source"]["minari"]["observation_space"];
         assert_eq!(space["subspaces"]["touch"]["type"], "Tuple");
     }
 
@@ -212,13 +270,19 @@ fn minari_backends_and_numpy_layouts_match_their_writers() {
     let map = dir.path().join("axis.toml");
     std::fs::write(&map, "layout = \"episode-axis\"\nlengths = \"lengths\"\nfps = 20\n[columns]\nobs = \"observation.state\"\nact = \"action\"\nrew = \"next.reward\"\n").unwrap();
     let out = dir.path().join("ds-axis");
-    let imported = import(&dir.path().join("axis.npz"), &out, &SimOptions { map: Some(map), ..opts() }).unwrap();
+    let imported =
+        import(&dir.path().join("axis.npz"), &out, &SimOptions { map: Some(map), ..opts() })
+            .unwrap();
     assert_eq!((imported.fps, imported.final_observation), (20, true));
     let ds = Dataset::open(&out).unwrap();
     for (e, want) in truth["axis"].as_array().unwrap().iter().enumerate() {
         for (col, values) in want.as_object().unwrap() {
             let expected = flat(values);
-            assert_eq!(&column(&ds, e as u64, col)[..expected.len()], expected.as_slice(), "axis episode {e} {col}");
+            assert_eq!(
+                &column(&ds, e as u64, col)[..expected.len()],
+                expected.as_slice(),
+                "axis episode {e} {col}"
+            );
         }
         assert_eq!(ds.episodes[e].length as usize, want["action"].as_array().unwrap().len() + 1);
     }
@@ -250,7 +314,9 @@ fn minari_backends_and_numpy_layouts_match_their_writers() {
     import(&dir.path().join("npy"), &out, &opts()).unwrap();
     let ds = Dataset::open(&out).unwrap();
     for (e, want) in truth["npy"].as_array().unwrap().iter().enumerate() {
-        for (name, col) in [("qpos", "observation.qpos"), ("ctrl", "action"), ("reward", "next.reward")] {
+        for (name, col) in
+            [("qpos", "observation.qpos"), ("ctrl", "action"), ("reward", "next.reward")]
+        {
             assert_eq!(column(&ds, e as u64, col), flat(&want[name]), "npy episode {e} {name}");
         }
     }
@@ -262,15 +328,26 @@ fn write_d4rl(path: &Path, rows: usize, skip: &[&str], short: Option<&str>) {
     let n = |name: &str| if short == Some(name) { rows - 1 } else { rows };
     let obs: Vec<f32> = (0..n("observations") * 3).map(|i| i as f32 * 0.5).collect();
     if !skip.contains(&"observations") {
-        f.new_dataset_builder().with_data(&ndarray::Array2::from_shape_vec((n("observations"), 3), obs.clone()).unwrap()).create("observations").unwrap();
+        f.new_dataset_builder()
+            .with_data(
+                &ndarray::Array2::from_shape_vec((n("observations"), 3), obs.clone()).unwrap(),
+            )
+            .create("observations")
+            .unwrap();
     }
     if !skip.contains(&"next_observations") {
         let next: Vec<f32> = (0..rows * 3).map(|i| (i + 3) as f32 * 0.5).collect();
-        f.new_dataset_builder().with_data(&ndarray::Array2::from_shape_vec((rows, 3), next).unwrap()).create("next_observations").unwrap();
+        f.new_dataset_builder()
+            .with_data(&ndarray::Array2::from_shape_vec((rows, 3), next).unwrap())
+            .create("next_observations")
+            .unwrap();
     }
     if !skip.contains(&"actions") {
         let a: Vec<f32> = (0..n("actions") * 2).map(|i| -(i as f32)).collect();
-        f.new_dataset_builder().with_data(&ndarray::Array2::from_shape_vec((n("actions"), 2), a).unwrap()).create("actions").unwrap();
+        f.new_dataset_builder()
+            .with_data(&ndarray::Array2::from_shape_vec((n("actions"), 2), a).unwrap())
+            .create("actions")
+            .unwrap();
     }
     let rewards: Vec<f64> = (0..n("rewards")).map(|i| i as f64 * 10.0).collect();
     f.new_dataset_builder().with_data(&rewards).create("rewards").unwrap();
@@ -296,7 +373,11 @@ fn d4rl_file_is_cut_at_terminals_and_timeouts() {
     let out = dir.path().join("ds");
     let imported = import(&file, &out, &opts()).unwrap();
     assert_eq!(imported.format, "d4rl-hdf5");
-    assert_eq!(imported.steps, vec![4, 4, 2], "ends after row 3 (terminal), row 7 (timeout), and the file's end");
+    assert_eq!(
+        imported.steps,
+        vec![4, 4, 2],
+        "ends after row 3 (terminal), row 7 (timeout), and the file's end"
+    );
     assert_eq!((imported.terminated, imported.truncated), (1, 2));
     assert!(imported.final_observation, "next_observations gives the final observation");
     let ds = Dataset::open(&out).unwrap();
@@ -305,15 +386,25 @@ fn d4rl_file_is_cut_at_terminals_and_timeouts() {
     for (e, steps) in [4usize, 4, 2].into_iter().enumerate() {
         let e = e as u64;
         let obs = column(&ds, e, "observation.state");
-        let want: Vec<f64> = (from * 3..(from + steps) * 3).map(|i| i as f64 * 0.5).chain((0..3).map(|j| ((from + steps - 1) * 3 + j + 3) as f64 * 0.5)).collect();
+        let want: Vec<f64> = (from * 3..(from + steps) * 3)
+            .map(|i| i as f64 * 0.5)
+            .chain((0..3).map(|j| ((from + steps - 1) * 3 + j + 3) as f64 * 0.5))
+            .collect();
         assert_eq!(obs, want, "episode {e}: its rows, then next_observations of its last row");
         let act = column(&ds, e, "action");
-        let want: Vec<f64> = (from * 2..(from + steps) * 2).map(|i| -(i as f64)).chain([0.0, 0.0]).collect();
+        let want: Vec<f64> =
+            (from * 2..(from + steps) * 2).map(|i| -(i as f64)).chain([0.0, 0.0]).collect();
         assert_eq!(act, want);
         let rew = column(&ds, e, "next.reward");
-        assert_eq!(rew[..steps], (from..from + steps).map(|i| i as f64 * 10.0).collect::<Vec<_>>()[..]);
+        assert_eq!(
+            rew[..steps],
+            (from..from + steps).map(|i| i as f64 * 10.0).collect::<Vec<_>>()[..]
+        );
         let q = column(&ds, e, "info.qpos");
-        assert_eq!(q[..steps], (from..from + steps).map(|i| i as f64 + 0.25).collect::<Vec<_>>()[..]);
+        assert_eq!(
+            q[..steps],
+            (from..from + steps).map(|i| i as f64 + 0.25).collect::<Vec<_>>()[..]
+        );
         from += steps;
     }
     assert_eq!(column(&ds, 0, "next.done"), vec![0., 0., 0., 1., 0.]);
@@ -323,7 +414,11 @@ fn d4rl_file_is_cut_at_terminals_and_timeouts() {
     let tr = Transitions::load(&ds, &["observation.state"], "action").unwrap();
     assert_eq!(tr.len(), 10);
     let k = tr.starts.iter().position(|&s| s == 3).unwrap();
-    assert_eq!((tr.next[k], tr.done[3]), (4, true), "the terminal step's successor is its final observation");
+    assert_eq!(
+        (tr.next[k], tr.done[3]),
+        (4, true),
+        "the terminal step's successor is its final observation"
+    );
 }
 
 fn refused(src: &Path, out: &Path, map: Option<PathBuf>, want: &[&str]) {
@@ -332,7 +427,11 @@ fn refused(src: &Path, out: &Path, map: Option<PathBuf>, want: &[&str]) {
         assert!(err.contains(w), "{err:?} should name {w:?}");
     }
     assert!(!out.exists(), "nothing written for {}", src.display());
-    let partial: Vec<_> = std::fs::read_dir(out.parent().unwrap()).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().contains("partial")).collect();
+    let partial: Vec<_> = std::fs::read_dir(out.parent().unwrap())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains("partial"))
+        .collect();
     assert!(partial.is_empty(), "no partial output left");
 }
 
@@ -356,13 +455,20 @@ fn bad_simulator_logs_are_refused_naming_file_and_array() {
     {
         let f = hdf5::File::append(&mixed).unwrap();
         let next: Vec<f64> = (0..30).map(|i| i as f64).collect();
-        f.new_dataset_builder().with_data(&ndarray::Array2::from_shape_vec((10, 3), next).unwrap()).create("next_observations").unwrap();
+        f.new_dataset_builder()
+            .with_data(&ndarray::Array2::from_shape_vec((10, 3), next).unwrap())
+            .create("next_observations")
+            .unwrap();
         f.close().unwrap();
     }
     refused(&mixed, &out, None, &["mixed.hdf5", "next_observations", "Float64"]);
 
     let not_hdf5 = d.join("random.hdf5");
-    std::fs::write(&not_hdf5, (0..4096u32).map(|i| (i.wrapping_mul(2654435761) >> 13) as u8).collect::<Vec<_>>()).unwrap();
+    std::fs::write(
+        &not_hdf5,
+        (0..4096u32).map(|i| (i.wrapping_mul(2654435761) >> 13) as u8).collect::<Vec<_>>(),
+    )
+    .unwrap();
     refused(&not_hdf5, &out, None, &["random.hdf5", "an HDF5 file"]);
 
     // Minari: an unknown space type, and one episode whose observations lack the N+1-th row.
@@ -378,18 +484,36 @@ fn bad_simulator_logs_are_refused_naming_file_and_array() {
     let text = copy("text-space");
     let meta = text.join("data/metadata.json");
     let mut m: Value = serde_json::from_str(&std::fs::read_to_string(&meta).unwrap()).unwrap();
-    m["observation_space"] = Value::String(r#"{"type": "Dict", "subspaces": {"note": {"type": "Text", "max_length": 8}}}"#.into());
+    m["observation_space"] = Value::String(
+        r#"{"type": "Dict", "subspaces": {"note": {"type": "Text", "max_length": 8}}}"#.into(),
+    );
     std::fs::write(&meta, m.to_string()).unwrap();
-    refused(&text, &out, None, &["metadata.json", "observation_space.note", "unknown space type \"Text\""]);
+    refused(
+        &text,
+        &out,
+        None,
+        &["metadata.json", "observation_space.note", "unknown space type \"Text\""],
+    );
 
     let lengths = copy("lengths");
     let h5 = lengths.join("data/main_data.hdf5");
     run_python(&["-c", &format!("import h5py\nf = h5py.File({:?}, 'r+')\no = f['episode_1/observations'][:-1]\ndel f['episode_1/observations']\nf['episode_1/observations'] = o", h5.display().to_string())]);
-    refused(&lengths, &out, None, &["main_data.hdf5", "episode_1/observations", "500 observations for 500 actions"]);
+    refused(
+        &lengths,
+        &out,
+        None,
+        &["main_data.hdf5", "episode_1/observations", "500 observations for 500 actions"],
+    );
 
     let no_rewards = copy("no-rewards");
     let h5 = no_rewards.join("data/main_data.hdf5");
-    run_python(&["-c", &format!("import h5py\nf = h5py.File({:?}, 'r+')\ndel f['episode_2/rewards']", h5.display().to_string())]);
+    run_python(&[
+        "-c",
+        &format!(
+            "import h5py\nf = h5py.File({:?}, 'r+')\ndel f['episode_2/rewards']",
+            h5.display().to_string()
+        ),
+    ]);
     refused(&no_rewards, &out, None, &["main_data.hdf5", "episode_2/rewards", "missing"]);
 
     // NumPy: mismatched lengths within an episode, and a map that names an absent cut array.

@@ -46,12 +46,19 @@ impl Algorithm {
 impl std::str::FromStr for Algorithm {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self, Error> {
-        [Self::Dqn, Self::Sac, Self::Cql, Self::Iql, Self::Td3bc, Self::Rbfq, Self::Bc].into_iter().find(|a| a.name() == s).ok_or_else(|| Error::UnknownLearner { name: s.to_owned() })
+        [Self::Dqn, Self::Sac, Self::Cql, Self::Iql, Self::Td3bc, Self::Rbfq, Self::Bc]
+            .into_iter()
+            .find(|a| a.name() == s)
+            .ok_or_else(|| Error::UnknownLearner { name: s.to_owned() })
     }
 }
 
 /// The learner `config` asks for, for the actions of `data`, initialised from `config.seed`.
-pub fn build(config: &TrainConfig, data: &OfflineData, device: Device) -> Result<Box<dyn Learner>, Error> {
+pub fn build(
+    config: &TrainConfig,
+    data: &OfflineData,
+    device: Device,
+) -> Result<Box<dyn Learner>, Error> {
     let c = config;
     c.check()?;
     let _init = taxel_torch::seeded(c.seed);
@@ -70,10 +77,34 @@ pub fn build(config: &TrainConfig, data: &OfflineData, device: Device) -> Result
             }
             Box::new(Sac::new(data.obs_dim, low.len(), &c.hidden, c.lr, c.gamma, s, device))
         }
-        (Algorithm::Iql, ActionKind::Continuous { low, .. }) => Box::new(Iql::new(data.obs_dim, low.len(), &c.hidden, c.lr, c.gamma, c.steps, c.iql.clone(), device)),
-        (Algorithm::Td3bc, ActionKind::Continuous { low, .. }) => Box::new(Td3Bc::new(data.obs_dim, low.len(), &c.hidden, c.lr, c.gamma, c.td3bc.clone(), device)),
-        (Algorithm::Rbfq, ActionKind::Discrete { heads }) if heads.len() == 1 => Box::new(RbfQ::new(data, heads[0], c.gamma, c.rbfq.clone(), c.seed, device)),
+        (Algorithm::Iql, ActionKind::Continuous { low, .. }) => Box::new(Iql::new(
+            data.obs_dim,
+            low.len(),
+            &c.hidden,
+            c.lr,
+            c.gamma,
+            c.steps,
+            c.iql.clone(),
+            device,
+        )),
+        (Algorithm::Td3bc, ActionKind::Continuous { low, .. }) => Box::new(Td3Bc::new(
+            data.obs_dim,
+            low.len(),
+            &c.hidden,
+            c.lr,
+            c.gamma,
+            c.td3bc.clone(),
+            device,
+        )),
+        (Algorithm::Rbfq, ActionKind::Discrete { heads }) if heads.len() == 1 => {
+            Box::new(RbfQ::new(data, heads[0], c.gamma, c.rbfq.clone(), c.seed, device))
+        }
         (Algorithm::Bc, a) => Box::new(Bc::new(data.obs_dim, a, &c.hidden, c.lr, device)),
-        (alg, a) => return Err(Error::Unsupported { algorithm: alg.name().to_owned(), actions: a.describe() }),
+        (alg, a) => {
+            return Err(Error::Unsupported {
+                algorithm: alg.name().to_owned(),
+                actions: a.describe(),
+            })
+        }
     })
 }

@@ -21,17 +21,29 @@ pub struct Bc {
 }
 
 impl Bc {
-    pub fn new(obs_dim: usize, action: &ActionKind, hidden: &[i64], lr: f64, device: Device) -> Self {
+    pub fn new(
+        obs_dim: usize,
+        action: &ActionKind,
+        hidden: &[i64],
+        lr: f64,
+        device: Device,
+    ) -> Self {
         let vs = VarStore::new(device);
         let (mut discrete, mut spec, mut continuous) = (None, None, None);
         match action {
             ActionKind::Discrete { heads } => {
-                let s = QSpec { obs_dim: obs_dim as i64, hidden: hidden.to_vec(), heads: heads.iter().map(|&n| n as i64).collect(), dueling: false };
+                let s = QSpec {
+                    obs_dim: obs_dim as i64,
+                    hidden: hidden.to_vec(),
+                    heads: heads.iter().map(|&n| n as i64).collect(),
+                    dueling: false,
+                };
                 discrete = Some(QNet::new(&vs.root(), &s));
                 spec = Some(s);
             }
             ActionKind::Continuous { low, .. } => {
-                continuous = Some(TanhActor::new(&vs.root(), obs_dim as i64, hidden, low.len() as i64));
+                continuous =
+                    Some(TanhActor::new(&vs.root(), obs_dim as i64, hidden, low.len() as i64));
             }
         }
         let opt = Adam::new(&vs, lr);
@@ -40,7 +52,12 @@ impl Bc {
 }
 
 impl Learner for Bc {
-    fn update(&mut self, b: &TensorBatch, _rng: &mut ChaCha8Rng, _step: u64) -> Vec<(&'static str, f64)> {
+    fn update(
+        &mut self,
+        b: &TensorBatch,
+        _rng: &mut ChaCha8Rng,
+        _step: u64,
+    ) -> Vec<(&'static str, f64)> {
         let (loss, agreement) = match (&self.discrete, &self.continuous) {
             (Some(q), _) => {
                 let a = b.action.to_kind(Kind::Int64);
@@ -50,7 +67,12 @@ impl Learner for Bc {
                 for (h, l) in logits.iter().enumerate() {
                     let target = a.narrow(1, h as i64, 1).squeeze_dim(1);
                     loss += l.cross_entropy_for_logits(&target);
-                    agree += scalar(&l.argmax(1, false).eq_tensor(&target).to_kind(Kind::Float).mean(Kind::Float));
+                    agree += scalar(
+                        &l.argmax(1, false)
+                            .eq_tensor(&target)
+                            .to_kind(Kind::Float)
+                            .mean(Kind::Float),
+                    );
                 }
                 (loss, agree / logits.len() as f64)
             }
@@ -69,7 +91,11 @@ impl Learner for Bc {
 
     fn act(&self, obs: &Tensor) -> Tensor {
         tch::no_grad(|| match (&self.discrete, &self.continuous) {
-            (Some(q), _) => Tensor::cat(&q.forward(obs).iter().map(|l| l.argmax(1, true)).collect::<Vec<_>>(), 1).to_kind(Kind::Float),
+            (Some(q), _) => Tensor::cat(
+                &q.forward(obs).iter().map(|l| l.argmax(1, true)).collect::<Vec<_>>(),
+                1,
+            )
+            .to_kind(Kind::Float),
             (None, Some(actor)) => actor.forward(obs),
             _ => unreachable!("one of the two heads exists"),
         })

@@ -67,33 +67,68 @@ impl EpisodeWriter {
         };
         let mut features = IndexMap::new();
         for part in observation_space.parts() {
-            features.insert(format!("observation.{}", part.name), Feature::new(Dtype::Float32, vec![part.width]));
+            features.insert(
+                format!("observation.{}", part.name),
+                Feature::new(Dtype::Float32, vec![part.width]),
+            );
         }
         features.insert("action".to_owned(), Feature::new(action_dtype, vec![aw]));
         features.insert("next.reward".to_owned(), Feature::new(Dtype::Float32, vec![1]));
         for f in ["next.done", "next.truncated", FINAL_OBSERVATION] {
             features.insert(f.to_owned(), Feature::new(Dtype::Bool, vec![1]));
         }
-        let writer = DatasetWriter::create(out, DatasetSpec { fps: env.fps(), robot_type: None, features: features.clone(), record_sources: false })?;
-        Ok(Self { writer, features, observation_space, action_space, action_dtype, task: env.id().to_owned() })
+        let writer = DatasetWriter::create(
+            out,
+            DatasetSpec {
+                fps: env.fps(),
+                robot_type: None,
+                features: features.clone(),
+                record_sources: false,
+            },
+        )?;
+        Ok(Self {
+            writer,
+            features,
+            observation_space,
+            action_space,
+            action_dtype,
+            task: env.id().to_owned(),
+        })
     }
 
     pub fn write(&mut self, episode: EpisodeRecord) -> Result<(), Error> {
-        let batch = episode_batch(episode, &self.features, &self.observation_space, self.action_dtype, self.action_space.width())?;
+        let batch = episode_batch(
+            episode,
+            &self.features,
+            &self.observation_space,
+            self.action_dtype,
+            self.action_space.width(),
+        )?;
         self.writer.write_episode(&batch, FrameTasks::Same(&self.task), None)?;
         Ok(())
     }
 
     /// Records the spaces and `how` (the behaviour, options, returns) in the provenance.
     pub fn finish(mut self, key: &str, how: serde_json::Value) -> Result<Written, Error> {
-        self.writer.set_provenance("action_space", serde_json::to_value(&self.action_space).expect("serialisable"));
-        self.writer.set_provenance("observation_space", serde_json::to_value(&self.observation_space).expect("serialisable"));
+        self.writer.set_provenance(
+            "action_space",
+            serde_json::to_value(&self.action_space).expect("serialisable"),
+        );
+        self.writer.set_provenance(
+            "observation_space",
+            serde_json::to_value(&self.observation_space).expect("serialisable"),
+        );
         self.writer.set_provenance(key, how);
         Ok(self.writer.finish()?)
     }
 }
 
-pub fn collect(env: &mut dyn Env, behaviour: &mut dyn Policy, opts: &CollectOptions, out: &Path) -> Result<Collected, Error> {
+pub fn collect(
+    env: &mut dyn Env,
+    behaviour: &mut dyn Policy,
+    opts: &CollectOptions,
+    out: &Path,
+) -> Result<Collected, Error> {
     let space = env.action_space();
     let mut writer = EpisodeWriter::create(env, out)?;
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
@@ -101,13 +136,24 @@ pub fn collect(env: &mut dyn Env, behaviour: &mut dyn Policy, opts: &CollectOpti
     while done_steps < opts.steps {
         let mut obs = env.reset(episode_seed(opts.seed, returns.len() as u64));
         behaviour.reset();
-        let mut ep = EpisodeRecord { observations: obs.clone(), actions: Vec::new(), rewards: Vec::new(), terminated: Vec::new(), truncated: Vec::new() };
+        let mut ep = EpisodeRecord {
+            observations: obs.clone(),
+            actions: Vec::new(),
+            rewards: Vec::new(),
+            terminated: Vec::new(),
+            truncated: Vec::new(),
+        };
         let mut total = 0.0;
         loop {
-            let mut a = if rng.random::<f64>() < opts.epsilon { space.sample(&mut rng) } else { behaviour.act(&obs)? };
+            let mut a = if rng.random::<f64>() < opts.epsilon {
+                space.sample(&mut rng)
+            } else {
+                behaviour.act(&obs)?
+            };
             if let (ActionSpace::Box { low, high }, Action::Continuous(v)) = (&space, &mut a) {
                 for (i, x) in v.iter_mut().enumerate() {
-                    *x = (*x + opts.noise as f32 * normal_pair(&mut rng).0 as f32).clamp(low[i], high[i]);
+                    *x = (*x + opts.noise as f32 * normal_pair(&mut rng).0 as f32)
+                        .clamp(low[i], high[i]);
                 }
             }
             let s = env.step(&a)?;
@@ -134,7 +180,13 @@ pub fn collect(env: &mut dyn Env, behaviour: &mut dyn Policy, opts: &CollectOpti
 
 /// The frames of one episode: its N+1 observations split into their parts, the N steps padded
 /// with a zero action and reward on the final observation's frame.
-fn episode_batch(ep: EpisodeRecord, features: &IndexMap<String, Feature>, space: &taxel_env::ObservationSpace, action_dtype: Dtype, aw: usize) -> Result<RecordBatch, Error> {
+fn episode_batch(
+    ep: EpisodeRecord,
+    features: &IndexMap<String, Feature>,
+    space: &taxel_env::ObservationSpace,
+    action_dtype: Dtype,
+    aw: usize,
+) -> Result<RecordBatch, Error> {
     let n = ep.rewards.len();
     let pad = |mut v: Vec<f32>, w: usize| {
         v.extend(std::iter::repeat_n(0.0, w));
@@ -144,7 +196,11 @@ fn episode_batch(ep: EpisodeRecord, features: &IndexMap<String, Feature>, space:
     let mut cols: Vec<(String, ArrayRef)> = Vec::new();
     for part in space.parts() {
         let range = space.range(&part.name)?;
-        let values: Vec<f32> = ep.observations.chunks(width).flat_map(|row| row[range.clone()].iter().copied()).collect();
+        let values: Vec<f32> = ep
+            .observations
+            .chunks(width)
+            .flat_map(|row| row[range.clone()].iter().copied())
+            .collect();
         cols.push((format!("observation.{}", part.name), Arc::new(Float32Array::from(values))));
     }
     let actions = pad(ep.actions, aw);
@@ -152,11 +208,16 @@ fn episode_batch(ep: EpisodeRecord, features: &IndexMap<String, Feature>, space:
         Dtype::Int64 => Arc::new(Int64Array::from_iter_values(actions.iter().map(|&a| a as i64))),
         _ => Arc::new(Float32Array::from(actions)),
     };
-    let flag = |v: Vec<bool>| -> ArrayRef { Arc::new(v.into_iter().chain([false]).map(Some).collect::<BooleanArray>()) };
+    let flag = |v: Vec<bool>| -> ArrayRef {
+        Arc::new(v.into_iter().chain([false]).map(Some).collect::<BooleanArray>())
+    };
     cols.push(("action".into(), action_col));
     cols.push(("next.reward".into(), Arc::new(Float32Array::from(pad(ep.rewards, 1)))));
     cols.push(("next.done".into(), flag(ep.terminated)));
     cols.push(("next.truncated".into(), flag(ep.truncated)));
-    cols.push((FINAL_OBSERVATION.into(), Arc::new((0..=n).map(|t| Some(t == n)).collect::<BooleanArray>())));
+    cols.push((
+        FINAL_OBSERVATION.into(),
+        Arc::new((0..=n).map(|t| Some(t == n)).collect::<BooleanArray>()),
+    ));
     Ok(frames(features, cols)?)
 }

@@ -96,7 +96,11 @@ impl TrainConfig {
     }
 
     /// The config of `taxel train ALGORITHM [--config FILE] [overrides]`.
-    pub fn for_command(algorithm: &str, file: Option<&Path>, overrides: Overrides) -> Result<Self, Error> {
+    pub fn for_command(
+        algorithm: &str,
+        file: Option<&Path>,
+        overrides: Overrides,
+    ) -> Result<Self, Error> {
         let mut c = match file {
             Some(p) => Self::read(p)?,
             None => Self::default(),

@@ -68,7 +68,9 @@ impl ActionKind {
     /// The learner's view of an environment's action space.
     pub fn of_space(space: &ActionSpace) -> Self {
         match space {
-            ActionSpace::Box { low, high } => Self::Continuous { low: low.clone(), high: high.clone() },
+            ActionSpace::Box { low, high } => {
+                Self::Continuous { low: low.clone(), high: high.clone() }
+            }
             discrete => Self::Discrete { heads: discrete.factors().unwrap_or_default() },
         }
     }
@@ -77,7 +79,11 @@ impl ActionKind {
     pub fn to_env(&self, a: &[f32]) -> Vec<f32> {
         match self {
             Self::Discrete { .. } => a.to_vec(),
-            Self::Continuous { low, high } => a.iter().enumerate().map(|(i, &x)| low[i] + (x.clamp(-1.0, 1.0) + 1.0) / 2.0 * (high[i] - low[i])).collect(),
+            Self::Continuous { low, high } => a
+                .iter()
+                .enumerate()
+                .map(|(i, &x)| low[i] + (x.clamp(-1.0, 1.0) + 1.0) / 2.0 * (high[i] - low[i]))
+                .collect(),
         }
     }
 }
@@ -119,7 +125,13 @@ pub struct TensorBatch {
 impl OfflineData {
     /// Loads `ds`: `holdout` is the fraction of episodes kept out of training (seeded by `seed`);
     /// `action` overrides what the dataset says of its actions.
-    pub fn load(ds: &Dataset, columns: &Columns, action: Option<ActionKind>, holdout: f64, seed: u64) -> Result<Self, Error> {
+    pub fn load(
+        ds: &Dataset,
+        columns: &Columns,
+        action: Option<ActionKind>,
+        holdout: f64,
+        seed: u64,
+    ) -> Result<Self, Error> {
         let cols: Vec<&str> = columns.observation.iter().map(String::as_str).collect();
         let transitions = Transitions::load(ds, &cols, &columns.action)?;
         if transitions.is_empty() {
@@ -131,7 +143,11 @@ impl OfflineData {
             None => infer_action(ds, &columns.action, &transitions)?,
         };
         if action.width() != transitions.action.width {
-            return Err(Error::ActionWidth { column: columns.action.clone(), width: transitions.action.width, settings: action.width() });
+            return Err(Error::ActionWidth {
+                column: columns.action.clone(),
+                width: transitions.action.width,
+                settings: action.width(),
+            });
         }
         // Held-out episodes, drawn without replacement.
         let n_ep = ds.episodes.len();
@@ -149,11 +165,29 @@ impl OfflineData {
         }
         let (mut train, mut holdout_idx) = (Vec::new(), Vec::new());
         for (k, &s) in transitions.starts.iter().enumerate() {
-            if held[frame_episode[s as usize] as usize] { holdout_idx.push(k as u32) } else { train.push(k as u32) }
+            if held[frame_episode[s as usize] as usize] {
+                holdout_idx.push(k as u32)
+            } else {
+                train.push(k as u32)
+            }
         }
-        let holdout_initial = ds.episodes.iter().enumerate().filter(|(e, _)| held[*e]).map(|(_, ep)| ep.from as u32).collect();
+        let holdout_initial = ds
+            .episodes
+            .iter()
+            .enumerate()
+            .filter(|(e, _)| held[*e])
+            .map(|(_, ep)| ep.from as u32)
+            .collect();
         let obs_dim = transitions.obs.width;
-        Ok(Self { transitions, normalizer, action, train, holdout: holdout_idx, holdout_initial, obs_dim })
+        Ok(Self {
+            transitions,
+            normalizer,
+            action,
+            train,
+            holdout: holdout_idx,
+            holdout_initial,
+            obs_dim,
+        })
     }
 
     /// Normalised observations of `frames`, row-major.
@@ -161,7 +195,8 @@ impl OfflineData {
         let d = self.obs_dim;
         let mut buf = vec![0f32; frames.len() * d];
         for (i, &f) in frames.iter().enumerate() {
-            self.normalizer.apply(self.transitions.obs.row(f as usize), &mut buf[i * d..(i + 1) * d]);
+            self.normalizer
+                .apply(self.transitions.obs.row(f as usize), &mut buf[i * d..(i + 1) * d]);
         }
         Tensor::from_slice(&buf).view([frames.len() as i64, d as i64]).to_device(device)
     }
@@ -170,7 +205,8 @@ impl OfflineData {
     pub fn batch(&self, picks: &[u32], device: Device) -> TensorBatch {
         let t = &self.transitions;
         let (d, aw, b) = (self.obs_dim, t.action.width, picks.len());
-        let (mut obs, mut next, mut act) = (vec![0f32; b * d], vec![0f32; b * d], vec![0f32; b * aw]);
+        let (mut obs, mut next, mut act) =
+            (vec![0f32; b * d], vec![0f32; b * d], vec![0f32; b * aw]);
         let (mut rew, mut done) = (vec![0f32; b], vec![0f32; b]);
         for (i, &k) in picks.iter().enumerate() {
             let (s, n) = (t.starts[k as usize] as usize, t.next[k as usize] as usize);
@@ -180,13 +216,22 @@ impl OfflineData {
             rew[i] = t.reward[s];
             done[i] = if t.done[s] { 1.0 } else { 0.0 };
         }
-        let m = |v: &[f32], w: usize| Tensor::from_slice(v).view([b as i64, w as i64]).to_device(device);
-        TensorBatch { obs: m(&obs, d), action: m(&act, aw), reward: m(&rew, 1), next_obs: m(&next, d), done: m(&done, 1) }
+        let m = |v: &[f32], w: usize| {
+            Tensor::from_slice(v).view([b as i64, w as i64]).to_device(device)
+        };
+        TensorBatch {
+            obs: m(&obs, d),
+            action: m(&act, aw),
+            reward: m(&rew, 1),
+            next_obs: m(&next, d),
+            done: m(&done, 1),
+        }
     }
 
     /// A uniform minibatch (with replacement) of training transitions.
     pub fn sample(&self, rng: &mut ChaCha8Rng, size: usize, device: Device) -> TensorBatch {
-        let picks: Vec<u32> = (0..size).map(|_| self.train[rng.random_range(0..self.train.len())]).collect();
+        let picks: Vec<u32> =
+            (0..size).map(|_| self.train[rng.random_range(0..self.train.len())]).collect();
         self.batch(&picks, device)
     }
 }
@@ -196,15 +241,27 @@ fn normalizer(ds: &Dataset, cols: &[&str], width: usize) -> Result<Normalizer, E
     let (mut mean, mut std) = (Vec::with_capacity(width), Vec::with_capacity(width));
     for c in cols {
         let (column, range) = ds.column_part(c)?;
-        let s = stats.iter().find(|(n, _)| n == column).map(|(_, s)| s).ok_or_else(|| Error::NoStats { dataset: ds.root.clone(), column: column.to_owned() })?;
+        let s = stats.iter().find(|(n, _)| n == column).map(|(_, s)| s).ok_or_else(|| {
+            Error::NoStats { dataset: ds.root.clone(), column: column.to_owned() }
+        })?;
         let (m, sd) = (s.mean.get(range.clone()), s.std.get(range));
-        let (Some(m), Some(sd)) = (m, sd) else { return Err(Error::StatsWidth { dataset: ds.root.clone(), stats: s.mean.len(), frames: width }) };
+        let (Some(m), Some(sd)) = (m, sd) else {
+            return Err(Error::StatsWidth {
+                dataset: ds.root.clone(),
+                stats: s.mean.len(),
+                frames: width,
+            });
+        };
         mean.extend(m.iter().map(|&m| m as f32));
         // A constant feature is centred, not scaled.
         std.extend(sd.iter().map(|&v| if v > 1e-8 { v as f32 } else { 1.0 }));
     }
     if mean.len() != width {
-        return Err(Error::StatsWidth { dataset: ds.root.clone(), stats: mean.len(), frames: width });
+        return Err(Error::StatsWidth {
+            dataset: ds.root.clone(),
+            stats: mean.len(),
+            frames: width,
+        });
     }
     Ok(Normalizer { mean, std })
 }
@@ -214,20 +271,31 @@ fn normalizer(ds: &Dataset, cols: &[&str], width: usize) -> Result<Normalizer, E
 /// within the data's range.
 fn infer_action(ds: &Dataset, column: &str, t: &Transitions) -> Result<ActionKind, Error> {
     let feature = ds.info.feature(column).ok_or_else(|| ds.no_such_column(column))?;
-    let recorded = ds.provenance().and_then(|p| p.get("action_space").cloned()).and_then(|v| serde_json::from_value::<ActionSpace>(v).ok());
+    let recorded = ds
+        .provenance()
+        .and_then(|p| p.get("action_space").cloned())
+        .and_then(|v| serde_json::from_value::<ActionSpace>(v).ok());
     let w = t.action.width;
     match feature.dtype {
         Dtype::Int64 | Dtype::Int32 | Dtype::Bool => {
             match recorded {
-                Some(ActionSpace::Discrete { n }) => return Ok(ActionKind::Discrete { heads: vec![n; w] }),
-                Some(ActionSpace::Factorised { factors }) if factors.len() == w => return Ok(ActionKind::Discrete { heads: factors }),
+                Some(ActionSpace::Discrete { n }) => {
+                    return Ok(ActionKind::Discrete { heads: vec![n; w] })
+                }
+                Some(ActionSpace::Factorised { factors }) if factors.len() == w => {
+                    return Ok(ActionKind::Discrete { heads: factors })
+                }
                 _ => {}
             }
             let mut heads = vec![1usize; w];
             for r in 0..t.action.rows {
                 for (j, &a) in t.action.row(r).iter().enumerate() {
                     if a < 0.0 {
-                        return Err(Error::NegativeAction { column: column.to_owned(), value: a, frame: r });
+                        return Err(Error::NegativeAction {
+                            column: column.to_owned(),
+                            value: a,
+                            frame: r,
+                        });
                     }
                     heads[j] = heads[j].max(a as usize + 1);
                 }

@@ -56,7 +56,15 @@ pub struct DqnConfig {
 
 impl Default for DqnConfig {
     fn default() -> Self {
-        Self { double: true, target_every: 1000, tau: 0.005, loss: TdLoss::Huber, dueling: false, cql_alpha: 0.0, heads: Heads::Branches }
+        Self {
+            double: true,
+            target_every: 1000,
+            tau: 0.005,
+            loss: TdLoss::Huber,
+            dueling: false,
+            cql_alpha: 0.0,
+            heads: Heads::Branches,
+        }
     }
 }
 
@@ -74,8 +82,21 @@ pub struct Dqn {
 }
 
 impl Dqn {
-    pub fn new(obs_dim: usize, heads: &[usize], hidden: &[i64], lr: f64, gamma: f64, config: DqnConfig, device: Device) -> Self {
-        let spec = QSpec { obs_dim: obs_dim as i64, hidden: hidden.to_vec(), heads: heads.iter().map(|&n| n as i64).collect(), dueling: config.dueling || heads.len() > 1 };
+    pub fn new(
+        obs_dim: usize,
+        heads: &[usize],
+        hidden: &[i64],
+        lr: f64,
+        gamma: f64,
+        config: DqnConfig,
+        device: Device,
+    ) -> Self {
+        let spec = QSpec {
+            obs_dim: obs_dim as i64,
+            hidden: hidden.to_vec(),
+            heads: heads.iter().map(|&n| n as i64).collect(),
+            dueling: config.dueling || heads.len() > 1,
+        };
         let online_vs = VarStore::new(device);
         let online = QNet::new(&online_vs.root(), &spec);
         let mut target_vs = VarStore::new(device);
@@ -101,7 +122,9 @@ impl Dqn {
     fn summed(net: &QNet, obs: &Tensor, actions: &Tensor) -> (Tensor, Tensor, Vec<Tensor>) {
         let (value, adv) = net.parts(obs);
         let value = value.expect("summed heads have a state value");
-        let q = adv.iter().enumerate().fold(value.shallow_clone(), |q, (h, a)| q + a.gather(1, &actions.narrow(1, h as i64, 1), false));
+        let q = adv.iter().enumerate().fold(value.shallow_clone(), |q, (h, a)| {
+            q + a.gather(1, &actions.narrow(1, h as i64, 1), false)
+        });
         (q, value, adv)
     }
 
@@ -112,9 +135,16 @@ impl Dqn {
             // The target network runs once: its advantages pick the greedy action unless
             // double DQN lets the online network pick it.
             let (value, adv) = self.target.parts(&b.next_obs);
-            let greedy = if self.config.double { self.online.parts(&b.next_obs).1 } else { adv.iter().map(Tensor::shallow_clone).collect() };
+            let greedy = if self.config.double {
+                self.online.parts(&b.next_obs).1
+            } else {
+                adv.iter().map(Tensor::shallow_clone).collect()
+            };
             let value = value.expect("summed heads have a state value");
-            let next = adv.iter().zip(&greedy).fold(value, |q, (a, g)| q + a.gather(1, &g.argmax(1, true), false));
+            let next = adv
+                .iter()
+                .zip(&greedy)
+                .fold(value, |q, (a, g)| q + a.gather(1, &g.argmax(1, true), false));
             &b.reward + self.gamma * (1.0 - &b.done) * next
         });
         let mut loss = self.td_loss(&q_sa, &y);
@@ -135,11 +165,16 @@ impl Dqn {
         let q = self.online.forward(&b.obs);
         let (next_online, next_target) = tch::no_grad(|| {
             let t = self.target.forward(&b.next_obs);
-            let o = if self.config.double { self.online.forward(&b.next_obs) } else { t.iter().map(|x| x.shallow_clone()).collect() };
+            let o = if self.config.double {
+                self.online.forward(&b.next_obs)
+            } else {
+                t.iter().map(|x| x.shallow_clone()).collect()
+            };
             (o, t)
         });
         let not_done = 1.0 - &b.done;
-        let (mut loss, mut td, mut q_mean, mut penalty) = (Tensor::zeros([], (Kind::Float, b.obs.device())), 0.0, 0.0, 0.0);
+        let (mut loss, mut td, mut q_mean, mut penalty) =
+            (Tensor::zeros([], (Kind::Float, b.obs.device())), 0.0, 0.0, 0.0);
         for h in 0..q.len() {
             let a = actions.narrow(1, h as i64, 1);
             let q_sa = q[h].gather(1, &a, false);
@@ -164,9 +199,18 @@ impl Dqn {
 }
 
 impl Learner for Dqn {
-    fn update(&mut self, b: &TensorBatch, _rng: &mut ChaCha8Rng, step: u64) -> Vec<(&'static str, f64)> {
+    fn update(
+        &mut self,
+        b: &TensorBatch,
+        _rng: &mut ChaCha8Rng,
+        step: u64,
+    ) -> Vec<(&'static str, f64)> {
         let actions = b.action.to_kind(Kind::Int64);
-        let (loss, td, q_mean, penalty) = if self.sums_heads() { self.update_summed(b, &actions) } else { self.update_branches(b, &actions) };
+        let (loss, td, q_mean, penalty) = if self.sums_heads() {
+            self.update_summed(b, &actions)
+        } else {
+            self.update_branches(b, &actions)
+        };
         self.opt.minimize(&loss);
         // A hard copy is a Polyak step with τ = 1 (torch's lerp lands on its end point exactly).
         if self.config.target_every == 0 {
@@ -182,7 +226,13 @@ impl Learner for Dqn {
     }
 
     fn act(&self, obs: &Tensor) -> Tensor {
-        tch::no_grad(|| Tensor::cat(&self.online.forward(obs).iter().map(|q| q.argmax(1, true)).collect::<Vec<_>>(), 1).to_kind(Kind::Float))
+        tch::no_grad(|| {
+            Tensor::cat(
+                &self.online.forward(obs).iter().map(|q| q.argmax(1, true)).collect::<Vec<_>>(),
+                1,
+            )
+            .to_kind(Kind::Float)
+        })
     }
 
     fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
@@ -192,7 +242,11 @@ impl Learner for Dqn {
                 return Some(Self::summed(&self.online, obs, &a).0);
             }
             let q = self.online.forward(obs);
-            let parts: Vec<Tensor> = q.iter().enumerate().map(|(h, qh)| qh.gather(1, &a.narrow(1, h as i64, 1), false)).collect();
+            let parts: Vec<Tensor> = q
+                .iter()
+                .enumerate()
+                .map(|(h, qh)| qh.gather(1, &a.narrow(1, h as i64, 1), false))
+                .collect();
             Some(Tensor::cat(&parts, 1).sum_dim_intlist(1, true, Kind::Float) / parts.len() as f64)
         })
     }
@@ -224,8 +278,11 @@ mod tests {
         let (f, g) = ([0.0f32, 1.0, -0.5, 0.25], [0.5f32, -1.0, 0.0]);
         let pairs: Vec<(usize, usize)> = (0..4).flat_map(|a| (0..3).map(move |b| (a, b))).collect();
         let n = pairs.len() as i64 * 8;
-        let actions: Vec<f32> = (0..n as usize).flat_map(|i| [pairs[i % 12].0 as f32, pairs[i % 12].1 as f32]).collect();
-        let rewards: Vec<f32> = (0..n as usize).map(|i| f[pairs[i % 12].0] + g[pairs[i % 12].1]).collect();
+        let actions: Vec<f32> = (0..n as usize)
+            .flat_map(|i| [pairs[i % 12].0 as f32, pairs[i % 12].1 as f32])
+            .collect();
+        let rewards: Vec<f32> =
+            (0..n as usize).map(|i| f[pairs[i % 12].0] + g[pairs[i % 12].1]).collect();
         let batch = TensorBatch {
             obs: Tensor::ones([n, 3], (Kind::Float, Device::Cpu)),
             action: Tensor::from_slice(&actions).view([n, 2]),
@@ -240,11 +297,22 @@ mod tests {
         for step in 1..=600 {
             dqn.update(&batch, &mut rng, step);
         }
-        let q: Vec<f32> = Vec::try_from(dqn.q_value(&batch.obs.narrow(0, 0, 12), &batch.action.narrow(0, 0, 12)).unwrap().flatten(0, -1)).unwrap();
+        let q: Vec<f32> = Vec::try_from(
+            dqn.q_value(&batch.obs.narrow(0, 0, 12), &batch.action.narrow(0, 0, 12))
+                .unwrap()
+                .flatten(0, -1),
+        )
+        .unwrap();
         for (k, &(a, b)) in pairs.iter().enumerate() {
-            assert!((q[k] - (f[a] + g[b])).abs() < 0.02, "Q({a}, {b}) = {} for {}", q[k], f[a] + g[b]);
+            assert!(
+                (q[k] - (f[a] + g[b])).abs() < 0.02,
+                "Q({a}, {b}) = {} for {}",
+                q[k],
+                f[a] + g[b]
+            );
         }
-        let greedy: Vec<f32> = Vec::try_from(dqn.act(&batch.obs.narrow(0, 0, 1)).flatten(0, -1)).unwrap();
+        let greedy: Vec<f32> =
+            Vec::try_from(dqn.act(&batch.obs.narrow(0, 0, 1)).flatten(0, -1)).unwrap();
         assert_eq!(greedy, vec![1.0, 0.0]);
     }
 }

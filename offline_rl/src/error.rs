@@ -16,7 +16,9 @@ pub enum Error {
     UnknownLearner { name: String },
     #[error("{name} = 0 in the training config; it must be at least 1")]
     ZeroSetting { name: &'static str },
-    #[error("hidden = {sizes:?} in the training config: at least one layer, each of at least one unit")]
+    #[error(
+        "hidden = {sizes:?} in the training config: at least one layer, each of at least one unit"
+    )]
     Hidden { sizes: Vec<i64> },
     #[error("no dataset: pass --dataset D (or `dataset` in --config)")]
     NoDataset,

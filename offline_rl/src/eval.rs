@@ -47,19 +47,34 @@ pub struct OfflineMetrics {
 const CHUNK: usize = 4096;
 
 /// `fqe_progress` hears (step, of steps) of the FQE fit.
-pub fn offline_metrics(learner: &dyn Learner, data: &OfflineData, config: &TrainConfig, device: Device, fqe_progress: &mut dyn FnMut(u64, u64)) -> Result<OfflineMetrics, Error> {
+pub fn offline_metrics(
+    learner: &dyn Learner,
+    data: &OfflineData,
+    config: &TrainConfig,
+    device: Device,
+    fqe_progress: &mut dyn FnMut(u64, u64),
+) -> Result<OfflineMetrics, Error> {
     config.check()?;
-    let (on, set) = if data.holdout.is_empty() { ("train", &data.train) } else { ("holdout", &data.holdout) };
-    let initial: Vec<u32> = if data.holdout.is_empty() { episode_starts(data) } else { data.holdout_initial.clone() };
+    let (on, set) =
+        if data.holdout.is_empty() { ("train", &data.train) } else { ("holdout", &data.holdout) };
+    let initial: Vec<u32> =
+        if data.holdout.is_empty() { episode_starts(data) } else { data.holdout_initial.clone() };
     let (mut td_sum, mut agree_sum, mut have_q) = (0.0, 0.0, true);
     for chunk in set.chunks(CHUNK) {
         let b = data.batch(chunk, device);
         let pi = learner.act(&b.obs);
         agree_sum += match &data.action {
-            ActionKind::Discrete { .. } => scalar(&pi.eq_tensor(&b.action).all_dim(1, false).to_kind(Kind::Float).sum(Kind::Float)),
-            ActionKind::Continuous { .. } => scalar(&(&pi - &b.action).abs().mean_dim(1, false, Kind::Float).sum(Kind::Float)),
+            ActionKind::Discrete { .. } => scalar(
+                &pi.eq_tensor(&b.action).all_dim(1, false).to_kind(Kind::Float).sum(Kind::Float),
+            ),
+            ActionKind::Continuous { .. } => {
+                scalar(&(&pi - &b.action).abs().mean_dim(1, false, Kind::Float).sum(Kind::Float))
+            }
         };
-        match (learner.q_value(&b.obs, &b.action), learner.q_value(&b.next_obs, &learner.act(&b.next_obs))) {
+        match (
+            learner.q_value(&b.obs, &b.action),
+            learner.q_value(&b.next_obs, &learner.act(&b.next_obs)),
+        ) {
             (Some(q), Some(qn)) => {
                 let y: Tensor = &b.reward + config.gamma * (1.0 - &b.done) * qn;
                 td_sum += scalar(&(y - q).abs().sum(Kind::Float));
@@ -69,7 +84,8 @@ pub fn offline_metrics(learner: &dyn Learner, data: &OfflineData, config: &Train
     }
     let n = set.len().max(1) as f64;
     let s0 = data.observations(&initial, device);
-    let initial_value = learner.q_value(&s0, &learner.act(&s0)).map(|q| scalar(&q.mean(Kind::Float)));
+    let initial_value =
+        learner.q_value(&s0, &learner.act(&s0)).map(|q| scalar(&q.mean(Kind::Float)));
     // FQE regresses on every transition: on the held-out tenth alone (~2,400 CartPole
     // transitions) its bootstrapped estimate ran away to several times the largest possible value.
     // And estimates from every episode's first frame: more draws of the start distribution
@@ -126,7 +142,15 @@ fn discounted_returns(data: &OfflineData, initial: &[u32], gamma: f64) -> f64 {
 }
 
 /// Fitted Q Evaluation: a fresh Q-function regressed on r + γ(1−d) Q⁻(s', π(s')) over the set.
-fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], config: &TrainConfig, device: Device, progress: &mut dyn FnMut(u64, u64)) -> f64 {
+fn fqe(
+    learner: &dyn Learner,
+    data: &OfflineData,
+    set: &[u32],
+    initial: &[u32],
+    config: &TrainConfig,
+    device: Device,
+    progress: &mut dyn FnMut(u64, u64),
+) -> f64 {
     use rand::Rng;
     let init = taxel_torch::seeded(config.seed ^ 0xF0E);
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xF0E);
@@ -137,12 +161,20 @@ fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], 
     }
     let q = match &data.action {
         ActionKind::Discrete { heads } => {
-            let spec = QSpec { obs_dim: data.obs_dim as i64, hidden: config.hidden.clone(), heads: heads.iter().map(|&n| n as i64).collect(), dueling: false };
+            let spec = QSpec {
+                obs_dim: data.obs_dim as i64,
+                hidden: config.hidden.clone(),
+                heads: heads.iter().map(|&n| n as i64).collect(),
+                dueling: false,
+            };
             Q::Discrete(QNet::new(&vs.root(), &spec), QNet::new(&target_vs.root(), &spec))
         }
         ActionKind::Continuous { low, .. } => {
             let a = low.len() as i64;
-            Q::Continuous(Critic::new(&vs.root(), data.obs_dim as i64, a, &config.hidden), Critic::new(&target_vs.root(), data.obs_dim as i64, a, &config.hidden))
+            Q::Continuous(
+                Critic::new(&vs.root(), data.obs_dim as i64, a, &config.hidden),
+                Critic::new(&target_vs.root(), data.obs_dim as i64, a, &config.hidden),
+            )
         }
     };
     drop(init);
@@ -154,22 +186,39 @@ fn fqe(learner: &dyn Learner, data: &OfflineData, set: &[u32], initial: &[u32], 
             Q::Discrete(o, t) => {
                 let qs = if net_is_target { t.forward(obs) } else { o.forward(obs) };
                 let ai = a.to_kind(Kind::Int64);
-                let parts: Vec<Tensor> = qs.iter().enumerate().map(|(h, x)| x.gather(1, &ai.narrow(1, h as i64, 1), false)).collect();
+                let parts: Vec<Tensor> = qs
+                    .iter()
+                    .enumerate()
+                    .map(|(h, x)| x.gather(1, &ai.narrow(1, h as i64, 1), false))
+                    .collect();
                 Tensor::cat(&parts, 1).mean_dim(1, true, Kind::Float)
             }
             Q::Continuous(o, t) => {
-                if net_is_target { t.forward(obs, a) } else { o.forward(obs, a) }
+                if net_is_target {
+                    t.forward(obs, a)
+                } else {
+                    o.forward(obs, a)
+                }
             }
         }
     };
     // The policy is fixed: its actions at every successor state, once.
-    let next_actions = Tensor::cat(&set.chunks(CHUNK).map(|chunk| learner.act(&data.batch(chunk, device).next_obs)).collect::<Vec<_>>(), 0);
+    let next_actions = Tensor::cat(
+        &set.chunks(CHUNK)
+            .map(|chunk| learner.act(&data.batch(chunk, device).next_obs))
+            .collect::<Vec<_>>(),
+        0,
+    );
     for step in 0..config.fqe_steps {
-        let positions: Vec<i64> = (0..config.batch_size).map(|_| rng.random_range(0..set.len()) as i64).collect();
+        let positions: Vec<i64> =
+            (0..config.batch_size).map(|_| rng.random_range(0..set.len()) as i64).collect();
         let picks: Vec<u32> = positions.iter().map(|&p| set[p as usize]).collect();
         let b = data.batch(&picks, device);
-        let next_a = next_actions.index_select(0, &Tensor::from_slice(&positions).to_device(device));
-        let y: Tensor = tch::no_grad(|| &b.reward + config.gamma * (1.0 - &b.done) * eval(true, &b.next_obs, &next_a));
+        let next_a =
+            next_actions.index_select(0, &Tensor::from_slice(&positions).to_device(device));
+        let y: Tensor = tch::no_grad(|| {
+            &b.reward + config.gamma * (1.0 - &b.done) * eval(true, &b.next_obs, &next_a)
+        });
         let loss = eval(false, &b.obs, &b.action).mse_loss(&y, tch::Reduction::Mean);
         opt.minimize(&loss);
         // Hard copies: Polyak-averaged FQE diverges on these near-duplicate consecutive states,
@@ -204,8 +253,15 @@ pub struct Discounted {
 /// Runs `policy` for `episodes` episodes of at most the environment's step limit; episode i
 /// starts from the reset seed [`episode_seed`]`(seed, i)`. Returns are summed plain and, with
 /// `gamma`, discounted.
-pub fn evaluate(env: &mut dyn Env, policy: &mut dyn Policy, episodes: usize, seed: u64, gamma: f64) -> Result<EnvReturns, Error> {
-    let (mut returns, mut discounted) = (Vec::with_capacity(episodes), Vec::with_capacity(episodes));
+pub fn evaluate(
+    env: &mut dyn Env,
+    policy: &mut dyn Policy,
+    episodes: usize,
+    seed: u64,
+    gamma: f64,
+) -> Result<EnvReturns, Error> {
+    let (mut returns, mut discounted) =
+        (Vec::with_capacity(episodes), Vec::with_capacity(episodes));
     for i in 0..episodes {
         let mut obs = env.reset(episode_seed(seed, i as u64));
         policy.reset();
@@ -228,7 +284,12 @@ pub fn evaluate(env: &mut dyn Env, policy: &mut dyn Policy, episodes: usize, see
 }
 
 /// `taxel eval RUN --env E`: the run's exported policy in `env`, discounted with the run's γ.
-pub fn evaluate_run(run: &Path, env: &mut dyn Env, episodes: usize, seed: u64) -> Result<EnvReturns, Error> {
+pub fn evaluate_run(
+    run: &Path,
+    env: &mut dyn Env,
+    episodes: usize,
+    seed: u64,
+) -> Result<EnvReturns, Error> {
     let config: TrainConfig = RunDir::new(run).read_config()?;
     let mut policy = ExportedPolicy::load(run)?.in_env(env)?;
     evaluate(env, &mut policy, episodes, seed, config.gamma)

@@ -10,13 +10,22 @@ use crate::learner::Learner;
 use crate::policy::{self, ObservationSpec, PolicyJson};
 
 /// Writes the learner's policy (policy.safetensors + policy.json) into `dir`.
-pub fn export_policy(learner: &dyn Learner, data: &OfflineData, config: &TrainConfig, dir: &Path) -> Result<(), Error> {
+pub fn export_policy(
+    learner: &dyn Learner,
+    data: &OfflineData,
+    config: &TrainConfig,
+    dir: &Path,
+) -> Result<(), Error> {
     let (vs, trunk, output) = learner.policy();
     let weights: Vec<(String, tch::Tensor)> = vs.variables().into_iter().collect();
     let json = PolicyJson {
         format: policy::FORMAT.into(),
         algorithm: config.algorithm.name().to_owned(),
-        observation: ObservationSpec { columns: config.observation.clone(), dim: data.obs_dim, normalizer: data.normalizer.clone() },
+        observation: ObservationSpec {
+            columns: config.observation.clone(),
+            dim: data.obs_dim,
+            normalizer: data.normalizer.clone(),
+        },
         action: data.action.clone(),
         network: policy::Network { trunk, output },
         semantics: semantics(config)?,

@@ -43,7 +43,14 @@ pub struct IqlConfig {
 
 impl Default for IqlConfig {
     fn default() -> Self {
-        Self { expectile: 0.7, beta: 3.0, max_weight: 100.0, tau: 0.005, cosine_actor_lr: true, cosine_steps: None }
+        Self {
+            expectile: 0.7,
+            beta: 3.0,
+            max_weight: 100.0,
+            tau: 0.005,
+            cosine_actor_lr: true,
+            cosine_steps: None,
+        }
     }
 }
 
@@ -65,7 +72,16 @@ pub struct Iql {
 }
 
 impl Iql {
-    pub fn new(obs_dim: usize, act_dim: usize, hidden: &[i64], lr: f64, gamma: f64, steps: u64, config: IqlConfig, device: Device) -> Self {
+    pub fn new(
+        obs_dim: usize,
+        act_dim: usize,
+        hidden: &[i64],
+        lr: f64,
+        gamma: f64,
+        steps: u64,
+        config: IqlConfig,
+        device: Device,
+    ) -> Self {
         let (o, a) = (obs_dim as i64, act_dim as i64);
         let actor_vs = VarStore::new(device);
         let actor = GaussianActor::new(&actor_vs.root(), o, hidden, a);
@@ -73,7 +89,21 @@ impl Iql {
         let value_vs = VarStore::new(device);
         let value = scalar_mlp(&(value_vs.root() / "value"), o, hidden);
         let (actor_opt, value_opt) = (Adam::new(&actor_vs, lr), Adam::new(&value_vs, lr));
-        Self { actor_vs, value_vs, actor, critics, value, actor_opt, value_opt, hidden: hidden.to_vec(), act_dim, gamma, lr, decay_steps: config.cosine_steps.unwrap_or(steps), config }
+        Self {
+            actor_vs,
+            value_vs,
+            actor,
+            critics,
+            value,
+            actor_opt,
+            value_opt,
+            hidden: hidden.to_vec(),
+            act_dim,
+            gamma,
+            lr,
+            decay_steps: config.cosine_steps.unwrap_or(steps),
+            config,
+        }
     }
 }
 
@@ -84,7 +114,12 @@ pub fn expectile_loss(diff: &Tensor, expectile: f64) -> Tensor {
 }
 
 impl Learner for Iql {
-    fn update(&mut self, b: &TensorBatch, _rng: &mut ChaCha8Rng, step: u64) -> Vec<(&'static str, f64)> {
+    fn update(
+        &mut self,
+        b: &TensorBatch,
+        _rng: &mut ChaCha8Rng,
+        step: u64,
+    ) -> Vec<(&'static str, f64)> {
         let q_target = tch::no_grad(|| self.critics.target.min(&b.obs, &b.action));
 
         let v = self.value.forward(&b.obs);
@@ -92,7 +127,8 @@ impl Learner for Iql {
         self.value_opt.minimize(&value_loss);
 
         let (y, advantage) = tch::no_grad(|| {
-            let y: Tensor = &b.reward + self.gamma * (1.0 - &b.done) * self.value.forward(&b.next_obs);
+            let y: Tensor =
+                &b.reward + self.gamma * (1.0 - &b.done) * self.value.forward(&b.next_obs);
             (y, &q_target - self.value.forward(&b.obs))
         });
         let q = self.critics.online.forward(&b.obs, &b.action);
@@ -143,7 +179,11 @@ impl Checkpoint for Iql {
     }
 
     fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
-        vec![("actor", &mut self.actor_opt), ("critic", &mut self.critics.opt), ("value", &mut self.value_opt)]
+        vec![
+            ("actor", &mut self.actor_opt),
+            ("critic", &mut self.critics.opt),
+            ("value", &mut self.value_opt),
+        ]
     }
 }
 

@@ -12,7 +12,12 @@ use crate::nets::{Layer, Output};
 pub trait Learner: Checkpoint {
     /// Gradient step number `step` (from 1) on `batch`; returns its metrics (losses, mean Q). All
     /// randomness (policy noise, sampled actions) comes from `rng`.
-    fn update(&mut self, batch: &TensorBatch, rng: &mut ChaCha8Rng, step: u64) -> Vec<(&'static str, f64)>;
+    fn update(
+        &mut self,
+        batch: &TensorBatch,
+        rng: &mut ChaCha8Rng,
+        step: u64,
+    ) -> Vec<(&'static str, f64)>;
     /// Greedy actions in learner units (indices, or [-1, 1]) for normalised observations: [B, w].
     fn act(&self, obs: &Tensor) -> Tensor;
     /// The actions to take while gathering experience online: a stochastic policy samples

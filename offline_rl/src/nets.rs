@@ -8,7 +8,6 @@ use taxel_torch::Adam;
 use tch::nn::{self, Module, VarStore};
 use tch::{Device, Tensor};
 
-
 /// One affine layer and the activation after it, as policy.json lists them.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Layer {
@@ -25,7 +24,10 @@ fn layer(name: &str, activation: Activation) -> Layer {
 pub fn trunk(p: &nn::Path, input: i64, hidden: &[i64]) -> Mlp {
     let mut sizes = vec![input];
     sizes.extend_from_slice(hidden);
-    Mlp::new(p, MlpSpec { sizes, hidden_activation: Activation::Relu, output_activation: Activation::Relu })
+    Mlp::new(
+        p,
+        MlpSpec { sizes, hidden_activation: Activation::Relu, output_activation: Activation::Relu },
+    )
 }
 
 pub fn trunk_layers(prefix: &str, hidden: &[i64]) -> Vec<Layer> {
@@ -54,7 +56,12 @@ impl QNet {
         let h = *spec.hidden.last().unwrap_or(&spec.obs_dim);
         let trunk = trunk(&(p / "trunk"), spec.obs_dim, &spec.hidden);
         let value = spec.dueling.then(|| nn::linear(p / "value", h, 1, Default::default()));
-        let heads = spec.heads.iter().enumerate().map(|(i, &n)| nn::linear(p / format!("head{i}"), h, n, Default::default())).collect();
+        let heads = spec
+            .heads
+            .iter()
+            .enumerate()
+            .map(|(i, &n)| nn::linear(p / format!("head{i}"), h, n, Default::default()))
+            .collect();
         Self { trunk, value, heads }
     }
 
@@ -72,14 +79,18 @@ impl QNet {
         let h = self.trunk.forward(obs);
         let adv = self.heads.iter().map(|l| l.forward(&h));
         match &self.value {
-            Some(v) => (Some(v.forward(&h)), adv.map(|a| &a - a.mean_dim(1, true, a.kind())).collect()),
+            Some(v) => {
+                (Some(v.forward(&h)), adv.map(|a| &a - a.mean_dim(1, true, a.kind())).collect())
+            }
             None => (None, adv.collect()),
         }
     }
 
     pub fn output(spec: &QSpec) -> Output {
         Output::Q {
-            heads: (0..spec.heads.len()).map(|i| layer(&format!("head{i}"), Activation::Identity)).collect(),
+            heads: (0..spec.heads.len())
+                .map(|i| layer(&format!("head{i}"), Activation::Identity))
+                .collect(),
             value: spec.dueling.then(|| layer("value", Activation::Identity)),
         }
     }
@@ -120,9 +131,14 @@ impl Actor {
         let mu = self.mean.forward(&h);
         let log_std = self.log_std.forward(&h).clamp(-20.0, 2.0);
         let pre = &mu + log_std.exp() * noise;
-        let gauss = (noise.square() * -0.5 - &log_std - 0.5 * (2.0 * std::f64::consts::PI).ln()).sum_dim_intlist(1, true, tch::Kind::Float);
+        let gauss = (noise.square() * -0.5 - &log_std - 0.5 * (2.0 * std::f64::consts::PI).ln())
+            .sum_dim_intlist(1, true, tch::Kind::Float);
         // log(1 − tanh(x)²) = 2 (log 2 − x − softplus(−2x)), stable for large |x|.
-        let squash = ((-&pre * 2.0).softplus() + &pre - 2f64.ln()).sum_dim_intlist(1, true, tch::Kind::Float) * 2.0;
+        let squash = ((-&pre * 2.0).softplus() + &pre - 2f64.ln()).sum_dim_intlist(
+            1,
+            true,
+            tch::Kind::Float,
+        ) * 2.0;
         (pre.tanh(), gauss + squash)
     }
 
@@ -144,7 +160,10 @@ pub struct TanhActor {
 impl TanhActor {
     pub fn new(p: &nn::Path, obs_dim: i64, hidden: &[i64], act_dim: i64) -> Self {
         let h = *hidden.last().unwrap_or(&obs_dim);
-        Self { trunk: trunk(&(p / "trunk"), obs_dim, hidden), mean: nn::linear(p / "mean", h, act_dim, Default::default()) }
+        Self {
+            trunk: trunk(&(p / "trunk"), obs_dim, hidden),
+            mean: nn::linear(p / "mean", h, act_dim, Default::default()),
+        }
     }
 
     pub fn forward(&self, obs: &Tensor) -> Tensor {
@@ -163,7 +182,10 @@ pub struct GaussianActor {
 
 impl GaussianActor {
     pub fn new(p: &nn::Path, obs_dim: i64, hidden: &[i64], act_dim: i64) -> Self {
-        Self { mean: TanhActor::new(p, obs_dim, hidden, act_dim), log_std: p.var("log_std", &[act_dim], nn::Init::Const(0.0)) }
+        Self {
+            mean: TanhActor::new(p, obs_dim, hidden, act_dim),
+            log_std: p.var("log_std", &[act_dim], nn::Init::Const(0.0)),
+        }
     }
 
     fn log_std(&self) -> Tensor {
@@ -174,7 +196,11 @@ impl GaussianActor {
     pub fn log_prob(&self, obs: &Tensor, action: &Tensor) -> Tensor {
         let log_std = self.log_std();
         let z = (action - self.mean.forward(obs)) / log_std.exp();
-        (z.square() * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln()).sum_dim_intlist(1, true, tch::Kind::Float)
+        (z.square() * -0.5 - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln()).sum_dim_intlist(
+            1,
+            true,
+            tch::Kind::Float,
+        )
     }
 
     /// A sample from the policy for the given standard normal noise, clipped to [−1, 1].
@@ -192,7 +218,14 @@ pub fn scalar_mlp(p: &nn::Path, input: i64, hidden: &[i64]) -> Mlp {
     let mut sizes = vec![input];
     sizes.extend_from_slice(hidden);
     sizes.push(1);
-    Mlp::new(p, MlpSpec { sizes, hidden_activation: Activation::Relu, output_activation: Activation::Identity })
+    Mlp::new(
+        p,
+        MlpSpec {
+            sizes,
+            hidden_activation: Activation::Relu,
+            output_activation: Activation::Identity,
+        },
+    )
 }
 
 /// Q(s, a) for continuous actions: an MLP on the concatenation.
@@ -229,7 +262,10 @@ impl TwinCritic {
                 let bound = 1.0 / (w[0] as f64).sqrt();
                 let init = nn::Init::Uniform { lo: -bound, up: bound };
                 let layer = p / format!("fc{i}");
-                (layer.var("weight", &[2, w[0], w[1]], init), layer.var("bias", &[2, 1, w[1]], init))
+                (
+                    layer.var("weight", &[2, w[0], w[1]], init),
+                    layer.var("bias", &[2, 1, w[1]], init),
+                )
             })
             .collect();
         Self { layers }

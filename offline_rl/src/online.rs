@@ -84,7 +84,18 @@ impl Replay {
             next: Vec::new(),
         };
         let normalizer = Normalizer { mean: vec![0.0; obs_dim], std: vec![1.0; obs_dim] };
-        Self { data: OfflineData { transitions, normalizer, action, train: Vec::new(), holdout: Vec::new(), holdout_initial: Vec::new(), obs_dim }, current: 0 }
+        Self {
+            data: OfflineData {
+                transitions,
+                normalizer,
+                action,
+                train: Vec::new(),
+                holdout: Vec::new(),
+                holdout_initial: Vec::new(),
+                obs_dim,
+            },
+            current: 0,
+        }
     }
 
     fn push_frame(&mut self, observation: &[f32]) {
@@ -128,13 +139,26 @@ impl Replay {
                 sq[j] += (v as f64).powi(2) / n;
             }
         }
-        let std = mean.iter().zip(&sq).map(|(m, s)| (s - m * m).max(0.0).sqrt()).map(|s| if s > 1e-8 { s as f32 } else { 1.0 }).collect();
+        let std = mean
+            .iter()
+            .zip(&sq)
+            .map(|(m, s)| (s - m * m).max(0.0).sqrt())
+            .map(|s| if s > 1e-8 { s as f32 } else { 1.0 })
+            .collect();
         self.data.normalizer = Normalizer { mean: mean.iter().map(|&v| v as f32).collect(), std };
     }
 }
 
 /// The learner's action for `observation`, exploring, in the environment's units.
-fn explore(learner: &dyn Learner, data: &OfflineData, space: &ActionSpace, observation: &[f32], epsilon: f64, rng: &mut ChaCha8Rng, device: Device) -> Result<Action, Error> {
+fn explore(
+    learner: &dyn Learner,
+    data: &OfflineData,
+    space: &ActionSpace,
+    observation: &[f32],
+    epsilon: f64,
+    rng: &mut ChaCha8Rng,
+    device: Device,
+) -> Result<Action, Error> {
     if let ActionKind::Discrete { .. } = data.action {
         if rng.random::<f64>() < epsilon {
             return Ok(space.sample(rng));
@@ -143,13 +167,22 @@ fn explore(learner: &dyn Learner, data: &OfflineData, space: &ActionSpace, obser
     let mut normalised = vec![0f32; data.obs_dim];
     data.normalizer.apply(observation, &mut normalised);
     let obs = Tensor::from_slice(&normalised).view([1, data.obs_dim as i64]).to_device(device);
-    let out = learner.explore(&obs, rng).to_device(Device::Cpu).to_kind(tch::Kind::Float).view([-1]);
-    let values: Vec<f32> = Vec::<f32>::try_from(&out).map_err(|e| Error::Run(taxel_torch::Error::torch("reading the learner's action", e)))?;
+    let out =
+        learner.explore(&obs, rng).to_device(Device::Cpu).to_kind(tch::Kind::Float).view([-1]);
+    let values: Vec<f32> = Vec::<f32>::try_from(&out)
+        .map_err(|e| Error::Run(taxel_torch::Error::torch("reading the learner's action", e)))?;
     Ok(space.from_values(&data.action.to_env(&values))?)
 }
 
 /// Trains `config.algorithm` online in `env` for `config.steps` environment steps into `run`.
-pub fn train_online(config: &TrainConfig, options: &OnlineOptions, env: &mut dyn Env, run: &Path, device: Device, progress: &mut dyn Progress) -> Result<OnlineSummary, Error> {
+pub fn train_online(
+    config: &TrainConfig,
+    options: &OnlineOptions,
+    env: &mut dyn Env,
+    run: &Path,
+    device: Device,
+    progress: &mut dyn Progress,
+) -> Result<OnlineSummary, Error> {
     let dir = RunDir::new(run);
     if dir.has_files()? {
         return Err(Error::RunExists { run: run.to_owned() });
@@ -158,7 +191,8 @@ pub fn train_online(config: &TrainConfig, options: &OnlineOptions, env: &mut dyn
     config.check()?;
     semantics(&config)?;
     let observation_space = env.observation_space();
-    config.observation = observation_space.parts().iter().map(|p| format!("observation.{}", p.name)).collect();
+    config.observation =
+        observation_space.parts().iter().map(|p| format!("observation.{}", p.name)).collect();
     config.dataset = run.join("replay");
     let space = env.action_space();
     let mut replay = Replay::new(observation_space.width(), ActionKind::of_space(&space));
@@ -183,7 +217,15 @@ pub fn train_online(config: &TrainConfig, options: &OnlineOptions, env: &mut dyn
                 learner = Some(build(&config, &replay.data, device)?);
             }
             let action = match &learner {
-                Some(l) => explore(l.as_ref(), &replay.data, &space, &observation, options.epsilon, &mut rng, device)?,
+                Some(l) => explore(
+                    l.as_ref(),
+                    &replay.data,
+                    &space,
+                    &observation,
+                    options.epsilon,
+                    &mut rng,
+                    device,
+                )?,
                 None => space.sample(&mut rng),
             };
             let step = env.step(&action)?;
@@ -191,7 +233,8 @@ pub fn train_online(config: &TrainConfig, options: &OnlineOptions, env: &mut dyn
             total += step.reward;
             let values = ActionSpace::to_values(&action);
             replay.step(&values, step.reward, step.terminated, &step.observation);
-            let limit = record.rewards.len() + 1 >= env.max_episode_steps() || env_step >= config.steps;
+            let limit =
+                record.rewards.len() + 1 >= env.max_episode_steps() || env_step >= config.steps;
             record.actions.extend_from_slice(&values);
             record.rewards.push(step.reward as f32);
             record.terminated.push(step.terminated);
@@ -205,14 +248,27 @@ pub fn train_online(config: &TrainConfig, options: &OnlineOptions, env: &mut dyn
                 let batch = replay.data.sample(&mut step_rng, config.batch_size, device);
                 let m = l.update(&batch, &mut step_rng, gradient_steps);
                 if let Some((what, value)) = m.iter().find(|(_, v)| !v.is_finite()) {
-                    return Err(Error::Diverged { step: gradient_steps, what: what.to_string(), value: *value, checkpoint: "none (online runs keep no history)".into() });
+                    return Err(Error::Diverged {
+                        step: gradient_steps,
+                        what: what.to_string(),
+                        value: *value,
+                        checkpoint: "none (online runs keep no history)".into(),
+                    });
                 }
                 progress.step(env_step, config.steps, &m);
                 if gradient_steps % config.log_every == 0 {
-                    let recent: Vec<f64> = episodes.iter().rev().take(10).map(|e: &EpisodeResult| e.return_).collect();
+                    let recent: Vec<f64> =
+                        episodes.iter().rev().take(10).map(|e: &EpisodeResult| e.return_).collect();
                     let mut row = m.clone();
                     row.push(("env_step", env_step as f64));
-                    row.push(("return_last10", if recent.is_empty() { f64::NAN } else { recent.iter().sum::<f64>() / recent.len() as f64 }));
+                    row.push((
+                        "return_last10",
+                        if recent.is_empty() {
+                            f64::NAN
+                        } else {
+                            recent.iter().sum::<f64>() / recent.len() as f64
+                        },
+                    ));
                     metrics.push(gradient_steps, &row)?;
                 }
                 if gradient_steps % config.checkpoint_every == 0 {
@@ -223,7 +279,12 @@ pub fn train_online(config: &TrainConfig, options: &OnlineOptions, env: &mut dyn
                 progress.step(env_step, config.steps, &[]);
             }
             if step.terminated || step.truncated || limit {
-                episodes.push(EpisodeResult { env_step, steps: record.rewards.len(), return_: total, info: step.info.into_iter().collect() });
+                episodes.push(EpisodeResult {
+                    env_step,
+                    steps: record.rewards.len(),
+                    return_: total,
+                    info: step.info.into_iter().collect(),
+                });
                 break;
             }
         }
@@ -235,7 +296,10 @@ pub fn train_online(config: &TrainConfig, options: &OnlineOptions, env: &mut dyn
     checkpoints.write(learner.as_mut(), gradient_steps)?;
     export_policy(learner.as_ref(), &replay.data, &config, run)?;
     let mut csv = String::from("episode,env_step,steps,return");
-    let keys: Vec<String> = episodes.first().map(|e| e.info.iter().map(|(k, _)| k.clone()).collect()).unwrap_or_default();
+    let keys: Vec<String> = episodes
+        .first()
+        .map(|e| e.info.iter().map(|(k, _)| k.clone()).collect())
+        .unwrap_or_default();
     for k in &keys {
         let _ = write!(csv, ",{k}");
     }
@@ -243,7 +307,11 @@ pub fn train_online(config: &TrainConfig, options: &OnlineOptions, env: &mut dyn
     for (i, e) in episodes.iter().enumerate() {
         let _ = write!(csv, "{i},{},{},{}", e.env_step, e.steps, e.return_);
         for k in &keys {
-            let _ = write!(csv, ",{}", e.info.iter().find(|(n, _)| n == k).map_or(f64::NAN, |(_, v)| *v));
+            let _ = write!(
+                csv,
+                ",{}",
+                e.info.iter().find(|(n, _)| n == k).map_or(f64::NAN, |(_, v)| *v)
+            );
         }
         csv.push('\n');
     }
@@ -251,5 +319,13 @@ pub fn train_online(config: &TrainConfig, options: &OnlineOptions, env: &mut dyn
     let how = serde_json::json!({"online": config.algorithm.name(), "options": options, "episodes": episodes.len(), "last_metrics": last_metrics});
     let replay_written = writer.finish("online", how)?;
     dir.plot_curves()?;
-    Ok(OnlineSummary { run: run.to_owned(), algorithm: config.algorithm, env: env.id().to_owned(), env_steps: env_step, gradient_steps, episodes, replay: replay_written })
+    Ok(OnlineSummary {
+        run: run.to_owned(),
+        algorithm: config.algorithm,
+        env: env.id().to_owned(),
+        env_steps: env_step,
+        gradient_steps,
+        episodes,
+        replay: replay_written,
+    })
 }

@@ -6,8 +6,8 @@
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use taxel_datasets::output::{Existing, Staged};
 use taxel_datasets::columns::ColumnPart;
+use taxel_datasets::output::{Existing, Staged};
 use taxel_env::{Action, ActionSpace, Env, ObservationView, PartPick};
 use tch::{Device, Kind, Tensor};
 
@@ -58,8 +58,10 @@ pub fn retrieval_hybrid() -> serde_json::Value {
 /// Writes the policy files into `dir` (each staged, then renamed).
 pub fn export(dir: &Path, json: &PolicyJson, weights: &[(String, Tensor)]) -> Result<(), Error> {
     let staged = Staged::file(&dir.join("policy.safetensors"), Existing::Replace)?;
-    let cpu: Vec<(String, Tensor)> = weights.iter().map(|(n, t)| (n.clone(), t.to_device(Device::Cpu))).collect();
-    Tensor::write_safetensors(&cpu, staged.path()).map_err(|e| Error::torch(format!("writing {}", staged.target().display()), e))?;
+    let cpu: Vec<(String, Tensor)> =
+        weights.iter().map(|(n, t)| (n.clone(), t.to_device(Device::Cpu))).collect();
+    Tensor::write_safetensors(&cpu, staged.path())
+        .map_err(|e| Error::torch(format!("writing {}", staged.target().display()), e))?;
     staged.commit()?;
     let text = serde_json::to_string_pretty(json).expect("serialisable");
     taxel_datasets::output::write_file(&dir.join("policy.json"), text.as_bytes())?;
@@ -77,13 +79,18 @@ impl ExportedPolicy {
     pub fn load(dir: &Path) -> Result<Self, Error> {
         let jp = dir.join("policy.json");
         let text = std::fs::read_to_string(&jp).map_err(|e| Error::io(&jp, e))?;
-        let json: PolicyJson = serde_json::from_str(&text).map_err(|source| Error::PolicyJson { path: jp.clone(), source })?;
+        let json: PolicyJson = serde_json::from_str(&text)
+            .map_err(|source| Error::PolicyJson { path: jp.clone(), source })?;
         if json.format != FORMAT {
             return Err(Error::PolicyFormat { path: jp, format: json.format, expected: FORMAT });
         }
         let wp = dir.join("policy.safetensors");
-        let weights = Tensor::read_safetensors(&wp).map_err(|e| Error::torch(format!("reading {}", wp.display()), e))?;
-        if matches!((&json.network.output, &json.action), (Output::Tanh { .. }, ActionKind::Discrete { .. })) {
+        let weights = Tensor::read_safetensors(&wp)
+            .map_err(|e| Error::torch(format!("reading {}", wp.display()), e))?;
+        if matches!(
+            (&json.network.output, &json.action),
+            (Output::Tanh { .. }, ActionKind::Discrete { .. })
+        ) {
             return Err(Error::TanhDiscrete { path: jp });
         }
         let p = Self { json, dir: dir.to_owned(), weights };
@@ -108,11 +115,17 @@ impl ExportedPolicy {
     }
 
     fn weight(&self, name: &str) -> Result<&Tensor, Error> {
-        self.weights.iter().find(|(n, _)| n == name).map(|(_, t)| t).ok_or_else(|| Error::MissingTensor { path: self.dir.join("policy.safetensors"), name: name.to_owned() })
+        self.weights.iter().find(|(n, _)| n == name).map(|(_, t)| t).ok_or_else(|| {
+            Error::MissingTensor {
+                path: self.dir.join("policy.safetensors"),
+                name: name.to_owned(),
+            }
+        })
     }
 
     fn layer(&self, x: &Tensor, l: &Layer) -> Tensor {
-        let y = x.matmul(&self.weight(&l.weight).expect("checked at load").tr()) + self.weight(&l.bias).expect("checked at load");
+        let y = x.matmul(&self.weight(&l.weight).expect("checked at load").tr())
+            + self.weight(&l.bias).expect("checked at load");
         l.activation.apply(y)
     }
 
@@ -120,7 +133,8 @@ impl ExportedPolicy {
     pub fn act(&self, obs: &Tensor) -> Tensor {
         tch::no_grad(|| {
             let n = &self.json.observation.normalizer;
-            let mut x = (obs.to_kind(Kind::Float) - Tensor::from_slice(&n.mean)) / Tensor::from_slice(&n.std);
+            let mut x = (obs.to_kind(Kind::Float) - Tensor::from_slice(&n.mean))
+                / Tensor::from_slice(&n.std);
             for l in &self.json.network.trunk {
                 x = self.layer(&x, l);
             }
@@ -146,15 +160,31 @@ impl ExportedPolicy {
                     &lo + (a + 1.0) / 2.0 * (hi - &lo)
                 }
                 (Output::Rbf { centres, weights, sigmas, actions }, _) => {
-                    let (c, w, sigma) = (self.weight(centres).expect("checked at load"), self.weight(weights).expect("checked at load"), self.weight(sigmas).expect("checked at load"));
+                    let (c, w, sigma) = (
+                        self.weight(centres).expect("checked at load"),
+                        self.weight(weights).expect("checked at load"),
+                        self.weight(sigmas).expect("checked at load"),
+                    );
                     let b = x.size()[0];
                     let n = *actions as i64;
                     let eye = Tensor::eye(n, (Kind::Float, Device::Cpu));
-                    let v = Tensor::cat(&[x.unsqueeze(1).expand([b, n, x.size()[1]], false), eye.unsqueeze(0).expand([b, n, n], false)], 2);
-                    let phi = ((v.unsqueeze(2) - c.unsqueeze(0).unsqueeze(0)).square().sum_dim_intlist(3, false, Kind::Float) / -sigma.square()).exp();
+                    let v = Tensor::cat(
+                        &[
+                            x.unsqueeze(1).expand([b, n, x.size()[1]], false),
+                            eye.unsqueeze(0).expand([b, n, n], false),
+                        ],
+                        2,
+                    );
+                    let phi = ((v.unsqueeze(2) - c.unsqueeze(0).unsqueeze(0))
+                        .square()
+                        .sum_dim_intlist(3, false, Kind::Float)
+                        / -sigma.square())
+                    .exp();
                     phi.matmul(&w.unsqueeze(1)).squeeze_dim(2).argmax(1, true).to_kind(Kind::Float)
                 }
-                (Output::Tanh { .. }, ActionKind::Discrete { .. }) => unreachable!("refused at load"),
+                (Output::Tanh { .. }, ActionKind::Discrete { .. }) => {
+                    unreachable!("refused at load")
+                }
             }
         })
     }
@@ -177,7 +207,11 @@ impl ExportedPolicy {
             .map(|c| {
                 let name = c.strip_prefix("observation.").unwrap_or(c);
                 match ColumnPart::parse(name) {
-                    Some(p) => PartPick { part: p.column.to_owned(), values: Some((p.start, p.end)), reduce: None },
+                    Some(p) => PartPick {
+                        part: p.column.to_owned(),
+                        values: Some((p.start, p.end)),
+                        reduce: None,
+                    },
                     None => PartPick { part: name.to_owned(), values: None, reduce: None },
                 }
             })

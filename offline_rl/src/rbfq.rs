@@ -33,7 +33,13 @@ pub struct RbfConfig {
 
 impl Default for RbfConfig {
     fn default() -> Self {
-        Self { centres: 256, widths: Widths::Nearest, sigma: 1.5, learning_rate: 0.05, target_every: 500 }
+        Self {
+            centres: 256,
+            widths: Widths::Nearest,
+            sigma: 1.5,
+            learning_rate: 0.05,
+            target_every: 500,
+        }
     }
 }
 
@@ -56,14 +62,23 @@ const NEIGHBOURS: i64 = 3;
 /// or `fallback` where a centre has none (every other centre the same point).
 fn nearest_widths(centres: &Tensor, fallback: f64) -> Tensor {
     let m = centres.size()[0];
-    let d2 = (centres.unsqueeze(1) - centres.unsqueeze(0)).square().sum_dim_intlist(2, false, Kind::Float);
+    let d2 = (centres.unsqueeze(1) - centres.unsqueeze(0)).square().sum_dim_intlist(
+        2,
+        false,
+        Kind::Float,
+    );
     // Coincident centres (drawn twice from the buffer) are not neighbours.
-    let d2 = d2.where_self(&d2.gt(1e-12), &Tensor::full([], f64::INFINITY, (Kind::Float, centres.device())));
+    let d2 = d2.where_self(
+        &d2.gt(1e-12),
+        &Tensor::full([], f64::INFINITY, (Kind::Float, centres.device())),
+    );
     let k = NEIGHBOURS.min(m - 1).max(1);
     let (near, _) = d2.topk(k, 1, false, true);
     let finite = near.isfinite();
     let count = finite.sum_dim_intlist(1, false, Kind::Float);
-    let rms = (near.where_self(&finite, &near.zeros_like()).sum_dim_intlist(1, false, Kind::Float) / count.clamp_min(1.0)).sqrt();
+    let rms = (near.where_self(&finite, &near.zeros_like()).sum_dim_intlist(1, false, Kind::Float)
+        / count.clamp_min(1.0))
+    .sqrt();
     rms.where_self(&count.gt(0.0), &rms.full_like(fallback))
 }
 
@@ -81,16 +96,32 @@ pub struct RbfQ {
 }
 
 impl RbfQ {
-    pub fn new(data: &OfflineData, actions: usize, gamma: f64, config: RbfConfig, seed: u64, device: Device) -> Self {
+    pub fn new(
+        data: &OfflineData,
+        actions: usize,
+        gamma: f64,
+        config: RbfConfig,
+        seed: u64,
+        device: Device,
+    ) -> Self {
         let mut rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed ^ 0xCE47);
-        let picks: Vec<u32> = (0..config.centres).map(|_| data.train[rng.random_range(0..data.train.len())]).collect();
+        let picks: Vec<u32> = (0..config.centres)
+            .map(|_| data.train[rng.random_range(0..data.train.len())])
+            .collect();
         let b = data.batch(&picks, Device::Cpu);
-        let onehot = b.action.to_kind(Kind::Int64).squeeze_dim(1).one_hot(actions as i64).to_kind(Kind::Float);
+        let onehot = b
+            .action
+            .to_kind(Kind::Int64)
+            .squeeze_dim(1)
+            .one_hot(actions as i64)
+            .to_kind(Kind::Float);
         let init = Tensor::cat(&[b.obs, onehot], 1).to_device(device);
         let vs = VarStore::new(device);
         let widths = match config.widths {
             Widths::Nearest => nearest_widths(&init, config.sigma),
-            Widths::Shared => Tensor::full([config.centres as i64], config.sigma, (Kind::Float, device)),
+            Widths::Shared => {
+                Tensor::full([config.centres as i64], config.sigma, (Kind::Float, device))
+            }
         };
         let centres = vs.root().var_copy("centres", &init.set_requires_grad(false));
         let sigmas = vs.root().var_copy("sigmas", &widths);
@@ -108,8 +139,16 @@ impl RbfQ {
         let b = obs.size()[0];
         let n = self.actions as i64;
         let eye = Tensor::eye(n, (Kind::Float, obs.device()));
-        let v = Tensor::cat(&[obs.unsqueeze(1).expand([b, n, obs.size()[1]], false), eye.unsqueeze(0).expand([b, n, n], false)], 2);
-        let d2 = (v.unsqueeze(2) - self.centres.detach().unsqueeze(0).unsqueeze(0)).square().sum_dim_intlist(3, false, Kind::Float);
+        let v = Tensor::cat(
+            &[
+                obs.unsqueeze(1).expand([b, n, obs.size()[1]], false),
+                eye.unsqueeze(0).expand([b, n, n], false),
+            ],
+            2,
+        );
+        let d2 = (v.unsqueeze(2) - self.centres.detach().unsqueeze(0).unsqueeze(0))
+            .square()
+            .sum_dim_intlist(3, false, Kind::Float);
         (d2 / -self.sigmas.detach().square()).exp()
     }
 
@@ -119,13 +158,22 @@ impl RbfQ {
 }
 
 impl Learner for RbfQ {
-    fn update(&mut self, b: &TensorBatch, _rng: &mut ChaCha8Rng, step: u64) -> Vec<(&'static str, f64)> {
+    fn update(
+        &mut self,
+        b: &TensorBatch,
+        _rng: &mut ChaCha8Rng,
+        step: u64,
+    ) -> Vec<(&'static str, f64)> {
         tch::no_grad(|| {
-            let y = &b.reward + self.gamma * (1.0 - &b.done) * self.all_q(&b.next_obs, &self.target_weights).amax([1], true);
+            let y = &b.reward
+                + self.gamma
+                    * (1.0 - &b.done)
+                    * self.all_q(&b.next_obs, &self.target_weights).amax([1], true);
             let a = b.action.to_kind(Kind::Int64);
             let phi_all = self.features(&b.obs);
             let m = phi_all.size()[2];
-            let phi = phi_all.gather(1, &a.unsqueeze(2).expand([-1, 1, m], false), false).squeeze_dim(1);
+            let phi =
+                phi_all.gather(1, &a.unsqueeze(2).expand([-1, 1, m], false), false).squeeze_dim(1);
             let q = phi.matmul(&self.weights.unsqueeze(1));
             let err = &y - &q;
             // Eq. 12, averaged over the minibatch.
@@ -134,7 +182,12 @@ impl Learner for RbfQ {
             if step % self.config.target_every == 0 {
                 self.target_weights.copy_(&self.weights);
             }
-            vec![("loss", 0.5 * scalar(&err.square().mean(Kind::Float))), ("td_error", scalar(&err.abs().mean(Kind::Float))), ("mean_q", scalar(&q.mean(Kind::Float))), ("weight_norm", scalar(&self.weights.norm()))]
+            vec![
+                ("loss", 0.5 * scalar(&err.square().mean(Kind::Float))),
+                ("td_error", scalar(&err.abs().mean(Kind::Float))),
+                ("mean_q", scalar(&q.mean(Kind::Float))),
+                ("weight_norm", scalar(&self.weights.norm())),
+            ]
         })
     }
 
@@ -143,11 +196,22 @@ impl Learner for RbfQ {
     }
 
     fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
-        Some(tch::no_grad(|| self.all_q(obs, &self.weights).gather(1, &action.to_kind(Kind::Int64), false)))
+        Some(tch::no_grad(|| {
+            self.all_q(obs, &self.weights).gather(1, &action.to_kind(Kind::Int64), false)
+        }))
     }
 
     fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
-        (&self.vs, Vec::new(), Output::Rbf { centres: "centres".into(), weights: "weights".into(), sigmas: "sigmas".into(), actions: self.actions })
+        (
+            &self.vs,
+            Vec::new(),
+            Output::Rbf {
+                centres: "centres".into(),
+                weights: "weights".into(),
+                sigmas: "sigmas".into(),
+                actions: self.actions,
+            },
+        )
     }
 }
 
@@ -179,10 +243,32 @@ mod tests {
         let _ = target_vs.root().var_copy("centres", &init);
         let _ = target_vs.root().var_copy("sigmas", &widths);
         let target_weights = target_vs.root().zeros("weights", &[2]);
-        let config = RbfConfig { centres: 2, widths: Widths::Shared, sigma: 1.0, learning_rate: 0.5, target_every: 1000 };
-        let mut q = RbfQ { vs, target_vs, centres, sigmas, weights, target_weights, actions: 2, gamma: 0.9, config };
+        let config = RbfConfig {
+            centres: 2,
+            widths: Widths::Shared,
+            sigma: 1.0,
+            learning_rate: 0.5,
+            target_every: 1000,
+        };
+        let mut q = RbfQ {
+            vs,
+            target_vs,
+            centres,
+            sigmas,
+            weights,
+            target_weights,
+            actions: 2,
+            gamma: 0.9,
+            config,
+        };
         let column = |v: f32| Tensor::from_slice(&[v]).view([1, 1]);
-        let b = TensorBatch { obs: column(0.5), action: column(0.0), reward: column(2.0), next_obs: column(0.0), done: column(1.0) };
+        let b = TensorBatch {
+            obs: column(0.5),
+            action: column(0.0),
+            reward: column(2.0),
+            next_obs: column(0.0),
+            done: column(1.0),
+        };
         q.update(&b, &mut <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0), 1);
         // v = [0.5, 1, 0]: ‖v − μ_1‖² = 0.25 with σ_1 = 1; ‖v − μ_2‖² = 0.25 + 1 + 1 with σ_2 = 2.
         let phi = [(-0.25f64).exp(), (-2.25f64 / 4.0).exp()];
@@ -200,11 +286,21 @@ mod tests {
         let c = Tensor::from_slice(&[0.0f32, 1.0, 3.0, 7.0, 7.0]).view([5, 1]);
         let got = Vec::<f32>::try_from(nearest_widths(&c, 1.5)).unwrap();
         let rms = |d: &[f64]| (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt() as f32;
-        let want = [rms(&[1.0, 3.0, 7.0]), rms(&[1.0, 2.0, 6.0]), rms(&[2.0, 3.0, 4.0]), rms(&[4.0, 6.0, 7.0]), rms(&[4.0, 6.0, 7.0])];
+        let want = [
+            rms(&[1.0, 3.0, 7.0]),
+            rms(&[1.0, 2.0, 6.0]),
+            rms(&[2.0, 3.0, 4.0]),
+            rms(&[4.0, 6.0, 7.0]),
+            rms(&[4.0, 6.0, 7.0]),
+        ];
         for (g, w) in got.iter().zip(want) {
             assert!((g - w).abs() < 1e-5, "{got:?} vs {want:?}");
         }
         let same = Tensor::from_slice(&[2.0f32, 2.0]).view([2, 1]);
-        assert_eq!(Vec::<f32>::try_from(nearest_widths(&same, 1.5)).unwrap(), vec![1.5, 1.5], "no distinct neighbour: the shared σ");
+        assert_eq!(
+            Vec::<f32>::try_from(nearest_widths(&same, 1.5)).unwrap(),
+            vec![1.5, 1.5],
+            "no distinct neighbour: the shared σ"
+        );
     }
 }

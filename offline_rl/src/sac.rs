@@ -48,16 +48,37 @@ pub struct Sac {
 }
 
 impl Sac {
-    pub fn new(obs_dim: usize, act_dim: usize, hidden: &[i64], lr: f64, gamma: f64, config: SacConfig, device: Device) -> Self {
+    pub fn new(
+        obs_dim: usize,
+        act_dim: usize,
+        hidden: &[i64],
+        lr: f64,
+        gamma: f64,
+        config: SacConfig,
+        device: Device,
+    ) -> Self {
         let (o, a) = (obs_dim as i64, act_dim as i64);
         let actor_vs = VarStore::new(device);
         let actor = Actor::new(&actor_vs.root(), o, hidden, a);
         let critics = Critics::new(o, a, hidden, lr, device);
         let alpha_vs = VarStore::new(device);
-        let log_alpha = alpha_vs.root().var("log_alpha", &[1], tch::nn::Init::Const(config.initial_alpha.ln()));
+        let log_alpha =
+            alpha_vs.root().var("log_alpha", &[1], tch::nn::Init::Const(config.initial_alpha.ln()));
         let actor_opt = Adam::new(&actor_vs, lr);
         let alpha_opt = Adam::new(&alpha_vs, lr);
-        Self { actor_vs, alpha_vs, actor, critics, log_alpha, actor_opt, alpha_opt, hidden: hidden.to_vec(), act_dim, gamma, config }
+        Self {
+            actor_vs,
+            alpha_vs,
+            actor,
+            critics,
+            log_alpha,
+            actor_opt,
+            alpha_opt,
+            hidden: hidden.to_vec(),
+            act_dim,
+            gamma,
+            config,
+        }
     }
 
     /// CQL(H)'s log-sum-exp of both critics over sampled actions, with their importance
@@ -66,13 +87,23 @@ impl Sac {
         let b = obs.size()[0];
         let n = self.config.cql_samples as i64;
         let rep = obs.repeat_interleave_self_int(n, 0, None);
-        let parts: Vec<Tensor> = sampled.iter().map(|(a, logp)| (self.critics.online.forward(&rep, a) - logp.unsqueeze(0)).view([2, b, n])).collect();
+        let parts: Vec<Tensor> = sampled
+            .iter()
+            .map(|(a, logp)| {
+                (self.critics.online.forward(&rep, a) - logp.unsqueeze(0)).view([2, b, n])
+            })
+            .collect();
         Tensor::cat(&parts, 2).logsumexp([2], true)
     }
 }
 
 impl Learner for Sac {
-    fn update(&mut self, b: &TensorBatch, rng: &mut ChaCha8Rng, _step: u64) -> Vec<(&'static str, f64)> {
+    fn update(
+        &mut self,
+        b: &TensorBatch,
+        rng: &mut ChaCha8Rng,
+        _step: u64,
+    ) -> Vec<(&'static str, f64)> {
         let dev = b.obs.device();
         let batch = b.obs.size()[0] as usize;
         let a_dim = self.act_dim;
@@ -92,9 +123,14 @@ impl Learner for Sac {
                 let rep_next = b.next_obs.repeat_interleave_self_int(n as i64, 0, None);
                 let rand_a = uniform(rng, batch * n, a_dim, dev);
                 // The uniform density on [-1, 1]^d.
-                let rand_logp = Tensor::full([(batch * n) as i64, 1], -(a_dim as f64) * 2f64.ln(), (Kind::Float, dev));
+                let rand_logp = Tensor::full(
+                    [(batch * n) as i64, 1],
+                    -(a_dim as f64) * 2f64.ln(),
+                    (Kind::Float, dev),
+                );
                 let (pi_a, pi_logp) = self.actor.sample(&rep, &normal(rng, batch * n, a_dim, dev));
-                let (next_a, next_logp) = self.actor.sample(&rep_next, &normal(rng, batch * n, a_dim, dev));
+                let (next_a, next_logp) =
+                    self.actor.sample(&rep_next, &normal(rng, batch * n, a_dim, dev));
                 vec![(rand_a, rand_logp), (pi_a, pi_logp), (next_a, next_logp)]
             });
             // Per critic: E[logsumexp − Q(s, a_data)]; both summed into the loss.
@@ -112,7 +148,8 @@ impl Learner for Sac {
         });
         if self.config.learn_alpha {
             let target_entropy = -(a_dim as f64);
-            let alpha_loss = -(&self.log_alpha * (logp.detach() + target_entropy)).mean(Kind::Float);
+            let alpha_loss =
+                -(&self.log_alpha * (logp.detach() + target_entropy)).mean(Kind::Float);
             self.alpha_opt.minimize(&alpha_loss);
         }
         self.critics.update_target(self.config.tau);
@@ -154,6 +191,10 @@ impl Checkpoint for Sac {
     }
 
     fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
-        vec![("actor", &mut self.actor_opt), ("critic", &mut self.critics.opt), ("alpha", &mut self.alpha_opt)]
+        vec![
+            ("actor", &mut self.actor_opt),
+            ("critic", &mut self.critics.opt),
+            ("alpha", &mut self.alpha_opt),
+        ]
     }
 }

@@ -53,7 +53,15 @@ pub struct Td3Bc {
 }
 
 impl Td3Bc {
-    pub fn new(obs_dim: usize, act_dim: usize, hidden: &[i64], lr: f64, gamma: f64, config: Td3BcConfig, device: Device) -> Self {
+    pub fn new(
+        obs_dim: usize,
+        act_dim: usize,
+        hidden: &[i64],
+        lr: f64,
+        gamma: f64,
+        config: Td3BcConfig,
+        device: Device,
+    ) -> Self {
         let (o, a) = (obs_dim as i64, act_dim as i64);
         let actor_vs = VarStore::new(device);
         let actor = TanhActor::new(&actor_vs.root(), o, hidden, a);
@@ -81,11 +89,17 @@ impl Td3Bc {
 }
 
 impl Learner for Td3Bc {
-    fn update(&mut self, b: &TensorBatch, rng: &mut ChaCha8Rng, step: u64) -> Vec<(&'static str, f64)> {
+    fn update(
+        &mut self,
+        b: &TensorBatch,
+        rng: &mut ChaCha8Rng,
+        step: u64,
+    ) -> Vec<(&'static str, f64)> {
         let batch = b.obs.size()[0] as usize;
         let c = &self.config;
         let y: Tensor = tch::no_grad(|| {
-            let noise = (normal(rng, batch, self.act_dim, b.obs.device()) * c.policy_noise).clamp(-c.noise_clip, c.noise_clip);
+            let noise = (normal(rng, batch, self.act_dim, b.obs.device()) * c.policy_noise)
+                .clamp(-c.noise_clip, c.noise_clip);
             let next = (self.actor_target.forward(&b.next_obs) + noise).clamp(-1.0, 1.0);
             &b.reward + self.gamma * (1.0 - &b.done) * self.critics.target.min(&b.next_obs, &next)
         });
@@ -98,7 +112,8 @@ impl Learner for Td3Bc {
             let actor_loss = self.critics.frozen(|critic| {
                 let q_pi = critic.forward(&b.obs, &pi).get(0);
                 let lambda = c.alpha / scalar(&q_pi.abs().mean(Kind::Float)).max(1e-6);
-                let loss = -q_pi.mean(Kind::Float) * lambda + pi.mse_loss(&b.action, tch::Reduction::Mean);
+                let loss =
+                    -q_pi.mean(Kind::Float) * lambda + pi.mse_loss(&b.action, tch::Reduction::Mean);
                 self.actor_opt.minimize(&loss);
                 loss
             });
@@ -106,7 +121,11 @@ impl Learner for Td3Bc {
             self.critics.update_target(c.tau);
             polyak(&self.actor_target_flat, self.actor_opt.parameters(), c.tau);
         }
-        vec![("critic_loss", scalar(&critic_loss)), ("actor_loss", self.last_actor_loss), ("mean_q", scalar(&q.get(0).mean(Kind::Float)))]
+        vec![
+            ("critic_loss", scalar(&critic_loss)),
+            ("actor_loss", self.last_actor_loss),
+            ("mean_q", scalar(&q.get(0).mean(Kind::Float))),
+        ]
     }
 
     fn act(&self, obs: &Tensor) -> Tensor {
@@ -116,7 +135,10 @@ impl Learner for Td3Bc {
     /// TD3's exploration: Gaussian noise of σ = 0.1 on the greedy action.
     fn explore(&self, obs: &Tensor, rng: &mut ChaCha8Rng) -> Tensor {
         let rows = obs.size()[0] as usize;
-        tch::no_grad(|| (self.actor.forward(obs) + normal(rng, rows, self.act_dim, obs.device()) * 0.1).clamp(-1.0, 1.0))
+        tch::no_grad(|| {
+            (self.actor.forward(obs) + normal(rng, rows, self.act_dim, obs.device()) * 0.1)
+                .clamp(-1.0, 1.0)
+        })
     }
 
     fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
@@ -131,7 +153,12 @@ impl Learner for Td3Bc {
 impl Checkpoint for Td3Bc {
     fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {
         let [critic, target] = self.critics.stores();
-        vec![("actor", &mut self.actor_vs), ("actor_target", &mut self.actor_target_vs), critic, target]
+        vec![
+            ("actor", &mut self.actor_vs),
+            ("actor_target", &mut self.actor_target_vs),
+            critic,
+            target,
+        ]
     }
 
     fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {

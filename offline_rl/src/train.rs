@@ -67,7 +67,13 @@ fn parameters_finite(learner: &mut dyn Learner) -> Option<String> {
 }
 
 /// Trains (or with `resume`, continues) the run at `run`.
-pub fn train(config: &TrainConfig, run: &Path, resume: bool, device: Device, progress: &mut dyn Progress) -> Result<RunSummary, Error> {
+pub fn train(
+    config: &TrainConfig,
+    run: &Path,
+    resume: bool,
+    device: Device,
+    progress: &mut dyn Progress,
+) -> Result<RunSummary, Error> {
     let dir = RunDir::new(run);
     let mut config = config.clone();
     let mut start = 0;
@@ -85,8 +91,10 @@ pub fn train(config: &TrainConfig, run: &Path, resume: bool, device: Device, pro
     }
     semantics(&config)?;
     let ds = Dataset::open(&config.dataset)?;
-    let columns = Columns { observation: config.observation.clone(), action: config.action_column.clone() };
-    let data = OfflineData::load(&ds, &columns, config.action.clone(), config.holdout, config.seed)?;
+    let columns =
+        Columns { observation: config.observation.clone(), action: config.action_column.clone() };
+    let data =
+        OfflineData::load(&ds, &columns, config.action.clone(), config.holdout, config.seed)?;
     let mut learner = build(&config, &data, device)?;
     dir.create()?;
     let checkpoints = dir.checkpoints();
@@ -102,14 +110,20 @@ pub fn train(config: &TrainConfig, run: &Path, resume: bool, device: Device, pro
 
     let mut metrics = dir.metrics(start)?;
     let mut last = Vec::new();
-    let mut good_checkpoint = checkpoints.latest().map(|(s, _)| format!("step {s}")).unwrap_or_else(|| "none yet".into());
+    let mut good_checkpoint =
+        checkpoints.latest().map(|(s, _)| format!("step {s}")).unwrap_or_else(|| "none yet".into());
     let training = Instant::now();
     for step in start + 1..=config.steps {
         let mut rng = step_rng(config.seed, step);
         let batch = data.sample(&mut rng, config.batch_size, device);
         let m = learner.update(&batch, &mut rng, step);
         if let Some((what, value)) = m.iter().find(|(_, v)| !v.is_finite()) {
-            return Err(Error::Diverged { step, what: what.to_string(), value: *value, checkpoint: good_checkpoint });
+            return Err(Error::Diverged {
+                step,
+                what: what.to_string(),
+                value: *value,
+                checkpoint: good_checkpoint,
+            });
         }
         progress.step(step, config.steps, &m);
         if step % config.log_every == 0 || step == config.steps {
@@ -117,7 +131,12 @@ pub fn train(config: &TrainConfig, run: &Path, resume: bool, device: Device, pro
         }
         if step % config.checkpoint_every == 0 || step == config.steps {
             if let Some(what) = parameters_finite(learner.as_mut()) {
-                return Err(Error::Diverged { step, what, value: f64::NAN, checkpoint: good_checkpoint });
+                return Err(Error::Diverged {
+                    step,
+                    what,
+                    value: f64::NAN,
+                    checkpoint: good_checkpoint,
+                });
             }
             checkpoints.write(learner.as_mut(), step)?;
             good_checkpoint = format!("step {step}");
@@ -127,7 +146,9 @@ pub fn train(config: &TrainConfig, run: &Path, resume: bool, device: Device, pro
 
     let training_seconds = training.elapsed().as_secs_f64();
     let evaluating = Instant::now();
-    let offline = offline_metrics(learner.as_ref(), &data, &config, device, &mut |step, total| progress.fqe(step, total))?;
+    let offline = offline_metrics(learner.as_ref(), &data, &config, device, &mut |step, total| {
+        progress.fqe(step, total)
+    })?;
     let evaluation_seconds = evaluating.elapsed().as_secs_f64();
     dir.write_json("offline_eval.json", &offline)?;
     export_policy(learner.as_ref(), &data, &config, run)?;

@@ -14,13 +14,20 @@ fn main() {
     let start = Instant::now();
     println!("heuristic planner, 10 trials per object (1 = 100 mm within 60 s)");
     for object in CATALOGUE {
-        let mut env = Retrieval::new(Options { objects: vec![object.id], goal: Goal::Fixed { mm: SUCCESS_MM }, ..Options::default() }).expect("a catalogue object");
+        let mut env = Retrieval::new(Options {
+            objects: vec![object.id],
+            goal: Goal::Fixed { mm: SUCCESS_MM },
+            ..Options::default()
+        })
+        .expect("a catalogue object");
         let mut trials = String::new();
         for seed in 0..10 {
             let mut observation = env.reset(seed);
             let mut planner = Heuristic;
             loop {
-                let s = env.step(&planner.act(&observation).expect("nine values")).expect("a box action");
+                let s = env
+                    .step(&planner.act(&observation).expect("nine values"))
+                    .expect("a box action");
                 steps += 1;
                 observation = s.observation;
                 if s.terminated || s.truncated {

@@ -79,7 +79,8 @@ impl Default for Cdr {
     }
 }
 
-const SEPARATOR: &str = "================================================================================\n";
+const SEPARATOR: &str =
+    "================================================================================\n";
 
 pub fn string() -> (&'static str, String) {
     ("std_msgs/msg/String", "string data\n".into())
@@ -121,6 +122,9 @@ mod tests {
         assert_eq!(Cdr::new().string("hi").finish(), [0, 1, 0, 0, 3, 0, 0, 0, b'h', b'i', 0]);
         // u8 then f64: seven bytes of padding, counted from after the header.
         assert_eq!(Cdr::new().u8(1).f64(0.0).finish().len(), 4 + 8 + 8);
-        assert_eq!(Cdr::new().time(1_500_000_002).finish(), [0, 1, 0, 0, 1, 0, 0, 0, 2, 0x65, 0xcd, 0x1d]);
+        assert_eq!(
+            Cdr::new().time(1_500_000_002).finish(),
+            [0, 1, 0, 0, 1, 0, 0, 0, 2, 0x65, 0xcd, 0x1d]
+        );
     }
 }

@@ -12,14 +12,30 @@ use std::fmt::Write;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Shape {
     /// Full sizes along x (push direction), y (across the gap) and z.
-    Cuboid { x: f64, y: f64, z: f64 },
+    Cuboid {
+        x: f64,
+        y: f64,
+        z: f64,
+    },
     /// Lying on its side, its axis across the gap (y): it rolls when pushed.
-    LyingCylinder { radius: f64, length: f64 },
+    LyingCylinder {
+        radius: f64,
+        length: f64,
+    },
     /// Standing on its base: it slides and turns.
-    UprightCylinder { radius: f64, height: f64 },
-    Sphere { radius: f64 },
+    UprightCylinder {
+        radius: f64,
+        height: f64,
+    },
+    Sphere {
+        radius: f64,
+    },
     /// A standing cylinder with a handle towards +y: the handle catches the wall and turns it.
-    Mug { radius: f64, height: f64, handle: f64 },
+    Mug {
+        radius: f64,
+        height: f64,
+        handle: f64,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -50,12 +66,18 @@ pub const CATALOGUE: [Object; 20] = [
     object(5, "empty tube", Shape::LyingCylinder { radius: 0.025, length: 0.07 }, 0.04, 0.3),
     object(6, "wooden roller", Shape::LyingCylinder { radius: 0.03, length: 0.06 }, 0.2, 0.4),
     object(7, "thin rod", Shape::LyingCylinder { radius: 0.02, length: 0.08 }, 0.12, 0.4),
-    Object { rolling: 0.004, ..object(8, "stuffed tube", Shape::LyingCylinder { radius: 0.03, length: 0.07 }, 0.9, 0.6) },
+    Object {
+        rolling: 0.004,
+        ..object(8, "stuffed tube", Shape::LyingCylinder { radius: 0.03, length: 0.07 }, 0.9, 0.6)
+    },
     object(9, "small light box", Shape::Cuboid { x: 0.045, y: 0.045, z: 0.045 }, 0.08, 0.25),
     object(10, "book", Shape::Cuboid { x: 0.07, y: 0.09, z: 0.03 }, 0.9, 0.55),
     object(11, "bottle", Shape::UprightCylinder { radius: 0.03, height: 0.1 }, 0.3, 0.35),
     object(12, "ice-smooth tin", Shape::Cuboid { x: 0.05, y: 0.05, z: 0.05 }, 0.3, 0.05),
-    Object { softness: 0.03, ..object(13, "sponge", Shape::Cuboid { x: 0.06, y: 0.08, z: 0.04 }, 0.05, 0.7) },
+    Object {
+        softness: 0.03,
+        ..object(13, "sponge", Shape::Cuboid { x: 0.06, y: 0.08, z: 0.04 }, 0.05, 0.7)
+    },
     object(14, "soda can", Shape::LyingCylinder { radius: 0.033, length: 0.065 }, 0.1, 0.35),
     object(15, "tennis ball", Shape::Sphere { radius: 0.033 }, 0.06, 0.6),
     object(16, "paper cup", Shape::UprightCylinder { radius: 0.035, height: 0.09 }, 0.03, 0.4),
@@ -75,7 +97,10 @@ impl Object {
     pub fn half_length(&self) -> f64 {
         match self.shape {
             Shape::Cuboid { x, .. } => x / 2.0,
-            Shape::LyingCylinder { radius, .. } | Shape::UprightCylinder { radius, .. } | Shape::Sphere { radius } | Shape::Mug { radius, .. } => radius,
+            Shape::LyingCylinder { radius, .. }
+            | Shape::UprightCylinder { radius, .. }
+            | Shape::Sphere { radius }
+            | Shape::Mug { radius, .. } => radius,
         }
     }
 
@@ -113,7 +138,12 @@ impl Object {
         let z = self.rest_height() + 0.0005;
         let (half_yaw_sin, half_yaw_cos) = (yaw / 2.0).sin_cos();
         let contact = |mass: f64| {
-            format!("mass=\"{mass}\" friction=\"{f} 0.005 {r}\" solref=\"{s} 1\" condim=\"6\"", f = self.friction, r = self.rolling, s = self.softness)
+            format!(
+                "mass=\"{mass}\" friction=\"{f} 0.005 {r}\" solref=\"{s} 1\" condim=\"6\"",
+                f = self.friction,
+                r = self.rolling,
+                s = self.softness
+            )
         };
         let m = self.mass_kg;
         let mut xml = format!("<body name=\"object\" pos=\"{x:.6} {y:.6} {z:.6}\" quat=\"{half_yaw_cos:.9} 0 0 {half_yaw_sin:.9}\"><freejoint name=\"object\"/>");

@@ -54,19 +54,25 @@ impl Pad {
         let body = model.name_to_id(MjtObjBase::mjOBJ_BODY, body)?;
         let mut taxel_of_geom = vec![None; model.ffi().ngeom as usize];
         for k in 0..TAXELS {
-            taxel_of_geom[model.name_to_id(MjtObjBase::mjOBJ_GEOM, &format!("{prefix}{k}"))?] = Some(k);
+            taxel_of_geom[model.name_to_id(MjtObjBase::mjOBJ_GEOM, &format!("{prefix}{k}"))?] =
+                Some(k);
         }
         Some(Self { body, taxel_of_geom })
     }
 
     /// The 48 noise-free readings (N) of the current state: per taxel the force the touching
     /// bodies exert on it, in the pad frame, normal as compression.
-    pub fn read<M: mujoco_rs::wrappers::mj_model::traits::ModelType>(&self, data: &MjData<M>) -> [f64; WIDTH] {
+    pub fn read<M: mujoco_rs::wrappers::mj_model::traits::ModelType>(
+        &self,
+        data: &MjData<M>,
+    ) -> [f64; WIDTH] {
         let mut out = [0.0; WIDTH];
         let r = data.xmat()[self.body];
         for (i, c) in data.contact().iter().enumerate() {
             let (g1, g2) = (c.geom[0], c.geom[1]);
-            let taxel = |g: i32| usize::try_from(g).ok().and_then(|g| self.taxel_of_geom.get(g).copied().flatten());
+            let taxel = |g: i32| {
+                usize::try_from(g).ok().and_then(|g| self.taxel_of_geom.get(g).copied().flatten())
+            };
             // mj_contactForce gives the force of geom1 on geom2 in the contact frame (rows of
             // `frame`: normal from geom1 to geom2, then two tangents).
             let (k, sign) = match (taxel(g1), taxel(g2)) {
@@ -76,9 +82,11 @@ impl Pad {
             };
             let f = data.contact_force(i);
             let fr = &c.frame;
-            let world = [0, 1, 2].map(|a| sign * (f[0] * fr[a] + f[1] * fr[3 + a] + f[2] * fr[6 + a]));
+            let world =
+                [0, 1, 2].map(|a| sign * (f[0] * fr[a] + f[1] * fr[3 + a] + f[2] * fr[6 + a]));
             // World → pad: the columns of the body's rotation matrix are its axes.
-            let along = |axis: usize| world[0] * r[axis] + world[1] * r[3 + axis] + world[2] * r[6 + axis];
+            let along =
+                |axis: usize| world[0] * r[axis] + world[1] * r[3 + axis] + world[2] * r[6 + axis];
             out[3 * k] += along(0);
             out[3 * k + 1] += along(1);
             out[3 * k + 2] -= along(2);
@@ -161,7 +169,11 @@ mod tests {
         assert!((total - m * g).abs() < 1e-3 * m * g, "Σ f_n = {total} N, m g = {} N", m * g);
         // A flat box centred on the pad and covering it loads all 16 taxels alike.
         for (k, f) in normals.iter().enumerate() {
-            assert!((f - m * g / 16.0).abs() < 0.02 * m * g / 16.0, "taxel {k}: {f} N of {}", m * g / 16.0);
+            assert!(
+                (f - m * g / 16.0).abs() < 0.02 * m * g / 16.0,
+                "taxel {k}: {f} N of {}",
+                m * g / 16.0
+            );
         }
         let shear: f64 = (0..TAXELS).map(|k| r[3 * k].abs() + r[3 * k + 1].abs()).sum();
         assert!(shear < 1e-3, "a box at rest pulls no taxel sideways: {shear}");
@@ -175,7 +187,11 @@ mod tests {
         for k in 0..TAXELS {
             let f = r[3 * k + 2];
             if k % COLS >= 2 {
-                assert!((f - m * g / 8.0).abs() < 0.05 * m * g / 8.0, "taxel {k}: {f} N of {}", m * g / 8.0);
+                assert!(
+                    (f - m * g / 8.0).abs() < 0.05 * m * g / 8.0,
+                    "taxel {k}: {f} N of {}",
+                    m * g / 8.0
+                );
             } else {
                 assert!(f.abs() < 1e-9, "taxel {k} is not under the box: {f} N");
             }

@@ -100,10 +100,17 @@ struct McapOut<'a> {
 impl McapOut<'_> {
     fn put(&mut self, channel: u16, time_ns: u64, data: &[u8]) -> Result<(), Error> {
         let sequence = self.sequence.entry(channel).or_default();
-        let header = mcap::records::MessageHeader { channel_id: channel, sequence: *sequence, log_time: time_ns, publish_time: time_ns };
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: *sequence,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
         *sequence += 1;
         self.messages += 1;
-        self.writer.write_to_known_channel(&header, data).map_err(|source| Error::Mcap { path: self.path.to_owned(), source })
+        self.writer
+            .write_to_known_channel(&header, data)
+            .map_err(|source| Error::Mcap { path: self.path.to_owned(), source })
     }
 
     fn channel(&mut self, topic: &str, (name, text): (&str, String)) -> Result<u16, Error> {
@@ -116,7 +123,16 @@ impl McapOut<'_> {
 
 fn pose(cdr: &mut Cdr, stamp_ns: u64, position: [f64; 3], orientation_wxyz: [f64; 4]) -> Vec<u8> {
     let [w, x, y, z] = orientation_wxyz;
-    cdr.time(stamp_ns).string("stage").f64(position[0]).f64(position[1]).f64(position[2]).f64(x).f64(y).f64(z).f64(w).finish()
+    cdr.time(stamp_ns)
+        .string("stage")
+        .f64(position[0])
+        .f64(position[1])
+        .f64(position[2])
+        .f64(x)
+        .f64(y)
+        .f64(z)
+        .f64(w)
+        .finish()
 }
 
 /// The pad's sample as XELA's server publishes it: raw 16-bit values (a linear stand-in for
@@ -147,12 +163,22 @@ fn float32_array(cdr: &mut Cdr, label: &str, values: &[f32]) -> Vec<u8> {
     cdr.finish()
 }
 
-fn write_samples(out: &mut McapOut, ch: &Channels, cdr: &mut Cdr, start_ns: u64, samples: &[Sample]) -> Result<(), Error> {
+fn write_samples(
+    out: &mut McapOut,
+    ch: &Channels,
+    cdr: &mut Cdr,
+    start_ns: u64,
+    samples: &[Sample],
+) -> Result<(), Error> {
     for s in samples {
         let t = start_ns + (s.time_s * 1e9).round() as u64;
         out.put(ch.tactile, t, &sens_stream(cdr, t, s))?;
         // The pad faces +x: its frame is the stage's turned by +90° about z then +90° about x.
-        out.put(ch.tool, t, &pose(cdr, t, [s.tool[0], s.tool[1], crate::scene::PAD_HEIGHT_M], [0.5, 0.5, 0.5, 0.5]))?;
+        out.put(
+            ch.tool,
+            t,
+            &pose(cdr, t, [s.tool[0], s.tool[1], crate::scene::PAD_HEIGHT_M], [0.5, 0.5, 0.5, 0.5]),
+        )?;
         out.put(ch.object, t, &pose(cdr, t, s.object_position, s.object_orientation))?;
     }
     Ok(())
@@ -161,9 +187,16 @@ fn write_samples(out: &mut McapOut, ch: &Channels, cdr: &mut Cdr, start_ns: u64,
 /// Records `options.episodes` episodes of `policy` (ε-greedy with uniform actions, Gaussian noise
 /// on the policy's own) into `path`
 /// (written under a temporary name, renamed when complete). `progress` hears each episode.
-pub fn record(env: &mut Retrieval, policy: &mut dyn Policy, options: &RecordOptions, path: &Path, mut progress: impl FnMut(&EpisodeSummary)) -> Result<Recorded, Error> {
+pub fn record(
+    env: &mut Retrieval,
+    policy: &mut dyn Policy,
+    options: &RecordOptions,
+    path: &Path,
+    mut progress: impl FnMut(&EpisodeSummary),
+) -> Result<Recorded, Error> {
     let staged = Staged::file(path, Existing::Replace)?;
-    let file = File::create(staged.path()).map_err(|e| taxel_datasets::Error::io(staged.path(), e))?;
+    let file =
+        File::create(staged.path()).map_err(|e| taxel_datasets::Error::io(staged.path(), e))?;
     let writer = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         .profile("ros2")
@@ -190,22 +223,53 @@ pub fn record(env: &mut Retrieval, policy: &mut dyn Policy, options: &RecordOpti
         policy.reset();
         write_samples(&mut out, &ch, &mut cdr, start_ns, env.samples())?;
         let object = *env.object();
-        let first_ns = start_ns + (env.samples().last().map_or(0.0, |s| s.time_s) * 1e9).round() as u64;
-        out.put(ch.episode, first_ns, &cdr.string(&format!("episode_start retrieve Obj-{} {}: {}", object.id, object.kind(), object.name)).finish())?;
+        let first_ns =
+            start_ns + (env.samples().last().map_or(0.0, |s| s.time_s) * 1e9).round() as u64;
+        out.put(
+            ch.episode,
+            first_ns,
+            &cdr.string(&format!(
+                "episode_start retrieve Obj-{} {}: {}",
+                object.id,
+                object.kind(),
+                object.name
+            ))
+            .finish(),
+        )?;
         // Nothing charged before the first decision: the first frame has every topic.
         out.put(ch.step, first_ns, &float32_array(&mut cdr, STEP_LABEL, &[0.0, 0.0]))?;
         // The policy's input, then its answer 1 ms later.
-        let mut decide = |out: &mut McapOut, cdr: &mut Cdr, observation: &[f32], at_ns: u64, rng: &mut ChaCha8Rng| -> Result<Action, Error> {
-            out.put(ch.observation, at_ns, &float32_array(cdr, "f_n[4],f_x[4],mu_fft", observation))?;
+        let mut decide = |out: &mut McapOut,
+                          cdr: &mut Cdr,
+                          observation: &[f32],
+                          at_ns: u64,
+                          rng: &mut ChaCha8Rng|
+         -> Result<Action, Error> {
+            out.put(
+                ch.observation,
+                at_ns,
+                &float32_array(cdr, "f_n[4],f_x[4],mu_fft", observation),
+            )?;
             let action = if rng.random::<f64>() < options.epsilon {
                 space.sample(rng)
             } else {
                 match policy.act(observation)? {
-                    Action::Continuous(a) if options.noise > 0.0 => Action::Continuous(a.iter().map(|&v| (v as f64 + options.noise * crate::pad::normal(rng)).clamp(-1.0, 1.0) as f32).collect()),
+                    Action::Continuous(a) if options.noise > 0.0 => Action::Continuous(
+                        a.iter()
+                            .map(|&v| {
+                                (v as f64 + options.noise * crate::pad::normal(rng))
+                                    .clamp(-1.0, 1.0) as f32
+                            })
+                            .collect(),
+                    ),
                     a => a,
                 }
             };
-            out.put(ch.action, at_ns + LATENCY_NS, &float32_array(cdr, "a_x,a_y,a_p", &ActionSpace::to_values(&action)))?;
+            out.put(
+                ch.action,
+                at_ns + LATENCY_NS,
+                &float32_array(cdr, "a_x,a_y,a_p", &ActionSpace::to_values(&action)),
+            )?;
             Ok(action)
         };
         let (mut decisions, mut return_, mut last_ns) = (0, 0.0, first_ns);
@@ -216,13 +280,34 @@ pub fn record(env: &mut Retrieval, policy: &mut dyn Policy, options: &RecordOpti
             return_ += step.reward;
             write_samples(&mut out, &ch, &mut cdr, start_ns, env.samples())?;
             last_ns = start_ns + (step.info[info::TIME_S] * 1e9).round() as u64;
-            out.put(ch.step, last_ns, &float32_array(&mut cdr, STEP_LABEL, &[step.info[info::CHARGED_STEPS] as f32, step.info[info::PRIMITIVE_FAILED] as f32]))?;
+            out.put(
+                ch.step,
+                last_ns,
+                &float32_array(
+                    &mut cdr,
+                    STEP_LABEL,
+                    &[
+                        step.info[info::CHARGED_STEPS] as f32,
+                        step.info[info::PRIMITIVE_FAILED] as f32,
+                    ],
+                ),
+            )?;
             observation = step.observation;
             if step.terminated || step.truncated || decisions >= env.max_episode_steps() {
                 let success = step.info[info::SUCCESS] == 1.0;
-                let outcome = if success { "success" } else if step.terminated { "goal" } else { "timeout" };
+                let outcome = if success {
+                    "success"
+                } else if step.terminated {
+                    "goal"
+                } else {
+                    "timeout"
+                };
                 decide(&mut out, &mut cdr, &observation, last_ns, &mut rng)?;
-                out.put(ch.episode, last_ns + 2 * LATENCY_NS, &cdr.string(&format!("episode_end {outcome}")).finish())?;
+                out.put(
+                    ch.episode,
+                    last_ns + 2 * LATENCY_NS,
+                    &cdr.string(&format!("episode_end {outcome}")).finish(),
+                )?;
                 break EpisodeSummary {
                     object_id: object.id,
                     decisions,
@@ -240,7 +325,10 @@ pub fn record(env: &mut Retrieval, policy: &mut dyn Policy, options: &RecordOpti
     }
     out.writer.finish().map_err(|source| Error::Mcap { path: path.to_owned(), source })?;
     let messages = out.messages;
-    out.writer.into_inner().into_inner().map_err(|e| taxel_datasets::Error::io(staged.path(), e.into_error()))?;
+    out.writer
+        .into_inner()
+        .into_inner()
+        .map_err(|e| taxel_datasets::Error::io(staged.path(), e.into_error()))?;
     staged.commit()?;
     Ok(Recorded { path: path.to_owned(), episodes, messages })
 }

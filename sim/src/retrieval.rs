@@ -19,8 +19,8 @@ use mujoco_rs::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use taxel_env::{Action, ActionSpace, Env, Error, Info, ObservationSpace, Step};
-use taxel_features::reward::{retrieval_force_term, table_i};
 use taxel_features::retrieval_state::RetrievalObservation;
+use taxel_features::reward::{retrieval_force_term, table_i};
 use taxel_features::slip::SlipParams;
 use taxel_features::xela::PatchLayout;
 
@@ -69,7 +69,12 @@ pub struct Options {
 
 impl Default for Options {
     fn default() -> Self {
-        Self { objects: vec![1, 2, 3, 4], goal: Goal::default(), primitive: true, noise: Noise::default() }
+        Self {
+            objects: vec![1, 2, 3, 4],
+            goal: Goal::default(),
+            primitive: true,
+            noise: Noise::default(),
+        }
     }
 }
 
@@ -125,8 +130,15 @@ pub mod info {
 
 impl Retrieval {
     pub fn new(options: Options) -> Result<Self, Error> {
-        if options.objects.is_empty() || options.objects.iter().any(|&id| objects::by_id(id).is_none()) {
-            return Err(Error::OptionValue { env: NAME.into(), option: "objects".into(), value: format!("{:?}", options.objects), expected: "object ids 1-20" });
+        if options.objects.is_empty()
+            || options.objects.iter().any(|&id| objects::by_id(id).is_none())
+        {
+            return Err(Error::OptionValue {
+                env: NAME.into(),
+                option: "objects".into(),
+                value: format!("{:?}", options.objects),
+                expected: "object ids 1-20",
+            });
         }
         let goal_mm = match options.goal {
             Goal::Curriculum { low_mm, .. } => low_mm,
@@ -137,7 +149,10 @@ impl Retrieval {
             options,
             worlds,
             current: 0,
-            encoder: RetrievalObservation::new(PatchLayout::default(), SlipParams { window: 32, rate_hz: PAD_HZ as f64, cutoff_hz: 30.0 }),
+            encoder: RetrievalObservation::new(
+                PatchLayout::default(),
+                SlipParams { window: 32, rate_hz: PAD_HZ as f64, cutoff_hz: 30.0 },
+            ),
             rng: ChaCha8Rng::seed_from_u64(0),
             offsets: [0.0; pad::WIDTH],
             goal_mm,
@@ -185,9 +200,14 @@ impl Retrieval {
     /// Compiles the scene of `object` (once per object; episodes reset its data).
     fn build(object: Object) -> World {
         let xml = scene::mjcf(&object, scene::PAD_FACE_M + 0.01 + object.half_length(), 0.0, 0.0);
-        let model = Arc::new(MjModel::from_xml_string(&xml).unwrap_or_else(|e| panic!("the scene of Obj-{} does not compile: {e}", object.id)));
+        let model =
+            Arc::new(MjModel::from_xml_string(&xml).unwrap_or_else(|e| {
+                panic!("the scene of Obj-{} does not compile: {e}", object.id)
+            }));
         let pad = Pad::find(&model, "tool", "taxel").expect("the scene has a pad");
-        let joint = model.name_to_id(MjtObjBase::mjOBJ_JOINT, "object").expect("the object has a free joint");
+        let joint = model
+            .name_to_id(MjtObjBase::mjOBJ_JOINT, "object")
+            .expect("the object has a free joint");
         let object_joint_qpos = model.jnt_qposadr()[joint] as usize;
         World { object, data: MjData::new(model), pad, object_joint_qpos }
     }
@@ -246,10 +266,21 @@ impl Retrieval {
     /// step 2 backs off by a_p · 30 mm; step 3 advances until f_n^max > f_n^l again, for at most
     /// the distance backed off plus 5 mm: otherwise the adjustment failed (r_p).
     fn adjust(&mut self, a_p: f64) -> (f64, bool) {
-        let columns: Vec<f64> = (0..pad::COLS).map(|c| (0..pad::ROWS).map(|r| self.last_reading[3 * (r * pad::COLS + c) + 2].max(0.0)).sum()).collect();
+        let columns: Vec<f64> = (0..pad::COLS)
+            .map(|c| {
+                (0..pad::ROWS)
+                    .map(|r| self.last_reading[3 * (r * pad::COLS + c) + 2].max(0.0))
+                    .sum()
+            })
+            .collect();
         let total: f64 = columns.iter().sum();
         let centre_mm = if total > table_i::F_N_LOW {
-            columns.iter().enumerate().map(|(c, f)| (c as f64 - 1.5) * pad::PITCH_M * 1000.0 * f).sum::<f64>() / total
+            columns
+                .iter()
+                .enumerate()
+                .map(|(c, f)| (c as f64 - 1.5) * pad::PITCH_M * 1000.0 * f)
+                .sum::<f64>()
+                / total
         } else {
             0.0
         };
@@ -347,7 +378,14 @@ impl Env for Retrieval {
             (1.0, false)
         };
         let advance = self.advance_mm();
-        let mut reward = table_i::R_T * charged + table_i::ALPHA_R_O * (advance - before) + retrieval_force_term(self.f_n_max(), table_i::F_N_LOW, table_i::F_N_HIGH, table_i::R_F_HIGH);
+        let mut reward = table_i::R_T * charged
+            + table_i::ALPHA_R_O * (advance - before)
+            + retrieval_force_term(
+                self.f_n_max(),
+                table_i::F_N_LOW,
+                table_i::F_N_HIGH,
+                table_i::R_F_HIGH,
+            );
         if failed {
             reward += table_i::R_P;
         }
@@ -359,7 +397,8 @@ impl Env for Retrieval {
                 self.goal_mm = (self.goal_mm + 1.0).min(high_mm);
             }
         }
-        let success = advance >= SUCCESS_MM && self.elapsed_s() <= MAX_STEPS as f64 / CONTROL_HZ as f64 + 1e-9;
+        let success = advance >= SUCCESS_MM
+            && self.elapsed_s() <= MAX_STEPS as f64 / CONTROL_HZ as f64 + 1e-9;
         let truncated = !reached && self.elapsed_s() >= MAX_STEPS as f64 / CONTROL_HZ as f64 - 1e-9;
         let mut info = Info::new();
         info.insert(info::OBJECT_ID.into(), self.object().id as f64);
@@ -369,7 +408,13 @@ impl Env for Retrieval {
         info.insert(info::PRIMITIVE_FAILED.into(), f64::from(u8::from(failed)));
         info.insert(info::CHARGED_STEPS.into(), charged);
         info.insert(info::TIME_S.into(), self.elapsed_s());
-        Ok(Step { observation: self.observation.clone(), reward, terminated: reached, truncated, info })
+        Ok(Step {
+            observation: self.observation.clone(),
+            reward,
+            terminated: reached,
+            truncated,
+            info,
+        })
     }
 }
 
@@ -381,14 +426,28 @@ impl Options {
     /// or a fixed d_g in mm), `primitive` (`on`/`off`), `noise` (`on`/`off`).
     pub fn parse(o: &taxel_env::EnvOptions) -> Result<Self, Error> {
         o.only(NAME, &KNOWN_OPTIONS)?;
-        let value = |option: &str, value: &str, expected: &'static str| Error::OptionValue { env: NAME.into(), option: option.into(), value: value.into(), expected };
+        let value = |option: &str, value: &str, expected: &'static str| Error::OptionValue {
+            env: NAME.into(),
+            option: option.into(),
+            value: value.into(),
+            expected,
+        };
         let mut options = Options::default();
         if let Some(v) = o.get("objects") {
-            options.objects = objects::parse_ids(v).ok_or_else(|| value("objects", v, "object ids 1-20 such as 1-4 or 5,6"))?;
+            options.objects = objects::parse_ids(v)
+                .ok_or_else(|| value("objects", v, "object ids 1-20 such as 1-4 or 5,6"))?;
         }
         match o.get("goal") {
             None | Some("curriculum") => {}
-            Some(v) => options.goal = Goal::Fixed { mm: v.parse().ok().filter(|mm: &f64| *mm > 0.0).ok_or_else(|| value("goal", v, "curriculum or a distance in mm"))? },
+            Some(v) => {
+                options.goal = Goal::Fixed {
+                    mm: v
+                        .parse()
+                        .ok()
+                        .filter(|mm: &f64| *mm > 0.0)
+                        .ok_or_else(|| value("goal", v, "curriculum or a distance in mm"))?,
+                }
+            }
         }
         let switch = |key: &str| match o.get(key) {
             None | Some("on") => Ok(true),
@@ -449,12 +508,19 @@ mod tests {
         for step in 0..120 {
             e.step(&push()).unwrap();
             if step >= 60 {
-                totals.extend(e.samples().iter().map(|s| (0..pad::TAXELS).map(|k| s.tactile[3 * k + 2]).sum::<f64>()));
+                totals.extend(
+                    e.samples()
+                        .iter()
+                        .map(|s| (0..pad::TAXELS).map(|k| s.tactile[3 * k + 2]).sum::<f64>()),
+                );
             }
         }
         let mean = totals.iter().sum::<f64>() / totals.len() as f64;
         let friction = object.friction * object.mass_kg * 9.81;
-        assert!((mean - friction).abs() < 0.05 * friction, "Σ f_n = {mean:.4} N while sliding, μ m g = {friction:.4} N");
+        assert!(
+            (mean - friction).abs() < 0.05 * friction,
+            "Σ f_n = {mean:.4} N while sliding, μ m g = {friction:.4} N"
+        );
         assert!(e.advance_mm() > 40.0, "it slid {} mm", e.advance_mm());
     }
 
@@ -488,9 +554,16 @@ mod tests {
         for _ in 0..200 {
             let s = e.step(&h.act(&o).unwrap()).unwrap();
             let f_max = s.observation[..4].iter().copied().fold(f32::MIN, f32::max) as f64;
-            let r_f = if f_max < 0.2 { 0.0 } else if f_max > 1.5 { -10.0 } else { (f_max - 0.2).powi(2) };
+            let r_f = if f_max < 0.2 {
+                0.0
+            } else if f_max > 1.5 {
+                -10.0
+            } else {
+                (f_max - 0.2).powi(2)
+            };
             let advance = s.info[info::ADVANCE_MM];
-            let mut want = -0.1 * s.info[info::CHARGED_STEPS] + 5.0 * (advance - before) + r_f - 10.0 * s.info[info::PRIMITIVE_FAILED];
+            let mut want = -0.1 * s.info[info::CHARGED_STEPS] + 5.0 * (advance - before) + r_f
+                - 10.0 * s.info[info::PRIMITIVE_FAILED];
             if s.terminated {
                 want += 2.0 * 8.0;
             }
@@ -529,8 +602,13 @@ mod tests {
         let s = e.step(&Action::Continuous(vec![0.0, 0.0, 0.5])).unwrap();
         // 15 mm back is 30 steps, and at least as many to come forward again.
         assert!(s.info[info::CHARGED_STEPS] >= 60.0, "{:?}", s.info);
-        assert!((e.elapsed_s() - t0 - s.info[info::CHARGED_STEPS] / CONTROL_HZ as f64).abs() < 1e-6, "charged as the time it took");
-        let mut off = Retrieval::new(Options { objects: vec![5], primitive: false, ..Options::default() }).unwrap();
+        assert!(
+            (e.elapsed_s() - t0 - s.info[info::CHARGED_STEPS] / CONTROL_HZ as f64).abs() < 1e-6,
+            "charged as the time it took"
+        );
+        let mut off =
+            Retrieval::new(Options { objects: vec![5], primitive: false, ..Options::default() })
+                .unwrap();
         off.reset(2);
         let s = off.step(&Action::Continuous(vec![0.0, 0.0, 0.5])).unwrap();
         assert_eq!(s.info[info::CHARGED_STEPS], 1.0);

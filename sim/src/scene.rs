@@ -54,15 +54,23 @@ mod tests {
     fn every_scene_compiles_and_its_object_rests() {
         for object in CATALOGUE {
             let x = PAD_FACE_M + 0.02 + object.half_length();
-            let model = MjModel::from_xml_string(&mjcf(&object, x, 0.0, 0.0)).unwrap_or_else(|e| panic!("Obj-{}: {e}", object.id));
+            let model = MjModel::from_xml_string(&mjcf(&object, x, 0.0, 0.0))
+                .unwrap_or_else(|e| panic!("Obj-{}: {e}", object.id));
             let mut data = MjData::new(&model);
-            let q = model.jnt_qposadr()[model.name_to_id(MjtObjBase::mjOBJ_JOINT, "object").unwrap()] as usize;
+            let q = model.jnt_qposadr()
+                [model.name_to_id(MjtObjBase::mjOBJ_JOINT, "object").unwrap()]
+                as usize;
             let z0 = data.qpos()[q + 2];
             for _ in 0..500 {
                 data.step();
             }
             let (dx, dz) = (data.qpos()[q] - x, data.qpos()[q + 2] - z0);
-            assert!(dx.abs() < 0.002 && dz.abs() < 0.002, "Obj-{} {} moved ({dx:.4}, {dz:.4}) m at rest", object.id, object.name);
+            assert!(
+                dx.abs() < 0.002 && dz.abs() < 0.002,
+                "Obj-{} {} moved ({dx:.4}, {dz:.4}) m at rest",
+                object.id,
+                object.name
+            );
         }
     }
 }

@@ -29,17 +29,32 @@ pub struct Adam {
 impl Adam {
     /// Adam over every trainable variable of `vs` (β = 0.9, 0.999; ε = 1e-8, as torch's default).
     pub fn new(vs: &VarStore, lr: f64) -> Self {
-        let mut params: Vec<(String, Tensor)> = vs.variables().into_iter().filter(|(_, t)| t.requires_grad()).collect();
+        let mut params: Vec<(String, Tensor)> =
+            vs.variables().into_iter().filter(|(_, t)| t.requires_grad()).collect();
         params.sort_by(|a, b| a.0.cmp(&b.0));
         let flat = flatten(&mut params);
         let grad = flat.zeros_like();
         // Defines every gradient, so that backward accumulates into it in place from now on.
-        tch::with_grad(|| params.iter().map(|(_, p)| (p * 0.0).sum(p.kind())).sum::<Tensor>().backward());
+        tch::with_grad(|| {
+            params.iter().map(|(_, p)| (p * 0.0).sum(p.kind())).sum::<Tensor>().backward()
+        });
         for ((_, p), view) in params.iter().zip(split_like(&grad, &params)) {
             p.grad().set_data(&view);
         }
         let (m, v) = (flat.zeros_like(), flat.zeros_like());
-        Self { params, flat, grad, m, v, lr, weight_decay: 0.0, beta1: 0.9, beta2: 0.999, eps: 1e-8, step: 0 }
+        Self {
+            params,
+            flat,
+            grad,
+            m,
+            v,
+            lr,
+            weight_decay: 0.0,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            step: 0,
+        }
     }
 
     /// The same optimiser with torch's `weight_decay` (seed 003's networks: 2e-4).
@@ -87,16 +102,27 @@ impl Adam {
             named.push((format!("v.{name}"), v));
         }
         named.push(("step".into(), Tensor::from_slice(&[self.step])));
-        Tensor::write_safetensors(&named, path).map_err(|e| Error::torch(format!("writing {}", path.display()), e))
+        Tensor::write_safetensors(&named, path)
+            .map_err(|e| Error::torch(format!("writing {}", path.display()), e))
     }
 
     pub fn load(&mut self, path: &Path) -> Result<(), Error> {
-        let named = Tensor::read_safetensors(path).map_err(|e| Error::torch(format!("reading {}", path.display()), e))?;
-        let get = |key: &str| named.iter().find(|(n, _)| n == key).map(|(_, t)| t).ok_or_else(|| Error::MissingState { path: path.to_owned(), key: key.to_owned() });
+        let named = Tensor::read_safetensors(path)
+            .map_err(|e| Error::torch(format!("reading {}", path.display()), e))?;
+        let get =
+            |key: &str| {
+                named.iter().find(|(n, _)| n == key).map(|(_, t)| t).ok_or_else(|| {
+                    Error::MissingState { path: path.to_owned(), key: key.to_owned() }
+                })
+            };
         tch::no_grad(|| -> Result<(), Error> {
             for ((name, mut m), (_, mut v)) in self.views(&self.m).zip(self.views(&self.v)) {
-                m.f_copy_(get(&format!("m.{name}"))?).map_err(|e| Error::torch(format!("reading m.{name} of {}", path.display()), e))?;
-                v.f_copy_(get(&format!("v.{name}"))?).map_err(|e| Error::torch(format!("reading v.{name} of {}", path.display()), e))?;
+                m.f_copy_(get(&format!("m.{name}"))?).map_err(|e| {
+                    Error::torch(format!("reading m.{name} of {}", path.display()), e)
+                })?;
+                v.f_copy_(get(&format!("v.{name}"))?).map_err(|e| {
+                    Error::torch(format!("reading v.{name} of {}", path.display()), e)
+                })?;
             }
             Ok(())
         })?;
@@ -107,7 +133,9 @@ impl Adam {
 
 /// Makes every tensor a view into one new flat buffer, in the given order, and returns the buffer.
 pub fn flatten(tensors: &mut [(String, Tensor)]) -> Tensor {
-    let flat = tch::no_grad(|| Tensor::cat(&tensors.iter().map(|(_, t)| t.detach().reshape([-1])).collect::<Vec<_>>(), 0));
+    let flat = tch::no_grad(|| {
+        Tensor::cat(&tensors.iter().map(|(_, t)| t.detach().reshape([-1])).collect::<Vec<_>>(), 0)
+    });
     let views: Vec<Tensor> = split_like(&flat, tensors).collect();
     for ((_, t), view) in tensors.iter_mut().zip(views) {
         t.set_data(&view);
@@ -116,7 +144,10 @@ pub fn flatten(tensors: &mut [(String, Tensor)]) -> Tensor {
 }
 
 /// `buffer` cut into consecutive views shaped as `like`'s tensors.
-fn split_like<'a>(buffer: &'a Tensor, like: &'a [(String, Tensor)]) -> impl Iterator<Item = Tensor> + 'a {
+fn split_like<'a>(
+    buffer: &'a Tensor,
+    like: &'a [(String, Tensor)],
+) -> impl Iterator<Item = Tensor> + 'a {
     let mut offset = 0;
     like.iter().map(move |(_, t)| {
         let n = t.numel() as i64;
@@ -132,7 +163,11 @@ pub fn flat_target(target: &VarStore, online: &Adam) -> Tensor {
     let mut vars: Vec<(String, Tensor)> = target.variables().into_iter().collect();
     vars.sort_by(|a, b| a.0.cmp(&b.0));
     let flat = flatten(&mut vars);
-    assert_eq!(flat.size(), online.parameters().size(), "a target network shaped as its online network");
+    assert_eq!(
+        flat.size(),
+        online.parameters().size(),
+        "a target network shaped as its online network"
+    );
     flat
 }
 

@@ -62,7 +62,9 @@ impl Checkpoints {
         let Ok(entries) = std::fs::read_dir(&self.dir) else { return Vec::new() };
         let mut found: Vec<(u64, PathBuf)> = entries
             .filter_map(|e| e.ok())
-            .filter_map(|e| Some((e.file_name().to_str()?.strip_prefix("step-")?.parse().ok()?, e.path())))
+            .filter_map(|e| {
+                Some((e.file_name().to_str()?.strip_prefix("step-")?.parse().ok()?, e.path()))
+            })
             .filter(|(_, p): &(u64, PathBuf)| p.join("state.json").is_file())
             .collect();
         found.sort();
@@ -78,7 +80,10 @@ impl Checkpoints {
     pub fn write(&self, model: &mut dyn Checkpoint, step: u64) -> Result<(), Error> {
         let staged = Staged::dir(&self.step_dir(step), Existing::Replace)?;
         save(model, staged.path())?;
-        write_file(&staged.path().join("state.json"), serde_json::json!({"step": step}).to_string().as_bytes())?;
+        write_file(
+            &staged.path().join("state.json"),
+            serde_json::json!({"step": step}).to_string().as_bytes(),
+        )?;
         staged.commit()?;
         let all = self.complete();
         for (_, old) in &all[..all.len().saturating_sub(self.keep)] {

@@ -33,7 +33,10 @@ impl Encoder {
         let stages = channels
             .windows(2)
             .enumerate()
-            .map(|(i, w)| Normalised { conv: nn::conv2d(p / format!("conv{i}"), w[0], w[1], 3, cfg), norm: nn::batch_norm2d(p / format!("norm{i}"), w[1], Default::default()) })
+            .map(|(i, w)| Normalised {
+                conv: nn::conv2d(p / format!("conv{i}"), w[0], w[1], 3, cfg),
+                norm: nn::batch_norm2d(p / format!("norm{i}"), w[1], Default::default()),
+            })
             .collect();
         Self { stages }
     }
@@ -63,8 +66,14 @@ impl Upsampler {
             .enumerate()
             .map(|(i, w)| {
                 (
-                    Normalised { conv: nn::conv_transpose2d(p / format!("up{i}"), w[0], w[0], 2, up), norm: norm(format!("up_norm{i}"), w[0]) },
-                    Normalised { conv: nn::conv2d(p / format!("conv{i}"), w[0], w[1], 3, same), norm: norm(format!("norm{i}"), w[1]) },
+                    Normalised {
+                        conv: nn::conv_transpose2d(p / format!("up{i}"), w[0], w[0], 2, up),
+                        norm: norm(format!("up_norm{i}"), w[0]),
+                    },
+                    Normalised {
+                        conv: nn::conv2d(p / format!("conv{i}"), w[0], w[1], 3, same),
+                        norm: norm(format!("norm{i}"), w[1]),
+                    },
                 )
             })
             .collect();
@@ -74,7 +83,9 @@ impl Upsampler {
 
 impl ModuleT for Upsampler {
     fn forward_t(&self, xs: &Tensor, train: bool) -> Tensor {
-        self.stages.iter().fold(xs.shallow_clone(), |h, (up, conv)| conv.forward_t(&up.forward_t(&h, train), train))
+        self.stages.iter().fold(xs.shallow_clone(), |h, (up, conv)| {
+            conv.forward_t(&up.forward_t(&h, train), train)
+        })
     }
 }
 

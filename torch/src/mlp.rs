@@ -63,7 +63,8 @@ impl Module for Mlp {
         let last = self.layers.len() - 1;
         let mut h = xs.shallow_clone();
         for (i, layer) in self.layers.iter().enumerate() {
-            let act = if i == last { self.spec.output_activation } else { self.spec.hidden_activation };
+            let act =
+                if i == last { self.spec.output_activation } else { self.spec.hidden_activation };
             h = act.apply(layer.forward(&h));
         }
         h
@@ -84,7 +85,11 @@ mod tests {
     }
 
     fn spec() -> MlpSpec {
-        MlpSpec { sizes: vec![2, 32, 32, 1], hidden_activation: Activation::Tanh, output_activation: Activation::Identity }
+        MlpSpec {
+            sizes: vec![2, 32, 32, 1],
+            hidden_activation: Activation::Tanh,
+            output_activation: Activation::Identity,
+        }
     }
 
     #[test]
@@ -104,7 +109,10 @@ mod tests {
         }
         let trained = net.forward(&x).mse_loss(&y, tch::Reduction::Mean).double_value(&[]);
         // Predicting the mean scores the variance; a fitted net must do far better than that.
-        assert!(trained < 0.02 * variance, "loss {trained} vs variance {variance} (initial {initial})");
+        assert!(
+            trained < 0.02 * variance,
+            "loss {trained} vs variance {variance} (initial {initial})"
+        );
 
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("mlp.safetensors");

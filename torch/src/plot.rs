@@ -63,7 +63,9 @@ pub fn line_png(points: &[(f64, f64)], path: &Path) -> Result<(), Error> {
     }
     if points.len() >= 2 {
         let (x0, x1) = (points[0].0, points[points.len() - 1].0);
-        let (mut y0, mut y1) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        let (mut y0, mut y1) = points
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
         if y1 - y0 < 1e-12 {
             y0 -= 0.5;
             y1 += 0.5;

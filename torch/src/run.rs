@@ -74,7 +74,10 @@ impl RunDir {
         let path = self.metrics_path();
         let mut rows = read_metrics(&path)?;
         rows.retain(|(s, _)| *s <= through);
-        let header = rows.first().map(|(_, first)| first.iter().map(|(n, _)| n.clone()).collect()).unwrap_or_default();
+        let header = rows
+            .first()
+            .map(|(_, first)| first.iter().map(|(n, _)| n.clone()).collect())
+            .unwrap_or_default();
         Ok(MetricsLog { path, header, rows })
     }
 
@@ -85,8 +88,13 @@ impl RunDir {
         let dir = self.root.join("plots");
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
         for (name, _) in first {
-            let points: Vec<(f64, f64)> =
-                rows.iter().filter_map(|(s, v)| v.iter().find(|(n, _)| n == name).map(|(_, y)| (*s as f64, *y))).filter(|p| p.1.is_finite()).collect();
+            let points: Vec<(f64, f64)> = rows
+                .iter()
+                .filter_map(|(s, v)| {
+                    v.iter().find(|(n, _)| n == name).map(|(_, y)| (*s as f64, *y))
+                })
+                .filter(|p| p.1.is_finite())
+                .collect();
             crate::plot::line_png(&points, &dir.join(format!("{name}.png")))?;
         }
         Ok(())
@@ -115,7 +123,16 @@ impl MetricsLog {
         self.rows.push((step, metrics.iter().map(|(n, v)| (n.to_string(), *v)).collect()));
         let mut text = format!("step,{}\n", self.header.join(","));
         for (step, values) in &self.rows {
-            let cells: Vec<String> = self.header.iter().map(|h| values.iter().find(|(n, _)| n == h).map_or(String::new(), |(_, v)| format!("{v}"))).collect();
+            let cells: Vec<String> = self
+                .header
+                .iter()
+                .map(|h| {
+                    values
+                        .iter()
+                        .find(|(n, _)| n == h)
+                        .map_or(String::new(), |(_, v)| format!("{v}"))
+                })
+                .collect();
             let _ = writeln!(text, "{step},{}", cells.join(","));
         }
         write_file(&self.path, text.as_bytes())?;
@@ -133,7 +150,12 @@ pub fn read_metrics(path: &Path) -> Result<Vec<MetricRow>, Error> {
         let cells: Vec<&str> = line.split(',').collect();
         let bad = || Error::Metrics { path: path.to_owned(), line: i + 2, text: line.to_owned() };
         let step = cells.first().and_then(|c| c.parse().ok()).ok_or_else(bad)?;
-        let values = header.iter().skip(1).zip(cells.iter().skip(1)).map(|(h, c)| Ok((h.to_string(), c.parse::<f64>().map_err(|_| bad())?))).collect::<Result<_, Error>>()?;
+        let values = header
+            .iter()
+            .skip(1)
+            .zip(cells.iter().skip(1))
+            .map(|(h, c)| Ok((h.to_string(), c.parse::<f64>().map_err(|_| bad())?)))
+            .collect::<Result<_, Error>>()?;
         rows.push((step, values));
     }
     Ok(rows)
@@ -151,14 +173,19 @@ mod tests {
         log.push(10, &[("loss", 1.5), ("q", -2.0)]).unwrap();
         log.push(20, &[("loss", 0.5), ("q", -1.0)]).unwrap();
         log.push(30, &[("loss", 0.25), ("q", 0.0)]).unwrap();
-        assert_eq!(std::fs::read_to_string(run.metrics_path()).unwrap(), "step,loss,q\n10,1.5,-2\n20,0.5,-1\n30,0.25,0\n");
+        assert_eq!(
+            std::fs::read_to_string(run.metrics_path()).unwrap(),
+            "step,loss,q\n10,1.5,-2\n20,0.5,-1\n30,0.25,0\n"
+        );
         let mut resumed = run.metrics(20).unwrap();
         resumed.push(30, &[("loss", 0.3), ("q", 0.1)]).unwrap();
         let rows = read_metrics(&run.metrics_path()).unwrap();
         assert_eq!(rows.iter().map(|r| r.0).collect::<Vec<_>>(), vec![10, 20, 30]);
         assert_eq!(rows[2].1[0], ("loss".to_owned(), 0.3));
         run.plot_curves().unwrap();
-        assert!(dir.path().join("plots/loss.png").is_file() && dir.path().join("plots/q.png").is_file());
+        assert!(
+            dir.path().join("plots/loss.png").is_file() && dir.path().join("plots/q.png").is_file()
+        );
         std::fs::write(run.metrics_path(), "step,loss\n10,x\n").unwrap();
         assert!(matches!(read_metrics(&run.metrics_path()), Err(Error::Metrics { line: 2, .. })));
     }

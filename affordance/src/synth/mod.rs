@@ -43,7 +43,11 @@ fn stream(seed: u64, instance: usize, config: usize, purpose: u64) -> ChaCha8Rng
 
 /// Instance `instance` (its shape and pose) in configuration `config`, with its episode's sensor
 /// offsets and the stream its explorations draw from next.
-pub fn instance(opts: &SynthOptions, instance: usize, config: usize) -> (Object, Vec<f32>, ChaCha8Rng) {
+pub fn instance(
+    opts: &SynthOptions,
+    instance: usize,
+    config: usize,
+) -> (Object, Vec<f32>, ChaCha8Rng) {
     let shape = SHAPES[instance % SHAPES.len()];
     // The pose is the instance's: its three configurations lie where the others do.
     let obj = Object::place(shape, config, &mut stream(opts.seed, instance, 0, 0));
@@ -61,8 +65,10 @@ pub fn options_of(ds: &taxel_datasets::Dataset) -> Option<SynthOptions> {
 pub fn episode(opts: &SynthOptions, instance: usize, config: usize) -> ObjectEpisode {
     let (obj, offsets, mut rng) = self::instance(opts, instance, config);
     let shape = obj.shape;
-    let pixels: Vec<(usize, usize)> = (0..SIDE * SIDE).map(|i| (i % SIDE, i / SIDE)).filter(|&(u, v)| obj.covers(u, v)).collect();
-    let rows: Vec<usize> = (0..SIDE).filter(|&v| physics::push_contact(&obj, v).is_some()).collect();
+    let pixels: Vec<(usize, usize)> =
+        (0..SIDE * SIDE).map(|i| (i % SIDE, i / SIDE)).filter(|&(u, v)| obj.covers(u, v)).collect();
+    let rows: Vec<usize> =
+        (0..SIDE).filter(|&v| physics::push_contact(&obj, v).is_some()).collect();
     let mut explorations = Vec::with_capacity(opts.explorations);
     for _ in 0..opts.explorations {
         let image = obj.render(&mut rng, 6.0);
@@ -81,11 +87,33 @@ pub fn episode(opts: &SynthOptions, instance: usize, config: usize) -> ObjectEpi
         let [r0, r1, r2] = &outcome.readings;
         // The temporal difference of three successive readings, as taxel_features::temporal
         // defines it: (now − before, before − the one before).
-        let tactile = r2.iter().zip(r1).map(|(a, b)| a - b).chain(r1.iter().zip(r0).map(|(a, b)| a - b)).collect();
-        explorations.push(Exploration { image, point, action, tactile, ft: outcome.ft, success: outcome.success, why: outcome.why });
+        let tactile = r2
+            .iter()
+            .zip(r1)
+            .map(|(a, b)| a - b)
+            .chain(r1.iter().zip(r0).map(|(a, b)| a - b))
+            .collect();
+        explorations.push(Exploration {
+            image,
+            point,
+            action,
+            tactile,
+            ft: outcome.ft,
+            success: outcome.success,
+            why: outcome.why,
+        });
     }
-    let regions = Regions { object: (0..SIDE * SIDE).map(|i| obj.covers(i % SIDE, i / SIDE)).collect(), affordances: ActionType::ALL.map(|a| physics::region(&obj, a)) };
-    ObjectEpisode { object_id: instance as i64, shape: shape.name().to_owned(), config: config as i64, explorations, regions: Some(regions) }
+    let regions = Regions {
+        object: (0..SIDE * SIDE).map(|i| obj.covers(i % SIDE, i / SIDE)).collect(),
+        affordances: ActionType::ALL.map(|a| physics::region(&obj, a)),
+    };
+    ObjectEpisode {
+        object_id: instance as i64,
+        shape: shape.name().to_owned(),
+        config: config as i64,
+        explorations,
+        regions: Some(regions),
+    }
 }
 
 /// Every episode of the test bed, in (instance, configuration) order.
@@ -106,12 +134,21 @@ pub fn synth(out: &Path, opts: &SynthOptions) -> Result<Synthesised, Error> {
     let base_rates: Vec<(String, usize, usize)> = ActionType::ALL
         .iter()
         .map(|&a| {
-            let tried: Vec<&Exploration> = episodes.iter().flat_map(|e| &e.explorations).filter(|x| x.action == a).collect();
+            let tried: Vec<&Exploration> =
+                episodes.iter().flat_map(|e| &e.explorations).filter(|x| x.action == a).collect();
             (a.name().to_owned(), tried.len(), tried.iter().filter(|x| x.success).count())
         })
         .collect();
-    let provenance = vec![("synth", serde_json::json!({"generator": "taxel affordance synth (seed 003's setting, quasi-static physics)", "options": opts, "base_rates": base_rates}))];
-    let written = exploration::write(out, &episodes, &format!("taxel affordance synth, seed {}", opts.seed), provenance)?;
+    let provenance = vec![(
+        "synth",
+        serde_json::json!({"generator": "taxel affordance synth (seed 003's setting, quasi-static physics)", "options": opts, "base_rates": base_rates}),
+    )];
+    let written = exploration::write(
+        out,
+        &episodes,
+        &format!("taxel affordance synth, seed {}", opts.seed),
+        provenance,
+    )?;
     Ok(Synthesised { written, options: opts.clone(), base_rates })
 }
 
@@ -128,11 +165,17 @@ mod tests {
         assert_ne!(generate(&SynthOptions { seed: 8, ..opts.clone() }), a);
         // The three configurations of an instance look alike (up to camera noise) and have
         // different ground truth.
-        let mean_diff = |x: &[u8], y: &[u8]| x.iter().zip(y).map(|(p, q)| (*p as f64 - *q as f64).abs()).sum::<f64>() / x.len() as f64;
+        let mean_diff = |x: &[u8], y: &[u8]| {
+            x.iter().zip(y).map(|(p, q)| (*p as f64 - *q as f64).abs()).sum::<f64>()
+                / x.len() as f64
+        };
         assert!(mean_diff(&a[0].explorations[0].image, &a[1].explorations[0].image) < 6.0);
         let (r0, r2) = (a[0].regions.as_ref().unwrap(), a[2].regions.as_ref().unwrap());
         assert_eq!(r0.object, r2.object);
         assert_ne!(r0.affordances[0], r2.affordances[0]);
-        assert!(a.iter().flat_map(|e| &e.explorations).all(|x| x.tactile.len() == exploration::TACTILE && !x.why.is_empty()));
+        assert!(a
+            .iter()
+            .flat_map(|e| &e.explorations)
+            .all(|x| x.tactile.len() == exploration::TACTILE && !x.why.is_empty()));
     }
 }

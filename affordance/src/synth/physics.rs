@@ -89,7 +89,9 @@ fn vertical_run(obj: &Object, u: usize, v: usize) -> Option<(usize, usize)> {
 
 /// The pad's taxel offsets from its centre (mm), row-major: 4 × 4 at `PITCH_MM`.
 fn taxels() -> impl Iterator<Item = (f64, f64)> {
-    (0..4).flat_map(|r| (0..4).map(move |c| ((c as f64 - 1.5) * PITCH_MM, (r as f64 - 1.5) * PITCH_MM)))
+    (0..4).flat_map(|r| {
+        (0..4).map(move |c| ((c as f64 - 1.5) * PITCH_MM, (r as f64 - 1.5) * PITCH_MM))
+    })
 }
 
 /// The grasp at (u, v): whether it holds, and what the pads and the F/T feel.
@@ -97,7 +99,12 @@ pub fn grasp(obj: &Object, u: usize, v: usize, offsets: &[f32], rng: &mut ChaCha
     let before = reading(offsets, rng);
     let Some((top, bottom)) = vertical_run(obj, u, v) else {
         let quiet = [before.clone(), reading(offsets, rng), reading(offsets, rng)];
-        return Outcome { success: false, why: "missed: no object under the gripper".into(), readings: quiet, ft: noisy_ft([0.0; 6], rng) };
+        return Outcome {
+            success: false,
+            why: "missed: no object under the gripper".into(),
+            readings: quiet,
+            ft: noisy_ft([0.0; 6], rng),
+        };
     };
     let width_mm = (bottom - top + 1) as f64 * MM_PER_PX;
     if width_mm > OPENING_MM {
@@ -111,7 +118,9 @@ pub fn grasp(obj: &Object, u: usize, v: usize, offsets: &[f32], rng: &mut ChaCha
     let limit = 2.0 * PAD_MU * GRIP_N * PAD_RADIUS_M;
     let holds = torque.abs() <= limit;
     // Taxels in contact: those over material along x at the contact rows (the pads face ±y).
-    let contact = |row: usize| -> Vec<bool> { taxels().map(|(dx, _)| obj.covers(((x + dx) / MM_PER_PX) as usize, row)).collect() };
+    let contact = |row: usize| -> Vec<bool> {
+        taxels().map(|(dx, _)| obj.covers(((x + dx) / MM_PER_PX) as usize, row)).collect()
+    };
     let pads = [contact(top), contact(bottom)];
     let n_contact = pads.iter().flatten().filter(|&&c| c).count().max(1) as f64;
     let (mut gripped, mut lifted) = (reading(offsets, rng), reading(offsets, rng));
@@ -137,11 +146,22 @@ pub fn grasp(obj: &Object, u: usize, v: usize, offsets: &[f32], rng: &mut ChaCha
         }
     }
     let why = if holds {
-        format!("stable: gravity torque {:.4} N m within the pads' friction limit {limit:.4} N m", torque.abs())
+        format!(
+            "stable: gravity torque {:.4} N m within the pads' friction limit {limit:.4} N m",
+            torque.abs()
+        )
     } else {
-        format!("slipped: gravity torque {:.4} N m above the pads' friction limit {limit:.4} N m", torque.abs())
+        format!(
+            "slipped: gravity torque {:.4} N m above the pads' friction limit {limit:.4} N m",
+            torque.abs()
+        )
     };
-    Outcome { success: holds, why, readings: [before, gripped, lifted], ft: noisy_ft([0.0, 0.0, (m * G) as f32, 0.0, torque as f32, 0.0], rng) }
+    Outcome {
+        success: holds,
+        why,
+        readings: [before, gripped, lifted],
+        ft: noisy_ft([0.0, 0.0, (m * G) as f32, 0.0, torque as f32, 0.0], rng),
+    }
 }
 
 fn noisy_ft(ft: [f32; 6], rng: &mut ChaCha8Rng) -> [f32; 6] {
@@ -182,11 +202,22 @@ pub fn push_result(obj: &Object, v: usize) -> Option<(Option<ActionType>, f64, f
 }
 
 /// The push of type `tried` at row v: success when the push does what was tried.
-pub fn push(obj: &Object, v: usize, tried: ActionType, offsets: &[f32], rng: &mut ChaCha8Rng) -> Outcome {
+pub fn push(
+    obj: &Object,
+    v: usize,
+    tried: ActionType,
+    offsets: &[f32],
+    rng: &mut ChaCha8Rng,
+) -> Outcome {
     let before = reading(offsets, rng);
     let Some((kind, travel, turn)) = push_result(obj, v) else {
         let quiet = [before.clone(), reading(offsets, rng), reading(offsets, rng)];
-        return Outcome { success: false, why: "missed: nothing at this row to push".into(), readings: quiet, ft: noisy_ft([0.0; 6], rng) };
+        return Outcome {
+            success: false,
+            why: "missed: nothing at this row to push".into(),
+            readings: quiet,
+            ft: noisy_ft([0.0; 6], rng),
+        };
     };
     let m = obj.mass();
     let (_, cy) = obj.com_mm();
@@ -195,7 +226,8 @@ pub fn push(obj: &Object, v: usize, tried: ActionType, offsets: &[f32], rng: &mu
     let centre_y = (v as f64 + 0.5) * MM_PER_PX;
     let lean = ((cy - centre_y) / (2.0 * CELL_PX as f64 * MM_PER_PX)).clamp(-1.0, 1.0);
     let u = push_contact(obj, v).expect("push_result found it");
-    let on: Vec<bool> = taxels().map(|(dy, _)| obj.covers(u, ((centre_y + dy) / MM_PER_PX) as usize)).collect();
+    let on: Vec<bool> =
+        taxels().map(|(dy, _)| obj.covers(u, ((centre_y + dy) / MM_PER_PX) as usize)).collect();
     let n = on.iter().filter(|&&c| c).count().max(1) as f64;
     let (mut touching, mut pushing) = (reading(offsets, rng), reading(offsets, rng));
     let drag = turn.signum() * (turn.abs() / 0.5).min(1.0);
@@ -216,8 +248,18 @@ pub fn push(obj: &Object, v: usize, tried: ActionType, offsets: &[f32], rng: &mu
         Some(ActionType::PushCcw) => "turned counter-clockwise",
         _ => "turned and slid",
     };
-    let why = format!("{}: the object {what} (CoM moved {travel:.1} mm, turned {:.1}°) where a {} was tried", if success { "success" } else { "failure" }, turn.to_degrees(), tried.name());
-    Outcome { success, why, readings: [before, touching, pushing], ft: noisy_ft([force as f32, (force * drag * 0.2) as f32, 0.0, 0.0, 0.0, 0.0], rng) }
+    let why = format!(
+        "{}: the object {what} (CoM moved {travel:.1} mm, turned {:.1}°) where a {} was tried",
+        if success { "success" } else { "failure" },
+        turn.to_degrees(),
+        tried.name()
+    );
+    Outcome {
+        success,
+        why,
+        readings: [before, touching, pushing],
+        ft: noisy_ft([force as f32, (force * drag * 0.2) as f32, 0.0, 0.0, 0.0, 0.0], rng),
+    }
 }
 
 /// The ground-truth region of one affordance: the pixels where it succeeds (grasps anywhere on
@@ -230,8 +272,10 @@ pub fn region(obj: &Object, affordance: ActionType) -> Vec<bool> {
             let limit_mm = 2.0 * PAD_MU * GRIP_N * PAD_RADIUS_M / (obj.mass() * G) * 1000.0;
             for v in 0..SIDE {
                 for u in 0..SIDE {
-                    let fits = vertical_run(obj, u, v).is_some_and(|(t, b)| (b - t + 1) as f64 * MM_PER_PX <= OPENING_MM);
-                    map[v * SIDE + u] = fits && (com_x - (u as f64 + 0.5) * MM_PER_PX).abs() <= limit_mm;
+                    let fits = vertical_run(obj, u, v)
+                        .is_some_and(|(t, b)| (b - t + 1) as f64 * MM_PER_PX <= OPENING_MM);
+                    map[v * SIDE + u] =
+                        fits && (com_x - (u as f64 + 0.5) * MM_PER_PX).abs() <= limit_mm;
                 }
             }
         }
@@ -258,7 +302,10 @@ mod tests {
     #[test]
     fn grasps_hold_near_the_centre_of_mass_only() {
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let obj = (0..100).map(|_| Object::place(Shape::ShortStick, 1, &mut rng)).find(|o| o.cells[0].1 == o.cells[2].1).unwrap();
+        let obj = (0..100)
+            .map(|_| Object::place(Shape::ShortStick, 1, &mut rng))
+            .find(|o| o.cells[0].1 == o.cells[2].1)
+            .unwrap();
         let offsets = vec![0.0; PADS];
         let (cx, cy) = obj.com_mm();
         let (u, v) = ((cx / MM_PER_PX) as usize, (cy / MM_PER_PX) as usize);
@@ -268,10 +315,24 @@ mod tests {
         assert!(!end.success && end.why.starts_with("slipped"), "{}", end.why);
         // The slipping grasp's pads feel the torque as a rotational shear field (x shear growing
         // with the taxel's z offset); the stable one's hardly.
-        let rotation = |o: &Outcome| taxels().zip(o.readings[2].chunks(3)).map(|((_, dz), t)| -dz as f32 * t[0]).sum::<f32>().abs();
+        let rotation = |o: &Outcome| {
+            taxels()
+                .zip(o.readings[2].chunks(3))
+                .map(|((_, dz), t)| -dz as f32 * t[0])
+                .sum::<f32>()
+                .abs()
+        };
         let stable = grasp(&obj, u, v, &offsets, &mut rng);
-        assert!(rotation(&end) > 5.0 * rotation(&stable), "{} vs {}", rotation(&end), rotation(&stable));
-        let standing = (0..100).map(|_| Object::place(Shape::ShortStick, 1, &mut rng)).find(|o| o.cells[0].0 == o.cells[2].0).unwrap();
+        assert!(
+            rotation(&end) > 5.0 * rotation(&stable),
+            "{} vs {}",
+            rotation(&end),
+            rotation(&stable)
+        );
+        let standing = (0..100)
+            .map(|_| Object::place(Shape::ShortStick, 1, &mut rng))
+            .find(|o| o.cells[0].0 == o.cells[2].0)
+            .unwrap();
         let (x, y) = standing.cells[1];
         assert!(grasp(&standing, x + 5, y + 5, &offsets, &mut rng).why.starts_with("does not fit"));
     }
@@ -282,11 +343,17 @@ mod tests {
     #[test]
     fn pushes_translate_through_the_centre_and_turn_off_it() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let obj = (0..200).map(|_| Object::place(Shape::LongStick, 1, &mut rng)).find(|o| o.cells[0].0 == o.cells[4].0).unwrap();
+        let obj = (0..200)
+            .map(|_| Object::place(Shape::LongStick, 1, &mut rng))
+            .find(|o| o.cells[0].0 == o.cells[4].0)
+            .unwrap();
         let (_, cy) = obj.com_mm();
         let centre_row = (cy / MM_PER_PX) as usize;
         assert_eq!(push_result(&obj, centre_row).unwrap().0, Some(ActionType::PushTranslate));
-        let (top, bottom) = (obj.cells.iter().map(|c| c.1).min().unwrap(), obj.cells.iter().map(|c| c.1).max().unwrap() + CELL_PX - 1);
+        let (top, bottom) = (
+            obj.cells.iter().map(|c| c.1).min().unwrap(),
+            obj.cells.iter().map(|c| c.1).max().unwrap() + CELL_PX - 1,
+        );
         let (kind_low, _, turn_low) = push_result(&obj, bottom).unwrap();
         let (kind_high, _, turn_high) = push_result(&obj, top).unwrap();
         assert!(turn_low < 0.0 && turn_high > 0.0, "{turn_low} {turn_high}");

@@ -96,17 +96,30 @@ impl Object {
                 _ => (r, -c),
             })
             .collect();
-        let (c0, r0) = (rotated.iter().map(|p| p.0).min().unwrap_or(0), rotated.iter().map(|p| p.1).min().unwrap_or(0));
-        let (cols, rows) = (rotated.iter().map(|p| p.0 - c0).max().unwrap_or(0) as usize + 1, rotated.iter().map(|p| p.1 - r0).max().unwrap_or(0) as usize + 1);
+        let (c0, r0) = (
+            rotated.iter().map(|p| p.0).min().unwrap_or(0),
+            rotated.iter().map(|p| p.1).min().unwrap_or(0),
+        );
+        let (cols, rows) = (
+            rotated.iter().map(|p| p.0 - c0).max().unwrap_or(0) as usize + 1,
+            rotated.iter().map(|p| p.1 - r0).max().unwrap_or(0) as usize + 1,
+        );
         // Centred on the table, as the robot sets objects down, within half a cell (the paper's
         // objects lie in a fixed workspace; a pose anywhere in the image would make the test
         // bed's few hundred labels per affordance a lesson in translation instead of in mass).
         let centred = |n: usize| (SIDE - n * CELL_PX) / 2;
         let jitter = CELL_PX as i64 / 2;
-        let (x0, y0) = ((centred(cols) as i64 + rng.random_range(-jitter..=jitter)) as usize, (centred(rows) as i64 + rng.random_range(-jitter..=jitter)) as usize);
-        let cells = rotated.iter().map(|&(c, r)| (x0 + (c - c0) as usize * CELL_PX, y0 + (r - r0) as usize * CELL_PX)).collect();
+        let (x0, y0) = (
+            (centred(cols) as i64 + rng.random_range(-jitter..=jitter)) as usize,
+            (centred(rows) as i64 + rng.random_range(-jitter..=jitter)) as usize,
+        );
+        let cells = rotated
+            .iter()
+            .map(|&(c, r)| (x0 + (c - c0) as usize * CELL_PX, y0 + (r - r0) as usize * CELL_PX))
+            .collect();
         let heavy = shape.hollow()[config];
-        let masses = (0..rotated.len()).map(|i| CELL_KG + if i == heavy { EXTRA_KG } else { 0.0 }).collect();
+        let masses =
+            (0..rotated.len()).map(|i| CELL_KG + if i == heavy { EXTRA_KG } else { 0.0 }).collect();
         Self { shape, config, cells, masses }
     }
 
@@ -116,7 +129,9 @@ impl Object {
 
     /// Whether pixel (u, v) is on the object.
     pub fn covers(&self, u: usize, v: usize) -> bool {
-        self.cells.iter().any(|&(x, y)| (x..x + CELL_PX).contains(&u) && (y..y + CELL_PX).contains(&v))
+        self.cells
+            .iter()
+            .any(|&(x, y)| (x..x + CELL_PX).contains(&u) && (y..y + CELL_PX).contains(&v))
     }
 
     /// The centre of mass in millimetres (x right, y down, as the image).
@@ -139,7 +154,10 @@ impl Object {
             .iter()
             .zip(&self.masses)
             .map(|(&(x, y), &mi)| {
-                let (px, py) = ((x as f64 + CELL_PX as f64 / 2.0) * MM_PER_PX, (y as f64 + CELL_PX as f64 / 2.0) * MM_PER_PX);
+                let (px, py) = (
+                    (x as f64 + CELL_PX as f64 / 2.0) * MM_PER_PX,
+                    (y as f64 + CELL_PX as f64 / 2.0) * MM_PER_PX,
+                );
                 mi * ((px - cx).powi(2) + (py - cy).powi(2)).sqrt()
             })
             .sum::<f64>()
@@ -154,7 +172,12 @@ impl Object {
         for v in 0..SIDE {
             for u in 0..SIDE {
                 let on = self.covers(u, v);
-                let border = on && self.cells.iter().any(|&(x, y)| (u == x || u + 1 == x + CELL_PX || v == y || v + 1 == y + CELL_PX) && (x..x + CELL_PX).contains(&u) && (y..y + CELL_PX).contains(&v));
+                let border = on
+                    && self.cells.iter().any(|&(x, y)| {
+                        (u == x || u + 1 == x + CELL_PX || v == y || v + 1 == y + CELL_PX)
+                            && (x..x + CELL_PX).contains(&u)
+                            && (y..y + CELL_PX).contains(&v)
+                    });
                 let base = if on { colour } else { [96, 96, 100] };
                 for (k, &b) in base.iter().enumerate() {
                     let shade = if border { 0.75 } else { 1.0 };
@@ -183,7 +206,8 @@ mod tests {
             assert!((obj.mass() - (5.0 * CELL_KG + EXTRA_KG)).abs() < 1e-12);
         }
         assert!(renders.windows(2).all(|w| w[0] == w[1]), "the hidden mass does not show");
-        let spread = coms.iter().map(|c| c.0 + c.1).fold(f64::NEG_INFINITY, f64::max) - coms.iter().map(|c| c.0 + c.1).fold(f64::INFINITY, f64::min);
+        let spread = coms.iter().map(|c| c.0 + c.1).fold(f64::NEG_INFINITY, f64::max)
+            - coms.iter().map(|c| c.0 + c.1).fold(f64::INFINITY, f64::min);
         assert!(spread > 20.0, "the end configurations move the centre of mass by cells: {coms:?}");
     }
 
@@ -193,7 +217,14 @@ mod tests {
         for shape in SHAPES {
             for _ in 0..20 {
                 let o = Object::place(shape, 1, &mut rng);
-                assert!(o.cells.iter().all(|&(x, y)| x >= CELL_PX && y >= CELL_PX && x + 2 * CELL_PX <= SIDE && y + 2 * CELL_PX <= SIDE), "{shape:?}: {:?}", o.cells);
+                assert!(
+                    o.cells.iter().all(|&(x, y)| x >= CELL_PX
+                        && y >= CELL_PX
+                        && x + 2 * CELL_PX <= SIDE
+                        && y + 2 * CELL_PX <= SIDE),
+                    "{shape:?}: {:?}",
+                    o.cells
+                );
             }
         }
     }

@@ -16,7 +16,8 @@ pub fn fixture() -> PathBuf {
 }
 
 pub fn truth() -> serde_json::Value {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/lerobot/tactile_push.truth.json");
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/fixtures/lerobot/tactile_push.truth.json");
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
@@ -50,7 +51,10 @@ pub struct SynthEpisode {
 pub fn synth_spec() -> DatasetSpec {
     let mut features = IndexMap::new();
     features.insert("observation.state".to_owned(), Feature::new(Dtype::Float32, vec![4]));
-    features.insert("action".to_owned(), Feature::new(Dtype::Float32, vec![2]).with_names(&["a_x", "a_y"]));
+    features.insert(
+        "action".to_owned(),
+        Feature::new(Dtype::Float32, vec![2]).with_names(&["a_x", "a_y"]),
+    );
     features.insert("next.reward".to_owned(), Feature::new(Dtype::Float32, vec![1]));
     features.insert("next.done".to_owned(), Feature::new(Dtype::Bool, vec![1]));
     features.insert("next.truncated".to_owned(), Feature::new(Dtype::Bool, vec![1]));
@@ -70,16 +74,27 @@ pub fn synth_batch(ep: usize, e: &SynthEpisode) -> RecordBatch {
         ("observation.state", numeric_column(&f("observation.state"), &obs).unwrap()),
         ("action", numeric_column(&f("action"), &act).unwrap()),
         ("next.reward", Arc::new(Float32Array::from_iter_values((0..n).map(|t| t as f32 / 10.0)))),
-        ("next.done", Arc::new(BooleanArray::from_iter((0..n).map(|t| Some(e.terminated && t + 1 == n))))),
-        ("next.truncated", Arc::new(BooleanArray::from_iter((0..n).map(|t| Some(!e.terminated && t + 1 == n))))),
+        (
+            "next.done",
+            Arc::new(BooleanArray::from_iter((0..n).map(|t| Some(e.terminated && t + 1 == n)))),
+        ),
+        (
+            "next.truncated",
+            Arc::new(BooleanArray::from_iter((0..n).map(|t| Some(!e.terminated && t + 1 == n)))),
+        ),
         ("label", Arc::new(Int64Array::from_iter_values(std::iter::repeat_n(e.label, n)))),
     ];
     batch(columns)
 }
 
 pub fn batch(columns: Vec<(&str, ArrayRef)>) -> RecordBatch {
-    let fields: Vec<Field> = columns.iter().map(|(n, a)| Field::new(*n, a.data_type().clone(), true)).collect();
-    RecordBatch::try_new(Arc::new(Schema::new(fields)), columns.into_iter().map(|(_, a)| a).collect()).unwrap()
+    let fields: Vec<Field> =
+        columns.iter().map(|(n, a)| Field::new(*n, a.data_type().clone(), true)).collect();
+    RecordBatch::try_new(
+        Arc::new(Schema::new(fields)),
+        columns.into_iter().map(|(_, a)| a).collect(),
+    )
+    .unwrap()
 }
 
 pub fn write_synth(out: &Path, episodes: &[SynthEpisode]) {

@@ -9,7 +9,11 @@ use super::Frames;
 pub enum Expr {
     Number(f64),
     /// A column at frame t+1 (`prev`: at frame t), one element or (for the reductions) all.
-    Column { name: String, index: Option<usize>, prev: bool },
+    Column {
+        name: String,
+        index: Option<usize>,
+        prev: bool,
+    },
     Neg(Box<Expr>),
     Binary(char, Box<Expr>, Box<Expr>),
     Call(String, Box<Expr>),
@@ -31,7 +35,9 @@ pub enum ExprError {
     NoColumn { name: String, columns: Vec<String> },
     #[error("{name}[{index}]: the column holds {width} values")]
     Index { name: String, index: usize, width: usize },
-    #[error("{name} holds {width} values: index it ({name}[0]) or reduce it (norm, sum, max, min)")]
+    #[error(
+        "{name} holds {width} values: index it ({name}[0]) or reduce it (norm, sum, max, min)"
+    )]
     Vector { name: String, width: usize },
     #[error("{function}(...) takes a column, like {function}(observation.tactile)")]
     ReductionArgument { function: String },
@@ -64,7 +70,11 @@ impl Parser<'_> {
     }
 
     /// A left-associative chain of `next` joined by any of `ops`.
-    fn chain(&mut self, ops: &[u8], next: fn(&mut Self) -> Result<Expr, ExprError>) -> Result<Expr, ExprError> {
+    fn chain(
+        &mut self,
+        ops: &[u8],
+        next: fn(&mut Self) -> Result<Expr, ExprError>,
+    ) -> Result<Expr, ExprError> {
         let mut e = next(self)?;
         while let Some(&op) = ops.iter().find(|&&op| self.eat(op)) {
             e = Expr::Binary(op as char, Box::new(e), Box::new(next(self)?));
@@ -98,7 +108,9 @@ impl Parser<'_> {
     fn name(&mut self) -> String {
         self.ws();
         let start = self.i;
-        while self.i < self.s.len() && (self.s[self.i].is_ascii_alphanumeric() || b"._".contains(&self.s[self.i])) {
+        while self.i < self.s.len()
+            && (self.s[self.i].is_ascii_alphanumeric() || b"._".contains(&self.s[self.i]))
+        {
             self.i += 1;
         }
         String::from_utf8_lossy(&self.s[start..self.i]).into_owned()
@@ -115,7 +127,10 @@ impl Parser<'_> {
             while self.i < self.s.len() && self.s[self.i].is_ascii_digit() {
                 self.i += 1;
             }
-            let n = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("").parse().map_err(|_| self.err("an index"))?;
+            let n = std::str::from_utf8(&self.s[start..self.i])
+                .unwrap_or("")
+                .parse()
+                .map_err(|_| self.err("an index"))?;
             if !self.eat(b']') {
                 return Err(self.err("`]`"));
             }
@@ -134,11 +149,18 @@ impl Parser<'_> {
         self.ws();
         let start = self.i;
         if self.s.get(self.i).is_some_and(|c| c.is_ascii_digit() || *c == b'.') {
-            while self.i < self.s.len() && (self.s[self.i].is_ascii_digit() || b".eE".contains(&self.s[self.i]) || (b"+-".contains(&self.s[self.i]) && b"eE".contains(&self.s[self.i - 1]))) {
+            while self.i < self.s.len()
+                && (self.s[self.i].is_ascii_digit()
+                    || b".eE".contains(&self.s[self.i])
+                    || (b"+-".contains(&self.s[self.i]) && b"eE".contains(&self.s[self.i - 1])))
+            {
                 self.i += 1;
             }
             let text = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("");
-            return text.parse().map(Expr::Number).map_err(|_| ExprError::Number { at: start + 1, text: text.to_owned() });
+            return text
+                .parse()
+                .map(Expr::Number)
+                .map_err(|_| ExprError::Number { at: start + 1, text: text.to_owned() });
         }
         let save = self.i;
         let name = self.name();
@@ -149,7 +171,9 @@ impl Parser<'_> {
             }
             return match name.as_str() {
                 "prev" => Ok(arg),
-                f if SCALAR_FNS.contains(&f) || VECTOR_FNS.contains(&f) => Ok(Expr::Call(f.to_owned(), Box::new(arg))),
+                f if SCALAR_FNS.contains(&f) || VECTOR_FNS.contains(&f) => {
+                    Ok(Expr::Call(f.to_owned(), Box::new(arg)))
+                }
                 other => Err(ExprError::Function { name: other.to_owned() }),
             };
         }
@@ -176,7 +200,11 @@ impl Expr {
             Expr::Column { name, index, prev } => {
                 let values = self.values(cols, if *prev { t } else { next })?;
                 match (index, values.len()) {
-                    (Some(i), n) => *values.get(*i).ok_or_else(|| ExprError::Index { name: name.clone(), index: *i, width: n })?,
+                    (Some(i), n) => *values.get(*i).ok_or_else(|| ExprError::Index {
+                        name: name.clone(),
+                        index: *i,
+                        width: n,
+                    })?,
                     (None, 1) => values[0],
                     (None, n) => return Err(ExprError::Vector { name: name.clone(), width: n }),
                 }
@@ -217,7 +245,10 @@ impl Expr {
 
     fn values<'a>(&self, cols: &'a Frames, frame: usize) -> Result<&'a [f64], ExprError> {
         let Expr::Column { name, .. } = self else { unreachable!("called on columns") };
-        let (v, w) = cols.get(name).ok_or_else(|| ExprError::NoColumn { name: name.clone(), columns: cols.keys().cloned().collect() })?;
+        let (v, w) = cols.get(name).ok_or_else(|| ExprError::NoColumn {
+            name: name.clone(),
+            columns: cols.keys().cloned().collect(),
+        })?;
         Ok(&v[frame * w..(frame + 1) * w])
     }
 }
@@ -228,16 +259,31 @@ mod tests {
 
     #[test]
     fn evaluates_against_closed_forms() {
-        let cols: Frames = [("observation.x".to_owned(), (vec![0.0, 0.004, 0.010], 1)), ("observation.f".to_owned(), (vec![3.0, 4.0, 0.0, 0.0, 1.0, 2.0], 2))].into_iter().collect();
+        let cols: Frames = [
+            ("observation.x".to_owned(), (vec![0.0, 0.004, 0.010], 1)),
+            ("observation.f".to_owned(), (vec![3.0, 4.0, 0.0, 0.0, 1.0, 2.0], 2)),
+        ]
+        .into_iter()
+        .collect();
         let e = parse("5 * (observation.x - prev(observation.x)) * 1000 - 0.1").unwrap();
         assert!((e.eval(&cols, 0, 1).unwrap() - (5.0 * 4.0 - 0.1)).abs() < 1e-12);
-        let e = parse("-(2 * norm(prev(observation.f))^2 + observation.f[1]) + abs(-1.5e-1)").unwrap();
+        let e =
+            parse("-(2 * norm(prev(observation.f))^2 + observation.f[1]) + abs(-1.5e-1)").unwrap();
         assert!((e.eval(&cols, 0, 2).unwrap() - (-(2.0 * 25.0 + 2.0) + 0.15)).abs() < 1e-12);
-        assert_eq!(parse("observation.f").unwrap().eval(&cols, 0, 1).unwrap_err(), ExprError::Vector { name: "observation.f".into(), width: 2 });
+        assert_eq!(
+            parse("observation.f").unwrap().eval(&cols, 0, 1).unwrap_err(),
+            ExprError::Vector { name: "observation.f".into(), width: 2 }
+        );
         assert_eq!(parse("foo(1)").unwrap_err(), ExprError::Function { name: "foo".into() });
         assert!(matches!(parse("1 +"), Err(ExprError::Syntax { at: 4, .. })));
         assert!(matches!(parse("1.2.3"), Err(ExprError::Number { at: 1, .. })));
-        assert!(matches!(parse("observation.y").unwrap().eval(&cols, 0, 1), Err(ExprError::NoColumn { .. })));
-        assert!(matches!(parse("observation.f[2]").unwrap().eval(&cols, 0, 1), Err(ExprError::Index { index: 2, width: 2, .. })));
+        assert!(matches!(
+            parse("observation.y").unwrap().eval(&cols, 0, 1),
+            Err(ExprError::NoColumn { .. })
+        ));
+        assert!(matches!(
+            parse("observation.f[2]").unwrap().eval(&cols, 0, 1),
+            Err(ExprError::Index { index: 2, width: 2, .. })
+        ));
     }
 }

@@ -234,7 +234,15 @@ pub enum RewardError {
     #[error("episode {episode}: the primitive's action component {index} is past the {width} action values")]
     PrimitiveIndex { episode: usize, index: usize, width: usize },
     #[error("episode {episode}: {column} spans {min_mm:.1} to {max_mm:.1} mm above the ground (mm_per_unit = {mm_per_unit}, height_reference = {reference:?}), but seed 004's ball centre rests at {rest_mm} mm, and a centre below half of that or above 1 m is not the ball's: the units or the reference are not the column's")]
-    HeightRange { episode: usize, column: String, min_mm: f64, max_mm: f64, mm_per_unit: f64, reference: HeightReference, rest_mm: f64 },
+    HeightRange {
+        episode: usize,
+        column: String,
+        min_mm: f64,
+        max_mm: f64,
+        mm_per_unit: f64,
+        reference: HeightReference,
+        rest_mm: f64,
+    },
     #[error("in-hand-ball curriculum {curriculum}: Table 3.2 has curricula 1 to 5")]
     Curriculum { curriculum: u8 },
     #[error("{path}: not a reward spec")]
@@ -254,7 +262,8 @@ pub fn read_spec(path: &Path) -> Result<RewardSpec, crate::Error> {
         reward: Option<RewardSpec>,
     }
     let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
-    let parsed: WithReward = toml::from_str(&text).map_err(|source| RewardError::Spec { path: path.to_owned(), source })?;
+    let parsed: WithReward = toml::from_str(&text)
+        .map_err(|source| RewardError::Spec { path: path.to_owned(), source })?;
     Ok(parsed.reward.ok_or_else(|| RewardError::NoReward { path: path.to_owned() })?)
 }
 
@@ -289,10 +298,16 @@ pub struct Reward {
     halves: Option<[(bool, bool); 2]>,
 }
 
-fn column<'a>(ep: &'a Frames, name: &str, episode: usize) -> Result<(&'a [f64], usize), RewardError> {
-    ep.get(name)
-        .map(|(v, w)| (v.as_slice(), *w))
-        .ok_or_else(|| RewardError::NoColumn { episode, column: name.to_owned(), columns: ep.keys().cloned().collect() })
+fn column<'a>(
+    ep: &'a Frames,
+    name: &str,
+    episode: usize,
+) -> Result<(&'a [f64], usize), RewardError> {
+    ep.get(name).map(|(v, w)| (v.as_slice(), *w)).ok_or_else(|| RewardError::NoColumn {
+        episode,
+        column: name.to_owned(),
+        columns: ep.keys().cloned().collect(),
+    })
 }
 
 /// The one value per frame a preset reads: a one-value column, or one element of a vector
@@ -301,8 +316,15 @@ fn scalar(ep: &Frames, name: &str, episode: usize) -> Result<Vec<f64>, RewardErr
     match (ColumnPart::parse(name), ep.get(name)) {
         (_, Some((v, 1))) => Ok(v.clone()),
         (Some(part), None) => match column(ep, part.column, episode)? {
-            (v, w) if part.values(w).is_some_and(|r| r.len() == 1) => Ok(v.chunks(w).map(|row| row[part.start]).collect()),
-            (_, width) => Err(RewardError::Element { episode, column: part.column.to_owned(), index: part.start, width }),
+            (v, w) if part.values(w).is_some_and(|r| r.len() == 1) => {
+                Ok(v.chunks(w).map(|row| row[part.start]).collect())
+            }
+            (_, width) => Err(RewardError::Element {
+                episode,
+                column: part.column.to_owned(),
+                index: part.start,
+                width,
+            }),
         },
         _ => {
             let (_, width) = column(ep, name, episode)?;
@@ -318,7 +340,10 @@ fn row(v: &[f64], w: usize, t: usize) -> &[f64] {
 impl Reward {
     pub fn new(spec: &RewardSpec) -> Result<Self, RewardError> {
         let expr = match spec {
-            RewardSpec::Expression { expr } => Some(expr::parse(expr).map_err(|problem| RewardError::Expression { expr: expr.clone(), problem })?),
+            RewardSpec::Expression { expr } => Some(
+                expr::parse(expr)
+                    .map_err(|problem| RewardError::Expression { expr: expr.clone(), problem })?,
+            ),
             _ => None,
         };
         let halves = match spec {
@@ -338,32 +363,74 @@ impl Reward {
 
     /// The rewards of steps `0..steps` of episode `e` of `n_episodes` (in order), whose frames
     /// are `ep`. Seed 000's preset stops at the step that reaches the goal.
-    pub fn episode(&mut self, ep: &Frames, steps: usize, e: usize, n_episodes: usize) -> Result<EpisodeReward, RewardError> {
+    pub fn episode(
+        &mut self,
+        ep: &Frames,
+        steps: usize,
+        e: usize,
+        n_episodes: usize,
+    ) -> Result<EpisodeReward, RewardError> {
         let n = ep.values().next().map_or(0, |(v, w)| v.len() / (*w).max(1));
         let steps = steps.min(n);
         let next = |t: usize| if t + 1 < n { t + 1 } else { t };
         let rewards = match &self.spec {
             RewardSpec::Expression { expr: text } => {
                 let parsed = self.expr.as_ref().expect("parsed in new");
-                (0..steps).map(|t| parsed.eval(ep, t, next(t))).collect::<Result<Vec<f64>, _>>().map_err(|problem| RewardError::Evaluation { episode: e, expr: text.clone(), problem })?
+                (0..steps)
+                    .map(|t| parsed.eval(ep, t, next(t)))
+                    .collect::<Result<Vec<f64>, _>>()
+                    .map_err(|problem| RewardError::Evaluation {
+                        episode: e,
+                        expr: text.clone(),
+                        problem,
+                    })?
             }
             RewardSpec::ClutteredManoeuvre { pressure, distance, rho1, rho2 } => {
                 let (p, pw) = column(ep, pressure, e)?;
                 let (d, dw) = column(ep, distance, e)?;
                 let sq = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>();
-                (0..steps).map(|t| -(rho1 * sq(row(p, pw, next(t))) + rho2 * sq(row(d, dw, next(t))))).collect()
+                (0..steps)
+                    .map(|t| -(rho1 * sq(row(p, pw, next(t))) + rho2 * sq(row(d, dw, next(t)))))
+                    .collect()
             }
-            RewardSpec::InHandBall { angular_velocity, height, c_r, c_l, z_d, mm_per_unit, height_reference, rest_height_mm, .. } => {
+            RewardSpec::InHandBall {
+                angular_velocity,
+                height,
+                c_r,
+                c_l,
+                z_d,
+                mm_per_unit,
+                height_reference,
+                rest_height_mm,
+                ..
+            } => {
                 let av = scalar(ep, angular_velocity, e)?;
                 let offset = match height_reference {
                     HeightReference::Ground => 0.0,
                     HeightReference::Rest => *rest_height_mm,
                 };
-                let z: Vec<f64> = scalar(ep, height, e)?.iter().map(|h| h * mm_per_unit + offset).collect();
-                let (min_mm, max_mm) = z.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+                let z: Vec<f64> =
+                    scalar(ep, height, e)?.iter().map(|h| h * mm_per_unit + offset).collect();
+                let (min_mm, max_mm) =
+                    z.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                        (lo.min(v), hi.max(v))
+                    });
                 // Half the radius below rest is more than a soft contact sinks; 1 m is five palms up.
-                if !z.is_empty() && (min_mm < rest_height_mm / 2.0 || max_mm > 1000.0 || !min_mm.is_finite() || !max_mm.is_finite()) {
-                    return Err(RewardError::HeightRange { episode: e, column: height.clone(), min_mm, max_mm, mm_per_unit: *mm_per_unit, reference: *height_reference, rest_mm: *rest_height_mm });
+                if !z.is_empty()
+                    && (min_mm < rest_height_mm / 2.0
+                        || max_mm > 1000.0
+                        || !min_mm.is_finite()
+                        || !max_mm.is_finite())
+                {
+                    return Err(RewardError::HeightRange {
+                        episode: e,
+                        column: height.clone(),
+                        min_mm,
+                        max_mm,
+                        mm_per_unit: *mm_per_unit,
+                        reference: *height_reference,
+                        rest_mm: *rest_height_mm,
+                    });
                 }
                 let (rot, lift) = match self.halves {
                     Some(h) => h[usize::from(e >= n_episodes.div_ceil(2))],
@@ -377,8 +444,33 @@ impl Reward {
         Ok(EpisodeReward { rewards, goal_at: None })
     }
 
-    fn retrieval(&mut self, ep: &Frames, steps: usize, e: usize, n: usize) -> Result<EpisodeReward, RewardError> {
-        let RewardSpec::Retrieval { object_position, normal_force, r_t, k_o, f_low, f_high, r_f_high, k_g, goal_curriculum_max, mm_per_unit, primitive_index, primitive_mm, step_mm, charged_steps, primitive_failed, r_p, .. } = &self.spec else {
+    fn retrieval(
+        &mut self,
+        ep: &Frames,
+        steps: usize,
+        e: usize,
+        n: usize,
+    ) -> Result<EpisodeReward, RewardError> {
+        let RewardSpec::Retrieval {
+            object_position,
+            normal_force,
+            r_t,
+            k_o,
+            f_low,
+            f_high,
+            r_f_high,
+            k_g,
+            goal_curriculum_max,
+            mm_per_unit,
+            primitive_index,
+            primitive_mm,
+            step_mm,
+            charged_steps,
+            primitive_failed,
+            r_p,
+            ..
+        } = &self.spec
+        else {
             unreachable!("called for the retrieval preset")
         };
         let x = &scalar(ep, object_position, e)?;
@@ -397,13 +489,17 @@ impl Reward {
         let failed = failed.as_deref();
         let charged_column = charged_steps.as_ref().map(|c| scalar(ep, c, e)).transpose()?;
         let next = |t: usize| if t + 1 < n { t + 1 } else { t };
-        let Some(&x0) = x.first() else { return Ok(EpisodeReward { rewards: Vec::new(), goal_at: None }) };
+        let Some(&x0) = x.first() else {
+            return Ok(EpisodeReward { rewards: Vec::new(), goal_at: None });
+        };
         let mut r = Vec::with_capacity(steps);
         for t in 0..steps {
             let s = next(t);
             let charged = match (&charged_column, action) {
                 (Some(c), _) => c[s],
-                (None, Some((a, aw, i))) => primitive_charge(row(a, aw, t)[i], *primitive_mm, *step_mm),
+                (None, Some((a, aw, i))) => {
+                    primitive_charge(row(a, aw, t)[i], *primitive_mm, *step_mm)
+                }
                 (None, None) => 1.0,
             };
             let d_o = (x[s] - x[t]) * mm_per_unit;
@@ -465,7 +561,10 @@ mod tests {
         for (old, new, columns) in cases {
             let parsed = spec(&format!("preset = \"{old}\"\n{columns}\n"));
             assert_eq!(parsed, spec(&format!("preset = \"{new}\"\n{columns}\n")));
-            assert!(toml::to_string(&parsed).unwrap().starts_with(&format!("preset = \"{new}\"")), "written by its new name");
+            assert!(
+                toml::to_string(&parsed).unwrap().starts_with(&format!("preset = \"{new}\"")),
+                "written by its new name"
+            );
         }
     }
 
@@ -474,13 +573,34 @@ mod tests {
     #[test]
     fn seed000_defaults_are_table_i() {
         let s = spec("preset = \"retrieval\"\nobject_position = \"x\"\nnormal_force = \"f\"\n");
-        let RewardSpec::Retrieval { r_t, k_o, f_low, f_high, r_f_high, k_g, d_g, goal_curriculum_max, r_p, primitive_mm, step_mm, .. } = s.clone() else { unreachable!() };
-        assert_eq!((r_t, k_o, f_low, f_high, r_f_high, k_g, r_p), (-0.1, 5.0, 0.2, 1.5, -10.0, 2.0, -10.0));
+        let RewardSpec::Retrieval {
+            r_t,
+            k_o,
+            f_low,
+            f_high,
+            r_f_high,
+            k_g,
+            d_g,
+            goal_curriculum_max,
+            r_p,
+            primitive_mm,
+            step_mm,
+            ..
+        } = s.clone()
+        else {
+            unreachable!()
+        };
+        assert_eq!(
+            (r_t, k_o, f_low, f_high, r_f_high, k_g, r_p),
+            (-0.1, 5.0, 0.2, 1.5, -10.0, 2.0, -10.0)
+        );
         assert_eq!((d_g, goal_curriculum_max, primitive_mm, step_mm), (20.0, 50.0, 30.0, 0.5));
         // 40 episodes that each reach their goal at once: d_g climbs 20, 21, …, 50 and stays there.
         let mut reward = Reward::new(&s).unwrap();
         let ep = frames(&[("x", vec![0.0, 0.1]), ("f", vec![0.0; 2])]);
-        let goals: Vec<f64> = (0..40).map(|e| reward.episode(&ep, 2, e, 40).unwrap().rewards[0] - (-0.1 + 5.0 * 100.0)).collect();
+        let goals: Vec<f64> = (0..40)
+            .map(|e| reward.episode(&ep, 2, e, 40).unwrap().rewards[0] - (-0.1 + 5.0 * 100.0))
+            .collect();
         for (e, g) in goals.iter().enumerate() {
             assert!((g - 2.0 * (20.0 + e as f64).min(50.0)).abs() < 1e-9, "episode {e}: r_g {g}");
         }
@@ -491,14 +611,28 @@ mod tests {
     /// knows the steps taken (`charged_steps`) is charged those, and r_p = −10 where it failed.
     #[test]
     fn seed000_charges_the_primitive_as_the_moves_it_replaces() {
-        let with = |extra: &str| spec(&format!("preset = \"retrieval\"\nobject_position = \"x\"\nnormal_force = \"f\"\nprimitive_index = 2\n{extra}"));
-        let mut ep = frames(&[("x", vec![0.0, 0.0, 0.0]), ("f", vec![0.0; 3]), ("cost", vec![1.0, 73.0, 1.0]), ("failed", vec![0.0, 1.0, 0.0])]);
+        let with = |extra: &str| {
+            spec(&format!("preset = \"retrieval\"\nobject_position = \"x\"\nnormal_force = \"f\"\nprimitive_index = 2\n{extra}"))
+        };
+        let mut ep = frames(&[
+            ("x", vec![0.0, 0.0, 0.0]),
+            ("f", vec![0.0; 3]),
+            ("cost", vec![1.0, 73.0, 1.0]),
+            ("failed", vec![0.0, 1.0, 0.0]),
+        ]);
         ep.insert("action".into(), (vec![0.3, 0.0, 0.5, 0.3, 0.0, -1.0, 0.0, 0.0, 0.0], 3));
         let r = Reward::new(&with("")).unwrap().episode(&ep, 2, 0, 1).unwrap().rewards;
         assert!((r[0] - (-0.1 * 60.0)).abs() < 1e-9 && (r[1] - -0.1).abs() < 1e-9, "{r:?}");
         assert_eq!(primitive_charge(0.01, 30.0, 0.5), 2.0, "a part of a step is a step");
-        let r = Reward::new(&with("charged_steps = \"cost\"\nprimitive_failed = \"failed\"\n")).unwrap().episode(&ep, 2, 0, 1).unwrap().rewards;
-        assert!((r[0] - (-0.1 * 73.0 - 10.0)).abs() < 1e-9 && (r[1] - -0.1).abs() < 1e-9, "the outcome is read at frame t+1: {r:?}");
+        let r = Reward::new(&with("charged_steps = \"cost\"\nprimitive_failed = \"failed\"\n"))
+            .unwrap()
+            .episode(&ep, 2, 0, 1)
+            .unwrap()
+            .rewards;
+        assert!(
+            (r[0] - (-0.1 * 73.0 - 10.0)).abs() < 1e-9 && (r[1] - -0.1).abs() < 1e-9,
+            "the outcome is read at frame t+1: {r:?}"
+        );
     }
 
     /// Eq. 3.1 with Table 2.1 in mm: the ball centre at z_d = 60 mm costs nothing, at rest (35 mm)
@@ -507,30 +641,49 @@ mod tests {
     #[test]
     fn seed004_heights_are_the_theses_millimetres() {
         let s = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\n");
-        let ep = frames(&[("w", vec![0.0; 5]), ("z", vec![0.060, 0.060, 0.035, 0.035 + 0.01875, 0.035 + 0.03125])]);
+        let ep = frames(&[
+            ("w", vec![0.0; 5]),
+            ("z", vec![0.060, 0.060, 0.035, 0.035 + 0.01875, 0.035 + 0.03125]),
+        ]);
         let r = Reward::new(&s).unwrap().episode(&ep, 4, 0, 1).unwrap().rewards;
         let want = [0.0, -0.49 * 25.0, -0.49 * 6.25, -0.49 * 6.25];
         assert!(r.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-9), "{r:?}");
         let mm = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\nmm_per_unit = 1.0\n");
         let in_mm = frames(&[("w", vec![0.0; 2]), ("z", vec![35.0, 60.0])]);
-        assert!((Reward::new(&mm).unwrap().episode(&in_mm, 1, 0, 1).unwrap().rewards[0]).abs() < 1e-12);
+        assert!(
+            (Reward::new(&mm).unwrap().episode(&in_mm, 1, 0, 1).unwrap().rewards[0]).abs() < 1e-12
+        );
         let err = Reward::new(&s).unwrap().episode(&in_mm, 1, 0, 1).unwrap_err();
-        assert!(matches!(err, RewardError::HeightRange { .. }) && err.to_string().contains("60000.0 mm"), "{err}");
+        assert!(
+            matches!(err, RewardError::HeightRange { .. })
+                && err.to_string().contains("60000.0 mm"),
+            "{err}"
+        );
         let lift = frames(&[("w", vec![0.0; 2]), ("z", vec![0.0, 0.025])]);
-        assert!(matches!(Reward::new(&s).unwrap().episode(&lift, 1, 0, 1), Err(RewardError::HeightRange { .. })));
+        assert!(matches!(
+            Reward::new(&s).unwrap().episode(&lift, 1, 0, 1),
+            Err(RewardError::HeightRange { .. })
+        ));
         let rest = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\nheight_reference = \"rest\"\n");
-        assert!((Reward::new(&rest).unwrap().episode(&lift, 1, 0, 1).unwrap().rewards[0]).abs() < 1e-12, "25 mm of lift is z_d");
+        assert!(
+            (Reward::new(&rest).unwrap().episode(&lift, 1, 0, 1).unwrap().rewards[0]).abs() < 1e-12,
+            "25 mm of lift is z_d"
+        );
     }
 
     /// Seed 004, curriculum 2 [R | R+L]: the first half of the episodes rewards rotation only.
     #[test]
     fn seed004_curriculum_switches_at_the_middle_episode() {
-        let s = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\ncurriculum = 2\n");
+        let s = spec(
+            "preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\ncurriculum = 2\n",
+        );
         let ep = frames(&[("w", vec![1.0, 1.0]), ("z", vec![0.035, 0.035])]);
         let r = |e| Reward::new(&s).unwrap().episode(&ep, 2, e, 4).unwrap().rewards[0];
         assert!((r(0) - 0.51).abs() < 1e-12 && (r(1) - 0.51).abs() < 1e-12);
         assert!((r(2) - (0.51 - 0.49 * 25.0)).abs() < 1e-12, "35 mm is 25 mm below z_d = 60 mm");
-        let six = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\ncurriculum = 6\n");
+        let six = spec(
+            "preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\ncurriculum = 6\n",
+        );
         assert!(matches!(Reward::new(&six), Err(RewardError::Curriculum { curriculum: 6 })));
     }
 
@@ -541,21 +694,37 @@ mod tests {
         let s = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w\"\nheight = \"z\"\n");
         let mut wide = frames(&[("z", vec![0.060, 0.060])]);
         wide.insert("w".into(), (vec![1.0, 2.0, 3.0, 4.0], 2));
-        assert!(matches!(Reward::new(&s).unwrap().episode(&wide, 2, 0, 1), Err(RewardError::Width { width: 2, .. })));
+        assert!(matches!(
+            Reward::new(&s).unwrap().episode(&wide, 2, 0, 1),
+            Err(RewardError::Width { width: 2, .. })
+        ));
         // One element of a vector column: w[1] is 2 then 4; the reward of step 0 reads frame 1.
-        let element = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w[1]\"\nheight = \"z\"\n");
+        let element =
+            spec("preset = \"in-hand-ball\"\nangular_velocity = \"w[1]\"\nheight = \"z\"\n");
         let r = Reward::new(&element).unwrap().episode(&wide, 2, 0, 1).unwrap();
         assert!((r.rewards[0] - 0.51 * 4.0).abs() < 1e-12, "{:?}", r.rewards);
         let past = spec("preset = \"in-hand-ball\"\nangular_velocity = \"w[2]\"\nheight = \"z\"\n");
-        assert!(matches!(Reward::new(&past).unwrap().episode(&wide, 2, 0, 1), Err(RewardError::Element { index: 2, width: 2, .. })));
+        assert!(matches!(
+            Reward::new(&past).unwrap().episode(&wide, 2, 0, 1),
+            Err(RewardError::Element { index: 2, width: 2, .. })
+        ));
         let mut empty = frames(&[("z", vec![0.060, 0.060])]);
         empty.insert("w".into(), (Vec::new(), 0));
-        assert!(matches!(Reward::new(&s).unwrap().episode(&empty, 2, 0, 1), Err(RewardError::Width { width: 0, .. })));
+        assert!(matches!(
+            Reward::new(&s).unwrap().episode(&empty, 2, 0, 1),
+            Err(RewardError::Width { width: 0, .. })
+        ));
         let s0 = spec("preset = \"retrieval\"\nobject_position = \"x\"\nnormal_force = \"f\"\nprimitive_index = 2\n");
         let mut ep = frames(&[("x", vec![0.0, 0.001]), ("f", vec![0.0, 0.0])]);
         ep.insert("action".into(), (vec![0.0; 4], 2));
-        assert!(matches!(Reward::new(&s0).unwrap().episode(&ep, 2, 0, 1), Err(RewardError::PrimitiveIndex { index: 2, width: 2, .. })));
+        assert!(matches!(
+            Reward::new(&s0).unwrap().episode(&ep, 2, 0, 1),
+            Err(RewardError::PrimitiveIndex { index: 2, width: 2, .. })
+        ));
         let missing = frames(&[("x", vec![0.0])]);
-        assert!(matches!(Reward::new(&s0).unwrap().episode(&missing, 1, 0, 1), Err(RewardError::NoColumn { .. })));
+        assert!(matches!(
+            Reward::new(&s0).unwrap().episode(&missing, 1, 0, 1),
+            Err(RewardError::NoColumn { .. })
+        ));
     }
 }

@@ -10,8 +10,8 @@ use arrow::array::{Array, ArrayRef, AsArray, BooleanArray, Float32Array, RecordB
 use arrow::datatypes::{Field, Int64Type, Schema};
 use serde::Serialize;
 use taxel_datasets::columns::{append_f64, wrap_rows};
-use taxel_datasets::meta::{DONE, FINAL_OBSERVATION, REWARD, TRUNCATED};
 use taxel_datasets::copy::writer_like;
+use taxel_datasets::meta::{DONE, FINAL_OBSERVATION, REWARD, TRUNCATED};
 use taxel_datasets::{Dataset, Dtype, Feature, FrameTasks, Written};
 
 use super::{Frames, Reward, RewardSpec};
@@ -44,11 +44,18 @@ pub fn relabel(ds: &Dataset, spec: &RewardSpec, out: &Path) -> Result<Relabelled
         features.entry(flag.into()).or_insert_with(|| Feature::new(Dtype::Bool, vec![1]));
     }
     let keeps_final = features.contains_key(FINAL_OBSERVATION);
-    let mut writer = writer_like(ds, out, features.clone(), ds.episodes.iter().any(|e| e.source.is_some()))?;
+    let mut writer =
+        writer_like(ds, out, features.clone(), ds.episodes.iter().any(|e| e.source.is_some()))?;
     let user: Vec<String> = ds.info.user_features().into_keys().collect();
     let mut names: Vec<&str> = user.iter().map(String::as_str).collect();
     names.push("task_index");
-    let numeric: Vec<(String, usize)> = ds.info.user_features().into_iter().filter(|(_, f)| f.dtype.is_numeric()).map(|(n, f)| (n, f.width())).collect();
+    let numeric: Vec<(String, usize)> = ds
+        .info
+        .user_features()
+        .into_iter()
+        .filter(|(_, f)| f.dtype.is_numeric())
+        .map(|(n, f)| (n, f.width()))
+        .collect();
     let (mut goals, mut dropped) = (0, 0);
     for ep in &ds.episodes {
         let batch = ds.read_episode(ep.index, Some(&names))?;
@@ -56,15 +63,21 @@ pub fn relabel(ds: &Dataset, spec: &RewardSpec, out: &Path) -> Result<Relabelled
         let mut frames = Frames::new();
         for (name, width) in &numeric {
             let mut values = Vec::with_capacity(n * width);
-            let col = batch.column_by_name(name).ok_or_else(|| Error::MissingColumn { column: name.clone() })?;
-            append_f64(col.as_ref(), *width, &mut values).map_err(|problem| Error::Column { column: name.clone(), problem })?;
+            let col = batch
+                .column_by_name(name)
+                .ok_or_else(|| Error::MissingColumn { column: name.clone() })?;
+            append_f64(col.as_ref(), *width, &mut values)
+                .map_err(|problem| Error::Column { column: name.clone(), problem })?;
             frames.insert(name.clone(), (values, *width));
         }
         let mut final_obs = flags(&batch, FINAL_OBSERVATION);
         let steps = if final_obs.last() == Some(&true) { n - 1 } else { n };
         let r = reward.episode(&frames, steps, ep.index as usize, ds.episodes.len())?;
         let (mut done, mut truncated) = (flags(&batch, DONE), flags(&batch, TRUNCATED));
-        if batch.column_by_name(DONE).is_none() && batch.column_by_name(TRUNCATED).is_none() && steps > 0 {
+        if batch.column_by_name(DONE).is_none()
+            && batch.column_by_name(TRUNCATED).is_none()
+            && steps > 0
+        {
             // A dataset without flags: its episodes end by truncation.
             truncated[steps - 1] = true;
         }
@@ -94,20 +107,31 @@ pub fn relabel(ds: &Dataset, spec: &RewardSpec, out: &Path) -> Result<Relabelled
         let mut arrays: Vec<ArrayRef> = Vec::new();
         for name in features.keys() {
             let array = match replaced.iter().find(|(r, _)| r == name) {
-                Some((_, a)) => wrap_rows(&features[name], a.clone()).map_err(|problem| Error::Column { column: name.clone(), problem })?,
-                None => batch.column_by_name(name).ok_or_else(|| Error::MissingColumn { column: name.clone() })?.slice(0, keep),
+                Some((_, a)) => wrap_rows(&features[name], a.clone())
+                    .map_err(|problem| Error::Column { column: name.clone(), problem })?,
+                None => batch
+                    .column_by_name(name)
+                    .ok_or_else(|| Error::MissingColumn { column: name.clone() })?
+                    .slice(0, keep),
             };
             fields.push(Field::new(name, array.data_type().clone(), true));
             arrays.push(array);
         }
-        let frames_out = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|e| Error::Column { column: "(episode frames)".into(), problem: e.into() })?;
+        let frames_out = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
+            .map_err(|e| Error::Column { column: "(episode frames)".into(), problem: e.into() })?;
         let task_index = batch.column(user.len()).as_primitive::<Int64Type>();
-        let tasks: Vec<&str> = task_index.values().iter().take(keep).map(|&t| ds.tasks[t as usize].as_str()).collect();
+        let tasks: Vec<&str> =
+            task_index.values().iter().take(keep).map(|&t| ds.tasks[t as usize].as_str()).collect();
         writer.write_episode(&frames_out, FrameTasks::PerFrame(tasks), ep.source.as_deref())?;
     }
     writer.set_provenance(
         "reward",
         serde_json::json!({"spec": spec, "input": ds.root.display().to_string(), "goals": goals, "frames_dropped": dropped, "input_provenance": ds.provenance()}),
     );
-    Ok(Relabelled { written: writer.finish()?, goals, frames_dropped: dropped, reward: spec.clone() })
+    Ok(Relabelled {
+        written: writer.finish()?,
+        goals,
+        frames_dropped: dropped,
+        reward: spec.clone(),
+    })
 }

@@ -15,7 +15,10 @@ const POSE: &str = "Header header\ngeometry_msgs/Pose pose\n====================
 
 pub fn kb(key: &str) -> u64 {
     let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    s.lines().find_map(|l| l.strip_prefix(key)).and_then(|v| v.split_whitespace().next()?.parse().ok()).unwrap_or(0)
+    s.lines()
+        .find_map(|l| l.strip_prefix(key))
+        .and_then(|v| v.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0)
 }
 
 struct Rng(u64);
@@ -140,7 +143,11 @@ fn ticks(target_bytes: u64) -> impl Iterator<Item = Tick> {
     })
 }
 
-const TOPICS: [(&str, &str); 3] = [("/xServTopic", "xela_server_ros/SensStream"), ("/ft_sensor/wrench", "geometry_msgs/WrenchStamped"), ("/ee_pose", "geometry_msgs/PoseStamped")];
+const TOPICS: [(&str, &str); 3] = [
+    ("/xServTopic", "xela_server_ros/SensStream"),
+    ("/ft_sensor/wrench", "geometry_msgs/WrenchStamped"),
+    ("/ee_pose", "geometry_msgs/PoseStamped"),
+];
 const ROS1_DEFS: [&str; 3] = [SENS_STREAM, WRENCH, POSE];
 
 fn ros2_definition(i: usize) -> String {
@@ -173,7 +180,8 @@ pub fn generate_bag(path: &Path, target_bytes: u64) {
         out.extend_from_slice(data);
     }
     fn time(t: u64) -> Vec<u8> {
-        [((t / 1_000_000_000) as u32).to_le_bytes(), ((t % 1_000_000_000) as u32).to_le_bytes()].concat()
+        [((t / 1_000_000_000) as u32).to_le_bytes(), ((t % 1_000_000_000) as u32).to_le_bytes()]
+            .concat()
     }
     let connection = |out: &mut Vec<u8>, i: usize| {
         let mut data = Vec::new();
@@ -181,20 +189,37 @@ pub fn generate_bag(path: &Path, target_bytes: u64) {
         field(&mut data, "type", TOPICS[i].1.as_bytes());
         field(&mut data, "md5sum", b"*");
         field(&mut data, "message_definition", ROS1_DEFS[i].as_bytes());
-        record(out, &[("op", vec![7]), ("conn", (i as u32).to_le_bytes().to_vec()), ("topic", TOPICS[i].0.as_bytes().to_vec())], &data);
+        record(
+            out,
+            &[
+                ("op", vec![7]),
+                ("conn", (i as u32).to_le_bytes().to_vec()),
+                ("topic", TOPICS[i].0.as_bytes().to_vec()),
+            ],
+            &data,
+        );
     };
     let mut f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
     f.write_all(b"#ROSBAG V2.0\n").unwrap();
     let header_pos = f.stream_position().unwrap();
     let mut bag_header = Vec::new();
-    let placeholder = [("op", vec![3u8]), ("index_pos", 0u64.to_le_bytes().to_vec()), ("conn_count", 3u32.to_le_bytes().to_vec()), ("chunk_count", 0u32.to_le_bytes().to_vec())];
+    let placeholder = [
+        ("op", vec![3u8]),
+        ("index_pos", 0u64.to_le_bytes().to_vec()),
+        ("conn_count", 3u32.to_le_bytes().to_vec()),
+        ("chunk_count", 0u32.to_le_bytes().to_vec()),
+    ];
     record(&mut bag_header, &placeholder, &vec![b' '; 4000]);
     f.write_all(&bag_header).unwrap();
     let mut chunk_infos: Vec<(u64, u64, u64, [u32; 3])> = Vec::new();
     let mut chunk = Vec::new();
     let mut counts = [0u32; 3];
     let (mut start, mut end) = (u64::MAX, 0u64);
-    let mut flush = |f: &mut std::io::BufWriter<std::fs::File>, chunk: &mut Vec<u8>, counts: &mut [u32; 3], start: &mut u64, end: &mut u64| {
+    let mut flush = |f: &mut std::io::BufWriter<std::fs::File>,
+                     chunk: &mut Vec<u8>,
+                     counts: &mut [u32; 3],
+                     start: &mut u64,
+                     end: &mut u64| {
         let pos = f.stream_position().unwrap();
         // As roslz4 writes chunks: independent blocks, a content checksum, no block checksums.
         let mut enc = lz4::EncoderBuilder::new()
@@ -207,7 +232,15 @@ pub fn generate_bag(path: &Path, target_bytes: u64) {
         let (compressed, r) = enc.finish();
         r.unwrap();
         let mut rec = Vec::new();
-        record(&mut rec, &[("op", vec![5]), ("compression", b"lz4".to_vec()), ("size", (chunk.len() as u32).to_le_bytes().to_vec())], &compressed);
+        record(
+            &mut rec,
+            &[
+                ("op", vec![5]),
+                ("compression", b"lz4".to_vec()),
+                ("size", (chunk.len() as u32).to_le_bytes().to_vec()),
+            ],
+            &compressed,
+        );
         f.write_all(&rec).unwrap();
         chunk_infos.push((pos, *start, *end, *counts));
         chunk.clear();
@@ -222,7 +255,15 @@ pub fn generate_bag(path: &Path, target_bytes: u64) {
                     connection(&mut chunk, i);
                 }
             }
-            record(&mut chunk, &[("op", vec![2]), ("conn", (topic as u32).to_le_bytes().to_vec()), ("time", time(t))], &ros1);
+            record(
+                &mut chunk,
+                &[
+                    ("op", vec![2]),
+                    ("conn", (topic as u32).to_le_bytes().to_vec()),
+                    ("time", time(t)),
+                ],
+                &ros1,
+            );
             counts[topic] += 1;
             start = start.min(t);
             end = end.max(t);
@@ -240,12 +281,30 @@ pub fn generate_bag(path: &Path, target_bytes: u64) {
         connection(&mut index, i);
     }
     for (pos, s, e, c) in &chunk_infos {
-        let data: Vec<u8> = (0..3u32).flat_map(|i| [i.to_le_bytes(), c[i as usize].to_le_bytes()].concat()).collect();
-        record(&mut index, &[("op", vec![6]), ("ver", 1u32.to_le_bytes().to_vec()), ("chunk_pos", pos.to_le_bytes().to_vec()), ("start_time", time(*s)), ("end_time", time(*e)), ("count", 3u32.to_le_bytes().to_vec())], &data);
+        let data: Vec<u8> = (0..3u32)
+            .flat_map(|i| [i.to_le_bytes(), c[i as usize].to_le_bytes()].concat())
+            .collect();
+        record(
+            &mut index,
+            &[
+                ("op", vec![6]),
+                ("ver", 1u32.to_le_bytes().to_vec()),
+                ("chunk_pos", pos.to_le_bytes().to_vec()),
+                ("start_time", time(*s)),
+                ("end_time", time(*e)),
+                ("count", 3u32.to_le_bytes().to_vec()),
+            ],
+            &data,
+        );
     }
     f.write_all(&index).unwrap();
     let mut header = Vec::new();
-    let fields = [("op", vec![3u8]), ("index_pos", index_pos.to_le_bytes().to_vec()), ("conn_count", 3u32.to_le_bytes().to_vec()), ("chunk_count", (chunk_infos.len() as u32).to_le_bytes().to_vec())];
+    let fields = [
+        ("op", vec![3u8]),
+        ("index_pos", index_pos.to_le_bytes().to_vec()),
+        ("conn_count", 3u32.to_le_bytes().to_vec()),
+        ("chunk_count", (chunk_infos.len() as u32).to_le_bytes().to_vec()),
+    ];
     record(&mut header, &fields, &vec![b' '; 4000]);
     f.seek(SeekFrom::Start(header_pos)).unwrap();
     f.write_all(&header).unwrap();
@@ -263,12 +322,22 @@ pub fn generate_db3(path: &Path, target_bytes: u64) {
     )
     .unwrap();
     for i in 0..3 {
-        conn.execute("INSERT INTO topics VALUES (?1, ?2, ?3, 'cdr', '', '')", rusqlite::params![i as i64 + 1, TOPICS[i].0, ros2_type(i)]).unwrap();
-        conn.execute("INSERT INTO message_definitions VALUES (?1, ?2, 'ros2msg', ?3, '')", rusqlite::params![i as i64 + 1, ros2_type(i), ros2_definition(i)]).unwrap();
+        conn.execute(
+            "INSERT INTO topics VALUES (?1, ?2, ?3, 'cdr', '', '')",
+            rusqlite::params![i as i64 + 1, TOPICS[i].0, ros2_type(i)],
+        )
+        .unwrap();
+        conn.execute(
+            "INSERT INTO message_definitions VALUES (?1, ?2, 'ros2msg', ?3, '')",
+            rusqlite::params![i as i64 + 1, ros2_type(i), ros2_definition(i)],
+        )
+        .unwrap();
     }
     let tx = conn.transaction().unwrap();
     {
-        let mut st = tx.prepare("INSERT INTO messages(topic_id, timestamp, data) VALUES (?1, ?2, ?3)").unwrap();
+        let mut st = tx
+            .prepare("INSERT INTO messages(topic_id, timestamp, data) VALUES (?1, ?2, ?3)")
+            .unwrap();
         for tick in ticks(target_bytes) {
             for (topic, t, _, cdr) in tick.messages {
                 st.execute(rusqlite::params![topic as i64 + 1, t as i64, cdr]).unwrap();
@@ -280,7 +349,12 @@ pub fn generate_db3(path: &Path, target_bytes: u64) {
 
 pub fn generate(path: &Path, target_bytes: u64) -> u64 {
     let f = BufWriter::new(std::fs::File::create(path).unwrap());
-    let mut w = mcap::WriteOptions::new().compression(Some(mcap::Compression::Zstd)).profile("ros1").chunk_size(Some(1 << 20)).create(f).unwrap();
+    let mut w = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .profile("ros1")
+        .chunk_size(Some(1 << 20))
+        .create(f)
+        .unwrap();
     let meta = BTreeMap::new();
     let s1 = w.add_schema("xela_server_ros/SensStream", "ros1msg", SENS_STREAM.as_bytes()).unwrap();
     let s2 = w.add_schema("geometry_msgs/WrenchStamped", "ros1msg", WRENCH.as_bytes()).unwrap();
@@ -292,25 +366,38 @@ pub fn generate(path: &Path, target_bytes: u64) -> u64 {
     // Episode markers as a lab records them: a 60 s episode every minute.
     let s4 = w.add_schema("std_msgs/String", "ros1msg", b"string data").unwrap();
     let c4 = w.add_channel(s4, "/episode", "ros1", &meta).unwrap();
-    let marker = |text: String| [(text.len() as u32).to_le_bytes().to_vec(), text.into_bytes()].concat();
+    let marker =
+        |text: String| [(text.len() as u32).to_le_bytes().to_vec(), text.into_bytes()].concat();
     let (mut episode, mut open, mut next_start) = (0u64, None::<u64>, 0u64);
     let mut written = 0;
     for tick in ticks(target_bytes) {
         if let Some(&(_, t, _, _)) = tick.messages.first() {
-            let at = |t: u64| mcap::records::MessageHeader { channel_id: c4, sequence: 0, log_time: t, publish_time: t };
+            let at = |t: u64| mcap::records::MessageHeader {
+                channel_id: c4,
+                sequence: 0,
+                log_time: t,
+                publish_time: t,
+            };
             if open.is_some_and(|s| t >= s + 59_950_000_000) {
-                w.write_to_known_channel(&at(t), &marker(format!("episode_end {episode}"))).unwrap();
+                w.write_to_known_channel(&at(t), &marker(format!("episode_end {episode}")))
+                    .unwrap();
                 open = None;
                 episode += 1;
             }
             if open.is_none() && t >= next_start {
-                w.write_to_known_channel(&at(t), &marker(format!("episode_start {episode}"))).unwrap();
+                w.write_to_known_channel(&at(t), &marker(format!("episode_start {episode}")))
+                    .unwrap();
                 open = Some(t);
                 next_start = t + 60_000_000_000;
             }
         }
         for (topic, t, ros1, _) in tick.messages {
-            let header = mcap::records::MessageHeader { channel_id: channels[topic], sequence: 0, log_time: t, publish_time: t };
+            let header = mcap::records::MessageHeader {
+                channel_id: channels[topic],
+                sequence: 0,
+                log_time: t,
+                publish_time: t,
+            };
             w.write_to_known_channel(&header, &ros1).unwrap();
             written += ros1.len() as u64;
         }

@@ -6,12 +6,14 @@
 use std::sync::Arc;
 
 use arrow::array::{
-    ArrayRef, BinaryArray, BooleanArray, DurationNanosecondArray, FixedSizeBinaryArray, FixedSizeListArray, ListArray, PrimitiveArray, StringArray,
-    StructArray, TimestampNanosecondArray,
+    ArrayRef, BinaryArray, BooleanArray, DurationNanosecondArray, FixedSizeBinaryArray,
+    FixedSizeListArray, ListArray, PrimitiveArray, StringArray, StructArray,
+    TimestampNanosecondArray,
 };
 use arrow::buffer::{Buffer, OffsetBuffer, ScalarBuffer};
 use arrow::datatypes::{
-    ArrowPrimitiveType, Field, Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type, UInt16Type, UInt32Type, UInt64Type, UInt8Type,
+    ArrowPrimitiveType, Field, Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type,
+    UInt16Type, UInt32Type, UInt64Type, UInt8Type,
 };
 use base64::Engine;
 use serde_json::Value;
@@ -36,7 +38,11 @@ pub enum Column {
     /// UTF-8 strings (every value pushed is a `&str`); true for wide strings on the wire.
     Utf8(VarValues, bool),
     Bytes(VarValues),
-    FixedBytes { values: Vec<u8>, width: usize, len: usize },
+    FixedBytes {
+        values: Vec<u8>,
+        width: usize,
+        len: usize,
+    },
     Time(Vec<i64>),
     Duration(Vec<i64>),
     Struct(StructColumn),
@@ -64,7 +70,9 @@ impl VarValues {
     pub fn push(&mut self, value: &[u8]) {
         self.bytes.extend_from_slice(value);
         // The same limit as Arrow's builders: 2 GiB of values in one column of one unit.
-        self.ends.push(i32::try_from(self.bytes.len()).expect("a unit's strings of one column fit in 2 GiB"));
+        self.ends.push(
+            i32::try_from(self.bytes.len()).expect("a unit's strings of one column fit in 2 GiB"),
+        );
     }
 
     fn reserve(&mut self, rows: usize, more: usize) {
@@ -141,7 +149,8 @@ impl StructColumn {
         let mut steps = Vec::new();
         let mut i = 0;
         while i < flat.len() {
-            let run: Vec<(usize, usize)> = flat[i..].iter().map_while(|(_, l)| fixed_size(l)).collect();
+            let run: Vec<(usize, usize)> =
+                flat[i..].iter().map_while(|(_, l)| fixed_size(l)).collect();
             if run.len() >= 2 {
                 steps.push(Step::Run { first: i, layouts: RunLayout::all(&run) });
                 i += run.len();
@@ -150,7 +159,10 @@ impl StructColumn {
                 i += 1;
             }
         }
-        let numbers: Option<Vec<(usize, usize)>> = flat.iter().map(|(_, l)| if let Layout::Prim(p) = l { Some((p.size(), p.size())) } else { None }).collect();
+        let numbers: Option<Vec<(usize, usize)>> = flat
+            .iter()
+            .map(|(_, l)| if let Layout::Prim(p) = l { Some((p.size(), p.size())) } else { None })
+            .collect();
         Self {
             fields: fields.to_vec(),
             leaves: flat.iter().map(|(_, l)| Column::new(l)).collect(),
@@ -203,7 +215,10 @@ impl StructColumn {
                     let layout = &layouts[r.alignment_rule() as usize];
                     let leaves = &mut self.leaves[*first..*first + layout.offsets.len()];
                     match r.run(layout) {
-                        Some(wire) => leaves.iter_mut().zip(&layout.offsets).for_each(|(leaf, &at)| leaf.read_at(&wire, at)),
+                        Some(wire) => leaves
+                            .iter_mut()
+                            .zip(&layout.offsets)
+                            .for_each(|(leaf, &at)| leaf.read_at(&wire, at)),
                         // Off its alignment or cut short: field by field, which says where.
                         None => {
                             for (leaf, name) in leaves.iter_mut().zip(&self.names[*first..]) {
@@ -233,7 +248,10 @@ impl StructColumn {
     fn finish(&mut self) -> ArrayRef {
         let len = self.len;
         let columns = self.finish_columns();
-        Arc::new(StructArray::try_new_with_length(struct_fields(&self.fields), columns, None, len).expect("children match their fields"))
+        Arc::new(
+            StructArray::try_new_with_length(struct_fields(&self.fields), columns, None, len)
+                .expect("children match their fields"),
+        )
     }
 }
 
@@ -241,18 +259,30 @@ impl StructColumn {
 #[inline(always)]
 fn decode_leaf(leaf: &mut Column, name: &str, r: &mut Reader) -> Decoded {
     leaf.decode(r).map_err(|e| match *e {
-        DecodeError::Wire(problem) => Box::new(DecodeError::Field { field: name.to_owned(), problem }),
+        DecodeError::Wire(problem) => {
+            Box::new(DecodeError::Field { field: name.to_owned(), problem })
+        }
         named => Box::new(named),
     })
 }
 
 /// A JSON object's values for `fields` into their leaves, nested objects for nested structs.
-fn decode_json_fields(fields: &[(String, Layout)], leaves: &mut std::slice::IterMut<Column>, v: &Value) -> Result<(), DecodeError> {
-    let obj = v.as_object().ok_or_else(|| DecodeError::json(JsonProblem::Expected { want: "an object", found: kind(v) }))?;
+fn decode_json_fields(
+    fields: &[(String, Layout)],
+    leaves: &mut std::slice::IterMut<Column>,
+    v: &Value,
+) -> Result<(), DecodeError> {
+    let obj = v.as_object().ok_or_else(|| {
+        DecodeError::json(JsonProblem::Expected { want: "an object", found: kind(v) })
+    })?;
     for (name, layout) in fields {
-        let value = obj.get(name).ok_or_else(|| DecodeError::json(JsonProblem::Missing { field: name.clone() }))?;
+        let value = obj
+            .get(name)
+            .ok_or_else(|| DecodeError::json(JsonProblem::Missing { field: name.clone() }))?;
         let decoded = match layout {
-            Layout::Struct(inner) if layout.has_columns() => decode_json_fields(inner, leaves, value),
+            Layout::Struct(inner) if layout.has_columns() => {
+                decode_json_fields(inner, leaves, value)
+            }
             _ => leaves.next().expect("a leaf for every field").decode_json(value),
         };
         decoded.map_err(|e| e.within(&format!(".{name}")))?;
@@ -261,13 +291,20 @@ fn decode_json_fields(fields: &[(String, Layout)], leaves: &mut std::slice::Iter
 }
 
 /// The arrays of `fields` from their leaves, `len` rows, nested structs rebuilt.
-fn finish_fields(fields: &[(String, Layout)], leaves: &mut std::slice::IterMut<Column>, len: usize) -> Vec<ArrayRef> {
+fn finish_fields(
+    fields: &[(String, Layout)],
+    leaves: &mut std::slice::IterMut<Column>,
+    len: usize,
+) -> Vec<ArrayRef> {
     let mut columns = Vec::with_capacity(fields.len());
     for (_, layout) in fields {
         match layout {
             Layout::Struct(inner) if layout.has_columns() => {
                 let children = finish_fields(inner, leaves, len);
-                columns.push(Arc::new(StructArray::try_new_with_length(struct_fields(inner), children, None, len).expect("children match their fields")) as ArrayRef);
+                columns.push(Arc::new(
+                    StructArray::try_new_with_length(struct_fields(inner), children, None, len)
+                        .expect("children match their fields"),
+                ) as ArrayRef);
             }
             _ => match leaves.next().expect("a leaf for every field") {
                 Column::Skip(_) => {}
@@ -315,8 +352,12 @@ impl Column {
             Layout::Time => Self::Time(Vec::new()),
             Layout::Duration => Self::Duration(Vec::new()),
             Layout::Struct(fields) => Self::Struct(StructColumn::new(fields)),
-            Layout::List(item) => Self::List(Box::new(Column::new(item)), vec![0], (**item).clone()),
-            Layout::Fixed(item, n) => Self::Fixed(Box::new(Column::new(item)), *n, (**item).clone()),
+            Layout::List(item) => {
+                Self::List(Box::new(Column::new(item)), vec![0], (**item).clone())
+            }
+            Layout::Fixed(item, n) => {
+                Self::Fixed(Box::new(Column::new(item)), *n, (**item).clone())
+            }
             Layout::Empty => unreachable!("an empty message has no column"),
         }
     }
@@ -374,7 +415,10 @@ impl Column {
     fn read_at(&mut self, wire: &Wire, at: usize) {
         macro_rules! num {
             ($t:ty) => {{
-                let bytes: [u8; std::mem::size_of::<$t>()] = wire.bytes[at..at + std::mem::size_of::<$t>()].try_into().expect("the size of the number");
+                let bytes: [u8; std::mem::size_of::<$t>()] = wire.bytes
+                    [at..at + std::mem::size_of::<$t>()]
+                    .try_into()
+                    .expect("the size of the number");
                 if wire.big_endian {
                     <$t>::from_be_bytes(bytes)
                 } else {
@@ -465,9 +509,13 @@ impl Column {
         macro_rules! gather {
             ($v:expr, $bits:ty, $from:expr) => {
                 if big {
-                    gather_values($v, block, n, stride, offset, |b: $bits| $from(<$bits>::from_be(b)))
+                    gather_values($v, block, n, stride, offset, |b: $bits| {
+                        $from(<$bits>::from_be(b))
+                    })
                 } else {
-                    gather_values($v, block, n, stride, offset, |b: $bits| $from(<$bits>::from_le(b)))
+                    gather_values($v, block, n, stride, offset, |b: $bits| {
+                        $from(<$bits>::from_le(b))
+                    })
                 }
             };
         }
@@ -489,7 +537,8 @@ impl Column {
 
     /// Appends one value from a JSON message (field values as JSON Schema declared them).
     pub fn decode_json(&mut self, v: &Value) -> Result<(), DecodeError> {
-        let mismatch = |want: &'static str| DecodeError::json(JsonProblem::Expected { want, found: kind(v) });
+        let mismatch =
+            |want: &'static str| DecodeError::json(JsonProblem::Expected { want, found: kind(v) });
         match self {
             Self::Bool(b) => b.push(v.as_bool().ok_or_else(|| mismatch("a boolean"))?),
             Self::I64(b) => b.push(v.as_i64().ok_or_else(|| mismatch("an integer"))?),
@@ -497,7 +546,9 @@ impl Column {
             Self::Utf8(b, _) => b.push(v.as_str().ok_or_else(|| mismatch("a string"))?.as_bytes()),
             Self::Bytes(b) => {
                 let s = v.as_str().ok_or_else(|| mismatch("a base64 string"))?;
-                let bytes = base64::engine::general_purpose::STANDARD.decode(s).map_err(|e| DecodeError::json(JsonProblem::Base64(e)))?;
+                let bytes = base64::engine::general_purpose::STANDARD
+                    .decode(s)
+                    .map_err(|e| DecodeError::json(JsonProblem::Base64(e)))?;
                 b.push(&bytes);
             }
             Self::Struct(s) => s.decode_json(v)?,
@@ -538,22 +589,37 @@ impl Column {
             }
             Self::FixedBytes { values, width, len } => {
                 let values = Buffer::from_vec(std::mem::take(values));
-                let array = FixedSizeBinaryArray::try_new_with_len(*width as i32, values, None, std::mem::take(len));
+                let array = FixedSizeBinaryArray::try_new_with_len(
+                    *width as i32,
+                    values,
+                    None,
+                    std::mem::take(len),
+                );
                 Arc::new(array.expect("width bytes a value"))
             }
-            Self::Time(v) => Arc::new(TimestampNanosecondArray::new(ScalarBuffer::from(std::mem::take(v)), None).with_timezone("UTC")),
-            Self::Duration(v) => Arc::new(DurationNanosecondArray::new(ScalarBuffer::from(std::mem::take(v)), None)),
+            Self::Time(v) => Arc::new(
+                TimestampNanosecondArray::new(ScalarBuffer::from(std::mem::take(v)), None)
+                    .with_timezone("UTC"),
+            ),
+            Self::Duration(v) => {
+                Arc::new(DurationNanosecondArray::new(ScalarBuffer::from(std::mem::take(v)), None))
+            }
             Self::Struct(s) => s.finish(),
             Self::List(child, offsets, item) => {
                 let values = child.finish();
                 let offsets = OffsetBuffer::new(std::mem::replace(offsets, vec![0]).into());
                 let field = Arc::new(Field::new("item", item.data_type(), false));
-                Arc::new(ListArray::try_new(field, offsets, values, None).expect("offsets match values"))
+                Arc::new(
+                    ListArray::try_new(field, offsets, values, None).expect("offsets match values"),
+                )
             }
             Self::Fixed(child, n, item) => {
                 let values = child.finish();
                 let field = Arc::new(Field::new("item", item.data_type(), false));
-                Arc::new(FixedSizeListArray::try_new(field, *n as i32, values, None).expect("n values per row"))
+                Arc::new(
+                    FixedSizeListArray::try_new(field, *n as i32, values, None)
+                        .expect("n values per row"),
+                )
             }
             Self::Skip(_) => unreachable!("fields without columns are not finished"),
         }
@@ -563,12 +629,22 @@ impl Column {
 /// Appends to `v` the value at `offset` of each of the `n` `stride`-byte elements of `block`,
 /// read as the bits `B` and made a value by `value`.
 #[inline(always)]
-fn gather_values<B: Copy, V>(v: &mut Vec<V>, block: &[u8], n: usize, stride: usize, offset: usize, value: impl Fn(B) -> V) {
+fn gather_values<B: Copy, V>(
+    v: &mut Vec<V>,
+    block: &[u8],
+    n: usize,
+    stride: usize,
+    offset: usize,
+    value: impl Fn(B) -> V,
+) {
     let size = std::mem::size_of::<B>();
     // Every read below lies inside the block (`n` whole elements): checked once here, not per
     // value. (The caller's count, not the block's length over the stride: a division for every
     // run of values.)
-    assert!(offset + size <= stride && n.checked_mul(stride).is_some_and(|b| b <= block.len()), "{n} elements of {stride} bytes with a field of {size} at {offset} lie inside the block");
+    assert!(
+        offset + size <= stride && n.checked_mul(stride).is_some_and(|b| b <= block.len()),
+        "{n} elements of {stride} bytes with a field of {size} at {offset} lie inside the block"
+    );
     // Written into the spare capacity with a pointer stepping by the stride: indexing as
     // `i * stride` kept the stride in memory and multiplied for every value.
     v.reserve(n);
@@ -644,7 +720,10 @@ fn min_wire_size(l: &Layout) -> usize {
 #[cfg(test)]
 mod tests {
     use arrow::array::{Array, AsArray};
-    use arrow::datatypes::{DurationNanosecondType, Float64Type, Int16Type, TimestampNanosecondType, UInt16Type, UInt32Type, UInt8Type};
+    use arrow::datatypes::{
+        DurationNanosecondType, Float64Type, Int16Type, TimestampNanosecondType, UInt16Type,
+        UInt32Type, UInt8Type,
+    };
 
     use super::super::Codec;
 
@@ -691,13 +770,20 @@ mod tests {
                 put!(v);
             }
             let cols = decode("cdr", "ros2msg", &b);
-            assert_eq!(field(&cols[0], 0).as_primitive::<UInt16Type>().values(), &[1, 0x0102], "big endian: {big}");
+            assert_eq!(
+                field(&cols[0], 0).as_primitive::<UInt16Type>().values(),
+                &[1, 0x0102],
+                "big endian: {big}"
+            );
             assert_eq!(field(&cols[0], 1).as_primitive::<UInt16Type>().values(), &[2, 0xfffe]);
             assert_eq!(field(&cols[0], 2).as_primitive::<UInt16Type>().values(), &[3, 6]);
             assert_eq!(field(&cols[1], 1).as_primitive::<Float64Type>().values(), &[-1.5]);
             assert_eq!(field(&cols[1], 2).as_primitive::<Float64Type>().values(), &[2.25]);
             assert_eq!(field(&cols[2], 0).as_primitive::<UInt8Type>().values(), &[7, 8]);
-            assert_eq!(field(&cols[2], 1).as_primitive::<UInt32Type>().values(), &[70000, 0x0102_0304]);
+            assert_eq!(
+                field(&cols[2], 1).as_primitive::<UInt32Type>().values(),
+                &[70000, 0x0102_0304]
+            );
         }
     }
 
@@ -775,15 +861,27 @@ mod tests {
             let cols = rows.finish_columns();
             let s = cols[1].as_struct();
             assert_eq!(cols[0].as_primitive::<UInt8Type>().value(0), 7);
-            assert_eq!(s.column(0).as_primitive::<UInt32Type>().value(0), 0xffff_fff0, "{big} {max_align}");
-            assert_eq!(s.column(1).as_primitive::<TimestampNanosecondType>().value(0), -5_000_000_000 + 123);
-            assert_eq!(s.column(2).as_primitive::<DurationNanosecondType>().value(0), -2_000_000_000 + 4_000_000_000);
+            assert_eq!(
+                s.column(0).as_primitive::<UInt32Type>().value(0),
+                0xffff_fff0,
+                "{big} {max_align}"
+            );
+            assert_eq!(
+                s.column(1).as_primitive::<TimestampNanosecondType>().value(0),
+                -5_000_000_000 + 123
+            );
+            assert_eq!(
+                s.column(2).as_primitive::<DurationNanosecondType>().value(0),
+                -2_000_000_000 + 4_000_000_000
+            );
             assert_eq!(s.column(3).as_primitive::<Float64Type>().value(0), 2.5);
             assert!(cols[2].as_boolean().value(0));
             assert_eq!(cols[3].as_primitive::<Int16Type>().value(0), -300);
         }
         // ROS1: unsigned seconds of a time, signed nanoseconds of a duration.
-        let ros1 = ros2.replace("builtin_interfaces/Time", "time").replace("builtin_interfaces/Duration", "duration");
+        let ros1 = ros2
+            .replace("builtin_interfaces/Time", "time")
+            .replace("builtin_interfaces/Duration", "duration");
         let mut b = vec![7];
         for v in [0xffff_fff0u32, 3_000_000_000, 9, 1, -5i32 as u32] {
             b.extend(v.to_le_bytes());
@@ -796,8 +894,14 @@ mod tests {
         codec.decode(&b, &mut rows).unwrap();
         let cols = rows.finish_columns();
         let s = cols[1].as_struct();
-        assert_eq!(s.column(1).as_primitive::<TimestampNanosecondType>().value(0), 3_000_000_000 * 1_000_000_000 + 9);
-        assert_eq!(s.column(2).as_primitive::<DurationNanosecondType>().value(0), 1_000_000_000 - 5);
+        assert_eq!(
+            s.column(1).as_primitive::<TimestampNanosecondType>().value(0),
+            3_000_000_000 * 1_000_000_000 + 9
+        );
+        assert_eq!(
+            s.column(2).as_primitive::<DurationNanosecondType>().value(0),
+            1_000_000_000 - 5
+        );
         assert!(!cols[2].as_boolean().value(0));
         // Cut inside the run: the field it ends in is named.
         let e = codec.decode(&b[..12], &mut codec.new_rows()).unwrap_err().to_string();

@@ -27,7 +27,10 @@ fn node(v: &Value, path: &str, depth: usize) -> Result<Layout, SchemaError> {
     let ty = v.get("type").and_then(Value::as_str).ok_or_else(|| missing("single \"type\""))?;
     Ok(match ty {
         "object" => {
-            let props = v.get("properties").and_then(Value::as_object).ok_or_else(|| missing("\"properties\""))?;
+            let props = v
+                .get("properties")
+                .and_then(Value::as_object)
+                .ok_or_else(|| missing("\"properties\""))?;
             let fields = props
                 .iter()
                 .map(|(name, p)| Ok((name.clone(), node(p, &format!("{path}.{name}"), depth + 1)?)))
@@ -41,7 +44,9 @@ fn node(v: &Value, path: &str, depth: usize) -> Result<Layout, SchemaError> {
         "integer" => Layout::Prim(Primitive::Int64),
         "number" => Layout::Prim(Primitive::Float64),
         "boolean" => Layout::Prim(Primitive::Bool),
-        "string" if v.get("contentEncoding").and_then(Value::as_str) == Some("base64") => Layout::Bytes,
+        "string" if v.get("contentEncoding").and_then(Value::as_str) == Some("base64") => {
+            Layout::Bytes
+        }
         "string" => Layout::String,
         other => return Err(SchemaError::JsonType { path: path.to_owned(), ty: other.to_owned() }),
     })

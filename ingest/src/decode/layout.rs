@@ -32,7 +32,10 @@ impl Layout {
     /// The top-level layout of a ROS message (a struct of its fields). Fields made only of messages
     /// without fields have no column (Parquet stores no empty groups) but are still read from the
     /// wire; they are listed in `dropped`.
-    pub fn from_definitions(defs: &Definitions, dropped: &mut Vec<String>) -> Result<Layout, SchemaError> {
+    pub fn from_definitions(
+        defs: &Definitions,
+        dropped: &mut Vec<String>,
+    ) -> Result<Layout, SchemaError> {
         message_layout(defs, &defs.root, "", 0, dropped)
     }
 
@@ -45,8 +48,13 @@ impl Layout {
             Self::Time => DataType::Timestamp(TimeUnit::Nanosecond, Some("UTC".into())),
             Self::Duration => DataType::Duration(TimeUnit::Nanosecond),
             Self::Struct(fields) => DataType::Struct(struct_fields(fields)),
-            Self::List(item) => DataType::List(Arc::new(Field::new("item", item.data_type(), false))),
-            Self::Fixed(item, n) => DataType::FixedSizeList(Arc::new(Field::new("item", item.data_type(), false)), *n as i32),
+            Self::List(item) => {
+                DataType::List(Arc::new(Field::new("item", item.data_type(), false)))
+            }
+            Self::Fixed(item, n) => DataType::FixedSizeList(
+                Arc::new(Field::new("item", item.data_type(), false)),
+                *n as i32,
+            ),
             Self::Empty => DataType::Null,
         }
     }
@@ -64,7 +72,11 @@ impl Layout {
 
 /// The Arrow fields of a struct: those with columns.
 pub fn struct_fields(fields: &[(String, Layout)]) -> Fields {
-    fields.iter().filter(|(_, l)| l.has_columns()).map(|(n, l)| Field::new(n, l.data_type(), false)).collect()
+    fields
+        .iter()
+        .filter(|(_, l)| l.has_columns())
+        .map(|(n, l)| Field::new(n, l.data_type(), false))
+        .collect()
 }
 
 pub fn prim_type(p: Primitive) -> DataType {
@@ -85,23 +97,35 @@ pub fn prim_type(p: Primitive) -> DataType {
 
 const MAX_DEPTH: usize = 64;
 
-fn message_layout(defs: &Definitions, name: &str, path: &str, depth: usize, dropped: &mut Vec<String>) -> Result<Layout, SchemaError> {
+fn message_layout(
+    defs: &Definitions,
+    name: &str,
+    path: &str,
+    depth: usize,
+    dropped: &mut Vec<String>,
+) -> Result<Layout, SchemaError> {
     if depth > MAX_DEPTH {
         return Err(SchemaError::TooDeep { path: name.to_owned(), max: MAX_DEPTH });
     }
-    let msg = defs.messages.get(name).ok_or_else(|| SchemaError::Definition(DefinitionError::Unresolved { types: vec![name.to_owned()] }))?;
+    let msg = defs.messages.get(name).ok_or_else(|| {
+        SchemaError::Definition(DefinitionError::Unresolved { types: vec![name.to_owned()] })
+    })?;
     if msg.fields.is_empty() && depth > 0 {
         return Ok(Layout::Empty);
     }
     let mut fields = Vec::with_capacity(msg.fields.len());
     for f in &msg.fields {
-        let field_path = if path.is_empty() { f.name.clone() } else { format!("{path}.{}", f.name) };
+        let field_path =
+            if path.is_empty() { f.name.clone() } else { format!("{path}.{}", f.name) };
         let base = match &f.base {
             BaseType::Primitive(Primitive::UInt8) if f.array != Array::Single => {
-                fields.push((f.name.clone(), match f.array {
-                    Array::Fixed(n) => Layout::FixedBytes(n),
-                    _ => Layout::Bytes,
-                }));
+                fields.push((
+                    f.name.clone(),
+                    match f.array {
+                        Array::Fixed(n) => Layout::FixedBytes(n),
+                        _ => Layout::Bytes,
+                    },
+                ));
                 continue;
             }
             BaseType::Primitive(p) => Layout::Prim(*p),

@@ -80,7 +80,9 @@ impl DecodeError {
     /// The same error one level further out: `segment` (`.name` or `[i]`) joins the path.
     pub(crate) fn within(self, segment: &str) -> Self {
         match self {
-            Self::Json { path, problem } => Self::Json { path: format!("{segment}{path}"), problem },
+            Self::Json { path, problem } => {
+                Self::Json { path: format!("{segment}{path}"), problem }
+            }
             other => other,
         }
     }
@@ -93,7 +95,9 @@ pub enum Codec {
     Cdr(Arc<Layout>),
     Json(Arc<Layout>),
     /// Kept as bytes in a `data` column; the reason says why.
-    Raw { reason: String },
+    Raw {
+        reason: String,
+    },
 }
 
 /// A compiled codec and what compiling it noticed.
@@ -105,7 +109,12 @@ pub struct Compiled {
 impl Codec {
     /// Compiles the codec for a schema (name, encoding, text) and a message encoding. Encodings
     /// taxel cannot decode give a raw codec, never an error.
-    pub fn compile(schema_name: &str, schema_encoding: &str, schema: &[u8], message_encoding: &str) -> Compiled {
+    pub fn compile(
+        schema_name: &str,
+        schema_encoding: &str,
+        schema: &[u8],
+        message_encoding: &str,
+    ) -> Compiled {
         let raw = |reason: String| Compiled { codec: Codec::Raw { reason }, warnings: Vec::new() };
         let text = match std::str::from_utf8(schema) {
             Ok(t) => t,
@@ -118,17 +127,27 @@ impl Codec {
             let defs = msgdef::parse(schema_name, text, dialect)?;
             let mut dropped = Vec::new();
             let layout = Arc::new(Layout::from_definitions(&defs, &mut dropped)?);
-            let warnings = dropped.into_iter().map(|f| format!("field {f} holds only messages without fields and has no column")).collect();
-            let codec = if dialect == Dialect::Ros1 { Codec::Ros1(layout) } else { Codec::Cdr(layout) };
+            let warnings = dropped
+                .into_iter()
+                .map(|f| format!("field {f} holds only messages without fields and has no column"))
+                .collect();
+            let codec =
+                if dialect == Dialect::Ros1 { Codec::Ros1(layout) } else { Codec::Cdr(layout) };
             Ok(Compiled { codec, warnings })
         };
         let compiled = match (schema_encoding, message_encoding) {
             ("ros1msg", "ros1") => ros(Dialect::Ros1),
             ("ros2msg", "cdr") => ros(Dialect::Ros2),
-            ("jsonschema", "json") => jsonschema::layout(text).map(|l| Compiled { codec: Codec::Json(Arc::new(l)), warnings: Vec::new() }),
+            ("jsonschema", "json") => jsonschema::layout(text)
+                .map(|l| Compiled { codec: Codec::Json(Arc::new(l)), warnings: Vec::new() }),
             ("", "json") => Err(SchemaError::NoJsonSchema),
-            (_, m) if !matches!(m, "ros1" | "cdr" | "json") => Err(SchemaError::UnknownSerialization(m.to_owned())),
-            (s, m) => Err(SchemaError::Unsupported { message_encoding: m.to_owned(), schema_encoding: s.to_owned() }),
+            (_, m) if !matches!(m, "ros1" | "cdr" | "json") => {
+                Err(SchemaError::UnknownSerialization(m.to_owned()))
+            }
+            (s, m) => Err(SchemaError::Unsupported {
+                message_encoding: m.to_owned(),
+                schema_encoding: s.to_owned(),
+            }),
         };
         compiled.unwrap_or_else(|e| raw(format!("{schema_name}: {e}")))
     }
@@ -174,7 +193,8 @@ impl Codec {
                 trailing(r.leftover_beyond_padding())
             }
             Codec::Json(_) => {
-                let v: serde_json::Value = serde_json::from_slice(data).map_err(DecodeError::NotJson)?;
+                let v: serde_json::Value =
+                    serde_json::from_slice(data).map_err(DecodeError::NotJson)?;
                 rows.decode_json(&v)
             }
             Codec::Raw { .. } => {

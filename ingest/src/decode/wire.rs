@@ -277,7 +277,8 @@ impl RunLayout {
     /// [`AlignmentRule`] index.
     pub fn all(fields: &[(usize, usize)]) -> [RunLayout; 3] {
         AlignmentRule::ALL.map(|rule| {
-            let (mut offsets, mut end, mut widest) = (Vec::with_capacity(fields.len()), 0usize, 1usize);
+            let (mut offsets, mut end, mut widest) =
+                (Vec::with_capacity(fields.len()), 0usize, 1usize);
             for &(size, unit) in fields {
                 assert!(unit.is_power_of_two(), "alignment units are 1, 2, 4 or 8 bytes");
                 let a = rule.align(unit);
@@ -286,7 +287,12 @@ impl RunLayout {
                 end += size;
                 widest = widest.max(a);
             }
-            RunLayout { offsets, size: end, first_align: fields.first().map_or(1, |&(_, unit)| rule.align(unit)), widest }
+            RunLayout {
+                offsets,
+                size: end,
+                first_align: fields.first().map_or(1, |&(_, unit)| rule.align(unit)),
+                widest,
+            }
         })
     }
 }
@@ -302,7 +308,11 @@ pub struct Wire<'a> {
 impl Wire<'_> {
     fn word(&self, at: usize) -> u32 {
         let bytes: [u8; 4] = self.bytes[at..at + 4].try_into().expect("4 bytes");
-        if self.big_endian { u32::from_be_bytes(bytes) } else { u32::from_le_bytes(bytes) }
+        if self.big_endian {
+            u32::from_be_bytes(bytes)
+        } else {
+            u32::from_le_bytes(bytes)
+        }
     }
 
     /// The time at `at`, as [`Reader::time`] reads it.

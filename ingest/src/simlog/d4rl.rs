@@ -13,7 +13,9 @@ pub fn import(file: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
     let h = h5::open(file)?;
     let root: &hdf5::Group = &h;
     let mut arrays: Vec<(String, String, hdf5::Dataset)> = Vec::new();
-    for (member, column) in [("observations", "observation.state"), ("actions", "action"), ("rewards", "next.reward")] {
+    for (member, column) in
+        [("observations", "observation.state"), ("actions", "action"), ("rewards", "next.reward")]
+    {
         arrays.push((member.into(), column.into(), h5::dataset(file, root, member)?));
     }
     // Both flags are always written: a missing one is all false.
@@ -40,22 +42,38 @@ pub fn import(file: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
     }
     for (member, f) in &flags {
         if let Some(f) = f.as_ref().filter(|f| f.len() != rows) {
-            return Err(Error::array(file, *member, format!("{} rows, observations has {rows}", f.len())));
+            return Err(Error::array(
+                file,
+                *member,
+                format!("{} rows, observations has {rows}", f.len()),
+            ));
         }
     }
-    let next_obs = if h5::has(root, "next_observations") { Some(h5::dataset(file, root, "next_observations")?) } else { None };
+    let next_obs = if h5::has(root, "next_observations") {
+        Some(h5::dataset(file, root, "next_observations")?)
+    } else {
+        None
+    };
     if let Some(ds) = &next_obs {
         if ds.shape() != arrays[0].2.shape() {
-            return Err(Error::array(file, "next_observations", format!("shape {:?}, observations has {:?}", ds.shape(), arrays[0].2.shape())));
+            return Err(Error::array(
+                file,
+                "next_observations",
+                format!("shape {:?}, observations has {:?}", ds.shape(), arrays[0].2.shape()),
+            ));
         }
     }
     // Episodes end after each terminal or timeout step; rows after the last one form a final,
     // truncated episode (D4RL's own sequence_dataset keeps them too).
     let flag = |i: usize, t: usize| flags[i].1.as_ref().is_some_and(|f| f[t]);
-    let mut ends: Vec<usize> = (0..rows).filter(|&t| flag(0, t) || flag(1, t)).map(|t| t + 1).collect();
+    let mut ends: Vec<usize> =
+        (0..rows).filter(|&t| flag(0, t) || flag(1, t)).map(|t| t + 1).collect();
     let mut notes = Vec::new();
     if ends.last() != Some(&rows) && rows > 0 {
-        notes.push(format!("{} rows after the last terminal or timeout form a last episode, marked truncated", rows - ends.last().copied().unwrap_or(0)));
+        notes.push(format!(
+            "{} rows after the last terminal or timeout form a last episode, marked truncated",
+            rows - ends.last().copied().unwrap_or(0)
+        ));
         ends.push(rows);
     }
     for (member, f) in &flags {
@@ -72,7 +90,8 @@ pub fn import(file: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
         for (member, column, ds) in &arrays {
             let mut a = h5::read(file, ds, Some(from..to))?;
             if let (Some(next), "observations") = (&next_obs, member.as_str()) {
-                a.append(&h5::read(file, next, Some(to - 1..to))?).map_err(|e| Error::array(file, "next_observations", e))?;
+                a.append(&h5::read(file, next, Some(to - 1..to))?)
+                    .map_err(|e| Error::array(file, "next_observations", e))?;
             }
             log.insert(column.clone(), member.clone(), a);
         }
@@ -83,7 +102,16 @@ pub fn import(file: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
         log.insert("next.truncated", "timeouts", LogArray::new(Values::Bool(trunc), &[n]));
         Ok(log)
     });
-    let task = opts.task.clone().unwrap_or_else(|| file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
-    let src = LogSource { path: file, format: "d4rl-hdf5", task: &task, fps: opts.fps, provenance: serde_json::json!({"episode_ends": ends}), notes };
+    let task = opts.task.clone().unwrap_or_else(|| {
+        file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+    });
+    let src = LogSource {
+        path: file,
+        format: "d4rl-hdf5",
+        task: &task,
+        fps: opts.fps,
+        provenance: serde_json::json!({"episode_ends": ends}),
+        notes,
+    };
     episode::write(out, src, episodes)
 }

@@ -91,10 +91,22 @@ impl Values {
     /// An Arrow array of these values followed by `pad` zeros.
     fn to_arrow(&self, pad: usize) -> ArrayRef {
         match self {
-            Self::F32(v) => Arc::new(Float32Array::from_iter_values(v.iter().copied().chain(std::iter::repeat_n(0.0, pad)))),
-            Self::F64(v) => Arc::new(Float64Array::from_iter_values(v.iter().copied().chain(std::iter::repeat_n(0.0, pad)))),
-            Self::I64(v) => Arc::new(Int64Array::from_iter_values(v.iter().copied().chain(std::iter::repeat_n(0, pad)))),
-            Self::Bool(v) => Arc::new(v.iter().copied().chain(std::iter::repeat_n(false, pad)).map(Some).collect::<BooleanArray>()),
+            Self::F32(v) => Arc::new(Float32Array::from_iter_values(
+                v.iter().copied().chain(std::iter::repeat_n(0.0, pad)),
+            )),
+            Self::F64(v) => Arc::new(Float64Array::from_iter_values(
+                v.iter().copied().chain(std::iter::repeat_n(0.0, pad)),
+            )),
+            Self::I64(v) => Arc::new(Int64Array::from_iter_values(
+                v.iter().copied().chain(std::iter::repeat_n(0, pad)),
+            )),
+            Self::Bool(v) => Arc::new(
+                v.iter()
+                    .copied()
+                    .chain(std::iter::repeat_n(false, pad))
+                    .map(Some)
+                    .collect::<BooleanArray>(),
+            ),
         }
     }
 }
@@ -131,13 +143,22 @@ impl LogArray {
     /// Rows `from..to`.
     pub fn rows(&self, from: usize, to: usize) -> Self {
         let w = self.width();
-        Self { values: self.values.range(from * w, to * w), rows: to - from, shape: self.shape.clone() }
+        Self {
+            values: self.values.range(from * w, to * w),
+            rows: to - from,
+            shape: self.shape.clone(),
+        }
     }
 
     /// These rows followed by those of `other`, which must have the same per-row shape and dtype.
     pub fn append(&mut self, other: &LogArray) -> Result<(), RowMismatch> {
         if other.shape != self.shape || !self.values.extend_from(&other.values) {
-            return Err(RowMismatch { dtype: other.values.dtype(), shape: other.shape.clone(), after_dtype: self.values.dtype(), after_shape: self.shape.clone() });
+            return Err(RowMismatch {
+                dtype: other.values.dtype(),
+                shape: other.shape.clone(),
+                after_dtype: self.values.dtype(),
+                after_shape: self.shape.clone(),
+            });
         }
         self.rows += other.rows;
         Ok(())
@@ -153,7 +174,12 @@ pub struct EpisodeLog {
 }
 
 impl EpisodeLog {
-    pub fn insert(&mut self, column: impl Into<String>, source: impl Into<String>, array: LogArray) {
+    pub fn insert(
+        &mut self,
+        column: impl Into<String>,
+        source: impl Into<String>,
+        array: LogArray,
+    ) {
         self.columns.insert(column.into(), (source.into(), array));
     }
 }
@@ -204,7 +230,10 @@ pub fn frame_rate(given: Option<u32>, first: &EpisodeLog) -> (u32, String) {
         d.sort_by(f64::total_cmp);
         let dt = d[d.len() / 2];
         if dt > 0.0 && dt.is_finite() {
-            return ((1.0 / dt).round().max(1.0) as u32, format!("the median step of `{source}` ({dt} s)"));
+            return (
+                (1.0 / dt).round().max(1.0) as u32,
+                format!("the median step of `{source}` ({dt} s)"),
+            );
         }
     }
     (100, "no time array and no --fps: the default 100 fps".into())
@@ -225,43 +254,77 @@ pub struct LogSource<'a> {
 /// steps, the last frame is the final observation (`final_observation` true, action and reward
 /// zero). An episode whose last step is neither terminal nor truncated (no termination arrays, or
 /// a log that just stops) is truncated there.
-pub fn write(out: &Path, src: LogSource<'_>, episodes: impl IntoIterator<Item = Result<EpisodeLog, Error>>) -> Result<Imported, Error> {
+pub fn write(
+    out: &Path,
+    src: LogSource<'_>,
+    episodes: impl IntoIterator<Item = Result<EpisodeLog, Error>>,
+) -> Result<Imported, Error> {
     let mut episodes = episodes.into_iter();
-    let first = episodes.next().ok_or_else(|| Error::array(src.path, "episodes", "the log holds no episode"))??;
-    let layout: Vec<(String, String, Dtype, Vec<usize>)> =
-        first.columns.iter().map(|(c, (s, a))| (c.clone(), s.clone(), a.values.dtype(), a.shape.clone())).collect();
+    let first = episodes
+        .next()
+        .ok_or_else(|| Error::array(src.path, "episodes", "the log holds no episode"))??;
+    let layout: Vec<(String, String, Dtype, Vec<usize>)> = first
+        .columns
+        .iter()
+        .map(|(c, (s, a))| (c.clone(), s.clone(), a.values.dtype(), a.shape.clone()))
+        .collect();
     let observation = layout.iter().find(|l| l.0.starts_with("observation")).map(|l| l.0.clone());
-    let observation = observation.ok_or_else(|| Error::array(src.path, "observations", "no observation array in the log"))?;
-    let steps_of = |ep: &EpisodeLog| ep.columns.iter().find(|(c, _)| is_per_step(c)).map(|(_, (_, a))| a.rows);
+    let observation = observation
+        .ok_or_else(|| Error::array(src.path, "observations", "no observation array in the log"))?;
+    let steps_of =
+        |ep: &EpisodeLog| ep.columns.iter().find(|(c, _)| is_per_step(c)).map(|(_, (_, a))| a.rows);
     let first_steps = steps_of(&first).unwrap_or(first.columns[&observation].1.rows);
     let final_observation = first.columns[&observation].1.rows == first_steps + 1;
     let (fps, fps_from) = frame_rate(src.fps, &first);
     let mut notes = src.notes;
     let has = |c: &str| layout.iter().any(|l| l.0 == c);
     if !has(DONE) && !has(TRUNCATED) {
-        notes.push("no termination arrays: every episode is truncated at its last step (a time limit)".into());
+        notes.push(
+            "no termination arrays: every episode is truncated at its last step (a time limit)"
+                .into(),
+        );
     }
 
     let mut features = IndexMap::new();
     for (column, _, dtype, shape) in &layout {
         if column != DONE && column != TRUNCATED {
-            features.insert(column.clone(), Feature::new(*dtype, vec![shape.iter().product::<usize>().max(1)]));
+            features.insert(
+                column.clone(),
+                Feature::new(*dtype, vec![shape.iter().product::<usize>().max(1)]),
+            );
         }
     }
-    for flag in [DONE, TRUNCATED].into_iter().chain(final_observation.then_some(FINAL_OBSERVATION)) {
+    for flag in [DONE, TRUNCATED].into_iter().chain(final_observation.then_some(FINAL_OBSERVATION))
+    {
         features.insert(flag.to_owned(), Feature::new(Dtype::Bool, vec![1]));
     }
-    let columns: Vec<ColumnOrigin> =
-        layout.iter().map(|(c, s, d, shape)| ColumnOrigin { source: s.clone(), column: c.clone(), dtype: *d, shape: shape.clone() }).collect();
-    let spec = DatasetSpec { fps, robot_type: None, features: features.clone(), record_sources: false };
+    let columns: Vec<ColumnOrigin> = layout
+        .iter()
+        .map(|(c, s, d, shape)| ColumnOrigin {
+            source: s.clone(),
+            column: c.clone(),
+            dtype: *d,
+            shape: shape.clone(),
+        })
+        .collect();
+    let spec =
+        DatasetSpec { fps, robot_type: None, features: features.clone(), record_sources: false };
     let mut writer = DatasetWriter::create(out, spec)?;
     let (mut steps, mut terminated, mut truncated, mut unflagged) = (Vec::new(), 0, 0, 0);
     for (index, episode) in std::iter::once(Ok(first)).chain(episodes).enumerate() {
         let episode = episode?;
-        let bad = |array: &str, problem: String| Error::array(src.path, format!("episode {index}: {array}"), problem);
+        let bad = |array: &str, problem: String| {
+            Error::array(src.path, format!("episode {index}: {array}"), problem)
+        };
         let names: Vec<&String> = episode.columns.keys().collect();
         if names != layout.iter().map(|l| &l.0).collect::<Vec<_>>() {
-            return Err(bad("columns", format!("holds {names:?}, the first episode {:?}", layout.iter().map(|l| &l.0).collect::<Vec<_>>())));
+            return Err(bad(
+                "columns",
+                format!(
+                    "holds {names:?}, the first episode {:?}",
+                    layout.iter().map(|l| &l.0).collect::<Vec<_>>()
+                ),
+            ));
         }
         let n_steps = steps_of(&episode).unwrap_or(episode.columns[&observation].1.rows);
         let frames = n_steps + final_observation as usize;
@@ -273,7 +336,14 @@ pub fn write(out: &Path, src: LogSource<'_>, episodes: impl IntoIterator<Item = 
         let (mut done, mut trunc) = (vec![false; frames], vec![false; frames]);
         for ((column, (source, a)), (_, _, dtype, shape)) in episode.columns.iter().zip(&layout) {
             if a.values.dtype() != *dtype || &a.shape != shape {
-                return Err(bad(source, format!("{:?} of shape {:?}, the first episode has {dtype:?} of {shape:?}", a.values.dtype(), a.shape)));
+                return Err(bad(
+                    source,
+                    format!(
+                        "{:?} of shape {:?}, the first episode has {dtype:?} of {shape:?}",
+                        a.values.dtype(),
+                        a.shape
+                    ),
+                ));
             }
             // Infos may be logged per step or per observation; observations are one per frame.
             let rows_ok = if is_per_step(column) {
@@ -282,8 +352,18 @@ pub fn write(out: &Path, src: LogSource<'_>, episodes: impl IntoIterator<Item = 
                 a.rows == frames || (column.starts_with("info.") && a.rows == n_steps)
             };
             if !rows_ok {
-                let want = if is_per_step(column) { format!("{n_steps} (one per step)") } else { format!("{frames} (one per frame)") };
-                return Err(bad(source, format!("{} rows where {want} were expected, as the actions give {n_steps} steps", a.rows)));
+                let want = if is_per_step(column) {
+                    format!("{n_steps} (one per step)")
+                } else {
+                    format!("{frames} (one per frame)")
+                };
+                return Err(bad(
+                    source,
+                    format!(
+                        "{} rows where {want} were expected, as the actions give {n_steps} steps",
+                        a.rows
+                    ),
+                ));
             }
             if column == DONE || column == TRUNCATED {
                 let flags = a.values.truthy();
@@ -292,7 +372,8 @@ pub fn write(out: &Path, src: LogSource<'_>, episodes: impl IntoIterator<Item = 
                 continue;
             }
             let flat = a.values.to_arrow((frames - a.rows) * a.width());
-            let array = wrap_rows(&features[column], flat).map_err(|e| bad(source, e.to_string()))?;
+            let array =
+                wrap_rows(&features[column], flat).map_err(|e| bad(source, e.to_string()))?;
             fields.push(Field::new(column, array.data_type().clone(), false));
             arrays.push(array);
         }
@@ -316,12 +397,15 @@ pub fn write(out: &Path, src: LogSource<'_>, episodes: impl IntoIterator<Item = 
             fields.push(Field::new(name, arrow::datatypes::DataType::Boolean, false));
             arrays.push(Arc::new(v.into_iter().map(Some).collect::<BooleanArray>()));
         }
-        let batch = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|e| Error::array(src.path, format!("episode {index}"), e))?;
+        let batch = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
+            .map_err(|e| Error::array(src.path, format!("episode {index}"), e))?;
         writer.write_episode(&batch, FrameTasks::Same(src.task), None)?;
         steps.push(n_steps);
     }
     if unflagged > 0 && (has(DONE) || has(TRUNCATED)) {
-        notes.push(format!("{unflagged} episodes end with neither flag set: their last step is marked truncated"));
+        notes.push(format!(
+            "{unflagged} episodes end with neither flag set: their last step is marked truncated"
+        ));
     }
     let mut provenance = serde_json::json!({
         "path": src.path.display().to_string(),
@@ -331,10 +415,23 @@ pub fn write(out: &Path, src: LogSource<'_>, episodes: impl IntoIterator<Item = 
         "final_observation": final_observation,
         "notes": &notes,
     });
-    if let (Some(p), serde_json::Value::Object(extra)) = (provenance.as_object_mut(), src.provenance) {
+    if let (Some(p), serde_json::Value::Object(extra)) =
+        (provenance.as_object_mut(), src.provenance)
+    {
         p.extend(extra);
     }
     writer.set_provenance("source", provenance);
     let written = writer.finish()?;
-    Ok(Imported { written, format: src.format.to_owned(), steps, terminated, truncated, columns, fps, fps_from, final_observation, notes })
+    Ok(Imported {
+        written,
+        format: src.format.to_owned(),
+        steps,
+        terminated,
+        truncated,
+        columns,
+        fps,
+        fps_from,
+        final_observation,
+        notes,
+    })
 }

@@ -43,7 +43,10 @@ pub fn detect(src: &Path) -> Result<SimFormat, Error> {
         "hdf5" | "h5" | "hdf" => Ok(SimFormat::D4rl),
         "npz" | "npy" => Ok(SimFormat::Numpy),
         _ if src.is_dir() => Ok(SimFormat::Numpy),
-        _ if !src.exists() => Err(Error::io(src, std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or directory"))),
+        _ if !src.exists() => Err(Error::io(
+            src,
+            std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or directory"),
+        )),
         _ => Err(Error::NotSimLog { path: src.to_owned() }),
     }
 }

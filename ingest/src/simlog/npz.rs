@@ -49,7 +49,14 @@ pub enum Layout {
 impl ArrayMap {
     pub fn read(path: &Path) -> Result<Self, Error> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        toml::from_str(&text).map_err(|e| Error::malformed(path, e.span().map_or(0, |s| s.start as u64), "an array map (TOML)", e.message().to_owned()))
+        toml::from_str(&text).map_err(|e| {
+            Error::malformed(
+                path,
+                e.span().map_or(0, |s| s.start as u64),
+                "an array map (TOML)",
+                e.message().to_owned(),
+            )
+        })
     }
 }
 
@@ -59,7 +66,9 @@ fn column_for(name: &str) -> String {
     match leaf {
         "ctrl" | "action" | "actions" | "act" => "action".into(),
         "reward" | "rewards" | "rew" => "next.reward".into(),
-        "terminal" | "terminals" | "terminated" | "terminations" | "done" | "dones" => "next.done".into(),
+        "terminal" | "terminals" | "terminated" | "terminations" | "done" | "dones" => {
+            "next.done".into()
+        }
         "timeout" | "timeouts" | "truncated" | "truncations" => "next.truncated".into(),
         "observation" | "observations" | "obs" | "state" => "observation.state".into(),
         "next_observations" | "next_obs" => NEXT_OBSERVATIONS.into(),
@@ -121,7 +130,8 @@ fn any_dtype(r: &mut impl ReadAs) -> Option<LogArray> {
         .or_else(|| r.read::<bool>().map(|a| to_log(a, Values::Bool)))
 }
 
-const UNREADABLE: &str = "not a numeric or boolean array (float16, complex, object and string arrays are not read)";
+const UNREADABLE: &str =
+    "not a numeric or boolean array (float16, complex, object and string arrays are not read)";
 
 impl Source {
     fn open(path: &Path) -> Result<Self, Error> {
@@ -135,11 +145,13 @@ impl Source {
             return Ok(Source::Npy(found));
         }
         if path.extension().is_some_and(|e| e == "npy") {
-            let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            let name =
+                path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
             return Ok(Source::Npy(vec![(name, path.to_owned())]));
         }
         let file = File::open(path).map_err(|e| Error::io(path, e))?;
-        let npz = NpzReader::new(file).map_err(|e| Error::malformed(path, 0, "a NumPy .npz archive", e.to_string()))?;
+        let npz = NpzReader::new(file)
+            .map_err(|e| Error::malformed(path, 0, "a NumPy .npz archive", e.to_string()))?;
         Ok(Source::Npz(Box::new(npz), path.to_owned()))
     }
 
@@ -157,9 +169,11 @@ impl Source {
 
     fn load(&mut self, name: &str) -> Result<LogArray, Error> {
         match self {
-            Source::Npz(z, path) => any_dtype(&mut Member(z, &format!("{name}.npy"))).ok_or_else(|| Error::array(path, name, UNREADABLE)),
+            Source::Npz(z, path) => any_dtype(&mut Member(z, &format!("{name}.npy")))
+                .ok_or_else(|| Error::array(path, name, UNREADABLE)),
             Source::Npy(files) => {
-                let path = files.iter().find(|f| f.0 == name).map(|f| f.1.clone()).expect("a listed name");
+                let path =
+                    files.iter().find(|f| f.0 == name).map(|f| f.1.clone()).expect("a listed name");
                 any_dtype(&mut path.as_path()).ok_or_else(|| Error::array(&path, name, UNREADABLE))
             }
         }
@@ -190,14 +204,27 @@ struct KeyPattern {
 }
 
 /// The patterns tried when no map gives one.
-const KNOWN_KEYS: [&str; 6] = ["ep{k}_{name}", "episode_{k}/{name}", "episode_{k}_{name}", "episode{k}/{name}", "traj{k}_{name}", "trajectory_{k}/{name}"];
+const KNOWN_KEYS: [&str; 6] = [
+    "ep{k}_{name}",
+    "episode_{k}/{name}",
+    "episode_{k}_{name}",
+    "episode{k}/{name}",
+    "traj{k}_{name}",
+    "trajectory_{k}/{name}",
+];
 
 impl KeyPattern {
     fn parse(text: &str) -> Option<Self> {
         let (k, n) = (text.find("{k}")?, text.find("{name}")?);
         let (first, second, flen, slen) = if k < n { (k, n, 3, 6) } else { (n, k, 6, 3) };
         let mid = text.get(first + flen..second)?;
-        Some(Self { text: text.into(), pre: text[..first].into(), mid: mid.into(), post: text[second + slen..].into(), number_first: k < n })
+        Some(Self {
+            text: text.into(),
+            pre: text[..first].into(),
+            mid: mid.into(),
+            post: text[second + slen..].into(),
+            number_first: k < n,
+        })
     }
 
     /// (episode number, name) of a key that matches.
@@ -208,7 +235,10 @@ impl KeyPattern {
             (&body[..digits], body[digits..].strip_prefix(self.mid.as_str())?)
         } else {
             let digits = body.len() - body.trim_end_matches(|c: char| c.is_ascii_digit()).len();
-            (&body[body.len() - digits..], body[..body.len() - digits].strip_suffix(self.mid.as_str())?)
+            (
+                &body[body.len() - digits..],
+                body[..body.len() - digits].strip_suffix(self.mid.as_str())?,
+            )
         };
         (!name.is_empty()).then_some(())?;
         Some((number.parse().ok()?, name))
@@ -224,11 +254,19 @@ pub fn import(path: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
     let names = src.names()?;
     let mut notes = Vec::new();
     let given = opts.map.as_ref().map(|p| format!("the map {}", p.display()));
-    let how = |what: &str| given.clone().map_or_else(|| format!("{what} (inferred)"), |g| format!("{what} ({g})"));
+    let how = |what: &str| {
+        given.clone().map_or_else(|| format!("{what} (inferred)"), |g| format!("{what} ({g})"))
+    };
 
     let pattern = match (&map.key, map.layout) {
-        (Some(k), _) => Some(KeyPattern::parse(k).ok_or_else(|| Error::KeyPattern { path: path.to_owned(), pattern: k.clone() })?),
-        (None, None | Some(Layout::Keys)) => KNOWN_KEYS.iter().filter_map(|p| KeyPattern::parse(p)).find(|p| names.iter().all(|n| p.split(n).is_some())),
+        (Some(k), _) => Some(
+            KeyPattern::parse(k)
+                .ok_or_else(|| Error::KeyPattern { path: path.to_owned(), pattern: k.clone() })?,
+        ),
+        (None, None | Some(Layout::Keys)) => KNOWN_KEYS
+            .iter()
+            .filter_map(|p| KeyPattern::parse(p))
+            .find(|p| names.iter().all(|n| p.split(n).is_some())),
         _ => None,
     };
     let layout = match (map.layout, &pattern) {
@@ -241,11 +279,18 @@ pub fn import(path: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
 
     let episodes: Vec<Result<EpisodeLog, Error>> = match layout {
         Layout::Keys => {
-            let pattern = pattern.ok_or_else(|| Error::KeysWithoutPattern { path: path.to_owned() })?;
+            let pattern =
+                pattern.ok_or_else(|| Error::KeysWithoutPattern { path: path.to_owned() })?;
             notes.push(how(&format!("one array per episode and name, keys {}", pattern.text)));
             let mut by_episode: BTreeMap<usize, Vec<(String, String)>> = BTreeMap::new();
             for n in &names {
-                let (k, base) = pattern.split(n).ok_or_else(|| Error::array(path, n, format!("does not match the key pattern {}", pattern.text)))?;
+                let (k, base) = pattern.split(n).ok_or_else(|| {
+                    Error::array(
+                        path,
+                        n,
+                        format!("does not match the key pattern {}", pattern.text),
+                    )
+                })?;
                 by_episode.entry(k).or_default().push((n.clone(), base.to_owned()));
             }
             let mut out = Vec::new();
@@ -282,7 +327,8 @@ pub fn import(path: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
                     arrays.push((c, n.clone(), src.load(n)?));
                 }
             }
-            let lengths = map.lengths.as_ref().map(|n| src.load(n).map(|a| a.values.as_f64())).transpose()?;
+            let lengths =
+                map.lengths.as_ref().map(|n| src.load(n).map(|a| a.values.as_f64())).transpose()?;
             notes.push(how("a leading episode axis on every array"));
             axis_episodes(path, arrays, lengths)?
         }
@@ -293,7 +339,14 @@ pub fn import(path: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
     }
     let task = opts.task.clone().or(map.task.clone()).unwrap_or_else(|| "simulation".into());
     let format = if matches!(src, Source::Npz(..)) { "npz" } else { "npy" };
-    let src = LogSource { path, format, task: &task, fps: opts.fps.or(map.fps), provenance: serde_json::json!({"layout": format!("{layout:?}")}), notes };
+    let src = LogSource {
+        path,
+        format,
+        task: &task,
+        fps: opts.fps.or(map.fps),
+        provenance: serde_json::json!({"layout": format!("{layout:?}")}),
+        notes,
+    };
     episode::write(out, src, episodes)
 }
 
@@ -311,13 +364,19 @@ fn episode_from(path: &Path, arrays: Vec<(String, String, LogArray)>) -> Result<
     }
     if let (Some(next), Some((_, obs))) = (next, log.columns.get_mut("observation.state")) {
         if next.rows > 0 && next.rows == obs.rows {
-            obs.append(&next.rows(next.rows - 1, next.rows)).map_err(|e| Error::array(path, "next_observations", e))?;
+            obs.append(&next.rows(next.rows - 1, next.rows))
+                .map_err(|e| Error::array(path, "next_observations", e))?;
         }
     }
     Ok(log)
 }
 
-fn flat_episodes(path: &Path, arrays: Vec<(String, String, LogArray)>, cut: Option<&[String]>, notes: &mut Vec<String>) -> Result<Vec<Result<EpisodeLog, Error>>, Error> {
+fn flat_episodes(
+    path: &Path,
+    arrays: Vec<(String, String, LogArray)>,
+    cut: Option<&[String]>,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Result<EpisodeLog, Error>>, Error> {
     if let Some(cut) = cut {
         for n in cut {
             if !arrays.iter().any(|a| &a.1 == n) {
@@ -329,38 +388,72 @@ fn flat_episodes(path: &Path, arrays: Vec<(String, String, LogArray)>, cut: Opti
     if let Some((_, n, a)) = arrays.iter().find(|a| a.2.rows != rows) {
         return Err(Error::array(path, n, format!("{} rows, {} has {rows}", a.rows, arrays[0].1)));
     }
-    let cutters: Vec<&LogArray> = arrays.iter().filter(|(c, n, _)| cut.map_or(c == "next.done" || c == "next.truncated", |cut| cut.contains(n))).map(|a| &a.2).collect();
+    let cutters: Vec<&LogArray> = arrays
+        .iter()
+        .filter(|(c, n, _)| {
+            cut.map_or(c == "next.done" || c == "next.truncated", |cut| cut.contains(n))
+        })
+        .map(|a| &a.2)
+        .collect();
     let flags: Vec<Vec<bool>> = cutters.iter().map(|a| a.values.truthy()).collect();
-    let mut ends: Vec<usize> = (0..rows).filter(|&t| flags.iter().any(|f| f[t])).map(|t| t + 1).collect();
+    let mut ends: Vec<usize> =
+        (0..rows).filter(|&t| flags.iter().any(|f| f[t])).map(|t| t + 1).collect();
     if ends.last() != Some(&rows) && rows > 0 {
         if !ends.is_empty() {
-            notes.push(format!("{} rows after the last termination flag form a last episode", rows - ends.last().copied().unwrap_or(0)));
+            notes.push(format!(
+                "{} rows after the last termination flag form a last episode",
+                rows - ends.last().copied().unwrap_or(0)
+            ));
         }
         ends.push(rows);
     }
-    notes.push(format!("one run of {rows} steps cut into {} episodes at the termination flags", ends.len()));
+    notes.push(format!(
+        "one run of {rows} steps cut into {} episodes at the termination flags",
+        ends.len()
+    ));
     let starts = std::iter::once(0).chain(ends.iter().copied());
     Ok(starts
         .zip(ends.iter().copied())
-        .map(|(from, to)| episode_from(path, arrays.iter().map(|(c, n, a)| (c.clone(), n.clone(), a.rows(from, to))).collect()))
+        .map(|(from, to)| {
+            episode_from(
+                path,
+                arrays.iter().map(|(c, n, a)| (c.clone(), n.clone(), a.rows(from, to))).collect(),
+            )
+        })
         .collect())
 }
 
-fn axis_episodes(path: &Path, arrays: Vec<(String, String, LogArray)>, lengths: Option<Vec<f64>>) -> Result<Vec<Result<EpisodeLog, Error>>, Error> {
+fn axis_episodes(
+    path: &Path,
+    arrays: Vec<(String, String, LogArray)>,
+    lengths: Option<Vec<f64>>,
+) -> Result<Vec<Result<EpisodeLog, Error>>, Error> {
     let count = arrays.first().map_or(0, |a| a.2.rows);
-    let step_rows = arrays.iter().find(|a| a.0 == "action" || a.0 == "next.reward").and_then(|a| a.2.shape.first().copied());
+    let step_rows = arrays
+        .iter()
+        .find(|a| a.0 == "action" || a.0 == "next.reward")
+        .and_then(|a| a.2.shape.first().copied());
     let mut out = Vec::new();
     for e in 0..count {
         let mut ep = Vec::new();
         for (c, n, a) in &arrays {
             if a.rows != count || a.shape.is_empty() {
-                return Err(Error::array(path, n, format!("shape {:?}, expected [{count} episodes, steps, ...]", [vec![a.rows], a.shape.clone()].concat())));
+                return Err(Error::array(
+                    path,
+                    n,
+                    format!(
+                        "shape {:?}, expected [{count} episodes, steps, ...]",
+                        [vec![a.rows], a.shape.clone()].concat()
+                    ),
+                ));
             }
             let t = a.shape[0];
             let one = LogArray::new(a.rows(e, e + 1).values, &a.shape);
             let keep = match (&lengths, step_rows) {
                 (Some(l), Some(s)) => {
-                    let n_steps = *l.get(e).ok_or_else(|| Error::array(path, "lengths", format!("no length for episode {e}")))? as usize;
+                    let n_steps = *l.get(e).ok_or_else(|| {
+                        Error::array(path, "lengths", format!("no length for episode {e}"))
+                    })? as usize;
                     (n_steps + t.saturating_sub(s)).min(t)
                 }
                 _ => t,

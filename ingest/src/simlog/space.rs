@@ -34,7 +34,10 @@ impl Space {
     /// Parses a space from its Minari JSON (`which` names it in errors: "observation_space").
     pub fn parse(v: &Value, file: &Path, which: &str) -> Result<Self, Error> {
         let bad = |problem: String| Error::array(file, which, problem);
-        let kind = v.get("type").and_then(Value::as_str).ok_or_else(|| bad(format!("a space without a \"type\": {v}")))?;
+        let kind = v
+            .get("type")
+            .and_then(Value::as_str)
+            .ok_or_else(|| bad(format!("a space without a \"type\": {v}")))?;
         let shape = || -> Result<Vec<usize>, Error> {
             serde_json::from_value(v.get("shape").cloned().unwrap_or(Value::Array(vec![])))
                 .map_err(|e| bad(format!("{kind} space with a bad shape: {e}")))
@@ -98,7 +101,9 @@ impl Space {
     /// The per-step shape of a leaf.
     pub fn shape(&self) -> Vec<usize> {
         match self {
-            Space::Box { shape, .. } | Space::MultiDiscrete { shape } | Space::MultiBinary { shape } => shape.clone(),
+            Space::Box { shape, .. }
+            | Space::MultiDiscrete { shape }
+            | Space::MultiBinary { shape } => shape.clone(),
             _ => vec![],
         }
     }
@@ -148,7 +153,8 @@ mod tests {
         .unwrap();
         let s = Space::parse(&v, Path::new("m.json"), "observation_space").unwrap();
         let leaves = s.leaves();
-        let cols: Vec<String> = leaves.iter().map(|l| l.column("observation.state", "observation")).collect();
+        let cols: Vec<String> =
+            leaves.iter().map(|l| l.column("observation.state", "observation")).collect();
         assert_eq!(cols, ["observation.pos", "observation.touch.0", "observation.touch.1"]);
         assert_eq!(leaves[2].hdf5_path(), "touch/_index_1");
         assert_eq!(leaves[1].space.shape(), vec![3]);
@@ -156,8 +162,17 @@ mod tests {
 
     #[test]
     fn unknown_space_type_is_named() {
-        let v: Value = serde_json::from_str(r#"{"type":"Dict","subspaces":{"text":{"type":"Text","max_length":8}}}"#).unwrap();
-        let e = Space::parse(&v, Path::new("meta.json"), "observation_space").unwrap_err().to_string();
-        assert!(e.contains("meta.json") && e.contains("observation_space.text") && e.contains("\"Text\""), "{e}");
+        let v: Value = serde_json::from_str(
+            r#"{"type":"Dict","subspaces":{"text":{"type":"Text","max_length":8}}}"#,
+        )
+        .unwrap();
+        let e =
+            Space::parse(&v, Path::new("meta.json"), "observation_space").unwrap_err().to_string();
+        assert!(
+            e.contains("meta.json")
+                && e.contains("observation_space.text")
+                && e.contains("\"Text\""),
+            "{e}"
+        );
     }
 }

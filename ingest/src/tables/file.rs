@@ -7,9 +7,13 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::sync::Arc;
 
-use arrow::array::{Array, ArrayRef, AsArray, FixedSizeListArray, ListArray, RecordBatch, StructArray};
+use arrow::array::{
+    Array, ArrayRef, AsArray, FixedSizeListArray, ListArray, RecordBatch, StructArray,
+};
 use arrow::datatypes::{DataType, FieldRef, Fields, SchemaRef};
-use parquet::arrow::arrow_writer::{compute_leaves, ArrowColumnChunk, ArrowColumnWriter, ArrowRowGroupWriterFactory};
+use parquet::arrow::arrow_writer::{
+    compute_leaves, ArrowColumnChunk, ArrowColumnWriter, ArrowRowGroupWriterFactory,
+};
 use parquet::arrow::ArrowWriter;
 use parquet::column::writer::ColumnCloseResult;
 use parquet::errors::ParquetError;
@@ -72,14 +76,20 @@ const PIECE_ROWS: usize = 4096;
 const WRITE_BUFFER_BYTES: usize = 1 << 20;
 
 impl TableFile {
-    pub fn create(f: File, schema: SchemaRef, properties: WriterProperties, clock: WorkClock) -> Result<Self, ParquetError> {
+    pub fn create(
+        f: File,
+        schema: SchemaRef,
+        properties: WriterProperties,
+        clock: WorkClock,
+    ) -> Result<Self, ParquetError> {
         // The ArrowWriter adds the Arrow schema to the footer exactly as readers expect it.
         let fields: Vec<FieldRef> = schema.fields().iter().cloned().collect();
         // Parquet's own buffer is 8 KiB and column chunks are copied into it in 8 KiB pieces: each
         // became a write at an unaligned offset, for which the kernel zeroed the rest of a new
         // block first (1.5 % of an MCAP ingest). Gathered to a MiB, the writes are few and large.
         let f = BufWriter::with_capacity(WRITE_BUFFER_BYTES, f);
-        let (file, factory) = ArrowWriter::try_new(f, schema, Some(properties.clone()))?.into_serialized_writer()?;
+        let (file, factory) =
+            ArrowWriter::try_new(f, schema, Some(properties.clone()))?.into_serialized_writer()?;
         let descr = file.schema_descr();
         let mut leaves: Vec<(usize, usize)> = Vec::with_capacity(descr.num_columns());
         for leaf in 0..descr.num_columns() {
@@ -87,7 +97,14 @@ impl TableFile {
             let before = leaves.iter().filter(|(f, _)| *f == field).count();
             leaves.push((field, before));
         }
-        let number_leaves = leaves.iter().enumerate().map(|(i, &(field, offset))| NumberLeaf::for_leaf(&fields[field], offset, descr.column(i), &properties).map(Arc::new)).collect();
+        let number_leaves = leaves
+            .iter()
+            .enumerate()
+            .map(|(i, &(field, offset))| {
+                NumberLeaf::for_leaf(&fields[field], offset, descr.column(i), &properties)
+                    .map(Arc::new)
+            })
+            .collect();
         Ok(Self { file, factory, fields, leaves, number_leaves, columns: None, clock })
     }
 
@@ -99,7 +116,8 @@ impl TableFile {
     fn open_row_group(&mut self) -> Result<(), ParquetError> {
         if self.columns.is_none() {
             let index = self.file.flushed_row_groups().len();
-            let writers = self.factory.create_column_writers(index)?.into_iter().zip(&self.number_leaves);
+            let writers =
+                self.factory.create_column_writers(index)?.into_iter().zip(&self.number_leaves);
             self.columns = Some(
                 writers
                     .map(|(arrow, number)| match number {
@@ -136,19 +154,25 @@ impl TableFile {
 /// its own: its levels depend only on the fields above it, so it is cut out of its column,
 /// leveled a piece of rows at a time and written, in the batches' order. An error says which file
 /// (its index in `files`) failed.
-pub fn write_all(files: &mut [(&mut TableFile, Vec<RecordBatch>)]) -> Result<(), (usize, ParquetError)> {
+pub fn write_all(
+    files: &mut [(&mut TableFile, Vec<RecordBatch>)],
+) -> Result<(), (usize, ParquetError)> {
     let mut work = Vec::new();
     for (i, (f, batches)) in files.iter_mut().enumerate() {
         f.open_row_group().map_err(|e| (i, e))?;
         let TableFile { fields, leaves, columns, clock, .. } = &mut **f;
-        for (writer, &(field, offset)) in columns.as_mut().expect("opened above").iter_mut().zip(leaves.iter()) {
+        for (writer, &(field, offset)) in
+            columns.as_mut().expect("opened above").iter_mut().zip(leaves.iter())
+        {
             work.push((i, writer, &fields[field], field, offset, &*batches, &*clock));
         }
     }
     work.into_par_iter().try_for_each(|(i, writer, field_ref, field, offset, batches, clock)| {
         let write = || -> Result<(), ParquetError> {
             let writer = match writer {
-                LeafWriter::Number(number) => return batches.iter().try_for_each(|batch| number.write(batch.column(field))),
+                LeafWriter::Number(number) => {
+                    return batches.iter().try_for_each(|batch| number.write(batch.column(field)))
+                }
                 LeafWriter::Arrow(writer) => writer,
             };
             for batch in batches {
@@ -181,7 +205,11 @@ pub(super) fn leaf_count(data_type: &DataType) -> usize {
 
 /// The column with only the way down to its `leaf`-th leaf: structs keep the one child on the way,
 /// lists and fixed-size lists keep their offsets and nulls, so the leaf's levels are unchanged.
-fn leaf_path(field: &FieldRef, array: &ArrayRef, leaf: usize) -> Result<(FieldRef, ArrayRef), ParquetError> {
+fn leaf_path(
+    field: &FieldRef,
+    array: &ArrayRef,
+    leaf: usize,
+) -> Result<(FieldRef, ArrayRef), ParquetError> {
     let (data_type, array): (DataType, ArrayRef) = match field.data_type() {
         DataType::Struct(children) => {
             let s = array.as_struct();
@@ -195,19 +223,40 @@ fn leaf_path(field: &FieldRef, array: &ArrayRef, leaf: usize) -> Result<(FieldRe
                 }
                 first += n;
             }
-            let (child, values) = found.ok_or_else(|| ParquetError::General(format!("{} has no leaf {leaf}", field.name())))?;
+            let (child, values) = found.ok_or_else(|| {
+                ParquetError::General(format!("{} has no leaf {leaf}", field.name()))
+            })?;
             let fields = Fields::from(vec![child]);
-            (DataType::Struct(fields.clone()), Arc::new(StructArray::try_new_with_length(fields, vec![values], s.nulls().cloned(), s.len())?))
+            (
+                DataType::Struct(fields.clone()),
+                Arc::new(StructArray::try_new_with_length(
+                    fields,
+                    vec![values],
+                    s.nulls().cloned(),
+                    s.len(),
+                )?),
+            )
         }
         DataType::List(item) => {
             let l = array.as_list::<i32>();
             let (item, values) = leaf_path(item, l.values(), leaf)?;
-            (DataType::List(item.clone()), Arc::new(ListArray::try_new(item, l.offsets().clone(), values, l.nulls().cloned())?))
+            (
+                DataType::List(item.clone()),
+                Arc::new(ListArray::try_new(
+                    item,
+                    l.offsets().clone(),
+                    values,
+                    l.nulls().cloned(),
+                )?),
+            )
         }
         DataType::FixedSizeList(item, n) => {
             let l = array.as_fixed_size_list();
             let (item, values) = leaf_path(item, l.values(), leaf)?;
-            (DataType::FixedSizeList(item.clone(), *n), Arc::new(FixedSizeListArray::try_new(item, *n, values, l.nulls().cloned())?))
+            (
+                DataType::FixedSizeList(item.clone(), *n),
+                Arc::new(FixedSizeListArray::try_new(item, *n, values, l.nulls().cloned())?),
+            )
         }
         _ => return Ok((field.clone(), array.clone())),
     };
@@ -223,12 +272,20 @@ pub fn close_row_groups(files: &mut [&mut TableFile]) -> Result<(), (usize, Parq
         .filter_map(|(i, f)| f.columns.take().map(|c| (i, c, &f.clock)))
         .flat_map(|(i, cs, clock)| cs.into_iter().map(move |c| (i, c, clock)))
         .collect();
-    let chunks: Vec<(usize, LeafChunk)> = closing.into_par_iter().map(|(i, c, clock)| clock.time(|| c.close()).map(|chunk| (i, chunk)).map_err(|e| (i, e))).collect::<Result<_, _>>()?;
+    let chunks: Vec<(usize, LeafChunk)> = closing
+        .into_par_iter()
+        .map(|(i, c, clock)| clock.time(|| c.close()).map(|chunk| (i, chunk)).map_err(|e| (i, e)))
+        .collect::<Result<_, _>>()?;
     let mut by_file: Vec<Vec<LeafChunk>> = (0..files.len()).map(|_| Vec::new()).collect();
     for (i, chunk) in chunks {
         by_file[i].push(chunk);
     }
     // Each file's chunks written to it on a worker of its own: at the end of an ingest every
     // table's last row group (up to 16 MB each) is written at once.
-    files.par_iter_mut().zip(by_file).enumerate().filter(|(_, (_, chunks))| !chunks.is_empty()).try_for_each(|(i, (f, chunks))| f.append_chunks(chunks).map_err(|e| (i, e)))
+    files
+        .par_iter_mut()
+        .zip(by_file)
+        .enumerate()
+        .filter(|(_, (_, chunks))| !chunks.is_empty())
+        .try_for_each(|(i, (f, chunks))| f.append_chunks(chunks).map_err(|e| (i, e)))
 }

@@ -78,8 +78,6 @@ fn is_zero(n: &u64) -> bool {
     *n == 0
 }
 
-
-
 #[derive(Debug, Serialize, Deserialize, Clone, PartialEq)]
 pub struct ChannelRef {
     pub input: usize,
@@ -108,12 +106,21 @@ pub struct Table {
 }
 
 fn arrow_schema(codec: &Codec, publish_time: bool) -> SchemaRef {
-    let mut fields = vec![Field::new("log_time", DataType::Timestamp(TimeUnit::Nanosecond, Some("UTC".into())), false)];
+    let mut fields = vec![Field::new(
+        "log_time",
+        DataType::Timestamp(TimeUnit::Nanosecond, Some("UTC".into())),
+        false,
+    )];
     if publish_time {
-        fields.push(Field::new("publish_time", DataType::Timestamp(TimeUnit::Nanosecond, Some("UTC".into())), false));
+        fields.push(Field::new(
+            "publish_time",
+            DataType::Timestamp(TimeUnit::Nanosecond, Some("UTC".into())),
+            false,
+        ));
     }
     if let crate::decode::layout::Layout::Struct(body) = codec.layout() {
-        fields.extend(crate::decode::layout::struct_fields(&body).iter().map(|f| f.as_ref().clone()));
+        fields
+            .extend(crate::decode::layout::struct_fields(&body).iter().map(|f| f.as_ref().clone()));
     }
     Arc::new(Schema::new(fields))
 }
@@ -123,7 +130,9 @@ fn writer_properties(schema: &Schema) -> WriterProperties {
     // level 1 by measurement on the ingest benchmark: LZ4_RAW ingests 6 % and snappy 10 % faster
     // but writes 1.30x and 1.34x the bytes (uncompressed: 1.3x faster, 1.6x the bytes); every
     // Parquet reader (pyarrow, polars, DuckDB) reads zstd.
-    let mut builder = WriterProperties::builder().set_compression(Compression::ZSTD(ZstdLevel::try_new(1).expect("level 1"))).set_dictionary_enabled(false);
+    let mut builder = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(ZstdLevel::try_new(1).expect("level 1")))
+        .set_dictionary_enabled(false);
     // Numbers byte-stream split (the bytes of each significance together) leave zstd long runs
     // of sign and exponent bytes, and of the high bytes of timestamps, counters and small
     // integers: on the ingest benchmark, floats alone made the tables 10 % smaller at the same
@@ -132,14 +141,22 @@ fn writer_properties(schema: &Schema) -> WriterProperties {
     // to set here; the writer refuses it with its own error.
     if let Ok(parquet_schema) = parquet::arrow::ArrowSchemaConverter::new().convert(schema) {
         for leaf in parquet_schema.columns() {
-            if matches!(leaf.physical_type(), PhysicalType::FLOAT | PhysicalType::DOUBLE | PhysicalType::INT32 | PhysicalType::INT64) {
-                builder = builder.set_column_encoding(leaf.path().clone(), Encoding::BYTE_STREAM_SPLIT);
+            if matches!(
+                leaf.physical_type(),
+                PhysicalType::FLOAT
+                    | PhysicalType::DOUBLE
+                    | PhysicalType::INT32
+                    | PhysicalType::INT64
+            ) {
+                builder =
+                    builder.set_column_encoding(leaf.path().clone(), Encoding::BYTE_STREAM_SPLIT);
             }
             // Min/max of list elements (taxels, forces) let no reader skip a row group: every one
             // spans the sensor's range. Left out, the writer runs 5 % fewer instructions; scalar
             // fields (times, stamps, ids) keep theirs, which is what row-group pruning uses.
             if leaf.max_rep_level() > 0 {
-                builder = builder.set_column_statistics_enabled(leaf.path().clone(), EnabledStatistics::None);
+                builder = builder
+                    .set_column_statistics_enabled(leaf.path().clone(), EnabledStatistics::None);
             }
         }
     }
@@ -173,9 +190,10 @@ fn merge_files(inputs: &[PathBuf], out: &Path, schema: &SchemaRef) -> Result<(),
         let builder = ParquetRecordBatchReaderBuilder::try_new(f).map_err(parquet_error(p))?;
         readers.push(builder.with_batch_size(MERGE_BATCH_ROWS).build().map_err(parquet_error(p))?);
     }
-    let next_batch = |r: &mut ParquetRecordBatchReader, p: &Path| -> Result<Option<RecordBatch>, Error> {
-        r.next().transpose().map_err(|source| Error::ReadTable { path: p.to_owned(), source })
-    };
+    let next_batch =
+        |r: &mut ParquetRecordBatchReader, p: &Path| -> Result<Option<RecordBatch>, Error> {
+            r.next().transpose().map_err(|source| Error::ReadTable { path: p.to_owned(), source })
+        };
     // Each run's current batch and the next row in it.
     let mut current: Vec<Option<(RecordBatch, usize)>> = Vec::with_capacity(inputs.len());
     let mut heap = BinaryHeap::new();
@@ -187,15 +205,21 @@ fn merge_files(inputs: &[PathBuf], out: &Path, schema: &SchemaRef) -> Result<(),
         current.push(b.map(|b| (b, 0)));
     }
     let f = File::create(out).map_err(|e| Error::io(out, e))?;
-    let mut w = ArrowWriter::try_new(f, schema.clone(), Some(writer_properties(&schema))).map_err(parquet_error(out))?;
+    let mut w = ArrowWriter::try_new(f, schema.clone(), Some(writer_properties(&schema)))
+        .map_err(parquet_error(out))?;
     // Rows to emit as (batch in `pieces`, row); a piece per run batch taken from.
     let mut pieces: Vec<RecordBatch> = Vec::new();
     let mut piece_of: Vec<Option<usize>> = vec![None; inputs.len()];
     let mut picks: Vec<(usize, usize)> = Vec::with_capacity(MERGE_BATCH_ROWS);
-    let emit = |w: &mut ArrowWriter<File>, pieces: &mut Vec<RecordBatch>, picks: &mut Vec<(usize, usize)>, piece_of: &mut Vec<Option<usize>>| -> Result<(), Error> {
+    let emit = |w: &mut ArrowWriter<File>,
+                pieces: &mut Vec<RecordBatch>,
+                picks: &mut Vec<(usize, usize)>,
+                piece_of: &mut Vec<Option<usize>>|
+     -> Result<(), Error> {
         if !picks.is_empty() {
             let refs: Vec<&RecordBatch> = pieces.iter().collect();
-            let batch = arrow::compute::interleave_record_batch(&refs, picks).map_err(|source| Error::ReadTable { path: out.to_owned(), source })?;
+            let batch = arrow::compute::interleave_record_batch(&refs, picks)
+                .map_err(|source| Error::ReadTable { path: out.to_owned(), source })?;
             w.write(&batch).map_err(parquet_error(out))?;
             if w.in_progress_size() >= ROW_GROUP_BYTES {
                 w.flush().map_err(parquet_error(out))?;
@@ -217,7 +241,9 @@ fn merge_files(inputs: &[PathBuf], out: &Path, schema: &SchemaRef) -> Result<(),
         if *row == batch.num_rows() {
             // The piece keeps its batch alive until the picks are written.
             piece_of[run] = None;
-            current[run] = next_batch(&mut readers[run], &inputs[run])?.filter(|b| b.num_rows() > 0).map(|b| (b, 0));
+            current[run] = next_batch(&mut readers[run], &inputs[run])?
+                .filter(|b| b.num_rows() > 0)
+                .map(|b| (b, 0));
         }
         if let Some((b, r)) = &current[run] {
             heap.push(Reverse((log_times(b)[*r], run)));
@@ -239,7 +265,15 @@ impl Table {
     fn writer(&mut self) -> Result<&mut TableFile, Error> {
         if self.writer.is_none() {
             let f = File::create(&self.path).map_err(|e| Error::io(&self.path, e))?;
-            self.writer = Some(TableFile::create(f, self.schema.clone(), writer_properties(&self.schema), self.clock.clone()).map_err(self.parquet_error())?);
+            self.writer = Some(
+                TableFile::create(
+                    f,
+                    self.schema.clone(),
+                    writer_properties(&self.schema),
+                    self.clock.clone(),
+                )
+                .map_err(self.parquet_error())?,
+            );
         }
         Ok(self.writer.as_mut().expect("opened above"))
     }
@@ -295,7 +329,12 @@ pub struct TableRows {
 impl TableRows {
     /// An empty row set for a table's messages.
     pub fn new(codec: &Codec) -> Self {
-        Self { body: codec.new_rows(), log_time: Vec::new(), publish_time: Vec::new(), kept: Vec::new() }
+        Self {
+            body: codec.new_rows(),
+            log_time: Vec::new(),
+            publish_time: Vec::new(),
+            kept: Vec::new(),
+        }
     }
 
     /// Makes room for `more` rows like those held now.
@@ -342,11 +381,16 @@ impl TableShape {
             return Ok(None);
         }
         let times = std::mem::take(&mut rows.log_time);
-        let (first, last) = (*times.iter().min().expect("rows"), *times.iter().max().expect("rows"));
+        let (first, last) =
+            (*times.iter().min().expect("rows"), *times.iter().max().expect("rows"));
         let sorted = times.windows(2).all(|w| w[0] <= w[1]);
-        let mut columns: Vec<ArrayRef> = vec![Arc::new(TimestampNanosecondArray::from(times).with_timezone("UTC"))];
+        let mut columns: Vec<ArrayRef> =
+            vec![Arc::new(TimestampNanosecondArray::from(times).with_timezone("UTC"))];
         if self.has_publish_time {
-            columns.push(Arc::new(TimestampNanosecondArray::from(std::mem::take(&mut rows.publish_time)).with_timezone("UTC")));
+            columns.push(Arc::new(
+                TimestampNanosecondArray::from(std::mem::take(&mut rows.publish_time))
+                    .with_timezone("UTC"),
+            ));
         }
         columns.extend(rows.body.finish_columns());
         let mut batch = RecordBatch::try_new(self.schema.clone(), columns)?;
@@ -376,7 +420,12 @@ impl EncodeJob {
         let mut work = Vec::new();
         for (i, t) in tables.iter_mut().enumerate().filter(|(_, t)| !t.pending.is_empty()) {
             t.writer()?;
-            work.push((i, t.writer.take().expect("opened above"), std::mem::take(&mut t.pending), t.path.clone()));
+            work.push((
+                i,
+                t.writer.take().expect("opened above"),
+                std::mem::take(&mut t.pending),
+                t.path.clone(),
+            ));
         }
         Ok(Self { work })
     }
@@ -384,9 +433,15 @@ impl EncodeJob {
     /// Encodes every table's leaf columns in parallel on the current thread pool and closes the
     /// row groups that reached their size.
     pub fn run(&mut self) -> Result<(), Error> {
-        let (mut files, paths): (Vec<(&mut TableFile, Vec<RecordBatch>)>, Vec<&Path>) = self.work.iter_mut().map(|(_, f, b, p)| ((f, std::mem::take(b)), p.as_path())).unzip();
+        let (mut files, paths): (Vec<(&mut TableFile, Vec<RecordBatch>)>, Vec<&Path>) =
+            self.work.iter_mut().map(|(_, f, b, p)| ((f, std::mem::take(b)), p.as_path())).unzip();
         file::write_all(&mut files).map_err(failed_in(&paths))?;
-        let (mut full, full_paths): (Vec<&mut TableFile>, Vec<&Path>) = files.into_iter().map(|(f, _)| f).zip(paths).filter(|(f, _)| f.in_progress_size() >= ROW_GROUP_BYTES).unzip();
+        let (mut full, full_paths): (Vec<&mut TableFile>, Vec<&Path>) = files
+            .into_iter()
+            .map(|(f, _)| f)
+            .zip(paths)
+            .filter(|(f, _)| f.in_progress_size() >= ROW_GROUP_BYTES)
+            .unzip();
         file::close_row_groups(&mut full).map_err(failed_in(&full_paths))
     }
 
@@ -400,7 +455,9 @@ impl EncodeJob {
 
 /// The error of a set of files' encoding, which names the file (by its index in `paths`) that
 /// failed.
-fn failed_in<'a>(paths: &'a [&Path]) -> impl Fn((usize, parquet::errors::ParquetError)) -> Error + 'a {
+fn failed_in<'a>(
+    paths: &'a [&Path],
+) -> impl Fn((usize, parquet::errors::ParquetError)) -> Error + 'a {
     |(i, source)| Error::Parquet { path: paths[i].to_owned(), source }
 }
 
@@ -421,19 +478,32 @@ pub struct TableSet {
 }
 
 fn sanitise(s: &str) -> String {
-    s.chars().map(|c| if c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.') { c } else { '.' }).collect()
+    s.chars()
+        .map(|c| if c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.') { c } else { '.' })
+        .collect()
 }
 
 impl TableSet {
     pub fn new(root: &Path) -> Result<Self, Error> {
         let partial = root.join("topics/.partial");
         std::fs::create_dir_all(&partial).map_err(|e| Error::io(&partial, e))?;
-        Ok(Self { root: root.to_owned(), tables: Vec::new(), by_key: HashMap::new(), encode_clock: WorkClock::default() })
+        Ok(Self {
+            root: root.to_owned(),
+            tables: Vec::new(),
+            by_key: HashMap::new(),
+            encode_clock: WorkClock::default(),
+        })
     }
 
     /// The table for a channel, created on first use. `publish_time` says whether the container
     /// stores a publish time.
-    pub fn table_for(&mut self, key: TableKey, channel: ChannelRef, publish_time: bool, provenance: Provenance) -> Result<usize, Error> {
+    pub fn table_for(
+        &mut self,
+        key: TableKey,
+        channel: ChannelRef,
+        publish_time: bool,
+        provenance: Provenance,
+    ) -> Result<usize, Error> {
         if let Some(&i) = self.by_key.get(&key) {
             let t = &mut self.tables[i];
             if !t.info.channels.contains(&channel) {
@@ -446,8 +516,12 @@ impl TableSet {
             None => (String::new(), String::new(), Vec::new()),
         };
         let compiled = match provenance.raw_reason {
-            Some(reason) => crate::decode::Compiled { codec: Codec::Raw { reason }, warnings: Vec::new() },
-            None => Codec::compile(&schema_name, &schema_encoding, &schema_data, &key.message_encoding),
+            Some(reason) => {
+                crate::decode::Compiled { codec: Codec::Raw { reason }, warnings: Vec::new() }
+            }
+            None => {
+                Codec::compile(&schema_name, &schema_encoding, &schema_data, &key.message_encoding)
+            }
         };
         let codec = Arc::new(compiled.codec);
         let file = format!("topics/.partial/{}.parquet", self.tables.len());
@@ -503,7 +577,12 @@ impl TableSet {
     /// What a worker needs to make a table's record batches.
     pub fn shape(&self, table: usize) -> TableShape {
         let t = &self.tables[table];
-        TableShape { codec: t.codec.clone(), schema: t.schema.clone(), has_publish_time: t.has_publish_time, rows_per_unit: t.rows_per_unit.clone() }
+        TableShape {
+            codec: t.codec.clone(),
+            schema: t.schema.clone(),
+            has_publish_time: t.has_publish_time,
+            rows_per_unit: t.rows_per_unit.clone(),
+        }
     }
 
     /// Whether these rows start before the rows the table holds end, so that [`TableSet::append`]
@@ -541,7 +620,11 @@ impl TableSet {
             let shared = self.tables.iter().filter(|o| o.info.topic == t.info.topic).count() > 1;
             let mut name = base(&t.info.topic);
             if shared {
-                name = format!("{name}.{}.{}", sanitise(&t.info.type_name), sanitise(&t.info.message_encoding));
+                name = format!(
+                    "{name}.{}.{}",
+                    sanitise(&t.info.type_name),
+                    sanitise(&t.info.message_encoding)
+                );
             }
             let stem = name.clone();
             let mut n = 2;
@@ -584,7 +667,11 @@ impl TableSet {
         for t in &mut self.tables {
             t.writer()?;
         }
-        let (mut files, paths): (Vec<&mut TableFile>, Vec<&Path>) = self.tables.iter_mut().map(|t| (t.writer.as_mut().expect("opened above"), t.path.as_path())).unzip();
+        let (mut files, paths): (Vec<&mut TableFile>, Vec<&Path>) = self
+            .tables
+            .iter_mut()
+            .map(|t| (t.writer.as_mut().expect("opened above"), t.path.as_path()))
+            .unzip();
         file::close_row_groups(&mut files).map_err(failed_in(&paths))?;
         let names = self.final_names();
         for (t, name) in self.tables.iter_mut().zip(names) {

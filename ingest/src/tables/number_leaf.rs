@@ -18,10 +18,14 @@ use std::sync::Arc;
 use arrow::array::{Array, ArrayRef, AsArray};
 use arrow::datatypes::{self as types, DataType, Field};
 use bytes::Bytes;
-use parquet::basic::{BoundaryOrder, Compression, Encoding, EncodingMask, PageType, Type as PhysicalType, ZstdLevel};
+use parquet::basic::{
+    BoundaryOrder, Compression, Encoding, EncodingMask, PageType, Type as PhysicalType, ZstdLevel,
+};
 use parquet::column::writer::ColumnCloseResult;
 use parquet::errors::ParquetError;
-use parquet::file::metadata::{ColumnChunkMetaData, ColumnIndexBuilder, OffsetIndexBuilder, PageEncodingStats};
+use parquet::file::metadata::{
+    ColumnChunkMetaData, ColumnIndexBuilder, OffsetIndexBuilder, PageEncodingStats,
+};
 use parquet::file::page_index::column_index::ColumnIndexMetaData;
 use parquet::file::properties::{EnabledStatistics, WriterProperties, WriterVersion};
 use parquet::file::reader::{ChunkReader, Length};
@@ -167,7 +171,8 @@ impl Leaf {
             ($t:ty, $from:expr) => {{
                 let value = |key: u64| $from(self.bits(key));
                 let (min, max) = (extremes.map(|e| value(e.0)), extremes.map(|e| value(e.1)));
-                let stats = ValueStatistics::<$t>::new(min, max, None, Some(0), false).with_nan_count(self.is_float().then_some(nans));
+                let stats = ValueStatistics::<$t>::new(min, max, None, Some(0), false)
+                    .with_nan_count(self.is_float().then_some(nans));
                 stats.with_backwards_compatible_min_max(signed_order).into()
             }};
         }
@@ -294,7 +299,12 @@ impl NumberLeaf {
     /// scalar: a stamp, a force component, the log time, with the statistics asked for),
     /// written with zstd, byte-stream split, no dictionary, no bloom filter, v1 pages;
     /// otherwise None (arrow-rs writes it).
-    pub fn for_leaf(field: &Field, leaf: usize, descr: ColumnDescPtr, properties: &WriterProperties) -> Option<Self> {
+    pub fn for_leaf(
+        field: &Field,
+        leaf: usize,
+        descr: ColumnDescPtr,
+        properties: &WriterProperties,
+    ) -> Option<Self> {
         let mut steps = Vec::new();
         let leaf_type = walk_down(field, leaf, &mut steps)?;
         let depth = steps.iter().filter(|s| !matches!(s, Step::Child(_))).count();
@@ -313,8 +323,20 @@ impl NumberLeaf {
         if !applies {
             return None;
         }
-        let (page_bytes, page_rows) = (properties.column_data_page_size_limit(path), properties.column_data_page_row_count_limit(path).max(1));
-        Some(Self { page_bytes, page_rows, offset_index: !properties.offset_index_disabled(), descr, steps, leaf: leaf_type, zstd, statistics })
+        let (page_bytes, page_rows) = (
+            properties.column_data_page_size_limit(path),
+            properties.column_data_page_row_count_limit(path).max(1),
+        );
+        Some(Self {
+            page_bytes,
+            page_rows,
+            offset_index: !properties.offset_index_disabled(),
+            descr,
+            steps,
+            leaf: leaf_type,
+            zstd,
+            statistics,
+        })
     }
 
     fn has_levels(&self) -> bool {
@@ -334,7 +356,8 @@ impl NumberLeaf {
             body: Vec::with_capacity(self.page_bytes + self.page_bytes / 8),
             pages: Pages::default(),
             offset_index: self.offset_index.then(OffsetIndexBuilder::new),
-            column_index: (self.statistics == EnabledStatistics::Page).then(|| PageExtremes::new(self.descr.physical_type())),
+            column_index: (self.statistics == EnabledStatistics::Page)
+                .then(|| PageExtremes::new(self.descr.physical_type())),
             extremes: None,
             nans: 0,
             num_values: 0,
@@ -356,7 +379,12 @@ struct PageExtremes {
 
 impl PageExtremes {
     fn new(physical: PhysicalType) -> Self {
-        Self { index: ColumnIndexBuilder::new(physical), last: None, ascending: true, descending: true }
+        Self {
+            index: ColumnIndexBuilder::new(physical),
+            last: None,
+            ascending: true,
+            descending: true,
+        }
     }
 
     fn push(&mut self, leaf: Leaf, page: Option<((u64, u64), u64)>) {
@@ -366,7 +394,13 @@ impl PageExtremes {
             self.descending &= min <= last_min && max <= last_max;
         }
         self.last = Some((min, max));
-        self.index.append(false, leaf.value_bytes(min), leaf.value_bytes(max), 0, leaf.is_float().then_some(nans as i64));
+        self.index.append(
+            false,
+            leaf.value_bytes(min),
+            leaf.value_bytes(max),
+            0,
+            leaf.is_float().then_some(nans as i64),
+        );
     }
 
     fn build(mut self) -> Result<Option<ColumnIndexMetaData>, ParquetError> {
@@ -420,7 +454,10 @@ impl NumberLeafWriter {
         let plan = Arc::clone(&self.plan);
         let no_nulls = |array: &dyn Array| match array.null_count() {
             0 => Ok(()),
-            _ => Err(ParquetError::General(format!("{} holds nulls where its schema has none", plan.descr.path()))),
+            _ => Err(ParquetError::General(format!(
+                "{} holds nulls where its schema has none",
+                plan.descr.path()
+            ))),
         };
         // The arrays from the column down to its leaf, then the lists among them.
         let mut chain: Vec<ArrayRef> = vec![Arc::clone(column)];
@@ -453,7 +490,9 @@ impl NumberLeafWriter {
             // page's first row alone, so that rows of any size keep pages near the limit).
             let current = self.estimated_page_bytes();
             let fit = match current.checked_div(self.rows_in_page) {
-                Some(per_row) if per_row > 0 => (plan.page_bytes.saturating_sub(current) / per_row).max(1),
+                Some(per_row) if per_row > 0 => {
+                    (plan.page_bytes.saturating_sub(current) / per_row).max(1)
+                }
                 _ => 1,
             };
             let take = fit.min(plan.page_rows - self.rows_in_page).min(rows - row);
@@ -466,7 +505,8 @@ impl NumberLeafWriter {
             self.push_values(values, leaf_start(&lists, row), leaf_start(&lists, row + take));
             self.rows_in_page += take;
             row += take;
-            if self.estimated_page_bytes() >= plan.page_bytes || self.rows_in_page >= plan.page_rows {
+            if self.estimated_page_bytes() >= plan.page_bytes || self.rows_in_page >= plan.page_rows
+            {
                 self.flush_page()?;
             }
         }
@@ -480,7 +520,15 @@ impl NumberLeafWriter {
 
     /// The levels of lists `lo..hi` at list depth `depth` (rows at depth 0): the first gets
     /// repetition level `first_rep`, the others `rest_rep`.
-    fn levels(&mut self, lists: &[Lists], depth: usize, lo: usize, hi: usize, first_rep: u8, rest_rep: u8) {
+    fn levels(
+        &mut self,
+        lists: &[Lists],
+        depth: usize,
+        lo: usize,
+        hi: usize,
+        first_rep: u8,
+        rest_rep: u8,
+    ) {
         let level = depth as u8 + 1;
         if depth + 1 == lists.len() {
             // The innermost lists, in one loop over their lengths.
@@ -553,7 +601,10 @@ impl NumberLeafWriter {
         }
         let PageFold { min, max, nans, first } = fold;
         let first = leaf.order_key(first?);
-        Some((if (nans as usize) < self.values_in_page { (min, max) } else { (first, first) }, nans))
+        Some((
+            if (nans as usize) < self.values_in_page { (min, max) } else { (first, first) },
+            nans,
+        ))
     }
 
     /// Byte-stream splits the page's values into `streams` (as many bytes as the page's values
@@ -585,7 +636,10 @@ impl NumberLeafWriter {
                 // As arrow-rs merges them: a NaN extreme gives way to any number, a number
                 // never to NaN, two numbers (or two NaN) by order.
                 let (chunk_min, chunk_max) = self.extremes.get_or_insert((min, max));
-                let merge = |current: &mut u64, new: u64, better: fn(u64, u64) -> bool| match (leaf.is_nan(leaf.bits(*current)), leaf.is_nan(leaf.bits(new))) {
+                let merge = |current: &mut u64, new: u64, better: fn(u64, u64) -> bool| match (
+                    leaf.is_nan(leaf.bits(*current)),
+                    leaf.is_nan(leaf.bits(new)),
+                ) {
                     (false, true) => {}
                     (true, false) => *current = new,
                     _ if better(new, *current) => *current = new,
@@ -613,7 +667,8 @@ impl NumberLeafWriter {
         // ranges held as many values as the page counts).
         unsafe { body.set_len(levels + values) };
         self.body = body;
-        let mut compressed = zstd_compress(&self.body, self.plan.zstd.compression_level()).map_err(|e| ParquetError::External(Box::new(e)))?;
+        let mut compressed = zstd_compress(&self.body, self.plan.zstd.compression_level())
+            .map_err(|e| ParquetError::External(Box::new(e)))?;
         // zstd's output buffer has room for the page uncompressed; the chunk keeps its pages
         // until the row group closes. Shrunk in place by the allocator (no copy): held at full
         // size, they raised the peak RSS of the benchmark's ingests by 40-60 MB.
@@ -641,7 +696,11 @@ impl NumberLeafWriter {
     /// what the row group writer needs to append it.
     pub fn close(mut self) -> Result<(Pages, ColumnCloseResult), ParquetError> {
         self.flush_page()?;
-        let encodings: &[Encoding] = if self.plan.has_levels() { &[Encoding::RLE, Encoding::BYTE_STREAM_SPLIT] } else { &[Encoding::BYTE_STREAM_SPLIT] };
+        let encodings: &[Encoding] = if self.plan.has_levels() {
+            &[Encoding::RLE, Encoding::BYTE_STREAM_SPLIT]
+        } else {
+            &[Encoding::BYTE_STREAM_SPLIT]
+        };
         let mut metadata = ColumnChunkMetaData::builder(self.plan.descr.clone())
             .set_compression(Compression::ZSTD(self.plan.zstd))
             .set_encodings_mask(EncodingMask::new_from_encodings(encodings.iter()))
@@ -650,11 +709,19 @@ impl NumberLeafWriter {
             .set_num_values(self.num_values)
             .set_data_page_offset(0);
         if self.data_pages > 0 {
-            metadata = metadata.set_page_encoding_stats(vec![PageEncodingStats { page_type: PageType::DATA_PAGE, encoding: Encoding::BYTE_STREAM_SPLIT, count: self.data_pages }]);
+            metadata = metadata.set_page_encoding_stats(vec![PageEncodingStats {
+                page_type: PageType::DATA_PAGE,
+                encoding: Encoding::BYTE_STREAM_SPLIT,
+                count: self.data_pages,
+            }]);
         }
         if self.plan.statistics != EnabledStatistics::None {
             let signed_order = self.plan.descr.sort_order().is_signed();
-            metadata = metadata.set_statistics(self.plan.leaf.statistics(self.extremes, self.nans, signed_order));
+            metadata = metadata.set_statistics(self.plan.leaf.statistics(
+                self.extremes,
+                self.nans,
+                signed_order,
+            ));
         }
         let close = ColumnCloseResult {
             bytes_written: self.pages.bytes,
@@ -671,9 +738,19 @@ impl NumberLeafWriter {
 /// A data page's header (Thrift compact protocol), as arrow-rs's page writer serialises it for a
 /// v1 page of this writer's encodings without statistics: written here so that the compressed
 /// page goes to the file as it came from zstd, not copied behind its header first.
-fn data_page_header(uncompressed: usize, compressed: usize, num_values: usize) -> Result<Vec<u8>, ParquetError> {
-    let int = |n: usize, what: &str| i32::try_from(n).map_err(|_| ParquetError::General(format!("page {what} overflow: {n}")));
-    let (uncompressed, compressed, num_values) = (int(uncompressed, "uncompressed size")?, int(compressed, "compressed size")?, int(num_values, "value count")?);
+fn data_page_header(
+    uncompressed: usize,
+    compressed: usize,
+    num_values: usize,
+) -> Result<Vec<u8>, ParquetError> {
+    let int = |n: usize, what: &str| {
+        i32::try_from(n).map_err(|_| ParquetError::General(format!("page {what} overflow: {n}")))
+    };
+    let (uncompressed, compressed, num_values) = (
+        int(uncompressed, "uncompressed size")?,
+        int(compressed, "compressed size")?,
+        int(num_values, "value count")?,
+    );
     // Field headers: the field id's delta from the one before (high nibble) and the type (low):
     // 5 an i32, 12 a struct; 0 ends a struct.
     const I32_NEXT: u8 = 0x15;
@@ -739,7 +816,10 @@ impl ChunkReader for Pages {
     type T = PagesRead;
 
     fn get_read(&self, start: u64) -> Result<PagesRead, ParquetError> {
-        Ok(PagesRead { rest: self.from(start).collect::<Vec<_>>().into_iter(), current: Bytes::new() })
+        Ok(PagesRead {
+            rest: self.from(start).collect::<Vec<_>>().into_iter(),
+            current: Bytes::new(),
+        })
     }
 
     fn get_bytes(&self, start: u64, length: usize) -> Result<Bytes, ParquetError> {
@@ -751,7 +831,10 @@ impl ChunkReader for Pages {
                 return Ok(out.into());
             }
         }
-        Err(ParquetError::EOF(format!("{length} bytes from {start} in a column chunk of {}", self.bytes)))
+        Err(ParquetError::EOF(format!(
+            "{length} bytes from {start} in a column chunk of {}",
+            self.bytes
+        )))
     }
 }
 
@@ -814,7 +897,12 @@ struct PageFold {
     first: Option<u64>,
 }
 
-fn fold_values<T: Copy, P: Physical>(fold: &mut PageFold, leaf: Leaf, values: &[T], bits: impl Fn(T) -> P) {
+fn fold_values<T: Copy, P: Physical>(
+    fold: &mut PageFold,
+    leaf: Leaf,
+    values: &[T],
+    bits: impl Fn(T) -> P,
+) {
     for &v in values {
         let bits = bits(v).widen();
         fold.first.get_or_insert(bits);
@@ -836,7 +924,13 @@ const SPLIT_BLOCK: usize = 2048;
 /// into stream `k` of `streams` (`n` bytes each, one for every value of the page). Shifted at
 /// the physical width (not widened to 64 bits), so that the loops vectorise: with AVX2 where the
 /// CPU has it (the build targets baseline x86-64, whose SSE2 has no byte shuffle).
-fn split<T: Copy, P: Physical>(streams: &mut [MaybeUninit<u8>], n: usize, at: usize, values: &[T], bits: impl Fn(T) -> P) {
+fn split<T: Copy, P: Physical>(
+    streams: &mut [MaybeUninit<u8>],
+    n: usize,
+    at: usize,
+    values: &[T],
+    bits: impl Fn(T) -> P,
+) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, as just checked.
@@ -847,12 +941,24 @@ fn split<T: Copy, P: Physical>(streams: &mut [MaybeUninit<u8>], n: usize, at: us
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn split_avx2<T: Copy, P: Physical>(streams: &mut [MaybeUninit<u8>], n: usize, at: usize, values: &[T], bits: impl Fn(T) -> P) {
+fn split_avx2<T: Copy, P: Physical>(
+    streams: &mut [MaybeUninit<u8>],
+    n: usize,
+    at: usize,
+    values: &[T],
+    bits: impl Fn(T) -> P,
+) {
     split_blocks(streams, n, at, values, bits)
 }
 
 #[inline(always)]
-fn split_blocks<T: Copy, P: Physical>(streams: &mut [MaybeUninit<u8>], n: usize, at: usize, values: &[T], bits: impl Fn(T) -> P) {
+fn split_blocks<T: Copy, P: Physical>(
+    streams: &mut [MaybeUninit<u8>],
+    n: usize,
+    at: usize,
+    values: &[T],
+    bits: impl Fn(T) -> P,
+) {
     for (b, block) in values.chunks(SPLIT_BLOCK).enumerate() {
         let start = at + b * SPLIT_BLOCK;
         for (k, stream) in streams.chunks_exact_mut(n).enumerate() {
@@ -924,8 +1030,9 @@ mod tests {
     use std::sync::Arc;
 
     use arrow::array::{
-        Array, ArrayRef, FixedSizeListArray, Float32Array, Float64Array, Int16Array, Int64Array, Int8Array, ListArray, RecordBatch, StringArray, StructArray,
-        UInt16Array, UInt32Array, UInt64Array, UInt8Array,
+        Array, ArrayRef, FixedSizeListArray, Float32Array, Float64Array, Int16Array, Int64Array,
+        Int8Array, ListArray, RecordBatch, StringArray, StructArray, UInt16Array, UInt32Array,
+        UInt64Array, UInt8Array,
     };
     use arrow::buffer::OffsetBuffer;
     use arrow::datatypes::{DataType, Field, Fields, Schema};
@@ -945,9 +1052,15 @@ mod tests {
         let mut rng = Rng(0x5eed);
         let values: Vec<u64> = (0..5000).map(|_| rng.next()).collect();
         let (n, at) = (values.len() + 7, 7);
-        let expected: Vec<u8> = (0..8).flat_map(|k| (0..n).map(move |i| (k, i))).map(|(k, i)| if i < at { 0 } else { (values[i - at] >> (8 * k)) as u8 }).collect();
+        let expected: Vec<u8> = (0..8)
+            .flat_map(|k| (0..n).map(move |i| (k, i)))
+            .map(|(k, i)| if i < at { 0 } else { (values[i - at] >> (8 * k)) as u8 })
+            .collect();
         type Split = fn(&mut [MaybeUninit<u8>], usize, usize, &[u64], fn(u64) -> u64);
-        let ways: [(&str, Split); 2] = [("portable", |s, n, at, v, b| super::split_blocks(s, n, at, v, b)), ("dispatched", |s, n, at, v, b| super::split(s, n, at, v, b))];
+        let ways: [(&str, Split); 2] = [
+            ("portable", |s, n, at, v, b| super::split_blocks(s, n, at, v, b)),
+            ("dispatched", |s, n, at, v, b| super::split(s, n, at, v, b)),
+        ];
         for (way, split) in ways {
             let mut streams = vec![MaybeUninit::new(0u8); 8 * n];
             split(&mut streams, n, at, &values, |v| v);
@@ -963,7 +1076,13 @@ mod tests {
         use parquet::basic::Encoding;
         use parquet::column::page::{CompressedPage, Page, PageWriter};
         use parquet::file::writer::{SerializedPageWriter, TrackedWrite};
-        for (uncompressed, compressed, values) in [(0, 0, 0), (1, 1, 1), (63, 64, 65), (1 << 20, 300_123, 262_144), (i32::MAX as usize, 1 << 20, i32::MAX as usize)] {
+        for (uncompressed, compressed, values) in [
+            (0, 0, 0),
+            (1, 1, 1),
+            (63, 64, 65),
+            (1 << 20, 300_123, 262_144),
+            (i32::MAX as usize, 1 << 20, i32::MAX as usize),
+        ] {
             let data = vec![0u8; compressed];
             let page = Page::DataPage {
                 buf: bytes::Bytes::from(data),
@@ -974,10 +1093,16 @@ mod tests {
                 statistics: None,
             };
             let mut sink = TrackedWrite::new(Vec::new());
-            SerializedPageWriter::new(&mut sink).write_page(CompressedPage::new(page, uncompressed)).unwrap();
+            SerializedPageWriter::new(&mut sink)
+                .write_page(CompressedPage::new(page, uncompressed))
+                .unwrap();
             let written = sink.into_inner().unwrap();
             let ours = super::data_page_header(uncompressed, compressed, values).unwrap();
-            assert_eq!(ours, written[..written.len() - compressed], "{uncompressed} {compressed} {values}");
+            assert_eq!(
+                ours,
+                written[..written.len() - compressed],
+                "{uncompressed} {compressed} {values}"
+            );
         }
         assert!(super::data_page_header(i32::MAX as usize + 1, 1, 1).is_err());
     }
@@ -1015,31 +1140,62 @@ mod tests {
         let n_taxels: usize = taxels.iter().sum();
         let x = UInt16Array::from_iter_values((0..n_taxels).map(|_| rng.next() as u16));
         let z = Int8Array::from_iter_values((0..n_taxels).map(|_| rng.next() as i8));
-        let taxel = Fields::from(vec![Field::new("x", DataType::UInt16, false), Field::new("z", DataType::Int8, false)]);
+        let taxel = Fields::from(vec![
+            Field::new("x", DataType::UInt16, false),
+            Field::new("z", DataType::Int8, false),
+        ]);
         let taxel = StructArray::new(taxel, vec![Arc::new(x), Arc::new(z)], None);
         let temps: Vec<usize> = (0..n_sensors).map(|_| rng.len(3, 5)).collect();
-        let t = Float32Array::from_iter_values(temps.iter().flat_map(|&n| 0..n).map(|i| [f32::NAN, -0.0, 1.5e-38, f32::MAX][i % 4]));
+        let t = Float32Array::from_iter_values(
+            temps.iter().flat_map(|&n| 0..n).map(|i| [f32::NAN, -0.0, 1.5e-38, f32::MAX][i % 4]),
+        );
         let sensor = Fields::from(vec![
             Field::new("time", DataType::Float64, false),
-            Field::new("taxels", DataType::List(Arc::new(Field::new("item", taxel.data_type().clone(), false))), false),
-            Field::new("temps", DataType::List(Arc::new(Field::new("item", DataType::Float32, false))), false),
+            Field::new(
+                "taxels",
+                DataType::List(Arc::new(Field::new("item", taxel.data_type().clone(), false))),
+                false,
+            ),
+            Field::new(
+                "temps",
+                DataType::List(Arc::new(Field::new("item", DataType::Float32, false))),
+                false,
+            ),
         ]);
         let time = Float64Array::from_iter_values((0..n_sensors).map(|i| i as f64 * 0.01));
-        let sensor = StructArray::new(sensor, vec![Arc::new(time), Arc::new(list(Arc::new(taxel), &taxels)), Arc::new(list(Arc::new(t), &temps))], None);
-        let cov = Float64Array::from_iter_values((0..rows * 9).map(|_| f64::from_bits(rng.next() >> 2)));
-        let cov = FixedSizeListArray::new(Arc::new(Field::new("item", DataType::Float64, false)), 9, Arc::new(cov), None);
+        let sensor = StructArray::new(
+            sensor,
+            vec![
+                Arc::new(time),
+                Arc::new(list(Arc::new(taxel), &taxels)),
+                Arc::new(list(Arc::new(t), &temps)),
+            ],
+            None,
+        );
+        let cov =
+            Float64Array::from_iter_values((0..rows * 9).map(|_| f64::from_bits(rng.next() >> 2)));
+        let cov = FixedSizeListArray::new(
+            Arc::new(Field::new("item", DataType::Float64, false)),
+            9,
+            Arc::new(cov),
+            None,
+        );
         let lens: Vec<usize> = (0..rows).map(|_| rng.len(2, 7)).collect();
         let n: usize = lens.iter().sum();
         let extremes = |i: usize, values: [u64; 3]| values[i % 3];
-        let u32s = UInt32Array::from_iter_values((0..n).map(|i| extremes(i, [0, u32::MAX as u64, 1 << 31]) as u32));
-        let u64s = UInt64Array::from_iter_values((0..n).map(|i| extremes(i, [0, u64::MAX, 1 << 63])));
+        let u32s = UInt32Array::from_iter_values(
+            (0..n).map(|i| extremes(i, [0, u32::MAX as u64, 1 << 31]) as u32),
+        );
+        let u64s =
+            UInt64Array::from_iter_values((0..n).map(|i| extremes(i, [0, u64::MAX, 1 << 63])));
         let i64s = Int64Array::from_iter_values((0..n).map(|i| [i64::MIN, -1, i64::MAX][i % 3]));
         let i16s = Int16Array::from_iter_values((0..n).map(|i| [i16::MIN, -1, i16::MAX][i % 3]));
         let u8s = UInt8Array::from_iter_values((0..n).map(|i| [0, 255, 128][i % 3]));
         let names = StringArray::from_iter_values((0..n).map(|i| format!("s{i}")));
         // Long lists: runs of repetition levels long enough to be RLE-encoded.
         let long_lens: Vec<usize> = (0..rows).map(|_| rng.len(100, 300)).collect();
-        let long = Float32Array::from_iter_values((0..long_lens.iter().sum::<usize>()).map(|i| i as f32));
+        let long =
+            Float32Array::from_iter_values((0..long_lens.iter().sum::<usize>()).map(|i| i as f32));
         let columns: Vec<(&str, ArrayRef)> = vec![
             ("stamp", Arc::new(Int64Array::from_iter_values((0..rows as i64).map(|i| i * 10)))),
             ("sensors", Arc::new(list(Arc::new(sensor), &sensors))),
@@ -1052,8 +1208,14 @@ mod tests {
             ("names", Arc::new(list(Arc::new(names), &lens))),
             ("long", Arc::new(list(Arc::new(long), &long_lens))),
         ];
-        let schema = Schema::new(columns.iter().map(|(name, a)| Field::new(*name, a.data_type().clone(), false)).collect::<Vec<_>>());
-        RecordBatch::try_new(Arc::new(schema), columns.into_iter().map(|(_, a)| a).collect()).unwrap()
+        let schema = Schema::new(
+            columns
+                .iter()
+                .map(|(name, a)| Field::new(*name, a.data_type().clone(), false))
+                .collect::<Vec<_>>(),
+        );
+        RecordBatch::try_new(Arc::new(schema), columns.into_iter().map(|(_, a)| a).collect())
+            .unwrap()
     }
 
     /// Pages end near the size limit whatever a row holds: a page never takes more than one row
@@ -1066,24 +1228,50 @@ mod tests {
         };
         let columns = [("big", floats(300_000, 6)), ("small", floats(1_000, 3_000))];
         for (name, column) in columns {
-            let schema = Arc::new(Schema::new(vec![Field::new(name, column.data_type().clone(), false)]));
+            let schema =
+                Arc::new(Schema::new(vec![Field::new(name, column.data_type().clone(), false)]));
             let batch = RecordBatch::try_new(schema.clone(), vec![column.clone()]).unwrap();
             let properties = writer_properties(&schema);
             let limit = properties.data_page_size_limit();
             let dir = tempfile::tempdir().unwrap();
             let path = dir.path().join("t.parquet");
-            let mut file = TableFile::create(std::fs::File::create(&path).unwrap(), schema.clone(), properties, WorkClock::default()).unwrap();
+            let mut file = TableFile::create(
+                std::fs::File::create(&path).unwrap(),
+                schema.clone(),
+                properties,
+                WorkClock::default(),
+            )
+            .unwrap();
             write_all(&mut [(&mut file, vec![batch.clone()])]).unwrap();
             file.close().unwrap();
             let reader = SerializedFileReader::new(std::fs::File::open(&path).unwrap()).unwrap();
             let row_bytes = column.to_data().child_data()[0].len() / column.len() * 4;
-            let pages: Vec<usize> = reader.get_row_group(0).unwrap().get_column_page_reader(0).unwrap().map(|p| p.unwrap().buffer().len()).collect();
+            let pages: Vec<usize> = reader
+                .get_row_group(0)
+                .unwrap()
+                .get_column_page_reader(0)
+                .unwrap()
+                .map(|p| p.unwrap().buffer().len())
+                .collect();
             assert!(pages.len() > 1, "{name}: {pages:?}");
             for size in &pages {
-                assert!(*size <= limit + row_bytes + (64 << 10), "{name}: a page of {size} bytes, limit {limit}, rows of {row_bytes}: {pages:?}");
+                assert!(
+                    *size <= limit + row_bytes + (64 << 10),
+                    "{name}: a page of {size} bytes, limit {limit}, rows of {row_bytes}: {pages:?}"
+                );
             }
-            let read: Vec<RecordBatch> = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap()).unwrap().build().unwrap().map(Result::unwrap).collect();
-            assert!(arrow::compute::concat_batches(&schema, &read).unwrap().column(0).to_data() == column.to_data(), "{name} differs");
+            let read: Vec<RecordBatch> =
+                ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap())
+                    .unwrap()
+                    .build()
+                    .unwrap()
+                    .map(Result::unwrap)
+                    .collect();
+            assert!(
+                arrow::compute::concat_batches(&schema, &read).unwrap().column(0).to_data()
+                    == column.to_data(),
+                "{name} differs"
+            );
         }
     }
 
@@ -1095,9 +1283,20 @@ mod tests {
         let properties = writer_properties(&schema);
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("t.parquet");
-        let mut file = TableFile::create(std::fs::File::create(&path).unwrap(), schema.clone(), properties.clone(), WorkClock::default()).unwrap();
+        let mut file = TableFile::create(
+            std::fs::File::create(&path).unwrap(),
+            schema.clone(),
+            properties.clone(),
+            WorkClock::default(),
+        )
+        .unwrap();
         // Sliced batches (offsets not from 0), two encodings into one row group, then a second.
-        let pieces = [whole.slice(0, 7), whole.slice(7, 12_000), whole.slice(12_007, 8_000), whole.slice(20_007, 9_993)];
+        let pieces = [
+            whole.slice(0, 7),
+            whole.slice(7, 12_000),
+            whole.slice(12_007, 8_000),
+            whole.slice(20_007, 9_993),
+        ];
         write_all(&mut [(&mut file, pieces[..2].to_vec())]).unwrap();
         write_all(&mut [(&mut file, pieces[2..3].to_vec())]).unwrap();
         close_row_groups(&mut [&mut file]).unwrap();
@@ -1113,24 +1312,46 @@ mod tests {
             let leaf = descr.column(i);
             let fields: Vec<&Field> = schema.fields().iter().map(|f| f.as_ref()).collect();
             let field = fields[descr.get_column_root_idx(i)];
-            let before = (0..i).filter(|&j| descr.get_column_root_idx(j) == descr.get_column_root_idx(i)).count();
-            let ours = super::NumberLeaf::for_leaf(field, before, leaf.clone(), &properties).is_some();
+            let before = (0..i)
+                .filter(|&j| descr.get_column_root_idx(j) == descr.get_column_root_idx(i))
+                .count();
+            let ours =
+                super::NumberLeaf::for_leaf(field, before, leaf.clone(), &properties).is_some();
             assert_eq!(ours, field.name() != "names", "{}", leaf.path());
         }
-        let x = (0..descr.num_columns()).find(|&i| {
-            let column = descr.column(i);
-            let parts = column.path().parts();
-            parts.contains(&"taxels".to_string()) && parts.last().unwrap() == "x"
-        }).unwrap();
-        let pages = reader.get_row_group(0).unwrap().get_column_page_reader(x).unwrap().map(Result::unwrap).filter(|p| p.is_data_page()).count();
+        let x = (0..descr.num_columns())
+            .find(|&i| {
+                let column = descr.column(i);
+                let parts = column.path().parts();
+                parts.contains(&"taxels".to_string()) && parts.last().unwrap() == "x"
+            })
+            .unwrap();
+        let pages = reader
+            .get_row_group(0)
+            .unwrap()
+            .get_column_page_reader(x)
+            .unwrap()
+            .map(Result::unwrap)
+            .filter(|p| p.is_data_page())
+            .count();
         assert!(pages > 1, "taxels.x spans pages: {pages}");
 
-        let read: Vec<RecordBatch> = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap()).unwrap().build().unwrap().map(Result::unwrap).collect();
+        let read: Vec<RecordBatch> =
+            ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap())
+                .unwrap()
+                .build()
+                .unwrap()
+                .map(Result::unwrap)
+                .collect();
         let read = arrow::compute::concat_batches(&read[0].schema(), &read).unwrap();
         assert_eq!(read.num_rows(), whole.num_rows());
         for (i, field) in schema.fields().iter().enumerate() {
             // Arrow compares the logical values (slices as what they show), numbers by their bits.
-            assert!(read.column(i).to_data() == whole.column(i).to_data(), "{} differs", field.name());
+            assert!(
+                read.column(i).to_data() == whole.column(i).to_data(),
+                "{} differs",
+                field.name()
+            );
         }
     }
 
@@ -1141,23 +1362,46 @@ mod tests {
     /// whole column hold NaN alone (then NaN is the extreme); both files read back the same.
     #[test]
     fn scalar_statistics_match_arrow_rs() {
-        use arrow::array::{Float32Array, Float64Array, Int32Array, Int64Array, TimestampNanosecondArray};
+        use arrow::array::{
+            Float32Array, Float64Array, Int32Array, Int64Array, TimestampNanosecondArray,
+        };
         use parquet::arrow::ArrowWriter;
         use parquet::file::serialized_reader::ReadOptionsBuilder;
 
         let rows = 50_000;
         let mut rng = Rng(0x2545_F491_4F6C_DD1D);
         let mut r = || rng.next();
-        let pick = |edges: &[i64], r: &mut dyn FnMut() -> u64| -> i64 { if r() % 7 == 0 { edges[(r() % edges.len() as u64) as usize] } else { r() as i64 } };
-        let i8s = Int8Array::from_iter_values((0..rows).map(|_| pick(&[i8::MIN as i64, -1, 0, i8::MAX as i64], &mut r) as i8));
-        let i16s = Int16Array::from_iter_values((0..rows).map(|_| pick(&[i16::MIN as i64, i16::MAX as i64], &mut r) as i16));
-        let i32s = Int32Array::from_iter_values((0..rows).map(|_| pick(&[i32::MIN as i64, i32::MAX as i64], &mut r) as i32));
-        let i64s = Int64Array::from_iter_values((0..rows).map(|_| pick(&[i64::MIN, i64::MAX], &mut r)));
+        let pick = |edges: &[i64], r: &mut dyn FnMut() -> u64| -> i64 {
+            if r() % 7 == 0 {
+                edges[(r() % edges.len() as u64) as usize]
+            } else {
+                r() as i64
+            }
+        };
+        let i8s = Int8Array::from_iter_values(
+            (0..rows).map(|_| pick(&[i8::MIN as i64, -1, 0, i8::MAX as i64], &mut r) as i8),
+        );
+        let i16s = Int16Array::from_iter_values(
+            (0..rows).map(|_| pick(&[i16::MIN as i64, i16::MAX as i64], &mut r) as i16),
+        );
+        let i32s = Int32Array::from_iter_values(
+            (0..rows).map(|_| pick(&[i32::MIN as i64, i32::MAX as i64], &mut r) as i32),
+        );
+        let i64s =
+            Int64Array::from_iter_values((0..rows).map(|_| pick(&[i64::MIN, i64::MAX], &mut r)));
         // Unsigned values with the top bit set: above i32::MAX / i64::MAX only in unsigned order.
         let u8s = UInt8Array::from_iter_values((0..rows).map(|i| [3u8, 200, 128, 255][i % 4]));
         let u16s = UInt16Array::from_iter_values((0..rows).map(|_| r() as u16));
-        let u32s = UInt32Array::from_iter_values((0..rows).map(|i| if i % 3 == 0 { (1 << 31) + i as u32 } else { i as u32 }));
-        let u64s = UInt64Array::from_iter_values((0..rows).map(|_| r() | if r() % 2 == 0 { 1 << 63 } else { 0 }));
+        let u32s = UInt32Array::from_iter_values((0..rows).map(|i| {
+            if i % 3 == 0 {
+                (1 << 31) + i as u32
+            } else {
+                i as u32
+            }
+        }));
+        let u64s = UInt64Array::from_iter_values(
+            (0..rows).map(|_| r() | if r() % 2 == 0 { 1 << 63 } else { 0 }),
+        );
         let f32s = Float32Array::from_iter_values((0..rows).map(|i| match i % 97 {
             0 => f32::NAN,
             1 => -f32::NAN,
@@ -1165,8 +1409,11 @@ mod tests {
             3 => f32::NEG_INFINITY,
             _ => (r() % 2000) as f32 / 10.0 - 100.0,
         }));
-        let f64s = Float64Array::from_iter_values((0..rows).map(|_| f64::from_bits(r() >> 1) * if r() % 2 == 0 { -1.0 } else { 1.0 }));
-        let zeros = Float64Array::from_iter_values((0..rows).map(|i| if i % 2 == 0 { 0.0 } else { -0.0 }));
+        let f64s = Float64Array::from_iter_values(
+            (0..rows).map(|_| f64::from_bits(r() >> 1) * if r() % 2 == 0 { -1.0 } else { 1.0 }),
+        );
+        let zeros =
+            Float64Array::from_iter_values((0..rows).map(|i| if i % 2 == 0 { 0.0 } else { -0.0 }));
         let nans = Float64Array::from_iter_values((0..rows).map(|_| f64::NAN));
         // Pages (of 8192 rows) of NaN alone, then of -NaN alone, between pages of numbers.
         let gaps = Float32Array::from_iter_values((0..rows).map(|i| match i / 8192 {
@@ -1174,9 +1421,15 @@ mod tests {
             3 => -f32::NAN,
             _ => i as f32 - 20_000.0,
         }));
-        let log_time = TimestampNanosecondArray::from_iter_values((0..rows as i64).map(|i| 1_717_000_000_000_000_000 + i * 10_000_000)).with_timezone("UTC");
+        let log_time = TimestampNanosecondArray::from_iter_values(
+            (0..rows as i64).map(|i| 1_717_000_000_000_000_000 + i * 10_000_000),
+        )
+        .with_timezone("UTC");
         let countdown = Int64Array::from_iter_values((0..rows as i64).map(|i| 1_000_000 - i * 3));
-        let point = Fields::from(vec![Field::new("x", DataType::Float64, false), Field::new("y", DataType::Float32, false)]);
+        let point = Fields::from(vec![
+            Field::new("x", DataType::Float64, false),
+            Field::new("y", DataType::Float32, false),
+        ]);
         let x = Float64Array::from_iter_values((0..rows).map(|_| (r() % 1000) as f64 * 1e-3));
         let y = Float32Array::from_iter_values((0..rows).map(|i| i as f32));
         let point = StructArray::new(point, vec![Arc::new(x), Arc::new(y)], None);
@@ -1198,50 +1451,128 @@ mod tests {
             ("nans", Arc::new(nans)),
             ("gaps", Arc::new(gaps)),
         ];
-        let schema = Arc::new(Schema::new(columns.iter().map(|(name, a)| Field::new(*name, a.data_type().clone(), false)).collect::<Vec<_>>()));
-        let batch = RecordBatch::try_new(schema.clone(), columns.into_iter().map(|(_, a)| a).collect()).unwrap();
+        let schema = Arc::new(Schema::new(
+            columns
+                .iter()
+                .map(|(name, a)| Field::new(*name, a.data_type().clone(), false))
+                .collect::<Vec<_>>(),
+        ));
+        let batch =
+            RecordBatch::try_new(schema.clone(), columns.into_iter().map(|(_, a)| a).collect())
+                .unwrap();
         // Pages of a whole number of arrow-rs's 1024-row batches, so that both cut them alike.
-        let properties = writer_properties(&schema).into_builder().set_data_page_row_count_limit(8192).build();
+        let properties =
+            writer_properties(&schema).into_builder().set_data_page_row_count_limit(8192).build();
 
         let dir = tempfile::tempdir().unwrap();
         let ours = dir.path().join("ours.parquet");
-        let mut file = TableFile::create(std::fs::File::create(&ours).unwrap(), schema.clone(), properties.clone(), WorkClock::default()).unwrap();
-        write_all(&mut [(&mut file, vec![batch.slice(0, 30_000), batch.slice(30_000, rows - 30_000)])]).unwrap();
+        let mut file = TableFile::create(
+            std::fs::File::create(&ours).unwrap(),
+            schema.clone(),
+            properties.clone(),
+            WorkClock::default(),
+        )
+        .unwrap();
+        write_all(&mut [(
+            &mut file,
+            vec![batch.slice(0, 30_000), batch.slice(30_000, rows - 30_000)],
+        )])
+        .unwrap();
         file.close().unwrap();
         let theirs = dir.path().join("theirs.parquet");
-        let mut writer = ArrowWriter::try_new(std::fs::File::create(&theirs).unwrap(), schema.clone(), Some(properties.clone())).unwrap();
+        let mut writer = ArrowWriter::try_new(
+            std::fs::File::create(&theirs).unwrap(),
+            schema.clone(),
+            Some(properties.clone()),
+        )
+        .unwrap();
         writer.write(&batch).unwrap();
         writer.close().unwrap();
 
-        let open = |path: &std::path::Path| SerializedFileReader::new_with_options(std::fs::File::open(path).unwrap(), ReadOptionsBuilder::new().with_page_index().build()).unwrap();
+        let open = |path: &std::path::Path| {
+            SerializedFileReader::new_with_options(
+                std::fs::File::open(path).unwrap(),
+                ReadOptionsBuilder::new().with_page_index().build(),
+            )
+            .unwrap()
+        };
         let (ours_reader, theirs_reader) = (open(&ours), open(&theirs));
         let (ours_meta, theirs_meta) = (ours_reader.metadata(), theirs_reader.metadata());
         assert_eq!(ours_meta.num_row_groups(), 1);
         let descr = ours_meta.file_metadata().schema_descr();
-        let (ours_index, theirs_index) = (ours_meta.page_index_for_row_group(0), theirs_meta.page_index_for_row_group(0));
+        let (ours_index, theirs_index) =
+            (ours_meta.page_index_for_row_group(0), theirs_meta.page_index_for_row_group(0));
         for i in 0..descr.num_columns() {
             let path = descr.column(i).path().string();
             let field = schema.field(descr.get_column_root_idx(i));
-            let before = (0..i).filter(|&j| descr.get_column_root_idx(j) == descr.get_column_root_idx(i)).count();
-            assert!(super::NumberLeaf::for_leaf(field, before, descr.column(i), &properties).is_some(), "{path} is taxel's");
-            let first_rows = |pages: &parquet::file::page_index::offset_index::OffsetIndexMetaData| pages.page_locations().iter().map(|p| p.first_row_index).collect::<Vec<_>>();
-            assert_eq!(first_rows(ours_index.offset_index(i).unwrap()), first_rows(theirs_index.offset_index(i).unwrap()), "{path}: pages cut alike");
-            let (stats, theirs_stats) = (ours_meta.row_group(0).column(i).statistics().unwrap(), theirs_meta.row_group(0).column(i).statistics().unwrap());
+            let before = (0..i)
+                .filter(|&j| descr.get_column_root_idx(j) == descr.get_column_root_idx(i))
+                .count();
+            assert!(
+                super::NumberLeaf::for_leaf(field, before, descr.column(i), &properties).is_some(),
+                "{path} is taxel's"
+            );
+            let first_rows =
+                |pages: &parquet::file::page_index::offset_index::OffsetIndexMetaData| {
+                    pages.page_locations().iter().map(|p| p.first_row_index).collect::<Vec<_>>()
+                };
+            assert_eq!(
+                first_rows(ours_index.offset_index(i).unwrap()),
+                first_rows(theirs_index.offset_index(i).unwrap()),
+                "{path}: pages cut alike"
+            );
+            let (stats, theirs_stats) = (
+                ours_meta.row_group(0).column(i).statistics().unwrap(),
+                theirs_meta.row_group(0).column(i).statistics().unwrap(),
+            );
             // Debug output tells -0 from +0, which float equality does not.
-            assert_eq!(format!("{stats:?}"), format!("{theirs_stats:?}"), "{path}: chunk statistics");
+            assert_eq!(
+                format!("{stats:?}"),
+                format!("{theirs_stats:?}"),
+                "{path}: chunk statistics"
+            );
             assert_eq!(stats.nan_count_opt(), theirs_stats.nan_count_opt(), "{path}: NaN count");
-            assert_eq!(stats.min_bytes_opt(), theirs_stats.min_bytes_opt(), "{path}: the minimum's bits");
-            assert_eq!(stats.max_bytes_opt(), theirs_stats.max_bytes_opt(), "{path}: the maximum's bits");
-            let index = ours_index.column_index(i).unwrap_or_else(|| panic!("{path}: a column index"));
-            assert_eq!(format!("{:?}", Some(index)), format!("{:?}", theirs_index.column_index(i)), "{path}: column index");
+            assert_eq!(
+                stats.min_bytes_opt(),
+                theirs_stats.min_bytes_opt(),
+                "{path}: the minimum's bits"
+            );
+            assert_eq!(
+                stats.max_bytes_opt(),
+                theirs_stats.max_bytes_opt(),
+                "{path}: the maximum's bits"
+            );
+            let index =
+                ours_index.column_index(i).unwrap_or_else(|| panic!("{path}: a column index"));
+            assert_eq!(
+                format!("{:?}", Some(index)),
+                format!("{:?}", theirs_index.column_index(i)),
+                "{path}: column index"
+            );
         }
-        let read = |path: &std::path::Path| -> Vec<RecordBatch> { ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(path).unwrap()).unwrap().build().unwrap().map(Result::unwrap).collect() };
+        let read = |path: &std::path::Path| -> Vec<RecordBatch> {
+            ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(path).unwrap())
+                .unwrap()
+                .build()
+                .unwrap()
+                .map(Result::unwrap)
+                .collect()
+        };
         let (ours_rows, theirs_rows) = (read(&ours), read(&theirs));
         let ours_rows = arrow::compute::concat_batches(&ours_rows[0].schema(), &ours_rows).unwrap();
-        let theirs_rows = arrow::compute::concat_batches(&theirs_rows[0].schema(), &theirs_rows).unwrap();
+        let theirs_rows =
+            arrow::compute::concat_batches(&theirs_rows[0].schema(), &theirs_rows).unwrap();
         for i in 0..schema.fields().len() {
-            assert!(ours_rows.column(i).to_data() == batch.column(i).to_data(), "{} differs", schema.field(i).name());
-            assert!(theirs_rows.column(i).to_data() == batch.column(i).to_data(), "{} differs as arrow-rs wrote it", schema.field(i).name());
+            assert!(
+                ours_rows.column(i).to_data() == batch.column(i).to_data(),
+                "{} differs",
+                schema.field(i).name()
+            );
+            assert!(
+                theirs_rows.column(i).to_data() == batch.column(i).to_data(),
+                "{} differs as arrow-rs wrote it",
+                schema.field(i).name()
+            );
         }
     }
 }

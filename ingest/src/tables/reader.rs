@@ -51,9 +51,14 @@ impl TopicTables {
 
     /// The table of `topic`; an unknown topic is an error naming the nearest ones.
     pub fn table(&self, topic: &str) -> Result<TopicTable, Error> {
-        let path = self.files.get(topic).ok_or_else(|| Error::NoTable { dir: self.dir.clone(), topic: topic.to_owned(), nearest: nearest(topic, self.topics()) })?;
+        let path = self.files.get(topic).ok_or_else(|| Error::NoTable {
+            dir: self.dir.clone(),
+            topic: topic.to_owned(),
+            nearest: nearest(topic, self.topics()),
+        })?;
         let f = File::open(path).map_err(|e| Error::io(path, e))?;
-        let builder = ParquetRecordBatchReaderBuilder::try_new(f).map_err(|source| Error::Parquet { path: path.clone(), source })?;
+        let builder = ParquetRecordBatchReaderBuilder::try_new(f)
+            .map_err(|source| Error::Parquet { path: path.clone(), source })?;
         Ok(TopicTable { path: path.clone(), builder })
     }
 }
@@ -90,7 +95,12 @@ impl TopicTable {
         }
         let mask = ProjectionMask::roots(self.builder.parquet_schema(), indices);
         let path = self.path;
-        let reader = self.builder.with_projection(mask).with_batch_size(batch_rows).build().map_err(|source| Error::Parquet { path: path.clone(), source })?;
+        let reader = self
+            .builder
+            .with_projection(mask)
+            .with_batch_size(batch_rows)
+            .build()
+            .map_err(|source| Error::Parquet { path: path.clone(), source })?;
         Ok(TableBatches { reader, path })
     }
 }
@@ -104,13 +114,18 @@ impl Iterator for TableBatches {
     type Item = Result<RecordBatch, Error>;
 
     fn next(&mut self) -> Option<Self::Item> {
-        Some(self.reader.next()?.map_err(|source| Error::ReadTable { path: self.path.clone(), source }))
+        Some(
+            self.reader
+                .next()?
+                .map_err(|source| Error::ReadTable { path: self.path.clone(), source }),
+        )
     }
 }
 
 /// The names among `candidates` closest to `name` (edit distance), for errors.
 pub fn nearest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Vec<String> {
-    let mut scored: Vec<(usize, &str)> = candidates.into_iter().map(|c| (edit_distance(name, c), c)).collect();
+    let mut scored: Vec<(usize, &str)> =
+        candidates.into_iter().map(|c| (edit_distance(name, c), c)).collect();
     scored.sort();
     scored.into_iter().take(3).map(|(_, c)| c.to_owned()).collect()
 }
@@ -134,7 +149,10 @@ mod tests {
 
     #[test]
     fn nearest_names_come_first() {
-        assert_eq!(nearest("wrench", ["pose", "wrenhc", "header", "wrench_stamped"]), vec!["wrenhc", "header", "pose"]);
+        assert_eq!(
+            nearest("wrench", ["pose", "wrenhc", "header", "wrench_stamped"]),
+            vec!["wrenhc", "header", "pose"]
+        );
         assert_eq!(edit_distance("kitten", "sitting"), 3);
     }
 }

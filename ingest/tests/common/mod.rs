@@ -5,7 +5,10 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 
 use arrow::array::{Array, AsArray, RecordBatch};
-use arrow::datatypes::{DataType, Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type, UInt16Type, UInt32Type, UInt64Type, UInt8Type};
+use arrow::datatypes::{
+    DataType, Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type, UInt16Type,
+    UInt32Type, UInt64Type, UInt8Type,
+};
 use base64::Engine;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde_json::Value;
@@ -30,7 +33,10 @@ pub fn shared(sub: &str) -> Option<PathBuf> {
 }
 
 pub fn load_json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
+    serde_json::from_str(
+        &std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+    )
+    .unwrap()
 }
 
 pub fn read_table(path: &Path) -> RecordBatch {
@@ -67,7 +73,10 @@ pub fn compare(array: &dyn Array, row: usize, expected: &Value, path: &str) -> R
     macro_rules! int {
         ($t:ty) => {{
             let got = array.as_primitive::<$t>().value(row);
-            let want = expected.as_i64().map(|v| v as i128).or_else(|| expected.as_u64().map(|v| v as i128));
+            let want = expected
+                .as_i64()
+                .map(|v| v as i128)
+                .or_else(|| expected.as_u64().map(|v| v as i128));
             if want != Some(got as i128) {
                 return fail(got.to_string());
             }
@@ -97,7 +106,9 @@ pub fn compare(array: &dyn Array, row: usize, expected: &Value, path: &str) -> R
         }
         DataType::Float64 => {
             let got = array.as_primitive::<Float64Type>().value(row);
-            if !float_of(expected).is_some_and(|w| w.to_bits() == got.to_bits() || (w.is_nan() && got.is_nan())) {
+            if !float_of(expected)
+                .is_some_and(|w| w.to_bits() == got.to_bits() || (w.is_nan() && got.is_nan()))
+            {
                 return fail(got.to_string());
             }
         }
@@ -119,7 +130,9 @@ pub fn compare(array: &dyn Array, row: usize, expected: &Value, path: &str) -> R
         }
         DataType::Timestamp(_, _) | DataType::Duration(_) => {
             let got = match array.data_type() {
-                DataType::Timestamp(_, _) => array.as_primitive::<arrow::datatypes::TimestampNanosecondType>().value(row),
+                DataType::Timestamp(_, _) => {
+                    array.as_primitive::<arrow::datatypes::TimestampNanosecondType>().value(row)
+                }
                 _ => array.as_primitive::<arrow::datatypes::DurationNanosecondType>().value(row),
             };
             if truth_ns(expected) != Some(got) {
@@ -128,13 +141,20 @@ pub fn compare(array: &dyn Array, row: usize, expected: &Value, path: &str) -> R
         }
         DataType::Struct(fields) => {
             let s = array.as_struct();
-            let obj = expected.as_object().ok_or_else(|| format!("{path}: truth is not an object: {expected}"))?;
+            let obj = expected
+                .as_object()
+                .ok_or_else(|| format!("{path}: truth is not an object: {expected}"))?;
             if obj.len() != fields.len() {
                 let names: Vec<&str> = fields.iter().map(|f| f.name().as_str()).collect();
-                return Err(format!("{path}: fields {names:?}, truth has {:?}", obj.keys().collect::<Vec<_>>()));
+                return Err(format!(
+                    "{path}: fields {names:?}, truth has {:?}",
+                    obj.keys().collect::<Vec<_>>()
+                ));
             }
             for (i, f) in fields.iter().enumerate() {
-                let v = obj.get(f.name()).ok_or_else(|| format!("{path}.{}: not in the truth", f.name()))?;
+                let v = obj
+                    .get(f.name())
+                    .ok_or_else(|| format!("{path}.{}: not in the truth", f.name()))?;
                 compare(s.column(i).as_ref(), row, v, &format!("{path}.{}", f.name()))?;
             }
         }
@@ -143,7 +163,9 @@ pub fn compare(array: &dyn Array, row: usize, expected: &Value, path: &str) -> R
                 DataType::List(_) => array.as_list::<i32>().value(row),
                 _ => array.as_fixed_size_list().value(row),
             };
-            let want = expected.as_array().ok_or_else(|| format!("{path}: truth is not an array: {expected}"))?;
+            let want = expected
+                .as_array()
+                .ok_or_else(|| format!("{path}: truth is not an array: {expected}"))?;
             if want.len() != items.len() {
                 return fail(format!("{} items", items.len()));
             }
@@ -157,7 +179,11 @@ pub fn compare(array: &dyn Array, row: usize, expected: &Value, path: &str) -> R
 }
 
 /// Every truth message of `truth_topic` (in order) against the rows of `table`.
-pub fn compare_topic(table: &RecordBatch, truth_topic: &Value, only: Option<&[i64]>) -> Result<usize, String> {
+pub fn compare_topic(
+    table: &RecordBatch,
+    truth_topic: &Value,
+    only: Option<&[i64]>,
+) -> Result<usize, String> {
     let messages: Vec<&Value> = truth_topic["messages"]
         .as_array()
         .unwrap()
@@ -166,12 +192,23 @@ pub fn compare_topic(table: &RecordBatch, truth_topic: &Value, only: Option<&[i6
         .collect();
     let topic = truth_topic["topic"].as_str().unwrap();
     if table.num_rows() != messages.len() {
-        return Err(format!("{topic}: {} rows, truth has {} messages", table.num_rows(), messages.len()));
+        return Err(format!(
+            "{topic}: {} rows, truth has {} messages",
+            table.num_rows(),
+            messages.len()
+        ));
     }
     let schema = table.schema();
-    let log = table.column_by_name("log_time").unwrap().as_primitive::<arrow::datatypes::TimestampNanosecondType>();
-    let publish = table.column_by_name("publish_time").map(|c| c.as_primitive::<arrow::datatypes::TimestampNanosecondType>().clone());
-    let field_columns: Vec<usize> = (0..schema.fields().len()).filter(|&i| !matches!(schema.field(i).name().as_str(), "log_time" | "publish_time")).collect();
+    let log = table
+        .column_by_name("log_time")
+        .unwrap()
+        .as_primitive::<arrow::datatypes::TimestampNanosecondType>();
+    let publish = table
+        .column_by_name("publish_time")
+        .map(|c| c.as_primitive::<arrow::datatypes::TimestampNanosecondType>().clone());
+    let field_columns: Vec<usize> = (0..schema.fields().len())
+        .filter(|&i| !matches!(schema.field(i).name().as_str(), "log_time" | "publish_time"))
+        .collect();
     for (row, m) in messages.iter().enumerate() {
         let at = |what: String| format!("{topic} message {row}: {what}");
         if Some(log.value(row)) != m["log_time"].as_i64() {
@@ -184,12 +221,19 @@ pub fn compare_topic(table: &RecordBatch, truth_topic: &Value, only: Option<&[i6
         }
         let msg = m["message"].as_object().unwrap();
         if msg.len() != field_columns.len() {
-            return Err(at(format!("{} field columns, the truth message has {} fields", field_columns.len(), msg.len())));
+            return Err(at(format!(
+                "{} field columns, the truth message has {} fields",
+                field_columns.len(),
+                msg.len()
+            )));
         }
         for &c in &field_columns {
             let name = schema.field(c).name();
-            let v = msg.get(name).ok_or_else(|| at(format!("column {name} is not a field of the truth message")))?;
-            compare(table.column(c).as_ref(), row, v, &format!("{topic}[{row}].{name}")).map_err(at)?;
+            let v = msg
+                .get(name)
+                .ok_or_else(|| at(format!("column {name} is not a field of the truth message")))?;
+            compare(table.column(c).as_ref(), row, v, &format!("{topic}[{row}].{name}"))
+                .map_err(at)?;
         }
     }
     Ok(messages.len())
@@ -198,6 +242,11 @@ pub fn compare_topic(table: &RecordBatch, truth_topic: &Value, only: Option<&[i6
 /// The table of `topic` in an ingest output.
 pub fn table_of(out: &Path, topic: &str) -> RecordBatch {
     let rec = load_json(&out.join("recording.json"));
-    let t = rec["tables"].as_array().unwrap().iter().find(|t| t["topic"] == topic).unwrap_or_else(|| panic!("no table for {topic}"));
+    let t = rec["tables"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["topic"] == topic)
+        .unwrap_or_else(|| panic!("no table for {topic}"));
     read_table(&out.join(t["file"].as_str().unwrap()))
 }

@@ -17,7 +17,9 @@ use std::path::Path;
 pub fn emit() {
     println!("cargo:rerun-if-env-changed=DEP_TCH_LIBTORCH_LIB");
     let Ok(lib_dir) = std::env::var("DEP_TCH_LIBTORCH_LIB") else {
-        println!("cargo:warning=DEP_TCH_LIBTORCH_LIB is not set: does this crate depend on torch-sys?");
+        println!(
+            "cargo:warning=DEP_TCH_LIBTORCH_LIB is not set: does this crate depend on torch-sys?"
+        );
         return;
     };
     println!("cargo:rustc-link-arg=-Wl,-rpath,{lib_dir}");
@@ -39,6 +41,8 @@ pub fn emit_mujoco() {
     println!("cargo:rerun-if-env-changed=MUJOCO_DYNAMIC_LINK_DIR");
     match std::env::var("MUJOCO_DYNAMIC_LINK_DIR") {
         Ok(dir) => println!("cargo:rustc-link-arg=-Wl,-rpath,{dir}"),
-        Err(_) => println!("cargo:warning=MUJOCO_DYNAMIC_LINK_DIR is not set: run scripts/setup.sh"),
+        Err(_) => {
+            println!("cargo:warning=MUJOCO_DYNAMIC_LINK_DIR is not set: run scripts/setup.sh")
+        }
     }
 }
