@@ -1,4 +1,3 @@
 fn main() {
-    taxel_libtorch_rpath::emit();
     taxel_libtorch_rpath::emit_mujoco();
 }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 use taxel_ingest::ingest::IngestOptions;
-use taxel_ingest::simlog::SimOptions;
+use taxel_simlog::SimOptions;
 
 use crate::output::Printer;
 use crate::progress;
@@ -165,7 +165,7 @@ pub struct IngestSimArgs {
 pub fn ingest_sim(args: IngestSimArgs, out: &Printer) -> Result<()> {
     let opts = SimOptions { map: args.map, task: args.task, fps: args.fps };
     let reward = args.reward.as_deref().map(taxel_features::reward::read_spec).transpose()?;
-    let result = taxel_align::simlog::import(&args.source, &args.out, &opts, reward.as_ref())
+    let result = taxel_simlog::import_rewarded(&args.source, &args.out, &opts, reward.as_ref())
         .with_context(|| format!("importing {}", args.source.display()))?;
     out.print(&result, |r| {
         let i = &r.imported;

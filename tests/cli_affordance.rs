@@ -3,10 +3,11 @@
 //! `synth`'s determinism; the folds `cv` writes under both protocols; a cross-validation that
 //! learns a planted visual signal; and a small DQN-guided search.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 use taxel_affordance::exploration::{self, ActionType, Exploration, ObjectEpisode, TACTILE};
+use taxel_test_support::{python, root};
 
 fn taxel(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_taxel")).args(args).output().expect("taxel runs")
@@ -15,10 +16,6 @@ fn taxel(args: &[&str]) -> Output {
 fn json_of(out: &Output) -> serde_json::Value {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).unwrap()
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
 fn s(p: &Path) -> &str {
@@ -67,12 +64,7 @@ fn auroc_by_hand_with_ties_and_refusals() {
 
 #[test]
 fn auroc_agrees_with_scikit_learn() {
-    let python = root().join(".venv/bin/python");
-    assert!(
-        python.exists(),
-        "{} is missing: run `make setup` (the README's test command does)",
-        python.display()
-    );
+    let python = python();
     let dir = tempfile::tempdir().unwrap();
     // 20 000 scores on a grid of 50 values (many ties), positives shifted up.
     let mut state = 0x2545_f491_4f6c_dd1du64;
@@ -175,7 +167,8 @@ fn import_reads_the_bundled_trials_and_names_the_broken_field() {
 
     // Broken copies: the error names the trial folder and the field.
     let trial = "object0-config0-01";
-    let broken: [(&str, &dyn Fn(&mut serde_json::Value), &str); 4] = [
+    type Breakage<'a> = (&'a str, &'a dyn Fn(&mut serde_json::Value), &'a str);
+    let broken: [Breakage; 4] = [
         ("action", &|r| r["action"] = "poke".into(), "poke"),
         ("ft", &|r| r.as_object_mut().unwrap().remove("ft").map(|_| ()).unwrap(), "missing"),
         ("tactile", &|r| r["tactile"] = serde_json::json!([1.0, 2.0]), "2 values, expected 192"),

@@ -5,9 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use taxel_test_support::{python, root};
 
 fn fixture() -> PathBuf {
     root().join("tests/fixtures/lerobot/tactile_push")
@@ -124,12 +122,7 @@ fn failures_exit_non_zero_and_name_the_problem() {
 /// pyarrow, pandas, polars, DuckDB and Hugging Face `datasets` open a dataset taxel wrote, as it is.
 #[test]
 fn python_tools_read_taxels_datasets() {
-    let python = root().join(".venv/bin/python");
-    assert!(
-        python.exists(),
-        "{} is missing: run `make setup` (the README's test command does)",
-        python.display()
-    );
+    let python = python();
     let dir = tempfile::tempdir().unwrap();
     let merged = dir.path().join("merged");
     let f = fixture();

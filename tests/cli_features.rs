@@ -1,12 +1,9 @@
 //! End-to-end: `taxel features apply` and `taxel features ae train|encode|report` on the
 //! LeRobot-written fixture.
 
-use std::path::PathBuf;
 use std::process::Command;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use taxel_test_support::root;
 
 fn taxel_json(args: &[&str]) -> serde_json::Value {
     let out = Command::new(env!("CARGO_BIN_EXE_taxel")).arg("--json").args(args).output().unwrap();

@@ -4,9 +4,7 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
-fn fixtures() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures")
-}
+use taxel_test_support::{fixtures, python, root};
 
 fn taxel(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_taxel")).args(args).output().expect("taxel runs")
@@ -222,8 +220,7 @@ fn ingest_sim_reads_the_minari_fixture_and_refuses_a_non_hdf5_file() {
 #[test]
 fn build_aligns_the_push_recording_and_names_what_a_bad_spec_misses() {
     let dir = tempfile::tempdir().unwrap();
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let spec = root.join("examples/push_build.toml");
+    let spec = root().join("examples/push_build.toml");
     let out = dir.path().join("push");
     let rec = fixtures().join("mcap/ros2_lz4.mcap");
     let j = json_of(&taxel(&[
@@ -274,7 +271,7 @@ fn build_aligns_the_push_recording_and_names_what_a_bad_spec_misses() {
 fn ingest_sim_reward_and_relabel_give_seed004s_closed_form() {
     let dir = tempfile::tempdir().unwrap();
     let src = fixtures().join("sim/hand_episodes.npz");
-    let reward = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/hand_ball_reward.toml");
+    let reward = root().join("examples/hand_ball_reward.toml");
     let (with, plain, again) =
         (dir.path().join("with"), dir.path().join("plain"), dir.path().join("again"));
     let s = |p: &PathBuf| p.to_str().unwrap().to_owned();
@@ -343,18 +340,12 @@ fn ingest_sim_reward_and_relabel_give_seed004s_closed_form() {
 /// leaves are byte-stream split (what `writer_properties` chooses), strings plain.
 #[test]
 fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
-    let python = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
-    assert!(
-        python.exists(),
-        "{} is missing: run `make setup` (the README's test command does)",
-        python.display()
-    );
+    let python = python();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let f = fixtures().join("mcap/ros1_zstd.mcap");
     json_of(&taxel(&["--json", "ingest", f.to_str().unwrap(), "--out", out.to_str().unwrap()]));
-    let script =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_topic_tables.py");
+    let script = root().join("tests/python/read_topic_tables.py");
     let t = truth("ros1_zstd.mcap");
     let messages = |topic: &str| {
         t["topics"].as_array().unwrap().iter().find(|x| x["topic"] == topic).unwrap()["messages"]

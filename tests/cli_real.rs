@@ -9,29 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use serde_json::Value;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// `../shared/fixtures/real`: skipped (and said so) where a clone has no `../shared`; CI sets
-/// TAXEL_REQUIRE_SHARED, so there it must be present.
-fn real() -> Option<PathBuf> {
-    let dir = root().join("../shared/fixtures/real");
-    if dir.exists() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var_os("TAXEL_REQUIRE_SHARED").is_none(),
-        "{} is missing and TAXEL_REQUIRE_SHARED is set",
-        dir.display()
-    );
-    eprintln!(
-        "skipped: {} is not here (other projects' recordings are read from ../shared in place)",
-        dir.display()
-    );
-    None
-}
+use taxel_test_support::{python, root, shared};
 
 fn taxel(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_taxel")).args(args).output().expect("taxel runs")
@@ -44,16 +22,6 @@ fn s(p: &Path) -> &str {
 fn ok_json(out: Output) -> Value {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).unwrap()
-}
-
-fn python() -> PathBuf {
-    let p = root().join(".venv/bin/python");
-    assert!(
-        p.exists(),
-        "{} is missing: run `make setup` (the README's test command does)",
-        p.display()
-    );
-    p
 }
 
 fn ingest(recording: &Path, out: &Path, extra: &[&str]) -> Value {
@@ -94,7 +62,7 @@ fn table<'a>(rec: &'a Value, topic: &str) -> &'a Value {
 /// readers' decoding, in the same (log-time) order.
 #[test]
 fn every_real_recording_matches_the_independent_readers() {
-    let Some(real) = real() else { return };
+    let Some(real) = shared("real") else { return };
     let dir = tempfile::tempdir().unwrap();
     let recordings = [
         "rosbag.js/fixtures/example-lz4.bag",
@@ -124,7 +92,7 @@ fn every_real_recording_matches_the_independent_readers() {
 /// rosbags reads them in).
 #[test]
 fn chunks_out_of_time_order_give_a_table_in_time_order() {
-    let Some(real) = real() else { return };
+    let Some(real) = shared("real") else { return };
     let dir = tempfile::tempdir().unwrap();
     let bag = real.join("rosbag.js/fixtures/example-unsorted-chunks.bag");
     let out = dir.path().join("t");
@@ -141,7 +109,7 @@ fn chunks_out_of_time_order_give_a_table_in_time_order() {
 /// `Constants[3]` decodes (MCAP storage) and matches mcap-ros2-support.
 #[test]
 fn empty_nested_messages_in_cdr() {
-    let Some(real) = real() else { return };
+    let Some(real) = shared("real") else { return };
     let dir = tempfile::tempdir().unwrap();
     let bag = real.join("rosbag2/rosbag2_tests/resources/mcap/cdr_test");
     let rec = ingest(&bag, &dir.path().join("t"), &[]);
@@ -167,7 +135,7 @@ fn empty_nested_messages_in_cdr() {
 /// --msg-path take precedence and decode them as rosbags does.
 #[test]
 fn definitions_that_do_not_fit_keep_raw_bytes_and_msg_path_wins() {
-    let Some(real) = real() else { return };
+    let Some(real) = shared("real") else { return };
     let dir = tempfile::tempdir().unwrap();
     let bag = real.join("rosbag2/rosbag2_py/test/resources/sqlite3/talker");
     let before = listing(&bag);
@@ -221,7 +189,7 @@ fn listing(dir: &Path) -> Vec<String> {
 /// from file to file (against metadata.yaml's counts), the zstd chunks, no rate for one message.
 #[test]
 fn inspect_split_and_chunked_rosbag2_mcap_bags() {
-    let Some(real) = real() else { return };
+    let Some(real) = shared("real") else { return };
     let wbag = real.join("rosbag2/rosbag2_py/test/resources/mcap/wbag");
     let i = ok_json(taxel(&["--json", "inspect", s(&wbag)]));
     let meta: serde_yaml::Value =
@@ -247,7 +215,7 @@ fn inspect_split_and_chunked_rosbag2_mcap_bags() {
 /// types from taxel's set without --msg-path, and --msg-path (a ROS install's layout) wins.
 #[test]
 fn bags_without_definitions() {
-    let Some(real) = real() else { return };
+    let Some(real) = shared("real") else { return };
     let dir = tempfile::tempdir().unwrap();
     let chatter = real.join("mcap/testdata/db3/chatter.db3");
     let i = ok_json(taxel(&["--json", "inspect", s(&chatter)]));
@@ -271,7 +239,7 @@ fn bags_without_definitions() {
 /// An empty bag (no connections, no chunks, the index at the end) is a recording of nothing.
 #[test]
 fn an_empty_bag_is_a_recording_with_no_messages() {
-    let Some(real) = real() else { return };
+    let Some(real) = shared("real") else { return };
     let dir = tempfile::tempdir().unwrap();
     let bag = real.join("rosbag.js/fixtures/no-messages.bag");
     assert_eq!(ok_json(taxel(&["--json", "inspect", s(&bag)]))["message_count"], 0);
@@ -286,7 +254,7 @@ fn an_empty_bag_is_a_recording_with_no_messages() {
 /// response as rosbag2 records them); without it they are kept raw and the other topics decode.
 #[test]
 fn service_events_in_sqlite3() {
-    let Some(real) = real() else { return };
+    let Some(real) = shared("real") else { return };
     let dir = tempfile::tempdir().unwrap();
     let db = real.join("rosbag2/rosbag2_cpp/test/rosbag2_cpp/bags/topics_and_services.db3");
     let rec = ingest(&db, &dir.path().join("t"), &[]);
@@ -328,7 +296,7 @@ fn sqlite(db: &Path, sql: &str) {
 /// as CDR.
 #[test]
 fn the_declared_serialization_format_is_honoured() {
-    let Some(real) = real() else { return };
+    let Some(real) = shared("real") else { return };
     let dir = tempfile::tempdir().unwrap();
     let copy = writable_copy(&real.join("mcap/testdata/db3/chatter.db3"), dir.path());
     sqlite(&copy, "UPDATE topics SET serialization_format = 'wrong_format'");
@@ -378,7 +346,7 @@ fn bytes_after_the_end_of_an_mcap_file() {
 /// message of those, as the MCAP project's reader sees them) and says what was lost.
 #[test]
 fn recover_a_split_bag_with_a_missing_file() {
-    let Some(real) = real() else { return };
+    let Some(real) = shared("real") else { return };
     let dir = tempfile::tempdir().unwrap();
     let bag = dir.path().join("wbag");
     std::fs::create_dir(&bag).unwrap();
@@ -411,7 +379,7 @@ fn recover_a_split_bag_with_a_missing_file() {
 /// Split files without metadata.yaml (the input of `ros2 bag reindex`) passed as their folder.
 #[test]
 fn split_files_without_metadata_yaml() {
-    let Some(real) = real() else { return };
+    let Some(real) = shared("real") else { return };
     let dir = tempfile::tempdir().unwrap();
     let bag = real.join("rosbag2/rosbag2_py/test/resources/mcap/reindex_test_bags/multiple_files");
     let rec = ingest(&bag, &dir.path().join("t"), &[]);
@@ -425,7 +393,7 @@ fn split_files_without_metadata_yaml() {
 /// without closing).
 #[test]
 fn a_write_ahead_log_is_read_without_touching_the_bag() {
-    let Some(real) = real() else { return };
+    let Some(real) = shared("real") else { return };
     let dir = tempfile::tempdir().unwrap();
     let db = writable_copy(&real.join("mcap/testdata/db3/chatter.db3"), dir.path());
     let o = Command::new(python())

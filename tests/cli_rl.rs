@@ -3,6 +3,8 @@
 
 use std::process::{Command, Output};
 
+use taxel_test_support::{python, root};
+
 fn taxel(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_taxel"))
         .args(args)
@@ -237,11 +239,7 @@ for row in rows:
     n += 1
 print(n, worst)
 "#;
-    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let out = Command::new(root.join(".venv/bin/python"))
-        .args(["-c", check, run_s])
-        .output()
-        .expect("the test venv");
+    let out = Command::new(python()).args(["-c", check, run_s]).output().expect("the test venv");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout).to_string();
     let (n, worst) = text.trim().split_once(' ').unwrap();
@@ -284,10 +282,9 @@ print(n, worst)
 #[test]
 fn a_learner_reads_parts_of_columns() {
     let dir = tempfile::tempdir().unwrap();
-    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let log = root.join("tests/fixtures/sim/hand_episodes.npz");
+    let log = root().join("tests/fixtures/sim/hand_episodes.npz");
     let (data, run) = (dir.path().join("hand"), dir.path().join("run"));
-    let reward = root.join("examples/hand_ball_reward.toml");
+    let reward = root().join("examples/hand_ball_reward.toml");
     json_of(&taxel(&[
         "--json",
         "ingest-sim",
@@ -323,7 +320,7 @@ fn a_learner_reads_parts_of_columns() {
         .map(|v| v.as_f64().unwrap())
         .collect();
     assert_eq!(mean.len(), 7 + 7 + 3);
-    let numpy = std::process::Command::new(root.join(".venv/bin/python"))
+    let numpy = std::process::Command::new(python())
         .args(["-c", "import numpy as np, sys, json; d = np.load(sys.argv[1]); cat = lambda k: np.concatenate([d[f'ep{e}_{k}'] for e in range(3)]); print(json.dumps(np.concatenate([cat('qpos')[:, 7:].mean(0), cat('qvel')[:, 6:13].mean(0), cat('touch').mean(0)]).tolist()))", log.to_str().unwrap()])
         .output()
         .expect("the test venv (scripts/setup.sh)");

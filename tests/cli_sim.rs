@@ -3,8 +3,10 @@
 //! what `taxel ingest` decoded; the bundled build spec turning them into seed 000's replay buffer;
 //! the same seed giving the same file; `collect` and `eval` on the registered environment.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
+
+use taxel_test_support::{python, root};
 
 fn taxel(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_taxel")).args(args).output().expect("taxel runs")
@@ -17,10 +19,6 @@ fn ok(out: Output) -> Output {
 
 fn json_of(out: Output) -> serde_json::Value {
     serde_json::from_slice(&ok(out).stdout).unwrap()
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
 fn s(p: &Path) -> &str {
@@ -56,8 +54,7 @@ fn recordings_go_through_ingest_and_build_like_a_labs() {
 
     let topics = dir.path().join("topics");
     ok(taxel(&["ingest", s(&mcap), "--out", s(&topics)]));
-    let python = root().join(".venv/bin/python");
-    let compared = Command::new(&python)
+    let compared = Command::new(python())
         .arg(root().join("tests/python/compare_sim_recording.py"))
         .arg(&mcap)
         .arg(&topics)

@@ -5,6 +5,8 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use taxel_test_support::root;
+
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     for entry in std::fs::read_dir(dir).unwrap() {
         let path = entry.unwrap().path();
@@ -19,7 +21,7 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
 
 #[test]
 fn every_row_as_the_paper_names_tests_that_exist() {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let root = root();
     let mut files = Vec::new();
     rust_files(&root, &mut files);
     let mut sources: HashMap<String, String> = HashMap::new();
@@ -73,7 +75,7 @@ fn bundled_examples_use_the_papers_defaults() {
     use taxel_features::modality::{Modality, Slots};
     use taxel_features::pipeline::{PipelineSpec, Step};
     use taxel_features::reward::{read_spec, HeightReference, RewardSpec};
-    let examples = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let examples = root().join("examples");
     let retrieval =
         taxel_align::spec::BuildSpec::read(&examples.join("retrieval_build.toml")).unwrap();
     assert_eq!(retrieval.done.time_limit, Some(60.0));

@@ -107,18 +107,16 @@ pub fn cross_validate(
     };
     let kf = kfold(ds, &split)?;
     std::fs::create_dir_all(run).map_err(|e| Error::from(taxel_datasets::Error::io(run, e)))?;
-    taxel_datasets::output::write_file(
+    taxel_storage::write_file(
         &run.join("folds.json"),
         serde_json::to_string_pretty(&kf).expect("folds serialise").as_bytes(),
     )?;
     // Per (model, affordance, n): per fold the point AUROC and the map AUROC, and pooled scores.
     type Key = (Model, ActionType, usize);
-    let mut per_fold: std::collections::BTreeMap<
-        (usize, usize, usize),
-        (Vec<Option<f64>>, Vec<f64>),
-    > = Default::default();
-    let mut pooled: std::collections::BTreeMap<(usize, usize, usize), (Vec<f64>, Vec<bool>)> =
-        Default::default();
+    type CellKey = (usize, usize, usize);
+    type FoldAurocs = (Vec<Option<f64>>, Vec<f64>);
+    let mut per_fold: std::collections::BTreeMap<CellKey, FoldAurocs> = Default::default();
+    let mut pooled: std::collections::BTreeMap<CellKey, (Vec<f64>, Vec<bool>)> = Default::default();
     let key =
         |(m, a, n): Key| (opts.models.iter().position(|x| *x == m).unwrap_or(0), a.index(), n);
     for fold in 0..opts.folds {
@@ -221,7 +219,7 @@ pub fn cross_validate(
         plots::roc_png(&curves, &run.join("roc").join(format!("{}-n{n_max}.png", a.name())))?;
     }
     let markdown = table(&cells, opts);
-    taxel_datasets::output::write_file(&run.join("report.md"), markdown.as_bytes())?;
+    taxel_storage::write_file(&run.join("report.md"), markdown.as_bytes())?;
     let report = CvReport {
         run: run.to_owned(),
         protocol: opts.protocol,
@@ -231,7 +229,7 @@ pub fn cross_validate(
         cells,
         markdown,
     };
-    taxel_datasets::output::write_file(
+    taxel_storage::write_file(
         &run.join("report.json"),
         serde_json::to_string_pretty(&report).expect("the report serialises").as_bytes(),
     )?;

@@ -22,34 +22,13 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use serde_json::Value;
-use taxel_datasets::{ImageError, Written};
+use taxel_datasets::Written;
 
+use crate::error::{Error, TrialProblem};
 use crate::exploration::{
     self, ActionType, Exploration, ObjectEpisode, Regions, PADS, SIDE, TACTILE,
 };
 use crate::image::decode_square_png;
-use crate::Error;
-
-/// What is wrong with one field of a trial.
-#[derive(Debug, thiserror::Error)]
-pub enum TrialProblem {
-    #[error("missing")]
-    Missing,
-    #[error("expected {expected}, found {found}")]
-    Type { expected: &'static str, found: String },
-    #[error("{found} values, expected {expected}")]
-    Length { found: usize, expected: usize },
-    #[error("{0:?} is not an action (grasp, push_translate, push_cw, push_ccw)")]
-    Action(String),
-    #[error("not JSON: {0}")]
-    Json(String),
-    #[error("{0}")]
-    Csv(String),
-    #[error(transparent)]
-    Image(ImageError),
-    #[error("cannot be read: {0}")]
-    Io(std::io::Error),
-}
 
 #[derive(Debug, Serialize)]
 pub struct Imported {
@@ -275,10 +254,9 @@ pub fn import(dir: &Path, out: &Path) -> Result<Imported, Error> {
     if trials.is_empty() {
         return Err(Error::NoTrials { dir: dir.to_owned() });
     }
-    let mut episodes: BTreeMap<
-        (i64, i64),
-        (String, Vec<(f64, usize, Exploration)>, Option<Regions>),
-    > = BTreeMap::new();
+    // Per (object, configuration): the shape, the explorations in order, the regions.
+    type Trials = (String, Vec<(f64, usize, Exploration)>, Option<Regions>);
+    let mut episodes: BTreeMap<(i64, i64), Trials> = BTreeMap::new();
     for (k, t) in trials.iter().enumerate() {
         let (object, config, shape, order, x, regions) = trial(t)?;
         let entry = episodes.entry((object, config)).or_insert_with(|| (shape, Vec::new(), None));

@@ -2,57 +2,41 @@
 //! generator (a test bed of the paper's setting), the attention-guided networks tAGN, AGN and
 //! DAP, AUROC as the Mann–Whitney statistic, five-fold cross-validation under the "seen" and
 //! "unseen" protocols, and the DQN-guided search for a manipulation point.
+//!
+//! ```no_run
+//! use std::path::Path;
+//! use taxel_affordance::cv::{cross_validate, CvOptions, Protocol};
+//! use taxel_affordance::nets::Model;
+//! use taxel_affordance::synth::{synth, SynthOptions};
+//! use taxel_affordance::train::TrainOptions;
+//!
+//! let data = Path::new("out/affordance/explorations");
+//! synth(data, &SynthOptions::default())?;
+//! let ds = taxel_datasets::Dataset::open(data)?;
+//! let (models, explorations) = (vec![Model::Tagn, Model::Dap], vec![1, 5]);
+//! let train = TrainOptions::default();
+//! let cv = CvOptions { models, explorations, folds: 5, protocol: Protocol::Seen, seed: 0, train };
+//! let run = Path::new("out/affordance/cv");
+//! let report = cross_validate(&ds, &cv, run, tch::Device::Cpu, &mut |_, _, _| {})?;
+//! println!("{}", report.markdown);
+//! # Ok::<(), taxel_affordance::Error>(())
+//! ```
 
-pub mod auroc;
-pub mod cv;
-pub mod exploration;
+mod error;
+// Exploration datasets: their frames, their import from trials and their generator.
 mod image;
+pub mod exploration;
 pub mod import;
-pub mod nets;
-mod plots;
-pub mod search;
 pub mod synth;
+// AUROC, over scores or a table of them.
+pub mod auroc;
 pub mod table;
+// The networks, their training and cross-validation.
+pub mod nets;
 pub mod train;
+mod plots;
+pub mod cv;
+// The search for a manipulation point.
+pub mod search;
 
-use std::path::PathBuf;
-
-#[derive(Debug, thiserror::Error)]
-pub enum Error {
-    #[error(transparent)]
-    Dataset(#[from] taxel_datasets::Error),
-    #[error(transparent)]
-    Network(#[from] taxel_torch::Error),
-    #[error(transparent)]
-    Offline(#[from] taxel_offline_rl::error::Error),
-    #[error(transparent)]
-    Auroc(#[from] auroc::AurocError),
-    #[error("{dataset} is not from `taxel affordance synth` (its meta/taxel.json has no synth options): the search explores the test bed's objects")]
-    NotSynthetic { dataset: PathBuf },
-    #[error(
-        "a search budget of {budget} leaves nothing to search after the first try (at least 2)"
-    )]
-    Budget { budget: usize },
-    #[error(
-        "{dataset}: no object where a {affordance} succeeds anywhere, in training or held out"
-    )]
-    NothingToSearch { dataset: PathBuf, affordance: &'static str },
-    #[error("{dataset}: column {column} does not hold {expected}")]
-    Column { dataset: PathBuf, column: String, expected: &'static str },
-    #[error("{dataset}: {column} row {row}: {problem}")]
-    Image { dataset: PathBuf, column: String, row: usize, problem: taxel_datasets::ImageError },
-    #[error("{dataset}: episode {episode} frame {frame}: action_type {found:?} is not grasp, push_translate, push_cw or push_ccw")]
-    ActionType { dataset: PathBuf, episode: u64, frame: usize, found: String },
-    #[error("training diverged at epoch {epoch}: the loss is {loss}")]
-    Diverged { epoch: usize, loss: f64 },
-    #[error("no protocol {name:?} (seen, unseen)")]
-    Protocol { name: String },
-    #[error("no model {name:?} (tagn, agn, dap)")]
-    UnknownModel { name: String },
-    #[error("trial {trial}: {field}: {problem}")]
-    Trial { trial: PathBuf, field: String, problem: import::TrialProblem },
-    #[error("{dir} holds no trial folders")]
-    NoTrials { dir: PathBuf },
-    #[error("{path}: {problem}")]
-    Table { path: PathBuf, problem: table::TableProblem },
-}
+pub use error::Error;

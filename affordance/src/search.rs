@@ -554,7 +554,7 @@ pub fn search(
     curves.push(success_curve(&mut env, &mut MapArgmax::new(), opts.budget, opts.seed));
     curves.push(success_curve(&mut env, &mut RandomPoint::new(opts.seed), opts.budget, opts.seed));
     let markdown = within_table(&curves, opts, n_test);
-    taxel_datasets::output::write_file(&run.join("report.md"), markdown.as_bytes())?;
+    taxel_storage::write_file(&run.join("report.md"), markdown.as_bytes())?;
     let report = SearchReport {
         run: run.to_owned(),
         options: opts.clone(),
@@ -563,7 +563,7 @@ pub fn search(
         curves,
         markdown,
     };
-    taxel_datasets::output::write_file(
+    taxel_storage::write_file(
         &run.join("report.json"),
         serde_json::to_string_pretty(&report).expect("the report serialises").as_bytes(),
     )?;

@@ -11,22 +11,7 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde::Serialize;
 
 use crate::auroc::{counts_and_roc, Roc};
-use crate::Error;
-
-/// What is wrong with a table of scores.
-#[derive(Debug, thiserror::Error)]
-pub enum TableProblem {
-    #[error("not a table taxel reads: {0}")]
-    Read(String),
-    #[error("no column {column:?}; columns are {columns:?}")]
-    NoColumn { column: String, columns: Vec<String> },
-    #[error("column {column} is {dtype}, not numbers")]
-    NotNumbers { column: String, dtype: DataType },
-    #[error("column {column}: row {row} is {value}, not a label (true/false or 1/0)")]
-    Label { column: String, row: usize, value: String },
-    #[error("column {column} has a null in row {row}")]
-    Null { column: String, row: usize },
-}
+use crate::error::{Error, TableProblem};
 
 #[derive(Debug, Serialize)]
 pub struct TableAuroc {
@@ -105,8 +90,8 @@ pub fn auroc_of_table(path: &Path, score: &str, label: &str) -> Result<TableAuro
                 (true, _) => {
                     return Err(at(TableProblem::Null { column: label.to_owned(), row: base + r }))
                 }
-                (false, v) if v == 1.0 => labels.push(true),
-                (false, v) if v == 0.0 => labels.push(false),
+                (false, 1.0) => labels.push(true),
+                (false, 0.0) => labels.push(false),
                 (false, v) => {
                     return Err(at(TableProblem::Label {
                         column: label.to_owned(),

@@ -435,9 +435,9 @@ impl Trained {
     pub fn export(&self, dir: &Path) -> Result<(), Error> {
         let weights: Vec<(String, Tensor)> =
             self.vs.variables().into_iter().map(|(n, t)| (n, t.to_device(Device::Cpu))).collect();
-        let staged = taxel_datasets::output::Staged::file(
+        let staged = taxel_storage::Staged::file(
             &dir.join("model.safetensors"),
-            taxel_datasets::output::Existing::Replace,
+            taxel_storage::Existing::Replace,
         )?;
         Tensor::write_safetensors(&weights, staged.path()).map_err(|e| {
             taxel_torch::Error::torch(format!("writing {}", staged.target().display()), e)
@@ -459,7 +459,7 @@ impl Trained {
             output: "[B, 4, 88, 88] in (0, 1): one map per affordance, in the action order above"
                 .into(),
         };
-        taxel_datasets::output::write_file(
+        taxel_storage::write_file(
             &dir.join("model.json"),
             serde_json::to_string_pretty(&json).expect("serialisable").as_bytes(),
         )?;

@@ -11,10 +11,10 @@ use std::sync::Arc;
 use arrow::array::{Array, ArrayRef, AsArray, RecordBatch, StructArray};
 use arrow::datatypes::{DataType, TimeUnit};
 use taxel_ingest::ingest::{ingest, IngestOptions};
-use taxel_ingest::tables::reader::{nearest, TableBatches, TopicTables};
+use taxel_topics::reader::{nearest, TableBatches, TopicTables};
 
 use crate::path::{self, Seg};
-use crate::series::SourceEncoder;
+use crate::source_encoder::SourceEncoder;
 use crate::Error;
 
 /// Rows read per batch: memory per feature is one batch, whatever the recording's length.
@@ -83,12 +83,12 @@ impl Input {
     }
 
     /// An error of the topic tables, said of this input.
-    fn named(&self, e: taxel_ingest::Error, topic: &str) -> Error {
+    fn named(&self, e: taxel_topics::Error, topic: &str) -> Error {
         match e {
-            taxel_ingest::Error::NoTable { nearest, .. } => {
+            taxel_topics::Error::NoTable { nearest, .. } => {
                 Error::NoTopic { input: self.source.clone(), topic: topic.to_owned(), nearest }
             }
-            taxel_ingest::Error::NoTableColumn { column, nearest, .. } => Error::NoField {
+            taxel_topics::Error::NoTableColumn { column, nearest, .. } => Error::NoField {
                 input: self.source.clone(),
                 topic: topic.to_owned(),
                 field: column,

@@ -5,7 +5,7 @@
 use arrow::array::{Array, ArrayRef, AsArray, UInt32Array};
 use arrow::datatypes::{DataType, Fields};
 use taxel_datasets::columns::ColumnError;
-use taxel_ingest::tables::reader::nearest;
+use taxel_topics::reader::nearest;
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Seg {

@@ -8,61 +8,41 @@ use std::path::Path;
 use taxel_features::slip::{SlipParams, SourceSlip};
 
 use crate::input::{Cursor, Input};
+use crate::source_encoder::SourceEncoder;
 use crate::spec::{BuildSpec, Encode, FeatureSpec, Resample, Stale};
 use crate::{Error, Staleness};
 
-/// A build-time encoding of a topic's samples: per sample, the value and a 0/1 flag of whether it
-/// is defined (a full window).
-pub struct SourceEncoder {
-    slip: SourceSlip,
-}
-
-impl SourceEncoder {
-    /// The value and its flag.
-    pub const WIDTH: usize = 2;
-
-    fn open(
-        input: &Input,
-        spec: &BuildSpec,
-        f: &FeatureSpec,
-        encode: Encode,
-    ) -> Result<Self, Error> {
-        let Encode::FftSlip { window, cutoff_hz, rate_hz } = encode;
-        let times = input.first_times(&f.topic, &spec.clock)?;
-        let measured = measured_rate(&times).ok_or_else(|| Error::NoRate {
-            input: input.source.clone(),
-            topic: f.topic.clone(),
-            samples: times.len(),
-        })?;
-        if let Some(stated) = rate_hz {
-            if (measured - stated).abs() > 0.05 * stated {
-                return Err(Error::EncodeRate {
-                    input: input.source.clone(),
-                    topic: f.topic.clone(),
-                    measured,
-                    stated,
-                });
-            }
+/// The encoder feature `f` asks for, at the rate its topic is sampled in `input`.
+fn open_encoder(
+    input: &Input,
+    spec: &BuildSpec,
+    f: &FeatureSpec,
+    encode: Encode,
+) -> Result<SourceEncoder, Error> {
+    let Encode::FftSlip { window, cutoff_hz, rate_hz } = encode;
+    let times = input.first_times(&f.topic, &spec.clock)?;
+    let measured = measured_rate(&times).ok_or_else(|| Error::NoRate {
+        input: input.source.clone(),
+        topic: f.topic.clone(),
+        samples: times.len(),
+    })?;
+    if let Some(stated) = rate_hz {
+        if (measured - stated).abs() > 0.05 * stated {
+            return Err(Error::EncodeRate {
+                input: input.source.clone(),
+                topic: f.topic.clone(),
+                measured,
+                stated,
+            });
         }
-        let params = SlipParams { window, rate_hz: rate_hz.unwrap_or(measured), cutoff_hz };
-        let slip = SourceSlip::new(params).map_err(|source| Error::Encode {
-            input: input.source.clone(),
-            feature: f.name.clone(),
-            source,
-        })?;
-        Ok(Self { slip })
     }
-
-    /// The encoder's output for a batch of samples (`width` values each), in time order.
-    pub fn encode(&mut self, times: &[i64], values: &[f64], width: usize) -> Vec<f64> {
-        let mut out = Vec::with_capacity(times.len() * Self::WIDTH);
-        for (k, &t) in times.iter().enumerate() {
-            let signal = values[k * width..(k + 1) * width].iter().sum();
-            let (mu, full) = self.slip.push(t, signal);
-            out.extend([mu, if full { 1.0 } else { 0.0 }]);
-        }
-        out
-    }
+    let params = SlipParams { window, rate_hz: rate_hz.unwrap_or(measured), cutoff_hz };
+    let slip = SourceSlip::new(params).map_err(|source| Error::Encode {
+        input: input.source.clone(),
+        feature: f.name.clone(),
+        source,
+    })?;
+    Ok(SourceEncoder::new(slip))
 }
 
 /// The median interval between successive samples, as a rate in Hz; none without two distinct times.
@@ -93,7 +73,7 @@ impl Series {
     pub fn open(input: &Input, spec: &BuildSpec, f: &FeatureSpec) -> Result<Self, Error> {
         let mut cursor = input.cursor(&f.topic, &f.field, &spec.clock)?;
         if let Some(encode) = f.encode {
-            cursor.encode_with(SourceEncoder::open(input, spec, f, encode)?);
+            cursor.encode_with(open_encoder(input, spec, f, encode)?);
         }
         // An empty topic says so here, encoded or not; an encoded feature is its value alone.
         let width = cursor.width()?;

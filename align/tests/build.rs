@@ -12,10 +12,7 @@ use taxel_align::{build, Built};
 use taxel_datasets::columns::append_f64;
 use taxel_datasets::Dataset;
 use taxel_ingest::ingest::IngestOptions;
-
-fn fixtures() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures")
-}
+use taxel_test_support::{fixtures, root};
 
 fn load_json(path: &Path) -> Value {
     serde_json::from_str(
@@ -29,8 +26,7 @@ fn options() -> IngestOptions {
 }
 
 fn push_spec() -> BuildSpec {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    BuildSpec::read(&root.join("examples/push_build.toml")).unwrap()
+    BuildSpec::read(&root().join("examples/push_build.toml")).unwrap()
 }
 
 fn spec_from(text: &str) -> BuildSpec {

@@ -15,6 +15,7 @@ use arrow::datatypes::{
 
 use indexmap::IndexMap;
 
+pub use crate::error::ColumnError;
 use crate::meta::{Dtype, Feature};
 
 /// Some values of a column, named `name[i]` (one value) or `name[start:end]` (end exclusive,
@@ -47,33 +48,6 @@ impl<'a> ColumnPart<'a> {
         let range = self.start..self.end.unwrap_or(width);
         (!range.is_empty() && range.end <= width).then_some(range)
     }
-}
-
-/// Why a column's values are not what its feature says.
-#[derive(Debug, thiserror::Error)]
-pub enum ColumnError {
-    #[error("{count} null values")]
-    Nulls { count: usize },
-    #[error("{found} values per row, expected {expected}")]
-    Width { found: usize, expected: usize },
-    #[error("row {row} has {found} values, expected {expected}")]
-    RowWidth { row: usize, found: usize, expected: usize },
-    #[error("a scalar column of type {dtype}, expected {expected} values per row")]
-    Scalar { dtype: DataType, expected: usize },
-    #[error("values of type {dtype} are not numeric")]
-    NotNumeric { dtype: DataType },
-    #[error("dtype {dtype:?} is not numeric")]
-    NotNumericFeature { dtype: Dtype },
-    #[error("shape {shape:?} of dtype {dtype:?} is not supported (only (1,) and (N,))")]
-    Shape { dtype: Dtype, shape: Vec<usize> },
-    #[error("video features are not stored in data files")]
-    Video,
-    #[error("type {found}, the feature is {dtype:?} {shape:?}")]
-    Type { found: DataType, dtype: Dtype, shape: Vec<usize> },
-    #[error("{value} at frame {frame} of the episode (index {index}): actions and rewards must be finite")]
-    NonFinite { value: f64, frame: usize, index: u64 },
-    #[error(transparent)]
-    Arrow(#[from] arrow::error::ArrowError),
 }
 
 /// The element field of fixed-size lists, named as pyarrow names it in LeRobot's files.

@@ -1,7 +1,8 @@
 use std::path::{Path, PathBuf};
 
-use crate::columns::ColumnError;
-use crate::meta::Dtype;
+use arrow::datatypes::DataType;
+
+use crate::dtype::Dtype;
 
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -33,10 +34,9 @@ pub enum Error {
     /// `info.json`, indices out of order, non-finite rewards...
     #[error("{path}: {what}")]
     Invalid { path: PathBuf, what: String },
-    #[error("{path} exists already; remove it or choose another --out")]
-    OutputExists { path: PathBuf },
-    #[error("{path} is not a file or directory name")]
-    OutputName { path: PathBuf },
+    /// Staged outputs: the target exists, or the output cannot be written.
+    #[error(transparent)]
+    Storage(#[from] taxel_storage::Error),
     #[error("no column {column} in {}; columns are: {}", .dataset.display(), .columns.join(", "))]
     NoSuchColumn { dataset: PathBuf, column: String, columns: Vec<String> },
     #[error("{}: {part}: column {column} holds {width} values; a part is [i] or [start:end] (end exclusive) within them", .dataset.display())]
@@ -46,6 +46,8 @@ pub enum Error {
     /// A column whose values are not what its feature says.
     #[error("{}: column {column}: {problem}", .path.display())]
     Column { path: PathBuf, column: String, problem: ColumnError },
+    #[error("{}: has a column {column} already", .dataset.display())]
+    ColumnExists { dataset: PathBuf, column: String },
     #[error("feature {name}: {problem}")]
     Feature { name: String, problem: ColumnError },
     #[error("column {name} is not a feature of the dataset")]
@@ -146,4 +148,31 @@ pub(crate) fn parquet_err(path: &Path, source: parquet::errors::ParquetError) ->
 
 pub(crate) fn arrow_err(path: &Path, source: arrow::error::ArrowError) -> Error {
     Error::Arrow { path: path.to_owned(), source }
+}
+
+/// Why a column's values are not what its feature says.
+#[derive(Debug, thiserror::Error)]
+pub enum ColumnError {
+    #[error("{count} null values")]
+    Nulls { count: usize },
+    #[error("{found} values per row, expected {expected}")]
+    Width { found: usize, expected: usize },
+    #[error("row {row} has {found} values, expected {expected}")]
+    RowWidth { row: usize, found: usize, expected: usize },
+    #[error("a scalar column of type {dtype}, expected {expected} values per row")]
+    Scalar { dtype: DataType, expected: usize },
+    #[error("values of type {dtype} are not numeric")]
+    NotNumeric { dtype: DataType },
+    #[error("dtype {dtype:?} is not numeric")]
+    NotNumericFeature { dtype: Dtype },
+    #[error("shape {shape:?} of dtype {dtype:?} is not supported (only (1,) and (N,))")]
+    Shape { dtype: Dtype, shape: Vec<usize> },
+    #[error("video features are not stored in data files")]
+    Video,
+    #[error("type {found}, the feature is {dtype:?} {shape:?}")]
+    Type { found: DataType, dtype: Dtype, shape: Vec<usize> },
+    #[error("{value} at frame {frame} of the episode (index {index}): actions and rewards must be finite")]
+    NonFinite { value: f64, frame: usize, index: u64 },
+    #[error(transparent)]
+    Arrow(#[from] arrow::error::ArrowError),
 }

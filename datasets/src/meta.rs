@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use indexmap::IndexMap;
 use serde::{Deserialize, Serialize};
 
+pub use crate::dtype::Dtype;
 use crate::error::{io_err, Error};
 
 pub const CODEBASE_VERSION: &str = "v3.0";
@@ -25,27 +26,6 @@ pub const TRUNCATED: &str = "next.truncated";
 /// Marks the extra frame that holds an episode's final observation (Minari's N+1-th; the state
 /// after the last step). Its action and reward are zero padding, and no transition starts there.
 pub const FINAL_OBSERVATION: &str = "final_observation";
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Dtype {
-    Float32,
-    Float64,
-    Int64,
-    Int32,
-    Bool,
-    String,
-    /// A `{bytes, path}` struct holding PNG bytes.
-    Image,
-    /// Frames stored in MP4 files beside the data, not in the Parquet file.
-    Video,
-}
-
-impl Dtype {
-    pub fn is_numeric(self) -> bool {
-        matches!(self, Self::Float32 | Self::Float64 | Self::Int64 | Self::Int32 | Self::Bool)
-    }
-}
 
 /// One entry of `info.json`'s `features`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

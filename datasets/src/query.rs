@@ -19,8 +19,8 @@ use polars_lazy::prelude::*;
 use polars_sql::SQLContext;
 
 use crate::error::{io_err, Error};
-use crate::output::{Existing, Staged};
 use crate::reader::Dataset;
+use taxel_storage::{Existing, Staged};
 
 /// Parquet files of one schema read as one table, each read for the projected columns only.
 struct ParquetFiles {
@@ -160,7 +160,8 @@ pub fn write_table(df: &mut DataFrame, out: &Path) -> Result<(), Error> {
     } else {
         ParquetWriter::new(file).finish(df)?;
     }
-    staged.commit().map(|_| ())
+    staged.commit()?;
+    Ok(())
 }
 
 /// The rows of a result as a JSON array of objects.

@@ -446,7 +446,7 @@ impl Dataset {
     /// Replaces `meta/stats.json` with `stats` (staged, then renamed into place).
     pub fn save_stats(&self, stats: &crate::stats::DatasetStats) -> Result<(), Error> {
         let text = serde_json::to_string_pretty(&stats.to_json()).expect("JSON serialises") + "\n";
-        crate::output::write_file(&self.root.join("meta/stats.json"), text.as_bytes())
+        Ok(taxel_storage::write_file(&self.root.join("meta/stats.json"), text.as_bytes())?)
     }
 
     /// `meta/taxel.json`, when the dataset was written by taxel.

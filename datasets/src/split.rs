@@ -12,8 +12,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
-use crate::output::write_file;
 use crate::reader::Dataset;
+use taxel_storage::write_file;
 
 #[derive(Clone, Debug, Default)]
 pub struct SplitOptions {
@@ -158,10 +158,10 @@ pub fn save_kfold(ds: &Dataset, split: &KFold) -> Result<(), Error> {
         taxel.as_object_mut().ok_or_else(|| Error::invalid(&path, "expected a JSON object"))?;
     let splits = obj.entry("splits").or_insert_with(|| serde_json::json!({}));
     splits["kfold"] = serde_json::to_value(split).expect("split serialises");
-    write_file(
+    Ok(write_file(
         &path,
         (serde_json::to_string_pretty(&taxel).expect("JSON serialises") + "\n").as_bytes(),
-    )
+    )?)
 }
 
 /// The split saved by [`save_kfold`], if any.

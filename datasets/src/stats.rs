@@ -173,6 +173,7 @@ impl StatsAccumulator {
         let rows = self.sample.len() / self.width.max(1);
         let mut quantiles = vec![vec![0.0; self.width]; QUANTILES.len()];
         let mut column = Vec::with_capacity(rows);
+        #[allow(clippy::needless_range_loop)] // d walks the columns of a row-major sample
         for d in 0..self.width {
             column.clear();
             column.extend(self.sample.iter().skip(d).step_by(self.width).copied());

@@ -21,8 +21,8 @@ use serde_json::{json, Value};
 use crate::columns::{append_f64, arrow_type, type_matches, ColumnError};
 use crate::error::{arrow_err, io_err, parquet_err, EpisodeError, Error};
 use crate::meta::{self, default_features, Dtype, Feature, Info, ACTION, DEFAULT_COLUMNS, REWARD};
-use crate::output::{Existing, Staged};
 use crate::stats::{stats_width, DatasetStats, FeatureStats, QUANTILES};
+use taxel_storage::{Existing, Staged};
 
 /// What a new dataset holds: its rate and its features (LeRobot's bookkeeping columns are added).
 #[derive(Clone, Debug)]

@@ -6,7 +6,8 @@ use std::path::Path;
 use taxel_sim::objects::CATALOGUE;
 use taxel_torch::plot::Canvas;
 
-use crate::{DemoReport, Error, Evaluation};
+use crate::error::Error;
+use crate::results::{DemoReport, Evaluation};
 
 const COLOURS: [[u8; 3]; 5] =
     [[90, 90, 90], [44, 160, 44], [31, 119, 180], [214, 39, 40], [148, 103, 189]];
@@ -225,10 +226,10 @@ pub fn write(r: &DemoReport) -> Result<(), Error> {
         let _ = writeln!(md, "\n## 5. Seed 003: affordances under {}-fold cross-validation (synthetic test bed of {} objects)\n", r.options.affordance_folds, r.options.affordance_objects);
         let _ = writeln!(md, "{table}\n\nROC curves: `affordance/cv/roc/`; sample affordance maps: `affordance/cv/maps/`.");
     }
-    taxel_datasets::output::write_file(
+    taxel_storage::write_file(
         &out.join("demo.json"),
         serde_json::to_string_pretty(r).expect("serialisable").as_bytes(),
     )?;
-    taxel_datasets::output::write_file(&r.report, md.as_bytes())?;
+    taxel_storage::write_file(&r.report, md.as_bytes())?;
     Ok(())
 }

@@ -1,4 +1,4 @@
-//! Environments and their controllers by name. The built-in ones are registered here; other
+//! Environments and their controllers by name. The built-in ones are registered by `builtin`; other
 //! crates (the MuJoCo simulator, the affordance search) add theirs, so that `collect`, `eval
 //! --env` and online training accept any environment without a list to edit.
 
@@ -109,14 +109,6 @@ pub struct Registry {
 }
 
 impl Registry {
-    /// CartPole-v1 and Pendulum-v1 with their controllers.
-    pub fn builtin() -> Self {
-        let mut r = Self::default();
-        r.register(crate::cartpole::entry()).expect("unique built-in names");
-        r.register(crate::pendulum::entry()).expect("unique built-in names");
-        r
-    }
-
     /// Adds an environment; its name and aliases must be new.
     pub fn register(&mut self, entry: EnvEntry) -> Result<(), Error> {
         if let Some(taken) = std::iter::once(entry.name)

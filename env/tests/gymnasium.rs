@@ -2,23 +2,21 @@
 //! with the same actions give the same observations, rewards and terminations, and the same
 //! limits.
 
-use std::path::Path;
 use std::process::Command;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 use taxel_env::{Action, ActionSpace, CartPole, Env, Pendulum};
+use taxel_test_support::{python, root};
 
 fn gymnasium(cases: &Value) -> Value {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let python = root.join(".venv/bin/python");
-    assert!(python.exists(), "{} is missing: run `make setup`", python.display());
+    let python = python();
     let dir = tempfile::tempdir().unwrap();
     let (input, output) = (dir.path().join("in.json"), dir.path().join("out.json"));
     std::fs::write(&input, cases.to_string()).unwrap();
     let status = Command::new(python)
-        .arg(root.join("tests/python/gym_reference.py"))
+        .arg(root().join("tests/python/gym_reference.py"))
         .arg(&input)
         .arg(&output)
         .status()

@@ -1,25 +1,16 @@
 use std::path::PathBuf;
 
-use taxel_datasets::columns::ColumnError;
+use taxel_datasets::EpisodeError;
 
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     #[error(transparent)]
     Dataset(#[from] taxel_datasets::Error),
-    /// libtorch and run-file failures, and (through it) file I/O.
-    #[error(transparent)]
-    Network(#[from] taxel_torch::Error),
     #[error("{path}: not a feature pipeline")]
     Spec {
         path: PathBuf,
         #[source]
         source: toml::de::Error,
-    },
-    #[error("{path}: not an autoencoder description")]
-    AeMeta {
-        path: PathBuf,
-        #[source]
-        source: serde_json::Error,
     },
     #[error("step input {input} is not a column; numeric columns are: {}", .columns.join(", "))]
     NoInput { input: String, columns: Vec<String> },
@@ -31,16 +22,9 @@ pub enum Error {
     NormWidth { input: String, params: usize, width: usize },
     #[error("step output {output} exists already")]
     OutputTaken { output: String },
-    #[error("the dataset has a column {column} already")]
-    ColumnExists { column: String },
-    #[error("no column {column} in the episode")]
-    MissingColumn { column: String },
-    #[error("column {column}: {problem}")]
-    Column { column: String, problem: ColumnError },
-    #[error("{samples} samples of {width} values are too few to train an autoencoder")]
-    TooFewSamples { samples: usize, width: usize },
-    #[error("the test loss became {loss} at epoch {epoch}")]
-    Diverged { epoch: usize, loss: f64 },
+    /// An episode's frames that lack a column a step reads, or hold other values.
+    #[error(transparent)]
+    Episode(#[from] EpisodeError),
     #[error(transparent)]
     Reward(#[from] crate::reward::RewardError),
     #[error("step {output}: {source}")]
@@ -56,9 +40,5 @@ pub enum Error {
 impl Error {
     pub fn io(path: &std::path::Path, source: std::io::Error) -> Self {
         Self::Dataset(taxel_datasets::Error::io(path, source))
-    }
-
-    pub fn torch(context: impl Into<String>, source: tch::TchError) -> Self {
-        Self::Network(taxel_torch::Error::torch(context, source))
     }
 }

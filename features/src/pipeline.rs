@@ -17,13 +17,10 @@
 
 use std::collections::HashMap;
 use std::path::Path;
-use std::sync::Arc;
 
-use arrow::array::{ArrayRef, BooleanArray, Float32Array, RecordBatch};
-use arrow::datatypes::{Field, Schema};
 use serde::{Deserialize, Serialize};
-use taxel_datasets::columns::{append_f32, wrap_rows};
-use taxel_datasets::{Dataset, Dtype, Feature, FrameTasks, Written};
+use taxel_datasets::copy::{column_f32, write_with_columns};
+use taxel_datasets::{Dataset, Written};
 
 use crate::modality::Modality;
 use crate::retrieval_state::RetrievalObservation;
@@ -141,7 +138,7 @@ impl PipelineSpec {
 
 /// The state one step keeps between frames.
 enum State {
-    RetrievalState(RetrievalObservation),
+    Retrieval(RetrievalObservation),
     Columns(PatchLayout),
     Slip(FftSlip),
     Diff(TemporalDifference),
@@ -233,9 +230,10 @@ impl FeaturePipeline {
             .iter()
             .zip(&self.slips)
             .map(|(s, slip)| match s {
-                Step::RetrievalState { layout, .. } => State::RetrievalState(
-                    RetrievalObservation::new(*layout, slip.expect("μ_FFT steps have parameters")),
-                ),
+                Step::RetrievalState { layout, .. } => State::Retrieval(RetrievalObservation::new(
+                    *layout,
+                    slip.expect("μ_FFT steps have parameters"),
+                )),
                 Step::XelaColumns { layout, .. } => State::Columns(*layout),
                 Step::FftSlip { .. } => {
                     State::Slip(FftSlip::new(slip.expect("μ_FFT steps have parameters")))
@@ -284,7 +282,7 @@ impl FeaturePipeline {
             let x = &frame[input];
             let mut out = vec![0.0f32; self.widths[output]];
             let valid = match state {
-                State::RetrievalState(s) => Some(s.push(x, &mut out)),
+                State::Retrieval(s) => Some(s.push(x, &mut out)),
                 State::Columns(layout) => {
                     let (f_n, f_x) = out.split_at_mut(layout.columns());
                     column_features(x, layout, f_n, f_x);
@@ -484,88 +482,6 @@ pub fn numeric_columns(ds: &Dataset) -> HashMap<String, usize> {
         .collect()
 }
 
-/// Writes `out` = `ds` plus new float32 (or, for flags, bool) columns computed per episode by
-/// `compute` from the episode's frames (every user column). Provenance keys are added as given.
-pub fn write_with_columns(
-    ds: &Dataset,
-    out: &Path,
-    new: &[(String, usize, bool)],
-    provenance: Vec<(&str, serde_json::Value)>,
-    mut compute: impl FnMut(&RecordBatch) -> Result<HashMap<String, Vec<f32>>, Error>,
-) -> Result<Written, Error> {
-    let mut features = ds.info.user_features();
-    for (name, w, flag) in new {
-        if features.contains_key(name) {
-            return Err(Error::ColumnExists { column: name.clone() });
-        }
-        features.insert(
-            name.clone(),
-            if *flag {
-                Feature::new(Dtype::Bool, vec![1])
-            } else {
-                Feature::new(Dtype::Float32, vec![*w])
-            },
-        );
-    }
-    let mut writer = taxel_datasets::copy::writer_like(
-        ds,
-        out,
-        features.clone(),
-        ds.episodes.iter().any(|e| e.source.is_some()),
-    )?;
-    let user: Vec<String> = ds.info.user_features().into_keys().collect();
-    let mut names: Vec<&str> = user.iter().map(String::as_str).collect();
-    names.push("task_index");
-    for ep in &ds.episodes {
-        let batch = ds.read_episode(ep.index, Some(&names))?;
-        let values = compute(&batch)?;
-        let mut fields: Vec<Field> = Vec::new();
-        let mut arrays: Vec<ArrayRef> = Vec::new();
-        for (i, f) in batch.schema().fields().iter().enumerate().take(user.len()) {
-            fields.push(f.as_ref().clone());
-            arrays.push(batch.column(i).clone());
-        }
-        for (name, _, flag) in new {
-            let v = &values[name];
-            let array: ArrayRef = if *flag {
-                Arc::new(v.iter().map(|&x| Some(x > 0.5)).collect::<BooleanArray>())
-            } else {
-                wrap_rows(&features[name], Arc::new(Float32Array::from(v.clone())))
-                    .map_err(|problem| Error::Column { column: name.clone(), problem })?
-            };
-            fields.push(Field::new(name, array.data_type().clone(), true));
-            arrays.push(array);
-        }
-        let frames = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
-            .map_err(|e| Error::Column { column: "(episode frames)".into(), problem: e.into() })?;
-        let task_index = batch
-            .column(user.len())
-            .as_any()
-            .downcast_ref::<arrow::array::Int64Array>()
-            .expect("task_index is int64")
-            .clone();
-        let tasks: Vec<&str> =
-            task_index.values().iter().map(|&t| ds.tasks[t as usize].as_str()).collect();
-        writer.write_episode(&frames, FrameTasks::PerFrame(tasks), ep.source.as_deref())?;
-    }
-    for (k, v) in provenance {
-        writer.set_provenance(k, v);
-    }
-    writer.set_provenance("features_of", serde_json::json!({"input": ds.root.display().to_string(), "input_provenance": ds.provenance()}));
-    Ok(writer.finish()?)
-}
-
-/// Reads a numeric column of an episode batch as row-major f32.
-pub fn column_f32(batch: &RecordBatch, name: &str, width: usize) -> Result<Vec<f32>, Error> {
-    let col = batch
-        .column_by_name(name)
-        .ok_or_else(|| Error::MissingColumn { column: name.to_owned() })?;
-    let mut v = Vec::with_capacity(batch.num_rows() * width);
-    append_f32(col.as_ref(), width, &mut v)
-        .map_err(|problem| Error::Column { column: name.to_owned(), problem })?;
-    Ok(v)
-}
-
 /// `taxel features apply`: fits the pipeline on `ds` and writes `out` = `ds` plus the pipeline's
 /// columns; the fitted pipeline goes to `meta/taxel.json`.
 pub fn apply(
@@ -579,7 +495,7 @@ pub fn apply(
     let fitted = pipeline.spec().clone();
     let provenance =
         vec![("feature_pipeline", serde_json::to_value(&fitted).expect("pipeline serialises"))];
-    let written = write_with_columns(ds, out, &pipeline.outputs(), provenance, |batch| {
+    let written = write_with_columns::<Error>(ds, out, &pipeline.outputs(), provenance, |batch| {
         let mut columns = HashMap::new();
         for name in &inputs {
             columns.insert(name.clone(), column_f32(batch, name, pipeline.widths[name])?);

@@ -2,20 +2,18 @@
 //! agree exactly, and the applied dataset holds values recomputable from the fixture's own columns.
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use taxel_datasets::Dataset;
 use taxel_features::pipeline::{apply, numeric_columns, FeaturePipeline, PipelineSpec};
+use taxel_test_support::{fixtures, root};
 
 fn fixture() -> Dataset {
-    Dataset::open(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/lerobot/tactile_push"),
-    )
-    .unwrap()
+    Dataset::open(&fixtures().join("lerobot/tactile_push")).unwrap()
 }
 
 fn example() -> PipelineSpec {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/tactile_encodings.toml");
+    let path = root().join("examples/tactile_encodings.toml");
     PipelineSpec::from_toml(&std::fs::read_to_string(&path).unwrap(), &path).unwrap()
 }
 

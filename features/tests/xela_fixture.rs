@@ -2,17 +2,13 @@
 //! f_n (4) and f_x (4) computed by the fixture kit from `observation.tactile`; taxel's encoder with
 //! the documented default layout must give exactly those values.
 
-use std::path::Path;
-
 use taxel_datasets::Dataset;
 use taxel_features::xela::{column_features, PatchLayout};
+use taxel_test_support::fixtures;
 
 #[test]
 fn column_features_match_the_fixture() {
-    let ds = Dataset::open(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/lerobot/tactile_push"),
-    )
-    .unwrap();
+    let ds = Dataset::open(&fixtures().join("lerobot/tactile_push")).unwrap();
     let tactile = ds.load_f32(&["observation.tactile"]).unwrap();
     let state = ds.load_f32(&["observation.state"]).unwrap();
     let layout = PatchLayout::default();

@@ -187,8 +187,8 @@ fn run_ingest(file: &Path, read_rate: f64) {
         (rate, text.lines().filter(|l| !l.starts_with("RATE ")).map(str::to_owned).collect())
     };
     // `--jobs 1` and `--jobs 2` in turn, a few rounds: the machine's neighbours change its speed
-    // from one minute to the next (by a tenth and more), which two configurations measured one
-    // after the other would take for a difference between them.
+    // from one minute to the next (measured: docs/benchmarks.md), which two configurations
+    // measured one after the other would take for a difference between them.
     let rounds: usize =
         std::env::var("TAXEL_BENCH_ROUNDS").ok().and_then(|v| v.parse().ok()).unwrap_or(3).max(1);
     let mut runs: [Vec<(f64, Vec<String>)>; 2] = [Vec::new(), Vec::new()];
@@ -293,7 +293,7 @@ fn paired_ingest(file: &Path, jobs: usize) {
 fn ingest_once(file: &Path, jobs: usize, mb_file: f64, read_rate: f64) -> f64 {
     let dir = tempfile::tempdir_in(file.parent().unwrap()).unwrap();
     // Timed from the call to its return: measuring and removing the output (the kernel freeing
-    // 190 MB of page cache on one thread, 10-20 ms) is not the ingest's.
+    // its page cache on one thread) is not the ingest's.
     let (secs, (rec, parquet, cpu)) = fastest(2, || {
         let out = dir.path().join("out");
         let cpu_before = cpu_seconds();

@@ -4,6 +4,8 @@
 use std::ops::Range;
 use std::path::PathBuf;
 
+pub use crate::error::{RecordError, UnitError};
+
 /// A message type as the recording stores it.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct SchemaDef {
@@ -77,36 +79,6 @@ impl std::fmt::Display for Place {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}: {} at byte {}", self.file.display(), self.what, self.offset)
     }
-}
-
-/// Why a unit, or part of one, could not be expanded: it is damaged, and `--recover` skips what
-/// is damaged.
-#[derive(Debug, thiserror::Error)]
-pub enum UnitError {
-    #[error("{compression} decompression failed: {source}")]
-    Decompress { compression: &'static str, source: std::io::Error },
-    #[error("chunk compression {compression:?} is not supported")]
-    Compression { compression: String },
-    #[error("the chunk's uncompressed size of {size} bytes does not fit in memory")]
-    TooLarge { size: u64 },
-    #[error("chunk decompressed to {found} bytes, its header says {expected}")]
-    Size { expected: u64, found: u64 },
-    #[error(
-        "CRC mismatch: the chunk's data hashes to {found:08x}, its header says {expected:08x}"
-    )]
-    Crc { expected: u32, found: u32 },
-    #[error("a record header at chunk byte {at} is cut short")]
-    HeaderCut { at: usize },
-    #[error("the record at chunk byte {at} claims {len} bytes, more than the chunk holds")]
-    RecordLength { at: usize, len: u64 },
-    #[error("record at chunk byte {at}: {source}")]
-    Mcap { at: usize, source: mcap::McapError },
-    #[error(transparent)]
-    Bag(#[from] crate::rosbag1::RecordError),
-    #[error(transparent)]
-    Sqlite(crate::sqlite_pages::PageError),
-    #[error("a zstd-compressed message does not decompress: {0}")]
-    Message(#[source] std::io::Error),
 }
 
 /// Expands in a worker thread: decompression, CRC checks and record framing happen here.

@@ -74,10 +74,9 @@ const LZ4_CONTENT_CHECKSUM: u8 = 0x04;
 
 /// Whether a frame's content checksum (XXH32 of all its content) is left to [`lz4_into`] rather
 /// than to liblz4, and whether the frame has one. liblz4's XXH32, compiled for the x86-64
-/// baseline, is vectorised with SSE2's slow 32-bit multiplies: about 2 GB/s here, two thirds of
-/// a roslz4 chunk's decompression, against 12 GB/s for twox-hash's (an lz4 bag's ingest 24-30 %
-/// faster). Block checksums (roslz4 and most MCAP writers write none) are left to liblz4, since
-/// skipping checksums skips them too.
+/// baseline, is vectorised with SSE2's slow 32-bit multiplies: much slower than twox-hash's, and
+/// most of a roslz4 chunk's decompression (measured: docs/benchmarks.md). Block checksums (roslz4
+/// and most MCAP writers write none) are left to liblz4, since skipping checksums skips them too.
 fn content_checksum_here(data: &[u8]) -> (bool, bool) {
     match data {
         [m0, m1, m2, m3, flags, ..]

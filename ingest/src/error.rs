@@ -6,28 +6,51 @@ use std::path::{Path, PathBuf};
 pub enum Error {
     #[error("{path} at byte {offset}: expected {expected}, found {found}")]
     Malformed { path: PathBuf, offset: u64, expected: String, found: String },
+    /// A file with no bytes where a recording (of the kind named) was expected.
+    #[error("{path} at byte 0: expected {expected}, found an empty file (0 bytes)")]
+    EmptyFile { path: PathBuf, expected: &'static str },
+    /// A file whose first bytes are not the magic of the format its name gives.
+    #[error("{path} at byte 0: expected {magic}, found the bytes {head:02x?}: not {format}")]
+    WrongMagic { path: PathBuf, format: &'static str, magic: &'static str, head: Vec<u8> },
     /// A part of the recording that could not be read (a chunk that fails its CRC, a message
     /// that does not match its definition); `--recover` skips it and records a warning instead.
-    #[error("{place}: {what} (use --recover to salvage the rest)")]
-    Damaged { place: String, what: String },
+    #[error("{place}: {damage} (use --recover to salvage the rest)")]
+    Damaged { place: String, damage: Damage },
+    /// The file ends before the part of it named: a truncated recording.
+    #[error("{path} at byte {offset}: expected {expected}, found the end of the file at byte {size}: the file is truncated inside it")]
+    Truncated { path: PathBuf, offset: u64, expected: &'static str, size: u64 },
+    /// A ROS1 bag whose header places the index past the file's end (a recording cut short).
+    #[error("{path} at byte 13: expected the index the bag header places at byte {index_pos}, found a file of {size} bytes: the index is missing (a truncated bag)")]
+    IndexMissing { path: PathBuf, index_pos: u64, size: u64 },
+    /// A ROS1 bag record whose header lacks what its kind needs.
+    #[error("{path} at byte {offset}: expected {expected}, found {problem}")]
+    BagRecord { path: PathBuf, offset: u64, expected: &'static str, problem: RecordError },
+    /// A record of another kind where the format places one of the kind named.
+    #[error("{path} at byte {offset}: expected {expected}, found op 0x{op:02x}")]
+    UnexpectedRecord { path: PathBuf, offset: u64, expected: &'static str, op: u8 },
+    /// A page of a `.db3`'s SQLite file that is not what the B-tree walk needs.
+    #[error("{path} at byte {}: expected page {}: {}, found {}", .page.offset, .page.page, .page.expected, .page.found)]
+    Page { path: PathBuf, page: PageError },
+    /// An SQLite header's page size that SQLite would not write.
+    #[error("{path} at byte 16: expected a page size that is a power of two from 512 to 65536, found {found}")]
+    PageSize { path: PathBuf, found: u16 },
+    /// An SQLite file shorter than the page count its header declares.
+    #[error("{path} at byte 28: expected a complete SQLite database, found the database header declares {declared} pages of {page_size} bytes, the file holds {present}: the file is truncated")]
+    DatabaseTruncated { path: PathBuf, declared: u64, present: u64, page_size: u64 },
     #[error("{path}")]
     Parquet {
         path: PathBuf,
         #[source]
         source: parquet::errors::ParquetError,
     },
-    /// An array of a simulator log (HDF5 dataset, .npy member, Arrow column) that is missing,
-    /// has the wrong shape or type, or disagrees with the others.
-    #[error("{path}: {array}: {problem}")]
-    Array { path: PathBuf, array: String, problem: String },
     #[error(transparent)]
     Dataset(#[from] taxel_datasets::Error),
-    #[error("{path}: not an ingest output's recording.json")]
-    RecordingJson {
-        path: PathBuf,
-        #[source]
-        source: serde_json::Error,
-    },
+    /// Staged outputs: the target exists, or the output cannot be written.
+    #[error(transparent)]
+    Storage(#[from] taxel_storage::Error),
+    /// The topic tables and their index, written or read.
+    #[error(transparent)]
+    Topics(#[from] taxel_topics::Error),
     #[error("cannot start {jobs} worker threads")]
     Threads {
         jobs: usize,
@@ -46,41 +69,128 @@ pub enum Error {
     MissingDefinitions { path: PathBuf, types: Vec<String> },
     #[error("--msg-path {}: {type_name}: {problem}", .dir.display())]
     MsgPath { dir: PathBuf, type_name: String, problem: Box<crate::msgdef::DefinitionError> },
-    #[error("{path}: not a simulator log taxel knows (a Minari dataset directory, a D4RL .hdf5 file, a NumPy .npz/.npy file or a directory of .npy files)")]
-    NotSimLog { path: PathBuf },
-    #[error("{path}: key pattern {pattern:?} needs both {{k}} and {{name}}")]
-    KeyPattern { path: PathBuf, pattern: String },
-    #[error("{path}: the keys layout needs `key`, e.g. \"ep{{k}}_{{name}}\"")]
-    KeysWithoutPattern { path: PathBuf },
-    #[error("{path}")]
-    ReadTable {
-        path: PathBuf,
-        #[source]
-        source: arrow::error::ArrowError,
-    },
-    #[error("{dir}: no topic table {topic:?}; nearest: {}", .nearest.join(", "))]
-    NoTable { dir: PathBuf, topic: String, nearest: Vec<String> },
-    #[error("{path}: no column {column:?}; nearest: {}", .nearest.join(", "))]
-    NoTableColumn { path: PathBuf, column: String, nearest: Vec<String> },
+}
+
+/// What is damaged in a recording: the cause [`Error::Damaged`] names, and under `--recover` the
+/// text of the warning that replaces it.
+#[derive(Debug, thiserror::Error)]
+pub enum Damage {
+    /// A unit (a chunk, a run of pages, a message) that does not expand.
+    #[error(transparent)]
+    Unit(#[from] UnitError),
+    #[error("a message refers to channel {channel}, which no Channel record defined")]
+    UnknownChannel { channel: u32 },
+    #[error("a message on {topic} does not decode: {problem}")]
+    Undecodable { topic: String, problem: String },
+    #[error("refers to schema {schema}, which no Schema record defined before it")]
+    UnknownSchema { schema: u32 },
+    #[error("{} is listed in metadata.yaml but missing", .file.display())]
+    MissingFile { file: PathBuf },
+    #[error("a second MCAP recording ({bytes} bytes) is concatenated after the end magic")]
+    SecondRecording { bytes: u64 },
+    #[error("{bytes} bytes that are not MCAP follow the end magic")]
+    TrailingBytes { bytes: u64 },
+}
+
+/// Why a unit, or part of one, could not be expanded: it is damaged, and `--recover` skips what
+/// is damaged.
+#[derive(Debug, thiserror::Error)]
+pub enum UnitError {
+    #[error("{compression} decompression failed: {source}")]
+    Decompress { compression: &'static str, source: std::io::Error },
+    #[error("chunk compression {compression:?} is not supported")]
+    Compression { compression: String },
+    #[error("the chunk's uncompressed size of {size} bytes does not fit in memory")]
+    TooLarge { size: u64 },
+    #[error("chunk decompressed to {found} bytes, its header says {expected}")]
+    Size { expected: u64, found: u64 },
+    #[error(
+        "CRC mismatch: the chunk's data hashes to {found:08x}, its header says {expected:08x}"
+    )]
+    Crc { expected: u32, found: u32 },
+    #[error("a record header at chunk byte {at} is cut short")]
+    HeaderCut { at: usize },
+    #[error("the record at chunk byte {at} claims {len} bytes, more than the chunk holds")]
+    RecordLength { at: usize, len: u64 },
+    #[error("record at chunk byte {at}: {source}")]
+    Mcap { at: usize, source: mcap::McapError },
+    #[error(transparent)]
+    Bag(#[from] RecordError),
+    #[error(transparent)]
+    Sqlite(PageError),
+    #[error("a zstd-compressed message does not decompress: {0}")]
+    Message(#[source] std::io::Error),
+}
+
+/// What is wrong with a record of a ROS1 bag.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("a header field length is cut short")]
+    FieldLength,
+    #[error("a header field runs past its header")]
+    FieldPastHeader,
+    #[error("a header field has no '='")]
+    FieldWithoutEquals,
+    #[error("the record header has no {field} field")]
+    MissingField { field: String },
+    #[error("empty op field")]
+    EmptyOp,
+    #[error("field {field} is not {expected} bytes")]
+    FieldSize { field: String, expected: usize },
+    #[error("connection {id}: {inner}")]
+    Connection { id: u32, inner: Box<RecordError> },
+    #[error("a record at chunk byte {at} is cut short")]
+    CutShort { at: usize },
+    #[error("the record header at chunk byte {at} runs past the chunk")]
+    HeaderPastChunk { at: usize },
+    #[error("the record at chunk byte {at} runs past the chunk")]
+    RecordPastChunk { at: usize },
+    #[error("chunk byte {at}: {inner}")]
+    InChunk { at: usize, inner: Box<RecordError> },
+}
+
+/// Why a page or a row on it cannot be read: the page, its byte in the file, and what was expected
+/// there.
+#[derive(Debug, thiserror::Error)]
+#[error("page {page} (file byte {offset}): expected {expected}, found {found}")]
+pub struct PageError {
+    pub page: u32,
+    pub offset: u64,
+    pub expected: &'static str,
+    pub found: String,
 }
 
 impl Error {
     /// The message without the file name, for warnings that name the file already.
     pub fn detail(&self) -> String {
+        let text = self.to_string();
+        match self.file() {
+            Some(path) => text
+                .strip_prefix(&format!("{} ", path.display()))
+                .map_or_else(|| text.clone(), str::to_owned),
+            None => text,
+        }
+    }
+
+    /// The recording file a malformed-input error names at the start of its message.
+    fn file(&self) -> Option<&Path> {
         match self {
-            Self::Malformed { offset, expected, found, .. } => {
-                format!("at byte {offset}: expected {expected}, found {found}")
-            }
-            other => other.to_string(),
+            Self::Malformed { path, .. }
+            | Self::EmptyFile { path, .. }
+            | Self::WrongMagic { path, .. }
+            | Self::Truncated { path, .. }
+            | Self::IndexMissing { path, .. }
+            | Self::BagRecord { path, .. }
+            | Self::UnexpectedRecord { path, .. }
+            | Self::Page { path, .. }
+            | Self::PageSize { path, .. }
+            | Self::DatabaseTruncated { path, .. } => Some(path),
+            _ => None,
         }
     }
 
     pub fn io(path: &Path, source: std::io::Error) -> Self {
         Self::Dataset(taxel_datasets::Error::io(path, source))
-    }
-
-    pub fn array(path: &Path, array: impl Into<String>, problem: impl Display) -> Self {
-        Self::Array { path: path.to_owned(), array: array.into(), problem: problem.to_string() }
     }
 
     pub fn malformed(

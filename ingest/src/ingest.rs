@@ -7,14 +7,14 @@ use std::path::{Path, PathBuf};
 use serde_json::json;
 
 use crate::container::Event;
-use crate::error::Error;
+use crate::error::{Damage, Error};
 use crate::mcap::McapEvents;
 pub use crate::pipeline::IngestOptions;
 use crate::pipeline::Pipeline;
-use crate::recording::{Recording, SourceInfo, Warning};
 use crate::rosbag1::BagEvents;
 use crate::rosbag2::{self, Db3Events, Storage};
-use taxel_datasets::output::{Existing, Staged};
+use taxel_storage::{Existing, Staged};
+use taxel_topics::recording::{Recording, SourceInfo, Warning};
 
 /// Container formats, told apart by their first bytes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -24,9 +24,6 @@ pub enum Format {
     Rosbag1,
     Rosbag2,
 }
-
-pub const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
-pub const ROSBAG_MAGIC: &[u8] = crate::rosbag1::MAGIC;
 
 /// The format of a recording: by magic bytes, by its extension when the magic is wrong (so that
 /// the error says what it failed to be), a directory with `metadata.yaml` is a rosbag2 bag.
@@ -38,10 +35,10 @@ pub fn detect(path: &Path) -> Result<Format, Error> {
     let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let n = f.read(&mut head).map_err(|e| Error::io(path, e))?;
     let head = &head[..n];
-    if head.starts_with(MCAP_MAGIC) {
+    if head.starts_with(crate::mcap::MAGIC) {
         return Ok(Format::Mcap);
     }
-    if head.starts_with(ROSBAG_MAGIC) {
+    if head.starts_with(crate::rosbag1::MAGIC) {
         return Ok(Format::Rosbag1);
     }
     if head.starts_with(b"SQLite format 3\0") {
@@ -49,30 +46,20 @@ pub fn detect(path: &Path) -> Result<Format, Error> {
     }
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     if n == 0 {
-        return Err(Error::malformed(path, 0, "a recording", "an empty file (0 bytes)"));
+        return Err(Error::EmptyFile { path: path.to_owned(), expected: "a recording" });
     }
-    let what = format!("the bytes {:02x?}", &head[..n.min(8)]);
-    match ext {
-        "mcap" => Err(Error::malformed(
-            path,
-            0,
-            "the MCAP magic \\x89MCAP0\\r\\n",
-            format!("{what}: not an MCAP file"),
-        )),
-        "bag" => Err(Error::malformed(
-            path,
-            0,
-            "the ROS bag header #ROSBAG V2.0",
-            format!("{what}: not a ROS1 bag"),
-        )),
-        "db3" => Err(Error::malformed(
-            path,
-            0,
-            "an SQLite database",
-            format!("{what}: not a rosbag2 .db3 file"),
-        )),
-        _ => Err(Error::malformed(path, 0, "an MCAP file, a ROS1 bag or a rosbag2 bag", what)),
-    }
+    let head = head[..n.min(8)].to_vec();
+    let (format, magic) = match ext {
+        "mcap" => ("an MCAP file", "the MCAP magic \\x89MCAP0\\r\\n"),
+        "bag" => ("a ROS1 bag", "the ROS bag header #ROSBAG V2.0"),
+        "db3" => ("a rosbag2 .db3 file", "an SQLite database"),
+        _ => {
+            let found = format!("the bytes {head:02x?}");
+            let expected = "an MCAP file, a ROS1 bag or a rosbag2 bag";
+            return Err(Error::malformed(path, 0, expected, found));
+        }
+    };
+    Err(Error::WrongMagic { path: path.to_owned(), format, magic, head })
 }
 
 /// Events read ahead of the pipeline: a few units, so that reading the file overlaps decoding and
@@ -206,10 +193,11 @@ fn ingest_into(
                 }
                 for file in &bag.files {
                     if !file.exists() {
-                        let what =
-                            format!("{} is listed in metadata.yaml but missing", file.display());
+                        let damage = Damage::MissingFile { file: file.clone() };
+                        let what = damage.to_string();
                         if !options.recover {
-                            return Err(Error::Damaged { place: path.display().to_string(), what });
+                            let place = path.display().to_string();
+                            return Err(Error::Damaged { place, damage });
                         }
                         pipeline.warnings.push(Warning {
                             place: path.display().to_string(),
@@ -352,19 +340,19 @@ fn drive_mcap(
         let Some(trailing) = events.trailing()? else { return Ok(()) };
         let place = format!("{} at byte {}", shown.display(), trailing.offset);
         if !options.recover {
-            return Err(Error::Damaged { place, what: trailing.describe() });
+            return Err(Error::Damaged { place, damage: trailing.damage() });
         }
         if !trailing.another_recording {
             pipeline.warnings.push(Warning {
                 place,
-                what: format!("{}: ignored", trailing.describe()),
+                what: format!("{}: ignored", trailing.damage()),
                 messages_lost: None,
             });
             return Ok(());
         }
         pipeline.warnings.push(Warning {
             place,
-            what: format!("{}: its messages were read too", trailing.describe()),
+            what: format!("{}: its messages were read too", trailing.damage()),
             messages_lost: None,
         });
         start = trailing.offset;

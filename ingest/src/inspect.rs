@@ -10,7 +10,7 @@ use mcap::records::Record;
 use serde::Serialize;
 
 use crate::container::{Event, Item, SchemaDef};
-use crate::error::Error;
+use crate::error::{Damage, Error};
 use crate::ingest::{detect, Format};
 use crate::mcap::{chunk_records, McapEvents};
 use crate::msglib::MsgLibrary;
@@ -265,7 +265,7 @@ fn inspect_mcap_summary(path: &Path, library: &MsgLibrary) -> Result<Option<Insp
     f.seek(SeekFrom::Start(size - 37))
         .and_then(|_| f.read_exact(&mut tail))
         .map_err(|e| Error::io(path, e))?;
-    if &tail[29..] != crate::ingest::MCAP_MAGIC || tail[0] != 0x02 {
+    if &tail[29..] != crate::mcap::MAGIC || tail[0] != 0x02 {
         return Ok(None);
     }
     let Ok(Record::Footer(footer)) = mcap::parse_record(0x02, &tail[9..29]) else {
@@ -369,14 +369,14 @@ fn scan(events: &mut dyn Iterator<Item = Result<Event, Error>>) -> Result<(Tally
                 tally.channels.insert(c.id, (c.topic, c.schema_id, c.message_encoding));
             }
             Event::Unit { place, expand, .. } => {
-                let x = expand().map_err(|what| Error::Damaged {
+                let mut x = expand().map_err(|what| Error::Damaged {
                     place: place.to_string(),
-                    what: what.to_string(),
+                    damage: Damage::Unit(what),
                 })?;
-                if let Some(loss) = x.lost.first() {
+                if let Some(loss) = x.lost.drain(..).next() {
                     return Err(Error::Damaged {
                         place: place.to_string(),
-                        what: loss.what.to_string(),
+                        damage: Damage::Unit(loss.what),
                     });
                 }
                 for item in x.items {

@@ -13,7 +13,7 @@ use mcap::records::{ChunkHeader, Record};
 use crate::container::{
     ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError,
 };
-use crate::error::Error;
+use crate::error::{Damage, Error};
 
 /// A top-level record with its position in the file.
 pub struct TopRecord {
@@ -24,8 +24,8 @@ pub struct TopRecord {
 /// Walks the top-level records of an MCAP file, reading only as much as each record needs (memory
 /// is bounded by the largest record, a chunk). Chunks are yielded whole, their compressed bytes
 /// read from the file straight into the buffer they are handed out in: read through a reading
-/// buffer and copied out of it, every chunk was copied once more (2 % of an MCAP ingest, on the
-/// thread that every worker waits for).
+/// buffer and copied out of it, every chunk was copied once more, on the thread that every worker
+/// waits for (measured: docs/benchmarks.md).
 pub struct McapWalker {
     path: PathBuf,
     file: BufReader<File>,
@@ -54,6 +54,9 @@ enum Next {
 
 /// Bytes of a chunk record before its compressed records: three times, the CRC, the compression
 /// name's length (then the name and the records' length).
+/// The bytes an MCAP file starts and ends with.
+pub const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
 const CHUNK_FIXED: usize = 8 + 8 + 8 + 4 + 4;
 
 impl McapWalker {
@@ -67,7 +70,7 @@ impl McapWalker {
         let mut file = File::open(path).map_err(|e| Error::io(path, e))?;
         let size = file.metadata().map_err(|e| Error::io(path, e))?.len();
         if size == 0 {
-            return Err(Error::malformed(path, 0, "an MCAP file", "an empty file (0 bytes)"));
+            return Err(Error::EmptyFile { path: path.to_owned(), expected: "an MCAP file" });
         }
         file.seek(std::io::SeekFrom::Start(start)).map_err(|e| Error::io(path, e))?;
         Ok(Self {
@@ -82,9 +85,9 @@ impl McapWalker {
     }
 
     /// Records with these opcodes are passed over without being read. An ingest reads no index
-    /// (the chunks come in file order): parsing the message indexes alone, an entry per message,
-    /// took 0.6 % of an MCAP ingest's instructions; and a damaged index no longer stops a read of
-    /// intact data.
+    /// (the chunks come in file order): parsing the message indexes, an entry per message, is
+    /// work for nothing (measured: docs/benchmarks.md), and a damaged index no longer stops a
+    /// read of intact data.
     pub fn skipping(mut self, opcodes: &'static [u8]) -> Self {
         self.skipped = opcodes;
         self
@@ -104,7 +107,7 @@ impl McapWalker {
         Ok(Some(Trailing {
             offset: self.fed,
             bytes: self.size - self.fed,
-            another_recording: head[..n] == *crate::ingest::MCAP_MAGIC,
+            another_recording: head[..n] == *MAGIC,
         }))
     }
 
@@ -113,15 +116,12 @@ impl McapWalker {
     }
 
     fn truncated(&self) -> Error {
-        Error::malformed(
-            &self.path,
-            self.record_start,
-            "a complete record",
-            format!(
-                "the end of the file at byte {}: the file is truncated inside this record",
-                self.size
-            ),
-        )
+        Error::Truncated {
+            path: self.path.clone(),
+            offset: self.record_start,
+            expected: "a complete record",
+            size: self.size,
+        }
     }
 
     fn bad_record(&self, opcode: u8, what: impl std::fmt::Display) -> Error {
@@ -171,7 +171,7 @@ impl McapWalker {
         let mut head = Vec::with_capacity(8);
         (&mut self.file).take(8).read_to_end(&mut head).map_err(|e| Error::io(&self.path, e))?;
         self.fed += head.len() as u64;
-        if head != crate::ingest::MCAP_MAGIC {
+        if head != MAGIC {
             return Err(Error::malformed(&self.path, at, expected, found));
         }
         Ok(())
@@ -297,14 +297,11 @@ pub struct Trailing {
 }
 
 impl Trailing {
-    pub fn describe(&self) -> String {
+    pub fn damage(&self) -> Damage {
         if self.another_recording {
-            format!(
-                "a second MCAP recording ({} bytes) is concatenated after the end magic",
-                self.bytes
-            )
+            Damage::SecondRecording { bytes: self.bytes }
         } else {
-            format!("{} bytes that are not MCAP follow the end magic", self.bytes)
+            Damage::TrailingBytes { bytes: self.bytes }
         }
     }
 }

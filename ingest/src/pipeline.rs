@@ -15,10 +15,11 @@ use rustc_hash::{FxHashMap, FxHashSet};
 
 use crate::container::{ChannelDef, Event, Expanded, Item, Place, SchemaDef, UnitError};
 use crate::decode::DecodeError;
-use crate::error::Error;
+use crate::error::{Damage, Error};
 use crate::msglib::MsgLibrary;
-use crate::recording::{AttachmentInfo, MetadataInfo, Phases, Warning, WorkClock};
-use crate::tables::{ChannelRef, EncodeJob, SortedRows, TableKey, TableRows, TableSet, TableShape};
+use crate::tables::{EncodeJob, SortedRows, TableKey, TableRows, TableSet, TableShape};
+use taxel_topics::recording::{AttachmentInfo, MetadataInfo, Phases, Warning};
+use taxel_topics::{ChannelRef, WorkClock};
 
 /// What to ingest and how.
 pub struct IngestOptions {
@@ -119,8 +120,8 @@ pub struct Pipeline<'a> {
     /// of it and with the encoding before it, or, waiting for them, once the next batch is full
     /// too or a flush (a definition, the next input, the end) asks for it. Given sooner (once a
     /// few units of the next were expanding), the pipeline waited for the encoding while a worker
-    /// had run out of units. Memory is up to three batches (encoding, sealed, being read): +0-30
-    /// MB of peak RSS, 2-4 % faster with two workers.
+    /// had run out of units. Memory is up to three batches (encoding, sealed, being read): a little
+    /// more peak RSS, for a faster ingest with two workers (measured: docs/benchmarks.md).
     sealed: Vec<PendingUnit>,
     /// Worker time spent expanding units, all of them so far, and decoding them.
     expand_clock: WorkClock,
@@ -206,9 +207,8 @@ impl<'a> Pipeline<'a> {
             Event::Channel(c) => self.add_channel(c)?,
             Event::Unit { place, bytes, expand } => {
                 // Expanded and decoded as soon as read: the workers decompress and decode while
-                // the reading thread reads the rest of the batch (expanding alone made MCAP and
-                // bags 4-16 % faster with one worker, 3-11 % with two), instead of the whole
-                // batch after it was read.
+                // the reading thread reads the rest of the batch, instead of the whole batch after
+                // it was read (faster with one worker and with two; measured: docs/benchmarks.md).
                 let (sent, ready) = std::sync::mpsc::sync_channel(1);
                 let (expand_clock, decode_clock, context) =
                     (self.expand_clock.clone(), self.decode_clock.clone(), self.context());
@@ -290,9 +290,7 @@ impl<'a> Pipeline<'a> {
                 id => {
                     Some(self.registry.schemas.get(&id).cloned().ok_or_else(|| Error::Damaged {
                         place: format!("channel {} ({})", c.id, c.topic),
-                        what: format!(
-                            "refers to schema {id}, which no Schema record defined before it"
-                        ),
+                        damage: Damage::UnknownSchema { schema: id },
                     })?)
                 }
             };
@@ -358,21 +356,14 @@ impl<'a> Pipeline<'a> {
         for (i, unit) in decoded {
             let place = &places[i];
             for c in &unit.unknown_channels {
-                self.damage(
-                    place,
-                    format!("a message refers to channel {c}, which no Channel record defined"),
-                    Some(1),
-                )?;
+                self.damage(place, Damage::UnknownChannel { channel: *c }, Some(1))?;
             }
             for (table, what) in &unit.failures {
                 // Table names are final only once every channel is known: the topic names it.
                 let topic = self.tables.tables[*table].info.topic.clone();
                 self.tables.tables[*table].info.undecodable_messages += 1;
-                self.damage(
-                    place,
-                    format!("a message on {topic} does not decode: {what}"),
-                    Some(1),
-                )?;
+                let problem = what.to_string();
+                self.damage(place, Damage::Undecodable { topic, problem }, Some(1))?;
             }
             if let Some((table, source)) = unit.unbatched {
                 return Err(Error::Columns {
@@ -428,9 +419,9 @@ impl<'a> Pipeline<'a> {
             Vec::with_capacity(ready.len());
         for (i, unit) in ready.into_iter().enumerate() {
             match unit.expanded {
-                Ok(x) => {
-                    for loss in &x.lost {
-                        self.damage(&places[i], loss.what.to_string(), loss.messages)?;
+                Ok(mut x) => {
+                    for loss in std::mem::take(&mut x.lost) {
+                        self.damage(&places[i], Damage::Unit(loss.what), loss.messages)?;
                     }
                     // A unit decoded on its worker defines nothing new (`DecodeContext::covers`; the
                     // registry only gains ids, and keeps an id's first definition): its thousands
@@ -449,7 +440,7 @@ impl<'a> Pipeline<'a> {
                     good.push((i, x));
                     early.push(unit.decoded);
                 }
-                Err(what) => self.damage(&places[i], what.to_string(), None)?,
+                Err(what) => self.damage(&places[i], Damage::Unit(what), None)?,
             }
         }
         let mut decoded = self.decode(&good, early);
@@ -545,12 +536,13 @@ impl<'a> Pipeline<'a> {
     pub fn damage(
         &mut self,
         place: &Place,
-        what: String,
+        damage: Damage,
         messages_lost: Option<u64>,
     ) -> Result<(), Error> {
         if !self.options.recover {
-            return Err(Error::Damaged { place: place.to_string(), what });
+            return Err(Error::Damaged { place: place.to_string(), damage });
         }
+        let what = damage.to_string();
         self.warnings.push(Warning { place: place.to_string(), what, messages_lost });
         Ok(())
     }

@@ -8,7 +8,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use crate::container::{
-    ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError,
+    ChannelDef, Event, Expanded, Item, Place, RawMessage, RecordError, SchemaDef, UnitError,
 };
 use crate::error::Error;
 
@@ -20,33 +20,6 @@ const OP_INDEX: u8 = 0x04;
 const OP_CHUNK: u8 = 0x05;
 const OP_CHUNK_INFO: u8 = 0x06;
 const OP_CONNECTION: u8 = 0x07;
-
-/// What is wrong with a record of a bag.
-#[derive(Debug, thiserror::Error)]
-pub enum RecordError {
-    #[error("a header field length is cut short")]
-    FieldLength,
-    #[error("a header field runs past its header")]
-    FieldPastHeader,
-    #[error("a header field has no '='")]
-    FieldWithoutEquals,
-    #[error("the record header has no {field} field")]
-    MissingField { field: String },
-    #[error("empty op field")]
-    EmptyOp,
-    #[error("field {field} is not {expected} bytes")]
-    FieldSize { field: String, expected: usize },
-    #[error("connection {id}: {inner}")]
-    Connection { id: u32, inner: Box<RecordError> },
-    #[error("a record at chunk byte {at} is cut short")]
-    CutShort { at: usize },
-    #[error("the record header at chunk byte {at} runs past the chunk")]
-    HeaderPastChunk { at: usize },
-    #[error("the record at chunk byte {at} runs past the chunk")]
-    RecordPastChunk { at: usize },
-    #[error("chunk byte {at}: {inner}")]
-    InChunk { at: usize, inner: Box<RecordError> },
-}
 
 /// The `name=value` fields of a record header, kept as places in its bytes, whether the bytes are
 /// owned (a top-level record) or borrowed (a chunk's connection record, or a connection record's
@@ -189,7 +162,7 @@ fn records(buf: &[u8]) -> impl Iterator<Item = Result<(usize, &[u8], Range<usize
     let u32_at = |p: usize| -> Result<usize, RecordError> {
         buf.get(p..p + 4)
             .map(|b| u32::from_le_bytes(b.try_into().expect("4")) as usize)
-            .ok_or_else(|| RecordError::CutShort { at: p })
+            .ok_or(RecordError::CutShort { at: p })
     };
     let mut pos = 0;
     std::iter::from_fn(move || {
@@ -199,9 +172,8 @@ fn records(buf: &[u8]) -> impl Iterator<Item = Result<(usize, &[u8], Range<usize
         let at = pos;
         let record = (|| {
             let hlen = u32_at(at)?;
-            let header = buf
-                .get(at + 4..at + 4 + hlen)
-                .ok_or_else(|| RecordError::HeaderPastChunk { at })?;
+            let header =
+                buf.get(at + 4..at + 4 + hlen).ok_or(RecordError::HeaderPastChunk { at })?;
             let dpos = at + 4 + hlen;
             let end = dpos + 4 + u32_at(dpos)?;
             if end > buf.len() {
@@ -243,8 +215,8 @@ fn expand_chunk(compression: &str, size: usize, data: &[u8]) -> Result<Expanded,
         let (at, header, range) = record?;
         let in_chunk = |e| RecordError::InChunk { at, inner: Box::new(e) };
         // A message's three fields found in one pass (the last of a name that repeats), without
-        // making its `Fields`: moving those through the records' iterator was 4 % of a bag's
-        // ingest.
+        // making its `Fields`: moving those through the records' iterator was a measurable part
+        // of a bag's ingest (measured: docs/benchmarks.md).
         let (mut op, mut conn, mut time) = (None, None, None);
         each_field(header, |name, value| match &header[name] {
             b"op" => op = Some(&header[value]),
@@ -321,37 +293,39 @@ impl BagEvents {
             index_damage: None,
         };
         let mut magic = [0u8; 13];
-        ev.file.read_exact(&mut magic).map_err(|_| {
-            Error::malformed(path, 0, "the ROS bag header #ROSBAG V2.0", "a shorter file")
+        const BAG_MAGIC: &str = "the ROS bag header #ROSBAG V2.0";
+        ev.file.read_exact(&mut magic).map_err(|_| Error::Truncated {
+            path: path.to_owned(),
+            offset: 0,
+            expected: BAG_MAGIC,
+            size,
         })?;
         if magic != MAGIC {
-            return Err(Error::malformed(
-                path,
-                0,
-                "the ROS bag header #ROSBAG V2.0",
-                "other bytes: not a ROS1 bag v2.0",
-            ));
+            return Err(Error::WrongMagic {
+                path: path.to_owned(),
+                format: "a ROS1 bag",
+                magic: BAG_MAGIC,
+                head: magic[..8].to_vec(),
+            });
         }
         ev.pos = 13;
-        let header = ev.read_record()?.ok_or_else(|| {
-            Error::malformed(path, 13, "the bag header record", "the end of the file")
+        let header = ev.read_record()?.ok_or_else(|| Error::Truncated {
+            path: path.to_owned(),
+            offset: 13,
+            expected: "the bag header record",
+            size,
         })?;
-        if header.header.op().ok() != Some(OP_BAG_HEADER) {
-            return Err(Error::malformed(
-                path,
-                13,
-                "the bag header record (op 0x03)",
-                "another record",
-            ));
+        const BAG_HEADER: &str = "the bag header record (op 0x03)";
+        match header.header.op() {
+            Ok(OP_BAG_HEADER) => {}
+            Ok(op) => return Err(ev.unexpected(13, BAG_HEADER, op)),
+            Err(problem) => return Err(ev.bad_record(13, BAG_HEADER, problem)),
         }
         let after_header = ev.pos;
-        let field = |k: &str| {
-            header
-                .header
-                .u64(k)
-                .map_err(|e| Error::malformed(path, 13, "a bag header with index_pos", e))
-        };
-        let index_pos = field("index_pos")?;
+        let index_pos = header
+            .header
+            .u64("index_pos")
+            .map_err(|e| ev.bad_record(13, "a bag header with index_pos", e))?;
         ev.facts.connections = header.header.u32("conn_count").unwrap_or(0);
         ev.facts.chunks = header.header.u32("chunk_count").unwrap_or(0);
         match ev.read_index(index_pos) {
@@ -377,6 +351,14 @@ impl BagEvents {
         self.pos
     }
 
+    fn bad_record(&self, offset: u64, expected: &'static str, problem: RecordError) -> Error {
+        Error::BagRecord { path: self.path.clone(), offset, expected, problem }
+    }
+
+    fn unexpected(&self, offset: u64, expected: &'static str, op: u8) -> Error {
+        Error::UnexpectedRecord { path: self.path.clone(), offset, expected, op }
+    }
+
     fn seek(&mut self, pos: u64) -> Result<(), Error> {
         self.file.seek(SeekFrom::Start(pos)).map_err(|e| Error::io(&self.path, e))?;
         self.pos = pos;
@@ -389,41 +371,43 @@ impl BagEvents {
         if offset >= self.size {
             return Ok(None);
         }
-        let truncated = |what: &str| {
-            Error::malformed(
-                &self.path,
-                offset,
-                format!("a complete record ({what})"),
-                format!(
-                    "the end of the file at byte {}: the bag is truncated inside this record",
-                    self.size
-                ),
-            )
+        let truncated = |expected: &'static str| Error::Truncated {
+            path: self.path.clone(),
+            offset,
+            expected,
+            size: self.size,
         };
         let mut len = [0u8; 4];
         let mut read_len = |f: &mut BufReader<File>| -> Option<u64> {
             f.read_exact(&mut len).ok().map(|_| u32::from_le_bytes(len) as u64)
         };
-        let hlen = read_len(&mut self.file).ok_or_else(|| truncated("header length"))?;
+        let hlen = read_len(&mut self.file)
+            .ok_or_else(|| truncated("a complete record (its header length)"))?;
         if offset + 8 + hlen > self.size {
-            return Err(truncated("header"));
+            return Err(truncated("a complete record (its header)"));
         }
         let mut header = vec![0u8; hlen as usize];
-        self.file.read_exact(&mut header).map_err(|_| truncated("header"))?;
-        let dlen = read_len(&mut self.file).ok_or_else(|| truncated("data length"))?;
+        self.file
+            .read_exact(&mut header)
+            .map_err(|_| truncated("a complete record (its header)"))?;
+        let dlen = read_len(&mut self.file)
+            .ok_or_else(|| truncated("a complete record (its data length)"))?;
         if offset + 8 + hlen + dlen > self.size {
-            return Err(truncated("data"));
+            return Err(truncated("a complete record (its data)"));
         }
         // Read into the vector's spare room: zeroing a chunk's megabyte first was a third of the
         // reading thread's time.
         let mut data = Vec::with_capacity(dlen as usize);
-        (&mut self.file).take(dlen).read_to_end(&mut data).map_err(|_| truncated("data"))?;
+        (&mut self.file)
+            .take(dlen)
+            .read_to_end(&mut data)
+            .map_err(|_| truncated("a complete record (its data)"))?;
         if (data.len() as u64) < dlen {
-            return Err(truncated("data"));
+            return Err(truncated("a complete record (its data)"));
         }
         self.pos = offset + 8 + hlen + dlen;
         let header = Fields::parse(header)
-            .map_err(|e| Error::malformed(&self.path, offset, "a valid record header", e))?;
+            .map_err(|e| self.bad_record(offset, "a valid record header", e))?;
         Ok(Some(TopRecord { offset, header, data }))
     }
 
@@ -435,37 +419,33 @@ impl BagEvents {
             return Ok(());
         }
         if index_pos == 0 || index_pos >= self.size {
-            return Err(Error::malformed(
-                &self.path,
-                13,
-                format!("the index the bag header places at byte {index_pos}"),
-                format!("a file of {} bytes: the index is missing (a truncated bag)", self.size),
-            ));
+            return Err(Error::IndexMissing {
+                path: self.path.clone(),
+                index_pos,
+                size: self.size,
+            });
         }
         self.seek(index_pos)?;
         let mut chunks = Vec::new();
         while let Some(r) = self.read_record()? {
-            let op = r
-                .header
-                .op()
-                .map_err(|e| Error::malformed(&self.path, r.offset, "an index record", e))?;
+            let op = r.header.op().map_err(|e| self.bad_record(r.offset, "an index record", e))?;
             match op {
                 OP_CONNECTION => {
-                    let (schema, channel) = connection(&r.header, &r.data).map_err(|e| {
-                        Error::malformed(&self.path, r.offset, "a connection record", e)
-                    })?;
+                    let (schema, channel) = connection(&r.header, &r.data)
+                        .map_err(|e| self.bad_record(r.offset, "a connection record", e))?;
                     self.queued.push_back(Event::Schema { id: channel.schema_id, schema });
                     self.queued.push_back(Event::Channel(channel));
                 }
-                OP_CHUNK_INFO => chunks.push(r.header.u64("chunk_pos").map_err(|e| {
-                    Error::malformed(&self.path, r.offset, "a chunk info record", e)
-                })?),
+                OP_CHUNK_INFO => chunks.push(
+                    r.header
+                        .u64("chunk_pos")
+                        .map_err(|e| self.bad_record(r.offset, "a chunk info record", e))?,
+                ),
                 other => {
-                    return Err(Error::malformed(
-                        &self.path,
+                    return Err(self.unexpected(
                         r.offset,
                         "a connection or chunk info record in the index",
-                        format!("op 0x{other:02x}"),
+                        other,
                     ))
                 }
             }
@@ -484,15 +464,9 @@ impl BagEvents {
     }
 
     fn chunk_event(&mut self, r: TopRecord) -> Result<Event, Error> {
-        let compression = r
-            .header
-            .string("compression")
-            .map_err(|e| Error::malformed(&self.path, r.offset, "a chunk record", e))?;
-        let size = r
-            .header
-            .u32("size")
-            .map_err(|e| Error::malformed(&self.path, r.offset, "a chunk record", e))?
-            as usize;
+        let field = |e| self.bad_record(r.offset, "a chunk record", e);
+        let compression = r.header.string("compression").map_err(field)?;
+        let size = r.header.u32("size").map_err(field)? as usize;
         if !self.facts.compressions.contains(&compression) {
             self.facts.compressions.push(compression.clone());
         }
@@ -516,14 +490,19 @@ impl Iterator for BagEvents {
         if let Some(positions) = &mut self.chunk_positions {
             let pos = positions.next()?;
             let r = self.seek(pos).and_then(|_| self.read_record());
+            const INDEXED_CHUNK: &str = "a chunk record where the index places one";
             return Some(match r {
-                Ok(Some(r)) if r.header.op().ok() == Some(OP_CHUNK) => self.chunk_event(r),
-                Ok(_) => Err(Error::malformed(
-                    &self.path,
-                    pos,
-                    "a chunk record where the index places one",
-                    "something else",
-                )),
+                Ok(Some(r)) => match r.header.op() {
+                    Ok(OP_CHUNK) => self.chunk_event(r),
+                    Ok(op) => Err(self.unexpected(pos, INDEXED_CHUNK, op)),
+                    Err(e) => Err(self.bad_record(pos, INDEXED_CHUNK, e)),
+                },
+                Ok(None) => Err(Error::Truncated {
+                    path: self.path.clone(),
+                    offset: pos,
+                    expected: INDEXED_CHUNK,
+                    size: self.size,
+                }),
                 Err(e) => Err(e),
             });
         }
@@ -542,12 +521,7 @@ impl Iterator for BagEvents {
             let op = match r.header.op() {
                 Ok(op) => op,
                 Err(e) => {
-                    return Some(Err(Error::malformed(
-                        &self.path,
-                        r.offset,
-                        "a record with an op field",
-                        e,
-                    )))
+                    return Some(Err(self.bad_record(r.offset, "a record with an op field", e)))
                 }
             };
             match op {
@@ -558,12 +532,7 @@ impl Iterator for BagEvents {
                         return Some(Ok(Event::Schema { id: channel.schema_id, schema }));
                     }
                     Err(e) => {
-                        return Some(Err(Error::malformed(
-                            &self.path,
-                            r.offset,
-                            "a connection record",
-                            e,
-                        )))
+                        return Some(Err(self.bad_record(r.offset, "a connection record", e)))
                     }
                 },
                 OP_INDEX | OP_CHUNK_INFO | OP_BAG_HEADER => continue,
@@ -571,12 +540,7 @@ impl Iterator for BagEvents {
                     let (conn, time) = match (r.header.u32("conn"), r.header.time("time")) {
                         (Ok(c), Ok(t)) => (c, t),
                         (Err(e), _) | (_, Err(e)) => {
-                            return Some(Err(Error::malformed(
-                                &self.path,
-                                r.offset,
-                                "a message data record",
-                                e,
-                            )))
+                            return Some(Err(self.bad_record(r.offset, "a message data record", e)))
                         }
                     };
                     let n = r.data.len();
@@ -599,14 +563,7 @@ impl Iterator for BagEvents {
                         }),
                     }));
                 }
-                other => {
-                    return Some(Err(Error::malformed(
-                        &self.path,
-                        r.offset,
-                        "a ROS bag record",
-                        format!("op 0x{other:02x}"),
-                    )))
-                }
+                other => return Some(Err(self.unexpected(r.offset, "a ROS bag record", other))),
             }
         }
     }

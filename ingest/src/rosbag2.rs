@@ -15,7 +15,7 @@ use crate::sqlite_pages::{self, Leaves, MessageColumns, PageError, Pages};
 
 /// Bytes of a messages table's pages (and their overflow) per unit of work: small enough that the
 /// pages a worker has taken apart are still in its core's cache when it decodes their messages
-/// (with 8 MB units the workers spent 24 % of their time taking rows apart, with 1 MB 14 %).
+/// (larger units made taking rows apart markedly slower; measured: docs/benchmarks.md).
 const UNIT_BYTES: u64 = 1 << 20;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -229,17 +229,17 @@ fn truncation(path: &Path) -> Result<Option<(u64, u64, u64)>, Error> {
     let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
     let mut bytes = [0u8; 100];
-    if file.read_exact(&mut bytes).is_err() || !bytes.starts_with(b"SQLite format 3\0") {
-        return Err(Error::malformed(
-            path,
-            0,
-            "an SQLite database (a rosbag2 .db3 file)",
-            "other bytes",
-        ));
+    let read = file.read_exact(&mut bytes);
+    if read.is_err() || !bytes.starts_with(b"SQLite format 3\0") {
+        return Err(Error::WrongMagic {
+            path: path.to_owned(),
+            format: "a rosbag2 .db3 file",
+            magic: "an SQLite database",
+            head: bytes[..8].to_vec(),
+        });
     }
-    let page = sqlite_pages::page_size(&bytes).map_err(|found| {
-        Error::malformed(path, 16, "a page size that is a power of two from 512 to 65536", found)
-    })? as u64;
+    let page = sqlite_pages::page_size(&bytes)
+        .map_err(|found| Error::PageSize { path: path.to_owned(), found })? as u64;
     let declared = u32::from_be_bytes(bytes[28..32].try_into().expect("4 bytes")) as u64;
     let present = len / page;
     if present == 0 {
@@ -267,9 +267,14 @@ impl Db3Events {
         let mut note = None;
         let mut readable = path.to_owned();
         if let Some((declared, present, page)) = truncation(path)? {
-            let what = format!("the database header declares {declared} pages of {page} bytes, the file holds {present}: the file is truncated");
+            let truncated = Error::DatabaseTruncated {
+                path: path.to_owned(),
+                declared,
+                present,
+                page_size: page,
+            };
             if !recover {
-                return Err(Error::malformed(path, 28, "a complete SQLite database", what));
+                return Err(truncated);
             }
             let mut bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
             bytes.truncate((present * page) as usize);
@@ -277,7 +282,8 @@ impl Db3Events {
             std::fs::create_dir_all(scratch).map_err(|e| Error::io(scratch, e))?;
             readable = scratch.join(path.file_name().unwrap_or_default());
             std::fs::write(&readable, bytes).map_err(|e| Error::io(&readable, e))?;
-            note = Some(format!("{what}; rows are read up to the first missing page"));
+            note =
+                Some(format!("{}; rows are read up to the first missing page", truncated.detail()));
         }
         let mut wal = path.as_os_str().to_owned();
         wal.push("-wal");
@@ -348,7 +354,9 @@ impl Db3Events {
             .into_iter()
             .filter(|c| columns.iter().any(|x| x == c))
             .collect();
-        let mut topics: Vec<(i64, String, String, String, Vec<(String, String)>)> = Vec::new();
+        // id, name, type, serialization format, and the optional columns present (name, value)
+        type TopicRow = (i64, String, String, String, Vec<(String, String)>);
+        let mut topics: Vec<TopicRow> = Vec::new();
         {
             let extra: String = optional.iter().map(|c| format!(", {c}")).collect();
             let mut st = conn
@@ -566,8 +574,8 @@ impl Db3Events {
         }))
     }
 
-    fn page_error(&self, e: PageError) -> Error {
-        Error::malformed(&self.path, e.offset, format!("page {}: {}", e.page, e.expected), e.found)
+    fn page_error(&self, page: PageError) -> Error {
+        Error::Page { path: self.path.clone(), page }
     }
 }
 

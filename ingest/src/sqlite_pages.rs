@@ -1,9 +1,10 @@
-//! The rows of a rowid table read straight from an SQLite database file's b-tree pages (the
-//! format of sqlite.org/fileformat2.html, stable since 2004). Read through SQLite, a `.db3` bag's
-//! message rows pass one at a time through one cursor on the reading thread, which bounds the
-//! ingest at about 1.2× one core however many workers wait; read as pages, the reading thread only
-//! copies the table's leaf pages into units and the workers take their rows apart in parallel.
-//! SQLite still reads the small tables, applies write-ahead logs and checks the schema.
+//! The rows of a rowid table read straight from an SQLite database file's b-tree pages (the format
+//! of sqlite.org/fileformat2.html, stable since 2004). Read through SQLite, a `.db3` bag's message
+//! rows pass one at a time through one cursor on the reading thread, which bounds the ingest at
+//! little more than one core however many workers wait (measured: docs/benchmarks.md); read as
+//! pages, the reading thread only copies the table's leaf pages into units and the workers take
+//! their rows apart in parallel. SQLite still reads the small tables, applies write-ahead logs and
+//! checks the schema.
 
 use std::collections::VecDeque;
 use std::fs::File;
@@ -13,6 +14,7 @@ use std::os::unix::fs::FileExt;
 use std::path::Path;
 
 use crate::error::Error;
+pub use crate::error::PageError;
 
 const TABLE_LEAF: u8 = 13;
 const TABLE_INTERIOR: u8 = 5;
@@ -20,17 +22,6 @@ const TABLE_INTERIOR: u8 = 5;
 const MAX_DEPTH: u8 = 20;
 /// The most pages a database can have.
 const MAX_PAGES: u64 = 4_294_967_294;
-
-/// Why a page or a row on it cannot be read: the page, its byte in the file, and what was expected
-/// there.
-#[derive(Debug, thiserror::Error)]
-#[error("page {page} (file byte {offset}): expected {expected}, found {found}")]
-pub struct PageError {
-    pub page: u32,
-    pub offset: u64,
-    pub expected: &'static str,
-    pub found: String,
-}
 
 /// The page size a database header declares (1 meaning 65536), or the field's value.
 pub fn page_size(header: &[u8; 100]) -> Result<usize, u16> {
@@ -60,16 +51,15 @@ impl Pages {
         let mut header = [0u8; 100];
         file.read_exact_at(&mut header, 0).map_err(|e| Error::io(path, e))?;
         if !header.starts_with(b"SQLite format 3\0") {
-            return Err(Error::malformed(path, 0, "an SQLite database", "other bytes"));
+            return Err(Error::WrongMagic {
+                path: path.to_owned(),
+                format: "an SQLite database",
+                magic: "SQLite format 3\\0",
+                head: header[..8].to_vec(),
+            });
         }
-        let page_size = page_size(&header).map_err(|found| {
-            Error::malformed(
-                path,
-                16,
-                "a page size that is a power of two from 512 to 65536",
-                found,
-            )
-        })?;
+        let page_size =
+            page_size(&header).map_err(|found| Error::PageSize { path: path.to_owned(), found })?;
         let usable = page_size - header[20] as usize;
         if usable < 480 {
             return Err(Error::malformed(

@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 use arrow::array::RecordBatch;
 use common::*;
 use taxel_ingest::ingest::{ingest, IngestOptions};
-use taxel_ingest::recording::Recording;
+use taxel_test_support::{python, root};
+use taxel_topics::Recording;
 
 fn run(
     inputs: &[PathBuf],
@@ -142,16 +143,18 @@ fn truncated_bag_fails_without_recover_and_is_salvaged_with_it() {
     let f = fixtures().join("corrupt/push_lz4_truncated.bag");
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let err = run(&[f.clone()], &out, false, None).unwrap_err().to_string();
+    let err = run(std::slice::from_ref(&f), &out, false, None).unwrap_err();
+    let size = std::fs::metadata(&f).unwrap().len();
     assert!(
-        err.contains("push_lz4_truncated.bag")
-            && err.contains("653878")
-            && err.contains("index is missing"),
-        "{err}"
+        matches!(&err, taxel_ingest::Error::IndexMissing { path, index_pos, size: s }
+            if *path == f && *s == size && *index_pos > size),
+        "{err:?}"
     );
+    let err = err.to_string();
+    assert!(err.contains("push_lz4_truncated.bag") && err.contains("index is missing"), "{err}");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 
-    let rec = run(&[f.clone()], &out, true, None).unwrap();
+    let rec = run(std::slice::from_ref(&f), &out, true, None).unwrap();
     let truth = load_json(&f.with_extension("bag.truth.json"));
     let intact = &truth["intact"];
     assert_eq!(rec.message_count, intact["message_count"].as_u64().unwrap());
@@ -174,7 +177,12 @@ fn truncated_bag_fails_without_recover_and_is_salvaged_with_it() {
 fn random_bytes_are_not_a_bag() {
     let f = fixtures().join("corrupt/not_a_bag.bag");
     let dir = tempfile::tempdir().unwrap();
-    let err = run(&[f.clone()], &dir.path().join("out"), false, None).unwrap_err().to_string();
+    let err = run(std::slice::from_ref(&f), &dir.path().join("out"), false, None).unwrap_err();
+    assert!(
+        matches!(&err, taxel_ingest::Error::WrongMagic { format: "a ROS1 bag", head, .. } if head.len() == 8),
+        "{err:?}"
+    );
+    let err = err.to_string();
     assert!(err.contains("not_a_bag.bag at byte 0") && err.contains("not a ROS1 bag"), "{err}");
     let rec = run(&[f], &dir.path().join("out"), true, None).unwrap();
     assert_eq!((rec.message_count, rec.warnings.len()), (0, 1));
@@ -190,8 +198,15 @@ fn truncated_db3() {
     let db = std::fs::read(src.join("push_sqlite.db3")).unwrap();
     std::fs::write(bag.join("push_sqlite.db3"), &db[..db.len() * 6 / 10]).unwrap();
     let out = dir.path().join("out");
-    let err = run(&[bag.clone()], &out, false, None).unwrap_err().to_string();
-    assert!(err.contains("push_sqlite.db3"), "{err}");
+    let err = run(std::slice::from_ref(&bag), &out, false, None).unwrap_err();
+    let page_size = 4096;
+    assert!(
+        matches!(&err, taxel_ingest::Error::DatabaseTruncated { path, declared, present, page_size: p }
+            if path.ends_with("push_sqlite.db3") && *p == page_size
+                && *declared == db.len() as u64 / page_size
+                && *present == (db.len() * 6 / 10) as u64 / page_size),
+        "{err:?}"
+    );
     assert!(!out.exists());
     let rec = run(&[bag], &out, true, None).unwrap();
     assert!(!rec.warnings.is_empty());
@@ -245,12 +260,11 @@ fn a_damaged_db3_page_loses_only_its_rows() {
     std::fs::write(&db, &bytes).unwrap();
 
     let out = dir.path().join("out");
-    let err = run(std::slice::from_ref(&db), &out, false, None).unwrap_err().to_string();
+    let err = run(std::slice::from_ref(&db), &out, false, None).unwrap_err();
     assert!(
-        err.contains("big.db3")
-            && err.contains(&format!("page {damaged} "))
-            && err.contains("found page type 66"),
-        "{err}"
+        matches!(&err, taxel_ingest::Error::Page { path, page } if *path == db
+            && page.page == damaged && page.offset == at as u64 && page.found == "page type 66"),
+        "{err:?}"
     );
     let rec = run(&[db], &out, true, None).unwrap();
     assert!(rows_on_page > 3);
@@ -370,7 +384,8 @@ fn msg_path_supplies_missing_definitions() {
         drop(st);
         conn.execute("DROP TABLE message_definitions", []).unwrap();
     }
-    let err = run(&[db.clone()], &dir.path().join("a"), false, None).unwrap_err().to_string();
+    let err =
+        run(std::slice::from_ref(&db), &dir.path().join("a"), false, None).unwrap_err().to_string();
     assert!(
         err.contains("no message definition for")
             && err.contains("xela_server_ros/msg/SensStream")
@@ -389,16 +404,10 @@ fn msg_path_supplies_missing_definitions() {
 /// zstd per message and per file, sqlite3 and MCAP storage: bags written by rosbags' own writer.
 #[test]
 fn compressed_rosbag2_variants() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let python = root.join(".venv/bin/python");
-    assert!(
-        python.exists(),
-        "{} is missing: run `make setup` (the README's test command does)",
-        python.display()
-    );
+    let python = python();
     let dir = tempfile::tempdir().unwrap();
     let status = std::process::Command::new(&python)
-        .arg(root.join("tests/python/write_rosbag2_variants.py"))
+        .arg(root().join("tests/python/write_rosbag2_variants.py"))
         .arg(dir.path())
         .status()
         .unwrap();

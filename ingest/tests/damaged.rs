@@ -7,13 +7,15 @@ use std::path::{Path, PathBuf};
 
 use common::*;
 use serde_json::Value;
+use taxel_ingest::container::UnitError;
 use taxel_ingest::ingest::{ingest, IngestOptions};
+use taxel_ingest::{Damage, Error};
 
 fn run(
     file: &Path,
     out: &Path,
     recover: bool,
-) -> Result<taxel_ingest::recording::Recording, taxel_ingest::Error> {
+) -> Result<taxel_topics::Recording, taxel_ingest::Error> {
     ingest(
         &[file.to_owned()],
         out,
@@ -40,7 +42,7 @@ fn refused(file: &Path, must_contain: &[&str]) {
 }
 
 /// Salvaged with --recover: the intact messages of the truth, each with the original's values.
-fn salvaged(file: &Path) -> taxel_ingest::recording::Recording {
+fn salvaged(file: &Path) -> taxel_topics::Recording {
     let truth = load_json(
         &file.with_extension(format!("{}.truth.json", file.extension().unwrap().to_str().unwrap())),
     );
@@ -79,6 +81,12 @@ fn truncated_inside_a_chunk() {
     let f = corrupt("ros2_lz4_truncated.mcap");
     // Chunk 28 starts at byte 393359 (the truth's damaged chunk) and is cut at 410401.
     refused(&f, &["at byte 393359", "truncated", "410401"]);
+    let dir = tempfile::tempdir().unwrap();
+    let err = run(&f, &dir.path().join("out"), false).unwrap_err();
+    assert!(
+        matches!(err, Error::Truncated { offset: 393359, size: 410401, .. }),
+        "the cut chunk's start and the file's end: {err:?}"
+    );
     salvaged(&f);
 }
 
@@ -88,6 +96,12 @@ fn bit_flip_fails_the_chunk_crc() {
     let truth = load_json(&corrupt("ros1_zstd_bitflip.mcap.truth.json"));
     assert_eq!(truth["damage"]["chunk_index"], 22);
     refused(&f, &["CRC mismatch", "chunk at byte"]);
+    let dir = tempfile::tempdir().unwrap();
+    let err = run(&f, &dir.path().join("out"), false).unwrap_err();
+    assert!(
+        matches!(err, Error::Damaged { damage: Damage::Unit(UnitError::Crc { .. }), .. }),
+        "{err:?}"
+    );
     let rec = salvaged(&f);
     assert_eq!(rec.warnings.len(), 1);
     assert!(rec.warnings[0].what.contains("CRC mismatch"));
@@ -97,6 +111,9 @@ fn bit_flip_fails_the_chunk_crc() {
 fn empty_file() {
     let f = corrupt("empty.mcap");
     refused(&f, &["empty file"]);
+    let dir = tempfile::tempdir().unwrap();
+    let err = run(&f, &dir.path().join("out"), false).unwrap_err();
+    assert!(matches!(err, Error::EmptyFile { .. }), "{err:?}");
     let dir = tempfile::tempdir().unwrap();
     let rec = run(&f, &dir.path().join("out"), true).unwrap();
     assert_eq!(rec.message_count, 0);
@@ -109,7 +126,9 @@ fn random_bytes_named_mcap() {
     let f = dir.path().join("random.mcap");
     std::fs::copy(corrupt("not_a_bag.bag"), &f).unwrap();
     let out = dir.path().join("out");
-    let err = run(&f, &out, false).unwrap_err().to_string();
+    let err = run(&f, &out, false).unwrap_err();
+    assert!(matches!(err, Error::WrongMagic { format: "an MCAP file", .. }), "{err:?}");
+    let err = err.to_string();
     assert!(err.contains("at byte 0") && err.contains("not an MCAP file"), "{err}");
     assert!(!out.exists());
     let rec = run(&f, &out, true).unwrap();

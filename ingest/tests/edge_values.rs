@@ -6,24 +6,18 @@
 
 mod common;
 
-use std::path::Path;
 use std::process::Command;
 
 use common::*;
 use taxel_ingest::ingest::{ingest, IngestOptions};
+use taxel_test_support::{python, root};
 
 #[test]
 fn edge_values_decode_bit_exactly() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let python = root.join(".venv/bin/python");
-    assert!(
-        python.exists(),
-        "{} is missing: run `make setup` (the README's test command does)",
-        python.display()
-    );
+    let python = python();
     let dir = tempfile::tempdir().unwrap();
     let status = Command::new(&python)
-        .arg(root.join("tests/python/write_edge_recordings.py"))
+        .arg(root().join("tests/python/write_edge_recordings.py"))
         .arg(dir.path())
         .status()
         .unwrap();
@@ -32,7 +26,7 @@ fn edge_values_decode_bit_exactly() {
         let file = dir.path().join(name);
         let out = dir.path().join(format!("{name}.out"));
         ingest(
-            &[file.clone()],
+            std::slice::from_ref(&file),
             &out,
             &IngestOptions { topics: None, recover: false, jobs: 2, msg_path: None },
             &mut |_, _| {},
@@ -54,7 +48,7 @@ fn edge_values_decode_bit_exactly() {
             .map(|t| out.join(t["file"].as_str().unwrap()))
             .collect();
         let status = Command::new(&python)
-            .arg(root.join("tests/python/parquet_to_ipc.py"))
+            .arg(root().join("tests/python/parquet_to_ipc.py"))
             .args(&files)
             .status()
             .unwrap();

@@ -82,7 +82,7 @@ fn rosbag2_mcap_storage() {
 fn one_job_and_many_give_the_same_tables() {
     let f = fixtures().join("mcap/ros2_lz4.mcap");
     let dir = tempfile::tempdir().unwrap();
-    ingest(&[f.clone()], &dir.path().join("one"), &options(1), &mut |_, _| {}).unwrap();
+    ingest(std::slice::from_ref(&f), &dir.path().join("one"), &options(1), &mut |_, _| {}).unwrap();
     ingest(&[f], &dir.path().join("four"), &options(4), &mut |_, _| {}).unwrap();
     for topic in ["/xServTopic", "/camera/color/image_raw", "/episode"] {
         assert_eq!(

@@ -101,7 +101,7 @@ fn tables_are_made_in_the_order_the_file_defines_them() {
         for jobs in [1, 2] {
             let out = dir.path().join(format!("out{jobs}"));
             let rec = ingest(
-                &[file.clone()],
+                std::slice::from_ref(&file),
                 &out,
                 &IngestOptions { topics: None, recover: false, jobs, msg_path: None },
                 &mut |_, _| {},

@@ -12,7 +12,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use taxel_datasets::columns::frames;
 use taxel_datasets::{Dataset, DatasetSpec, DatasetWriter, Dtype, Feature, FrameTasks};
-use taxel_offline_rl::algorithm::{build, Algorithm};
+use taxel_offline_rl::algorithm::Algorithm;
 use taxel_offline_rl::config::TrainConfig;
 use taxel_offline_rl::data::{Columns, OfflineData};
 use taxel_offline_rl::train::train;
@@ -73,7 +73,7 @@ fn synthetic(dir: &std::path::Path, discrete: bool) -> std::path::PathBuf {
 }
 
 /// Steps per second of `f`: the best of five rounds after a warm-up, since on a shared machine
-/// a round can lose a fifth of its speed to neighbours.
+/// a round can lose much of its speed to neighbours (measured: docs/benchmarks.md).
 fn rate(steps: usize, f: &mut dyn FnMut(u64)) -> f64 {
     let round = steps / 5;
     let mut step = 0;
@@ -137,7 +137,7 @@ fn main() {
         let data = OfflineData::load(&ds, &Columns::default(), None, 0.0, 0).unwrap();
         let config =
             TrainConfig { algorithm: alg, dataset: path.clone(), ..TrainConfig::default() };
-        let mut learner = build(&config, &data, Device::Cpu).unwrap();
+        let mut learner = config.learner(&data, Device::Cpu).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let sample_rate = rate(steps, &mut |_| drop(data.sample(&mut rng, 256, Device::Cpu)));
         let r = rate(steps, &mut |s| {

@@ -7,12 +7,21 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::algorithm::Algorithm;
-use crate::data::{ActionKind, Columns};
+use tch::Device;
+
+use crate::bc::Bc;
+use crate::data::{ActionKind, Columns, OfflineData};
+use crate::dqn::Dqn;
 use crate::dqn::DqnConfig;
 use crate::error::Error;
+use crate::iql::Iql;
 use crate::iql::IqlConfig;
+use crate::learner::Learner;
 use crate::rbfq::RbfConfig;
+use crate::rbfq::RbfQ;
+use crate::sac::Sac;
 use crate::sac::SacConfig;
+use crate::td3bc::Td3Bc;
 use crate::td3bc::Td3BcConfig;
 
 /// Everything a run needs; written to `RUN/config.toml`.
@@ -132,6 +141,60 @@ impl TrainConfig {
             return Err(Error::Hidden { sizes: self.hidden.clone() });
         }
         Ok(())
+    }
+}
+
+impl TrainConfig {
+    /// The learner this run asks for, for the actions of `data`, initialised from `self.seed`.
+    pub fn learner(&self, data: &OfflineData, device: Device) -> Result<Box<dyn Learner>, Error> {
+        let c = self;
+        c.check()?;
+        let _init = taxel_torch::seeded(c.seed);
+        Ok(match (c.algorithm, &data.action) {
+            (Algorithm::Dqn | Algorithm::Cql, ActionKind::Discrete { heads }) => {
+                let mut d = c.dqn.clone();
+                if c.algorithm == Algorithm::Cql && d.cql_alpha == 0.0 {
+                    d.cql_alpha = 1.0;
+                }
+                Box::new(Dqn::new(data.obs_dim, heads, &c.hidden, c.lr, c.gamma, d, device))
+            }
+            (Algorithm::Sac | Algorithm::Cql, ActionKind::Continuous { low, .. }) => {
+                let mut s = c.sac.clone();
+                if c.algorithm == Algorithm::Cql && s.cql_alpha == 0.0 {
+                    s.cql_alpha = 5.0;
+                }
+                Box::new(Sac::new(data.obs_dim, low.len(), &c.hidden, c.lr, c.gamma, s, device))
+            }
+            (Algorithm::Iql, ActionKind::Continuous { low, .. }) => Box::new(Iql::new(
+                data.obs_dim,
+                low.len(),
+                &c.hidden,
+                c.lr,
+                c.gamma,
+                c.steps,
+                c.iql.clone(),
+                device,
+            )),
+            (Algorithm::Td3bc, ActionKind::Continuous { low, .. }) => Box::new(Td3Bc::new(
+                data.obs_dim,
+                low.len(),
+                &c.hidden,
+                c.lr,
+                c.gamma,
+                c.td3bc.clone(),
+                device,
+            )),
+            (Algorithm::Rbfq, ActionKind::Discrete { heads }) if heads.len() == 1 => {
+                Box::new(RbfQ::new(data, heads[0], c.gamma, c.rbfq.clone(), c.seed, device))
+            }
+            (Algorithm::Bc, a) => Box::new(Bc::new(data.obs_dim, a, &c.hidden, c.lr, device)),
+            (alg, a) => {
+                return Err(Error::Unsupported {
+                    algorithm: alg.name().to_owned(),
+                    actions: a.describe(),
+                })
+            }
+        })
     }
 }
 

@@ -5,6 +5,9 @@ use std::path::PathBuf;
 pub enum Error {
     #[error(transparent)]
     Dataset(#[from] taxel_datasets::Error),
+    /// Staged outputs: the target exists, or the output cannot be written.
+    #[error(transparent)]
+    Storage(#[from] taxel_storage::Error),
     #[error(transparent)]
     Env(#[from] taxel_env::Error),
     #[error(transparent)]

@@ -21,7 +21,7 @@ use tch::{Device, Kind, Tensor};
 
 use crate::data::TensorBatch;
 use crate::learner::{normal, scalar, Learner};
-use crate::nets::{scalar_mlp, trunk_layers, Actor, Critics, GaussianActor, Layer, Output};
+use crate::nets::{scalar_mlp, ActorCritic, Critics, GaussianActor, Layer, Output};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -55,14 +55,11 @@ impl Default for IqlConfig {
 }
 
 pub struct Iql {
-    actor_vs: VarStore,
+    ac: ActorCritic,
     value_vs: VarStore,
     actor: GaussianActor,
-    critics: Critics,
     value: Mlp,
-    actor_opt: Adam,
     value_opt: Adam,
-    hidden: Vec<i64>,
     act_dim: usize,
     gamma: f64,
     lr: f64,
@@ -88,16 +85,13 @@ impl Iql {
         let critics = Critics::new(o, a, hidden, lr, device);
         let value_vs = VarStore::new(device);
         let value = scalar_mlp(&(value_vs.root() / "value"), o, hidden);
-        let (actor_opt, value_opt) = (Adam::new(&actor_vs, lr), Adam::new(&value_vs, lr));
+        let value_opt = Adam::new(&value_vs, lr);
         Self {
-            actor_vs,
+            ac: ActorCritic::new(actor_vs, critics, hidden, lr),
             value_vs,
             actor,
-            critics,
             value,
-            actor_opt,
             value_opt,
-            hidden: hidden.to_vec(),
             act_dim,
             gamma,
             lr,
@@ -120,7 +114,7 @@ impl Learner for Iql {
         _rng: &mut ChaCha8Rng,
         step: u64,
     ) -> Vec<(&'static str, f64)> {
-        let q_target = tch::no_grad(|| self.critics.target.min(&b.obs, &b.action));
+        let q_target = tch::no_grad(|| self.ac.critics.target.min(&b.obs, &b.action));
 
         let v = self.value.forward(&b.obs);
         let value_loss = expectile_loss(&(&q_target - &v), self.config.expectile);
@@ -131,19 +125,19 @@ impl Learner for Iql {
                 &b.reward + self.gamma * (1.0 - &b.done) * self.value.forward(&b.next_obs);
             (y, &q_target - self.value.forward(&b.obs))
         });
-        let q = self.critics.online.forward(&b.obs, &b.action);
+        let q = self.ac.critics.online.forward(&b.obs, &b.action);
         let critic_loss = Critics::td_loss(&q, &y);
-        self.critics.opt.minimize(&critic_loss);
+        self.ac.critics.opt.minimize(&critic_loss);
 
         if self.config.cosine_actor_lr {
             let progress = (step as f64 / self.decay_steps.max(1) as f64).min(1.0);
-            self.actor_opt.lr = self.lr * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos());
+            self.ac.actor_opt.lr = self.lr * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos());
         }
         let weight = (advantage * self.config.beta).exp().clamp_max(self.config.max_weight);
         let actor_loss = -(&weight * self.actor.log_prob(&b.obs, &b.action)).mean(Kind::Float);
-        self.actor_opt.minimize(&actor_loss);
+        self.ac.actor_opt.minimize(&actor_loss);
 
-        self.critics.update_target(self.config.tau);
+        self.ac.critics.update_target(self.config.tau);
         vec![
             ("critic_loss", scalar(&critic_loss)),
             ("value_loss", scalar(&value_loss)),
@@ -164,26 +158,21 @@ impl Learner for Iql {
     }
 
     fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
-        Some(self.critics.q_value(obs, action))
+        self.ac.q_value(obs, action)
     }
 
     fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
-        (&self.actor_vs, trunk_layers("trunk", &self.hidden), Actor::output())
+        self.ac.policy()
     }
 }
 
 impl Checkpoint for Iql {
     fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {
-        let [critic, target] = self.critics.stores();
-        vec![("actor", &mut self.actor_vs), critic, target, ("value", &mut self.value_vs)]
+        self.ac.stores([("value", &mut self.value_vs)])
     }
 
     fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
-        vec![
-            ("actor", &mut self.actor_opt),
-            ("critic", &mut self.critics.opt),
-            ("value", &mut self.value_opt),
-        ]
+        self.ac.optimizers([("value", &mut self.value_opt)])
     }
 }
 

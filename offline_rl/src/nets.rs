@@ -345,3 +345,50 @@ impl Critics {
         [("critic", &mut self.vs), ("critic_target", &mut self.target_vs)]
     }
 }
+
+/// What SAC, IQL and TD3+BC share beside their actor network: the actor's variables and
+/// optimiser, the twin critics and the trunk's sizes. Their offline Q-values, exported policy and
+/// checkpointed parts come from here.
+pub struct ActorCritic {
+    pub actor_vs: VarStore,
+    pub actor_opt: Adam,
+    pub critics: Critics,
+    hidden: Vec<i64>,
+}
+
+impl ActorCritic {
+    pub fn new(actor_vs: VarStore, critics: Critics, hidden: &[i64], lr: f64) -> Self {
+        let actor_opt = Adam::new(&actor_vs, lr);
+        Self { actor_vs, actor_opt, critics, hidden: hidden.to_vec() }
+    }
+
+    /// min(Q1, Q2), for the offline evaluation.
+    pub fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
+        Some(self.critics.q_value(obs, action))
+    }
+
+    /// The actor as the exported policy sees it: its store, its trunk, its tanh output.
+    pub fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
+        (&self.actor_vs, trunk_layers("trunk", &self.hidden), Actor::output())
+    }
+
+    /// The checkpointed stores: the actor, the critics and their target, then the learner's own.
+    pub fn stores<'a>(
+        &'a mut self,
+        own: impl IntoIterator<Item = (&'static str, &'a mut VarStore)>,
+    ) -> Vec<(&'static str, &'a mut VarStore)> {
+        let [critic, target] = self.critics.stores();
+        [("actor", &mut self.actor_vs), critic, target].into_iter().chain(own).collect()
+    }
+
+    /// The checkpointed optimisers: the actor's, the critics', then the learner's own.
+    pub fn optimizers<'a>(
+        &'a mut self,
+        own: impl IntoIterator<Item = (&'static str, &'a mut Adam)>,
+    ) -> Vec<(&'static str, &'a mut Adam)> {
+        [("actor", &mut self.actor_opt), ("critic", &mut self.critics.opt)]
+            .into_iter()
+            .chain(own)
+            .collect()
+    }
+}

@@ -20,7 +20,7 @@ use taxel_env::{episode_seed, Action, ActionSpace, Env};
 use taxel_torch::run::RunDir;
 use tch::{Device, Tensor};
 
-use crate::algorithm::{build, Algorithm};
+use crate::algorithm::Algorithm;
 use crate::collect::{EpisodeRecord, EpisodeWriter};
 use crate::config::TrainConfig;
 use crate::data::{ActionKind, Normalizer, OfflineData};
@@ -214,7 +214,7 @@ pub fn train_online(
         loop {
             if learner.is_none() && env_step >= options.warmup {
                 replay.fix_normalizer();
-                learner = Some(build(&config, &replay.data, device)?);
+                learner = Some(config.learner(&replay.data, device)?);
             }
             let action = match &learner {
                 Some(l) => explore(
@@ -315,7 +315,7 @@ pub fn train_online(
         }
         csv.push('\n');
     }
-    taxel_datasets::output::write_file(&run.join("episodes.csv"), csv.as_bytes())?;
+    taxel_storage::write_file(&run.join("episodes.csv"), csv.as_bytes())?;
     let how = serde_json::json!({"online": config.algorithm.name(), "options": options, "episodes": episodes.len(), "last_metrics": last_metrics});
     let replay_written = writer.finish("online", how)?;
     dir.plot_curves()?;

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use taxel_datasets::columns::ColumnPart;
-use taxel_datasets::output::{Existing, Staged};
 use taxel_env::{Action, ActionSpace, Env, ObservationView, PartPick};
+use taxel_storage::{Existing, Staged};
 use tch::{Device, Kind, Tensor};
 
 use crate::data::{ActionKind, Normalizer};
@@ -64,7 +64,7 @@ pub fn export(dir: &Path, json: &PolicyJson, weights: &[(String, Tensor)]) -> Re
         .map_err(|e| Error::torch(format!("writing {}", staged.target().display()), e))?;
     staged.commit()?;
     let text = serde_json::to_string_pretty(json).expect("serialisable");
-    taxel_datasets::output::write_file(&dir.join("policy.json"), text.as_bytes())?;
+    taxel_storage::write_file(&dir.join("policy.json"), text.as_bytes())?;
     Ok(())
 }
 

@@ -12,7 +12,7 @@ use tch::{Device, Kind, Tensor};
 
 use crate::data::TensorBatch;
 use crate::learner::{normal, scalar, uniform, Learner};
-use crate::nets::{trunk_layers, Actor, Critics, Layer, Output};
+use crate::nets::{Actor, ActorCritic, Critics, Layer, Output};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -34,14 +34,11 @@ impl Default for SacConfig {
 }
 
 pub struct Sac {
-    actor_vs: VarStore,
+    ac: ActorCritic,
     alpha_vs: VarStore,
     actor: Actor,
-    critics: Critics,
     log_alpha: Tensor,
-    actor_opt: Adam,
     alpha_opt: Adam,
-    hidden: Vec<i64>,
     act_dim: usize,
     gamma: f64,
     config: SacConfig,
@@ -64,17 +61,13 @@ impl Sac {
         let alpha_vs = VarStore::new(device);
         let log_alpha =
             alpha_vs.root().var("log_alpha", &[1], tch::nn::Init::Const(config.initial_alpha.ln()));
-        let actor_opt = Adam::new(&actor_vs, lr);
         let alpha_opt = Adam::new(&alpha_vs, lr);
         Self {
-            actor_vs,
+            ac: ActorCritic::new(actor_vs, critics, hidden, lr),
             alpha_vs,
             actor,
-            critics,
             log_alpha,
-            actor_opt,
             alpha_opt,
-            hidden: hidden.to_vec(),
             act_dim,
             gamma,
             config,
@@ -90,7 +83,7 @@ impl Sac {
         let parts: Vec<Tensor> = sampled
             .iter()
             .map(|(a, logp)| {
-                (self.critics.online.forward(&rep, a) - logp.unsqueeze(0)).view([2, b, n])
+                (self.ac.critics.online.forward(&rep, a) - logp.unsqueeze(0)).view([2, b, n])
             })
             .collect();
         Tensor::cat(&parts, 2).logsumexp([2], true)
@@ -110,10 +103,10 @@ impl Learner for Sac {
         let alpha = self.log_alpha.exp().detach();
         let y: Tensor = tch::no_grad(|| {
             let (a2, logp2) = self.actor.sample(&b.next_obs, &normal(rng, batch, a_dim, dev));
-            let q_next = self.critics.target.min(&b.next_obs, &a2) - &alpha * logp2;
+            let q_next = self.ac.critics.target.min(&b.next_obs, &a2) - &alpha * logp2;
             &b.reward + self.gamma * (1.0 - &b.done) * q_next
         });
-        let q = self.critics.online.forward(&b.obs, &b.action);
+        let q = self.ac.critics.online.forward(&b.obs, &b.action);
         let mut critic_loss = Critics::td_loss(&q, &y);
         let mut penalty = 0.0;
         if self.config.cql_alpha > 0.0 {
@@ -138,12 +131,12 @@ impl Learner for Sac {
             penalty = scalar(&p) / 2.0;
             critic_loss += p * self.config.cql_alpha;
         }
-        self.critics.opt.minimize(&critic_loss);
+        self.ac.critics.opt.minimize(&critic_loss);
 
         let (a_pi, logp) = self.actor.sample(&b.obs, &normal(rng, batch, a_dim, dev));
-        let actor_loss = self.critics.frozen(|critic| {
+        let actor_loss = self.ac.critics.frozen(|critic| {
             let loss = (&alpha * &logp - critic.min(&b.obs, &a_pi)).mean(Kind::Float);
-            self.actor_opt.minimize(&loss);
+            self.ac.actor_opt.minimize(&loss);
             loss
         });
         if self.config.learn_alpha {
@@ -152,7 +145,7 @@ impl Learner for Sac {
                 -(&self.log_alpha * (logp.detach() + target_entropy)).mean(Kind::Float);
             self.alpha_opt.minimize(&alpha_loss);
         }
-        self.critics.update_target(self.config.tau);
+        self.ac.critics.update_target(self.config.tau);
         let mut m = vec![
             ("critic_loss", scalar(&critic_loss)),
             ("actor_loss", scalar(&actor_loss)),
@@ -176,25 +169,20 @@ impl Learner for Sac {
     }
 
     fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
-        Some(self.critics.q_value(obs, action))
+        self.ac.q_value(obs, action)
     }
 
     fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
-        (&self.actor_vs, trunk_layers("trunk", &self.hidden), Actor::output())
+        self.ac.policy()
     }
 }
 
 impl Checkpoint for Sac {
     fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {
-        let [critic, target] = self.critics.stores();
-        vec![("actor", &mut self.actor_vs), critic, target, ("alpha", &mut self.alpha_vs)]
+        self.ac.stores([("alpha", &mut self.alpha_vs)])
     }
 
     fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
-        vec![
-            ("actor", &mut self.actor_opt),
-            ("critic", &mut self.critics.opt),
-            ("alpha", &mut self.alpha_opt),
-        ]
+        self.ac.optimizers([("alpha", &mut self.alpha_opt)])
     }
 }

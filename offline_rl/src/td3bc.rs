@@ -14,7 +14,7 @@ use tch::{Device, Kind, Tensor};
 
 use crate::data::TensorBatch;
 use crate::learner::{normal, scalar, Learner};
-use crate::nets::{trunk_layers, Actor, Critics, Layer, Output, TanhActor};
+use crate::nets::{ActorCritic, Critics, Layer, Output, TanhActor};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -36,14 +36,11 @@ impl Default for Td3BcConfig {
 }
 
 pub struct Td3Bc {
-    actor_vs: VarStore,
+    ac: ActorCritic,
     actor_target_vs: VarStore,
     actor_target_flat: Tensor,
     actor: TanhActor,
     actor_target: TanhActor,
-    critics: Critics,
-    actor_opt: Adam,
-    hidden: Vec<i64>,
     act_dim: usize,
     gamma: f64,
     config: Td3BcConfig,
@@ -69,17 +66,14 @@ impl Td3Bc {
         let actor_target = TanhActor::new(&actor_target_vs.root(), o, hidden, a);
         actor_target_vs.copy(&actor_vs).expect("same networks");
         actor_target_vs.freeze();
-        let actor_opt = Adam::new(&actor_vs, lr);
-        let actor_target_flat = flat_target(&actor_target_vs, &actor_opt);
+        let ac = ActorCritic::new(actor_vs, Critics::new(o, a, hidden, lr, device), hidden, lr);
+        let actor_target_flat = flat_target(&actor_target_vs, &ac.actor_opt);
         Self {
-            actor_vs,
+            ac,
             actor_target_vs,
             actor_target_flat,
             actor,
             actor_target,
-            critics: Critics::new(o, a, hidden, lr, device),
-            actor_opt,
-            hidden: hidden.to_vec(),
             act_dim,
             gamma,
             config,
@@ -101,25 +95,26 @@ impl Learner for Td3Bc {
             let noise = (normal(rng, batch, self.act_dim, b.obs.device()) * c.policy_noise)
                 .clamp(-c.noise_clip, c.noise_clip);
             let next = (self.actor_target.forward(&b.next_obs) + noise).clamp(-1.0, 1.0);
-            &b.reward + self.gamma * (1.0 - &b.done) * self.critics.target.min(&b.next_obs, &next)
+            &b.reward
+                + self.gamma * (1.0 - &b.done) * self.ac.critics.target.min(&b.next_obs, &next)
         });
-        let q = self.critics.online.forward(&b.obs, &b.action);
+        let q = self.ac.critics.online.forward(&b.obs, &b.action);
         let critic_loss = Critics::td_loss(&q, &y);
-        self.critics.opt.minimize(&critic_loss);
+        self.ac.critics.opt.minimize(&critic_loss);
 
         if step % c.policy_delay == 0 {
             let pi = self.actor.forward(&b.obs);
-            let actor_loss = self.critics.frozen(|critic| {
+            let actor_loss = self.ac.critics.frozen(|critic| {
                 let q_pi = critic.forward(&b.obs, &pi).get(0);
                 let lambda = c.alpha / scalar(&q_pi.abs().mean(Kind::Float)).max(1e-6);
                 let loss =
                     -q_pi.mean(Kind::Float) * lambda + pi.mse_loss(&b.action, tch::Reduction::Mean);
-                self.actor_opt.minimize(&loss);
+                self.ac.actor_opt.minimize(&loss);
                 loss
             });
             self.last_actor_loss = scalar(&actor_loss);
-            self.critics.update_target(c.tau);
-            polyak(&self.actor_target_flat, self.actor_opt.parameters(), c.tau);
+            self.ac.critics.update_target(c.tau);
+            polyak(&self.actor_target_flat, self.ac.actor_opt.parameters(), c.tau);
         }
         vec![
             ("critic_loss", scalar(&critic_loss)),
@@ -142,26 +137,20 @@ impl Learner for Td3Bc {
     }
 
     fn q_value(&self, obs: &Tensor, action: &Tensor) -> Option<Tensor> {
-        Some(self.critics.q_value(obs, action))
+        self.ac.q_value(obs, action)
     }
 
     fn policy(&self) -> (&VarStore, Vec<Layer>, Output) {
-        (&self.actor_vs, trunk_layers("trunk", &self.hidden), Actor::output())
+        self.ac.policy()
     }
 }
 
 impl Checkpoint for Td3Bc {
     fn stores(&mut self) -> Vec<(&'static str, &mut VarStore)> {
-        let [critic, target] = self.critics.stores();
-        vec![
-            ("actor", &mut self.actor_vs),
-            ("actor_target", &mut self.actor_target_vs),
-            critic,
-            target,
-        ]
+        self.ac.stores([("actor_target", &mut self.actor_target_vs)])
     }
 
     fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
-        vec![("actor", &mut self.actor_opt), ("critic", &mut self.critics.opt)]
+        self.ac.optimizers([])
     }
 }

@@ -12,7 +12,7 @@ use taxel_datasets::Dataset;
 use taxel_torch::run::RunDir;
 use tch::Device;
 
-use crate::algorithm::{build, Algorithm};
+use crate::algorithm::Algorithm;
 use crate::config::TrainConfig;
 use crate::data::{Columns, OfflineData};
 use crate::error::Error;
@@ -95,7 +95,7 @@ pub fn train(
         Columns { observation: config.observation.clone(), action: config.action_column.clone() };
     let data =
         OfflineData::load(&ds, &columns, config.action.clone(), config.holdout, config.seed)?;
-    let mut learner = build(&config, &data, device)?;
+    let mut learner = config.learner(&data, device)?;
     dir.create()?;
     let checkpoints = dir.checkpoints();
     if resume {

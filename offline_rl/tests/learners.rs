@@ -8,7 +8,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use taxel_datasets::Dataset;
 use taxel_env::{Action, Env, EnvOptions, RandomPolicy, Registry};
-use taxel_offline_rl::algorithm::{build, Algorithm};
+use taxel_offline_rl::algorithm::Algorithm;
 use taxel_offline_rl::collect::{collect, CollectOptions};
 use taxel_offline_rl::config::TrainConfig;
 use taxel_offline_rl::data::{Columns, OfflineData};
@@ -105,7 +105,7 @@ fn exported_policies_match_the_learner_and_a_rebuild_from_the_files() {
     for (name, config, data) in cases {
         let ds = Dataset::open(data).unwrap();
         let d = OfflineData::load(&ds, &Columns::default(), None, 0.0, 0).unwrap();
-        let mut learner = build(&config, &d, Device::Cpu).unwrap();
+        let mut learner = config.learner(&d, Device::Cpu).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         for step in 1..=30 {
             let b = d.sample(&mut rng, 64, Device::Cpu);

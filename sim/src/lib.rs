@@ -5,16 +5,35 @@
 //! ([`record`]), which `taxel ingest` and `taxel build` read as any lab recording.
 //!
 //! MuJoCo 3.17 comes from the PyPI wheel (`scripts/setup.sh`), linked through mujoco-rs.
+//!
+//! ```no_run
+//! use taxel_env::{Env, Policy};
+//! use taxel_sim::heuristic::Heuristic;
+//! use taxel_sim::retrieval::{info, Options, Retrieval};
+//!
+//! let mut env = Retrieval::new(Options { objects: vec![5], ..Options::default() })?;
+//! let (mut planner, mut observation) = (Heuristic, env.reset(0));
+//! let last = loop {
+//!     let step = env.step(&planner.act(&observation)?)?;
+//!     if step.terminated || step.truncated {
+//!         break step;
+//!     }
+//!     observation = step.observation;
+//! };
+//! println!("advanced {} mm", last.info[info::ADVANCE_MM]);
+//! # Ok::<(), taxel_env::Error>(())
+//! ```
 
-pub mod cdr;
-pub mod heuristic;
+// The scene: objects, the tactile pad, the MJCF model.
 pub mod objects;
 pub mod pad;
-pub mod record;
-pub mod retrieval;
 pub mod scene;
+// The environment and its planner.
+pub mod heuristic;
+pub mod retrieval;
+mod registry;
+// Recording episodes as MCAP.
+pub mod cdr;
+pub mod record;
 
-/// Adds the simulator's environments to `registry`.
-pub fn register(registry: &mut taxel_env::Registry) -> Result<(), taxel_env::Error> {
-    registry.register(retrieval::entry())
-}
+pub use registry::register;

@@ -24,8 +24,8 @@ use std::path::{Path, PathBuf};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use taxel_datasets::output::{Existing, Staged};
 use taxel_env::{episode_seed, Action, ActionSpace, Env, Policy};
+use taxel_storage::{Existing, Staged};
 
 use crate::cdr::{self, Cdr};
 use crate::retrieval::{info, Retrieval, Sample};
@@ -44,6 +44,9 @@ pub enum Error {
     Mcap { path: PathBuf, source: mcap::McapError },
     #[error(transparent)]
     Output(#[from] taxel_datasets::Error),
+    /// Staged outputs: the target exists, or the output cannot be written.
+    #[error(transparent)]
+    Storage(#[from] taxel_storage::Error),
     #[error(transparent)]
     Env(#[from] taxel_env::Error),
 }

@@ -221,7 +221,7 @@ impl Retrieval {
         world.data.mocap_pos_mut()[0] = [t[0], t[1], scene::PAD_HEIGHT_M];
         world.data.step();
         self.ticks += 1;
-        if self.ticks % PAD_EVERY == 0 {
+        if self.ticks.is_multiple_of(PAD_EVERY) {
             self.sample();
         }
     }

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use taxel_datasets::output::{write_file, Existing, Staged};
+use taxel_storage::{write_file, Existing, Staged};
 use tch::nn::VarStore;
 
 use crate::{Adam, Error};

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use taxel_datasets::output::{Existing, Staged};
+use taxel_storage::{Existing, Staged};
 
 use crate::Error;
 

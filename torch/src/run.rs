@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::de::DeserializeOwned;
 use serde::Serialize;
-use taxel_datasets::output::write_file;
+use taxel_storage::write_file;
 
 use crate::checkpoint::Checkpoints;
 use crate::Error;

@@ -10,14 +10,14 @@ use arrow::datatypes::{Field, Schema};
 use indexmap::IndexMap;
 use taxel_datasets::columns::numeric_column;
 use taxel_datasets::{DatasetSpec, DatasetWriter, Dtype, Feature, FrameTasks};
+use taxel_test_support::fixtures;
 
 pub fn fixture() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/lerobot/tactile_push")
+    fixtures().join("lerobot/tactile_push")
 }
 
 pub fn truth() -> serde_json::Value {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../tests/fixtures/lerobot/tactile_push.truth.json");
+    let p = fixtures().join("lerobot/tactile_push.truth.json");
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 

@@ -12,7 +12,7 @@ use serde::Serialize;
 use taxel_datasets::columns::{append_f64, wrap_rows};
 use taxel_datasets::copy::writer_like;
 use taxel_datasets::meta::{DONE, FINAL_OBSERVATION, REWARD, TRUNCATED};
-use taxel_datasets::{Dataset, Dtype, Feature, FrameTasks, Written};
+use taxel_datasets::{Dataset, Dtype, EpisodeError, Feature, FrameTasks, Written};
 
 use super::{Frames, Reward, RewardSpec};
 use crate::Error;
@@ -65,9 +65,9 @@ pub fn relabel(ds: &Dataset, spec: &RewardSpec, out: &Path) -> Result<Relabelled
             let mut values = Vec::with_capacity(n * width);
             let col = batch
                 .column_by_name(name)
-                .ok_or_else(|| Error::MissingColumn { column: name.clone() })?;
+                .ok_or_else(|| EpisodeError::MissingColumn { column: name.clone() })?;
             append_f64(col.as_ref(), *width, &mut values)
-                .map_err(|problem| Error::Column { column: name.clone(), problem })?;
+                .map_err(|problem| EpisodeError::Column { column: name.clone(), problem })?;
             frames.insert(name.clone(), (values, *width));
         }
         let mut final_obs = flags(&batch, FINAL_OBSERVATION);
@@ -108,17 +108,17 @@ pub fn relabel(ds: &Dataset, spec: &RewardSpec, out: &Path) -> Result<Relabelled
         for name in features.keys() {
             let array = match replaced.iter().find(|(r, _)| r == name) {
                 Some((_, a)) => wrap_rows(&features[name], a.clone())
-                    .map_err(|problem| Error::Column { column: name.clone(), problem })?,
+                    .map_err(|problem| EpisodeError::Column { column: name.clone(), problem })?,
                 None => batch
                     .column_by_name(name)
-                    .ok_or_else(|| Error::MissingColumn { column: name.clone() })?
+                    .ok_or_else(|| EpisodeError::MissingColumn { column: name.clone() })?
                     .slice(0, keep),
             };
             fields.push(Field::new(name, array.data_type().clone(), true));
             arrays.push(array);
         }
         let frames_out = RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
-            .map_err(|e| Error::Column { column: "(episode frames)".into(), problem: e.into() })?;
+            .map_err(taxel_datasets::Error::Frames)?;
         let task_index = batch.column(user.len()).as_primitive::<Int64Type>();
         let tasks: Vec<&str> =
             task_index.values().iter().take(keep).map(|&t| ds.tasks[t as usize].as_str()).collect();

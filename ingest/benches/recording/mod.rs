@@ -321,10 +321,10 @@ pub fn generate_db3(path: &Path, target_bytes: u64) {
          CREATE TABLE message_definitions(id INTEGER PRIMARY KEY, topic_type TEXT NOT NULL, encoding TEXT NOT NULL, encoded_message_definition TEXT NOT NULL, type_description_hash TEXT NOT NULL);",
     )
     .unwrap();
-    for i in 0..3 {
+    for (i, (topic, _)) in TOPICS.iter().enumerate() {
         conn.execute(
             "INSERT INTO topics VALUES (?1, ?2, ?3, 'cdr', '', '')",
-            rusqlite::params![i as i64 + 1, TOPICS[i].0, ros2_type(i)],
+            rusqlite::params![i as i64 + 1, topic, ros2_type(i)],
         )
         .unwrap();
         conn.execute(

@@ -1,5 +1,5 @@
 //! Columns shaped like a [`Layout`], filled straight from the wire (no intermediate value tree),
-//! one message at a time. Plain vectors rather than Arrow builders: they can be sized for a whole
+//! one message at a time (the JSON codec fills them too: `json.rs`). Plain vectors rather than Arrow builders: they can be sized for a whole
 //! unit once its first message shows how much a row holds, and they become Arrow buffers without a
 //! copy.
 
@@ -15,12 +15,10 @@ use arrow::datatypes::{
     ArrowPrimitiveType, Field, Float32Type, Float64Type, Int16Type, Int32Type, Int64Type, Int8Type,
     UInt16Type, UInt32Type, UInt64Type, UInt8Type,
 };
-use base64::Engine;
-use serde_json::Value;
 
 use super::layout::{struct_fields, Layout};
 use super::wire::{Reader, RunLayout, Wire};
-use super::{DecodeError, JsonProblem};
+use super::DecodeError;
 use crate::msgdef::Primitive;
 
 pub enum Column {
@@ -103,9 +101,9 @@ fn primitive<T: ArrowPrimitiveType>(v: &mut Vec<T::Native>) -> ArrayRef {
 /// and a run of fixed-size fields (a stamp and its sequence number, a wrench's six forces and
 /// torques) checked against the bytes left once rather than field by field.
 pub struct StructColumn {
-    fields: Vec<(String, Layout)>,
+    pub(super) fields: Vec<(String, Layout)>,
     /// The fields that are not structs with columns, in wire order, nested structs' among them.
-    leaves: Vec<Column>,
+    pub(super) leaves: Vec<Column>,
     /// Each leaf's own field name: the innermost field that failed names the error.
     names: Vec<String>,
     steps: Vec<Step>,
@@ -233,12 +231,6 @@ impl StructColumn {
         Ok(())
     }
 
-    pub fn decode_json(&mut self, v: &Value) -> Result<(), DecodeError> {
-        decode_json_fields(&self.fields, &mut self.leaves.iter_mut(), v)?;
-        self.len += 1;
-        Ok(())
-    }
-
     /// The columns, in field order (fields without columns left out), nested structs rebuilt.
     pub fn finish_columns(&mut self) -> Vec<ArrayRef> {
         let len = std::mem::take(&mut self.len);
@@ -266,30 +258,6 @@ fn decode_leaf(leaf: &mut Column, name: &str, r: &mut Reader) -> Decoded {
     })
 }
 
-/// A JSON object's values for `fields` into their leaves, nested objects for nested structs.
-fn decode_json_fields(
-    fields: &[(String, Layout)],
-    leaves: &mut std::slice::IterMut<Column>,
-    v: &Value,
-) -> Result<(), DecodeError> {
-    let obj = v.as_object().ok_or_else(|| {
-        DecodeError::json(JsonProblem::Expected { want: "an object", found: kind(v) })
-    })?;
-    for (name, layout) in fields {
-        let value = obj
-            .get(name)
-            .ok_or_else(|| DecodeError::json(JsonProblem::Missing { field: name.clone() }))?;
-        let decoded = match layout {
-            Layout::Struct(inner) if layout.has_columns() => {
-                decode_json_fields(inner, leaves, value)
-            }
-            _ => leaves.next().expect("a leaf for every field").decode_json(value),
-        };
-        decoded.map_err(|e| e.within(&format!(".{name}")))?;
-    }
-    Ok(())
-}
-
 /// The arrays of `fields` from their leaves, `len` rows, nested structs rebuilt.
 fn finish_fields(
     fields: &[(String, Layout)],
@@ -313,17 +281,6 @@ fn finish_fields(
         }
     }
     columns
-}
-
-fn kind(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "an array",
-        Value::Object(_) => "an object",
-    }
 }
 
 impl Column {
@@ -535,36 +492,6 @@ impl Column {
         }
     }
 
-    /// Appends one value from a JSON message (field values as JSON Schema declared them).
-    pub fn decode_json(&mut self, v: &Value) -> Result<(), DecodeError> {
-        let mismatch =
-            |want: &'static str| DecodeError::json(JsonProblem::Expected { want, found: kind(v) });
-        match self {
-            Self::Bool(b) => b.push(v.as_bool().ok_or_else(|| mismatch("a boolean"))?),
-            Self::I64(b) => b.push(v.as_i64().ok_or_else(|| mismatch("an integer"))?),
-            Self::F64(b) => b.push(json_number(v).ok_or_else(|| mismatch("a number"))?),
-            Self::Utf8(b, _) => b.push(v.as_str().ok_or_else(|| mismatch("a string"))?.as_bytes()),
-            Self::Bytes(b) => {
-                let s = v.as_str().ok_or_else(|| mismatch("a base64 string"))?;
-                let bytes = base64::engine::general_purpose::STANDARD
-                    .decode(s)
-                    .map_err(|e| DecodeError::json(JsonProblem::Base64(e)))?;
-                b.push(&bytes);
-            }
-            Self::Struct(s) => s.decode_json(v)?,
-            Self::List(child, offsets, _) => {
-                let items = v.as_array().ok_or_else(|| mismatch("an array"))?;
-                for (i, item) in items.iter().enumerate() {
-                    child.decode_json(item).map_err(|e| e.within(&format!("[{i}]")))?;
-                }
-                let last = *offsets.last().expect("starts with 0");
-                offsets.push(last + items.len() as i32);
-            }
-            _ => return Err(DecodeError::json(JsonProblem::Unsupported)),
-        }
-        Ok(())
-    }
-
     pub fn finish(&mut self) -> ArrayRef {
         match self {
             Self::Bool(v) => Arc::new(BooleanArray::from(std::mem::take(v))),
@@ -689,20 +616,6 @@ fn skip(layout: &Layout, r: &mut Reader) -> Decoded {
     Ok(())
 }
 
-/// JSON numbers, and the strings JSON encoders use for non-finite floats.
-fn json_number(v: &Value) -> Option<f64> {
-    match v {
-        Value::Number(n) => n.as_f64(),
-        Value::String(s) => match s.as_str() {
-            "NaN" => Some(f64::NAN),
-            "Infinity" => Some(f64::INFINITY),
-            "-Infinity" => Some(f64::NEG_INFINITY),
-            _ => None,
-        },
-        _ => None,
-    }
-}
-
 /// The fewest wire bytes one element can take, to bound a sequence count by the bytes left.
 fn min_wire_size(l: &Layout) -> usize {
     match l {
@@ -737,7 +650,7 @@ mod tests {
         rows.finish_columns()
     }
 
-    fn field<'a>(list: &'a arrow::array::ArrayRef, i: usize) -> &'a arrow::array::ArrayRef {
+    fn field(list: &arrow::array::ArrayRef, i: usize) -> &arrow::array::ArrayRef {
         list.as_list::<i32>().values().as_struct().column(i)
     }
 

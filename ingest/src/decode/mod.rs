@@ -1,10 +1,13 @@
 //! Schema-driven message decoding: a codec is compiled once per (schema, encoding) and decodes
-//! each message straight into the Arrow builders of its table.
+//! each message straight into the column builders of its table. The layouts come from message
+//! definitions (`layout`) or JSON Schemas (`jsonschema`); the wire codec (`wire`: ROS1 and CDR
+//! bytes) and the JSON codec (`json`) fill the same builders (`column`).
 
-pub mod column;
-pub mod jsonschema;
 pub mod layout;
+pub mod jsonschema;
 pub mod wire;
+pub mod column;
+mod json;
 
 use std::sync::Arc;
 

@@ -3,7 +3,7 @@
 //! relative to the end of the header).
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Format {
+pub enum WireFormat {
     Ros1,
     Cdr { big_endian: bool, max_align: usize },
 }
@@ -11,7 +11,7 @@ pub enum Format {
 pub struct Reader<'a> {
     buf: &'a [u8],
     pos: usize,
-    format: Format,
+    format: WireFormat,
 }
 
 /// Why a message's bytes do not hold what its definition says.
@@ -49,7 +49,7 @@ macro_rules! read_prim {
 
 impl<'a> Reader<'a> {
     pub fn ros1(buf: &'a [u8]) -> Self {
-        Self { buf, pos: 0, format: Format::Ros1 }
+        Self { buf, pos: 0, format: WireFormat::Ros1 }
     }
 
     /// Reads the encapsulation header and positions after it.
@@ -65,12 +65,12 @@ impl<'a> Reader<'a> {
             0x07 => (false, 4),
             kind => return Err(WireError::Encapsulation { kind }),
         };
-        Ok(Self { buf: &buf[4..], pos: 0, format: Format::Cdr { big_endian, max_align } })
+        Ok(Self { buf: &buf[4..], pos: 0, format: WireFormat::Cdr { big_endian, max_align } })
     }
 
     #[inline]
     fn big_endian(&self) -> bool {
-        matches!(self.format, Format::Cdr { big_endian: true, .. })
+        matches!(self.format, WireFormat::Cdr { big_endian: true, .. })
     }
 
     pub fn position(&self) -> usize {
@@ -83,7 +83,7 @@ impl<'a> Reader<'a> {
 
     #[inline]
     pub fn align(&mut self, n: usize) -> WireResult<()> {
-        if let Format::Cdr { max_align, .. } = self.format {
+        if let WireFormat::Cdr { max_align, .. } = self.format {
             // Alignments are powers of two: masks, not divisions (a division per field read).
             let pad = self.pos.wrapping_neg() & (n.min(max_align) - 1);
             if pad > 0 {
@@ -129,8 +129,8 @@ impl<'a> Reader<'a> {
         let bytes = self.take(n)?;
         let bytes = match self.format {
             // CDR counts and writes the terminating NUL.
-            Format::Cdr { .. } => bytes.strip_suffix(&[0]).unwrap_or(bytes),
-            Format::Ros1 => bytes,
+            WireFormat::Cdr { .. } => bytes.strip_suffix(&[0]).unwrap_or(bytes),
+            WireFormat::Ros1 => bytes,
         };
         Ok(utf8(bytes)?)
     }
@@ -151,19 +151,19 @@ impl<'a> Reader<'a> {
 
     /// ROS1 `time` (u32 secs, u32 nsecs) or ROS2 `Time` (i32 sec, u32 nanosec), in nanoseconds.
     pub fn time(&mut self) -> WireResult<i64> {
-        let ros1 = self.format == Format::Ros1;
+        let ros1 = self.format == WireFormat::Ros1;
         Ok(time_nanos(self.u32()?, self.u32()?, ros1))
     }
 
     /// ROS1 `duration` (i32, i32) or ROS2 `Duration` (i32 sec, u32 nanosec), in nanoseconds.
     pub fn duration(&mut self) -> WireResult<i64> {
-        let ros1 = self.format == Format::Ros1;
+        let ros1 = self.format == WireFormat::Ros1;
         Ok(duration_nanos(self.u32()?, self.u32()?, ros1))
     }
 
     /// A message without fields: one dummy octet in CDR, nothing in ROS1.
     pub fn empty_message(&mut self) -> WireResult<()> {
-        if matches!(self.format, Format::Cdr { .. }) {
+        if matches!(self.format, WireFormat::Cdr { .. }) {
             self.take(1)?;
         }
         Ok(())
@@ -175,7 +175,7 @@ impl<'a> Reader<'a> {
     pub fn leftover_beyond_padding(&self) -> usize {
         let left = self.remaining();
         match self.format {
-            Format::Cdr { .. } if left < 4 && self.buf.len() % 4 == 0 => 0,
+            WireFormat::Cdr { .. } if left < 4 && self.buf.len() % 4 == 0 => 0,
             _ => left,
         }
     }
@@ -197,9 +197,9 @@ impl<'a> Reader<'a> {
     #[inline]
     pub fn alignment_rule(&self) -> AlignmentRule {
         match self.format {
-            Format::Ros1 => AlignmentRule::Packed,
-            Format::Cdr { max_align: 8, .. } => AlignmentRule::UpTo8,
-            Format::Cdr { .. } => AlignmentRule::UpTo4,
+            WireFormat::Ros1 => AlignmentRule::Packed,
+            WireFormat::Cdr { max_align: 8, .. } => AlignmentRule::UpTo8,
+            WireFormat::Cdr { .. } => AlignmentRule::UpTo4,
         }
     }
 
@@ -209,7 +209,7 @@ impl<'a> Reader<'a> {
     #[inline]
     pub fn run(&mut self, run: &RunLayout) -> Option<Wire<'a>> {
         let bytes = self.laid_out(run, run.size)?;
-        Some(Wire { bytes, big_endian: self.big_endian(), ros1: self.format == Format::Ros1 })
+        Some(Wire { bytes, big_endian: self.big_endian(), ros1: self.format == WireFormat::Ros1 })
     }
 
     /// `total` bytes from where `run` starts (its first field's alignment), if the run's
@@ -340,7 +340,7 @@ fn duration_nanos(sec: u32, nsec: u32, ros1: bool) -> i64 {
 
 /// A string's bytes as UTF-8. Short ASCII ones (frame ids, model names: most strings in a
 /// recording) are checked inline; `from_utf8`'s call and set-up cost more than checking a few
-/// bytes (1.2 % of an MCAP ingest's samples, for strings a dozen bytes long).
+/// bytes (measured: docs/benchmarks.md).
 #[inline]
 fn utf8(bytes: &[u8]) -> Result<&str, std::str::Utf8Error> {
     if bytes.len() <= 32 && bytes.iter().all(u8::is_ascii) {

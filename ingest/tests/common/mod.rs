@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use arrow::array::{Array, AsArray, RecordBatch};
 use arrow::datatypes::{
@@ -13,31 +13,9 @@ use base64::Engine;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde_json::Value;
 
-pub fn fixtures() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures")
-}
-
-/// A folder of `../shared/fixtures/` (recordings that belong to other projects, read in place and
-/// never copied here). A clone without `../shared` skips the test and says why; CI sets
-/// `TAXEL_REQUIRE_SHARED=1`, so there a missing folder fails instead.
-pub fn shared(sub: &str) -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/fixtures").join(sub);
-    if dir.exists() {
-        return Some(dir);
-    }
-    if std::env::var_os("TAXEL_REQUIRE_SHARED").is_some() {
-        panic!("{} is missing and TAXEL_REQUIRE_SHARED is set", dir.display());
-    }
-    eprintln!("skipped: {} is not here (these files belong to other projects and are read from ../shared in place)", dir.display());
-    None
-}
-
-pub fn load_json(path: &Path) -> Value {
-    serde_json::from_str(
-        &std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
-    )
-    .unwrap()
-}
+// `tests/fixtures/` and the folders of `../shared/fixtures/`, for the tests that `use common::*`.
+#[allow(unused_imports)] // each test file uses its own part of this module
+pub use taxel_test_support::{fixtures, load_json, shared};
 
 pub fn read_table(path: &Path) -> RecordBatch {
     let f = File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));

@@ -13,8 +13,25 @@
 use std::path::Path;
 
 /// Prints the cargo instructions: the rpath, `TAXEL_LIBTORCH_LIB` for `taxel doctor`, and the
-/// CUDA libraries' forced linking when the CUDA wheel is installed.
+/// CUDA libraries' forced linking when the CUDA wheel is installed, for every target of the crate.
 pub fn emit() {
+    emit_for("cargo:rustc-link-arg=");
+}
+
+/// [`emit`] for binary `bin`, the tests and the benchmarks only (the package must have both): the
+/// package's other binaries do not load libtorch (the linker keeps a library only where its
+/// symbols are used, except the forced CUDA libraries).
+pub fn emit_for_bin(bin: &str) {
+    for prefix in [
+        format!("cargo:rustc-link-arg-bin={bin}="),
+        "cargo:rustc-link-arg-tests=".to_owned(),
+        "cargo:rustc-link-arg-benches=".to_owned(),
+    ] {
+        emit_for(&prefix);
+    }
+}
+
+fn emit_for(link_arg: &str) {
     println!("cargo:rerun-if-env-changed=DEP_TCH_LIBTORCH_LIB");
     let Ok(lib_dir) = std::env::var("DEP_TCH_LIBTORCH_LIB") else {
         println!(
@@ -22,16 +39,16 @@ pub fn emit() {
         );
         return;
     };
-    println!("cargo:rustc-link-arg=-Wl,-rpath,{lib_dir}");
+    println!("{link_arg}-Wl,-rpath,{lib_dir}");
     println!("cargo:rustc-env=TAXEL_LIBTORCH_LIB={lib_dir}");
     let variant_file = Path::new(&lib_dir).join("../../variant");
     println!("cargo:rerun-if-changed={}", variant_file.display());
     let variant = std::fs::read_to_string(&variant_file).unwrap_or_default();
     if variant.trim() == "cuda" {
-        println!("cargo:rustc-link-arg=-Wl,--no-as-needed");
-        println!("cargo:rustc-link-arg=-ltorch_cuda");
-        println!("cargo:rustc-link-arg=-ltorch");
-        println!("cargo:rustc-link-arg=-Wl,--as-needed");
+        println!("{link_arg}-Wl,--no-as-needed");
+        println!("{link_arg}-ltorch_cuda");
+        println!("{link_arg}-ltorch");
+        println!("{link_arg}-Wl,--as-needed");
     }
 }
 

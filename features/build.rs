@@ -1,3 +1,0 @@
-fn main() {
-    taxel_libtorch_rpath::emit();
-}
