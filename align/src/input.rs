@@ -11,6 +11,7 @@ use std::sync::Arc;
 use arrow::array::{Array, ArrayRef, AsArray, RecordBatch, StructArray};
 use arrow::datatypes::{DataType, TimeUnit};
 use taxel_ingest::ingest::{ingest, IngestOptions};
+use taxel_storage::{Existing, Staged};
 use taxel_topics::reader::{nearest, TableBatches, TopicTables};
 
 use crate::path::{self, Seg};
@@ -23,18 +24,11 @@ const BATCH_ROWS: usize = 4096;
 pub struct Input {
     pub source: PathBuf,
     tables: TopicTables,
-    /// A scratch directory made by ingesting `source`, removed when the input is dropped.
-    scratch: Option<PathBuf>,
+    /// Where `source` was ingested for the build: a staged folder in the temporary directory,
+    /// never committed, so it is removed with the input, and by a later run if this one is killed.
+    scratch: Option<Staged>,
     /// Topics read on log_time because they lack the spec's clock field.
     pub on_log_time: RefCell<BTreeSet<String>>,
-}
-
-impl Drop for Input {
-    fn drop(&mut self) {
-        if let Some(dir) = &self.scratch {
-            let _ = std::fs::remove_dir_all(dir);
-        }
-    }
 }
 
 impl Input {
@@ -53,11 +47,11 @@ impl Input {
                 on_log_time: Default::default(),
             });
         }
-        static BUILDS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-        let unique = BUILDS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let dir = std::env::temp_dir()
-            .join(format!("taxel-build-{}-{unique}-{index}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        let scratch = Staged::dir(
+            &std::env::temp_dir().join(format!("taxel-build-{index}")),
+            Existing::Replace,
+        )?;
+        let dir = scratch.path().join("tables");
         let options = IngestOptions {
             topics: Some(topics.to_vec()),
             recover: options.recover,
@@ -76,7 +70,7 @@ impl Input {
         let input = Self {
             source: source.to_owned(),
             tables: tables?,
-            scratch: Some(dir),
+            scratch: Some(scratch),
             on_log_time: Default::default(),
         };
         Ok(input)

@@ -78,8 +78,8 @@ pub enum Damage {
     /// A unit (a chunk, a run of pages, a message) that does not expand.
     #[error(transparent)]
     Unit(#[from] UnitError),
-    #[error("a message refers to channel {channel}, which no Channel record defined")]
-    UnknownChannel { channel: u32 },
+    #[error("{messages} message(s) refer to channel {channel}, which no readable Channel record defines")]
+    UnknownChannel { channel: u32, messages: u64 },
     #[error("a message on {topic} does not decode: {problem}")]
     Undecodable { topic: String, problem: String },
     #[error("refers to schema {schema}, which no Schema record defined before it")]

@@ -265,6 +265,7 @@ fn ingest_into(
         }
         done_before += std::fs::metadata(path).map_or(0, |m| m.len());
     }
+    pipeline.end_input()?;
     if let Some(wanted) = &options.topics {
         let missing: Vec<&String> =
             wanted.iter().filter(|t| !pipeline.topics_seen.contains(t)).collect();
@@ -325,6 +326,9 @@ fn drive_mcap(
     let mut start = 0;
     loop {
         pipeline.begin_input(sources.len(), true)?;
+        if options.recover && start == 0 {
+            pipeline.spare_definitions(crate::mcap::summary_definitions(readable, bag)?);
+        }
         let mut events = McapEvents::open_at(readable, start, bag.cloned())?;
         drive(pipeline, shown, &mut events, options.recover, McapEvents::position, progress)?;
         let path = match start {

@@ -2,8 +2,6 @@
 //! has one, else from a scan of every chunk.
 
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
 
 use mcap::records::Record;
@@ -255,29 +253,8 @@ fn add_compression(facts: &mut Facts, c: &str) {
 /// Reads the header record, the footer and the summary section; None when there is no usable
 /// summary with statistics (an unindexed or truncated file).
 fn inspect_mcap_summary(path: &Path, library: &MsgLibrary) -> Result<Option<Inspection>, Error> {
-    let mut f = File::open(path).map_err(|e| Error::io(path, e))?;
-    let size = f.metadata().map_err(|e| Error::io(path, e))?.len();
-    // Footer record (opcode, u64 length, 20-byte body) then the end magic: 37 bytes.
-    if size < 8 + 37 {
-        return Ok(None);
-    }
-    let mut tail = [0u8; 37];
-    f.seek(SeekFrom::Start(size - 37))
-        .and_then(|_| f.read_exact(&mut tail))
-        .map_err(|e| Error::io(path, e))?;
-    if &tail[29..] != crate::mcap::MAGIC || tail[0] != 0x02 {
-        return Ok(None);
-    }
-    let Ok(Record::Footer(footer)) = mcap::parse_record(0x02, &tail[9..29]) else {
-        return Ok(None);
-    };
-    if footer.summary_start == 0 || footer.summary_start >= size - 37 {
-        return Ok(None);
-    }
-    let mut summary = vec![0u8; (size - 37 - footer.summary_start) as usize];
-    f.seek(SeekFrom::Start(footer.summary_start))
-        .and_then(|_| f.read_exact(&mut summary))
-        .map_err(|e| Error::io(path, e))?;
+    let Some(summary) = crate::mcap::summary_section(path)? else { return Ok(None) };
+    let size = std::fs::metadata(path).map_err(|e| Error::io(path, e))?.len();
     let Ok(records) = chunk_records(&summary) else { return Ok(None) };
     let mut tally = Tally::default();
     let mut facts = Facts::default();

@@ -14,6 +14,7 @@ use crate::container::{
     ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError,
 };
 use crate::error::{Damage, Error};
+use crate::pipeline::SpareDefinitions;
 
 /// A top-level record with its position in the file.
 pub struct TopRecord {
@@ -421,6 +422,78 @@ fn channel_def(c: mcap::records::Channel, bag: Option<&crate::rosbag2::BagInfo>)
         bag.annotate(&mut channel);
     }
     channel
+}
+
+/// The summary section's bytes, found through the footer at the end of the file; None when the
+/// file ends in no footer that points to one (an unindexed or truncated file) or the section is
+/// implausibly large (a damaged footer: it is a fallback, never worth reading the file twice).
+pub fn summary_section(path: &Path) -> Result<Option<Vec<u8>>, Error> {
+    use std::io::{Seek, SeekFrom};
+    const FOOTER_AND_MAGIC: u64 = 1 + 8 + 20 + 8;
+    const LARGEST: u64 = 256 << 20;
+    let mut f = File::open(path).map_err(|e| Error::io(path, e))?;
+    let size = f.metadata().map_err(|e| Error::io(path, e))?.len();
+    if size < MAGIC.len() as u64 + FOOTER_AND_MAGIC {
+        return Ok(None);
+    }
+    let mut tail = [0u8; FOOTER_AND_MAGIC as usize];
+    f.seek(SeekFrom::Start(size - FOOTER_AND_MAGIC))
+        .and_then(|_| f.read_exact(&mut tail))
+        .map_err(|e| Error::io(path, e))?;
+    if &tail[29..] != MAGIC || tail[0] != mcap::records::op::FOOTER {
+        return Ok(None);
+    }
+    let Ok(Record::Footer(footer)) = mcap::parse_record(mcap::records::op::FOOTER, &tail[9..29])
+    else {
+        return Ok(None);
+    };
+    let end = size - FOOTER_AND_MAGIC;
+    if footer.summary_start == 0
+        || footer.summary_start >= end
+        || end - footer.summary_start > LARGEST
+    {
+        return Ok(None);
+    }
+    let mut summary = vec![0u8; (end - footer.summary_start) as usize];
+    f.seek(SeekFrom::Start(footer.summary_start))
+        .and_then(|_| f.read_exact(&mut summary))
+        .map_err(|e| Error::io(path, e))?;
+    Ok(Some(summary))
+}
+
+/// The schemas and channels the summary section repeats, for a salvage whose chunk that first
+/// defined them is lost. Empty when there is no readable summary; a damaged record ends the list.
+/// The chunk indexes say which chunks the summary speaks for: a file of several concatenated
+/// recordings ends in the last one's summary, whose offsets are its own, so the definitions serve
+/// only the chunks found where the summary says they are.
+pub fn summary_definitions(
+    path: &Path,
+    bag: Option<&crate::rosbag2::BagInfo>,
+) -> Result<SpareDefinitions, Error> {
+    let mut spare = SpareDefinitions::default();
+    let Some(summary) = summary_section(path)? else { return Ok(spare) };
+    let Ok(records) = chunk_records(&summary) else { return Ok(spare) };
+    for (op, range) in records {
+        match mcap::parse_record(op, &summary[range]) {
+            Ok(Record::Schema { header, data }) => {
+                let schema = SchemaDef {
+                    name: header.name,
+                    encoding: header.encoding,
+                    data: data.into_owned(),
+                };
+                spare.schemas.insert(header.id as u32, schema);
+            }
+            Ok(Record::Channel(c)) => {
+                spare.channels.insert(c.id as u32, channel_def(c, bag));
+            }
+            Ok(Record::ChunkIndex(c)) => {
+                spare.units.insert(c.chunk_start_offset);
+            }
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    Ok(spare)
 }
 
 /// Facts of the file besides its messages, gathered while walking it.

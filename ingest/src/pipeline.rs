@@ -101,6 +101,17 @@ struct FileRegistry {
     channels: FxHashMap<u32, Option<usize>>,
 }
 
+/// Definitions a file holds apart from where they first stand (an MCAP summary's copies of its
+/// schemas and channels). Under `--recover` they define the ids whose first definition was in a
+/// unit that is lost, so that the messages of the intact units still find their channel.
+#[derive(Default)]
+pub struct SpareDefinitions {
+    pub schemas: HashMap<u32, SchemaDef>,
+    pub channels: HashMap<u32, ChannelDef>,
+    /// Where the units they speak for start in the file (a summary's chunk indexes).
+    pub units: FxHashSet<u64>,
+}
+
 pub struct Pipeline<'a> {
     pub tables: TableSet,
     options: &'a IngestOptions,
@@ -111,6 +122,10 @@ pub struct Pipeline<'a> {
     input: usize,
     has_publish_time: bool,
     registry: FileRegistry,
+    spare: SpareDefinitions,
+    /// Under `--recover`, messages of channels no definition names, per channel of the input:
+    /// where the first stood and how many. One warning per channel, not one per message.
+    unknown_channels: std::collections::BTreeMap<u32, (Place, u64)>,
     /// The encoding of the batch before, running in the background.
     encoding: Background,
     /// The batch being read: its units expanding on the workers.
@@ -165,6 +180,8 @@ impl<'a> Pipeline<'a> {
             input: 0,
             has_publish_time: true,
             registry: FileRegistry::default(),
+            spare: SpareDefinitions::default(),
+            unknown_channels: Default::default(),
             encoding: Background(Encoding::Idle),
             pending: Vec::new(),
             pending_bytes: 0,
@@ -186,12 +203,28 @@ impl<'a> Pipeline<'a> {
 
     /// Starts the next input file; its ids are its own.
     pub fn begin_input(&mut self, index: usize, has_publish_time: bool) -> Result<(), Error> {
-        self.flush()?;
+        self.end_input()?;
         self.input = index;
         self.has_publish_time = has_publish_time;
         self.registry = FileRegistry::default();
+        self.spare = SpareDefinitions::default();
         self.context = None;
         Ok(())
+    }
+
+    /// Gives the input's units to the tables and warns of the messages whose channel no
+    /// definition named, one warning per channel.
+    pub fn end_input(&mut self) -> Result<(), Error> {
+        self.flush()?;
+        for (channel, (place, messages)) in std::mem::take(&mut self.unknown_channels) {
+            self.damage(&place, Damage::UnknownChannel { channel, messages }, Some(messages))?;
+        }
+        Ok(())
+    }
+
+    /// Definitions to fall back on for the current input (see [`SpareDefinitions`]).
+    pub fn spare_definitions(&mut self, spare: SpareDefinitions) {
+        self.spare = spare;
     }
 
     pub fn push(&mut self, event: Event) -> Result<(), Error> {
@@ -310,6 +343,19 @@ impl<'a> Pipeline<'a> {
         Ok(())
     }
 
+    /// Defines `channel` from the spare definitions when nothing defined it before and they speak
+    /// for the unit at `unit`.
+    fn add_spare_channel(&mut self, channel: u32, unit: u64) -> Result<(), Error> {
+        if self.registry.channels.contains_key(&channel) || !self.spare.units.contains(&unit) {
+            return Ok(());
+        }
+        let Some(c) = self.spare.channels.remove(&channel) else { return Ok(()) };
+        if let Some(schema) = self.spare.schemas.get(&c.schema_id) {
+            self.add_schema(c.schema_id, schema.clone());
+        }
+        self.add_channel(c)
+    }
+
     /// Gives every unit read so far to the tables.
     pub fn flush(&mut self) -> Result<(), Error> {
         self.seal()?;
@@ -355,8 +401,12 @@ impl<'a> Pipeline<'a> {
         decoded.sort_by_key(|(i, unit)| (unit.rows.iter().map(|(_, r)| r.first).min(), *i));
         for (i, unit) in decoded {
             let place = &places[i];
-            for c in &unit.unknown_channels {
-                self.damage(place, Damage::UnknownChannel { channel: *c }, Some(1))?;
+            for &channel in &unit.unknown_channels {
+                if !self.options.recover {
+                    let damage = Damage::UnknownChannel { channel, messages: 1 };
+                    return Err(Error::Damaged { place: place.to_string(), damage });
+                }
+                self.unknown_channels.entry(channel).or_insert_with(|| (place.clone(), 0)).1 += 1;
             }
             for (table, what) in &unit.failures {
                 // Table names are final only once every channel is known: the topic names it.
@@ -433,7 +483,9 @@ impl<'a> Pipeline<'a> {
                                     self.add_schema(*id, (**schema).clone())
                                 }
                                 Item::Channel(c) => self.add_channel((**c).clone())?,
-                                Item::Message(_) => {}
+                                Item::Message(m) => {
+                                    self.add_spare_channel(m.channel, places[i].offset)?
+                                }
                             }
                         }
                     }

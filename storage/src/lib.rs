@@ -19,4 +19,4 @@ mod error;
 mod staged;
 
 pub use error::Error;
-pub use staged::{write_file, Existing, Staged};
+pub use staged::{sweep_abandoned, write_file, Existing, Staged};
