@@ -19,6 +19,9 @@ pub enum Error {
     /// The file ends before the part of it named: a truncated recording.
     #[error("{path} at byte {offset}: expected {expected}, found the end of the file at byte {size}: the file is truncated inside it")]
     Truncated { path: PathBuf, offset: u64, expected: &'static str, size: u64 },
+    /// A length field claiming more than a reader takes into memory ([`crate::limits`]).
+    #[error("{path} at byte {offset}: {what} of {claimed} bytes, over the limit of {limit} bytes a reader takes into memory (damaged, or not a recording this tool can hold)")]
+    OverLimit { path: PathBuf, offset: u64, what: &'static str, claimed: u64, limit: u64 },
     /// A ROS1 bag whose header places the index past the file's end (a recording cut short).
     #[error("{path} at byte 13: expected the index the bag header places at byte {index_pos}, found a file of {size} bytes: the index is missing (a truncated bag)")]
     IndexMissing { path: PathBuf, index_pos: u64, size: u64 },
@@ -100,8 +103,8 @@ pub enum UnitError {
     Decompress { compression: &'static str, source: std::io::Error },
     #[error("chunk compression {compression:?} is not supported")]
     Compression { compression: String },
-    #[error("the chunk's uncompressed size of {size} bytes does not fit in memory")]
-    TooLarge { size: u64 },
+    #[error("the chunk's header says it decompresses to {size} bytes, over the limit of {limit}")]
+    TooLarge { size: u64, limit: u64 },
     #[error("chunk decompressed to {found} bytes, its header says {expected}")]
     Size { expected: u64, found: u64 },
     #[error(
@@ -184,7 +187,8 @@ impl Error {
             | Self::UnexpectedRecord { path, .. }
             | Self::Page { path, .. }
             | Self::PageSize { path, .. }
-            | Self::DatabaseTruncated { path, .. } => Some(path),
+            | Self::DatabaseTruncated { path, .. }
+            | Self::OverLimit { path, .. } => Some(path),
             _ => None,
         }
     }

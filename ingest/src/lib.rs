@@ -19,6 +19,7 @@
 //! ```
 
 mod error;
+pub mod limits;
 // Containers: the records of each file format.
 mod decompress;
 pub mod sqlite_pages;

@@ -14,6 +14,7 @@ use crate::container::{
     ChannelDef, Event, Expanded, Item, Place, RawMessage, SchemaDef, UnitError,
 };
 use crate::error::{Damage, Error};
+use crate::limits::{CHUNK_BYTES, RECORD_BYTES};
 use crate::pipeline::SpareDefinitions;
 
 /// A top-level record with its position in the file.
@@ -252,6 +253,15 @@ impl McapWalker {
                         self.skip(len)?;
                         continue;
                     }
+                    if len > RECORD_BYTES {
+                        return Err(Error::OverLimit {
+                            path: self.path.clone(),
+                            offset: self.record_start,
+                            what: "an MCAP record",
+                            claimed: len,
+                            limit: RECORD_BYTES,
+                        });
+                    }
                     let offset = self.record_start;
                     let record = if opcode == mcap::records::op::CHUNK {
                         self.chunk(len)?
@@ -309,8 +319,11 @@ impl Trailing {
 
 /// Decompresses a chunk and checks its CRC.
 pub fn decompress_chunk(header: &ChunkHeader, data: &[u8]) -> Result<Vec<u8>, UnitError> {
-    let size = usize::try_from(header.uncompressed_size)
-        .map_err(|_| UnitError::TooLarge { size: header.uncompressed_size })?;
+    let too_large = || UnitError::TooLarge { size: header.uncompressed_size, limit: CHUNK_BYTES };
+    if header.uncompressed_size > CHUNK_BYTES {
+        return Err(too_large());
+    }
+    let size = usize::try_from(header.uncompressed_size).map_err(|_| too_large())?;
     let out = match header.compression.as_str() {
         "" => data.to_vec(),
         "zstd" => crate::decompress::zstd(data, size)

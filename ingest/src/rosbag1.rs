@@ -11,6 +11,7 @@ use crate::container::{
     ChannelDef, Event, Expanded, Item, Place, RawMessage, RecordError, SchemaDef, UnitError,
 };
 use crate::error::Error;
+use crate::limits::{CHUNK_BYTES, RECORD_BYTES};
 
 pub const MAGIC: &[u8] = b"#ROSBAG V2.0\n";
 
@@ -188,6 +189,9 @@ fn records(buf: &[u8]) -> impl Iterator<Item = Result<(usize, &[u8], Range<usize
 }
 
 fn decompress(compression: &str, data: &[u8], size: usize) -> Result<Vec<u8>, UnitError> {
+    if size as u64 > CHUNK_BYTES {
+        return Err(UnitError::TooLarge { size: size as u64, limit: CHUNK_BYTES });
+    }
     let out = match compression {
         "none" => data.to_vec(),
         "bz2" => {
@@ -386,6 +390,16 @@ impl BagEvents {
         if offset + 8 + hlen > self.size {
             return Err(truncated("a complete record (its header)"));
         }
+        let over_limit = |claimed| Error::OverLimit {
+            path: self.path.clone(),
+            offset,
+            what: "a bag record",
+            claimed,
+            limit: RECORD_BYTES,
+        };
+        if hlen > RECORD_BYTES {
+            return Err(over_limit(hlen));
+        }
         let mut header = vec![0u8; hlen as usize];
         self.file
             .read_exact(&mut header)
@@ -394,6 +408,9 @@ impl BagEvents {
             .ok_or_else(|| truncated("a complete record (its data length)"))?;
         if offset + 8 + hlen + dlen > self.size {
             return Err(truncated("a complete record (its data)"));
+        }
+        if hlen + dlen > RECORD_BYTES {
+            return Err(over_limit(hlen + dlen));
         }
         // Read into the vector's spare room: zeroing a chunk's megabyte first was a third of the
         // reading thread's time.

@@ -11,7 +11,7 @@ use crate::container::{
 };
 use crate::error::Error;
 use crate::msglib::{service_of_event, MsgLibrary};
-use crate::sqlite_pages::{self, Leaves, MessageColumns, PageError, Pages};
+use crate::sqlite_pages::{self, Leaves, MessageColumns, PageError, PageFile};
 
 /// Bytes of a messages table's pages (and their overflow) per unit of work: small enough that the
 /// pages a worker has taken apart are still in its core's cache when it decodes their messages
@@ -209,7 +209,7 @@ fn without_metadata(dir: &Path) -> Result<BagInfo, Error> {
 pub struct Db3Events {
     path: PathBuf,
     queued: std::collections::VecDeque<Event>,
-    pages: std::sync::Arc<Pages>,
+    pages: std::sync::Arc<PageFile>,
     /// The reading thread's handle for the leaf pages it reads in runs.
     stream: std::fs::File,
     leaves: Leaves,
@@ -462,7 +462,7 @@ impl Db3Events {
             }
         }
         drop(conn);
-        let pages = std::sync::Arc::new(Pages::open(path)?);
+        let pages = std::sync::Arc::new(PageFile::open(path)?);
         let root = u32::try_from(root)
             .map_err(|_| Error::malformed(path, 0, "the messages table's root page", root))?;
         let leaves = Leaves::new(pages.clone(), root);

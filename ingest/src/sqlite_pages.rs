@@ -34,7 +34,7 @@ pub fn page_size(header: &[u8; 100]) -> Result<usize, u16> {
 
 /// A database file opened for reading its pages from any thread.
 #[derive(Debug)]
-pub struct Pages {
+pub struct PageFile {
     file: File,
     page_size: usize,
     /// The page size less the bytes each page reserves at its end (for extensions such as
@@ -45,7 +45,7 @@ pub struct Pages {
     utf8: bool,
 }
 
-impl Pages {
+impl PageFile {
     pub fn open(path: &Path) -> Result<Self, Error> {
         let file = File::open(path).map_err(|e| Error::io(path, e))?;
         let mut header = [0u8; 100];
@@ -136,7 +136,7 @@ impl Pages {
             .map_err(|e| self.error(first, 0, "a readable page", e.to_string()))
     }
 
-    /// A handle for [`Pages::append`]: its position is its own (the positional reads leave it
+    /// A handle for [`PageFile::append`]: its position is its own (the positional reads leave it
     /// alone).
     pub fn stream(&self) -> std::io::Result<File> {
         self.file.try_clone()
@@ -288,7 +288,7 @@ fn long_varint(bytes: &[u8]) -> Option<(u64, usize)> {
 /// The leaf pages of one table's b-tree in key order, found by reading its interior pages (and,
 /// once, the first page at each depth, to learn at which depth the leaves are: all are at one).
 pub struct Leaves {
-    pages: std::sync::Arc<Pages>,
+    pages: std::sync::Arc<PageFile>,
     /// Interior pages still to open and their depth, the next one last.
     interior: Vec<(u32, u8)>,
     leaves: VecDeque<u32>,
@@ -298,7 +298,7 @@ pub struct Leaves {
 }
 
 impl Leaves {
-    pub fn new(pages: std::sync::Arc<Pages>, root: u32) -> Self {
+    pub fn new(pages: std::sync::Arc<PageFile>, root: u32) -> Self {
         let seen = vec![0; pages.count as usize / 64 + 1];
         Self { pages, interior: vec![(root, 0)], leaves: VecDeque::new(), leaf_depth: None, seen }
     }
@@ -460,7 +460,7 @@ pub struct Row {
 /// here and on a worker; the others only their size here). A page that
 /// is not a well-formed leaf counts as far as its cells can be found; the rows' reader says what
 /// is wrong.
-pub fn overflowing_bytes(pages: &Pages, number: u32, page: &[u8]) -> u64 {
+pub fn overflowing_bytes(pages: &PageFile, number: u32, page: &[u8]) -> u64 {
     let mut bytes = 0;
     // Cell by cell as the rows are read: a damaged cell is skipped, the cells after it counted.
     let _ = cells(pages, number, page, |at| {
@@ -482,7 +482,7 @@ pub fn overflowing_bytes(pages: &Pages, number: u32, page: &[u8]) -> u64 {
 
 /// Calls `each` with the page offset of every cell of a table leaf page.
 fn cells(
-    pages: &Pages,
+    pages: &PageFile,
     number: u32,
     page: &[u8],
     mut each: impl FnMut(usize) -> Result<(), PageError>,
@@ -527,7 +527,7 @@ pub struct Damage {
 /// found from there on. Data on a page is referred to where it lies; a row that overflows to
 /// other pages has its whole payload assembled after the pages, its data referred to there.
 pub fn rows(
-    pages: &Pages,
+    pages: &PageFile,
     numbers: &[u32],
     unit: &mut Vec<u8>,
     columns: MessageColumns,
@@ -736,7 +736,7 @@ mod tests {
             time: column("timestamp"),
             data: column("data"),
         };
-        let pages = Arc::new(Pages::open(path).unwrap());
+        let pages = Arc::new(PageFile::open(path).unwrap());
         let (mut stream, mut leaves, mut out, mut lost) =
             (pages.stream().unwrap(), Leaves::new(pages.clone(), root), Vec::new(), Vec::new());
         let mut done = false;
@@ -917,7 +917,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let db = database(dir.path(), "d.db3", "PRAGMA page_size = 512", ROSBAG2, 3000);
         let good = std::fs::read(&db).unwrap();
-        let pages = Arc::new(Pages::open(&db).unwrap());
+        let pages = Arc::new(PageFile::open(&db).unwrap());
         let conn = rusqlite::Connection::open(&db).unwrap();
         let root: u32 = conn
             .query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| {
@@ -1009,7 +1009,7 @@ mod tests {
             .collect();
         drop(conn);
         let expected = sqlite_rows(&db);
-        let pages = Arc::new(Pages::open(&db).unwrap());
+        let pages = Arc::new(PageFile::open(&db).unwrap());
         // A row kept whole on its leaf, in the middle of the table.
         let mut walk = Leaves::new(pages.clone(), root);
         let leaves: Vec<u32> =

@@ -71,7 +71,7 @@ fn arrow_schema(codec: &Codec, publish_time: bool) -> SchemaRef {
             false,
         ));
     }
-    if let crate::decode::layout::Layout::Struct(body) = codec.layout() {
+    if let crate::decode::layout::FieldLayout::Struct(body) = codec.layout() {
         fields
             .extend(crate::decode::layout::struct_fields(&body).iter().map(|f| f.as_ref().clone()));
     }

@@ -228,7 +228,7 @@ fn writable_fixture_db3(db: &Path) -> rusqlite::Connection {
 /// reads the rest, after them too.
 #[test]
 fn a_damaged_db3_page_loses_only_its_rows() {
-    use taxel_ingest::sqlite_pages::{Leaves, Pages};
+    use taxel_ingest::sqlite_pages::{Leaves, PageFile};
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("big.db3");
     let conn = writable_fixture_db3(&db);
@@ -241,7 +241,7 @@ fn a_damaged_db3_page_loses_only_its_rows() {
         .query_row("SELECT rootpage FROM sqlite_master WHERE name = 'messages'", [], |r| r.get(0))
         .unwrap();
     drop(conn);
-    let pages = std::sync::Arc::new(Pages::open(&db).unwrap());
+    let pages = std::sync::Arc::new(PageFile::open(&db).unwrap());
     let mut walk = Leaves::new(pages.clone(), root);
     let leaves: Vec<u32> =
         std::iter::from_fn(|| walk.next_run(1).unwrap()).map(|r| r.start).collect();
@@ -262,7 +262,10 @@ fn a_damaged_db3_page_loses_only_its_rows() {
     let out = dir.path().join("out");
     let err = run(std::slice::from_ref(&db), &out, false, None).unwrap_err();
     assert!(
-        matches!(&err, taxel_ingest::Error::Page { path, page } if *path == db
+        matches!(&err, taxel_ingest::Error::Damaged {
+                place,
+                damage: taxel_ingest::Damage::Unit(taxel_ingest::container::UnitError::Sqlite(page)),
+            } if place.starts_with(&db.display().to_string())
             && page.page == damaged && page.offset == at as u64 && page.found == "page type 66"),
         "{err:?}"
     );

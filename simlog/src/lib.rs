@@ -19,6 +19,7 @@ mod h5;
 pub mod minari;
 pub mod d4rl;
 pub mod npz;
+mod npy_header;
 mod rewarded;
 mod error;
 

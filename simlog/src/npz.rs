@@ -13,6 +13,7 @@ use serde::Deserialize;
 
 use super::episode::{self, EpisodeLog, Imported, LogArray, LogSource, Values};
 use super::SimOptions;
+use crate::npy_header::{self, NPZ_MEMBER_BYTES};
 use crate::Error;
 
 /// The `--map` file.
@@ -20,7 +21,7 @@ use crate::Error;
 #[serde(deny_unknown_fields)]
 pub struct ArrayMap {
     /// How arrays form episodes; inferred when absent.
-    pub layout: Option<Layout>,
+    pub layout: Option<NpzLayout>,
     /// `keys` layout: where the episode number sits in an array name, e.g. `episode_{k}/{name}`.
     pub key: Option<String>,
     /// `flat` layout: arrays whose nonzero rows end an episode (default: the `next.done` and
@@ -37,7 +38,7 @@ pub struct ArrayMap {
 
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(rename_all = "kebab-case")]
-pub enum Layout {
+pub enum NpzLayout {
     /// One array per episode and name: `ep0_qpos`, `episode_3/actions`.
     Keys,
     /// Every array has a leading episode axis: `[episodes, steps, ...]`.
@@ -83,7 +84,9 @@ fn column_for(name: &str) -> String {
 const NEXT_OBSERVATIONS: &str = "(final observations)";
 
 enum Source {
-    Npz(Box<NpzReader<File>>, PathBuf),
+    /// The archive twice: ndarray-npy reads the arrays, the zip reader their sizes and headers
+    /// first ([`npy_header`]).
+    Npz(Box<NpzReader<File>>, Box<zip::ZipArchive<File>>, PathBuf),
     Npy(Vec<(String, PathBuf)>),
 }
 
@@ -150,14 +153,18 @@ impl Source {
             return Ok(Source::Npy(vec![(name, path.to_owned())]));
         }
         let file = File::open(path).map_err(|e| Error::io(path, e))?;
-        let npz = NpzReader::new(file)
-            .map_err(|e| Error::malformed(path, 0, "a NumPy .npz archive", e.to_string()))?;
-        Ok(Source::Npz(Box::new(npz), path.to_owned()))
+        let not_npz = |e: &dyn std::fmt::Display| {
+            Error::malformed(path, 0, "a NumPy .npz archive", e.to_string())
+        };
+        let npz = NpzReader::new(file).map_err(|e| not_npz(&e))?;
+        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        let zip = zip::ZipArchive::new(file).map_err(|e| not_npz(&e))?;
+        Ok(Source::Npz(Box::new(npz), Box::new(zip), path.to_owned()))
     }
 
     fn names(&mut self) -> Result<Vec<String>, Error> {
         match self {
-            Source::Npz(z, path) => Ok(z
+            Source::Npz(z, _, path) => Ok(z
                 .names()
                 .map_err(|e| Error::malformed(path, 0, "a NumPy .npz archive", e.to_string()))?
                 .into_iter()
@@ -169,11 +176,27 @@ impl Source {
 
     fn load(&mut self, name: &str) -> Result<LogArray, Error> {
         match self {
-            Source::Npz(z, path) => any_dtype(&mut Member(z, &format!("{name}.npy")))
-                .ok_or_else(|| Error::array(path, name, UNREADABLE)),
+            Source::Npz(z, zip, path) => {
+                let member = format!("{name}.npy");
+                let entry = zip.by_name(&member).map_err(|e| Error::array(path, name, e))?;
+                let size = entry.size();
+                if size > NPZ_MEMBER_BYTES {
+                    let problem = format!(
+                        "{size} bytes, over the limit of {NPZ_MEMBER_BYTES} bytes for one member \
+                         of an .npz (a folder of .npy files has none)"
+                    );
+                    return Err(Error::array(path, name, problem));
+                }
+                npy_header::check(entry, size).map_err(|e| Error::array(path, name, e))?;
+                any_dtype(&mut Member(z, &member))
+                    .ok_or_else(|| Error::array(path, name, UNREADABLE))
+            }
             Source::Npy(files) => {
                 let path =
                     files.iter().find(|f| f.0 == name).map(|f| f.1.clone()).expect("a listed name");
+                let file = File::open(&path).map_err(|e| Error::io(&path, e))?;
+                let size = file.metadata().map_err(|e| Error::io(&path, e))?.len();
+                npy_header::check(file, size).map_err(|e| Error::array(&path, name, e))?;
                 any_dtype(&mut path.as_path()).ok_or_else(|| Error::array(&path, name, UNREADABLE))
             }
         }
@@ -263,7 +286,7 @@ pub fn import(path: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
             KeyPattern::parse(k)
                 .ok_or_else(|| Error::KeyPattern { path: path.to_owned(), pattern: k.clone() })?,
         ),
-        (None, None | Some(Layout::Keys)) => KNOWN_KEYS
+        (None, None | Some(NpzLayout::Keys)) => KNOWN_KEYS
             .iter()
             .filter_map(|p| KeyPattern::parse(p))
             .find(|p| names.iter().all(|n| p.split(n).is_some())),
@@ -271,14 +294,14 @@ pub fn import(path: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
     };
     let layout = match (map.layout, &pattern) {
         (Some(l), _) => l,
-        (None, Some(_)) => Layout::Keys,
-        (None, None) => Layout::Flat,
+        (None, Some(_)) => NpzLayout::Keys,
+        (None, None) => NpzLayout::Flat,
     };
     let column = |base: &str| map.columns.get(base).cloned().unwrap_or_else(|| column_for(base));
     let mut listed = BTreeMap::new();
 
     let episodes: Vec<Result<EpisodeLog, Error>> = match layout {
-        Layout::Keys => {
+        NpzLayout::Keys => {
             let pattern =
                 pattern.ok_or_else(|| Error::KeysWithoutPattern { path: path.to_owned() })?;
             notes.push(how(&format!("one array per episode and name, keys {}", pattern.text)));
@@ -307,7 +330,7 @@ pub fn import(path: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
             }
             out
         }
-        Layout::Flat => {
+        NpzLayout::Flat => {
             let mut arrays = Vec::new();
             for n in &names {
                 let c = column(n);
@@ -318,7 +341,7 @@ pub fn import(path: &Path, out: &Path, opts: &SimOptions) -> Result<Imported, Er
             }
             flat_episodes(path, arrays, map.cut.as_deref(), &mut notes)?
         }
-        Layout::EpisodeAxis => {
+        NpzLayout::EpisodeAxis => {
             let mut arrays = Vec::new();
             for n in names.iter().filter(|&n| Some(n) != map.lengths.as_ref()) {
                 let c = column(n);

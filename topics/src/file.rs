@@ -22,7 +22,7 @@ use parquet::file::writer::SerializedFileWriter;
 use rayon::prelude::*;
 
 use crate::clock::WorkClock;
-use crate::leaf::{leaf_count, NumberLeaf, NumberLeafWriter, Pages};
+use crate::leaf::{leaf_count, ColumnPages, NumberLeaf, NumberLeafWriter};
 
 /// A leaf column's writer for the row group in progress: taxel's for non-null numbers, arrow-rs's
 /// for the rest.
@@ -35,7 +35,7 @@ enum LeafWriter {
 
 enum LeafChunk {
     Arrow(ArrowColumnChunk),
-    Number(Pages, ColumnCloseResult),
+    Number(ColumnPages, ColumnCloseResult),
 }
 
 impl LeafWriter {

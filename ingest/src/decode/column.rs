@@ -1,7 +1,7 @@
-//! Columns shaped like a [`Layout`], filled straight from the wire (no intermediate value tree),
-//! one message at a time (the JSON codec fills them too: `json.rs`). Plain vectors rather than Arrow builders: they can be sized for a whole
-//! unit once its first message shows how much a row holds, and they become Arrow buffers without a
-//! copy.
+//! Columns shaped like a [`FieldLayout`], filled straight from the wire (no intermediate value
+//! tree), one message at a time (the JSON codec fills them too: `json.rs`). Plain vectors rather
+//! than Arrow builders: they can be sized for a whole unit once its first message shows how much
+//! a row holds, and they become Arrow buffers without a copy.
 
 use std::sync::Arc;
 
@@ -16,7 +16,7 @@ use arrow::datatypes::{
     UInt16Type, UInt32Type, UInt64Type, UInt8Type,
 };
 
-use super::layout::{struct_fields, Layout};
+use super::layout::{struct_fields, FieldLayout};
 use super::wire::{Reader, RunLayout, Wire};
 use super::DecodeError;
 use crate::msgdef::Primitive;
@@ -44,10 +44,10 @@ pub enum Column {
     Time(Vec<i64>),
     Duration(Vec<i64>),
     Struct(StructColumn),
-    List(Box<Column>, Vec<i32>, Layout),
-    Fixed(Box<Column>, usize, Layout),
+    List(Box<Column>, Vec<i32>, FieldLayout),
+    Fixed(Box<Column>, usize, FieldLayout),
     /// A field made only of messages without fields: read from the wire, no column.
-    Skip(Layout),
+    Skip(FieldLayout),
 }
 
 /// What reading a binary message gives: its error boxed, so that the result of every field read
@@ -101,7 +101,7 @@ fn primitive<T: ArrowPrimitiveType>(v: &mut Vec<T::Native>) -> ArrayRef {
 /// and a run of fixed-size fields (a stamp and its sequence number, a wrench's six forces and
 /// torques) checked against the bytes left once rather than field by field.
 pub struct StructColumn {
-    pub(super) fields: Vec<(String, Layout)>,
+    pub(super) fields: Vec<(String, FieldLayout)>,
     /// The fields that are not structs with columns, in wire order, nested structs' among them.
     pub(super) leaves: Vec<Column>,
     /// Each leaf's own field name: the innermost field that failed names the error.
@@ -122,26 +122,26 @@ enum Step {
 }
 
 /// A leaf's (wire size, alignment unit) when it is a fixed-size number or time.
-fn fixed_size(layout: &Layout) -> Option<(usize, usize)> {
+fn fixed_size(layout: &FieldLayout) -> Option<(usize, usize)> {
     match layout {
-        Layout::Prim(p) => Some((p.size(), p.size())),
-        Layout::Time | Layout::Duration => Some((8, 4)),
+        FieldLayout::Prim(p) => Some((p.size(), p.size())),
+        FieldLayout::Time | FieldLayout::Duration => Some((8, 4)),
         _ => None,
     }
 }
 
 /// The leaves of `fields`, nested structs' fields in their place.
-fn flatten<'a>(fields: &'a [(String, Layout)], out: &mut Vec<(&'a str, &'a Layout)>) {
+fn flatten<'a>(fields: &'a [(String, FieldLayout)], out: &mut Vec<(&'a str, &'a FieldLayout)>) {
     for (name, layout) in fields {
         match layout {
-            Layout::Struct(inner) if layout.has_columns() => flatten(inner, out),
+            FieldLayout::Struct(inner) if layout.has_columns() => flatten(inner, out),
             _ => out.push((name, layout)),
         }
     }
 }
 
 impl StructColumn {
-    pub fn new(fields: &[(String, Layout)]) -> Self {
+    pub fn new(fields: &[(String, FieldLayout)]) -> Self {
         let mut flat = Vec::new();
         flatten(fields, &mut flat);
         let mut steps = Vec::new();
@@ -159,7 +159,15 @@ impl StructColumn {
         }
         let numbers: Option<Vec<(usize, usize)>> = flat
             .iter()
-            .map(|(_, l)| if let Layout::Prim(p) = l { Some((p.size(), p.size())) } else { None })
+            .map(
+                |(_, l)| {
+                    if let FieldLayout::Prim(p) = l {
+                        Some((p.size(), p.size()))
+                    } else {
+                        None
+                    }
+                },
+            )
             .collect();
         Self {
             fields: fields.to_vec(),
@@ -260,14 +268,14 @@ fn decode_leaf(leaf: &mut Column, name: &str, r: &mut Reader) -> Decoded {
 
 /// The arrays of `fields` from their leaves, `len` rows, nested structs rebuilt.
 fn finish_fields(
-    fields: &[(String, Layout)],
+    fields: &[(String, FieldLayout)],
     leaves: &mut std::slice::IterMut<Column>,
     len: usize,
 ) -> Vec<ArrayRef> {
     let mut columns = Vec::with_capacity(fields.len());
     for (_, layout) in fields {
         match layout {
-            Layout::Struct(inner) if layout.has_columns() => {
+            FieldLayout::Struct(inner) if layout.has_columns() => {
                 let children = finish_fields(inner, leaves, len);
                 columns.push(Arc::new(
                     StructArray::try_new_with_length(struct_fields(inner), children, None, len)
@@ -284,12 +292,12 @@ fn finish_fields(
 }
 
 impl Column {
-    pub fn new(layout: &Layout) -> Self {
+    pub fn new(layout: &FieldLayout) -> Self {
         if !layout.has_columns() {
             return Self::Skip(layout.clone());
         }
         match layout {
-            Layout::Prim(p) => match p {
+            FieldLayout::Prim(p) => match p {
                 Primitive::Bool => Self::Bool(Vec::new()),
                 Primitive::Int8 => Self::I8(Vec::new()),
                 Primitive::UInt8 => Self::U8(Vec::new()),
@@ -302,20 +310,22 @@ impl Column {
                 Primitive::Float32 => Self::F32(Vec::new()),
                 Primitive::Float64 => Self::F64(Vec::new()),
             },
-            Layout::String => Self::Utf8(VarValues::new(), false),
-            Layout::WString => Self::Utf8(VarValues::new(), true),
-            Layout::Bytes => Self::Bytes(VarValues::new()),
-            Layout::FixedBytes(n) => Self::FixedBytes { values: Vec::new(), width: *n, len: 0 },
-            Layout::Time => Self::Time(Vec::new()),
-            Layout::Duration => Self::Duration(Vec::new()),
-            Layout::Struct(fields) => Self::Struct(StructColumn::new(fields)),
-            Layout::List(item) => {
+            FieldLayout::String => Self::Utf8(VarValues::new(), false),
+            FieldLayout::WString => Self::Utf8(VarValues::new(), true),
+            FieldLayout::Bytes => Self::Bytes(VarValues::new()),
+            FieldLayout::FixedBytes(n) => {
+                Self::FixedBytes { values: Vec::new(), width: *n, len: 0 }
+            }
+            FieldLayout::Time => Self::Time(Vec::new()),
+            FieldLayout::Duration => Self::Duration(Vec::new()),
+            FieldLayout::Struct(fields) => Self::Struct(StructColumn::new(fields)),
+            FieldLayout::List(item) => {
                 Self::List(Box::new(Column::new(item)), vec![0], (**item).clone())
             }
-            Layout::Fixed(item, n) => {
+            FieldLayout::Fixed(item, n) => {
                 Self::Fixed(Box::new(Column::new(item)), *n, (**item).clone())
             }
-            Layout::Empty => unreachable!("an empty message has no column"),
+            FieldLayout::Empty => unreachable!("an empty message has no column"),
         }
     }
 
@@ -592,21 +602,21 @@ fn gather_values<B: Copy, V>(
 
 /// Reads past a value made only of messages without fields: their CDR dummy bytes and the
 /// sequence counts around them.
-fn skip(layout: &Layout, r: &mut Reader) -> Decoded {
+fn skip(layout: &FieldLayout, r: &mut Reader) -> Decoded {
     match layout {
-        Layout::Empty => r.empty_message()?,
-        Layout::Struct(fields) => {
+        FieldLayout::Empty => r.empty_message()?,
+        FieldLayout::Struct(fields) => {
             for (_, l) in fields {
                 skip(l, r)?;
             }
         }
-        Layout::List(item) => {
+        FieldLayout::List(item) => {
             let n = r.seq_len(min_wire_size(item))?;
             for _ in 0..n {
                 skip(item, r)?;
             }
         }
-        Layout::Fixed(item, n) => {
+        FieldLayout::Fixed(item, n) => {
             for _ in 0..*n {
                 skip(item, r)?;
             }
@@ -617,16 +627,16 @@ fn skip(layout: &Layout, r: &mut Reader) -> Decoded {
 }
 
 /// The fewest wire bytes one element can take, to bound a sequence count by the bytes left.
-fn min_wire_size(l: &Layout) -> usize {
+fn min_wire_size(l: &FieldLayout) -> usize {
     match l {
-        Layout::Prim(p) => p.size(),
-        Layout::String | Layout::WString | Layout::Bytes => 4,
-        Layout::FixedBytes(n) => *n,
-        Layout::Time | Layout::Duration => 8,
-        Layout::Struct(_) => 0,
-        Layout::List(_) => 4,
-        Layout::Fixed(item, n) => n * min_wire_size(item),
-        Layout::Empty => 0,
+        FieldLayout::Prim(p) => p.size(),
+        FieldLayout::String | FieldLayout::WString | FieldLayout::Bytes => 4,
+        FieldLayout::FixedBytes(n) => *n,
+        FieldLayout::Time | FieldLayout::Duration => 8,
+        FieldLayout::Struct(_) => 0,
+        FieldLayout::List(_) => 4,
+        FieldLayout::Fixed(item, n) => n * min_wire_size(item),
+        FieldLayout::Empty => 0,
     }
 }
 

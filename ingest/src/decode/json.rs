@@ -5,7 +5,7 @@ use base64::Engine;
 use serde_json::Value;
 
 use super::column::{Column, StructColumn};
-use super::layout::Layout;
+use super::layout::FieldLayout;
 use super::{DecodeError, JsonProblem};
 
 impl StructColumn {
@@ -51,7 +51,7 @@ impl Column {
 
 /// A JSON object's values for `fields` into their leaves, nested objects for nested structs.
 fn decode_json_fields(
-    fields: &[(String, Layout)],
+    fields: &[(String, FieldLayout)],
     leaves: &mut std::slice::IterMut<Column>,
     v: &Value,
 ) -> Result<(), DecodeError> {
@@ -63,7 +63,7 @@ fn decode_json_fields(
             .get(name)
             .ok_or_else(|| DecodeError::json(JsonProblem::Missing { field: name.clone() }))?;
         let decoded = match layout {
-            Layout::Struct(inner) if layout.has_columns() => {
+            FieldLayout::Struct(inner) if layout.has_columns() => {
                 decode_json_fields(inner, leaves, value)
             }
             _ => leaves.next().expect("a leaf for every field").decode_json(value),

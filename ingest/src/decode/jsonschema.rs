@@ -4,22 +4,22 @@
 
 use serde_json::Value;
 
-use super::layout::Layout;
+use super::layout::FieldLayout;
 use super::SchemaError;
 use crate::msgdef::Primitive;
 
 const MAX_DEPTH: usize = 64;
 
-pub fn layout(schema_text: &str) -> Result<Layout, SchemaError> {
+pub fn layout(schema_text: &str) -> Result<FieldLayout, SchemaError> {
     let schema: Value = serde_json::from_str(schema_text).map_err(SchemaError::NotJson)?;
     let root = node(&schema, "the schema", 0)?;
     match root {
-        Layout::Struct(_) => Ok(root),
+        FieldLayout::Struct(_) => Ok(root),
         _ => Err(SchemaError::JsonTopLevel),
     }
 }
 
-fn node(v: &Value, path: &str, depth: usize) -> Result<Layout, SchemaError> {
+fn node(v: &Value, path: &str, depth: usize) -> Result<FieldLayout, SchemaError> {
     if depth > MAX_DEPTH {
         return Err(SchemaError::TooDeep { path: path.to_owned(), max: MAX_DEPTH });
     }
@@ -35,19 +35,19 @@ fn node(v: &Value, path: &str, depth: usize) -> Result<Layout, SchemaError> {
                 .iter()
                 .map(|(name, p)| Ok((name.clone(), node(p, &format!("{path}.{name}"), depth + 1)?)))
                 .collect::<Result<Vec<_>, SchemaError>>()?;
-            Layout::Struct(fields)
+            FieldLayout::Struct(fields)
         }
         "array" => {
             let items = v.get("items").ok_or_else(|| missing("\"items\""))?;
-            Layout::List(Box::new(node(items, &format!("{path}[]"), depth + 1)?))
+            FieldLayout::List(Box::new(node(items, &format!("{path}[]"), depth + 1)?))
         }
-        "integer" => Layout::Prim(Primitive::Int64),
-        "number" => Layout::Prim(Primitive::Float64),
-        "boolean" => Layout::Prim(Primitive::Bool),
+        "integer" => FieldLayout::Prim(Primitive::Int64),
+        "number" => FieldLayout::Prim(Primitive::Float64),
+        "boolean" => FieldLayout::Prim(Primitive::Bool),
         "string" if v.get("contentEncoding").and_then(Value::as_str) == Some("base64") => {
-            Layout::Bytes
+            FieldLayout::Bytes
         }
-        "string" => Layout::String,
+        "string" => FieldLayout::String,
         other => return Err(SchemaError::JsonType { path: path.to_owned(), ty: other.to_owned() }),
     })
 }

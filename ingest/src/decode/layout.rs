@@ -7,10 +7,11 @@ use std::sync::Arc;
 use arrow::datatypes::{DataType, Field, Fields, TimeUnit};
 
 use super::SchemaError;
+use crate::limits::DEFINITION_DEPTH;
 use crate::msgdef::{Array, BaseType, DefinitionError, Definitions, Primitive};
 
 #[derive(Clone, Debug, PartialEq)]
-pub enum Layout {
+pub enum FieldLayout {
     Prim(Primitive),
     String,
     WString,
@@ -20,22 +21,22 @@ pub enum Layout {
     FixedBytes(usize),
     Time,
     Duration,
-    Struct(Vec<(String, Layout)>),
-    List(Box<Layout>),
-    Fixed(Box<Layout>, usize),
+    Struct(Vec<(String, FieldLayout)>),
+    List(Box<FieldLayout>),
+    Fixed(Box<FieldLayout>, usize),
     /// A message without fields: no column, but CDR gives it one dummy byte (the IDL mapping's
     /// `uint8 structure_needs_at_least_one_member`), ROS1 none.
     Empty,
 }
 
-impl Layout {
+impl FieldLayout {
     /// The top-level layout of a ROS message (a struct of its fields). Fields made only of messages
     /// without fields have no column (Parquet stores no empty groups) but are still read from the
     /// wire; they are listed in `dropped`.
     pub fn from_definitions(
         defs: &Definitions,
         dropped: &mut Vec<String>,
-    ) -> Result<Layout, SchemaError> {
+    ) -> Result<FieldLayout, SchemaError> {
         message_layout(defs, &defs.root, "", 0, dropped)
     }
 
@@ -71,7 +72,7 @@ impl Layout {
 }
 
 /// The Arrow fields of a struct: those with columns.
-pub fn struct_fields(fields: &[(String, Layout)]) -> Fields {
+pub fn struct_fields(fields: &[(String, FieldLayout)]) -> Fields {
     fields
         .iter()
         .filter(|(_, l)| l.has_columns())
@@ -95,23 +96,21 @@ pub fn prim_type(p: Primitive) -> DataType {
     }
 }
 
-const MAX_DEPTH: usize = 64;
-
 fn message_layout(
     defs: &Definitions,
     name: &str,
     path: &str,
     depth: usize,
     dropped: &mut Vec<String>,
-) -> Result<Layout, SchemaError> {
-    if depth > MAX_DEPTH {
-        return Err(SchemaError::TooDeep { path: name.to_owned(), max: MAX_DEPTH });
+) -> Result<FieldLayout, SchemaError> {
+    if depth > DEFINITION_DEPTH {
+        return Err(SchemaError::TooDeep { path: name.to_owned(), max: DEFINITION_DEPTH });
     }
     let msg = defs.messages.get(name).ok_or_else(|| {
         SchemaError::Definition(DefinitionError::Unresolved { types: vec![name.to_owned()] })
     })?;
     if msg.fields.is_empty() && depth > 0 {
-        return Ok(Layout::Empty);
+        return Ok(FieldLayout::Empty);
     }
     let mut fields = Vec::with_capacity(msg.fields.len());
     for f in &msg.fields {
@@ -122,28 +121,28 @@ fn message_layout(
                 fields.push((
                     f.name.clone(),
                     match f.array {
-                        Array::Fixed(n) => Layout::FixedBytes(n),
-                        _ => Layout::Bytes,
+                        Array::Fixed(n) => FieldLayout::FixedBytes(n),
+                        _ => FieldLayout::Bytes,
                     },
                 ));
                 continue;
             }
-            BaseType::Primitive(p) => Layout::Prim(*p),
-            BaseType::String => Layout::String,
-            BaseType::WString => Layout::WString,
-            BaseType::Time => Layout::Time,
-            BaseType::Duration => Layout::Duration,
+            BaseType::Primitive(p) => FieldLayout::Prim(*p),
+            BaseType::String => FieldLayout::String,
+            BaseType::WString => FieldLayout::WString,
+            BaseType::Time => FieldLayout::Time,
+            BaseType::Duration => FieldLayout::Duration,
             BaseType::Message(m) => message_layout(defs, m, &field_path, depth + 1, dropped)?,
         };
         let layout = match f.array {
             Array::Single => base,
-            Array::Fixed(n) => Layout::Fixed(Box::new(base), n),
-            Array::Sequence { .. } => Layout::List(Box::new(base)),
+            Array::Fixed(n) => FieldLayout::Fixed(Box::new(base), n),
+            Array::Sequence { .. } => FieldLayout::List(Box::new(base)),
         };
         if !layout.has_columns() {
             dropped.push(field_path);
         }
         fields.push((f.name.clone(), layout));
     }
-    Ok(Layout::Struct(fields))
+    Ok(FieldLayout::Struct(fields))
 }

@@ -12,7 +12,7 @@ mod json;
 use std::sync::Arc;
 
 use column::StructColumn;
-use layout::Layout;
+use layout::FieldLayout;
 use wire::{Reader, WireError};
 
 use crate::msgdef::{self, DefinitionError, Dialect};
@@ -94,9 +94,9 @@ impl DecodeError {
 /// How a channel's messages become table rows.
 #[derive(Clone, Debug)]
 pub enum Codec {
-    Ros1(Arc<Layout>),
-    Cdr(Arc<Layout>),
-    Json(Arc<Layout>),
+    Ros1(Arc<FieldLayout>),
+    Cdr(Arc<FieldLayout>),
+    Json(Arc<FieldLayout>),
     /// Kept as bytes in a `data` column; the reason says why.
     Raw {
         reason: String,
@@ -129,7 +129,7 @@ impl Codec {
         let ros = |dialect| -> Result<Compiled, SchemaError> {
             let defs = msgdef::parse(schema_name, text, dialect)?;
             let mut dropped = Vec::new();
-            let layout = Arc::new(Layout::from_definitions(&defs, &mut dropped)?);
+            let layout = Arc::new(FieldLayout::from_definitions(&defs, &mut dropped)?);
             let warnings = dropped
                 .into_iter()
                 .map(|f| format!("field {f} holds only messages without fields and has no column"))
@@ -156,10 +156,10 @@ impl Codec {
     }
 
     /// The Arrow layout of the message part of the table.
-    pub fn layout(&self) -> Layout {
+    pub fn layout(&self) -> FieldLayout {
         match self {
             Codec::Ros1(l) | Codec::Cdr(l) | Codec::Json(l) => (**l).clone(),
-            Codec::Raw { .. } => Layout::Struct(vec![("data".into(), Layout::Bytes)]),
+            Codec::Raw { .. } => FieldLayout::Struct(vec![("data".into(), FieldLayout::Bytes)]),
         }
     }
 
@@ -172,7 +172,7 @@ impl Codec {
 
     pub fn new_rows(&self) -> StructColumn {
         match self.layout() {
-            Layout::Struct(fields) => StructColumn::new(&fields),
+            FieldLayout::Struct(fields) => StructColumn::new(&fields),
             _ => unreachable!("message layouts are structs"),
         }
     }

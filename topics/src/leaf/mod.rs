@@ -43,7 +43,7 @@ use byte_split::split;
 use compress::zstd_compress;
 use levels::{leaf_start, Levels, Lists};
 use page_header::data_page_header;
-pub(crate) use pages::Pages;
+pub(crate) use pages::ColumnPages;
 use statistics::{fold_values, total_order_32, total_order_64, PageExtremes, PageFold};
 
 /// One step from a table's column down to the leaf.
@@ -272,7 +272,7 @@ impl NumberLeaf {
             levels_in_page: 0,
             rows_in_page: 0,
             body: Vec::with_capacity(self.page_bytes + self.page_bytes / 8),
-            pages: Pages::default(),
+            pages: ColumnPages::default(),
             offset_index: self.offset_index.then(OffsetIndexBuilder::new),
             column_index: (self.statistics == EnabledStatistics::Page)
                 .then(|| PageExtremes::new(self.descr.physical_type())),
@@ -300,7 +300,7 @@ pub struct NumberLeafWriter {
     rows_in_page: usize,
     body: Vec<u8>,
     // The column chunk (its compressed size is the pages' bytes).
-    pages: Pages,
+    pages: ColumnPages,
     offset_index: Option<OffsetIndexBuilder>,
     column_index: Option<PageExtremes>,
     /// The order keys of the chunk's smallest and largest values and its NaN count, when it has
@@ -564,7 +564,7 @@ impl NumberLeafWriter {
 
     /// The finished column chunk: its bytes (offsets in its metadata count from their start) and
     /// what the row group writer needs to append it.
-    pub fn close(mut self) -> Result<(Pages, ColumnCloseResult), ParquetError> {
+    pub fn close(mut self) -> Result<(ColumnPages, ColumnCloseResult), ParquetError> {
         self.flush_page()?;
         let encodings: &[Encoding] = if self.plan.has_levels() {
             &[Encoding::RLE, Encoding::BYTE_STREAM_SPLIT]

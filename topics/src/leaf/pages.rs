@@ -8,12 +8,12 @@ use parquet::file::reader::{ChunkReader, Length};
 /// A column chunk's pages, headers and data, in order: what the row group writer copies into the
 /// file.
 #[derive(Default)]
-pub struct Pages {
+pub struct ColumnPages {
     pages: Vec<Bytes>,
     pub(super) bytes: u64,
 }
 
-impl Pages {
+impl ColumnPages {
     pub(super) fn push(&mut self, page: Bytes) {
         self.bytes += page.len() as u64;
         self.pages.push(page);
@@ -30,13 +30,13 @@ impl Pages {
     }
 }
 
-impl Length for Pages {
+impl Length for ColumnPages {
     fn len(&self) -> u64 {
         self.bytes
     }
 }
 
-impl ChunkReader for Pages {
+impl ChunkReader for ColumnPages {
     type T = PagesRead;
 
     fn get_read(&self, start: u64) -> Result<PagesRead, ParquetError> {
