@@ -115,6 +115,8 @@ pub enum UnitError {
     HeaderCut { at: usize },
     #[error("the record at chunk byte {at} claims {len} bytes, more than the chunk holds")]
     RecordLength { at: usize, len: u64 },
+    #[error("the record at chunk byte {at} holds a string or array longer than the record")]
+    FieldLength { at: usize },
     #[error("record at chunk byte {at}: {source}")]
     Mcap { at: usize, source: mcap::McapError },
     #[error(transparent)]

@@ -260,7 +260,7 @@ fn inspect_mcap_summary(path: &Path, library: &MsgLibrary) -> Result<Option<Insp
     let mut facts = Facts::default();
     let mut have_stats = false;
     for (op, range) in records {
-        let Ok(r) = mcap::parse_record(op, &summary[range]) else { return Ok(None) };
+        let Some(Ok(r)) = crate::mcap::parse_record(op, &summary[range]) else { return Ok(None) };
         match r {
             Record::Schema { header, data } => {
                 tally.schemas.insert(

@@ -268,9 +268,16 @@ impl McapWalker {
                     } else {
                         let mut body = Vec::new();
                         self.read_into(len, &mut body)?;
-                        mcap::parse_record(opcode, &body)
-                            .map(Record::into_owned)
-                            .map_err(|e| self.bad_record(opcode, e))?
+                        match parse_record(opcode, &body) {
+                            Some(Ok(record)) => record.into_owned(),
+                            Some(Err(e)) => return Err(self.bad_record(opcode, e)),
+                            None => {
+                                return Err(self.bad_record(
+                                    opcode,
+                                    "a length inside it that runs past the record",
+                                ))
+                            }
+                        }
                     };
                     if matches!(record, Record::Footer(_)) {
                         self.next = Next::EndMagic;
@@ -314,6 +321,76 @@ impl Trailing {
         } else {
             Damage::TrailingBytes { bytes: self.bytes }
         }
+    }
+}
+
+/// Parses a record body with the mcap crate once its strings and byte arrays are known to fit in
+/// it: the crate's parser reserves what a length prefix claims before reading (a 28-byte header
+/// record claiming a 1.7 GB library name made it ask for 1.7 GB; found by the `mcap` fuzz
+/// target). None when a length runs past the body.
+pub fn parse_record(op: u8, body: &[u8]) -> Option<Result<Record<'_>, mcap::McapError>> {
+    lengths_fit(op, body).then(|| mcap::parse_record(op, body))
+}
+
+/// Whether every length-prefixed field of a record whose layout holds some (the MCAP spec's
+/// records) ends inside `body`.
+fn lengths_fit(op: u8, body: &[u8]) -> bool {
+    use mcap::records::op;
+    let mut f = Fields { body };
+    match op {
+        op::HEADER => f.string() && f.string(),
+        op::SCHEMA => f.skip(2) && f.string() && f.string() && f.prefixed(4),
+        op::CHANNEL => f.skip(4) && f.string() && f.string() && f.string_map(),
+        op::ATTACHMENT => f.skip(16) && f.string() && f.string() && f.prefixed(8),
+        op::METADATA => f.string() && f.string_map(),
+        op::CHUNK_INDEX => f.skip(32) && f.prefixed(4) && f.skip(8) && f.string(),
+        op::ATTACHMENT_INDEX => f.skip(40) && f.string() && f.string(),
+        op::METADATA_INDEX => f.skip(16) && f.string(),
+        _ => true,
+    }
+}
+
+/// A cursor over a record body that only checks that each field fits.
+struct Fields<'a> {
+    body: &'a [u8],
+}
+
+impl Fields<'_> {
+    fn skip(&mut self, n: usize) -> bool {
+        match self.body.get(n..) {
+            Some(rest) => {
+                self.body = rest;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// A length of `width` bytes (4 or 8), then that many bytes.
+    fn prefixed(&mut self, width: usize) -> bool {
+        let Some(len) = self.body.get(..width) else { return false };
+        let mut bytes = [0u8; 8];
+        bytes[..width].copy_from_slice(len);
+        let len = u64::from_le_bytes(bytes);
+        self.skip(width) && usize::try_from(len).is_ok_and(|n| self.skip(n))
+    }
+
+    fn string(&mut self) -> bool {
+        self.prefixed(4)
+    }
+
+    /// A map of strings to strings: its byte length, then key and value pairs inside it.
+    fn string_map(&mut self) -> bool {
+        let Some(len) = self.body.get(..4) else { return false };
+        let len = u32::from_le_bytes(len.try_into().expect("4 bytes")) as usize;
+        let Some(entries) = self.body.get(4..4 + len) else { return false };
+        let mut inner = Fields { body: entries };
+        while !inner.body.is_empty() {
+            if !(inner.string() && inner.string()) {
+                return false;
+            }
+        }
+        self.skip(4 + len)
     }
 }
 
@@ -384,8 +461,10 @@ pub fn expand_chunk(
             items.push(Item::Message(message));
             continue;
         }
-        let record = mcap::parse_record(op, body)
-            .map_err(|source| UnitError::Mcap { at: range.start - 9, source })?;
+        let at = range.start - 9;
+        let record = parse_record(op, body)
+            .ok_or(UnitError::FieldLength { at })?
+            .map_err(|source| UnitError::Mcap { at, source })?;
         match record {
             Record::Schema { header, data } => items.push(Item::Schema {
                 id: header.id as u32,
@@ -487,8 +566,8 @@ pub fn summary_definitions(
     let Some(summary) = summary_section(path)? else { return Ok(spare) };
     let Ok(records) = chunk_records(&summary) else { return Ok(spare) };
     for (op, range) in records {
-        match mcap::parse_record(op, &summary[range]) {
-            Ok(Record::Schema { header, data }) => {
+        match parse_record(op, &summary[range]).and_then(Result::ok) {
+            Some(Record::Schema { header, data }) => {
                 let schema = SchemaDef {
                     name: header.name,
                     encoding: header.encoding,
@@ -496,14 +575,14 @@ pub fn summary_definitions(
                 };
                 spare.schemas.insert(header.id as u32, schema);
             }
-            Ok(Record::Channel(c)) => {
+            Some(Record::Channel(c)) => {
                 spare.channels.insert(c.id as u32, channel_def(c, bag));
             }
-            Ok(Record::ChunkIndex(c)) => {
+            Some(Record::ChunkIndex(c)) => {
                 spare.units.insert(c.chunk_start_offset);
             }
-            Ok(_) => {}
-            Err(_) => break,
+            Some(_) => {}
+            None => break,
         }
     }
     Ok(spare)
@@ -658,5 +737,42 @@ impl Iterator for McapEvents {
             };
             return Some(Ok(event));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A header record (profile, library) whose library claims 1.7 GB in a 28-byte body: refused
+    /// before the mcap crate's parser reserves it (the `mcap` fuzz target's first finding).
+    #[test]
+    fn lengths_past_the_record_are_refused_before_parsing() {
+        let mut header = Vec::new();
+        header.extend_from_slice(&4u32.to_le_bytes());
+        header.extend_from_slice(b"ros1");
+        header.extend_from_slice(&4u32.to_le_bytes());
+        header.extend_from_slice(b"test");
+        assert!(matches!(parse_record(0x01, &header), Some(Ok(Record::Header(_)))));
+        header[8..12].copy_from_slice(&1_715_596_984u32.to_le_bytes());
+        assert!(parse_record(0x01, &header).is_none());
+
+        let mut channel = vec![1, 0, 0, 0];
+        for s in ["/t", "cdr"] {
+            channel.extend_from_slice(&(s.len() as u32).to_le_bytes());
+            channel.extend_from_slice(s.as_bytes());
+        }
+        let mut map = Vec::new();
+        for s in ["k", "v"] {
+            map.extend_from_slice(&(s.len() as u32).to_le_bytes());
+            map.extend_from_slice(s.as_bytes());
+        }
+        channel.extend_from_slice(&(map.len() as u32).to_le_bytes());
+        channel.extend_from_slice(&map);
+        assert!(matches!(parse_record(0x04, &channel), Some(Ok(Record::Channel(_)))));
+        // The value's length inside the map claims more than the map holds.
+        let value_len = channel.len() - 5;
+        channel[value_len..value_len + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(parse_record(0x04, &channel).is_none());
     }
 }
