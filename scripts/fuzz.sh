@@ -11,10 +11,16 @@ scripts/setup.sh
 command -v cargo-fuzz >/dev/null || cargo install --locked cargo-fuzz
 seconds=${FUZZ_SECONDS:-180}
 targets=${FUZZ_TARGETS:-mcap rosbag1 db3 msgdef decode npz mcap_roundtrip}
+found=()
 for t in $targets; do
   mkdir -p "fuzz/work/$t" "fuzz/artifacts/$t"
   echo "fuzz: $t for ${seconds}s"
+  # A finding ends that target's run; the others still run.
   cargo +nightly fuzz run --fuzz-dir fuzz --features libfuzzer "$t" "fuzz/work/$t" "fuzz/corpus/$t" -- \
     -max_total_time="$seconds" -rss_limit_mb=1024 -malloc_limit_mb=1024 -timeout=10 \
-    -max_len=262144 -print_final_stats=1 -artifact_prefix="fuzz/artifacts/$t/"
+    -max_len=262144 -print_final_stats=1 -artifact_prefix="fuzz/artifacts/$t/" || found+=("$t")
 done
+if ((${#found[@]})); then
+  echo "fuzz: findings in ${found[*]}: see fuzz/artifacts/" >&2
+  exit 1
+fi
