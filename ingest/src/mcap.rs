@@ -336,7 +336,7 @@ pub fn parse_record(op: u8, body: &[u8]) -> Option<Result<Record<'_>, mcap::Mcap
 /// records) ends inside `body`.
 fn lengths_fit(op: u8, body: &[u8]) -> bool {
     use mcap::records::op;
-    let mut f = Fields { body };
+    let mut f = LengthCheck { body };
     match op {
         op::HEADER => f.string() && f.string(),
         op::SCHEMA => f.skip(2) && f.string() && f.string() && f.prefixed(4),
@@ -351,11 +351,11 @@ fn lengths_fit(op: u8, body: &[u8]) -> bool {
 }
 
 /// A cursor over a record body that only checks that each field fits.
-struct Fields<'a> {
+struct LengthCheck<'a> {
     body: &'a [u8],
 }
 
-impl Fields<'_> {
+impl LengthCheck<'_> {
     fn skip(&mut self, n: usize) -> bool {
         match self.body.get(n..) {
             Some(rest) => {
@@ -384,7 +384,7 @@ impl Fields<'_> {
         let Some(len) = self.body.get(..4) else { return false };
         let len = u32::from_le_bytes(len.try_into().expect("4 bytes")) as usize;
         let Some(entries) = self.body.get(4..4 + len) else { return false };
-        let mut inner = Fields { body: entries };
+        let mut inner = LengthCheck { body: entries };
         while !inner.body.is_empty() {
             if !(inner.string() && inner.string()) {
                 return false;
