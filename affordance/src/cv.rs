@@ -13,10 +13,10 @@ use taxel_datasets::split::{kfold, SplitOptions};
 use taxel_datasets::Dataset;
 use tch::Device;
 
-use crate::auroc::{auroc, roc_curve, Roc};
+use crate::auroc::{auroc, roc_curve};
 use crate::exploration::{self, ActionType, ObjectEpisode, SIDE};
 use crate::nets::Model;
-use crate::plots;
+use crate::plots::{self, ModelRoc};
 use crate::train::{train, TrainOptions};
 use crate::Error;
 
@@ -25,6 +25,15 @@ use crate::Error;
 pub enum Protocol {
     Seen,
     Unseen,
+}
+
+impl Protocol {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Seen => "seen",
+            Self::Unseen => "unseen",
+        }
+    }
 }
 
 impl std::str::FromStr for Protocol {
@@ -206,17 +215,18 @@ pub fn cross_validate(
     }
     let n_max = opts.explorations.iter().copied().max().unwrap_or(1);
     for a in ActionType::ALL {
-        let curves: Vec<(Model, Roc)> = opts
+        let curves: Vec<ModelRoc> = opts
             .models
             .iter()
-            .filter_map(|&m| {
-                pooled
-                    .get(&key((m, a, n_max)))
-                    .and_then(|(s, l)| roc_curve(s, l).ok())
-                    .map(|r| (m, r))
+            .filter_map(|&model| {
+                let (scores, labels) = pooled.get(&key((model, a, n_max)))?;
+                let roc = roc_curve(scores, labels).ok()?;
+                Some(ModelRoc { model, roc, auroc: auroc(scores, labels).ok()? })
             })
             .collect();
-        plots::roc_png(&curves, &run.join("roc").join(format!("{}-n{n_max}.png", a.name())))?;
+        let chart = plots::roc_chart(&curves, a, opts.protocol, n_max, opts.folds);
+        let path = run.join("roc").join(format!("{}-n{n_max}.png", a.name()));
+        taxel_plot::png(&chart, &path)?;
     }
     let markdown = table(&cells, opts);
     taxel_storage::write_file(&run.join("report.md"), markdown.as_bytes())?;

@@ -14,6 +14,9 @@ pub enum Error {
     Storage(#[from] taxel_storage::Error),
     #[error(transparent)]
     Network(#[from] taxel_torch::Error),
+    /// A picture that could not be drawn or written.
+    #[error(transparent)]
+    Plot(#[from] taxel_plot::Error),
     #[error(transparent)]
     Offline(#[from] taxel_offline_rl::Error),
     #[error(transparent)]

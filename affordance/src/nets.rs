@@ -52,6 +52,15 @@ impl Model {
         }
     }
 
+    /// As the paper writes it, for titles and legends.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Tagn => "tAGN",
+            Self::Agn => "AGN",
+            Self::Dap => "DAP",
+        }
+    }
+
     pub fn parse(s: &str) -> Option<Self> {
         [Self::Tagn, Self::Agn, Self::Dap].into_iter().find(|m| m.name() == s)
     }

@@ -13,6 +13,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use taxel_torch::checkpoint::Checkpoint;
+use taxel_torch::curves::{name_of, CurveLabels};
 use taxel_torch::run::RunDir;
 use taxel_torch::Adam;
 use tch::nn::VarStore;
@@ -387,7 +388,8 @@ pub fn train(
         progress(epoch + 1, options.epochs);
     }
     dir.checkpoints().write(&mut trained, options.epochs as u64)?;
-    dir.plot_curves()?;
+    let subject = format!("{} ({}, {} episodes)", model.label(), name_of(run), episodes.len());
+    dir.plot_curves(&CurveLabels { subject: &subject, step: "epoch" })?;
     Ok(trained)
 }
 

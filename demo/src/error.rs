@@ -20,5 +20,5 @@ pub enum Error {
     #[error(transparent)]
     Affordance(#[from] taxel_affordance::Error),
     #[error(transparent)]
-    Plot(#[from] taxel_torch::Error),
+    Plot(#[from] taxel_plot::Error),
 }

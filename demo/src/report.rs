@@ -3,51 +3,39 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use taxel_plot::Bars;
 use taxel_sim::objects::CATALOGUE;
-use taxel_torch::plot::Canvas;
 
 use crate::error::Error;
 use crate::results::{DemoReport, Evaluation};
 
-const COLOURS: [[u8; 3]; 5] =
-    [[90, 90, 90], [44, 160, 44], [31, 119, 180], [214, 39, 40], [148, 103, 189]];
-
-/// Success rate per object as grouped bars, one colour per policy (in the report's order).
-fn success_bars(evaluations: &[&Evaluation], path: &Path) -> Result<(), Error> {
-    let (w, h, margin) = (960usize, 320usize, 20usize);
-    let mut c = Canvas::new(w, h);
-    let slot = (w - 2 * margin) / CATALOGUE.len();
-    let bar = (slot - 4) / evaluations.len().max(1);
-    for level in 0..=4 {
-        let y = (h - margin) as f64 - level as f64 / 4.0 * (h - 2 * margin) as f64;
-        c.line((margin as f64, y), ((w - margin) as f64, y), [225, 225, 225]);
+/// Success rate per object as grouped bars, one colour per policy (in the report's order), the
+/// unseen objects over a grey band.
+fn success_bars(evaluations: &[&Evaluation]) -> Bars {
+    let trials = evaluations.first().and_then(|e| e.per_object.first()).map_or(0, |t| t.trials);
+    let groups = CATALOGUE.iter().map(|o| o.id.to_string()).collect();
+    let mut bars = Bars::new(
+        format!(
+            "Success rate per object and policy (seed 000 retrieval, {trials} trial{} each)",
+            if trials == 1 { "" } else { "s" }
+        ),
+        "object (Obj-1 to Obj-20)",
+        "success rate (%)",
+        groups,
+    )
+    .y_range(0.0, 100.0)
+    .band("unseen objects (9 to 20)", CATALOGUE.iter().map(|o| o.id >= 9).collect());
+    for e in evaluations {
+        let rates = CATALOGUE
+            .iter()
+            .map(|o| {
+                let t = e.per_object.iter().find(|t| t.object == o.id)?;
+                Some(100.0 * t.successes as f64 / t.trials.max(1) as f64)
+            })
+            .collect();
+        bars = bars.series(e.policy.clone(), rates);
     }
-    for (o, object) in CATALOGUE.iter().enumerate() {
-        // The unseen objects over a light band.
-        if object.id >= 9 {
-            for x in margin + o * slot..margin + (o + 1) * slot {
-                c.line(
-                    (x as f64, (h - margin + 4) as f64),
-                    (x as f64, (h - margin + 8) as f64),
-                    [200, 200, 200],
-                );
-            }
-        }
-        for (p, e) in evaluations.iter().enumerate() {
-            let Some(t) = e.per_object.iter().find(|t| t.object == object.id) else { continue };
-            let rate = t.successes as f64 / t.trials.max(1) as f64;
-            let top = (h - margin) as f64 - rate * (h - 2 * margin) as f64;
-            let x0 = margin + o * slot + 2 + p * bar;
-            for x in x0..x0 + bar.saturating_sub(1) {
-                c.line(
-                    (x as f64, (h - margin) as f64),
-                    (x as f64, top.min((h - margin - 1) as f64)),
-                    COLOURS[p % COLOURS.len()],
-                );
-            }
-        }
-    }
-    Ok(c.save(path)?)
+    bars
 }
 
 fn percent(v: f64) -> String {
@@ -184,14 +172,9 @@ pub fn write(r: &DemoReport) -> Result<(), Error> {
             r.evaluations[0].mean_a_x
         );
     }
-    success_bars(&r.evaluations.iter().collect::<Vec<_>>(), &out.join("plots/success.png"))?;
-    let legend: Vec<String> = r
-        .evaluations
-        .iter()
-        .zip(["grey", "green", "blue", "red", "purple"])
-        .map(|(e, c)| format!("{} {c}", e.policy))
-        .collect();
-    let _ = writeln!(md, "\n![success per object](plots/success.png)\n\nSuccess rate per object, Obj-1 to Obj-20 left to right (the unseen ones over a grey band): {}.\n", legend.join(", "));
+    let bars = success_bars(&r.evaluations.iter().collect::<Vec<_>>());
+    taxel_plot::png(&bars, &out.join("plots/success.png"))?;
+    let _ = writeln!(md, "\n![success per object](plots/success.png)\n");
     let _ = writeln!(md, "The objects (`taxel sim objects`):\n");
     for o in CATALOGUE {
         let _ = writeln!(
@@ -232,4 +215,45 @@ pub fn write(r: &DemoReport) -> Result<(), Error> {
     )?;
     taxel_storage::write_file(&r.report, md.as_bytes())?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::results::Trials;
+
+    #[test]
+    fn the_success_bars_name_objects_policies_and_the_unseen_band() {
+        let evaluation = |policy: &str| Evaluation {
+            policy: policy.into(),
+            per_object: CATALOGUE
+                .iter()
+                .map(|o| Trials {
+                    object: o.id,
+                    successes: o.id as usize % 5,
+                    trials: 5,
+                    mean_advance_mm: 0.0,
+                })
+                .collect(),
+            decisions: 0,
+            adjustment_share: 0.0,
+            mean_a_x: 0.0,
+        };
+        let (heuristic, sac) = (evaluation("heuristic"), evaluation("SAC (merged)"));
+        let expected = [
+            "Success rate per object and policy (seed 000 retrieval, 5 trials each)",
+            "object (Obj-1 to Obj-20)",
+            "success rate (%)",
+            "unseen objects (9 to 20)",
+            "heuristic",
+            "SAC (merged)",
+            "1",
+            "20",
+            "100",
+        ];
+        assert_eq!(
+            taxel_plot::missing_words(&success_bars(&[&heuristic, &sac]), &expected).unwrap(),
+            Vec::<String>::new()
+        );
+    }
 }

@@ -15,6 +15,9 @@ pub enum Error {
     /// libtorch and run-file failures, and (through it) file I/O.
     #[error(transparent)]
     Network(#[from] taxel_torch::Error),
+    /// A picture that could not be drawn or written.
+    #[error(transparent)]
+    Plot(#[from] taxel_plot::Error),
     #[error("{path}: not an autoencoder description")]
     AeMeta {
         path: PathBuf,

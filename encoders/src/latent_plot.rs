@@ -1,24 +1,10 @@
 //! A 2-D picture of a latent space (seed 001, Fig. 9): codes projected on their first two
-//! principal components, one colour per label, drawn as a PNG scatter (no text: the legend is
-//! returned for the caller to print).
+//! principal components, one colour per label, with its legend.
 
-use std::path::Path;
-
+use taxel_plot::{style, Chart, Mark};
 use tch::{Kind, Tensor};
 
 use crate::Error;
-
-/// Colours of the first labels (a qualitative palette), then grey.
-const PALETTE: [[u8; 3]; 8] = [
-    [31, 119, 180],
-    [255, 127, 14],
-    [44, 160, 44],
-    [214, 39, 40],
-    [148, 103, 189],
-    [140, 86, 75],
-    [227, 119, 194],
-    [23, 190, 207],
-];
 
 /// The first two principal components of `codes` (rows × width), centred.
 pub fn pca_2d(codes: &[f32], width: usize) -> Result<Vec<[f32; 2]>, Error> {
@@ -33,57 +19,43 @@ pub fn pca_2d(codes: &[f32], width: usize) -> Result<Vec<[f32; 2]>, Error> {
     Ok(v.chunks(k as usize).map(|c| [c[0], c.get(1).copied().unwrap_or(0.0)]).collect())
 }
 
-/// Draws the points into a `size`×`size` PNG; returns the legend (label, RGB) in colour order.
-pub fn scatter_png(
+/// The scatter of `points` coloured by their `labels` (the first eight labels in colour, any
+/// others together in grey), titled with `subject`; and its legend (label, RGB) in colour order.
+pub fn scatter(
     points: &[[f32; 2]],
     labels: &[String],
-    path: &Path,
-    size: usize,
-) -> Result<Vec<(String, [u8; 3])>, Error> {
-    let mut legend: Vec<String> = Vec::new();
+    subject: &str,
+) -> (Chart, Vec<(String, [u8; 3])>) {
+    let mut names: Vec<&String> = Vec::new();
     for l in labels {
-        if !legend.contains(l) {
-            legend.push(l.clone());
+        if !names.contains(&l) {
+            names.push(l);
         }
     }
-    let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
-    for p in points {
-        for d in 0..2 {
-            lo[d] = lo[d].min(p[d]);
-            hi[d] = hi[d].max(p[d]);
-        }
-    }
-    let mut img = vec![255u8; size * size * 3];
-    let margin = size as f32 * 0.05;
-    let span = |d: usize| (hi[d] - lo[d]).max(1e-12);
+    let coloured = names.len().min(style::PALETTE.len());
+    let mut groups: Vec<Vec<(f64, f64)>> = vec![Vec::new(); coloured + 1];
     for (p, l) in points.iter().zip(labels) {
-        let colour = PALETTE
-            .get(legend.iter().position(|x| x == l).unwrap_or(0))
-            .copied()
-            .unwrap_or([128, 128, 128]);
-        let cx = margin + (p[0] - lo[0]) / span(0) * (size as f32 - 2.0 * margin);
-        let cy = size as f32 - margin - (p[1] - lo[1]) / span(1) * (size as f32 - 2.0 * margin);
-        for dy in -2i32..=2 {
-            for dx in -2i32..=2 {
-                let (x, y) = (cx as i32 + dx, cy as i32 + dy);
-                if dx * dx + dy * dy <= 5
-                    && x >= 0
-                    && y >= 0
-                    && (x as usize) < size
-                    && (y as usize) < size
-                {
-                    let at = (y as usize * size + x as usize) * 3;
-                    img[at..at + 3].copy_from_slice(&colour);
-                }
-            }
+        let g = names.iter().position(|n| *n == l).unwrap_or(0).min(coloured);
+        groups[g].push((p[0] as f64, p[1] as f64));
+    }
+    let mut chart = Chart::new(
+        format!("Latent codes of {subject}"),
+        "first principal component",
+        "second principal component",
+    )
+    .size(720, 640);
+    let mut legend = Vec::new();
+    for (g, points) in groups.into_iter().enumerate() {
+        if g < coloured {
+            chart = chart.series(Some(names[g]), Mark::Dots, points);
+            let c = style::colour(g);
+            legend.push((names[g].clone(), [c.0, c.1, c.2]));
+        } else if !points.is_empty() {
+            let others = format!("{} other labels", names.len() - coloured);
+            chart = chart.series(Some(&others), Mark::Dots, points);
         }
     }
-    taxel_torch::plot::write_rgb_png(path, &img, size, size)?;
-    Ok(legend
-        .into_iter()
-        .enumerate()
-        .map(|(i, l)| (l, PALETTE.get(i).copied().unwrap_or([128, 128, 128])))
-        .collect())
+    (chart, legend)
 }
 
 #[cfg(test)]
@@ -104,5 +76,24 @@ mod tests {
         // The first point sits at t = -25, 24.5 below the mean of t: |projection| = 24.5·√2.
         assert!((first[0] - 24.5 * 2f32.sqrt()).abs() < 1e-3, "{}", first[0]);
         assert!(p.iter().all(|q| q[1].abs() < 0.05));
+    }
+
+    #[test]
+    fn the_scatter_names_its_data_axes_and_labels() {
+        let labels: Vec<String> = (0..30)
+            .map(|i| if i < 20 { format!("task {}", i % 2) } else { format!("t{i}") })
+            .collect();
+        let points: Vec<[f32; 2]> = (0..30).map(|i| [i as f32, (i % 7) as f32]).collect();
+        let (chart, legend) = scatter(&points, &labels, "xela-grasps by task");
+        assert_eq!(legend.len(), 8);
+        let expected = [
+            "Latent codes of xela-grasps by task",
+            "first principal component",
+            "second principal component",
+            "task 0",
+            "task 1",
+            "4 other labels",
+        ];
+        assert_eq!(taxel_plot::missing_words(&chart, &expected).unwrap(), Vec::<String>::new());
     }
 }

@@ -32,6 +32,19 @@ impl Algorithm {
             Self::Bc => "bc",
         }
     }
+
+    /// As papers write it, for titles.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Dqn => "DQN",
+            Self::Sac => "SAC",
+            Self::Cql => "CQL",
+            Self::Iql => "IQL",
+            Self::Td3bc => "TD3+BC",
+            Self::Rbfq => "RBF-Q",
+            Self::Bc => "BC",
+        }
+    }
 }
 
 impl std::str::FromStr for Algorithm {

@@ -17,6 +17,7 @@ use serde::Serialize;
 use taxel_datasets::transitions::Transitions;
 use taxel_datasets::{Matrix, Written};
 use taxel_env::{episode_seed, Action, ActionSpace, Env};
+use taxel_torch::curves::{name_of, CurveLabels};
 use taxel_torch::run::RunDir;
 use tch::{Device, Tensor};
 
@@ -318,7 +319,9 @@ pub fn train_online(
     taxel_storage::write_file(&run.join("episodes.csv"), csv.as_bytes())?;
     let how = serde_json::json!({"online": config.algorithm.name(), "options": options, "episodes": episodes.len(), "last_metrics": last_metrics});
     let replay_written = writer.finish("online", how)?;
-    dir.plot_curves()?;
+    let subject =
+        format!("online {} in {} (run {})", config.algorithm.label(), env.id(), name_of(run));
+    dir.plot_curves(&CurveLabels { subject: &subject, step: "gradient step" })?;
     Ok(OnlineSummary {
         run: run.to_owned(),
         algorithm: config.algorithm,

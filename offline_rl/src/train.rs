@@ -9,6 +9,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use taxel_datasets::Dataset;
+use taxel_torch::curves::{name_of, CurveLabels};
 use taxel_torch::run::RunDir;
 use tch::Device;
 
@@ -152,7 +153,13 @@ pub fn train(
     let evaluation_seconds = evaluating.elapsed().as_secs_f64();
     dir.write_json("offline_eval.json", &offline)?;
     export_policy(learner.as_ref(), &data, &config, run)?;
-    dir.plot_curves()?;
+    let subject = format!(
+        "{} on {} (run {})",
+        config.algorithm.label(),
+        name_of(&config.dataset),
+        name_of(run)
+    );
+    dir.plot_curves(&CurveLabels { subject: &subject, step: "gradient step" })?;
     Ok(RunSummary {
         run: run.to_owned(),
         algorithm: config.algorithm,

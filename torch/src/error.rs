@@ -28,12 +28,9 @@ pub enum Error {
     Metrics { path: PathBuf, line: usize, text: String },
     #[error("{path}: no {key} in the saved state")]
     MissingState { path: PathBuf, key: String },
-    #[error("{path}")]
-    Png {
-        path: PathBuf,
-        #[source]
-        source: png::EncodingError,
-    },
+    /// A curve picture that could not be drawn or written.
+    #[error(transparent)]
+    Plot(#[from] taxel_plot::Error),
 }
 
 impl Error {

@@ -34,7 +34,7 @@ pub mod conv;
 pub mod adam;
 pub mod checkpoint;
 // The run folder.
-pub mod plot;
+pub mod curves;
 pub mod run;
 
 pub use adam::Adam;

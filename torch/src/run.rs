@@ -9,6 +9,7 @@ use serde::Serialize;
 use taxel_storage::write_file;
 
 use crate::checkpoint::Checkpoints;
+use crate::curves::{curve, CurveLabels};
 use crate::Error;
 
 pub struct RunDir {
@@ -81,8 +82,8 @@ impl RunDir {
         Ok(MetricsLog { path, header, rows })
     }
 
-    /// `plots/<metric>.png` for every metric of `metrics.csv`.
-    pub fn plot_curves(&self) -> Result<(), Error> {
+    /// `plots/<metric>.png` for every metric of `metrics.csv`, titled with `labels`.
+    pub fn plot_curves(&self, labels: &CurveLabels) -> Result<(), Error> {
         let rows = read_metrics(&self.metrics_path())?;
         let Some((_, first)) = rows.first() else { return Ok(()) };
         let dir = self.root.join("plots");
@@ -95,7 +96,7 @@ impl RunDir {
                 })
                 .filter(|p| p.1.is_finite())
                 .collect();
-            crate::plot::line_png(&points, &dir.join(format!("{name}.png")))?;
+            taxel_plot::png(&curve(name, points, labels), &dir.join(format!("{name}.png")))?;
         }
         Ok(())
     }
@@ -182,7 +183,7 @@ mod tests {
         let rows = read_metrics(&run.metrics_path()).unwrap();
         assert_eq!(rows.iter().map(|r| r.0).collect::<Vec<_>>(), vec![10, 20, 30]);
         assert_eq!(rows[2].1[0], ("loss".to_owned(), 0.3));
-        run.plot_curves().unwrap();
+        run.plot_curves(&CurveLabels { subject: "a test run", step: "gradient step" }).unwrap();
         assert!(
             dir.path().join("plots/loss.png").is_file() && dir.path().join("plots/q.png").is_file()
         );
