@@ -330,7 +330,8 @@ pub fn report(
             let labels = taxel_datasets::split::frame_labels(ds, label)?;
             let points =
                 crate::latent_plot::pca_2d(&ae.encode(&x.data), ae.meta.config.latent as usize)?;
-            let subject = format!("{} by {label}", taxel_torch::curves::name_of(&ds.root));
+            let subject =
+                format!("{}, coloured by {label}", taxel_torch::curves::name_of(&ds.root));
             let (chart, legend) = crate::latent_plot::scatter(&points, &labels, &subject);
             taxel_plot::png(&chart, png)?;
             legend
