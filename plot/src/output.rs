@@ -81,7 +81,10 @@ pub fn missing_words(figure: &impl Figure, expected: &[&str]) -> Result<Vec<Stri
     let joined = words.join(" ");
     Ok(expected
         .iter()
-        .filter(|e| !words.iter().any(|w| w == *e) && !(e.contains(' ') && joined.contains(*e)))
+        .filter(|e| {
+            let shown = words.iter().any(|w| w == *e) || (e.contains(' ') && joined.contains(*e));
+            !shown
+        })
         .map(|e| e.to_string())
         .collect())
 }
