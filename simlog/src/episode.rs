@@ -366,6 +366,12 @@ pub fn write(
                 ));
             }
             if column == DONE || column == TRUNCATED {
+                if a.width() != 1 {
+                    return Err(bad(
+                        source,
+                        format!("shape {:?}: one flag per step was expected", a.shape),
+                    ));
+                }
                 let flags = a.values.truthy();
                 let target = if column == DONE { &mut done } else { &mut trunc };
                 target[..n_steps].copy_from_slice(&flags);

@@ -507,6 +507,10 @@ fn bad_simulator_logs_are_refused_naming_file_and_array() {
     let bad = d.join("bad.npz");
     run_python(&["-c", &format!("import numpy as np; np.savez({:?}, ep0_qpos=np.zeros((6, 2)), ep0_ctrl=np.zeros((4, 1)))", bad.display().to_string())]);
     refused(&bad, &out, None, &["bad.npz", "ep0_qpos", "6 rows"]);
+    // Two done flags per step (a fuzzed archive once made the importer panic).
+    let flags = d.join("flags.npz");
+    run_python(&["-c", &format!("import numpy as np; np.savez({:?}, ep0_obs=np.zeros((5, 2)), ep0_act=np.zeros((4, 1)), ep0_done=np.zeros((4, 2), bool))", flags.display().to_string())]);
+    refused(&flags, &out, None, &["flags.npz", "ep0_done", "one flag per step"]);
     let map = d.join("map.toml");
     std::fs::write(&map, "layout = \"flat\"\ncut = [\"dones\"]\n").unwrap();
     refused(&bad, &out, Some(map.clone()), &["bad.npz", "dones", "cut"]);
