@@ -94,18 +94,13 @@ impl Figure for Bars {
             .y_label_area_size(84)
             .build_cartesian_2d(0.0..n, y0..y1)?;
         let y_span = y1 - y0;
-        chart
-            .configure_mesh()
+        style::axes(&mut chart.configure_mesh())
             .disable_x_mesh()
             .x_labels(0)
             .x_desc(&self.x_axis)
             .y_desc(&self.y_axis)
             .y_labels(6)
             .y_label_formatter(&|v| ticks::label(*v, y_span))
-            .label_style(font(style::TICK).color(&style::TEXT))
-            .axis_desc_style(font(style::AXIS_NAME).color(&style::TEXT))
-            .bold_line_style(style::GRID)
-            .light_line_style(WHITE)
             .draw()?;
 
         if let Some((_, marked)) = &self.band {

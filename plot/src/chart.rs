@@ -5,7 +5,7 @@ use plotters::prelude::*;
 
 use crate::header::{self, Swatch};
 use crate::output::Figure;
-use crate::style::{self, font};
+use crate::style;
 use crate::ticks;
 
 /// How a series is drawn.
@@ -128,18 +128,13 @@ impl Figure for Chart {
             .y_label_area_size(84)
             .build_cartesian_2d(x0..x1, y0..y1)?;
         let (x_span, y_span) = (x1 - x0, y1 - y0);
-        chart
-            .configure_mesh()
+        style::axes(&mut chart.configure_mesh())
             .x_desc(&self.x_axis)
             .y_desc(&self.y_axis)
             .x_labels(6)
             .y_labels(6)
             .x_label_formatter(&|v| ticks::label(*v, x_span))
             .y_label_formatter(&|v| ticks::label(*v, y_span))
-            .label_style(font(style::TICK).color(&style::TEXT))
-            .axis_desc_style(font(style::AXIS_NAME).color(&style::TEXT))
-            .bold_line_style(style::GRID)
-            .light_line_style(WHITE)
             .draw()?;
 
         for (s, colour) in drawn {

@@ -1,5 +1,8 @@
 //! The one style of every picture: sizes of the text, the series colours, the greys.
 
+use plotters::chart::MeshStyle;
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::{DrawingBackend, WHITE};
 use plotters::style::{FontDesc, FontStyle, IntoFont, RGBColor};
 
 /// The family the bundled font is registered under.
@@ -28,6 +31,16 @@ pub const GREY: RGBColor = RGBColor(128, 128, 128);
 pub const GRID: RGBColor = RGBColor(228, 228, 228);
 pub const BAND: RGBColor = RGBColor(236, 236, 236);
 pub const TEXT: RGBColor = RGBColor(20, 20, 20);
+
+/// The axes' text and grid in the one style (every chart is on two f64 axes).
+pub fn axes<'m, 'a, 'b, DB: DrawingBackend>(
+    mesh: &'m mut MeshStyle<'a, 'b, RangedCoordf64, RangedCoordf64, DB>,
+) -> &'m mut MeshStyle<'a, 'b, RangedCoordf64, RangedCoordf64, DB> {
+    mesh.label_style(font(TICK).color(&TEXT))
+        .axis_desc_style(font(AXIS_NAME).color(&TEXT))
+        .bold_line_style(GRID)
+        .light_line_style(WHITE)
+}
 
 /// The `i`-th series colour.
 pub fn colour(i: usize) -> RGBColor {
