@@ -84,31 +84,33 @@ pub fn decoded(data: &[u8]) -> usize {
     if codec.raw_reason().is_some() {
         return 0;
     }
-    let (mut rows, mut decoded) = (codec.new_rows(), 0);
+    let (mut rows, mut pending, mut decoded) = (codec.new_rows(), 0, 0);
     while let Some((&len, rest)) = messages.split_first() {
         let (one, rest) = rest.split_at((len as usize).min(rest.len()));
         messages = rest;
         match codec.decode(one, &mut rows) {
-            Ok(()) => decoded += 1,
+            Ok(()) => (decoded, pending) = (decoded + 1, pending + 1),
             // A failed message may leave the builders uneven: the pipeline starts its rows anew.
-            Err(_) => rows = codec.new_rows(),
+            Err(_) => (rows, pending) = (codec.new_rows(), 0),
         }
         if decoded % 8 == 0 {
-            assemble(&codec, &mut rows);
+            assemble(&codec, &mut rows, std::mem::take(&mut pending));
         }
     }
-    assemble(&codec, &mut rows);
+    assemble(&codec, &mut rows, pending);
     decoded
 }
 
-/// The rows decoded so far as one Arrow struct array, which they must make.
-fn assemble(codec: &Codec, rows: &mut taxel_ingest::decode::column::StructColumn) {
+/// The `len` rows decoded since the last call as one Arrow struct array, which they must make
+/// (with a length of its own, as a message without fields, such as `std_msgs/Empty`, has no
+/// column to give one).
+fn assemble(codec: &Codec, rows: &mut taxel_ingest::decode::column::StructColumn, len: usize) {
     let taxel_ingest::decode::layout::FieldLayout::Struct(fields) = codec.layout() else {
         unreachable!("message layouts are structs")
     };
     let columns = rows.finish_columns();
     let fields = taxel_ingest::decode::layout::struct_fields(&fields);
-    if let Err(e) = arrow::array::StructArray::try_new(fields, columns, None) {
+    if let Err(e) = arrow::array::StructArray::try_new_with_length(fields, columns, None, len) {
         panic!("decoded columns that make no struct array: {e}");
     }
     *rows = codec.new_rows();

@@ -427,12 +427,19 @@ impl Column {
             Self::Duration(v) => v.push(r.duration()?),
             Self::Struct(s) => s.decode(r)?,
             Self::List(child, offsets, item) => {
-                let n = r.seq_len(min_wire_size(item))?;
+                // Elements that take no bytes (`uint8[0]`) still make rows: the bytes left bound
+                // their count as they bound every other's.
+                let n = r.seq_len(min_wire_size(item).max(1))?;
                 child.decode_many(r, n)?;
                 let last = *offsets.last().expect("starts with 0");
                 offsets.push(last + n as i32);
             }
-            Self::Fixed(child, n, _) => child.decode_many(r, *n)?,
+            Self::Fixed(child, n, item) => {
+                if min_wire_size(item) == 0 {
+                    r.bound_count(*n, 1)?;
+                }
+                child.decode_many(r, *n)?
+            }
             Self::Skip(layout) => skip(layout, r)?,
             _ => unreachable!("numbers are read by decode"),
         }
@@ -601,8 +608,12 @@ fn gather_values<B: Copy, V>(
 }
 
 /// Reads past a value made only of messages without fields: their CDR dummy bytes and the
-/// sequence counts around them.
+/// sequence counts around them. A value that takes no bytes at all (ROS1 writes nothing for an
+/// empty message) is passed over whatever its count, in no time.
 fn skip(layout: &FieldLayout, r: &mut Reader) -> Decoded {
+    if reads_nothing(layout, r) {
+        return Ok(());
+    }
     match layout {
         FieldLayout::Empty => r.empty_message()?,
         FieldLayout::Struct(fields) => {
@@ -612,8 +623,10 @@ fn skip(layout: &FieldLayout, r: &mut Reader) -> Decoded {
         }
         FieldLayout::List(item) => {
             let n = r.seq_len(min_wire_size(item))?;
-            for _ in 0..n {
-                skip(item, r)?;
+            if !reads_nothing(item, r) {
+                for _ in 0..n {
+                    skip(item, r)?;
+                }
             }
         }
         FieldLayout::Fixed(item, n) => {
@@ -626,6 +639,17 @@ fn skip(layout: &FieldLayout, r: &mut Reader) -> Decoded {
     Ok(())
 }
 
+/// Whether skipping a value of `layout` reads no byte: empty messages in ROS1 (CDR writes a
+/// dummy byte for each), structs and fixed arrays of them.
+fn reads_nothing(layout: &FieldLayout, r: &Reader) -> bool {
+    match layout {
+        FieldLayout::Empty => r.empty_message_size() == 0,
+        FieldLayout::Struct(fields) => fields.iter().all(|(_, l)| reads_nothing(l, r)),
+        FieldLayout::Fixed(item, n) => *n == 0 || reads_nothing(item, r),
+        _ => false,
+    }
+}
+
 /// The fewest wire bytes one element can take, to bound a sequence count by the bytes left.
 fn min_wire_size(l: &FieldLayout) -> usize {
     match l {
@@ -635,7 +659,7 @@ fn min_wire_size(l: &FieldLayout) -> usize {
         FieldLayout::Time | FieldLayout::Duration => 8,
         FieldLayout::Struct(_) => 0,
         FieldLayout::List(_) => 4,
-        FieldLayout::Fixed(item, n) => n * min_wire_size(item),
+        FieldLayout::Fixed(item, n) => n.saturating_mul(min_wire_size(item)),
         FieldLayout::Empty => 0,
     }
 }
@@ -843,5 +867,45 @@ mod tests {
         let mut rows = codec.new_rows();
         let e = codec.decode(&b, &mut rows).unwrap_err().to_string();
         assert_eq!(e, "field y: message ends after 12 bytes, 2 more were needed at byte 12");
+    }
+
+    /// Values that take no bytes on the wire make decoding neither loop nor allocate without
+    /// bound: a list of empty messages (nothing in ROS1) is passed over whatever its count; a
+    /// list or fixed array of elements with a column but no bytes (`uint8[0]`) is bounded by
+    /// the bytes left, as every other count is.
+    #[test]
+    fn counts_of_values_without_bytes_are_free_or_bounded() {
+        use super::super::wire::WireError;
+        use super::super::DecodeError;
+        let sep = "=".repeat(80);
+        let decode = |def: String, bytes: &[u8]| {
+            let codec = Codec::compile("p/Msg", "ros1msg", def.as_bytes(), "ros1").codec;
+            assert!(codec.raw_reason().is_none(), "{def}");
+            let mut rows = codec.new_rows();
+            codec.decode(bytes, &mut rows).map(|()| rows.finish_columns())
+        };
+        let mut b = u32::MAX.to_le_bytes().to_vec();
+        b.extend(7i32.to_le_bytes());
+        let empties = format!("std_msgs/Empty[] nothing\nint32 x\n{sep}\nMSG: std_msgs/Empty\n");
+        let columns = decode(empties, &b).expect("the empty messages skipped");
+        assert_eq!(columns.len(), 1);
+        assert_eq!(columns[0].as_primitive::<arrow::datatypes::Int32Type>().value(0), 7);
+
+        let zero = format!(
+            "\n{sep}\nMSG: p/Zero\nuint8[0] none\nstd_msgs/Empty e\n{sep}\nMSG: std_msgs/Empty\n"
+        );
+        for (field, count) in
+            [("p/Zero[] zeros", u32::MAX as usize), ("p/Zero[100000000] zeros", 100_000_000)]
+        {
+            let e = decode(format!("{field}{zero}"), &u32::MAX.to_le_bytes()).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    DecodeError::Field { problem: WireError::SequenceTooLong { count: c, .. }, .. }
+                        if c == count
+                ),
+                "{field}: {e}"
+            );
+        }
     }
 }

@@ -118,10 +118,17 @@ impl<'a> Reader<'a> {
     /// make decoding allocate without bound.
     pub fn seq_len(&mut self, min_elem_size: usize) -> WireResult<usize> {
         let n = self.u32()? as usize;
-        if n.saturating_mul(min_elem_size) > self.remaining() {
-            return Err(WireError::SequenceTooLong { count: n, remaining: self.remaining() });
-        }
+        self.bound_count(n, min_elem_size)?;
         Ok(n)
+    }
+
+    /// Refuses `count` elements of at least `min_elem_size` bytes each when the bytes left cannot
+    /// hold them.
+    pub fn bound_count(&self, count: usize, min_elem_size: usize) -> WireResult<()> {
+        if count.saturating_mul(min_elem_size) > self.remaining() {
+            return Err(WireError::SequenceTooLong { count, remaining: self.remaining() });
+        }
+        Ok(())
     }
 
     pub fn string(&mut self) -> WireResult<&'a str> {
@@ -163,10 +170,16 @@ impl<'a> Reader<'a> {
 
     /// A message without fields: one dummy octet in CDR, nothing in ROS1.
     pub fn empty_message(&mut self) -> WireResult<()> {
-        if matches!(self.format, WireFormat::Cdr { .. }) {
-            self.take(1)?;
-        }
+        self.take(self.empty_message_size())?;
         Ok(())
+    }
+
+    /// The bytes a message without fields takes: CDR's dummy byte, nothing in ROS1.
+    pub fn empty_message_size(&self) -> usize {
+        match self.format {
+            WireFormat::Cdr { .. } => 1,
+            WireFormat::Ros1 => 0,
+        }
     }
 
     /// Bytes left after the last field that a CDR writer may add: padding up to the next multiple
