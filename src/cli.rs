@@ -73,7 +73,7 @@ pub enum Command {
     #[command(subcommand)]
     Sim(lab_args::SimCommand),
     /// Report the linked libtorch, its threads and the CUDA devices it can use.
-    Doctor,
+    Doctor(lab_args::DoctorArgs),
 }
 
 impl Command {
@@ -91,7 +91,28 @@ impl Command {
                 | Command::Affordance(_)
                 | Command::Auroc(_)
                 | Command::Sim(_)
-                | Command::Doctor
+                | Command::Doctor(_)
         )
+    }
+
+    /// `--threads` of a command that runs networks (None: not given, or no such command).
+    pub fn threads(&self) -> Option<usize> {
+        use features_cmd::AeCommand;
+        use lab_args::{AffordanceCommand, SimCommand};
+        let args = match self {
+            Command::Demo(a) => a.threads,
+            Command::Train(a) => a.threads,
+            Command::Eval(a) => a.threads,
+            Command::Collect(a) => a.behaviour.threads,
+            Command::Features(FeaturesCommand::Ae(AeCommand::Train(a))) => a.threads,
+            Command::Features(FeaturesCommand::Ae(AeCommand::Encode(a))) => a.threads,
+            Command::Features(FeaturesCommand::Ae(AeCommand::Report(a))) => a.threads,
+            Command::Affordance(AffordanceCommand::Cv(a)) => a.network.threads,
+            Command::Affordance(AffordanceCommand::Search(a)) => a.network.threads,
+            Command::Sim(SimCommand::Record(a)) => a.behaviour.threads,
+            Command::Doctor(a) => a.threads,
+            _ => return None,
+        };
+        args.threads
     }
 }

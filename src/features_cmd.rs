@@ -8,6 +8,7 @@ use taxel_datasets::Dataset;
 use taxel_features::pipeline::{apply, PipelineSpec};
 use taxel_features::reward::relabel::relabel;
 
+use crate::lab_args::ThreadArgs;
 use crate::output::Printer;
 
 #[derive(Subcommand)]
@@ -49,6 +50,8 @@ pub struct AeTrainArgs {
     /// auto (a GPU when one works), cpu or cuda.
     #[arg(long, default_value = "auto")]
     pub device: String,
+    #[command(flatten)]
+    pub threads: ThreadArgs,
 }
 
 #[derive(Args)]
@@ -57,6 +60,8 @@ pub struct AeEncodeArgs {
     pub dataset: PathBuf,
     #[arg(long)]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub threads: ThreadArgs,
 }
 
 #[derive(Args)]
@@ -69,6 +74,8 @@ pub struct AeReportArgs {
     /// ...coloured by this per-frame label (a scalar column, or `task`).
     #[arg(long, default_value = "task")]
     pub label: String,
+    #[command(flatten)]
+    pub threads: ThreadArgs,
 }
 
 #[derive(Args)]

@@ -7,6 +7,22 @@ use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
 
+/// libtorch's threads, on every command that runs networks.
+#[derive(Args, Clone, Copy, Debug, Default)]
+pub struct ThreadArgs {
+    /// Threads of the network kernels (default: OMP_NUM_THREADS if set, else the cores this
+    /// process may use by its CPU affinity and cgroup quota; more than those is lowered to them).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+}
+
+/// `taxel doctor`: what libtorch this build runs on and with how many threads.
+#[derive(Args)]
+pub struct DoctorArgs {
+    #[command(flatten)]
+    pub threads: ThreadArgs,
+}
+
 #[derive(Args)]
 pub struct TrainArgs {
     /// dqn, sac, cql (DQN+CQL for discrete actions, SAC+CQL(H) for continuous), iql, td3bc
@@ -54,6 +70,9 @@ pub struct TrainArgs {
     /// fqe_steps); 0 leaves FQE out.
     #[arg(long)]
     pub fqe_steps: Option<u64>,
+    /// (Also the config's `threads` key; the flag wins.)
+    #[command(flatten)]
+    pub threads: ThreadArgs,
 }
 
 #[derive(Args)]
@@ -71,6 +90,8 @@ pub struct EvalArgs {
     pub episodes: usize,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    #[command(flatten)]
+    pub threads: ThreadArgs,
 }
 
 /// The environment's settings and the behaviour that acts in it, as `collect` and `sim record`
@@ -91,6 +112,9 @@ pub struct BehaviourArgs {
     /// σ of Gaussian noise on continuous actions (clipped to the action space).
     #[arg(long, default_value_t = 0.0)]
     pub noise: f64,
+    /// (For a policy that is a trained network.)
+    #[command(flatten)]
+    pub threads: ThreadArgs,
 }
 
 #[derive(Args)]
@@ -162,6 +186,8 @@ pub struct NetworkArgs {
     /// auto (a GPU when one works), cpu or cuda.
     #[arg(long, default_value = "auto")]
     pub device: String,
+    #[command(flatten)]
+    pub threads: ThreadArgs,
 }
 
 #[derive(Args)]
@@ -283,4 +309,6 @@ pub struct DemoArgs {
     /// Gradient steps of SAC+CQL (the slowest learner, most of all at 256,256).
     #[arg(long)]
     pub cql_steps: Option<u64>,
+    #[command(flatten)]
+    pub threads: ThreadArgs,
 }

@@ -9,6 +9,7 @@ pub mod datasets_cmd;
 pub mod features_cmd;
 pub mod ingest_cmd;
 pub mod lab_args;
+pub mod launch;
 pub mod output;
 pub mod progress;
 

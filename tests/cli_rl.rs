@@ -61,8 +61,17 @@ fn collect_train_eval_on_cartpole() {
         "400",
         "--seed",
         "3",
+        "--threads",
+        "1",
     ]));
     assert_eq!(t["steps"], 400);
+    // The threads the run used are in its saved config and its summary.
+    assert_eq!(t["threads"], 1);
+    let saved = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(saved.lines().any(|l| l == "threads = 1"), "{saved}");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["threads"], 1);
     assert!(t["offline"]["td_error"].as_f64().unwrap().is_finite());
     for f in [
         "config.toml",
@@ -70,6 +79,7 @@ fn collect_train_eval_on_cartpole() {
         "policy.json",
         "policy.safetensors",
         "offline_eval.json",
+        "summary.json",
         "plots/loss.png",
         "checkpoints/step-0000000400/state.json",
     ] {

@@ -42,6 +42,8 @@ pub struct TrainConfig {
     pub holdout: f64,
     pub log_every: u64,
     pub checkpoint_every: u64,
+    /// libtorch's threads (`--threads`); a run's saved config records the threads it used.
+    pub threads: Option<usize>,
     /// Gradient steps of Fitted Q Evaluation at the end (0: skip).
     pub fqe_steps: u64,
     /// FQE's steps between target copies; each copy is one Bellman backup, so the estimate sees
@@ -74,6 +76,7 @@ impl Default for TrainConfig {
             holdout: 0.1,
             log_every: 500,
             checkpoint_every: 5_000,
+            threads: None,
             fqe_steps: 25_000,
             fqe_target_every: 50,
             action_semantics: None,
@@ -123,6 +126,17 @@ impl TrainConfig {
         c.observation = observation.unwrap_or(c.observation);
         c.action_column = action_column.unwrap_or(c.action_column);
         Ok(c)
+    }
+
+    /// Gives libtorch the threads this config asks for (lowered to the usable cores), or leaves
+    /// its own; either way `threads` then says what the run uses, for its saved config.
+    pub(crate) fn apply_threads(&mut self) -> Result<usize, Error> {
+        let used = match self.threads {
+            Some(n) => taxel_torch::Threads::choose(Some(n))?.apply().threads,
+            None => tch::get_num_threads().max(1) as usize,
+        };
+        self.threads = Some(used);
+        Ok(used)
     }
 
     /// Refuses settings that would divide by zero, sample nothing or build no network.

@@ -190,6 +190,7 @@ pub fn train_online(
     }
     let mut config = config.clone();
     config.check()?;
+    config.apply_threads()?;
     semantics(&config)?;
     let observation_space = env.observation_space();
     config.observation =

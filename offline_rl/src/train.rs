@@ -41,6 +41,8 @@ pub struct RunSummary {
     pub last_metrics: Vec<(String, f64)>,
     pub offline: OfflineMetrics,
     pub device: String,
+    /// libtorch's threads during the run.
+    pub threads: usize,
     /// Wall-clock seconds of the gradient steps (this session's, on resume) and of the offline
     /// evaluation after them (FQE's fit most of it).
     pub training_seconds: f64,
@@ -81,12 +83,14 @@ pub fn train(
     let mut resumed_from = None;
     if resume {
         let saved: TrainConfig = dir.read_config()?;
-        // Only the length of the run may change on resume.
-        config = TrainConfig { steps: config.steps.max(saved.steps), ..saved };
+        // Only the length of the run may change on resume, and the threads it runs on.
+        config =
+            TrainConfig { steps: config.steps.max(saved.steps), threads: config.threads, ..saved };
     } else if dir.has_files()? {
         return Err(Error::RunExists { run: run.to_owned() });
     }
     config.check()?;
+    let threads = config.apply_threads()?;
     if config.dataset.as_os_str().is_empty() {
         return Err(Error::NoDataset);
     }
@@ -160,7 +164,7 @@ pub fn train(
         name_of(run)
     );
     dir.plot_curves(&CurveLabels { subject: &subject, step: "gradient step" })?;
-    Ok(RunSummary {
+    let summary = RunSummary {
         run: run.to_owned(),
         algorithm: config.algorithm,
         steps: config.steps,
@@ -168,7 +172,10 @@ pub fn train(
         last_metrics: last.into_iter().map(|(n, v)| (n.to_owned(), v)).collect(),
         offline,
         device: format!("{device:?}"),
+        threads,
         training_seconds,
         evaluation_seconds,
-    })
+    };
+    dir.write_json("summary.json", &summary)?;
+    Ok(summary)
 }

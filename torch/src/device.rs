@@ -76,6 +76,10 @@ pub struct TorchReport {
     pub libtorch_version: Option<String>,
     pub variant: Option<String>,
     pub threads: i32,
+    /// The cores this process may use (CPU affinity, cgroup quota).
+    pub usable_cores: usize,
+    /// `OMP_WAIT_POLICY` as libtorch's OpenMP read it (`taxel` starts taxel-lab with PASSIVE).
+    pub wait_policy: Option<String>,
     pub cuda_available: bool,
     pub cuda_devices: i64,
     pub cudnn_available: bool,
@@ -88,6 +92,8 @@ pub fn report() -> TorchReport {
         libtorch_version: libtorch_version(),
         variant: linked_variant(),
         threads: tch::get_num_threads(),
+        usable_cores: crate::threads::usable_cores(),
+        wait_policy: crate::threads::wait_policy(),
         cuda_available: tch::Cuda::is_available(),
         cuda_devices: tch::Cuda::device_count(),
         cudnn_available: tch::Cuda::cudnn_is_available(),
@@ -99,11 +105,17 @@ impl std::fmt::Display for TorchReport {
         let yes = |b: bool| if b { "available" } else { "not available" };
         write!(
             f,
-            "libtorch {} ({}) at {}\nthreads: {}\nCUDA: {} ({} devices, cuDNN {})",
+            "libtorch {} ({}) at {}\nthreads: {} of {} usable cores, OpenMP waiting {}\nCUDA: {} ({} \
+             devices, cuDNN {})",
             self.libtorch_version.as_deref().unwrap_or("of unknown version"),
             self.variant.as_deref().unwrap_or("unknown build"),
             self.libtorch_dir,
             self.threads,
+            self.usable_cores,
+            match self.wait_policy.as_deref() {
+                Some(p) => p.to_lowercase(),
+                None => "as OpenMP's default (spins, then sleeps)".to_owned(),
+            },
             yes(self.cuda_available),
             self.cuda_devices,
             yes(self.cudnn_available),

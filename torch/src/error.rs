@@ -16,6 +16,8 @@ pub enum Error {
     Storage(#[from] taxel_storage::Error),
     #[error("--device cuda was asked for, but libtorch sees no CUDA device ({why})")]
     CudaUnavailable { why: &'static str },
+    #[error("--threads 0: a run needs at least one thread (leave it out for every usable core)")]
+    ZeroThreads,
     #[error("unknown device '{0}': expected auto, cpu or cuda")]
     UnknownDevice(String),
     #[error("{path}: not a valid run config")]

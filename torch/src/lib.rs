@@ -1,5 +1,5 @@
-//! taxel-torch: the libtorch plumbing every network of taxel shares: which device to run on, a
-//! seeded lock on libtorch's generator, MLP and convolution blocks, an Adam whose state can be
+//! taxel-torch: the libtorch plumbing every network of taxel shares: which device to run on, how
+//! many threads, a seeded lock on libtorch's generator, MLP and convolution blocks, an Adam whose state can be
 //! checkpointed, and the run folder (config, metrics.csv, checkpoints, curve plots) that learners
 //! write.
 //!
@@ -28,6 +28,7 @@
 mod error;
 mod process;
 pub mod device;
+pub mod threads;
 // Networks and their training.
 pub mod mlp;
 pub mod conv;
@@ -40,4 +41,5 @@ pub mod run;
 pub use adam::Adam;
 pub use device::DeviceChoice;
 pub use error::Error;
-pub use process::{keep_freed_memory, seeded, set_threads};
+pub use process::{keep_freed_memory, seeded};
+pub use threads::{set_threads, Threads};

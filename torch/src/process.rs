@@ -1,5 +1,5 @@
-//! Settings of the whole process: the seeded lock on libtorch's generator, libtorch's thread
-//! count, and the allocator's handling of freed memory.
+//! Settings of the whole process: the seeded lock on libtorch's generator and the allocator's
+//! handling of freed memory (libtorch's threads: [`crate::threads`]).
 
 /// Seeds libtorch's generator and holds it until the guard drops, so that what is drawn inside
 /// (network weights, shuffles) is the same for the same seed even when other threads of the
@@ -23,9 +23,4 @@ pub fn keep_freed_memory() {
         libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
         libc::mallopt(libc::M_TRIM_THRESHOLD, 512 << 20);
     }
-}
-
-/// libtorch uses every core in each op by default; tests and parallel callers set this to one.
-pub fn set_threads(n: usize) {
-    tch::set_num_threads(n.max(1) as i32);
 }

@@ -16,6 +16,7 @@ use taxel::features_cmd::FeaturesCommand;
 use taxel::output::{self, Printer};
 
 fn main() -> ExitCode {
+    taxel::launch::ensure_wait_policy();
     taxel::keep_freed_memory();
     let cli = Cli::parse();
     output::init_logging(cli.verbose, cli.quiet);
@@ -24,6 +25,10 @@ fn main() -> ExitCode {
 }
 
 fn run(command: Command, out: &Printer) -> Result<()> {
+    // `train` chooses once it has read its config, whose `threads` key the flag overrides.
+    if !matches!(command, Command::Train(_)) {
+        threads(command.threads())?;
+    }
     match command {
         Command::Demo(a) => demo::demo(a, out),
         Command::IngestSim(a) => taxel::ingest_cmd::ingest_sim(a, out),
@@ -34,7 +39,7 @@ fn run(command: Command, out: &Printer) -> Result<()> {
         Command::Affordance(c) => affordance::run(c, out),
         Command::Auroc(a) => affordance::auroc(a, out),
         Command::Sim(c) => sim::run(c, out),
-        Command::Doctor => out.print(&taxel_torch::device::report(), |r| r.to_string()),
+        Command::Doctor(_) => out.print(&taxel_torch::device::report(), |r| r.to_string()),
         data => taxel::run_data(data, out),
     }
 }
@@ -45,4 +50,19 @@ fn environments() -> taxel_env::Registry {
     let mut registry = taxel_env::Registry::builtin();
     taxel_sim::register(&mut registry).expect("the simulator's names are its own");
     registry
+}
+
+/// libtorch's threads for this run: `requested`, else OMP_NUM_THREADS, else the usable cores
+/// (more than those is lowered to them, with a warning).
+fn threads(requested: Option<usize>) -> Result<taxel_torch::Threads> {
+    let chosen = taxel_torch::Threads::choose(requested)?.apply();
+    if let Some(asked) = chosen.clamped_from {
+        tracing::warn!(
+            "{asked} threads asked for, but this process may use {} cores (its CPU affinity and \
+             cgroup quota): using {}",
+            chosen.usable,
+            chosen.threads
+        );
+    }
+    Ok(chosen)
 }

@@ -47,7 +47,8 @@ pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
         action_column: a.action,
         fqe_steps: a.fqe_steps,
     };
-    let config = TrainConfig::for_command(&a.algorithm, a.config.as_deref(), overrides)?;
+    let mut config = TrainConfig::for_command(&a.algorithm, a.config.as_deref(), overrides)?;
+    config.threads = Some(crate::threads(a.threads.threads.or(config.threads))?.threads);
     let device = a.device.parse::<DeviceChoice>()?.resolve()?;
     if let Some(name) = &a.env {
         let mut env = crate::environments().make(name, &EnvOptions::parse(&a.env_options)?)?;
@@ -79,10 +80,11 @@ pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
     bar.0.finish_and_clear();
     out.print(&summary, |s| {
         let mut t = format!(
-            "trained {} for {} steps on {} -> {}\n",
+            "trained {} for {} steps on {} ({} threads) -> {}\n",
             s.algorithm.name(),
             s.steps,
             s.device,
+            s.threads,
             s.run.display()
         );
         if let Some(r) = s.resumed_from {
