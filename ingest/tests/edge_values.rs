@@ -1,7 +1,7 @@
 //! Edge values through the decoders, on MCAP files written in the test by the reference
 //! serialisers (rosbags for ROS1 and CDR in both byte orders, the mcap Python writer): integer
 //! limits, float32 denormals, -0.0, NaN and infinities, unicode, empty arrays, byte blobs, fixed
-//! arrays and arrays of messages, constants that are not fields; the topic tables compared with
+//! arrays (one of no values) and arrays of messages, constants that are not fields; the topic tables compared with
 //! the truth as taxel's reader and as pyarrow read them.
 
 mod common;

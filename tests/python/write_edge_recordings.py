@@ -38,6 +38,7 @@ uint8[] blob
 uint8[4] fixed_blob
 float32[] f32s
 float64[3] f64_fixed
+float32[0] f32_none
 string[] words
 {point}[] points
 {point}[2] pair
@@ -93,7 +94,7 @@ def dump(msg, fields, ros1):
     return out
 
 FIELDS = ["flag", "i8", "u8", "i16", "u16", "i32", "u32", "i64", "u64", "f32", "f64", "text", "stamp", "span",
-          "blob", "fixed_blob", "f32s", "f64_fixed", "words", "points", "pair", "empty"]
+          "blob", "fixed_blob", "f32s", "f64_fixed", "f32_none", "words", "points", "pair", "empty"]
 
 def build(store_kind, ros1):
     store = get_typestore(store_kind)
@@ -119,6 +120,7 @@ def build(store_kind, ros1):
             stamp=Time(sec=1717171717 + i, nanosec=999_999_999 - i), span=Duration(sec=-5 + i, nanosec=123 + i),
             blob=np.frombuffer(v["blob"], dtype=np.uint8), fixed_blob=np.frombuffer(v["fixed_blob"], dtype=np.uint8),
             f32s=np.array(v["f32s"], dtype=np.float32), f64_fixed=np.array(v["f64_fixed"], dtype=np.float64),
+            f32_none=np.array([], dtype=np.float32),
             words=v["words"], points=[Point(x=x, y=y) for x, y in v["points"]], pair=[Point(x=x, y=y) for x, y in v["pair"]],
             empty=np.array([], dtype=np.int64),
         )

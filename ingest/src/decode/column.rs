@@ -45,7 +45,13 @@ pub enum Column {
     Duration(Vec<i64>),
     Struct(StructColumn),
     List(Box<Column>, Vec<i32>, FieldLayout),
-    Fixed(Box<Column>, usize, FieldLayout),
+    /// `n` values of `item` a row; `rows` counted, as `n` may be 0 (`float32[0]`).
+    Fixed {
+        child: Box<Column>,
+        n: usize,
+        item: FieldLayout,
+        rows: usize,
+    },
     /// A field made only of messages without fields: read from the wire, no column.
     Skip(FieldLayout),
 }
@@ -322,9 +328,12 @@ impl Column {
             FieldLayout::List(item) => {
                 Self::List(Box::new(Column::new(item)), vec![0], (**item).clone())
             }
-            FieldLayout::Fixed(item, n) => {
-                Self::Fixed(Box::new(Column::new(item)), *n, (**item).clone())
-            }
+            FieldLayout::Fixed(item, n) => Self::Fixed {
+                child: Box::new(Column::new(item)),
+                n: *n,
+                item: (**item).clone(),
+                rows: 0,
+            },
             FieldLayout::Empty => unreachable!("an empty message has no column"),
         }
     }
@@ -349,7 +358,7 @@ impl Column {
                 offsets.reserve((offsets.len() - 1) / rows * more);
                 child.reserve(rows, more);
             }
-            Self::Fixed(child, _, _) => child.reserve(rows, more),
+            Self::Fixed { child, .. } => child.reserve(rows, more),
             Self::Skip(_) => {}
         }
     }
@@ -434,11 +443,12 @@ impl Column {
                 let last = *offsets.last().expect("starts with 0");
                 offsets.push(last + n as i32);
             }
-            Self::Fixed(child, n, item) => {
+            Self::Fixed { child, n, item, rows } => {
                 if min_wire_size(item) == 0 {
                     r.bound_count(*n, 1)?;
                 }
-                child.decode_many(r, *n)?
+                child.decode_many(r, *n)?;
+                *rows += 1;
             }
             Self::Skip(layout) => skip(layout, r)?,
             _ => unreachable!("numbers are read by decode"),
@@ -557,11 +567,12 @@ impl Column {
                     ListArray::try_new(field, offsets, values, None).expect("offsets match values"),
                 )
             }
-            Self::Fixed(child, n, item) => {
+            Self::Fixed { child, n, item, rows } => {
                 let values = child.finish();
                 let field = Arc::new(Field::new("item", item.data_type(), false));
+                let rows = std::mem::take(rows);
                 Arc::new(
-                    FixedSizeListArray::try_new(field, *n as i32, values, None)
+                    FixedSizeListArray::try_new_with_length(field, *n as i32, values, None, rows)
                         .expect("n values per row"),
                 )
             }
@@ -906,6 +917,25 @@ mod tests {
                 ),
                 "{field}: {e}"
             );
+        }
+    }
+
+    /// A fixed array of no values (`float32[0]`) still has one (empty) value per message.
+    #[test]
+    fn fixed_arrays_of_no_values_have_a_row_per_message() {
+        for (schema, encoding, header) in
+            [("ros1msg", "ros1", &[][..]), ("ros2msg", "cdr", &[0, 1, 0, 0])]
+        {
+            let codec =
+                Codec::compile("p/Msg", schema, b"float32[0] none\nint32 x\n", encoding).codec;
+            let mut rows = codec.new_rows();
+            for x in 0..3i32 {
+                let mut b = header.to_vec();
+                b.extend(x.to_le_bytes());
+                codec.decode(&b, &mut rows).unwrap();
+            }
+            let columns = rows.finish_columns();
+            assert_eq!(columns.iter().map(|c| c.len()).collect::<Vec<_>>(), [3, 3], "{encoding}");
         }
     }
 }
