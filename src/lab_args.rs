@@ -40,6 +40,10 @@ pub struct TrainArgs {
     pub steps: Option<u64>,
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Several seeds, e.g. 0,1,2: one run per seed in OUT/seed-S/ and OUT/seeds.json with each
+    /// metric's mean ± SD over them.
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["seed", "resume", "env"])]
+    pub seeds: Option<Vec<u64>>,
     /// Observation columns, side by side (default observation.state).
     #[arg(long, value_delimiter = ',')]
     pub observation: Option<Vec<String>>,

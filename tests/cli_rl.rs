@@ -359,3 +359,66 @@ fn a_learner_reads_parts_of_columns() {
         "{err}"
     );
 }
+
+/// `--seeds` trains one run per seed, each the run a single `--seed` gives (the same metrics,
+/// step by step), and summarises them: each metric's mean ± sample SD over the seeds.
+#[test]
+fn seeds_train_the_runs_of_single_seeds_and_their_spread() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, runs, single) =
+        (dir.path().join("pendulum"), dir.path().join("runs"), dir.path().join("single"));
+    let data_s = data.to_str().unwrap();
+    json_of(&taxel(&[
+        "--json",
+        "collect",
+        "--env",
+        "pendulum",
+        "--policy",
+        "heuristic",
+        "--noise",
+        "0.5",
+        "--steps",
+        "1000",
+        "--out",
+        data_s,
+    ]));
+    let common = ["td3bc", "--dataset", data_s, "--steps", "60", "--fqe-steps", "20"];
+    let train = |extra: &[&str]| {
+        let mut args = vec!["--json", "train"];
+        args.extend(common);
+        args.extend(extra);
+        json_of(&taxel(&args))
+    };
+    let s = train(&["--out", runs.to_str().unwrap(), "--seeds", "4,2,9"]);
+    assert_eq!(s["seeds"], serde_json::json!([4, 2, 9]));
+    let one = train(&["--out", single.to_str().unwrap(), "--seed", "2"]);
+    let metrics = |run: &std::path::Path| std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    assert_eq!(metrics(&runs.join("seed-2")), metrics(&single));
+    assert_eq!(s["runs"][1]["offline"], one["offline"]);
+
+    let td: Vec<f64> =
+        (0..3).map(|i| s["runs"][i]["offline"]["td_error"].as_f64().unwrap()).collect();
+    let mean = td.iter().sum::<f64>() / 3.0;
+    let sd = (td.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+    let spread = &s["spread"]["td_error"];
+    assert!((spread["mean"].as_f64().unwrap() - mean).abs() < 1e-12, "{spread}");
+    assert!((spread["sd"].as_f64().unwrap() - sd).abs() < 1e-12, "{spread}");
+    let saved: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(runs.join("seeds.json")).unwrap()).unwrap();
+    assert_eq!(saved["spread"], s["spread"]);
+
+    let never = dir.path().join("never");
+    let repeated = taxel(&[
+        "train",
+        "td3bc",
+        "--dataset",
+        data_s,
+        "--out",
+        never.to_str().unwrap(),
+        "--seeds",
+        "1,1",
+    ]);
+    assert_eq!(repeated.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&repeated.stderr).contains("seed 1 twice"));
+    assert!(!never.exists());
+}

@@ -31,6 +31,10 @@ pub enum Error {
     UnknownSemantics { name: String },
     #[error("{run} exists already; pass --resume to continue it, or choose another --out")]
     RunExists { run: PathBuf },
+    #[error("--seeds lists no seed")]
+    NoSeeds,
+    #[error("--seeds lists seed {seed} twice: each seed is one run")]
+    RepeatedSeed { seed: u64 },
     #[error("{dataset}: no transitions to learn from")]
     NoTransitions { dataset: PathBuf },
     #[error("{column} has {width} values per frame, the action settings {settings}")]

@@ -35,6 +35,7 @@ pub mod policy;
 pub mod export;
 pub mod eval;
 pub mod train;
+pub mod seeds;
 // In an environment: collecting behaviour data, training online.
 pub mod collect;
 pub mod online;

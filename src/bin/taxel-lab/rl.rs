@@ -9,6 +9,7 @@ use taxel_offline_rl::config::{Overrides, TrainConfig};
 use taxel_offline_rl::eval::{evaluate_run, offline_report};
 use taxel_offline_rl::online::{train_online, OnlineOptions};
 use taxel_offline_rl::policy::ExportedPolicy;
+use taxel_offline_rl::seeds::train_seeds;
 use taxel_offline_rl::train::{train, Progress};
 use taxel_torch::DeviceChoice;
 
@@ -72,6 +73,27 @@ pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
                 last.len(),
                 s.replay
             )
+        });
+    }
+    if let Some(seeds) = &a.seeds {
+        let mut bar = Bar(progress::bar(config.steps, "training (each seed in turn)", false));
+        let s = train_seeds(&config, seeds, &a.out, device, &mut bar)
+            .with_context(|| format!("training {}", a.out.display()))?;
+        bar.0.finish_and_clear();
+        return out.print(&s, |s| {
+            let mut t = format!(
+                "trained {} for {} steps with seeds {:?} -> {}/seed-S, {}/seeds.json\n",
+                config.algorithm.name(),
+                config.steps,
+                s.seeds,
+                s.run.display(),
+                s.run.display()
+            );
+            t += "  mean ± SD over the seeds:";
+            for (name, spread) in &s.spread {
+                t += &format!("\n    {name:<20} {spread}");
+            }
+            t
         });
     }
     let mut bar = Bar(progress::bar(config.steps, "training", false));

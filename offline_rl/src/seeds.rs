@@ -1,0 +1,136 @@
+//! Several seeds of one config in one command, as the seed protocols ask (three or more): one run
+//! folder per seed, `RUN/seed-S/`, each exactly what `train` writes for that seed, and
+//! `RUN/seeds.json` with every seed's summary and the mean ± SD over the seeds of each offline
+//! metric and last training metric.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use taxel_torch::run::RunDir;
+use tch::Device;
+
+use crate::config::TrainConfig;
+use crate::error::Error;
+use crate::train::{train, Progress, RunSummary};
+
+/// The runs of every seed and their spread.
+#[derive(Debug, Serialize)]
+pub struct SeedsSummary {
+    pub run: PathBuf,
+    pub seeds: Vec<u64>,
+    pub runs: Vec<RunSummary>,
+    /// Each metric's mean ± SD over the seeds, by name: the offline evaluation's (`td_error`,
+    /// `initial_value`, `action_agreement`, `fqe_initial_value`) and the last training step's.
+    pub spread: BTreeMap<String, Spread>,
+}
+
+/// Mean and sample standard deviation (n − 1) of one metric over the seeds.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Spread {
+    pub mean: f64,
+    pub sd: f64,
+    pub n: usize,
+}
+
+impl Spread {
+    pub fn of(values: &[f64]) -> Self {
+        let n = values.len();
+        let mean = values.iter().sum::<f64>() / n.max(1) as f64;
+        let ss: f64 = values.iter().map(|v| (v - mean).powi(2)).sum();
+        let sd = if n > 1 { (ss / (n - 1) as f64).sqrt() } else { 0.0 };
+        Self { mean, sd, n }
+    }
+}
+
+impl std::fmt::Display for Spread {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:.4} ± {:.4}", self.mean, self.sd)
+    }
+}
+
+/// The folder of one seed's run inside `run`.
+pub fn seed_run(run: &Path, seed: u64) -> PathBuf {
+    run.join(format!("seed-{seed}"))
+}
+
+/// Trains `config` once per seed of `seeds` into `run/seed-S/` and writes `run/seeds.json`.
+/// `progress` hears each run's steps in turn. A repeated seed, or none, is refused.
+pub fn train_seeds(
+    config: &TrainConfig,
+    seeds: &[u64],
+    run: &Path,
+    device: Device,
+    progress: &mut dyn Progress,
+) -> Result<SeedsSummary, Error> {
+    check_seeds(seeds)?;
+    let dir = RunDir::new(run);
+    if dir.has_files()? {
+        return Err(Error::RunExists { run: run.to_owned() });
+    }
+    let mut runs = Vec::with_capacity(seeds.len());
+    for &seed in seeds {
+        let config = TrainConfig { seed, ..config.clone() };
+        runs.push(train(&config, &seed_run(run, seed), false, device, progress)?);
+    }
+    let summary =
+        SeedsSummary { run: run.to_owned(), seeds: seeds.to_vec(), spread: spread(&runs), runs };
+    dir.write_json("seeds.json", &summary)?;
+    Ok(summary)
+}
+
+fn check_seeds(seeds: &[u64]) -> Result<(), Error> {
+    if seeds.is_empty() {
+        return Err(Error::NoSeeds);
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    match seeds.iter().find(|s| !seen.insert(**s)) {
+        Some(&seed) => Err(Error::RepeatedSeed { seed }),
+        None => Ok(()),
+    }
+}
+
+/// Mean ± SD of every metric that each run has.
+fn spread(runs: &[RunSummary]) -> BTreeMap<String, Spread> {
+    let mut values: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for r in runs {
+        let o = &r.offline;
+        let offline = [
+            ("td_error", o.td_error),
+            ("initial_value", o.initial_value),
+            ("action_agreement", Some(o.action_agreement)),
+            ("fqe_initial_value", o.fqe_initial_value),
+        ];
+        let last = r.last_metrics.iter().map(|(n, v)| (n.as_str(), Some(*v)));
+        for (name, value) in offline.into_iter().chain(last) {
+            if let Some(v) = value {
+                values.entry(name.to_owned()).or_default().push(v);
+            }
+        }
+    }
+    values
+        .into_iter()
+        .filter(|(_, v)| v.len() == runs.len())
+        .map(|(name, v)| (name, Spread::of(&v)))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spread_is_the_mean_and_the_sample_sd() {
+        let s = Spread::of(&[1.0, 2.0, 3.0, 6.0]);
+        assert_eq!(s.mean, 3.0);
+        assert!((s.sd - (14.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert_eq!(Spread::of(&[5.0]).sd, 0.0);
+    }
+
+    #[test]
+    fn seeds_are_one_or_more_and_distinct() {
+        assert!(matches!(check_seeds(&[]), Err(Error::NoSeeds)));
+        assert!(matches!(check_seeds(&[0, 1, 0]), Err(Error::RepeatedSeed { seed: 0 })));
+        assert!(check_seeds(&[3, 1, 2]).is_ok());
+    }
+}
