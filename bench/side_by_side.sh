@@ -3,8 +3,9 @@
 # steps, 256-256 networks, no FQE) on a Pendulum dataset alone, several one after another and
 # several at once, with taxel's settings (threads = the usable cores, OpenMP waiting passively)
 # and with OpenMP's default waiting (spinning about 3 ms before sleeping: OMP_WAIT_POLICY set to a
-# value libgomp ignores) or one thread each. Prints one row per case and the ratio of "at once"
-# to "one after another". Arguments: STEPS (2000) and the counts of runs (2 4).
+# value libgomp ignores) or one thread each, and the same seeds trained together in one process
+# (`--seeds`, TD3+BC's networks stacked along a seed dimension). Prints one row per case and the
+# ratio of its time to "one after another". Arguments: STEPS (2000) and the counts of runs (2 4).
 set -euo pipefail
 cd "$(dirname -- "$0")/.."
 scripts/setup.sh >/dev/null
@@ -41,6 +42,17 @@ timed() {
   echo "$start $end" | awk '{ printf "%.1f", $2 - $1 }'
 }
 
+# seeds_at_once N : one run of N seeds (--seeds 0,...,N-1); prints the seconds.
+seeds_at_once() {
+  rm -rf "$work/runs"
+  local start end
+  start=$(date +%s.%N)
+  "$taxel" --quiet train td3bc --dataset "$work/data" --out "$work/runs/seeds" --steps "$steps" \
+    --fqe-steps 0 --seeds "$(seq -s, 0 $(($1 - 1)))"
+  end=$(date +%s.%N)
+  echo "$start $end" | awk '{ printf "%.1f", $2 - $1 }'
+}
+
 echo "taxel train td3bc --steps $steps --fqe-steps 0, $(nproc) cores ($(date -u +%F))"
 printf '| %-48s | %8s | %s |\n' "case" "wall (s)" "vs one after another"
 printf '|%s|%s|%s|\n' "$(printf -- '-%.0s' {1..50})" "----------" "----------------------"
@@ -59,4 +71,7 @@ for n in "${counts[@]}"; do
     ratio=$(echo "$t $in_a_row" | awk '{ printf "%.2f", $1 / $2 }')
     printf '| %-48s | %8s | %s |\n' "$n at once, $label" "$t" "$ratio"
   done
+  t=$(seeds_at_once "$n")
+  ratio=$(echo "$t $in_a_row" | awk '{ printf "%.2f", $1 / $2 }')
+  printf '| %-48s | %8s | %s |\n' "$n seeds in one run (--seeds)" "$t" "$ratio"
 done

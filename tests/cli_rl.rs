@@ -361,7 +361,8 @@ fn a_learner_reads_parts_of_columns() {
 }
 
 /// `--seeds` trains one run per seed, each the run a single `--seed` gives (the same metrics,
-/// step by step), and summarises them: each metric's mean ± sample SD over the seeds.
+/// step by step, up to the rounding of the batched kernels TD3+BC's seeds share), and summarises
+/// them: each metric's mean ± sample SD over the seeds.
 #[test]
 fn seeds_train_the_runs_of_single_seeds_and_their_spread() {
     let dir = tempfile::tempdir().unwrap();
@@ -391,10 +392,20 @@ fn seeds_train_the_runs_of_single_seeds_and_their_spread() {
     };
     let s = train(&["--out", runs.to_str().unwrap(), "--seeds", "4,2,9"]);
     assert_eq!(s["seeds"], serde_json::json!([4, 2, 9]));
+    assert_eq!(s["batched"], true);
     let one = train(&["--out", single.to_str().unwrap(), "--seed", "2"]);
-    let metrics = |run: &std::path::Path| std::fs::read_to_string(run.join("metrics.csv")).unwrap();
-    assert_eq!(metrics(&runs.join("seed-2")), metrics(&single));
-    assert_eq!(s["runs"][1]["offline"], one["offline"]);
+    let metrics = |run: &std::path::Path| -> Vec<f64> {
+        let text = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+        text.lines().skip(1).flat_map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap())).collect()
+    };
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-4 * b.abs().max(1.0);
+    let (together, alone) = (metrics(&runs.join("seed-2")), metrics(&single));
+    assert_eq!(together.len(), alone.len());
+    assert!(together.iter().zip(&alone).all(|(a, b)| close(*a, *b)), "{together:?}\n{alone:?}");
+    for metric in ["td_error", "initial_value", "action_agreement", "fqe_initial_value"] {
+        let (a, b) = (&s["runs"][1]["offline"][metric], &one["offline"][metric]);
+        assert!(close(a.as_f64().unwrap(), b.as_f64().unwrap()), "{metric}: {a} vs {b}");
+    }
 
     let td: Vec<f64> =
         (0..3).map(|i| s["runs"][i]["offline"]["td_error"].as_f64().unwrap()).collect();
@@ -406,6 +417,19 @@ fn seeds_train_the_runs_of_single_seeds_and_their_spread() {
     let saved: serde_json::Value =
         serde_json::from_slice(&std::fs::read(runs.join("seeds.json")).unwrap()).unwrap();
     assert_eq!(saved["spread"], s["spread"]);
+
+    // Learners without a batched form train their seeds one after another: exactly the runs.
+    let (bc, bc_single) = (dir.path().join("bc"), dir.path().join("bc-single"));
+    let common = ["bc", "--dataset", data_s, "--steps", "30", "--fqe-steps", "0"];
+    let train = |extra: &[&str]| {
+        let mut args = vec!["--json", "train"];
+        args.extend(common);
+        args.extend(extra);
+        json_of(&taxel(&args))
+    };
+    assert_eq!(train(&["--out", bc.to_str().unwrap(), "--seeds", "1,2"])["batched"], false);
+    train(&["--out", bc_single.to_str().unwrap(), "--seed", "2"]);
+    assert_eq!(metrics(&bc.join("seed-2")), metrics(&bc_single));
 
     let never = dir.path().join("never");
     let repeated = taxel(&[

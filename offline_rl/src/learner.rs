@@ -9,7 +9,9 @@ use crate::data::TensorBatch;
 use crate::nets::{Layer, Output};
 
 /// A learner; its networks and optimisers ([`Checkpoint`]) go into checkpoints by name.
-pub trait Learner: Checkpoint {
+/// `Any`, so that a caller holding several seeds' learners of one algorithm can step them
+/// together ([`crate::seeds`]).
+pub trait Learner: Checkpoint + std::any::Any {
     /// Gradient step number `step` (from 1) on `batch`; returns its metrics (losses, mean Q). All
     /// randomness (policy noise, sampled actions) comes from `rng`.
     fn update(

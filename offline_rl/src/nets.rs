@@ -271,6 +271,11 @@ impl TwinCritic {
         Self { layers }
     }
 
+    /// Its layers' weights ([2, in, out]) and biases ([2, 1, out]).
+    pub(crate) fn layers(&self) -> &[(Tensor, Tensor)] {
+        &self.layers
+    }
+
     /// Both critics' Q(s, a): [2, B, 1].
     pub fn forward(&self, obs: &Tensor, action: &Tensor) -> Tensor {
         let x = Tensor::cat(&[obs, action], 1);
@@ -390,5 +395,70 @@ impl ActorCritic {
             .into_iter()
             .chain(own)
             .collect()
+    }
+}
+
+/// The layers of several seeds' networks of one shape, stacked along a leading dimension
+/// ([K, in, out] weights, [K, 1, out] biases), so that one batched matmul runs the layer of every
+/// seed. Stacked anew from the seeds' own variables at each use: the gradients of a loss reach
+/// each seed's variables, which its own optimiser steps.
+pub(crate) struct Stacked(Vec<(Tensor, Tensor)>);
+
+impl Stacked {
+    /// The `nn::Linear` layers (weight [out, in], bias [out]) of each seed, in order.
+    pub(crate) fn linear(seeds: &[Vec<(Tensor, Tensor)>]) -> Self {
+        Self::stack(seeds, |(w, b)| (w.tr(), b.unsqueeze(0)), Tensor::stack)
+    }
+
+    /// The twin critics of each seed: [2S, in, out], seed s's two critics at rows 2s and 2s + 1.
+    pub(crate) fn twins(seeds: &[&TwinCritic]) -> Self {
+        let layers: Vec<Vec<(Tensor, Tensor)>> = seeds
+            .iter()
+            .map(|c| {
+                c.layers().iter().map(|(w, b)| (w.shallow_clone(), b.shallow_clone())).collect()
+            })
+            .collect();
+        Self::stack(&layers, |(w, b)| (w.shallow_clone(), b.shallow_clone()), Tensor::cat)
+    }
+
+    /// Layer i of every seed, shaped by `each`, joined along dimension 0 by `join` (stacked, or
+    /// concatenated where each seed's layer has a leading dimension already).
+    fn stack(
+        seeds: &[Vec<(Tensor, Tensor)>],
+        each: impl Fn(&(Tensor, Tensor)) -> (Tensor, Tensor),
+        join: fn(&[Tensor], i64) -> Tensor,
+    ) -> Self {
+        let depth = seeds[0].len();
+        let layers = (0..depth)
+            .map(|i| {
+                let (ws, bs): (Vec<Tensor>, Vec<Tensor>) =
+                    seeds.iter().map(|l| each(&l[i])).unzip();
+                (join(&ws, 0), join(&bs, 0))
+            })
+            .collect();
+        Self(layers)
+    }
+
+    /// `x` ([K, B, in]) through every layer, ReLU after all but the last: [K, B, out].
+    pub(crate) fn forward(&self, x: &Tensor) -> Tensor {
+        let last = self.0.len() - 1;
+        let mut h = x.shallow_clone();
+        for (i, (w, b)) in self.0.iter().enumerate() {
+            let (k, rows) = (h.size()[0], h.size()[1]);
+            h = b.expand([k, rows, b.size()[2]], false).baddbmm(&h, w, 1, 1);
+            if i < last {
+                h = h.relu();
+            }
+        }
+        h
+    }
+
+    /// Twin critics' Q(s, a) of S seeds from observations and actions [S, B, ·]: [S, 2, B, 1].
+    pub(crate) fn twin_q(&self, obs: &Tensor, action: &Tensor) -> Tensor {
+        let x = Tensor::cat(&[obs, action], 2);
+        let (seeds, rows, width) = (x.size()[0], x.size()[1], x.size()[2]);
+        let x =
+            x.unsqueeze(1).expand([seeds, 2, rows, width], false).reshape([2 * seeds, rows, width]);
+        self.forward(&x).view([seeds, 2, rows, 1])
     }
 }

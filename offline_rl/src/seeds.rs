@@ -1,18 +1,23 @@
 //! Several seeds of one config in one command, as the seed protocols ask (three or more): one run
-//! folder per seed, `RUN/seed-S/`, each exactly what `train` writes for that seed, and
-//! `RUN/seeds.json` with every seed's summary and the mean ± SD over the seeds of each offline
-//! metric and last training metric.
+//! folder per seed, `RUN/seed-S/`, each what `train` writes for that seed, and `RUN/seeds.json`
+//! with every seed's summary and the mean ± SD over the seeds of each offline metric and last
+//! training metric. TD3+BC's seeds train together, their networks stacked along a seed dimension
+//! (one batched matmul per layer for all of them); the other learners' seeds one after another.
 
+use std::any::Any;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use serde::Serialize;
 use taxel_torch::run::RunDir;
 use tch::Device;
 
+use crate::algorithm::Algorithm;
 use crate::config::TrainConfig;
 use crate::error::Error;
-use crate::train::{train, Progress, RunSummary};
+use crate::td3bc::{Td3Bc, Td3BcSeeds};
+use crate::train::{train, Progress, RunSummary, Training};
 
 /// The runs of every seed and their spread.
 #[derive(Debug, Serialize)]
@@ -20,6 +25,11 @@ pub struct SeedsSummary {
     pub run: PathBuf,
     pub seeds: Vec<u64>,
     pub runs: Vec<RunSummary>,
+    /// Whether the seeds trained together (stacked networks) rather than one after another.
+    pub batched: bool,
+    /// Wall-clock seconds of all the seeds' gradient steps, and their steps per second in all.
+    pub training_seconds: f64,
+    pub steps_per_second: f64,
     /// Each metric's mean ± SD over the seeds, by name: the offline evaluation's (`td_error`,
     /// `initial_value`, `action_agreement`, `fqe_initial_value`) and the last training step's.
     pub spread: BTreeMap<String, Spread>,
@@ -68,15 +78,65 @@ pub fn train_seeds(
     if dir.has_files()? {
         return Err(Error::RunExists { run: run.to_owned() });
     }
-    let mut runs = Vec::with_capacity(seeds.len());
-    for &seed in seeds {
-        let config = TrainConfig { seed, ..config.clone() };
-        runs.push(train(&config, &seed_run(run, seed), false, device, progress)?);
-    }
-    let summary =
-        SeedsSummary { run: run.to_owned(), seeds: seeds.to_vec(), spread: spread(&runs), runs };
+    let batched = config.algorithm == Algorithm::Td3bc && seeds.len() > 1;
+    let (runs, training_seconds) = if batched {
+        together(config, seeds, run, device, progress)?
+    } else {
+        let mut runs = Vec::with_capacity(seeds.len());
+        for &seed in seeds {
+            let config = TrainConfig { seed, ..config.clone() };
+            runs.push(train(&config, &seed_run(run, seed), false, device, progress)?);
+        }
+        let seconds = runs.iter().map(|r| r.training_seconds).sum();
+        (runs, seconds)
+    };
+    let summary = SeedsSummary {
+        run: run.to_owned(),
+        seeds: seeds.to_vec(),
+        batched,
+        training_seconds,
+        steps_per_second: (config.steps * seeds.len() as u64) as f64
+            / training_seconds.max(f64::MIN_POSITIVE),
+        spread: spread(&runs),
+        runs,
+    };
     dir.write_json("seeds.json", &summary)?;
     Ok(summary)
+}
+
+/// The seeds' TD3+BC runs stepped together; each run's `training_seconds` is their shared time.
+fn together(
+    config: &TrainConfig,
+    seeds: &[u64],
+    run: &Path,
+    device: Device,
+    progress: &mut dyn Progress,
+) -> Result<(Vec<RunSummary>, f64), Error> {
+    let mut runs = seeds
+        .iter()
+        .map(|&seed| {
+            let config = TrainConfig { seed, ..config.clone() };
+            Training::open(&config, &seed_run(run, seed), false, device)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let stepper = {
+        let learners: Vec<&Td3Bc> = runs.iter_mut().map(|r| &*td3bc(r)).collect();
+        Td3BcSeeds::new(&learners, &config.hidden)
+    };
+    let clock = Instant::now();
+    for step in 1..=config.steps {
+        let (batches, mut rngs): (Vec<_>, Vec<_>) = runs.iter().map(|r| r.sample(step)).unzip();
+        let metrics = {
+            let mut learners: Vec<&mut Td3Bc> = runs.iter_mut().map(td3bc).collect();
+            stepper.update(&mut learners, &batches, &mut rngs, step)
+        };
+        for (r, m) in runs.iter_mut().zip(metrics) {
+            r.record(step, m, progress)?;
+        }
+    }
+    let seconds = clock.elapsed().as_secs_f64();
+    let runs = runs.into_iter().map(|r| r.finish(seconds, progress)).collect::<Result<_, _>>()?;
+    Ok((runs, seconds))
 }
 
 fn check_seeds(seeds: &[u64]) -> Result<(), Error> {
@@ -113,6 +173,10 @@ fn spread(runs: &[RunSummary]) -> BTreeMap<String, Spread> {
         .filter(|(_, v)| v.len() == runs.len())
         .map(|(name, v)| (name, Spread::of(&v)))
         .collect()
+}
+
+fn td3bc(r: &mut Training) -> &mut Td3Bc {
+    (r.learner.as_mut() as &mut dyn Any).downcast_mut().expect("the seeds train TD3+BC")
 }
 
 #[cfg(test)]

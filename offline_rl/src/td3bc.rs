@@ -14,7 +14,7 @@ use tch::{Device, Kind, Tensor};
 
 use crate::data::TensorBatch;
 use crate::learner::{normal, scalar, Learner};
-use crate::nets::{ActorCritic, Critics, Layer, Output, TanhActor};
+use crate::nets::{ActorCritic, Critics, Layer, Output, Stacked, TanhActor, TwinCritic};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -152,5 +152,134 @@ impl Checkpoint for Td3Bc {
 
     fn optimizers(&mut self) -> Vec<(&'static str, &mut Adam)> {
         self.ac.optimizers([])
+    }
+}
+
+/// Several seeds' TD3+BC learners stepped together (`taxel train td3bc --seeds`): each layer of
+/// the seeds' networks is stacked along a leading seed dimension and runs as one batched matmul.
+/// Each seed keeps its own weights, Adam, targets, minibatch and noise (from its own RNG), and the
+/// loss is the sum of the seeds' own losses, whose gradient with respect to one seed's weights is
+/// that seed's gradient: each run is the run it would be alone, up to the rounding of batched
+/// kernels.
+pub(crate) struct Td3BcSeeds {
+    actor: Vec<Vec<(Tensor, Tensor)>>,
+    actor_target: Vec<Vec<(Tensor, Tensor)>>,
+}
+
+/// The actor's `nn::Linear` layers in order (the trunk's, then the mean's), as handles on the
+/// store's variables.
+fn actor_layers(vs: &VarStore, depth: usize) -> Vec<(Tensor, Tensor)> {
+    let vars = vs.variables();
+    let get = |name: &str| vars[name].shallow_clone();
+    (0..depth)
+        .map(|i| format!("trunk.fc{i}"))
+        .chain(["mean".to_owned()])
+        .map(|l| (get(&format!("{l}.weight")), get(&format!("{l}.bias"))))
+        .collect()
+}
+
+impl Td3BcSeeds {
+    pub(crate) fn new(learners: &[&Td3Bc], hidden: &[i64]) -> Self {
+        Self {
+            actor: learners.iter().map(|l| actor_layers(&l.ac.actor_vs, hidden.len())).collect(),
+            actor_target: learners
+                .iter()
+                .map(|l| actor_layers(&l.actor_target_vs, hidden.len()))
+                .collect(),
+        }
+    }
+
+    /// Gradient step `step` of every seed: `batches[s]` and `rngs[s]` are seed s's, as
+    /// [`Learner::update`] takes them; returns each seed's metrics.
+    pub(crate) fn update(
+        &self,
+        learners: &mut [&mut Td3Bc],
+        batches: &[TensorBatch],
+        rngs: &mut [ChaCha8Rng],
+        step: u64,
+    ) -> Vec<Vec<(&'static str, f64)>> {
+        let stack = |f: fn(&TensorBatch) -> &Tensor| {
+            Tensor::stack(&batches.iter().map(f).collect::<Vec<_>>(), 0)
+        };
+        let (obs, action, reward, next_obs, done) = (
+            stack(|b| &b.obs),
+            stack(|b| &b.action),
+            stack(|b| &b.reward),
+            stack(|b| &b.next_obs),
+            stack(|b| &b.done),
+        );
+        let (l0, device) = (&learners[0], obs.device());
+        let (c, gamma, act_dim) = (l0.config.clone(), l0.gamma, l0.act_dim);
+        let rows = obs.size()[1] as usize;
+        let critics = |learners: &[&mut Td3Bc], target: bool| {
+            let nets: Vec<&TwinCritic> = learners
+                .iter()
+                .map(|l| if target { &l.ac.critics.target } else { &l.ac.critics.online })
+                .collect();
+            Stacked::twins(&nets)
+        };
+
+        let y: Tensor = tch::no_grad(|| {
+            let noise: Vec<Tensor> = rngs
+                .iter_mut()
+                .map(|rng| {
+                    (normal(rng, rows, act_dim, device) * c.policy_noise)
+                        .clamp(-c.noise_clip, c.noise_clip)
+                })
+                .collect();
+            let next = (Stacked::linear(&self.actor_target).forward(&next_obs).tanh()
+                + Tensor::stack(&noise, 0))
+            .clamp(-1.0, 1.0);
+            let next_q = critics(learners, true).twin_q(&next_obs, &next).amin([1], false);
+            &reward + gamma * (1.0 - &done) * next_q
+        });
+        let q = critics(learners, false).twin_q(&obs, &action);
+        // Each seed's Critics::td_loss: both critics' mean squared errors, summed.
+        let critic_loss =
+            (&q - y.unsqueeze(1)).square().mean_dim([1i64, 2, 3].as_slice(), false, Kind::Float)
+                * 2.0;
+        learners.iter_mut().for_each(|l| l.ac.critics.opt.zero_grad());
+        critic_loss.sum(Kind::Float).backward();
+        learners.iter_mut().for_each(|l| l.ac.critics.opt.apply_gradients());
+
+        if step % c.policy_delay == 0 {
+            let pi = Stacked::linear(&self.actor).forward(&obs).tanh();
+            // The critics as constants: the actor's loss reaches them only through the action.
+            let frozen = tch::no_grad(|| critics(learners, false));
+            let q_pi = frozen.twin_q(&obs, &pi).select(1, 0);
+            let lambda = tch::no_grad(|| {
+                q_pi.abs()
+                    .mean_dim([1i64, 2].as_slice(), false, Kind::Float)
+                    .clamp_min(1e-6)
+                    .reciprocal()
+                    * c.alpha
+            });
+            let actor_loss = -q_pi.mean_dim([1i64, 2].as_slice(), false, Kind::Float) * lambda
+                + (&pi - &action).square().mean_dim([1i64, 2].as_slice(), false, Kind::Float);
+            learners.iter_mut().for_each(|l| l.ac.actor_opt.zero_grad());
+            actor_loss.sum(Kind::Float).backward();
+            let losses = Vec::<f64>::try_from(&actor_loss.to_kind(Kind::Double)).expect("losses");
+            for (l, loss) in learners.iter_mut().zip(losses) {
+                l.ac.actor_opt.apply_gradients();
+                l.last_actor_loss = loss;
+                l.ac.critics.update_target(c.tau);
+                polyak(&l.actor_target_flat, l.ac.actor_opt.parameters(), c.tau);
+            }
+        }
+        let mean_q = q.select(1, 0).mean_dim([1i64, 2].as_slice(), false, Kind::Float);
+        let per_seed =
+            |t: &Tensor| Vec::<f64>::try_from(&t.to_kind(Kind::Double)).expect("metrics");
+        let (critic_loss, mean_q) = (per_seed(&critic_loss), per_seed(&mean_q));
+        learners
+            .iter()
+            .enumerate()
+            .map(|(s, l)| {
+                vec![
+                    ("critic_loss", critic_loss[s]),
+                    ("actor_loss", l.last_actor_loss),
+                    ("mean_q", mean_q[s]),
+                ]
+            })
+            .collect()
     }
 }

@@ -70,8 +70,19 @@ impl Adam {
 
     /// Back-propagates `loss` and takes one step.
     pub fn minimize(&mut self, loss: &Tensor) {
-        let _ = self.grad.zero_();
+        self.zero_grad();
         loss.backward();
+        self.apply_gradients();
+    }
+
+    /// Clears the gradients, before a backward pass that several optimisers share (one loss
+    /// over the networks of several seeds).
+    pub fn zero_grad(&mut self) {
+        let _ = self.grad.zero_();
+    }
+
+    /// One step on the gradients the last backward pass left.
+    pub fn apply_gradients(&mut self) {
         self.step += 1;
         let bc1 = 1.0 - self.beta1.powi(self.step as i32);
         let bc2 = 1.0 - self.beta2.powi(self.step as i32);
