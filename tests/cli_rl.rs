@@ -383,17 +383,17 @@ fn seeds_train_the_runs_of_single_seeds_and_their_spread() {
         "--out",
         data_s,
     ]));
-    let common = ["td3bc", "--dataset", data_s, "--steps", "60", "--fqe-steps", "20"];
-    let train = |extra: &[&str]| {
-        let mut args = vec!["--json", "train"];
-        args.extend(common);
+    let train = |learner: &str, steps: &str, fqe: &str, extra: &[&str]| {
+        let mut args = vec!["--json", "train", learner, "--dataset", data_s, "--steps", steps];
+        args.extend(["--fqe-steps", fqe]);
         args.extend(extra);
         json_of(&taxel(&args))
     };
-    let s = train(&["--out", runs.to_str().unwrap(), "--seeds", "4,2,9"]);
+    let td3bc = |extra: &[&str]| train("td3bc", "60", "20", extra);
+    let s = td3bc(&["--out", runs.to_str().unwrap(), "--seeds", "4,2,9"]);
     assert_eq!(s["seeds"], serde_json::json!([4, 2, 9]));
     assert_eq!(s["batched"], true);
-    let one = train(&["--out", single.to_str().unwrap(), "--seed", "2"]);
+    let one = td3bc(&["--out", single.to_str().unwrap(), "--seed", "2"]);
     let metrics = |run: &std::path::Path| -> Vec<f64> {
         let text = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
         text.lines().skip(1).flat_map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap())).collect()
@@ -420,15 +420,9 @@ fn seeds_train_the_runs_of_single_seeds_and_their_spread() {
 
     // Learners without a batched form train their seeds one after another: exactly the runs.
     let (bc, bc_single) = (dir.path().join("bc"), dir.path().join("bc-single"));
-    let common = ["bc", "--dataset", data_s, "--steps", "30", "--fqe-steps", "0"];
-    let train = |extra: &[&str]| {
-        let mut args = vec!["--json", "train"];
-        args.extend(common);
-        args.extend(extra);
-        json_of(&taxel(&args))
-    };
-    assert_eq!(train(&["--out", bc.to_str().unwrap(), "--seeds", "1,2"])["batched"], false);
-    train(&["--out", bc_single.to_str().unwrap(), "--seed", "2"]);
+    let bc_run = |extra: &[&str]| train("bc", "30", "0", extra);
+    assert_eq!(bc_run(&["--out", bc.to_str().unwrap(), "--seeds", "1,2"])["batched"], false);
+    bc_run(&["--out", bc_single.to_str().unwrap(), "--seed", "2"]);
     assert_eq!(metrics(&bc.join("seed-2")), metrics(&bc_single));
 
     let never = dir.path().join("never");
