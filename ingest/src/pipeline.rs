@@ -5,7 +5,7 @@
 //! same workers while the reading thread reads the next batch and the workers expand and decode
 //! it, so that neither the reading nor the slowest task of one step leaves the workers waiting.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -396,9 +396,10 @@ impl<'a> Pipeline<'a> {
         self.phases.workers += started.elapsed().as_secs_f64();
         let mut decoded = decoded?;
         let started = Instant::now();
-        // Units in the order of their first message (chunks need not be stored in time order);
-        // the tables merge what still arrives out of order.
-        decoded.sort_by_key(|(i, unit)| (unit.rows.iter().map(|(_, r)| r.first).min(), *i));
+        // Units in file order: each table's rows of the batch are put in log-time order below,
+        // equal times in file order (chunks need not be stored in time order).
+        decoded.sort_by_key(|(i, _)| *i);
+        let mut by_table: BTreeMap<usize, Vec<SortedRows>> = BTreeMap::new();
         for (i, unit) in decoded {
             let place = &places[i];
             for &channel in &unit.unknown_channels {
@@ -426,6 +427,15 @@ impl<'a> Pipeline<'a> {
                 self.messages += rows.batch.num_rows() as u64;
                 self.start_time = Some(self.start_time.map_or(rows.first, |s| s.min(rows.first)));
                 self.end_time = Some(self.end_time.map_or(rows.last, |e| e.max(rows.last)));
+                by_table.entry(table).or_default().push(rows);
+            }
+        }
+        for (table, parts) in by_table {
+            let parts = SortedRows::in_order(parts).map_err(|source| Error::Columns {
+                topic: self.tables.tables[table].info.topic.clone(),
+                source,
+            })?;
+            for rows in parts {
                 if self.tables.starts_run(table, &rows) {
                     // The run being closed encodes what it holds first, on the workers.
                     let tables = &mut self.tables;

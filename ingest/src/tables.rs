@@ -327,6 +327,28 @@ pub struct SortedRows {
     pub last: i64,
 }
 
+impl SortedRows {
+    /// One table's rows of several units, given in file order, in log-time order with equal
+    /// times in file order: kept apart when each starts at or after the ones before end, else
+    /// joined and sorted stably into one.
+    pub fn in_order(parts: Vec<SortedRows>) -> Result<Vec<SortedRows>, ArrowError> {
+        let mut end = i64::MIN;
+        let in_order = parts.iter().all(|p| {
+            let ok = p.first >= end;
+            end = end.max(p.last);
+            ok
+        });
+        if in_order || parts.len() < 2 {
+            return Ok(parts);
+        }
+        let first = parts.iter().map(|p| p.first).min().expect("parts");
+        let last = parts.iter().map(|p| p.last).max().expect("parts");
+        let batches: Vec<&RecordBatch> = parts.iter().map(|p| &p.batch).collect();
+        let joined = arrow::compute::concat_batches(&batches[0].schema(), batches)?;
+        Ok(vec![SortedRows { batch: sort_by_log_time(&joined)?, first, last }])
+    }
+}
+
 /// Row groups being encoded while the pipeline decodes the next batch: the writers and pending
 /// batches of the tables that have some, taken out of them until [`EncodeJob::restore`].
 pub struct EncodeJob {

@@ -112,3 +112,52 @@ fn tables_are_made_in_the_order_the_file_defines_them() {
         }
     }
 }
+
+/// Equal times keep the order of the file across chunks, whichever topic a chunk starts with:
+/// the second chunk's first message (on another topic) is earlier than anything in the first,
+/// and each chunk holds a message of /a at the same time.
+#[test]
+fn equal_times_keep_file_order_across_chunks_of_several_topics() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("ties.mcap");
+    {
+        let mut w = mcap::WriteOptions::new()
+            .compression(None)
+            .create(std::io::BufWriter::new(std::fs::File::create(&file).unwrap()))
+            .unwrap();
+        let schema = w.add_schema("pkg.Sample", "protobuf", b"").unwrap();
+        let a = w.add_channel(schema, "/a", "protobuf", &BTreeMap::new()).unwrap();
+        let b = w.add_channel(schema, "/b", "protobuf", &BTreeMap::new()).unwrap();
+        let chunks: [&[(u16, u64)]; 2] = [&[(a, 1_165), (b, 2_000)], &[(b, 1_000), (a, 1_165)]];
+        let mut sequence = 0;
+        for chunk in chunks {
+            for &(channel_id, log_time) in chunk {
+                sequence += 1;
+                let header = mcap::records::MessageHeader {
+                    channel_id,
+                    sequence,
+                    log_time,
+                    publish_time: log_time,
+                };
+                w.write_to_known_channel(&header, &sequence.to_le_bytes()).unwrap();
+            }
+            w.flush().unwrap();
+        }
+        w.finish().unwrap();
+    }
+    let out = dir.path().join("out");
+    let rec = ingest(
+        &[file],
+        &out,
+        &IngestOptions { topics: None, recover: false, jobs: 2, msg_path: None },
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let a = rec.tables.iter().find(|t| t.topic == "/a").unwrap();
+    let batch = read_table(&out.join(&a.file));
+    let data = batch.column_by_name("data").unwrap().as_binary::<i32>();
+    let order: Vec<u32> = (0..batch.num_rows())
+        .map(|r| u32::from_le_bytes(data.value(r).try_into().unwrap()))
+        .collect();
+    assert_eq!(order, [1, 4], "the first chunk's /a message, then the second's");
+}
