@@ -70,6 +70,8 @@ pub enum Error {
     NoTopic { missing: Vec<String>, topics: Vec<String> },
     #[error("{path}: no message definition for {} (the bag has no message_definitions table for them, and they are not among taxel's standard types); pass --msg-path DIR, a folder holding their .msg files (pkg/msg/Name.msg, a ROS install such as /opt/ros/DISTRO, or a source tree)", .types.join(", "))]
     MissingDefinitions { path: PathBuf, types: Vec<String> },
+    #[error("{}: topic id {id} in the topics table is outside 0 to 4294967294, the ids taxel can hold", .path.display())]
+    TopicId { path: PathBuf, id: i64 },
     #[error("--msg-path {}: {type_name}: {problem}", .dir.display())]
     MsgPath { dir: PathBuf, type_name: String, problem: Box<crate::msgdef::DefinitionError> },
 }
@@ -144,6 +146,8 @@ pub enum RecordError {
     FieldSize { field: String, expected: usize },
     #[error("connection {id}: {inner}")]
     Connection { id: u32, inner: Box<RecordError> },
+    #[error("connection id {id} is the largest a bag can hold, and taxel needs one above it")]
+    ConnectionId { id: u32 },
     #[error("a record at chunk byte {at} is cut short")]
     CutShort { at: usize },
     #[error("the record header at chunk byte {at} runs past the chunk")]
@@ -190,7 +194,8 @@ impl Error {
             | Self::Page { path, .. }
             | Self::PageSize { path, .. }
             | Self::DatabaseTruncated { path, .. }
-            | Self::OverLimit { path, .. } => Some(path),
+            | Self::OverLimit { path, .. }
+            | Self::TopicId { path, .. } => Some(path),
             _ => None,
         }
     }

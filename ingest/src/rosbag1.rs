@@ -150,11 +150,10 @@ fn connection<B: AsRef<[u8]>>(
         encoding: "ros1msg".into(),
         data: c.bytes("message_definition")?.to_vec(),
     };
-    // Schema id 0 means "no schema" to the pipeline (as in MCAP); connection ids start at 0.
-    Ok((
-        schema,
-        ChannelDef { id, schema_id: id + 1, topic, message_encoding: "ros1".into(), metadata },
-    ))
+    // Schema id 0 means "no schema" to the pipeline (as in MCAP); connection ids start at 0, so
+    // the largest one leaves no schema id.
+    let schema_id = id.checked_add(1).ok_or(RecordError::ConnectionId { id })?;
+    Ok((schema, ChannelDef { id, schema_id, topic, message_encoding: "ros1".into(), metadata }))
 }
 
 /// The records of a byte buffer (a decompressed chunk), in order: (their chunk byte, header bytes,
@@ -687,5 +686,27 @@ mod tests {
             expand_chunk("none", untimed.len(), &untimed),
             Err(UnitError::Bag(RecordError::MissingField { .. }))
         ));
+    }
+
+    /// A connection id of 2³² − 1 (the largest) is refused: its schema id would wrap to 0, "no
+    /// schema" (found by fuzzing, where overflow checks are on; a release build wrapped).
+    #[test]
+    fn the_largest_connection_id_is_refused() {
+        let connection_header = header(&[
+            ("type", b"std_msgs/Empty"),
+            ("md5sum", b"d41d8cd98f00b204e9800998ecf8427e"),
+            ("message_definition", b""),
+        ]);
+        for (id, ok) in [(u32::MAX - 1, true), (u32::MAX, false)] {
+            let h = header(&[("op", &[7]), ("conn", &id.to_le_bytes()), ("topic", b"/t")]);
+            let fields = Fields::parse(h.as_slice()).unwrap();
+            let read = connection(&fields, &connection_header);
+            match read {
+                Ok((_, channel)) => assert!(ok && channel.schema_id == id + 1),
+                Err(e) => {
+                    assert!(!ok && matches!(e, RecordError::ConnectionId { id: i } if i == id))
+                }
+            }
+        }
     }
 }

@@ -407,16 +407,20 @@ impl Db3Events {
             // The format metadata.yaml declares for the topic is the bag's word on it.
             let format =
                 info.topic_formats.iter().find(|(t, _)| t == name).map_or(format, |(_, f)| f);
+            // Schema id 0 means "no schema" to the pipeline; topic ids may start at 0.
+            let Some((channel_id, schema_id)) =
+                u32::try_from(*id).ok().and_then(|c| Some((c, c.checked_add(1)?)))
+            else {
+                return Err(Error::TopicId { path: path.to_owned(), id: *id });
+            };
             let mut channel = ChannelDef {
-                id: *id as u32,
+                id: channel_id,
                 schema_id: 0,
                 topic: name.clone(),
                 message_encoding: format.clone(),
                 metadata: table_meta.clone(),
             };
             info.annotate(&mut channel);
-            // Schema id 0 means "no schema" to the pipeline; topic ids may start at 0.
-            let schema_id = *id as u32 + 1;
             queued.push_back(Event::Schema {
                 id: schema_id,
                 schema: SchemaDef { name: type_name.clone(), encoding, data: text.into_bytes() },
@@ -560,7 +564,9 @@ impl Db3Events {
                     .into_iter()
                     .map(|r| {
                         Item::Message(RawMessage {
-                            channel: r.topic as u32,
+                            // No topic has this id (they are checked): a message naming a
+                            // topic id past u32 is one of an unknown channel, not of another.
+                            channel: u32::try_from(r.topic).unwrap_or(u32::MAX),
                             log_time: r.time,
                             publish_time: None,
                             sequence: None,

@@ -79,3 +79,23 @@ fn an_mcap_record_over_a_gigabyte() {
         "{err:?}"
     );
 }
+
+/// A rosbag2 topic id past what a channel id holds (2³² here) is refused with the id and the
+/// file; it once wrapped to topic 0's channel.
+#[test]
+fn a_db3_topic_id_past_u32() {
+    let dir = tempfile::tempdir().unwrap();
+    let bag = dir.path().join("push_sqlite");
+    std::fs::create_dir(&bag).unwrap();
+    let fixture = fixtures().join("ros2/push_sqlite");
+    for name in ["metadata.yaml", "push_sqlite.db3"] {
+        std::fs::copy(fixture.join(name), bag.join(name)).unwrap();
+    }
+    let db = rusqlite::Connection::open(bag.join("push_sqlite.db3")).unwrap();
+    let past = 1i64 << 32;
+    db.execute("UPDATE topics SET id = id + ?1", [past]).unwrap();
+    db.execute("UPDATE messages SET topic_id = topic_id + ?1", [past]).unwrap();
+    drop(db);
+    let err = run(&bag).unwrap_err();
+    assert!(matches!(err, Error::TopicId { id, .. } if id >= past), "{err:?}");
+}
