@@ -89,6 +89,12 @@ pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
                 s.run.display(),
                 s.run.display()
             );
+            t += &format!(
+                "  {} in {:.1} s of training, {:.0} steps/s in all\n",
+                if s.batched { "together (stacked networks)" } else { "one after another" },
+                s.training_seconds,
+                s.steps_per_second
+            );
             t += "  mean ± SD over the seeds:";
             for (name, spread) in &s.spread {
                 t += &format!("\n    {name:<20} {spread}");
