@@ -35,11 +35,11 @@ pub struct SeedsSummary {
     pub spread: BTreeMap<String, Spread>,
 }
 
-/// Mean and sample standard deviation (n − 1) of one metric over the seeds.
+/// Mean and sample standard deviation (n − 1) of one metric over the seeds; one seed has no SD.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Spread {
     pub mean: f64,
-    pub sd: f64,
+    pub sd: Option<f64>,
     pub n: usize,
 }
 
@@ -48,14 +48,17 @@ impl Spread {
         let n = values.len();
         let mean = values.iter().sum::<f64>() / n.max(1) as f64;
         let ss: f64 = values.iter().map(|v| (v - mean).powi(2)).sum();
-        let sd = if n > 1 { (ss / (n - 1) as f64).sqrt() } else { 0.0 };
+        let sd = (n > 1).then(|| (ss / (n - 1) as f64).sqrt());
         Self { mean, sd, n }
     }
 }
 
 impl std::fmt::Display for Spread {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{:.4} ± {:.4}", self.mean, self.sd)
+        match self.sd {
+            Some(sd) => write!(f, "{:.4} ± {sd:.4}", self.mean),
+            None => write!(f, "{:.4} (one seed, no spread)", self.mean),
+        }
     }
 }
 
@@ -187,8 +190,8 @@ mod tests {
     fn spread_is_the_mean_and_the_sample_sd() {
         let s = Spread::of(&[1.0, 2.0, 3.0, 6.0]);
         assert_eq!(s.mean, 3.0);
-        assert!((s.sd - (14.0f64 / 3.0).sqrt()).abs() < 1e-12);
-        assert_eq!(Spread::of(&[5.0]).sd, 0.0);
+        assert!((s.sd.unwrap() - (14.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert_eq!(Spread::of(&[5.0]).sd, None);
     }
 
     #[test]
