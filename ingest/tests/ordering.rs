@@ -12,6 +12,15 @@ use arrow::datatypes::TimestampNanosecondType;
 use common::*;
 use taxel_ingest::ingest::{ingest, IngestOptions};
 
+fn ingest_with(
+    file: &std::path::Path,
+    out: &std::path::Path,
+    jobs: usize,
+) -> taxel_topics::Recording {
+    let options = IngestOptions { topics: None, recover: false, jobs, msg_path: None };
+    ingest(&[file.to_owned()], out, &options, &mut |_, _| {}).unwrap()
+}
+
 #[test]
 fn tables_are_in_log_time_order_whatever_the_chunk_order() {
     let dir = tempfile::tempdir().unwrap();
@@ -40,13 +49,7 @@ fn tables_are_in_log_time_order_whatever_the_chunk_order() {
         w.finish().unwrap();
     }
     let out = dir.path().join("out");
-    let rec = ingest(
-        &[file],
-        &out,
-        &IngestOptions { topics: None, recover: false, jobs: 2, msg_path: None },
-        &mut |_, _| {},
-    )
-    .unwrap();
+    let rec = ingest_with(&file, &out, 2);
     let table = &rec.tables[0];
     assert!(
         table.merged_runs > 64,
@@ -100,13 +103,7 @@ fn tables_are_made_in_the_order_the_file_defines_them() {
         }
         for jobs in [1, 2] {
             let out = dir.path().join(format!("out{jobs}"));
-            let rec = ingest(
-                std::slice::from_ref(&file),
-                &out,
-                &IngestOptions { topics: None, recover: false, jobs, msg_path: None },
-                &mut |_, _| {},
-            )
-            .unwrap();
+            let rec = ingest_with(&file, &out, jobs);
             let topics: Vec<&str> = rec.tables.iter().map(|t| t.topic.as_str()).collect();
             assert_eq!(topics, ["/c", "/a", "/b"], "{messages} messages, {jobs} workers");
         }
@@ -146,13 +143,7 @@ fn equal_times_keep_file_order_across_chunks_of_several_topics() {
         w.finish().unwrap();
     }
     let out = dir.path().join("out");
-    let rec = ingest(
-        &[file],
-        &out,
-        &IngestOptions { topics: None, recover: false, jobs: 2, msg_path: None },
-        &mut |_, _| {},
-    )
-    .unwrap();
+    let rec = ingest_with(&file, &out, 2);
     let a = rec.tables.iter().find(|t| t.topic == "/a").unwrap();
     let batch = read_table(&out.join(&a.file));
     let data = batch.column_by_name("data").unwrap().as_binary::<i32>();
