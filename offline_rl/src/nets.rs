@@ -407,24 +407,20 @@ pub(crate) struct Stacked(Vec<(Tensor, Tensor)>);
 impl Stacked {
     /// The `nn::Linear` layers (weight [out, in], bias [out]) of each seed, in order.
     pub(crate) fn linear(seeds: &[Vec<(Tensor, Tensor)>]) -> Self {
-        Self::stack(seeds, |(w, b)| (w.tr(), b.unsqueeze(0)), Tensor::stack)
+        let layers: Vec<&[(Tensor, Tensor)]> = seeds.iter().map(Vec::as_slice).collect();
+        Self::stack(&layers, |(w, b)| (w.tr(), b.unsqueeze(0)), Tensor::stack)
     }
 
     /// The twin critics of each seed: [2S, in, out], seed s's two critics at rows 2s and 2s + 1.
     pub(crate) fn twins(seeds: &[&TwinCritic]) -> Self {
-        let layers: Vec<Vec<(Tensor, Tensor)>> = seeds
-            .iter()
-            .map(|c| {
-                c.layers().iter().map(|(w, b)| (w.shallow_clone(), b.shallow_clone())).collect()
-            })
-            .collect();
+        let layers: Vec<&[(Tensor, Tensor)]> = seeds.iter().map(|c| c.layers()).collect();
         Self::stack(&layers, |(w, b)| (w.shallow_clone(), b.shallow_clone()), Tensor::cat)
     }
 
     /// Layer i of every seed, shaped by `each`, joined along dimension 0 by `join` (stacked, or
     /// concatenated where each seed's layer has a leading dimension already).
     fn stack(
-        seeds: &[Vec<(Tensor, Tensor)>],
+        seeds: &[&[(Tensor, Tensor)]],
         each: impl Fn(&(Tensor, Tensor)) -> (Tensor, Tensor),
         join: fn(&[Tensor], i64) -> Tensor,
     ) -> Self {
