@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # `make side-by-side`: training runs that share the cores. Times `taxel train td3bc` (2,000
 # steps, 256-256 networks, no FQE) on a Pendulum dataset alone, several one after another and
-# several at once, with taxel's settings (threads = the usable cores, OpenMP waiting passively)
-# and with OpenMP's default waiting (spinning about 3 ms before sleeping: OMP_WAIT_POLICY set to a
-# value libgomp ignores) or one thread each, and the same seeds trained together in one process
-# (`--seeds`, TD3+BC's networks stacked along a seed dimension). Prints one row per case and the
-# ratio of its time to "one after another". Arguments: STEPS (2000) and the counts of runs (2 4).
+# several at once: with taxel's settings (the threads follow the cores other processes leave
+# free, OpenMP's default brief spin), with every core fixed and OpenMP's default waiting (what
+# runs did before; OMP_WAIT_POLICY set to a value libgomp ignores), with every core fixed and
+# passive waiting (what taxel sets where the threads are fixed above one), with one thread each,
+# and the same seeds trained together in one process (`--seeds`, TD3+BC's networks stacked along
+# a seed dimension). Prints one row per case and the ratio of its time to "one after another".
+# Arguments: STEPS (2000) and the counts of runs (2 4).
 set -euo pipefail
 cd "$(dirname -- "$0")/.."
 scripts/setup.sh >/dev/null
@@ -57,14 +59,17 @@ echo "taxel train td3bc --steps $steps --fqe-steps 0, $(nproc) cores ($(date -u 
 printf '| %-48s | %8s | %s |\n' "case" "wall (s)" "vs one after another"
 printf '|%s|%s|%s|\n' "$(printf -- '-%.0s' {1..50})" "----------" "----------------------"
 alone=$(timed 1 seq)
+cores=$(nproc)
+spinning="every core, OpenMP's default waiting|OMP_NUM_THREADS=$cores OMP_WAIT_POLICY=default"
+passive="every core, passive waiting|OMP_NUM_THREADS=$cores"
 printf '| %-48s | %8s | %s |\n' "one run alone (taxel's settings)" "$alone" ""
-printf '| %-48s | %8s | %s |\n' "one run alone, OpenMP's default waiting" \
-  "$(timed 1 seq OMP_WAIT_POLICY=default)" ""
+for case in "$spinning" "$passive"; do
+  printf '| %-48s | %8s | %s |\n' "one run alone, ${case%%|*}" "$(timed 1 seq ${case#*|})" ""
+done
 for n in "${counts[@]}"; do
   in_a_row=$(timed "$n" seq)
   printf '| %-48s | %8s | %s |\n' "$n in a row (taxel's settings)" "$in_a_row" "1.00"
-  for case in "taxel's settings|" "OpenMP's default waiting|OMP_WAIT_POLICY=default" \
-    "one thread each|OMP_NUM_THREADS=1"; do
+  for case in "taxel's settings|" "$spinning" "$passive" "one thread each|OMP_NUM_THREADS=1"; do
     label=${case%%|*}
     settings=${case#*|}
     t=$(timed "$n" par $settings)

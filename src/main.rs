@@ -11,7 +11,7 @@ fn main() -> ExitCode {
     taxel::keep_freed_memory();
     let cli = Cli::parse();
     if cli.command.needs_lab() {
-        return taxel::exit_code(taxel::launch::run_lab());
+        return taxel::exit_code(taxel::launch::run_lab(cli.command.threads()));
     }
     output::init_logging(cli.verbose, cli.quiet);
     let out = Printer::new(cli.json, cli.quiet);

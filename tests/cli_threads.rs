@@ -1,17 +1,23 @@
 //! libtorch's threads as the lab commands choose them: `--threads` reaches libtorch, zero is
-//! refused, more than the usable cores is lowered with a warning, and OpenMP's threads wait
-//! passively however taxel-lab is started, unless the user chose a policy.
+//! refused, more than the usable cores is lowered with a warning, without a number the threads
+//! follow the free cores (a run's summary says so and their mean), and OpenMP's threads wait
+//! passively however taxel-lab is started when more than one thread is fixed, unless the user
+//! chose a policy.
 
 use std::process::{Command, Output};
 
-fn doctor(exe: &str, args: &[&str], wait_policy: Option<&str>) -> Output {
+fn run(exe: &str, args: &[&str], wait_policy: Option<&str>) -> Output {
     let mut command = Command::new(exe);
-    command.args(["--json", "doctor"]).args(args).env_remove("OMP_NUM_THREADS");
+    command.arg("--json").args(args).env_remove("OMP_NUM_THREADS");
     match wait_policy {
         Some(p) => command.env("OMP_WAIT_POLICY", p),
         None => command.env_remove("OMP_WAIT_POLICY"),
     };
     command.output().expect("the binary runs")
+}
+
+fn doctor(exe: &str, args: &[&str], wait_policy: Option<&str>) -> Output {
+    run(exe, &[&["doctor"], args].concat(), wait_policy)
 }
 
 fn report(out: &Output) -> serde_json::Value {
@@ -26,10 +32,13 @@ const LAB: &str = env!("CARGO_BIN_EXE_taxel-lab");
 fn threads_reach_libtorch_and_never_exceed_the_usable_cores() {
     let one = report(&doctor(TAXEL, &["--threads", "1"], None));
     assert_eq!(one["threads"], 1);
+    assert_eq!(one["follows_free_cores"], false);
     let usable = one["usable_cores"].as_u64().unwrap();
     assert!(usable >= 1);
     let default = report(&doctor(TAXEL, &[], None));
-    assert_eq!(default["threads"], usable, "the default is every usable core");
+    assert_eq!(default["follows_free_cores"], true);
+    let threads = default["threads"].as_u64().unwrap();
+    assert!((1..=usable).contains(&threads), "{threads} threads of {usable} cores");
 
     let many = doctor(TAXEL, &["--threads", "100000"], None);
     assert_eq!(report(&many)["threads"], usable);
@@ -42,11 +51,53 @@ fn threads_reach_libtorch_and_never_exceed_the_usable_cores() {
 }
 
 #[test]
-fn openmp_waits_passively_however_taxel_lab_starts() {
-    assert_eq!(report(&doctor(TAXEL, &[], None))["wait_policy"], "PASSIVE");
-    // Run directly, taxel-lab starts itself again with the policy set.
-    assert_eq!(report(&doctor(LAB, &[], None))["wait_policy"], "PASSIVE");
+fn fixed_threads_wait_passively_however_taxel_lab_starts() {
     for exe in [TAXEL, LAB] {
-        assert_eq!(report(&doctor(exe, &[], Some("ACTIVE")))["wait_policy"], "ACTIVE");
+        // Run directly, taxel-lab starts itself again with the policy set.
+        assert_eq!(report(&doctor(exe, &["--threads", "2"], None))["wait_policy"], "PASSIVE");
+        assert_eq!(
+            report(&doctor(exe, &["--threads", "2"], Some("ACTIVE")))["wait_policy"],
+            "ACTIVE"
+        );
+        // One thread never waits for another; the followed ones run one while the cores are
+        // shared, and spin briefly (OpenMP's default) while the run has them.
+        assert_eq!(
+            report(&doctor(exe, &["--threads", "1"], None))["wait_policy"],
+            serde_json::Value::Null
+        );
+        assert_eq!(report(&doctor(exe, &[], None))["wait_policy"], serde_json::Value::Null);
     }
+}
+
+#[test]
+fn a_run_records_whether_its_threads_followed_the_free_cores() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("cartpole");
+    let data_s = data.to_str().unwrap();
+    let collect = ["collect", "--env", "cartpole", "--policy", "heuristic", "--steps", "500"];
+    report(&run(TAXEL, &[&collect[..], &["--out", data_s]].concat(), None));
+    let usable =
+        report(&doctor(TAXEL, &["--threads", "1"], None))["usable_cores"].as_u64().unwrap();
+    let train = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let args = ["train", "bc", "--dataset", data_s, "--steps", "300", "--fqe-steps", "0"];
+        let summary = report(&run(
+            TAXEL,
+            &[&args[..], &["--out", out.to_str().unwrap()], extra].concat(),
+            None,
+        ));
+        (summary, std::fs::read_to_string(out.join("config.toml")).unwrap())
+    };
+
+    let (followed, config) = train("followed", &[]);
+    assert_eq!(followed["follows_free_cores"], true);
+    assert_eq!(followed["threads"], usable, "the most it may use");
+    let mean = followed["mean_threads"].as_f64().unwrap();
+    assert!((1.0..=usable as f64).contains(&mean), "{mean} threads on average");
+    assert!(!config.lines().any(|l| l.starts_with("threads")), "no fixed number saved:\n{config}");
+
+    let (fixed, config) = train("fixed", &["--threads", "1"]);
+    assert_eq!(fixed["follows_free_cores"], false);
+    assert_eq!(fixed["mean_threads"], 1.0);
+    assert!(config.lines().any(|l| l == "threads = 1"), "{config}");
 }

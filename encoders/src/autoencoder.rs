@@ -177,6 +177,7 @@ impl Autoencoder {
             let perm = Tensor::randperm(n_train, (Kind::Int64, device));
             let mut start = 0;
             while start < n_train {
+                taxel_torch::follow_free_cores();
                 let len = config.batch_size.min(n_train - start);
                 let batch = train.index_select(0, &perm.narrow(0, start, len));
                 let loss = ae.reconstruct_scaled(&batch).mse_loss(&batch, tch::Reduction::Mean);

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::algorithm::Algorithm;
+use taxel_torch::Threads;
 use tch::Device;
 
 use crate::bc::Bc;
@@ -42,7 +43,8 @@ pub struct TrainConfig {
     pub holdout: f64,
     pub log_every: u64,
     pub checkpoint_every: u64,
-    /// libtorch's threads (`--threads`); a run's saved config records the threads it used.
+    /// libtorch's threads (`--threads`), fixed; without, a run follows the free cores. A run's
+    /// saved config records a fixed number.
     pub threads: Option<usize>,
     /// Gradient steps of Fitted Q Evaluation at the end (0: skip).
     pub fqe_steps: u64,
@@ -128,15 +130,13 @@ impl TrainConfig {
         Ok(c)
     }
 
-    /// Gives libtorch the threads this config asks for (lowered to the usable cores), or leaves
-    /// its own; either way `threads` then says what the run uses, for its saved config.
-    pub(crate) fn apply_threads(&mut self) -> Result<usize, Error> {
-        let used = match self.threads {
-            Some(n) => taxel_torch::Threads::choose(Some(n))?.apply().threads,
-            None => tch::get_num_threads().max(1) as usize,
-        };
-        self.threads = Some(used);
-        Ok(used)
+    /// Gives libtorch the threads this config asks for (lowered to the usable cores), or without
+    /// a number, `OMP_NUM_THREADS` or the free cores followed during the run. `threads` then holds
+    /// a fixed number, for the saved config, or none where the run follows the free cores.
+    pub(crate) fn apply_threads(&mut self) -> Result<Threads, Error> {
+        let chosen = Threads::choose(self.threads)?.apply();
+        self.threads = (!chosen.follows_free_cores).then_some(chosen.threads);
+        Ok(chosen)
     }
 
     /// Refuses settings that would divide by zero, sample nothing or build no network.

@@ -12,6 +12,7 @@ use taxel_datasets::Dataset;
 use taxel_torch::checkpoint::Checkpoints;
 use taxel_torch::curves::{name_of, CurveLabels};
 use taxel_torch::run::{MetricsLog, RunDir};
+use taxel_torch::{ThreadUse, Threads};
 use tch::Device;
 
 use crate::algorithm::Algorithm;
@@ -42,8 +43,11 @@ pub struct RunSummary {
     pub last_metrics: Vec<(String, f64)>,
     pub offline: OfflineMetrics,
     pub device: String,
-    /// libtorch's threads during the run.
+    /// libtorch's threads during the run: the fixed number, or the most it may use where it
+    /// follows the free cores (`follows_free_cores`), and their mean over the gradient steps.
     pub threads: usize,
+    pub follows_free_cores: bool,
+    pub mean_threads: f64,
     /// Wall-clock seconds of the gradient steps (this session's, on resume) and of the offline
     /// evaluation after them (FQE's fit most of it).
     pub training_seconds: f64,
@@ -94,7 +98,9 @@ pub(crate) struct Training {
     run: PathBuf,
     dir: RunDir,
     pub(crate) config: TrainConfig,
-    threads: usize,
+    threads: Threads,
+    /// The threads used so far when the steps began, for their mean over the steps.
+    threads_used: ThreadUse,
     device: Device,
     data: OfflineData,
     pub(crate) learner: Box<dyn Learner>,
@@ -166,6 +172,7 @@ impl Training {
             dir,
             config,
             threads,
+            threads_used: ThreadUse::now(),
             device,
             data,
             learner,
@@ -193,6 +200,7 @@ impl Training {
         m: Vec<(&'static str, f64)>,
         progress: &mut dyn Progress,
     ) -> Result<(), Error> {
+        taxel_torch::follow_free_cores();
         let c = &self.config;
         if let Some((what, value)) = m.iter().find(|(_, v)| !v.is_finite()) {
             return Err(Error::Diverged {
@@ -229,8 +237,20 @@ impl Training {
         training_seconds: f64,
         progress: &mut dyn Progress,
     ) -> Result<RunSummary, Error> {
-        let Self { run, dir, config, threads, device, data, learner, last, resumed_from, .. } =
-            self;
+        let Self {
+            run,
+            dir,
+            config,
+            threads,
+            threads_used,
+            device,
+            data,
+            learner,
+            last,
+            resumed_from,
+            ..
+        } = self;
+        let mean_threads = ThreadUse::now().since(&threads_used).unwrap_or(threads.threads as f64);
         let evaluating = Instant::now();
         let offline =
             offline_metrics(learner.as_ref(), &data, &config, device, &mut |s, total| {
@@ -254,7 +274,9 @@ impl Training {
             last_metrics: last.into_iter().map(|(n, v)| (n.to_owned(), v)).collect(),
             offline,
             device: format!("{device:?}"),
-            threads,
+            threads: if threads.follows_free_cores { threads.usable } else { threads.threads },
+            follows_free_cores: threads.follows_free_cores,
+            mean_threads,
             training_seconds,
             evaluation_seconds,
         };

@@ -78,7 +78,10 @@ pub struct TorchReport {
     pub threads: i32,
     /// The cores this process may use (CPU affinity, cgroup quota).
     pub usable_cores: usize,
-    /// `OMP_WAIT_POLICY` as libtorch's OpenMP read it (`taxel` starts taxel-lab with PASSIVE).
+    /// Whether the threads follow the free cores (no number fixed them).
+    pub follows_free_cores: bool,
+    /// `OMP_WAIT_POLICY` as libtorch's OpenMP read it (`taxel` starts taxel-lab with PASSIVE
+    /// where the threads are fixed above one).
     pub wait_policy: Option<String>,
     pub cuda_available: bool,
     pub cuda_devices: i64,
@@ -93,6 +96,7 @@ pub fn report() -> TorchReport {
         variant: linked_variant(),
         threads: tch::get_num_threads(),
         usable_cores: crate::threads::usable_cores(),
+        follows_free_cores: crate::threads::following(),
         wait_policy: crate::threads::wait_policy(),
         cuda_available: tch::Cuda::is_available(),
         cuda_devices: tch::Cuda::device_count(),
@@ -105,13 +109,14 @@ impl std::fmt::Display for TorchReport {
         let yes = |b: bool| if b { "available" } else { "not available" };
         write!(
             f,
-            "libtorch {} ({}) at {}\nthreads: {} of {} usable cores, OpenMP waiting {}\nCUDA: {} ({} \
-             devices, cuDNN {})",
+            "libtorch {} ({}) at {}\nthreads: {} of {} usable cores{}, OpenMP waiting {}\nCUDA: {} \
+             ({} devices, cuDNN {})",
             self.libtorch_version.as_deref().unwrap_or("of unknown version"),
             self.variant.as_deref().unwrap_or("unknown build"),
             self.libtorch_dir,
             self.threads,
             self.usable_cores,
+            if self.follows_free_cores { " (following the free cores)" } else { "" },
             match self.wait_policy.as_deref() {
                 Some(p) => p.to_lowercase(),
                 None => "as OpenMP's default (spins, then sleeps)".to_owned(),

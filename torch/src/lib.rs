@@ -42,4 +42,4 @@ pub use adam::Adam;
 pub use device::DeviceChoice;
 pub use error::Error;
 pub use process::{keep_freed_memory, seeded};
-pub use threads::{set_threads, Threads};
+pub use threads::{follow_free_cores, set_threads, ThreadUse, Threads};

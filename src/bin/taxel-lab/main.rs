@@ -16,9 +16,9 @@ use taxel::features_cmd::FeaturesCommand;
 use taxel::output::{self, Printer};
 
 fn main() -> ExitCode {
-    taxel::launch::ensure_wait_policy();
-    taxel::keep_freed_memory();
     let cli = Cli::parse();
+    taxel::launch::ensure_wait_policy(cli.command.threads());
+    taxel::keep_freed_memory();
     output::init_logging(cli.verbose, cli.quiet);
     let out = Printer::new(cli.json, cli.quiet);
     taxel::exit_code(run(cli.command, &out))

@@ -49,7 +49,8 @@ pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
         fqe_steps: a.fqe_steps,
     };
     let mut config = TrainConfig::for_command(&a.algorithm, a.config.as_deref(), overrides)?;
-    config.threads = Some(crate::threads(a.threads.threads.or(config.threads))?.threads);
+    let chosen = crate::threads(a.threads.threads.or(config.threads))?;
+    config.threads = (!chosen.follows_free_cores).then_some(chosen.threads);
     let device = a.device.parse::<DeviceChoice>()?.resolve()?;
     if let Some(name) = &a.env {
         let mut env = crate::environments().make(name, &EnvOptions::parse(&a.env_options)?)?;
@@ -108,11 +109,15 @@ pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
     bar.0.finish_and_clear();
     out.print(&summary, |s| {
         let mut t = format!(
-            "trained {} for {} steps on {} ({} threads) -> {}\n",
+            "trained {} for {} steps on {} ({}) -> {}\n",
             s.algorithm.name(),
             s.steps,
             s.device,
-            s.threads,
+            if s.follows_free_cores {
+                format!("{:.1} threads on average, following the free cores", s.mean_threads)
+            } else {
+                format!("{} threads", s.threads)
+            },
             s.run.display()
         );
         if let Some(r) = s.resumed_from {
