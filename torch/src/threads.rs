@@ -337,13 +337,14 @@ mod tests {
     #[test]
     fn other_processes_on_every_core_leave_one_thread() {
         let Some(first) = CoreLoad::now() else { return };
-        // Children, not threads: a thread's time would be this process's own.
+        // Children, not threads: a thread's time would be this process's own. `timeout` ends
+        // them even if this test dies before it kills them.
         let spinners: Vec<_> = (0..first.cpus)
             .map(|_| {
-                std::process::Command::new("sh")
-                    .args(["-c", "while :; do :; done"])
+                std::process::Command::new("timeout")
+                    .args(["10", "sh", "-c", "while :; do :; done"])
                     .spawn()
-                    .expect("sh runs")
+                    .expect("timeout and sh run")
             })
             .collect();
         std::thread::sleep(Duration::from_millis(1500));
