@@ -338,21 +338,25 @@ mod tests {
     fn other_processes_on_every_core_leave_one_thread() {
         let Some(first) = CoreLoad::now() else { return };
         // Children, not threads: a thread's time would be this process's own. `timeout` ends
-        // them even if this test dies before it kills them.
+        // them even if this test dies before it stops them.
         let spinners: Vec<_> = (0..first.cpus)
             .map(|_| {
                 std::process::Command::new("timeout")
                     .args(["10", "sh", "-c", "while :; do :; done"])
+                    .stdout(std::process::Stdio::null())
+                    .stderr(std::process::Stdio::null())
                     .spawn()
                     .expect("timeout and sh run")
             })
             .collect();
         std::thread::sleep(Duration::from_millis(1500));
-        let later = CoreLoad::now().unwrap();
+        let later = CoreLoad::now();
         for mut s in spinners {
-            let _ = s.kill();
+            // SIGTERM, which timeout passes on to its command (SIGKILL would orphan it).
+            unsafe { libc::kill(s.id() as libc::pid_t, libc::SIGTERM) };
             let _ = s.wait();
         }
+        let later = later.unwrap();
         let others = later.others_since(&first);
         assert!(others > first.cpus as f64 * 0.6, "{others} of {} cores busy", first.cpus);
         assert_eq!(threads_for(first.cpus, first.cpus, others), 1);
