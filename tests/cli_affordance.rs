@@ -256,6 +256,17 @@ fn folds_hold_out_shapes_or_configurations() {
         "3",
     ]));
     let episodes = exploration::load(&taxel_datasets::Dataset::open(&data).unwrap()).unwrap();
+    // Settings that build no network or train nothing are refused before anything is written.
+    for (flag, message) in
+        [("--epochs", "epochs = 0: expected at least 1"), ("--width", "width = 0")]
+    {
+        let run = dir.path().join("refused");
+        let out = taxel(&["affordance", "cv", "--dataset", s(&data), "--out", s(&run), flag, "0"]);
+        assert_eq!(out.status.code(), Some(1), "{flag} 0");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(message), "{stderr}");
+        assert!(!run.exists(), "{flag} 0 wrote {}", run.display());
+    }
     for protocol in ["seen", "unseen"] {
         let run = dir.path().join(protocol);
         let r = json_of(&taxel(&[
@@ -269,7 +280,7 @@ fn folds_hold_out_shapes_or_configurations() {
             "--models",
             "dap",
             "--epochs",
-            "0",
+            "1",
             "--width",
             "4",
             "--explorations",
@@ -277,6 +288,7 @@ fn folds_hold_out_shapes_or_configurations() {
             "--protocol",
             protocol,
         ]));
+        let mut counts = Vec::new();
         let folds: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(run.join("folds.json")).unwrap())
                 .unwrap();
@@ -310,6 +322,37 @@ fn folds_hold_out_shapes_or_configurations() {
                 .map(|(e, _)| e)
                 .collect();
             assert!(!test.is_empty(), "{protocol}: fold {fold} is empty");
+            // Each cell counts the fold's held-out queries (frames with one exploration before
+            // them) of its affordance that succeeded and failed.
+            for a in ActionType::ALL {
+                let outcomes: Vec<bool> = test
+                    .iter()
+                    .flat_map(|e| e.explorations.iter().skip(1))
+                    .filter(|x| x.action == a)
+                    .map(|x| x.success)
+                    .collect();
+                let positives = outcomes.iter().filter(|&&s| s).count();
+                let negatives = outcomes.len() - positives;
+                let cell = r["cells"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .find(|c| c["affordance"] == a.name() && c["explorations"] == 1)
+                    .unwrap();
+                assert_eq!(
+                    cell["positives"][fold],
+                    positives,
+                    "{protocol} {} fold {fold}",
+                    a.name()
+                );
+                assert_eq!(
+                    cell["negatives"][fold],
+                    negatives,
+                    "{protocol} {} fold {fold}",
+                    a.name()
+                );
+                counts.push((a.name(), fold, positives, negatives));
+            }
             let shapes = |es: &[&ObjectEpisode]| {
                 es.iter().map(|e| e.shape.clone()).collect::<std::collections::BTreeSet<_>>()
             };
@@ -337,6 +380,33 @@ fn folds_hold_out_shapes_or_configurations() {
                     .map(|(e, _)| (e.object_id, e.config))
             })
             .collect();
+        // Ten objects leave folds too thin to measure; the report names each of them (of the
+        // affordances that some fold holds).
+        let held_somewhere = |name: &str| counts.iter().any(|c| c.0 == name && c.2 + c.3 > 0);
+        let mut thin: Vec<_> = counts
+            .iter()
+            .copied()
+            .filter(|&(name, _, p, n)| held_somewhere(name) && p.min(n) < 5)
+            .collect();
+        thin.sort();
+        assert!(!thin.is_empty());
+        let mut reported: Vec<(&str, usize, usize, usize)> = r["thin_folds"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| {
+                let n = |k: &str| f[k].as_u64().unwrap() as usize;
+                (f["affordance"].as_str().unwrap(), n("fold"), n("positives"), n("negatives"))
+            })
+            .collect();
+        reported.sort();
+        assert_eq!(reported, thin);
+        let markdown = r["markdown"].as_str().unwrap();
+        let (name, fold, _, _) = thin[0];
+        assert!(
+            markdown.contains(&format!("{name} with 1 exploration, fold {fold}:")),
+            "{markdown}"
+        );
         held.sort();
         let before = held.len();
         held.dedup();

@@ -67,6 +67,9 @@ pub struct Cell {
     /// AUROC of the maps' values at the held-out queries' executed points, per fold (none where
     /// the fold's queries of this affordance hold a single class).
     pub per_fold: Vec<Option<f64>>,
+    /// The held-out queries of this affordance that succeeded and that failed, per fold.
+    pub positives: Vec<usize>,
+    pub negatives: Vec<usize>,
     pub mean: Option<f64>,
     /// The sample standard deviation over the folds that have a value (n − 1 in the denominator).
     pub sd: Option<f64>,
@@ -85,7 +88,38 @@ pub struct CvReport {
     /// Fold of each episode, by episode index.
     pub assignment: Vec<usize>,
     pub cells: Vec<Cell>,
+    /// The folds whose held-out queries of an affordance hold fewer than [`THIN_FOLD`] successes
+    /// or failures: a handful of points decide their AUROC (none where a class is missing).
+    pub thin_folds: Vec<ThinFold>,
     pub markdown: String,
+}
+
+/// Fewer successes or failures than this in a fold's held-out queries of an affordance make the
+/// fold thin (its AUROC moves by a tenth or more with one query).
+pub const THIN_FOLD: usize = 5;
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct ThinFold {
+    pub affordance: ActionType,
+    pub explorations: usize,
+    pub fold: usize,
+    pub positives: usize,
+    pub negatives: usize,
+}
+
+impl std::fmt::Display for ThinFold {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} with {} exploration{}, fold {}: {} successes and {} failures held out",
+            self.affordance.name(),
+            self.explorations,
+            if self.explorations == 1 { "" } else { "s" },
+            self.fold,
+            self.positives,
+            self.negatives
+        )
+    }
 }
 
 fn mean_sd(values: &[f64]) -> (Option<f64>, Option<f64>) {
@@ -107,6 +141,7 @@ pub fn cross_validate(
     device: Device,
     progress: &mut dyn FnMut(usize, usize, &str),
 ) -> Result<CvReport, Error> {
+    opts.train.check()?;
     let episodes = exploration::load(ds)?;
     let split = SplitOptions {
         folds: opts.folds,
@@ -123,7 +158,7 @@ pub fn cross_validate(
     // Per (model, affordance, n): per fold the point AUROC and the map AUROC, and pooled scores.
     type Key = (Model, ActionType, usize);
     type CellKey = (usize, usize, usize);
-    type FoldAurocs = (Vec<Option<f64>>, Vec<f64>);
+    type FoldAurocs = (Vec<Option<f64>>, Vec<f64>, Vec<(usize, usize)>);
     let mut per_fold: std::collections::BTreeMap<CellKey, FoldAurocs> = Default::default();
     let mut pooled: std::collections::BTreeMap<CellKey, (Vec<f64>, Vec<bool>)> = Default::default();
     let key =
@@ -178,6 +213,8 @@ pub fn cross_validate(
                     if let Ok(v) = auroc(&map_scores, &map_labels) {
                         entry.1.push(v);
                     }
+                    let successes = labels.iter().filter(|&&l| l).count();
+                    entry.2.push((successes, labels.len() - successes));
                     let p = pooled.entry(k).or_default();
                     p.0.extend(scores);
                     p.1.extend(labels);
@@ -197,14 +234,18 @@ pub fn cross_validate(
     for &model in &opts.models {
         for a in ActionType::ALL {
             for &n in &opts.explorations {
-                let (points, maps) = per_fold.remove(&key((model, a, n))).unwrap_or_default();
+                let (points, maps, counts) =
+                    per_fold.remove(&key((model, a, n))).unwrap_or_default();
                 let (mean, sd) = mean_sd(&points.iter().flatten().copied().collect::<Vec<_>>());
                 let (map_mean, map_sd) = mean_sd(&maps);
+                let (positives, negatives) = counts.into_iter().unzip();
                 cells.push(Cell {
                     model,
                     affordance: a,
                     explorations: n,
                     per_fold: points,
+                    positives,
+                    negatives,
                     mean,
                     sd,
                     map_mean,
@@ -213,6 +254,7 @@ pub fn cross_validate(
             }
         }
     }
+    let thin_folds = thin_folds(&cells, opts.models[0]);
     let n_max = opts.explorations.iter().copied().max().unwrap_or(1);
     for a in ActionType::ALL {
         let curves: Vec<ModelRoc> = opts
@@ -228,7 +270,7 @@ pub fn cross_validate(
         let path = run.join("roc").join(format!("{}-n{n_max}.png", a.name()));
         taxel_plot::png(&chart, &path)?;
     }
-    let markdown = table(&cells, opts);
+    let markdown = table(&cells, opts) + &thin_note(&thin_folds);
     taxel_storage::write_file(&run.join("report.md"), markdown.as_bytes())?;
     let report = CvReport {
         run: run.to_owned(),
@@ -237,6 +279,7 @@ pub fn cross_validate(
         seed: opts.seed,
         assignment: kf.assignment.clone(),
         cells,
+        thin_folds,
         markdown,
     };
     taxel_storage::write_file(
@@ -244,6 +287,42 @@ pub fn cross_validate(
         serde_json::to_string_pretty(&report).expect("the report serialises").as_bytes(),
     )?;
     Ok(report)
+}
+
+/// The thin folds of every affordance that any fold holds: the held-out queries are the same for every model,
+/// so `model`'s cells tell them.
+fn thin_folds(cells: &[Cell], model: Model) -> Vec<ThinFold> {
+    let mut thin = Vec::new();
+    let tried = |c: &&Cell| c.positives.iter().chain(&c.negatives).any(|&k| k > 0);
+    for c in cells.iter().filter(|c| c.model == model).filter(tried) {
+        for (fold, (&positives, &negatives)) in c.positives.iter().zip(&c.negatives).enumerate() {
+            if positives.min(negatives) < THIN_FOLD {
+                let explorations = c.explorations;
+                thin.push(ThinFold {
+                    affordance: c.affordance,
+                    explorations,
+                    fold,
+                    positives,
+                    negatives,
+                });
+            }
+        }
+    }
+    thin
+}
+
+fn thin_note(thin: &[ThinFold]) -> String {
+    if thin.is_empty() {
+        return String::new();
+    }
+    let mut t = format!(
+        "\nThin folds (fewer than {THIN_FOLD} successes or failures held out, so a handful of \
+         points decide their AUROC; \"–\" where a class is missing):\n"
+    );
+    for f in thin {
+        let _ = writeln!(t, "- {f}");
+    }
+    t
 }
 
 /// A table like seed 003's: a row per model and affordance, a column per number of explorations.

@@ -37,6 +37,8 @@ pub enum Error {
     Image { dataset: PathBuf, column: String, row: usize, problem: taxel_datasets::ImageError },
     #[error("{dataset}: episode {episode} frame {frame}: action_type {found:?} is not grasp, push_translate, push_cw or push_ccw")]
     ActionType { dataset: PathBuf, episode: u64, frame: usize, found: String },
+    #[error("{setting} = {value}: expected {expected}")]
+    Setting { setting: &'static str, value: String, expected: &'static str },
     #[error("training diverged at epoch {epoch}: the loss is {loss}")]
     Diverged { epoch: usize, loss: f64 },
     #[error("no protocol {name:?} (seen, unseen)")]

@@ -477,6 +477,7 @@ pub fn search(
     if opts.budget < 2 {
         return Err(Error::Budget { budget: opts.budget });
     }
+    opts.network.check()?;
     let episodes = exploration::load(ds)?;
     let kf = kfold(
         ds,

@@ -61,6 +61,34 @@ impl Default for TrainOptions {
     }
 }
 
+impl TrainOptions {
+    /// Refuses settings that build no network or train nothing (`Error::Setting`).
+    pub fn check(&self) -> Result<(), Error> {
+        let refuse =
+            |setting, value: String, expected| Err(Error::Setting { setting, value, expected });
+        if self.width < 4 {
+            return refuse(
+                "width",
+                self.width.to_string(),
+                "at least 4 (the encoders have width/4, width/2 and width channels)",
+            );
+        }
+        if self.epochs == 0 {
+            return refuse("epochs", "0".into(), "at least 1");
+        }
+        if self.batch_size == 0 {
+            return refuse("batch_size", "0".into(), "at least 1");
+        }
+        if self.max_support == 0 {
+            return refuse("max_support", "0".into(), "at least 1 previous exploration");
+        }
+        if !(self.lr.is_finite() && self.lr > 0.0) {
+            return refuse("lr", self.lr.to_string(), "a positive learning rate");
+        }
+        Ok(())
+    }
+}
+
 /// Mean and standard deviation of the touch inputs over the training episodes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Normaliser {
@@ -323,6 +351,7 @@ pub fn train(
     run: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Trained, Error> {
+    options.check()?;
     let normaliser = Normaliser::fit(episodes);
     let frames = Frames::new(episodes, &normaliser, device);
     let vs = VarStore::new(device);

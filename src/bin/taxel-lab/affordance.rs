@@ -92,6 +92,9 @@ pub fn run(command: AffordanceCommand, out: &Printer) -> Result<()> {
             })
             .with_context(|| format!("cross-validating on {}", a.dataset.display()))?;
             pb.finish_and_clear();
+            for thin in &report.thin_folds {
+                tracing::warn!("a thin fold: {thin}");
+            }
             out.print(&report, |r| {
                 format!(
                     "{}\nfolds, models, ROC curves and maps in {}",
