@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use taxel_datasets::split::{kfold, SplitOptions};
 use taxel_datasets::Dataset;
+use taxel_offline_rl::seeds::Spread;
 use tch::Device;
 
 use crate::auroc::{auroc, roc_curve};
@@ -122,15 +123,13 @@ impl std::fmt::Display for ThinFold {
     }
 }
 
+/// Mean and sample SD over the folds that have a value (none without one).
 fn mean_sd(values: &[f64]) -> (Option<f64>, Option<f64>) {
     if values.is_empty() {
         return (None, None);
     }
-    let n = values.len() as f64;
-    let mean = values.iter().sum::<f64>() / n;
-    let sd = (values.len() > 1)
-        .then(|| (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt());
-    (Some(mean), sd)
+    let spread = Spread::of(values);
+    (Some(spread.mean), spread.sd)
 }
 
 /// Runs the cross-validation into `run`; `progress(done, total, what)` hears of each training.
