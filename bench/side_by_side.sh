@@ -5,8 +5,9 @@
 # free, OpenMP's default brief spin), with every core fixed and OpenMP's default waiting (what
 # runs did before; OMP_WAIT_POLICY set to a value libgomp ignores), with every core fixed and
 # passive waiting (what taxel sets where the threads are fixed above one), with one thread each,
-# and the same seeds trained together in one process (`--seeds`, TD3+BC's networks stacked along
-# a seed dimension). Prints one row per case and the ratio of its time to "one after another".
+# and the same seeds in one process (`--seeds`: their own runs side by side, one thread each, and
+# TD3+BC's networks stacked along a seed dimension). Prints one row per case and the ratio of its
+# time to "one after another".
 # Arguments: STEPS (2000) and the counts of runs (2 4).
 set -euo pipefail
 cd "$(dirname -- "$0")/.."
@@ -44,13 +45,16 @@ timed() {
   echo "$start $end" | awk '{ printf "%.1f", $2 - $1 }'
 }
 
-# seeds_at_once N : one run of N seeds (--seeds 0,...,N-1); prints the seconds.
+printf '[td3bc]\nstack_seeds = true\n' >"$work/stacked.toml"
+
+# seeds_at_once N ARGS... : one run of N seeds (--seeds 0,...,N-1); prints the seconds.
 seeds_at_once() {
+  local n=$1; shift
   rm -rf "$work/runs"
   local start end
   start=$(date +%s.%N)
   "$taxel" --quiet train td3bc --dataset "$work/data" --out "$work/runs/seeds" --steps "$steps" \
-    --fqe-steps 0 --seeds "$(seq -s, 0 $(($1 - 1)))"
+    --fqe-steps 0 --seeds "$(seq -s, 0 $((n - 1)))" "$@"
   end=$(date +%s.%N)
   echo "$start $end" | awk '{ printf "%.1f", $2 - $1 }'
 }
@@ -76,7 +80,9 @@ for n in "${counts[@]}"; do
     ratio=$(echo "$t $in_a_row" | awk '{ printf "%.2f", $1 / $2 }')
     printf '| %-48s | %8s | %s |\n' "$n at once, $label" "$t" "$ratio"
   done
-  t=$(seeds_at_once "$n")
-  ratio=$(echo "$t $in_a_row" | awk '{ printf "%.2f", $1 / $2 }')
-  printf '| %-48s | %8s | %s |\n' "$n seeds in one run (--seeds)" "$t" "$ratio"
+  for case in "side by side|" "stacked networks|--config $work/stacked.toml"; do
+    t=$(seeds_at_once "$n" ${case#*|})
+    ratio=$(echo "$t $in_a_row" | awk '{ printf "%.2f", $1 / $2 }')
+    printf '| %-48s | %8s | %s |\n' "$n seeds in one run (--seeds), ${case%%|*}" "$t" "$ratio"
+  done
 done

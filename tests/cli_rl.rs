@@ -361,8 +361,8 @@ fn a_learner_reads_parts_of_columns() {
 }
 
 /// `--seeds` trains one run per seed, each the run a single `--seed` gives (the same metrics,
-/// step by step, up to the rounding of the batched kernels TD3+BC's seeds share), and summarises
-/// them: each metric's mean ± sample SD over the seeds.
+/// step by step, up to the rounding of the batched kernels where TD3+BC's seeds are stacked), and
+/// summarises them: each metric's mean ± sample SD over the seeds.
 #[test]
 fn seeds_train_the_runs_of_single_seeds_and_their_spread() {
     let dir = tempfile::tempdir().unwrap();
@@ -390,10 +390,13 @@ fn seeds_train_the_runs_of_single_seeds_and_their_spread() {
         json_of(&taxel(&args))
     };
     let td3bc = |extra: &[&str]| train("td3bc", "60", "20", extra);
-    let s = td3bc(&["--out", runs.to_str().unwrap(), "--seeds", "4,2,9"]);
+    let stacked = dir.path().join("stacked.toml");
+    std::fs::write(&stacked, "[td3bc]\nstack_seeds = true\n").unwrap();
+    let stacked = ["--config", stacked.to_str().unwrap()];
+    let s = td3bc(&[&["--out", runs.to_str().unwrap(), "--seeds", "4,2,9"], &stacked[..]].concat());
     assert_eq!(s["seeds"], serde_json::json!([4, 2, 9]));
     assert_eq!(s["batched"], true);
-    let one = td3bc(&["--out", single.to_str().unwrap(), "--seed", "2"]);
+    let one = td3bc(&[&["--out", single.to_str().unwrap(), "--seed", "2"], &stacked[..]].concat());
     let metrics = |run: &std::path::Path| -> Vec<f64> {
         let text = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
         text.lines().skip(1).flat_map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap())).collect()
@@ -418,10 +421,16 @@ fn seeds_train_the_runs_of_single_seeds_and_their_spread() {
         serde_json::from_slice(&std::fs::read(runs.join("seeds.json")).unwrap()).unwrap();
     assert_eq!(saved["spread"], s["spread"]);
 
-    // Learners without a batched form train their seeds one after another: exactly the runs.
+    // On the CPU, TD3+BC's seeds are not stacked unless the config says so.
+    let own = td3bc(&["--out", dir.path().join("own").to_str().unwrap(), "--seeds", "1,2"]);
+    assert_eq!(own["batched"], false);
+
+    // Learners without a batched form train their own runs, here one after another (the threads
+    // are fixed, at one): exactly the runs.
     let (bc, bc_single) = (dir.path().join("bc"), dir.path().join("bc-single"));
     let bc_run = |extra: &[&str]| train("bc", "30", "0", extra);
-    assert_eq!(bc_run(&["--out", bc.to_str().unwrap(), "--seeds", "1,2"])["batched"], false);
+    let bc_seeds = bc_run(&["--out", bc.to_str().unwrap(), "--seeds", "1,2"]);
+    assert_eq!((&bc_seeds["batched"], &bc_seeds["at_a_time"]), (&false.into(), &1.into()));
     bc_run(&["--out", bc_single.to_str().unwrap(), "--seed", "2"]);
     assert_eq!(metrics(&bc.join("seed-2")), metrics(&bc_single));
 

@@ -69,15 +69,20 @@ fn fixed_threads_wait_passively_however_taxel_lab_starts() {
     }
 }
 
+/// A small CartPole dataset in `dir`, and the cores this process may use.
+fn cartpole(dir: &std::path::Path) -> (std::path::PathBuf, u64) {
+    let data = dir.join("cartpole");
+    let collect = ["collect", "--env", "cartpole", "--policy", "heuristic", "--steps", "500"];
+    report(&run(TAXEL, &[&collect[..], &["--out", data.to_str().unwrap()]].concat(), None));
+    let usable = report(&doctor(TAXEL, &["--threads", "1"], None))["usable_cores"].as_u64();
+    (data, usable.unwrap())
+}
+
 #[test]
 fn a_run_records_whether_its_threads_followed_the_free_cores() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("cartpole");
+    let (data, usable) = cartpole(dir.path());
     let data_s = data.to_str().unwrap();
-    let collect = ["collect", "--env", "cartpole", "--policy", "heuristic", "--steps", "500"];
-    report(&run(TAXEL, &[&collect[..], &["--out", data_s]].concat(), None));
-    let usable =
-        report(&doctor(TAXEL, &["--threads", "1"], None))["usable_cores"].as_u64().unwrap();
     let train = |name: &str, extra: &[&str]| {
         let out = dir.path().join(name);
         let args = ["train", "bc", "--dataset", data_s, "--steps", "300", "--fqe-steps", "0"];
@@ -100,4 +105,32 @@ fn a_run_records_whether_its_threads_followed_the_free_cores() {
     assert_eq!(fixed["follows_free_cores"], false);
     assert_eq!(fixed["mean_threads"], 1.0);
     assert!(config.lines().any(|l| l == "threads = 1"), "{config}");
+}
+
+#[test]
+fn seeds_without_a_stacked_form_train_side_by_side_as_their_single_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, usable) = cartpole(dir.path());
+    let data_s = data.to_str().unwrap();
+    let train = |out: &std::path::Path, extra: &[&str]| {
+        let args = ["train", "dqn", "--dataset", data_s, "--steps", "200", "--fqe-steps", "0"];
+        report(&run(TAXEL, &[&args[..], &["--out", out.to_str().unwrap()], extra].concat(), None))
+    };
+    let seeds = dir.path().join("seeds");
+    let s = train(&seeds, &["--seeds", "3,5,8"]);
+    assert_eq!(s["batched"], false);
+    assert_eq!(s["at_a_time"], usable.min(3), "one seed per usable core");
+    // Each seed ran with one libtorch thread, so it is exactly the single run with that seed on
+    // one thread, however the seeds' threads interleaved.
+    for seed in ["3", "5", "8"] {
+        let single = dir.path().join(format!("single-{seed}"));
+        let alone = train(&single, &["--seed", seed, "--threads", "1"]);
+        let side = seeds.join(format!("seed-{seed}"));
+        let csv = |run: &std::path::Path| std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+        assert_eq!(csv(&side), csv(&single), "seed {seed}'s metrics.csv");
+        let summary: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(side.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(summary["offline"], alone["offline"], "seed {seed}'s offline evaluation");
+        assert_eq!(summary["threads"], 1);
+    }
 }

@@ -1,12 +1,17 @@
 //! Several seeds of one config in one command, as the seed protocols ask (three or more): one run
 //! folder per seed, `RUN/seed-S/`, each what `train` writes for that seed, and `RUN/seeds.json`
 //! with every seed's summary and the mean ± SD over the seeds of each offline metric and last
-//! training metric. TD3+BC's seeds train together, their networks stacked along a seed dimension
-//! (one batched matmul per layer for all of them); the other learners' seeds one after another.
+//! training metric. TD3+BC's seeds can train together, their networks stacked along a seed
+//! dimension (one batched matmul per layer for all of them: on a GPU by default). Otherwise each
+//! seed's own run trains, on the CPU as many at a time as the process may use cores, in threads
+//! of their own with one libtorch thread each: runs side by side with one thread each finish
+//! sooner than runs in turn with every core each, or stacked (measured: docs/benchmarks.md).
 
 use std::any::Any;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 use serde::Serialize;
@@ -25,8 +30,11 @@ pub struct SeedsSummary {
     pub run: PathBuf,
     pub seeds: Vec<u64>,
     pub runs: Vec<RunSummary>,
-    /// Whether the seeds trained together (stacked networks) rather than one after another.
+    /// Whether the seeds trained together (stacked networks) rather than as runs of their own.
     pub batched: bool,
+    /// How many of the seeds' own runs trained at a time, each in a thread with one libtorch
+    /// thread (1: one after another; 0 where they were batched).
+    pub at_a_time: usize,
     /// Wall-clock seconds of all the seeds' gradient steps, and their steps per second in all.
     pub training_seconds: f64,
     pub steps_per_second: f64,
@@ -74,29 +82,26 @@ pub fn train_seeds(
     seeds: &[u64],
     run: &Path,
     device: Device,
-    progress: &mut dyn Progress,
+    progress: &mut (dyn Progress + Send),
 ) -> Result<SeedsSummary, Error> {
     check_seeds(seeds)?;
     let dir = RunDir::new(run);
     if dir.has_files()? {
         return Err(Error::RunExists { run: run.to_owned() });
     }
-    let batched = config.algorithm == Algorithm::Td3bc && seeds.len() > 1;
+    let stack = config.td3bc.stack_seeds.unwrap_or(device != Device::Cpu);
+    let batched = config.algorithm == Algorithm::Td3bc && stack && seeds.len() > 1;
+    let at_a_time = if batched { 0 } else { side_by_side(config, seeds.len(), device) };
     let (runs, training_seconds) = if batched {
         together(config, seeds, run, device, progress)?
     } else {
-        let mut runs = Vec::with_capacity(seeds.len());
-        for &seed in seeds {
-            let config = TrainConfig { seed, ..config.clone() };
-            runs.push(train(&config, &seed_run(run, seed), false, device, progress)?);
-        }
-        let seconds = runs.iter().map(|r| r.training_seconds).sum();
-        (runs, seconds)
+        in_threads(config, seeds, run, device, at_a_time, progress)?
     };
     let summary = SeedsSummary {
         run: run.to_owned(),
         seeds: seeds.to_vec(),
         batched,
+        at_a_time,
         training_seconds,
         steps_per_second: (config.steps * seeds.len() as u64) as f64
             / training_seconds.max(f64::MIN_POSITIVE),
@@ -140,6 +145,86 @@ fn together(
     let seconds = clock.elapsed().as_secs_f64();
     let runs = runs.into_iter().map(|r| r.finish(seconds, progress)).collect::<Result<_, _>>()?;
     Ok((runs, seconds))
+}
+
+/// How many seeds' runs train at a time: on the CPU, one per usable core when nothing fixed the
+/// threads (a fixed number is kept for each run, one after another); elsewhere one.
+fn side_by_side(config: &TrainConfig, seeds: usize, device: Device) -> usize {
+    let fixed = config.threads.is_some() || taxel_torch::threads::threads_from_env().is_some();
+    if device != Device::Cpu || fixed {
+        return 1;
+    }
+    taxel_torch::threads::usable_cores().min(seeds).max(1)
+}
+
+/// Each seed's own run, `at_a_time` at once in scoped threads with one libtorch thread each (or,
+/// with one at a time, in turn on this thread with the run's own threads). The training seconds
+/// are the wall time of all of them.
+fn in_threads(
+    config: &TrainConfig,
+    seeds: &[u64],
+    run: &Path,
+    device: Device,
+    at_a_time: usize,
+    progress: &mut (dyn Progress + Send),
+) -> Result<(Vec<RunSummary>, f64), Error> {
+    if at_a_time <= 1 {
+        let mut runs = Vec::with_capacity(seeds.len());
+        for &seed in seeds {
+            let config = TrainConfig { seed, ..config.clone() };
+            runs.push(train(&config, &seed_run(run, seed), false, device, progress)?);
+        }
+        let seconds = runs.iter().map(|r| r.training_seconds).sum();
+        return Ok((runs, seconds));
+    }
+    let clock = Instant::now();
+    let next = AtomicUsize::new(0);
+    let shared = Mutex::new(Shared { progress, steps: vec![0; seeds.len()] });
+    let results: Vec<Mutex<Option<Result<RunSummary, Error>>>> =
+        seeds.iter().map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..at_a_time {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&seed) = seeds.get(i) else { break };
+                let config = TrainConfig { seed, threads: Some(1), ..config.clone() };
+                let mut progress = SeedProgress { shared: &shared, seed: i, seeds: seeds.len() };
+                let result = train(&config, &seed_run(run, seed), false, device, &mut progress);
+                let failed = result.is_err();
+                *results[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(result);
+                if failed {
+                    // The other threads finish the seeds they hold; no new one starts.
+                    next.store(seeds.len(), Ordering::Relaxed);
+                }
+            });
+        }
+    });
+    let runs = results
+        .into_iter()
+        .filter_map(|r| r.into_inner().unwrap_or_else(|e| e.into_inner()))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((runs, clock.elapsed().as_secs_f64()))
+}
+
+/// The progress of seeds trained side by side: their mean step.
+struct Shared<'a> {
+    progress: &'a mut (dyn Progress + Send),
+    steps: Vec<u64>,
+}
+
+struct SeedProgress<'a, 'b> {
+    shared: &'a Mutex<Shared<'b>>,
+    seed: usize,
+    seeds: usize,
+}
+
+impl Progress for SeedProgress<'_, '_> {
+    fn step(&mut self, step: u64, total: u64, metrics: &[(&'static str, f64)]) {
+        let mut shared = self.shared.lock().unwrap_or_else(|e| e.into_inner());
+        shared.steps[self.seed] = step;
+        let mean = shared.steps.iter().sum::<u64>() / self.seeds as u64;
+        shared.progress.step(mean, total, metrics);
+    }
 }
 
 fn check_seeds(seeds: &[u64]) -> Result<(), Error> {

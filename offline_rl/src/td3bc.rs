@@ -27,11 +27,23 @@ pub struct Td3BcConfig {
     /// The actor and the targets move every this many critic steps.
     pub policy_delay: u64,
     pub tau: f64,
+    /// `--seeds`: stack the seeds' networks and step them together (true), or train each seed's
+    /// own run (false). Unset: stacked on a GPU, where one small network's kernels leave the
+    /// device idle; own runs side by side on the CPU, where stacking saves no arithmetic and
+    /// measured slower (docs/benchmarks.md).
+    pub stack_seeds: Option<bool>,
 }
 
 impl Default for Td3BcConfig {
     fn default() -> Self {
-        Self { alpha: 2.5, policy_noise: 0.2, noise_clip: 0.5, policy_delay: 2, tau: 0.005 }
+        Self {
+            alpha: 2.5,
+            policy_noise: 0.2,
+            noise_clip: 0.5,
+            policy_delay: 2,
+            tau: 0.005,
+            stack_seeds: None,
+        }
     }
 }
 

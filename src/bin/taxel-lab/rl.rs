@@ -77,7 +77,7 @@ pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
         });
     }
     if let Some(seeds) = &a.seeds {
-        let mut bar = Bar(progress::bar(config.steps, "training (each seed in turn)", false));
+        let mut bar = Bar(progress::bar(config.steps, "training the seeds", false));
         let s = train_seeds(&config, seeds, &a.out, device, &mut bar)
             .with_context(|| format!("training {}", a.out.display()))?;
         bar.0.finish_and_clear();
@@ -90,11 +90,14 @@ pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
                 s.run.display(),
                 s.run.display()
             );
+            let how = match s.at_a_time {
+                _ if s.batched => "together (stacked networks)".to_owned(),
+                1 => "one after another".to_owned(),
+                n => format!("{n} at a time, one thread each"),
+            };
             t += &format!(
-                "  {} in {:.1} s of training, {:.0} steps/s in all\n",
-                if s.batched { "together (stacked networks)" } else { "one after another" },
-                s.training_seconds,
-                s.steps_per_second
+                "  {how} in {:.1} s of training, {:.0} steps/s in all\n",
+                s.training_seconds, s.steps_per_second
             );
             t += "  mean ± SD over the seeds:";
             for (name, spread) in &s.spread {
