@@ -73,15 +73,13 @@ impl Threads {
     }
 
     /// Sets libtorch's intra-op threads to this choice and, when it follows the free cores,
-    /// starts following them.
+    /// starts following them. A follower already there passes on the threads used so far, so
+    /// that a [`ThreadUse`] read before still measures from its moment (several runs of one
+    /// process, as stacked seeds, each apply their choice).
     pub fn apply(self) -> Self {
         set_threads(self.threads);
-        let mut follower = FOLLOWER.lock().unwrap_or_else(|e| e.into_inner());
-        *follower = if self.follows_free_cores {
-            CoreLoad::now().map(|load| Follower::new(self.threads, self.usable, load))
-        } else {
-            None
-        };
+        let load = if self.follows_free_cores { CoreLoad::now() } else { None };
+        Follower::replace(&mut FOLLOWER.lock().unwrap_or_else(|e| e.into_inner()), &self, load);
         self
     }
 }
@@ -159,6 +157,17 @@ struct Follower {
 impl Follower {
     fn new(threads: usize, usable: usize, last: CoreLoad) -> Self {
         Self { threads, usable, last, since: Instant::now(), used: ThreadUse::default() }
+    }
+
+    /// The follower of `choice` (none without `load`, a reading of the cores) in `slot`, with the
+    /// threads used so far by the one it replaces.
+    fn replace(slot: &mut Option<Follower>, choice: &Threads, load: Option<CoreLoad>) {
+        let used = slot.as_mut().map_or_else(ThreadUse::default, |f| {
+            f.account();
+            f.used
+        });
+        *slot = load
+            .map(|load| Follower { used, ..Follower::new(choice.threads, choice.usable, load) });
     }
 
     /// Adds the time since the last accounting at the current thread count.
@@ -332,6 +341,27 @@ mod tests {
         assert_eq!(cpu_ticks(stat, &[4]), None);
         let own = "1234 (taxel lab) (x) R 1 1 1 0 -1 4194560 100 0 0 0 250 31 0 0 20 0 3";
         assert_eq!(own_ticks(own), Some(281));
+    }
+
+    #[test]
+    fn a_new_choice_keeps_the_threads_used_so_far() {
+        let Some(load) = CoreLoad::now() else { return };
+        let choice =
+            |threads| Threads { threads, usable: 2, clamped_from: None, follows_free_cores: true };
+        let mut slot = None;
+        Follower::replace(&mut slot, &choice(2), Some(load));
+        std::thread::sleep(Duration::from_millis(20));
+        let read = |slot: &mut Option<Follower>| {
+            let f = slot.as_mut().unwrap();
+            f.account();
+            f.used
+        };
+        let before = read(&mut slot);
+        // A second run of the process chooses again, with one thread.
+        Follower::replace(&mut slot, &choice(1), Some(load));
+        std::thread::sleep(Duration::from_millis(40));
+        let mean = read(&mut slot).since(&before).expect("the time goes on from the reading");
+        assert!((mean - 1.0).abs() < 0.2, "{mean} threads on average since the reading");
     }
 
     #[test]
