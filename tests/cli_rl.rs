@@ -395,7 +395,7 @@ fn seeds_train_the_runs_of_single_seeds_and_their_spread() {
     let stacked = ["--config", stacked.to_str().unwrap()];
     let s = td3bc(&[&["--out", runs.to_str().unwrap(), "--seeds", "4,2,9"], &stacked[..]].concat());
     assert_eq!(s["seeds"], serde_json::json!([4, 2, 9]));
-    assert_eq!(s["batched"], true);
+    assert_eq!((&s["batched"], &s["at_a_time"]), (&true.into(), &3.into()));
     let one = td3bc(&[&["--out", single.to_str().unwrap(), "--seed", "2"], &stacked[..]].concat());
     let metrics = |run: &std::path::Path| -> Vec<f64> {
         let text = std::fs::read_to_string(run.join("metrics.csv")).unwrap();

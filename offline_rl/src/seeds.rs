@@ -32,8 +32,8 @@ pub struct SeedsSummary {
     pub runs: Vec<RunSummary>,
     /// Whether the seeds trained together (stacked networks) rather than as runs of their own.
     pub batched: bool,
-    /// How many of the seeds' own runs trained at a time, each in a thread with one libtorch
-    /// thread (1: one after another; 0 where they were batched).
+    /// How many seeds trained at a time: all of them where batched; else their own runs, each in
+    /// a thread with one libtorch thread where more than one (1: one after another).
     pub at_a_time: usize,
     /// Wall-clock seconds of all the seeds' gradient steps, and their steps per second in all.
     pub training_seconds: f64,
@@ -91,7 +91,7 @@ pub fn train_seeds(
     }
     let stack = config.td3bc.stack_seeds.unwrap_or(device != Device::Cpu);
     let batched = config.algorithm == Algorithm::Td3bc && stack && seeds.len() > 1;
-    let at_a_time = if batched { 0 } else { side_by_side(config, seeds.len(), device) };
+    let at_a_time = if batched { seeds.len() } else { side_by_side(config, seeds.len(), device) };
     let (runs, training_seconds) = if batched {
         together(config, seeds, run, device, progress)?
     } else {
@@ -180,29 +180,32 @@ fn in_threads(
     let clock = Instant::now();
     let next = AtomicUsize::new(0);
     let shared = Mutex::new(Shared { progress, steps: vec![0; seeds.len()] });
-    let results: Vec<Mutex<Option<Result<RunSummary, Error>>>> =
-        seeds.iter().map(|_| Mutex::new(None)).collect();
-    std::thread::scope(|scope| {
-        for _ in 0..at_a_time {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&seed) = seeds.get(i) else { break };
-                let config = TrainConfig { seed, threads: Some(1), ..config.clone() };
-                let mut progress = SeedProgress { shared: &shared, seed: i, seeds: seeds.len() };
-                let result = train(&config, &seed_run(run, seed), false, device, &mut progress);
-                let failed = result.is_err();
-                *results[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(result);
-                if failed {
-                    // The other threads finish the seeds they hold; no new one starts.
-                    next.store(seeds.len(), Ordering::Relaxed);
-                }
-            });
-        }
+    let mut done: Vec<(usize, Result<RunSummary, Error>)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..at_a_time)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(&seed) = seeds.get(i) else { break };
+                        let config = TrainConfig { seed, threads: Some(1), ..config.clone() };
+                        let mut progress = SeedProgress { shared: &shared, seed: i };
+                        let result =
+                            train(&config, &seed_run(run, seed), false, device, &mut progress);
+                        if result.is_err() {
+                            // The other threads finish the seeds they hold; no new one starts.
+                            next.store(seeds.len(), Ordering::Relaxed);
+                        }
+                        mine.push((i, result));
+                    }
+                    mine
+                })
+            })
+            .collect();
+        workers.into_iter().flat_map(|w| w.join().expect("a seed's thread panicked")).collect()
     });
-    let runs = results
-        .into_iter()
-        .filter_map(|r| r.into_inner().unwrap_or_else(|e| e.into_inner()))
-        .collect::<Result<Vec<_>, _>>()?;
+    done.sort_by_key(|(i, _)| *i);
+    let runs = done.into_iter().map(|(_, r)| r).collect::<Result<Vec<_>, _>>()?;
     Ok((runs, clock.elapsed().as_secs_f64()))
 }
 
@@ -215,14 +218,13 @@ struct Shared<'a> {
 struct SeedProgress<'a, 'b> {
     shared: &'a Mutex<Shared<'b>>,
     seed: usize,
-    seeds: usize,
 }
 
 impl Progress for SeedProgress<'_, '_> {
     fn step(&mut self, step: u64, total: u64, metrics: &[(&'static str, f64)]) {
         let mut shared = self.shared.lock().unwrap_or_else(|e| e.into_inner());
         shared.steps[self.seed] = step;
-        let mean = shared.steps.iter().sum::<u64>() / self.seeds as u64;
+        let mean = shared.steps.iter().sum::<u64>() / shared.steps.len() as u64;
         shared.progress.step(mean, total, metrics);
     }
 }

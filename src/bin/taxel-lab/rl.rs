@@ -49,8 +49,9 @@ pub fn train_cmd(a: TrainArgs, out: &Printer) -> Result<()> {
         fqe_steps: a.fqe_steps,
     };
     let mut config = TrainConfig::for_command(&a.algorithm, a.config.as_deref(), overrides)?;
-    let chosen = crate::threads(a.threads.threads.or(config.threads))?;
-    config.threads = (!chosen.follows_free_cores).then_some(chosen.threads);
+    config.threads = a.threads.threads.or(config.threads);
+    // Refuses zero and warns of more than the usable cores now; the run applies its choice.
+    crate::threads(config.threads)?;
     let device = a.device.parse::<DeviceChoice>()?.resolve()?;
     if let Some(name) = &a.env {
         let mut env = crate::environments().make(name, &EnvOptions::parse(&a.env_options)?)?;
