@@ -46,6 +46,8 @@ pub fn ensure_wait_policy(threads: Option<usize>) {
 /// Whether the user left the policy open and fixed more than one thread, with `--threads`
 /// (`threads`) or `OMP_NUM_THREADS`.
 fn needs_wait_policy(threads: Option<usize>) -> bool {
+    // Read here, not through taxel_torch::threads: any item of taxel-torch would make `taxel`
+    // itself link libtorch.
     let from_env = || std::env::var("OMP_NUM_THREADS").ok()?.trim().parse::<usize>().ok();
     std::env::var_os(WAIT_POLICY.0).is_none() && threads.or_else(from_env).is_some_and(|n| n > 1)
 }

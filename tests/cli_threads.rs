@@ -120,6 +120,14 @@ fn seeds_without_a_stacked_form_train_side_by_side_as_their_single_runs() {
     let s = train(&seeds, &["--seeds", "3,5,8"]);
     assert_eq!(s["batched"], false);
     assert_eq!(s["at_a_time"], usable.min(3), "one seed per usable core");
+    // The gradient steps' time: at least the longest run's, at most all of them in turn.
+    let each: Vec<f64> =
+        (0..3).map(|i| s["runs"][i]["training_seconds"].as_f64().unwrap()).collect();
+    let seconds = s["training_seconds"].as_f64().unwrap();
+    let longest = each.iter().copied().fold(0.0, f64::max);
+    assert!(longest <= seconds && seconds <= each.iter().sum::<f64>(), "{seconds} of {each:?}");
+    let rate = s["steps_per_second"].as_f64().unwrap();
+    assert!((rate - 600.0 / seconds).abs() < 1e-9 * rate, "{rate} steps/s");
     // Each seed ran with one libtorch thread, so it is exactly the single run with that seed on
     // one thread, however the seeds' threads interleaved.
     for seed in ["3", "5", "8"] {

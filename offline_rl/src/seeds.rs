@@ -159,7 +159,8 @@ fn side_by_side(config: &TrainConfig, seeds: usize, device: Device) -> usize {
 
 /// Each seed's own run, `at_a_time` at once in scoped threads with one libtorch thread each (or,
 /// with one at a time, in turn on this thread with the run's own threads). The training seconds
-/// are the wall time of all of them.
+/// are those of the gradient steps: summed over the runs of one thread, which follow each other,
+/// and of the threads, which run at once, the longest.
 fn in_threads(
     config: &TrainConfig,
     seeds: &[u64],
@@ -177,10 +178,10 @@ fn in_threads(
         let seconds = runs.iter().map(|r| r.training_seconds).sum();
         return Ok((runs, seconds));
     }
-    let clock = Instant::now();
     let next = AtomicUsize::new(0);
     let shared = Mutex::new(Shared { progress, steps: vec![0; seeds.len()] });
-    let mut done: Vec<(usize, Result<RunSummary, Error>)> = std::thread::scope(|scope| {
+    // Per thread, the runs it trained in turn: (the seed's place, its run).
+    let threads: Vec<Vec<(usize, Result<RunSummary, Error>)>> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..at_a_time)
             .map(|_| {
                 scope.spawn(|| {
@@ -202,11 +203,18 @@ fn in_threads(
                 })
             })
             .collect();
-        workers.into_iter().flat_map(|w| w.join().expect("a seed's thread panicked")).collect()
+        workers.into_iter().map(|w| w.join().expect("a seed's thread panicked")).collect()
     });
+    let seconds = threads
+        .iter()
+        .map(|runs| {
+            runs.iter().flat_map(|(_, r)| r.as_ref().ok()).map(|r| r.training_seconds).sum()
+        })
+        .fold(0.0, f64::max);
+    let mut done: Vec<_> = threads.into_iter().flatten().collect();
     done.sort_by_key(|(i, _)| *i);
     let runs = done.into_iter().map(|(_, r)| r).collect::<Result<Vec<_>, _>>()?;
-    Ok((runs, clock.elapsed().as_secs_f64()))
+    Ok((runs, seconds))
 }
 
 /// The progress of seeds trained side by side: their mean step.

@@ -8,8 +8,8 @@
 //! default a run follows the free cores ([`follow_free_cores`], called at every training step):
 //! it uses every usable core while it has the machine, one thread while other processes hold the
 //! cores, where no OpenMP thread waits at all, and the libgomp default of spinning briefly.
-//! A thread count the user fixes is kept as it is; the CLI then starts libtorch's process with
-//! passive waiting (libgomp reads `OMP_WAIT_POLICY` once, as libtorch loads).
+//! A thread count the user fixes is kept as it is; above one, the CLI then starts libtorch's
+//! process with passive waiting (libgomp reads `OMP_WAIT_POLICY` once, as libtorch loads).
 
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
