@@ -375,7 +375,6 @@ pub fn train(
         let (mut total, mut count, mut examples) = (0.0, 0, 0usize);
         let started = std::time::Instant::now();
         for _ in 0..per_epoch {
-            taxel_torch::follow_free_cores();
             let pool = &pools[rng.random_range(0..options.max_support)];
             if pool.is_empty() {
                 continue;

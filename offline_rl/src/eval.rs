@@ -210,7 +210,6 @@ fn fqe(
         0,
     );
     for step in 0..config.fqe_steps {
-        taxel_torch::follow_free_cores();
         let positions: Vec<i64> =
             (0..config.batch_size).map(|_| rng.random_range(0..set.len()) as i64).collect();
         let picks: Vec<u32> = positions.iter().map(|&p| set[p as usize]).collect();

@@ -214,7 +214,6 @@ pub fn train_online(
         let mut record = EpisodeRecord { observations: observation.clone(), ..Default::default() };
         let mut total = 0.0;
         loop {
-            taxel_torch::follow_free_cores();
             if learner.is_none() && env_step >= options.warmup {
                 replay.fix_normalizer();
                 learner = Some(config.learner(&replay.data, device)?);

@@ -200,7 +200,6 @@ impl Training {
         m: Vec<(&'static str, f64)>,
         progress: &mut dyn Progress,
     ) -> Result<(), Error> {
-        taxel_torch::follow_free_cores();
         let c = &self.config;
         if let Some((what, value)) = m.iter().find(|(_, v)| !v.is_finite()) {
             return Err(Error::Diverged {

@@ -81,8 +81,10 @@ impl Adam {
         let _ = self.grad.zero_();
     }
 
-    /// One step on the gradients the last backward pass left.
+    /// One step on the gradients the last backward pass left. Every training step passes here, so
+    /// here a run's threads follow the free cores ([`crate::follow_free_cores`]).
     pub fn apply_gradients(&mut self) {
+        crate::follow_free_cores();
         self.step += 1;
         let bc1 = 1.0 - self.beta1.powi(self.step as i32);
         let bc2 = 1.0 - self.beta2.powi(self.step as i32);

@@ -105,8 +105,9 @@ const LOOK_EVERY: Duration = Duration::from_millis(500);
 /// When the run follows the free cores and the last look is older than [`LOOK_EVERY`]: measures
 /// the CPU time other processes took on this process's CPUs since then and sets libtorch's
 /// threads to the cores they left free (at least one). Call it from the thread that runs the
-/// kernels (OpenMP's thread count belongs to the calling thread), at every training step; it
-/// costs a clock read between looks.
+/// kernels (OpenMP's thread count belongs to the calling thread), at every training step: Adam's
+/// step calls it, and a loop with another optimiser calls it itself. It costs a clock read between
+/// looks.
 pub fn follow_free_cores() {
     let mut follower = FOLLOWER.lock().unwrap_or_else(|e| e.into_inner());
     if let Some(f) = follower.as_mut() {
@@ -381,6 +382,9 @@ mod tests {
             .collect();
         std::thread::sleep(Duration::from_millis(1500));
         let later = CoreLoad::now();
+        // A follower that started on every core looks, and drops to one thread.
+        let mut follower = Follower::new(first.cpus, first.cpus, first);
+        follower.look();
         for mut s in spinners {
             // SIGTERM, which timeout passes on to its command (SIGKILL would orphan it).
             unsafe { libc::kill(s.id() as libc::pid_t, libc::SIGTERM) };
@@ -390,5 +394,6 @@ mod tests {
         let others = later.others_since(&first);
         assert!(others > first.cpus as f64 * 0.6, "{others} of {} cores busy", first.cpus);
         assert_eq!(threads_for(first.cpus, first.cpus, others), 1);
+        assert_eq!(follower.threads, 1, "the follower's threads after its look");
     }
 }
