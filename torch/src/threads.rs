@@ -309,8 +309,12 @@ mod tests {
         assert_eq!(t(16), fixed(4, Some(16)));
     }
 
+    /// Held by the tests that set the process's follower, which every Adam step reads.
+    static PROCESS_FOLLOWER: Mutex<()> = Mutex::new(());
+
     #[test]
     fn the_choice_reaches_libtorch() {
+        let _follower = PROCESS_FOLLOWER.lock().unwrap_or_else(|e| e.into_inner());
         Threads::choose(Some(1)).unwrap().apply();
         assert_eq!(tch::get_num_threads(), 1);
         assert!(usable_cores() >= 1);
@@ -363,6 +367,26 @@ mod tests {
         std::thread::sleep(Duration::from_millis(40));
         let mean = read(&mut slot).since(&before).expect("the time goes on from the reading");
         assert!((mean - 1.0).abs() < 0.2, "{mean} threads on average since the reading");
+    }
+
+    /// Every training step follows the free cores because Adam's step looks at them: a follower
+    /// whose last look is older than [`LOOK_EVERY`] has looked again after one step.
+    #[test]
+    fn adams_step_looks_at_the_free_cores() {
+        use tch::nn::{self, Module};
+        let Some(mut stale) = CoreLoad::now() else { return };
+        let _follower = PROCESS_FOLLOWER.lock().unwrap_or_else(|e| e.into_inner());
+        stale.at = Instant::now().checked_sub(2 * LOOK_EVERY).expect("a clock past its start");
+        let threads = tch::get_num_threads().max(1) as usize;
+        *FOLLOWER.lock().unwrap() = Some(Follower::new(threads, threads, stale));
+        let vs = nn::VarStore::new(tch::Device::Cpu);
+        let layer = nn::linear(vs.root() / "l", 3, 1, Default::default());
+        let mut adam = crate::Adam::new(&vs, 1e-3);
+        let x = tch::Tensor::ones([4, 3], (tch::Kind::Float, tch::Device::Cpu));
+        adam.minimize(&layer.forward(&x).sum(tch::Kind::Float));
+        let looked = FOLLOWER.lock().unwrap().take().expect("the follower").last.at;
+        set_threads(threads);
+        assert!(looked.elapsed() < LOOK_EVERY, "the step looked at the cores again");
     }
 
     #[test]
