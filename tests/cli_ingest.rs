@@ -416,8 +416,8 @@ fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
     assert_eq!(enc["log_time"], serde_json::json!(["BYTE_STREAM_SPLIT"]));
     assert_eq!(enc["header.seq"], serde_json::json!(["BYTE_STREAM_SPLIT"]));
     assert_eq!(enc["header.frame_id"], serde_json::json!(["PLAIN"]));
-    // Scalars keep the min/max that readers prune row groups by (each file here is one row
-    // group); list elements go without.
+    // Numeric scalars keep the min/max that readers prune row groups by (each file here is one
+    // row group); list elements and strings go without.
     let stats = &seen["statistics"];
     // DuckDB prints the footer's values as text: read back as numbers.
     let range = |leaf: &str| -> (f64, f64) {
@@ -438,4 +438,5 @@ fn topic_tables_read_in_pyarrow_polars_and_duckdb() {
     );
     assert_eq!(range("header.seq"), truth_range(&|m| m["header"]["seq"].as_f64().unwrap()));
     assert_eq!(stats["data.list.item"], serde_json::Value::Null, "{stats}");
+    assert_eq!(stats["header.frame_id"], serde_json::Value::Null, "{stats}");
 }

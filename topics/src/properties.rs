@@ -32,11 +32,12 @@ pub fn writer_properties(schema: &Schema) -> WriterProperties {
                 builder =
                     builder.set_column_encoding(leaf.path().clone(), Encoding::BYTE_STREAM_SPLIT);
             }
-            // Min/max of list elements (taxels, forces) let no reader skip a row group: every one
-            // spans the sensor's range. Left out, the writer runs fewer instructions (measured:
-            // docs/benchmarks.md); scalar fields (times, stamps, ids) keep theirs, which is what
-            // row-group pruning uses.
-            if leaf.max_rep_level() > 0 {
+            // Min/max let no reader skip a row group of list elements (taxels, forces: every one
+            // spans the sensor's range) or of strings (frame ids, model names: every one holds the
+            // same few). Left out, the writer runs fewer instructions for lists, and two string
+            // comparisons a value fewer (measured: docs/benchmarks.md); numeric scalars (times,
+            // stamps, ids) keep theirs, which is what row-group pruning uses.
+            if leaf.max_rep_level() > 0 || leaf.physical_type() == PhysicalType::BYTE_ARRAY {
                 builder = builder
                     .set_column_statistics_enabled(leaf.path().clone(), EnabledStatistics::None);
             }
