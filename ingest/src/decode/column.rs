@@ -44,7 +44,14 @@ pub enum Column {
     Time(Vec<i64>),
     Duration(Vec<i64>),
     Struct(StructColumn),
-    List(Box<Column>, Vec<i32>, FieldLayout),
+    /// A list's items, where each row's end, their layout, and the fewest wire bytes an item
+    /// takes (at least 1: it bounds a count by the bytes left), computed once.
+    List {
+        child: Box<Column>,
+        offsets: Vec<i32>,
+        item: FieldLayout,
+        min_item: usize,
+    },
     /// `n` values of `item` a row; `rows` counted, as `n` may be 0 (`float32[0]`).
     Fixed {
         child: Box<Column>,
@@ -325,9 +332,12 @@ impl Column {
             FieldLayout::Time => Self::Time(Vec::new()),
             FieldLayout::Duration => Self::Duration(Vec::new()),
             FieldLayout::Struct(fields) => Self::Struct(StructColumn::new(fields)),
-            FieldLayout::List(item) => {
-                Self::List(Box::new(Column::new(item)), vec![0], (**item).clone())
-            }
+            FieldLayout::List(item) => Self::List {
+                child: Box::new(Column::new(item)),
+                offsets: vec![0],
+                item: (**item).clone(),
+                min_item: min_wire_size(item).max(1),
+            },
             FieldLayout::Fixed(item, n) => Self::Fixed {
                 child: Box::new(Column::new(item)),
                 n: *n,
@@ -354,7 +364,7 @@ impl Column {
             Self::Utf8(v, _) | Self::Bytes(v) => v.reserve(rows, more),
             Self::FixedBytes { values, .. } => reserve(values, rows, more),
             Self::Struct(s) => s.reserve(rows, more),
-            Self::List(child, offsets, _) => {
+            Self::List { child, offsets, .. } => {
                 offsets.reserve((offsets.len() - 1) / rows * more);
                 child.reserve(rows, more);
             }
@@ -435,10 +445,10 @@ impl Column {
             }
             Self::Duration(v) => v.push(r.duration()?),
             Self::Struct(s) => s.decode(r)?,
-            Self::List(child, offsets, item) => {
+            Self::List { child, offsets, min_item, .. } => {
                 // Elements that take no bytes (`uint8[0]`) still make rows: the bytes left bound
                 // their count as they bound every other's.
-                let n = r.seq_len(min_wire_size(item).max(1))?;
+                let n = r.seq_len(*min_item)?;
                 child.decode_many(r, n)?;
                 let last = *offsets.last().expect("starts with 0");
                 offsets.push(last + n as i32);
@@ -456,7 +466,8 @@ impl Column {
         Ok(())
     }
 
-    /// `n` values in a row: numbers, and structs of numbers, are read as one block.
+    /// `n` values in a row: numbers, and structs of numbers, are read as one block; strings in
+    /// one loop.
     fn decode_many(&mut self, r: &mut Reader, n: usize) -> Decoded {
         if let Some(size) = self.number_size() {
             let (bytes, big) = r.prim_block(n, size)?;
@@ -467,6 +478,14 @@ impl Column {
             if n > 0 && s.decode_packed(r, n) {
                 return Ok(());
             }
+        }
+        // Lists of strings (joint names, frame ids of a TF message) straight into their values:
+        // not through the dispatch of every value's type.
+        if let Self::Utf8(v, false) = self {
+            for _ in 0..n {
+                v.push(r.string()?.as_bytes());
+            }
+            return Ok(());
         }
         for _ in 0..n {
             self.decode(r)?;
@@ -559,7 +578,7 @@ impl Column {
                 Arc::new(DurationNanosecondArray::new(ScalarBuffer::from(std::mem::take(v)), None))
             }
             Self::Struct(s) => s.finish(),
-            Self::List(child, offsets, item) => {
+            Self::List { child, offsets, item, .. } => {
                 let values = child.finish();
                 let offsets = OffsetBuffer::new(std::mem::replace(offsets, vec![0]).into());
                 let field = Arc::new(Field::new("item", item.data_type(), false));
@@ -918,6 +937,43 @@ mod tests {
                 "{field}: {e}"
             );
         }
+    }
+
+    /// Lists of strings (JointState's names) read every string, short or long, ASCII or not,
+    /// with CDR's NUL and alignment, and an empty list between two full ones.
+    #[test]
+    fn lists_of_strings_hold_every_string_written() {
+        let long = "panda_joint_with_a_name_over_32_bytes";
+        let rows: [&[&str]; 3] = [&["panda_joint1", "Gelenk_ä", long], &[], &["j", ""]];
+        let codec =
+            Codec::compile("p/Msg", "ros2msg", b"string[] name\nuint8 after\n", "cdr").codec;
+        let mut columns = codec.new_rows();
+        for names in rows {
+            let mut b = vec![0, 1, 0, 0];
+            b.extend((names.len() as u32).to_le_bytes());
+            for name in names {
+                while b.len() % 4 != 0 {
+                    b.push(0);
+                }
+                b.extend((name.len() as u32 + 1).to_le_bytes());
+                b.extend(name.as_bytes());
+                b.push(0);
+            }
+            b.push(9);
+            codec.decode(&b, &mut columns).unwrap();
+        }
+        let columns = columns.finish_columns();
+        let lists = columns[0].as_list::<i32>();
+        for (i, names) in rows.iter().enumerate() {
+            let got = lists.value(i);
+            let got: Vec<&str> = got.as_string::<i32>().iter().map(Option::unwrap).collect();
+            assert_eq!(got, *names);
+        }
+        assert_eq!(columns[1].as_primitive::<UInt8Type>().values(), &[9, 9, 9]);
+        let mut bad = vec![0, 1, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0, 0xff, 0, 9];
+        assert!(codec.decode(&bad, &mut codec.new_rows()).is_err());
+        bad[12] = b'a';
+        assert!(codec.decode(&bad, &mut codec.new_rows()).is_ok());
     }
 
     /// A fixed array of no values (`float32[0]`) still has one (empty) value per message.

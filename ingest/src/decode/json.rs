@@ -35,7 +35,7 @@ impl Column {
                 b.push(&bytes);
             }
             Self::Struct(s) => s.decode_json(v)?,
-            Self::List(child, offsets, _) => {
+            Self::List { child, offsets, .. } => {
                 let items = v.as_array().ok_or_else(|| mismatch("an array"))?;
                 for (i, item) in items.iter().enumerate() {
                     child.decode_json(item).map_err(|e| e.within(&format!("[{i}]")))?;

@@ -2,16 +2,13 @@
 //! (XCDR1 with its 4-byte encapsulation header, either byte order, members aligned to their size
 //! relative to the end of the header).
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum WireFormat {
-    Ros1,
-    Cdr { big_endian: bool, max_align: usize },
-}
-
 pub struct Reader<'a> {
     buf: &'a [u8],
     pos: usize,
-    format: WireFormat,
+    /// The widest alignment: 1 for ROS1, which packs (every alignment mask is then 0), 8 or 4 for
+    /// CDR. Kept as numbers, not as a format to match, since every field read uses them.
+    max_align: usize,
+    big_endian: bool,
 }
 
 /// Why a message's bytes do not hold what its definition says.
@@ -49,7 +46,7 @@ macro_rules! read_prim {
 
 impl<'a> Reader<'a> {
     pub fn ros1(buf: &'a [u8]) -> Self {
-        Self { buf, pos: 0, format: WireFormat::Ros1 }
+        Self { buf, pos: 0, max_align: 1, big_endian: false }
     }
 
     /// Reads the encapsulation header and positions after it.
@@ -65,12 +62,18 @@ impl<'a> Reader<'a> {
             0x07 => (false, 4),
             kind => return Err(WireError::Encapsulation { kind }),
         };
-        Ok(Self { buf: &buf[4..], pos: 0, format: WireFormat::Cdr { big_endian, max_align } })
+        Ok(Self { buf: &buf[4..], pos: 0, max_align, big_endian })
     }
 
     #[inline]
     fn big_endian(&self) -> bool {
-        matches!(self.format, WireFormat::Cdr { big_endian: true, .. })
+        self.big_endian
+    }
+
+    /// ROS1 packs its fields; CDR aligns them.
+    #[inline]
+    fn is_ros1(&self) -> bool {
+        self.max_align == 1
     }
 
     pub fn position(&self) -> usize {
@@ -83,12 +86,10 @@ impl<'a> Reader<'a> {
 
     #[inline]
     pub fn align(&mut self, n: usize) -> WireResult<()> {
-        if let WireFormat::Cdr { max_align, .. } = self.format {
-            // Alignments are powers of two: masks, not divisions (a division per field read).
-            let pad = self.pos.wrapping_neg() & (n.min(max_align) - 1);
-            if pad > 0 {
-                self.take(pad)?;
-            }
+        // Alignments are powers of two: masks, not divisions (a division per field read).
+        let pad = self.pos.wrapping_neg() & (n.min(self.max_align) - 1);
+        if pad > 0 {
+            self.take(pad)?;
         }
         Ok(())
     }
@@ -134,11 +135,8 @@ impl<'a> Reader<'a> {
     pub fn string(&mut self) -> WireResult<&'a str> {
         let n = self.u32()? as usize;
         let bytes = self.take(n)?;
-        let bytes = match self.format {
-            // CDR counts and writes the terminating NUL.
-            WireFormat::Cdr { .. } => bytes.strip_suffix(&[0]).unwrap_or(bytes),
-            WireFormat::Ros1 => bytes,
-        };
+        // CDR counts and writes the terminating NUL.
+        let bytes = if self.is_ros1() { bytes } else { bytes.strip_suffix(&[0]).unwrap_or(bytes) };
         Ok(utf8(bytes)?)
     }
 
@@ -158,13 +156,13 @@ impl<'a> Reader<'a> {
 
     /// ROS1 `time` (u32 secs, u32 nsecs) or ROS2 `Time` (i32 sec, u32 nanosec), in nanoseconds.
     pub fn time(&mut self) -> WireResult<i64> {
-        let ros1 = self.format == WireFormat::Ros1;
+        let ros1 = self.is_ros1();
         Ok(time_nanos(self.u32()?, self.u32()?, ros1))
     }
 
     /// ROS1 `duration` (i32, i32) or ROS2 `Duration` (i32 sec, u32 nanosec), in nanoseconds.
     pub fn duration(&mut self) -> WireResult<i64> {
-        let ros1 = self.format == WireFormat::Ros1;
+        let ros1 = self.is_ros1();
         Ok(duration_nanos(self.u32()?, self.u32()?, ros1))
     }
 
@@ -176,10 +174,7 @@ impl<'a> Reader<'a> {
 
     /// The bytes a message without fields takes: CDR's dummy byte, nothing in ROS1.
     pub fn empty_message_size(&self) -> usize {
-        match self.format {
-            WireFormat::Cdr { .. } => 1,
-            WireFormat::Ros1 => 0,
-        }
+        usize::from(!self.is_ros1())
     }
 
     /// Bytes left after the last field that a CDR writer may add: padding up to the next multiple
@@ -187,9 +182,10 @@ impl<'a> Reader<'a> {
     /// definition does not match the data.
     pub fn leftover_beyond_padding(&self) -> usize {
         let left = self.remaining();
-        match self.format {
-            WireFormat::Cdr { .. } if left < 4 && self.buf.len() % 4 == 0 => 0,
-            _ => left,
+        if !self.is_ros1() && left < 4 && self.buf.len() % 4 == 0 {
+            0
+        } else {
+            left
         }
     }
 
@@ -209,10 +205,10 @@ impl<'a> Reader<'a> {
     /// Which of a [`RunLayout`]'s three alignments this message's fields follow.
     #[inline]
     pub fn alignment_rule(&self) -> AlignmentRule {
-        match self.format {
-            WireFormat::Ros1 => AlignmentRule::Packed,
-            WireFormat::Cdr { max_align: 8, .. } => AlignmentRule::UpTo8,
-            WireFormat::Cdr { .. } => AlignmentRule::UpTo4,
+        match self.max_align {
+            1 => AlignmentRule::Packed,
+            8 => AlignmentRule::UpTo8,
+            _ => AlignmentRule::UpTo4,
         }
     }
 
@@ -222,7 +218,7 @@ impl<'a> Reader<'a> {
     #[inline]
     pub fn run(&mut self, run: &RunLayout) -> Option<Wire<'a>> {
         let bytes = self.laid_out(run, run.size)?;
-        Some(Wire { bytes, big_endian: self.big_endian(), ros1: self.format == WireFormat::Ros1 })
+        Some(Wire { bytes, big_endian: self.big_endian(), ros1: self.is_ros1() })
     }
 
     /// `total` bytes from where `run` starts (its first field's alignment), if the run's
@@ -356,7 +352,7 @@ fn duration_nanos(sec: u32, nsec: u32, ros1: bool) -> i64 {
 /// bytes (measured: docs/benchmarks.md).
 #[inline]
 fn utf8(bytes: &[u8]) -> Result<&str, std::str::Utf8Error> {
-    if bytes.len() <= 32 && bytes.iter().all(u8::is_ascii) {
+    if bytes.len() <= 32 && bytes.is_ascii() {
         // SAFETY: ASCII bytes are UTF-8.
         return Ok(unsafe { std::str::from_utf8_unchecked(bytes) });
     }
