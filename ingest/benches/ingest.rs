@@ -1,28 +1,33 @@
-//! Ingest benchmark (numbers, not assertions). The same ≥ 500 MB recording (a 100 Hz XELA-like
-//! tactile stream, 100 Hz F/T, 50 Hz poses) is written three ways: a zstd MCAP (ROS1 encoding,
-//! the mcap crate's writer), an lz4 ROS1 bag and a rosbag2 `.db3` (CDR). Each is ingested to
-//! Parquet with 1 and 2 worker threads, each in a fresh process of its own (this binary again)
-//! so that its peak memory is its own, in turn for `TAXEL_BENCH_ROUNDS` rounds (3; the best of
-//! each is shown, with the range and the round-by-round scaling); reading and decompressing
-//! alone is timed to show the bound, and two one-worker ingests at once (in processes of their
-//! own, started together, timed until the later is done) show what the machine's second core
-//! gives independent work (a VM's two cores may share one physical core): what `--jobs 2` is
-//! measured against.
+//! Ingest benchmark (numbers, not assertions), on two recordings, each written three ways (a
+//! zstd MCAP, an lz4 ROS1 bag and a rosbag2 `.db3`):
+//!
+//! - `session` (`recording/session.rs`): a tactile session as users record it, many small
+//!   messages (XELA, F/T, poses, a 7-joint `JointState`, episode markers), laid out as rosbag2 and
+//!   `rosbag record` lay theirs out; `TAXEL_BENCH_MINUTES` long (120: 2.52 M messages).
+//! - `synthetic` (`recording/mod.rs`): ≥ `TAXEL_BENCH_MB` (520) of a XELA-like stream, F/T and
+//!   poses, the MCAP in ROS1 encoding.
+//!
+//! Each file is ingested to Parquet with 1 and 2 worker threads, each in a fresh process of its
+//! own (this binary again) so that its peak memory is its own, in turn for `TAXEL_BENCH_ROUNDS`
+//! rounds (3; the best of each is shown, with the range and the round-by-round scaling); reading
+//! and decompressing alone is timed to show the bound, and two one-worker ingests at once (in
+//! processes of their own, started together, timed until the later is done) show what the
+//! machine's second core gives independent work (a VM's two cores may share one physical core):
+//! what `--jobs 2` is measured against.
 //!
 //!   cargo bench -p taxel-ingest --bench ingest
-//!   TAXEL_BENCH_MB=100 TAXEL_BENCH_FORMATS=mcap,bag,db3 cargo bench -p taxel-ingest --bench ingest
+//!   TAXEL_BENCH_RECORDINGS=session TAXEL_BENCH_MINUTES=30 TAXEL_BENCH_FORMATS=mcap,bag,db3 \
+//!     cargo bench -p taxel-ingest --bench ingest
 //!
 //! With `TAXEL_BENCH_KEEP=1` the recordings stay in `TAXEL_BENCH_DIR` and are reused, so that a
 //! profiler (or `taxel ingest`) can be pointed at the same file.
-//!
-//! The recording's writers are in `recording/`.
 
 mod recording;
 
 use std::path::Path;
 use std::time::Instant;
 
-use recording::{generate, generate_bag, generate_db3, kb};
+use recording::{generate, generate_bag, generate_db3, kb, session};
 use taxel_ingest::container::Event;
 use taxel_ingest::ingest::{detect, ingest, Format, IngestOptions};
 use taxel_ingest::mcap::McapEvents;
@@ -55,33 +60,49 @@ fn main() {
         return;
     }
     let mb: u64 = std::env::var("TAXEL_BENCH_MB").ok().and_then(|v| v.parse().ok()).unwrap_or(520);
+    let minutes: u64 =
+        std::env::var("TAXEL_BENCH_MINUTES").ok().and_then(|v| v.parse().ok()).unwrap_or(120);
     let base = std::env::var("TAXEL_BENCH_DIR")
         .unwrap_or_else(|_| std::env::temp_dir().display().to_string());
+    let recordings =
+        std::env::var("TAXEL_BENCH_RECORDINGS").unwrap_or_else(|_| "session,synthetic".into());
     let formats = std::env::var("TAXEL_BENCH_FORMATS").unwrap_or_else(|_| "mcap,bag,db3".into());
     let keep = std::env::var_os("TAXEL_BENCH_KEEP").is_some();
     let dir = tempfile::tempdir_in(&base).unwrap();
-    for format in formats.split(',') {
-        let file = if keep {
-            Path::new(&base).join(format!("taxel-bench-{mb}MB.{format}"))
-        } else {
-            dir.path().join(format!("bench.{format}"))
+    let seconds = minutes * 60;
+    for recording in recordings.split(',') {
+        let size = match recording {
+            "session" => format!("{minutes}min"),
+            "synthetic" => format!("{mb}MB"),
+            other => panic!("unknown recording {other}: session or synthetic"),
         };
-        let t = Instant::now();
-        match format {
-            _ if keep && file.exists() => {}
-            "mcap" => {
-                generate(&file, mb << 20);
+        for format in formats.split(',') {
+            let file = if keep {
+                Path::new(&base).join(format!("taxel-bench-{recording}-{size}.{format}"))
+            } else {
+                dir.path().join(format!("bench-{recording}.{format}"))
+            };
+            let t = Instant::now();
+            match (recording, format) {
+                _ if keep && file.exists() => {}
+                ("session", "mcap") => _ = session::write_mcap(&file, seconds),
+                ("session", "bag") => _ = session::write_bag(&file, seconds),
+                ("session", "db3") => _ = session::write_db3(&file, seconds),
+                (_, "mcap") => _ = generate(&file, mb << 20),
+                (_, "bag") => generate_bag(&file, mb << 20),
+                (_, "db3") => generate_db3(&file, mb << 20),
+                (_, other) => panic!("unknown format {other}: mcap, bag or db3"),
             }
-            "bag" => generate_bag(&file, mb << 20),
-            "db3" => generate_db3(&file, mb << 20),
-            other => panic!("unknown format {other}: mcap, bag or db3"),
-        }
-        let mb_file = std::fs::metadata(&file).unwrap().len() as f64 / 1e6;
-        println!("\n{format}: generated {mb_file:.0} MB in {:.1} s", t.elapsed().as_secs_f64());
-        let read_rate = read_only(&file, mb_file);
-        run_ingest(&file, read_rate);
-        if !keep {
-            std::fs::remove_file(&file).unwrap();
+            let mb_file = std::fs::metadata(&file).unwrap().len() as f64 / 1e6;
+            println!(
+                "\n{recording} {format}: generated {mb_file:.0} MB in {:.1} s",
+                t.elapsed().as_secs_f64()
+            );
+            let read_rate = read_only(&file, mb_file);
+            run_ingest(&file, read_rate);
+            if !keep {
+                std::fs::remove_file(&file).unwrap();
+            }
         }
     }
 }
@@ -319,8 +340,9 @@ fn ingest_once(file: &Path, jobs: usize, mb_file: f64, read_rate: f64) -> f64 {
     // Per core: of the CPU time the process used (the reading thread runs beside the workers).
     let per_core = mb_file / cpu;
     println!(
-        "ingest --jobs {jobs}: {} messages in {secs:.2} s = {rate:.0} MB/s of recording; {:.2} cores busy, {per_core:.0} MB/s per busy core ({:.0} % of reading alone); Parquet {:.0} MB, peak RSS {:.0} MB",
+        "ingest --jobs {jobs}: {} messages in {secs:.2} s = {rate:.0} MB/s of recording, {:.0} k messages/s; {:.2} cores busy, {per_core:.0} MB/s per busy core ({:.0} % of reading alone); Parquet {:.0} MB, peak RSS {:.0} MB",
         rec.message_count,
+        rec.message_count as f64 / secs / 1e3,
         cpu / secs,
         100.0 * per_core / read_rate,
         parquet as f64 / 1e6,

@@ -5,6 +5,8 @@
 //! made by the reference tools. Used by the ingest benchmark and (`#[path]`) the build benchmark.
 #![allow(dead_code)]
 
+pub mod session;
+
 use std::collections::BTreeMap;
 use std::io::BufWriter;
 use std::path::Path;
@@ -163,26 +165,6 @@ fn ros2_type(i: usize) -> String {
 /// A ROS1 bag v2.0 with lz4 chunks of about 1 MiB and its index.
 pub fn generate_bag(path: &Path, target_bytes: u64) {
     use std::io::{Seek, SeekFrom, Write};
-    fn field(out: &mut Vec<u8>, name: &str, value: &[u8]) {
-        out.extend_from_slice(&((name.len() + 1 + value.len()) as u32).to_le_bytes());
-        out.extend_from_slice(name.as_bytes());
-        out.push(b'=');
-        out.extend_from_slice(value);
-    }
-    fn record(out: &mut Vec<u8>, header: &[(&str, Vec<u8>)], data: &[u8]) {
-        let mut h = Vec::new();
-        for (k, v) in header {
-            field(&mut h, k, v);
-        }
-        out.extend_from_slice(&(h.len() as u32).to_le_bytes());
-        out.extend_from_slice(&h);
-        out.extend_from_slice(&(data.len() as u32).to_le_bytes());
-        out.extend_from_slice(data);
-    }
-    fn time(t: u64) -> Vec<u8> {
-        [((t / 1_000_000_000) as u32).to_le_bytes(), ((t % 1_000_000_000) as u32).to_le_bytes()]
-            .concat()
-    }
     let connection = |out: &mut Vec<u8>, i: usize| {
         let mut data = Vec::new();
         field(&mut data, "topic", TOPICS[i].0.as_bytes());
@@ -221,16 +203,7 @@ pub fn generate_bag(path: &Path, target_bytes: u64) {
                      start: &mut u64,
                      end: &mut u64| {
         let pos = f.stream_position().unwrap();
-        // As roslz4 writes chunks: independent blocks, a content checksum, no block checksums.
-        let mut enc = lz4::EncoderBuilder::new()
-            .block_mode(lz4::BlockMode::Independent)
-            .block_checksum(lz4::liblz4::BlockChecksum::NoBlockChecksum)
-            .checksum(lz4::ContentChecksum::ChecksumEnabled)
-            .build(Vec::new())
-            .unwrap();
-        enc.write_all(chunk).unwrap();
-        let (compressed, r) = enc.finish();
-        r.unwrap();
+        let compressed = roslz4(chunk);
         let mut rec = Vec::new();
         record(
             &mut rec,
@@ -347,14 +320,57 @@ pub fn generate_db3(path: &Path, target_bytes: u64) {
     tx.commit().unwrap();
 }
 
-pub fn generate(path: &Path, target_bytes: u64) -> u64 {
-    let f = BufWriter::new(std::fs::File::create(path).unwrap());
-    let mut w = mcap::WriteOptions::new()
-        .compression(Some(mcap::Compression::Zstd))
-        .profile("ros1")
-        .chunk_size(Some(1 << 20))
-        .create(f)
+/// A bag record's header field: its length, `name=`, the value.
+fn field(out: &mut Vec<u8>, name: &str, value: &[u8]) {
+    out.extend_from_slice(&((name.len() + 1 + value.len()) as u32).to_le_bytes());
+    out.extend_from_slice(name.as_bytes());
+    out.push(b'=');
+    out.extend_from_slice(value);
+}
+
+/// A bag record: its header's length and fields, its data's length and bytes.
+fn record(out: &mut Vec<u8>, header: &[(&str, Vec<u8>)], data: &[u8]) {
+    let mut h = Vec::new();
+    for (k, v) in header {
+        field(&mut h, k, v);
+    }
+    out.extend_from_slice(&(h.len() as u32).to_le_bytes());
+    out.extend_from_slice(&h);
+    out.extend_from_slice(&(data.len() as u32).to_le_bytes());
+    out.extend_from_slice(data);
+}
+
+/// A ROS1 time: seconds and nanoseconds, u32 each.
+fn time(t: u64) -> Vec<u8> {
+    [((t / 1_000_000_000) as u32).to_le_bytes(), ((t % 1_000_000_000) as u32).to_le_bytes()]
+        .concat()
+}
+
+/// A bag chunk's bytes compressed as roslz4 writes them: independent blocks, a content checksum,
+/// no block checksums.
+fn roslz4(chunk: &[u8]) -> Vec<u8> {
+    use std::io::Write;
+    let mut enc = lz4::EncoderBuilder::new()
+        .block_mode(lz4::BlockMode::Independent)
+        .block_checksum(lz4::liblz4::BlockChecksum::NoBlockChecksum)
+        .checksum(lz4::ContentChecksum::ChecksumEnabled)
+        .build(Vec::new())
         .unwrap();
+    enc.write_all(chunk).unwrap();
+    let (compressed, r) = enc.finish();
+    r.unwrap();
+    compressed
+}
+
+/// The mcap crate's writer of a zstd MCAP at `path`, with the rest of `options`.
+fn zstd_mcap(path: &Path, options: mcap::WriteOptions) -> mcap::Writer<BufWriter<std::fs::File>> {
+    let f = BufWriter::new(std::fs::File::create(path).unwrap());
+    options.compression(Some(mcap::Compression::Zstd)).create(f).unwrap()
+}
+
+pub fn generate(path: &Path, target_bytes: u64) -> u64 {
+    let options = mcap::WriteOptions::new().profile("ros1").chunk_size(Some(1 << 20));
+    let mut w = zstd_mcap(path, options);
     let meta = BTreeMap::new();
     let s1 = w.add_schema("xela_server_ros/SensStream", "ros1msg", SENS_STREAM.as_bytes()).unwrap();
     let s2 = w.add_schema("geometry_msgs/WrenchStamped", "ros1msg", WRENCH.as_bytes()).unwrap();
