@@ -8,7 +8,7 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use taxel_affordance::auroc::auroc;
-use taxel_affordance::cv::{cross_validate, CvOptions, Protocol};
+use taxel_affordance::cv::{cross_validate, CvOptions, Predictor, Protocol};
 use taxel_affordance::nets::Model;
 use taxel_affordance::synth::{self, SynthOptions};
 use taxel_affordance::train::{train, TrainOptions};
@@ -55,7 +55,7 @@ fn main() {
         synth::synth(&data, &opts).expect("synth");
         let ds = taxel_datasets::Dataset::open(&data).expect("the test bed");
         let cv = CvOptions {
-            models: vec![Model::Tagn, Model::Agn, Model::Dap],
+            models: [Model::Tagn, Model::Agn, Model::Dap].map(Predictor::Network).to_vec(),
             explorations: vec![1, 2, 5],
             folds: 5,
             protocol: Protocol::Seen,

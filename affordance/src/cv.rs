@@ -18,8 +18,43 @@ use crate::auroc::{auroc, roc_curve};
 use crate::exploration::{self, ActionType, ObjectEpisode, SIDE};
 use crate::nets::Model;
 use crate::plots::{self, ModelRoc};
+use crate::reference::{Fitted, Reference};
 use crate::train::{train, TrainOptions};
 use crate::Error;
+
+/// What a cell's maps come from: a network trained on the fold, or a reference fitted to it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Predictor {
+    Network(Model),
+    Reference(Reference),
+}
+
+impl Predictor {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Network(m) => m.name(),
+            Self::Reference(r) => r.name(),
+        }
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Network(m) => m.label(),
+            Self::Reference(r) => r.label(),
+        }
+    }
+
+    /// A network's name (`tagn`, `agn`, `dap`) or a reference's (`knn-vision`, `knn-touch`).
+    pub fn parse(s: &str) -> Option<Self> {
+        Model::parse(s).map(Self::Network).or_else(|| Reference::parse(s).map(Self::Reference))
+    }
+}
+
+impl Serialize for Predictor {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -50,7 +85,7 @@ impl std::str::FromStr for Protocol {
 
 #[derive(Clone, Debug, Serialize)]
 pub struct CvOptions {
-    pub models: Vec<Model>,
+    pub models: Vec<Predictor>,
     /// Numbers of previous explorations to evaluate with.
     pub explorations: Vec<usize>,
     pub folds: usize,
@@ -62,7 +97,7 @@ pub struct CvOptions {
 /// One cell of the table: a model, an affordance, a number of previous explorations.
 #[derive(Clone, Debug, Serialize)]
 pub struct Cell {
-    pub model: Model,
+    pub model: Predictor,
     pub affordance: ActionType,
     pub explorations: usize,
     /// AUROC of the maps' values at the held-out queries' executed points, per fold (none where
@@ -123,6 +158,21 @@ impl std::fmt::Display for ThinFold {
     }
 }
 
+/// A predictor as one fold made it.
+enum FoldFit {
+    Network(Box<crate::train::Trained>),
+    Reference(Fitted),
+}
+
+impl FoldFit {
+    fn predict(&self, episodes: &[&ObjectEpisode], n: usize) -> Vec<(usize, usize, Vec<f32>)> {
+        match self {
+            Self::Network(t) => t.predict(episodes, n),
+            Self::Reference(r) => r.predict(episodes, n),
+        }
+    }
+}
+
 /// Mean and sample SD over the folds that have a value (none without one).
 fn mean_sd(values: &[f64]) -> (Option<f64>, Option<f64>) {
     if values.is_empty() {
@@ -155,7 +205,7 @@ pub fn cross_validate(
         serde_json::to_string_pretty(&kf).expect("folds serialise").as_bytes(),
     )?;
     // Per (model, affordance, n): per fold the point AUROC and the map AUROC, and pooled scores.
-    type Key = (Model, ActionType, usize);
+    type Key = (Predictor, ActionType, usize);
     type CellKey = (usize, usize, usize);
     type FoldAurocs = (Vec<Option<f64>>, Vec<f64>, Vec<(usize, usize)>);
     let mut per_fold: std::collections::BTreeMap<CellKey, FoldAurocs> = Default::default();
@@ -174,17 +224,23 @@ pub fn cross_validate(
                 &format!("fold {} of {}: {}", fold + 1, opts.folds, model.name()),
             );
             let dir = run.join(model.name()).join(format!("fold-{fold}"));
-            let trained = train(
-                &train_eps,
-                model,
-                &TrainOptions { seed: opts.train.seed + fold as u64, ..opts.train.clone() },
-                device,
-                &dir,
-                &mut |_, _| {},
-            )?;
-            trained.export(&dir)?;
+            let fitted = match model {
+                Predictor::Network(net) => {
+                    let trained = train(
+                        &train_eps,
+                        net,
+                        &TrainOptions { seed: opts.train.seed + fold as u64, ..opts.train.clone() },
+                        device,
+                        &dir,
+                        &mut |_, _| {},
+                    )?;
+                    trained.export(&dir)?;
+                    FoldFit::Network(Box::new(trained))
+                }
+                Predictor::Reference(r) => FoldFit::Reference(Fitted::fit(&train_eps, r)),
+            };
             for &n in &opts.explorations {
-                let predictions = trained.predict(&test_eps, n);
+                let predictions = fitted.predict(&test_eps, n);
                 for a in ActionType::ALL {
                     let (mut scores, mut labels) = (Vec::new(), Vec::new());
                     let (mut map_scores, mut map_labels) = (Vec::new(), Vec::new());
@@ -219,10 +275,10 @@ pub fn cross_validate(
                     p.1.extend(labels);
                 }
             }
-            if fold == 0 && model == opts.models[0] {
+            if let (0, true, FoldFit::Network(trained)) = (fold, model == opts.models[0], &fitted) {
                 plots::sample_maps(
                     &test_eps,
-                    &trained,
+                    trained,
                     opts.explorations.iter().copied().max().unwrap_or(1),
                     &run.join("maps"),
                 )?;
@@ -290,7 +346,7 @@ pub fn cross_validate(
 
 /// The thin folds of every affordance that any fold holds: the held-out queries are the same for every model,
 /// so `model`'s cells tell them.
-fn thin_folds(cells: &[Cell], model: Model) -> Vec<ThinFold> {
+fn thin_folds(cells: &[Cell], model: Predictor) -> Vec<ThinFold> {
     let mut thin = Vec::new();
     let tried = |c: &&Cell| c.positives.iter().chain(&c.negatives).any(|&k| k > 0);
     for c in cells.iter().filter(|c| c.model == model).filter(tried) {

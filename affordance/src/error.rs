@@ -43,7 +43,7 @@ pub enum Error {
     Diverged { epoch: usize, loss: f64 },
     #[error("no protocol {name:?} (seen, unseen)")]
     Protocol { name: String },
-    #[error("no model {name:?} (tagn, agn, dap)")]
+    #[error("no model {name:?} (tagn, agn, dap; in cv also knn-vision, knn-touch)")]
     UnknownModel { name: String },
     #[error("trial {trial}: {field}: {problem}")]
     Trial { trial: PathBuf, field: String, problem: TrialProblem },

@@ -5,7 +5,7 @@
 //!
 //! ```no_run
 //! use std::path::Path;
-//! use taxel_affordance::cv::{cross_validate, CvOptions, Protocol};
+//! use taxel_affordance::cv::{cross_validate, CvOptions, Predictor, Protocol};
 //! use taxel_affordance::nets::Model;
 //! use taxel_affordance::synth::{synth, SynthOptions};
 //! use taxel_affordance::train::TrainOptions;
@@ -13,7 +13,8 @@
 //! let data = Path::new("out/affordance/explorations");
 //! synth(data, &SynthOptions::default())?;
 //! let ds = taxel_datasets::Dataset::open(data)?;
-//! let (models, explorations) = (vec![Model::Tagn, Model::Dap], vec![1, 5]);
+//! let models = vec![Predictor::Network(Model::Tagn), Predictor::Network(Model::Dap)];
+//! let explorations = vec![1, 5];
 //! let train = TrainOptions::default();
 //! let cv = CvOptions { models, explorations, folds: 5, protocol: Protocol::Seen, seed: 0, train };
 //! let run = Path::new("out/affordance/cv");
@@ -31,9 +32,10 @@ pub mod synth;
 // AUROC, over scores or a table of them.
 pub mod auroc;
 pub mod table;
-// The networks, their training and cross-validation.
+// The networks, their training, the non-neural references and cross-validation.
 pub mod nets;
 pub mod train;
+pub mod reference;
 mod plots;
 pub mod cv;
 // The search for a manipulation point.

@@ -15,7 +15,7 @@ use crate::Error;
 
 /// A model's pooled ROC curve on one affordance, with its AUROC.
 pub struct ModelRoc {
-    pub model: Model,
+    pub model: crate::cv::Predictor,
     pub roc: Roc,
     pub auroc: f64,
 }
@@ -143,7 +143,8 @@ mod tests {
     #[test]
     fn the_roc_chart_names_the_affordance_protocol_and_each_models_auroc() {
         let roc = Roc { fpr: vec![0.0, 0.3, 1.0], tpr: vec![0.0, 0.8, 1.0], thresholds: vec![] };
-        let curves = [ModelRoc { model: Model::Tagn, roc, auroc: 0.8125 }];
+        let curves =
+            [ModelRoc { model: crate::cv::Predictor::Network(Model::Tagn), roc, auroc: 0.8125 }];
         let chart = roc_chart(&curves, ActionType::PushCw, Protocol::Unseen, 5, 5);
         let expected = [
             "ROC, push_cw (unseen protocol, 5 explorations, 5 folds pooled)",

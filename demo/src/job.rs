@@ -363,8 +363,9 @@ fn curriculum_run(
 }
 
 fn affordance(options: &DemoOptions) -> Result<String, Error> {
-    use taxel_affordance::cv::{cross_validate, CvOptions, Protocol};
+    use taxel_affordance::cv::{cross_validate, CvOptions, Predictor, Protocol};
     use taxel_affordance::nets::Model;
+    use taxel_affordance::reference::Reference;
     use taxel_affordance::synth::{synth, SynthOptions};
     use taxel_affordance::train::TrainOptions;
     let data = options.out.join("affordance/explorations");
@@ -381,7 +382,13 @@ fn affordance(options: &DemoOptions) -> Result<String, Error> {
     let run = options.out.join("affordance/cv");
     clear(&run)?;
     let cv = CvOptions {
-        models: vec![Model::Tagn, Model::Dap],
+        // The references beside the networks: what the picture explains, what touch adds.
+        models: vec![
+            Predictor::Network(Model::Tagn),
+            Predictor::Network(Model::Dap),
+            Predictor::Reference(Reference::KnnVision),
+            Predictor::Reference(Reference::KnnTouch),
+        ],
         explorations: vec![1, 5],
         folds: options.affordance_folds,
         protocol: Protocol::Seen,

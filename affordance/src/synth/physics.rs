@@ -22,7 +22,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::world::{Object, CELL_PX, MM_PER_PX, SIDE};
-use crate::exploration::ActionType;
+use crate::exploration::{ActionType, Exploration};
 
 const G: f64 = 9.81;
 /// Grip force (N), pad friction, effective torsional radius of a pad (m), gripper opening (mm).
@@ -43,6 +43,12 @@ const TAXEL_OFFSET_N: f64 = 0.05;
 const TAXEL_NOISE_N: f64 = 0.01;
 const FT_FORCE_NOISE_N: f64 = 0.3;
 const FT_TORQUE_NOISE_NM: f64 = 0.02;
+/// The pushing pad's pressure model: it leans fully (by `LEAN_GAIN` at its outer taxels) when the
+/// centre of mass lies `LEAN_SPAN_MM` or more above or below the pad's centre; on first touch the
+/// pad feels `TOUCH_SHARE` of the push force.
+const LEAN_SPAN_MM: f64 = 2.0 * CELL_PX as f64 * MM_PER_PX;
+const LEAN_GAIN: f64 = 0.8;
+const TOUCH_SHARE: f64 = 0.1;
 
 /// Values of one reading of both pads: 2 × 16 taxels × (x, y, z).
 pub const PADS: usize = 96;
@@ -224,7 +230,7 @@ pub fn push(
     let force = TABLE_MU * m * G;
     // The pad (taxel rows along the world's y) on the left face; pressure leans towards the CoM.
     let centre_y = (v as f64 + 0.5) * MM_PER_PX;
-    let lean = ((cy - centre_y) / (2.0 * CELL_PX as f64 * MM_PER_PX)).clamp(-1.0, 1.0);
+    let lean = ((cy - centre_y) / LEAN_SPAN_MM).clamp(-1.0, 1.0);
     let u = push_contact(obj, v).expect("push_result found it");
     let on: Vec<bool> =
         taxels().map(|(dy, _)| obj.covers(u, ((centre_y + dy) / MM_PER_PX) as usize)).collect();
@@ -235,9 +241,9 @@ pub fn push(
         if !c {
             continue;
         }
-        let p = force / n * (1.0 + 0.8 * lean * dy / (1.5 * PITCH_MM));
+        let p = force / n * (1.0 + LEAN_GAIN * lean * dy / (1.5 * PITCH_MM));
         let k = t * 3;
-        touching[k + 2] += (0.1 * force / n) as f32;
+        touching[k + 2] += (TOUCH_SHARE * force / n) as f32;
         pushing[k] += (PAD_MU * p * drag * 0.5) as f32;
         pushing[k + 2] += p as f32;
     }
@@ -259,6 +265,54 @@ pub fn push(
         why,
         readings: [before, touching, pushing],
         ft: noisy_ft([force as f32, (force * drag * 0.2) as f32, 0.0, 0.0, 0.0, 0.0], rng),
+    }
+}
+
+/// Where an exploration's F/T and touch place the centre of mass, in image pixels (u, v), read
+/// back through the sensor model above: a lifted grasp's lever (the torque about the grasp axis
+/// over the weight) gives u, a push's pressure gradient across the pad (its lean towards the
+/// centre of mass) gives v. `None` for what an exploration does not tell: a miss, a grasp that
+/// does not fit, a push's u and a grasp's v.
+pub fn mass_cues(x: &Exploration) -> [Option<f64>; 2] {
+    match x.action {
+        ActionType::Grasp => {
+            let (weight, torque) = (x.ft[2] as f64, x.ft[4] as f64);
+            // Lifted, the weight stands far above the F/T's noise; a gripper that did not lift
+            // reads about zero.
+            if weight < 4.0 * FT_FORCE_NOISE_N {
+                return [None, None];
+            }
+            let lever_mm = 1000.0 * torque / weight;
+            [Some(x.point[0] as f64 + lever_mm / MM_PER_PX), None]
+        }
+        _ => {
+            // The pushing pad's normal force less what it felt on touching, averaged over each
+            // column of taxels (one offset along y each).
+            let acting = &x.tactile[..PADS];
+            let mut columns = [(0.0f64, 0.0f64); 4];
+            for (t, (dy, _)) in taxels().enumerate() {
+                columns[t % 4].0 = dy;
+                columns[t % 4].1 += acting[t * 3 + 2] as f64 / 4.0;
+            }
+            let strongest = columns.iter().map(|c| c.1).fold(0.0, f64::max);
+            if strongest < 3.0 * TAXEL_NOISE_N {
+                return [None, None];
+            }
+            // The columns off the object read noise only; the others follow z = a + b dy.
+            let on: Vec<(f64, f64)> =
+                columns.into_iter().filter(|c| c.1 > 0.25 * strongest).collect();
+            if on.len() < 2 {
+                return [None, None];
+            }
+            let k = on.len() as f64;
+            let (mean_dy, mean_z) =
+                (on.iter().map(|c| c.0).sum::<f64>() / k, on.iter().map(|c| c.1).sum::<f64>() / k);
+            let b = on.iter().map(|c| (c.0 - mean_dy) * (c.1 - mean_z)).sum::<f64>()
+                / on.iter().map(|c| (c.0 - mean_dy).powi(2)).sum::<f64>();
+            let a = mean_z - b * mean_dy;
+            let lean = b / a * (1.0 - TOUCH_SHARE) * 1.5 * PITCH_MM / LEAN_GAIN;
+            [None, Some(x.point[1] as f64 + lean.clamp(-1.0, 1.0) * LEAN_SPAN_MM / MM_PER_PX)]
+        }
     }
 }
 
@@ -360,5 +414,65 @@ mod tests {
         assert_eq!((kind_low, kind_high), (Some(ActionType::PushCcw), Some(ActionType::PushCw)));
         let r = region(&obj, ActionType::PushTranslate);
         assert!(r[centre_row * SIDE + push_contact(&obj, centre_row).unwrap()]);
+    }
+
+    /// Read back through the sensor model, lifted grasps place the centre of mass's u within a
+    /// few pixels (the F/T torque's noise over the weight) and pushes its v within two or three,
+    /// on every shape and configuration; misses tell nothing.
+    #[test]
+    fn touch_and_ft_tell_where_the_mass_is() {
+        use crate::synth::world::SHAPES;
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut du, mut dv) = (Vec::new(), Vec::new());
+        for (k, &shape) in SHAPES.iter().cycle().take(40).enumerate() {
+            let obj = Object::place(shape, k % 3, &mut rng);
+            let offsets = sensor_offsets(&mut rng);
+            let (cx, cy) = obj.com_mm();
+            let (cu, cv) = (cx / MM_PER_PX - 0.5, cy / MM_PER_PX - 0.5);
+            let cues = |point: [usize; 2], action, outcome: Outcome| {
+                mass_cues(&Exploration {
+                    image: Vec::new(),
+                    point: point.map(|p| p as f32),
+                    action,
+                    tactile: outcome.readings[2]
+                        .iter()
+                        .zip(&outcome.readings[1])
+                        .map(|(a, b)| a - b)
+                        .chain(
+                            outcome.readings[1]
+                                .iter()
+                                .zip(&outcome.readings[0])
+                                .map(|(a, b)| a - b),
+                        )
+                        .collect(),
+                    ft: outcome.ft,
+                    success: outcome.success,
+                    why: outcome.why,
+                })
+            };
+            let (x, y) = obj.cells[rng.random_range(0..obj.cells.len())];
+            let (u, v) = (x + rng.random_range(0..CELL_PX), y + rng.random_range(0..CELL_PX));
+            let fits = vertical_run(&obj, u, v)
+                .is_some_and(|(t, b)| (b - t + 1) as f64 * MM_PER_PX <= OPENING_MM);
+            match cues([u, v], ActionType::Grasp, grasp(&obj, u, v, &offsets, &mut rng)) {
+                [Some(u_est), None] => du.push(u_est - cu),
+                other => assert!(!fits, "{shape:?} at ({u}, {v}) fits and told {other:?}"),
+            }
+            let row = y + rng.random_range(0..CELL_PX);
+            let contact = push_contact(&obj, row).unwrap();
+            let pushed = push(&obj, row, ActionType::PushTranslate, &offsets, &mut rng);
+            if let [None, Some(v_est)] = cues([contact, row], ActionType::PushTranslate, pushed) {
+                // A pad leans fully beyond its span: its cue says "this far or farther".
+                if (cv - row as f64).abs() < 0.9 * LEAN_SPAN_MM / MM_PER_PX {
+                    dv.push(v_est - cv);
+                }
+            }
+            let missed = grasp(&obj, 0, 0, &offsets, &mut rng);
+            assert_eq!(cues([0, 0], ActionType::Grasp, missed), [None, None]);
+        }
+        let rms = |d: &[f64]| (d.iter().map(|e| e * e).sum::<f64>() / d.len() as f64).sqrt();
+        assert!(du.len() >= 15 && dv.len() >= 20, "{} grasps, {} pushes", du.len(), dv.len());
+        assert!(rms(&du) < 6.0, "u off by {:.1} px rms", rms(&du));
+        assert!(rms(&dv) < 3.0, "v off by {:.1} px rms", rms(&dv));
     }
 }

@@ -1,7 +1,7 @@
 //! `taxel affordance ...` (seed 003's visuo-tactile affordances) and `taxel auroc`.
 
 use anyhow::{Context, Result};
-use taxel_affordance::cv::{cross_validate, CvOptions, Protocol};
+use taxel_affordance::cv::{cross_validate, CvOptions, Predictor, Protocol};
 use taxel_affordance::exploration::ActionType;
 use taxel_affordance::import::import;
 use taxel_affordance::nets::Model;
@@ -30,6 +30,11 @@ fn train_options(network: &NetworkArgs, seed: u64) -> TrainOptions {
 
 fn model(name: &str) -> Result<Model> {
     Model::parse(name)
+        .ok_or_else(|| taxel_affordance::Error::UnknownModel { name: name.to_owned() }.into())
+}
+
+fn predictor(name: &str) -> Result<Predictor> {
+    Predictor::parse(name)
         .ok_or_else(|| taxel_affordance::Error::UnknownModel { name: name.to_owned() }.into())
 }
 
@@ -77,7 +82,7 @@ pub fn run(command: AffordanceCommand, out: &Printer) -> Result<()> {
         AffordanceCommand::Cv(a) => {
             let ds = open(&a.dataset)?;
             let opts = CvOptions {
-                models: a.models.iter().map(|m| model(m)).collect::<Result<_>>()?,
+                models: a.models.iter().map(|m| predictor(m)).collect::<Result<_>>()?,
                 explorations: a.explorations.clone(),
                 folds: a.folds,
                 protocol: a.protocol.parse::<Protocol>()?,
