@@ -1,7 +1,8 @@
 //! End-to-end: seed 003's affordance commands through the CLI. `taxel auroc` against hand-computed
 //! values and scikit-learn; `import` on the bundled example folder and on broken copies of it;
 //! `synth`'s determinism; the folds `cv` writes under both protocols; a cross-validation that
-//! learns a planted visual signal; and a small DQN-guided search.
+//! learns a planted visual signal; the references that show touch telling the hidden mass; and a
+//! small DQN-guided search.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -20,6 +21,14 @@ fn json_of(out: &Output) -> serde_json::Value {
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
+}
+
+/// `taxel --json affordance cv` on `data` into `run` under `protocol`.
+fn cv(data: &Path, run: &Path, args: &[&str], protocol: &str) -> serde_json::Value {
+    let mut all = vec!["--json", "affordance", "cv", "--dataset", s(data), "--out", s(run)];
+    all.extend(args);
+    all.extend(["--protocol", protocol]);
+    json_of(&taxel(&all))
 }
 
 fn auroc_of(dir: &Path, name: &str, csv: &str) -> Output {
@@ -269,25 +278,12 @@ fn folds_hold_out_shapes_or_configurations() {
     }
     for protocol in ["seen", "unseen"] {
         let run = dir.path().join(protocol);
-        let r = json_of(&taxel(&[
-            "--json",
-            "affordance",
-            "cv",
-            "--dataset",
-            s(&data),
-            "--out",
-            s(&run),
-            "--models",
-            "dap",
-            "--epochs",
-            "1",
-            "--width",
-            "4",
-            "--explorations",
-            "1",
-            "--protocol",
+        let r = cv(
+            &data,
+            &run,
+            &["--models", "dap", "--epochs", "1", "--width", "4", "--explorations", "1"],
             protocol,
-        ]));
+        );
         let mut counts = Vec::new();
         let folds: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(run.join("folds.json")).unwrap())
@@ -507,6 +503,49 @@ fn cross_validation_learns_a_planted_signal() {
         assert!(run.join(f).is_file(), "{f} missing");
     }
     assert!(r["markdown"].as_str().unwrap().contains("| dap | grasp |"));
+}
+
+/// The test bed hides the mass from the picture: on three generator seeds, the reference that
+/// reads the earlier explorations' F/T and touch scores at least 0.05 AUROC above the one that
+/// sees the picture only, at 5 explorations, on grasps and on the pushes (their mean), and above
+/// it on every seed.
+#[test]
+fn touch_tells_what_the_picture_hides() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut gaps = Vec::new();
+    for seed in ["21", "22", "23"] {
+        let data = dir.path().join(format!("synth-{seed}"));
+        json_of(&taxel(&["--json", "affordance", "synth", "--out", s(&data), "--seed", seed]));
+        let run = dir.path().join(format!("cv-{seed}"));
+        let r =
+            cv(&data, &run, &["--models", "knn-vision,knn-touch", "--explorations", "5"], "seen");
+        let mean = |model: &str, affordances: &[&str]| {
+            let cells = r["cells"].as_array().unwrap();
+            let values: Vec<f64> = affordances
+                .iter()
+                .map(|a| {
+                    let c = cells.iter().find(|c| c["model"] == model && c["affordance"] == *a);
+                    c.unwrap()["mean"].as_f64().unwrap()
+                })
+                .collect();
+            values.iter().sum::<f64>() / values.len() as f64
+        };
+        let pushes = ["push_translate", "push_cw", "push_ccw"];
+        let gap = [
+            mean("knn-touch", &["grasp"]) - mean("knn-vision", &["grasp"]),
+            mean("knn-touch", &pushes) - mean("knn-vision", &pushes),
+        ];
+        println!(
+            "seed {seed}: knn-touch − knn-vision, grasp {:+.3}, pushes {:+.3}",
+            gap[0], gap[1]
+        );
+        assert!(gap.iter().all(|&g| g > 0.0), "seed {seed}: {gap:?}");
+        gaps.push(gap);
+    }
+    for (k, what) in ["grasp", "pushes"].iter().enumerate() {
+        let mean = gaps.iter().map(|g| g[k]).sum::<f64>() / gaps.len() as f64;
+        assert!(mean >= 0.05, "{what}: touch adds {mean:.3} on average");
+    }
 }
 
 #[test]

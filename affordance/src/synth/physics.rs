@@ -25,8 +25,9 @@ use super::world::{Object, CELL_PX, MM_PER_PX, SIDE};
 use crate::exploration::{ActionType, Exploration};
 
 const G: f64 = 9.81;
-/// Grip force (N), pad friction, effective torsional radius of a pad (m), gripper opening (mm).
-const GRIP_N: f64 = 8.0;
+/// Grip force (N, firm enough for the heavy configurations that grasps hold about as often as
+/// the paper's), pad friction, effective torsional radius of a pad (m), gripper opening (mm).
+const GRIP_N: f64 = 14.0;
 const PAD_MU: f64 = 0.6;
 const PAD_RADIUS_M: f64 = 0.004;
 const OPENING_MM: f64 = 45.0;

@@ -11,9 +11,11 @@ pub const SIDE: usize = 88;
 pub const MM_PER_PX: f64 = 2.0;
 /// Pixels per cell (20 mm).
 pub const CELL_PX: usize = 10;
-/// The mass of a plain cell and the extra mass hidden in one hollow cell, kg.
+/// The mass of a plain cell and the extra mass hidden in one hollow cell, kg: heavy enough to
+/// pull the centre of mass three quarters of the way to its cell, so that the configurations'
+/// outcomes differ where the picture cannot tell them apart.
 pub const CELL_KG: f64 = 0.025;
-pub const EXTRA_KG: f64 = 0.150;
+pub const EXTRA_KG: f64 = 0.400;
 
 pub const SHAPES: [Shape; 5] = [Shape::LongStick, Shape::ShortStick, Shape::T, Shape::L, Shape::X];
 
