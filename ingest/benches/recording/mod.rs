@@ -184,16 +184,8 @@ pub fn generate_bag(path: &Path, target_bytes: u64) {
     let mut f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
     f.write_all(b"#ROSBAG V2.0\n").unwrap();
     let header_pos = f.stream_position().unwrap();
-    let mut bag_header = Vec::new();
-    let placeholder = [
-        ("op", vec![3u8]),
-        ("index_pos", 0u64.to_le_bytes().to_vec()),
-        ("conn_count", 3u32.to_le_bytes().to_vec()),
-        ("chunk_count", 0u32.to_le_bytes().to_vec()),
-    ];
-    record(&mut bag_header, &placeholder, &vec![b' '; 4000]);
-    f.write_all(&bag_header).unwrap();
-    let mut chunk_infos: Vec<(u64, u64, u64, [u32; 3])> = Vec::new();
+    f.write_all(&bag_header(0, 3, 0)).unwrap();
+    let mut chunk_infos: Vec<ChunkInfo> = Vec::new();
     let mut chunk = Vec::new();
     let mut counts = [0u32; 3];
     let (mut start, mut end) = (u64::MAX, 0u64);
@@ -203,19 +195,11 @@ pub fn generate_bag(path: &Path, target_bytes: u64) {
                      start: &mut u64,
                      end: &mut u64| {
         let pos = f.stream_position().unwrap();
-        let compressed = roslz4(chunk);
         let mut rec = Vec::new();
-        record(
-            &mut rec,
-            &[
-                ("op", vec![5]),
-                ("compression", b"lz4".to_vec()),
-                ("size", (chunk.len() as u32).to_le_bytes().to_vec()),
-            ],
-            &compressed,
-        );
+        chunk_record(&mut rec, chunk);
         f.write_all(&rec).unwrap();
-        chunk_infos.push((pos, *start, *end, *counts));
+        let counts_of = counts.iter().enumerate().map(|(i, &c)| (i as u32, c)).collect();
+        chunk_infos.push(ChunkInfo { pos, start: *start, end: *end, counts: counts_of });
         chunk.clear();
         *counts = [0; 3];
         *start = u64::MAX;
@@ -253,34 +237,10 @@ pub fn generate_bag(path: &Path, target_bytes: u64) {
     for i in 0..3 {
         connection(&mut index, i);
     }
-    for (pos, s, e, c) in &chunk_infos {
-        let data: Vec<u8> = (0..3u32)
-            .flat_map(|i| [i.to_le_bytes(), c[i as usize].to_le_bytes()].concat())
-            .collect();
-        record(
-            &mut index,
-            &[
-                ("op", vec![6]),
-                ("ver", 1u32.to_le_bytes().to_vec()),
-                ("chunk_pos", pos.to_le_bytes().to_vec()),
-                ("start_time", time(*s)),
-                ("end_time", time(*e)),
-                ("count", 3u32.to_le_bytes().to_vec()),
-            ],
-            &data,
-        );
-    }
+    chunk_info_records(&mut index, &chunk_infos);
     f.write_all(&index).unwrap();
-    let mut header = Vec::new();
-    let fields = [
-        ("op", vec![3u8]),
-        ("index_pos", index_pos.to_le_bytes().to_vec()),
-        ("conn_count", 3u32.to_le_bytes().to_vec()),
-        ("chunk_count", (chunk_infos.len() as u32).to_le_bytes().to_vec()),
-    ];
-    record(&mut header, &fields, &vec![b' '; 4000]);
     f.seek(SeekFrom::Start(header_pos)).unwrap();
-    f.write_all(&header).unwrap();
+    f.write_all(&bag_header(index_pos, 3, chunk_infos.len() as u32)).unwrap();
     f.flush().unwrap();
 }
 
@@ -344,6 +304,65 @@ fn record(out: &mut Vec<u8>, header: &[(&str, Vec<u8>)], data: &[u8]) {
 fn time(t: u64) -> Vec<u8> {
     [((t / 1_000_000_000) as u32).to_le_bytes(), ((t % 1_000_000_000) as u32).to_le_bytes()]
         .concat()
+}
+
+/// The bag header record, padded to 4096 bytes so that it can be rewritten in place once the
+/// index position and the chunk count are known.
+fn bag_header(index_pos: u64, connections: u32, chunks: u32) -> Vec<u8> {
+    let fields = [
+        ("op", vec![3u8]),
+        ("index_pos", index_pos.to_le_bytes().to_vec()),
+        ("conn_count", connections.to_le_bytes().to_vec()),
+        ("chunk_count", chunks.to_le_bytes().to_vec()),
+    ];
+    let header_len: usize = fields.iter().map(|(k, v)| 4 + k.len() + 1 + v.len()).sum();
+    let mut out = Vec::new();
+    record(&mut out, &fields, &vec![b' '; 4096 - 4 - header_len - 4]);
+    out
+}
+
+/// A chunk record (op 5) holding `data` compressed as roslz4 writes it.
+fn chunk_record(out: &mut Vec<u8>, data: &[u8]) {
+    record(
+        out,
+        &[
+            ("op", vec![5]),
+            ("compression", b"lz4".to_vec()),
+            ("size", (data.len() as u32).to_le_bytes().to_vec()),
+        ],
+        &roslz4(data),
+    );
+}
+
+/// A chunk info record's fields: where the chunk starts, its time range, and its messages per
+/// connection.
+struct ChunkInfo {
+    pos: u64,
+    start: u64,
+    end: u64,
+    counts: Vec<(u32, u32)>,
+}
+
+/// The index's chunk info records (op 6), one per chunk.
+fn chunk_info_records(out: &mut Vec<u8>, infos: &[ChunkInfo]) {
+    for ChunkInfo { pos, start, end, counts } in infos {
+        let data: Vec<u8> = counts
+            .iter()
+            .flat_map(|(conn, count)| [conn.to_le_bytes(), count.to_le_bytes()].concat())
+            .collect();
+        record(
+            out,
+            &[
+                ("op", vec![6]),
+                ("ver", 1u32.to_le_bytes().to_vec()),
+                ("chunk_pos", pos.to_le_bytes().to_vec()),
+                ("start_time", time(*start)),
+                ("end_time", time(*end)),
+                ("count", (counts.len() as u32).to_le_bytes().to_vec()),
+            ],
+            &data,
+        );
+    }
 }
 
 /// A bag chunk's bytes compressed as roslz4 writes them: independent blocks, a content checksum,

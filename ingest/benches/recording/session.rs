@@ -19,7 +19,9 @@ use std::collections::BTreeMap;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::Path;
 
-use super::{field, record, roslz4, time, zstd_mcap};
+use super::{
+    bag_header, chunk_info_records, chunk_record, field, record, time, zstd_mcap, ChunkInfo,
+};
 
 /// Ticks a second: XELA, wrench and joints each tick, the pose every other.
 const RATE_HZ: u64 = 100;
@@ -393,20 +395,8 @@ pub fn write_bag(path: &Path, seconds: u64) -> u64 {
     let mut f = BufWriter::new(std::fs::File::create(path).unwrap());
     f.write_all(b"#ROSBAG V2.0\n").unwrap();
     let header_pos = f.stream_position().unwrap();
-    // The bag header record is padded to 4096 bytes so that it can be rewritten in place.
-    let bag_header = |index_pos: u64, chunks: u32| {
-        let fields = [
-            ("op", vec![3u8]),
-            ("index_pos", index_pos.to_le_bytes().to_vec()),
-            ("conn_count", (TOPICS.len() as u32).to_le_bytes().to_vec()),
-            ("chunk_count", chunks.to_le_bytes().to_vec()),
-        ];
-        let header_len: usize = fields.iter().map(|(k, v)| 4 + k.len() + 1 + v.len()).sum();
-        let mut out = Vec::new();
-        record(&mut out, &fields, &vec![b' '; 4096 - 4 - header_len - 4]);
-        out
-    };
-    f.write_all(&bag_header(0, 0)).unwrap();
+    let connections = TOPICS.len() as u32;
+    f.write_all(&bag_header(0, connections, 0)).unwrap();
 
     struct Open {
         data: Vec<u8>,
@@ -425,17 +415,8 @@ pub fn write_bag(path: &Path, seconds: u64) -> u64 {
     let mut infos: Vec<ChunkInfo> = Vec::new();
     let mut flush = |f: &mut BufWriter<std::fs::File>, chunk: &mut Open| {
         let pos = f.stream_position().unwrap();
-        let compressed = roslz4(&chunk.data);
         let mut out = Vec::new();
-        record(
-            &mut out,
-            &[
-                ("op", vec![5]),
-                ("compression", b"lz4".to_vec()),
-                ("size", (chunk.data.len() as u32).to_le_bytes().to_vec()),
-            ],
-            &compressed,
-        );
+        chunk_record(&mut out, &chunk.data);
         let mut counts = Vec::new();
         for (conn, entries) in chunk.index.iter().enumerate() {
             if entries.is_empty() {
@@ -492,38 +473,12 @@ pub fn write_bag(path: &Path, seconds: u64) -> u64 {
     for i in 0..TOPICS.len() {
         connection(&mut index, i);
     }
-    for ChunkInfo { pos, start, end, counts } in &infos {
-        let data: Vec<u8> = counts
-            .iter()
-            .flat_map(|(conn, count)| [conn.to_le_bytes(), count.to_le_bytes()].concat())
-            .collect();
-        record(
-            &mut index,
-            &[
-                ("op", vec![6]),
-                ("ver", 1u32.to_le_bytes().to_vec()),
-                ("chunk_pos", pos.to_le_bytes().to_vec()),
-                ("start_time", time(*start)),
-                ("end_time", time(*end)),
-                ("count", (counts.len() as u32).to_le_bytes().to_vec()),
-            ],
-            &data,
-        );
-    }
+    chunk_info_records(&mut index, &infos);
     f.write_all(&index).unwrap();
     f.seek(SeekFrom::Start(header_pos)).unwrap();
-    f.write_all(&bag_header(index_pos, infos.len() as u32)).unwrap();
+    f.write_all(&bag_header(index_pos, connections, infos.len() as u32)).unwrap();
     f.flush().unwrap();
     n
-}
-
-/// A chunk info record's fields: where the chunk starts, its time range, and its messages per
-/// connection.
-struct ChunkInfo {
-    pos: u64,
-    start: u64,
-    end: u64,
-    counts: Vec<(u32, u32)>,
 }
 
 /// A connection record as rosbag writes it: the topic in the header, the type, its MD5, the
