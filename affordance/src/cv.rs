@@ -23,7 +23,9 @@ use crate::train::{train, TrainOptions};
 use crate::Error;
 
 /// What a cell's maps come from: a network trained on the fold, or a reference fitted to it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Serialised as its name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(untagged)]
 pub enum Predictor {
     Network(Model),
     Reference(Reference),
@@ -47,12 +49,6 @@ impl Predictor {
     /// A network's name (`tagn`, `agn`, `dap`) or a reference's (`knn-vision`, `knn-touch`).
     pub fn parse(s: &str) -> Option<Self> {
         Model::parse(s).map(Self::Network).or_else(|| Reference::parse(s).map(Self::Reference))
-    }
-}
-
-impl Serialize for Predictor {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(self.name())
     }
 }
 

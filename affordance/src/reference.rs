@@ -177,25 +177,31 @@ impl Fitted {
         Self { reference, groups, base }
     }
 
+    /// The training explorations of `action` on objects of `layout`. An unseen shape (the unseen
+    /// protocol) has none of its layout: those of every layout stand in, at the same offset from
+    /// their centroids.
+    fn neighbours(&self, action: ActionType, layout: Layout) -> Vec<&Neighbour> {
+        match self.groups.get(&(action, layout)) {
+            Some(group) => group.iter().collect(),
+            None => {
+                self.groups.iter().filter(|(k, _)| k.0 == action).flat_map(|(_, g)| g).collect()
+            }
+        }
+    }
+
     /// The score of trying `action` at pixel (u, v) of an object with silhouette `s`, whose
-    /// centre of mass the earlier explorations put at `mass` (relative to the centroid).
+    /// centre of mass the earlier explorations put at `mass` (relative to the centroid), from the
+    /// action's `neighbours`.
     fn score(
         &self,
         action: ActionType,
+        neighbours: &[&Neighbour],
         s: &Silhouette,
         mass: [Option<f64>; 2],
         u: f64,
         v: f64,
     ) -> f64 {
         let base = self.base[action.index()];
-        // An unseen shape (the unseen protocol) has no neighbours of its layout: those of every
-        // layout stand in, at the same offset from their centroids.
-        let neighbours: Vec<&Neighbour> = match self.groups.get(&(action, s.layout)) {
-            Some(group) => group.iter().collect(),
-            None => {
-                self.groups.iter().filter(|(k, _)| k.0 == action).flat_map(|(_, g)| g).collect()
-            }
-        };
         let offset = [u - s.centroid[0], v - s.centroid[1]];
         let (mut weighted, mut weights) = (PRIOR_WEIGHT * base, PRIOR_WEIGHT);
         for n in neighbours {
@@ -230,18 +236,20 @@ impl Fitted {
                         mass_offset(ep.explorations[q - n..q].iter(), s.centroid)
                     }
                 };
+                let neighbours = ActionType::ALL.map(|a| self.neighbours(a, s.layout));
+                let score = |a: ActionType, u: usize, v: usize| {
+                    self.score(a, &neighbours[a.index()], &s, mass, u as f64, v as f64) as f32
+                };
                 let mut maps = vec![0f32; 4 * SIDE * SIDE];
                 for a in ActionType::ALL {
                     let plane = &mut maps[a.index() * SIDE * SIDE..(a.index() + 1) * SIDE * SIDE];
                     for i in s.candidates(a) {
-                        plane[i] =
-                            self.score(a, &s, mass, (i % SIDE) as f64, (i / SIDE) as f64) as f32;
+                        plane[i] = score(a, i % SIDE, i / SIDE);
                     }
                 }
                 let (u, v) =
                     ((x.point[0] as usize).min(SIDE - 1), (x.point[1] as usize).min(SIDE - 1));
-                maps[x.action.index() * SIDE * SIDE + v * SIDE + u] =
-                    self.score(x.action, &s, mass, u as f64, v as f64) as f32;
+                maps[x.action.index() * SIDE * SIDE + v * SIDE + u] = score(x.action, u, v);
                 out.push((e, q, maps));
             }
         }
